@@ -1,0 +1,1 @@
+//! A general Mamdani fuzzy inference engine (FCL and MATLAB .fis I/O).

@@ -1,0 +1,35 @@
+//! `elum`: the command-line front end. All logic lives in the `elumination` library; this
+//! binary parses arguments, prints messages and chooses exit codes.
+
+mod cli;
+
+use clap::{Parser, Subcommand};
+use std::process::ExitCode;
+
+/// Light 3-D scenes by example: read the lighting of a reference still or clip and build a
+/// matching cinematography light rig.
+#[derive(Parser)]
+#[command(name = "elum", version, about, long_about = None)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Analyse stills or clips and write the light XML (or JSON).
+    Analyze(cli::analyze::AnalyzeArgs),
+    /// Build a light rig for a 3-D scene from a light XML or a reference image/clip.
+    Rig(cli::rig::RigArgs),
+    /// Inspect, evaluate and export the SPICE fuzzy inference systems.
+    Fis(cli::fis::FisArgs),
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    match cli.command {
+        Command::Analyze(args) => cli::analyze::run(args),
+        Command::Rig(args) => cli::rig::run(args),
+        Command::Fis(args) => cli::fis::run(args),
+    }
+}

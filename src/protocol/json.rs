@@ -1,0 +1,1 @@
+//! The light document as JSON (`--format json`): the same content as the XML.

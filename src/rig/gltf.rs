@@ -1,0 +1,1 @@
+//! (owned by the scene-and-formats work; placeholder)

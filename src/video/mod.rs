@@ -1,0 +1,1 @@
+//! The E-Lumination video processor: clips to light tracks.
