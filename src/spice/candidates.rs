@@ -1,1 +1,408 @@
-//! (owned by the placement work; placeholder)
+//! Candidate points (SPICE Section 3.4): the grid of possible light positions, the points
+//! SPICE drops, the score of a light at a point, and the paper's merge rule (Eq. 15).
+//!
+//! - The grid spans the room at `spacing` (0.5 m by default) on x, y and z.
+//! - A **point budget** caps the grid: when `room / spacing` would give more points than the
+//!   budget, the spacing is coarsened until it fits and a warning says so.
+//! - Dropped: points inside any object (every body's oriented box grown by a clearance) and
+//!   points behind the rearmost object as seen from the active camera (deeper along the
+//!   camera's view axis than the deepest corner of any body).
+//! - Score (lower is better) of a light at `p` for a target `t` that needs intensity `N`:
+//!   `|ln(E(p) / N)| + angle(p - t, ideal direction)` (radians). `E(p)` is the inverse-square
+//!   law of Eq. 1 normalised so that the paper's intensity `N x range` delivers `N` at one
+//!   range (the paper's "distance = range" rule); it is zero beyond the range.
+//! - Merge: the best points are those within a tolerance of the best score (half a grid
+//!   step, as an angle at one range); with one point use it; with two take the valid grid
+//!   point nearest their middle; with three the one nearest their centre of gravity (Eq. 15);
+//!   with more keep the three best and proceed as with three.
+
+use crate::geometry::{Aabb, Vec3};
+use crate::scene::{Body, Camera};
+
+/// Default grid spacing (metres), as in the paper.
+pub const DEFAULT_SPACING: f64 = 0.5;
+/// Default point budget: the largest grid built before the spacing is coarsened.
+pub const DEFAULT_POINT_BUDGET: usize = 250_000;
+/// Default clearance (metres) kept between a light and any object's box.
+pub const DEFAULT_CLEARANCE: f64 = 0.25;
+
+/// The candidate grid after SPICE's eliminations.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Grid {
+    /// The spacing actually used (coarser than asked when the budget forced it).
+    pub spacing: f64,
+    /// Points of the full grid (before eliminations).
+    pub total: usize,
+    /// Points that survived: outside every object, not behind the rearmost object.
+    pub points: Vec<Vec3>,
+    /// Set when the point budget coarsened the grid.
+    pub warning: Option<String>,
+}
+
+/// Number of grid points along each axis for a box at a spacing.
+fn axis_counts(room: &Aabb, spacing: f64) -> [usize; 3] {
+    let size = room.size();
+    [size.x, size.y, size.z].map(|s| {
+        let n = (s.max(0.0) / spacing + 1e-9).floor();
+        if n.is_finite() && n < 1e12 {
+            n as usize + 1
+        } else {
+            usize::MAX / 4
+        }
+    })
+}
+
+fn count(counts: [usize; 3]) -> usize {
+    counts
+        .iter()
+        .fold(1usize, |acc, &n| acc.saturating_mul(n.max(1)))
+}
+
+/// The spacing to use for `room` so that the grid has at most `budget` points, and a
+/// warning when it had to coarsen `spacing`.
+pub fn budget_spacing(room: &Aabb, spacing: f64, budget: usize) -> (f64, Option<String>) {
+    let budget = budget.max(1);
+    let asked = count(axis_counts(room, spacing));
+    if asked <= budget {
+        return (spacing, None);
+    }
+    // Start from the cube-root estimate and step up until it fits.
+    let mut s = spacing * (asked as f64 / budget as f64).cbrt();
+    while count(axis_counts(room, s)) > budget {
+        s *= 1.02;
+    }
+    let used = count(axis_counts(room, s));
+    (
+        s,
+        Some(format!(
+            "the candidate grid at spacing {spacing} m would have {asked} points, over the \
+             budget of {budget}; coarsened to spacing {s:.3} m ({used} points)"
+        )),
+    )
+}
+
+/// True when `p` lies inside `body`'s oriented box grown by `clearance` on every side.
+pub fn inside_body(body: &Body, p: Vec3, clearance: f64) -> bool {
+    let local = body.rotation.conjugate().rotate(p - body.position);
+    let h = body.dimension * 0.5;
+    local.x.abs() <= h.x.abs() + clearance
+        && local.y.abs() <= h.y.abs() + clearance
+        && local.z.abs() <= h.z.abs() + clearance
+}
+
+/// Depth of a point along the camera's view axis (metres in front of the camera).
+pub fn camera_depth(camera: &Camera, p: Vec3) -> f64 {
+    (p - camera.position).dot(camera.rotation.forward())
+}
+
+/// Depth of the rearmost object seen from `camera`: the deepest corner of any body
+/// (infinite when there is no body, so nothing is "behind").
+pub fn rearmost_depth(camera: &Camera, bodies: &[Body]) -> f64 {
+    if bodies.is_empty() {
+        return f64::INFINITY;
+    }
+    bodies
+        .iter()
+        .flat_map(|b| {
+            let bb = b.bounds();
+            let mut corners = [Vec3::ZERO; 8];
+            for (i, c) in corners.iter_mut().enumerate() {
+                *c = Vec3::new(
+                    if i & 1 == 0 { bb.min.x } else { bb.max.x },
+                    if i & 2 == 0 { bb.min.y } else { bb.max.y },
+                    if i & 4 == 0 { bb.min.z } else { bb.max.z },
+                );
+            }
+            corners.map(|c| camera_depth(camera, c))
+        })
+        .fold(f64::NEG_INFINITY, f64::max)
+}
+
+/// Build the candidate grid over `room` and drop the points SPICE drops.
+pub fn build(
+    room: &Aabb,
+    bodies: &[Body],
+    camera: &Camera,
+    spacing: f64,
+    clearance: f64,
+    budget: usize,
+) -> Grid {
+    let (spacing, warning) = budget_spacing(room, spacing, budget);
+    let counts = axis_counts(room, spacing);
+    let rear = rearmost_depth(camera, bodies);
+    // Centre the lattice in the room so the margins on both sides are equal.
+    let size = room.size();
+    let offset = Vec3::new(
+        (size.x - (counts[0] - 1) as f64 * spacing) * 0.5,
+        (size.y - (counts[1] - 1) as f64 * spacing) * 0.5,
+        (size.z - (counts[2] - 1) as f64 * spacing) * 0.5,
+    );
+    let origin = room.min + offset;
+    let mut points = Vec::new();
+    for i in 0..counts[0] {
+        for j in 0..counts[1] {
+            for k in 0..counts[2] {
+                let p = origin + Vec3::new(i as f64, j as f64, k as f64) * spacing;
+                if camera_depth(camera, p) > rear {
+                    continue;
+                }
+                if bodies.iter().any(|b| inside_body(b, p, clearance)) {
+                    continue;
+                }
+                points.push(p);
+            }
+        }
+    }
+    Grid {
+        spacing,
+        total: count(counts),
+        points,
+        warning,
+    }
+}
+
+/// What a light placed for one target must achieve.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Goal {
+    /// The point the light aims at.
+    pub target: Vec3,
+    /// Unit direction from the target towards the ideal light position.
+    pub direction: Vec3,
+    /// Light range (metres); the ideal distance.
+    pub range: f64,
+}
+
+impl Goal {
+    /// The ideal position: one range from the target along the ideal direction.
+    pub fn ideal(&self) -> Vec3 {
+        self.target + self.direction * self.range
+    }
+
+    /// Delivered / needed intensity for a light at `p` (0 beyond the range).
+    pub fn delivery_ratio(&self, p: Vec3) -> f64 {
+        let d = p.distance(self.target);
+        if d > self.range || d <= 0.0 {
+            0.0
+        } else {
+            (self.range / d).powi(2)
+        }
+    }
+
+    /// Score of a light at `p` (lower is better); `None` when it delivers nothing.
+    pub fn score(&self, p: Vec3) -> Option<f64> {
+        let ratio = self.delivery_ratio(p);
+        if ratio <= 0.0 {
+            return None;
+        }
+        let dir = (p - self.target).normalized();
+        let angle = dir.dot(self.direction).clamp(-1.0, 1.0).acos();
+        Some(ratio.ln().abs() + angle)
+    }
+}
+
+/// A merged light position and its score.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Choice {
+    pub position: Vec3,
+    pub score: f64,
+}
+
+/// The valid point nearest `to` (Eq. 15).
+pub fn nearest(points: &[Vec3], to: Vec3) -> Option<Vec3> {
+    points
+        .iter()
+        .copied()
+        .min_by(|a, b| a.distance(to).total_cmp(&b.distance(to)))
+}
+
+/// The paper's merge rule over the best points (sorted best first): one → itself; two → the
+/// valid point nearest their middle; three → nearest their centre of gravity; more → the
+/// first three, as with three.
+pub fn merge(best: &[Vec3], valid: &[Vec3]) -> Option<Vec3> {
+    match best {
+        [] => None,
+        [one] => Some(*one),
+        _ => {
+            let kept = &best[..best.len().min(3)];
+            let sum = kept.iter().fold(Vec3::ZERO, |acc, &p| acc + p);
+            nearest(valid, sum / kept.len() as f64)
+        }
+    }
+}
+
+/// Up to `n` distinct choices for one light, best first. Each is the merge of the best
+/// remaining points; points within one grid step of an earlier choice are excluded, so the
+/// choices differ by at least a grid step. `taken` positions (other lights) are excluded too.
+pub fn choose(goal: &Goal, grid: &Grid, n: usize, taken: &[Vec3]) -> Vec<Choice> {
+    let step = grid.spacing;
+    let tolerance = 0.5 * step / goal.range.max(step);
+    let mut scored: Vec<(Vec3, f64)> = grid
+        .points
+        .iter()
+        .filter(|p| taken.iter().all(|t| t.distance(**p) > 0.5 * step))
+        .filter_map(|&p| goal.score(p).map(|s| (p, s)))
+        .collect();
+    scored.sort_by(|a, b| a.1.total_cmp(&b.1));
+    let mut out: Vec<Choice> = Vec::new();
+    while out.len() < n {
+        let remaining: Vec<&(Vec3, f64)> = scored
+            .iter()
+            .filter(|(p, _)| out.iter().all(|c| c.position.distance(*p) >= step * 0.999))
+            .collect();
+        let Some(&&(_, best_score)) = remaining.first() else {
+            break;
+        };
+        let best: Vec<Vec3> = remaining
+            .iter()
+            .take_while(|(_, s)| *s <= best_score + tolerance)
+            .take(3)
+            .map(|(p, _)| *p)
+            .collect();
+        let pool: Vec<Vec3> = remaining.iter().map(|(p, _)| *p).collect();
+        let Some(position) = merge(&best, &pool) else {
+            break;
+        };
+        let score = goal.score(position).unwrap_or(best_score);
+        out.push(Choice { position, score });
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::geometry::Quat;
+    use crate::scene::ObjectKind;
+
+    fn cube(pos: Vec3, size: f64) -> Body {
+        Body {
+            name: "supp_box".into(),
+            kind: ObjectKind::Support,
+            position: pos,
+            rotation: Quat::IDENTITY,
+            dimension: Vec3::new(size, size, size),
+            surface: None,
+            emotion: None,
+        }
+    }
+
+    fn camera_at(pos: Vec3, look: Vec3) -> Camera {
+        Camera {
+            name: "cam".into(),
+            position: pos,
+            rotation: Quat::look_rotation(look - pos, Vec3::Y),
+            yfov: 50.0,
+            active: true,
+        }
+    }
+
+    #[test]
+    fn merge_one_two_three_and_more() {
+        let valid: Vec<Vec3> = (0..5)
+            .flat_map(|i| (0..5).map(move |k| Vec3::new(i as f64 * 0.5, 0.0, k as f64 * 0.5)))
+            .collect();
+        let a = Vec3::new(0.0, 0.0, 0.0);
+        let b = Vec3::new(1.0, 0.0, 0.0);
+        let c = Vec3::new(0.0, 0.0, 1.5);
+        let d = Vec3::new(2.0, 0.0, 2.0);
+        assert_eq!(merge(&[], &valid), None);
+        assert_eq!(merge(&[b], &valid), Some(b));
+        // Two: middle (0.5, 0, 0) is a grid point.
+        assert_eq!(merge(&[a, b], &valid), Some(Vec3::new(0.5, 0.0, 0.0)));
+        // Three: centre of gravity (1/3, 0, 0.5) → nearest grid point (0.5, 0, 0.5).
+        assert_eq!(merge(&[a, b, c], &valid), Some(Vec3::new(0.5, 0.0, 0.5)));
+        // Four: the fourth (far) point is ignored.
+        assert_eq!(merge(&[a, b, c, d], &valid), Some(Vec3::new(0.5, 0.0, 0.5)));
+        // The middle must be a valid point: without (0.5,0,0) the nearest valid one wins.
+        let holed: Vec<Vec3> = valid
+            .iter()
+            .copied()
+            .filter(|p| *p != Vec3::new(0.5, 0.0, 0.0))
+            .collect();
+        let m = merge(&[a, b], &holed).unwrap();
+        assert!((m.distance(Vec3::new(0.5, 0.0, 0.0)) - 0.5).abs() < 1e-12);
+    }
+
+    #[test]
+    fn point_budget_coarsens() {
+        let room = Aabb {
+            min: Vec3::ZERO,
+            max: Vec3::new(100.0, 20.0, 100.0),
+        };
+        let (s, w) = budget_spacing(&room, 0.5, 1_000_000);
+        // 201 * 41 * 201 = 1.66 M points at 0.5 m: over budget.
+        assert!(s > 0.5);
+        assert!(count(axis_counts(&room, s)) <= 1_000_000);
+        assert!(w.unwrap().contains("coarsened"));
+        let (s2, w2) = budget_spacing(&room, 0.5, 2_000_000);
+        assert_eq!(s2, 0.5);
+        assert!(w2.is_none());
+        // An absurd room never loops forever or overflows.
+        let huge = Aabb {
+            min: Vec3::ZERO,
+            max: Vec3::new(1e9, 1e9, 1e9),
+        };
+        let (s3, _) = budget_spacing(&huge, 0.5, 1000);
+        assert!(count(axis_counts(&huge, s3)) <= 1000);
+    }
+
+    #[test]
+    fn grid_drops_insides_and_behind_rearmost() {
+        let room = Aabb {
+            min: Vec3::new(-3.0, 0.0, -3.0),
+            max: Vec3::new(3.0, 3.0, 3.0),
+        };
+        let boxes = vec![cube(Vec3::new(0.0, 0.5, 0.0), 1.0)];
+        let cam = camera_at(Vec3::new(0.0, 1.0, 3.0), Vec3::new(0.0, 0.5, 0.0));
+        let g = build(&room, &boxes, &cam, 0.5, 0.25, 100_000);
+        assert_eq!(g.total, 13 * 7 * 13);
+        let rear = rearmost_depth(&cam, &boxes);
+        assert!(!g.points.is_empty());
+        for p in &g.points {
+            assert!(!inside_body(&boxes[0], *p, 0.25));
+            assert!(camera_depth(&cam, *p) <= rear);
+            assert!(room.contains(*p));
+        }
+        assert!(g.points.len() < g.total);
+    }
+
+    #[test]
+    fn choose_finds_the_ideal_and_distinct_alternatives() {
+        let room = Aabb {
+            min: Vec3::new(-4.0, 0.0, -4.0),
+            max: Vec3::new(4.0, 4.0, 4.0),
+        };
+        let cam = camera_at(Vec3::new(0.0, 1.0, 4.0), Vec3::ZERO);
+        let g = build(&room, &[], &cam, 0.5, 0.25, 100_000);
+        let goal = Goal {
+            target: Vec3::new(0.0, 1.0, 0.0),
+            direction: Vec3::X,
+            range: 3.0,
+        };
+        let picks = choose(&goal, &g, 3, &[]);
+        assert_eq!(picks.len(), 3);
+        assert!(picks[0].position.distance(Vec3::new(3.0, 1.0, 0.0)) < 1e-9);
+        for (i, a) in picks.iter().enumerate() {
+            for b in &picks[i + 1..] {
+                assert!(a.position.distance(b.position) >= 0.5 - 1e-9);
+            }
+        }
+        assert!(picks[0].score <= picks[1].score && picks[1].score <= picks[2].score);
+        // Taken positions are avoided.
+        let other = choose(&goal, &g, 1, &[picks[0].position]);
+        assert_ne!(other[0].position, picks[0].position);
+    }
+
+    #[test]
+    fn delivery_is_paper_normalised_inverse_square() {
+        let goal = Goal {
+            target: Vec3::ZERO,
+            direction: Vec3::Y,
+            range: 3.0,
+        };
+        assert!((goal.delivery_ratio(Vec3::new(0.0, 3.0, 0.0)) - 1.0).abs() < 1e-12);
+        assert!((goal.delivery_ratio(Vec3::new(0.0, 1.5, 0.0)) - 4.0).abs() < 1e-12);
+        assert_eq!(goal.delivery_ratio(Vec3::new(0.0, 3.01, 0.0)), 0.0);
+        assert_eq!(goal.score(Vec3::new(0.0, 3.0, 0.0)), Some(0.0));
+    }
+}

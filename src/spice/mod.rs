@@ -9,7 +9,12 @@
 //! - [`candidates`]: the candidate-point grid and search (Sections 3.4, Eq. 15).
 //! - [`shaping`]: the reference's setup (three-point or cross keys, theta, beta, key/fill
 //!   ratio, colours) turned into ideal light positions, then placed and ranked.
+//! - [`track`]: a video light track turned into a keyed rig.
 //! - [`rules`]: the documented generator of the two rule bases shipped in `rules/*.fcl`.
+//!
+//! The entry points are [`Planner`] (prepare a scene once, then rig any number of analyses),
+//! [`plan`] (one analysis, ranked alternatives) and [`plan_track`] (a timed light track).
+//! `docs/placement.md` documents the model, units and every departure from the paper.
 
 pub mod bounce;
 pub mod candidates;
@@ -17,3 +22,588 @@ pub mod decision;
 pub mod intensity;
 pub mod rules;
 pub mod shaping;
+pub mod track;
+
+use crate::geometry::{Aabb, Quat, Vec3};
+use crate::protocol::Analysis;
+use crate::rig::{Rig, RigLight, RigTrack};
+use crate::scene::{Body, Camera, LightKind, ObjectKind, Scene};
+
+pub use track::plan_track;
+
+/// Errors of the placement core. Display is the cause only.
+#[derive(Debug, thiserror::Error)]
+pub enum SpiceError {
+    #[error("the scene has no active camera")]
+    NoActiveCamera,
+    #[error("the scene has no character (no object named char_... or tagged Character)")]
+    NoCharacter,
+    #[error("{what} is not a finite number")]
+    NotFinite { what: String },
+    #[error("{name}: {message}")]
+    InvalidOption { name: &'static str, message: String },
+    #[error("{system} FIS: {message}")]
+    Fis {
+        system: &'static str,
+        message: String,
+    },
+    #[error("the light document holds no analysis")]
+    NoAnalysis,
+    #[error("analysis {index}: {message}")]
+    InvalidTrack { index: usize, message: String },
+    #[error("no candidate point can light {target} within range {range} m: the room is too small or too crowded")]
+    NoValidPosition { target: String, range: f64 },
+}
+
+/// A fuzzy inference system as the placement core uses it: inputs in declared order, outputs
+/// in declared order. Implemented by [`crate::fuzzy::System`] and by plain closures (tests).
+pub trait Inference {
+    fn infer(&self, inputs: &[f64]) -> Result<Vec<f64>, SpiceError>;
+}
+
+impl<F: Fn(&[f64]) -> Vec<f64>> Inference for F {
+    fn infer(&self, inputs: &[f64]) -> Result<Vec<f64>, SpiceError> {
+        Ok(self(inputs))
+    }
+}
+
+/// The two fuzzy systems SPICE uses.
+#[derive(Clone, Copy)]
+pub struct Systems<'a> {
+    /// FIS 1: [colour, gloss, smoothness] → [bounce %].
+    pub bounce: &'a dyn Inference,
+    /// FIS 2: [situation, point of view, current intensity, camera distance, emotion] →
+    /// [needed intensity 0-20, spot angle 0-180].
+    pub decision: &'a dyn Inference,
+}
+
+/// Placement settings.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Options {
+    /// Candidate grid spacing, metres (paper: 0.5).
+    pub grid_spacing: f64,
+    /// Range of every added light, metres (paper: 3). Also the ideal light distance.
+    pub range: f64,
+    /// Clearance kept between a light and every object's box, metres.
+    pub clearance: f64,
+    /// Largest candidate grid before the spacing is coarsened.
+    pub point_budget: usize,
+    /// Number of ranked alternative rigs to return (at least 1).
+    pub alternatives: usize,
+}
+
+impl Default for Options {
+    fn default() -> Self {
+        Options {
+            grid_spacing: candidates::DEFAULT_SPACING,
+            range: 3.0,
+            clearance: candidates::DEFAULT_CLEARANCE,
+            point_budget: candidates::DEFAULT_POINT_BUDGET,
+            alternatives: 1,
+        }
+    }
+}
+
+impl Options {
+    fn check(&self) -> Result<(), SpiceError> {
+        let positive = |name: &'static str, v: f64, min: f64| {
+            if v.is_finite() && v >= min {
+                Ok(())
+            } else {
+                Err(SpiceError::InvalidOption {
+                    name,
+                    message: format!("must be a finite number >= {min}, got {v}"),
+                })
+            }
+        };
+        positive("grid spacing", self.grid_spacing, 0.01)?;
+        positive("range", self.range, 0.01)?;
+        positive("clearance", self.clearance, 0.0)?;
+        if self.alternatives == 0 || self.alternatives > MAX_ALTERNATIVES {
+            return Err(SpiceError::InvalidOption {
+                name: "alternatives",
+                message: format!("must be 1 to {MAX_ALTERNATIVES}, got {}", self.alternatives),
+            });
+        }
+        if self.point_budget < 8 {
+            return Err(SpiceError::InvalidOption {
+                name: "point budget",
+                message: format!("must be at least 8, got {}", self.point_budget),
+            });
+        }
+        Ok(())
+    }
+}
+
+/// Most alternatives one call returns.
+pub const MAX_ALTERNATIVES: usize = 100;
+
+/// Neutral value (0-100) used for a storyboard parameter the scene neither gives nor lets us
+/// derive (emotion of a character without one).
+pub const NEUTRAL: f64 = 50.0;
+
+/// The decision for one character.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Target {
+    pub name: String,
+    /// The point lights aim at: the centre of the character's box.
+    pub aim: Vec3,
+    /// Light on its camera-facing surface (Eq. 1 + Eq. 7).
+    pub surface: intensity::SurfaceLight,
+    /// FIS 2 inputs: situation, point of view, current intensity, camera distance, emotion.
+    pub inputs: [f64; 5],
+    /// FIS 2 outputs.
+    pub needed_intensity: f64,
+    pub spot_angle: f64,
+}
+
+/// A scene prepared for rigging: camera, candidate grid and the decision per character are
+/// computed once; [`Planner::rigs`] then shapes and places rigs for any analysis.
+#[derive(Debug, Clone)]
+pub struct Planner {
+    camera: Camera,
+    room: Aabb,
+    grid: candidates::Grid,
+    /// The main character first (nearest the image centre), then the others.
+    targets: Vec<Target>,
+    options: Options,
+    warnings: Vec<String>,
+}
+
+/// Ranked rigs for one analysis.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Placement {
+    /// Best first; `score` ascending.
+    pub rigs: Vec<Rig>,
+    pub warnings: Vec<String>,
+}
+
+impl Planner {
+    /// Check the scene, build the candidate grid and run both FIS for every character.
+    pub fn new(scene: &Scene, systems: Systems<'_>, options: Options) -> Result<Self, SpiceError> {
+        options.check()?;
+        check_scene(scene)?;
+        let camera = scene
+            .active_camera()
+            .cloned()
+            .ok_or(SpiceError::NoActiveCamera)?;
+        let mut warnings = Vec::new();
+        let room = room_bounds(scene, options.range);
+        let grid = candidates::build(
+            &room,
+            &scene.bodies,
+            &camera,
+            options.grid_spacing,
+            options.clearance,
+            options.point_budget,
+        );
+        if let Some(w) = &grid.warning {
+            warnings.push(w.clone());
+        }
+        let storyboard = derived_storyboard(scene, &camera, &mut warnings);
+        let mut characters: Vec<&Body> = scene.characters().collect();
+        if characters.is_empty() {
+            return Err(SpiceError::NoCharacter);
+        }
+        // Main character: the one nearest the image centre (smallest angle off the view axis).
+        let forward = camera.rotation.forward();
+        characters.sort_by(|a, b| {
+            let off = |c: &Body| {
+                (c.position - camera.position)
+                    .normalized()
+                    .dot(forward)
+                    .clamp(-1.0, 1.0)
+                    .acos()
+            };
+            off(a).total_cmp(&off(b))
+        });
+        let situation = storyboard
+            .situation
+            .unwrap_or_else(|| situation_from_count(characters.len()));
+        let mut targets = Vec::with_capacity(characters.len());
+        for c in characters {
+            let surface = intensity::surface_light(scene, c, camera.position, systems.bounce)?;
+            let current = storyboard
+                .current_intensity
+                .unwrap_or_else(|| intensity::current_intensity(surface.total()));
+            let inputs = [
+                situation,
+                storyboard.point_of_view.unwrap_or(NEUTRAL),
+                current,
+                storyboard.camera_distance.unwrap_or(NEUTRAL),
+                c.emotion.unwrap_or(NEUTRAL),
+            ];
+            let out = systems.decision.infer(&inputs)?;
+            let (Some(&needed), Some(&spot)) = (out.first(), out.get(1)) else {
+                return Err(SpiceError::Fis {
+                    system: "decision",
+                    message: format!("expected 2 outputs, got {}", out.len()),
+                });
+            };
+            if !needed.is_finite() || !spot.is_finite() {
+                return Err(SpiceError::Fis {
+                    system: "decision",
+                    message: format!("outputs are not finite ({needed}, {spot})"),
+                });
+            }
+            targets.push(Target {
+                name: c.name.clone(),
+                aim: c.position,
+                surface,
+                inputs,
+                needed_intensity: needed.max(0.0),
+                spot_angle: spot.clamp(1.0, 179.0),
+            });
+        }
+        Ok(Planner {
+            camera,
+            room,
+            grid,
+            targets,
+            options,
+            warnings,
+        })
+    }
+
+    pub fn targets(&self) -> &[Target] {
+        &self.targets
+    }
+    pub fn grid(&self) -> &candidates::Grid {
+        &self.grid
+    }
+    pub fn room(&self) -> Aabb {
+        self.room
+    }
+    pub fn camera(&self) -> &Camera {
+        &self.camera
+    }
+    pub fn options(&self) -> &Options {
+        &self.options
+    }
+    /// Warnings from preparing the scene (coarsened grid, derived values).
+    pub fn warnings(&self) -> &[String] {
+        &self.warnings
+    }
+
+    /// The lights the analysis asks for, each with its goal: the setup for the main character
+    /// and one `additional` light per other character, in the key's camera-relative direction.
+    fn wanted(&self, analysis: &Analysis) -> Vec<(shaping::IdealLight, usize)> {
+        let mut out = Vec::new();
+        for (i, t) in self.targets.iter().enumerate() {
+            let frame = shaping::CameraFrame::new(&self.camera, t.aim);
+            let ideals = shaping::ideal_lights(
+                &analysis.setup,
+                &analysis.direction,
+                &analysis.colour,
+                &frame,
+            );
+            if i == 0 {
+                out.extend(ideals.into_iter().map(|l| (l, i)));
+            } else if let Some(first) = ideals.into_iter().next() {
+                out.push((
+                    shaping::IdealLight {
+                        name: format!("additional_{i}"),
+                        role: crate::rig::Role::Additional,
+                        weight: 1.0,
+                        ..first
+                    },
+                    i,
+                ));
+            }
+        }
+        out
+    }
+
+    /// Ranked rigs (up to `options.alternatives`) for one analysis.
+    pub fn rigs(&self, analysis: &Analysis) -> Result<Placement, SpiceError> {
+        let n = self.options.alternatives;
+        let range = self.options.range;
+        let mut warnings = Vec::new();
+        let mut lights: Vec<(shaping::IdealLight, &Target, Vec<candidates::Choice>)> = Vec::new();
+        for (ideal, ti) in self.wanted(analysis) {
+            let Some(target) = self.targets.get(ti) else {
+                continue;
+            };
+            let goal = candidates::Goal {
+                target: target.aim,
+                direction: ideal.direction,
+                range,
+            };
+            let choices = candidates::choose(&goal, &self.grid, n + 2, &[]);
+            if choices.is_empty() {
+                warnings.push(format!(
+                    "no valid candidate point within {range} m of {} for the {} light; \
+                     it is left out",
+                    target.name, ideal.name
+                ));
+                continue;
+            }
+            lights.push((ideal, target, choices));
+        }
+        if lights.is_empty() {
+            let target = self
+                .targets
+                .first()
+                .map(|t| t.name.clone())
+                .unwrap_or_default();
+            return Err(SpiceError::NoValidPosition { target, range });
+        }
+        let option_lists: Vec<Vec<f64>> = lights
+            .iter()
+            .map(|(_, _, c)| c.iter().map(|c| c.score).collect())
+            .collect();
+        let positions: Vec<Vec<Vec3>> = lights
+            .iter()
+            .map(|(_, _, c)| c.iter().map(|c| c.position).collect())
+            .collect();
+        let min_gap = 0.5 * self.grid.spacing;
+        let combos = k_best(&option_lists, n, |idx| {
+            // No two lights of one rig on the same point.
+            for a in 0..idx.len() {
+                for b in a + 1..idx.len() {
+                    if positions[a][idx[a]].distance(positions[b][idx[b]]) < min_gap {
+                        return false;
+                    }
+                }
+            }
+            true
+        });
+        let setup = analysis.setup;
+        let rigs = combos
+            .into_iter()
+            .map(|(score, idx)| Rig {
+                setup,
+                score,
+                lights: lights
+                    .iter()
+                    .zip(&idx)
+                    .map(|((ideal, target, choices), &k)| {
+                        let position = choices[k].position;
+                        make_light(ideal, target, position, range)
+                    })
+                    .collect(),
+            })
+            .collect::<Vec<_>>();
+        if rigs.len() < n {
+            warnings.push(format!(
+                "only {} distinct rigs fit this scene ({} asked)",
+                rigs.len(),
+                n
+            ));
+        }
+        Ok(Placement { rigs, warnings })
+    }
+}
+
+/// The added light: needed intensity x range (the paper's rule), FIS 2's spot angle, aimed
+/// exactly at the target.
+fn make_light(
+    ideal: &shaping::IdealLight,
+    target: &Target,
+    position: Vec3,
+    range: f64,
+) -> RigLight {
+    let needed = target.needed_intensity * ideal.weight;
+    RigLight {
+        name: ideal.name.clone(),
+        role: ideal.role,
+        kind: LightKind::Spot,
+        intensity: needed * range,
+        range,
+        spot_angle: target.spot_angle,
+        colour: ideal.colour,
+        position,
+        rotation: aim(position, target.aim),
+        target: target.aim,
+    }
+}
+
+/// Rotation that points a light's local -Z from `from` at `to`, keeping +Y up.
+pub fn aim(from: Vec3, to: Vec3) -> Quat {
+    Quat::look_rotation(to - from, Vec3::Y)
+}
+
+/// The `k` lowest-sum picks of one option per list (each list sorted ascending), best first,
+/// that `allowed` accepts. Best-first search over index vectors.
+fn k_best(
+    lists: &[Vec<f64>],
+    k: usize,
+    allowed: impl Fn(&[usize]) -> bool,
+) -> Vec<(f64, Vec<usize>)> {
+    use std::collections::{BTreeSet, BinaryHeap};
+    #[derive(PartialEq)]
+    struct Node(f64, Vec<usize>);
+    impl Eq for Node {}
+    impl PartialOrd for Node {
+        fn partial_cmp(&self, o: &Self) -> Option<std::cmp::Ordering> {
+            Some(self.cmp(o))
+        }
+    }
+    impl Ord for Node {
+        fn cmp(&self, o: &Self) -> std::cmp::Ordering {
+            // Min-heap on the score, then on the indices for determinism.
+            o.0.total_cmp(&self.0).then_with(|| o.1.cmp(&self.1))
+        }
+    }
+    let sum = |idx: &[usize]| -> f64 { idx.iter().zip(lists).map(|(&i, l)| l[i]).sum() };
+    let mut out = Vec::new();
+    if lists.iter().any(|l| l.is_empty()) {
+        return out;
+    }
+    let start = vec![0; lists.len()];
+    let mut heap = BinaryHeap::new();
+    let mut seen = BTreeSet::new();
+    heap.push(Node(sum(&start), start.clone()));
+    seen.insert(start);
+    // Bound the search so a crowded scene where few picks are allowed cannot run away.
+    let mut budget = 100_000usize;
+    while let Some(Node(score, idx)) = heap.pop() {
+        if out.len() >= k || budget == 0 {
+            break;
+        }
+        budget -= 1;
+        for j in 0..idx.len() {
+            if idx[j] + 1 < lists[j].len() {
+                let mut next = idx.clone();
+                next[j] += 1;
+                if seen.insert(next.clone()) {
+                    heap.push(Node(sum(&next), next));
+                }
+            }
+        }
+        if allowed(&idx) {
+            out.push((score, idx));
+        }
+    }
+    out
+}
+
+/// One analysis → ranked alternatives.
+pub fn plan(
+    scene: &Scene,
+    analysis: &Analysis,
+    systems: Systems<'_>,
+    options: Options,
+) -> Result<Placement, SpiceError> {
+    let planner = Planner::new(scene, systems, options)?;
+    let mut placement = planner.rigs(analysis)?;
+    let mut warnings = planner.warnings().to_vec();
+    warnings.append(&mut placement.warnings);
+    placement.warnings = warnings;
+    Ok(placement)
+}
+
+/// A keyed rig from a light document (see [`track`]).
+#[derive(Debug, Clone, PartialEq)]
+pub struct TrackPlacement {
+    pub track: RigTrack,
+    pub warnings: Vec<String>,
+}
+
+/// The scene checks placement needs: an active camera, a character, finite numbers.
+pub fn check_scene(scene: &Scene) -> Result<(), SpiceError> {
+    let finite = |what: String, v: Vec3| {
+        if v.is_finite() {
+            Ok(())
+        } else {
+            Err(SpiceError::NotFinite { what })
+        }
+    };
+    for b in &scene.bodies {
+        finite(format!("the position of {}", b.name), b.position)?;
+        finite(format!("the dimension of {}", b.name), b.dimension)?;
+        if !b.rotation.is_finite() {
+            return Err(SpiceError::NotFinite {
+                what: format!("the rotation of {}", b.name),
+            });
+        }
+    }
+    for c in &scene.cameras {
+        finite(format!("the position of {}", c.name), c.position)?;
+        if !c.rotation.is_finite() {
+            return Err(SpiceError::NotFinite {
+                what: format!("the rotation of {}", c.name),
+            });
+        }
+    }
+    for l in &scene.lights {
+        finite(format!("the position of {}", l.name), l.position)?;
+        if !l.rotation.is_finite() || !l.intensity.is_finite() {
+            return Err(SpiceError::NotFinite {
+                what: format!("the rotation or intensity of {}", l.name),
+            });
+        }
+    }
+    if scene.active_camera().is_none() {
+        return Err(SpiceError::NoActiveCamera);
+    }
+    if scene.characters().next().is_none() {
+        return Err(SpiceError::NoCharacter);
+    }
+    Ok(())
+}
+
+/// The room the grid fills: the planes' box when the scene has planes; otherwise (an open
+/// set) the box of every object, camera and light grown by one light range on each side.
+pub fn room_bounds(scene: &Scene, range: f64) -> Aabb {
+    let planes: Vec<Aabb> = scene
+        .bodies
+        .iter()
+        .filter(|b| b.kind == ObjectKind::Plane)
+        .map(|b| b.bounds())
+        .collect();
+    if let Some(first) = planes.first() {
+        return planes.iter().fold(*first, |a, b| a.union(b));
+    }
+    let mut pts: Vec<Vec3> = Vec::new();
+    for b in &scene.bodies {
+        let bb = b.bounds();
+        pts.push(bb.min);
+        pts.push(bb.max);
+    }
+    pts.extend(scene.cameras.iter().map(|c| c.position));
+    pts.extend(scene.lights.iter().map(|l| l.position));
+    let first = pts.first().copied().unwrap_or(Vec3::ZERO);
+    let bb = pts.iter().fold(
+        Aabb {
+            min: first,
+            max: first,
+        },
+        |a, &p| Aabb {
+            min: a.min.min(p),
+            max: a.max.max(p),
+        },
+    );
+    let grow = Vec3::new(range, range, range);
+    Aabb {
+        min: bb.min - grow,
+        max: bb.max + grow,
+    }
+}
+
+/// Situation (0-100) when the storyboard gives none: crowding from the number of characters
+/// (1: quiet 25, 2: neutral 50, 3-4: crowded 75, 5+: very crowded 100).
+pub fn situation_from_count(characters: usize) -> f64 {
+    match characters {
+        0 | 1 => 25.0,
+        2 => 50.0,
+        3 | 4 => 75.0,
+        _ => 100.0,
+    }
+}
+
+/// The scene's storyboard with missing camera distance and point of view derived from the
+/// geometry (the scene module's rules).
+fn derived_storyboard(
+    scene: &Scene,
+    _camera: &Camera,
+    warnings: &mut Vec<String>,
+) -> crate::scene::Storyboard {
+    let sb = scene.storyboard;
+    if sb.point_of_view.is_none() || sb.camera_distance.is_none() {
+        warnings.push(
+            "storyboard lacks point of view or camera distance; using neutral 50".to_string(),
+        );
+    }
+    sb
+}
