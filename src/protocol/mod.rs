@@ -59,6 +59,7 @@ pub struct Analysis {
     pub width: u32,
     pub height: u32,
     /// Video only: the frame's timing and place in the track.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub timing: Option<Timing>,
     pub direction: Direction,
     /// Normalised Shannon entropy of the blurred Y image, [0, 1].
@@ -67,6 +68,7 @@ pub struct Analysis {
     pub colour: Colour,
     pub setup: Setup,
     /// Video only: the per-frame values before temporal smoothing, when smoothing changed them.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub raw: Option<RawValues>,
 }
 
@@ -121,6 +123,8 @@ pub enum ThresholdMethod {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Colour {
     /// Mean sRGB colour of the chromatic pixels; `None` when there are none.
+    /// JSON writes it as `"#rrggbb"` or `null`.
+    #[serde(with = "json::hex_option")]
     pub average: Option<[u8; 3]>,
     /// Fraction of (foreground and background) pixels that were chromatic, [0, 1].
     pub chromatic: f64,
@@ -169,6 +173,7 @@ pub struct Cut {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Warning {
     pub source: String,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub time: Option<f64>,
     pub message: String,
 }
