@@ -115,6 +115,13 @@ pub struct Quat {
     pub w: f64,
 }
 
+impl Mul for Quat {
+    type Output = Quat;
+    fn mul(self, o: Quat) -> Quat {
+        Quat::mul(self, o)
+    }
+}
+
 impl Default for Quat {
     fn default() -> Self {
         Quat::IDENTITY
@@ -142,6 +149,7 @@ impl Quat {
     }
 
     /// Hamilton product: `self * o` applies `o` first, then `self`.
+    #[allow(clippy::should_implement_trait)]
     pub fn mul(self, o: Quat) -> Quat {
         Quat {
             w: self.w * o.w - self.x * o.x - self.y * o.y - self.z * o.z,

@@ -367,13 +367,11 @@ impl<'a> Parser<'a> {
                 }
                 Event::End(_) => return Ok(Some(Next::Close)),
                 Event::Eof => return Ok(None),
-                Event::Text(t) => {
-                    if !t.xml10_content().trim().is_empty() {
-                        return Err(ProtocolError::Invalid {
-                            line: line_of(self.text, start),
-                            message: "unexpected text content".into(),
-                        });
-                    }
+                Event::Text(t) if !t.xml10_content().trim().is_empty() => {
+                    return Err(ProtocolError::Invalid {
+                        line: line_of(self.text, start),
+                        message: "unexpected text content".into(),
+                    });
                 }
                 _ => {}
             }
