@@ -1,0 +1,37 @@
+#!/usr/bin/env bash
+# Installs what elumination needs to build and test on Debian 12, and nothing that is
+# already there. Safe to run again: each step checks first.
+#   - Debian packages: the FFmpeg 5.1 development libraries, clang/libclang and pkg-config
+#     (for ffmpeg-next's bindings), the ffmpeg CLI (the video tests make their clips with it),
+#     Node.js and npm (for the Khronos glTF validator the tests run).
+#   - npm packages from package-lock.json (gltf-validator), into ./node_modules.
+#   - Rust: the machine's rustup toolchain is used as it is.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+
+packages=(pkg-config clang libclang-dev libavcodec-dev libavformat-dev libavutil-dev
+          libswscale-dev ffmpeg make)
+command -v node >/dev/null 2>&1 || packages+=(nodejs)
+command -v npm >/dev/null 2>&1 || packages+=(npm)
+
+missing=()
+for p in "${packages[@]}"; do
+  dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
+done
+if [ ${#missing[@]} -gt 0 ]; then
+  echo "setup: installing Debian packages: ${missing[*]}" >&2
+  SUDO=""
+  [ "$(id -u)" -eq 0 ] || SUDO="sudo"
+  $SUDO apt-get update -qq
+  DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -qq --no-install-recommends "${missing[@]}" >&2
+fi
+
+if ! command -v cargo >/dev/null 2>&1; then
+  [ -x "$HOME/.cargo/bin/cargo" ] && export PATH="$HOME/.cargo/bin:$PATH"
+fi
+command -v cargo >/dev/null 2>&1 || { echo "setup: cargo not found: install Rust with rustup (https://rustup.rs)" >&2; exit 1; }
+
+if [ -f package-lock.json ] && [ ! -d node_modules/gltf-validator ]; then
+  echo "setup: installing npm packages (gltf-validator)" >&2
+  npm ci --no-audit --no-fund --loglevel=error >&2
+fi
