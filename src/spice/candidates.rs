@@ -200,7 +200,7 @@ impl Goal {
     }
 }
 
-/// A merged light position and its score.
+/// A merged light position and its score (the best score of the points merged into it).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Choice {
     pub position: Vec3,
@@ -262,8 +262,11 @@ pub fn choose(goal: &Goal, grid: &Grid, n: usize, taken: &[Vec3]) -> Vec<Choice>
         let Some(position) = merge(&best, &pool) else {
             break;
         };
-        let score = goal.score(position).unwrap_or(best_score);
-        out.push(Choice { position, score });
+        // Ranked by the best point merged into it, so the choices come out in order.
+        out.push(Choice {
+            position,
+            score: best_score,
+        });
     }
     out
 }

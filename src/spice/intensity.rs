@@ -9,13 +9,13 @@
 //!   direction to the light (light from behind the surface gives nothing). A point beyond a
 //!   light's range receives nothing (Unity's range cut-off); a spot gives nothing outside its
 //!   half-angle. A directional light has no falloff: `I cos(i)`.
-//! - **Bounced light** (Eq. 7): every plane and support acts as a Lambertian reflector at
-//!   its point nearest the character's surface point. The direct light there (Eq. 1, with the
-//!   reflector face's normal) is scaled by the bounce FIS's percentage `p` and spread again
-//!   by inverse square: `p E_q A cos(q) (1 + cos(c)) / 2 / (pi d^2)`, with the patch area `A`
-//!   capped at `pi d^2` so that an infinite wall gives exactly `p E_q` (its form factor).
-//!   The `(1 + cos c)/2` factor is the form factor of a large plane seen from a surface tilted
-//!   by `c`, so a floor still lights a vertical face by half. One bounce, no occlusion.
+//! - **Bounced light** (Eq. 7): the face of every plane and support that faces the
+//!   character's surface point is a Lambertian reflector. It is cut into sub-patches; each
+//!   receives direct light `E_q` (Eq. 1, with the face's normal), reflects the bounce FIS's
+//!   percentage `p` of it, and that spreads again by inverse square to the character:
+//!   `p E_q dA cos(q) cos(c) / (pi d^2)` (the differential form factor), summed. An infinite
+//!   wall facing the surface therefore gives exactly `p E_q`, a floor under a vertical face
+//!   half of that. One bounce, no occlusion, other characters do not reflect.
 
 use crate::geometry::Vec3;
 use crate::scene::{Body, LightKind, ObjectKind, Scene, SceneLight, Surface};
@@ -98,18 +98,12 @@ pub fn direct_total(lights: &[SceneLight], point: Vec3, normal: Vec3) -> f64 {
     lights.iter().map(|l| direct(l, point, normal)).sum()
 }
 
-/// A reflector's patch: the point of `body` nearest `to`, the outward normal of the face it
-/// lies on, and that face's area. `None` when `to` is inside the body.
-pub fn nearest_patch(body: &Body, to: Vec3) -> Option<(Vec3, Vec3, f64)> {
-    let inv = body.rotation.conjugate();
-    let local = inv.rotate(to - body.position);
+/// The face of `body` that faces `to`: (face centre, outward normal, the two edge vectors
+/// spanning the face from corner to corner). `None` when `to` is inside the body.
+pub fn facing_face(body: &Body, to: Vec3) -> Option<(Vec3, Vec3, Vec3, Vec3)> {
+    let local = body.rotation.conjugate().rotate(to - body.position);
     let h = body.dimension * 0.5;
     let h = Vec3::new(h.x.abs(), h.y.abs(), h.z.abs());
-    let clamped = Vec3::new(
-        local.x.clamp(-h.x, h.x),
-        local.y.clamp(-h.y, h.y),
-        local.z.clamp(-h.z, h.z),
-    );
     // The face: the axis along which `to` lies farthest outside the box.
     let excess = [
         local.x.abs() - h.x,
@@ -123,14 +117,34 @@ pub fn nearest_patch(body: &Body, to: Vec3) -> Option<(Vec3, Vec3, f64)> {
     if e <= 0.0 {
         return None;
     }
-    let (normal_local, area) = match axis {
-        0 => (Vec3::X * local.x.signum(), 4.0 * h.y * h.z),
-        1 => (Vec3::Y * local.y.signum(), 4.0 * h.x * h.z),
-        _ => (Vec3::Z * local.z.signum(), 4.0 * h.x * h.y),
+    let (n, u, v) = match axis {
+        0 => (
+            Vec3::X * local.x.signum() * h.x,
+            Vec3::Y * h.y,
+            Vec3::Z * h.z,
+        ),
+        1 => (
+            Vec3::Y * local.y.signum() * h.y,
+            Vec3::X * h.x,
+            Vec3::Z * h.z,
+        ),
+        _ => (
+            Vec3::Z * local.z.signum() * h.z,
+            Vec3::X * h.x,
+            Vec3::Y * h.y,
+        ),
     };
-    let point = body.position + body.rotation.rotate(clamped);
-    Some((point, body.rotation.rotate(normal_local), area))
+    let r = body.rotation;
+    Some((
+        body.position + r.rotate(n),
+        r.rotate(n).normalized(),
+        r.rotate(u * 2.0),
+        r.rotate(v * 2.0),
+    ))
 }
+
+/// Most sub-patches along one edge of a reflector face.
+pub const MAX_SUBDIVISION: usize = 64;
 
 /// Bounce percentage (0-100) of a surface from FIS 1.
 pub fn bounce_percentage(bounce: &dyn Inference, surface: &Surface) -> Result<f64, SpiceError> {
@@ -176,26 +190,50 @@ pub fn surface_light(
         {
             continue;
         }
-        let Some((q, n_q, face_area)) = nearest_patch(body, surface.point) else {
+        let Some(face) = facing_face(body, surface.point) else {
             continue;
         };
-        let e_q = direct_total(&scene.lights, q, n_q);
-        if e_q <= 0.0 {
-            continue;
-        }
         let p = bounce_percentage(
             bounce,
             body.surface.as_ref().unwrap_or(&scene.default_surface),
         )? / 100.0;
-        let offset = surface.point - q;
-        let d = offset.length().max(MIN_DISTANCE);
-        let w = offset.normalized();
-        let cos_q = n_q.dot(w).max(0.0);
-        let tilt = (1.0 + surface.normal.dot(-w)) * 0.5;
-        let area = face_area.min(std::f64::consts::PI * d * d);
-        bounced += p * e_q * area * cos_q * tilt / (std::f64::consts::PI * d * d);
+        bounced += p * reflected(&scene.lights, face, surface);
     }
     Ok(SurfaceLight { direct, bounced })
+}
+
+/// Light reflected by one face (reflectance 1) onto `surface`: the face is cut into
+/// sub-patches no larger than half their distance to the surface (at most
+/// [`MAX_SUBDIVISION`] per edge); each reflects the direct light it receives as a Lambertian
+/// patch, `E_q dA cos(q) cos(c) / (pi d^2)` (the differential form factor).
+fn reflected(lights: &[SceneLight], face: (Vec3, Vec3, Vec3, Vec3), surface: FacingSurface) -> f64 {
+    let (centre, normal, eu, ev) = face;
+    let (lu, lv) = (eu.length(), ev.length());
+    let corner = centre - eu * 0.5 - ev * 0.5;
+    // Nearest distance from the surface to the face's plane bounds the sub-patch size.
+    let near = (surface.point - centre).dot(normal).abs().max(MIN_DISTANCE);
+    let cell = (0.5 * near).max(1e-3);
+    let split = |len: f64| ((len / cell).ceil() as usize).clamp(1, MAX_SUBDIVISION);
+    let (nu, nv) = (split(lu), split(lv));
+    let area = lu * lv / (nu * nv) as f64;
+    let mut sum = 0.0;
+    for i in 0..nu {
+        for j in 0..nv {
+            let q =
+                corner + eu * ((i as f64 + 0.5) / nu as f64) + ev * ((j as f64 + 0.5) / nv as f64);
+            let offset = surface.point - q;
+            let d = offset.length().max(MIN_DISTANCE);
+            let w = offset / d;
+            let cos_q = normal.dot(w);
+            let cos_c = -surface.normal.dot(w);
+            if cos_q <= 0.0 || cos_c <= 0.0 {
+                continue;
+            }
+            let e_q = direct_total(lights, q, normal);
+            sum += e_q * area * cos_q * cos_c / (std::f64::consts::PI * d * d);
+        }
+    }
+    sum
 }
 
 /// Scale on which the decision FIS reads "current intensity": a surface intensity of
@@ -294,22 +332,13 @@ mod tests {
         assert!((s.normal - Vec3::Z).length() < 1e-12);
     }
 
-    #[test]
-    fn wall_bounce_matches_infinite_plane_form_factor() {
-        // A huge wall at x = -1 facing +x, lit by a directional light along +x; the character
-        // surface faces the wall (normal -x). Bounce = p * E_wall exactly.
-        let wall = body(
-            ObjectKind::Plane,
-            Vec3::new(-1.05, 0.0, 0.0),
-            Vec3::new(0.1, 1000.0, 1000.0),
-        );
-        let character = body(ObjectKind::Character, Vec3::ZERO, Vec3::new(0.2, 0.2, 0.2));
-        let mut sun = point_light(Vec3::ZERO, 3.0);
+    fn sun_scene(plane: Body, character: &Body, towards: Vec3, intensity: f64) -> Scene {
+        let mut sun = point_light(Vec3::ZERO, intensity);
         sun.kind = LightKind::Directional;
-        sun.rotation = Quat::look_rotation(-Vec3::X, Vec3::Y);
-        let scene = Scene {
+        sun.rotation = Quat::look_rotation(-towards, Vec3::Y + Vec3::X * 0.1);
+        Scene {
             name: "t".into(),
-            bodies: vec![wall, character.clone()],
+            bodies: vec![plane, character.clone()],
             cameras: vec![],
             lights: vec![sun],
             storyboard: Default::default(),
@@ -318,39 +347,62 @@ mod tests {
                 gloss: 50.0,
                 smoothness: 50.0,
             },
-        };
-        let fixed = |_: &[f64]| vec![40.0];
-        let s = surface_light(&scene, &character, Vec3::new(-5.0, 0.0, 0.0), &fixed).unwrap();
-        assert_eq!(s.direct, 0.0, "the sun is behind the camera-facing surface");
-        assert!((s.bounced - 0.4 * 3.0).abs() < 1e-9, "{}", s.bounced);
+        }
+    }
+
+    /// Form factor from a differential area to a parallel rectangle of half-sizes (a, b) at
+    /// distance h, centred on its normal (four corner rectangles of the classic formula).
+    fn parallel_form_factor(a: f64, b: f64, h: f64) -> f64 {
+        let (x, y) = (a / h, b / h);
+        let corner = (x / (1.0 + x * x).sqrt() * (y / (1.0 + x * x).sqrt()).atan()
+            + y / (1.0 + y * y).sqrt() * (x / (1.0 + y * y).sqrt()).atan())
+            / (2.0 * PI);
+        4.0 * corner
     }
 
     #[test]
-    fn floor_bounce_on_vertical_face_is_half() {
+    fn wall_bounce_matches_the_parallel_form_factor() {
+        // An 8 x 6 m wall whose face is 1 m from the character's surface, lit uniformly by a
+        // directional light along +x; the character faces the wall (the camera is behind it).
+        let wall = body(
+            ObjectKind::Plane,
+            Vec3::new(-1.15, 0.0, 0.0),
+            Vec3::new(0.1, 6.0, 8.0),
+        );
+        let character = body(ObjectKind::Character, Vec3::ZERO, Vec3::new(0.2, 0.2, 0.2));
+        let scene = sun_scene(wall, &character, Vec3::X, 3.0);
+        let fixed = |_: &[f64]| vec![40.0];
+        let s = surface_light(&scene, &character, Vec3::new(-5.0, 0.0, 0.0), &fixed).unwrap();
+        assert_eq!(s.direct, 0.0, "the sun is behind the camera-facing surface");
+        let e_wall = 3.0 * (-scene.lights[0].rotation.forward()).dot(Vec3::X);
+        let want = 0.4 * e_wall * parallel_form_factor(3.0, 4.0, 1.0);
+        assert!(
+            (s.bounced - want).abs() < 0.01 * want,
+            "{} vs {want}",
+            s.bounced
+        );
+    }
+
+    #[test]
+    fn floor_bounce_on_vertical_face_matches_its_form_factor() {
+        // A 16 x 16 m floor 1 m below a vertical face 0.1 m in front of its middle. Its form
+        // factor is 0.4289 (a 1500 x 1500 midpoint integration done outside this code); the
+        // infinite-floor limit is 1/2.
         let floor = body(
             ObjectKind::Plane,
             Vec3::new(0.0, -1.05, 0.0),
-            Vec3::new(1000.0, 0.1, 1000.0),
+            Vec3::new(16.0, 0.1, 16.0),
         );
         let character = body(ObjectKind::Character, Vec3::ZERO, Vec3::new(0.2, 0.2, 0.2));
-        let mut sun = point_light(Vec3::ZERO, 2.0);
-        sun.kind = LightKind::Directional;
-        sun.rotation = Quat::look_rotation(-Vec3::Y, Vec3::Z);
-        let scene = Scene {
-            name: "t".into(),
-            bodies: vec![floor, character.clone()],
-            cameras: vec![],
-            lights: vec![sun],
-            storyboard: Default::default(),
-            default_surface: Surface {
-                colour: 128.0,
-                gloss: 50.0,
-                smoothness: 50.0,
-            },
-        };
+        let scene = sun_scene(floor, &character, Vec3::Y, 2.0);
         let fixed = |_: &[f64]| vec![50.0];
         let s = surface_light(&scene, &character, Vec3::new(0.0, 0.0, 5.0), &fixed).unwrap();
-        assert!((s.bounced - 0.5 * 0.5 * 2.0).abs() < 1e-9, "{}", s.bounced);
+        let e_floor = 2.0 * (-scene.lights[0].rotation.forward()).dot(Vec3::Y);
+        let form_factor = s.bounced / (0.5 * e_floor);
+        assert!((form_factor - 0.4289).abs() < 0.005, "{form_factor}");
+        // Facing away from the floor (camera straight above): nothing.
+        let up = surface_light(&scene, &character, Vec3::new(0.0, 5.0, 0.0), &fixed).unwrap();
+        assert_eq!(up.bounced, 0.0);
     }
 
     #[test]
