@@ -1,0 +1,199 @@
+//! Stage 2: Gaussian blur of every colour channel, in `f32`.
+//!
+//! A separable filter: a horizontal pass over rows, then a vertical pass that combines whole
+//! rows (so the inner loop runs over contiguous memory and vectorises); both passes run rows in
+//! parallel with rayon. The kernel is sampled at integer offsets out to `ceil(3 sigma)` and
+//! normalised to sum 1; the image edge is extended by repeating the border pixel, so a
+//! constant image blurs to itself. sigma is in pixels of the image being blurred; sigma < 0.1
+//! leaves the image unchanged.
+//!
+//! With a transparency mask the blur is a normalised convolution: colour x opacity and opacity
+//! are blurred alike and divided, so transparent pixels lend no colour to their neighbours.
+
+use rayon::prelude::*;
+
+/// The normalised 1-D kernel for `sigma`, offsets `-r..=r`.
+pub fn kernel(sigma: f64) -> Vec<f32> {
+    if !(sigma >= 0.1) {
+        return vec![1.0];
+    }
+    let r = (3.0 * sigma).ceil() as i64;
+    let mut k: Vec<f64> = (-r..=r)
+        .map(|i| (-(i * i) as f64 / (2.0 * sigma * sigma)).exp())
+        .collect();
+    let s: f64 = k.iter().sum();
+    for v in &mut k {
+        *v /= s;
+    }
+    k.into_iter().map(|v| v as f32).collect()
+}
+
+/// Blurs a `channels`-interleaved `f32` image of `width x height` pixels.
+pub fn gaussian_blur(
+    data: &[f32],
+    width: usize,
+    height: usize,
+    channels: usize,
+    sigma: f64,
+) -> Vec<f32> {
+    let k = kernel(sigma);
+    if k.len() == 1 || width == 0 || height == 0 {
+        return data.to_vec();
+    }
+    let r = (k.len() / 2) as isize;
+    let stride = width * channels;
+
+    // Horizontal: each row padded by r border pixels on each side, then convolved.
+    let mut tmp = vec![0.0f32; data.len()];
+    tmp.par_chunks_mut(stride)
+        .zip(data.par_chunks(stride))
+        .for_each_init(Vec::new, |padded: &mut Vec<f32>, (out, row)| {
+            padded.clear();
+            let first = &row[..channels];
+            let last = &row[stride - channels..];
+            for _ in 0..r {
+                padded.extend_from_slice(first);
+            }
+            padded.extend_from_slice(row);
+            for _ in 0..r {
+                padded.extend_from_slice(last);
+            }
+            out.fill(0.0);
+            for (j, &kw) in k.iter().enumerate() {
+                let src = &padded[j * channels..j * channels + stride];
+                for (o, &s) in out.iter_mut().zip(src) {
+                    *o += kw * s;
+                }
+            }
+        });
+
+    // Vertical: output row y is the weighted sum of rows y-r..=y+r (clamped).
+    let mut out = vec![0.0f32; data.len()];
+    out.par_chunks_mut(stride)
+        .enumerate()
+        .for_each(|(y, orow)| {
+            for (j, &kw) in k.iter().enumerate() {
+                let sy = (y as isize + j as isize - r).clamp(0, height as isize - 1) as usize;
+                let src = &tmp[sy * stride..(sy + 1) * stride];
+                for (o, &s) in orow.iter_mut().zip(src) {
+                    *o += kw * s;
+                }
+            }
+        });
+    out
+}
+
+/// Blurs interleaved linear RGB; with an opacity mask, by normalised convolution.
+pub fn blur_rgb(
+    rgb: &[f32],
+    opaque: Option<&[bool]>,
+    width: usize,
+    height: usize,
+    sigma: f64,
+) -> Vec<f32> {
+    let Some(opaque) = opaque else {
+        return gaussian_blur(rgb, width, height, 3, sigma);
+    };
+    let mut rgba = vec![0.0f32; width * height * 4];
+    rgba.par_chunks_mut(4)
+        .zip(rgb.par_chunks(3))
+        .zip(opaque.par_iter())
+        .for_each(|((o, p), &op)| {
+            if op {
+                o[0] = p[0];
+                o[1] = p[1];
+                o[2] = p[2];
+                o[3] = 1.0;
+            }
+        });
+    let b = gaussian_blur(&rgba, width, height, 4, sigma);
+    let mut out = vec![0.0f32; width * height * 3];
+    out.par_chunks_mut(3)
+        .zip(b.par_chunks(4))
+        .for_each(|(o, p)| {
+            if p[3] > 1e-6 {
+                o[0] = p[0] / p[3];
+                o[1] = p[1] / p[3];
+                o[2] = p[2] / p[3];
+            }
+        });
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn kernel_is_normalised_symmetric_and_sized() {
+        let k = kernel(2.0);
+        assert_eq!(k.len(), 13);
+        let s: f32 = k.iter().sum();
+        assert!((s - 1.0).abs() < 1e-6);
+        for i in 0..k.len() {
+            assert_eq!(k[i], k[k.len() - 1 - i]);
+        }
+        assert!(k[6] > k[5] && k[5] > k[4]);
+        assert_eq!(kernel(0.0), vec![1.0]);
+        assert_eq!(kernel(f64::NAN), vec![1.0]);
+    }
+
+    #[test]
+    fn constant_image_blurs_to_itself() {
+        let (w, h) = (37, 23);
+        let data: Vec<f32> = (0..w * h).flat_map(|_| [0.25f32, 0.5, 0.75]).collect();
+        let out = gaussian_blur(&data, w, h, 3, 4.5);
+        for (a, b) in out.iter().zip(&data) {
+            assert!((a - b).abs() < 1e-5);
+        }
+    }
+
+    #[test]
+    fn impulse_spreads_as_the_separable_gaussian() {
+        let (w, h) = (21, 15);
+        let mut data = vec![0.0f32; w * h];
+        data[7 * w + 10] = 1.0;
+        let sigma = 1.5;
+        let out = gaussian_blur(&data, w, h, 1, sigma);
+        let k = kernel(sigma);
+        let r = k.len() / 2;
+        // out(x, y) = k[x - 10] * k[y - 7], far from the edges; mass is preserved.
+        for dy in 0..k.len() {
+            for dx in 0..k.len() {
+                let (x, y) = (10 + dx - r, 7 + dy - r);
+                assert!((out[y * w + x] - k[dx] * k[dy]).abs() < 1e-6);
+            }
+        }
+        let total: f32 = out.iter().sum();
+        assert!((total - 1.0).abs() < 1e-5);
+        // Asymmetric check: a horizontal step blurs only along x.
+        let step: Vec<f32> = (0..w * h)
+            .map(|i| if i % w < 10 { 0.0 } else { 1.0 })
+            .collect();
+        let b = gaussian_blur(&step, w, h, 1, sigma);
+        for y in 0..h {
+            assert!((b[y * w + 9] - b[9]).abs() < 1e-6);
+            assert!(b[y * w + 9] > 0.1 && b[y * w + 9] < 0.5);
+        }
+    }
+
+    #[test]
+    fn transparent_pixels_lend_no_colour() {
+        let (w, h) = (10, 5);
+        let rgb: Vec<f32> = (0..w * h)
+            .flat_map(|i| {
+                if i % w < 5 {
+                    [1.0f32, 0.0, 0.0]
+                } else {
+                    [0.0, 1.0, 0.0]
+                }
+            })
+            .collect();
+        let opaque: Vec<bool> = (0..w * h).map(|i| i % w < 5).collect();
+        let out = blur_rgb(&rgb, Some(&opaque), w, h, 2.0);
+        for y in 0..h {
+            let p = &out[(y * w + 4) * 3..(y * w + 4) * 3 + 3];
+            assert!((p[0] - 1.0).abs() < 1e-5 && p[1].abs() < 1e-5, "{p:?}");
+        }
+    }
+}

@@ -1,0 +1,180 @@
+//! Stage 7: average colour (and the pixel classification stage 8 uses).
+//!
+//! Works on the working image before the blur (area-averaged, linear RGB), opaque pixels
+//! only. A pixel is **chromatic** when, in HSV of its sRGB encoding (the `palette` crate,
+//! matching OpenCV's HSV), saturation S > [`MIN_SATURATION`] and value V > [`MIN_VALUE`]:
+//! greys (low S) and blacks (low V) are left out so they cannot darken or wash out the mean.
+//! The average is the mean of the chromatic pixels **in linear light** (the physically
+//! meaningful mix of their light), written back as 8-bit sRGB. `chromatic` is the fraction of
+//! opaque pixels that counted; with none, there is no average and no hue.
+
+use palette::{FromColor, Hsv, Srgb};
+use rayon::prelude::*;
+
+use super::hues::{self, HUE_BINS};
+use super::luminance::{linear_to_srgb, linear_to_srgb8};
+use crate::protocol::Colour;
+
+/// Saturation cut-off: S must exceed it for a pixel to count as chromatic.
+pub const MIN_SATURATION: f32 = 0.15;
+/// Value cut-off: V must exceed it for a pixel to count as chromatic.
+pub const MIN_VALUE: f32 = 0.1;
+
+/// HSV (hue degrees in [0, 360), S, V in [0, 1]) of a linear RGB pixel, via its sRGB encoding.
+pub fn hsv_of_linear(rgb: [f32; 3]) -> (f32, f32, f32) {
+    let s = Srgb::new(
+        linear_to_srgb(rgb[0]),
+        linear_to_srgb(rgb[1]),
+        linear_to_srgb(rgb[2]),
+    );
+    let hsv: Hsv = Hsv::from_color(s);
+    let mut h = hsv.hue.into_positive_degrees();
+    if !(0.0..360.0).contains(&h) {
+        h = 0.0;
+    }
+    (h, hsv.saturation, hsv.value)
+}
+
+/// Whether a pixel with these HSV S and V counts as chromatic.
+pub fn is_chromatic(s: f32, v: f32) -> bool {
+    s > MIN_SATURATION && v > MIN_VALUE
+}
+
+#[derive(Clone)]
+struct Acc {
+    sum: [f64; 3],
+    chromatic: u64,
+    opaque: u64,
+    hist: Vec<u64>,
+}
+
+impl Acc {
+    fn new() -> Acc {
+        Acc {
+            sum: [0.0; 3],
+            chromatic: 0,
+            opaque: 0,
+            hist: vec![0; HUE_BINS],
+        }
+    }
+    fn merge(mut self, o: Acc) -> Acc {
+        for k in 0..3 {
+            self.sum[k] += o.sum[k];
+        }
+        self.chromatic += o.chromatic;
+        self.opaque += o.opaque;
+        for (a, b) in self.hist.iter_mut().zip(o.hist) {
+            *a += b;
+        }
+        self
+    }
+}
+
+/// Average colour, chromatic fraction and dominant hues of linear RGB pixels.
+pub fn analyse(rgb: &[f32], opaque: Option<&[bool]>) -> Colour {
+    const CHUNK: usize = 8192;
+    let n = rgb.len() / 3;
+    let acc = (0..n.div_ceil(CHUNK))
+        .into_par_iter()
+        .map(|c| {
+            let mut a = Acc::new();
+            for i in c * CHUNK..((c + 1) * CHUNK).min(n) {
+                if let Some(op) = opaque {
+                    if !op.get(i).copied().unwrap_or(false) {
+                        continue;
+                    }
+                }
+                a.opaque += 1;
+                let p = [rgb[i * 3], rgb[i * 3 + 1], rgb[i * 3 + 2]];
+                let (h, s, v) = hsv_of_linear(p);
+                if is_chromatic(s, v) {
+                    a.chromatic += 1;
+                    for k in 0..3 {
+                        a.sum[k] += p[k].clamp(0.0, 1.0) as f64;
+                    }
+                    a.hist[hues::bin_of(h)] += 1;
+                }
+            }
+            a
+        })
+        .reduce(Acc::new, Acc::merge);
+    if acc.chromatic == 0 {
+        return Colour {
+            average: None,
+            chromatic: 0.0,
+            hues: Vec::new(),
+        };
+    }
+    let m = acc.chromatic as f64;
+    let average = [
+        linear_to_srgb8((acc.sum[0] / m) as f32),
+        linear_to_srgb8((acc.sum[1] / m) as f32),
+        linear_to_srgb8((acc.sum[2] / m) as f32),
+    ];
+    Colour {
+        average: Some(average),
+        chromatic: acc.chromatic as f64 / acc.opaque.max(1) as f64,
+        hues: hues::dominant_hues(&acc.hist),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::analysis::luminance::srgb8_to_linear;
+
+    fn lin(c: [u8; 3]) -> [f32; 3] {
+        [
+            srgb8_to_linear(c[0]),
+            srgb8_to_linear(c[1]),
+            srgb8_to_linear(c[2]),
+        ]
+    }
+
+    #[test]
+    fn hsv_matches_known_values() {
+        let (h, s, v) = hsv_of_linear(lin([255, 0, 0]));
+        assert!(h.abs() < 0.01 && (s - 1.0).abs() < 1e-4 && (v - 1.0).abs() < 1e-4);
+        let (h, _, _) = hsv_of_linear(lin([0, 0, 255]));
+        assert!((h - 240.0).abs() < 0.01);
+        // Asymmetric: orange (255, 128, 0) has hue ~30.1.
+        let (h, s, v) = hsv_of_linear(lin([255, 128, 0]));
+        assert!((h - 30.1).abs() < 0.2, "{h}");
+        assert!((s - 1.0).abs() < 1e-3 && (v - 1.0).abs() < 1e-3);
+        // A pink just past 360 wraps: (255, 0, 32) is about 352.5.
+        let (h, _, _) = hsv_of_linear(lin([255, 0, 32]));
+        assert!((h - 352.5).abs() < 0.2, "{h}");
+    }
+
+    #[test]
+    fn greys_and_blacks_do_not_count() {
+        let mut rgb = Vec::new();
+        for c in [[128u8, 128, 128], [10, 0, 0], [255, 255, 255], [0, 0, 0]] {
+            rgb.extend_from_slice(&lin(c));
+        }
+        let col = analyse(&rgb, None);
+        assert_eq!(col.average, None);
+        assert_eq!(col.chromatic, 0.0);
+        assert!(col.hues.is_empty());
+    }
+
+    #[test]
+    fn average_ignores_grey_and_mixes_in_linear_light() {
+        let mut rgb = Vec::new();
+        // Two chromatic pixels (pure red, pure blue), two greys, one transparent green.
+        for c in [
+            [255u8, 0, 0],
+            [0, 0, 255],
+            [90, 90, 90],
+            [20, 20, 20],
+            [0, 255, 0],
+        ] {
+            rgb.extend_from_slice(&lin(c));
+        }
+        let opaque = [true, true, true, true, false];
+        let col = analyse(&rgb, Some(&opaque));
+        // Linear mean (0.5, 0, 0.5) encodes to 188.
+        assert_eq!(col.average, Some([188, 0, 188]));
+        assert!((col.chromatic - 0.5).abs() < 1e-12);
+    }
+}

@@ -1,0 +1,516 @@
+//! Stage 1: decoding.
+//!
+//! Every format the `image` crate is built with here (PNG, JPEG, WebP, TIFF, BMP, GIF first
+//! frame, TGA, ICO, PNM, QOI, OpenEXR, Radiance HDR, farbfeld, DDS), 8/16-bit integer or float,
+//! grey or colour. The header is read first and the still refused before any pixel buffer is
+//! allocated when width x height exceeds [`DecodeLimits::max_pixels`]. EXIF orientation is
+//! applied, so `width` and `height` are the displayed size.
+//!
+//! Colour space of [`Decoded`]: **linear-light** RGB in `f32`. Integer formats are taken to be
+//! sRGB-encoded and linearised with the sRGB transfer function (E-Lumination Eq. 3); float
+//! formats (EXR, HDR, float TIFF) are already linear and kept as they are (negative values are
+//! clamped to 0, values above 1 kept; the analysis clips them and warns).
+//! Alpha: a pixel with alpha < 50 % is background (transparent) for every stage.
+
+use std::io::{Cursor, ErrorKind};
+use std::path::Path;
+
+use image::{DynamicImage, ImageDecoder, ImageError, ImageFormat, ImageReader, Limits};
+use rayon::prelude::*;
+
+use super::luminance::{srgb16_to_linear, srgb8_to_linear};
+use super::AnalysisError;
+
+/// Decoding limits.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct DecodeLimits {
+    /// Largest accepted width x height, checked on the header before decoding.
+    pub max_pixels: u64,
+}
+
+impl Default for DecodeLimits {
+    fn default() -> Self {
+        DecodeLimits {
+            max_pixels: 100_000_000,
+        }
+    }
+}
+
+/// A decoded still.
+#[derive(Debug, Clone)]
+pub struct Decoded {
+    /// Displayed width in pixels (after EXIF orientation).
+    pub width: u32,
+    /// Displayed height in pixels (after EXIF orientation).
+    pub height: u32,
+    /// Linear-light RGB, row-major, top row first, 3 interleaved `f32` per pixel.
+    pub rgb: Vec<f32>,
+    /// Per pixel: `true` when transparent (alpha < 50 %), i.e. always background.
+    /// `None` when the still has no alpha channel or every pixel is opaque.
+    pub transparent: Option<Vec<bool>>,
+    /// Fraction of pixels with a channel above 1.0 (float formats only; 0 otherwise).
+    pub clipped_fraction: f64,
+    /// The container format, when decoded from a file or bytes.
+    pub format: Option<ImageFormat>,
+}
+
+impl Decoded {
+    /// Number of pixels.
+    pub fn pixel_count(&self) -> usize {
+        self.width as usize * self.height as usize
+    }
+
+    /// The colour of pixel (x, y) as linear RGB, or `None` outside the image.
+    pub fn linear_rgb(&self, x: u32, y: u32) -> Option<[f32; 3]> {
+        if x >= self.width || y >= self.height {
+            return None;
+        }
+        let i = (y as usize * self.width as usize + x as usize) * 3;
+        let p = self.rgb.get(i..i + 3)?;
+        Some([p[0], p[1], p[2]])
+    }
+
+    /// Whether pixel (x, y) is transparent (always background).
+    pub fn is_transparent(&self, x: u32, y: u32) -> bool {
+        match &self.transparent {
+            None => false,
+            Some(t) => t
+                .get(y as usize * self.width as usize + x as usize)
+                .copied()
+                .unwrap_or(true),
+        }
+    }
+
+    /// Builds a `Decoded` from linear RGB and an optional transparency mask.
+    pub fn from_linear(
+        width: u32,
+        height: u32,
+        rgb: Vec<f32>,
+        transparent: Option<Vec<bool>>,
+    ) -> Result<Decoded, AnalysisError> {
+        check_size(width, height, u64::MAX)?;
+        let n = width as usize * height as usize;
+        if rgb.len() != n * 3 || transparent.as_ref().is_some_and(|t| t.len() != n) {
+            return Err(AnalysisError::InvalidParams(format!(
+                "pixel buffer does not match {width}x{height}"
+            )));
+        }
+        let clipped = rgb
+            .par_chunks(3)
+            .filter(|p| p.iter().any(|&c| c > 1.0))
+            .count();
+        Ok(Decoded {
+            width,
+            height,
+            rgb,
+            transparent: transparent.filter(|t| t.iter().any(|&b| b)),
+            clipped_fraction: clipped as f64 / n as f64,
+            format: None,
+        })
+    }
+}
+
+fn format_name(format: Option<ImageFormat>) -> &'static str {
+    match format {
+        Some(ImageFormat::Png) => "PNG",
+        Some(ImageFormat::Jpeg) => "JPEG",
+        Some(ImageFormat::Gif) => "GIF",
+        Some(ImageFormat::WebP) => "WebP",
+        Some(ImageFormat::Pnm) => "PNM",
+        Some(ImageFormat::Tiff) => "TIFF",
+        Some(ImageFormat::Tga) => "TGA",
+        Some(ImageFormat::Dds) => "DDS",
+        Some(ImageFormat::Bmp) => "BMP",
+        Some(ImageFormat::Ico) => "ICO",
+        Some(ImageFormat::Hdr) => "Radiance HDR",
+        Some(ImageFormat::OpenExr) => "OpenEXR",
+        Some(ImageFormat::Farbfeld) => "farbfeld",
+        Some(ImageFormat::Avif) => "AVIF",
+        Some(ImageFormat::Qoi) => "QOI",
+        _ => "image",
+    }
+}
+
+fn check_size(width: u32, height: u32, max_pixels: u64) -> Result<(), AnalysisError> {
+    if width == 0 || height == 0 {
+        return Err(AnalysisError::ZeroSized { width, height });
+    }
+    if width as u64 * height as u64 > max_pixels {
+        return Err(AnalysisError::TooLarge {
+            width,
+            height,
+            max_pixels,
+        });
+    }
+    if width < 3 || height < 3 {
+        return Err(AnalysisError::TooSmall { width, height });
+    }
+    Ok(())
+}
+
+fn map_image_error(
+    err: ImageError,
+    format: Option<ImageFormat>,
+    limits: &DecodeLimits,
+) -> AnalysisError {
+    let name = format_name(format);
+    match err {
+        ImageError::IoError(e) if e.kind() == ErrorKind::UnexpectedEof => {
+            AnalysisError::Truncated { format: name }
+        }
+        ImageError::IoError(e) => AnalysisError::Corrupt {
+            format: name,
+            message: e.to_string(),
+        },
+        ImageError::Decoding(e) => {
+            let message = e.to_string();
+            let lower = message.to_ascii_lowercase();
+            if lower.contains("eof")
+                || lower.contains("end of file")
+                || lower.contains("truncat")
+                || lower.contains("unexpected end")
+                || lower.contains("not enough data")
+                || lower.contains("no more data")
+                || lower.contains("insufficient")
+            {
+                AnalysisError::Truncated { format: name }
+            } else {
+                AnalysisError::Corrupt {
+                    format: name,
+                    message,
+                }
+            }
+        }
+        ImageError::Limits(e) => AnalysisError::MemoryLimit(format!(
+            "{e}; the limit follows max_pixels = {}",
+            limits.max_pixels
+        )),
+        ImageError::Unsupported(e) => AnalysisError::Unsupported {
+            format: name,
+            message: e.to_string(),
+        },
+        other => AnalysisError::Corrupt {
+            format: name,
+            message: other.to_string(),
+        },
+    }
+}
+
+/// Formats that have no signature, so content sniffing cannot find them: only these are
+/// decoded on the word of the file name's extension.
+fn has_no_signature(format: ImageFormat) -> bool {
+    matches!(format, ImageFormat::Tga)
+}
+
+/// Decodes a still file. Distinguishes a missing file, a directory, an empty file, data that
+/// is no image, truncated and corrupt data.
+pub fn decode_file(path: &Path, limits: &DecodeLimits) -> Result<Decoded, AnalysisError> {
+    let meta = std::fs::metadata(path).map_err(io_error)?;
+    if meta.is_dir() {
+        return Err(AnalysisError::IsDirectory);
+    }
+    let bytes = std::fs::read(path).map_err(io_error)?;
+    let hint = ImageFormat::from_path(path).ok();
+    decode_with_hint(&bytes, hint, limits)
+}
+
+fn io_error(e: std::io::Error) -> AnalysisError {
+    match e.kind() {
+        ErrorKind::NotFound => AnalysisError::NotFound,
+        ErrorKind::PermissionDenied => AnalysisError::PermissionDenied,
+        ErrorKind::IsADirectory => AnalysisError::IsDirectory,
+        _ => AnalysisError::Io(e.to_string()),
+    }
+}
+
+/// Decodes a still held in memory; the format is found from the content.
+pub fn decode_bytes(bytes: &[u8], limits: &DecodeLimits) -> Result<Decoded, AnalysisError> {
+    decode_with_hint(bytes, None, limits)
+}
+
+fn decode_with_hint(
+    bytes: &[u8],
+    hint: Option<ImageFormat>,
+    limits: &DecodeLimits,
+) -> Result<Decoded, AnalysisError> {
+    if bytes.is_empty() {
+        return Err(AnalysisError::Empty);
+    }
+    let reader = ImageReader::new(Cursor::new(bytes))
+        .with_guessed_format()
+        .map_err(|e| AnalysisError::Io(e.to_string()))?;
+    let format = match (reader.format(), hint) {
+        (Some(f), _) => f,
+        (None, Some(h)) if has_no_signature(h) => h,
+        (None, h) => {
+            return Err(AnalysisError::UnrecognisedFormat {
+                expected: h.map(|f| format_name(Some(f))),
+            })
+        }
+    };
+    let mut reader = ImageReader::with_format(Cursor::new(bytes), format);
+    let mut decoder_limits = Limits::no_limits();
+    // Bound the decoders' own allocations too: 16 bytes per pixel (RGBA f32) plus slack.
+    decoder_limits.max_alloc = Some(
+        limits
+            .max_pixels
+            .saturating_mul(16)
+            .saturating_add(64 << 20),
+    );
+    reader.limits(decoder_limits);
+    let fmt = Some(format);
+    let mut decoder = reader
+        .into_decoder()
+        .map_err(|e| map_image_error(e, fmt, limits))?;
+    let (w, h) = decoder.dimensions();
+    check_size(w, h, limits.max_pixels)?;
+    // A broken EXIF block must not stop decoding: fall back to no rotation.
+    let orientation = decoder
+        .orientation()
+        .unwrap_or(image::metadata::Orientation::NoTransforms);
+    let mut image =
+        DynamicImage::from_decoder(decoder).map_err(|e| map_image_error(e, fmt, limits))?;
+    image.apply_orientation(orientation);
+    let mut decoded = from_dynamic(&image)?;
+    decoded.format = fmt;
+    Ok(decoded)
+}
+
+/// Converts an RGB8 frame (e.g. a decoded video frame, sRGB-encoded) without alpha.
+pub fn from_rgb8(img: &image::RgbImage) -> Result<Decoded, AnalysisError> {
+    let (w, h) = img.dimensions();
+    check_size(w, h, u64::MAX)?;
+    let lut = srgb8_lut();
+    let mut rgb = vec![0.0f32; w as usize * h as usize * 3];
+    rgb.par_chunks_mut(1 << 16)
+        .zip(img.as_raw().par_chunks(1 << 16))
+        .for_each(|(out, inp)| {
+            for (o, &v) in out.iter_mut().zip(inp) {
+                *o = lut[v as usize];
+            }
+        });
+    Ok(Decoded {
+        width: w,
+        height: h,
+        rgb,
+        transparent: None,
+        clipped_fraction: 0.0,
+        format: None,
+    })
+}
+
+fn srgb8_lut() -> &'static [f32; 256] {
+    static LUT: std::sync::OnceLock<[f32; 256]> = std::sync::OnceLock::new();
+    LUT.get_or_init(|| {
+        let mut t = [0.0f32; 256];
+        for (i, v) in t.iter_mut().enumerate() {
+            *v = srgb8_to_linear(i as u8);
+        }
+        t
+    })
+}
+
+fn srgb16_lut() -> &'static [f32] {
+    static LUT: std::sync::OnceLock<Vec<f32>> = std::sync::OnceLock::new();
+    LUT.get_or_init(|| (0..=u16::MAX).map(srgb16_to_linear).collect())
+}
+
+/// Per-pixel conversion of one row-chunk of `channels`-interleaved samples into linear RGB and
+/// a transparency flag. `alpha_of` gives the alpha in [0, 1] of a pixel's samples.
+fn convert<T: Copy + Sync>(
+    samples: &[T],
+    channels: usize,
+    grey: bool,
+    has_alpha: bool,
+    to_linear: impl Fn(T) -> f32 + Sync,
+    to_alpha: impl Fn(T) -> f32 + Sync,
+) -> (Vec<f32>, Option<Vec<bool>>) {
+    let n = samples.len() / channels;
+    let mut rgb = vec![0.0f32; n * 3];
+    let mut transparent = if has_alpha {
+        vec![false; n]
+    } else {
+        Vec::new()
+    };
+    const CHUNK: usize = 1 << 14;
+    if has_alpha {
+        rgb.par_chunks_mut(CHUNK * 3)
+            .zip(transparent.par_chunks_mut(CHUNK))
+            .zip(samples.par_chunks(CHUNK * channels))
+            .for_each(|((out, tr), inp)| {
+                for ((o, t), p) in out
+                    .chunks_exact_mut(3)
+                    .zip(tr)
+                    .zip(inp.chunks_exact(channels))
+                {
+                    fill(o, p, grey, &to_linear);
+                    *t = to_alpha(p[channels - 1]) < 0.5;
+                }
+            });
+    } else {
+        rgb.par_chunks_mut(CHUNK * 3)
+            .zip(samples.par_chunks(CHUNK * channels))
+            .for_each(|(out, inp)| {
+                for (o, p) in out.chunks_exact_mut(3).zip(inp.chunks_exact(channels)) {
+                    fill(o, p, grey, &to_linear);
+                }
+            });
+    }
+    let transparent = if has_alpha && transparent.iter().any(|&t| t) {
+        Some(transparent)
+    } else {
+        None
+    };
+    (rgb, transparent)
+}
+
+fn fill<T: Copy>(o: &mut [f32], p: &[T], grey: bool, to_linear: &impl Fn(T) -> f32) {
+    if grey {
+        let v = to_linear(p[0]);
+        o[0] = v;
+        o[1] = v;
+        o[2] = v;
+    } else {
+        o[0] = to_linear(p[0]);
+        o[1] = to_linear(p[1]);
+        o[2] = to_linear(p[2]);
+    }
+}
+
+/// Converts any decoded `DynamicImage` into a [`Decoded`].
+pub fn from_dynamic(image: &DynamicImage) -> Result<Decoded, AnalysisError> {
+    let (w, h) = (image.width(), image.height());
+    check_size(w, h, u64::MAX)?;
+    let l8 = srgb8_lut();
+    let a8 = |v: u8| v as f32 / 255.0;
+    let l16 = srgb16_lut();
+    let a16 = |v: u16| v as f32 / 65535.0;
+    let lf = |v: f32| if v.is_finite() { v.max(0.0) } else { 0.0 };
+    let af = |v: f32| v;
+    let l8f = |v: u8| l8[v as usize];
+    let l16f = |v: u16| l16[v as usize];
+    let (rgb, transparent, float) = match image {
+        DynamicImage::ImageLuma8(i) => {
+            let (r, t) = convert(i.as_raw(), 1, true, false, l8f, a8);
+            (r, t, false)
+        }
+        DynamicImage::ImageLumaA8(i) => {
+            let (r, t) = convert(i.as_raw(), 2, true, true, l8f, a8);
+            (r, t, false)
+        }
+        DynamicImage::ImageRgb8(i) => {
+            let (r, t) = convert(i.as_raw(), 3, false, false, l8f, a8);
+            (r, t, false)
+        }
+        DynamicImage::ImageRgba8(i) => {
+            let (r, t) = convert(i.as_raw(), 4, false, true, l8f, a8);
+            (r, t, false)
+        }
+        DynamicImage::ImageLuma16(i) => {
+            let (r, t) = convert(i.as_raw(), 1, true, false, l16f, a16);
+            (r, t, false)
+        }
+        DynamicImage::ImageLumaA16(i) => {
+            let (r, t) = convert(i.as_raw(), 2, true, true, l16f, a16);
+            (r, t, false)
+        }
+        DynamicImage::ImageRgb16(i) => {
+            let (r, t) = convert(i.as_raw(), 3, false, false, l16f, a16);
+            (r, t, false)
+        }
+        DynamicImage::ImageRgba16(i) => {
+            let (r, t) = convert(i.as_raw(), 4, false, true, l16f, a16);
+            (r, t, false)
+        }
+        DynamicImage::ImageRgb32F(i) => {
+            let (r, t) = convert(i.as_raw(), 3, false, false, lf, af);
+            (r, t, true)
+        }
+        DynamicImage::ImageRgba32F(i) => {
+            let (r, t) = convert(i.as_raw(), 4, false, true, lf, af);
+            (r, t, true)
+        }
+        other => {
+            // Future pixel layouts: go through RGBA f32 (sRGB-encoded for integer sources).
+            let i = other.to_rgba32f();
+            let (r, t) = convert(
+                i.as_raw(),
+                4,
+                false,
+                true,
+                |v: f32| super::luminance::srgb_to_linear(v.clamp(0.0, 1.0)),
+                af,
+            );
+            (r, t, false)
+        }
+    };
+    let clipped_fraction = if float {
+        let clipped = rgb
+            .par_chunks(3)
+            .filter(|p| p.iter().any(|&c| c > 1.0))
+            .count();
+        clipped as f64 / (w as f64 * h as f64)
+    } else {
+        0.0
+    };
+    Ok(Decoded {
+        width: w,
+        height: h,
+        rgb,
+        transparent,
+        clipped_fraction,
+        format: None,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn size_checks_are_distinct() {
+        assert!(matches!(
+            check_size(0, 5, 100),
+            Err(AnalysisError::ZeroSized { .. })
+        ));
+        assert!(matches!(
+            check_size(1, 1, 100),
+            Err(AnalysisError::TooSmall { .. })
+        ));
+        assert!(matches!(
+            check_size(2, 50, 100),
+            Err(AnalysisError::TooSmall { .. })
+        ));
+        assert!(matches!(
+            check_size(11, 10, 100),
+            Err(AnalysisError::TooLarge { .. })
+        ));
+        assert!(check_size(10, 10, 100).is_ok());
+        assert!(check_size(3, 3, 100).is_ok());
+    }
+
+    #[test]
+    fn rgb8_is_linearised() {
+        let img = image::RgbImage::from_fn(3, 3, |x, _| {
+            image::Rgb([0, 255, if x == 0 { 188 } else { 0 }])
+        });
+        let d = from_rgb8(&img).unwrap();
+        assert_eq!(d.linear_rgb(1, 1), Some([0.0, 1.0, 0.0]));
+        let b = d.linear_rgb(0, 2).unwrap()[2];
+        // sRGB 188 is linear ~0.5029.
+        assert!((b - 0.5029).abs() < 1e-3, "{b}");
+        assert_eq!(d.linear_rgb(3, 0), None);
+    }
+
+    #[test]
+    fn alpha_below_half_is_transparent() {
+        let img = image::RgbaImage::from_fn(4, 3, |x, _| {
+            image::Rgba([200, 100, 50, [0, 127, 128, 255][x as usize]])
+        });
+        let d = from_dynamic(&DynamicImage::ImageRgba8(img)).unwrap();
+        assert!(d.is_transparent(0, 0));
+        assert!(d.is_transparent(1, 0));
+        assert!(!d.is_transparent(2, 0));
+        assert!(!d.is_transparent(3, 2));
+    }
+}

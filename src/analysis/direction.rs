@@ -1,0 +1,350 @@
+//! Stage 5: light direction, SAIL's theta and beta, on foreground pixels only.
+//!
+//! Coordinates: image x to the right, image y **up** (row index grows downwards, so a row
+//! offset `dr` is `-dr` in y). Angles are degrees, counter-clockwise from +x.
+//!
+//! **theta** (roll, [0, 360)). For every working pixel whose whole 3x3 window lies on the
+//! stencil, the window's bright centre of mass (weights Y) minus its dark centre of mass
+//! (weights 1 - Y) points up the local intensity slope, i.e. towards the light. Each such
+//! vector is normalised (windows whose vector is shorter than [`MIN_WINDOW_VECTOR`] are flat
+//! and skipped) and the unit vectors are averaged. theta is the angle of the mean vector, the
+//! **confidence** its length in [0, 1] (1 = every window agrees, 0 = no preferred direction).
+//!
+//! **beta** (yaw, [-1, 1]). Lines parallel to the light axis x' = (cos theta, sin theta) are
+//! laid one pixel apart across the image and sampled one pixel apart along x'. Every run of at
+//! least [`MIN_RUN`] consecutive foreground samples gives the offset of its intensity centre of
+//! mass from the run's middle, divided by half the run's length (Eq. 4), positive towards
+//! theta. The mean offset over runs (`beta_raw`, in [-1, 1]) is mapped by the monotone, odd
+//! calibration [`calibrate_beta`] so that a diffuse sphere lit from an angle phi off the view
+//! axis gives beta ~= sin phi: 0 = frontal light, +1 = light from the side theta names, at 90
+//! degrees round the subject; negative = the intensity centre lies away from theta.
+
+use rayon::prelude::*;
+
+/// Runs shorter than this (in working pixels) are ignored by beta (SAIL's 9).
+pub const MIN_RUN: usize = 9;
+
+/// Window vectors shorter than this (bright minus dark centre of mass, in pixels) are flat.
+pub const MIN_WINDOW_VECTOR: f64 = 1e-4;
+
+/// Results of the direction stage.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct DirectionDetails {
+    /// Degrees in [0, 360), counter-clockwise from the image's right, y up.
+    pub theta: f64,
+    /// Calibrated beta in [-1, 1].
+    pub beta: f64,
+    /// Mean run offset before calibration, [-1, 1].
+    pub beta_raw: f64,
+    /// Length of the mean unit window vector, [0, 1].
+    pub confidence: f64,
+    /// Number of 3x3 windows that contributed to theta.
+    pub windows: usize,
+    /// Number of runs that contributed to beta.
+    pub runs: usize,
+}
+
+/// theta, confidence and the number of windows.
+pub fn theta(y: &[f32], fg: &[bool], w: usize, h: usize) -> (f64, f64, usize) {
+    if w < 3 || h < 3 || y.len() < w * h || fg.len() < w * h {
+        return (0.0, 0.0, 0);
+    }
+    let (sx, sy, n) = (1..h - 1)
+        .into_par_iter()
+        .map(|r| {
+            let mut acc = (0.0f64, 0.0f64, 0usize);
+            let rows = [r - 1, r, r + 1];
+            for c in 1..w - 1 {
+                let mut all_fg = true;
+                'check: for &rr in &rows {
+                    for cc in c - 1..=c + 1 {
+                        if !fg[rr * w + cc] {
+                            all_fg = false;
+                            break 'check;
+                        }
+                    }
+                }
+                if !all_fg {
+                    continue;
+                }
+                let (mut sb, mut bx, mut by) = (0.0f64, 0.0f64, 0.0f64);
+                let (mut sd, mut dx, mut dy) = (0.0f64, 0.0f64, 0.0f64);
+                for (k, &rr) in rows.iter().enumerate() {
+                    let oy = 1.0 - k as f64; // row above = +1 (y up)
+                    for (j, cc) in (c - 1..=c + 1).enumerate() {
+                        let ox = j as f64 - 1.0;
+                        let v = (y[rr * w + cc] as f64).clamp(0.0, 1.0);
+                        sb += v;
+                        bx += v * ox;
+                        by += v * oy;
+                        let d = 1.0 - v;
+                        sd += d;
+                        dx += d * ox;
+                        dy += d * oy;
+                    }
+                }
+                let (mut vx, mut vy) = (0.0, 0.0);
+                if sb > 0.0 {
+                    vx += bx / sb;
+                    vy += by / sb;
+                }
+                if sd > 0.0 {
+                    vx -= dx / sd;
+                    vy -= dy / sd;
+                }
+                let len = (vx * vx + vy * vy).sqrt();
+                if len < MIN_WINDOW_VECTOR {
+                    continue;
+                }
+                acc.0 += vx / len;
+                acc.1 += vy / len;
+                acc.2 += 1;
+            }
+            acc
+        })
+        .reduce(|| (0.0, 0.0, 0), |a, b| (a.0 + b.0, a.1 + b.1, a.2 + b.2));
+    if n == 0 {
+        return (0.0, 0.0, 0);
+    }
+    let (mx, my) = (sx / n as f64, sy / n as f64);
+    let confidence = (mx * mx + my * my).sqrt().clamp(0.0, 1.0);
+    (angle_degrees(mx, my), confidence, n)
+}
+
+/// Angle of (x, y) in degrees, [0, 360); 0 for the zero vector.
+pub fn angle_degrees(x: f64, y: f64) -> f64 {
+    if x == 0.0 && y == 0.0 {
+        return 0.0;
+    }
+    let a = y.atan2(x).to_degrees().rem_euclid(360.0);
+    if a >= 360.0 {
+        0.0
+    } else {
+        a
+    }
+}
+
+/// Mean run offset along x' (uncalibrated beta) and the number of runs.
+pub fn beta_raw(y: &[f32], fg: &[bool], w: usize, h: usize, theta_deg: f64) -> (f64, usize) {
+    if w == 0 || h == 0 || y.len() < w * h || fg.len() < w * h {
+        return (0.0, 0);
+    }
+    let t = theta_deg.to_radians();
+    // Pixel coordinates (x right, y down): x' direction and a perpendicular.
+    let d = (t.cos(), -t.sin());
+    let nrm = (t.sin(), t.cos());
+    let corners = [
+        (0.0, 0.0),
+        (w as f64, 0.0),
+        (0.0, h as f64),
+        (w as f64, h as f64),
+    ];
+    let proj = |a: (f64, f64), p: (f64, f64)| a.0 * p.0 + a.1 * p.1;
+    let (mut s0, mut s1, mut t0, mut t1) = (f64::MAX, f64::MIN, f64::MAX, f64::MIN);
+    for &c in &corners {
+        s0 = s0.min(proj(d, c));
+        s1 = s1.max(proj(d, c));
+        t0 = t0.min(proj(nrm, c));
+        t1 = t1.max(proj(nrm, c));
+    }
+    let lines = (t1 - t0).ceil().max(0.0) as usize;
+    let steps = (s1 - s0).ceil().max(0.0) as usize;
+    let (sum, runs) = (0..lines)
+        .into_par_iter()
+        .map(|k| {
+            let tt = t0 + 0.5 + k as f64;
+            let mut acc = (0.0f64, 0usize);
+            let mut run: Vec<f64> = Vec::new();
+            let flush = |run: &mut Vec<f64>, acc: &mut (f64, usize)| {
+                if run.len() >= MIN_RUN {
+                    let total: f64 = run.iter().sum();
+                    if total > 0.0 {
+                        let com: f64 = run
+                            .iter()
+                            .enumerate()
+                            .map(|(j, &v)| j as f64 * v)
+                            .sum::<f64>()
+                            / total;
+                        let half = (run.len() - 1) as f64 / 2.0;
+                        acc.0 += ((com - half) / half).clamp(-1.0, 1.0);
+                        acc.1 += 1;
+                    }
+                }
+                run.clear();
+            };
+            for j in 0..steps {
+                let ss = s0 + 0.5 + j as f64;
+                let px = ss * d.0 + tt * nrm.0;
+                let py = ss * d.1 + tt * nrm.1;
+                let inside = px >= 0.0 && py >= 0.0 && px < w as f64 && py < h as f64;
+                if inside {
+                    let i = py as usize * w + px as usize;
+                    if fg[i] {
+                        run.push((y[i] as f64).clamp(0.0, 1.0));
+                        continue;
+                    }
+                }
+                flush(&mut run, &mut acc);
+            }
+            flush(&mut run, &mut acc);
+            acc
+        })
+        .reduce(|| (0.0, 0), |a, b| (a.0 + b.0, a.1 + b.1));
+    if runs == 0 {
+        (0.0, 0)
+    } else {
+        ((sum / runs as f64).clamp(-1.0, 1.0), runs)
+    }
+}
+
+/// Calibration points (mean run offset, beta): the mean offset measured on Lambertian spheres
+/// (orthographic, 3x3 supersampled, sRGB-encoded, ambient 0 and 0.05, Otsu stencil, default
+/// sigma, 480x360) lit from phi = 0, 10, ..., 90 degrees off the view axis, against sin phi.
+/// Measured with `tests/analysis_direction.rs` (which re-renders the spheres and checks the
+/// result); the offset grows almost linearly, by about 0.13 per unit of sin phi.
+pub const BETA_CALIBRATION: [(f64, f64); 10] = [
+    (0.0, 0.0),
+    (0.0206, 0.1736),
+    (0.0438, 0.3420),
+    (0.0652, 0.5),
+    (0.0835, 0.6428),
+    (0.0991, 0.7660),
+    (0.1110, 0.8660),
+    (0.1215, 0.9397),
+    (0.1292, 0.9848),
+    (0.1359, 1.0),
+];
+
+/// Maps the mean run offset to beta: odd, monotone, piecewise linear through
+/// [`BETA_CALIBRATION`], 1 beyond its last point.
+pub fn calibrate_beta(raw: f64) -> f64 {
+    if !raw.is_finite() {
+        return 0.0;
+    }
+    let a = raw.abs();
+    let mut b = 1.0;
+    for w in BETA_CALIBRATION.windows(2) {
+        let ((x0, y0), (x1, y1)) = (w[0], w[1]);
+        if a <= x1 {
+            b = y0 + (y1 - y0) * (a - x0) / (x1 - x0);
+            break;
+        }
+    }
+    (b * raw.signum()).clamp(-1.0, 1.0)
+}
+
+/// Runs the whole direction stage.
+pub fn analyse(y: &[f32], fg: &[bool], w: usize, h: usize) -> DirectionDetails {
+    let (theta, confidence, windows) = theta(y, fg, w, h);
+    let (raw, runs) = if windows > 0 {
+        beta_raw(y, fg, w, h, theta)
+    } else {
+        (0.0, 0)
+    };
+    DirectionDetails {
+        theta,
+        beta: calibrate_beta(raw),
+        beta_raw: raw,
+        confidence,
+        windows,
+        runs,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn ramp(w: usize, h: usize, gx: f32, gy_up: f32) -> Vec<f32> {
+        let mut v = Vec::with_capacity(w * h);
+        for r in 0..h {
+            for c in 0..w {
+                let yup = (h - 1 - r) as f32;
+                v.push(
+                    0.5 + 0.5 * (gx * (c as f32 - w as f32 / 2.0) + gy_up * (yup - h as f32 / 2.0)),
+                );
+            }
+        }
+        v
+    }
+
+    #[test]
+    fn linear_ramps_point_up_the_slope() {
+        let (w, h) = (40, 30);
+        let fg = vec![true; w * h];
+        for (gx, gy, want) in [
+            (0.01f32, 0.0f32, 0.0),
+            (0.0, 0.01, 90.0),
+            (-0.01, 0.0, 180.0),
+            (0.0, -0.01, 270.0),
+            (0.005, 0.005, 45.0),
+            (-0.004, 0.007, 180.0 - (7.0f64 / 4.0).atan().to_degrees()),
+        ] {
+            let (t, c, n) = theta(&ramp(w, h, gx, gy), &fg, w, h);
+            let err = ((t - want + 540.0).rem_euclid(360.0) - 180.0).abs();
+            assert!(err < 0.5, "{gx} {gy}: {t} vs {want}");
+            assert!(c > 0.99);
+            assert_eq!(n, 38 * 28);
+        }
+    }
+
+    #[test]
+    fn flat_image_has_no_direction() {
+        let (w, h) = (20, 20);
+        let (t, c, n) = theta(&vec![0.5; w * h], &vec![true; w * h], w, h);
+        assert_eq!((t, c, n), (0.0, 0.0, 0));
+        // Background everywhere: nothing counts.
+        let (_, c, n) = theta(&ramp(w, h, 0.01, 0.0), &vec![false; w * h], w, h);
+        assert_eq!((c, n), (0.0, 0));
+    }
+
+    #[test]
+    fn beta_raw_sign_follows_intensity_centre() {
+        let (w, h) = (60, 20);
+        let fg = vec![true; w * h];
+        // Brighter to the right: centre lies towards theta = 0, away from theta = 180.
+        let img = ramp(w, h, 0.01, 0.0);
+        let (b0, n0) = beta_raw(&img, &fg, w, h, 0.0);
+        let (b180, _) = beta_raw(&img, &fg, w, h, 180.0);
+        assert!(b0 > 0.05 && n0 == h, "{b0} {n0}");
+        assert!((b0 + b180).abs() < 1e-9);
+        // Uniform: centre in the middle.
+        let (bu, _) = beta_raw(&vec![0.5; w * h], &fg, w, h, 30.0);
+        assert!(bu.abs() < 0.02, "{bu}");
+        // Runs shorter than MIN_RUN do not count.
+        let mut short = vec![false; w * h];
+        for r in 0..h {
+            for c in 0..MIN_RUN - 1 {
+                short[r * w + c] = true;
+            }
+        }
+        assert_eq!(beta_raw(&img, &short, w, h, 0.0).1, 0);
+    }
+
+    #[test]
+    fn calibration_is_odd_monotone_and_bounded() {
+        assert_eq!(calibrate_beta(0.0), 0.0);
+        assert_eq!(calibrate_beta(f64::NAN), 0.0);
+        assert_eq!(calibrate_beta(0.5), 1.0);
+        assert_eq!(calibrate_beta(-0.5), -1.0);
+        assert!((calibrate_beta(0.0652) - 0.5).abs() < 1e-12);
+        let mut prev = -1.0;
+        for i in -200..=200 {
+            let r = i as f64 / 1000.0;
+            let b = calibrate_beta(r);
+            assert!(b >= prev - 1e-12, "{r}");
+            assert!((b + calibrate_beta(-r)).abs() < 1e-12);
+            prev = b;
+        }
+    }
+
+    #[test]
+    fn angle_is_counter_clockwise_from_right() {
+        assert_eq!(angle_degrees(1.0, 0.0), 0.0);
+        assert!((angle_degrees(0.0, 1.0) - 90.0).abs() < 1e-12);
+        assert!((angle_degrees(-1.0, -1.0) - 225.0).abs() < 1e-12);
+        assert!(
+            (angle_degrees(1.0, -1e-18) - 0.0).abs() < 1e-9 || angle_degrees(1.0, -1e-18) > 359.9
+        );
+    }
+}

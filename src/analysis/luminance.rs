@@ -1,0 +1,126 @@
+//! Stage 3: grey-scale Y.
+//!
+//! The sRGB transfer function (E-Lumination Eq. 3) turns encoded values C in [0, 1] into
+//! linear ones; Y = 0.2126 R + 0.7152 G + 0.0722 B of the linear values (Eq. 2 with the
+//! Rec. 709 weights: the paper's `0.722` is a typo for 0.0722, the weights must sum to 1).
+//! The 8-bit Y used by the stencil and the entropy is **linear** Y, `round(255 x clamp(Y))`,
+//! not re-encoded: that is the paper's pipeline (linearise, weight, quantise) and the scale the
+//! field measurements of entropy refer to.
+
+use rayon::prelude::*;
+
+/// Rec. 709 / sRGB luminance weights of linear R, G, B.
+pub const Y_WEIGHTS: [f32; 3] = [0.2126, 0.7152, 0.0722];
+
+/// sRGB-encoded value in [0, 1] to linear light (Eq. 3).
+pub fn srgb_to_linear(c: f32) -> f32 {
+    if c > 0.04045 {
+        ((c + 0.055) / 1.055).powf(2.4)
+    } else {
+        c / 12.92
+    }
+}
+
+/// Linear light in [0, 1] to the sRGB encoding (inverse of Eq. 3); input is clamped to [0, 1].
+pub fn linear_to_srgb(l: f32) -> f32 {
+    let l = if l.is_finite() {
+        l.clamp(0.0, 1.0)
+    } else {
+        0.0
+    };
+    if l > 0.0031308 {
+        1.055 * l.powf(1.0 / 2.4) - 0.055
+    } else {
+        12.92 * l
+    }
+}
+
+/// An 8-bit sRGB code value to linear light.
+pub fn srgb8_to_linear(v: u8) -> f32 {
+    srgb_to_linear(v as f32 / 255.0)
+}
+
+/// A 16-bit sRGB code value to linear light.
+pub fn srgb16_to_linear(v: u16) -> f32 {
+    srgb_to_linear(v as f32 / 65535.0)
+}
+
+/// Linear light to an 8-bit sRGB code value.
+pub fn linear_to_srgb8(l: f32) -> u8 {
+    (linear_to_srgb(l) * 255.0).round() as u8
+}
+
+/// Y of one linear RGB triple.
+#[inline]
+pub fn luminance(rgb: [f32; 3]) -> f32 {
+    Y_WEIGHTS[0] * rgb[0] + Y_WEIGHTS[1] * rgb[1] + Y_WEIGHTS[2] * rgb[2]
+}
+
+/// Linear Y in [0, 1] to the 8-bit level: `round(255 x clamp(Y, 0, 1))`.
+#[inline]
+pub fn quantise(y: f32) -> u8 {
+    if y.is_finite() {
+        (y.clamp(0.0, 1.0) * 255.0 + 0.5) as u8
+    } else {
+        0
+    }
+}
+
+/// The Y plane of interleaved linear RGB.
+pub fn y_plane(rgb: &[f32]) -> Vec<f32> {
+    let mut y = vec![0.0f32; rgb.len() / 3];
+    y.par_chunks_mut(4096)
+        .zip(rgb.par_chunks(4096 * 3))
+        .for_each(|(out, inp)| {
+            for (o, p) in out.iter_mut().zip(inp.chunks_exact(3)) {
+                *o = luminance([p[0], p[1], p[2]]);
+            }
+        });
+    y
+}
+
+/// The 8-bit levels of a Y plane.
+pub fn quantise_plane(y: &[f32]) -> Vec<u8> {
+    y.par_iter().map(|&v| quantise(v)).collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn primaries_have_rec709_luminance() {
+        assert!((luminance([1.0, 0.0, 0.0]) - 0.2126).abs() < 1e-7);
+        assert!((luminance([0.0, 1.0, 0.0]) - 0.7152).abs() < 1e-7);
+        assert!((luminance([0.0, 0.0, 1.0]) - 0.0722).abs() < 1e-7);
+        assert!((luminance([1.0, 1.0, 1.0]) - 1.0).abs() < 1e-6);
+        assert_eq!(quantise(luminance([1.0, 0.0, 0.0])), 54);
+        assert_eq!(quantise(luminance([0.0, 1.0, 0.0])), 182);
+        assert_eq!(quantise(luminance([0.0, 0.0, 1.0])), 18);
+    }
+
+    #[test]
+    fn transfer_function_matches_eq3_and_inverts() {
+        // Linear branch below 0.04045, power branch above; known values.
+        assert!((srgb_to_linear(0.04) - 0.04 / 12.92).abs() < 1e-7);
+        assert!((srgb_to_linear(0.5) - 0.214_041).abs() < 1e-5);
+        assert_eq!(srgb_to_linear(0.0), 0.0);
+        assert!((srgb_to_linear(1.0) - 1.0).abs() < 1e-6);
+        for v in 0..=255u8 {
+            assert_eq!(linear_to_srgb8(srgb8_to_linear(v)), v);
+        }
+        // Asymmetric: mid-grey code 128 is far below half the light.
+        assert!(srgb8_to_linear(128) < 0.22);
+        assert!(linear_to_srgb(0.5) > 0.73);
+    }
+
+    #[test]
+    fn quantise_clamps_and_rounds() {
+        assert_eq!(quantise(-1.0), 0);
+        assert_eq!(quantise(2.0), 255);
+        assert_eq!(quantise(f32::NAN), 0);
+        assert_eq!(quantise(0.5), 128);
+        assert_eq!(quantise(0.499 / 255.0), 0);
+        assert_eq!(quantise(0.501 / 255.0), 1);
+    }
+}
