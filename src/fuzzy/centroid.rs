@@ -1,0 +1,206 @@
+//! Exact centre of gravity of a Mamdani aggregated output set.
+//!
+//! With min implication each consequent term is clipped at its activation `alpha`
+//! (`min(mu(z), alpha)`), and with max aggregation the output set is the pointwise maximum
+//! of the clipped terms. Every clipped term is piecewise linear, so their maximum is too.
+//! Its breakpoints are: the terms' own vertices, the points where a term crosses its clip
+//! level, and the points where two clipped terms cross each other. Between consecutive
+//! breakpoints the set is one straight segment, whose area and first moment are exact
+//! trapezoid sums:
+//!
+//! - area   `= (x1 - x0) (y0 + y1) / 2`
+//! - moment `= (x1 - x0) (y0 (2 x0 + x1) + y1 (x0 + 2 x1)) / 6`
+//!
+//! and the centroid is `moment / area` (SPICE Eq. 19). No sampling is involved.
+
+use super::Membership;
+
+/// One clipped consequent set: a term's membership function and its activation.
+#[derive(Debug, Clone, Copy)]
+pub struct Clipped<'a> {
+    pub membership: &'a Membership,
+    pub alpha: f64,
+}
+
+/// Area and first moment of the aggregated set over `[lo, hi]`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct AreaMoment {
+    pub area: f64,
+    pub moment: f64,
+}
+
+impl AreaMoment {
+    /// `moment / area`, or `None` when the set is empty (zero area).
+    pub fn centroid(&self) -> Option<f64> {
+        (self.area > 0.0).then(|| self.moment / self.area)
+    }
+}
+
+#[inline]
+fn clipped_value(c: &Clipped<'_>, x: f64) -> f64 {
+    c.membership.degree(x).min(c.alpha)
+}
+
+/// The aggregated set's membership at `z`: the maximum of the clipped sets (0 if none).
+pub fn aggregated(sets: &[Clipped<'_>], z: f64) -> f64 {
+    sets.iter().map(|c| clipped_value(c, z)).fold(0.0, f64::max)
+}
+
+/// Exact area and moment of the max-aggregated clipped sets over `[lo, hi]`.
+/// Sets with `alpha <= 0` contribute nothing and are skipped.
+pub fn area_moment(lo: f64, hi: f64, sets: &[Clipped<'_>]) -> AreaMoment {
+    let mut out = AreaMoment {
+        area: 0.0,
+        moment: 0.0,
+    };
+    if lo.partial_cmp(&hi) != Some(std::cmp::Ordering::Less) {
+        return out;
+    }
+    let active: Vec<Clipped<'_>> = sets.iter().copied().filter(|c| c.alpha > 0.0).collect();
+    if active.is_empty() {
+        return out;
+    }
+    // Breakpoints of every clipped set: vertices and clip crossings.
+    let mut xs: Vec<f64> = Vec::with_capacity(2 + active.len() * 6);
+    xs.push(lo);
+    xs.push(hi);
+    for c in &active {
+        let p = c.membership.points();
+        for (i, &(x0, y0)) in p.iter().enumerate() {
+            xs.push(x0);
+            if let Some(&(x1, y1)) = p.get(i + 1) {
+                if (y0 - c.alpha) * (y1 - c.alpha) < 0.0 {
+                    xs.push(x0 + (c.alpha - y0) * (x1 - x0) / (y1 - y0));
+                }
+            }
+        }
+    }
+    xs.retain(|x| *x >= lo && *x <= hi);
+    xs.sort_unstable_by(f64::total_cmp);
+    xs.dedup();
+
+    let n = active.len();
+    let mut v0 = vec![0.0; n];
+    let mut v1 = vec![0.0; n];
+    let mut ts: Vec<f64> = Vec::with_capacity(2 + n * n);
+    for (k, c) in active.iter().enumerate() {
+        v0[k] = clipped_value(c, xs[0]);
+    }
+    for w in xs.windows(2) {
+        let (x0, x1) = (w[0], w[1]);
+        for (k, c) in active.iter().enumerate() {
+            v1[k] = clipped_value(c, x1);
+        }
+        // Inside [x0, x1] every clipped set is linear: value(t) = v0 + (v1 - v0) t.
+        // Their maximum changes slope only where two of them cross.
+        ts.clear();
+        ts.push(0.0);
+        ts.push(1.0);
+        for a in 0..n {
+            for b in a + 1..n {
+                let d0 = v0[a] - v0[b];
+                let d1 = v1[a] - v1[b];
+                if d0 * d1 < 0.0 {
+                    ts.push(d0 / (d0 - d1));
+                }
+            }
+        }
+        if ts.len() > 2 {
+            ts.sort_unstable_by(f64::total_cmp);
+        }
+        let max_at = |t: f64| {
+            let mut m = 0.0f64;
+            for k in 0..n {
+                m = m.max(v0[k] + (v1[k] - v0[k]) * t);
+            }
+            m
+        };
+        let dx = x1 - x0;
+        let mut ta = ts[0];
+        let mut ya = max_at(ta);
+        for &tb in &ts[1..] {
+            let yb = max_at(tb);
+            let xa = x0 + dx * ta;
+            let xb = x0 + dx * tb;
+            let h = xb - xa;
+            out.area += h * (ya + yb) * 0.5;
+            out.moment += h * (ya * (2.0 * xa + xb) + yb * (xa + 2.0 * xb)) / 6.0;
+            ta = tb;
+            ya = yb;
+        }
+        std::mem::swap(&mut v0, &mut v1);
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn full_triangle_centroid_is_its_mean() {
+        let t = Membership::triangle(0.0, 10.0, 40.0).unwrap();
+        let am = area_moment(
+            0.0,
+            100.0,
+            &[Clipped {
+                membership: &t,
+                alpha: 1.0,
+            }],
+        );
+        assert!((am.area - 20.0).abs() < 1e-12);
+        assert!((am.centroid().unwrap() - 50.0 / 3.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn clipped_symmetric_triangle_keeps_its_centre() {
+        let t = Membership::triangle(20.0, 50.0, 80.0).unwrap();
+        let am = area_moment(
+            0.0,
+            100.0,
+            &[Clipped {
+                membership: &t,
+                alpha: 0.5,
+            }],
+        );
+        // Trapezoid with base 60, top 30, height 0.5.
+        assert!((am.area - 0.5 * (60.0 + 30.0) / 2.0).abs() < 1e-12);
+        assert!((am.centroid().unwrap() - 50.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn crossing_sets_are_split_at_the_crossing() {
+        // Two equal-height triangles overlapping: max is an "M"; by symmetry centroid 50.
+        let a = Membership::triangle(0.0, 30.0, 60.0).unwrap();
+        let b = Membership::triangle(40.0, 70.0, 100.0).unwrap();
+        let sets = [
+            Clipped {
+                membership: &a,
+                alpha: 1.0,
+            },
+            Clipped {
+                membership: &b,
+                alpha: 1.0,
+            },
+        ];
+        let am = area_moment(0.0, 100.0, &sets);
+        // Each triangle has area 30; the overlap triangle (40..60, peak 1/3 at 50) is counted once.
+        let overlap = 20.0 * (1.0 / 3.0) / 2.0;
+        assert!((am.area - (60.0 - overlap)).abs() < 1e-12, "{}", am.area);
+        assert!((am.centroid().unwrap() - 50.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn empty_set_has_no_centroid() {
+        let t = Membership::triangle(0.0, 1.0, 2.0).unwrap();
+        let am = area_moment(
+            0.0,
+            10.0,
+            &[Clipped {
+                membership: &t,
+                alpha: 0.0,
+            }],
+        );
+        assert_eq!(am.centroid(), None);
+    }
+}
