@@ -58,3 +58,77 @@ pub struct RigTrack {
 pub mod gltf;
 pub mod report;
 pub mod xml;
+
+impl Role {
+    /// Name used in the rig XML `role` attribute and glTF extras.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Role::Key => "key",
+            Role::Fill => "fill",
+            Role::Back => "back",
+            Role::CrossKey => "cross_key",
+            Role::Additional => "additional",
+        }
+    }
+
+    pub fn parse(s: &str) -> Option<Role> {
+        [
+            Role::Key,
+            Role::Fill,
+            Role::Back,
+            Role::CrossKey,
+            Role::Additional,
+        ]
+        .into_iter()
+        .find(|r| r.as_str().eq_ignore_ascii_case(s.trim()))
+    }
+}
+
+/// What a rig file holds.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub enum RigContent {
+    /// Rigs for a still, ranked best first (at least one).
+    Alternatives(Vec<Rig>),
+    /// A rig keyed over time, from a video light track.
+    Track(RigTrack),
+}
+
+/// A rig file: the rig(s) for one scene and one light analysis.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct RigDocument {
+    /// The scene the rig was built for (file path or [`crate::scene::DEFAULT_SCENE_NAME`]).
+    pub scene: String,
+    /// Where the lighting came from (light XML path, image or video, or a builtin name).
+    pub source: String,
+    pub content: RigContent,
+}
+
+impl RigDocument {
+    /// The best rig: the first alternative, or the first key of a track.
+    pub fn best(&self) -> Option<&Rig> {
+        match &self.content {
+            RigContent::Alternatives(v) => v.first(),
+            RigContent::Track(t) => t.keys.first().map(|(_, r)| r),
+        }
+    }
+}
+
+/// Errors of the rig readers and writers. The Display is the cause only.
+#[derive(Debug, thiserror::Error)]
+pub enum RigError {
+    /// Malformed or invalid rig XML, with the 1-based line of the fault.
+    #[error("line {line}: {message}")]
+    Xml { line: usize, message: String },
+    #[error("rig XML version {found} is not supported (this build reads version {supported})")]
+    Version { found: String, supported: String },
+    #[error("the rig document holds no rig")]
+    Empty,
+    /// A NaN or infinite number in a rig being written (`at` names the light and key).
+    #[error("{at}: {field} is not a finite number")]
+    NonFinite { at: String, field: String },
+    /// A track whose keys do not share one set of light names, or whose times go backwards.
+    #[error("track: {0}")]
+    Track(String),
+    #[error("glTF output: {0}")]
+    Gltf(String),
+}

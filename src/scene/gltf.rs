@@ -1,1 +1,614 @@
-//! (owned by the scene-and-formats work; placeholder)
+//! glTF 2.0 scenes (`.gltf` with embedded or external buffers, `.glb`) read into the SPICE
+//! data model. glTF is right-handed, +Y up, metres, like the internal frame: no flip.
+//!
+//! * Object kinds come from the node name's Table 3 prefix, else the mesh name's prefix;
+//!   `extras.tag` (`"Character"`, ...) overrides both. A prefixed node takes in the meshes
+//!   of its whole subtree. Mesh nodes outside any prefixed node are obstacles: supports.
+//! * A body's box is the mesh bounds (POSITION accessor min/max, or the vertex data when
+//!   the accessor lacks them) through the node's world transform: for a node whose own mesh
+//!   is its only geometry, an oriented box (rotation and scale of the node); for a subtree
+//!   of several meshes, the world-axis-aligned box around them all.
+//! * Cameras are glTF perspective cameras (orthographic ones are skipped). The active one is
+//!   the camera whose node or camera `extras` say `"active": true`, else the first.
+//! * Lights are `KHR_lights_punctual`; intensities go back to the Unity-like scale with
+//!   [`gltf_to_unity_intensity`] (the inverse of what the rig writer uses), spot angle =
+//!   2 × outer cone angle.
+//! * Storyboard values: scene `extras` (`situation`, `pointOfView`, `cameraDistance` or
+//!   `shotSize`, `currentIntensity`, `defaultSurface`); node `extras` (`emotion`,
+//!   `surface: {colour, gloss, smoothness}`, `tag`).
+
+use super::{Body, Camera, LightKind, ObjectKind, Scene, SceneError, SceneLight, Storyboard};
+use super::{Surface, DEFAULT_SCENE_NAME};
+use crate::geometry::{Quat, Vec3};
+use serde_json::Value;
+use std::path::Path;
+
+/// glTF intensity (candela for point and spot lights, lux for directional ones) per unit of
+/// Unity-like intensity (the SPICE paper's scale), for every light type.
+///
+/// Rationale (`docs/rig.md`): Unity's real-time pipelines shade a Lambert surface as
+/// `I · albedo · N·L / d²` (point, spot) or `I · albedo · N·L` (directional), with no 1/π in
+/// the diffuse term; glTF's reference viewers (Khronos sample viewer, three.js) use the
+/// physical `E · albedo / π`. Multiplying by π makes a rig look as bright in a glTF viewer
+/// as in Unity.
+pub const GLTF_PER_UNITY_INTENSITY: f64 = std::f64::consts::PI;
+
+/// Unity-like intensity to the `KHR_lights_punctual` unit of `kind`.
+pub fn unity_to_gltf_intensity(_kind: LightKind, unity: f64) -> f64 {
+    unity * GLTF_PER_UNITY_INTENSITY
+}
+
+/// `KHR_lights_punctual` intensity back to the Unity-like scale.
+pub fn gltf_to_unity_intensity(_kind: LightKind, gltf: f64) -> f64 {
+    gltf / GLTF_PER_UNITY_INTENSITY
+}
+
+type Mat4 = [[f64; 4]; 4]; // column-major: m[col][row]
+
+fn mat_mul(a: &Mat4, b: &Mat4) -> Mat4 {
+    let mut r = [[0.0; 4]; 4];
+    for (c, col) in r.iter_mut().enumerate() {
+        for (row, v) in col.iter_mut().enumerate() {
+            *v = (0..4).map(|k| a[k][row] * b[c][k]).sum();
+        }
+    }
+    r
+}
+
+fn mat_point(m: &Mat4, p: Vec3) -> Vec3 {
+    Vec3::new(
+        m[0][0] * p.x + m[1][0] * p.y + m[2][0] * p.z + m[3][0],
+        m[0][1] * p.x + m[1][1] * p.y + m[2][1] * p.z + m[3][1],
+        m[0][2] * p.x + m[1][2] * p.y + m[2][2] * p.z + m[3][2],
+    )
+}
+
+fn identity() -> Mat4 {
+    let mut m = [[0.0; 4]; 4];
+    for (i, col) in m.iter_mut().enumerate() {
+        col[i] = 1.0;
+    }
+    m
+}
+
+/// Translation, rotation and per-axis scale of an affine matrix (a mirrored matrix gets a
+/// negative X scale so the rotation stays proper).
+fn decompose(m: &Mat4) -> (Vec3, Quat, Vec3) {
+    let t = Vec3::new(m[3][0], m[3][1], m[3][2]);
+    let col = |c: usize| Vec3::new(m[c][0], m[c][1], m[c][2]);
+    let (cx, cy, cz) = (col(0), col(1), col(2));
+    let mut s = Vec3::new(cx.length(), cy.length(), cz.length());
+    if cx.cross(cy).dot(cz) < 0.0 {
+        s.x = -s.x;
+    }
+    let nx = if s.x != 0.0 { cx / s.x } else { Vec3::X };
+    let ny = if s.y != 0.0 { cy / s.y } else { Vec3::Y };
+    let nz = if s.z != 0.0 { cz / s.z } else { nx.cross(ny) };
+    let q = Quat::from_basis(nx, ny, nz);
+    (t, q, Vec3::new(s.x.abs(), s.y, s.z))
+}
+
+fn local_matrix(node: &gltf::Node) -> Mat4 {
+    let m = node.transform().matrix();
+    let mut r = [[0.0; 4]; 4];
+    for c in 0..4 {
+        for row in 0..4 {
+            r[c][row] = f64::from(m[c][row]);
+        }
+    }
+    r
+}
+
+fn extras_of(raw: &gltf::json::Extras) -> Option<Value> {
+    raw.as_ref()
+        .and_then(|r| serde_json::from_str::<Value>(r.get()).ok())
+        .filter(Value::is_object)
+}
+
+fn gerr(path: impl Into<String>, message: impl Into<String>) -> SceneError {
+    SceneError::Gltf {
+        path: path.into(),
+        message: message.into(),
+    }
+}
+
+fn extra_number(extras: &Option<Value>, key: &str, path: &str) -> Result<Option<f64>, SceneError> {
+    match extras.as_ref().and_then(|e| e.get(key)) {
+        None | Some(Value::Null) => Ok(None),
+        Some(Value::Number(n)) => n
+            .as_f64()
+            .map(Some)
+            .ok_or_else(|| gerr(format!("{path}.extras.{key}"), "not a number")),
+        Some(other) => Err(gerr(
+            format!("{path}.extras.{key}"),
+            format!("expected a number, found {other}"),
+        )),
+    }
+}
+
+fn extra_surface(v: &Value, path: &str) -> Result<Surface, SceneError> {
+    let get = |k: &str| {
+        v.get(k)
+            .and_then(Value::as_f64)
+            .ok_or_else(|| gerr(format!("{path}.{k}"), "missing or not a number"))
+    };
+    Ok(Surface {
+        colour: get("colour")?,
+        gloss: get("gloss")?,
+        smoothness: get("smoothness")?,
+    })
+}
+
+fn node_label(node: &gltf::Node) -> String {
+    match node.name() {
+        Some(n) => format!("nodes[{}] '{n}'", node.index()),
+        None => format!("nodes[{}]", node.index()),
+    }
+}
+
+struct Reader<'a> {
+    buffers: Option<Vec<gltf::buffer::Data>>,
+    doc: &'a gltf::Document,
+    blob: Option<Vec<u8>>,
+    base: Option<&'a Path>,
+}
+
+impl Reader<'_> {
+    /// Local-space bounds of a mesh from its POSITION accessors' min/max, or from the vertex
+    /// data when an accessor lacks them.
+    fn mesh_bounds(&mut self, mesh: &gltf::Mesh) -> Result<Option<(Vec3, Vec3)>, SceneError> {
+        let mut acc: Option<(Vec3, Vec3)> = None;
+        for prim in mesh.primitives() {
+            let Some(pos) = prim.get(&gltf::Semantic::Positions) else {
+                continue;
+            };
+            let path = format!("accessors[{}]", pos.index());
+            let as3 = |v: Option<Value>| -> Option<Vec3> {
+                let a = v?;
+                let a = a.as_array()?;
+                Some(Vec3::new(
+                    a.first()?.as_f64()?,
+                    a.get(1)?.as_f64()?,
+                    a.get(2)?.as_f64()?,
+                ))
+            };
+            let (lo, hi) = match (as3(pos.min()), as3(pos.max())) {
+                (Some(lo), Some(hi)) => (lo, hi),
+                _ => self.positions_extent(&prim, &path)?,
+            };
+            if !lo.is_finite() || !hi.is_finite() {
+                return Err(SceneError::NonFinite {
+                    at: path,
+                    field: "POSITION min/max".into(),
+                    value: format!("{lo:?} {hi:?}"),
+                });
+            }
+            acc = Some(match acc {
+                None => (lo, hi),
+                Some((a, b)) => (a.min(lo), b.max(hi)),
+            });
+        }
+        Ok(acc)
+    }
+
+    fn positions_extent(
+        &mut self,
+        prim: &gltf::Primitive,
+        path: &str,
+    ) -> Result<(Vec3, Vec3), SceneError> {
+        if self.buffers.is_none() {
+            let data = gltf::import_buffers(self.doc, self.base, self.blob.take())
+                .map_err(|e| gerr("buffers", e.to_string()))?;
+            self.buffers = Some(data);
+        }
+        let buffers = self.buffers.as_deref().unwrap_or(&[]);
+        let reader = prim.reader(|b| buffers.get(b.index()).map(|d| &d.0[..]));
+        let mut lo = Vec3::new(f64::INFINITY, f64::INFINITY, f64::INFINITY);
+        let mut hi = -lo;
+        let positions = reader
+            .read_positions()
+            .ok_or_else(|| gerr(path, "POSITION data cannot be read"))?;
+        for p in positions {
+            let v = Vec3::new(f64::from(p[0]), f64::from(p[1]), f64::from(p[2]));
+            lo = lo.min(v);
+            hi = hi.max(v);
+        }
+        if lo.x > hi.x {
+            return Err(gerr(path, "POSITION accessor is empty"));
+        }
+        Ok((lo, hi))
+    }
+
+    /// World-space points of the mesh boxes in a subtree (8 corners per mesh).
+    fn subtree_corners(
+        &mut self,
+        node: &gltf::Node,
+        world: &Mat4,
+        out: &mut Vec<Vec3>,
+        meshes: &mut usize,
+    ) -> Result<(), SceneError> {
+        if let Some(mesh) = node.mesh() {
+            if let Some((lo, hi)) = self.mesh_bounds(&mesh)? {
+                *meshes += 1;
+                for x in [lo.x, hi.x] {
+                    for y in [lo.y, hi.y] {
+                        for z in [lo.z, hi.z] {
+                            out.push(mat_point(world, Vec3::new(x, y, z)));
+                        }
+                    }
+                }
+            }
+        }
+        for child in node.children() {
+            let w = mat_mul(world, &local_matrix(&child));
+            self.subtree_corners(&child, &w, out, meshes)?;
+        }
+        Ok(())
+    }
+}
+
+struct Walk<'a> {
+    reader: Reader<'a>,
+    bodies: Vec<Body>,
+    cameras: Vec<(Camera, bool)>,
+    lights: Vec<SceneLight>,
+}
+
+impl Walk<'_> {
+    fn visit(&mut self, node: &gltf::Node, parent: &Mat4, depth: usize) -> Result<(), SceneError> {
+        if depth > 256 {
+            return Err(gerr(
+                node_label(node),
+                "node hierarchy is too deep (a cycle?)",
+            ));
+        }
+        let world = mat_mul(parent, &local_matrix(node));
+        let label = node_label(node);
+        let mut m_finite = true;
+        for col in &world {
+            for v in col {
+                m_finite &= v.is_finite();
+            }
+        }
+        if !m_finite {
+            return Err(SceneError::NonFinite {
+                at: label,
+                field: "world transform".into(),
+                value: "NaN or infinity".into(),
+            });
+        }
+        let (_, r, s) = decompose(&world);
+        let extras = extras_of(node.extras());
+        let name = node.name().unwrap_or_default().to_string();
+        self.camera_and_light(node, &world);
+
+        let tag = extras
+            .as_ref()
+            .and_then(|e| e.get("tag"))
+            .and_then(Value::as_str);
+        let kind = match tag {
+            Some(t) => Some(ObjectKind::from_tag(t).ok_or_else(|| {
+                gerr(
+                    format!("{label}.extras.tag"),
+                    format!("unknown tag \"{t}\""),
+                )
+            })?),
+            None => ObjectKind::from_name(&name).or_else(|| {
+                node.mesh()
+                    .and_then(|m| m.name().and_then(ObjectKind::from_name))
+            }),
+        };
+        match kind {
+            Some(k @ (ObjectKind::Character | ObjectKind::Support | ObjectKind::Plane)) => {
+                let body_name = if name.is_empty() {
+                    node.mesh()
+                        .and_then(|m| m.name().map(str::to_string))
+                        .unwrap_or_else(|| format!("{}{}", k.prefix(), node.index()))
+                } else {
+                    name
+                };
+                let surface = match extras.as_ref().and_then(|e| e.get("surface")) {
+                    Some(v) => Some(extra_surface(v, &format!("{label}.extras.surface"))?),
+                    None => None,
+                };
+                let emotion = extra_number(&extras, "emotion", &label)?;
+                let only_own = node.children().len() == 0;
+                let body = if only_own {
+                    let Some(mesh) = node.mesh() else {
+                        return Err(gerr(
+                            label,
+                            "a character, support or plane node needs a mesh",
+                        ));
+                    };
+                    let Some((lo, hi)) = self.reader.mesh_bounds(&mesh)? else {
+                        return Err(gerr(label, "mesh has no POSITION attribute"));
+                    };
+                    let centre = (lo + hi) * 0.5;
+                    let size = hi - lo;
+                    Body {
+                        name: body_name,
+                        kind: k,
+                        position: mat_point(&world, centre),
+                        rotation: r,
+                        dimension: Vec3::new(size.x * s.x, size.y * s.y, size.z * s.z),
+                        surface,
+                        emotion,
+                    }
+                } else {
+                    let mut corners = Vec::new();
+                    let mut meshes = 0;
+                    self.reader
+                        .subtree_corners(node, &world, &mut corners, &mut meshes)?;
+                    if meshes == 0 {
+                        return Err(gerr(label, "no mesh in this node or its children"));
+                    }
+                    let lo = corners
+                        .iter()
+                        .copied()
+                        .reduce(Vec3::min)
+                        .unwrap_or_default();
+                    let hi = corners
+                        .iter()
+                        .copied()
+                        .reduce(Vec3::max)
+                        .unwrap_or_default();
+                    Body {
+                        name: body_name,
+                        kind: k,
+                        position: (lo + hi) * 0.5,
+                        rotation: Quat::IDENTITY,
+                        dimension: hi - lo,
+                        surface,
+                        emotion,
+                    }
+                };
+                self.bodies.push(body);
+                // The subtree belongs to this object; still look for cameras and lights.
+                for child in node.children() {
+                    self.visit_non_geometry(&child, &world, depth + 1)?;
+                }
+                return Ok(());
+            }
+            Some(ObjectKind::Ui) => return Ok(()),
+            _ => {}
+        }
+        if kind.is_none() && node.mesh().is_some() && node.light().is_none() {
+            // Unnamed geometry: an obstacle (support) with an oriented box.
+            if let Some(mesh) = node.mesh() {
+                if let Some((lo, hi)) = self.reader.mesh_bounds(&mesh)? {
+                    let size = hi - lo;
+                    let body_name = if !name.is_empty() {
+                        name
+                    } else {
+                        mesh.name()
+                            .map(str::to_string)
+                            .unwrap_or_else(|| format!("supp_node{}", node.index()))
+                    };
+                    self.bodies.push(Body {
+                        name: body_name,
+                        kind: ObjectKind::Support,
+                        position: mat_point(&world, (lo + hi) * 0.5),
+                        rotation: r,
+                        dimension: Vec3::new(size.x * s.x, size.y * s.y, size.z * s.z),
+                        surface: None,
+                        emotion: None,
+                    });
+                }
+            }
+        }
+        for child in node.children() {
+            self.visit(&child, &world, depth + 1)?;
+        }
+        Ok(())
+    }
+
+    /// Record the node's own camera and light (if any) at its world transform.
+    fn camera_and_light(&mut self, node: &gltf::Node, world: &Mat4) {
+        let (t, r, _) = decompose(world);
+        let extras = extras_of(node.extras());
+        let name = node.name().unwrap_or_default().to_string();
+
+        if let Some(cam) = node.camera() {
+            if let gltf::camera::Projection::Perspective(p) = cam.projection() {
+                let active_in = |e: &Option<Value>| {
+                    e.as_ref()
+                        .and_then(|e| e.get("active"))
+                        .and_then(Value::as_bool)
+                        .unwrap_or(false)
+                };
+                let flagged = active_in(&extras) || active_in(&extras_of(cam.extras()));
+                let cname = if !name.is_empty() {
+                    name.clone()
+                } else {
+                    cam.name()
+                        .map(str::to_string)
+                        .unwrap_or_else(|| format!("cam_{}", cam.index()))
+                };
+                self.cameras.push((
+                    Camera {
+                        name: cname,
+                        position: t,
+                        rotation: r,
+                        yfov: f64::from(p.yfov()).to_degrees(),
+                        active: false,
+                    },
+                    flagged,
+                ));
+            }
+        }
+        if let Some(light) = node.light() {
+            let (kind, spot) = match light.kind() {
+                gltf::khr_lights_punctual::Kind::Directional => (LightKind::Directional, None),
+                gltf::khr_lights_punctual::Kind::Point => (LightKind::Point, None),
+                gltf::khr_lights_punctual::Kind::Spot {
+                    outer_cone_angle, ..
+                } => (
+                    LightKind::Spot,
+                    Some(2.0 * f64::from(outer_cone_angle).to_degrees()),
+                ),
+            };
+            let lname = if !name.is_empty() {
+                name.clone()
+            } else {
+                light
+                    .name()
+                    .map(str::to_string)
+                    .unwrap_or_else(|| format!("lgt_{}", light.index()))
+            };
+            let c = light.color();
+            let range = match kind {
+                LightKind::Directional => None,
+                // glTF's "no range" is infinite; Unity needs one: use the scene XML default.
+                _ => Some(
+                    light
+                        .range()
+                        .map(f64::from)
+                        .unwrap_or(super::xml::DEFAULT_RANGE),
+                ),
+            };
+            self.lights.push(SceneLight {
+                name: lname,
+                kind,
+                position: t,
+                rotation: r,
+                intensity: gltf_to_unity_intensity(kind, f64::from(light.intensity())),
+                colour: [f64::from(c[0]), f64::from(c[1]), f64::from(c[2])],
+                range,
+                spot_angle: spot,
+            });
+        }
+    }
+
+    /// Inside a prefixed object's subtree: only cameras and lights count.
+    fn visit_non_geometry(
+        &mut self,
+        node: &gltf::Node,
+        parent: &Mat4,
+        depth: usize,
+    ) -> Result<(), SceneError> {
+        if depth > 256 {
+            return Err(gerr(
+                node_label(node),
+                "node hierarchy is too deep (a cycle?)",
+            ));
+        }
+        let world = mat_mul(parent, &local_matrix(node));
+        self.camera_and_light(node, &world);
+        for child in node.children() {
+            self.visit_non_geometry(&child, &world, depth + 1)?;
+        }
+        Ok(())
+    }
+}
+
+fn map_gltf_error(e: gltf::Error) -> SceneError {
+    match e {
+        gltf::Error::Validation(errs) => match errs.first() {
+            Some((path, err)) => gerr(
+                path.to_string(),
+                if errs.len() > 1 {
+                    format!("{err} (and {} more errors)", errs.len() - 1)
+                } else {
+                    err.to_string()
+                },
+            ),
+            None => gerr("$", "invalid glTF"),
+        },
+        gltf::Error::Deserialize(e) => gerr(
+            format!("JSON line {} column {}", e.line(), e.column()),
+            e.to_string(),
+        ),
+        gltf::Error::Binary(e) => gerr("GLB", e.to_string()),
+        other => gerr("$", other.to_string()),
+    }
+}
+
+/// Read a glTF 2.0 scene from `.gltf` JSON or `.glb` bytes. `base` resolves external
+/// buffers (needed only when a POSITION accessor lacks min/max). The result is validated.
+pub fn from_slice(
+    bytes: &[u8],
+    base: Option<&Path>,
+    fallback_name: &str,
+) -> Result<Scene, SceneError> {
+    let gltf::Gltf { document, blob } = gltf::Gltf::from_slice(bytes).map_err(map_gltf_error)?;
+    let gscene = document
+        .default_scene()
+        .or_else(|| document.scenes().next())
+        .ok_or_else(|| gerr("scenes", "the file has no scene"))?;
+    let scene_path = format!("scenes[{}]", gscene.index());
+    let sx = extras_of(gscene.extras());
+    let mut walk = Walk {
+        reader: Reader {
+            buffers: None,
+            doc: &document,
+            blob,
+            base,
+        },
+        bodies: Vec::new(),
+        cameras: Vec::new(),
+        lights: Vec::new(),
+    };
+    let id = identity();
+    for node in gscene.nodes() {
+        walk.visit(&node, &id, 0)?;
+    }
+    let mut camera_distance = extra_number(&sx, "cameraDistance", &scene_path)?;
+    if let Some(shot) = sx
+        .as_ref()
+        .and_then(|e| e.get("shotSize"))
+        .and_then(Value::as_str)
+    {
+        camera_distance = Some(super::shot_size_value(shot).ok_or_else(|| {
+            gerr(
+                format!("{scene_path}.extras.shotSize"),
+                format!("unknown shot size \"{shot}\""),
+            )
+        })?);
+    }
+    let storyboard = Storyboard {
+        situation: extra_number(&sx, "situation", &scene_path)?,
+        point_of_view: extra_number(&sx, "pointOfView", &scene_path)?,
+        camera_distance,
+        current_intensity: extra_number(&sx, "currentIntensity", &scene_path)?,
+    };
+    let default_surface = match sx.as_ref().and_then(|e| e.get("defaultSurface")) {
+        Some(v) => extra_surface(v, &format!("{scene_path}.extras.defaultSurface"))?,
+        None => Surface::default(),
+    };
+    let flagged = walk.cameras.iter().position(|(_, f)| *f);
+    let active_index = flagged.or(if walk.cameras.is_empty() {
+        None
+    } else {
+        Some(0)
+    });
+    let cameras = walk
+        .cameras
+        .into_iter()
+        .enumerate()
+        .map(|(i, (mut c, _))| {
+            c.active = Some(i) == active_index;
+            c
+        })
+        .collect();
+    let name = gscene
+        .name()
+        .map(str::to_string)
+        .filter(|n| !n.is_empty())
+        .unwrap_or_else(|| {
+            if fallback_name.is_empty() {
+                DEFAULT_SCENE_NAME.to_string()
+            } else {
+                fallback_name.to_string()
+            }
+        });
+    let scene = Scene {
+        name,
+        bodies: walk.bodies,
+        cameras,
+        lights: walk.lights,
+        storyboard,
+        default_surface,
+    };
+    scene.validate()?;
+    Ok(scene)
+}

@@ -149,5 +149,405 @@ impl Scene {
     }
 }
 
+mod derive;
+pub(crate) mod dom;
 pub mod gltf;
+pub mod unity;
 pub mod xml;
+
+pub use derive::{
+    camera_distance_from_geometry, camera_distance_from_ratio, point_of_view_from_pitch,
+    shot_size_name, shot_size_value, ShotSize, SHOT_SIZES,
+};
+pub use xml::{from_xml_str, to_xml_string};
+
+use std::path::Path;
+
+/// The bundled default scene (the Cornell box of `fixtures/scenes/cornell-box.xml`).
+pub const DEFAULT_SCENE_XML: &str = include_str!("../../fixtures/scenes/cornell-box.xml");
+/// The name under which the bundled default scene is reported.
+pub const DEFAULT_SCENE_NAME: &str = "builtin:cornell-box";
+
+/// Everything that can go wrong reading or checking a scene. The Display is the cause only;
+/// the CLI prefixes the file name.
+#[derive(Debug, thiserror::Error)]
+pub enum SceneError {
+    #[error("cannot read: {0}")]
+    Io(#[from] std::io::Error),
+    #[error("not a scene: expected native scene XML, glTF 2.0 JSON or a GLB file")]
+    UnknownFormat,
+    /// Malformed or invalid native scene XML, with the 1-based line of the fault.
+    #[error("line {line}: {message}")]
+    Xml { line: usize, message: String },
+    /// Malformed or unusable glTF: `path` is a JSON path (`nodes[3]`) or node name.
+    #[error("{path}: {message}")]
+    Gltf { path: String, message: String },
+    #[error("no active camera: {0}")]
+    NoActiveCamera(String),
+    #[error("several active cameras ({}): mark exactly one active", .0.join(", "))]
+    SeveralActiveCameras(Vec<String>),
+    #[error("no character: name an object char_... or tag it Character")]
+    NoCharacter,
+    /// A NaN or infinite number. `at` is a line (`line 12`), a glTF path or an object name.
+    #[error("{at}: {field} is not a finite number ({value})")]
+    NonFinite {
+        at: String,
+        field: String,
+        value: String,
+    },
+    #[error("{at}: {field} = {value} is outside {min}..{max}")]
+    OutOfRange {
+        at: String,
+        field: String,
+        value: f64,
+        min: f64,
+        max: f64,
+    },
+}
+
+impl ObjectKind {
+    /// Every kind, in Table 3 order.
+    pub const ALL: [ObjectKind; 6] = [
+        ObjectKind::Character,
+        ObjectKind::Support,
+        ObjectKind::Camera,
+        ObjectKind::Light,
+        ObjectKind::Plane,
+        ObjectKind::Ui,
+    ];
+
+    /// Name prefix of SPICE Table 3.
+    pub fn prefix(self) -> &'static str {
+        match self {
+            ObjectKind::Character => "char_",
+            ObjectKind::Support => "supp_",
+            ObjectKind::Camera => "cam_",
+            ObjectKind::Light => "lgt_",
+            ObjectKind::Plane => "pln_",
+            ObjectKind::Ui => "ui_",
+        }
+    }
+
+    /// Tag name of SPICE Table 3.
+    pub fn tag(self) -> &'static str {
+        match self {
+            ObjectKind::Character => "Character",
+            ObjectKind::Support => "Support",
+            ObjectKind::Camera => "Camera",
+            ObjectKind::Light => "Light",
+            ObjectKind::Plane => "Plane",
+            ObjectKind::Ui => "UI",
+        }
+    }
+
+    /// The kind a name's prefix gives (case-sensitive, as Unity names are).
+    pub fn from_name(name: &str) -> Option<ObjectKind> {
+        ObjectKind::ALL
+            .into_iter()
+            .find(|k| name.starts_with(k.prefix()))
+    }
+
+    /// The kind a tag names (case-insensitive).
+    pub fn from_tag(tag: &str) -> Option<ObjectKind> {
+        ObjectKind::ALL
+            .into_iter()
+            .find(|k| k.tag().eq_ignore_ascii_case(tag))
+    }
+}
+
+impl Default for Surface {
+    /// A mid-grey, fairly dull, neutral surface (used when a scene names none).
+    fn default() -> Self {
+        Surface {
+            colour: 128.0,
+            gloss: 30.0,
+            smoothness: 50.0,
+        }
+    }
+}
+
+/// Read a scene from a file, choosing the reader by content (not extension): native scene
+/// XML (`<`), glTF JSON (`{`) or GLB (magic `glTF`). External glTF buffers are resolved
+/// relative to the file. The scene is validated ([`Scene::validate`]).
+pub fn load(path: &Path) -> Result<Scene, SceneError> {
+    let bytes = std::fs::read(path)?;
+    let fallback_name = path
+        .file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    from_bytes(&bytes, path.parent(), &fallback_name)
+}
+
+/// Read a scene from bytes in any supported format. `base` resolves external glTF buffers;
+/// `fallback_name` names the scene when the file does not.
+pub fn from_bytes(
+    bytes: &[u8],
+    base: Option<&Path>,
+    fallback_name: &str,
+) -> Result<Scene, SceneError> {
+    let body = bytes.strip_prefix(b"\xEF\xBB\xBF").unwrap_or(bytes);
+    let first = body.iter().find(|b| !b.is_ascii_whitespace()).copied();
+    if body.starts_with(b"glTF") || first == Some(b'{') {
+        gltf::from_slice(bytes, base, fallback_name)
+    } else if first == Some(b'<') {
+        let text = std::str::from_utf8(body).map_err(|e| {
+            let line = dom::line_of(
+                &String::from_utf8_lossy(&body[..e.valid_up_to()]),
+                e.valid_up_to(),
+            );
+            SceneError::Xml {
+                line,
+                message: "the file is not valid UTF-8".into(),
+            }
+        })?;
+        let mut scene = from_xml_str(text)?;
+        if scene.name.is_empty() {
+            scene.name = fallback_name.to_string();
+        }
+        Ok(scene)
+    } else {
+        Err(SceneError::UnknownFormat)
+    }
+}
+
+/// The bundled default scene (the Cornell box), parsed from [`DEFAULT_SCENE_XML`].
+pub fn default_scene() -> Scene {
+    // The bundled XML is tested to parse and validate (tests/scene_fixtures.rs and the unit
+    // test below), so failing here is a build defect, not a user error.
+    match from_xml_str(DEFAULT_SCENE_XML) {
+        Ok(s) => s,
+        Err(e) => unreachable!("bundled default scene is invalid: {e}"),
+    }
+}
+
+fn check_finite(at: &str, field: &str, v: f64) -> Result<(), SceneError> {
+    if v.is_finite() {
+        Ok(())
+    } else {
+        Err(SceneError::NonFinite {
+            at: at.to_string(),
+            field: field.to_string(),
+            value: v.to_string(),
+        })
+    }
+}
+
+fn check_vec(at: &str, field: &str, v: Vec3) -> Result<(), SceneError> {
+    check_finite(at, &format!("{field}.x"), v.x)?;
+    check_finite(at, &format!("{field}.y"), v.y)?;
+    check_finite(at, &format!("{field}.z"), v.z)
+}
+
+fn check_quat(at: &str, field: &str, q: Quat) -> Result<(), SceneError> {
+    for (c, v) in [("x", q.x), ("y", q.y), ("z", q.z), ("w", q.w)] {
+        check_finite(at, &format!("{field}.{c}"), v)?;
+    }
+    let n = (q.x * q.x + q.y * q.y + q.z * q.z + q.w * q.w).sqrt();
+    check_range(
+        at,
+        &format!("{field} (quaternion length)"),
+        n,
+        1e-6,
+        f64::MAX,
+    )
+}
+
+fn check_range(at: &str, field: &str, v: f64, min: f64, max: f64) -> Result<(), SceneError> {
+    check_finite(at, field, v)?;
+    if v < min || v > max {
+        return Err(SceneError::OutOfRange {
+            at: at.to_string(),
+            field: field.to_string(),
+            value: v,
+            min,
+            max,
+        });
+    }
+    Ok(())
+}
+
+fn check_surface(at: &str, s: &Surface) -> Result<(), SceneError> {
+    check_range(at, "surface colour", s.colour, 0.0, 255.0)?;
+    check_range(at, "surface gloss", s.gloss, 0.0, 100.0)?;
+    check_range(at, "surface smoothness", s.smoothness, 0.0, 100.0)
+}
+
+impl Scene {
+    /// Check that the scene can be lit: exactly one active camera, at least one character,
+    /// every number finite and every storyboard, surface and light value in its range.
+    pub fn validate(&self) -> Result<(), SceneError> {
+        for b in &self.bodies {
+            let at = b.name.as_str();
+            check_vec(at, "position", b.position)?;
+            check_quat(at, "rotation", b.rotation)?;
+            check_vec(at, "dimension", b.dimension)?;
+            for (axis, v) in [
+                ("x", b.dimension.x),
+                ("y", b.dimension.y),
+                ("z", b.dimension.z),
+            ] {
+                check_range(at, &format!("dimension.{axis}"), v, 0.0, f64::MAX)?;
+            }
+            if let Some(s) = &b.surface {
+                check_surface(at, s)?;
+            }
+            if let Some(e) = b.emotion {
+                check_range(at, "emotion", e, 0.0, 100.0)?;
+            }
+        }
+        for c in &self.cameras {
+            let at = c.name.as_str();
+            check_vec(at, "position", c.position)?;
+            check_quat(at, "rotation", c.rotation)?;
+            check_range(at, "field of view", c.yfov, 1e-3, 179.0)?;
+        }
+        for l in &self.lights {
+            let at = l.name.as_str();
+            check_vec(at, "position", l.position)?;
+            check_quat(at, "rotation", l.rotation)?;
+            check_range(at, "intensity", l.intensity, 0.0, f64::MAX)?;
+            for (c, v) in ["red", "green", "blue"].iter().zip(l.colour) {
+                check_range(at, &format!("colour {c}"), v, 0.0, f64::MAX)?;
+            }
+            if let Some(r) = l.range {
+                check_range(at, "range", r, 1e-9, f64::MAX)?;
+            }
+            if let Some(a) = l.spot_angle {
+                check_range(at, "spot angle", a, 1e-6, 180.0)?;
+            }
+        }
+        check_surface("default surface", &self.default_surface)?;
+        let sb = &self.storyboard;
+        for (field, v) in [
+            ("situation", sb.situation),
+            ("point of view", sb.point_of_view),
+            ("camera distance", sb.camera_distance),
+            ("current intensity", sb.current_intensity),
+        ] {
+            if let Some(v) = v {
+                check_range("storyboard", field, v, 0.0, 100.0)?;
+            }
+        }
+        let active: Vec<String> = self
+            .cameras
+            .iter()
+            .filter(|c| c.active)
+            .map(|c| c.name.clone())
+            .collect();
+        match active.len() {
+            0 if self.cameras.is_empty() => {
+                return Err(SceneError::NoActiveCamera(
+                    "the scene has no camera (cam_...)".into(),
+                ))
+            }
+            0 => {
+                return Err(SceneError::NoActiveCamera(
+                    "no camera is marked active=\"true\"".into(),
+                ))
+            }
+            1 => {}
+            _ => return Err(SceneError::SeveralActiveCameras(active)),
+        }
+        if self.characters().next().is_none() {
+            return Err(SceneError::NoCharacter);
+        }
+        Ok(())
+    }
+
+    /// The room the lights may go in: the box around the planes (`pln_`) when there are any,
+    /// else around every body, camera and light. An empty scene gives a zero box at the
+    /// origin.
+    pub fn bounds(&self) -> Aabb {
+        let planes: Vec<Aabb> = self
+            .bodies
+            .iter()
+            .filter(|b| b.kind == ObjectKind::Plane)
+            .map(Body::bounds)
+            .collect();
+        let boxes: Vec<Aabb> = if planes.is_empty() {
+            self.bodies
+                .iter()
+                .map(Body::bounds)
+                .chain(self.cameras.iter().map(|c| Aabb {
+                    min: c.position,
+                    max: c.position,
+                }))
+                .chain(self.lights.iter().map(|l| Aabb {
+                    min: l.position,
+                    max: l.position,
+                }))
+                .collect()
+        } else {
+            planes
+        };
+        boxes
+            .iter()
+            .copied()
+            .reduce(|a, b| a.union(&b))
+            .unwrap_or(Aabb {
+                min: Vec3::ZERO,
+                max: Vec3::ZERO,
+            })
+    }
+
+    /// The main character: the first `char_` object in file order.
+    pub fn main_character(&self) -> Option<&Body> {
+        self.characters().next()
+    }
+
+    /// The storyboard with `camera_distance` and `point_of_view` derived from the geometry
+    /// when the file leaves them out (the active camera and the main character; see
+    /// `docs/scene.md`). `situation` and `current_intensity` are left as they are.
+    pub fn derived_storyboard(&self) -> Storyboard {
+        let mut sb = self.storyboard;
+        if let Some(cam) = self.active_camera() {
+            if sb.point_of_view.is_none() {
+                sb.point_of_view = Some(point_of_view_from_pitch(cam));
+            }
+            if sb.camera_distance.is_none() {
+                if let Some(ch) = self.main_character() {
+                    sb.camera_distance = Some(camera_distance_from_geometry(cam, ch));
+                }
+            }
+        }
+        sb
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn default_scene_parses_and_validates() {
+        let s = default_scene();
+        s.validate().unwrap();
+        assert_eq!(
+            s.bodies
+                .iter()
+                .filter(|b| b.kind == ObjectKind::Plane)
+                .count(),
+            5
+        );
+        assert_eq!(s.characters().count(), 1);
+        assert_eq!(s.lights.len(), 1);
+    }
+
+    #[test]
+    fn prefixes_and_tags() {
+        assert_eq!(
+            ObjectKind::from_name("char_boy"),
+            Some(ObjectKind::Character)
+        );
+        assert_eq!(
+            ObjectKind::from_name("supp_mushroom"),
+            Some(ObjectKind::Support)
+        );
+        assert_eq!(ObjectKind::from_name("Char_boy"), None);
+        assert_eq!(ObjectKind::from_tag("ui"), Some(ObjectKind::Ui));
+        for k in ObjectKind::ALL {
+            assert_eq!(ObjectKind::from_tag(k.tag()), Some(k));
+            assert_eq!(ObjectKind::from_name(&format!("{}x", k.prefix())), Some(k));
+        }
+    }
+}

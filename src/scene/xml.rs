@@ -1,1 +1,561 @@
-//! (owned by the scene-and-formats work; placeholder)
+//! The native scene XML (format documented in `docs/scene.md`).
+//!
+//! The file is in **Unity's convention** (left-handed, +Y up, metres, Euler angles in
+//! degrees applied Z, X, Y), as the SPICE paper's numbers are. The reader converts to the
+//! internal right-handed frame ([`super::unity`]); the writer converts back.
+//!
+//! ```xml
+//! <Scene name="..." version="1" convention="unity">
+//!   <Storyboard situation="50" pointOfView="40" cameraDistance="45" currentIntensity="30"/>
+//!   <DefaultSurface colour="128" gloss="30" smoothness="50"/>
+//!   <Object name="char_boy" emotion="55"> <Position x= y= z=/> <Rotation .../>
+//!     <Dimension .../> <Surface colour= gloss= smoothness=/> </Object>
+//!   <Object name="cam_main" active="true" fieldOfView="60"> ... </Object>
+//!   <Object name="lgt_top" type="point" intensity="8" range="10" spotAngle="30">
+//!     <Position .../> <Rotation .../> <Colour r= g= b=/> </Object>
+//! </Scene>
+//! ```
+
+use super::dom::{self, Element};
+use super::unity;
+use super::{
+    Body, Camera, LightKind, ObjectKind, Scene, SceneError, SceneLight, Storyboard, Surface,
+};
+use crate::geometry::{Quat, Vec3};
+use std::fmt::Write as _;
+
+/// The format version this reader and writer speak.
+pub const SCENE_XML_VERSION: &str = "1";
+
+/// Unity's defaults for a light that does not state them.
+pub const DEFAULT_RANGE: f64 = 10.0;
+pub const DEFAULT_SPOT_ANGLE: f64 = 30.0;
+pub const DEFAULT_YFOV: f64 = 60.0;
+
+fn err(line: usize, message: impl Into<String>) -> SceneError {
+    SceneError::Xml {
+        line,
+        message: message.into(),
+    }
+}
+
+fn check_attrs(el: &Element, allowed: &[&str]) -> Result<(), SceneError> {
+    for (k, _) in &el.attrs {
+        if !allowed.contains(&k.as_str()) {
+            return Err(err(
+                el.line,
+                format!(
+                    "unknown attribute '{k}' on <{}> (allowed: {})",
+                    el.name,
+                    allowed.join(", ")
+                ),
+            ));
+        }
+    }
+    Ok(())
+}
+
+fn number(el: &Element, key: &str) -> Result<Option<f64>, SceneError> {
+    let Some(raw) = el.attr(key) else {
+        return Ok(None);
+    };
+    let v: f64 = raw.trim().parse().map_err(|_| {
+        err(
+            el.line,
+            format!("<{}> {key}=\"{raw}\" is not a number", el.name),
+        )
+    })?;
+    if !v.is_finite() {
+        return Err(SceneError::NonFinite {
+            at: format!("line {}", el.line),
+            field: format!("<{}> {key}", el.name),
+            value: raw.to_string(),
+        });
+    }
+    Ok(Some(v))
+}
+
+fn required(el: &Element, key: &str) -> Result<f64, SceneError> {
+    number(el, key)?.ok_or_else(|| {
+        err(
+            el.line,
+            format!("<{}> is missing attribute '{key}'", el.name),
+        )
+    })
+}
+
+fn boolean(el: &Element, key: &str) -> Result<Option<bool>, SceneError> {
+    match el.attr(key).map(str::trim) {
+        None => Ok(None),
+        Some("true" | "1") => Ok(Some(true)),
+        Some("false" | "0") => Ok(Some(false)),
+        Some(other) => Err(err(
+            el.line,
+            format!("<{}> {key}=\"{other}\" is not true or false", el.name),
+        )),
+    }
+}
+
+fn xyz(el: &Element) -> Result<Vec3, SceneError> {
+    check_attrs(el, &["x", "y", "z"])?;
+    Ok(Vec3::new(
+        required(el, "x")?,
+        required(el, "y")?,
+        required(el, "z")?,
+    ))
+}
+
+fn surface(el: &Element) -> Result<Surface, SceneError> {
+    check_attrs(el, &["colour", "gloss", "smoothness"])?;
+    Ok(Surface {
+        colour: required(el, "colour")?,
+        gloss: required(el, "gloss")?,
+        smoothness: required(el, "smoothness")?,
+    })
+}
+
+/// sRGB transfer function, encoded 0-1 to linear 0-1.
+pub(crate) fn srgb_to_linear(c: f64) -> f64 {
+    if c <= 0.04045 {
+        c / 12.92
+    } else {
+        ((c + 0.055) / 1.055).powf(2.4)
+    }
+}
+
+fn colour(el: &Element) -> Result<[f64; 3], SceneError> {
+    check_attrs(el, &["r", "g", "b", "hex"])?;
+    if let Some(hex) = el.attr("hex") {
+        if el.attr("r").is_some() || el.attr("g").is_some() || el.attr("b").is_some() {
+            return Err(err(el.line, "<Colour> has both hex and r/g/b"));
+        }
+        let h = hex.trim().trim_start_matches('#');
+        let bad = || err(el.line, format!("<Colour hex=\"{hex}\"> is not #RRGGBB"));
+        if h.len() != 6 || !h.is_ascii() {
+            return Err(bad());
+        }
+        let mut out = [0.0; 3];
+        for (i, o) in out.iter_mut().enumerate() {
+            let byte = h
+                .get(2 * i..2 * i + 2)
+                .and_then(|s| u8::from_str_radix(s, 16).ok())
+                .ok_or_else(bad)?;
+            *o = srgb_to_linear(f64::from(byte) / 255.0);
+        }
+        return Ok(out);
+    }
+    Ok([required(el, "r")?, required(el, "g")?, required(el, "b")?])
+}
+
+struct Pose {
+    position: Vec3,
+    rotation: Quat,
+    dimension: Option<Vec3>,
+    surface: Option<Surface>,
+    colour: Option<[f64; 3]>,
+}
+
+fn pose(obj: &Element, allowed_children: &[&str]) -> Result<Pose, SceneError> {
+    let mut position = None;
+    let mut rotation = None;
+    let mut dimension = None;
+    let mut surf = None;
+    let mut col = None;
+    for c in &obj.children {
+        if !allowed_children.contains(&c.name.as_str()) {
+            return Err(err(
+                c.line,
+                format!(
+                    "unexpected <{}> in object (allowed: {})",
+                    c.name,
+                    allowed_children.join(", ")
+                ),
+            ));
+        }
+        let dup = match c.name.as_str() {
+            "Position" => position.replace(xyz(c)?).is_some(),
+            "Rotation" => rotation.replace(xyz(c)?).is_some(),
+            "Dimension" => dimension.replace(xyz(c)?).is_some(),
+            "Surface" => surf.replace(surface(c)?).is_some(),
+            "Colour" => col.replace(colour(c)?).is_some(),
+            _ => false,
+        };
+        if dup {
+            return Err(err(c.line, format!("second <{}> in one object", c.name)));
+        }
+    }
+    let position = position.ok_or_else(|| err(obj.line, "object has no <Position>"))?;
+    Ok(Pose {
+        position: unity::position_from_unity(position),
+        rotation: rotation
+            .map(unity::rotation_from_unity_euler)
+            .unwrap_or(Quat::IDENTITY),
+        dimension,
+        surface: surf,
+        colour: col,
+    })
+}
+
+fn light_kind(el: &Element) -> Result<LightKind, SceneError> {
+    match el
+        .attr("type")
+        .map(|t| t.trim().to_ascii_lowercase())
+        .as_deref()
+    {
+        Some("directional") => Ok(LightKind::Directional),
+        Some("point") => Ok(LightKind::Point),
+        Some("spot") => Ok(LightKind::Spot),
+        Some(other) => Err(err(
+            el.line,
+            format!("light type \"{other}\" is not directional, point or spot"),
+        )),
+        None => Err(err(
+            el.line,
+            "light has no type (directional, point or spot)",
+        )),
+    }
+}
+
+/// Parse native scene XML into a validated scene (internal frame).
+///
+/// Errors: syntax and structure errors carry the line ([`SceneError::Xml`]); NaN or
+/// infinite numbers give [`SceneError::NonFinite`] with the line; then
+/// [`Scene::validate`] runs. A single camera with no `active` attribute counts as active.
+pub fn from_xml_str(text: &str) -> Result<Scene, SceneError> {
+    let root = dom::parse(text).map_err(|e| err(e.line, e.message))?;
+    if root.name != "Scene" {
+        return Err(err(
+            root.line,
+            format!("root element is <{}>, expected <Scene>", root.name),
+        ));
+    }
+    check_attrs(&root, &["name", "version", "convention"])?;
+    if let Some(v) = root.attr("version") {
+        if v.trim() != SCENE_XML_VERSION {
+            return Err(err(
+                root.line,
+                format!("scene XML version {v} is not supported (this build reads version {SCENE_XML_VERSION})"),
+            ));
+        }
+    }
+    if let Some(c) = root.attr("convention") {
+        if !c.trim().eq_ignore_ascii_case("unity") {
+            return Err(err(
+                root.line,
+                format!("convention \"{c}\" is not supported: scene XML is in Unity's convention (convention=\"unity\")"),
+            ));
+        }
+    }
+    let mut scene = Scene {
+        name: root.attr("name").unwrap_or_default().to_string(),
+        bodies: Vec::new(),
+        cameras: Vec::new(),
+        lights: Vec::new(),
+        storyboard: Storyboard::default(),
+        default_surface: Surface::default(),
+    };
+    let mut seen_storyboard = false;
+    let mut seen_surface = false;
+    let mut camera_pov: Vec<(bool, f64)> = Vec::new();
+    let mut any_active_attr = false;
+    for el in &root.children {
+        match el.name.as_str() {
+            "Storyboard" => {
+                if std::mem::replace(&mut seen_storyboard, true) {
+                    return Err(err(el.line, "second <Storyboard>"));
+                }
+                check_attrs(
+                    el,
+                    &[
+                        "situation",
+                        "pointOfView",
+                        "cameraDistance",
+                        "shotSize",
+                        "currentIntensity",
+                    ],
+                )?;
+                let mut distance = number(el, "cameraDistance")?;
+                if let Some(shot) = el.attr("shotSize") {
+                    if distance.is_some() {
+                        return Err(err(
+                            el.line,
+                            "<Storyboard> has both cameraDistance and shotSize",
+                        ));
+                    }
+                    distance = Some(super::shot_size_value(shot).ok_or_else(|| {
+                        err(
+                            el.line,
+                            format!(
+                                "unknown shotSize \"{shot}\" (one of: {})",
+                                super::SHOT_SIZES.map(|s| s.name).join(", ")
+                            ),
+                        )
+                    })?);
+                }
+                scene.storyboard = Storyboard {
+                    situation: number(el, "situation")?,
+                    point_of_view: number(el, "pointOfView")?,
+                    camera_distance: distance,
+                    current_intensity: number(el, "currentIntensity")?,
+                };
+            }
+            "DefaultSurface" => {
+                if std::mem::replace(&mut seen_surface, true) {
+                    return Err(err(el.line, "second <DefaultSurface>"));
+                }
+                scene.default_surface = surface(el)?;
+            }
+            "Object" => {
+                let name = el
+                    .attr("name")
+                    .ok_or_else(|| err(el.line, "<Object> has no name"))?
+                    .to_string();
+                let kind = match el.attr("tag") {
+                    Some(tag) => ObjectKind::from_tag(tag).ok_or_else(|| {
+                        err(
+                            el.line,
+                            format!("'{name}': unknown tag \"{tag}\" (Character, Support, Camera, Light, Plane or UI)"),
+                        )
+                    })?,
+                    None => ObjectKind::from_name(&name).ok_or_else(|| {
+                        err(
+                            el.line,
+                            format!("'{name}' has no Table 3 prefix (char_, supp_, cam_, lgt_, pln_, ui_) and no tag"),
+                        )
+                    })?,
+                };
+                let at = |e: SceneError| match e {
+                    SceneError::Xml { line, message } => SceneError::Xml {
+                        line,
+                        message: format!("'{name}': {message}"),
+                    },
+                    other => other,
+                };
+                match kind {
+                    ObjectKind::Ui => {
+                        // Interface objects take no part in lighting (Table 3): skipped.
+                    }
+                    ObjectKind::Character | ObjectKind::Support | ObjectKind::Plane => {
+                        let mut allowed = vec!["name", "tag"];
+                        if kind == ObjectKind::Character {
+                            allowed.push("emotion");
+                        }
+                        check_attrs(el, &allowed).map_err(at)?;
+                        let p = pose(el, &["Position", "Rotation", "Dimension", "Surface"])
+                            .map_err(at)?;
+                        let dimension = p
+                            .dimension
+                            .ok_or_else(|| err(el.line, format!("'{name}' has no <Dimension>")))?;
+                        scene.bodies.push(Body {
+                            name,
+                            kind,
+                            position: p.position,
+                            rotation: p.rotation,
+                            dimension,
+                            surface: p.surface,
+                            emotion: number(el, "emotion")?,
+                        });
+                    }
+                    ObjectKind::Camera => {
+                        check_attrs(el, &["name", "tag", "active", "fieldOfView", "pointOfView"])
+                            .map_err(at)?;
+                        let p = pose(el, &["Position", "Rotation"]).map_err(at)?;
+                        let active = boolean(el, "active")?;
+                        any_active_attr |= active.is_some();
+                        let yfov = number(el, "fieldOfView")?.unwrap_or(DEFAULT_YFOV);
+                        let active = active.unwrap_or(false);
+                        if let Some(pov) = number(el, "pointOfView")? {
+                            camera_pov.push((active, pov));
+                        }
+                        scene.cameras.push(Camera {
+                            name,
+                            position: p.position,
+                            rotation: p.rotation,
+                            yfov,
+                            active,
+                        });
+                    }
+                    ObjectKind::Light => {
+                        check_attrs(
+                            el,
+                            &["name", "tag", "type", "intensity", "range", "spotAngle"],
+                        )
+                        .map_err(at)?;
+                        let p = pose(el, &["Position", "Rotation", "Colour"]).map_err(at)?;
+                        let lk = light_kind(el).map_err(at)?;
+                        let (range, spot_angle) = match lk {
+                            LightKind::Directional => (None, None),
+                            LightKind::Point => {
+                                (Some(number(el, "range")?.unwrap_or(DEFAULT_RANGE)), None)
+                            }
+                            LightKind::Spot => (
+                                Some(number(el, "range")?.unwrap_or(DEFAULT_RANGE)),
+                                Some(number(el, "spotAngle")?.unwrap_or(DEFAULT_SPOT_ANGLE)),
+                            ),
+                        };
+                        scene.lights.push(SceneLight {
+                            name,
+                            kind: lk,
+                            position: p.position,
+                            rotation: p.rotation,
+                            intensity: number(el, "intensity")?.unwrap_or(1.0),
+                            colour: p.colour.unwrap_or([1.0, 1.0, 1.0]),
+                            range,
+                            spot_angle,
+                        });
+                    }
+                }
+            }
+            other => {
+                return Err(err(
+                    el.line,
+                    format!(
+                        "unexpected <{other}> in <Scene> (Storyboard, DefaultSurface or Object)"
+                    ),
+                ))
+            }
+        }
+    }
+    // A lone camera with no active attribute is the active one.
+    if scene.cameras.len() == 1 && !any_active_attr {
+        if let Some(c) = scene.cameras.first_mut() {
+            c.active = true;
+        }
+    }
+    // The active camera's pointOfView (Table 4) fills the storyboard when it has none.
+    if scene.storyboard.point_of_view.is_none() {
+        let only_one = scene.cameras.len() == 1;
+        if let Some((_, pov)) = camera_pov.iter().find(|(a, _)| *a || only_one) {
+            scene.storyboard.point_of_view = Some(*pov);
+        }
+    }
+    scene.validate()?;
+    Ok(scene)
+}
+
+fn write_xyz(out: &mut String, indent: &str, tag: &str, v: Vec3) {
+    let _ = writeln!(
+        out,
+        "{indent}<{tag} x=\"{}\" y=\"{}\" z=\"{}\"/>",
+        v.x, v.y, v.z
+    );
+}
+
+/// Round away the last-bit noise of the Euler extraction (1e-9 degrees) so that files stay
+/// readable; exact values such as 90 come back as 90.
+fn tidy(v: f64) -> f64 {
+    let r = (v * 1e9).round() / 1e9;
+    if r == 0.0 {
+        0.0
+    } else {
+        r
+    }
+}
+
+fn tidy_vec(v: Vec3) -> Vec3 {
+    Vec3::new(tidy(v.x), tidy(v.y), tidy(v.z))
+}
+
+fn write_pose(out: &mut String, position: Vec3, rotation: Quat) {
+    write_xyz(out, "    ", "Position", unity::position_to_unity(position));
+    write_xyz(
+        out,
+        "    ",
+        "Rotation",
+        tidy_vec(unity::rotation_to_unity_euler(rotation)),
+    );
+}
+
+fn write_surface(out: &mut String, indent: &str, tag: &str, s: &Surface) {
+    let _ = writeln!(
+        out,
+        "{indent}<{tag} colour=\"{}\" gloss=\"{}\" smoothness=\"{}\"/>",
+        s.colour, s.gloss, s.smoothness
+    );
+}
+
+/// Write a scene as native scene XML (Unity convention). Reading the output back gives the
+/// same scene up to float rounding of the Euler angles (about 1e-9 degrees). Every object
+/// carries an explicit `tag`, so names without a prefix survive the round trip.
+pub fn to_xml_string(scene: &Scene) -> String {
+    let mut out = String::new();
+    out.push_str("<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n");
+    out.push_str("<!-- elumination scene XML: Unity convention (left-handed, +Y up, metres; rotations are Euler degrees applied Z, X, Y) -->\n");
+    let _ = writeln!(
+        out,
+        "<Scene name=\"{}\" version=\"{SCENE_XML_VERSION}\" convention=\"unity\">",
+        dom::escape_attr(&scene.name)
+    );
+    let sb = &scene.storyboard;
+    let mut attrs = String::new();
+    for (k, v) in [
+        ("situation", sb.situation),
+        ("pointOfView", sb.point_of_view),
+        ("cameraDistance", sb.camera_distance),
+        ("currentIntensity", sb.current_intensity),
+    ] {
+        if let Some(v) = v {
+            let _ = write!(attrs, " {k}=\"{v}\"");
+        }
+    }
+    let _ = writeln!(out, "  <Storyboard{attrs}/>");
+    write_surface(&mut out, "  ", "DefaultSurface", &scene.default_surface);
+    for b in &scene.bodies {
+        let mut extra = String::new();
+        if let Some(e) = b.emotion {
+            let _ = write!(extra, " emotion=\"{e}\"");
+        }
+        let _ = writeln!(
+            out,
+            "  <Object name=\"{}\" tag=\"{}\"{extra}>",
+            dom::escape_attr(&b.name),
+            b.kind.tag()
+        );
+        write_pose(&mut out, b.position, b.rotation);
+        write_xyz(&mut out, "    ", "Dimension", b.dimension);
+        if let Some(s) = &b.surface {
+            write_surface(&mut out, "    ", "Surface", s);
+        }
+        out.push_str("  </Object>\n");
+    }
+    for c in &scene.cameras {
+        let _ = writeln!(
+            out,
+            "  <Object name=\"{}\" tag=\"Camera\" active=\"{}\" fieldOfView=\"{}\">",
+            dom::escape_attr(&c.name),
+            c.active,
+            c.yfov
+        );
+        write_pose(&mut out, c.position, c.rotation);
+        out.push_str("  </Object>\n");
+    }
+    for l in &scene.lights {
+        let kind = match l.kind {
+            LightKind::Directional => "directional",
+            LightKind::Point => "point",
+            LightKind::Spot => "spot",
+        };
+        let mut extra = String::new();
+        if let Some(r) = l.range {
+            let _ = write!(extra, " range=\"{r}\"");
+        }
+        if let Some(a) = l.spot_angle {
+            let _ = write!(extra, " spotAngle=\"{a}\"");
+        }
+        let _ = writeln!(
+            out,
+            "  <Object name=\"{}\" tag=\"Light\" type=\"{kind}\" intensity=\"{}\"{extra}>",
+            dom::escape_attr(&l.name),
+            l.intensity
+        );
+        write_pose(&mut out, l.position, l.rotation);
+        let _ = writeln!(
+            out,
+            "    <Colour r=\"{}\" g=\"{}\" b=\"{}\"/>",
+            l.colour[0], l.colour[1], l.colour[2]
+        );
+        out.push_str("  </Object>\n");
+    }
+    out.push_str("</Scene>\n");
+    out
+}

@@ -1,0 +1,222 @@
+//! A minimal element tree over `quick-xml` events, with the line number of every element,
+//! shared by the native scene XML and rig XML readers. Text content is ignored: both
+//! formats carry every value in attributes.
+
+use quick_xml::events::{BytesStart, Event};
+use quick_xml::{Reader, XmlVersion};
+
+/// One XML element: its name, attributes (unescaped, in document order), children and the
+/// 1-based line its start tag begins on.
+#[derive(Debug, Clone)]
+pub(crate) struct Element {
+    pub name: String,
+    pub attrs: Vec<(String, String)>,
+    pub children: Vec<Element>,
+    pub line: usize,
+}
+
+/// A syntax error: 1-based line and the cause.
+#[derive(Debug, Clone)]
+pub(crate) struct SyntaxError {
+    pub line: usize,
+    pub message: String,
+}
+
+/// 1-based line number of byte offset `pos` in `text`.
+pub(crate) fn line_of(text: &str, pos: usize) -> usize {
+    let end = pos.min(text.len());
+    text.as_bytes()
+        .get(..end)
+        .map_or(0, |b| b.iter().filter(|&&c| c == b'\n').count())
+        + 1
+}
+
+fn element_from(text: &str, start: &BytesStart, pos: usize) -> Result<Element, SyntaxError> {
+    let line = line_of(text, pos);
+    let name = start.name().as_ref().to_string();
+    let mut attrs = Vec::new();
+    for attr in start.attributes() {
+        let attr = attr.map_err(|e| SyntaxError {
+            line,
+            message: format!("bad attribute in <{name}>: {e}"),
+        })?;
+        let key = attr.key.as_ref().to_string();
+        let value = attr
+            .normalized_value(XmlVersion::Explicit1_0)
+            .map_err(|e| SyntaxError {
+                line,
+                message: format!("bad value of attribute '{key}' in <{name}>: {e}"),
+            })?
+            .into_owned();
+        if attrs.iter().any(|(k, _)| *k == key) {
+            return Err(SyntaxError {
+                line,
+                message: format!("duplicate attribute '{key}' in <{name}>"),
+            });
+        }
+        attrs.push((key, value));
+    }
+    Ok(Element {
+        name,
+        attrs,
+        children: Vec::new(),
+        line,
+    })
+}
+
+/// Parse `text` into its root element. Errors carry the line of the fault.
+pub(crate) fn parse(text: &str) -> Result<Element, SyntaxError> {
+    let mut reader = Reader::from_str(text);
+    reader.config_mut().check_end_names = true;
+    let mut stack: Vec<Element> = Vec::new();
+    let mut root: Option<Element> = None;
+    loop {
+        let before = usize::try_from(reader.buffer_position()).unwrap_or(usize::MAX);
+        let event = reader.read_event().map_err(|e| SyntaxError {
+            line: line_of(
+                text,
+                usize::try_from(reader.error_position()).unwrap_or(before),
+            ),
+            message: e.to_string(),
+        })?;
+        // Position of the '<' of this event: skip leading whitespace that belongs to it.
+        let start_pos = before
+            + text
+                .get(before..)
+                .map_or(0, |t| t.len() - t.trim_start().len());
+        match event {
+            Event::Start(s) => {
+                if root.is_some() {
+                    return Err(SyntaxError {
+                        line: line_of(text, start_pos),
+                        message: "content after the root element".into(),
+                    });
+                }
+                stack.push(element_from(text, &s, start_pos)?);
+            }
+            Event::Empty(s) => {
+                if root.is_some() {
+                    return Err(SyntaxError {
+                        line: line_of(text, start_pos),
+                        message: "content after the root element".into(),
+                    });
+                }
+                let el = element_from(text, &s, start_pos)?;
+                match stack.last_mut() {
+                    Some(parent) => parent.children.push(el),
+                    None => root = Some(el),
+                }
+            }
+            Event::End(_) => {
+                let Some(el) = stack.pop() else {
+                    return Err(SyntaxError {
+                        line: line_of(text, start_pos),
+                        message: "end tag without a start tag".into(),
+                    });
+                };
+                match stack.last_mut() {
+                    Some(parent) => parent.children.push(el),
+                    None => root = Some(el),
+                }
+            }
+            Event::Text(t) => {
+                let raw: &str = t.as_ref();
+                if !raw.chars().all(char::is_whitespace) {
+                    let line = line_of(text, before);
+                    if stack.is_empty() {
+                        return Err(SyntaxError {
+                            line,
+                            message: "text outside the root element".into(),
+                        });
+                    }
+                    // Text inside elements is not part of either format: ignore it.
+                }
+            }
+            Event::Eof => break,
+            _ => {}
+        }
+    }
+    if let Some(open) = stack.last() {
+        return Err(SyntaxError {
+            line: line_of(text, text.len()),
+            message: format!(
+                "unexpected end of document: <{}> (line {}) is not closed",
+                open.name, open.line
+            ),
+        });
+    }
+    root.ok_or(SyntaxError {
+        line: line_of(text, text.len()),
+        message: "no root element".into(),
+    })
+}
+
+impl Element {
+    pub fn attr(&self, key: &str) -> Option<&str> {
+        self.attrs
+            .iter()
+            .find(|(k, _)| k == key)
+            .map(|(_, v)| v.as_str())
+    }
+    pub fn child(&self, name: &str) -> Option<&Element> {
+        self.children.iter().find(|c| c.name == name)
+    }
+}
+
+/// Escape a string for use inside a double-quoted XML attribute.
+pub(crate) fn escape_attr(s: &str) -> String {
+    let mut out = String::with_capacity(s.len());
+    for c in s.chars() {
+        match c {
+            '&' => out.push_str("&amp;"),
+            '<' => out.push_str("&lt;"),
+            '>' => out.push_str("&gt;"),
+            '"' => out.push_str("&quot;"),
+            '\'' => out.push_str("&apos;"),
+            '\n' => out.push_str("&#10;"),
+            '\r' => out.push_str("&#13;"),
+            '\t' => out.push_str("&#9;"),
+            c => out.push(c),
+        }
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn tree_and_lines() {
+        let t = "<?xml version=\"1.0\"?>\n<A x=\"1 &amp; 2\">\n  <B/>\n  <C>\n    <D y=\"z\"/>\n  </C>\n</A>\n";
+        let root = parse(t).unwrap();
+        assert_eq!(root.name, "A");
+        assert_eq!(root.line, 2);
+        assert_eq!(root.attr("x"), Some("1 & 2"));
+        assert_eq!(root.children.len(), 2);
+        assert_eq!(root.children[0].line, 3);
+        let c = root.child("C").unwrap();
+        assert_eq!(c.line, 4);
+        assert_eq!(c.children[0].line, 5);
+        assert_eq!(c.children[0].attr("y"), Some("z"));
+    }
+
+    #[test]
+    fn errors_carry_lines() {
+        let e = parse("<A>\n<B>\n</C>\n</A>").unwrap_err();
+        assert_eq!(e.line, 3, "{e:?}");
+        let e = parse("<A>\n<B x=\"1\" x=\"2\"/>\n</A>").unwrap_err();
+        assert_eq!(e.line, 2, "{e:?}");
+        assert!(e.message.contains("duplicate"));
+        let e = parse("<A>\n<B>\n").unwrap_err();
+        assert!(e.message.contains("not closed"), "{e:?}");
+        assert!(parse("").is_err());
+    }
+
+    #[test]
+    fn escaping_round_trips() {
+        let s = "a<b>&\"c'\n";
+        let doc = format!("<A v=\"{}\"/>", escape_attr(s));
+        assert_eq!(parse(&doc).unwrap().attr("v"), Some(s));
+    }
+}
