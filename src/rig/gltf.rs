@@ -1,1 +1,780 @@
-//! (owned by the scene-and-formats work; placeholder)
+//! glTF 2.0 output of a rig with `KHR_lights_punctual` (documented in `docs/rig.md`).
+//!
+//! * The set: every body as a unit cube mesh scaled to its dimension (a plane of zero
+//!   thickness gets scale 0 on that axis), with a grey material from its surface; node
+//!   `extras` keep the tag, surface and emotion so the file reads back as the same scene.
+//! * Every camera (perspective, `yfov` in radians); the active one has `extras.active`.
+//! * The scene's own lights (`lgt_...`) and the rig's lights, each on its own node, aimed
+//!   down the node's -Z exactly at the target (`look_rotation` with +Y up: the roll of a
+//!   light is irrelevant to a round cone). Light nodes are named after the rig light
+//!   (`key`, `fill`, `back`, `cross_key_1`, ...).
+//! * Units: intensity × [`GLTF_PER_UNITY_INTENSITY`] (π) gives candela (point, spot) or lux
+//!   (directional); colours are linear RGB; spot `outerConeAngle` = spotAngle / 2 (clamped
+//!   to π/2), `innerConeAngle` = [`SPOT_INNER_FRACTION`] × outer.
+//! * Alternatives: one glTF scene per alternative, `scenes[0]` (the default) the best; the
+//!   set, cameras and scene lights are root nodes shared by every scene, each scene adds
+//!   its own group node `alternative_N` holding its lights.
+//! * A track: one scene, one group node `rig`, and one animation `light_track`: core
+//!   translation/rotation channels on the light nodes, and `KHR_animation_pointer`
+//!   channels for intensity, colour and spot cone angles. All samplers are LINEAR and share
+//!   one time accessor; at a cut the outgoing state is held until [`CUT_HOLD`] seconds
+//!   before the cut and the incoming state starts at the cut, so nothing blends across it.
+
+use super::{Rig, RigContent, RigDocument, RigError, RigLight};
+use crate::geometry::{Quat, Vec3};
+use crate::scene::gltf::{unity_to_gltf_intensity, GLTF_PER_UNITY_INTENSITY};
+use crate::scene::{LightKind, Scene, SceneLight, Surface};
+use serde_json::{json, Map, Value};
+
+/// Inner cone angle as a fraction of the outer one (Unity URP's default inner angle for its
+/// default 30° spot is 21.8°, a fraction of 0.73; Blender shows `blend = 1 - 0.75 = 0.25`,
+/// three.js `penumbra = 0.25`).
+pub const SPOT_INNER_FRACTION: f64 = 0.75;
+
+/// Seconds before a cut at which the outgoing state is held (1 ms: under a frame at any
+/// frame rate).
+pub const CUT_HOLD: f64 = 1e-3;
+
+const ARRAY_BUFFER: u32 = 34962;
+const ELEMENT_ARRAY_BUFFER: u32 = 34963;
+const FLOAT: u32 = 5126;
+const UNSIGNED_SHORT: u32 = 5123;
+
+/// Binary buffer and the JSON arrays that describe it.
+struct Builder {
+    bin: Vec<u8>,
+    views: Vec<Value>,
+    accessors: Vec<Value>,
+}
+
+impl Builder {
+    fn align(&mut self) {
+        while self.bin.len() % 4 != 0 {
+            self.bin.push(0);
+        }
+    }
+
+    fn view(&mut self, bytes: &[u8], target: Option<u32>) -> usize {
+        self.align();
+        let mut v = json!({"buffer": 0, "byteOffset": self.bin.len(), "byteLength": bytes.len()});
+        if let Some(t) = target {
+            v["target"] = json!(t);
+        }
+        self.bin.extend_from_slice(bytes);
+        self.views.push(v);
+        self.views.len() - 1
+    }
+
+    /// A float accessor of `ty` ("SCALAR", "VEC3", "VEC4") with min/max.
+    fn floats(&mut self, data: &[f32], ty: &str, comps: usize, target: Option<u32>) -> usize {
+        let bytes: Vec<u8> = data.iter().flat_map(|f| f.to_le_bytes()).collect();
+        let view = self.view(&bytes, target);
+        let mut min = vec![f32::INFINITY; comps];
+        let mut max = vec![f32::NEG_INFINITY; comps];
+        for chunk in data.chunks(comps) {
+            for (i, v) in chunk.iter().enumerate() {
+                min[i] = min[i].min(*v);
+                max[i] = max[i].max(*v);
+            }
+        }
+        self.accessors.push(json!({
+            "bufferView": view, "componentType": FLOAT, "count": data.len() / comps,
+            "type": ty, "min": min, "max": max
+        }));
+        self.accessors.len() - 1
+    }
+
+    fn indices(&mut self, data: &[u16]) -> usize {
+        let bytes: Vec<u8> = data.iter().flat_map(|f| f.to_le_bytes()).collect();
+        let view = self.view(&bytes, Some(ELEMENT_ARRAY_BUFFER));
+        let max = data.iter().copied().max().unwrap_or(0);
+        let min = data.iter().copied().min().unwrap_or(0);
+        self.accessors.push(json!({
+            "bufferView": view, "componentType": UNSIGNED_SHORT, "count": data.len(),
+            "type": "SCALAR", "min": [min], "max": [max]
+        }));
+        self.accessors.len() - 1
+    }
+}
+
+/// Unit cube centred on the origin: 24 vertices (flat normals), 36 indices, CCW outside.
+fn unit_cube() -> (Vec<f32>, Vec<f32>, Vec<u16>) {
+    let mut pos = Vec::new();
+    let mut nrm = Vec::new();
+    let mut idx = Vec::new();
+    // For each face: normal n and two tangents u, v with u x v = n.
+    let faces: [([f32; 3], [f32; 3], [f32; 3]); 6] = [
+        ([1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]),
+        ([-1.0, 0.0, 0.0], [0.0, 0.0, 1.0], [0.0, 1.0, 0.0]),
+        ([0.0, 1.0, 0.0], [0.0, 0.0, 1.0], [1.0, 0.0, 0.0]),
+        ([0.0, -1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]),
+        ([0.0, 0.0, 1.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]),
+        ([0.0, 0.0, -1.0], [0.0, 1.0, 0.0], [1.0, 0.0, 0.0]),
+    ];
+    for (n, u, v) in faces {
+        let base = u16::try_from(pos.len() / 3).unwrap_or(0);
+        for (su, sv) in [(-1.0f32, -1.0f32), (1.0, -1.0), (1.0, 1.0), (-1.0, 1.0)] {
+            for k in 0..3 {
+                pos.push(0.5 * (n[k] + su * u[k] + sv * v[k]));
+                nrm.push(n[k]);
+            }
+        }
+        idx.extend_from_slice(&[base, base + 1, base + 2, base, base + 2, base + 3]);
+    }
+    (pos, nrm, idx)
+}
+
+fn f32s(v: &[f64]) -> Vec<f32> {
+    // glTF stores single precision floats.
+    v.iter().map(|&x| x as f32).collect()
+}
+
+fn finite(at: &str, field: &str, values: &[f64]) -> Result<(), RigError> {
+    if values.iter().all(|v| v.is_finite()) {
+        Ok(())
+    } else {
+        Err(RigError::NonFinite {
+            at: at.to_string(),
+            field: field.to_string(),
+        })
+    }
+}
+
+/// The node rotation that aims -Z from `position` at `target` (the rig's own rotation when
+/// they coincide).
+fn aim(position: Vec3, target: Vec3, fallback: Quat) -> Quat {
+    let d = target - position;
+    if d.length() > 1e-9 {
+        Quat::look_rotation(d, Vec3::Y)
+    } else {
+        fallback.normalized()
+    }
+}
+
+fn srgb_to_linear(c: f64) -> f64 {
+    if c <= 0.04045 {
+        c / 12.92
+    } else {
+        ((c + 0.055) / 1.055).powf(2.4)
+    }
+}
+
+fn surface_json(s: &Surface) -> Value {
+    json!({"colour": s.colour, "gloss": s.gloss, "smoothness": s.smoothness})
+}
+
+fn kind_name(k: LightKind) -> &'static str {
+    match k {
+        LightKind::Directional => "directional",
+        LightKind::Point => "point",
+        LightKind::Spot => "spot",
+    }
+}
+
+/// One `KHR_lights_punctual` light definition.
+fn light_def(
+    name: &str,
+    kind: LightKind,
+    unity_intensity: f64,
+    colour: [f64; 3],
+    range: Option<f64>,
+    spot_angle: Option<f64>,
+) -> Result<Value, RigError> {
+    finite(name, "intensity", &[unity_intensity])?;
+    finite(name, "colour", &colour)?;
+    if unity_intensity < 0.0 || colour.iter().any(|c| *c < 0.0) {
+        return Err(RigError::Gltf(format!(
+            "light '{name}': intensity and colour must not be negative"
+        )));
+    }
+    let mut l = Map::new();
+    l.insert("name".into(), json!(name));
+    l.insert("type".into(), json!(kind_name(kind)));
+    l.insert("color".into(), json!(f32s(&colour)));
+    l.insert(
+        "intensity".into(),
+        json!(unity_to_gltf_intensity(kind, unity_intensity) as f32),
+    );
+    if kind != LightKind::Directional {
+        if let Some(r) = range {
+            finite(name, "range", &[r])?;
+            if r <= 0.0 {
+                return Err(RigError::Gltf(format!(
+                    "light '{name}': range {r} must be positive"
+                )));
+            }
+            l.insert("range".into(), json!(r as f32));
+        }
+    }
+    if kind == LightKind::Spot {
+        let (inner, outer) = cone(spot_angle.unwrap_or(crate::scene::xml::DEFAULT_SPOT_ANGLE));
+        finite(name, "spot angle", &[outer])?;
+        l.insert(
+            "spot".into(),
+            json!({"innerConeAngle": inner as f32, "outerConeAngle": outer as f32}),
+        );
+    }
+    Ok(Value::Object(l))
+}
+
+/// (inner, outer) cone angles in radians of a Unity full spot angle in degrees.
+pub fn cone(spot_angle_deg: f64) -> (f64, f64) {
+    let outer = (spot_angle_deg.to_radians() * 0.5).clamp(1e-4, std::f64::consts::FRAC_PI_2);
+    (outer * SPOT_INNER_FRACTION, outer)
+}
+
+fn trs(position: Vec3, rotation: Quat) -> (Vec<f32>, Vec<f32>) {
+    let q = rotation.normalized();
+    (f32s(&position.to_array()), f32s(&[q.x, q.y, q.z, q.w]))
+}
+
+struct Doc {
+    b: Builder,
+    nodes: Vec<Value>,
+    meshes: Vec<Value>,
+    materials: Vec<Value>,
+    cameras: Vec<Value>,
+    lights: Vec<Value>,
+}
+
+impl Doc {
+    fn node(&mut self, v: Value) -> usize {
+        self.nodes.push(v);
+        self.nodes.len() - 1
+    }
+
+    /// Set, cameras and the scene's own lights: the root nodes every glTF scene shares.
+    fn set(&mut self, scene: &Scene) -> Result<Vec<usize>, RigError> {
+        let mut roots = Vec::new();
+        let (pos, nrm, idx) = unit_cube();
+        let p = self.b.floats(&pos, "VEC3", 3, Some(ARRAY_BUFFER));
+        let n = self.b.floats(&nrm, "VEC3", 3, Some(ARRAY_BUFFER));
+        let i = self.b.indices(&idx);
+        for body in &scene.bodies {
+            let at = body.name.as_str();
+            finite(at, "position", &body.position.to_array())?;
+            finite(at, "rotation", &body.rotation.to_array())?;
+            finite(at, "dimension", &body.dimension.to_array())?;
+            let surface = body.surface.unwrap_or(scene.default_surface);
+            let grey = srgb_to_linear((surface.colour / 255.0).clamp(0.0, 1.0)) as f32;
+            self.materials.push(json!({
+                "name": body.name,
+                "pbrMetallicRoughness": {
+                    "baseColorFactor": [grey, grey, grey, 1.0],
+                    "metallicFactor": 0.0,
+                    "roughnessFactor": (1.0 - surface.smoothness / 100.0).clamp(0.0, 1.0) as f32
+                },
+                "doubleSided": true
+            }));
+            self.meshes.push(json!({
+                "name": body.name,
+                "primitives": [{
+                    "attributes": {"POSITION": p, "NORMAL": n},
+                    "indices": i,
+                    "material": self.materials.len() - 1
+                }]
+            }));
+            let mut extras = Map::new();
+            extras.insert("tag".into(), json!(body.kind.tag()));
+            if let Some(s) = &body.surface {
+                extras.insert("surface".into(), surface_json(s));
+            }
+            if let Some(e) = body.emotion {
+                extras.insert("emotion".into(), json!(e));
+            }
+            let (t, r) = trs(body.position, body.rotation);
+            let node = json!({
+                "name": body.name, "mesh": self.meshes.len() - 1,
+                "translation": t, "rotation": r,
+                "scale": f32s(&body.dimension.to_array()),
+                "extras": extras
+            });
+            roots.push(self.node(node));
+        }
+        for cam in &scene.cameras {
+            finite(&cam.name, "position", &cam.position.to_array())?;
+            finite(&cam.name, "rotation", &cam.rotation.to_array())?;
+            finite(&cam.name, "field of view", &[cam.yfov])?;
+            self.cameras.push(json!({
+                "name": cam.name, "type": "perspective",
+                "perspective": {"yfov": cam.yfov.to_radians() as f32, "znear": 0.05}
+            }));
+            let (t, r) = trs(cam.position, cam.rotation);
+            let node = json!({
+                "name": cam.name, "camera": self.cameras.len() - 1,
+                "translation": t, "rotation": r,
+                "extras": {"tag": "Camera", "active": cam.active}
+            });
+            roots.push(self.node(node));
+        }
+        for l in &scene.lights {
+            roots.push(self.scene_light(l)?);
+        }
+        Ok(roots)
+    }
+
+    fn scene_light(&mut self, l: &SceneLight) -> Result<usize, RigError> {
+        finite(&l.name, "position", &l.position.to_array())?;
+        finite(&l.name, "rotation", &l.rotation.to_array())?;
+        self.lights.push(light_def(
+            &l.name,
+            l.kind,
+            l.intensity,
+            l.colour,
+            l.range,
+            l.spot_angle,
+        )?);
+        let (t, r) = trs(l.position, l.rotation);
+        Ok(self.node(json!({
+            "name": l.name, "translation": t, "rotation": r,
+            "extensions": {"KHR_lights_punctual": {"light": self.lights.len() - 1}},
+            "extras": {"tag": "Light"}
+        })))
+    }
+
+    fn rig_light(&mut self, l: &RigLight) -> Result<usize, RigError> {
+        finite(&l.name, "position", &l.position.to_array())?;
+        finite(&l.name, "target", &l.target.to_array())?;
+        finite(&l.name, "rotation", &l.rotation.to_array())?;
+        self.lights.push(light_def(
+            &l.name,
+            l.kind,
+            l.intensity,
+            l.colour,
+            Some(l.range),
+            Some(l.spot_angle),
+        )?);
+        let (t, r) = trs(l.position, aim(l.position, l.target, l.rotation));
+        Ok(self.node(json!({
+            "name": l.name, "translation": t, "rotation": r,
+            "extensions": {"KHR_lights_punctual": {"light": self.lights.len() - 1}},
+            "extras": {
+                "tag": "Light", "role": l.role.as_str(),
+                "target": l.target.to_array(),
+                "unityIntensity": l.intensity, "spotAngle": l.spot_angle
+            }
+        })))
+    }
+
+    fn rig_group(&mut self, name: &str, rig: &Rig) -> Result<(usize, Vec<usize>), RigError> {
+        let lights = rig
+            .lights
+            .iter()
+            .map(|l| self.rig_light(l))
+            .collect::<Result<Vec<_>, _>>()?;
+        let group = self.node(json!({"name": name, "children": lights}));
+        Ok((group, lights))
+    }
+}
+
+fn storyboard_extras(scene: &Scene) -> Map<String, Value> {
+    let mut m = Map::new();
+    let sb = &scene.storyboard;
+    for (k, v) in [
+        ("situation", sb.situation),
+        ("pointOfView", sb.point_of_view),
+        ("cameraDistance", sb.camera_distance),
+        ("currentIntensity", sb.current_intensity),
+    ] {
+        if let Some(v) = v {
+            m.insert(k.into(), json!(v));
+        }
+    }
+    m.insert(
+        "defaultSurface".into(),
+        surface_json(&scene.default_surface),
+    );
+    m
+}
+
+fn setup_json(rig: &Rig) -> Value {
+    match rig.setup {
+        crate::protocol::Setup::ThreePoint { key_fill_ratio } => {
+            json!({"setup": "ThreePoint", "keyFillRatio": key_fill_ratio})
+        }
+        crate::protocol::Setup::CrossKeys => json!({"setup": "CrossKeys"}),
+    }
+}
+
+/// Sample times and the key each sample shows, with cut holds inserted.
+fn track_samples(keys: &[(f64, Rig)], cuts: &[f64]) -> Vec<(f32, usize)> {
+    let mut out: Vec<(f32, usize)> = Vec::new();
+    let push = |out: &mut Vec<(f32, usize)>, t: f64, k: usize| {
+        let t = t as f32;
+        if out.last().is_none_or(|(last, _)| t > *last) {
+            out.push((t, k));
+        }
+    };
+    for (k, (t, _)) in keys.iter().enumerate() {
+        if k > 0 {
+            let prev = keys[k - 1].0;
+            if let Some(&c) = cuts.iter().find(|&&c| c > prev && c <= *t) {
+                if c - CUT_HOLD > prev {
+                    push(&mut out, c - CUT_HOLD, k - 1);
+                }
+                if c < *t {
+                    push(&mut out, c, k);
+                }
+            }
+        }
+        push(&mut out, *t, k);
+    }
+    out
+}
+
+fn build(scene: &Scene, doc: &RigDocument) -> Result<(Value, Vec<u8>), RigError> {
+    let mut d = Doc {
+        b: Builder {
+            bin: Vec::new(),
+            views: Vec::new(),
+            accessors: Vec::new(),
+        },
+        nodes: Vec::new(),
+        meshes: Vec::new(),
+        materials: Vec::new(),
+        cameras: Vec::new(),
+        lights: Vec::new(),
+    };
+    let roots = d.set(scene)?;
+    let mut scenes = Vec::new();
+    let mut animations = Vec::new();
+    let mut uses_pointer = false;
+    let base_extras = storyboard_extras(scene);
+    match &doc.content {
+        RigContent::Alternatives(rigs) => {
+            if rigs.is_empty() {
+                let mut extras = base_extras.clone();
+                extras.insert("rank".into(), json!(0));
+                scenes.push(json!({"name": scene.name, "nodes": roots, "extras": extras}));
+            }
+            for (i, rig) in rigs.iter().enumerate() {
+                let name = format!("alternative_{}", i + 1);
+                let (group, _) = d.rig_group(&name, rig)?;
+                let mut nodes = roots.clone();
+                nodes.push(group);
+                let mut extras = base_extras.clone();
+                extras.insert("rank".into(), json!(i + 1));
+                extras.insert("score".into(), json!(rig.score));
+                if let Value::Object(s) = setup_json(rig) {
+                    extras.extend(s);
+                }
+                let label = if i == 0 {
+                    format!("{} ({name}, best)", scene.name)
+                } else {
+                    format!("{} ({name})", scene.name)
+                };
+                scenes.push(json!({"name": label, "nodes": nodes, "extras": extras}));
+            }
+        }
+        RigContent::Track(track) => {
+            let Some((_, first)) = track.keys.first() else {
+                return Err(RigError::Empty);
+            };
+            for (t, rig) in &track.keys {
+                finite("track", "key time", &[*t])?;
+                let same = rig.lights.len() == first.lights.len()
+                    && rig
+                        .lights
+                        .iter()
+                        .zip(&first.lights)
+                        .all(|(a, b)| a.name == b.name && a.kind == b.kind);
+                if !same {
+                    return Err(RigError::Track(format!(
+                        "the key at {t} s does not have the first key's lights (same names and types)"
+                    )));
+                }
+            }
+            if track.keys.windows(2).any(|w| w[1].0 <= w[0].0) {
+                return Err(RigError::Track("key times must increase".into()));
+            }
+            let first_light = d.lights.len();
+            let (group, light_nodes) = d.rig_group("rig", first)?;
+            let mut nodes = roots.clone();
+            nodes.push(group);
+            let mut extras = base_extras.clone();
+            extras.insert("cuts".into(), json!(track.cuts));
+            scenes.push(json!({"name": scene.name, "nodes": nodes, "extras": extras}));
+
+            let samples = track_samples(&track.keys, &track.cuts);
+            let times: Vec<f32> = samples.iter().map(|(t, _)| *t).collect();
+            let input = d.b.floats(&times, "SCALAR", 1, None);
+            let mut samplers = Vec::new();
+            let mut channels = Vec::new();
+            let mut add = |d: &mut Doc, data: Vec<f32>, ty: &str, comps: usize, target: Value| {
+                let output = d.b.floats(&data, ty, comps, None);
+                samplers.push(json!({"input": input, "output": output, "interpolation": "LINEAR"}));
+                channels.push(json!({"sampler": samplers.len() - 1, "target": target}));
+            };
+            for (j, node) in light_nodes.iter().enumerate() {
+                let light_index = first_light + j;
+                let at = |k: usize| track.keys.get(k).and_then(|(_, r)| r.lights.get(j));
+                let mut translation = Vec::new();
+                let mut rotation = Vec::new();
+                let mut intensity = Vec::new();
+                let mut colour = Vec::new();
+                let mut outer = Vec::new();
+                let mut inner = Vec::new();
+                let mut prev_q: Option<Quat> = None;
+                for &(_, k) in &samples {
+                    let Some(l) = at(k) else {
+                        return Err(RigError::Track("key without this light".into()));
+                    };
+                    finite(&l.name, "position", &l.position.to_array())?;
+                    finite(&l.name, "intensity", &[l.intensity])?;
+                    finite(&l.name, "colour", &l.colour)?;
+                    finite(&l.name, "spot angle", &[l.spot_angle])?;
+                    translation.extend(f32s(&l.position.to_array()));
+                    let mut q = aim(l.position, l.target, l.rotation);
+                    if let Some(p) = prev_q {
+                        if p.x * q.x + p.y * q.y + p.z * q.z + p.w * q.w < 0.0 {
+                            q = Quat {
+                                x: -q.x,
+                                y: -q.y,
+                                z: -q.z,
+                                w: -q.w,
+                            };
+                        }
+                    }
+                    prev_q = Some(q);
+                    rotation.extend(f32s(&q.to_array()));
+                    intensity.push(unity_to_gltf_intensity(l.kind, l.intensity) as f32);
+                    colour.extend(f32s(&l.colour));
+                    let (i, o) = cone(l.spot_angle);
+                    inner.push(i as f32);
+                    outer.push(o as f32);
+                }
+                add(
+                    &mut d,
+                    translation,
+                    "VEC3",
+                    3,
+                    json!({"node": node, "path": "translation"}),
+                );
+                add(
+                    &mut d,
+                    rotation,
+                    "VEC4",
+                    4,
+                    json!({"node": node, "path": "rotation"}),
+                );
+                let pointer = |p: String| json!({"path": "pointer", "extensions": {"KHR_animation_pointer": {"pointer": p}}});
+                let base = format!("/extensions/KHR_lights_punctual/lights/{light_index}");
+                add(
+                    &mut d,
+                    intensity,
+                    "SCALAR",
+                    1,
+                    pointer(format!("{base}/intensity")),
+                );
+                add(&mut d, colour, "VEC3", 3, pointer(format!("{base}/color")));
+                if first.lights.get(j).map(|l| l.kind) == Some(LightKind::Spot) {
+                    add(
+                        &mut d,
+                        outer,
+                        "SCALAR",
+                        1,
+                        pointer(format!("{base}/spot/outerConeAngle")),
+                    );
+                    add(
+                        &mut d,
+                        inner,
+                        "SCALAR",
+                        1,
+                        pointer(format!("{base}/spot/innerConeAngle")),
+                    );
+                }
+            }
+            uses_pointer = true;
+            animations
+                .push(json!({"name": "light_track", "samplers": samplers, "channels": channels}));
+        }
+    }
+    d.b.align();
+    let mut used = Vec::new();
+    if !d.lights.is_empty() {
+        used.push("KHR_lights_punctual");
+    }
+    if uses_pointer {
+        used.push("KHR_animation_pointer");
+    }
+    let mut root = json!({
+        "asset": {
+            "version": "2.0",
+            "generator": concat!("elumination ", env!("CARGO_PKG_VERSION")),
+            "extras": {
+                "scene": doc.scene, "source": doc.source,
+                "intensityConversion": format!("glTF intensity = {GLTF_PER_UNITY_INTENSITY} x Unity intensity (candela for point and spot, lux for directional)"),
+                "spotInnerFraction": SPOT_INNER_FRACTION
+            }
+        },
+        "extensionsUsed": used,
+        "scene": 0,
+        "scenes": scenes,
+        "nodes": d.nodes,
+        "meshes": d.meshes,
+        "materials": d.materials,
+        "accessors": d.b.accessors,
+        "bufferViews": d.b.views,
+        "buffers": [{"byteLength": d.b.bin.len()}],
+    });
+    if let Some(obj) = root.as_object_mut() {
+        if !d.lights.is_empty() {
+            obj.insert(
+                "extensions".into(),
+                json!({"KHR_lights_punctual": {"lights": d.lights}}),
+            );
+        }
+        if used.is_empty() {
+            obj.remove("extensionsUsed");
+        }
+        if !d.cameras.is_empty() {
+            obj.insert("cameras".into(), Value::Array(d.cameras));
+        }
+        if !animations.is_empty() {
+            obj.insert("animations".into(), Value::Array(animations));
+        }
+    }
+    Ok((root, d.b.bin))
+}
+
+fn base64(data: &[u8]) -> String {
+    const ALPHABET: &[u8; 64] = b"ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
+    let mut out = String::with_capacity(data.len().div_ceil(3) * 4);
+    for chunk in data.chunks(3) {
+        let b = [
+            chunk[0],
+            chunk.get(1).copied().unwrap_or(0),
+            chunk.get(2).copied().unwrap_or(0),
+        ];
+        let n = (u32::from(b[0]) << 16) | (u32::from(b[1]) << 8) | u32::from(b[2]);
+        for (i, shift) in [18u32, 12, 6, 0].into_iter().enumerate() {
+            if i <= chunk.len() {
+                out.push(char::from(ALPHABET[((n >> shift) & 63) as usize]));
+            } else {
+                out.push('=');
+            }
+        }
+    }
+    out
+}
+
+/// The rig as `.gltf` JSON with its buffer embedded as a `data:` URI.
+pub fn write_gltf(scene: &Scene, doc: &RigDocument) -> Result<String, RigError> {
+    let (mut root, bin) = build(scene, doc)?;
+    root["buffers"] = json!([{
+        "byteLength": bin.len(),
+        "uri": format!("data:application/octet-stream;base64,{}", base64(&bin))
+    }]);
+    serde_json::to_string_pretty(&root).map_err(|e| RigError::Gltf(e.to_string()))
+}
+
+/// The rig as a binary `.glb` (JSON chunk and BIN chunk).
+pub fn write_glb(scene: &Scene, doc: &RigDocument) -> Result<Vec<u8>, RigError> {
+    let (root, bin) = build(scene, doc)?;
+    let mut json = serde_json::to_vec(&root).map_err(|e| RigError::Gltf(e.to_string()))?;
+    while json.len() % 4 != 0 {
+        json.push(b' ');
+    }
+    let mut bin = bin;
+    while bin.len() % 4 != 0 {
+        bin.push(0);
+    }
+    let total = 12 + 8 + json.len() + 8 + bin.len();
+    let len32 = |n: usize| {
+        u32::try_from(n).map_err(|_| RigError::Gltf("the GLB would exceed 4 GiB".into()))
+    };
+    let mut out = Vec::with_capacity(total);
+    out.extend_from_slice(b"glTF");
+    out.extend_from_slice(&2u32.to_le_bytes());
+    out.extend_from_slice(&len32(total)?.to_le_bytes());
+    out.extend_from_slice(&len32(json.len())?.to_le_bytes());
+    out.extend_from_slice(b"JSON");
+    out.extend_from_slice(&json);
+    out.extend_from_slice(&len32(bin.len())?.to_le_bytes());
+    out.extend_from_slice(b"BIN\0");
+    out.extend_from_slice(&bin);
+    Ok(out)
+}
+
+/// Only the scene (set, cameras, scene lights, storyboard extras), as `.gltf` JSON: how
+/// `fixtures/scenes/studio.gltf` is made from `studio.xml`.
+pub fn scene_to_gltf(scene: &Scene, source: &str) -> Result<String, RigError> {
+    write_gltf(
+        scene,
+        &RigDocument {
+            scene: scene.name.clone(),
+            source: source.to_string(),
+            content: RigContent::Alternatives(Vec::new()),
+        },
+    )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn base64_matches_rfc4648_vectors() {
+        for (plain, enc) in [
+            ("", ""),
+            ("f", "Zg=="),
+            ("fo", "Zm8="),
+            ("foo", "Zm9v"),
+            ("foob", "Zm9vYg=="),
+            ("fooba", "Zm9vYmE="),
+            ("foobar", "Zm9vYmFy"),
+        ] {
+            assert_eq!(base64(plain.as_bytes()), enc);
+        }
+    }
+
+    #[test]
+    fn cube_faces_point_outwards() {
+        let (pos, nrm, idx) = unit_cube();
+        for tri in idx.chunks(3) {
+            let v = |i: u16| {
+                let i = usize::from(i) * 3;
+                Vec3::new(pos[i].into(), pos[i + 1].into(), pos[i + 2].into())
+            };
+            let (a, b, c) = (v(tri[0]), v(tri[1]), v(tri[2]));
+            let n = (b - a).cross(c - a);
+            let i = usize::from(tri[0]) * 3;
+            let expect = Vec3::new(nrm[i].into(), nrm[i + 1].into(), nrm[i + 2].into());
+            assert!(n.dot(expect) > 0.0);
+            assert!(((a + b + c) / 3.0).dot(expect) > 0.0);
+        }
+    }
+
+    #[test]
+    fn cone_angles() {
+        let (i, o) = cone(60.0);
+        assert!((o - 30f64.to_radians()).abs() < 1e-12);
+        assert!((i - 0.75 * o).abs() < 1e-12);
+        assert_eq!(cone(270.0).1, std::f64::consts::FRAC_PI_2);
+    }
+
+    #[test]
+    fn cut_holds_the_outgoing_state() {
+        let rig = Rig {
+            setup: crate::protocol::Setup::CrossKeys,
+            lights: Vec::new(),
+            score: 0.0,
+        };
+        let keys: Vec<(f64, Rig)> = [0.0, 1.0, 2.0, 3.0]
+            .into_iter()
+            .map(|t| (t, rig.clone()))
+            .collect();
+        // A cut between keys 1 and 2, and one exactly at key 3.
+        let s = track_samples(&keys, &[1.5, 3.0]);
+        let expect: Vec<(f32, usize)> = vec![
+            (0.0, 0),
+            (1.0, 1),
+            ((1.5 - CUT_HOLD) as f32, 1),
+            (1.5, 2),
+            (2.0, 2),
+            ((3.0 - CUT_HOLD) as f32, 2),
+            (3.0, 3),
+        ];
+        assert_eq!(s, expect);
+    }
+}

@@ -1,1 +1,437 @@
-//! (owned by the scene-and-formats work; placeholder)
+//! The rig XML (documented in `docs/rig.md`): the rig(s) SPICE built, in **Unity's
+//! convention** like the scene XML (left-handed, +Y up, metres, Euler degrees applied Z, X,
+//! Y), so a Unity script can apply it directly. The root says so in its attributes.
+//!
+//! ```xml
+//! <Rig version="1" convention="unity" handedness="left" up="+Y" units="metres"
+//!      rotation="euler-zxy-degrees" scene="..." source="...">
+//!   <Alternative rank="1" setup="ThreePoint" keyFillRatio="2" score="0.1">
+//!     <Light name="key" role="key" type="spot" intensity="15.36" range="3" spotAngle="63.2">
+//!       <Position x= y= z=/> <Rotation x= y= z=/> <Target x= y= z=/> <Colour r= g= b=/>
+//!     </Light>
+//!   </Alternative>
+//! </Rig>
+//! ```
+//! A track replaces the alternatives with `<Track>` holding `<Cut time=/>` and
+//! `<Key time= setup= ...>` elements, each key holding its `<Light>`s.
+
+use super::{Rig, RigContent, RigDocument, RigError, RigLight, RigTrack, Role};
+use crate::geometry::{Quat, Vec3};
+use crate::protocol::Setup;
+use crate::scene::dom::{self, Element};
+use crate::scene::{unity, LightKind};
+use std::fmt::Write as _;
+
+/// The rig XML version this build writes and reads.
+pub const RIG_XML_VERSION: &str = "1";
+
+fn err(line: usize, message: impl Into<String>) -> RigError {
+    RigError::Xml {
+        line,
+        message: message.into(),
+    }
+}
+
+fn kind_name(k: LightKind) -> &'static str {
+    match k {
+        LightKind::Directional => "directional",
+        LightKind::Point => "point",
+        LightKind::Spot => "spot",
+    }
+}
+
+fn setup_attrs(setup: &Setup) -> String {
+    match setup {
+        Setup::ThreePoint { key_fill_ratio } => {
+            format!("setup=\"ThreePoint\" keyFillRatio=\"{key_fill_ratio}\"")
+        }
+        Setup::CrossKeys => "setup=\"CrossKeys\"".to_string(),
+    }
+}
+
+fn write_xyz(out: &mut String, tag: &str, v: Vec3) {
+    let _ = writeln!(
+        out,
+        "      <{tag} x=\"{}\" y=\"{}\" z=\"{}\"/>",
+        v.x, v.y, v.z
+    );
+}
+
+fn write_lights(out: &mut String, lights: &[RigLight]) {
+    for l in lights {
+        let _ = writeln!(
+            out,
+            "    <Light name=\"{}\" role=\"{}\" type=\"{}\" intensity=\"{}\" range=\"{}\" spotAngle=\"{}\">",
+            dom::escape_attr(&l.name),
+            l.role.as_str(),
+            kind_name(l.kind),
+            l.intensity,
+            l.range,
+            l.spot_angle
+        );
+        write_xyz(out, "Position", unity::position_to_unity(l.position));
+        write_xyz(out, "Rotation", unity::rotation_to_unity_euler(l.rotation));
+        write_xyz(out, "Target", unity::position_to_unity(l.target));
+        let _ = writeln!(
+            out,
+            "      <Colour r=\"{}\" g=\"{}\" b=\"{}\"/>",
+            l.colour[0], l.colour[1], l.colour[2]
+        );
+        out.push_str("    </Light>\n");
+    }
+}
+
+/// Write a rig document as rig XML (with XML declaration).
+pub fn write(doc: &RigDocument) -> String {
+    let mut out = String::new();
+    out.push_str("<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n");
+    out.push_str("<!-- elumination rig XML: Unity convention (left-handed, +Y up, metres; rotations are Euler degrees applied Z, X, Y; lights shine down local +Z); intensities on Unity's scale; colours linear RGB -->\n");
+    let _ = writeln!(
+        out,
+        "<Rig version=\"{RIG_XML_VERSION}\" convention=\"unity\" handedness=\"left\" up=\"+Y\" units=\"metres\" rotation=\"euler-zxy-degrees\" scene=\"{}\" source=\"{}\">",
+        dom::escape_attr(&doc.scene),
+        dom::escape_attr(&doc.source)
+    );
+    match &doc.content {
+        RigContent::Alternatives(rigs) => {
+            for (i, rig) in rigs.iter().enumerate() {
+                let _ = writeln!(
+                    out,
+                    "  <Alternative rank=\"{}\" {} score=\"{}\">",
+                    i + 1,
+                    setup_attrs(&rig.setup),
+                    rig.score
+                );
+                write_lights(&mut out, &rig.lights);
+                out.push_str("  </Alternative>\n");
+            }
+        }
+        RigContent::Track(track) => {
+            out.push_str("  <Track>\n");
+            for c in &track.cuts {
+                let _ = writeln!(out, "    <Cut time=\"{c}\"/>");
+            }
+            for (t, rig) in &track.keys {
+                let _ = writeln!(
+                    out,
+                    "  <Key time=\"{t}\" {} score=\"{}\">",
+                    setup_attrs(&rig.setup),
+                    rig.score
+                );
+                write_lights(&mut out, &rig.lights);
+                out.push_str("  </Key>\n");
+            }
+            out.push_str("  </Track>\n");
+        }
+    }
+    out.push_str("</Rig>\n");
+    out
+}
+
+fn check_attrs(el: &Element, allowed: &[&str]) -> Result<(), RigError> {
+    for (k, _) in &el.attrs {
+        if !allowed.contains(&k.as_str()) {
+            return Err(err(
+                el.line,
+                format!("unknown attribute '{k}' on <{}>", el.name),
+            ));
+        }
+    }
+    Ok(())
+}
+
+fn number(el: &Element, key: &str) -> Result<f64, RigError> {
+    let raw = el
+        .attr(key)
+        .ok_or_else(|| err(el.line, format!("<{}> is missing '{key}'", el.name)))?;
+    let v: f64 = raw.trim().parse().map_err(|_| {
+        err(
+            el.line,
+            format!("<{}> {key}=\"{raw}\" is not a number", el.name),
+        )
+    })?;
+    if !v.is_finite() {
+        return Err(err(
+            el.line,
+            format!("<{}> {key}=\"{raw}\" is not a finite number", el.name),
+        ));
+    }
+    Ok(v)
+}
+
+fn xyz(el: &Element) -> Result<Vec3, RigError> {
+    check_attrs(el, &["x", "y", "z"])?;
+    Ok(Vec3::new(
+        number(el, "x")?,
+        number(el, "y")?,
+        number(el, "z")?,
+    ))
+}
+
+fn setup(el: &Element) -> Result<Setup, RigError> {
+    match el.attr("setup").map(str::trim) {
+        Some("ThreePoint") => Ok(Setup::ThreePoint {
+            key_fill_ratio: number(el, "keyFillRatio")?,
+        }),
+        Some("CrossKeys") => Ok(Setup::CrossKeys),
+        Some(other) => Err(err(
+            el.line,
+            format!("setup \"{other}\" is not ThreePoint or CrossKeys"),
+        )),
+        None => Err(err(el.line, format!("<{}> has no setup", el.name))),
+    }
+}
+
+fn light(el: &Element) -> Result<RigLight, RigError> {
+    check_attrs(
+        el,
+        &["name", "role", "type", "intensity", "range", "spotAngle"],
+    )?;
+    let name = el
+        .attr("name")
+        .ok_or_else(|| err(el.line, "<Light> has no name"))?
+        .to_string();
+    let role_raw = el.attr("role").unwrap_or_default();
+    let role = Role::parse(role_raw).ok_or_else(|| {
+        err(
+            el.line,
+            format!("light '{name}': role \"{role_raw}\" is not key, fill, back, cross_key or additional"),
+        )
+    })?;
+    let kind = match el.attr("type").map(str::trim) {
+        Some("directional") => LightKind::Directional,
+        Some("point") => LightKind::Point,
+        Some("spot") => LightKind::Spot,
+        other => {
+            return Err(err(
+                el.line,
+                format!(
+                    "light '{name}': type {:?} is not directional, point or spot",
+                    other.unwrap_or("")
+                ),
+            ))
+        }
+    };
+    let mut position = None;
+    let mut rotation = None;
+    let mut target = None;
+    let mut colour = None;
+    for c in &el.children {
+        let slot = match c.name.as_str() {
+            "Position" => &mut position,
+            "Rotation" => &mut rotation,
+            "Target" => &mut target,
+            "Colour" => {
+                check_attrs(c, &["r", "g", "b"])?;
+                if colour
+                    .replace([number(c, "r")?, number(c, "g")?, number(c, "b")?])
+                    .is_some()
+                {
+                    return Err(err(c.line, "second <Colour> in one light"));
+                }
+                continue;
+            }
+            other => return Err(err(c.line, format!("unexpected <{other}> in <Light>"))),
+        };
+        if slot.replace(xyz(c)?).is_some() {
+            return Err(err(c.line, format!("second <{}> in one light", c.name)));
+        }
+    }
+    let need = |v: Option<Vec3>, what: &str| {
+        v.ok_or_else(|| err(el.line, format!("light '{name}' has no <{what}>")))
+    };
+    let position = unity::position_from_unity(need(position, "Position")?);
+    let rotation: Quat = unity::rotation_from_unity_euler(need(rotation, "Rotation")?);
+    let target = unity::position_from_unity(need(target, "Target")?);
+    let colour = colour.ok_or_else(|| err(el.line, format!("light '{name}' has no <Colour>")))?;
+    Ok(RigLight {
+        intensity: number(el, "intensity")?,
+        range: number(el, "range")?,
+        spot_angle: number(el, "spotAngle")?,
+        name,
+        role,
+        kind,
+        colour,
+        position,
+        rotation,
+        target,
+    })
+}
+
+fn rig(el: &Element, extra: &[&str]) -> Result<Rig, RigError> {
+    let mut allowed = vec!["setup", "keyFillRatio", "score"];
+    allowed.extend_from_slice(extra);
+    check_attrs(el, &allowed)?;
+    let lights = el
+        .children
+        .iter()
+        .map(|c| {
+            if c.name == "Light" {
+                light(c)
+            } else {
+                Err(err(
+                    c.line,
+                    format!("unexpected <{}> in <{}>", c.name, el.name),
+                ))
+            }
+        })
+        .collect::<Result<Vec<_>, _>>()?;
+    Ok(Rig {
+        setup: setup(el)?,
+        lights,
+        score: number(el, "score")?,
+    })
+}
+
+/// Read rig XML. Errors carry the line of the fault; a newer version is refused.
+pub fn read(text: &str) -> Result<RigDocument, RigError> {
+    let root = dom::parse(text).map_err(|e| err(e.line, e.message))?;
+    if root.name != "Rig" {
+        return Err(err(
+            root.line,
+            format!("root element is <{}>, expected <Rig>", root.name),
+        ));
+    }
+    check_attrs(
+        &root,
+        &[
+            "version",
+            "convention",
+            "handedness",
+            "up",
+            "units",
+            "rotation",
+            "scene",
+            "source",
+        ],
+    )?;
+    let version = root.attr("version").unwrap_or_default().trim();
+    if version != RIG_XML_VERSION {
+        return Err(RigError::Version {
+            found: version.to_string(),
+            supported: RIG_XML_VERSION.to_string(),
+        });
+    }
+    for (attr, expected) in [
+        ("convention", "unity"),
+        ("handedness", "left"),
+        ("up", "+Y"),
+        ("units", "metres"),
+        ("rotation", "euler-zxy-degrees"),
+    ] {
+        if let Some(v) = root.attr(attr) {
+            if v.trim() != expected {
+                return Err(err(
+                    root.line,
+                    format!("{attr}=\"{v}\" is not supported (rig XML is {attr}=\"{expected}\")"),
+                ));
+            }
+        }
+    }
+    let mut alternatives: Vec<(usize, usize, Rig)> = Vec::new();
+    let mut track: Option<RigTrack> = None;
+    for el in &root.children {
+        match el.name.as_str() {
+            "Alternative" => {
+                let rank = number(el, "rank")?;
+                if rank < 1.0 || rank.fract() != 0.0 {
+                    return Err(err(el.line, format!("rank {rank} is not 1, 2, 3, ...")));
+                }
+                // Ranks are small positive integers: the conversion is exact.
+                alternatives.push((rank as usize, el.line, rig(el, &["rank"])?));
+            }
+            "Track" => {
+                if track.is_some() {
+                    return Err(err(el.line, "second <Track>"));
+                }
+                check_attrs(el, &[])?;
+                let mut t = RigTrack {
+                    keys: Vec::new(),
+                    cuts: Vec::new(),
+                };
+                for c in &el.children {
+                    match c.name.as_str() {
+                        "Cut" => {
+                            check_attrs(c, &["time"])?;
+                            t.cuts.push(number(c, "time")?);
+                        }
+                        "Key" => {
+                            let time = number(c, "time")?;
+                            if let Some((last, _)) = t.keys.last() {
+                                if time <= *last {
+                                    return Err(err(
+                                        c.line,
+                                        format!("key time {time} is not after {last}"),
+                                    ));
+                                }
+                            }
+                            let r = rig(c, &["time"])?;
+                            if let Some((_, first)) = t.keys.first() {
+                                let names = |r: &Rig| {
+                                    r.lights.iter().map(|l| l.name.clone()).collect::<Vec<_>>()
+                                };
+                                if names(first) != names(&r) {
+                                    return Err(err(
+                                        c.line,
+                                        format!(
+                                            "key at {time} has lights {:?}, the first key has {:?}",
+                                            names(&r),
+                                            names(first)
+                                        ),
+                                    ));
+                                }
+                            }
+                            t.keys.push((time, r));
+                        }
+                        other => {
+                            return Err(err(c.line, format!("unexpected <{other}> in <Track>")))
+                        }
+                    }
+                }
+                t.cuts.sort_by(f64::total_cmp);
+                track = Some(t);
+            }
+            other => {
+                return Err(err(
+                    el.line,
+                    format!("unexpected <{other}> in <Rig> (Alternative or Track)"),
+                ))
+            }
+        }
+    }
+    let content = match (track, alternatives.is_empty()) {
+        (Some(_), false) => {
+            return Err(err(
+                root.line,
+                "a rig holds either alternatives or a track, not both",
+            ))
+        }
+        (Some(t), true) => {
+            if t.keys.is_empty() {
+                return Err(RigError::Empty);
+            }
+            RigContent::Track(t)
+        }
+        (None, true) => return Err(RigError::Empty),
+        (None, false) => {
+            alternatives.sort_by_key(|(rank, _, _)| *rank);
+            for (i, (rank, line, _)) in alternatives.iter().enumerate() {
+                if *rank != i + 1 {
+                    return Err(err(
+                        *line,
+                        format!(
+                            "ranks must be 1..{} without gaps or repeats",
+                            alternatives.len()
+                        ),
+                    ));
+                }
+            }
+            RigContent::Alternatives(alternatives.into_iter().map(|(_, _, r)| r).collect())
+        }
+    };
+    Ok(RigDocument {
+        scene: root.attr("scene").unwrap_or_default().to_string(),
+        source: root.attr("source").unwrap_or_default().to_string(),
+        content,
+    })
+}

@@ -158,9 +158,6 @@ impl Element {
             .find(|(k, _)| k == key)
             .map(|(_, v)| v.as_str())
     }
-    pub fn child(&self, name: &str) -> Option<&Element> {
-        self.children.iter().find(|c| c.name == name)
-    }
 }
 
 /// Escape a string for use inside a double-quoted XML attribute.
@@ -195,7 +192,8 @@ mod tests {
         assert_eq!(root.attr("x"), Some("1 & 2"));
         assert_eq!(root.children.len(), 2);
         assert_eq!(root.children[0].line, 3);
-        let c = root.child("C").unwrap();
+        let c = &root.children[1];
+        assert_eq!(c.name, "C");
         assert_eq!(c.line, 4);
         assert_eq!(c.children[0].line, 5);
         assert_eq!(c.children[0].attr("y"), Some("z"));

@@ -514,13 +514,54 @@ fn map_gltf_error(e: gltf::Error) -> SceneError {
             ),
             None => gerr("$", "invalid glTF"),
         },
-        gltf::Error::Deserialize(e) => gerr(
-            format!("JSON line {} column {}", e.line(), e.column()),
-            e.to_string(),
-        ),
+        gltf::Error::Deserialize(e) => json_error(e),
         gltf::Error::Binary(e) => gerr("GLB", e.to_string()),
         other => gerr("$", other.to_string()),
     }
+}
+
+/// Parse and validate the glTF document. Animations play no part in a scene, and the
+/// `gltf` crate (1.4) rejects `KHR_animation_pointer` channels (no target node), so a file
+/// with animations is read without them.
+fn parse_document(bytes: &[u8]) -> Result<(gltf::Document, Option<Vec<u8>>), SceneError> {
+    let (json_bytes, blob): (&[u8], Option<Vec<u8>>) = if bytes.starts_with(b"glTF") {
+        let glb = gltf::binary::Glb::from_slice(bytes).map_err(map_gltf_error)?;
+        let json = glb.json.into_owned();
+        let bin = glb.bin.map(std::borrow::Cow::into_owned);
+        let mut value: Value = serde_json::from_slice(&json).map_err(json_error)?;
+        if let Some(o) = value.as_object_mut() {
+            o.remove("animations");
+        }
+        let text = serde_json::to_vec(&value).map_err(json_error)?;
+        let root: gltf::json::Root =
+            gltf::json::deserialize::from_slice(&text).map_err(json_error)?;
+        let doc = gltf::Document::from_json(root).map_err(map_gltf_error)?;
+        return Ok((doc, bin));
+    } else {
+        (bytes, None)
+    };
+    let mut value: Value = serde_json::from_slice(json_bytes).map_err(json_error)?;
+    let has_animations = value.get("animations").is_some();
+    let text;
+    let source = if has_animations {
+        if let Some(o) = value.as_object_mut() {
+            o.remove("animations");
+        }
+        text = serde_json::to_vec(&value).map_err(json_error)?;
+        &text[..]
+    } else {
+        json_bytes
+    };
+    let root: gltf::json::Root = gltf::json::deserialize::from_slice(source).map_err(json_error)?;
+    let doc = gltf::Document::from_json(root).map_err(map_gltf_error)?;
+    Ok((doc, blob))
+}
+
+fn json_error(e: serde_json::Error) -> SceneError {
+    gerr(
+        format!("JSON line {} column {}", e.line(), e.column()),
+        e.to_string(),
+    )
 }
 
 /// Read a glTF 2.0 scene from `.gltf` JSON or `.glb` bytes. `base` resolves external
@@ -530,7 +571,7 @@ pub fn from_slice(
     base: Option<&Path>,
     fallback_name: &str,
 ) -> Result<Scene, SceneError> {
-    let gltf::Gltf { document, blob } = gltf::Gltf::from_slice(bytes).map_err(map_gltf_error)?;
+    let (document, blob) = parse_document(bytes)?;
     let gscene = document
         .default_scene()
         .or_else(|| document.scenes().next())
