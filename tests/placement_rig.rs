@@ -190,7 +190,7 @@ fn secondary_characters_get_additional_lights() {
     assert_eq!(
         planner.targets()[0].name,
         "char_subject",
-        "main = nearest the view axis"
+        "main = the first character"
     );
     let p = planner.rigs(&analysis(0.0, 0.5, three_point(2.0))).unwrap();
     let rig = &p.rigs[0];

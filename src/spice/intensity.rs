@@ -150,12 +150,12 @@ pub const MAX_SUBDIVISION: usize = 64;
 pub fn bounce_percentage(bounce: &dyn Inference, surface: &Surface) -> Result<f64, SpiceError> {
     let out = bounce.infer(&[surface.colour, surface.gloss, surface.smoothness])?;
     let p = out.first().copied().ok_or_else(|| SpiceError::Fis {
-        system: "bounce",
+        system: "bounce".into(),
         message: "the system has no output".into(),
     })?;
     if !p.is_finite() {
         return Err(SpiceError::Fis {
-            system: "bounce",
+            system: "bounce".into(),
             message: format!("output is not finite ({p})"),
         });
     }

@@ -43,10 +43,7 @@ pub enum SpiceError {
     #[error("{name}: {message}")]
     InvalidOption { name: &'static str, message: String },
     #[error("{system} FIS: {message}")]
-    Fis {
-        system: &'static str,
-        message: String,
-    },
+    Fis { system: String, message: String },
     #[error("the light document holds no analysis")]
     NoAnalysis,
     #[error("analysis {index}: {message}")]
@@ -64,6 +61,17 @@ pub trait Inference {
 impl<F: Fn(&[f64]) -> Vec<f64>> Inference for F {
     fn infer(&self, inputs: &[f64]) -> Result<Vec<f64>, SpiceError> {
         Ok(self(inputs))
+    }
+}
+
+impl Inference for crate::fuzzy::System {
+    fn infer(&self, inputs: &[f64]) -> Result<Vec<f64>, SpiceError> {
+        self.evaluate(inputs)
+            .map(|e| e.outputs)
+            .map_err(|e| SpiceError::Fis {
+                system: self.name().to_string(),
+                message: e.to_string(),
+            })
     }
 }
 
@@ -164,7 +172,7 @@ pub struct Planner {
     camera: Camera,
     room: Aabb,
     grid: candidates::Grid,
-    /// The main character first (nearest the image centre), then the others.
+    /// The main character first (the scene's main character), then the others.
     targets: Vec<Target>,
     options: Options,
     warnings: Vec<String>,
@@ -200,23 +208,12 @@ impl Planner {
         if let Some(w) = &grid.warning {
             warnings.push(w.clone());
         }
-        let storyboard = derived_storyboard(scene, &camera, &mut warnings);
-        let mut characters: Vec<&Body> = scene.characters().collect();
-        if characters.is_empty() {
-            return Err(SpiceError::NoCharacter);
-        }
-        // Main character: the one nearest the image centre (smallest angle off the view axis).
-        let forward = camera.rotation.forward();
-        characters.sort_by(|a, b| {
-            let off = |c: &Body| {
-                (c.position - camera.position)
-                    .normalized()
-                    .dot(forward)
-                    .clamp(-1.0, 1.0)
-                    .acos()
-            };
-            off(a).total_cmp(&off(b))
-        });
+        let storyboard = scene.derived_storyboard();
+        // The main character first (the scene's: the first `char_` object), then the others.
+        let main = scene.main_character().ok_or(SpiceError::NoCharacter)?;
+        let characters: Vec<&Body> = std::iter::once(main)
+            .chain(scene.characters().filter(|c| !std::ptr::eq(*c, main)))
+            .collect();
         let situation = storyboard
             .situation
             .unwrap_or_else(|| situation_from_count(characters.len()));
@@ -236,13 +233,13 @@ impl Planner {
             let out = systems.decision.infer(&inputs)?;
             let (Some(&needed), Some(&spot)) = (out.first(), out.get(1)) else {
                 return Err(SpiceError::Fis {
-                    system: "decision",
+                    system: "decision".into(),
                     message: format!("expected 2 outputs, got {}", out.len()),
                 });
             };
             if !needed.is_finite() || !spot.is_finite() {
                 return Err(SpiceError::Fis {
-                    system: "decision",
+                    system: "decision".into(),
                     message: format!("outputs are not finite ({needed}, {spot})"),
                 });
             }
@@ -543,37 +540,14 @@ pub fn check_scene(scene: &Scene) -> Result<(), SpiceError> {
     Ok(())
 }
 
-/// The room the grid fills: the planes' box when the scene has planes; otherwise (an open
-/// set) the box of every object, camera and light grown by one light range on each side.
+/// The room the grid fills: [`Scene::bounds`] (the planes' box when the scene has planes);
+/// a scene without planes is an open set, and its box of every object, camera and light is
+/// grown by one light range on each side.
 pub fn room_bounds(scene: &Scene, range: f64) -> Aabb {
-    let planes: Vec<Aabb> = scene
-        .bodies
-        .iter()
-        .filter(|b| b.kind == ObjectKind::Plane)
-        .map(|b| b.bounds())
-        .collect();
-    if let Some(first) = planes.first() {
-        return planes.iter().fold(*first, |a, b| a.union(b));
+    let bb = scene.bounds();
+    if scene.bodies.iter().any(|b| b.kind == ObjectKind::Plane) {
+        return bb;
     }
-    let mut pts: Vec<Vec3> = Vec::new();
-    for b in &scene.bodies {
-        let bb = b.bounds();
-        pts.push(bb.min);
-        pts.push(bb.max);
-    }
-    pts.extend(scene.cameras.iter().map(|c| c.position));
-    pts.extend(scene.lights.iter().map(|l| l.position));
-    let first = pts.first().copied().unwrap_or(Vec3::ZERO);
-    let bb = pts.iter().fold(
-        Aabb {
-            min: first,
-            max: first,
-        },
-        |a, &p| Aabb {
-            min: a.min.min(p),
-            max: a.max.max(p),
-        },
-    );
     let grow = Vec3::new(range, range, range);
     Aabb {
         min: bb.min - grow,
@@ -590,20 +564,4 @@ pub fn situation_from_count(characters: usize) -> f64 {
         3 | 4 => 75.0,
         _ => 100.0,
     }
-}
-
-/// The scene's storyboard with missing camera distance and point of view derived from the
-/// geometry (the scene module's rules).
-fn derived_storyboard(
-    scene: &Scene,
-    _camera: &Camera,
-    warnings: &mut Vec<String>,
-) -> crate::scene::Storyboard {
-    let sb = scene.storyboard;
-    if sb.point_of_view.is_none() || sb.camera_distance.is_none() {
-        warnings.push(
-            "storyboard lacks point of view or camera distance; using neutral 50".to_string(),
-        );
-    }
-    sb
 }
