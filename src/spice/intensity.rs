@@ -117,27 +117,31 @@ pub fn facing_face(body: &Body, to: Vec3) -> Option<(Vec3, Vec3, Vec3, Vec3)> {
     if e <= 0.0 {
         return None;
     }
-    let (n, u, v) = match axis {
+    // (unit outward normal, its half-extent, the two spanning edges); planes may be flat.
+    let (n, depth, u, v) = match axis {
         0 => (
-            Vec3::X * local.x.signum() * h.x,
+            Vec3::X * local.x.signum(),
+            h.x,
             Vec3::Y * h.y,
             Vec3::Z * h.z,
         ),
         1 => (
-            Vec3::Y * local.y.signum() * h.y,
+            Vec3::Y * local.y.signum(),
+            h.y,
             Vec3::X * h.x,
             Vec3::Z * h.z,
         ),
         _ => (
-            Vec3::Z * local.z.signum() * h.z,
+            Vec3::Z * local.z.signum(),
+            h.z,
             Vec3::X * h.x,
             Vec3::Y * h.y,
         ),
     };
     let r = body.rotation;
     Some((
-        body.position + r.rotate(n),
-        r.rotate(n).normalized(),
+        body.position + r.rotate(n * depth),
+        r.rotate(n),
         r.rotate(u * 2.0),
         r.rotate(v * 2.0),
     ))
@@ -381,6 +385,37 @@ mod tests {
             "{} vs {want}",
             s.bounced
         );
+    }
+
+    #[test]
+    fn flat_planes_reflect_like_thick_ones() {
+        let character = body(ObjectKind::Character, Vec3::ZERO, Vec3::new(0.2, 0.2, 0.2));
+        let fixed = |_: &[f64]| vec![40.0];
+        let thick = body(
+            ObjectKind::Plane,
+            Vec3::new(-1.15, 0.0, 0.0),
+            Vec3::new(0.1, 6.0, 8.0),
+        );
+        let flat = body(
+            ObjectKind::Plane,
+            Vec3::new(-1.1, 0.0, 0.0),
+            Vec3::new(0.0, 6.0, 8.0),
+        );
+        let camera = Vec3::new(-5.0, 0.0, 0.0);
+        let a = surface_light(
+            &sun_scene(thick, &character, Vec3::X, 3.0),
+            &character,
+            camera,
+            &fixed,
+        );
+        let b = surface_light(
+            &sun_scene(flat, &character, Vec3::X, 3.0),
+            &character,
+            camera,
+            &fixed,
+        );
+        let (a, b) = (a.unwrap().bounced, b.unwrap().bounced);
+        assert!(a > 0.0 && (a - b).abs() < 1e-3 * a, "{a} {b}");
     }
 
     #[test]
