@@ -64,11 +64,17 @@ pub struct RigArgs {
 
     /// Candidate grid spacing in metres (the paper's 0.5). Coarsened, with a warning, when the
     /// room would exceed the point budget.
-    #[arg(long, value_name = "S", default_value_t = spice::candidates::DEFAULT_SPACING)]
+    #[arg(long, value_name = "S", default_value_t = spice::candidates::DEFAULT_SPACING,
+          allow_negative_numbers = true)]
     pub grid_spacing: f64,
 
     /// Range of every added light in metres (the paper's 3); intensity = needed x range.
-    #[arg(long, value_name = "R", default_value_t = 3.0)]
+    #[arg(
+        long,
+        value_name = "R",
+        default_value_t = 3.0,
+        allow_negative_numbers = true
+    )]
     pub range: f64,
 }
 

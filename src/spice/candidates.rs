@@ -39,39 +39,81 @@ pub struct Grid {
     pub warning: Option<String>,
 }
 
-/// Number of grid points along each axis for a box at a spacing.
-fn axis_counts(room: &Aabb, spacing: f64) -> [usize; 3] {
-    let size = room.size();
-    [size.x, size.y, size.z].map(|s| {
-        let n = (s.max(0.0) / spacing + 1e-9).floor();
-        if n.is_finite() && n < 1e12 {
-            n as usize + 1
-        } else {
-            usize::MAX / 4
+/// The room's lattice at a spacing, cut to a region: its origin (the lattice is centred in
+/// the room, so the margins on both sides are equal) and the index range `lo..=hi` on each
+/// axis that falls inside `region` (empty when `lo > hi`).
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Lattice {
+    origin: Vec3,
+    spacing: f64,
+    lo: [i64; 3],
+    hi: [i64; 3],
+}
+
+/// Largest index range handled on one axis (a guard against absurd rooms).
+const AXIS_LIMIT: f64 = 1e12;
+
+impl Lattice {
+    fn new(room: &Aabb, region: &Aabb, spacing: f64) -> Lattice {
+        let (rmin, rmax) = (room.min.to_array(), room.max.to_array());
+        let (gmin, gmax) = (region.min.to_array(), region.max.to_array());
+        let mut origin = [0.0; 3];
+        let mut lo = [0i64; 3];
+        let mut hi = [-1i64; 3];
+        for a in 0..3 {
+            let size = (rmax[a] - rmin[a]).max(0.0);
+            let n = (size / spacing + 1e-9).floor().min(AXIS_LIMIT);
+            origin[a] = rmin[a] + (size - n * spacing) * 0.5;
+            let first = ((gmin[a].max(rmin[a]) - origin[a]) / spacing - 1e-9)
+                .ceil()
+                .max(0.0);
+            let last = ((gmax[a].min(rmax[a]) - origin[a]) / spacing + 1e-9)
+                .floor()
+                .min(n);
+            if first.is_finite() && last.is_finite() {
+                lo[a] = first as i64;
+                hi[a] = last as i64;
+            }
         }
-    })
+        Lattice {
+            origin: Vec3::from_array(origin),
+            spacing,
+            lo,
+            hi,
+        }
+    }
+
+    fn count(&self) -> usize {
+        (0..3).fold(1usize, |acc, a| {
+            let n = (self.hi[a] - self.lo[a] + 1).max(0) as u64;
+            acc.saturating_mul(usize::try_from(n).unwrap_or(usize::MAX))
+        })
+    }
+
+    fn point(&self, i: i64, j: i64, k: i64) -> Vec3 {
+        self.origin + Vec3::new(i as f64, j as f64, k as f64) * self.spacing
+    }
 }
 
-fn count(counts: [usize; 3]) -> usize {
-    counts
-        .iter()
-        .fold(1usize, |acc, &n| acc.saturating_mul(n.max(1)))
-}
-
-/// The spacing to use for `room` so that the grid has at most `budget` points, and a
-/// warning when it had to coarsen `spacing`.
-pub fn budget_spacing(room: &Aabb, spacing: f64, budget: usize) -> (f64, Option<String>) {
+/// The spacing to use so that the room's lattice, cut to `region`, has at most `budget`
+/// points, and a warning when it had to coarsen `spacing`.
+pub fn budget_spacing(
+    room: &Aabb,
+    region: &Aabb,
+    spacing: f64,
+    budget: usize,
+) -> (f64, Option<String>) {
     let budget = budget.max(1);
-    let asked = count(axis_counts(room, spacing));
+    let asked = Lattice::new(room, region, spacing).count();
     if asked <= budget {
         return (spacing, None);
     }
     // Start from the cube-root estimate and step up until it fits.
     let mut s = spacing * (asked as f64 / budget as f64).cbrt();
-    while count(axis_counts(room, s)) > budget {
+    while Lattice::new(room, region, s).count() > budget {
         s *= 1.02;
     }
-    let used = count(axis_counts(room, s));
+    let used = Lattice::new(room, region, s).count();
     (
         s,
         Some(format!(
@@ -118,31 +160,25 @@ pub fn rearmost_depth(camera: &Camera, bodies: &[Body]) -> f64 {
         .fold(f64::NEG_INFINITY, f64::max)
 }
 
-/// Build the candidate grid over `room` and drop the points SPICE drops.
+/// Build the candidate grid over `room`, cut to `region` (the part of the room where a light
+/// can matter: within one range of a character), and drop the points SPICE drops.
 pub fn build(
     room: &Aabb,
+    region: &Aabb,
     bodies: &[Body],
     camera: &Camera,
     spacing: f64,
     clearance: f64,
     budget: usize,
 ) -> Grid {
-    let (spacing, warning) = budget_spacing(room, spacing, budget);
-    let counts = axis_counts(room, spacing);
+    let (spacing, warning) = budget_spacing(room, region, spacing, budget);
+    let lattice = Lattice::new(room, region, spacing);
     let rear = rearmost_depth(camera, bodies);
-    // Centre the lattice in the room so the margins on both sides are equal.
-    let size = room.size();
-    let offset = Vec3::new(
-        (size.x - (counts[0] - 1) as f64 * spacing) * 0.5,
-        (size.y - (counts[1] - 1) as f64 * spacing) * 0.5,
-        (size.z - (counts[2] - 1) as f64 * spacing) * 0.5,
-    );
-    let origin = room.min + offset;
     let mut points = Vec::new();
-    for i in 0..counts[0] {
-        for j in 0..counts[1] {
-            for k in 0..counts[2] {
-                let p = origin + Vec3::new(i as f64, j as f64, k as f64) * spacing;
+    for i in lattice.lo[0]..=lattice.hi[0] {
+        for j in lattice.lo[1]..=lattice.hi[1] {
+            for k in lattice.lo[2]..=lattice.hi[2] {
+                let p = lattice.point(i, j, k);
                 if camera_depth(camera, p) > rear {
                     continue;
                 }
@@ -155,7 +191,7 @@ pub fn build(
     }
     Grid {
         spacing,
-        total: count(counts),
+        total: lattice.count(),
         points,
         warning,
     }
@@ -332,21 +368,28 @@ mod tests {
             min: Vec3::ZERO,
             max: Vec3::new(100.0, 20.0, 100.0),
         };
-        let (s, w) = budget_spacing(&room, 0.5, 1_000_000);
+        let (s, w) = budget_spacing(&room, &room, 0.5, 1_000_000);
         // 201 * 41 * 201 = 1.66 M points at 0.5 m: over budget.
+        assert_eq!(Lattice::new(&room, &room, 0.5).count(), 201 * 41 * 201);
         assert!(s > 0.5);
-        assert!(count(axis_counts(&room, s)) <= 1_000_000);
+        assert!(Lattice::new(&room, &room, s).count() <= 1_000_000);
         assert!(w.unwrap().contains("coarsened"));
-        let (s2, w2) = budget_spacing(&room, 0.5, 2_000_000);
+        let (s2, w2) = budget_spacing(&room, &room, 0.5, 2_000_000);
         assert_eq!(s2, 0.5);
         assert!(w2.is_none());
+        // Cut to a 6 m region the same room fits easily: 13 x 13 x 13.
+        let region = Aabb {
+            min: Vec3::new(47.0, 7.0, 47.0),
+            max: Vec3::new(53.0, 13.0, 53.0),
+        };
+        assert_eq!(Lattice::new(&room, &region, 0.5).count(), 13 * 13 * 13);
         // An absurd room never loops forever or overflows.
         let huge = Aabb {
             min: Vec3::ZERO,
             max: Vec3::new(1e9, 1e9, 1e9),
         };
-        let (s3, _) = budget_spacing(&huge, 0.5, 1000);
-        assert!(count(axis_counts(&huge, s3)) <= 1000);
+        let (s3, _) = budget_spacing(&huge, &huge, 0.5, 1000);
+        assert!(Lattice::new(&huge, &huge, s3).count() <= 1000);
     }
 
     #[test]
@@ -357,7 +400,7 @@ mod tests {
         };
         let boxes = vec![cube(Vec3::new(0.0, 0.5, 0.0), 1.0)];
         let cam = camera_at(Vec3::new(0.0, 1.0, 3.0), Vec3::new(0.0, 0.5, 0.0));
-        let g = build(&room, &boxes, &cam, 0.5, 0.25, 100_000);
+        let g = build(&room, &room, &boxes, &cam, 0.5, 0.25, 100_000);
         assert_eq!(g.total, 13 * 7 * 13);
         let rear = rearmost_depth(&cam, &boxes);
         assert!(!g.points.is_empty());
@@ -376,7 +419,7 @@ mod tests {
             max: Vec3::new(4.0, 4.0, 4.0),
         };
         let cam = camera_at(Vec3::new(0.0, 1.0, 4.0), Vec3::ZERO);
-        let g = build(&room, &[], &cam, 0.5, 0.25, 100_000);
+        let g = build(&room, &room, &[], &cam, 0.5, 0.25, 100_000);
         let goal = Goal {
             target: Vec3::new(0.0, 1.0, 0.0),
             direction: Vec3::X,

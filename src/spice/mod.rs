@@ -197,8 +197,19 @@ impl Planner {
             .ok_or(SpiceError::NoActiveCamera)?;
         let mut warnings = Vec::new();
         let room = room_bounds(scene, options.range);
+        // Only the part of the room within one range of a character can hold a light.
+        let reach = Vec3::new(options.range, options.range, options.range);
+        let region = scene
+            .characters()
+            .map(|c| Aabb {
+                min: c.position - reach,
+                max: c.position + reach,
+            })
+            .reduce(|a, b| a.union(&b))
+            .ok_or(SpiceError::NoCharacter)?;
         let grid = candidates::build(
             &room,
+            &region,
             &scene.bodies,
             &camera,
             options.grid_spacing,
