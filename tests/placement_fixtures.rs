@@ -192,3 +192,22 @@ fn default_scene_without_storyboard_values_derives_them() {
         t.surface
     );
 }
+
+#[test]
+fn fis_remarks_become_warnings() {
+    let mut s = scene::default_scene();
+    for b in &mut s.bodies {
+        if b.name.starts_with("char_") {
+            b.emotion = Some(150.0);
+        }
+    }
+    let planner = Planner::new(&s, shipped(), Options::default()).unwrap();
+    assert!(
+        planner
+            .warnings()
+            .iter()
+            .any(|w| w.starts_with("decision FIS for char_") && w.contains("150")),
+        "{:?}",
+        planner.warnings()
+    );
+}

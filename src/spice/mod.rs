@@ -55,23 +55,38 @@ pub enum SpiceError {
 /// A fuzzy inference system as the placement core uses it: inputs in declared order, outputs
 /// in declared order. Implemented by [`crate::fuzzy::System`] and by plain closures (tests).
 pub trait Inference {
-    fn infer(&self, inputs: &[f64]) -> Result<Vec<f64>, SpiceError>;
+    fn infer(&self, inputs: &[f64]) -> Result<Vec<f64>, SpiceError> {
+        self.infer_noting(inputs).map(|(outputs, _)| outputs)
+    }
+
+    /// The outputs and the system's remarks (clamped inputs, no rule fired).
+    fn infer_noting(&self, inputs: &[f64]) -> Result<(Vec<f64>, Vec<String>), SpiceError>;
 }
 
 impl<F: Fn(&[f64]) -> Vec<f64>> Inference for F {
-    fn infer(&self, inputs: &[f64]) -> Result<Vec<f64>, SpiceError> {
-        Ok(self(inputs))
+    fn infer_noting(&self, inputs: &[f64]) -> Result<(Vec<f64>, Vec<String>), SpiceError> {
+        Ok((self(inputs), Vec::new()))
     }
 }
 
 impl Inference for crate::fuzzy::System {
-    fn infer(&self, inputs: &[f64]) -> Result<Vec<f64>, SpiceError> {
-        self.evaluate(inputs)
-            .map(|e| e.outputs)
-            .map_err(|e| SpiceError::Fis {
-                system: self.name().to_string(),
-                message: e.to_string(),
+    fn infer_noting(&self, inputs: &[f64]) -> Result<(Vec<f64>, Vec<String>), SpiceError> {
+        let e = self.evaluate(inputs).map_err(|e| SpiceError::Fis {
+            system: self.name().to_string(),
+            message: e.to_string(),
+        })?;
+        let mut notes: Vec<String> = e
+            .clamped
+            .iter()
+            .map(|c| {
+                format!(
+                    "{} {} is outside its range; {} used",
+                    c.input, c.given, c.used
+                )
             })
+            .collect();
+        notes.extend(e.warnings);
+        Ok((e.outputs, notes))
     }
 }
 
@@ -241,7 +256,12 @@ impl Planner {
                 storyboard.camera_distance.unwrap_or(NEUTRAL),
                 c.emotion.unwrap_or(NEUTRAL),
             ];
-            let out = systems.decision.infer(&inputs)?;
+            let (out, notes) = systems.decision.infer_noting(&inputs)?;
+            warnings.extend(
+                notes
+                    .into_iter()
+                    .map(|n| format!("decision FIS for {}: {n}", c.name)),
+            );
             let (Some(&needed), Some(&spot)) = (out.first(), out.get(1)) else {
                 return Err(SpiceError::Fis {
                     system: "decision".into(),
