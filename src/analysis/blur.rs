@@ -14,7 +14,7 @@ use rayon::prelude::*;
 
 /// The normalised 1-D kernel for `sigma`, offsets `-r..=r`.
 pub fn kernel(sigma: f64) -> Vec<f32> {
-    if !(sigma >= 0.1) {
+    if sigma.is_nan() || sigma < 0.1 {
         return vec![1.0];
     }
     let r = (3.0 * sigma).ceil() as i64;

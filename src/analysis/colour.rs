@@ -58,8 +58,8 @@ impl Acc {
         }
     }
     fn merge(mut self, o: Acc) -> Acc {
-        for k in 0..3 {
-            self.sum[k] += o.sum[k];
+        for (a, b) in self.sum.iter_mut().zip(o.sum) {
+            *a += b;
         }
         self.chromatic += o.chromatic;
         self.opaque += o.opaque;
@@ -89,8 +89,8 @@ pub fn analyse(rgb: &[f32], opaque: Option<&[bool]>) -> Colour {
                 let (h, s, v) = hsv_of_linear(p);
                 if is_chromatic(s, v) {
                     a.chromatic += 1;
-                    for k in 0..3 {
-                        a.sum[k] += p[k].clamp(0.0, 1.0) as f64;
+                    for (s, &c) in a.sum.iter_mut().zip(&p) {
+                        *s += c.clamp(0.0, 1.0) as f64;
                     }
                     a.hist[hues::bin_of(h)] += 1;
                 }

@@ -32,7 +32,7 @@ pub fn key_fill_ratio(entropy: f64) -> f64 {
 /// previous frame of the same shot, which gives hysteresis in (0.6, 0.65].
 pub fn select(entropy: f64, previous: Option<&Setup>) -> Setup {
     let cross = match previous {
-        Some(Setup::CrossKeys) => !(entropy <= THREE_POINT_AT_OR_BELOW),
+        Some(Setup::CrossKeys) => entropy.is_nan() || entropy > THREE_POINT_AT_OR_BELOW,
         Some(Setup::ThreePoint { .. }) | None => entropy > CROSS_KEYS_ABOVE,
     };
     if cross {

@@ -195,13 +195,13 @@ pub fn write_stencil_preview(
             let c = [decoded.rgb[i], decoded.rgb[i + 1], decoded.rgb[i + 2]];
             let yy = s.y_at((x as f64 + 0.5) * sx, (y as f64 + 0.5) * sy);
             if yy > threshold {
-                for k in 0..3 {
-                    o[k] = linear_to_srgb8(c[k]);
+                for (o, &c) in o.iter_mut().zip(&c) {
+                    *o = linear_to_srgb8(c);
                 }
             } else {
                 let tint = [0.0f32, 0.01, 0.06];
-                for k in 0..3 {
-                    o[k] = linear_to_srgb8(c[k] * 0.25 + tint[k]);
+                for ((o, &c), &t) in o.iter_mut().zip(&c).zip(&tint) {
+                    *o = linear_to_srgb8(c * 0.25 + t);
                 }
             }
         }
