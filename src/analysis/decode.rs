@@ -264,6 +264,10 @@ fn decode_with_hint(
         .map_err(|e| map_image_error(e, fmt, limits))?;
     let (w, h) = decoder.dimensions();
     check_size(w, h, limits.max_pixels)?;
+    if format == ImageFormat::Jpeg && !jpeg_is_complete(bytes) {
+        // The JPEG decoder pads a cut-off scan with grey instead of failing.
+        return Err(AnalysisError::Truncated { format: "JPEG" });
+    }
     // A broken EXIF block must not stop decoding: fall back to no rotation.
     let orientation = decoder
         .orientation()
@@ -274,6 +278,18 @@ fn decode_with_hint(
     let mut decoded = from_dynamic(&image)?;
     decoded.format = fmt;
     Ok(decoded)
+}
+
+/// Whether a JPEG stream has an end-of-image marker after its last start-of-scan marker.
+/// Inside entropy-coded data a 0xFF byte is always followed by 0x00 or a restart marker, so
+/// neither marker can appear there by accident; an embedded EXIF thumbnail ends before the
+/// main image's scans begin.
+pub fn jpeg_is_complete(bytes: &[u8]) -> bool {
+    let last_sos = bytes.windows(2).rposition(|w| w == [0xFF, 0xDA]);
+    match last_sos {
+        None => false,
+        Some(i) => bytes[i..].windows(2).any(|w| w == [0xFF, 0xD9]),
+    }
 }
 
 /// Converts an RGB8 frame (e.g. a decoded video frame, sRGB-encoded) without alpha.

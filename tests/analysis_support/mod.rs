@@ -179,7 +179,8 @@ pub fn crc32(data: &[u8]) -> u32 {
     !c
 }
 
-/// A PNG signature and IHDR chunk claiming `w x h` RGB8 pixels, plus an IEND, no data.
+/// A PNG claiming `w x h` RGB8 pixels: signature, IHDR, a tiny IDAT (far too short for the
+/// claimed size), IEND.
 pub fn png_header_only(w: u32, h: u32) -> Vec<u8> {
     let mut out = vec![0x89, b'P', b'N', b'G', 0x0D, 0x0A, 0x1A, 0x0A];
     let mut chunk = |kind: &[u8], body: &[u8]| {
@@ -194,6 +195,7 @@ pub fn png_header_only(w: u32, h: u32) -> Vec<u8> {
     ihdr.extend_from_slice(&h.to_be_bytes());
     ihdr.extend_from_slice(&[8, 2, 0, 0, 0]);
     chunk(b"IHDR", &ihdr);
+    chunk(b"IDAT", &[0x78, 0x9C, 0x03, 0x00, 0x00, 0x00, 0x00, 0x01]);
     chunk(b"IEND", &[]);
     out
 }
