@@ -97,7 +97,10 @@ pub fn analyse(rgb: &[f32], opaque: Option<&[bool]>) -> Colour {
             }
             a
         })
-        .reduce(Acc::new, Acc::merge);
+        // Collected in order and summed sequentially: the same answer on any thread count.
+        .collect::<Vec<_>>()
+        .into_iter()
+        .fold(Acc::new(), Acc::merge);
     if acc.chromatic == 0 {
         return Colour {
             average: None,

@@ -6,8 +6,8 @@
 //! first, and a chosen peak suppresses every other peak within +-[`MARGIN`] degrees of it (the
 //! paper's margin against near-duplicates). Each peak claims the not yet claimed pixels within
 //! +-[`MARGIN`] degrees: its `weight` is their share of all chromatic pixels, and its
-//! `degrees` the circular mean of the hues within +-[`CENTRE_HALF_WIDTH`] degrees. Peaks whose
-//! weight is below [`MIN_WEIGHT`] are dropped; at most [`MAX_HUES`] are reported.
+//! `degrees` their circular mean (bin centres). Peaks whose weight is below [`MIN_WEIGHT`] are
+//! dropped; at most [`MAX_HUES`] are reported, largest weight first.
 
 use crate::protocol::Hue;
 
@@ -17,8 +17,6 @@ pub const HUE_BINS: usize = 360;
 pub const MARGIN: f64 = 20.0;
 /// Smoothing of the histogram before peak finding, in bins (degrees).
 pub const SMOOTH_SIGMA: f64 = 2.0;
-/// Half width of the window whose circular mean places a peak, degrees.
-pub const CENTRE_HALF_WIDTH: usize = 6;
 /// Peaks with a smaller share of the chromatic pixels are not reported.
 pub const MIN_WEIGHT: f64 = 0.01;
 /// At most this many hues.
@@ -84,11 +82,13 @@ pub fn dominant_hues(hist: &[u64]) -> Vec<Hue> {
         }
         chosen.push(p);
         let mut count = 0u64;
+        let mut mine = Vec::new();
         for d in -(margin as isize)..=(margin as isize) {
             let b = (p as isize + d).rem_euclid(n) as usize;
             if !claimed[b] {
                 claimed[b] = true;
                 count += hist[b];
+                mine.push(b);
             }
         }
         let weight = count as f64 / total as f64;
@@ -96,8 +96,7 @@ pub fn dominant_hues(hist: &[u64]) -> Vec<Hue> {
             continue;
         }
         let (mut sx, mut sy) = (0.0f64, 0.0f64);
-        for d in -(CENTRE_HALF_WIDTH as isize)..=(CENTRE_HALF_WIDTH as isize) {
-            let b = (p as isize + d).rem_euclid(n) as usize;
+        for &b in &mine {
             let a = (b as f64 + 0.5).to_radians();
             sx += hist[b] as f64 * a.cos();
             sy += hist[b] as f64 * a.sin();
@@ -112,6 +111,8 @@ pub fn dominant_hues(hist: &[u64]) -> Vec<Hue> {
             weight,
         });
     }
+    // Strongest (largest share) first; ties keep the order of choice.
+    out.sort_by(|a, b| b.weight.total_cmp(&a.weight));
     out
 }
 

@@ -174,7 +174,13 @@ pub fn write_stencil_preview(
 ) -> Result<(), AnalysisError> {
     let s = &report.stencil;
     let (w, h) = (decoded.width as usize, decoded.height as usize);
-    if s.width == 0 || s.height == 0 || decoded.rgb.len() != w * h * 3 {
+    if s.width == 0
+        || s.height == 0
+        || decoded.rgb.len() != w * h * 3
+        || report.analysis.width != decoded.width
+        || report.analysis.height != decoded.height
+        || s.y.len() != s.width * s.height
+    {
         return Err(AnalysisError::Write(
             "the report does not belong to this image".into(),
         ));
