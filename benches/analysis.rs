@@ -1,6 +1,121 @@
+//! Speed of the still analyser: the whole analysis of a decoded 1920x1080 and 3840x2160
+//! image, each stage alone, and JPEG decoding of the same 1080p image (the target: analysing
+//! a decoded 1080p image takes less time than decoding it from JPEG).
+//!
+//! The bench also writes its input images to `target/analysis-bench/` (`still-1080p.jpg`,
+//! `still-2160p.jpg`, and PNGs) so `benches/opencv_baseline.py` can time the same stages with
+//! OpenCV on the same pixels.
+//!
+//! `cargo bench --bench analysis -- --warm-up-time 1 --measurement-time 3`
+
+#[path = "../tests/analysis_support/mod.rs"]
+#[allow(dead_code)]
+mod analysis_support;
+
+use std::hint::black_box;
+use std::path::PathBuf;
+
 use criterion::{criterion_group, criterion_main, Criterion};
+use elumination::analysis::{
+    self, blur, colour, decode_bytes, direction, entropy, from_rgb8, luminance, resample, stencil,
+    DecodeLimits, Params,
+};
 
-fn placeholder(_c: &mut Criterion) {}
+fn inputs() -> (image::RgbImage, image::RgbImage) {
+    let hd = analysis_support::realistic(1920, 1080, 135.0, 60.0, 42);
+    let uhd = analysis_support::realistic(3840, 2160, 135.0, 60.0, 42);
+    (hd, uhd)
+}
 
-criterion_group!(benches, placeholder);
+fn write_inputs(hd: &image::RgbImage, uhd: &image::RgbImage, hd_jpeg: &[u8], uhd_jpeg: &[u8]) {
+    let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("target/analysis-bench");
+    if std::fs::create_dir_all(&dir).is_ok() {
+        let _ = std::fs::write(dir.join("still-1080p.jpg"), hd_jpeg);
+        let _ = std::fs::write(dir.join("still-2160p.jpg"), uhd_jpeg);
+        let _ = hd.save(dir.join("still-1080p.png"));
+        let _ = uhd.save(dir.join("still-2160p.png"));
+    }
+}
+
+fn bench(c: &mut Criterion) {
+    let (hd, uhd) = inputs();
+    let hd_jpeg = analysis_support::jpeg_bytes(&hd, 90);
+    let uhd_jpeg = analysis_support::jpeg_bytes(&uhd, 90);
+    write_inputs(&hd, &uhd, &hd_jpeg, &uhd_jpeg);
+    let limits = DecodeLimits::default();
+    let params = Params::default();
+    // Analyse the JPEG-decoded pixels, as a user's still would be.
+    let hd_dec = decode_bytes(&hd_jpeg, &limits).expect("1080p decodes");
+    let uhd_dec = decode_bytes(&uhd_jpeg, &limits).expect("2160p decodes");
+
+    let mut g = c.benchmark_group("analysis");
+    g.bench_function("analyse_1080p", |b| {
+        b.iter(|| analysis::analyse(black_box(&hd_dec), "bench", &params).expect("ok"))
+    });
+    g.bench_function("analyse_2160p", |b| {
+        b.iter(|| analysis::analyse(black_box(&uhd_dec), "bench", &params).expect("ok"))
+    });
+    g.bench_function("decode_jpeg_1080p", |b| {
+        b.iter(|| decode_bytes(black_box(&hd_jpeg), &limits).expect("ok"))
+    });
+    g.bench_function("decode_jpeg_2160p", |b| {
+        b.iter(|| decode_bytes(black_box(&uhd_jpeg), &limits).expect("ok"))
+    });
+    g.bench_function("decode_jpeg_1080p_image_crate_only", |b| {
+        b.iter(|| image::load_from_memory(black_box(&hd_jpeg)).expect("ok"))
+    });
+    g.finish();
+
+    // Each stage alone, 1080p, inputs prepared as the pipeline prepares them.
+    let mut s = c.benchmark_group("stages_1080p");
+    let sigma_input = analysis::DEFAULT_SIGMA_FRACTION * 1920.0;
+    s.bench_function("1_linearise_rgb8", |b| {
+        b.iter(|| from_rgb8(black_box(&hd)).expect("ok"))
+    });
+    s.bench_function("2a_area_downscale", |b| {
+        b.iter(|| resample::to_working(black_box(&hd_dec), Some(analysis::WORKING_SIDE)))
+    });
+    let working = resample::to_working(&hd_dec, Some(analysis::WORKING_SIDE));
+    let (w, h) = (working.width, working.height);
+    let sigma_working = sigma_input / working.scale;
+    s.bench_function("2b_blur_working", |b| {
+        b.iter(|| blur::blur_rgb(black_box(&working.rgb), None, w, h, sigma_working))
+    });
+    let blurred = blur::blur_rgb(&working.rgb, None, w, h, sigma_working);
+    s.bench_function("3_luminance_quantise", |b| {
+        b.iter(|| luminance::quantise_plane(&luminance::y_plane(black_box(&blurred))))
+    });
+    let y = luminance::y_plane(&blurred);
+    let y8 = luminance::quantise_plane(&y);
+    s.bench_function("4_histogram_otsu_stencil", |b| {
+        b.iter(|| {
+            let hist = stencil::histogram(black_box(&y8), None);
+            let t = stencil::otsu(&hist);
+            stencil::Stencil::build(&y8, &y, None, w, h, t)
+        })
+    });
+    let hist = stencil::histogram(&y8, None);
+    let st = stencil::Stencil::build(&y8, &y, None, w, h, stencil::otsu(&hist));
+    s.bench_function("5a_theta", |b| {
+        b.iter(|| direction::theta(black_box(&y), &st.foreground, w, h))
+    });
+    let (theta, _, _) = direction::theta(&y, &st.foreground, w, h);
+    s.bench_function("5b_beta", |b| {
+        b.iter(|| direction::beta_raw(black_box(&y), &st.foreground, w, h, theta))
+    });
+    s.bench_function("6_entropy", |b| {
+        b.iter(|| entropy::normalised_entropy(black_box(&hist)))
+    });
+    s.bench_function("7_8_colour_and_hues", |b| {
+        b.iter(|| colour::analyse(black_box(&working.rgb), None))
+    });
+    // For comparison with OpenCV's full-resolution GaussianBlur.
+    let full_sigma = sigma_input;
+    s.bench_function("blur_full_resolution_rgb", |b| {
+        b.iter(|| blur::gaussian_blur(black_box(&hd_dec.rgb), 1920, 1080, 3, full_sigma))
+    });
+    s.finish();
+}
+
+criterion_group!(benches, bench);
 criterion_main!(benches);

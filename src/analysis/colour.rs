@@ -12,7 +12,7 @@ use palette::{FromColor, Hsv, Srgb};
 use rayon::prelude::*;
 
 use super::hues::{self, HUE_BINS};
-use super::luminance::{linear_to_srgb, linear_to_srgb8};
+use super::luminance::{linear_to_srgb8, linear_to_srgb_fast};
 use crate::protocol::Colour;
 
 /// Saturation cut-off: S must exceed it for a pixel to count as chromatic.
@@ -23,9 +23,9 @@ pub const MIN_VALUE: f32 = 0.1;
 /// HSV (hue degrees in [0, 360), S, V in [0, 1]) of a linear RGB pixel, via its sRGB encoding.
 pub fn hsv_of_linear(rgb: [f32; 3]) -> (f32, f32, f32) {
     let s = Srgb::new(
-        linear_to_srgb(rgb[0]),
-        linear_to_srgb(rgb[1]),
-        linear_to_srgb(rgb[2]),
+        linear_to_srgb_fast(rgb[0]),
+        linear_to_srgb_fast(rgb[1]),
+        linear_to_srgb_fast(rgb[2]),
     );
     let hsv: Hsv = Hsv::from_color(s);
     let mut h = hsv.hue.into_positive_degrees();

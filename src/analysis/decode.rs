@@ -297,14 +297,7 @@ pub fn from_rgb8(img: &image::RgbImage) -> Result<Decoded, AnalysisError> {
     let (w, h) = img.dimensions();
     check_size(w, h, u64::MAX)?;
     let lut = srgb8_lut();
-    let mut rgb = vec![0.0f32; w as usize * h as usize * 3];
-    rgb.par_chunks_mut(1 << 16)
-        .zip(img.as_raw().par_chunks(1 << 16))
-        .for_each(|(out, inp)| {
-            for (o, &v) in out.iter_mut().zip(inp) {
-                *o = lut[v as usize];
-            }
-        });
+    let rgb = flat_map(img.as_raw(), |v| lut[v as usize]);
     Ok(Decoded {
         width: w,
         height: h,
@@ -313,6 +306,19 @@ pub fn from_rgb8(img: &image::RgbImage) -> Result<Decoded, AnalysisError> {
         clipped_fraction: 0.0,
         format: None,
     })
+}
+
+/// Maps every sample (interleaved RGB without alpha) in parallel.
+fn flat_map<T: Copy + Sync>(samples: &[T], f: impl Fn(T) -> f32 + Sync) -> Vec<f32> {
+    let mut out = vec![0.0f32; samples.len()];
+    out.par_chunks_mut(1 << 15)
+        .zip(samples.par_chunks(1 << 15))
+        .for_each(|(o, s)| {
+            for (o, &v) in o.iter_mut().zip(s) {
+                *o = f(v);
+            }
+        });
+    out
 }
 
 fn srgb8_lut() -> &'static [f32; 256] {
@@ -414,10 +420,7 @@ pub fn from_dynamic(image: &DynamicImage) -> Result<Decoded, AnalysisError> {
             let (r, t) = convert(i.as_raw(), 2, true, true, l8f, a8);
             (r, t, false)
         }
-        DynamicImage::ImageRgb8(i) => {
-            let (r, t) = convert(i.as_raw(), 3, false, false, l8f, a8);
-            (r, t, false)
-        }
+        DynamicImage::ImageRgb8(i) => (flat_map(i.as_raw(), l8f), None, false),
         DynamicImage::ImageRgba8(i) => {
             let (r, t) = convert(i.as_raw(), 4, false, true, l8f, a8);
             (r, t, false)
@@ -430,18 +433,12 @@ pub fn from_dynamic(image: &DynamicImage) -> Result<Decoded, AnalysisError> {
             let (r, t) = convert(i.as_raw(), 2, true, true, l16f, a16);
             (r, t, false)
         }
-        DynamicImage::ImageRgb16(i) => {
-            let (r, t) = convert(i.as_raw(), 3, false, false, l16f, a16);
-            (r, t, false)
-        }
+        DynamicImage::ImageRgb16(i) => (flat_map(i.as_raw(), l16f), None, false),
         DynamicImage::ImageRgba16(i) => {
             let (r, t) = convert(i.as_raw(), 4, false, true, l16f, a16);
             (r, t, false)
         }
-        DynamicImage::ImageRgb32F(i) => {
-            let (r, t) = convert(i.as_raw(), 3, false, false, lf, af);
-            (r, t, true)
-        }
+        DynamicImage::ImageRgb32F(i) => (flat_map(i.as_raw(), lf), None, true),
         DynamicImage::ImageRgba32F(i) => {
             let (r, t) = convert(i.as_raw(), 4, false, true, lf, af);
             (r, t, true)

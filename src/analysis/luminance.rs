@@ -35,6 +35,33 @@ pub fn linear_to_srgb(l: f32) -> f32 {
     }
 }
 
+const ENCODE_LUT_SIZE: usize = 4096;
+
+fn encode_lut() -> &'static [f32] {
+    static LUT: std::sync::OnceLock<Vec<f32>> = std::sync::OnceLock::new();
+    LUT.get_or_init(|| {
+        (0..=ENCODE_LUT_SIZE + 1)
+            .map(|i| linear_to_srgb(i as f32 / ENCODE_LUT_SIZE as f32))
+            .collect()
+    })
+}
+
+/// [`linear_to_srgb`] by table look-up with linear interpolation (4096 intervals; the
+/// table is exact on the linear segment and within 1e-4 elsewhere). Used where many pixels
+/// are classified; averages and previews use the exact function.
+#[inline]
+pub fn linear_to_srgb_fast(l: f32) -> f32 {
+    let lut = encode_lut();
+    let x = if l.is_finite() {
+        l.clamp(0.0, 1.0)
+    } else {
+        0.0
+    } * ENCODE_LUT_SIZE as f32;
+    let i = (x as usize).min(ENCODE_LUT_SIZE - 1);
+    let t = x - i as f32;
+    lut[i] + (lut[i + 1] - lut[i]) * t
+}
+
 /// An 8-bit sRGB code value to linear light.
 pub fn srgb8_to_linear(v: u8) -> f32 {
     srgb_to_linear(v as f32 / 255.0)
@@ -112,6 +139,19 @@ mod tests {
         // Asymmetric: mid-grey code 128 is far below half the light.
         assert!(srgb8_to_linear(128) < 0.22);
         assert!(linear_to_srgb(0.5) > 0.73);
+    }
+
+    #[test]
+    fn fast_encoding_matches_the_exact_one() {
+        let mut worst = 0.0f32;
+        for i in 0..=100_000 {
+            let l = i as f32 / 100_000.0;
+            worst = worst.max((linear_to_srgb_fast(l) - linear_to_srgb(l)).abs());
+        }
+        assert!(worst < 1e-4, "{worst}");
+        assert_eq!(linear_to_srgb_fast(-1.0), 0.0);
+        assert!((linear_to_srgb_fast(7.0) - 1.0).abs() < 1e-6);
+        assert_eq!(linear_to_srgb_fast(f32::NAN), 0.0);
     }
 
     #[test]

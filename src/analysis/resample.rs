@@ -79,60 +79,77 @@ pub fn to_working(decoded: &Decoded, max_side: Option<u32>) -> Working {
         };
     }
     let scale = w as f64 / ww as f64;
-    // Channels: r, g, b (premultiplied by opacity) and, with transparency, opacity itself.
-    let ch = if decoded.transparent.is_some() { 4 } else { 3 };
     let xw = area_weights(w, ww);
     let yw = area_weights(h, wh);
-
-    // Horizontal pass: h rows of ww pixels.
-    let mut tmp = vec![0.0f32; h * ww * ch];
-    tmp.par_chunks_mut(ww * ch)
-        .enumerate()
-        .for_each(|(y, out)| {
-            let row = &decoded.rgb[y * w * 3..(y + 1) * w * 3];
-            let trow = decoded.transparent.as_ref().map(|t| &t[y * w..(y + 1) * w]);
-            for (ox, (first, weights)) in xw.iter().enumerate() {
-                let mut acc = [0.0f32; 4];
-                for (k, &wt) in weights.iter().enumerate() {
-                    let x = first + k;
-                    let o = match trow {
-                        Some(t) if t[x] => 0.0,
-                        _ => 1.0,
-                    };
-                    let p = &row[x * 3..x * 3 + 3];
-                    let wo = wt * o;
-                    acc[0] += wo * p[0];
-                    acc[1] += wo * p[1];
-                    acc[2] += wo * p[2];
-                    acc[3] += wo;
+    let Some(transparent) = decoded.transparent.as_deref() else {
+        // Opaque: 3 channels. Each output row reduces its input rows horizontally on the fly
+        // and accumulates them with the vertical weights (no full-size intermediate).
+        let mut rgb = vec![0.0f32; ww * wh * 3];
+        rgb.par_chunks_mut(ww * 3).zip(yw.par_iter()).for_each_init(
+            || vec![0.0f32; ww * 3],
+            |hbuf, (out, (first, weights))| {
+                for (k, &wy) in weights.iter().enumerate() {
+                    let y = first + k;
+                    let row = &decoded.rgb[y * w * 3..(y + 1) * w * 3];
+                    for ((first_x, wxs), o) in xw.iter().zip(hbuf.chunks_exact_mut(3)) {
+                        let src = &row[first_x * 3..(first_x + wxs.len()) * 3];
+                        let (mut r, mut g, mut b) = (0.0f32, 0.0f32, 0.0f32);
+                        for (&wx, p) in wxs.iter().zip(src.chunks_exact(3)) {
+                            r += wx * p[0];
+                            g += wx * p[1];
+                            b += wx * p[2];
+                        }
+                        o[0] = r;
+                        o[1] = g;
+                        o[2] = b;
+                    }
+                    for (o, &v) in out.iter_mut().zip(hbuf.iter()) {
+                        *o += wy * v;
+                    }
                 }
-                out[ox * ch..ox * ch + ch].copy_from_slice(&acc[..ch]);
-            }
-        });
-
-    // Vertical pass.
-    let mut acc_all = vec![0.0f32; wh * ww * ch];
-    acc_all
-        .par_chunks_mut(ww * ch)
-        .zip(yw.par_iter())
-        .for_each(|(out, (first, weights))| {
-            for (k, &wt) in weights.iter().enumerate() {
-                let src = &tmp[(first + k) * ww * ch..(first + k + 1) * ww * ch];
-                for (o, &s) in out.iter_mut().zip(src) {
-                    *o += wt * s;
-                }
-            }
-        });
-
-    if ch == 3 {
+            },
+        );
         return Working {
             width: ww,
             height: wh,
-            rgb: acc_all,
+            rgb,
             opaque: None,
             scale,
         };
-    }
+    };
+    // With transparency: colour premultiplied by opacity, plus the opacity (4 channels).
+    let mut acc_all = vec![0.0f32; ww * wh * 4];
+    acc_all
+        .par_chunks_mut(ww * 4)
+        .zip(yw.par_iter())
+        .for_each_init(
+            || vec![0.0f32; ww * 4],
+            |hbuf, (out, (first, weights))| {
+                for (k, &wy) in weights.iter().enumerate() {
+                    let y = first + k;
+                    let row = &decoded.rgb[y * w * 3..(y + 1) * w * 3];
+                    let trow = &transparent[y * w..(y + 1) * w];
+                    for ((first_x, wxs), o) in xw.iter().zip(hbuf.chunks_exact_mut(4)) {
+                        let mut acc = [0.0f32; 4];
+                        for (j, &wx) in wxs.iter().enumerate() {
+                            let x = first_x + j;
+                            if trow[x] {
+                                continue;
+                            }
+                            let p = &row[x * 3..x * 3 + 3];
+                            acc[0] += wx * p[0];
+                            acc[1] += wx * p[1];
+                            acc[2] += wx * p[2];
+                            acc[3] += wx;
+                        }
+                        o.copy_from_slice(&acc);
+                    }
+                    for (o, &v) in out.iter_mut().zip(hbuf.iter()) {
+                        *o += wy * v;
+                    }
+                }
+            },
+        );
     let mut rgb = vec![0.0f32; ww * wh * 3];
     let mut opaque = vec![false; ww * wh];
     rgb.par_chunks_mut(3)
