@@ -289,10 +289,17 @@ fn decision_outputs_follow_the_documented_tendencies() {
     let sad = at([75.0, 50.0, 50.0, 50.0, 0.0])[0];
     let happy = at([75.0, 50.0, 50.0, 50.0, 100.0])[0];
     assert!(happy > sad + 4.0, "{sad} {happy}");
-    // ... a darker scene needs more light ...
+    // ... the added light keeps the scene's key ...
     let dark = at([75.0, 50.0, 0.0, 50.0, 50.0])[0];
     let bright = at([75.0, 50.0, 100.0, 50.0, 50.0])[0];
-    assert!(dark > bright + 4.0, "{dark} {bright}");
+    assert!(bright > dark + 4.0, "{dark} {bright}");
+    // ... crowds need more light than quiet scenes, low angles are dimmer ...
+    let quiet = at([0.0, 50.0, 50.0, 50.0, 50.0])[0];
+    let crowd = at([100.0, 50.0, 50.0, 50.0, 50.0])[0];
+    assert!(crowd > quiet + 2.0, "{quiet} {crowd}");
+    let eye = at([50.0, 50.0, 50.0, 50.0, 75.0])[0];
+    let worm = at([50.0, 100.0, 50.0, 50.0, 75.0])[0];
+    assert!(eye > worm + 2.0, "{eye} {worm}");
     // ... close-ups want narrower spots than long shots, crowds wider than quiet scenes.
     let long = at([50.0, 50.0, 50.0, 0.0, 50.0])[1];
     let close = at([50.0, 50.0, 50.0, 100.0, 50.0])[1];
@@ -314,4 +321,30 @@ fn papers_scene_2_gives_defined_outputs_in_range() {
     let b = bounce::evaluate(82.473, 65.0, 60.0).unwrap();
     assert!(b.fired_rules <= 8 && b.fired_rules >= 1);
     assert!((0.0..=100.0).contains(&b.outputs[0]));
+}
+
+#[test]
+fn the_scoring_reproduces_most_published_rules_on_its_own() {
+    // docs/rules.md: the scoring functions were chosen to agree with the published
+    // examples where a simple monotone reading can; the rest are overrides.
+    for p in rules::TABLE_1 {
+        let a = p.antecedent;
+        assert_eq!(
+            rules::bounce_score(a[0], a[1], a[2]),
+            p.consequent[0],
+            "Table 1 rule {}",
+            p.number
+        );
+    }
+    let agree = |f: fn(usize, usize, usize, usize, usize) -> usize, out: usize| {
+        rules::TABLE_2
+            .iter()
+            .filter(|p| {
+                let a = p.antecedent;
+                f(a[0], a[1], a[2], a[3], a[4]) == p.consequent[out]
+            })
+            .count()
+    };
+    assert_eq!(agree(rules::needed_intensity_score, 0), 3);
+    assert_eq!(agree(rules::spot_angle_score, 1), 3);
 }

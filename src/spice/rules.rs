@@ -170,15 +170,19 @@ pub fn bounce_score(colour: usize, gloss: usize, smoothness: usize) -> usize {
 
 /// Decision FIS needed-intensity consequent (0 very_dark .. 4 very_bright) for term indices
 /// (situation 0..4, point of view 0..4, current intensity 0..4, camera distance 0..6,
-/// emotion 0..4). See docs/rules.md for the reasoning behind each weight.
-pub fn needed_intensity_score(s: usize, p: usize, i: usize, c: usize, e: usize) -> usize {
-    let (s, p, i, c, e) = (s as f64, p as f64, i as f64, c as f64, e as f64);
+/// emotion 0..4). See docs/rules.md for the reasoning behind each weight; in short, the
+/// added light keeps the scene's established key (the published rules pair a very dark
+/// scene with a very dark need and bright scenes with bright needs), mood moves it towards
+/// low key (sad/angry) or high key (happy/calm), crowds need more light to read, and low
+/// angles are kept dimmer for drama. Shot size does not change the level on the surface
+/// (it changes the cone: see [`spot_angle_score`]).
+pub fn needed_intensity_score(s: usize, p: usize, i: usize, _c: usize, e: usize) -> usize {
+    let (s, p, i, e) = (s as f64, p as f64, i as f64, e as f64);
     let score = 2.0
-        + 0.5 * (e - 2.0) // mood: sad/angry scenes are low-key, happy/calm high-key
-        + 0.5 * (2.0 - i) // darkness deficit: the darker the scene now, the more light needed
+        + 0.5 * (i - 2.0) // keep the scene's key: dark scenes stay dark, bright ones bright
+        + 0.5 * (e - 2.0) // mood: sad/angry is low-key, happy/calm high-key
         + 0.25 * (s - 2.0) // crowded scenes need more light to read; quiet ones stay dim
-        + 0.25 * (c - 3.0) // close-ups show the face: it needs more light to read
-        - 0.25 * (p - 2.0).max(0.0); // low angles and worm views are dramatic: keep them dimmer
+        - 0.25 * (p - 2.0).max(0.0); // low angles and worm views: dramatic, dimmer
     level(score)
 }
 
