@@ -46,90 +46,131 @@ pub fn aggregated(sets: &[Clipped<'_>], z: f64) -> f64 {
     sets.iter().map(|c| clipped_value(c, z)).fold(0.0, f64::max)
 }
 
+/// Runs `f` on a scratch slice of `n` default values: on the stack when `n` is small, so
+/// the evaluation hot path does not allocate.
+#[inline]
+pub(crate) fn with_scratch<T: Copy + Default, R>(n: usize, f: impl FnOnce(&mut [T]) -> R) -> R {
+    const STACK: usize = 48;
+    if n <= STACK {
+        let mut a = [T::default(); STACK];
+        f(&mut a[..n])
+    } else {
+        let mut v = vec![T::default(); n];
+        f(&mut v)
+    }
+}
+
 /// Exact area and moment of the max-aggregated clipped sets over `[lo, hi]`.
 /// Sets with `alpha <= 0` contribute nothing and are skipped.
 pub fn area_moment(lo: f64, hi: f64, sets: &[Clipped<'_>]) -> AreaMoment {
+    let active: Vec<Clipped<'_>> = sets.iter().copied().filter(|c| c.alpha > 0.0).collect();
+    area_moment_of(lo, hi, active.len(), |k| active[k])
+}
+
+/// As [`area_moment`] for the `n` sets `set(0) .. set(n - 1)`, all with `alpha > 0`.
+pub(crate) fn area_moment_of<'a>(
+    lo: f64,
+    hi: f64,
+    n: usize,
+    set: impl Fn(usize) -> Clipped<'a>,
+) -> AreaMoment {
     let mut out = AreaMoment {
         area: 0.0,
         moment: 0.0,
     };
-    if lo.partial_cmp(&hi) != Some(std::cmp::Ordering::Less) {
+    if n == 0 || lo.partial_cmp(&hi) != Some(std::cmp::Ordering::Less) {
         return out;
     }
-    let active: Vec<Clipped<'_>> = sets.iter().copied().filter(|c| c.alpha > 0.0).collect();
-    if active.is_empty() {
-        return out;
-    }
-    // Breakpoints of every clipped set: vertices and clip crossings.
-    let mut xs: Vec<f64> = Vec::with_capacity(2 + active.len() * 6);
-    xs.push(lo);
-    xs.push(hi);
-    for c in &active {
-        let p = c.membership.points();
-        for (i, &(x0, y0)) in p.iter().enumerate() {
-            xs.push(x0);
-            if let Some(&(x1, y1)) = p.get(i + 1) {
-                if (y0 - c.alpha) * (y1 - c.alpha) < 0.0 {
-                    xs.push(x0 + (c.alpha - y0) * (x1 - x0) / (y1 - y0));
+    let cap = 2
+        + (0..n)
+            .map(|k| 2 * set(k).membership.points().len())
+            .sum::<usize>();
+    with_scratch(cap, |xs: &mut [f64]| {
+        // Breakpoints of every clipped set: vertices and clip crossings.
+        xs[0] = lo;
+        xs[1] = hi;
+        let mut len = 2;
+        for k in 0..n {
+            let c = set(k);
+            let p = c.membership.points();
+            for (i, &(x0, y0)) in p.iter().enumerate() {
+                if x0 > lo && x0 < hi {
+                    xs[len] = x0;
+                    len += 1;
+                }
+                if let Some(&(x1, y1)) = p.get(i + 1) {
+                    if (y0 - c.alpha) * (y1 - c.alpha) < 0.0 {
+                        let x = x0 + (c.alpha - y0) * (x1 - x0) / (y1 - y0);
+                        if x > lo && x < hi {
+                            xs[len] = x;
+                            len += 1;
+                        }
+                    }
                 }
             }
         }
-    }
-    xs.retain(|x| *x >= lo && *x <= hi);
-    xs.sort_unstable_by(f64::total_cmp);
-    xs.dedup();
-
-    let n = active.len();
-    let mut v0 = vec![0.0; n];
-    let mut v1 = vec![0.0; n];
-    let mut ts: Vec<f64> = Vec::with_capacity(2 + n * n);
-    for (k, c) in active.iter().enumerate() {
-        v0[k] = clipped_value(c, xs[0]);
-    }
-    for w in xs.windows(2) {
-        let (x0, x1) = (w[0], w[1]);
-        for (k, c) in active.iter().enumerate() {
-            v1[k] = clipped_value(c, x1);
-        }
-        // Inside [x0, x1] every clipped set is linear: value(t) = v0 + (v1 - v0) t.
-        // Their maximum changes slope only where two of them cross.
-        ts.clear();
-        ts.push(0.0);
-        ts.push(1.0);
-        for a in 0..n {
-            for b in a + 1..n {
-                let d0 = v0[a] - v0[b];
-                let d1 = v1[a] - v1[b];
-                if d0 * d1 < 0.0 {
-                    ts.push(d0 / (d0 - d1));
+        let xs = &mut xs[..len];
+        xs.sort_unstable_by(f64::total_cmp);
+        let pairs = n * (n - 1) / 2;
+        with_scratch(2 * n + 2 + pairs, |buf: &mut [f64]| {
+            let (v0, rest) = buf.split_at_mut(n);
+            let (v1, ts) = rest.split_at_mut(n);
+            for (k, v) in v0.iter_mut().enumerate() {
+                *v = clipped_value(&set(k), xs[0]);
+            }
+            let mut x0 = xs[0];
+            for &x1 in xs[1..].iter() {
+                if x1 <= x0 {
+                    continue;
                 }
+                for (k, v) in v1.iter_mut().enumerate() {
+                    *v = clipped_value(&set(k), x1);
+                }
+                // Inside [x0, x1] every clipped set is linear: value(t) = v0 + (v1 - v0) t.
+                // Their maximum changes slope only where two of them cross.
+                ts[0] = 0.0;
+                let mut m = 1;
+                for a in 0..n {
+                    for b in a + 1..n {
+                        let d0 = v0[a] - v0[b];
+                        let d1 = v1[a] - v1[b];
+                        if d0 * d1 < 0.0 {
+                            ts[m] = d0 / (d0 - d1);
+                            m += 1;
+                        }
+                    }
+                }
+                ts[m] = 1.0;
+                m += 1;
+                let ts = &mut ts[..m];
+                if m > 3 {
+                    ts.sort_unstable_by(f64::total_cmp);
+                }
+                let max_at = |t: f64| {
+                    let mut y = 0.0f64;
+                    for k in 0..n {
+                        y = y.max(v0[k] + (v1[k] - v0[k]) * t);
+                    }
+                    y
+                };
+                let dx = x1 - x0;
+                let mut ta = ts[0];
+                let mut ya = max_at(ta);
+                for &tb in ts[1..].iter() {
+                    let yb = max_at(tb);
+                    let xa = x0 + dx * ta;
+                    let xb = x0 + dx * tb;
+                    let h = xb - xa;
+                    out.area += h * (ya + yb) * 0.5;
+                    out.moment += h * (ya * (2.0 * xa + xb) + yb * (xa + 2.0 * xb)) / 6.0;
+                    ta = tb;
+                    ya = yb;
+                }
+                v0.copy_from_slice(v1);
+                x0 = x1;
             }
-        }
-        if ts.len() > 2 {
-            ts.sort_unstable_by(f64::total_cmp);
-        }
-        let max_at = |t: f64| {
-            let mut m = 0.0f64;
-            for k in 0..n {
-                m = m.max(v0[k] + (v1[k] - v0[k]) * t);
-            }
-            m
-        };
-        let dx = x1 - x0;
-        let mut ta = ts[0];
-        let mut ya = max_at(ta);
-        for &tb in &ts[1..] {
-            let yb = max_at(tb);
-            let xa = x0 + dx * ta;
-            let xb = x0 + dx * tb;
-            let h = xb - xa;
-            out.area += h * (ya + yb) * 0.5;
-            out.moment += h * (ya * (2.0 * xa + xb) + yb * (xa + 2.0 * xb)) / 6.0;
-            ta = tb;
-            ya = yb;
-        }
-        std::mem::swap(&mut v0, &mut v1);
-    }
+        });
+    });
     out
 }
 

@@ -1,6 +1,6 @@
 //! Mamdani inference: variables, terms, rules, evaluation.
 
-use super::centroid::{area_moment, Clipped};
+use super::centroid::{area_moment_of, with_scratch, Clipped};
 use super::{FuzzyError, Membership};
 
 /// A linguistic term: a name and its membership function.
@@ -343,17 +343,16 @@ impl System {
         Some(s)
     }
 
-    /// Checks and clamps the inputs.
-    fn prepare(&self, inputs: &[f64]) -> Result<(Vec<f64>, Vec<Clamp>), FuzzyError> {
+    /// Checks the inputs and writes them, clamped, into `xs` (same length as the inputs).
+    fn prepare(&self, inputs: &[f64], xs: &mut [f64]) -> Result<Vec<Clamp>, FuzzyError> {
         if inputs.len() != self.inputs.len() {
             return Err(FuzzyError::WrongInputCount {
                 expected: self.inputs.len(),
                 given: inputs.len(),
             });
         }
-        let mut xs = Vec::with_capacity(inputs.len());
         let mut clamped = Vec::new();
-        for (v, &x) in self.inputs.iter().zip(inputs) {
+        for ((v, &x), slot) in self.inputs.iter().zip(inputs).zip(xs.iter_mut()) {
             if !x.is_finite() {
                 return Err(FuzzyError::NotFinite {
                     input: v.name.clone(),
@@ -368,9 +367,9 @@ impl System {
                     used,
                 });
             }
-            xs.push(used);
+            *slot = used;
         }
-        Ok((xs, clamped))
+        Ok(clamped)
     }
 
     /// Fires the rules through the dense index (or the scan when there is none).
@@ -384,64 +383,70 @@ impl System {
         let Some(grid) = &self.grid else {
             return self.activate_scan(xs, act, log);
         };
-        // Active terms of every input, flattened.
         let n = self.inputs.len();
-        let mut active: Vec<(usize, f64)> = Vec::with_capacity(n * 3);
-        let mut start = Vec::with_capacity(n + 1);
-        for (v, &x) in self.inputs.iter().zip(xs) {
-            start.push(active.len());
-            for (t, term) in v.terms.iter().enumerate() {
-                let d = term.membership.degree(x);
-                if d > 0.0 {
-                    active.push((t, d));
-                }
-            }
-            if active.len() == *start.last().unwrap_or(&0) {
-                return 0;
-            }
-        }
-        start.push(active.len());
-        // Odometer over the cartesian product of active terms.
-        let mut pos: Vec<usize> = start[..n].to_vec();
-        let mut fired = 0;
-        loop {
-            let mut cell = 0;
-            let mut strength = f64::INFINITY;
-            for i in 0..n {
-                let (t, d) = active[pos[i]];
-                cell += t * grid.strides[i];
-                strength = strength.min(d);
-            }
-            let r = grid.cells[cell];
-            if r != 0 {
-                let ri = (r - 1) as usize;
-                let rule = &self.rules[ri];
-                let s = strength * rule.weight;
-                if s > 0.0 {
-                    fired += 1;
-                    for c in &rule.consequent {
-                        let slot = &mut act[self.term_offsets[c.output] + c.term];
-                        *slot = slot.max(s);
+        let total_terms: usize = self.inputs.iter().map(|v| v.terms.len()).sum();
+        with_scratch(total_terms, |active: &mut [(usize, f64)]| {
+            with_scratch(2 * n + 1, |idx: &mut [usize]| {
+                let (start, pos) = idx.split_at_mut(n + 1);
+                // Active terms of every input, flattened.
+                let mut len = 0;
+                for (i, (v, &x)) in self.inputs.iter().zip(xs).enumerate() {
+                    start[i] = len;
+                    for (t, term) in v.terms.iter().enumerate() {
+                        let d = term.membership.degree(x);
+                        if d > 0.0 {
+                            active[len] = (t, d);
+                            len += 1;
+                        }
                     }
-                    if let Some(l) = log.as_deref_mut() {
-                        l.push((ri, s));
+                    if len == start[i] {
+                        return 0;
                     }
                 }
-            }
-            // Advance.
-            let mut i = n;
-            loop {
-                if i == 0 {
-                    return fired;
+                start[n] = len;
+                pos.copy_from_slice(&start[..n]);
+                // Odometer over the cartesian product of active terms.
+                let mut fired = 0;
+                loop {
+                    let mut cell = 0;
+                    let mut strength = f64::INFINITY;
+                    for i in 0..n {
+                        let (t, d) = active[pos[i]];
+                        cell += t * grid.strides[i];
+                        strength = strength.min(d);
+                    }
+                    let r = grid.cells[cell];
+                    if r != 0 {
+                        let ri = (r - 1) as usize;
+                        let rule = &self.rules[ri];
+                        let s = strength * rule.weight;
+                        if s > 0.0 {
+                            fired += 1;
+                            for c in &rule.consequent {
+                                let slot = &mut act[self.term_offsets[c.output] + c.term];
+                                *slot = slot.max(s);
+                            }
+                            if let Some(l) = log.as_deref_mut() {
+                                l.push((ri, s));
+                            }
+                        }
+                    }
+                    // Advance.
+                    let mut i = n;
+                    loop {
+                        if i == 0 {
+                            return fired;
+                        }
+                        i -= 1;
+                        pos[i] += 1;
+                        if pos[i] < start[i + 1] {
+                            break;
+                        }
+                        pos[i] = start[i];
+                    }
                 }
-                i -= 1;
-                pos[i] += 1;
-                if pos[i] < start[i + 1] {
-                    break;
-                }
-                pos[i] = start[i];
-            }
-        }
+            })
+        })
     }
 
     /// Reference path: every rule evaluated in turn.
@@ -478,25 +483,28 @@ impl System {
     fn defuzzify(&self, act: &[f64], fired: usize, clamped: Vec<Clamp>) -> Evaluation {
         let mut outputs = Vec::with_capacity(self.outputs.len());
         let mut warnings = Vec::new();
-        let mut sets: Vec<Clipped<'_>> = Vec::new();
         for (o, v) in self.outputs.iter().enumerate() {
-            sets.clear();
             let off = self.term_offsets[o];
-            for (t, term) in v.terms.iter().enumerate() {
-                let alpha = act[off + t];
-                if alpha > 0.0 {
-                    sets.push(Clipped {
-                        membership: &term.membership,
-                        alpha,
-                    });
+            let alphas = &act[off..off + v.terms.len()];
+            let (am, n) = with_scratch(v.terms.len(), |idx: &mut [usize]| {
+                let mut n = 0;
+                for (t, &alpha) in alphas.iter().enumerate() {
+                    if alpha > 0.0 {
+                        idx[n] = t;
+                        n += 1;
+                    }
                 }
-            }
-            let am = area_moment(v.range.0, v.range.1, &sets);
+                let am = area_moment_of(v.range.0, v.range.1, n, |k| Clipped {
+                    membership: &v.terms[idx[k]].membership,
+                    alpha: alphas[idx[k]],
+                });
+                (am, n)
+            });
             match am.centroid() {
                 Some(z) => outputs.push(z.clamp(v.range.0, v.range.1)),
                 None => {
                     let d = v.no_rule_value();
-                    warnings.push(if sets.is_empty() {
+                    warnings.push(if n == 0 {
                         format!("no rule fired for output '{}'; returned its default {d}", v.name)
                     } else {
                         format!(
@@ -516,33 +524,44 @@ impl System {
         }
     }
 
+    /// Clamps, fires and defuzzifies; `act` (one slot per output term, zeroed) receives the
+    /// aggregated activations.
     fn run(
         &self,
         inputs: &[f64],
         naive: bool,
+        act: &mut [f64],
         log: Option<&mut Vec<(usize, f64)>>,
-    ) -> Result<(Evaluation, Vec<f64>), FuzzyError> {
-        let (xs, clamped) = self.prepare(inputs)?;
-        let total = self.outputs.iter().map(|o| o.terms.len()).sum();
-        let mut act = vec![0.0; total];
-        let fired = if naive {
-            self.activate_scan(&xs, &mut act, log)
-        } else {
-            self.activate(&xs, &mut act, log)
-        };
-        Ok((self.defuzzify(&act, fired, clamped), act))
+    ) -> Result<Evaluation, FuzzyError> {
+        with_scratch(inputs.len(), |xs: &mut [f64]| {
+            let clamped = self.prepare(inputs, xs)?;
+            let fired = if naive {
+                self.activate_scan(xs, act, log)
+            } else {
+                self.activate(xs, act, log)
+            };
+            Ok(self.defuzzify(act, fired, clamped))
+        })
+    }
+
+    fn total_output_terms(&self) -> usize {
+        self.outputs.iter().map(|o| o.terms.len()).sum()
     }
 
     /// Evaluates the system. `inputs` are in declared order; values outside a range are
     /// clamped and reported in [`Evaluation::clamped`]; NaN or infinite inputs are errors.
     pub fn evaluate(&self, inputs: &[f64]) -> Result<Evaluation, FuzzyError> {
-        self.run(inputs, false, None).map(|(e, _)| e)
+        with_scratch(self.total_output_terms(), |act: &mut [f64]| {
+            self.run(inputs, false, act, None)
+        })
     }
 
     /// The reference evaluation: scans every rule instead of using the term-tuple index.
     /// Gives the same result as [`System::evaluate`]; kept for tests and benchmarks.
     pub fn evaluate_naive(&self, inputs: &[f64]) -> Result<Evaluation, FuzzyError> {
-        self.run(inputs, true, None).map(|(e, _)| e)
+        with_scratch(self.total_output_terms(), |act: &mut [f64]| {
+            self.run(inputs, true, act, None)
+        })
     }
 
     /// Orders named inputs into declared order. Every input must be given exactly once.
@@ -572,7 +591,8 @@ impl System {
     /// Evaluates and lists the fired rules with their strengths.
     pub fn explain(&self, inputs: &[f64]) -> Result<Explanation, FuzzyError> {
         let mut log = Vec::new();
-        let (evaluation, act) = self.run(inputs, false, Some(&mut log))?;
+        let mut act = vec![0.0; self.total_output_terms()];
+        let evaluation = self.run(inputs, false, &mut act, Some(&mut log))?;
         log.sort_by(|a, b| b.1.total_cmp(&a.1).then(a.0.cmp(&b.0)));
         let fired = log
             .into_iter()
