@@ -319,8 +319,16 @@ fn papers_scene_2_gives_defined_outputs_in_range() {
     assert!((0.0..=20.0).contains(&d.outputs[0]));
     assert!((0.0..=180.0).contains(&d.outputs[1]));
     let b = bounce::evaluate(82.473, 65.0, 60.0).unwrap();
-    assert!(b.fired_rules <= 8 && b.fired_rules >= 1);
-    assert!((0.0..=100.0).contains(&b.outputs[0]));
+    assert_eq!(b.fired_rules, 8);
+    // A dark grey reflects little however glossy and smooth: mostly "low" (centroid 25 %),
+    // partly "medium". The paper's 15.6973 % needs its unpublished membership functions.
+    assert!(
+        b.outputs[0] > 25.0 && b.outputs[0] < 40.0,
+        "{}",
+        b.outputs[0]
+    );
+    let e = bounce::system().explain(&[82.473, 65.0, 60.0]).unwrap();
+    assert!(e.activations[0][1] > e.activations[0][2]);
 }
 
 #[test]

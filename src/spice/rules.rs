@@ -159,13 +159,29 @@ fn level(score: f64) -> usize {
     (score + 0.5).floor().clamp(0.0, 4.0) as usize
 }
 
-/// Bounce FIS consequent for term indices (colour, gloss, smoothness), each 0..4.
+/// Linear reflectance of an sRGB-encoded grey level `v` in `[0, 1]` (IEC 61966-2-1
+/// decoding), which is what a photometer measures off a printed or painted grey.
+pub fn srgb_to_linear(v: f64) -> f64 {
+    if v <= 0.04045 {
+        v / 12.92
+    } else {
+        ((v + 0.055) / 1.055).powf(2.4)
+    }
+}
+
+/// Bounce FIS consequent (0 very_low .. 4 very_high) for term indices (colour, gloss,
+/// smoothness), each 0..4.
 ///
-/// Reflected light rises with surface brightness above all (the paper's photometer
-/// experiment, Fig. 6, relates colour and reflected intensity), then with gloss and
-/// smoothness equally: `score = 0.5 c + 0.25 g + 0.25 s` on the 0..4 scale.
+/// Colour sets the diffuse share: the linear albedo of the grey at the colour term's peak
+/// (grey `255 k / 4`), scaled to the 0..4 output scale (albedo 1 = very_high). Grey levels
+/// are sRGB-encoded, so mid grey 127.5 reflects only 21 % (the paper's photometer
+/// experiment, Fig. 6, found colour the dominant factor; scene 2's dark grey 82 gives a
+/// low 15.7 %). Gloss and smoothness add the specular share that Table 1 credits, a quarter
+/// step per term each: `score = 4 albedo(c) + 0.25 g + 0.25 s`. This reproduces all six
+/// Table 1 rules without overrides.
 pub fn bounce_score(colour: usize, gloss: usize, smoothness: usize) -> usize {
-    level(0.5 * colour as f64 + 0.25 * gloss as f64 + 0.25 * smoothness as f64)
+    let albedo = srgb_to_linear(colour as f64 / 4.0);
+    level(4.0 * albedo + 0.25 * gloss as f64 + 0.25 * smoothness as f64)
 }
 
 /// Decision FIS needed-intensity consequent (0 very_dark .. 4 very_bright) for term indices
@@ -322,4 +338,27 @@ pub fn bounce_fcl() -> Result<String, fuzzy::FuzzyError> {
 /// The text of `rules/decision.fcl`.
 pub fn decision_fcl() -> Result<String, fuzzy::FuzzyError> {
     Ok(header("FIS 2 (decision)", &TABLE_2) + &fuzzy::fcl::write(&decision_system()?))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn srgb_decoding() {
+        assert_eq!(srgb_to_linear(0.0), 0.0);
+        assert!((srgb_to_linear(1.0) - 1.0).abs() < 1e-12);
+        assert!((srgb_to_linear(0.5) - 0.21404).abs() < 1e-5);
+        assert!((srgb_to_linear(0.04) - 0.04 / 12.92).abs() < 1e-15);
+        assert!((srgb_to_linear(0.25) - 0.05088).abs() < 1e-5);
+    }
+
+    #[test]
+    fn level_rounds_halves_up_and_clamps() {
+        assert_eq!(level(-1.0), 0);
+        assert_eq!(level(0.49), 0);
+        assert_eq!(level(0.5), 1);
+        assert_eq!(level(3.5), 4);
+        assert_eq!(level(9.0), 4);
+    }
 }
