@@ -175,13 +175,14 @@ pub fn srgb_to_linear(v: f64) -> f64 {
 /// Colour sets the diffuse share: the linear albedo of the grey at the colour term's peak
 /// (grey `255 k / 4`), scaled to the 0..4 output scale (albedo 1 = very_high). Grey levels
 /// are sRGB-encoded, so mid grey 127.5 reflects only 21 % (the paper's photometer
-/// experiment, Fig. 6, found colour the dominant factor; scene 2's dark grey 82 gives a
-/// low 15.7 %). Gloss and smoothness add the specular share that Table 1 credits, a quarter
-/// step per term each: `score = 4 albedo(c) + 0.25 g + 0.25 s`. This reproduces all six
-/// Table 1 rules without overrides.
+/// experiment, Fig. 6, found colour the dominant factor). Gloss and smoothness add the
+/// specular share that Table 1 credits, one sixth of a step per term each:
+/// `score = 4 albedo(c) + (g + s) / 6`, so gloss and smoothness together lift a surface by
+/// at most 1 1/3 steps (a black surface never bounces more than "low"). This reproduces
+/// all six Table 1 rules without overrides.
 pub fn bounce_score(colour: usize, gloss: usize, smoothness: usize) -> usize {
     let albedo = srgb_to_linear(colour as f64 / 4.0);
-    level(4.0 * albedo + 0.25 * gloss as f64 + 0.25 * smoothness as f64)
+    level(4.0 * albedo + (gloss + smoothness) as f64 / 6.0)
 }
 
 /// Decision FIS needed-intensity consequent (0 very_dark .. 4 very_bright) for term indices
