@@ -6,54 +6,11 @@ use elumination::protocol::Setup;
 use elumination::rig::{self, Rig, RigContent, RigDocument, RigLight, RigTrack, Role};
 use elumination::scene::{self, unity, LightKind, Scene};
 use serde_json::Value;
-use std::path::{Path, PathBuf};
-use std::process::Command;
+
+mod scene_support;
+use scene_support::khronos_validate;
 
 const PI: f64 = std::f64::consts::PI;
-
-fn root() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-}
-
-/// Run the Khronos validator through scripts/validate-gltf.mjs; fail with its messages.
-fn khronos_validate(file: &Path) -> Value {
-    let module = root().join("node_modules/gltf-validator");
-    assert!(
-        module.exists(),
-        "node_modules/gltf-validator is missing: run `npm ci` in {} (needs Node.js)",
-        root().display()
-    );
-    let out = Command::new("node")
-        .arg(root().join("scripts/validate-gltf.mjs"))
-        .arg(file)
-        .output()
-        .expect("cannot run `node`: install Node.js to run the glTF validator tests");
-    let report: Value = serde_json::from_slice(&out.stdout).unwrap_or_else(|e| {
-        panic!(
-            "validator printed no JSON ({e}); stderr: {}",
-            String::from_utf8_lossy(&out.stderr)
-        )
-    });
-    let issues = &report["issues"];
-    let errors: Vec<&Value> = issues["messages"]
-        .as_array()
-        .map(|m| m.iter().filter(|m| m["severity"] == 0).collect())
-        .unwrap_or_default();
-    assert!(
-        out.status.success() && issues["numErrors"] == 0,
-        "Khronos validator found errors in {}: {errors:#?}",
-        file.display()
-    );
-    // Warnings are not tolerated either: they are what viewers trip on.
-    assert_eq!(
-        issues["numWarnings"],
-        0,
-        "validator warnings in {}: {:#?}",
-        file.display(),
-        issues["messages"]
-    );
-    report
-}
 
 fn light(name: &str, role: Role, kind: LightKind, position: Vec3, target: Vec3) -> RigLight {
     RigLight {
@@ -298,9 +255,8 @@ fn check_gltf_rig(bytes: &[u8], scene_index: usize, expected: &Rig) {
         let gl = node.light().unwrap();
         let back_intensity = f64::from(gl.intensity()) / PI;
         assert!((back_intensity - l.intensity).abs() < 1e-4 * l.intensity.max(1.0));
-        let c = gl.color();
-        for k in 0..3 {
-            assert!((f64::from(c[k]) - l.colour[k]).abs() < 1e-6);
+        for (c, want) in gl.color().iter().zip(l.colour) {
+            assert!((f64::from(*c) - want).abs() < 1e-6);
         }
         match (gl.kind(), l.kind) {
             (

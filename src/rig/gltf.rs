@@ -49,7 +49,7 @@ struct Builder {
 
 impl Builder {
     fn align(&mut self) {
-        while self.bin.len() % 4 != 0 {
+        while !self.bin.len().is_multiple_of(4) {
             self.bin.push(0);
         }
     }
@@ -672,11 +672,11 @@ pub fn write_gltf(scene: &Scene, doc: &RigDocument) -> Result<String, RigError> 
 pub fn write_glb(scene: &Scene, doc: &RigDocument) -> Result<Vec<u8>, RigError> {
     let (root, bin) = build(scene, doc)?;
     let mut json = serde_json::to_vec(&root).map_err(|e| RigError::Gltf(e.to_string()))?;
-    while json.len() % 4 != 0 {
+    while !json.len().is_multiple_of(4) {
         json.push(b' ');
     }
     let mut bin = bin;
-    while bin.len() % 4 != 0 {
+    while !bin.len().is_multiple_of(4) {
         bin.push(0);
     }
     let total = 12 + 8 + json.len() + 8 + bin.len();

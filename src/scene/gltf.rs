@@ -4,8 +4,8 @@
 //! * Object kinds come from the node name's Table 3 prefix, else the mesh name's prefix;
 //!   `extras.tag` (`"Character"`, ...) overrides both. A prefixed node takes in the meshes
 //!   of its whole subtree. Mesh nodes outside any prefixed node are obstacles: supports.
-//! * A body's box is the mesh bounds (POSITION accessor min/max, or the vertex data when
-//!   the accessor lacks them) through the node's world transform: for a node whose own mesh
+//! * A body's box is the mesh bounds (POSITION accessor min/max, which the spec requires)
+//!   through the node's world transform: for a node whose own mesh
 //!   is its only geometry, an oriented box (rotation and scale of the node); for a subtree
 //!   of several meshes, the world-axis-aligned box around them all.
 //! * Cameras are glTF perspective cameras (orthographic ones are skipped). The active one is
@@ -146,17 +146,11 @@ fn node_label(node: &gltf::Node) -> String {
     }
 }
 
-struct Reader<'a> {
-    buffers: Option<Vec<gltf::buffer::Data>>,
-    doc: &'a gltf::Document,
-    blob: Option<Vec<u8>>,
-    base: Option<&'a Path>,
-}
+struct Reader;
 
-impl Reader<'_> {
-    /// Local-space bounds of a mesh from its POSITION accessors' min/max, or from the vertex
-    /// data when an accessor lacks them.
-    fn mesh_bounds(&mut self, mesh: &gltf::Mesh) -> Result<Option<(Vec3, Vec3)>, SceneError> {
+impl Reader {
+    /// Local-space bounds of a mesh from its POSITION accessors' min/max.
+    fn mesh_bounds(&self, mesh: &gltf::Mesh) -> Result<Option<(Vec3, Vec3)>, SceneError> {
         let mut acc: Option<(Vec3, Vec3)> = None;
         for prim in mesh.primitives() {
             let Some(pos) = prim.get(&gltf::Semantic::Positions) else {
@@ -172,9 +166,10 @@ impl Reader<'_> {
                     a.get(2)?.as_f64()?,
                 ))
             };
-            let (lo, hi) = match (as3(pos.min()), as3(pos.max())) {
-                (Some(lo), Some(hi)) => (lo, hi),
-                _ => self.positions_extent(&prim, &path)?,
+            // The spec requires min/max on POSITION (and the gltf crate's validation
+            // enforces it), so the bounds never need the vertex data.
+            let (Some(lo), Some(hi)) = (as3(pos.min()), as3(pos.max())) else {
+                return Err(gerr(path, "POSITION accessor has no min/max"));
             };
             if !lo.is_finite() || !hi.is_finite() {
                 return Err(SceneError::NonFinite {
@@ -189,34 +184,6 @@ impl Reader<'_> {
             });
         }
         Ok(acc)
-    }
-
-    fn positions_extent(
-        &mut self,
-        prim: &gltf::Primitive,
-        path: &str,
-    ) -> Result<(Vec3, Vec3), SceneError> {
-        if self.buffers.is_none() {
-            let data = gltf::import_buffers(self.doc, self.base, self.blob.take())
-                .map_err(|e| gerr("buffers", e.to_string()))?;
-            self.buffers = Some(data);
-        }
-        let buffers = self.buffers.as_deref().unwrap_or(&[]);
-        let reader = prim.reader(|b| buffers.get(b.index()).map(|d| &d.0[..]));
-        let mut lo = Vec3::new(f64::INFINITY, f64::INFINITY, f64::INFINITY);
-        let mut hi = -lo;
-        let positions = reader
-            .read_positions()
-            .ok_or_else(|| gerr(path, "POSITION data cannot be read"))?;
-        for p in positions {
-            let v = Vec3::new(f64::from(p[0]), f64::from(p[1]), f64::from(p[2]));
-            lo = lo.min(v);
-            hi = hi.max(v);
-        }
-        if lo.x > hi.x {
-            return Err(gerr(path, "POSITION accessor is empty"));
-        }
-        Ok((lo, hi))
     }
 
     /// World-space points of the mesh boxes in a subtree (8 corners per mesh).
@@ -247,14 +214,14 @@ impl Reader<'_> {
     }
 }
 
-struct Walk<'a> {
-    reader: Reader<'a>,
+struct Walk {
+    reader: Reader,
     bodies: Vec<Body>,
     cameras: Vec<(Camera, bool)>,
     lights: Vec<SceneLight>,
 }
 
-impl Walk<'_> {
+impl Walk {
     fn visit(&mut self, node: &gltf::Node, parent: &Mat4, depth: usize) -> Result<(), SceneError> {
         if depth > 256 {
             return Err(gerr(
@@ -565,7 +532,7 @@ fn json_error(e: serde_json::Error) -> SceneError {
 }
 
 /// Read a glTF 2.0 scene from `.gltf` JSON or `.glb` bytes. `base` resolves external
-/// buffers (needed only when a POSITION accessor lacks min/max). The result is validated.
+/// buffers, which must exist and be long enough. The result is validated.
 pub fn from_slice(
     bytes: &[u8],
     base: Option<&Path>,
@@ -578,13 +545,12 @@ pub fn from_slice(
         .ok_or_else(|| gerr("scenes", "the file has no scene"))?;
     let scene_path = format!("scenes[{}]", gscene.index());
     let sx = extras_of(gscene.extras());
+    // Resolve every buffer (data: URIs, external files relative to `base`, the GLB chunk)
+    // and check its length, so a broken file is reported even though only accessor
+    // min/max values are needed.
+    gltf::import_buffers(&document, base, blob).map_err(|e| gerr("buffers", e.to_string()))?;
     let mut walk = Walk {
-        reader: Reader {
-            buffers: None,
-            doc: &document,
-            blob,
-            base,
-        },
+        reader: Reader,
         bodies: Vec::new(),
         cameras: Vec::new(),
         lights: Vec::new(),
