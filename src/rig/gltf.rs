@@ -151,24 +151,8 @@ fn aim(position: Vec3, target: Vec3, fallback: Quat) -> Quat {
     }
 }
 
-fn srgb_to_linear(c: f64) -> f64 {
-    if c <= 0.04045 {
-        c / 12.92
-    } else {
-        ((c + 0.055) / 1.055).powf(2.4)
-    }
-}
-
 fn surface_json(s: &Surface) -> Value {
     json!({"colour": s.colour, "gloss": s.gloss, "smoothness": s.smoothness})
-}
-
-fn kind_name(k: LightKind) -> &'static str {
-    match k {
-        LightKind::Directional => "directional",
-        LightKind::Point => "point",
-        LightKind::Spot => "spot",
-    }
 }
 
 /// One `KHR_lights_punctual` light definition.
@@ -189,7 +173,7 @@ fn light_def(
     }
     let mut l = Map::new();
     l.insert("name".into(), json!(name));
-    l.insert("type".into(), json!(kind_name(kind)));
+    l.insert("type".into(), json!(kind.as_str()));
     l.insert("color".into(), json!(f32s(&colour)));
     l.insert(
         "intensity".into(),
@@ -256,7 +240,8 @@ impl Doc {
             finite(at, "rotation", &body.rotation.to_array())?;
             finite(at, "dimension", &body.dimension.to_array())?;
             let surface = body.surface.unwrap_or(scene.default_surface);
-            let grey = srgb_to_linear((surface.colour / 255.0).clamp(0.0, 1.0)) as f32;
+            let grey =
+                crate::scene::xml::srgb_to_linear((surface.colour / 255.0).clamp(0.0, 1.0)) as f32;
             self.materials.push(json!({
                 "name": body.name,
                 "pbrMetallicRoughness": {
@@ -324,12 +309,18 @@ impl Doc {
             l.range,
             l.spot_angle,
         )?);
-        let (t, r) = trs(l.position, l.rotation);
-        Ok(self.node(json!({
-            "name": l.name, "translation": t, "rotation": r,
-            "extensions": {"KHR_lights_punctual": {"light": self.lights.len() - 1}},
-            "extras": {"tag": "Light"}
-        })))
+        Ok(self.light_node(&l.name, l.position, l.rotation, json!({"tag": "Light"})))
+    }
+
+    /// A node for the light just pushed onto `self.lights`.
+    fn light_node(&mut self, name: &str, position: Vec3, rotation: Quat, extras: Value) -> usize {
+        let (t, r) = trs(position, rotation);
+        let light = self.lights.len() - 1;
+        self.node(json!({
+            "name": name, "translation": t, "rotation": r,
+            "extensions": {"KHR_lights_punctual": {"light": light}},
+            "extras": extras
+        }))
     }
 
     fn rig_light(&mut self, l: &RigLight) -> Result<usize, RigError> {
@@ -344,16 +335,13 @@ impl Doc {
             Some(l.range),
             Some(l.spot_angle),
         )?);
-        let (t, r) = trs(l.position, aim(l.position, l.target, l.rotation));
-        Ok(self.node(json!({
-            "name": l.name, "translation": t, "rotation": r,
-            "extensions": {"KHR_lights_punctual": {"light": self.lights.len() - 1}},
-            "extras": {
-                "tag": "Light", "role": l.role.as_str(),
-                "target": l.target.to_array(),
-                "unityIntensity": l.intensity, "spotAngle": l.spot_angle
-            }
-        })))
+        let extras = json!({
+            "tag": "Light", "role": l.role.as_str(),
+            "target": l.target.to_array(),
+            "unityIntensity": l.intensity, "spotAngle": l.spot_angle
+        });
+        let rotation = aim(l.position, l.target, l.rotation);
+        Ok(self.light_node(&l.name, l.position, rotation, extras))
     }
 
     fn rig_group(&mut self, name: &str, rig: &Rig) -> Result<(usize, Vec<usize>), RigError> {
@@ -369,13 +357,7 @@ impl Doc {
 
 fn storyboard_extras(scene: &Scene) -> Map<String, Value> {
     let mut m = Map::new();
-    let sb = &scene.storyboard;
-    for (k, v) in [
-        ("situation", sb.situation),
-        ("pointOfView", sb.point_of_view),
-        ("cameraDistance", sb.camera_distance),
-        ("currentIntensity", sb.current_intensity),
-    ] {
+    for (k, v) in scene.storyboard.named_values() {
         if let Some(v) = v {
             m.insert(k.into(), json!(v));
         }

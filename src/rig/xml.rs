@@ -18,7 +18,7 @@
 use super::{Rig, RigContent, RigDocument, RigError, RigLight, RigTrack, Role};
 use crate::geometry::{Quat, Vec3};
 use crate::protocol::Setup;
-use crate::scene::dom::{self, Element};
+use crate::scene::dom::{self, AttrError, Element};
 use crate::scene::{unity, LightKind};
 use std::fmt::Write as _;
 
@@ -29,14 +29,6 @@ fn err(line: usize, message: impl Into<String>) -> RigError {
     RigError::Xml {
         line,
         message: message.into(),
-    }
-}
-
-fn kind_name(k: LightKind) -> &'static str {
-    match k {
-        LightKind::Directional => "directional",
-        LightKind::Point => "point",
-        LightKind::Spot => "spot",
     }
 }
 
@@ -64,7 +56,7 @@ fn write_lights(out: &mut String, lights: &[RigLight]) {
             "    <Light name=\"{}\" role=\"{}\" type=\"{}\" intensity=\"{}\" range=\"{}\" spotAngle=\"{}\">",
             dom::escape_attr(&l.name),
             l.role.as_str(),
-            kind_name(l.kind),
+            l.kind.as_str(),
             l.intensity,
             l.range,
             l.spot_angle
@@ -128,44 +120,33 @@ pub fn write(doc: &RigDocument) -> String {
     out
 }
 
-fn check_attrs(el: &Element, allowed: &[&str]) -> Result<(), RigError> {
-    for (k, _) in &el.attrs {
-        if !allowed.contains(&k.as_str()) {
-            return Err(err(
-                el.line,
-                format!("unknown attribute '{k}' on <{}>", el.name),
-            ));
+impl From<dom::SyntaxError> for RigError {
+    fn from(e: dom::SyntaxError) -> Self {
+        err(e.line, e.message)
+    }
+}
+
+impl From<AttrError> for RigError {
+    fn from(e: AttrError) -> Self {
+        match e {
+            AttrError::Syntax(e) => e.into(),
+            AttrError::NonFinite { line, field, value } => {
+                err(line, format!("{field}=\"{value}\" is not a finite number"))
+            }
         }
     }
-    Ok(())
+}
+
+fn check_attrs(el: &Element, allowed: &[&str]) -> Result<(), RigError> {
+    Ok(el.check_attrs(allowed)?)
 }
 
 fn number(el: &Element, key: &str) -> Result<f64, RigError> {
-    let raw = el
-        .attr(key)
-        .ok_or_else(|| err(el.line, format!("<{}> is missing '{key}'", el.name)))?;
-    let v: f64 = raw.trim().parse().map_err(|_| {
-        err(
-            el.line,
-            format!("<{}> {key}=\"{raw}\" is not a number", el.name),
-        )
-    })?;
-    if !v.is_finite() {
-        return Err(err(
-            el.line,
-            format!("<{}> {key}=\"{raw}\" is not a finite number", el.name),
-        ));
-    }
-    Ok(v)
+    Ok(el.required(key)?)
 }
 
 fn xyz(el: &Element) -> Result<Vec3, RigError> {
-    check_attrs(el, &["x", "y", "z"])?;
-    Ok(Vec3::new(
-        number(el, "x")?,
-        number(el, "y")?,
-        number(el, "z")?,
-    ))
+    Ok(el.xyz()?)
 }
 
 fn setup(el: &Element) -> Result<Setup, RigError> {
@@ -198,20 +179,13 @@ fn light(el: &Element) -> Result<RigLight, RigError> {
             format!("light '{name}': role \"{role_raw}\" is not key, fill, back, cross_key or additional"),
         )
     })?;
-    let kind = match el.attr("type").map(str::trim) {
-        Some("directional") => LightKind::Directional,
-        Some("point") => LightKind::Point,
-        Some("spot") => LightKind::Spot,
-        other => {
-            return Err(err(
-                el.line,
-                format!(
-                    "light '{name}': type {:?} is not directional, point or spot",
-                    other.unwrap_or("")
-                ),
-            ))
-        }
-    };
+    let type_raw = el.attr("type").unwrap_or_default();
+    let kind = LightKind::parse(type_raw).ok_or_else(|| {
+        err(
+            el.line,
+            format!("light '{name}': type \"{type_raw}\" is not directional, point or spot"),
+        )
+    })?;
     let mut position = None;
     let mut rotation = None;
     let mut target = None;
@@ -285,7 +259,7 @@ fn rig(el: &Element, extra: &[&str]) -> Result<Rig, RigError> {
 
 /// Read rig XML. Errors carry the line of the fault; a newer version is refused.
 pub fn read(text: &str) -> Result<RigDocument, RigError> {
-    let root = dom::parse(text).map_err(|e| err(e.line, e.message))?;
+    let root = dom::parse(text)?;
     if root.name != "Rig" {
         return Err(err(
             root.line,

@@ -2,6 +2,7 @@
 //! shared by the native scene XML and rig XML readers. Text content is ignored: both
 //! formats carry every value in attributes.
 
+use crate::geometry::Vec3;
 use quick_xml::events::{BytesStart, Event};
 use quick_xml::{Reader, XmlVersion};
 
@@ -151,7 +152,85 @@ pub(crate) fn parse(text: &str) -> Result<Element, SyntaxError> {
     })
 }
 
+/// An attribute problem: a structural fault, or a NaN / infinite number (which the scene
+/// reader reports with its own error variant).
+#[derive(Debug, Clone)]
+pub(crate) enum AttrError {
+    Syntax(SyntaxError),
+    NonFinite {
+        line: usize,
+        field: String,
+        value: String,
+    },
+}
+
+impl From<SyntaxError> for AttrError {
+    fn from(e: SyntaxError) -> Self {
+        AttrError::Syntax(e)
+    }
+}
+
 impl Element {
+    /// An error at this element's line.
+    pub fn error(&self, message: impl Into<String>) -> SyntaxError {
+        SyntaxError {
+            line: self.line,
+            message: message.into(),
+        }
+    }
+
+    /// Fail on any attribute not in `allowed` (they are usually typos).
+    pub fn check_attrs(&self, allowed: &[&str]) -> Result<(), SyntaxError> {
+        match self
+            .attrs
+            .iter()
+            .find(|(k, _)| !allowed.contains(&k.as_str()))
+        {
+            Some((k, _)) => Err(self.error(format!(
+                "unknown attribute '{k}' on <{}> (allowed: {})",
+                self.name,
+                allowed.join(", ")
+            ))),
+            None => Ok(()),
+        }
+    }
+
+    /// A finite decimal number, if the attribute is present.
+    pub fn number(&self, key: &str) -> Result<Option<f64>, AttrError> {
+        let Some(raw) = self.attr(key) else {
+            return Ok(None);
+        };
+        let v: f64 = raw
+            .trim()
+            .parse()
+            .map_err(|_| self.error(format!("<{}> {key}=\"{raw}\" is not a number", self.name)))?;
+        if !v.is_finite() {
+            return Err(AttrError::NonFinite {
+                line: self.line,
+                field: format!("<{}> {key}", self.name),
+                value: raw.to_string(),
+            });
+        }
+        Ok(Some(v))
+    }
+
+    /// A finite number that must be present.
+    pub fn required(&self, key: &str) -> Result<f64, AttrError> {
+        self.number(key)?.ok_or_else(|| {
+            AttrError::Syntax(self.error(format!("<{}> is missing attribute '{key}'", self.name)))
+        })
+    }
+
+    /// An element with exactly the attributes x, y and z.
+    pub fn xyz(&self) -> Result<Vec3, AttrError> {
+        self.check_attrs(&["x", "y", "z"])?;
+        Ok(Vec3::new(
+            self.required("x")?,
+            self.required("y")?,
+            self.required("z")?,
+        ))
+    }
+
     pub fn attr(&self, key: &str) -> Option<&str> {
         self.attrs
             .iter()

@@ -255,6 +255,37 @@ impl ObjectKind {
     }
 }
 
+impl LightKind {
+    /// Lower-case name used in every file format (`directional`, `point`, `spot`).
+    pub fn as_str(self) -> &'static str {
+        match self {
+            LightKind::Directional => "directional",
+            LightKind::Point => "point",
+            LightKind::Spot => "spot",
+        }
+    }
+
+    /// Parse a light type name (case-insensitive).
+    pub fn parse(s: &str) -> Option<LightKind> {
+        [LightKind::Directional, LightKind::Point, LightKind::Spot]
+            .into_iter()
+            .find(|k| k.as_str().eq_ignore_ascii_case(s.trim()))
+    }
+}
+
+impl Storyboard {
+    /// The scene-level values with the names the file formats use (`situation`,
+    /// `pointOfView`, `cameraDistance`, `currentIntensity`).
+    pub fn named_values(&self) -> [(&'static str, Option<f64>); 4] {
+        [
+            ("situation", self.situation),
+            ("pointOfView", self.point_of_view),
+            ("cameraDistance", self.camera_distance),
+            ("currentIntensity", self.current_intensity),
+        ]
+    }
+}
+
 impl Default for Surface {
     /// A mid-grey, fairly dull, neutral surface (used when a scene names none).
     fn default() -> Self {
@@ -417,13 +448,7 @@ impl Scene {
             }
         }
         check_surface("default surface", &self.default_surface)?;
-        let sb = &self.storyboard;
-        for (field, v) in [
-            ("situation", sb.situation),
-            ("point of view", sb.point_of_view),
-            ("camera distance", sb.camera_distance),
-            ("current intensity", sb.current_intensity),
-        ] {
+        for (field, v) in self.storyboard.named_values() {
             if let Some(v) = v {
                 check_range("storyboard", field, v, 0.0, 100.0)?;
             }

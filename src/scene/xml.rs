@@ -16,7 +16,7 @@
 //! </Scene>
 //! ```
 
-use super::dom::{self, Element};
+use super::dom::{self, AttrError, Element};
 use super::unity;
 use super::{
     Body, Camera, LightKind, ObjectKind, Scene, SceneError, SceneLight, Storyboard, Surface,
@@ -39,49 +39,35 @@ fn err(line: usize, message: impl Into<String>) -> SceneError {
     }
 }
 
-fn check_attrs(el: &Element, allowed: &[&str]) -> Result<(), SceneError> {
-    for (k, _) in &el.attrs {
-        if !allowed.contains(&k.as_str()) {
-            return Err(err(
-                el.line,
-                format!(
-                    "unknown attribute '{k}' on <{}> (allowed: {})",
-                    el.name,
-                    allowed.join(", ")
-                ),
-            ));
+impl From<dom::SyntaxError> for SceneError {
+    fn from(e: dom::SyntaxError) -> Self {
+        err(e.line, e.message)
+    }
+}
+
+impl From<AttrError> for SceneError {
+    fn from(e: AttrError) -> Self {
+        match e {
+            AttrError::Syntax(e) => e.into(),
+            AttrError::NonFinite { line, field, value } => SceneError::NonFinite {
+                at: format!("line {line}"),
+                field,
+                value,
+            },
         }
     }
-    Ok(())
+}
+
+fn check_attrs(el: &Element, allowed: &[&str]) -> Result<(), SceneError> {
+    Ok(el.check_attrs(allowed)?)
 }
 
 fn number(el: &Element, key: &str) -> Result<Option<f64>, SceneError> {
-    let Some(raw) = el.attr(key) else {
-        return Ok(None);
-    };
-    let v: f64 = raw.trim().parse().map_err(|_| {
-        err(
-            el.line,
-            format!("<{}> {key}=\"{raw}\" is not a number", el.name),
-        )
-    })?;
-    if !v.is_finite() {
-        return Err(SceneError::NonFinite {
-            at: format!("line {}", el.line),
-            field: format!("<{}> {key}", el.name),
-            value: raw.to_string(),
-        });
-    }
-    Ok(Some(v))
+    Ok(el.number(key)?)
 }
 
 fn required(el: &Element, key: &str) -> Result<f64, SceneError> {
-    number(el, key)?.ok_or_else(|| {
-        err(
-            el.line,
-            format!("<{}> is missing attribute '{key}'", el.name),
-        )
-    })
+    Ok(el.required(key)?)
 }
 
 fn boolean(el: &Element, key: &str) -> Result<Option<bool>, SceneError> {
@@ -97,12 +83,7 @@ fn boolean(el: &Element, key: &str) -> Result<Option<bool>, SceneError> {
 }
 
 fn xyz(el: &Element) -> Result<Vec3, SceneError> {
-    check_attrs(el, &["x", "y", "z"])?;
-    Ok(Vec3::new(
-        required(el, "x")?,
-        required(el, "y")?,
-        required(el, "z")?,
-    ))
+    Ok(el.xyz()?)
 }
 
 fn surface(el: &Element) -> Result<Surface, SceneError> {
@@ -197,18 +178,13 @@ fn pose(obj: &Element, allowed_children: &[&str]) -> Result<Pose, SceneError> {
 }
 
 fn light_kind(el: &Element) -> Result<LightKind, SceneError> {
-    match el
-        .attr("type")
-        .map(|t| t.trim().to_ascii_lowercase())
-        .as_deref()
-    {
-        Some("directional") => Ok(LightKind::Directional),
-        Some("point") => Ok(LightKind::Point),
-        Some("spot") => Ok(LightKind::Spot),
-        Some(other) => Err(err(
-            el.line,
-            format!("light type \"{other}\" is not directional, point or spot"),
-        )),
+    match el.attr("type") {
+        Some(t) => LightKind::parse(t).ok_or_else(|| {
+            err(
+                el.line,
+                format!("light type \"{t}\" is not directional, point or spot"),
+            )
+        }),
         None => Err(err(
             el.line,
             "light has no type (directional, point or spot)",
@@ -222,7 +198,7 @@ fn light_kind(el: &Element) -> Result<LightKind, SceneError> {
 /// infinite numbers give [`SceneError::NonFinite`] with the line; then
 /// [`Scene::validate`] runs. A single camera with no `active` attribute counts as active.
 pub fn from_xml_str(text: &str) -> Result<Scene, SceneError> {
-    let root = dom::parse(text).map_err(|e| err(e.line, e.message))?;
+    let root = dom::parse(text)?;
     if root.name != "Scene" {
         return Err(err(
             root.line,
@@ -486,14 +462,8 @@ pub fn to_xml_string(scene: &Scene) -> String {
         "<Scene name=\"{}\" version=\"{SCENE_XML_VERSION}\" convention=\"unity\">",
         dom::escape_attr(&scene.name)
     );
-    let sb = &scene.storyboard;
     let mut attrs = String::new();
-    for (k, v) in [
-        ("situation", sb.situation),
-        ("pointOfView", sb.point_of_view),
-        ("cameraDistance", sb.camera_distance),
-        ("currentIntensity", sb.current_intensity),
-    ] {
+    for (k, v) in scene.storyboard.named_values() {
         if let Some(v) = v {
             let _ = write!(attrs, " {k}=\"{v}\"");
         }
@@ -530,11 +500,7 @@ pub fn to_xml_string(scene: &Scene) -> String {
         out.push_str("  </Object>\n");
     }
     for l in &scene.lights {
-        let kind = match l.kind {
-            LightKind::Directional => "directional",
-            LightKind::Point => "point",
-            LightKind::Spot => "spot",
-        };
+        let kind = l.kind.as_str();
         let mut extra = String::new();
         if let Some(r) = l.range {
             let _ = write!(extra, " range=\"{r}\"");
