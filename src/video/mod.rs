@@ -1,1 +1,293 @@
 //! The E-Lumination video processor: clips to light tracks.
+//!
+//! A clip is decoded with FFmpeg (through `ffmpeg-next`), frames are sampled on a
+//! presentation-time grid (`--step-ms`), every sampled frame goes through the still analyser
+//! in parallel with decoding, hard cuts are detected between consecutive decoded frames, and
+//! the per-frame analyses become a light track: a time-ordered list of
+//! [`protocol::Analysis`](crate::protocol::Analysis) with time, `DeltaTime`, frame index and
+//! segment, optionally smoothed and resampled with Catmull-Rom splines.
+//!
+//! Modules, in the order data flows through them:
+//! - [`decode`]: probing (still or video, by content), demuxing, multithreaded decoding,
+//!   seeking, conversion of sampled frames to RGB.
+//! - [`sampler`]: which decoded frames are analysed (`step_ms`, `start`, `end`).
+//! - [`cuts`]: the hard-cut detector (block-luma frame difference, adaptive threshold).
+//! - [`pipeline`]: decode thread -> bounded channel -> rayon workers -> re-ordering.
+//! - [`track`]: segments, smoothing, setup hysteresis, spline resampling, `DeltaTime`.
+//!
+//! `docs/video.md` documents the measures, conventions and choices.
+
+pub mod cuts;
+pub mod decode;
+pub mod pipeline;
+pub mod sampler;
+pub mod track;
+
+use std::path::Path;
+
+use crate::protocol::{Analysis, Lighting, Setup};
+
+pub use decode::{probe, MediaKind, VideoInfo};
+pub use pipeline::analyse_clip_with;
+
+/// An RGB frame handed to the analyser: 8-bit sRGB (as decoded and converted by FFmpeg),
+/// row-major, top row first, no padding.
+pub type RgbFrame = image::RgbImage;
+
+/// Errors of the video processor. The Display text is the cause only; the CLI prefixes the
+/// file name.
+#[derive(Debug, thiserror::Error)]
+pub enum VideoError {
+    #[error("cannot read the file: {0}")]
+    Io(String),
+    #[error("neither a still image nor a video this FFmpeg can read ({0})")]
+    NotMedia(String),
+    #[error("the file has no video stream")]
+    NoVideoStream,
+    #[error("unsupported video codec '{0}': this FFmpeg build has no decoder for it")]
+    UnsupportedCodec(String),
+    #[error("cannot open the video decoder: {0}")]
+    Decoder(String),
+    #[error("zero-length clip: the video stream has no frames")]
+    Empty,
+    #[error("truncated or corrupt stream: no frame could be decoded ({errors} decoding errors)")]
+    Corrupt { errors: usize },
+    #[error("no frame in the requested time range (the clip's frames span {first:.3} s to {last:.3} s)")]
+    NothingInRange { first: f64, last: f64 },
+    #[error("no frame could be analysed: {0}")]
+    NothingAnalysed(String),
+    #[error("invalid option: {0}")]
+    InvalidOption(String),
+    #[error("FFmpeg error: {0}")]
+    Ffmpeg(String),
+    #[error("internal error: {0}")]
+    Internal(String),
+}
+
+/// How a clip is sampled and how its track is built.
+#[derive(Debug, Clone, PartialEq)]
+pub struct VideoOptions {
+    /// Analyse one frame every `step_ms` milliseconds of presentation time (the paper's time
+    /// step). `None`: every decoded frame.
+    pub step_ms: Option<f64>,
+    /// First presentation time analysed, seconds from the start of the video stream.
+    pub start: Option<f64>,
+    /// Frames at or after this time (seconds) are not analysed.
+    pub end: Option<f64>,
+    /// Resample the track at this many analyses per second with Catmull-Rom splines.
+    pub fps: Option<f64>,
+    /// Temporal smoothing of theta (circular), beta and entropy. On by default.
+    pub smoothing: bool,
+    /// Standard deviation of the Gaussian smoothing window, seconds.
+    pub smoothing_sigma: f64,
+    /// Absolute part of the hard-cut threshold: the block-luma difference (0..1) between two
+    /// consecutive frames must exceed it (and 3x the recent average) to count as a cut.
+    /// 1.0 turns cut detection off.
+    pub cut_threshold: f64,
+    /// Decoder threads; 0 lets FFmpeg choose.
+    pub decoder_threads: usize,
+}
+
+impl Default for VideoOptions {
+    fn default() -> Self {
+        VideoOptions {
+            step_ms: None,
+            start: None,
+            end: None,
+            fps: None,
+            smoothing: true,
+            smoothing_sigma: track::DEFAULT_SMOOTHING_SIGMA,
+            cut_threshold: cuts::DEFAULT_CUT_THRESHOLD,
+            decoder_threads: 0,
+        }
+    }
+}
+
+fn check_positive(name: &str, value: Option<f64>, allow_zero: bool) -> Result<(), VideoError> {
+    match value {
+        Some(v) if !v.is_finite() => Err(VideoError::InvalidOption(format!(
+            "{name} must be a finite number, got {v}"
+        ))),
+        Some(v) if v < 0.0 || (!allow_zero && v == 0.0) => {
+            Err(VideoError::InvalidOption(format!(
+                "{name} must be {}, got {v}",
+                if allow_zero {
+                    "zero or positive"
+                } else {
+                    "positive"
+                }
+            )))
+        }
+        _ => Ok(()),
+    }
+}
+
+impl VideoOptions {
+    /// Refuses negative, zero, NaN or infinite values and an empty time range, with a message
+    /// that names the option.
+    pub fn validate(&self) -> Result<(), VideoError> {
+        check_positive("step-ms", self.step_ms, false)?;
+        check_positive("start", self.start, true)?;
+        check_positive("end", self.end, false)?;
+        check_positive("fps", self.fps, false)?;
+        check_positive("smoothing sigma", Some(self.smoothing_sigma), false)?;
+        if let Some(fps) = self.fps {
+            if fps > 1000.0 {
+                return Err(VideoError::InvalidOption(format!(
+                    "fps must be at most 1000, got {fps}"
+                )));
+            }
+        }
+        if !(self.cut_threshold.is_finite() && self.cut_threshold > 0.0 && self.cut_threshold <= 1.0)
+        {
+            return Err(VideoError::InvalidOption(format!(
+                "cut-threshold must be in (0, 1], got {}",
+                self.cut_threshold
+            )));
+        }
+        if let (Some(start), Some(end)) = (self.start, self.end) {
+            if end <= start {
+                return Err(VideoError::InvalidOption(format!(
+                    "end ({end} s) must be after start ({start} s)"
+                )));
+            }
+        }
+        Ok(())
+    }
+}
+
+/// Progress of a clip's analysis, reported to the caller's callback.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct Progress {
+    /// Frames decoded so far (all frames, sampled or not, from the start of the range).
+    pub frames_decoded: u64,
+    /// Sampled frames whose analysis is done.
+    pub frames_analysed: u64,
+    /// Total frames of the stream, when the container says (or its duration and frame rate
+    /// give it); `None` otherwise.
+    pub total_frames: Option<u64>,
+}
+
+/// What [`analyse_clip_with`] returns.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ClipOutcome {
+    /// The track (analyses in time order), the cuts and the warnings.
+    pub lighting: Lighting,
+    /// Packets or frames the decoder rejected.
+    pub decode_errors: usize,
+    /// Frames decoded inside the time range.
+    pub frames_decoded: u64,
+    /// Frames that went through the still analyser successfully.
+    pub frames_analysed: u64,
+    /// What the probe found.
+    pub info: VideoInfo,
+}
+
+/// Reads the lighting of one RGB frame: the still analyser as the video processor sees it.
+///
+/// Implemented for closures `Fn(&RgbFrame, &str) -> Result<Analysis, String>`; the `&str` is
+/// the source name to put into the analysis. The pipeline fills `timing` and `raw` itself.
+pub trait FrameAnalyser: Sync {
+    fn analyse_frame(&self, frame: &RgbFrame, source: &str) -> Result<Analysis, String>;
+
+    /// The setup of a track frame given its (smoothed) entropy, the previous frame's setup in
+    /// the same segment and the setup the still analyser chose for the frame alone.
+    ///
+    /// The default is the E-Lumination selector with hysteresis: from ThreePoint switch to
+    /// CrossKeys only when entropy > 0.65, back to ThreePoint only when entropy <= 0.6.
+    fn select_setup(&self, entropy: f64, previous: Option<&Setup>, per_frame: &Setup) -> Setup {
+        track::setup_with_hysteresis(entropy, previous, per_frame)
+    }
+}
+
+impl<F> FrameAnalyser for F
+where
+    F: Fn(&RgbFrame, &str) -> Result<Analysis, String> + Sync,
+{
+    fn analyse_frame(&self, frame: &RgbFrame, source: &str) -> Result<Analysis, String> {
+        self(frame, source)
+    }
+}
+
+/// The source name used in analyses, cuts and warnings: the path as given.
+pub(crate) fn source_name(path: &Path) -> String {
+    path.display().to_string()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn default_options_are_valid() {
+        assert!(VideoOptions::default().validate().is_ok());
+    }
+
+    #[test]
+    fn invalid_options_are_refused_with_the_option_name() {
+        let cases: Vec<(VideoOptions, &str)> = vec![
+            (
+                VideoOptions {
+                    step_ms: Some(0.0),
+                    ..Default::default()
+                },
+                "step-ms",
+            ),
+            (
+                VideoOptions {
+                    step_ms: Some(-5.0),
+                    ..Default::default()
+                },
+                "step-ms",
+            ),
+            (
+                VideoOptions {
+                    fps: Some(f64::NAN),
+                    ..Default::default()
+                },
+                "fps",
+            ),
+            (
+                VideoOptions {
+                    start: Some(-1.0),
+                    ..Default::default()
+                },
+                "start",
+            ),
+            (
+                VideoOptions {
+                    start: Some(2.0),
+                    end: Some(2.0),
+                    ..Default::default()
+                },
+                "after start",
+            ),
+            (
+                VideoOptions {
+                    end: Some(f64::INFINITY),
+                    ..Default::default()
+                },
+                "end",
+            ),
+            (
+                VideoOptions {
+                    cut_threshold: 0.0,
+                    ..Default::default()
+                },
+                "cut-threshold",
+            ),
+        ];
+        for (opts, needle) in cases {
+            let err = opts.validate().expect_err("must be refused").to_string();
+            assert!(err.contains(needle), "{err:?} should name {needle}");
+        }
+        let ok = VideoOptions {
+            start: Some(0.0),
+            end: Some(0.5),
+            step_ms: Some(0.5),
+            fps: Some(30.0),
+            ..Default::default()
+        };
+        assert!(ok.validate().is_ok());
+    }
+}

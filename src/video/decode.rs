@@ -1,0 +1,529 @@
+//! Probing, demuxing, decoding and conversion with FFmpeg (`ffmpeg-next`).
+//!
+//! - Times: a frame's time is its best-effort timestamp (or pts) times the stream's time
+//!   base, minus the stream's start time, in seconds. Frames without a timestamp get the
+//!   previous time plus one frame interval; a timestamp that goes backwards is moved just
+//!   after the previous one (with a warning).
+//! - Frame index: counted from the first frame of the stream. After a seek (for `start`) the
+//!   index of the first decoded frame is estimated as `round(time x average frame rate)` and
+//!   counted on from there.
+//! - Conversion: only frames that are analysed are converted to RGB24 (swscale, bilinear,
+//!   BT.709 matrix when the stream says so or is at least 720 lines high and unspecified,
+//!   BT.601 otherwise; full or limited range as the frame says). Rows are copied one by one
+//!   with the frame's stride, so padded rows are handled.
+
+use std::ops::ControlFlow;
+use std::path::Path;
+use std::sync::Once;
+
+use ffmpeg_next as ffmpeg;
+use ffmpeg::codec::threading;
+use ffmpeg::format::Pixel;
+use ffmpeg::software::scaling;
+use ffmpeg::util::frame::video::Video as VideoFrame;
+
+use super::cuts::Signature;
+use super::{RgbFrame, VideoError};
+
+/// What a file is, judged by its content.
+#[derive(Debug, Clone, PartialEq)]
+pub enum MediaKind {
+    /// An image the `image` crate recognises by its magic bytes (`format` is its name).
+    Still { format: String },
+    /// Something libavformat opens with at least one video stream.
+    Video(VideoInfo),
+}
+
+/// What the container says about the video stream.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct VideoInfo {
+    /// libavformat's short name of the container, e.g. `mov,mp4,m4a,3gp,3g2,mj2`.
+    pub container: String,
+    /// Codec name, e.g. `h264`.
+    pub codec: String,
+    pub width: u32,
+    pub height: u32,
+    /// Seconds, when known.
+    pub duration: Option<f64>,
+    /// Frame count: from the container, or duration x average frame rate.
+    pub frames: Option<u64>,
+    /// Average frame rate, frames per second, when known.
+    pub frame_rate: Option<f64>,
+}
+
+pub(crate) fn init() {
+    static ONCE: Once = Once::new();
+    ONCE.call_once(|| {
+        // Registration cannot fail on FFmpeg >= 4; errors are reported per file anyway.
+        let _ = ffmpeg::init();
+        // The library reports problems as typed errors and warnings, not as log lines.
+        ffmpeg::util::log::set_level(ffmpeg::util::log::Level::Quiet);
+    });
+}
+
+/// Tells a still image from a video by looking at the file's content, never its name.
+///
+/// First the `image` crate's magic-byte guess; otherwise libavformat's probe. A single image
+/// inside a video container is a [`MediaKind::Video`] with one frame.
+pub fn probe(path: &Path) -> Result<MediaKind, VideoError> {
+    use std::io::Read;
+    let mut head = [0u8; 64];
+    let mut file = std::fs::File::open(path).map_err(|e| VideoError::Io(e.to_string()))?;
+    let mut n = 0;
+    while n < head.len() {
+        match file.read(&mut head[n..]) {
+            Ok(0) => break,
+            Ok(k) => n += k,
+            Err(e) if e.kind() == std::io::ErrorKind::Interrupted => continue,
+            Err(e) => return Err(VideoError::Io(e.to_string())),
+        }
+    }
+    if n == 0 {
+        return Err(VideoError::NotMedia("the file is empty".into()));
+    }
+    if let Ok(format) = image::guess_format(&head[..n]) {
+        return Ok(MediaKind::Still {
+            format: format!("{format:?}"),
+        });
+    }
+    Ok(MediaKind::Video(Clip::open(path, 0)?.info))
+}
+
+fn seconds(r: ffmpeg::Rational) -> Option<f64> {
+    if r.numerator() > 0 && r.denominator() > 0 {
+        Some(f64::from(r.numerator()) / f64::from(r.denominator()))
+    } else {
+        None
+    }
+}
+
+/// An opened clip: demuxer, chosen video stream and its multithreaded decoder.
+pub(crate) struct Clip {
+    input: ffmpeg::format::context::Input,
+    stream_index: usize,
+    decoder: ffmpeg::decoder::Video,
+    /// Seconds per timestamp tick.
+    time_base: f64,
+    /// Stream start time in ticks (0 when unknown).
+    start_ticks: i64,
+    pub info: VideoInfo,
+}
+
+/// One event of the decoding loop.
+pub(crate) enum DecodeEvent<'a> {
+    /// A decoded frame and its presentation time in seconds.
+    Frame {
+        frame: &'a VideoFrame,
+        time: f64,
+        index: u64,
+    },
+    /// A packet or frame the decoder rejected, a demuxer read error, a timestamp problem.
+    Error {
+        time: Option<f64>,
+        message: String,
+        counts: bool,
+    },
+}
+
+impl Clip {
+    /// Opens the file and its best video stream; `threads` decoder threads (0 = automatic).
+    pub fn open(path: &Path, threads: usize) -> Result<Clip, VideoError> {
+        init();
+        std::fs::metadata(path).map_err(|e| VideoError::Io(e.to_string()))?;
+        let input =
+            ffmpeg::format::input(path).map_err(|e| VideoError::NotMedia(e.to_string()))?;
+        let stream = input
+            .streams()
+            .best(ffmpeg::media::Type::Video)
+            .ok_or(VideoError::NoVideoStream)?;
+        let stream_index = stream.index();
+        let parameters = stream.parameters();
+        let id = parameters.id();
+        if ffmpeg::codec::decoder::find(id).is_none() {
+            let name = match id.name() {
+                "" => format!("{id:?}"),
+                name => name.to_string(),
+            };
+            return Err(VideoError::UnsupportedCodec(name));
+        }
+        let time_base = seconds(stream.time_base())
+            .ok_or_else(|| VideoError::NotMedia("the video stream has no time base".into()))?;
+        let start_ticks = match stream.start_time() {
+            t if t == ffmpeg::ffi::AV_NOPTS_VALUE => 0,
+            t => t,
+        };
+        let frame_rate = seconds(stream.avg_frame_rate()).or_else(|| seconds(stream.rate()));
+        let duration = if stream.duration() > 0 {
+            Some(stream.duration() as f64 * time_base)
+        } else if input.duration() > 0 {
+            Some(input.duration() as f64 / f64::from(ffmpeg::ffi::AV_TIME_BASE))
+        } else {
+            None
+        };
+        let frames = if stream.frames() > 0 {
+            Some(stream.frames() as u64)
+        } else {
+            match (duration, frame_rate) {
+                (Some(d), Some(r)) => Some((d * r).round().max(1.0) as u64),
+                _ => None,
+            }
+        };
+        let mut context = ffmpeg::codec::Context::from_parameters(parameters)
+            .map_err(|e| VideoError::Decoder(e.to_string()))?;
+        context.set_threading(threading::Config {
+            kind: threading::Type::Frame,
+            count: threads,
+            ..Default::default()
+        });
+        let decoder = context
+            .decoder()
+            .video()
+            .map_err(|e| VideoError::Decoder(e.to_string()))?;
+        let info = VideoInfo {
+            container: input.format().name().to_string(),
+            codec: id.name().to_string(),
+            width: decoder.width(),
+            height: decoder.height(),
+            duration,
+            frames,
+            frame_rate,
+        };
+        Ok(Clip {
+            input,
+            stream_index,
+            decoder,
+            time_base,
+            start_ticks,
+            info,
+        })
+    }
+
+    /// Seeks to the keyframe at or before `time` seconds. Returns false when the demuxer
+    /// cannot seek (decoding then starts from the beginning, which is still correct).
+    pub fn seek(&mut self, time: f64) -> bool {
+        let us = (time + self.start_ticks as f64 * self.time_base)
+            * f64::from(ffmpeg::ffi::AV_TIME_BASE);
+        let target = us.floor() as i64;
+        let ok = self.input.seek(target, ..target).is_ok();
+        self.decoder.flush();
+        ok
+    }
+
+    fn time_of(&self, ticks: i64) -> f64 {
+        (ticks - self.start_ticks) as f64 * self.time_base
+    }
+
+    /// Demuxes and decodes to the end (or until `on` breaks), giving every decoded frame in
+    /// presentation order. `estimate_index` is true after a seek.
+    pub fn run(&mut self, estimate_index: bool, on: &mut dyn FnMut(DecodeEvent) -> ControlFlow<()>) {
+        let interval = self.info.frame_rate.map_or(1.0 / 25.0, |r| 1.0 / r);
+        let mut state = FrameState {
+            last_time: None,
+            next_index: None,
+            estimate_index,
+            interval,
+            frame_rate: self.info.frame_rate,
+            warned_backwards: false,
+        };
+        let mut frame = VideoFrame::empty();
+        let mut invalid_in_a_row = 0usize;
+        loop {
+            let mut packet = ffmpeg::Packet::empty();
+            match packet.read(&mut self.input) {
+                Ok(()) => {
+                    invalid_in_a_row = 0;
+                    if packet.stream() != self.stream_index {
+                        continue;
+                    }
+                    let packet_time = packet.pts().or(packet.dts()).map(|t| self.time_of(t));
+                    if let Err(e) = self.decoder.send_packet(&packet) {
+                        let flow = on(DecodeEvent::Error {
+                            time: packet_time,
+                            message: format!("corrupt packet skipped: {e}"),
+                            counts: true,
+                        });
+                        if flow.is_break() {
+                            return;
+                        }
+                    }
+                    if self.drain(&mut frame, &mut state, on).is_break() {
+                        return;
+                    }
+                }
+                Err(ffmpeg::Error::Eof) => break,
+                Err(ffmpeg::Error::InvalidData) => {
+                    invalid_in_a_row += 1;
+                    let flow = on(DecodeEvent::Error {
+                        time: state.last_time,
+                        message: "invalid data in the container skipped".into(),
+                        counts: true,
+                    });
+                    if flow.is_break() || invalid_in_a_row > 1000 {
+                        return;
+                    }
+                }
+                Err(e) => {
+                    let flow = on(DecodeEvent::Error {
+                        time: state.last_time,
+                        message: format!("the stream ends early (truncated?): {e}"),
+                        counts: true,
+                    });
+                    if flow.is_break() {
+                        return;
+                    }
+                    break;
+                }
+            }
+        }
+        // End of stream: flush the frames the decoder still holds.
+        if self.decoder.send_eof().is_ok() {
+            let _ = self.drain(&mut frame, &mut state, on);
+        }
+    }
+
+    fn drain(
+        &mut self,
+        frame: &mut VideoFrame,
+        state: &mut FrameState,
+        on: &mut dyn FnMut(DecodeEvent) -> ControlFlow<()>,
+    ) -> ControlFlow<()> {
+        loop {
+            match self.decoder.receive_frame(frame) {
+                Ok(()) => {}
+                Err(ffmpeg::Error::Eof) => return ControlFlow::Continue(()),
+                Err(ffmpeg::Error::Other { errno }) if errno == ffmpeg::util::error::EAGAIN => {
+                    return ControlFlow::Continue(())
+                }
+                Err(e) => {
+                    return on(DecodeEvent::Error {
+                        time: state.last_time,
+                        message: format!("decoding error: {e}"),
+                        counts: true,
+                    })
+                }
+            }
+            let stamped = frame.timestamp().or(frame.pts()).map(|t| self.time_of(t));
+            let (time, note) = state.place(stamped);
+            if let Some(message) = note {
+                on(DecodeEvent::Error {
+                    time: Some(time),
+                    message,
+                    counts: false,
+                })?;
+            }
+            if frame.is_corrupt() {
+                on(DecodeEvent::Error {
+                    time: Some(time),
+                    message: "frame decoded with errors, not analysed".into(),
+                    counts: true,
+                })?;
+                continue;
+            }
+            let index = state.index_of(time);
+            on(DecodeEvent::Frame {
+                frame,
+                time,
+                index,
+            })?;
+        }
+    }
+}
+
+struct FrameState {
+    last_time: Option<f64>,
+    next_index: Option<u64>,
+    estimate_index: bool,
+    interval: f64,
+    frame_rate: Option<f64>,
+    warned_backwards: bool,
+}
+
+impl FrameState {
+    /// The frame's time, repaired when missing or going backwards, and a note about it.
+    fn place(&mut self, stamped: Option<f64>) -> (f64, Option<String>) {
+        let (time, note) = match (stamped, self.last_time) {
+            (Some(t), Some(last)) if t <= last => {
+                let note = (!self.warned_backwards).then(|| {
+                    format!("timestamps go backwards ({t:.3} s after {last:.3} s); frames kept in decoding order")
+                });
+                self.warned_backwards = true;
+                (last + 1e-3, note)
+            }
+            (Some(t), _) => (t, None),
+            (None, Some(last)) => (last + self.interval, None),
+            (None, None) => (0.0, None),
+        };
+        self.last_time = Some(time);
+        (time, note)
+    }
+
+    fn index_of(&mut self, time: f64) -> u64 {
+        let index = match self.next_index {
+            Some(i) => i,
+            None if self.estimate_index => {
+                let rate = self.frame_rate.unwrap_or(1.0 / self.interval);
+                (time * rate).round().max(0.0) as u64
+            }
+            None => 0,
+        };
+        self.next_index = Some(index + 1);
+        index
+    }
+}
+
+/// The pixel formats whose plane 0 is 8-bit luma.
+fn has_luma_plane(format: Pixel) -> bool {
+    matches!(
+        format,
+        Pixel::YUV420P
+            | Pixel::YUVJ420P
+            | Pixel::YUV422P
+            | Pixel::YUVJ422P
+            | Pixel::YUV444P
+            | Pixel::YUVJ444P
+            | Pixel::YUV440P
+            | Pixel::YUVJ440P
+            | Pixel::YUV411P
+            | Pixel::YUV410P
+            | Pixel::YUVA420P
+            | Pixel::NV12
+            | Pixel::NV21
+            | Pixel::GRAY8
+    )
+}
+
+/// Converts decoded frames on the decoding thread. Holds the (non-`Send`) swscale contexts,
+/// rebuilt when the frame size or format changes.
+pub(crate) struct Converter {
+    rgb: Option<scaling::Context>,
+    grey: Option<scaling::Context>,
+    rgb_out: VideoFrame,
+    grey_out: VideoFrame,
+}
+
+const GREY_W: u32 = 64;
+const GREY_H: u32 = 36;
+
+fn same_input(ctx: &scaling::Context, frame: &VideoFrame) -> bool {
+    let i = ctx.input();
+    i.format == frame.format() && i.width == frame.width() && i.height == frame.height()
+}
+
+impl Converter {
+    pub fn new() -> Self {
+        Converter {
+            rgb: None,
+            grey: None,
+            rgb_out: VideoFrame::empty(),
+            grey_out: VideoFrame::empty(),
+        }
+    }
+
+    /// The cut-detection signature of a frame: straight from the luma plane when there is one,
+    /// otherwise from a small grey conversion.
+    pub fn signature(&mut self, frame: &VideoFrame) -> Result<Option<Signature>, VideoError> {
+        let (w, h) = (frame.width() as usize, frame.height() as usize);
+        if has_luma_plane(frame.format()) {
+            return Ok(Signature::from_luma(frame.data(0), w, h, frame.stride(0)));
+        }
+        if !self.grey.as_ref().is_some_and(|c| same_input(c, frame)) {
+            self.grey = Some(
+                scaling::Context::get(
+                    frame.format(),
+                    frame.width(),
+                    frame.height(),
+                    Pixel::GRAY8,
+                    GREY_W,
+                    GREY_H,
+                    scaling::Flags::AREA,
+                )
+                .map_err(|e| VideoError::Ffmpeg(format!("cannot convert {:?} frames: {e}", frame.format())))?,
+            );
+        }
+        let Some(ctx) = self.grey.as_mut() else {
+            return Ok(None);
+        };
+        ctx.run(frame, &mut self.grey_out)
+            .map_err(|e| VideoError::Ffmpeg(e.to_string()))?;
+        Ok(Signature::from_luma(
+            self.grey_out.data(0),
+            GREY_W as usize,
+            GREY_H as usize,
+            self.grey_out.stride(0),
+        ))
+    }
+
+    /// Converts a decoded frame to an owned, unpadded RGB image.
+    pub fn to_rgb(&mut self, frame: &VideoFrame) -> Result<RgbFrame, VideoError> {
+        let (w, h) = (frame.width(), frame.height());
+        if w == 0 || h == 0 {
+            return Err(VideoError::Ffmpeg("decoded frame has no pixels".into()));
+        }
+        if !self.rgb.as_ref().is_some_and(|c| same_input(c, frame)) {
+            let mut ctx = scaling::Context::get(
+                frame.format(),
+                w,
+                h,
+                Pixel::RGB24,
+                w,
+                h,
+                scaling::Flags::BILINEAR,
+            )
+            .map_err(|e| VideoError::Ffmpeg(format!("cannot convert {:?} frames: {e}", frame.format())))?;
+            set_colourspace(&mut ctx, frame);
+            self.rgb = Some(ctx);
+        }
+        let Some(ctx) = self.rgb.as_mut() else {
+            return Err(VideoError::Internal("no scaling context".into()));
+        };
+        ctx.run(frame, &mut self.rgb_out)
+            .map_err(|e| VideoError::Ffmpeg(e.to_string()))?;
+        let stride = self.rgb_out.stride(0);
+        let data = self.rgb_out.data(0);
+        let row = w as usize * 3;
+        let mut pixels = Vec::with_capacity(row * h as usize);
+        for y in 0..h as usize {
+            let line = data
+                .get(y * stride..y * stride + row)
+                .ok_or_else(|| VideoError::Ffmpeg("converted frame is shorter than its size".into()))?;
+            pixels.extend_from_slice(line);
+        }
+        RgbFrame::from_raw(w, h, pixels)
+            .ok_or_else(|| VideoError::Internal("RGB buffer size mismatch".into()))
+    }
+}
+
+/// Tells swscale which YUV matrix and range the frame uses (it assumes BT.601 limited range
+/// otherwise). RGB output is always full range.
+fn set_colourspace(ctx: &mut scaling::Context, frame: &VideoFrame) {
+    use ffmpeg::color::{Range, Space};
+    use ffmpeg::ffi;
+    let yuv = frame
+        .format()
+        .descriptor()
+        .is_some_and(|d| d.name().starts_with("yuv") || d.name().starts_with("nv"));
+    if !yuv {
+        return;
+    }
+    let matrix = match frame.color_space() {
+        Space::BT709 => ffi::SWS_CS_ITU709,
+        Space::Unspecified if frame.height() >= 720 => ffi::SWS_CS_ITU709,
+        Space::BT2020NCL | Space::BT2020CL => ffi::SWS_CS_BT2020,
+        Space::SMPTE240M => ffi::SWS_CS_SMPTE240M,
+        _ => ffi::SWS_CS_ITU601,
+    } as i32;
+    let full = i32::from(
+        frame.color_range() == Range::JPEG
+            || matches!(
+                frame.format(),
+                Pixel::YUVJ420P | Pixel::YUVJ422P | Pixel::YUVJ444P | Pixel::YUVJ440P
+            ),
+    );
+    // SAFETY: the context pointer is valid for the lifetime of `ctx`; the coefficient tables
+    // are static data owned by libswscale.
+    unsafe {
+        let table = ffi::sws_getCoefficients(matrix);
+        let rgb_table = ffi::sws_getCoefficients(ffi::SWS_CS_DEFAULT as i32);
+        ffi::sws_setColorspaceDetails(ctx.as_mut_ptr(), table, full, rgb_table, 1, 0, 1 << 16, 1 << 16);
+    }
+}

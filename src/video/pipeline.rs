@@ -1,0 +1,313 @@
+//! The clip pipeline: decode thread -> bounded channel -> rayon workers -> re-ordering.
+//!
+//! - The **decoding thread** owns the demuxer, the decoder and the swscale contexts (which are
+//!   not `Send`). For every decoded frame it computes the cut signature (cheap, from the luma
+//!   plane), asks the [`Sampler`] whether to analyse it, and converts only sampled frames to
+//!   RGB. Each sampled frame becomes an owned job.
+//! - Jobs go through a **bounded channel** of [`queue_capacity`] slots, so decoding blocks
+//!   when the analysers fall behind: at most `capacity + workers` RGB frames exist at once,
+//!   whatever the clip's length.
+//! - **Rayon workers** run the still analyser on jobs as they come (`par_bridge`).
+//! - The calling thread receives results, cuts, warnings and progress, puts analyses back in
+//!   time order (a small re-ordering buffer keyed by sequence number), calls the progress
+//!   callback, and finally builds the track.
+
+use std::collections::BTreeMap;
+use std::ops::ControlFlow;
+use std::path::Path;
+use std::sync::mpsc;
+
+use rayon::iter::{ParallelBridge, ParallelIterator};
+
+use super::cuts::CutDetector;
+use super::decode::{Clip, Converter, DecodeEvent};
+use super::sampler::{Sampler, Verdict};
+use super::track::{self, Key};
+use super::{source_name, ClipOutcome, FrameAnalyser, Progress, RgbFrame, VideoError, VideoOptions};
+use crate::protocol::{Cut, Lighting, Warning};
+
+/// Slots of the frame queue between the decoder and the analysers.
+pub fn queue_capacity() -> usize {
+    2 * rayon::current_num_threads().max(1)
+}
+
+struct Job {
+    seq: u64,
+    time: f64,
+    frame: u64,
+    segment: u32,
+    image: RgbFrame,
+}
+
+enum Event {
+    Decoded { frames: u64 },
+    Analysed { seq: u64, key: Result<Key, (f64, String)> },
+    Cut(Cut),
+    Warning(Warning),
+}
+
+/// What the decoding thread found.
+#[derive(Debug, Default)]
+struct Summary {
+    /// Frames decoded in the whole run (including those before `start`).
+    frames_seen: u64,
+    /// Frames decoded inside the range.
+    frames_in_range: u64,
+    first_seen: Option<f64>,
+    last_seen: Option<f64>,
+    /// Last in-range frame time and the interval before it.
+    last_in_range: Option<f64>,
+    last_interval: Option<f64>,
+    decode_errors: usize,
+    /// Time of the first frame at or after `end`, when decoding stopped there.
+    stopped_at: Option<f64>,
+}
+
+/// Analyses a clip with the given still analyser.
+///
+/// Errors: bad options, files that are not video, missing streams or decoders, clips with no
+/// decodable frame, ranges with no frame, or clips where no frame could be analysed. Corrupt
+/// packets in the middle are counted (`decode_errors`) and reported as warnings with their
+/// times; the track of the frames that did decode is still returned.
+pub fn analyse_clip_with(
+    path: &Path,
+    opts: &VideoOptions,
+    analyser: &dyn FrameAnalyser,
+    progress: &mut dyn FnMut(Progress),
+) -> Result<ClipOutcome, VideoError> {
+    opts.validate()?;
+    let mut clip = Clip::open(path, opts.decoder_threads)?;
+    let info = clip.info.clone();
+    let source = source_name(path);
+    let total_frames = info.frames;
+
+    let (job_tx, job_rx) = mpsc::sync_channel::<Job>(queue_capacity());
+    let (ev_tx, ev_rx) = mpsc::channel::<Event>();
+
+    let mut keys: BTreeMap<u64, Key> = BTreeMap::new();
+    let mut cuts: Vec<Cut> = Vec::new();
+    let mut warnings: Vec<Warning> = Vec::new();
+    let mut first_failure: Option<String> = None;
+    let mut done = Progress {
+        total_frames,
+        ..Progress::default()
+    };
+
+    let summary = std::thread::scope(|scope| -> Result<Summary, VideoError> {
+        let decode_events = ev_tx.clone();
+        let decode_source = source.clone();
+        let decoder = scope.spawn(move || decode_thread(&mut clip, opts, &decode_source, job_tx, decode_events));
+
+        let worker_events = ev_tx.clone();
+        let worker_source = source.clone();
+        scope.spawn(move || {
+            job_rx
+                .into_iter()
+                .par_bridge()
+                .for_each_with(worker_events, |events, job| {
+                    let key = analyser
+                        .analyse_frame(&job.image, &worker_source)
+                        .map(|analysis| Key {
+                            time: job.time,
+                            frame: job.frame,
+                            segment: job.segment,
+                            analysis,
+                        })
+                        .map_err(|e| (job.time, e));
+                    // The receiver lives until every sender is gone.
+                    let _ = events.send(Event::Analysed { seq: job.seq, key });
+                });
+        });
+        drop(ev_tx);
+
+        for event in ev_rx {
+            match event {
+                Event::Decoded { frames } => done.frames_decoded = frames,
+                Event::Analysed { seq, key } => {
+                    done.frames_analysed += 1;
+                    match key {
+                        Ok(key) => {
+                            keys.insert(seq, key);
+                        }
+                        Err((time, message)) => {
+                            first_failure.get_or_insert_with(|| message.clone());
+                            warnings.push(Warning {
+                                source: source.clone(),
+                                time: Some(time),
+                                message: format!("frame not analysed: {message}"),
+                            });
+                        }
+                    }
+                }
+                Event::Cut(cut) => cuts.push(cut),
+                Event::Warning(w) => warnings.push(w),
+            }
+            progress(done);
+        }
+        decoder
+            .join()
+            .map_err(|_| VideoError::Internal("the decoding thread panicked".into()))?
+    })?;
+
+    if summary.frames_in_range == 0 {
+        return Err(match (summary.frames_seen, summary.first_seen, summary.last_seen) {
+            (n, Some(first), Some(last)) if n > 0 => VideoError::NothingInRange { first, last },
+            _ if summary.decode_errors > 0 => VideoError::Corrupt {
+                errors: summary.decode_errors,
+            },
+            _ => VideoError::Empty,
+        });
+    }
+    if keys.is_empty() {
+        return Err(VideoError::NothingAnalysed(
+            first_failure.unwrap_or_else(|| "no frame was sampled".into()),
+        ));
+    }
+
+    // The analysed span ends where the next frame would start, or at `end`.
+    let range_end = match (summary.stopped_at, summary.last_in_range, summary.last_interval) {
+        (Some(stop), _, _) => opts.end.map_or(stop, |e| e.min(stop)),
+        (None, Some(last), Some(dt)) => last + dt,
+        (None, Some(last), None) => last + info.frame_rate.map_or(0.0, |r| 1.0 / r),
+        (None, None, _) => 0.0,
+    };
+    if let (Some(duration), Some(last)) = (info.duration, summary.last_in_range) {
+        let interval = info.frame_rate.map_or(0.04, |r| 1.0 / r);
+        if summary.stopped_at.is_none() && opts.end.is_none_or(|e| e > last + interval) && last + 2.0 * interval + 0.5 < duration {
+            warnings.push(Warning {
+                source: source.clone(),
+                time: Some(last),
+                message: format!(
+                    "the stream ends at {last:.3} s but the container says {duration:.3} s: truncated?"
+                ),
+            });
+        }
+    }
+
+    let frames_analysed = keys.len() as u64;
+    let keys: Vec<Key> = keys.into_values().collect();
+    let analyses = track::build(keys, opts, range_end, analyser);
+    let mut lighting = Lighting::new(analyses);
+    lighting.cuts = cuts;
+    lighting.warnings = warnings;
+    Ok(ClipOutcome {
+        lighting,
+        decode_errors: summary.decode_errors,
+        frames_decoded: summary.frames_in_range,
+        frames_analysed,
+        info,
+    })
+}
+
+fn decode_thread(
+    clip: &mut Clip,
+    opts: &VideoOptions,
+    source: &str,
+    jobs: mpsc::SyncSender<Job>,
+    events: mpsc::Sender<Event>,
+) -> Result<Summary, VideoError> {
+    let mut sampler = Sampler::new(opts.step_ms, opts.start, opts.end);
+    let mut detector = CutDetector::new(opts.cut_threshold);
+    let mut converter = Converter::new();
+    let mut summary = Summary::default();
+    let mut segment = 0u32;
+    let mut seq = 0u64;
+    let mut fatal: Option<VideoError> = None;
+
+    let seeked = match opts.start {
+        Some(start) if start > 0.0 => clip.seek(start),
+        _ => false,
+    };
+
+    let mut on_event = |event: DecodeEvent| -> ControlFlow<()> {
+        match event {
+            DecodeEvent::Error {
+                time,
+                message,
+                counts,
+            } => {
+                if counts {
+                    summary.decode_errors += 1;
+                    // A gap in the picture sequence: do not compare across it.
+                    detector.reset();
+                }
+                let _ = events.send(Event::Warning(Warning {
+                    source: source.to_string(),
+                    time,
+                    message,
+                }));
+                ControlFlow::Continue(())
+            }
+            DecodeEvent::Frame { frame, time, index } => {
+                summary.frames_seen += 1;
+                summary.first_seen.get_or_insert(time);
+                summary.last_seen = Some(time);
+                let verdict = sampler.judge(time);
+                match verdict {
+                    Verdict::Before => return ControlFlow::Continue(()),
+                    Verdict::After => {
+                        summary.stopped_at = Some(time);
+                        return ControlFlow::Break(());
+                    }
+                    Verdict::Skip | Verdict::Sample => {}
+                }
+                summary.frames_in_range += 1;
+                if let Some(last) = summary.last_in_range {
+                    summary.last_interval = Some(time - last);
+                }
+                summary.last_in_range = Some(time);
+                let mut verdict = verdict;
+                match converter.signature(frame) {
+                    Ok(Some(signature)) => {
+                        if detector.push(signature).is_some() {
+                            // Every segment begins with an analysis of its first frame.
+                            verdict = Verdict::Sample;
+                            segment += 1;
+                            let _ = events.send(Event::Cut(Cut {
+                                source: source.to_string(),
+                                time,
+                                frame: index,
+                            }));
+                        }
+                    }
+                    Ok(None) => detector.reset(),
+                    Err(e) => {
+                        fatal = Some(e);
+                        return ControlFlow::Break(());
+                    }
+                }
+                if verdict == Verdict::Sample {
+                    match converter.to_rgb(frame) {
+                        Ok(image) => {
+                            let job = Job {
+                                seq,
+                                time,
+                                frame: index,
+                                segment,
+                                image,
+                            };
+                            seq += 1;
+                            if jobs.send(job).is_err() {
+                                return ControlFlow::Break(());
+                            }
+                        }
+                        Err(e) => {
+                            fatal = Some(e);
+                            return ControlFlow::Break(());
+                        }
+                    }
+                }
+                let _ = events.send(Event::Decoded {
+                    frames: summary.frames_in_range,
+                });
+                ControlFlow::Continue(())
+            }
+        }
+    };
+    clip.run(seeked, &mut on_event);
+    drop(jobs);
+    match fatal {
+        Some(e) => Err(e),
+        None => Ok(summary),
+    }
+}
