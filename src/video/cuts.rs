@@ -189,9 +189,13 @@ mod tests {
             let s = Signature::from_luma(&flat(w, h, v), w, h, w).expect("ok");
             assert_eq!(det.push(s), None, "fade frame {i}");
         }
-        // Mirror image with the same histogram: a cut.
+        // A still shot (its first frame is a cut from black), then its mirror image, which
+        // has the same histogram: a cut.
         let s = Signature::from_luma(&half(w, h, 0, 200), w, h, w).expect("ok");
-        det.push(s);
+        assert!(det.push(s.clone()).is_some());
+        for _ in 0..MIN_SHOT_FRAMES + 2 {
+            assert_eq!(det.push(s.clone()), None);
+        }
         let s = Signature::from_luma(&half(w, h, 200, 0), w, h, w).expect("ok");
         assert!(det.push(s).is_some());
     }

@@ -3,12 +3,11 @@
 //! - **Segments.** Segment 0 starts at the first analysed frame; every hard cut starts the next
 //!   one. The frame at a cut is always analysed, so each segment begins at its cut. Nothing
 //!   below (smoothing, hysteresis, splines) looks across a segment boundary.
-//! - **Smoothing** (on by default): a Gaussian in presentation time with standard deviation
-//!   `smoothing_sigma` seconds, cut off at 3 sigma, restricted to the segment. Theta is
-//!   averaged as a direction (the weighted mean of unit vectors, weighted also by each frame's
-//!   confidence, so frames without a dominant light count little); beta and entropy
-//!   arithmetically. When smoothing changes a frame's values its per-frame values are kept
-//!   in `raw`.
+//! - **Smoothing** (on by default): a local linear fit with Gaussian weights in presentation
+//!   time (standard deviation `smoothing_sigma` seconds, cut off at 3 sigma), restricted to the
+//!   segment; see [`smooth`]. Theta is fitted circularly and weighted by each frame's
+//!   confidence, so frames without a dominant light count little. When smoothing changes a
+//!   frame's values its per-frame values are kept in `raw`.
 //! - **Setup hysteresis**: see [`setup_with_hysteresis`]; it restarts at every cut.
 //! - **Resampling** (`fps`): per segment, at the global grid `k / fps` seconds plus the
 //!   segment's first key. Theta is unwrapped first (each step taken the short way round, so
@@ -154,7 +153,47 @@ pub fn set_delta_times(track: &mut [Analysis], range_end: f64) {
     }
 }
 
-/// Gaussian temporal smoothing of theta (circular), beta and entropy within one segment.
+/// Weighted sums for a local linear fit `y = a + b x`; [`LocalFit::value_at_zero`] is `a`.
+#[derive(Default)]
+struct LocalFit {
+    s0: f64,
+    s1: f64,
+    s2: f64,
+    t0: f64,
+    t1: f64,
+}
+
+impl LocalFit {
+    fn add(&mut self, w: f64, x: f64, y: f64) {
+        self.s0 += w;
+        self.s1 += w * x;
+        self.s2 += w * x * x;
+        self.t0 += w * y;
+        self.t1 += w * x * y;
+    }
+
+    /// The fitted value at `x = 0`; the weighted mean when the slope is undetermined.
+    fn value_at_zero(&self) -> Option<f64> {
+        if self.s0 <= 0.0 {
+            return None;
+        }
+        let det = self.s0 * self.s2 - self.s1 * self.s1;
+        if det > 1e-9 * self.s0 * self.s2.max(1e-300) && det > 0.0 {
+            Some((self.s2 * self.t0 - self.s1 * self.t1) / det)
+        } else {
+            Some(self.t0 / self.s0)
+        }
+    }
+}
+
+/// Temporal smoothing of theta (circular), beta and entropy within one segment.
+///
+/// Each frame's value is replaced by a local linear fit (Gaussian weights in time, standard
+/// deviation `sigma` seconds, cut off at 3 sigma) evaluated at the frame's time. Unlike a
+/// moving average, the fit follows a steady change (a light turning at a constant rate) without
+/// lag, also at the ends of a segment, while it averages out frame-to-frame jitter. Theta is
+/// fitted on its differences from the frame's own theta taken the short way round (so the
+/// 360/0 seam does not matter), weighted also by each frame's confidence.
 pub fn smooth(segment: &mut [Analysis], sigma: f64) {
     let raw: Vec<(f64, RawValues, f64)> = segment
         .iter()
@@ -173,36 +212,35 @@ pub fn smooth(segment: &mut [Analysis], sigma: f64) {
     let reach = 3.0 * sigma;
     let mut lo = 0usize;
     for (i, a) in segment.iter_mut().enumerate() {
-        let t = raw[i].0;
+        let (t, r, _) = raw[i];
         while raw[lo].0 < t - reach {
             lo += 1;
         }
-        let (mut cx, mut cy, mut wsum, mut beta, mut entropy) = (0.0, 0.0, 0.0, 0.0, 0.0);
-        for (tj, r, confidence) in raw[lo..].iter().take_while(|(tj, _, _)| *tj <= t + reach) {
-            let w = (-0.5 * ((tj - t) / sigma).powi(2)).exp();
-            let wd = w * confidence.max(1e-3);
-            let rad = r.theta.to_radians();
-            cx += wd * rad.cos();
-            cy += wd * rad.sin();
-            wsum += w;
-            beta += w * r.beta;
-            entropy += w * r.entropy;
+        let (mut theta_fit, mut beta_fit, mut entropy_fit) =
+            (LocalFit::default(), LocalFit::default(), LocalFit::default());
+        for (tj, rj, confidence) in raw[lo..].iter().take_while(|(tj, _, _)| *tj <= t + reach) {
+            let x = tj - t;
+            let w = (-0.5 * (x / sigma).powi(2)).exp();
+            theta_fit.add(w * confidence.clamp(1e-3, 1.0), x, angle_diff(rj.theta, r.theta));
+            beta_fit.add(w, x, rj.beta);
+            entropy_fit.add(w, x, rj.entropy);
         }
-        if wsum <= 0.0 {
+        let (Some(dtheta), Some(beta), Some(entropy)) = (
+            theta_fit.value_at_zero(),
+            beta_fit.value_at_zero(),
+            entropy_fit.value_at_zero(),
+        ) else {
             continue;
-        }
-        let theta = if cx.hypot(cy) > 1e-12 {
-            cy.atan2(cx).to_degrees().rem_euclid(360.0)
-        } else {
-            raw[i].1.theta
         };
-        let theta = if theta >= 360.0 { 0.0 } else { theta };
+        let mut theta = (r.theta + dtheta).rem_euclid(360.0);
+        if theta >= 360.0 {
+            theta = 0.0;
+        }
         let smoothed = RawValues {
             theta,
-            beta: (beta / wsum).clamp(-1.0, 1.0),
-            entropy: (entropy / wsum).clamp(0.0, 1.0),
+            beta: beta.clamp(-1.0, 1.0),
+            entropy: entropy.clamp(0.0, 1.0),
         };
-        let r = raw[i].1;
         let changed = angle_diff(smoothed.theta, r.theta).abs() > 1e-9
             || (smoothed.beta - r.beta).abs() > 1e-12
             || (smoothed.entropy - r.entropy).abs() > 1e-12;
@@ -346,4 +384,279 @@ pub fn resample(segment: &[Analysis], fps: f64, end: f64) -> Vec<Analysis> {
         out.push(a);
     }
     out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::protocol::{Colour, Direction, StencilInfo, ThresholdMethod};
+
+    fn analysis(time: f64, segment: u32, theta: f64, beta: f64, entropy: f64) -> Analysis {
+        Analysis {
+            source: "clip".into(),
+            width: 4,
+            height: 3,
+            timing: Some(Timing {
+                time,
+                delta_time: 0.0,
+                frame: (time * 10.0).round() as u64,
+                interpolated: false,
+                segment,
+            }),
+            direction: Direction {
+                theta,
+                beta,
+                confidence: 1.0,
+                dominant: true,
+            },
+            entropy,
+            stencil: StencilInfo {
+                threshold: 10,
+                foreground: 0.5,
+                method: ThresholdMethod::Otsu,
+            },
+            colour: Colour {
+                average: None,
+                chromatic: 0.0,
+                hues: Vec::new(),
+            },
+            setup: Setup::ThreePoint {
+                key_fill_ratio: 2.5,
+            },
+            raw: None,
+        }
+    }
+
+    fn key(time: f64, segment: u32, theta: f64) -> Key {
+        Key {
+            time,
+            frame: (time * 10.0).round() as u64,
+            segment,
+            analysis: analysis(time, segment, theta, 0.5, 0.4),
+        }
+    }
+
+    fn per_frame_analyser(_: &crate::video::RgbFrame, _: &str) -> Result<Analysis, String> {
+        Err("unused".into())
+    }
+
+    #[test]
+    fn angle_helpers_take_the_short_way_round() {
+        assert_eq!(angle_diff(10.0, 350.0), 20.0);
+        assert_eq!(angle_diff(350.0, 10.0), -20.0);
+        assert_eq!(angle_diff(180.0, 0.0), 180.0);
+        assert_eq!(
+            unwrap_degrees(&[340.0, 355.0, 5.0, 20.0, 10.0]),
+            vec![340.0, 355.0, 365.0, 380.0, 370.0]
+        );
+        assert_eq!(unwrap_degrees(&[10.0, 350.0]), vec![10.0, -10.0]);
+    }
+
+    #[test]
+    fn smoothing_removes_jitter_keeps_ramps_and_the_raw_values() {
+        // Theta turns 4 degrees per frame through the seam, with +-6 degrees of alternating
+        // jitter; beta is constant with jitter.
+        let mut seg: Vec<Analysis> = (0..40)
+            .map(|i| {
+                let jitter = if i % 2 == 0 { 6.0 } else { -6.0 };
+                let theta = (300.0 + 4.0 * i as f64 + jitter).rem_euclid(360.0);
+                analysis(i as f64 * 0.04, 0, theta, 0.5 + jitter / 60.0, 0.3)
+            })
+            .collect();
+        smooth(&mut seg, 0.12);
+        for (i, a) in seg.iter().enumerate() {
+            let truth = (300.0 + 4.0 * i as f64).rem_euclid(360.0);
+            let err = angle_diff(a.direction.theta, truth).abs();
+            assert!(err < 2.0, "frame {i}: {} vs {truth}", a.direction.theta);
+            assert!((a.direction.beta - 0.5).abs() < 0.04, "{i}: {}", a.direction.beta);
+            assert!((0.0..360.0).contains(&a.direction.theta));
+            let raw = a.raw.expect("values changed");
+            assert!(angle_diff(raw.theta, truth).abs() > 5.9);
+        }
+    }
+
+    #[test]
+    fn a_steady_track_is_left_alone_without_raw_values() {
+        let mut seg: Vec<Analysis> = (0..10)
+            .map(|i| analysis(i as f64 * 0.1, 0, 45.0, 0.2, 0.7))
+            .collect();
+        smooth(&mut seg, 0.2);
+        assert!(seg.iter().all(|a| a.raw.is_none() && (a.direction.theta - 45.0).abs() < 1e-9));
+    }
+
+    #[test]
+    fn smoothing_never_crosses_a_cut() {
+        let keys: Vec<Key> = (0..20)
+            .map(|i| {
+                let t = i as f64 * 0.04;
+                if i < 10 {
+                    key(t, 0, 30.0)
+                } else {
+                    key(t, 1, 200.0)
+                }
+            })
+            .collect();
+        let track = build(keys, &VideoOptions::default(), 0.8, &per_frame_analyser);
+        assert_eq!(track.len(), 20);
+        for (i, a) in track.iter().enumerate() {
+            let want = if i < 10 { 30.0 } else { 200.0 };
+            assert!((a.direction.theta - want).abs() < 1e-9, "{i}: {}", a.direction.theta);
+        }
+    }
+
+    #[test]
+    fn hysteresis_needs_the_far_side_of_the_band() {
+        let tp = Setup::ThreePoint {
+            key_fill_ratio: 3.0,
+        };
+        // From ThreePoint, 0.62 and 0.65 stay ThreePoint (keeping the ratio); 0.66 switches.
+        assert_eq!(setup_with_hysteresis(0.62, Some(&tp), &Setup::CrossKeys), tp);
+        assert_eq!(setup_with_hysteresis(0.65, Some(&tp), &Setup::CrossKeys), tp);
+        assert_eq!(setup_with_hysteresis(0.66, Some(&tp), &tp), Setup::CrossKeys);
+        // From CrossKeys, 0.61 stays; 0.6 switches back, with the analyser's ratio.
+        let ck = Setup::CrossKeys;
+        assert_eq!(setup_with_hysteresis(0.61, Some(&ck), &tp), ck);
+        assert_eq!(setup_with_hysteresis(0.6, Some(&ck), &tp), tp);
+        assert_eq!(
+            setup_with_hysteresis(0.5, Some(&ck), &ck),
+            Setup::ThreePoint {
+                key_fill_ratio: DEFAULT_KEY_FILL_RATIO
+            }
+        );
+        // No history: the band keeps the analyser's choice.
+        assert_eq!(setup_with_hysteresis(0.63, None, &ck), ck);
+        assert_eq!(setup_with_hysteresis(0.63, None, &tp), tp);
+    }
+
+    #[test]
+    fn entropy_flicker_in_the_band_does_not_flip_the_setup() {
+        let keys: Vec<Key> = (0..30)
+            .map(|i| {
+                let mut k = key(i as f64 * 0.1, 0, 90.0);
+                // 0.55, then flicker between 0.61 and 0.64, then 0.7, then flicker again.
+                k.analysis.entropy = match i {
+                    0..=4 => 0.55,
+                    5..=14 => [0.61, 0.64][i % 2],
+                    15..=19 => 0.7,
+                    _ => [0.61, 0.64][i % 2],
+                };
+                k.analysis.setup = if k.analysis.entropy > 0.62 {
+                    Setup::CrossKeys
+                } else {
+                    Setup::ThreePoint {
+                        key_fill_ratio: 2.5,
+                    }
+                };
+                k
+            })
+            .collect();
+        let opts = VideoOptions {
+            smoothing: false,
+            ..Default::default()
+        };
+        let track = build(keys, &opts, 3.0, &per_frame_analyser);
+        let kinds: Vec<bool> = track
+            .iter()
+            .map(|a| matches!(a.setup, Setup::CrossKeys))
+            .collect();
+        assert!(kinds[..15].iter().all(|c| !c), "{kinds:?}");
+        assert!(kinds[15..].iter().all(|c| *c), "{kinds:?}");
+    }
+
+    #[test]
+    fn resampling_passes_through_the_keys_and_covers_the_end_segments() {
+        // Keys every 0.1 s; resample at 50 fps.
+        let seg: Vec<Analysis> = (0..6)
+            .map(|i| {
+                let t = i as f64 * 0.1;
+                analysis(t, 0, 20.0 * i as f64, 0.1 * i as f64, 0.2 + 0.05 * i as f64)
+            })
+            .collect();
+        let out = resample(&seg, 50.0, 0.6);
+        assert_eq!(out.len(), 30);
+        for (k, a) in out.iter().enumerate() {
+            let timing = a.timing.expect("timing");
+            assert!((timing.time - k as f64 / 50.0).abs() < 1e-9);
+            // Linear data: Catmull-Rom with mirrored end keys reproduces it exactly, also in
+            // the first and last segments.
+            let t = timing.time.min(0.5);
+            assert!((a.direction.theta - 200.0 * t).abs() < 1e-6, "{k}: {}", a.direction.theta);
+            assert!((a.direction.beta - t).abs() < 1e-6);
+            assert!((a.entropy - (0.2 + 0.5 * t)).abs() < 1e-6);
+            assert_eq!(timing.interpolated, k % 5 != 0, "{k}");
+            assert_eq!(timing.frame, (timing.time.min(0.5) * 10.0 + 1e-9).floor() as u64);
+        }
+    }
+
+    #[test]
+    fn resampled_theta_is_continuous_across_the_seam() {
+        let thetas = [330.0, 345.0, 355.0, 5.0, 20.0, 30.0];
+        let seg: Vec<Analysis> = thetas
+            .iter()
+            .enumerate()
+            .map(|(i, &th)| analysis(i as f64 * 0.1, 0, th, 0.0, 0.5))
+            .collect();
+        let out = resample(&seg, 100.0, 0.6);
+        let got: Vec<f64> = out.iter().map(|a| a.direction.theta).collect();
+        for (i, pair) in got.windows(2).enumerate() {
+            assert!(angle_diff(pair[1], pair[0]).abs() < 3.0, "{i}: {pair:?}");
+            assert!(angle_diff(pair[1], pair[0]) >= -1e-9, "{i}: {pair:?}");
+        }
+        for (i, &th) in thetas.iter().enumerate() {
+            assert!(angle_diff(got[i * 10], th).abs() < 1e-9);
+        }
+        // Never through 180.
+        assert!(got.iter().all(|&t| !(60.0..300.0).contains(&t)), "{got:?}");
+    }
+
+    #[test]
+    fn resampling_never_crosses_a_cut_and_delta_times_add_up() {
+        let keys: Vec<Key> = (0..10)
+            .map(|i| {
+                let t = i as f64 * 0.1;
+                if i < 5 {
+                    key(t, 0, 10.0 * i as f64)
+                } else {
+                    key(t + 0.05, 1, 300.0)
+                }
+            })
+            .collect();
+        let opts = VideoOptions {
+            fps: Some(20.0),
+            smoothing: false,
+            ..Default::default()
+        };
+        let track = build(keys, &opts, 1.1, &per_frame_analyser);
+        let mut sum = 0.0;
+        for a in &track {
+            let timing = a.timing.expect("timing");
+            sum += timing.delta_time;
+            if timing.segment == 0 {
+                assert!(timing.time < 0.55 - 1e-9);
+                // Segment 0 holds its last key after 0.4 s; nothing leaks in from 300.
+                assert!(a.direction.theta <= 40.0 + 1e-9, "{}", a.direction.theta);
+            } else {
+                assert!(timing.time >= 0.55 - 1e-9);
+                assert!((a.direction.theta - 300.0).abs() < 1e-9);
+            }
+        }
+        assert!((sum - 1.1).abs() < 1e-9, "{sum}");
+        let first_of_1 = track
+            .iter()
+            .find(|a| a.timing.map(|t| t.segment) == Some(1))
+            .and_then(|a| a.timing)
+            .expect("segment 1");
+        assert!((first_of_1.time - 0.55).abs() < 1e-9 && !first_of_1.interpolated);
+    }
+
+    #[test]
+    fn one_and_two_key_curves_are_constant_and_linear() {
+        let one = Curve::new(&[1.0], &[5.0]);
+        assert_eq!(one.at(0.0), 5.0);
+        assert_eq!(one.at(2.0), 5.0);
+        let two = Curve::new(&[0.0, 1.0], &[0.0, 10.0]);
+        assert!((two.at(0.25) - 2.5).abs() < 1e-9);
+        assert_eq!(two.at(1.0), 10.0);
+        assert_eq!(two.at(3.0), 10.0);
+    }
 }

@@ -1,0 +1,211 @@
+//! Shared helpers for the video tests: a frame renderer (a diffuse sphere lit from a known
+//! image-plane azimuth), clip encoding through the `ffmpeg` CLI, and a still analyser.
+#![allow(dead_code)]
+
+use std::io::Write;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Stdio};
+
+use elumination::protocol::{
+    Analysis, Colour, Direction, Setup, StencilInfo, ThresholdMethod,
+};
+use elumination::video::RgbFrame;
+
+/// One frame: a Lambertian sphere on a dark background, lit from azimuth `theta_deg`
+/// (counter-clockwise from the image's right, y up) and 60 degrees off the view axis.
+/// `gain` scales the whole image (for fades); `bg` is the background level.
+pub fn sphere(w: u32, h: u32, theta_deg: f64, gain: f64, bg: u8, tint: [f64; 3]) -> Vec<u8> {
+    let (cx, cy) = (w as f64 / 2.0, h as f64 / 2.0);
+    let r = 0.4 * w.min(h) as f64;
+    let (st, ct) = theta_deg.to_radians().sin_cos();
+    let e = 60f64.to_radians();
+    let light = [ct * e.sin(), st * e.sin(), e.cos()];
+    let mut out = Vec::with_capacity((w * h * 3) as usize);
+    for y in 0..h {
+        for x in 0..w {
+            let nx = (x as f64 + 0.5 - cx) / r;
+            let ny = -(y as f64 + 0.5 - cy) / r;
+            let rr = nx * nx + ny * ny;
+            let v = if rr <= 1.0 {
+                let nz = (1.0 - rr).sqrt();
+                let d = (nx * light[0] + ny * light[1] + nz * light[2]).max(0.0);
+                0.04 + 0.96 * d
+            } else {
+                bg as f64 / 255.0
+            };
+            for c in tint {
+                out.push((v * c * gain * 255.0).round().clamp(0.0, 255.0) as u8);
+            }
+        }
+    }
+    out
+}
+
+/// A codec/container combination for test clips.
+#[derive(Debug, Clone, Copy)]
+pub struct Codec {
+    pub ext: &'static str,
+    pub args: &'static [&'static str],
+}
+
+pub const H264_MP4: Codec = Codec {
+    ext: "mp4",
+    args: &["-c:v", "libx264", "-preset", "ultrafast", "-pix_fmt", "yuv420p", "-crf", "18"],
+};
+pub const H264_MP4_FASTSTART: Codec = Codec {
+    ext: "mp4",
+    args: &[
+        "-c:v", "libx264", "-preset", "ultrafast", "-pix_fmt", "yuv420p", "-crf", "18",
+        "-movflags", "+faststart",
+    ],
+};
+pub const H264_MKV: Codec = Codec {
+    ext: "mkv",
+    args: &["-c:v", "libx264", "-preset", "ultrafast", "-pix_fmt", "yuv420p", "-crf", "18"],
+};
+pub const VP8_WEBM: Codec = Codec {
+    ext: "webm",
+    args: &["-c:v", "libvpx", "-b:v", "2M", "-deadline", "realtime", "-cpu-used", "8"],
+};
+pub const MPEG4_AVI: Codec = Codec {
+    ext: "avi",
+    args: &["-c:v", "mpeg4", "-q:v", "2"],
+};
+pub const MSMPEG4V2_AVI: Codec = Codec {
+    ext: "avi",
+    args: &["-c:v", "msmpeg4v2", "-q:v", "2"],
+};
+pub const CINEPAK_AVI: Codec = Codec {
+    ext: "avi",
+    args: &["-c:v", "cinepak"],
+};
+pub const FFV1_MKV: Codec = Codec {
+    ext: "mkv",
+    args: &["-c:v", "ffv1"],
+};
+pub const MPEG2_TS: Codec = Codec {
+    ext: "ts",
+    args: &["-c:v", "mpeg2video", "-q:v", "2"],
+};
+
+/// Encodes raw RGB24 frames through the `ffmpeg` CLI into `dir/name.ext`.
+pub fn encode<I>(dir: &Path, name: &str, w: u32, h: u32, fps: u32, codec: Codec, frames: I) -> PathBuf
+where
+    I: IntoIterator<Item = Vec<u8>>,
+{
+    let out = dir.join(format!("{name}.{}", codec.ext));
+    let mut child = Command::new("ffmpeg")
+        .args(["-hide_banner", "-loglevel", "error", "-y", "-f", "rawvideo", "-pix_fmt", "rgb24"])
+        .args(["-s", &format!("{w}x{h}"), "-r", &fps.to_string(), "-i", "-"])
+        .args(codec.args)
+        .arg(&out)
+        .stdin(Stdio::piped())
+        .spawn()
+        .expect("ffmpeg CLI is installed");
+    {
+        let mut stdin = child.stdin.take().expect("stdin");
+        for f in frames {
+            stdin.write_all(&f).expect("write frame");
+        }
+    }
+    let status = child.wait().expect("ffmpeg ran");
+    assert!(status.success(), "ffmpeg failed for {out:?}");
+    out
+}
+
+/// Runs the ffmpeg CLI with the given arguments (fixture generation from lavfi sources).
+pub fn ffmpeg(args: &[&str]) {
+    let status = Command::new("ffmpeg")
+        .args(["-hide_banner", "-loglevel", "error", "-y"])
+        .args(args)
+        .status()
+        .expect("ffmpeg CLI is installed");
+    assert!(status.success(), "ffmpeg {args:?} failed");
+}
+
+/// A sweep clip: `n` frames at `fps`, theta = `theta0 + i * step` degrees.
+pub fn sweep(dir: &Path, name: &str, codec: Codec, n: u32, fps: u32, theta0: f64, step: f64) -> PathBuf {
+    let (w, h) = (160, 120);
+    encode(
+        dir,
+        name,
+        w,
+        h,
+        fps,
+        codec,
+        (0..n).map(move |i| sphere(w, h, theta0 + step * i as f64, 1.0, 16, [1.0, 0.9, 0.8])),
+    )
+}
+
+/// A small still analyser for the tests: theta from the luminance-weighted centroid of the
+/// foreground relative to its plain centroid (image y up), entropy of the 256-bin luma
+/// histogram over 8 bits, setup by the E-Lumination thresholds.
+pub fn centroid_analyser(frame: &RgbFrame, source: &str) -> Result<Analysis, String> {
+    let (w, h) = frame.dimensions();
+    let mut hist = [0u64; 256];
+    let (mut sx, mut sy, mut sw, mut cx, mut cy, mut n) = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0);
+    for (x, y, p) in frame.enumerate_pixels() {
+        let l = 0.2126 * p[0] as f64 + 0.7152 * p[1] as f64 + 0.0722 * p[2] as f64;
+        hist[l.round().clamp(0.0, 255.0) as usize] += 1;
+        if l > 24.0 {
+            let (fx, fy) = (x as f64, -(y as f64));
+            sx += l * fx;
+            sy += l * fy;
+            sw += l;
+            cx += fx;
+            cy += fy;
+            n += 1.0;
+        }
+    }
+    if n == 0.0 {
+        return Err("no foreground".into());
+    }
+    let (dx, dy) = (sx / sw - cx / n, sy / sw - cy / n);
+    let theta = dy.atan2(dx).to_degrees().rem_euclid(360.0);
+    let total = (w * h) as f64;
+    let entropy = -hist
+        .iter()
+        .filter(|&&c| c > 0)
+        .map(|&c| {
+            let p = c as f64 / total;
+            p * p.log2()
+        })
+        .sum::<f64>()
+        / 8.0;
+    let setup = if entropy > 0.65 {
+        Setup::CrossKeys
+    } else {
+        Setup::ThreePoint { key_fill_ratio: 3.0 }
+    };
+    Ok(Analysis {
+        source: source.to_string(),
+        width: w,
+        height: h,
+        timing: None,
+        direction: Direction {
+            theta,
+            beta: (dx.hypot(dy) / (0.1 * w.min(h) as f64)).clamp(0.0, 1.0),
+            confidence: 1.0,
+            dominant: true,
+        },
+        entropy,
+        stencil: StencilInfo {
+            threshold: 24,
+            foreground: n / total,
+            method: ThresholdMethod::Fixed,
+        },
+        colour: Colour {
+            average: None,
+            chromatic: 0.0,
+            hues: Vec::new(),
+        },
+        setup,
+    raw: None,
+    })
+}
+
+/// Smallest absolute difference between two angles in degrees.
+pub fn angle_error(a: f64, b: f64) -> f64 {
+    let d = (a - b).rem_euclid(360.0);
+    d.min(360.0 - d)
+}
