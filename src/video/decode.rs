@@ -130,8 +130,12 @@ impl Clip {
     pub fn open(path: &Path, threads: usize) -> Result<Clip, VideoError> {
         init();
         std::fs::metadata(path).map_err(|e| VideoError::Io(e.to_string()))?;
-        let input =
-            ffmpeg::format::input(path).map_err(|e| VideoError::NotMedia(e.to_string()))?;
+        let input = ffmpeg::format::input(path).map_err(|e| {
+            VideoError::NotMedia(match e {
+                ffmpeg::Error::Eof => "the file ends inside its header: truncated?".to_string(),
+                e => e.to_string(),
+            })
+        })?;
         let stream = input
             .streams()
             .best(ffmpeg::media::Type::Video)
@@ -311,7 +315,7 @@ impl Clip {
                     counts: false,
                 })?;
             }
-            if frame.is_corrupt() {
+            if frame.is_corrupt() || frame.has_decode_errors() {
                 on(DecodeEvent::Error {
                     time: Some(time),
                     message: "frame decoded with errors, not analysed".into(),
@@ -328,6 +332,9 @@ impl Clip {
         }
     }
 }
+
+/// A gap between two frame times longer than this many nominal intervals is reported.
+const GAP_FACTOR: f64 = 2.5;
 
 struct FrameState {
     last_time: Option<f64>,
@@ -349,6 +356,13 @@ impl FrameState {
                 self.warned_backwards = true;
                 (last + 1e-3, note)
             }
+            (Some(t), Some(last)) if t - last > GAP_FACTOR * self.interval => (
+                t,
+                Some(format!(
+                    "no frames between {last:.3} s and {t:.3} s (about {} frames missing at the nominal rate: dropped or corrupt data?)",
+                    ((t - last) / self.interval).round() as u64 - 1
+                )),
+            ),
             (Some(t), _) => (t, None),
             (None, Some(last)) => (last + self.interval, None),
             (None, None) => (0.0, None),

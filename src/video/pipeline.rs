@@ -171,17 +171,8 @@ pub fn analyse_clip_with(
         (None, Some(last), None) => last + info.frame_rate.map_or(0.0, |r| 1.0 / r),
         (None, None, _) => 0.0,
     };
-    if let (Some(duration), Some(last)) = (info.duration, summary.last_in_range) {
-        let interval = info.frame_rate.map_or(0.04, |r| 1.0 / r);
-        if summary.stopped_at.is_none() && opts.end.is_none_or(|e| e > last + interval) && last + 2.0 * interval + 0.5 < duration {
-            warnings.push(Warning {
-                source: source.clone(),
-                time: Some(last),
-                message: format!(
-                    "the stream ends at {last:.3} s but the container says {duration:.3} s: truncated?"
-                ),
-            });
-        }
+    if let Some(warning) = early_end(&info, &summary, opts, &source) {
+        warnings.push(warning);
     }
 
     let frames_analysed = keys.len() as u64;
@@ -196,6 +187,33 @@ pub fn analyse_clip_with(
         frames_decoded: summary.frames_in_range,
         frames_analysed,
         info,
+    })
+}
+
+/// A warning when the stream stops well before the container's duration or frame count.
+fn early_end(info: &super::VideoInfo, summary: &Summary, opts: &VideoOptions, source: &str) -> Option<Warning> {
+    let last = summary.last_in_range?;
+    if summary.stopped_at.is_some() {
+        return None;
+    }
+    let interval = info.frame_rate.map_or(0.04, |r| 1.0 / r);
+    if opts.end.is_some_and(|e| e <= last + 2.0 * interval) {
+        return None;
+    }
+    let message = match (info.duration, info.frames) {
+        (Some(duration), _) if last + 2.0 * interval + 0.5 < duration => format!(
+            "the stream ends at {last:.3} s but the container says it lasts {duration:.3} s (truncated or damaged?)"
+        ),
+        (_, Some(frames)) if opts.start.is_none() && summary.frames_seen + 1 < frames => format!(
+            "decoded {} of the {frames} frames the container announces (truncated or damaged?)",
+            summary.frames_seen
+        ),
+        _ => return None,
+    };
+    Some(Warning {
+        source: source.to_string(),
+        time: Some(last),
+        message,
     })
 }
 
