@@ -1,6 +1,177 @@
-use criterion::{criterion_group, criterion_main, Criterion};
+//! Video processor throughput and memory.
+//!
+//! Run: `cargo bench --bench video -- --warm-up-time 1 --measurement-time 3`.
+//!
+//! Before the criterion groups, the bench prints the peak resident memory (VmHWM) of the
+//! whole pipeline on a 10 s and then a 10 min clip (320x240, 25 fps), measured in child
+//! processes of this bench binary so that each has its own high-water mark.
+//!
+//! Groups (all in the same run, so their ratios are meaningful):
+//! - `video/720p` and `video/1080p`: `decode_only` (every frame decoded, one converted),
+//!   `decode_convert` (every frame decoded and converted to RGB, analysis skipped),
+//!   `decode_analyse` (every frame through the still analyser), `step_100ms_analyse`.
 
-fn placeholder(_c: &mut Criterion) {}
+use std::hint::black_box;
+use std::path::{Path, PathBuf};
+use std::process::Command;
+use std::time::Duration;
 
-criterion_group!(benches, placeholder);
-criterion_main!(benches);
+use criterion::{Criterion, Throughput};
+use elumination::protocol::{Analysis, Colour, Direction, Setup, StencilInfo, ThresholdMethod};
+use elumination::video::{self, RgbFrame, VideoOptions};
+
+fn ffmpeg(args: &[&str]) {
+    let status = Command::new("ffmpeg")
+        .args(["-hide_banner", "-loglevel", "error", "-y"])
+        .args(args)
+        .status()
+        .expect("ffmpeg CLI");
+    assert!(status.success(), "ffmpeg {args:?}");
+}
+
+/// A clip of moving test patterns with a moving light-like gradient, H.264 in MP4.
+fn make_clip(dir: &Path, name: &str, size: &str, seconds: u32) -> PathBuf {
+    let out = dir.join(name);
+    let src = format!("testsrc2=size={size}:rate=25:duration={seconds}");
+    ffmpeg(&[
+        "-f",
+        "lavfi",
+        "-i",
+        &src,
+        "-c:v",
+        "libx264",
+        "-preset",
+        "ultrafast",
+        "-pix_fmt",
+        "yuv420p",
+        out.to_str().expect("utf-8"),
+    ]);
+    out
+}
+
+/// Does no analysis: measures decoding and conversion alone.
+fn no_analysis(frame: &RgbFrame, source: &str) -> Result<Analysis, String> {
+    black_box(frame.as_raw().first());
+    Ok(Analysis {
+        source: source.to_string(),
+        width: frame.width(),
+        height: frame.height(),
+        timing: None,
+        direction: Direction {
+            theta: 0.0,
+            beta: 0.0,
+            confidence: 0.0,
+            dominant: false,
+        },
+        entropy: 0.5,
+        stencil: StencilInfo {
+            threshold: 0,
+            foreground: 0.0,
+            method: ThresholdMethod::Fixed,
+        },
+        colour: Colour {
+            average: None,
+            chromatic: 0.0,
+            hues: Vec::new(),
+        },
+        setup: Setup::CrossKeys,
+        raw: None,
+    })
+}
+
+/// Stand-in until the still analyser is merged: one pass over every pixel.
+fn still_analysis(frame: &RgbFrame, source: &str) -> Result<Analysis, String> {
+    let mut sum = 0u64;
+    for p in frame.pixels() {
+        sum += u64::from(p[0]) + u64::from(p[1]) + u64::from(p[2]);
+    }
+    black_box(sum);
+    no_analysis(frame, source)
+}
+
+fn run(path: &Path, opts: &VideoOptions, analyser: &dyn video::FrameAnalyser) -> usize {
+    let out = video::analyse_clip_with(path, opts, analyser, &mut |_| {}).expect("analysed");
+    out.lighting.analyses.len()
+}
+
+fn throughput(c: &mut Criterion, dir: &Path) {
+    for (label, size) in [("720p", "1280x720"), ("1080p", "1920x1080")] {
+        let clip = make_clip(dir, &format!("{label}.mp4"), size, 2);
+        let frames = 50u64;
+        let mut group = c.benchmark_group(format!("video/{label}"));
+        group.sample_size(10);
+        group.throughput(Throughput::Elements(frames));
+        let every = VideoOptions::default();
+        let decode_only = VideoOptions {
+            step_ms: Some(1e9),
+            ..Default::default()
+        };
+        let step = VideoOptions {
+            step_ms: Some(100.0),
+            ..Default::default()
+        };
+        group.bench_function("decode_only", |b| {
+            b.iter(|| run(&clip, &decode_only, &no_analysis))
+        });
+        group.bench_function("decode_convert", |b| {
+            b.iter(|| run(&clip, &every, &no_analysis))
+        });
+        group.bench_function("decode_analyse", |b| {
+            b.iter(|| run(&clip, &every, &still_analysis))
+        });
+        group.bench_function("step_100ms_analyse", |b| {
+            b.iter(|| run(&clip, &step, &still_analysis))
+        });
+        group.finish();
+    }
+}
+
+fn vm_hwm_kib() -> Option<u64> {
+    let status = std::fs::read_to_string("/proc/self/status").ok()?;
+    let line = status.lines().find(|l| l.starts_with("VmHWM:"))?;
+    line.split_whitespace().nth(1)?.parse().ok()
+}
+
+/// In a child: analyse the clip every 100 ms (the paper's step) and print VmHWM.
+fn memory_child(path: &str) {
+    let opts = VideoOptions {
+        step_ms: Some(100.0),
+        ..Default::default()
+    };
+    let n = run(Path::new(path), &opts, &still_analysis);
+    println!("analyses={n} vmhwm_kib={}", vm_hwm_kib().unwrap_or(0));
+}
+
+fn memory(dir: &Path) {
+    let exe = std::env::current_exe().expect("bench binary");
+    for (label, seconds) in [("10 s", 10), ("10 min", 600)] {
+        let clip = make_clip(dir, &format!("long{seconds}.mp4"), "320x240", seconds);
+        let out = Command::new(&exe)
+            .env("ELUM_VIDEO_MEMORY_CHILD", &clip)
+            .output()
+            .expect("child run");
+        let text = String::from_utf8_lossy(&out.stdout);
+        let line = text
+            .lines()
+            .find(|l| l.starts_with("analyses="))
+            .unwrap_or("failed");
+        println!("memory/{label} clip (320x240, 25 fps, step 100 ms): {line}");
+    }
+}
+
+fn main() {
+    if let Ok(path) = std::env::var("ELUM_VIDEO_MEMORY_CHILD") {
+        memory_child(&path);
+        return;
+    }
+    let dir = tempfile::tempdir().expect("tempdir");
+    let mut c = Criterion::default()
+        .warm_up_time(Duration::from_secs(1))
+        .measurement_time(Duration::from_secs(3))
+        .configure_from_args();
+    if std::env::var_os("ELUM_VIDEO_SKIP_MEMORY").is_none() {
+        memory(dir.path());
+    }
+    throughput(&mut c, dir.path());
+    c.final_summary();
+}

@@ -72,21 +72,39 @@ fn probe_reads_the_content_not_the_extension() {
 #[test]
 fn a_still_inside_a_video_container_is_a_one_frame_track() {
     let dir = tempfile::tempdir().expect("tempdir");
-    let clip = encode(dir.path(), "one", 160, 120, 25, H264_MKV, [sphere(160, 120, 135.0, 1.0, 0, [1.0; 3])]);
+    let clip = encode(
+        dir.path(),
+        "one",
+        160,
+        120,
+        25,
+        H264_MKV,
+        [sphere(160, 120, 135.0, 1.0, 0, [1.0; 3])],
+    );
     let out = run(&clip).expect("analysed");
     assert_eq!(out.lighting.analyses.len(), 1);
     let a = &out.lighting.analyses[0];
     assert!(angle_error(a.direction.theta, 135.0) < 4.0);
     let timing = a.timing.expect("timing");
     assert_eq!((timing.frame, timing.segment), (0, 0));
-    assert!((timing.delta_time - 0.04).abs() < 1e-6, "{}", timing.delta_time);
+    assert!(
+        (timing.delta_time - 0.04).abs() < 1e-6,
+        "{}",
+        timing.delta_time
+    );
 }
 
 #[test]
 fn text_and_random_bytes_are_not_media() {
     let dir = tempfile::tempdir().expect("tempdir");
-    let text = write(dir.path(), "notes.mp4", b"this is not a video, only some words\n");
-    let noise: Vec<u8> = (0..4096u32).map(|i| (i.wrapping_mul(2_654_435_761) >> 13) as u8).collect();
+    let text = write(
+        dir.path(),
+        "notes.mp4",
+        b"this is not a video, only some words\n",
+    );
+    let noise: Vec<u8> = (0..4096u32)
+        .map(|i| (i.wrapping_mul(2_654_435_761) >> 13) as u8)
+        .collect();
     let bin = write(dir.path(), "noise.avi", &noise);
     let empty = write(dir.path(), "empty.mkv", b"");
     for p in [&text, &bin, &empty] {
@@ -94,7 +112,9 @@ fn text_and_random_bytes_are_not_media() {
         assert!(matches!(e, VideoError::NotMedia(_)), "{p:?}: {e:?}");
         let e = run(p).expect_err("not media");
         assert!(matches!(e, VideoError::NotMedia(_)), "{p:?}: {e:?}");
-        assert!(e.to_string().starts_with("neither a still image nor a video"));
+        assert!(e
+            .to_string()
+            .starts_with("neither a still image nor a video"));
     }
     let missing = dir.path().join("missing.mp4");
     assert!(matches!(video::probe(&missing), Err(VideoError::Io(_))));
@@ -106,7 +126,15 @@ fn audio_only_file_has_no_video_stream() {
     let dir = tempfile::tempdir().expect("tempdir");
     let wav = dir.path().join("tone.mkv");
     let wav_s = wav.to_str().expect("utf-8");
-    ffmpeg(&["-f", "lavfi", "-i", "sine=frequency=440:duration=0.5", "-c:a", "pcm_s16le", wav_s]);
+    ffmpeg(&[
+        "-f",
+        "lavfi",
+        "-i",
+        "sine=frequency=440:duration=0.5",
+        "-c:a",
+        "pcm_s16le",
+        wav_s,
+    ]);
     let e = run(&wav).expect_err("no video");
     assert!(matches!(e, VideoError::NoVideoStream), "{e:?}");
     assert_eq!(e.to_string(), "the file has no video stream");
@@ -135,7 +163,14 @@ fn a_zero_length_clip_is_empty() {
     let dir = tempfile::tempdir().expect("tempdir");
     let p = dir.path().join("zero.avi");
     ffmpeg(&[
-        "-f", "lavfi", "-i", "color=c=gray:s=64x48:r=25", "-frames:v", "0", "-c:v", "mpeg4",
+        "-f",
+        "lavfi",
+        "-i",
+        "color=c=gray:s=64x48:r=25",
+        "-frames:v",
+        "0",
+        "-c:v",
+        "mpeg4",
         p.to_str().expect("utf-8"),
     ]);
     let e = run(&p).expect_err("empty");
@@ -143,7 +178,14 @@ fn a_zero_length_clip_is_empty() {
     // Matroska with no frames ends inside its header for libavformat.
     let p = dir.path().join("zero.mkv");
     ffmpeg(&[
-        "-f", "lavfi", "-i", "color=c=gray:s=64x48:r=25", "-frames:v", "0", "-c:v", "ffv1",
+        "-f",
+        "lavfi",
+        "-i",
+        "color=c=gray:s=64x48:r=25",
+        "-frames:v",
+        "0",
+        "-c:v",
+        "ffv1",
         p.to_str().expect("utf-8"),
     ]);
     let e = run(&p).expect_err("empty");
@@ -158,7 +200,8 @@ fn a_range_past_the_end_has_no_frames() {
         start: Some(5.0),
         ..Default::default()
     };
-    let e = video::analyse_clip_with(&clip, &opts, &centroid_analyser, &mut |_| {}).expect_err("out of range");
+    let e = video::analyse_clip_with(&clip, &opts, &centroid_analyser, &mut |_| {})
+        .expect_err("out of range");
     assert!(matches!(e, VideoError::NothingInRange { .. }), "{e:?}");
 }
 
@@ -174,10 +217,20 @@ fn corrupt_bytes_in_the_middle_keep_the_intact_frames_and_warn() {
         // Matroska cannot resync inside a damaged cluster and loses its rest (so does the
         // ffmpeg CLI); AVI and MPEG-TS resync at the next chunk or packet.
         assert!((40..100).contains(&n), "{codec:?}: {n} frames");
-        assert!(out.decode_errors > 0 || !out.lighting.warnings.is_empty(), "{codec:?}");
-        assert!(out.lighting.warnings.iter().all(|w| w.source.ends_with(codec.ext)));
         assert!(
-            out.lighting.warnings.iter().any(|w| w.time.is_some_and(|t| t > 0.5 && t < 3.8)),
+            out.decode_errors > 0 || !out.lighting.warnings.is_empty(),
+            "{codec:?}"
+        );
+        assert!(out
+            .lighting
+            .warnings
+            .iter()
+            .all(|w| w.source.ends_with(codec.ext)));
+        assert!(
+            out.lighting
+                .warnings
+                .iter()
+                .any(|w| w.time.is_some_and(|t| t > 0.5 && t < 3.8)),
             "{codec:?}: {:?}",
             out.lighting.warnings
         );
@@ -226,9 +279,17 @@ fn a_stream_of_garbage_after_a_valid_header_is_corrupt() {
     // Keep the first 2 TS packets (PAT/PMT), scramble everything after.
     let bytes = std::fs::read(&clip).expect("read");
     let keep = 188 * 2;
-    corrupt(&clip, &broken, keep as f64 / bytes.len() as f64, bytes.len());
+    corrupt(
+        &clip,
+        &broken,
+        keep as f64 / bytes.len() as f64,
+        bytes.len(),
+    );
     match run(&broken) {
-        Err(VideoError::Corrupt { .. }) | Err(VideoError::Empty) | Err(VideoError::NotMedia(_)) | Err(VideoError::NoVideoStream) => {}
+        Err(VideoError::Corrupt { .. })
+        | Err(VideoError::Empty)
+        | Err(VideoError::NotMedia(_))
+        | Err(VideoError::NoVideoStream) => {}
         other => panic!("{other:?}"),
     }
 }
@@ -245,5 +306,8 @@ fn when_no_frame_can_be_analysed_the_error_says_why() {
     )
     .expect_err("nothing analysed");
     assert!(matches!(e, VideoError::NothingAnalysed(_)));
-    assert_eq!(e.to_string(), "no frame could be analysed: stencil is empty");
+    assert_eq!(
+        e.to_string(),
+        "no frame could be analysed: stencil is empty"
+    );
 }

@@ -47,7 +47,11 @@ fn full_circle_sweep_gives_monotone_unwrapped_theta_close_to_the_truth() {
     for (i, a) in track.iter().enumerate() {
         let truth = 10.0 + 3.6 * i as f64;
         let err = angle_error(a.direction.theta, truth);
-        assert!(err < 4.0, "frame {i}: theta {} vs {truth}", a.direction.theta);
+        assert!(
+            err < 4.0,
+            "frame {i}: theta {} vs {truth}",
+            a.direction.theta
+        );
         let timing = a.timing.expect("timing");
         assert_eq!(timing.frame, i as u64);
         assert!((timing.time - i as f64 / 25.0).abs() < 1e-6);
@@ -62,26 +66,48 @@ fn full_circle_sweep_gives_monotone_unwrapped_theta_close_to_the_truth() {
 #[test]
 fn containers_and_codecs_decode_to_the_same_track() {
     let dir = tempfile::tempdir().expect("tempdir");
-    for (k, codec) in [H264_MKV, VP8_WEBM, MPEG4_AVI, MSMPEG4V2_AVI, CINEPAK_AVI, FFV1_MKV, MPEG2_TS]
-        .into_iter()
-        .enumerate()
+    for (k, codec) in [
+        H264_MKV,
+        VP8_WEBM,
+        MPEG4_AVI,
+        MSMPEG4V2_AVI,
+        CINEPAK_AVI,
+        FFV1_MKV,
+        MPEG2_TS,
+    ]
+    .into_iter()
+    .enumerate()
     {
         let clip = sweep(dir.path(), &format!("c{k}"), codec, 20, 10, 200.0, 9.0);
-        assert!(matches!(video::probe(&clip), Ok(MediaKind::Video(_))), "{codec:?}");
+        assert!(
+            matches!(video::probe(&clip), Ok(MediaKind::Video(_))),
+            "{codec:?}"
+        );
         let out = run(&clip, &unsmoothed()).unwrap_or_else(|e| panic!("{codec:?}: {e}"));
         let track = &out.lighting.analyses;
         assert_eq!(track.len(), 20, "{codec:?}: {}", out.info.codec);
         for (i, (a, t)) in track.iter().zip(times(track)).enumerate() {
-            assert!((t - i as f64 / 10.0).abs() < 1e-3, "{codec:?} frame {i} at {t}");
+            assert!(
+                (t - i as f64 / 10.0).abs() < 1e-3,
+                "{codec:?} frame {i} at {t}"
+            );
             let truth = 200.0 + 9.0 * i as f64;
-            let tolerance = if codec.args.contains(&"cinepak") { 8.0 } else { 4.0 };
+            let tolerance = if codec.args.contains(&"cinepak") {
+                8.0
+            } else {
+                4.0
+            };
             assert!(
                 angle_error(a.direction.theta, truth) < tolerance,
                 "{codec:?} frame {i}: {} vs {truth}",
                 a.direction.theta
             );
         }
-        assert!(out.lighting.cuts.is_empty(), "{codec:?}: {:?}", out.lighting.cuts);
+        assert!(
+            out.lighting.cuts.is_empty(),
+            "{codec:?}: {:?}",
+            out.lighting.cuts
+        );
     }
 }
 
@@ -101,10 +127,19 @@ fn step_ms_gives_the_expected_count_and_times_and_delta_times_sum_to_the_span() 
         // The first frame at or after each 100 ms grid point (frames every 40 ms).
         let target = k as f64 * 0.1;
         let expected = (target * 25.0 - 1e-9).ceil() / 25.0;
-        assert!((t - expected).abs() < 1e-6, "sample {k} at {t}, expected {expected}");
-        assert_eq!(track[k].timing.map(|t| t.frame), Some((expected * 25.0).round() as u64));
+        assert!(
+            (t - expected).abs() < 1e-6,
+            "sample {k} at {t}, expected {expected}"
+        );
+        assert_eq!(
+            track[k].timing.map(|t| t.frame),
+            Some((expected * 25.0).round() as u64)
+        );
     }
-    let sum: f64 = track.iter().map(|a| a.timing.map_or(0.0, |t| t.delta_time)).sum();
+    let sum: f64 = track
+        .iter()
+        .map(|a| a.timing.map_or(0.0, |t| t.delta_time))
+        .sum();
     assert!((sum - 4.0).abs() < 1e-6, "DeltaTime sum {sum}");
     let first = track[0].timing.expect("timing");
     assert!((first.delta_time - 0.12).abs() < 1e-6);
@@ -116,7 +151,16 @@ fn start_and_end_seek_and_decode_forward_to_the_exact_frame() {
     // Keyframes only every 50 frames, so the seek lands well before the start.
     let codec = Codec {
         ext: "mkv",
-        args: &["-c:v", "libx264", "-preset", "ultrafast", "-g", "50", "-pix_fmt", "yuv420p"],
+        args: &[
+            "-c:v",
+            "libx264",
+            "-preset",
+            "ultrafast",
+            "-g",
+            "50",
+            "-pix_fmt",
+            "yuv420p",
+        ],
     };
     let clip = sweep(dir.path(), "range", codec, 100, 25, 0.0, 3.6);
     let opts = VideoOptions {
@@ -136,7 +180,10 @@ fn start_and_end_seek_and_decode_forward_to_the_exact_frame() {
         let truth = 3.6 * (33 + i) as f64;
         assert!(angle_error(a.direction.theta, truth) < 4.0);
     }
-    let sum: f64 = track.iter().map(|a| a.timing.map_or(0.0, |t| t.delta_time)).sum();
+    let sum: f64 = track
+        .iter()
+        .map(|a| a.timing.map_or(0.0, |t| t.delta_time))
+        .sum();
     assert!((sum - (2.5 - 1.32)).abs() < 1e-6, "{sum}");
 }
 
@@ -164,8 +211,14 @@ fn hard_cuts_are_found_at_their_times_and_start_segments() {
     let out = run(&clip, &VideoOptions::default()).expect("analysed");
     let cuts = &out.lighting.cuts;
     assert_eq!(cuts.len(), 2, "{cuts:?}");
-    assert!((cuts[0].time - 1.0).abs() < 1e-6 && cuts[0].frame == 25, "{cuts:?}");
-    assert!((cuts[1].time - 2.2).abs() < 1e-6 && cuts[1].frame == 55, "{cuts:?}");
+    assert!(
+        (cuts[0].time - 1.0).abs() < 1e-6 && cuts[0].frame == 25,
+        "{cuts:?}"
+    );
+    assert!(
+        (cuts[1].time - 2.2).abs() < 1e-6 && cuts[1].frame == 55,
+        "{cuts:?}"
+    );
     for a in &out.lighting.analyses {
         let timing = a.timing.expect("timing");
         let expected = if timing.time < 1.0 - 1e-6 {
@@ -229,7 +282,11 @@ fn a_slow_fade_and_a_moving_light_give_no_cut() {
     )
     .expect("analysed");
     assert!(out.lighting.cuts.is_empty(), "{:?}", out.lighting.cuts);
-    assert!(out.lighting.analyses.iter().all(|a| a.timing.map(|t| t.segment) == Some(0)));
+    assert!(out
+        .lighting
+        .analyses
+        .iter()
+        .all(|a| a.timing.map(|t| t.segment) == Some(0)));
 }
 
 #[test]
@@ -237,9 +294,12 @@ fn progress_reports_frames_in_order_with_the_total() {
     let dir = tempfile::tempdir().expect("tempdir");
     let clip = sweep(dir.path(), "progress", H264_MP4, 30, 25, 0.0, 3.0);
     let mut seen: Vec<Progress> = Vec::new();
-    let out = video::analyse_clip_with(&clip, &VideoOptions::default(), &centroid_analyser, &mut |p| {
-        seen.push(p)
-    })
+    let out = video::analyse_clip_with(
+        &clip,
+        &VideoOptions::default(),
+        &centroid_analyser,
+        &mut |p| seen.push(p),
+    )
     .expect("analysed");
     assert_eq!(out.frames_analysed, 30);
     let last = seen.last().expect("progress was reported");

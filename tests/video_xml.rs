@@ -31,14 +31,24 @@ fn same_analysis(a: &Analysis, b: &Analysis) {
     assert_eq!(a.source, b.source);
     let (ta, tb) = (a.timing.expect("timing"), b.timing.expect("timing"));
     assert!(close(ta.time, tb.time) && close(ta.delta_time, tb.delta_time));
-    assert_eq!((ta.frame, ta.segment, ta.interpolated), (tb.frame, tb.segment, tb.interpolated));
-    assert!(close(a.direction.theta, b.direction.theta), "{} {}", a.direction.theta, b.direction.theta);
+    assert_eq!(
+        (ta.frame, ta.segment, ta.interpolated),
+        (tb.frame, tb.segment, tb.interpolated)
+    );
+    assert!(
+        close(a.direction.theta, b.direction.theta),
+        "{} {}",
+        a.direction.theta,
+        b.direction.theta
+    );
     assert!(close(a.direction.beta, b.direction.beta));
     assert!(close(a.entropy, b.entropy));
     assert_eq!(a.setup.clone(), b.setup.clone());
     match (a.raw, b.raw) {
         (None, None) => {}
-        (Some(x), Some(y)) => assert!(close(x.theta, y.theta) && close(x.beta, y.beta) && close(x.entropy, y.entropy)),
+        (Some(x), Some(y)) => {
+            assert!(close(x.theta, y.theta) && close(x.beta, y.beta) && close(x.entropy, y.entropy))
+        }
         other => panic!("raw differs: {other:?}"),
     }
 }
@@ -59,8 +69,13 @@ fn same_document(a: &Lighting, b: &Lighting) {
 fn a_smoothed_track_with_a_cut_round_trips() {
     let dir = tempfile::tempdir().expect("tempdir");
     let path = clip(dir.path());
-    let out = video::analyse_clip_with(&path, &VideoOptions::default(), &centroid_analyser, &mut |_| {})
-        .expect("analysed");
+    let out = video::analyse_clip_with(
+        &path,
+        &VideoOptions::default(),
+        &centroid_analyser,
+        &mut |_| {},
+    )
+    .expect("analysed");
     let doc = &out.lighting;
     assert_eq!(doc.cuts.len(), 1);
     assert!(doc.analyses.iter().any(|a| a.raw.is_some()));
@@ -73,7 +88,10 @@ fn a_smoothed_track_with_a_cut_round_trips() {
     // An independent reader sees the track: one Analysis per frame, in time order, with
     // DeltaTime, and the Cut at 0.6 s.
     let tree = roxmltree::Document::parse(&text).expect("well-formed XML");
-    let analyses: Vec<_> = tree.descendants().filter(|n| n.has_tag_name("Analysis")).collect();
+    let analyses: Vec<_> = tree
+        .descendants()
+        .filter(|n| n.has_tag_name("Analysis"))
+        .collect();
     assert_eq!(analyses.len(), 30);
     let mut last = -1.0;
     let mut sum = 0.0;
@@ -81,10 +99,17 @@ fn a_smoothed_track_with_a_cut_round_trips() {
         let t: f64 = a.attribute("time").expect("time").parse().expect("number");
         assert!(t > last);
         last = t;
-        sum += a.attribute("DeltaTime").expect("DeltaTime").parse::<f64>().expect("number");
+        sum += a
+            .attribute("DeltaTime")
+            .expect("DeltaTime")
+            .parse::<f64>()
+            .expect("number");
     }
     assert!((sum - 1.2).abs() < 1e-5, "{sum}");
-    let cuts: Vec<_> = tree.descendants().filter(|n| n.has_tag_name("Cut")).collect();
+    let cuts: Vec<_> = tree
+        .descendants()
+        .filter(|n| n.has_tag_name("Cut"))
+        .collect();
     assert_eq!(cuts.len(), 1);
     assert_eq!(cuts[0].attribute("time"), Some("0.6"));
     assert_eq!(cuts[0].attribute("frame"), Some("15"));
@@ -99,7 +124,8 @@ fn an_interpolated_track_round_trips_with_its_marks() {
         fps: Some(50.0),
         ..Default::default()
     };
-    let out = video::analyse_clip_with(&path, &opts, &centroid_analyser, &mut |_| {}).expect("analysed");
+    let out =
+        video::analyse_clip_with(&path, &opts, &centroid_analyser, &mut |_| {}).expect("analysed");
     let doc = &out.lighting;
     let text = xml::to_string(doc);
     let back = xml::from_str(&text).expect("reads back");

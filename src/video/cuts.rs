@@ -65,7 +65,11 @@ impl Signature {
         }
         let mut means = [0f32; GRID_W * GRID_H];
         for ((m, s), c) in means.iter_mut().zip(sums.iter()).zip(counts.iter()) {
-            *m = if *c > 0 { (*s / f64::from(*c)) as f32 } else { 0.0 };
+            *m = if *c > 0 {
+                (*s / f64::from(*c)) as f32
+            } else {
+                0.0
+            };
         }
         Some(Signature(means))
     }

@@ -16,11 +16,11 @@ use std::ops::ControlFlow;
 use std::path::Path;
 use std::sync::Once;
 
-use ffmpeg_next as ffmpeg;
 use ffmpeg::codec::threading;
 use ffmpeg::format::Pixel;
 use ffmpeg::software::scaling;
 use ffmpeg::util::frame::video::Video as VideoFrame;
+use ffmpeg_next as ffmpeg;
 
 use super::cuts::Signature;
 use super::{RgbFrame, VideoError};
@@ -219,7 +219,11 @@ impl Clip {
 
     /// Demuxes and decodes to the end (or until `on` breaks), giving every decoded frame in
     /// presentation order. `estimate_index` is true after a seek.
-    pub fn run(&mut self, estimate_index: bool, on: &mut dyn FnMut(DecodeEvent) -> ControlFlow<()>) {
+    pub fn run(
+        &mut self,
+        estimate_index: bool,
+        on: &mut dyn FnMut(DecodeEvent) -> ControlFlow<()>,
+    ) {
         let interval = self.info.frame_rate.map_or(1.0 / 25.0, |r| 1.0 / r);
         let mut state = FrameState {
             last_time: None,
@@ -324,11 +328,7 @@ impl Clip {
                 continue;
             }
             let index = state.index_of(time);
-            on(DecodeEvent::Frame {
-                frame,
-                time,
-                index,
-            })?;
+            on(DecodeEvent::Frame { frame, time, index })?;
         }
     }
 }
@@ -451,7 +451,9 @@ impl Converter {
                     GREY_H,
                     scaling::Flags::AREA,
                 )
-                .map_err(|e| VideoError::Ffmpeg(format!("cannot convert {:?} frames: {e}", frame.format())))?,
+                .map_err(|e| {
+                    VideoError::Ffmpeg(format!("cannot convert {:?} frames: {e}", frame.format()))
+                })?,
             );
         }
         let Some(ctx) = self.grey.as_mut() else {
@@ -468,7 +470,7 @@ impl Converter {
     }
 
     /// Converts a decoded frame to an owned, unpadded RGB image.
-    pub fn to_rgb(&mut self, frame: &VideoFrame) -> Result<RgbFrame, VideoError> {
+    pub fn rgb(&mut self, frame: &VideoFrame) -> Result<RgbFrame, VideoError> {
         let (w, h) = (frame.width(), frame.height());
         if w == 0 || h == 0 {
             return Err(VideoError::Ffmpeg("decoded frame has no pixels".into()));
@@ -483,7 +485,9 @@ impl Converter {
                 h,
                 scaling::Flags::BILINEAR,
             )
-            .map_err(|e| VideoError::Ffmpeg(format!("cannot convert {:?} frames: {e}", frame.format())))?;
+            .map_err(|e| {
+                VideoError::Ffmpeg(format!("cannot convert {:?} frames: {e}", frame.format()))
+            })?;
             set_colourspace(&mut ctx, frame);
             self.rgb = Some(ctx);
         }
@@ -497,9 +501,9 @@ impl Converter {
         let row = w as usize * 3;
         let mut pixels = Vec::with_capacity(row * h as usize);
         for y in 0..h as usize {
-            let line = data
-                .get(y * stride..y * stride + row)
-                .ok_or_else(|| VideoError::Ffmpeg("converted frame is shorter than its size".into()))?;
+            let line = data.get(y * stride..y * stride + row).ok_or_else(|| {
+                VideoError::Ffmpeg("converted frame is shorter than its size".into())
+            })?;
             pixels.extend_from_slice(line);
         }
         RgbFrame::from_raw(w, h, pixels)
@@ -525,7 +529,7 @@ fn set_colourspace(ctx: &mut scaling::Context, frame: &VideoFrame) {
         Space::BT2020NCL | Space::BT2020CL => ffi::SWS_CS_BT2020,
         Space::SMPTE240M => ffi::SWS_CS_SMPTE240M,
         _ => ffi::SWS_CS_ITU601,
-    } as i32;
+    };
     let full = i32::from(
         frame.color_range() == Range::JPEG
             || matches!(
@@ -537,7 +541,16 @@ fn set_colourspace(ctx: &mut scaling::Context, frame: &VideoFrame) {
     // are static data owned by libswscale.
     unsafe {
         let table = ffi::sws_getCoefficients(matrix);
-        let rgb_table = ffi::sws_getCoefficients(ffi::SWS_CS_DEFAULT as i32);
-        ffi::sws_setColorspaceDetails(ctx.as_mut_ptr(), table, full, rgb_table, 1, 0, 1 << 16, 1 << 16);
+        let rgb_table = ffi::sws_getCoefficients(ffi::SWS_CS_DEFAULT);
+        ffi::sws_setColorspaceDetails(
+            ctx.as_mut_ptr(),
+            table,
+            full,
+            rgb_table,
+            1,
+            0,
+            1 << 16,
+            1 << 16,
+        );
     }
 }

@@ -52,7 +52,9 @@ pub enum VideoError {
     Empty,
     #[error("truncated or corrupt stream: no frame could be decoded ({errors} decoding errors)")]
     Corrupt { errors: usize },
-    #[error("no frame in the requested time range (the clip's frames span {first:.3} s to {last:.3} s)")]
+    #[error(
+        "no frame in the requested time range (the clip's frames span {first:.3} s to {last:.3} s)"
+    )]
     NothingInRange { first: f64, last: f64 },
     #[error("no frame could be analysed: {0}")]
     NothingAnalysed(String),
@@ -108,16 +110,14 @@ fn check_positive(name: &str, value: Option<f64>, allow_zero: bool) -> Result<()
         Some(v) if !v.is_finite() => Err(VideoError::InvalidOption(format!(
             "{name} must be a finite number, got {v}"
         ))),
-        Some(v) if v < 0.0 || (!allow_zero && v == 0.0) => {
-            Err(VideoError::InvalidOption(format!(
-                "{name} must be {}, got {v}",
-                if allow_zero {
-                    "zero or positive"
-                } else {
-                    "positive"
-                }
-            )))
-        }
+        Some(v) if v < 0.0 || (!allow_zero && v == 0.0) => Err(VideoError::InvalidOption(format!(
+            "{name} must be {}, got {v}",
+            if allow_zero {
+                "zero or positive"
+            } else {
+                "positive"
+            }
+        ))),
         _ => Ok(()),
     }
 }
@@ -138,7 +138,9 @@ impl VideoOptions {
                 )));
             }
         }
-        if !(self.cut_threshold.is_finite() && self.cut_threshold > 0.0 && self.cut_threshold <= 1.0)
+        if !(self.cut_threshold.is_finite()
+            && self.cut_threshold > 0.0
+            && self.cut_threshold <= 1.0)
         {
             return Err(VideoError::InvalidOption(format!(
                 "cut-threshold must be in (0, 1], got {}",

@@ -23,7 +23,9 @@ use super::cuts::CutDetector;
 use super::decode::{Clip, Converter, DecodeEvent};
 use super::sampler::{Sampler, Verdict};
 use super::track::{self, Key};
-use super::{source_name, ClipOutcome, FrameAnalyser, Progress, RgbFrame, VideoError, VideoOptions};
+use super::{
+    source_name, ClipOutcome, FrameAnalyser, Progress, RgbFrame, VideoError, VideoOptions,
+};
 use crate::protocol::{Cut, Lighting, Warning};
 
 /// Slots of the frame queue between the decoder and the analysers.
@@ -40,8 +42,13 @@ struct Job {
 }
 
 enum Event {
-    Decoded { frames: u64 },
-    Analysed { seq: u64, key: Result<Key, (f64, String)> },
+    Decoded {
+        frames: u64,
+    },
+    Analysed {
+        seq: u64,
+        key: Result<Key, (f64, String)>,
+    },
     Cut(Cut),
     Warning(Warning),
 }
@@ -96,7 +103,8 @@ pub fn analyse_clip_with(
     let summary = std::thread::scope(|scope| -> Result<Summary, VideoError> {
         let decode_events = ev_tx.clone();
         let decode_source = source.clone();
-        let decoder = scope.spawn(move || decode_thread(&mut clip, opts, &decode_source, job_tx, decode_events));
+        let decoder = scope
+            .spawn(move || decode_thread(&mut clip, opts, &decode_source, job_tx, decode_events));
 
         let worker_events = ev_tx.clone();
         let worker_source = source.clone();
@@ -150,13 +158,15 @@ pub fn analyse_clip_with(
     })?;
 
     if summary.frames_in_range == 0 {
-        return Err(match (summary.frames_seen, summary.first_seen, summary.last_seen) {
-            (n, Some(first), Some(last)) if n > 0 => VideoError::NothingInRange { first, last },
-            _ if summary.decode_errors > 0 => VideoError::Corrupt {
-                errors: summary.decode_errors,
+        return Err(
+            match (summary.frames_seen, summary.first_seen, summary.last_seen) {
+                (n, Some(first), Some(last)) if n > 0 => VideoError::NothingInRange { first, last },
+                _ if summary.decode_errors > 0 => VideoError::Corrupt {
+                    errors: summary.decode_errors,
+                },
+                _ => VideoError::Empty,
             },
-            _ => VideoError::Empty,
-        });
+        );
     }
     if keys.is_empty() {
         return Err(VideoError::NothingAnalysed(
@@ -165,7 +175,11 @@ pub fn analyse_clip_with(
     }
 
     // The analysed span ends where the next frame would start, or at `end`.
-    let range_end = match (summary.stopped_at, summary.last_in_range, summary.last_interval) {
+    let range_end = match (
+        summary.stopped_at,
+        summary.last_in_range,
+        summary.last_interval,
+    ) {
         (Some(stop), _, _) => opts.end.map_or(stop, |e| e.min(stop)),
         (None, Some(last), Some(dt)) => last + dt,
         (None, Some(last), None) => last + info.frame_rate.map_or(0.0, |r| 1.0 / r),
@@ -191,7 +205,12 @@ pub fn analyse_clip_with(
 }
 
 /// A warning when the stream stops well before the container's duration or frame count.
-fn early_end(info: &super::VideoInfo, summary: &Summary, opts: &VideoOptions, source: &str) -> Option<Warning> {
+fn early_end(
+    info: &super::VideoInfo,
+    summary: &Summary,
+    opts: &VideoOptions,
+    source: &str,
+) -> Option<Warning> {
     let last = summary.last_in_range?;
     if summary.stopped_at.is_some() {
         return None;
@@ -295,7 +314,7 @@ fn decode_thread(
                     }
                 }
                 if verdict == Verdict::Sample {
-                    match converter.to_rgb(frame) {
+                    match converter.rgb(frame) {
                         Ok(image) => {
                             let job = Job {
                                 seq,

@@ -103,7 +103,10 @@ mod tests {
         assert_eq!(got.len(), 40);
         for (k, t) in got.iter().enumerate() {
             let target = k as f64 * 0.1;
-            assert!(*t >= target - TIME_EPSILON && *t < target + 0.04, "{k}: {t}");
+            assert!(
+                *t >= target - TIME_EPSILON && *t < target + 0.04,
+                "{k}: {t}"
+            );
         }
     }
 

@@ -216,12 +216,19 @@ pub fn smooth(segment: &mut [Analysis], sigma: f64) {
         while raw[lo].0 < t - reach {
             lo += 1;
         }
-        let (mut theta_fit, mut beta_fit, mut entropy_fit) =
-            (LocalFit::default(), LocalFit::default(), LocalFit::default());
+        let (mut theta_fit, mut beta_fit, mut entropy_fit) = (
+            LocalFit::default(),
+            LocalFit::default(),
+            LocalFit::default(),
+        );
         for (tj, rj, confidence) in raw[lo..].iter().take_while(|(tj, _, _)| *tj <= t + reach) {
             let x = tj - t;
             let w = (-0.5 * (x / sigma).powi(2)).exp();
-            theta_fit.add(w * confidence.clamp(1e-3, 1.0), x, angle_diff(rj.theta, r.theta));
+            theta_fit.add(
+                w * confidence.clamp(1e-3, 1.0),
+                x,
+                angle_diff(rj.theta, r.theta),
+            );
             beta_fit.add(w, x, rj.beta);
             entropy_fit.add(w, x, rj.entropy);
         }
@@ -290,14 +297,26 @@ impl Curve {
         let mut keys = Vec::with_capacity(n + 2);
         if n >= 2 {
             let (t0, t1, v0, v1) = (times[0], times[1], values[0], values[1]);
-            keys.push(SplineKey::new(t0 - (t1 - t0), 2.0 * v0 - v1, Interpolation::CatmullRom));
+            keys.push(SplineKey::new(
+                t0 - (t1 - t0),
+                2.0 * v0 - v1,
+                Interpolation::CatmullRom,
+            ));
         }
         for i in 0..n {
-            keys.push(SplineKey::new(times[i], values[i], Interpolation::CatmullRom));
+            keys.push(SplineKey::new(
+                times[i],
+                values[i],
+                Interpolation::CatmullRom,
+            ));
         }
         if n >= 2 {
             let (ta, tb, va, vb) = (times[n - 2], times[n - 1], values[n - 2], values[n - 1]);
-            keys.push(SplineKey::new(tb + (tb - ta), 2.0 * vb - va, Interpolation::CatmullRom));
+            keys.push(SplineKey::new(
+                tb + (tb - ta),
+                2.0 * vb - va,
+                Interpolation::CatmullRom,
+            ));
         }
         Curve {
             times: times[..n].to_vec(),
@@ -324,7 +343,12 @@ impl Curve {
         }
         // Not reached with the phantom keys; linear between the surrounding keys otherwise.
         let i = self.times.partition_point(|&k| k <= t).saturating_sub(1);
-        match (self.times.get(i), self.times.get(i + 1), self.values.get(i), self.values.get(i + 1)) {
+        match (
+            self.times.get(i),
+            self.times.get(i + 1),
+            self.values.get(i),
+            self.values.get(i + 1),
+        ) {
             (Some(&ta), Some(&tb), Some(&va), Some(&vb)) if tb > ta => {
                 va + (vb - va) * (t - ta) / (tb - ta)
             }
@@ -347,7 +371,10 @@ pub fn resample(segment: &[Analysis], fps: f64, end: f64) -> Vec<Analysis> {
         &times,
         &segment.iter().map(|a| a.direction.beta).collect::<Vec<_>>(),
     );
-    let entropy = Curve::new(&times, &segment.iter().map(|a| a.entropy).collect::<Vec<_>>());
+    let entropy = Curve::new(
+        &times,
+        &segment.iter().map(|a| a.entropy).collect::<Vec<_>>(),
+    );
     let start = time_of(first);
     let mut grid = vec![start];
     let mut k = (start * fps - TIME_EPSILON).floor() as i64 + 1;
@@ -363,7 +390,9 @@ pub fn resample(segment: &[Analysis], fps: f64, end: f64) -> Vec<Analysis> {
     }
     let mut out = Vec::with_capacity(grid.len());
     for t in grid {
-        let i = times.partition_point(|&k| k <= t + TIME_EPSILON).saturating_sub(1);
+        let i = times
+            .partition_point(|&k| k <= t + TIME_EPSILON)
+            .saturating_sub(1);
         let Some(base) = segment.get(i) else { continue };
         if (times[i] - t).abs() <= TIME_EPSILON {
             out.push(base.clone());
@@ -468,7 +497,11 @@ mod tests {
             let truth = (300.0 + 4.0 * i as f64).rem_euclid(360.0);
             let err = angle_diff(a.direction.theta, truth).abs();
             assert!(err < 2.0, "frame {i}: {} vs {truth}", a.direction.theta);
-            assert!((a.direction.beta - 0.5).abs() < 0.04, "{i}: {}", a.direction.beta);
+            assert!(
+                (a.direction.beta - 0.5).abs() < 0.04,
+                "{i}: {}",
+                a.direction.beta
+            );
             assert!((0.0..360.0).contains(&a.direction.theta));
             let raw = a.raw.expect("values changed");
             assert!(angle_diff(raw.theta, truth).abs() > 5.9);
@@ -481,7 +514,9 @@ mod tests {
             .map(|i| analysis(i as f64 * 0.1, 0, 45.0, 0.2, 0.7))
             .collect();
         smooth(&mut seg, 0.2);
-        assert!(seg.iter().all(|a| a.raw.is_none() && (a.direction.theta - 45.0).abs() < 1e-9));
+        assert!(seg
+            .iter()
+            .all(|a| a.raw.is_none() && (a.direction.theta - 45.0).abs() < 1e-9));
     }
 
     #[test]
@@ -500,7 +535,11 @@ mod tests {
         assert_eq!(track.len(), 20);
         for (i, a) in track.iter().enumerate() {
             let want = if i < 10 { 30.0 } else { 200.0 };
-            assert!((a.direction.theta - want).abs() < 1e-9, "{i}: {}", a.direction.theta);
+            assert!(
+                (a.direction.theta - want).abs() < 1e-9,
+                "{i}: {}",
+                a.direction.theta
+            );
         }
     }
 
@@ -510,9 +549,18 @@ mod tests {
             key_fill_ratio: 3.0,
         };
         // From ThreePoint, 0.62 and 0.65 stay ThreePoint (keeping the ratio); 0.66 switches.
-        assert_eq!(setup_with_hysteresis(0.62, Some(&tp), &Setup::CrossKeys), tp);
-        assert_eq!(setup_with_hysteresis(0.65, Some(&tp), &Setup::CrossKeys), tp);
-        assert_eq!(setup_with_hysteresis(0.66, Some(&tp), &tp), Setup::CrossKeys);
+        assert_eq!(
+            setup_with_hysteresis(0.62, Some(&tp), &Setup::CrossKeys),
+            tp
+        );
+        assert_eq!(
+            setup_with_hysteresis(0.65, Some(&tp), &Setup::CrossKeys),
+            tp
+        );
+        assert_eq!(
+            setup_with_hysteresis(0.66, Some(&tp), &tp),
+            Setup::CrossKeys
+        );
         // From CrossKeys, 0.61 stays; 0.6 switches back, with the analyser's ratio.
         let ck = Setup::CrossKeys;
         assert_eq!(setup_with_hysteresis(0.61, Some(&ck), &tp), ck);
@@ -580,11 +628,18 @@ mod tests {
             // Linear data: Catmull-Rom with mirrored end keys reproduces it exactly, also in
             // the first and last segments.
             let t = timing.time.min(0.5);
-            assert!((a.direction.theta - 200.0 * t).abs() < 1e-6, "{k}: {}", a.direction.theta);
+            assert!(
+                (a.direction.theta - 200.0 * t).abs() < 1e-6,
+                "{k}: {}",
+                a.direction.theta
+            );
             assert!((a.direction.beta - t).abs() < 1e-6);
             assert!((a.entropy - (0.2 + 0.5 * t)).abs() < 1e-6);
             assert_eq!(timing.interpolated, k % 5 != 0, "{k}");
-            assert_eq!(timing.frame, (timing.time.min(0.5) * 10.0 + 1e-9).floor() as u64);
+            assert_eq!(
+                timing.frame,
+                (timing.time.min(0.5) * 10.0 + 1e-9).floor() as u64
+            );
         }
     }
 

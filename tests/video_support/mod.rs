@@ -6,9 +6,7 @@ use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 
-use elumination::protocol::{
-    Analysis, Colour, Direction, Setup, StencilInfo, ThresholdMethod,
-};
+use elumination::protocol::{Analysis, Colour, Direction, Setup, StencilInfo, ThresholdMethod};
 use elumination::video::RgbFrame;
 
 /// One frame: a Lambertian sphere on a dark background, lit from azimuth `theta_deg`
@@ -50,22 +48,57 @@ pub struct Codec {
 
 pub const H264_MP4: Codec = Codec {
     ext: "mp4",
-    args: &["-c:v", "libx264", "-preset", "ultrafast", "-pix_fmt", "yuv420p", "-crf", "18"],
+    args: &[
+        "-c:v",
+        "libx264",
+        "-preset",
+        "ultrafast",
+        "-pix_fmt",
+        "yuv420p",
+        "-crf",
+        "18",
+    ],
 };
 pub const H264_MP4_FASTSTART: Codec = Codec {
     ext: "mp4",
     args: &[
-        "-c:v", "libx264", "-preset", "ultrafast", "-pix_fmt", "yuv420p", "-crf", "18",
-        "-movflags", "+faststart",
+        "-c:v",
+        "libx264",
+        "-preset",
+        "ultrafast",
+        "-pix_fmt",
+        "yuv420p",
+        "-crf",
+        "18",
+        "-movflags",
+        "+faststart",
     ],
 };
 pub const H264_MKV: Codec = Codec {
     ext: "mkv",
-    args: &["-c:v", "libx264", "-preset", "ultrafast", "-pix_fmt", "yuv420p", "-crf", "18"],
+    args: &[
+        "-c:v",
+        "libx264",
+        "-preset",
+        "ultrafast",
+        "-pix_fmt",
+        "yuv420p",
+        "-crf",
+        "18",
+    ],
 };
 pub const VP8_WEBM: Codec = Codec {
     ext: "webm",
-    args: &["-c:v", "libvpx", "-b:v", "2M", "-deadline", "realtime", "-cpu-used", "8"],
+    args: &[
+        "-c:v",
+        "libvpx",
+        "-b:v",
+        "2M",
+        "-deadline",
+        "realtime",
+        "-cpu-used",
+        "8",
+    ],
 };
 pub const MPEG4_AVI: Codec = Codec {
     ext: "avi",
@@ -89,13 +122,30 @@ pub const MPEG2_TS: Codec = Codec {
 };
 
 /// Encodes raw RGB24 frames through the `ffmpeg` CLI into `dir/name.ext`.
-pub fn encode<I>(dir: &Path, name: &str, w: u32, h: u32, fps: u32, codec: Codec, frames: I) -> PathBuf
+pub fn encode<I>(
+    dir: &Path,
+    name: &str,
+    w: u32,
+    h: u32,
+    fps: u32,
+    codec: Codec,
+    frames: I,
+) -> PathBuf
 where
     I: IntoIterator<Item = Vec<u8>>,
 {
     let out = dir.join(format!("{name}.{}", codec.ext));
     let mut child = Command::new("ffmpeg")
-        .args(["-hide_banner", "-loglevel", "error", "-y", "-f", "rawvideo", "-pix_fmt", "rgb24"])
+        .args([
+            "-hide_banner",
+            "-loglevel",
+            "error",
+            "-y",
+            "-f",
+            "rawvideo",
+            "-pix_fmt",
+            "rgb24",
+        ])
         .args(["-s", &format!("{w}x{h}"), "-r", &fps.to_string(), "-i", "-"])
         .args(codec.args)
         .arg(&out)
@@ -124,7 +174,15 @@ pub fn ffmpeg(args: &[&str]) {
 }
 
 /// A sweep clip: `n` frames at `fps`, theta = `theta0 + i * step` degrees.
-pub fn sweep(dir: &Path, name: &str, codec: Codec, n: u32, fps: u32, theta0: f64, step: f64) -> PathBuf {
+pub fn sweep(
+    dir: &Path,
+    name: &str,
+    codec: Codec,
+    n: u32,
+    fps: u32,
+    theta0: f64,
+    step: f64,
+) -> PathBuf {
     let (w, h) = (160, 120);
     encode(
         dir,
@@ -175,7 +233,9 @@ pub fn centroid_analyser(frame: &RgbFrame, source: &str) -> Result<Analysis, Str
     let setup = if entropy > 0.65 {
         Setup::CrossKeys
     } else {
-        Setup::ThreePoint { key_fill_ratio: 3.0 }
+        Setup::ThreePoint {
+            key_fill_ratio: 3.0,
+        }
     };
     Ok(Analysis {
         source: source.to_string(),
@@ -200,7 +260,7 @@ pub fn centroid_analyser(frame: &RgbFrame, source: &str) -> Result<Analysis, Str
             hues: Vec::new(),
         },
         setup,
-    raw: None,
+        raw: None,
     })
 }
 
