@@ -269,18 +269,9 @@ fn a_slow_fade_and_a_moving_light_give_no_cut() {
         sphere(w, h, 30.0 * t, gain.max(0.02), 40, [1.0, 1.0, 1.0])
     });
     let clip = encode(dir.path(), "fade", w, h, 25, H264_MP4, frames);
-    let out = video::analyse_clip_with(
-        &clip,
-        &VideoOptions::default(),
-        &|f: &video::RgbFrame, s: &str| {
-            centroid_analyser(f, s).or_else(|_| {
-                // Near-black frames at the bottom of the fade have no foreground.
-                Err("too dark".to_string())
-            })
-        },
-        &mut |_| {},
-    )
-    .expect("analysed");
+    // Near-black frames at the bottom of the fade have no foreground: the analyser refuses
+    // them (warnings), the track goes on.
+    let out = run(&clip, &VideoOptions::default()).expect("analysed");
     assert!(out.lighting.cuts.is_empty(), "{:?}", out.lighting.cuts);
     assert!(out
         .lighting
