@@ -302,3 +302,35 @@ fn progress_reports_frames_in_order_with_the_total() {
         assert!(pair[1].frames_analysed >= pair[0].frames_analysed);
     }
 }
+
+#[test]
+fn the_project_still_analyser_follows_a_full_turn_of_the_light() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    // 72 frames at 24 fps, 5 degrees per frame, starting at 350 (through the seam at once).
+    let clip = sweep(dir.path(), "real", H264_MP4, 72, 24, 350.0, 5.0);
+    let out = video::analyse_clip(
+        &clip,
+        &VideoOptions::default(),
+        &elumination::analysis::Params::default(),
+        &mut |_| {},
+    )
+    .expect("analysed");
+    let track = &out.lighting.analyses;
+    assert_eq!(track.len(), 72);
+    assert!(out.lighting.cuts.is_empty());
+    let thetas: Vec<f64> = track.iter().map(|a| a.direction.theta).collect();
+    let unwrapped = video::track::unwrap_degrees(&thetas);
+    for (i, pair) in unwrapped.windows(2).enumerate() {
+        assert!(pair[1] > pair[0], "theta not increasing at {i}: {pair:?}");
+    }
+    let mut worst: f64 = 0.0;
+    for (i, a) in track.iter().enumerate() {
+        let truth = 350.0 + 5.0 * i as f64;
+        worst = worst.max(angle_error(a.direction.theta, truth));
+        assert!(a.direction.dominant, "frame {i}");
+    }
+    assert!(worst < 6.0, "worst theta error {worst}");
+    // The setup is stable over a clip whose entropy does not change.
+    let first = std::mem::discriminant(&track[0].setup);
+    assert!(track.iter().all(|a| std::mem::discriminant(&a.setup) == first));
+}

@@ -211,6 +211,41 @@ where
     }
 }
 
+/// The project's still analyser (`crate::analysis`) as a [`FrameAnalyser`]: stages 2-9 on
+/// each frame, and `analysis::setup::select` (with the previous frame's setup) for the
+/// hysteresis of the track. The still analyser's per-frame remarks are not repeated for every
+/// frame of a clip.
+#[derive(Debug, Clone, Default)]
+pub struct StillAnalyser {
+    pub params: crate::analysis::Params,
+}
+
+impl FrameAnalyser for StillAnalyser {
+    fn analyse_frame(&self, frame: &RgbFrame, source: &str) -> Result<Analysis, String> {
+        let decoded = crate::analysis::from_rgb8(frame).map_err(|e| e.to_string())?;
+        crate::analysis::analyse(&decoded, source, &self.params)
+            .map(|report| report.analysis)
+            .map_err(|e| e.to_string())
+    }
+
+    fn select_setup(&self, entropy: f64, previous: Option<&Setup>, _per_frame: &Setup) -> Setup {
+        crate::analysis::setup::select(entropy, previous)
+    }
+}
+
+/// Analyses a clip with the project's still analyser: see [`analyse_clip_with`].
+pub fn analyse_clip(
+    path: &Path,
+    opts: &VideoOptions,
+    params: &crate::analysis::Params,
+    progress: &mut dyn FnMut(Progress),
+) -> Result<ClipOutcome, VideoError> {
+    let analyser = StillAnalyser {
+        params: params.clone(),
+    };
+    analyse_clip_with(path, opts, &analyser, progress)
+}
+
 /// The source name used in analyses, cuts and warnings: the path as given.
 pub(crate) fn source_name(path: &Path) -> String {
     path.display().to_string()

@@ -7,7 +7,8 @@
 //! - Jobs go through a **bounded channel** of [`queue_capacity`] slots, so decoding blocks
 //!   when the analysers fall behind: at most `capacity + workers` RGB frames exist at once,
 //!   whatever the clip's length.
-//! - **Rayon workers** run the still analyser on jobs as they come (`par_bridge`).
+//! - **Rayon workers** (a pool of [`workers`] threads per clip) run the still analyser on
+//!   jobs as they come (`par_bridge`).
 //! - The calling thread receives results, cuts, warnings and progress, puts analyses back in
 //!   time order (a small re-ordering buffer keyed by sequence number), calls the progress
 //!   callback, and finally builds the track.
@@ -28,9 +29,14 @@ use super::{
 };
 use crate::protocol::{Cut, Lighting, Warning};
 
+/// Analysis threads: one per available core.
+pub fn workers() -> usize {
+    std::thread::available_parallelism().map_or(2, |n| n.get())
+}
+
 /// Slots of the frame queue between the decoder and the analysers.
 pub fn queue_capacity() -> usize {
-    2 * rayon::current_num_threads().max(1)
+    2 * workers()
 }
 
 struct Job {
@@ -88,6 +94,13 @@ pub fn analyse_clip_with(
     let source = source_name(path);
     let total_frames = info.frames;
 
+    // A pool of its own: the calling thread blocks on the event channel below, which
+    // would starve the global pool when this is called from one of its workers.
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(workers())
+        .thread_name(|i| format!("elum-video-{i}"))
+        .build()
+        .map_err(|e| VideoError::Internal(format!("cannot start analysis threads: {e}")))?;
     let (job_tx, job_rx) = mpsc::sync_channel::<Job>(queue_capacity());
     let (ev_tx, ev_rx) = mpsc::channel::<Event>();
 
@@ -109,22 +122,24 @@ pub fn analyse_clip_with(
         let worker_events = ev_tx.clone();
         let worker_source = source.clone();
         scope.spawn(move || {
-            job_rx
-                .into_iter()
-                .par_bridge()
-                .for_each_with(worker_events, |events, job| {
-                    let key = analyser
-                        .analyse_frame(&job.image, &worker_source)
-                        .map(|analysis| Key {
-                            time: job.time,
-                            frame: job.frame,
-                            segment: job.segment,
-                            analysis,
-                        })
-                        .map_err(|e| (job.time, e));
-                    // The receiver lives until every sender is gone.
-                    let _ = events.send(Event::Analysed { seq: job.seq, key });
-                });
+            pool.install(|| {
+                job_rx
+                    .into_iter()
+                    .par_bridge()
+                    .for_each_with(worker_events, |events, job| {
+                        let key = analyser
+                            .analyse_frame(&job.image, &worker_source)
+                            .map(|analysis| Key {
+                                time: job.time,
+                                frame: job.frame,
+                                segment: job.segment,
+                                analysis,
+                            })
+                            .map_err(|e| (job.time, e));
+                        // The receiver lives until every sender is gone.
+                        let _ = events.send(Event::Analysed { seq: job.seq, key });
+                    });
+            });
         });
         drop(ev_tx);
 
