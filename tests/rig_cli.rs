@@ -647,3 +647,69 @@ fn a_huge_hall_only_builds_the_grid_near_the_characters() {
     assert!(!err.contains("coarsened"), "{err}");
     assert_eq!(lights(std::str::from_utf8(&out.stdout).unwrap()).len(), 4);
 }
+
+#[test]
+fn from_a_clip_gives_an_animated_rig() {
+    let dir = tempfile::tempdir().unwrap();
+    let clip = dir.path().join("clip.mp4");
+    // Two shots (a test pattern, then colour bars): 1 s each at 8 fps.
+    let status = std::process::Command::new("ffmpeg")
+        .args(["-v", "error", "-y"])
+        .args([
+            "-f",
+            "lavfi",
+            "-i",
+            "testsrc=duration=1:size=160x120:rate=8",
+        ])
+        .args([
+            "-f",
+            "lavfi",
+            "-i",
+            "smptebars=duration=1:size=160x120:rate=8",
+        ])
+        .args([
+            "-filter_complex",
+            "[0:v][1:v]concat=n=2:v=1[v]",
+            "-map",
+            "[v]",
+        ])
+        .args(["-pix_fmt", "yuv420p", "-c:v", "mpeg4"])
+        .arg(&clip)
+        .status()
+        .expect("the ffmpeg CLI is installed");
+    assert!(status.success());
+    let xml = stdout_of(elum().args(["rig", "--from"]).arg(&clip));
+    let parsed = roxmltree::Document::parse(&xml).unwrap();
+    assert_eq!(
+        parsed.root_element().attribute("source"),
+        Some(clip.display().to_string().as_str())
+    );
+    let keys: Vec<f64> = parsed
+        .descendants()
+        .filter(|n| n.has_tag_name("Key"))
+        .map(|k| attr(&k, "time"))
+        .collect();
+    assert!(keys.len() >= 8, "{keys:?}");
+    assert!(keys.windows(2).all(|w| w[0] < w[1]), "{keys:?}");
+    // Every key has the same light names.
+    let names = |k: roxmltree::Node| -> Vec<String> {
+        k.children()
+            .filter(|n| n.has_tag_name("Light"))
+            .map(|l| l.attribute("name").unwrap().to_string())
+            .collect()
+    };
+    let all: Vec<Vec<String>> = parsed
+        .descendants()
+        .filter(|n| n.has_tag_name("Key"))
+        .map(names)
+        .collect();
+    assert!(all.iter().all(|n| n == &all[0]));
+    // A clip that is not one.
+    let junk = dir.path().join("junk.mp4");
+    std::fs::write(&junk, b"\x00\x00\x00\x18ftypmp42 but then nothing").unwrap();
+    let err = stderr_of_failure(elum().args(["rig", "--from"]).arg(&junk));
+    assert!(
+        err.starts_with(&format!("elum: {}: ", junk.display())),
+        "{err}"
+    );
+}

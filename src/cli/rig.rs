@@ -6,6 +6,7 @@ use elumination::protocol::{self, Lighting};
 use elumination::rig::{self, RigContent, RigDocument};
 use elumination::scene::{self, Scene};
 use elumination::spice::{self, Options, Systems};
+use elumination::video;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
@@ -30,7 +31,8 @@ pub struct RigArgs {
     #[arg(long, value_name = "FILE", conflicts_with = "from")]
     pub lighting: Option<PathBuf>,
 
-    /// Reference still image or video clip to analyse first (instead of --lighting).
+    /// Reference still image or video clip to analyse first (instead of --lighting); told
+    /// apart by content. A clip gives an animated rig, one key per analysed frame.
     /// Default: the bundled default still.
     #[arg(long, value_name = "IMAGE_OR_VIDEO")]
     pub from: Option<PathBuf>,
@@ -243,19 +245,6 @@ fn load_scene(path: Option<&Path>) -> Result<(Scene, String), Failure> {
     Ok((scene, name))
 }
 
-/// File name extensions read as video clips by `--from`.
-const VIDEO_EXTENSIONS: &[&str] = &[
-    "mp4", "m4v", "mov", "mkv", "webm", "avi", "mpg", "mpeg", "ts", "mts", "m2ts", "wmv", "flv",
-    "ogv", "3gp",
-];
-
-fn is_video(path: &Path) -> bool {
-    path.extension()
-        .and_then(|e| e.to_str())
-        .map(|e| VIDEO_EXTENSIONS.contains(&e.to_ascii_lowercase().as_str()))
-        .unwrap_or(false)
-}
-
 fn load_lighting(args: &RigArgs) -> Result<(Lighting, String), Failure> {
     if let Some(path) = &args.lighting {
         let name = path.display().to_string();
@@ -277,8 +266,10 @@ fn load_lighting(args: &RigArgs) -> Result<(Lighting, String), Failure> {
     match &args.from {
         Some(path) => {
             let name = path.display().to_string();
-            if is_video(path) {
-                return analyse_clip(path, &name);
+            // Still or clip by content (magic bytes, then libavformat), never by name.
+            match video::probe(path).map_err(|e| Failure::at(name.clone(), e))? {
+                video::MediaKind::Video(_) => return analyse_clip(path, &name, &params),
+                video::MediaKind::Still { .. } => {}
             }
             let decoded =
                 analysis::decode_file(path, &limits).map_err(|e| Failure::at(name.clone(), e))?;
@@ -300,11 +291,21 @@ fn load_lighting(args: &RigArgs) -> Result<(Lighting, String), Failure> {
     }
 }
 
-fn analyse_clip(_path: &Path, name: &str) -> Result<(Lighting, String), Failure> {
-    Err(Failure::at(
-        name,
-        "video input is not available in this build; run `elum analyze` on the clip and pass --lighting",
-    ))
+/// A clip's light track, with the video module's default sampling (as `elum analyze`).
+fn analyse_clip(
+    path: &Path,
+    name: &str,
+    params: &analysis::Params,
+) -> Result<(Lighting, String), Failure> {
+    let outcome = video::analyse_clip(path, &video::VideoOptions::default(), params, &mut |_| {})
+        .map_err(|e| Failure::at(name, e))?;
+    for w in &outcome.lighting.warnings {
+        match w.time {
+            Some(t) => eprintln!("elum: warning: {name}: at {t:.3} s: {}", w.message),
+            None => eprintln!("elum: warning: {name}: {}", w.message),
+        }
+    }
+    Ok((outcome.lighting, name.to_string()))
 }
 
 /// A user's FCL file with the right numbers of inputs and outputs (`None`: use the built-in
@@ -387,11 +388,5 @@ mod tests {
         assert_eq!(output_format(Path::new("r.glb")).ok(), Some(Format::Glb));
         assert!(output_format(Path::new("r.txt")).is_err());
         assert!(output_format(Path::new("rig")).is_err());
-    }
-
-    #[test]
-    fn video_by_extension() {
-        assert!(is_video(Path::new("clip.MP4")));
-        assert!(!is_video(Path::new("still.png")));
     }
 }
