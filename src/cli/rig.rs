@@ -18,7 +18,10 @@ use std::process::ExitCode;
 /// the rig XML. See docs/placement.md.
 #[derive(clap::Args, Debug)]
 #[command(
-    after_help = "Examples:\n  elum rig\n  elum rig --scene set.gltf --from reference.jpg -o rig.glb --report\n  elum analyze clip.mp4 -o track.xml && elum rig --scene set.xml --lighting track.xml -o rig.gltf"
+    after_help = "With no arguments, rigs the bundled Cornell box from the bundled default \
+still (analysed on the fly) and prints the rig XML. Warnings go to stderr as `elum: warning: \
+...`; an error is one line `elum: FILE: cause` and exit code 1. Model and units: \
+docs/placement.md.\n\nExamples:\n  elum rig\n  elum rig --scene set.gltf --from reference.jpg -o rig.glb --report\n  elum analyze clip.mp4 -o track.xml && elum rig --scene set.xml --lighting track.xml -o rig.gltf"
 )]
 pub struct RigArgs {
     /// Scene to light: native scene XML (Unity convention) or glTF 2.0 (.gltf or .glb),
