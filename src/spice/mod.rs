@@ -571,18 +571,53 @@ pub fn check_scene(scene: &Scene) -> Result<(), SpiceError> {
     Ok(())
 }
 
-/// The room the grid fills: [`Scene::bounds`] (the planes' box when the scene has planes);
-/// a scene without planes is an open set, and its box of every object, camera and light is
-/// grown by one light range on each side.
+/// The room the grid fills: [`Scene::bounds`], the planes' box, when the planes enclose the
+/// characters. A side the planes leave open (no plane reaches past the characters there: a
+/// scene with only a floor is open above; one without planes is open everywhere) extends to
+/// the outermost object, camera or light on that side plus one light range.
 pub fn room_bounds(scene: &Scene, range: f64) -> Aabb {
-    let bb = scene.bounds();
-    if scene.bodies.iter().any(|b| b.kind == ObjectKind::Plane) {
-        return bb;
+    let mut everything: Vec<Aabb> = scene.bodies.iter().map(Body::bounds).collect();
+    everything.extend(scene.cameras.iter().map(|c| Aabb {
+        min: c.position,
+        max: c.position,
+    }));
+    everything.extend(scene.lights.iter().map(|l| Aabb {
+        min: l.position,
+        max: l.position,
+    }));
+    let union = |boxes: &mut dyn Iterator<Item = Aabb>| boxes.reduce(|a, b| a.union(&b));
+    let Some(all) = union(&mut everything.iter().copied()) else {
+        return scene.bounds();
+    };
+    let planes = union(
+        &mut scene
+            .bodies
+            .iter()
+            .filter(|b| b.kind == ObjectKind::Plane)
+            .map(Body::bounds),
+    );
+    let characters = union(&mut scene.characters().map(Body::bounds)).unwrap_or(all);
+    let Some(planes) = planes else {
+        let grow = Vec3::new(range, range, range);
+        return Aabb {
+            min: all.min - grow,
+            max: all.max + grow,
+        };
+    };
+    let (mut lo, mut hi) = (planes.min.to_array(), planes.max.to_array());
+    let (all_lo, all_hi) = (all.min.to_array(), all.max.to_array());
+    let (c_lo, c_hi) = (characters.min.to_array(), characters.max.to_array());
+    for a in 0..3 {
+        if hi[a] < c_hi[a] {
+            hi[a] = all_hi[a] + range;
+        }
+        if lo[a] > c_lo[a] {
+            lo[a] = all_lo[a] - range;
+        }
     }
-    let grow = Vec3::new(range, range, range);
     Aabb {
-        min: bb.min - grow,
-        max: bb.max + grow,
+        min: Vec3::from_array(lo),
+        max: Vec3::from_array(hi),
     }
 }
 
@@ -594,5 +629,82 @@ pub fn situation_from_count(characters: usize) -> f64 {
         2 => 50.0,
         3 | 4 => 75.0,
         _ => 100.0,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn k_best_enumerates_sums_in_order_and_skips_disallowed() {
+        let lists = vec![vec![0.0, 1.0, 5.0], vec![0.0, 2.0]];
+        let all = k_best(&lists, 10, |_| true);
+        let sums: Vec<f64> = all.iter().map(|(s, _)| *s).collect();
+        assert_eq!(sums, [0.0, 1.0, 2.0, 3.0, 5.0, 7.0]);
+        assert_eq!(all[1].1, [1, 0]);
+        let no_diagonal = k_best(&lists, 3, |idx| idx[0] != idx[1]);
+        let picks: Vec<Vec<usize>> = no_diagonal.into_iter().map(|(_, i)| i).collect();
+        assert_eq!(picks, [vec![1, 0], vec![0, 1], vec![2, 0]]);
+        assert!(k_best(&[vec![], vec![1.0]], 3, |_| true).is_empty());
+    }
+
+    #[test]
+    fn open_sets_grow_by_one_range() {
+        let body = Body {
+            name: "char_a".into(),
+            kind: ObjectKind::Character,
+            position: Vec3::new(1.0, 1.0, -2.0),
+            rotation: Quat::IDENTITY,
+            dimension: Vec3::new(1.0, 2.0, 1.0),
+            surface: None,
+            emotion: None,
+        };
+        let mut scene = Scene {
+            name: "open".into(),
+            bodies: vec![body.clone()],
+            cameras: vec![],
+            lights: vec![],
+            storyboard: Default::default(),
+            default_surface: crate::scene::Surface {
+                colour: 128.0,
+                gloss: 50.0,
+                smoothness: 50.0,
+            },
+        };
+        let room = room_bounds(&scene, 3.0);
+        assert_eq!(room.min, Vec3::new(-2.5, -3.0, -5.5));
+        assert_eq!(room.max, Vec3::new(4.5, 5.0, 1.5));
+        // A floor alone closes the room below and round the sides, not above: the room rises
+        // one range above the highest object.
+        scene.bodies.push(Body {
+            name: "pln_floor".into(),
+            kind: ObjectKind::Plane,
+            position: Vec3::ZERO,
+            dimension: Vec3::new(10.0, 0.0, 10.0),
+            ..body.clone()
+        });
+        let room = room_bounds(&scene, 3.0);
+        assert_eq!(room.min, Vec3::new(-5.0, 0.0, -5.0));
+        assert_eq!(room.max, Vec3::new(5.0, 5.0, 5.0));
+        // A ceiling closes it: the planes' box.
+        scene.bodies.push(Body {
+            name: "pln_ceiling".into(),
+            kind: ObjectKind::Plane,
+            position: Vec3::new(0.0, 4.0, 0.0),
+            dimension: Vec3::new(10.0, 0.0, 10.0),
+            ..body
+        });
+        let room = room_bounds(&scene, 3.0);
+        assert_eq!(room, scene.bounds());
+        assert_eq!(room.max, Vec3::new(5.0, 4.0, 5.0));
+    }
+
+    #[test]
+    fn situation_from_crowding() {
+        assert_eq!(situation_from_count(1), 25.0);
+        assert_eq!(situation_from_count(2), 50.0);
+        assert_eq!(situation_from_count(4), 75.0);
+        assert_eq!(situation_from_count(9), 100.0);
     }
 }
