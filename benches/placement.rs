@@ -5,46 +5,13 @@
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use elumination::geometry::Vec3;
-use elumination::protocol::{
-    Analysis, Colour, Direction, Hue, Setup, StencilInfo, ThresholdMethod,
-};
 use elumination::scene;
 use elumination::spice::candidates::{self, Goal};
 use elumination::spice::{self, Options, Planner, Systems};
 use std::hint::black_box;
 
-fn analysis() -> Analysis {
-    Analysis {
-        source: "bench".into(),
-        width: 640,
-        height: 480,
-        timing: None,
-        direction: Direction {
-            theta: 30.0,
-            beta: 0.6,
-            confidence: 0.9,
-            dominant: true,
-        },
-        entropy: 0.4,
-        stencil: StencilInfo {
-            threshold: 100,
-            foreground: 0.3,
-            method: ThresholdMethod::Otsu,
-        },
-        colour: Colour {
-            average: Some([200, 150, 100]),
-            chromatic: 0.6,
-            hues: vec![Hue {
-                degrees: 30.0,
-                weight: 1.0,
-            }],
-        },
-        setup: Setup::ThreePoint {
-            key_fill_ratio: 2.0,
-        },
-        raw: None,
-    }
-}
+#[path = "../tests/placement_common/mod.rs"]
+mod common;
 
 fn bench(c: &mut Criterion) {
     let scene = scene::default_scene();
@@ -52,7 +19,7 @@ fn bench(c: &mut Criterion) {
         bounce: spice::bounce::system(),
         decision: spice::decision::system(),
     };
-    let a = analysis();
+    let a = common::analysis(30.0, 0.6, common::three_point(2.0));
     c.bench_function("full rig, default scene", |b| {
         b.iter(|| {
             let planner = Planner::new(black_box(&scene), systems, Options::default()).unwrap();

@@ -90,9 +90,17 @@ END_RULEBLOCK
 END_FUNCTION_BLOCK
 ";
 
-fn stdout_of(cmd: &mut Command) -> String {
+/// Run, expect success, return (stdout, stderr).
+fn succeed(cmd: &mut Command) -> (String, String) {
     let out = cmd.assert().success().get_output().clone();
-    String::from_utf8(out.stdout).unwrap()
+    (
+        String::from_utf8(out.stdout).unwrap(),
+        String::from_utf8(out.stderr).unwrap(),
+    )
+}
+
+fn stdout_of(cmd: &mut Command) -> String {
+    succeed(cmd).0
 }
 
 fn stderr_of_failure(cmd: &mut Command) -> String {
@@ -610,18 +618,11 @@ fn bad_light_documents() {
 #[test]
 fn a_grid_over_the_point_budget_is_coarsened_with_a_warning() {
     // 1 cm spacing over the Cornell box would be about 48 million points.
-    let out = elum()
-        .args(["rig", "--grid-spacing", "0.01"])
-        .assert()
-        .success()
-        .get_output()
-        .clone();
-    let err = String::from_utf8(out.stderr).unwrap();
+    let (xml, err) = succeed(elum().args(["rig", "--grid-spacing", "0.01"]));
     assert!(
         err.contains("elum: warning: ") && err.contains("coarsened"),
         "{err}"
     );
-    let xml = String::from_utf8(out.stdout).unwrap();
     assert!(!lights(&xml).is_empty());
 }
 
@@ -636,16 +637,9 @@ fn a_huge_hall_only_builds_the_grid_near_the_characters() {
     );
     assert_ne!(huge, good);
     let path = write(dir.path(), "hall.xml", &huge);
-    let out = elum()
-        .args(["rig", "--scene"])
-        .arg(&path)
-        .assert()
-        .success()
-        .get_output()
-        .clone();
-    let err = String::from_utf8(out.stderr).unwrap();
+    let (xml, err) = succeed(elum().args(["rig", "--scene"]).arg(&path));
     assert!(!err.contains("coarsened"), "{err}");
-    assert_eq!(lights(std::str::from_utf8(&out.stdout).unwrap()).len(), 4);
+    assert_eq!(lights(&xml).len(), 4);
 }
 
 #[test]
