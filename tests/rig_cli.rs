@@ -707,3 +707,68 @@ fn from_a_clip_gives_an_animated_rig() {
         "{err}"
     );
 }
+
+#[test]
+fn gltf_lights_match_the_rig_xml_and_aim_at_their_targets() {
+    use elumination::geometry::{Quat, Vec3};
+    let dir = tempfile::tempdir().unwrap();
+    let light = still_lighting(dir.path());
+    let xml_path = dir.path().join("rig.xml");
+    let gltf_path = dir.path().join("rig.gltf");
+    for out in [&xml_path, &gltf_path] {
+        succeed(
+            elum()
+                .args(["rig", "--scene", &scene2(), "--lighting"])
+                .arg(&light)
+                .arg("-o")
+                .arg(out),
+        );
+    }
+    let doc = elumination::rig::xml::read(&std::fs::read_to_string(&xml_path).unwrap()).unwrap();
+    let rig = doc.best().unwrap().clone();
+    let gltf = gltf::Gltf::from_slice(&std::fs::read(&gltf_path).unwrap()).unwrap();
+    let scene = gltf
+        .default_scene()
+        .or_else(|| gltf.scenes().next())
+        .unwrap();
+    // World transforms of every node (translation, rotation; the writer uses no scale).
+    fn walk(node: gltf::Node, t0: Vec3, q0: Quat, out: &mut Vec<(String, Vec3, Quat, bool)>) {
+        let (t, r, _) = node.transform().decomposed();
+        let q = Quat {
+            x: r[0] as f64,
+            y: r[1] as f64,
+            z: r[2] as f64,
+            w: r[3] as f64,
+        };
+        let world_t = t0 + q0.rotate(Vec3::new(t[0] as f64, t[1] as f64, t[2] as f64));
+        let world_q = q0 * q;
+        if let Some(name) = node.name() {
+            out.push((name.to_string(), world_t, world_q, node.light().is_some()));
+        }
+        for child in node.children() {
+            walk(child, world_t, world_q, out);
+        }
+    }
+    let mut nodes = Vec::new();
+    for node in scene.nodes() {
+        walk(node, Vec3::ZERO, Quat::IDENTITY, &mut nodes);
+    }
+    let mut found = 0;
+    for l in &rig.lights {
+        let (name, pos, q, has_light) = nodes
+            .iter()
+            .find(|(n, ..)| n == &l.name)
+            .unwrap_or_else(|| panic!("no node named {}", l.name));
+        assert!(has_light, "{name} carries a light");
+        assert!(
+            pos.distance(l.position) < 1e-4,
+            "{name}: {pos:?} vs {:?}",
+            l.position
+        );
+        let want = (l.target - l.position).normalized();
+        let err = q.forward().dot(want).clamp(-1.0, 1.0).acos().to_degrees();
+        assert!(err < 0.5, "{name} aims {err} degrees off its target");
+        found += 1;
+    }
+    assert_eq!(found, rig.lights.len());
+}
