@@ -401,3 +401,21 @@ fn decision_fis_sees_storyboard_and_derived_inputs() {
     .unwrap();
     assert_eq!(seen.borrow()[0][2], 30.0);
 }
+
+#[test]
+fn a_floor_only_scene_still_has_room_above() {
+    let mut scene = cornell();
+    scene
+        .bodies
+        .retain(|b| b.name == "pln_floor" || !b.name.starts_with("pln_"));
+    let planner = Planner::new(&scene, systems(), Options::default()).unwrap();
+    assert!(planner.room().max.y > 3.0, "{:?}", planner.room());
+    let p = planner
+        .rigs(&analysis(90.0, 0.6, three_point(2.0)))
+        .unwrap();
+    assert_eq!(p.rigs[0].lights.len(), 3);
+    assert_rig_invariants(&scene, &planner, &p.rigs[0]);
+    // The key from the top sits above the subject.
+    let key = &p.rigs[0].lights[0];
+    assert!(key.position.y > key.target.y + 1.0, "{:?}", key.position);
+}

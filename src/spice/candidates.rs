@@ -393,6 +393,18 @@ mod tests {
     }
 
     #[test]
+    fn insides_use_the_oriented_box() {
+        let mut b = cube(Vec3::ZERO, 2.0);
+        b.rotation = Quat::from_axis_angle(Vec3::Y, 45f64.to_radians());
+        // (0.9, 0, 0.9) is inside the axis-aligned box of size 2 but outside the box turned
+        // by 45 degrees (its half-diagonal along x+z is 1.0 < 1.27).
+        assert!(!inside_body(&b, Vec3::new(0.9, 0.0, 0.9), 0.0));
+        assert!(inside_body(&b, Vec3::new(1.35, 0.0, 0.0), 0.0));
+        assert!(!inside_body(&b, Vec3::new(1.35, 0.0, 0.0) * 1.2, 0.0));
+        assert!(inside_body(&b, Vec3::new(1.35, 0.0, 0.0) * 1.2, 0.25));
+    }
+
+    #[test]
     fn grid_drops_insides_and_behind_rearmost() {
         let room = Aabb {
             min: Vec3::new(-3.0, 0.0, -3.0),
