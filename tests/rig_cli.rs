@@ -611,7 +611,10 @@ fn bad_light_documents() {
         ["--range", "NaN"],
     ] {
         let err = stderr_of_failure(elum().arg("rig").args(bad));
-        assert!(err.contains("must be a finite number"), "{err}");
+        assert!(
+            err.starts_with(&format!("elum: {}: must be a finite number", bad[0])),
+            "{err}"
+        );
     }
 }
 

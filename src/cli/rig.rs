@@ -180,6 +180,16 @@ fn execute(args: &RigArgs) -> Result<(), Failure> {
         None => Format::Xml,
     };
 
+    let options = Options {
+        grid_spacing: args.grid_spacing,
+        range: args.range,
+        alternatives: args.alternatives as usize,
+        ..Options::default()
+    };
+    options
+        .check()
+        .map_err(|e| Failure::plain(format!("--{e}")))?;
+
     let (scene, scene_name) = load_scene(args.scene.as_deref())?;
     let (lighting, source) = load_lighting(args)?;
     let custom_bounce = load_fis(args.fis_bounce.as_deref(), 3, 1, "bounce")?;
@@ -191,12 +201,6 @@ fn execute(args: &RigArgs) -> Result<(), Failure> {
         .as_ref()
         .unwrap_or_else(|| spice::decision::system());
     let systems = Systems { bounce, decision };
-    let options = Options {
-        grid_spacing: args.grid_spacing,
-        range: args.range,
-        alternatives: args.alternatives as usize,
-        ..Options::default()
-    };
 
     let timed = lighting.analyses.iter().any(|a| a.timing.is_some());
     let (content, warnings) = if timed {

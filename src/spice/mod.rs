@@ -128,7 +128,9 @@ impl Default for Options {
 }
 
 impl Options {
-    fn check(&self) -> Result<(), SpiceError> {
+    /// Refuse options the placement cannot use (non-finite or too small spacing or range, no
+    /// alternatives, a budget under 8 points).
+    pub fn check(&self) -> Result<(), SpiceError> {
         let positive = |name: &'static str, v: f64, min: f64| {
             if v.is_finite() && v >= min {
                 Ok(())
@@ -139,7 +141,7 @@ impl Options {
                 })
             }
         };
-        positive("grid spacing", self.grid_spacing, 0.01)?;
+        positive("grid-spacing", self.grid_spacing, 0.01)?;
         positive("range", self.range, 0.01)?;
         positive("clearance", self.clearance, 0.0)?;
         if self.alternatives == 0 || self.alternatives > MAX_ALTERNATIVES {
@@ -150,7 +152,7 @@ impl Options {
         }
         if self.point_budget < 8 {
             return Err(SpiceError::InvalidOption {
-                name: "point budget",
+                name: "point-budget",
                 message: format!("must be at least 8, got {}", self.point_budget),
             });
         }
