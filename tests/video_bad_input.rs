@@ -114,7 +114,7 @@ fn text_and_random_bytes_are_not_media() {
         assert!(matches!(e, VideoError::NotMedia(_)), "{p:?}: {e:?}");
         assert!(e
             .to_string()
-            .starts_with("neither a still image nor a video"));
+            .starts_with("not a still image, and not a video"));
     }
     let missing = dir.path().join("missing.mp4");
     assert!(matches!(video::probe(&missing), Err(VideoError::Io(_))));

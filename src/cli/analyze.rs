@@ -2,7 +2,8 @@
 
 use super::output::{self, Format, OutputError};
 use elumination::analysis::{self, DecodeLimits, Params, Threshold};
-use elumination::protocol::{Analysis, Lighting, Warning};
+use elumination::protocol::{Analysis, Cut, Lighting, Warning};
+use elumination::video::{self, MediaKind, VideoError, VideoOptions};
 use rayon::prelude::*;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
@@ -20,13 +21,18 @@ use std::process::ExitCode;
     elum analyze                               # the bundled still, XML on stdout\n  \
     elum analyze photo.jpg --format json       # the same content as JSON\n  \
     elum analyze shots/*.png -o lighting.xml   # a batch, one <Analysis> each\n  \
-    elum analyze photo.jpg --threshold 40 --stencil stencil.png\n\n\
+    elum analyze photo.jpg --threshold 40 --stencil stencil.png\n  \
+    elum analyze clip.mp4 --step-ms 100 --fps 25 # a clip: a light track\n\n\
+    Clips are recognised by their content (any container and codec FFmpeg decodes) and give \
+    one <Analysis> per sampled frame (with time, DeltaTime, frame, segment), <Cut> elements \
+    at hard cuts and <Warning>s for damaged data; see docs/video.md.\n\n\
     The light XML is specified in docs/protocol.md."
 )]
 pub struct AnalyzeArgs {
     /// Stills to analyse (any format the image crate reads: PNG, JPEG, WebP, TIFF, BMP, GIF,
-    /// TGA, ICO, PNM, QOI, OpenEXR, Radiance HDR, farbfeld, DDS); `-` reads one from
-    /// standard input. None: the bundled default still.
+    /// TGA, ICO, PNM, QOI, OpenEXR, Radiance HDR, farbfeld, DDS) or clips (any container and
+    /// codec FFmpeg decodes, recognised by content); `-` reads one still from standard input.
+    /// None: the bundled default still.
     #[arg(value_name = "INPUT")]
     pub inputs: Vec<PathBuf>,
 
@@ -63,6 +69,88 @@ pub struct AnalyzeArgs {
     /// Do not print warnings (they are still written into the document).
     #[arg(short, long)]
     pub quiet: bool,
+
+    /// Clips: analyse one frame every MS milliseconds of presentation time (the paper's time
+    /// step). Default: every frame.
+    #[arg(long, value_name = "MS", value_parser = parse_positive, allow_hyphen_values = true,
+          help_heading = "Clips")]
+    pub step_ms: Option<f64>,
+
+    /// Clips: start at this presentation time, in seconds (seeks, then decodes forward to the
+    /// first frame at or after it).
+    #[arg(long, value_name = "SECONDS", value_parser = parse_non_negative, allow_hyphen_values = true,
+          help_heading = "Clips")]
+    pub start: Option<f64>,
+
+    /// Clips: stop before this presentation time, in seconds.
+    #[arg(long, value_name = "SECONDS", value_parser = parse_positive, allow_hyphen_values = true,
+          help_heading = "Clips")]
+    pub end: Option<f64>,
+
+    /// Clips: resample the track at F analyses per second (Catmull-Rom splines of theta,
+    /// beta and entropy; interpolated samples are marked interpolated="true").
+    #[arg(long, value_name = "F", value_parser = parse_fps, allow_hyphen_values = true,
+          help_heading = "Clips")]
+    pub fps: Option<f64>,
+
+    /// Clips: keep the per-frame theta, beta and entropy (no temporal smoothing).
+    #[arg(long, help_heading = "Clips")]
+    pub no_smoothing: bool,
+
+    /// Clips: hard-cut threshold on the block-luma difference of consecutive frames, in
+    /// (0, 1]; 1 turns cut detection off.
+    #[arg(long, value_name = "D", value_parser = parse_cut_threshold,
+          allow_hyphen_values = true, default_value_t = video::cuts::DEFAULT_CUT_THRESHOLD, help_heading = "Clips")]
+    pub cut_threshold: f64,
+}
+
+fn parse_number(s: &str) -> Result<f64, String> {
+    match s.parse::<f64>() {
+        Ok(v) if v.is_finite() => Ok(v),
+        _ => Err(format!("'{s}' is not a finite number")),
+    }
+}
+
+fn parse_positive(s: &str) -> Result<f64, String> {
+    match parse_number(s)? {
+        v if v > 0.0 => Ok(v),
+        _ => Err(format!("'{s}' must be greater than 0")),
+    }
+}
+
+fn parse_non_negative(s: &str) -> Result<f64, String> {
+    match parse_number(s)? {
+        v if v >= 0.0 => Ok(v),
+        _ => Err(format!("'{s}' must be 0 or more")),
+    }
+}
+
+fn parse_fps(s: &str) -> Result<f64, String> {
+    match parse_positive(s)? {
+        v if v <= 1000.0 => Ok(v),
+        _ => Err(format!("'{s}' is more than 1000 per second")),
+    }
+}
+
+fn parse_cut_threshold(s: &str) -> Result<f64, String> {
+    match parse_number(s)? {
+        v if v > 0.0 && v <= 1.0 => Ok(v),
+        _ => Err(format!("'{s}' is not in (0, 1]")),
+    }
+}
+
+impl AnalyzeArgs {
+    fn video_options(&self) -> VideoOptions {
+        VideoOptions {
+            step_ms: self.step_ms,
+            start: self.start,
+            end: self.end,
+            fps: self.fps,
+            smoothing: !self.no_smoothing,
+            cut_threshold: self.cut_threshold,
+            ..VideoOptions::default()
+        }
+    }
 }
 
 fn parse_threshold(s: &str) -> Result<Threshold, String> {
@@ -102,7 +190,41 @@ impl Input {
 /// What one input produced.
 struct Outcome {
     analyses: Vec<Analysis>,
+    cuts: Vec<Cut>,
     warnings: Vec<Warning>,
+}
+
+/// Warnings printed per clip before the rest are only counted (all are in the document).
+const CLIP_WARNINGS_SHOWN: usize = 10;
+
+/// What probing says an input is.
+enum Kind {
+    Still,
+    Clip,
+    /// Neither the image crate nor FFmpeg recognised it; the still decoder gives the precise
+    /// cause (missing, empty, directory, ...) unless it only says "not an image".
+    Unknown(VideoError),
+}
+
+fn classify(input: &Input) -> Kind {
+    let Input::File(path) = input else {
+        return Kind::Still;
+    };
+    if !path.is_file() {
+        return Kind::Still;
+    }
+    match video::probe(path) {
+        Ok(MediaKind::Still { .. }) => Kind::Still,
+        // FFmpeg's image demuxers (image2, png_pipe, ...) open stills too: those are stills
+        // for the still decoder first.
+        Ok(MediaKind::Video(info))
+            if info.container == "image2" || info.container.ends_with("_pipe") =>
+        {
+            Kind::Still
+        }
+        Ok(MediaKind::Video(_)) => Kind::Clip,
+        Err(e) => Kind::Unknown(e),
+    }
 }
 
 pub fn run(args: AnalyzeArgs) -> ExitCode {
@@ -150,29 +272,66 @@ pub fn run(args: AnalyzeArgs) -> ExitCode {
         max_pixels: args.max_pixels,
     };
 
-    let progress = super::progress::bar(inputs.len() as u64, "analysing", inputs.len() > 1);
-    let results: Vec<Result<Outcome, String>> = inputs
+    let video_opts = args.video_options();
+    if let Err(e) = video_opts.validate() {
+        return usage(&e.to_string());
+    }
+
+    let kinds: Vec<Kind> = inputs.par_iter().map(classify).collect();
+    let stills = kinds.iter().filter(|k| !matches!(k, Kind::Clip)).count();
+    let progress = super::progress::bar(stills as u64, "analysing", stills > 1);
+    let mut results: Vec<Option<Result<Outcome, String>>> = inputs
         .par_iter()
-        .map(|input| {
+        .zip(kinds.par_iter())
+        .map(|(input, kind)| {
+            if matches!(kind, Kind::Clip) {
+                return None;
+            }
             let stencil_path = stencil_target.as_ref().map(|t| t.for_input(input));
             let r = analyse_still(input, &params, &limits, stencil_path.as_deref());
             progress.inc(1);
-            r
+            Some(r.map_err(|failure| match (failure, kind) {
+                // Not an image: say that it is no video either, with FFmpeg's reason.
+                (StillFailure::Unrecognised(_), Kind::Unknown(e)) => e.to_string(),
+                (f, _) => f.to_string(),
+            }))
         })
         .collect();
     progress.finish_and_clear();
+    // Clips one after another: each already decodes and analyses in parallel.
+    for ((input, kind), slot) in inputs.iter().zip(&kinds).zip(results.iter_mut()) {
+        if let (Kind::Clip, Input::File(path)) = (kind, input) {
+            *slot = Some(analyse_clip(path, &video_opts, &params));
+        }
+    }
 
     let mut doc = Lighting::new(Vec::new());
     let mut failed = 0usize;
     for (input, result) in inputs.iter().zip(results) {
+        let Some(result) = result else {
+            continue;
+        };
         match result {
             Ok(outcome) => {
                 if !args.quiet {
-                    for w in &outcome.warnings {
-                        eprintln!("elum: warning: {}: {}", w.source, w.message);
+                    for w in outcome.warnings.iter().take(CLIP_WARNINGS_SHOWN) {
+                        match w.time {
+                            Some(t) => {
+                                eprintln!("elum: warning: {}: at {t:.3} s: {}", w.source, w.message)
+                            }
+                            None => eprintln!("elum: warning: {}: {}", w.source, w.message),
+                        }
+                    }
+                    if outcome.warnings.len() > CLIP_WARNINGS_SHOWN {
+                        eprintln!(
+                            "elum: warning: {}: {} more warnings (all are in the document)",
+                            input.label(),
+                            outcome.warnings.len() - CLIP_WARNINGS_SHOWN
+                        );
                     }
                 }
                 doc.analyses.extend(outcome.analyses);
+                doc.cuts.extend(outcome.cuts);
                 doc.warnings.extend(outcome.warnings);
             }
             Err(cause) => {
@@ -196,12 +355,64 @@ pub fn run(args: AnalyzeArgs) -> ExitCode {
     }
 }
 
+/// Why a still could not be analysed.
+enum StillFailure {
+    /// The content is no image format the still decoder knows.
+    Unrecognised(String),
+    Other(String),
+}
+
+impl std::fmt::Display for StillFailure {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            StillFailure::Unrecognised(m) | StillFailure::Other(m) => f.write_str(m),
+        }
+    }
+}
+
+impl From<String> for StillFailure {
+    fn from(m: String) -> Self {
+        StillFailure::Other(m)
+    }
+}
+
+impl From<analysis::AnalysisError> for StillFailure {
+    fn from(e: analysis::AnalysisError) -> Self {
+        match e {
+            analysis::AnalysisError::UnrecognisedFormat { .. } => {
+                StillFailure::Unrecognised(e.to_string())
+            }
+            e => StillFailure::Other(e.to_string()),
+        }
+    }
+}
+
+/// A clip through the video processor, with a progress bar of its frames on a terminal.
+fn analyse_clip(path: &Path, opts: &VideoOptions, params: &Params) -> Result<Outcome, String> {
+    let label = path.display().to_string();
+    let mut bar: Option<indicatif::ProgressBar> = None;
+    let result = video::analyse_clip(path, opts, params, &mut |p| {
+        let bar = bar
+            .get_or_insert_with(|| super::progress::bar(p.total_frames.unwrap_or(0), &label, true));
+        bar.set_position(p.frames_decoded);
+    });
+    if let Some(bar) = bar {
+        bar.finish_and_clear();
+    }
+    let outcome = result.map_err(|e| e.to_string())?;
+    Ok(Outcome {
+        analyses: outcome.lighting.analyses,
+        cuts: outcome.lighting.cuts,
+        warnings: outcome.lighting.warnings,
+    })
+}
+
 fn analyse_still(
     input: &Input,
     params: &Params,
     limits: &DecodeLimits,
     stencil: Option<&Path>,
-) -> Result<Outcome, String> {
+) -> Result<Outcome, StillFailure> {
     let decoded = match input {
         Input::Builtin => analysis::decode_bytes(analysis::DEFAULT_STILL, limits),
         Input::Stdin => {
@@ -211,10 +422,9 @@ fn analyse_still(
             analysis::decode_bytes(&bytes, limits)
         }
         Input::File(p) => analysis::decode_file(p, limits),
-    }
-    .map_err(|e| e.to_string())?;
+    }?;
     let label = input.label();
-    let report = analysis::analyse(&decoded, &label, params).map_err(|e| e.to_string())?;
+    let report = analysis::analyse(&decoded, &label, params)?;
     if let Some(path) = stencil {
         analysis::write_stencil_preview(&decoded, &report, path)
             .map_err(|e| format!("cannot write the stencil preview {}: {e}", path.display()))?;
@@ -230,6 +440,7 @@ fn analyse_still(
         .collect();
     Ok(Outcome {
         analyses: vec![report.analysis],
+        cuts: Vec::new(),
         warnings,
     })
 }

@@ -40,7 +40,7 @@ pub type RgbFrame = image::RgbImage;
 pub enum VideoError {
     #[error("cannot read the file: {0}")]
     Io(String),
-    #[error("neither a still image nor a video this FFmpeg can read ({0})")]
+    #[error("not a still image, and not a video FFmpeg can read ({0})")]
     NotMedia(String),
     #[error("the file has no video stream")]
     NoVideoStream,
