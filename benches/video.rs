@@ -79,14 +79,9 @@ fn no_analysis(frame: &RgbFrame, source: &str) -> Result<Analysis, String> {
     })
 }
 
-/// Stand-in until the still analyser is merged: one pass over every pixel.
-fn still_analysis(frame: &RgbFrame, source: &str) -> Result<Analysis, String> {
-    let mut sum = 0u64;
-    for p in frame.pixels() {
-        sum += u64::from(p[0]) + u64::from(p[1]) + u64::from(p[2]);
-    }
-    black_box(sum);
-    no_analysis(frame, source)
+/// The project's still analyser, as `elum analyze` uses it on clips.
+fn still_analysis() -> video::StillAnalyser {
+    video::StillAnalyser::default()
 }
 
 fn run(path: &Path, opts: &VideoOptions, analyser: &dyn video::FrameAnalyser) -> usize {
@@ -101,6 +96,7 @@ fn throughput(c: &mut Criterion, dir: &Path) {
         let mut group = c.benchmark_group(format!("video/{label}"));
         group.sample_size(10);
         group.throughput(Throughput::Elements(frames));
+        let analyser = still_analysis();
         let every = VideoOptions::default();
         let decode_only = VideoOptions {
             step_ms: Some(1e9),
@@ -117,10 +113,10 @@ fn throughput(c: &mut Criterion, dir: &Path) {
             b.iter(|| run(&clip, &every, &no_analysis))
         });
         group.bench_function("decode_analyse", |b| {
-            b.iter(|| run(&clip, &every, &still_analysis))
+            b.iter(|| run(&clip, &every, &analyser))
         });
         group.bench_function("step_100ms_analyse", |b| {
-            b.iter(|| run(&clip, &step, &still_analysis))
+            b.iter(|| run(&clip, &step, &analyser))
         });
         group.finish();
     }
@@ -138,7 +134,7 @@ fn memory_child(path: &str) {
         step_ms: Some(100.0),
         ..Default::default()
     };
-    let n = run(Path::new(path), &opts, &still_analysis);
+    let n = run(Path::new(path), &opts, &still_analysis());
     println!("analyses={n} vmhwm_kib={}", vm_hwm_kib().unwrap_or(0));
 }
 

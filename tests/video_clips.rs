@@ -4,7 +4,7 @@ mod video_support;
 
 use std::path::Path;
 
-use elumination::protocol::Analysis;
+use elumination::protocol::{Analysis, Setup};
 use elumination::video::{self, ClipOutcome, MediaKind, Progress, VideoError, VideoOptions};
 use video_support::*;
 
@@ -335,4 +335,53 @@ fn the_project_still_analyser_follows_a_full_turn_of_the_light() {
     assert!(track
         .iter()
         .all(|a| std::mem::discriminant(&a.setup) == first));
+}
+
+#[test]
+fn frames_reduced_while_converting_match_the_still_analysis_of_the_full_frame() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let (w, h) = (960, 540);
+    let thetas = [30.0, 150.0, 275.0];
+    let frames: Vec<Vec<u8>> = thetas
+        .iter()
+        .map(|&t| sphere(w, h, t, 1.0, 16, [1.0, 0.85, 0.7]))
+        .collect();
+    // Lossless RGB (FFV1, bgr0): the decoded frames are exactly the rendered ones.
+    let codec = Codec {
+        ext: "mkv",
+        args: &["-c:v", "ffv1", "-pix_fmt", "bgr0"],
+    };
+    let clip = encode(dir.path(), "big", w, h, 10, codec, frames.clone());
+    let params = elumination::analysis::Params::default();
+    let opts = VideoOptions {
+        smoothing: false,
+        cut_threshold: 1.0,
+        ..Default::default()
+    };
+    let out = video::analyse_clip(&clip, &opts, &params, &mut |_| {}).expect("analysed");
+    assert_eq!(out.lighting.analyses.len(), 3);
+    for (a, raw) in out.lighting.analyses.iter().zip(frames) {
+        let image = video::RgbFrame::from_raw(w, h, raw).expect("frame");
+        let decoded = elumination::analysis::from_rgb8(&image).expect("decoded");
+        let still = elumination::analysis::analyse(&decoded, "still", &params)
+            .expect("still")
+            .analysis;
+        assert_eq!((a.width, a.height), (w, h));
+        assert!(
+            angle_error(a.direction.theta, still.direction.theta) < 1.5,
+            "{} vs {}",
+            a.direction.theta,
+            still.direction.theta
+        );
+        assert!((a.direction.beta - still.direction.beta).abs() < 0.05);
+        assert!((a.entropy - still.entropy).abs() < 0.02, "{} vs {}", a.entropy, still.entropy);
+        match (a.setup, still.setup) {
+            (
+                Setup::ThreePoint { key_fill_ratio: x },
+                Setup::ThreePoint { key_fill_ratio: y },
+            ) => assert!((x - y).abs() < 0.1, "{x} vs {y}"),
+            (Setup::CrossKeys, Setup::CrossKeys) => {}
+            other => panic!("setups differ: {other:?}"),
+        }
+    }
 }

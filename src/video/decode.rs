@@ -7,7 +7,8 @@
 //! - Frame index: counted from the first frame of the stream. After a seek (for `start`) the
 //!   index of the first decoded frame is estimated as `round(time x average frame rate)` and
 //!   counted on from there.
-//! - Conversion: only frames that are analysed are converted to RGB24 (swscale, bilinear,
+//! - Conversion: only frames that are analysed are converted to RGB24 (swscale; area
+//!   averaging when the analyser asks for a smaller size, bilinear otherwise;
 //!   BT.709 matrix when the stream says so or is at least 720 lines high and unspecified,
 //!   BT.601 otherwise; full or limited range as the frame says). Rows are copied one by one
 //!   with the frame's stride, so padded rows are handled.
@@ -469,21 +470,30 @@ impl Converter {
         ))
     }
 
-    /// Converts a decoded frame to an owned, unpadded RGB image.
-    pub fn rgb(&mut self, frame: &VideoFrame) -> Result<RgbFrame, VideoError> {
-        let (w, h) = (frame.width(), frame.height());
-        if w == 0 || h == 0 {
+    /// Converts a decoded frame to an owned, unpadded RGB image of `size` (the frame's own
+    /// size, or smaller: reduced by area averaging).
+    pub fn rgb(&mut self, frame: &VideoFrame, size: (u32, u32)) -> Result<RgbFrame, VideoError> {
+        let (w, h) = size;
+        if w == 0 || h == 0 || frame.width() == 0 || frame.height() == 0 {
             return Err(VideoError::Ffmpeg("decoded frame has no pixels".into()));
         }
-        if !self.rgb.as_ref().is_some_and(|c| same_input(c, frame)) {
+        let reusable = self.rgb.as_ref().is_some_and(|c| {
+            same_input(c, frame) && c.output().width == w && c.output().height == h
+        });
+        if !reusable {
+            let flags = if (w, h) == (frame.width(), frame.height()) {
+                scaling::Flags::BILINEAR
+            } else {
+                scaling::Flags::AREA
+            };
             let mut ctx = scaling::Context::get(
                 frame.format(),
-                w,
-                h,
+                frame.width(),
+                frame.height(),
                 Pixel::RGB24,
                 w,
                 h,
-                scaling::Flags::BILINEAR,
+                flags,
             )
             .map_err(|e| {
                 VideoError::Ffmpeg(format!("cannot convert {:?} frames: {e}", frame.format()))

@@ -192,6 +192,26 @@ pub struct ClipOutcome {
 pub trait FrameAnalyser: Sync {
     fn analyse_frame(&self, frame: &RgbFrame, source: &str) -> Result<Analysis, String>;
 
+    /// The size a decoded frame of `width` x `height` is converted to before analysis. An
+    /// analyser that works at a reduced resolution anyway says so here, and the decoder's
+    /// scaler (area averaging) does the reduction while converting to RGB, instead of
+    /// converting the full frame and reducing it again. Default: the frame's own size.
+    fn frame_size(&self, width: u32, height: u32) -> (u32, u32) {
+        (width, height)
+    }
+
+    /// Analyses a frame converted to [`FrameAnalyser::frame_size`] from a decoded frame of
+    /// `original` size. The pipeline writes `original` into the analysis' width and height.
+    fn analyse_scaled(
+        &self,
+        frame: &RgbFrame,
+        source: &str,
+        original: (u32, u32),
+    ) -> Result<Analysis, String> {
+        let _ = original;
+        self.analyse_frame(frame, source)
+    }
+
     /// The setup of a track frame given its (smoothed) entropy, the previous frame's setup in
     /// the same segment and the setup the still analyser chose for the frame alone.
     ///
@@ -213,7 +233,9 @@ where
 
 /// The project's still analyser (`crate::analysis`) as a [`FrameAnalyser`]: stages 2-9 on
 /// each frame, and `analysis::setup::select` (with the previous frame's setup) for the
-/// hysteresis of the track. The still analyser's per-frame remarks are not repeated for every
+/// hysteresis of the track. Frames larger than the working resolution are reduced to it by
+/// FFmpeg's area scaler while they are converted (in gamma-encoded RGB; the still path
+/// averages in linear light, see docs/video.md). The still analyser's per-frame remarks are not repeated for every
 /// frame of a clip.
 #[derive(Debug, Clone, Default)]
 pub struct StillAnalyser {
@@ -230,6 +252,44 @@ impl FrameAnalyser for StillAnalyser {
 
     fn select_setup(&self, entropy: f64, previous: Option<&Setup>, _per_frame: &Setup) -> Setup {
         crate::analysis::setup::select(entropy, previous)
+    }
+
+    /// The analyser's working resolution (longest side `working_side`, never enlarged).
+    fn frame_size(&self, width: u32, height: u32) -> (u32, u32) {
+        let longest = width.max(height);
+        match self.params.working_side {
+            Some(side) if side >= 3 && longest > side => {
+                let s = f64::from(side) / f64::from(longest);
+                let scaled = |v: u32| ((f64::from(v) * s).round() as u32).clamp(3, side);
+                (scaled(width), scaled(height))
+            }
+            _ => (width, height),
+        }
+    }
+
+    /// A user-given sigma is in pixels of the decoded frame: rescaled to the reduced frame.
+    fn analyse_scaled(
+        &self,
+        frame: &RgbFrame,
+        source: &str,
+        original: (u32, u32),
+    ) -> Result<Analysis, String> {
+        let longest = original.0.max(original.1);
+        let reduced = frame.width().max(frame.height());
+        if longest == reduced || longest == 0 {
+            return self.analyse_frame(frame, source);
+        }
+        let params = crate::analysis::Params {
+            sigma: self
+                .params
+                .sigma
+                .map(|s| s * f64::from(reduced) / f64::from(longest)),
+            ..self.params.clone()
+        };
+        let decoded = crate::analysis::from_rgb8(frame).map_err(|e| e.to_string())?;
+        crate::analysis::analyse(&decoded, source, &params)
+            .map(|report| report.analysis)
+            .map_err(|e| e.to_string())
     }
 }
 

@@ -41,6 +41,8 @@ pub fn queue_capacity() -> usize {
 
 struct Job {
     seq: u64,
+    /// Size of the decoded frame (the image may be reduced).
+    original: (u32, u32),
     time: f64,
     frame: u64,
     segment: u32,
@@ -116,8 +118,16 @@ pub fn analyse_clip_with(
     let summary = std::thread::scope(|scope| -> Result<Summary, VideoError> {
         let decode_events = ev_tx.clone();
         let decode_source = source.clone();
-        let decoder = scope
-            .spawn(move || decode_thread(&mut clip, opts, &decode_source, job_tx, decode_events));
+        let decoder = scope.spawn(move || {
+            decode_thread(
+                &mut clip,
+                opts,
+                analyser,
+                &decode_source,
+                job_tx,
+                decode_events,
+            )
+        });
 
         let worker_events = ev_tx.clone();
         let worker_source = source.clone();
@@ -128,7 +138,11 @@ pub fn analyse_clip_with(
                     .par_bridge()
                     .for_each_with(worker_events, |events, job| {
                         let key = analyser
-                            .analyse_frame(&job.image, &worker_source)
+                            .analyse_scaled(&job.image, &worker_source, job.original)
+                            .map(|mut analysis| {
+                                (analysis.width, analysis.height) = job.original;
+                                analysis
+                            })
                             .map(|analysis| Key {
                                 time: job.time,
                                 frame: job.frame,
@@ -254,6 +268,7 @@ fn early_end(
 fn decode_thread(
     clip: &mut Clip,
     opts: &VideoOptions,
+    analyser: &dyn FrameAnalyser,
     source: &str,
     jobs: mpsc::SyncSender<Job>,
     events: mpsc::Sender<Event>,
@@ -329,10 +344,13 @@ fn decode_thread(
                     }
                 }
                 if verdict == Verdict::Sample {
-                    match converter.rgb(frame) {
+                    let original = (frame.width(), frame.height());
+                    let size = analyser.frame_size(original.0, original.1);
+                    match converter.rgb(frame, size) {
                         Ok(image) => {
                             let job = Job {
                                 seq,
+                                original,
                                 time,
                                 frame: index,
                                 segment,
