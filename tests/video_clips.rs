@@ -374,14 +374,81 @@ fn frames_reduced_while_converting_match_the_still_analysis_of_the_full_frame() 
             still.direction.theta
         );
         assert!((a.direction.beta - still.direction.beta).abs() < 0.05);
-        assert!((a.entropy - still.entropy).abs() < 0.02, "{} vs {}", a.entropy, still.entropy);
+        assert!(
+            (a.entropy - still.entropy).abs() < 0.02,
+            "{} vs {}",
+            a.entropy,
+            still.entropy
+        );
         match (a.setup, still.setup) {
-            (
-                Setup::ThreePoint { key_fill_ratio: x },
-                Setup::ThreePoint { key_fill_ratio: y },
-            ) => assert!((x - y).abs() < 0.1, "{x} vs {y}"),
+            (Setup::ThreePoint { key_fill_ratio: x }, Setup::ThreePoint { key_fill_ratio: y }) => {
+                assert!((x - y).abs() < 0.1, "{x} vs {y}")
+            }
             (Setup::CrossKeys, Setup::CrossKeys) => {}
             other => panic!("setups differ: {other:?}"),
         }
+    }
+}
+
+#[test]
+fn times_come_from_timestamps_not_frame_counters() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    // 25 frames at 25 fps, but from frame 10 on every timestamp is 1 s later: a variable
+    // frame rate with a hole.
+    let clip = dir.path().join("vfr.mkv");
+    ffmpeg(&[
+        "-f",
+        "lavfi",
+        "-i",
+        "testsrc=s=160x120:r=25:d=1",
+        "-vf",
+        "setpts=PTS+gte(N\\,10)*1/TB",
+        "-fps_mode",
+        "passthrough",
+        "-c:v",
+        "libx264",
+        "-preset",
+        "ultrafast",
+        clip.to_str().expect("utf-8"),
+    ]);
+    let analyser = centroid_analyser;
+    let opts = VideoOptions {
+        cut_threshold: 1.0,
+        ..unsmoothed()
+    };
+    let out = video::analyse_clip_with(&clip, &opts, &analyser, &mut |_| {}).expect("analysed");
+    let t = times(&out.lighting.analyses);
+    assert_eq!(t.len(), 25);
+    assert!(
+        (t[9] - 0.36).abs() < 1e-6 && (t[10] - 1.4).abs() < 1e-6,
+        "{t:?}"
+    );
+    assert!((t[24] - 1.96).abs() < 1e-6);
+    // The frame index still counts decoded frames; the hole is reported with its times.
+    assert_eq!(out.lighting.analyses[10].timing.map(|x| x.frame), Some(10));
+    assert!(
+        out.lighting
+            .warnings
+            .iter()
+            .any(|w| w.message.contains("no frames between 0.360 s and 1.400 s")),
+        "{:?}",
+        out.lighting.warnings
+    );
+    // The hole's DeltaTime is what a renderer waits.
+    let d9 = out.lighting.analyses[9].timing.expect("timing").delta_time;
+    assert!((d9 - 1.04).abs() < 1e-6, "{d9}");
+    // Sampling every 100 ms follows presentation time: 4 samples before the hole, then one
+    // per grid point after it (1.4, 1.52, 1.6, 1.72, 1.8, 1.92).
+    let opts = VideoOptions {
+        step_ms: Some(100.0),
+        cut_threshold: 1.0,
+        ..unsmoothed()
+    };
+    let out = video::analyse_clip_with(&clip, &opts, &analyser, &mut |_| {}).expect("analysed");
+    let t = times(&out.lighting.analyses);
+    let expected = [0.0, 0.12, 0.2, 0.32, 1.4, 1.52, 1.6, 1.72, 1.8, 1.92];
+    assert_eq!(t.len(), expected.len(), "{t:?}");
+    for (a, b) in t.iter().zip(expected) {
+        assert!((a - b).abs() < 1e-6, "{t:?}");
     }
 }
