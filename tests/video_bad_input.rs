@@ -143,16 +143,7 @@ fn audio_only_file_has_no_video_stream() {
 #[test]
 fn an_unknown_codec_is_unsupported() {
     let dir = tempfile::tempdir().expect("tempdir");
-    let clip = sweep(dir.path(), "known", H264_MKV, 5, 25, 0.0, 10.0);
-    // Rename the Matroska codec ID (same length, so the EBML structure stays valid).
-    let mut bytes = std::fs::read(&clip).expect("read");
-    let id = b"V_MPEG4/ISO/AVC";
-    let at = bytes
-        .windows(id.len())
-        .position(|w| w == id)
-        .expect("codec id present");
-    bytes[at..at + id.len()].copy_from_slice(b"V_XYZZY/ISO/AVC");
-    let p = write(dir.path(), "unknown.mkv", &bytes);
+    let p = unknown_codec_clip(dir.path());
     let e = run(&p).expect_err("unsupported");
     assert!(matches!(e, VideoError::UnsupportedCodec(_)), "{e:?}");
     assert!(e.to_string().contains("unsupported video codec"));
@@ -161,33 +152,11 @@ fn an_unknown_codec_is_unsupported() {
 #[test]
 fn a_zero_length_clip_is_empty() {
     let dir = tempfile::tempdir().expect("tempdir");
-    let p = dir.path().join("zero.avi");
-    ffmpeg(&[
-        "-f",
-        "lavfi",
-        "-i",
-        "color=c=gray:s=64x48:r=25",
-        "-frames:v",
-        "0",
-        "-c:v",
-        "mpeg4",
-        p.to_str().expect("utf-8"),
-    ]);
+    let p = zero_frame_clip(dir.path(), "zero.avi", "mpeg4");
     let e = run(&p).expect_err("empty");
     assert!(matches!(e, VideoError::Empty), "{e:?}");
     // Matroska with no frames ends inside its header for libavformat.
-    let p = dir.path().join("zero.mkv");
-    ffmpeg(&[
-        "-f",
-        "lavfi",
-        "-i",
-        "color=c=gray:s=64x48:r=25",
-        "-frames:v",
-        "0",
-        "-c:v",
-        "ffv1",
-        p.to_str().expect("utf-8"),
-    ]);
+    let p = zero_frame_clip(dir.path(), "zero.mkv", "ffv1");
     let e = run(&p).expect_err("empty");
     assert!(e.to_string().contains("truncated"), "{e}");
 }

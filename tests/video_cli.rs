@@ -295,30 +295,10 @@ fn bad_clips_get_one_clear_line_each() {
     ]);
     expect_error(&audio, "no video stream");
 
-    let known = sweep(d, "known", H264_MKV, 5, 25, 0.0, 10.0);
-    let mut bytes = std::fs::read(&known).expect("read");
-    let id = b"V_MPEG4/ISO/AVC";
-    let at = bytes
-        .windows(id.len())
-        .position(|w| w == id)
-        .expect("codec id");
-    bytes[at..at + id.len()].copy_from_slice(b"V_XYZZY/ISO/AVC");
-    let unknown = d.join("unknown.mkv");
-    std::fs::write(&unknown, bytes).expect("write");
+    let unknown = unknown_codec_clip(d);
     expect_error(&unknown, "unsupported video codec");
 
-    let zero = d.join("zero.avi");
-    ffmpeg(&[
-        "-f",
-        "lavfi",
-        "-i",
-        "color=c=gray:s=64x48:r=25",
-        "-frames:v",
-        "0",
-        "-c:v",
-        "mpeg4",
-        zero.to_str().expect("utf-8"),
-    ]);
+    let zero = zero_frame_clip(d, "zero.avi", "mpeg4");
     expect_error(&zero, "zero-length clip");
 
     let whole = sweep(d, "whole", H264_MP4, 25, 25, 0.0, 10.0);

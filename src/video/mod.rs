@@ -242,12 +242,22 @@ pub struct StillAnalyser {
     pub params: crate::analysis::Params,
 }
 
-impl FrameAnalyser for StillAnalyser {
-    fn analyse_frame(&self, frame: &RgbFrame, source: &str) -> Result<Analysis, String> {
+impl StillAnalyser {
+    fn run(
+        frame: &RgbFrame,
+        source: &str,
+        params: &crate::analysis::Params,
+    ) -> Result<Analysis, String> {
         let decoded = crate::analysis::from_rgb8(frame).map_err(|e| e.to_string())?;
-        crate::analysis::analyse(&decoded, source, &self.params)
+        crate::analysis::analyse(&decoded, source, params)
             .map(|report| report.analysis)
             .map_err(|e| e.to_string())
+    }
+}
+
+impl FrameAnalyser for StillAnalyser {
+    fn analyse_frame(&self, frame: &RgbFrame, source: &str) -> Result<Analysis, String> {
+        Self::run(frame, source, &self.params)
     }
 
     fn select_setup(&self, entropy: f64, previous: Option<&Setup>, _per_frame: &Setup) -> Setup {
@@ -286,10 +296,7 @@ impl FrameAnalyser for StillAnalyser {
                 .map(|s| s * f64::from(reduced) / f64::from(longest)),
             ..self.params.clone()
         };
-        let decoded = crate::analysis::from_rgb8(frame).map_err(|e| e.to_string())?;
-        crate::analysis::analyse(&decoded, source, &params)
-            .map(|report| report.analysis)
-            .map_err(|e| e.to_string())
+        Self::run(frame, source, &params)
     }
 }
 

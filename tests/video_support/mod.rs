@@ -46,18 +46,20 @@ pub struct Codec {
     pub args: &'static [&'static str],
 }
 
+const H264: &[&str] = &[
+    "-c:v",
+    "libx264",
+    "-preset",
+    "ultrafast",
+    "-pix_fmt",
+    "yuv420p",
+    "-crf",
+    "18",
+];
+
 pub const H264_MP4: Codec = Codec {
     ext: "mp4",
-    args: &[
-        "-c:v",
-        "libx264",
-        "-preset",
-        "ultrafast",
-        "-pix_fmt",
-        "yuv420p",
-        "-crf",
-        "18",
-    ],
+    args: H264,
 };
 pub const H264_MP4_FASTSTART: Codec = Codec {
     ext: "mp4",
@@ -76,16 +78,7 @@ pub const H264_MP4_FASTSTART: Codec = Codec {
 };
 pub const H264_MKV: Codec = Codec {
     ext: "mkv",
-    args: &[
-        "-c:v",
-        "libx264",
-        "-preset",
-        "ultrafast",
-        "-pix_fmt",
-        "yuv420p",
-        "-crf",
-        "18",
-    ],
+    args: H264,
 };
 pub const VP8_WEBM: Codec = Codec {
     ext: "webm",
@@ -171,6 +164,40 @@ pub fn ffmpeg(args: &[&str]) {
         .status()
         .expect("ffmpeg CLI is installed");
     assert!(status.success(), "ffmpeg {args:?} failed");
+}
+
+/// A Matroska H.264 clip whose codec ID is renamed to one no decoder knows (same length, so
+/// the EBML structure stays valid).
+pub fn unknown_codec_clip(dir: &Path) -> PathBuf {
+    let known = sweep(dir, "known", H264_MKV, 5, 25, 0.0, 10.0);
+    let mut bytes = std::fs::read(&known).expect("read");
+    let id = b"V_MPEG4/ISO/AVC";
+    let at = bytes
+        .windows(id.len())
+        .position(|w| w == id)
+        .expect("codec id present");
+    bytes[at..at + id.len()].copy_from_slice(b"V_XYZZY/ISO/AVC");
+    let p = dir.join("unknown.mkv");
+    std::fs::write(&p, bytes).expect("write");
+    p
+}
+
+/// A clip with a video stream and no frames at all (`name` with its container extension,
+/// `codec` an FFmpeg encoder name).
+pub fn zero_frame_clip(dir: &Path, name: &str, codec: &str) -> PathBuf {
+    let p = dir.join(name);
+    ffmpeg(&[
+        "-f",
+        "lavfi",
+        "-i",
+        "color=c=gray:s=64x48:r=25",
+        "-frames:v",
+        "0",
+        "-c:v",
+        codec,
+        p.to_str().expect("utf-8"),
+    ]);
+    p
 }
 
 /// A sweep clip: `n` frames at `fps`, theta = `theta0 + i * step` degrees.
