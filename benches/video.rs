@@ -9,7 +9,9 @@
 //! Groups (all in the same run, so their ratios are meaningful):
 //! - `video/720p` and `video/1080p`: `decode_only` (every frame decoded, one converted),
 //!   `decode_convert` (every frame decoded and converted to RGB, analysis skipped),
-//!   `decode_analyse` (every frame through the still analyser), `step_100ms_analyse`.
+//!   `decode_analyse` (every frame through the still analyser), `analyser_only_serial` (the
+//!   still analyser alone on 50 frames of its working size, one after another: the cost the
+//!   pipeline spreads over its workers), `step_100ms_analyse`.
 
 use std::hint::black_box;
 use std::path::{Path, PathBuf};
@@ -114,6 +116,29 @@ fn throughput(c: &mut Criterion, dir: &Path) {
         });
         group.bench_function("decode_analyse", |b| {
             b.iter(|| run(&clip, &every, &analyser))
+        });
+        // The still analyser alone on 50 frames of the working size, one after another.
+        let (w, h) = video::FrameAnalyser::frame_size(&analyser, 1920, 1080);
+        let (w, h) = if label == "720p" {
+            video::FrameAnalyser::frame_size(&analyser, 1280, 720)
+        } else {
+            (w, h)
+        };
+        let frame = RgbFrame::from_fn(w, h, |x, y| {
+            image::Rgb([
+                (x * 255 / w) as u8,
+                (y * 255 / h) as u8,
+                ((x + y) % 256) as u8,
+            ])
+        });
+        group.bench_function("analyser_only_serial", |b| {
+            b.iter(|| {
+                for _ in 0..frames {
+                    black_box(
+                        video::FrameAnalyser::analyse_frame(&analyser, &frame, "bench").is_ok(),
+                    );
+                }
+            })
         });
         group.bench_function("step_100ms_analyse", |b| {
             b.iter(|| run(&clip, &step, &analyser))
