@@ -118,12 +118,12 @@ fn throughput(c: &mut Criterion, dir: &Path) {
             b.iter(|| run(&clip, &every, &analyser))
         });
         // The still analyser alone on 50 frames of the working size, one after another.
-        let (w, h) = video::FrameAnalyser::frame_size(&analyser, 1920, 1080);
-        let (w, h) = if label == "720p" {
-            video::FrameAnalyser::frame_size(&analyser, 1280, 720)
+        let (fw, fh) = if label == "720p" {
+            (1280, 720)
         } else {
-            (w, h)
+            (1920, 1080)
         };
+        let (w, h) = video::FrameAnalyser::frame_size(&analyser, fw, fh);
         let frame = RgbFrame::from_fn(w, h, |x, y| {
             image::Rgb([
                 (x * 255 / w) as u8,
