@@ -9,7 +9,9 @@
 //! Groups (all in the same run, so their ratios are meaningful):
 //! - `video/720p` and `video/1080p`: `decode_only` (every frame decoded, one converted),
 //!   `decode_convert` (every frame decoded and converted to RGB, analysis skipped),
-//!   `decode_analyse` (every frame through the still analyser), `step_100ms_analyse`.
+//!   `decode_analyse` (every frame through the still analyser), `analyser_only_serial` (the
+//!   still analyser alone on 50 frames of its working size, one after another: the cost the
+//!   pipeline spreads over its workers), `step_100ms_analyse`.
 
 use std::hint::black_box;
 use std::path::{Path, PathBuf};
@@ -79,14 +81,9 @@ fn no_analysis(frame: &RgbFrame, source: &str) -> Result<Analysis, String> {
     })
 }
 
-/// Stand-in until the still analyser is merged: one pass over every pixel.
-fn still_analysis(frame: &RgbFrame, source: &str) -> Result<Analysis, String> {
-    let mut sum = 0u64;
-    for p in frame.pixels() {
-        sum += u64::from(p[0]) + u64::from(p[1]) + u64::from(p[2]);
-    }
-    black_box(sum);
-    no_analysis(frame, source)
+/// The project's still analyser, as `elum analyze` uses it on clips.
+fn still_analysis() -> video::StillAnalyser {
+    video::StillAnalyser::default()
 }
 
 fn run(path: &Path, opts: &VideoOptions, analyser: &dyn video::FrameAnalyser) -> usize {
@@ -101,6 +98,7 @@ fn throughput(c: &mut Criterion, dir: &Path) {
         let mut group = c.benchmark_group(format!("video/{label}"));
         group.sample_size(10);
         group.throughput(Throughput::Elements(frames));
+        let analyser = still_analysis();
         let every = VideoOptions::default();
         let decode_only = VideoOptions {
             step_ms: Some(1e9),
@@ -117,10 +115,33 @@ fn throughput(c: &mut Criterion, dir: &Path) {
             b.iter(|| run(&clip, &every, &no_analysis))
         });
         group.bench_function("decode_analyse", |b| {
-            b.iter(|| run(&clip, &every, &still_analysis))
+            b.iter(|| run(&clip, &every, &analyser))
+        });
+        // The still analyser alone on 50 frames of the working size, one after another.
+        let (fw, fh) = if label == "720p" {
+            (1280, 720)
+        } else {
+            (1920, 1080)
+        };
+        let (w, h) = video::FrameAnalyser::frame_size(&analyser, fw, fh);
+        let frame = RgbFrame::from_fn(w, h, |x, y| {
+            image::Rgb([
+                (x * 255 / w) as u8,
+                (y * 255 / h) as u8,
+                ((x + y) % 256) as u8,
+            ])
+        });
+        group.bench_function("analyser_only_serial", |b| {
+            b.iter(|| {
+                for _ in 0..frames {
+                    black_box(
+                        video::FrameAnalyser::analyse_frame(&analyser, &frame, "bench").is_ok(),
+                    );
+                }
+            })
         });
         group.bench_function("step_100ms_analyse", |b| {
-            b.iter(|| run(&clip, &step, &still_analysis))
+            b.iter(|| run(&clip, &step, &analyser))
         });
         group.finish();
     }
@@ -138,7 +159,7 @@ fn memory_child(path: &str) {
         step_ms: Some(100.0),
         ..Default::default()
     };
-    let n = run(Path::new(path), &opts, &still_analysis);
+    let n = run(Path::new(path), &opts, &still_analysis());
     println!("analyses={n} vmhwm_kib={}", vm_hwm_kib().unwrap_or(0));
 }
 
