@@ -235,6 +235,10 @@ fn bad_parameters_are_errors_not_panics() {
             ..Params::default()
         },
         Params {
+            sigma: Some(1e15),
+            ..Params::default()
+        },
+        Params {
             threshold: Threshold::Fixed(255),
             ..Params::default()
         },

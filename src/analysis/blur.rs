@@ -12,12 +12,13 @@
 
 use rayon::prelude::*;
 
-/// The normalised 1-D kernel for `sigma`, offsets `-r..=r`.
-pub fn kernel(sigma: f64) -> Vec<f32> {
+/// The normalised 1-D kernel for `sigma`, offsets `-r..=r` with `r = ceil(3 sigma)`, at most
+/// `max_radius` (a kernel wider than the image only repeats its border).
+pub fn kernel(sigma: f64, max_radius: usize) -> Vec<f32> {
     if sigma.is_nan() || sigma < 0.1 {
         return vec![1.0];
     }
-    let r = (3.0 * sigma).ceil() as i64;
+    let r = (3.0 * sigma).ceil().min(max_radius.max(1) as f64) as i64;
     let mut k: Vec<f64> = (-r..=r)
         .map(|i| (-(i * i) as f64 / (2.0 * sigma * sigma)).exp())
         .collect();
@@ -36,7 +37,7 @@ pub fn gaussian_blur(
     channels: usize,
     sigma: f64,
 ) -> Vec<f32> {
-    let k = kernel(sigma);
+    let k = kernel(sigma, 2 * width.max(height));
     if k.len() == 1 || width == 0 || height == 0 {
         return data.to_vec();
     }
@@ -126,16 +127,17 @@ mod tests {
 
     #[test]
     fn kernel_is_normalised_symmetric_and_sized() {
-        let k = kernel(2.0);
+        let k = kernel(2.0, 100);
         assert_eq!(k.len(), 13);
+        assert_eq!(kernel(1e12, 50).len(), 101);
         let s: f32 = k.iter().sum();
         assert!((s - 1.0).abs() < 1e-6);
         for i in 0..k.len() {
             assert_eq!(k[i], k[k.len() - 1 - i]);
         }
         assert!(k[6] > k[5] && k[5] > k[4]);
-        assert_eq!(kernel(0.0), vec![1.0]);
-        assert_eq!(kernel(f64::NAN), vec![1.0]);
+        assert_eq!(kernel(0.0, 10), vec![1.0]);
+        assert_eq!(kernel(f64::NAN, 10), vec![1.0]);
     }
 
     #[test]
@@ -155,7 +157,7 @@ mod tests {
         data[7 * w + 10] = 1.0;
         let sigma = 1.5;
         let out = gaussian_blur(&data, w, h, 1, sigma);
-        let k = kernel(sigma);
+        let k = kernel(sigma, 100);
         let r = k.len() / 2;
         // out(x, y) = k[x - 10] * k[y - 7], far from the edges; mass is preserved.
         for dy in 0..k.len() {

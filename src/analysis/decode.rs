@@ -81,11 +81,12 @@ impl Decoded {
         }
     }
 
-    /// Builds a `Decoded` from linear RGB and an optional transparency mask.
+    /// Builds a `Decoded` from linear RGB and an optional transparency mask (`true` =
+    /// transparent). Negative and non-finite values become 0.
     pub fn from_linear(
         width: u32,
         height: u32,
-        rgb: Vec<f32>,
+        mut rgb: Vec<f32>,
         transparent: Option<Vec<bool>>,
     ) -> Result<Decoded, AnalysisError> {
         check_size(width, height, u64::MAX)?;
@@ -95,6 +96,11 @@ impl Decoded {
                 "pixel buffer does not match {width}x{height}"
             )));
         }
+        rgb.par_iter_mut().for_each(|v| {
+            if !v.is_finite() || *v < 0.0 {
+                *v = 0.0;
+            }
+        });
         let clipped = rgb
             .par_chunks(3)
             .filter(|p| p.iter().any(|&c| c > 1.0))

@@ -62,6 +62,36 @@ fn area_weights(n_in: usize, n_out: usize) -> Vec<(usize, Vec<f32>)> {
         .collect()
 }
 
+/// [`area_weights`] laid out with a fixed number of taps per output (zero-padded, windows
+/// shifted to stay inside the input), for a branch-free inner loop.
+struct FixedTaps {
+    taps: usize,
+    first: Vec<usize>,
+    weights: Vec<f32>,
+}
+
+impl FixedTaps {
+    fn new(n_in: usize, n_out: usize) -> FixedTaps {
+        let aw = area_weights(n_in, n_out);
+        let taps = aw.iter().map(|(_, w)| w.len()).max().unwrap_or(1).min(n_in);
+        let mut first = Vec::with_capacity(n_out);
+        let mut weights = vec![0.0f32; n_out * taps];
+        for (o, (f, w)) in aw.iter().enumerate() {
+            let start = (*f).min(n_in - taps);
+            let shift = f - start;
+            first.push(start);
+            for (k, &x) in w.iter().enumerate() {
+                weights[o * taps + shift + k] = x;
+            }
+        }
+        FixedTaps {
+            taps,
+            first,
+            weights,
+        }
+    }
+}
+
 /// Reduces a still to the working resolution.
 pub fn to_working(decoded: &Decoded, max_side: Option<u32>) -> Working {
     let (ww, wh, _) = working_size(decoded.width, decoded.height, max_side);
@@ -79,77 +109,71 @@ pub fn to_working(decoded: &Decoded, max_side: Option<u32>) -> Working {
         };
     }
     let scale = w as f64 / ww as f64;
-    let xw = area_weights(w, ww);
+    let fx = FixedTaps::new(w, ww);
     let yw = area_weights(h, wh);
-    let Some(transparent) = decoded.transparent.as_deref() else {
-        // Opaque: 3 channels. Each output row reduces its input rows horizontally on the fly
-        // and accumulates them with the vertical weights (no full-size intermediate).
-        let mut rgb = vec![0.0f32; ww * wh * 3];
-        rgb.par_chunks_mut(ww * 3).zip(yw.par_iter()).for_each_init(
-            || vec![0.0f32; ww * 3],
-            |hbuf, (out, (first, weights))| {
+    let ch = if decoded.transparent.is_some() { 4 } else { 3 };
+    // Vertical first: each output row is the weighted sum of its input rows (contiguous,
+    // vectorised), then that one row is reduced horizontally. Both are the exact area
+    // weights, so the order does not change the result beyond rounding.
+    let mut acc_all = vec![0.0f32; ww * wh * ch];
+    acc_all
+        .par_chunks_mut(ww * ch)
+        .zip(yw.par_iter())
+        .for_each_init(
+            || vec![0.0f32; w * ch],
+            |vbuf, (out, (first, weights))| {
+                vbuf.fill(0.0);
                 for (k, &wy) in weights.iter().enumerate() {
                     let y = first + k;
                     let row = &decoded.rgb[y * w * 3..(y + 1) * w * 3];
-                    for ((first_x, wxs), o) in xw.iter().zip(hbuf.chunks_exact_mut(3)) {
-                        let src = &row[first_x * 3..(first_x + wxs.len()) * 3];
-                        let (mut r, mut g, mut b) = (0.0f32, 0.0f32, 0.0f32);
-                        for (&wx, p) in wxs.iter().zip(src.chunks_exact(3)) {
-                            r += wx * p[0];
-                            g += wx * p[1];
-                            b += wx * p[2];
+                    match decoded.transparent.as_deref() {
+                        None => {
+                            for (v, &p) in vbuf.iter_mut().zip(row) {
+                                *v += wy * p;
+                            }
                         }
-                        o[0] = r;
-                        o[1] = g;
-                        o[2] = b;
+                        Some(t) => {
+                            let trow = &t[y * w..(y + 1) * w];
+                            for ((v, p), &tr) in
+                                vbuf.chunks_exact_mut(4).zip(row.chunks_exact(3)).zip(trow)
+                            {
+                                if !tr {
+                                    v[0] += wy * p[0];
+                                    v[1] += wy * p[1];
+                                    v[2] += wy * p[2];
+                                    v[3] += wy;
+                                }
+                            }
+                        }
                     }
-                    for (o, &v) in out.iter_mut().zip(hbuf.iter()) {
-                        *o += wy * v;
+                }
+                let taps = fx.taps;
+                for ((&first_x, wxs), o) in fx
+                    .first
+                    .iter()
+                    .zip(fx.weights.chunks_exact(taps))
+                    .zip(out.chunks_exact_mut(ch))
+                {
+                    let src = &vbuf[first_x * ch..(first_x + taps) * ch];
+                    let mut acc = [0.0f32; 4];
+                    for (&wx, p) in wxs.iter().zip(src.chunks_exact(ch)) {
+                        for (a, &v) in acc.iter_mut().zip(p) {
+                            *a += wx * v;
+                        }
                     }
+                    o.copy_from_slice(&acc[..ch]);
                 }
             },
         );
+    if ch == 3 {
         return Working {
             width: ww,
             height: wh,
-            rgb,
+            rgb: acc_all,
             opaque: None,
             scale,
         };
-    };
-    // With transparency: colour premultiplied by opacity, plus the opacity (4 channels).
-    let mut acc_all = vec![0.0f32; ww * wh * 4];
-    acc_all
-        .par_chunks_mut(ww * 4)
-        .zip(yw.par_iter())
-        .for_each_init(
-            || vec![0.0f32; ww * 4],
-            |hbuf, (out, (first, weights))| {
-                for (k, &wy) in weights.iter().enumerate() {
-                    let y = first + k;
-                    let row = &decoded.rgb[y * w * 3..(y + 1) * w * 3];
-                    let trow = &transparent[y * w..(y + 1) * w];
-                    for ((first_x, wxs), o) in xw.iter().zip(hbuf.chunks_exact_mut(4)) {
-                        let mut acc = [0.0f32; 4];
-                        for (j, &wx) in wxs.iter().enumerate() {
-                            let x = first_x + j;
-                            if trow[x] {
-                                continue;
-                            }
-                            let p = &row[x * 3..x * 3 + 3];
-                            acc[0] += wx * p[0];
-                            acc[1] += wx * p[1];
-                            acc[2] += wx * p[2];
-                            acc[3] += wx;
-                        }
-                        o.copy_from_slice(&acc);
-                    }
-                    for (o, &v) in out.iter_mut().zip(hbuf.iter()) {
-                        *o += wy * v;
-                    }
-                }
-            },
-        );
+    }
     let mut rgb = vec![0.0f32; ww * wh * 3];
     let mut opaque = vec![false; ww * wh];
     rgb.par_chunks_mut(3)
@@ -203,6 +227,49 @@ mod tests {
                 assert!((t - n_out as f64 / n_in as f64).abs() < 1e-5);
             }
         }
+    }
+
+    #[test]
+    fn fixed_taps_equal_the_exact_weights() {
+        for (n_in, n_out) in [(10, 4), (1920, 512), (7, 3), (2161, 288), (5, 5)] {
+            let aw = area_weights(n_in, n_out);
+            let ft = FixedTaps::new(n_in, n_out);
+            for (o, (f, w)) in aw.iter().enumerate() {
+                let mut dense = vec![0.0f32; n_in];
+                for (k, &x) in w.iter().enumerate() {
+                    dense[f + k] = x;
+                }
+                let mut fixed = vec![0.0f32; n_in];
+                for t in 0..ft.taps {
+                    fixed[ft.first[o] + t] += ft.weights[o * ft.taps + t];
+                }
+                assert_eq!(dense, fixed, "{n_in}->{n_out} output {o}");
+            }
+        }
+    }
+
+    #[test]
+    fn opaque_downscale_is_the_exact_area_mean() {
+        // 9x6 -> 3x2: each output is the mean of a 3x3 block.
+        let rgb: Vec<f32> = (0..54)
+            .flat_map(|i| [i as f32, 2.0 * i as f32, 0.5])
+            .collect();
+        let d = Decoded::from_linear(9, 6, rgb, None).unwrap();
+        let wk = to_working(&d, Some(3));
+        assert_eq!((wk.width, wk.height, wk.scale), (3, 2, 3.0));
+        // Block (1, 1): rows 3-5, columns 3-5, pixel index 9 y + x.
+        let mean: f32 = [30, 31, 32, 39, 40, 41, 48, 49, 50]
+            .iter()
+            .map(|&i| i as f32)
+            .sum::<f32>()
+            / 9.0;
+        let p = &wk.rgb[(3 + 1) * 3..(3 + 1) * 3 + 3];
+        assert!(
+            (p[0] - mean).abs() < 1e-4
+                && (p[1] - 2.0 * mean).abs() < 1e-4
+                && (p[2] - 0.5).abs() < 1e-6,
+            "{p:?}"
+        );
     }
 
     #[test]
