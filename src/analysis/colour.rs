@@ -35,6 +35,16 @@ pub fn hsv_of_linear(rgb: [f32; 3]) -> (f32, f32, f32) {
     (h, hsv.saturation, hsv.value)
 }
 
+/// HSV saturation and value of encoded sRGB (S = (max - min) / max, V = max, as `palette`
+/// and OpenCV define them), without the hue.
+#[inline]
+pub fn saturation_value(e: [f32; 3]) -> (f32, f32) {
+    let max = e[0].max(e[1]).max(e[2]);
+    let min = e[0].min(e[1]).min(e[2]);
+    let s = if max > 0.0 { (max - min) / max } else { 0.0 };
+    (s, max)
+}
+
 /// Whether a pixel with these HSV S and V counts as chromatic.
 pub fn is_chromatic(s: f32, v: f32) -> bool {
     s > MIN_SATURATION && v > MIN_VALUE
@@ -86,8 +96,15 @@ pub fn analyse(rgb: &[f32], opaque: Option<&[bool]>) -> Colour {
                 }
                 a.opaque += 1;
                 let p = [rgb[i * 3], rgb[i * 3 + 1], rgb[i * 3 + 2]];
-                let (h, s, v) = hsv_of_linear(p);
+                let e = p.map(linear_to_srgb_fast);
+                let (s, v) = saturation_value(e);
                 if is_chromatic(s, v) {
+                    // Hue from palette, for the pixels that count.
+                    let hsv: Hsv = Hsv::from_color(Srgb::new(e[0], e[1], e[2]));
+                    let mut h = hsv.hue.into_positive_degrees();
+                    if !(0.0..360.0).contains(&h) {
+                        h = 0.0;
+                    }
                     a.chromatic += 1;
                     for (s, &c) in a.sum.iter_mut().zip(&p) {
                         *s += c.clamp(0.0, 1.0) as f64;
@@ -147,6 +164,26 @@ mod tests {
         // A pink just past 360 wraps: (255, 0, 32) is about 352.5.
         let (h, _, _) = hsv_of_linear(lin([255, 0, 32]));
         assert!((h - 352.5).abs() < 0.2, "{h}");
+    }
+
+    #[test]
+    fn saturation_and_value_agree_with_palette() {
+        let mut state = 0x1234_5678_9ABC_DEFu64;
+        for _ in 0..20_000 {
+            let mut c = [0.0f32; 3];
+            for v in &mut c {
+                state ^= state << 13;
+                state ^= state >> 7;
+                state ^= state << 17;
+                *v = (state >> 40) as f32 / (1u64 << 24) as f32;
+            }
+            let hsv: Hsv = Hsv::from_color(Srgb::new(c[0], c[1], c[2]));
+            let (s, v) = saturation_value(c);
+            assert!(
+                (s - hsv.saturation).abs() < 1e-5 && (v - hsv.value).abs() < 1e-6,
+                "{c:?}"
+            );
+        }
     }
 
     #[test]

@@ -157,39 +157,57 @@ pub fn beta_raw(y: &[f32], fg: &[bool], w: usize, h: usize, theta_deg: f64) -> (
         .map(|k| {
             let tt = t0 + 0.5 + k as f64;
             let mut acc = (0.0f64, 0usize);
-            let mut run: Vec<f64> = Vec::new();
-            let flush = |run: &mut Vec<f64>, acc: &mut (f64, usize)| {
-                if run.len() >= MIN_RUN {
-                    let total: f64 = run.iter().sum();
-                    if total > 0.0 {
-                        let com: f64 = run
-                            .iter()
-                            .enumerate()
-                            .map(|(j, &v)| j as f64 * v)
-                            .sum::<f64>()
-                            / total;
-                        let half = (run.len() - 1) as f64 / 2.0;
-                        acc.0 += ((com - half) / half).clamp(-1.0, 1.0);
-                        acc.1 += 1;
-                    }
+            // Running sums of the current run: samples, total, first moment.
+            let (mut m, mut total, mut moment) = (0usize, 0.0f64, 0.0f64);
+            let mut flush = |m: &mut usize, total: &mut f64, moment: &mut f64| {
+                if *m >= MIN_RUN && *total > 0.0 {
+                    let com = *moment / *total;
+                    let half = (*m - 1) as f64 / 2.0;
+                    acc.0 += ((com - half) / half).clamp(-1.0, 1.0);
+                    acc.1 += 1;
                 }
-                run.clear();
+                *m = 0;
+                *total = 0.0;
+                *moment = 0.0;
             };
-            for j in 0..steps {
-                let ss = s0 + 0.5 + j as f64;
-                let px = ss * d.0 + tt * nrm.0;
-                let py = ss * d.1 + tt * nrm.1;
+            // Only the part of the line inside the image (one sample of margin each side;
+            // the exact test below decides).
+            let x0 = (s0 + 0.5) * d.0 + tt * nrm.0;
+            let y0 = (s0 + 0.5) * d.1 + tt * nrm.1;
+            let (mut lo, mut hi) = (0.0f64, steps as f64);
+            for (a, b, n) in [(x0, d.0, w as f64), (y0, d.1, h as f64)] {
+                if b.abs() < 1e-12 {
+                    if a < 0.0 || a >= n {
+                        hi = -1.0;
+                    }
+                } else {
+                    let (j1, j2) = ((0.0 - a) / b, (n - a) / b);
+                    lo = lo.max(j1.min(j2));
+                    hi = hi.min(j1.max(j2));
+                }
+            }
+            if hi < lo {
+                return acc;
+            }
+            let j_first = (lo.floor() as isize - 1).max(0) as usize;
+            let j_last = ((hi.ceil() as isize + 1).max(0) as usize).min(steps);
+            for j in j_first..j_last {
+                let px = x0 + j as f64 * d.0;
+                let py = y0 + j as f64 * d.1;
                 let inside = px >= 0.0 && py >= 0.0 && px < w as f64 && py < h as f64;
                 if inside {
                     let i = py as usize * w + px as usize;
                     if fg[i] {
-                        run.push((y[i] as f64).clamp(0.0, 1.0));
+                        let v = (y[i] as f64).clamp(0.0, 1.0);
+                        total += v;
+                        moment += m as f64 * v;
+                        m += 1;
                         continue;
                     }
                 }
-                flush(&mut run, &mut acc);
+                flush(&mut m, &mut total, &mut moment);
             }
-            flush(&mut run, &mut acc);
+            flush(&mut m, &mut total, &mut moment);
             acc
         })
         .collect::<Vec<_>>()
@@ -324,6 +342,96 @@ mod tests {
             }
         }
         assert_eq!(beta_raw(&img, &short, w, h, 0.0).1, 0);
+    }
+
+    /// Straightforward reference: every step of every line over the rotated bounding box.
+    fn beta_raw_naive(y: &[f32], fg: &[bool], w: usize, h: usize, theta_deg: f64) -> (f64, usize) {
+        let t = theta_deg.to_radians();
+        let d = (t.cos(), -t.sin());
+        let nrm = (t.sin(), t.cos());
+        let c = [
+            (0.0, 0.0),
+            (w as f64, 0.0),
+            (0.0, h as f64),
+            (w as f64, h as f64),
+        ];
+        let s0 = c
+            .iter()
+            .map(|p| p.0 * d.0 + p.1 * d.1)
+            .fold(f64::MAX, f64::min);
+        let s1 = c
+            .iter()
+            .map(|p| p.0 * d.0 + p.1 * d.1)
+            .fold(f64::MIN, f64::max);
+        let t0 = c
+            .iter()
+            .map(|p| p.0 * nrm.0 + p.1 * nrm.1)
+            .fold(f64::MAX, f64::min);
+        let t1 = c
+            .iter()
+            .map(|p| p.0 * nrm.0 + p.1 * nrm.1)
+            .fold(f64::MIN, f64::max);
+        let (mut sum, mut n) = (0.0, 0);
+        for k in 0..(t1 - t0).ceil() as usize {
+            let tt = t0 + 0.5 + k as f64;
+            let mut run: Vec<f64> = Vec::new();
+            let mut close = |run: &mut Vec<f64>| {
+                let tot: f64 = run.iter().sum();
+                if run.len() >= MIN_RUN && tot > 0.0 {
+                    let com = run
+                        .iter()
+                        .enumerate()
+                        .map(|(j, v)| j as f64 * v)
+                        .sum::<f64>()
+                        / tot;
+                    let half = (run.len() - 1) as f64 / 2.0;
+                    sum += ((com - half) / half).clamp(-1.0, 1.0);
+                    n += 1;
+                }
+                run.clear();
+            };
+            for j in 0..(s1 - s0).ceil() as usize {
+                let ss = s0 + 0.5 + j as f64;
+                let (px, py) = (ss * d.0 + tt * nrm.0, ss * d.1 + tt * nrm.1);
+                if px >= 0.0 && py >= 0.0 && px < w as f64 && py < h as f64 {
+                    let i = py as usize * w + px as usize;
+                    if fg[i] {
+                        run.push((y[i] as f64).clamp(0.0, 1.0));
+                        continue;
+                    }
+                }
+                close(&mut run);
+            }
+            close(&mut run);
+        }
+        (if n > 0 { sum / n as f64 } else { 0.0 }, n)
+    }
+
+    #[test]
+    fn clipped_lines_match_the_naive_scan() {
+        let (w, h) = (53, 31);
+        let mut state = 12345u64;
+        let mut rnd = || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            (state >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let y: Vec<f32> = (0..w * h).map(|_| rnd() as f32).collect();
+        // Blobs of foreground so that long runs exist.
+        let fg: Vec<bool> = (0..w * h)
+            .map(|i| {
+                let (x, r) = ((i % w) as f64, (i / w) as f64);
+                ((x / 7.0).sin() + (r / 5.0).cos()) > -0.3
+            })
+            .collect();
+        for theta in [0.0, 17.0, 45.0, 90.0, 133.3, 180.0, 246.0, 270.0, 359.0] {
+            let (a, na) = beta_raw(&y, &fg, w, h, theta);
+            let (b, nb) = beta_raw_naive(&y, &fg, w, h, theta);
+            assert_eq!(na, nb, "theta {theta}");
+            assert!((a - b).abs() < 1e-9, "theta {theta}: {a} vs {b}");
+            assert!(na > 0);
+        }
     }
 
     #[test]

@@ -151,7 +151,7 @@ pub enum AnalysisError {
         format: &'static str,
         message: String,
     },
-    #[error("unsupported {format} feature: {message}")]
+    #[error("unsupported {format} image: {message}")]
     Unsupported {
         format: &'static str,
         message: String,
