@@ -9,7 +9,6 @@
 //! `cargo bench --bench analysis -- --warm-up-time 1 --measurement-time 3`
 
 #[path = "../tests/analysis_support/mod.rs"]
-#[allow(dead_code)]
 mod analysis_support;
 
 use std::hint::black_box;

@@ -160,8 +160,8 @@ fn transparent_pixels_are_background() {
     let sphere_img = sphere(300, 200, light_dir(0.0, 70.0), [0.8, 0.3, 0.2], 0.05, 0.8);
     let plain = analyse(&from_rgb8(&sphere_img).unwrap(), "p", &Params::default()).unwrap();
     let mut rgba = DynamicImage::ImageRgb8(sphere_img.clone()).to_rgba8();
-    for (x, y, p) in rgba.enumerate_pixels_mut() {
-        if x < 40 || x >= 260 {
+    for (x, _, p) in rgba.enumerate_pixels_mut() {
+        if !(40..260).contains(&x) {
             *p = image::Rgba([255, 255, 255, 60]); // 24 % alpha: background
         }
     }

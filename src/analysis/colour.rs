@@ -168,7 +168,7 @@ mod tests {
 
     #[test]
     fn saturation_and_value_agree_with_palette() {
-        let mut state = 0x1234_5678_9ABC_DEFu64;
+        let mut state = 0x0123_4567_89AB_CDEF_u64;
         for _ in 0..20_000 {
             let mut c = [0.0f32; 3];
             for v in &mut c {

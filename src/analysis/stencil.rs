@@ -252,10 +252,10 @@ mod tests {
     #[test]
     fn otsu_on_noisy_bimodal_lies_between_modes() {
         let mut h = [0u64; 256];
-        for i in 0..256usize {
+        for (i, v) in h.iter_mut().enumerate() {
             let d1 = (i as f64 - 50.0) / 10.0;
             let d2 = (i as f64 - 180.0) / 15.0;
-            h[i] = (1000.0 * (-d1 * d1 / 2.0).exp() + 500.0 * (-d2 * d2 / 2.0).exp()) as u64;
+            *v = (1000.0 * (-d1 * d1 / 2.0).exp() + 500.0 * (-d2 * d2 / 2.0).exp()) as u64;
         }
         let t = otsu(&h);
         assert!(t > 80 && t < 150, "{t}");
