@@ -127,6 +127,13 @@ struct Grid {
     strides: Vec<usize>,
     /// Rule index + 1 per cell; 0 = no rule.
     cells: Vec<u32>,
+    /// Outputs per cell in `slots`.
+    n_out: usize,
+    /// Per cell and output: 1 + the index of the consequent term in the flattened
+    /// activation vector, 0 when the cell's rule says nothing about that output.
+    slots: Vec<u32>,
+    /// Per cell: the rule's weight.
+    weights: Vec<f64>,
 }
 
 /// Largest term-tuple grid the dense index is built for.
@@ -265,7 +272,7 @@ impl System {
             term_offsets.push(off);
             off += o.terms.len();
         }
-        let grid = build_grid(&inputs, &rules);
+        let grid = build_grid(&inputs, &term_offsets, &rules);
         Ok(Self {
             name: name.into(),
             ruleblock: ruleblock.into(),
@@ -417,17 +424,18 @@ impl System {
                     }
                     let r = grid.cells[cell];
                     if r != 0 {
-                        let ri = (r - 1) as usize;
-                        let rule = &self.rules[ri];
-                        let s = strength * rule.weight;
+                        let s = strength * grid.weights[cell];
                         if s > 0.0 {
                             fired += 1;
-                            for c in &rule.consequent {
-                                let slot = &mut act[self.term_offsets[c.output] + c.term];
-                                *slot = slot.max(s);
+                            let base = cell * grid.n_out;
+                            for &slot in &grid.slots[base..base + grid.n_out] {
+                                if slot != 0 {
+                                    let a = &mut act[slot as usize - 1];
+                                    *a = a.max(s);
+                                }
                             }
                             if let Some(l) = log.as_deref_mut() {
-                                l.push((ri, s));
+                                l.push(((r - 1) as usize, s));
                             }
                         }
                     }
@@ -617,14 +625,15 @@ impl System {
     }
 }
 
-fn build_grid(inputs: &[Variable], rules: &[Rule]) -> Option<Grid> {
+fn build_grid(inputs: &[Variable], term_offsets: &[usize], rules: &[Rule]) -> Option<Grid> {
     let n = inputs.len();
+    let n_out = term_offsets.len();
     let mut strides = vec![0; n];
     let mut size: usize = 1;
     for i in (0..n).rev() {
         strides[i] = size;
         size = size.checked_mul(inputs[i].terms.len())?;
-        if size > GRID_LIMIT {
+        if size.checked_mul(n_out.max(1))? > GRID_LIMIT {
             return None;
         }
     }
@@ -632,6 +641,8 @@ fn build_grid(inputs: &[Variable], rules: &[Rule]) -> Option<Grid> {
         return None;
     }
     let mut cells = vec![0u32; size];
+    let mut slots = vec![0u32; size * n_out];
+    let mut weights = vec![0.0; size];
     let mut seen = vec![false; n];
     for (ri, r) in rules.iter().enumerate() {
         if r.antecedent.len() != n {
@@ -650,6 +661,21 @@ fn build_grid(inputs: &[Variable], rules: &[Rule]) -> Option<Grid> {
             return None;
         }
         cells[cell] = ri as u32 + 1;
+        weights[cell] = r.weight;
+        for c in &r.consequent {
+            let slot = &mut slots[cell * n_out + c.output];
+            if *slot != 0 {
+                // Two consequents for one output: leave such rule bases to the scan.
+                return None;
+            }
+            *slot = u32::try_from(term_offsets[c.output] + c.term + 1).ok()?;
+        }
     }
-    Some(Grid { strides, cells })
+    Some(Grid {
+        strides,
+        cells,
+        n_out,
+        slots,
+        weights,
+    })
 }
