@@ -71,10 +71,8 @@ fn eval_prints_outputs_as_json() {
     let v = json(&out.stdout);
     let expected = bounce::evaluate(82.473, 65.0, 60.0).unwrap();
     assert_eq!(v["system"], "bounce");
-    assert_eq!(
-        v["outputs"]["bounce"].as_f64().unwrap(),
-        expected.outputs[0]
-    );
+    // serde_json's default float parser may be one ulp off: compare closely, not exactly.
+    assert!((v["outputs"]["bounce"].as_f64().unwrap() - expected.outputs[0]).abs() < 1e-9);
     assert_eq!(v["fired_rules"], expected.fired_rules);
     assert_eq!(v["clamped"], Value::Array(vec![]));
     assert!(v.get("rules").is_none());
@@ -249,4 +247,60 @@ fn help_explains_every_flag() {
     for flag in ["--system", "--fcl", "--format", "--output", "fis", "fcl"] {
         assert!(help.contains(flag), "export --help lacks {flag}");
     }
+}
+
+#[test]
+fn fis_files_convert_back_to_fcl_and_evaluate() {
+    let dir = tempfile::tempdir().unwrap();
+    let fis_path = dir.path().join("decision.fis");
+    elum()
+        .args([
+            "fis", "export", "--system", "decision", "--format", "fis", "-o",
+        ])
+        .arg(&fis_path)
+        .assert()
+        .success();
+    let out = elum()
+        .args(["fis", "export", "--fis"])
+        .arg(&fis_path)
+        .output()
+        .unwrap();
+    assert!(out.status.success());
+    assert_eq!(
+        &fcl::parse(std::str::from_utf8(&out.stdout).unwrap()).unwrap(),
+        decision::system()
+    );
+    let out = elum()
+        .args(["fis", "eval", "--fis"])
+        .arg(&fis_path)
+        .args([
+            "-i",
+            "situation=50",
+            "-i",
+            "point_of_view=40",
+            "-i",
+            "current_intensity=30",
+        ])
+        .args(["-i", "camera_distance=45", "-i", "emotion=75"])
+        .output()
+        .unwrap();
+    assert!(out.status.success());
+    let v = json(&out.stdout);
+    let expected = decision::evaluate(50.0, 40.0, 30.0, 45.0, 75.0).unwrap();
+    // serde_json's default float parser may be one ulp off: compare closely, not exactly.
+    assert!((v["outputs"]["spot_angle"].as_f64().unwrap() - expected.outputs[1]).abs() < 1e-9);
+    std::fs::write(&fis_path, "[System]\nType='sugeno'\n").unwrap();
+    let out = elum()
+        .args(["fis", "export", "--fis"])
+        .arg(&fis_path)
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    assert_eq!(
+        String::from_utf8(out.stderr).unwrap(),
+        format!(
+            "elum: {}: line 2: Type='sugeno' is not supported; this engine implements Type='mamdani'\n",
+            fis_path.display()
+        )
+    );
 }

@@ -280,3 +280,56 @@ fn fis_export_describes_the_system() {
     let (_, inexact) = fis::write_checked(bounce::system());
     assert!(inexact.is_empty());
 }
+
+#[test]
+fn fis_round_trip_of_the_shipped_systems_is_exact() {
+    for s in [bounce::system(), decision::system()] {
+        let back = fis::parse(&fis::write(s)).unwrap();
+        // .fis has no DEFAULT: MATLAB uses the range midpoint, which is what ships.
+        assert_eq!(&back, s);
+    }
+}
+
+#[test]
+fn fis_reader_errors_carry_line_numbers() {
+    let text = fis::write(bounce::system());
+    let fails = |t: String, line: usize, needle: &str| match fis::parse(&t) {
+        Err(FuzzyError::Fis { line: got, message }) => {
+            assert_eq!(got, line, "{message}");
+            assert!(message.contains(needle), "'{message}' lacks '{needle}'");
+        }
+        other => panic!("{other:?}"),
+    };
+    let line_of = |needle: &str| text.lines().position(|l| l.contains(needle)).unwrap() + 1;
+    fails(
+        text.replace("AggMethod='max'", "AggMethod='sum'"),
+        line_of("AggMethod"),
+        "AggMethod='sum' is not supported",
+    );
+    fails(
+        text.replace(
+            "MF2='dark':'trimf',[0 63.75 127.5]",
+            "MF2='dark':'gaussmf',[10 63.75]",
+        ),
+        line_of("MF2='dark'"),
+        "'gaussmf' is not supported",
+    );
+    fails(
+        text.replace(
+            "MF2='dark':'trimf',[0 63.75 127.5]",
+            "MF2='dark':'trimf',[0 127.5 63.75]",
+        ),
+        line_of("MF2='dark'"),
+        "must not decrease",
+    );
+    let first_rule = line_of("[Rules]") + 1;
+    let mut lines: Vec<String> = text.lines().map(String::from).collect();
+    lines[first_rule - 1] = "1 1 9, 1 (1) : 1".into();
+    fails(lines.join("\n"), first_rule, "has no term 9");
+    lines[first_rule - 1] = "1 1, 1 (1) : 1".into();
+    fails(
+        lines.join("\n"),
+        first_rule,
+        "expected 3 input and 1 output",
+    );
+}

@@ -16,7 +16,8 @@ pub struct FisArgs {
 
 #[derive(clap::Subcommand)]
 enum FisCommand {
-    /// Write a fuzzy system as FCL (IEC 61131-7) or MATLAB .fis (MATLAB, Octave, fuzzylite).
+    /// Write a fuzzy system as FCL (IEC 61131-7) or MATLAB .fis (MATLAB, Octave, fuzzylite);
+    /// with --fcl or --fis, convert a file between the two.
     Export(ExportArgs),
     /// Evaluate a fuzzy system and print its outputs as JSON.
     Eval(EvalArgs),
@@ -43,11 +44,20 @@ enum Format {
 #[derive(clap::Args)]
 struct Source {
     /// Built-in system to use (its rule base is embedded in elum).
-    #[arg(long, value_enum, required_unless_present = "fcl")]
+    #[arg(long, value_enum, required_unless_present_any = ["fcl", "fis"])]
     system: Option<Which>,
     /// Read the system from this FCL file instead of the embedded rule base.
-    #[arg(long, value_name = "FILE")]
+    #[arg(long, value_name = "FILE", conflicts_with = "fis")]
     fcl: Option<PathBuf>,
+    /// Read the system from this MATLAB .fis file instead of the embedded rule base.
+    #[arg(long, value_name = "FILE")]
+    fis: Option<PathBuf>,
+}
+
+impl Source {
+    fn file(&self) -> Option<&Path> {
+        self.fcl.as_deref().or(self.fis.as_deref())
+    }
 }
 
 #[derive(clap::Args)]
@@ -110,11 +120,14 @@ fn fail(path: Option<&Path>, cause: impl std::fmt::Display) -> ExitCode {
 }
 
 fn load(src: &Source) -> Result<Loaded, ExitCode> {
-    if let Some(path) = &src.fcl {
+    if let Some(path) = src.file() {
         let text = std::fs::read_to_string(path).map_err(|e| fail(Some(path), e))?;
-        return fcl::parse(&text)
-            .map(Loaded::Owned)
-            .map_err(|e| fail(Some(path), e));
+        let parsed = if src.fcl.is_some() {
+            fcl::parse(&text)
+        } else {
+            fis::parse(&text)
+        };
+        return parsed.map(Loaded::Owned).map_err(|e| fail(Some(path), e));
     }
     Ok(Loaded::Builtin(match src.system {
         Some(Which::Bounce) => bounce::system(),
@@ -177,7 +190,7 @@ fn eval(a: EvalArgs) -> ExitCode {
                 }
                 _ => String::new(),
             };
-            return fail(a.source.fcl.as_deref(), format!("{e}{hint}"));
+            return fail(a.source.file(), format!("{e}{hint}"));
         }
     };
     let result = if a.explain {
@@ -187,7 +200,7 @@ fn eval(a: EvalArgs) -> ExitCode {
     };
     let (evaluation, explanation) = match result {
         Ok(r) => r,
-        Err(e) => return fail(a.source.fcl.as_deref(), e),
+        Err(e) => return fail(a.source.file(), e),
     };
     let mut inputs = Map::new();
     // The values the system used: clamped where "clamped" says so.

@@ -9,7 +9,7 @@
 //!   term tuple: an evaluation visits only the combinations of active terms (at most 2^n
 //!   with overlapping triangles) instead of scanning all rules.
 //! - [`fcl`]: reader with line-numbered errors, writer stating every method.
-//! - [`fis`]: MATLAB / Octave / fuzzylite `.fis` writer.
+//! - [`fis`]: MATLAB / Octave / fuzzylite `.fis` writer and reader.
 //!
 //! Inputs outside a variable's range are clamped and reported; NaN or infinite inputs are
 //! errors. When no rule fires for an output, its FCL `DEFAULT` (else the range midpoint) is
@@ -32,6 +32,9 @@ pub enum FuzzyError {
     /// Bad FCL text, with the 1-based line it was found on.
     #[error("line {line}: {message}")]
     Fcl { line: usize, message: String },
+    /// Bad MATLAB `.fis` text, with the 1-based line it was found on.
+    #[error("line {line}: {message}")]
+    Fis { line: usize, message: String },
     #[error("expected {expected} inputs, got {given}")]
     WrongInputCount { expected: usize, given: usize },
     #[error("unknown input variable '{0}'")]
