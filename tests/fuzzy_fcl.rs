@@ -333,3 +333,31 @@ fn fis_reader_errors_carry_line_numbers() {
         "expected 3 input and 1 output",
     );
 }
+
+#[test]
+fn truncated_or_mangled_files_give_errors_not_panics() {
+    let texts = [GOOD.to_string(), fis::write(bounce::system())];
+    let replacements = [
+        "", "(", ")", ";", ":=", "..", "é", "(*", "-", "1e999", "RULE", "END_VAR",
+    ];
+    for text in &texts {
+        let chars: Vec<(usize, char)> = text.char_indices().collect();
+        for (k, &(at, _)) in chars.iter().enumerate().step_by(7) {
+            let cut = &text[..at];
+            let lines = cut.lines().count().max(1);
+            if text == GOOD && at < GOOD.find("END_FUNCTION_BLOCK").unwrap() {
+                // Every strict prefix of an FCL file is incomplete: an error on a real line.
+                match fcl::parse(cut) {
+                    Err(FuzzyError::Fcl { line, .. }) => assert!(line >= 1 && line <= lines),
+                    other => panic!("prefix of {at} bytes: {other:?}"),
+                }
+            }
+            let _ = fis::parse(cut);
+            let rep = replacements[k % replacements.len()];
+            let end = chars.get(k + 1).map_or(text.len(), |c| c.0);
+            let mangled = format!("{}{}{}", &text[..at], rep, &text[end..]);
+            let _ = fcl::parse(&mangled);
+            let _ = fis::parse(&mangled);
+        }
+    }
+}
