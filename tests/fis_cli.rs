@@ -10,6 +10,21 @@ fn elum() -> Command {
     Command::cargo_bin("elum").unwrap()
 }
 
+/// `-i NAME=VALUE` arguments for the paper's scene 2 (char_rabbit) with the given current
+/// intensity.
+fn scene_2(current_intensity: f64) -> Vec<String> {
+    [
+        ("situation", 50.0),
+        ("point_of_view", 40.0),
+        ("current_intensity", current_intensity),
+        ("camera_distance", 45.0),
+        ("emotion", 75.0),
+    ]
+    .iter()
+    .flat_map(|(n, x)| ["-i".to_string(), format!("{n}={x}")])
+    .collect()
+}
+
 fn json(out: &[u8]) -> Value {
     serde_json::from_slice(out).unwrap()
 }
@@ -82,15 +97,7 @@ fn eval_prints_outputs_as_json() {
 fn eval_explain_lists_fired_rules_and_clamping() {
     let out = elum()
         .args(["fis", "eval", "--system", "decision", "--explain"])
-        .args([
-            "-i",
-            "situation=50",
-            "-i",
-            "point_of_view=40",
-            "-i",
-            "current_intensity=130",
-        ])
-        .args(["-i", "camera_distance=45", "-i", "emotion=75"])
+        .args(scene_2(130.0))
         .output()
         .unwrap();
     assert!(out.status.success());
@@ -273,15 +280,7 @@ fn fis_files_convert_back_to_fcl_and_evaluate() {
     let out = elum()
         .args(["fis", "eval", "--fis"])
         .arg(&fis_path)
-        .args([
-            "-i",
-            "situation=50",
-            "-i",
-            "point_of_view=40",
-            "-i",
-            "current_intensity=30",
-        ])
-        .args(["-i", "camera_distance=45", "-i", "emotion=75"])
+        .args(scene_2(30.0))
         .output()
         .unwrap();
     assert!(out.status.success());

@@ -5,7 +5,7 @@
 //! `smoothness` (0-100). Output: `bounce` (percentage 0-100). 125 rules, shipped in
 //! `rules/bounce.fcl` and embedded here; see `docs/rules.md`.
 
-use crate::fuzzy::{fcl, Evaluation, FuzzyError, System};
+use crate::fuzzy::{Evaluation, FuzzyError, System};
 use std::sync::OnceLock;
 
 /// The shipped rule base (FCL), embedded in the binary.
@@ -21,11 +21,7 @@ pub const SMOOTHNESS: usize = 2;
 /// The embedded bounce FIS, parsed once.
 pub fn system() -> &'static System {
     static SYSTEM: OnceLock<System> = OnceLock::new();
-    SYSTEM.get_or_init(|| match fcl::parse(FCL) {
-        Ok(s) => s,
-        // The embedded file is part of the build and tested by `tests/fuzzy_rules.rs`.
-        Err(e) => panic!("the embedded rules/bounce.fcl is invalid: {e}"),
-    })
+    SYSTEM.get_or_init(|| super::rules::parse_embedded(FCL, "rules/bounce.fcl"))
 }
 
 /// Bounce percentage (0-100) of a surface: `colour` 0-255, `gloss` and `smoothness` 0-100.

@@ -9,7 +9,7 @@
 //! the character's surface in Unity units) and `spot_angle` (0-180 degrees, full cone).
 //! 4,375 rules, shipped in `rules/decision.fcl` and embedded here; see `docs/rules.md`.
 
-use crate::fuzzy::{fcl, Evaluation, FuzzyError, System};
+use crate::fuzzy::{Evaluation, FuzzyError, System};
 use std::sync::OnceLock;
 
 /// The shipped rule base (FCL), embedded in the binary.
@@ -28,11 +28,7 @@ pub const SPOT_ANGLE: usize = 1;
 /// The embedded decision FIS, parsed once.
 pub fn system() -> &'static System {
     static SYSTEM: OnceLock<System> = OnceLock::new();
-    SYSTEM.get_or_init(|| match fcl::parse(FCL) {
-        Ok(s) => s,
-        // The embedded file is part of the build and tested by `tests/fuzzy_rules.rs`.
-        Err(e) => panic!("the embedded rules/decision.fcl is invalid: {e}"),
-    })
+    SYSTEM.get_or_init(|| super::rules::parse_embedded(FCL, "rules/decision.fcl"))
 }
 
 /// Evaluates the decision FIS: outputs `[needed_intensity, spot_angle]`.
