@@ -416,3 +416,62 @@ fn rule_weights_scale_the_firing_strength() {
     assert!((e.activations[0][1] - 0.3).abs() < 1e-12);
     assert!(fcl::write(&s).contains("with 0.5;"));
 }
+
+/// The same variable mirrored about its range centre and shifted by `shift`.
+fn mirrored(v: &Variable, shift: f64) -> Variable {
+    let (lo, hi) = v.range;
+    let terms = v
+        .terms
+        .iter()
+        .map(|t| {
+            let mut pts: Vec<(f64, f64)> = t
+                .membership
+                .points()
+                .iter()
+                .map(|&(x, y)| (lo + hi - x + shift, y))
+                .collect();
+            pts.reverse();
+            Term::new(t.name.clone(), Membership::from_points(pts).unwrap())
+        })
+        .collect();
+    Variable::new(v.name.clone(), (lo + shift, hi + shift), terms)
+}
+
+#[test]
+fn mirroring_and_shifting_a_system_mirrors_and_shifts_its_outputs() {
+    let mut rng = Rng(0xfeed);
+    for round in 0..100 {
+        let s = random_system(&mut rng, round % 2 == 0);
+        let shift = rng.range(-50.0, 50.0);
+        let m = System::new(
+            "mirror",
+            s.inputs().iter().map(|v| mirrored(v, shift)).collect(),
+            s.outputs().iter().map(|v| mirrored(v, -shift)).collect(),
+            s.rules().to_vec(),
+        )
+        .unwrap();
+        for _ in 0..5 {
+            let x: Vec<f64> = s
+                .inputs()
+                .iter()
+                .map(|v| rng.range(v.range.0, v.range.1))
+                .collect();
+            let mx: Vec<f64> = x
+                .iter()
+                .zip(s.inputs())
+                .map(|(x, v)| v.range.0 + v.range.1 - x + shift)
+                .collect();
+            let a = s.evaluate(&x).unwrap();
+            let b = m.evaluate(&mx).unwrap();
+            assert_eq!(a.fired_rules, b.fired_rules);
+            for ((za, zb), v) in a.outputs.iter().zip(&b.outputs).zip(s.outputs()) {
+                let (lo, hi) = v.range;
+                let expected = lo + hi - za - shift;
+                assert!(
+                    (zb - expected).abs() < 1e-9 * (hi - lo),
+                    "{za} {zb} {expected}"
+                );
+            }
+        }
+    }
+}
