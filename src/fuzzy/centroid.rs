@@ -60,6 +60,78 @@ pub(crate) fn with_scratch<T: Copy + Default, R>(n: usize, f: impl FnOnce(&mut [
     }
 }
 
+/// The value at `x` of the point list `p` (held constant beyond its ends), for `x` that
+/// never decrease between calls: `cur` is the index of the last point at or left of `x`.
+#[inline]
+fn value_at(p: &[(f64, f64)], cur: &mut usize, x: f64) -> f64 {
+    while *cur + 1 < p.len() && p[*cur + 1].0 <= x {
+        *cur += 1;
+    }
+    let Some(&(x0, y0)) = p.get(*cur) else {
+        return 0.0;
+    };
+    if x <= x0 {
+        return y0;
+    }
+    match p.get(*cur + 1) {
+        Some(&(x1, y1)) => y0 + (y1 - y0) * (x - x0) / (x1 - x0),
+        None => y0,
+    }
+}
+
+/// Adds the exact area and moment of `max_k (v0[k] + (v1[k] - v0[k]) t)` over `[x0, x1]`
+/// (`t` from 0 to 1): every set is linear there, so the maximum changes slope only where
+/// two of them cross. `ts` is scratch for the crossings (at least `2 + n (n - 1) / 2`).
+#[inline]
+fn integrate_segment(
+    x0: f64,
+    x1: f64,
+    v0: &[f64],
+    v1: &[f64],
+    ts: &mut [f64],
+    out: &mut AreaMoment,
+) {
+    let n = v0.len();
+    ts[0] = 0.0;
+    let mut m = 1;
+    for a in 0..n {
+        for b in a + 1..n {
+            let d0 = v0[a] - v0[b];
+            let d1 = v1[a] - v1[b];
+            if d0 * d1 < 0.0 {
+                ts[m] = d0 / (d0 - d1);
+                m += 1;
+            }
+        }
+    }
+    ts[m] = 1.0;
+    m += 1;
+    let ts = &mut ts[..m];
+    if m > 3 {
+        ts.sort_unstable_by(f64::total_cmp);
+    }
+    let max_at = |t: f64| {
+        let mut y = 0.0f64;
+        for k in 0..n {
+            y = y.max(v0[k] + (v1[k] - v0[k]) * t);
+        }
+        y
+    };
+    let dx = x1 - x0;
+    let mut ta = ts[0];
+    let mut ya = max_at(ta);
+    for &tb in ts[1..].iter() {
+        let yb = max_at(tb);
+        let xa = x0 + dx * ta;
+        let xb = x0 + dx * tb;
+        let h = xb - xa;
+        out.area += h * (ya + yb) * 0.5;
+        out.moment += h * (ya * (2.0 * xa + xb) + yb * (xa + 2.0 * xb)) / 6.0;
+        ta = tb;
+        ya = yb;
+    }
+}
+
 /// Exact area and moment of the max-aggregated clipped sets over `[lo, hi]`.
 /// Sets with `alpha <= 0` contribute nothing and are skipped.
 pub fn area_moment(lo: f64, hi: f64, sets: &[Clipped<'_>]) -> AreaMoment {
@@ -112,63 +184,34 @@ pub(crate) fn area_moment_of<'a>(
         let xs = &mut xs[..len];
         xs.sort_unstable_by(f64::total_cmp);
         let pairs = n * (n - 1) / 2;
-        with_scratch(2 * n + 2 + pairs, |buf: &mut [f64]| {
-            let (v0, rest) = buf.split_at_mut(n);
-            let (v1, ts) = rest.split_at_mut(n);
-            for (k, v) in v0.iter_mut().enumerate() {
-                *v = clipped_value(&set(k), xs[0]);
-            }
-            let mut x0 = xs[0];
-            for &x1 in xs[1..].iter() {
-                if x1 <= x0 {
-                    continue;
-                }
-                for (k, v) in v1.iter_mut().enumerate() {
-                    *v = clipped_value(&set(k), x1);
-                }
-                // Inside [x0, x1] every clipped set is linear: value(t) = v0 + (v1 - v0) t.
-                // Their maximum changes slope only where two of them cross.
-                ts[0] = 0.0;
-                let mut m = 1;
-                for a in 0..n {
-                    for b in a + 1..n {
-                        let d0 = v0[a] - v0[b];
-                        let d1 = v1[a] - v1[b];
-                        if d0 * d1 < 0.0 {
-                            ts[m] = d0 / (d0 - d1);
-                            m += 1;
-                        }
-                    }
-                }
-                ts[m] = 1.0;
-                m += 1;
-                let ts = &mut ts[..m];
-                if m > 3 {
-                    ts.sort_unstable_by(f64::total_cmp);
-                }
-                let max_at = |t: f64| {
-                    let mut y = 0.0f64;
+        with_scratch(n, |pts: &mut [&[(f64, f64)]]| {
+            with_scratch(n, |cur: &mut [usize]| {
+                with_scratch(3 * n + 2 + pairs, |buf: &mut [f64]| {
+                    let (alpha, rest) = buf.split_at_mut(n);
+                    let (v0, rest) = rest.split_at_mut(n);
+                    let (v1, ts) = rest.split_at_mut(n);
                     for k in 0..n {
-                        y = y.max(v0[k] + (v1[k] - v0[k]) * t);
+                        let c = set(k);
+                        pts[k] = c.membership.points();
+                        alpha[k] = c.alpha;
+                        v0[k] = value_at(pts[k], &mut cur[k], xs[0]).min(alpha[k]);
                     }
-                    y
-                };
-                let dx = x1 - x0;
-                let mut ta = ts[0];
-                let mut ya = max_at(ta);
-                for &tb in ts[1..].iter() {
-                    let yb = max_at(tb);
-                    let xa = x0 + dx * ta;
-                    let xb = x0 + dx * tb;
-                    let h = xb - xa;
-                    out.area += h * (ya + yb) * 0.5;
-                    out.moment += h * (ya * (2.0 * xa + xb) + yb * (xa + 2.0 * xb)) / 6.0;
-                    ta = tb;
-                    ya = yb;
-                }
-                v0.copy_from_slice(v1);
-                x0 = x1;
-            }
+                    let mut x0 = xs[0];
+                    for &x1 in xs[1..].iter() {
+                        if x1 <= x0 {
+                            continue;
+                        }
+                        for k in 0..n {
+                            v1[k] = value_at(pts[k], &mut cur[k], x1).min(alpha[k]);
+                        }
+                        if v0.iter().chain(v1.iter()).any(|v| *v > 0.0) {
+                            integrate_segment(x0, x1, v0, v1, ts, &mut out);
+                        }
+                        v0.copy_from_slice(v1);
+                        x0 = x1;
+                    }
+                })
+            })
         });
     });
     out
