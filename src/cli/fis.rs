@@ -4,6 +4,7 @@
 use elumination::fuzzy::{fcl, fis, FuzzyError, System};
 use elumination::spice::{bounce, decision};
 use serde_json::{json, Map, Value};
+use std::borrow::Cow;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
@@ -97,19 +98,8 @@ fn parse_input(s: &str) -> Result<(String, f64), String> {
     Ok((name.trim().to_string(), x))
 }
 
-enum Loaded {
-    Builtin(&'static System),
-    Owned(System),
-}
-
-impl Loaded {
-    fn get(&self) -> &System {
-        match self {
-            Loaded::Builtin(s) => s,
-            Loaded::Owned(s) => s,
-        }
-    }
-}
+/// The embedded system, or one read from a file.
+type Loaded = Cow<'static, System>;
 
 fn fail(path: Option<&Path>, cause: impl std::fmt::Display) -> ExitCode {
     match path {
@@ -127,9 +117,9 @@ fn load(src: &Source) -> Result<Loaded, ExitCode> {
         } else {
             fis::parse(&text)
         };
-        return parsed.map(Loaded::Owned).map_err(|e| fail(Some(path), e));
+        return parsed.map(Cow::Owned).map_err(|e| fail(Some(path), e));
     }
-    Ok(Loaded::Builtin(match src.system {
+    Ok(Cow::Borrowed(match src.system {
         Some(Which::Bounce) => bounce::system(),
         _ => decision::system(),
     }))
@@ -147,7 +137,7 @@ fn export(a: ExportArgs) -> ExitCode {
         Ok(l) => l,
         Err(code) => return code,
     };
-    let s = loaded.get();
+    let s: &System = &loaded;
     let text = match a.format {
         Format::Fcl => fcl::write(s),
         Format::Fis => {
@@ -175,7 +165,7 @@ fn eval(a: EvalArgs) -> ExitCode {
         Ok(l) => l,
         Err(code) => return code,
     };
-    let s = loaded.get();
+    let s: &System = &loaded;
     let named: Vec<(&str, f64)> = a.inputs.iter().map(|(n, x)| (n.as_str(), *x)).collect();
     let xs = match s.order_inputs(&named) {
         Ok(xs) => xs,
