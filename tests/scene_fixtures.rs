@@ -102,3 +102,24 @@ fn cornell_box_storyboard_is_derived() {
     assert!(cd > 0.0 && cd < 100.0 / 6.0, "{cd}");
     assert_eq!(d.current_intensity, None);
 }
+
+#[test]
+fn camera_distance_is_derived_per_character() {
+    let mut s = scene::default_scene();
+    let mut far = s.main_character().unwrap().clone();
+    far.name = "char_far".into();
+    far.position.z -= 1.0; // deeper into the room, away from the camera
+    s.bodies.push(far);
+    let near = s.bodies.iter().find(|b| b.name == "char_figure").unwrap();
+    let far = s.bodies.iter().find(|b| b.name == "char_far").unwrap();
+    let dn = s.derived_storyboard_for(near).camera_distance.unwrap();
+    let df = s.derived_storyboard_for(far).camera_distance.unwrap();
+    assert!(df < dn, "{df} !< {dn}");
+    // The scene-level derivation uses the main character (the first).
+    assert_eq!(s.derived_storyboard().camera_distance, Some(dn));
+    // Point of view does not depend on the character.
+    assert_eq!(
+        s.derived_storyboard_for(near).point_of_view,
+        s.derived_storyboard_for(far).point_of_view
+    );
+}

@@ -151,7 +151,11 @@ fn handmade(buffer_uri: Option<String>) -> (Value, Vec<u8>) {
         ],
         "meshes": [
             {"primitives": [{"attributes": {"POSITION": 0}, "mode": 0}]},
-            {"name": "supp_crate", "primitives": [{"attributes": {"POSITION": 1}, "mode": 0}]}
+            {"name": "supp_crate", "primitives": [{"attributes": {"POSITION": 1}, "mode": 0, "material": 0}]}
+        ],
+        "materials": [
+            {"pbrMetallicRoughness": {"baseColorFactor": [0.2, 0.2, 0.2, 1.0],
+                                      "roughnessFactor": 0.3, "metallicFactor": 1.0}}
         ],
         "accessors": [
             {"bufferView": 0, "componentType": 5126, "count": 8, "type": "VEC3",
@@ -194,6 +198,14 @@ fn check_handmade(s: &scene::Scene) {
     let cb = crate_.bounds();
     assert!(cb.min.distance(Vec3::new(5.0, 0.0, -5.0)) < 1e-6, "{cb:?}");
     assert!(cb.max.distance(Vec3::new(11.0, 2.0, -1.0)) < 1e-6, "{cb:?}");
+    // Its surface comes from its material: linear grey 0.2 is sRGB 0.4845 (123.5 of
+    // 255); roughness 0.3 is smoothness 70; a metal that smooth has gloss 70.
+    let surf = crate_.surface.unwrap();
+    let encoded = 1.055 * 0.2f64.powf(1.0 / 2.4) - 0.055;
+    assert!((surf.colour - 255.0 * encoded).abs() < 1e-4, "{surf:?}");
+    assert!((surf.smoothness - 70.0).abs() < 1e-4 && (surf.gloss - 70.0).abs() < 1e-4);
+    // No material, no extras: the scene's default surface.
+    assert_eq!(s.bodies[2].surface, None);
     assert_eq!(s.bodies[2].kind, ObjectKind::Support);
     assert_eq!(s.bodies[3].kind, ObjectKind::Plane);
     // The room is the plane's box.
@@ -353,4 +365,21 @@ fn malformed_gltf_gives_a_path_and_cause() {
         scene::load(&p).unwrap_err(),
         SceneError::UnknownFormat
     ));
+}
+
+#[test]
+fn active_camera_is_written_first_and_flagged() {
+    let mut s = scene::load(&fixture("studio.xml")).unwrap();
+    for c in &mut s.cameras {
+        c.active = c.name == "cam_wide";
+    }
+    let text = elumination::rig::gltf::scene_to_gltf(&s, "test").unwrap();
+    let root: Value = serde_json::from_str(&text).unwrap();
+    assert_eq!(root["cameras"][0]["name"], "cam_wide");
+    let dir = tempfile::tempdir().unwrap();
+    let p = dir.path().join("wide.gltf");
+    std::fs::write(&p, &text).unwrap();
+    let back = scene::load(&p).unwrap();
+    assert_eq!(back.active_camera().unwrap().name, "cam_wide");
+    assert_eq!(back.cameras.iter().filter(|c| c.active).count(), 1);
 }

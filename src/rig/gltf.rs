@@ -261,9 +261,11 @@ impl Doc {
             }));
             let mut extras = Map::new();
             extras.insert("tag".into(), json!(body.kind.tag()));
-            if let Some(s) = &body.surface {
-                extras.insert("surface".into(), surface_json(s));
-            }
+            // `null`: the scene's default surface (not the material's, on reading back).
+            extras.insert(
+                "surface".into(),
+                body.surface.as_ref().map_or(Value::Null, surface_json),
+            );
             if let Some(e) = body.emotion {
                 extras.insert("emotion".into(), json!(e));
             }
@@ -276,7 +278,10 @@ impl Doc {
             });
             roots.push(self.node(node));
         }
-        for cam in &scene.cameras {
+        // The active camera first: viewers that take `cameras[0]` show the right view.
+        let mut cams: Vec<&crate::scene::Camera> = scene.cameras.iter().collect();
+        cams.sort_by_key(|c| !c.active);
+        for cam in cams {
             finite(&cam.name, "position", &cam.position.to_array())?;
             finite(&cam.name, "rotation", &cam.rotation.to_array())?;
             finite(&cam.name, "field of view", &[cam.yfov])?;

@@ -139,6 +139,50 @@ fn extra_surface(v: &Value, path: &str) -> Result<Surface, SceneError> {
     })
 }
 
+/// Surface parameters from the first primitive's PBR material, when it has no base colour
+/// texture (a texture's colours are unknown without decoding it): grey level = the
+/// sRGB-encoded Rec. 709 luminance of `baseColorFactor` × 255; smoothness =
+/// (1 − roughness) × 100; gloss = smoothness × (0.5 + 0.5 × metallic) (a rough metal is
+/// not glossy; a smooth dielectric is half as glossy as a smooth metal). Meshes without a
+/// material use the scene's default surface.
+fn surface_from_material(mesh: &gltf::Mesh) -> Option<Surface> {
+    let prim = mesh.primitives().next()?;
+    let material = prim.material();
+    material.index()?;
+    let pbr = material.pbr_metallic_roughness();
+    if pbr.base_color_texture().is_some() {
+        return None;
+    }
+    let [r, g, b, _] = pbr.base_color_factor();
+    let y = 0.2126 * f64::from(r) + 0.7152 * f64::from(g) + 0.0722 * f64::from(b);
+    let encoded = if y <= 0.003_130_8 {
+        12.92 * y
+    } else {
+        1.055 * y.powf(1.0 / 2.4) - 0.055
+    };
+    let smoothness = (1.0 - f64::from(pbr.roughness_factor())).clamp(0.0, 1.0) * 100.0;
+    let metallic = f64::from(pbr.metallic_factor()).clamp(0.0, 1.0);
+    Some(Surface {
+        colour: (encoded * 255.0).clamp(0.0, 255.0),
+        gloss: smoothness * (0.5 + 0.5 * metallic),
+        smoothness,
+    })
+}
+
+/// A node's surface: `extras.surface` (`null` = the scene's default surface), else its
+/// material's.
+fn node_surface(
+    node: &gltf::Node,
+    extras: &Option<Value>,
+    label: &str,
+) -> Result<Option<Surface>, SceneError> {
+    match extras.as_ref().and_then(|e| e.get("surface")) {
+        Some(Value::Null) => Ok(None),
+        Some(v) => Ok(Some(extra_surface(v, &format!("{label}.extras.surface"))?)),
+        None => Ok(node.mesh().and_then(|m| surface_from_material(&m))),
+    }
+}
+
 fn node_label(node: &gltf::Node) -> String {
     match node.name() {
         Some(n) => format!("nodes[{}] '{n}'", node.index()),
@@ -274,10 +318,7 @@ impl Walk {
                 } else {
                     name
                 };
-                let surface = match extras.as_ref().and_then(|e| e.get("surface")) {
-                    Some(v) => Some(extra_surface(v, &format!("{label}.extras.surface"))?),
-                    None => None,
-                };
+                let surface = node_surface(node, &extras, &label)?;
                 let emotion = extra_number(&extras, "emotion", &label)?;
                 let only_own = node.children().len() == 0;
                 let body = if only_own {
@@ -357,7 +398,7 @@ impl Walk {
                         position: mat_point(&world, (lo + hi) * 0.5),
                         rotation: r,
                         dimension: Vec3::new(size.x * s.x, size.y * s.y, size.z * s.z),
-                        surface: None,
+                        surface: node_surface(node, &extras, &label)?,
                         emotion: None,
                     });
                 }

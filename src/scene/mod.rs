@@ -524,15 +524,28 @@ impl Scene {
     /// when the file leaves them out (the active camera and the main character; see
     /// `docs/scene.md`). `situation` and `current_intensity` are left as they are.
     pub fn derived_storyboard(&self) -> Storyboard {
+        match self.main_character() {
+            Some(ch) => self.derived_storyboard_for(ch),
+            None => {
+                let mut sb = self.storyboard;
+                if let (None, Some(cam)) = (sb.point_of_view, self.active_camera()) {
+                    sb.point_of_view = Some(point_of_view_from_pitch(cam));
+                }
+                sb
+            }
+        }
+    }
+
+    /// As [`Scene::derived_storyboard`], with the camera distance measured to `character`
+    /// (SPICE decides the needed light per character).
+    pub fn derived_storyboard_for(&self, character: &Body) -> Storyboard {
         let mut sb = self.storyboard;
         if let Some(cam) = self.active_camera() {
             if sb.point_of_view.is_none() {
                 sb.point_of_view = Some(point_of_view_from_pitch(cam));
             }
             if sb.camera_distance.is_none() {
-                if let Some(ch) = self.main_character() {
-                    sb.camera_distance = Some(camera_distance_from_geometry(cam, ch));
-                }
+                sb.camera_distance = Some(camera_distance_from_geometry(cam, character));
             }
         }
         sb
