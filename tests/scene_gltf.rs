@@ -352,6 +352,12 @@ fn malformed_gltf_gives_a_path_and_cause() {
     let e = load_json(dir.path(), &d).unwrap_err();
     assert!(matches!(e, SceneError::OutOfRange { .. }), "{e}");
 
+    // A cycle in the node hierarchy: an error, not a stack overflow.
+    let mut d = good.clone();
+    d["nodes"][1]["children"] = json!([0]);
+    let e = load_json(dir.path(), &d).unwrap_err().to_string();
+    assert!(e.contains("cycle"), "{e}");
+
     // Truncated GLB.
     let p = dir.path().join("cut.glb");
     std::fs::write(&p, b"glTF\x02\x00\x00\x00\xff\x00\x00\x00JS").unwrap();

@@ -190,76 +190,84 @@ fn node_label(node: &gltf::Node) -> String {
     }
 }
 
-struct Reader;
+/// Deepest node hierarchy read (a deeper one is almost surely a cycle).
+const MAX_DEPTH: usize = 256;
 
-impl Reader {
-    /// Local-space bounds of a mesh from its POSITION accessors' min/max.
-    fn mesh_bounds(&self, mesh: &gltf::Mesh) -> Result<Option<(Vec3, Vec3)>, SceneError> {
-        let mut acc: Option<(Vec3, Vec3)> = None;
-        for prim in mesh.primitives() {
-            let Some(pos) = prim.get(&gltf::Semantic::Positions) else {
-                continue;
-            };
-            let path = format!("accessors[{}]", pos.index());
-            let as3 = |v: Option<Value>| -> Option<Vec3> {
-                let a = v?;
-                let a = a.as_array()?;
-                Some(Vec3::new(
-                    a.first()?.as_f64()?,
-                    a.get(1)?.as_f64()?,
-                    a.get(2)?.as_f64()?,
-                ))
-            };
-            // The spec requires min/max on POSITION (and the gltf crate's validation
-            // enforces it), so the bounds never need the vertex data.
-            let (Some(lo), Some(hi)) = (as3(pos.min()), as3(pos.max())) else {
-                return Err(gerr(path, "POSITION accessor has no min/max"));
-            };
-            if !lo.is_finite() || !hi.is_finite() {
-                return Err(SceneError::NonFinite {
-                    at: path,
-                    field: "POSITION min/max".into(),
-                    value: format!("{lo:?} {hi:?}"),
-                });
-            }
-            acc = Some(match acc {
-                None => (lo, hi),
-                Some((a, b)) => (a.min(lo), b.max(hi)),
+fn too_deep(node: &gltf::Node) -> SceneError {
+    gerr(
+        node_label(node),
+        format!("node hierarchy deeper than {MAX_DEPTH} (a cycle?)"),
+    )
+}
+
+/// Local-space bounds of a mesh from its POSITION accessors' min/max.
+fn mesh_bounds(mesh: &gltf::Mesh) -> Result<Option<(Vec3, Vec3)>, SceneError> {
+    let mut acc: Option<(Vec3, Vec3)> = None;
+    for prim in mesh.primitives() {
+        let Some(pos) = prim.get(&gltf::Semantic::Positions) else {
+            continue;
+        };
+        let path = format!("accessors[{}]", pos.index());
+        let as3 = |v: Option<Value>| -> Option<Vec3> {
+            let a = v?;
+            let a = a.as_array()?;
+            Some(Vec3::new(
+                a.first()?.as_f64()?,
+                a.get(1)?.as_f64()?,
+                a.get(2)?.as_f64()?,
+            ))
+        };
+        // The spec requires min/max on POSITION (and the gltf crate's validation
+        // enforces it), so the bounds never need the vertex data.
+        let (Some(lo), Some(hi)) = (as3(pos.min()), as3(pos.max())) else {
+            return Err(gerr(path, "POSITION accessor has no min/max"));
+        };
+        if !lo.is_finite() || !hi.is_finite() {
+            return Err(SceneError::NonFinite {
+                at: path,
+                field: "POSITION min/max".into(),
+                value: format!("{lo:?} {hi:?}"),
             });
         }
-        Ok(acc)
+        acc = Some(match acc {
+            None => (lo, hi),
+            Some((a, b)) => (a.min(lo), b.max(hi)),
+        });
     }
+    Ok(acc)
+}
 
-    /// World-space points of the mesh boxes in a subtree (8 corners per mesh).
-    fn subtree_corners(
-        &mut self,
-        node: &gltf::Node,
-        world: &Mat4,
-        out: &mut Vec<Vec3>,
-        meshes: &mut usize,
-    ) -> Result<(), SceneError> {
-        if let Some(mesh) = node.mesh() {
-            if let Some((lo, hi)) = self.mesh_bounds(&mesh)? {
-                *meshes += 1;
-                for x in [lo.x, hi.x] {
-                    for y in [lo.y, hi.y] {
-                        for z in [lo.z, hi.z] {
-                            out.push(mat_point(world, Vec3::new(x, y, z)));
-                        }
+/// World-space points of the mesh boxes in a subtree (8 corners per mesh).
+fn subtree_corners(
+    node: &gltf::Node,
+    world: &Mat4,
+    depth: usize,
+    out: &mut Vec<Vec3>,
+    meshes: &mut usize,
+) -> Result<(), SceneError> {
+    if depth > MAX_DEPTH {
+        return Err(too_deep(node));
+    }
+    if let Some(mesh) = node.mesh() {
+        if let Some((lo, hi)) = mesh_bounds(&mesh)? {
+            *meshes += 1;
+            for x in [lo.x, hi.x] {
+                for y in [lo.y, hi.y] {
+                    for z in [lo.z, hi.z] {
+                        out.push(mat_point(world, Vec3::new(x, y, z)));
                     }
                 }
             }
         }
-        for child in node.children() {
-            let w = mat_mul(world, &local_matrix(&child));
-            self.subtree_corners(&child, &w, out, meshes)?;
-        }
-        Ok(())
     }
+    for child in node.children() {
+        let w = mat_mul(world, &local_matrix(&child));
+        subtree_corners(&child, &w, depth + 1, out, meshes)?;
+    }
+    Ok(())
 }
 
 struct Walk {
-    reader: Reader,
     bodies: Vec<Body>,
     cameras: Vec<(Camera, bool)>,
     lights: Vec<SceneLight>,
@@ -328,7 +336,7 @@ impl Walk {
                             "a character, support or plane node needs a mesh",
                         ));
                     };
-                    let Some((lo, hi)) = self.reader.mesh_bounds(&mesh)? else {
+                    let Some((lo, hi)) = mesh_bounds(&mesh)? else {
                         return Err(gerr(label, "mesh has no POSITION attribute"));
                     };
                     let centre = (lo + hi) * 0.5;
@@ -345,8 +353,7 @@ impl Walk {
                 } else {
                     let mut corners = Vec::new();
                     let mut meshes = 0;
-                    self.reader
-                        .subtree_corners(node, &world, &mut corners, &mut meshes)?;
+                    subtree_corners(node, &world, depth, &mut corners, &mut meshes)?;
                     if meshes == 0 {
                         return Err(gerr(label, "no mesh in this node or its children"));
                     }
@@ -383,7 +390,7 @@ impl Walk {
         if kind.is_none() && node.mesh().is_some() && node.light().is_none() {
             // Unnamed geometry: an obstacle (support) with an oriented box.
             if let Some(mesh) = node.mesh() {
-                if let Some((lo, hi)) = self.reader.mesh_bounds(&mesh)? {
+                if let Some((lo, hi)) = mesh_bounds(&mesh)? {
                     let size = hi - lo;
                     let body_name = if !name.is_empty() {
                         name
@@ -591,7 +598,6 @@ pub fn from_slice(
     // min/max values are needed.
     gltf::import_buffers(&document, base, blob).map_err(|e| gerr("buffers", e.to_string()))?;
     let mut walk = Walk {
-        reader: Reader,
         bodies: Vec::new(),
         cameras: Vec::new(),
         lights: Vec::new(),
