@@ -203,6 +203,14 @@ fn bad_input_gives_one_clear_error_each() {
     assert!(e.to_string().contains("colour"), "{e}");
     let e = error_of(&MINIMAL.replace("y=\"2\"", "y=\"-2\""));
     assert!(matches!(e, SceneError::OutOfRange { .. }), "{e:?}");
+    // Coordinates beyond 1000 km are a unit error.
+    let e = error_of(&MINIMAL.replace("z=\"-4\"", "z=\"-4e7\""));
+    match e {
+        SceneError::OutOfRange { at, field, .. } => {
+            assert_eq!((at.as_str(), field.as_str()), ("cam_only", "position.z"));
+        }
+        e => panic!("{e:?}"),
+    }
 
     // Versions and conventions this build does not read.
     let e = error_of(&MINIMAL.replace("<Scene name", "<Scene version=\"2\" name")).to_string();

@@ -363,10 +363,15 @@ fn check_finite(at: &str, field: &str, v: f64) -> Result<(), SceneError> {
     }
 }
 
+/// Largest coordinate or size accepted, in metres: a scene larger than 2000 km is a unit
+/// or data error, and the placement grid could not cover it.
+pub const MAX_EXTENT: f64 = 1e6;
+
 fn check_vec(at: &str, field: &str, v: Vec3) -> Result<(), SceneError> {
-    check_finite(at, &format!("{field}.x"), v.x)?;
-    check_finite(at, &format!("{field}.y"), v.y)?;
-    check_finite(at, &format!("{field}.z"), v.z)
+    for (axis, c) in [("x", v.x), ("y", v.y), ("z", v.z)] {
+        check_range(at, &format!("{field}.{axis}"), c, -MAX_EXTENT, MAX_EXTENT)?;
+    }
+    Ok(())
 }
 
 fn check_quat(at: &str, field: &str, q: Quat) -> Result<(), SceneError> {
@@ -411,13 +416,12 @@ impl Scene {
             let at = b.name.as_str();
             check_vec(at, "position", b.position)?;
             check_quat(at, "rotation", b.rotation)?;
-            check_vec(at, "dimension", b.dimension)?;
             for (axis, v) in [
                 ("x", b.dimension.x),
                 ("y", b.dimension.y),
                 ("z", b.dimension.z),
             ] {
-                check_range(at, &format!("dimension.{axis}"), v, 0.0, f64::MAX)?;
+                check_range(at, &format!("dimension.{axis}"), v, 0.0, MAX_EXTENT)?;
             }
             if let Some(s) = &b.surface {
                 check_surface(at, s)?;
