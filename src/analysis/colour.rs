@@ -12,7 +12,7 @@ use palette::{FromColor, Hsv, Srgb};
 use rayon::prelude::*;
 
 use super::hues::{self, HUE_BINS};
-use super::luminance::{linear_to_srgb, linear_to_srgb8};
+use super::luminance::{linear_to_srgb8, linear_to_srgb_fast};
 use crate::protocol::Colour;
 
 /// Saturation cut-off: S must exceed it for a pixel to count as chromatic.
@@ -23,9 +23,9 @@ pub const MIN_VALUE: f32 = 0.1;
 /// HSV (hue degrees in [0, 360), S, V in [0, 1]) of a linear RGB pixel, via its sRGB encoding.
 pub fn hsv_of_linear(rgb: [f32; 3]) -> (f32, f32, f32) {
     let s = Srgb::new(
-        linear_to_srgb(rgb[0]),
-        linear_to_srgb(rgb[1]),
-        linear_to_srgb(rgb[2]),
+        linear_to_srgb_fast(rgb[0]),
+        linear_to_srgb_fast(rgb[1]),
+        linear_to_srgb_fast(rgb[2]),
     );
     let hsv: Hsv = Hsv::from_color(s);
     let mut h = hsv.hue.into_positive_degrees();
@@ -58,8 +58,8 @@ impl Acc {
         }
     }
     fn merge(mut self, o: Acc) -> Acc {
-        for k in 0..3 {
-            self.sum[k] += o.sum[k];
+        for (a, b) in self.sum.iter_mut().zip(o.sum) {
+            *a += b;
         }
         self.chromatic += o.chromatic;
         self.opaque += o.opaque;
@@ -89,15 +89,18 @@ pub fn analyse(rgb: &[f32], opaque: Option<&[bool]>) -> Colour {
                 let (h, s, v) = hsv_of_linear(p);
                 if is_chromatic(s, v) {
                     a.chromatic += 1;
-                    for k in 0..3 {
-                        a.sum[k] += p[k].clamp(0.0, 1.0) as f64;
+                    for (s, &c) in a.sum.iter_mut().zip(&p) {
+                        *s += c.clamp(0.0, 1.0) as f64;
                     }
                     a.hist[hues::bin_of(h)] += 1;
                 }
             }
             a
         })
-        .reduce(Acc::new, Acc::merge);
+        // Collected in order and summed sequentially: the same answer on any thread count.
+        .collect::<Vec<_>>()
+        .into_iter()
+        .fold(Acc::new(), Acc::merge);
     if acc.chromatic == 0 {
         return Colour {
             average: None,

@@ -159,26 +159,47 @@ fn level(score: f64) -> usize {
     (score + 0.5).floor().clamp(0.0, 4.0) as usize
 }
 
-/// Bounce FIS consequent for term indices (colour, gloss, smoothness), each 0..4.
+/// Linear reflectance of an sRGB-encoded grey level `v` in `[0, 1]` (IEC 61966-2-1
+/// decoding), which is what a photometer measures off a printed or painted grey.
+pub fn srgb_to_linear(v: f64) -> f64 {
+    if v <= 0.04045 {
+        v / 12.92
+    } else {
+        ((v + 0.055) / 1.055).powf(2.4)
+    }
+}
+
+/// Bounce FIS consequent (0 very_low .. 4 very_high) for term indices (colour, gloss,
+/// smoothness), each 0..4.
 ///
-/// Reflected light rises with surface brightness above all (the paper's photometer
-/// experiment, Fig. 6, relates colour and reflected intensity), then with gloss and
-/// smoothness equally: `score = 0.5 c + 0.25 g + 0.25 s` on the 0..4 scale.
+/// Colour sets the diffuse share: the linear albedo of the grey at the colour term's peak
+/// (grey `255 k / 4`), scaled to the 0..4 output scale (albedo 1 = very_high). Grey levels
+/// are sRGB-encoded, so mid grey 127.5 reflects only 21 % (the paper's photometer
+/// experiment, Fig. 6, found colour the dominant factor). Gloss and smoothness add the
+/// specular share that Table 1 credits, one sixth of a step per term each:
+/// `score = 4 albedo(c) + (g + s) / 6`, so gloss and smoothness together lift a surface by
+/// at most 1 1/3 steps (a black surface never bounces more than "low"). This reproduces
+/// all six Table 1 rules without overrides.
 pub fn bounce_score(colour: usize, gloss: usize, smoothness: usize) -> usize {
-    level(0.5 * colour as f64 + 0.25 * gloss as f64 + 0.25 * smoothness as f64)
+    let albedo = srgb_to_linear(colour as f64 / 4.0);
+    level(4.0 * albedo + (gloss + smoothness) as f64 / 6.0)
 }
 
 /// Decision FIS needed-intensity consequent (0 very_dark .. 4 very_bright) for term indices
 /// (situation 0..4, point of view 0..4, current intensity 0..4, camera distance 0..6,
-/// emotion 0..4). See docs/rules.md for the reasoning behind each weight.
-pub fn needed_intensity_score(s: usize, p: usize, i: usize, c: usize, e: usize) -> usize {
-    let (s, p, i, c, e) = (s as f64, p as f64, i as f64, c as f64, e as f64);
+/// emotion 0..4). See docs/rules.md for the reasoning behind each weight; in short, the
+/// added light keeps the scene's established key (the published rules pair a very dark
+/// scene with a very dark need and bright scenes with bright needs), mood moves it towards
+/// low key (sad/angry) or high key (happy/calm), crowds need more light to read, and low
+/// angles are kept dimmer for drama. Shot size does not change the level on the surface
+/// (it changes the cone: see [`spot_angle_score`]).
+pub fn needed_intensity_score(s: usize, p: usize, i: usize, _c: usize, e: usize) -> usize {
+    let (s, p, i, e) = (s as f64, p as f64, i as f64, e as f64);
     let score = 2.0
-        + 0.5 * (e - 2.0) // mood: sad/angry scenes are low-key, happy/calm high-key
-        + 0.5 * (2.0 - i) // darkness deficit: the darker the scene now, the more light needed
+        + 0.5 * (i - 2.0) // keep the scene's key: dark scenes stay dark, bright ones bright
+        + 0.5 * (e - 2.0) // mood: sad/angry is low-key, happy/calm high-key
         + 0.25 * (s - 2.0) // crowded scenes need more light to read; quiet ones stay dim
-        + 0.25 * (c - 3.0) // close-ups show the face: it needs more light to read
-        - 0.25 * (p - 2.0).max(0.0); // low angles and worm views are dramatic: keep them dimmer
+        - 0.25 * (p - 2.0).max(0.0); // low angles and worm views: dramatic, dimmer
     level(score)
 }
 
@@ -318,4 +339,27 @@ pub fn bounce_fcl() -> Result<String, fuzzy::FuzzyError> {
 /// The text of `rules/decision.fcl`.
 pub fn decision_fcl() -> Result<String, fuzzy::FuzzyError> {
     Ok(header("FIS 2 (decision)", &TABLE_2) + &fuzzy::fcl::write(&decision_system()?))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn srgb_decoding() {
+        assert_eq!(srgb_to_linear(0.0), 0.0);
+        assert!((srgb_to_linear(1.0) - 1.0).abs() < 1e-12);
+        assert!((srgb_to_linear(0.5) - 0.21404).abs() < 1e-5);
+        assert!((srgb_to_linear(0.04) - 0.04 / 12.92).abs() < 1e-15);
+        assert!((srgb_to_linear(0.25) - 0.05088).abs() < 1e-5);
+    }
+
+    #[test]
+    fn level_rounds_halves_up_and_clamps() {
+        assert_eq!(level(-1.0), 0);
+        assert_eq!(level(0.49), 0);
+        assert_eq!(level(0.5), 1);
+        assert_eq!(level(3.5), 4);
+        assert_eq!(level(9.0), 4);
+    }
 }
