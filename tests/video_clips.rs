@@ -332,5 +332,7 @@ fn the_project_still_analyser_follows_a_full_turn_of_the_light() {
     assert!(worst < 6.0, "worst theta error {worst}");
     // The setup is stable over a clip whose entropy does not change.
     let first = std::mem::discriminant(&track[0].setup);
-    assert!(track.iter().all(|a| std::mem::discriminant(&a.setup) == first));
+    assert!(track
+        .iter()
+        .all(|a| std::mem::discriminant(&a.setup) == first));
 }

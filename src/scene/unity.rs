@@ -50,8 +50,8 @@ pub fn euler_to_unity_quat(euler_deg: Vec3) -> Quat {
 }
 
 /// Unity Euler angles (degrees) of a quaternion in Unity's frame, as `Transform.eulerAngles`
-/// reports them: each angle in [0, 360), X in [0, 90] or [270, 360). At gimbal lock
-/// (X = ±90°) Z is set to 0.
+/// reports them: each angle in [0, 360), X in [0, 90] or [270, 360), rounded to 1e-9
+/// degrees. At gimbal lock (X = ±90°) Z is set to 0.
 pub fn unity_quat_to_euler(q: Quat) -> Vec3 {
     let q = q.normalized();
     // Columns of the rotation matrix.
@@ -70,9 +70,10 @@ pub fn unity_quat_to_euler(q: Quat) -> Vec3 {
         ((-cx.z).atan2(cx.x), 0.0)
     };
     let wrap = |d: f64| {
-        let d = d.to_degrees().rem_euclid(360.0);
-        // Values a hair below 360 that print as 360 are 0.
-        if (360.0 - d).abs() < 1e-10 {
+        // Rounded to 1e-9 degrees so that files stay readable (exact angles such as 90
+        // come back as 90, not 89.99999999999999); 360 wraps to 0.
+        let d = (d.to_degrees().rem_euclid(360.0) * 1e9).round() / 1e9;
+        if d >= 360.0 || d == 0.0 {
             0.0
         } else {
             d

@@ -417,28 +417,13 @@ fn write_xyz(out: &mut String, indent: &str, tag: &str, v: Vec3) {
     );
 }
 
-/// Round away the last-bit noise of the Euler extraction (1e-9 degrees) so that files stay
-/// readable; exact values such as 90 come back as 90.
-fn tidy(v: f64) -> f64 {
-    let r = (v * 1e9).round() / 1e9;
-    if r == 0.0 {
-        0.0
-    } else {
-        r
-    }
-}
-
-fn tidy_vec(v: Vec3) -> Vec3 {
-    Vec3::new(tidy(v.x), tidy(v.y), tidy(v.z))
-}
-
 fn write_pose(out: &mut String, position: Vec3, rotation: Quat) {
     write_xyz(out, "    ", "Position", unity::position_to_unity(position));
     write_xyz(
         out,
         "    ",
         "Rotation",
-        tidy_vec(unity::rotation_to_unity_euler(rotation)),
+        unity::rotation_to_unity_euler(rotation),
     );
 }
 
