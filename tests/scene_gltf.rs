@@ -316,6 +316,15 @@ fn malformed_gltf_gives_a_path_and_cause() {
     let e = load_json(dir.path(), &d).unwrap_err().to_string();
     assert!(e.contains("nodes[4].mesh"), "{e}");
 
+    // A POSITION accessor that does not exist (gltf-json 1.4 would panic on it).
+    let mut d = good.clone();
+    d["meshes"][1]["primitives"][0]["attributes"]["POSITION"] = json!(7);
+    let e = load_json(dir.path(), &d).unwrap_err().to_string();
+    assert!(
+        e.contains("meshes[1].primitives[0].attributes[\"POSITION\"]"),
+        "{e}"
+    );
+
     // Bad extras: the node and the key.
     let mut d = good.clone();
     d["nodes"][0]["extras"]["emotion"] = json!("happy");
@@ -345,6 +354,24 @@ fn malformed_gltf_gives_a_path_and_cause() {
         load_json(dir.path(), &d).unwrap_err(),
         SceneError::NoCharacter
     ));
+
+    // The scene names its active camera: it wins over the flag; an unknown name is an error.
+    let mut d = good.clone();
+    d["scenes"][0]["extras"]["activeCamera"] = json!("cam_a");
+    assert_eq!(
+        load_json(dir.path(), &d)
+            .unwrap()
+            .active_camera()
+            .unwrap()
+            .name,
+        "cam_a"
+    );
+    d["scenes"][0]["extras"]["activeCamera"] = json!("cam_z");
+    let e = load_json(dir.path(), &d).unwrap_err().to_string();
+    assert!(
+        e.contains("scenes[0].extras.activeCamera") && e.contains("cam_z"),
+        "{e}"
+    );
 
     // Storyboard out of range.
     let mut d = good.clone();

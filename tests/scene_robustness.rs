@@ -130,7 +130,7 @@ fn corrupted_rig_xml_never_panics() {
     };
     let text = rig::xml::write(&doc).into_bytes();
     let mut rng = Rng(42);
-    for _ in 0..1500 {
+    for _ in 0..2000 {
         let bad = mutate(&mut rng, &text);
         if let Ok(s) = std::str::from_utf8(&bad) {
             let _ = rig::xml::read(s);

@@ -371,6 +371,9 @@ fn storyboard_extras(scene: &Scene) -> Map<String, Value> {
         "defaultSurface".into(),
         surface_json(&scene.default_surface),
     );
+    if let Some(cam) = scene.active_camera() {
+        m.insert("activeCamera".into(), json!(cam.name));
+    }
     m
 }
 

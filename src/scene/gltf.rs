@@ -9,7 +9,8 @@
 //!   is its only geometry, an oriented box (rotation and scale of the node); for a subtree
 //!   of several meshes, the world-axis-aligned box around them all.
 //! * Cameras are glTF perspective cameras (orthographic ones are skipped). The active one is
-//!   the camera whose node or camera `extras` say `"active": true`, else the first.
+//!   the camera the scene's `extras.activeCamera` names, else the one whose node or camera
+//!   `extras` say `"active": true`, else the first.
 //! * Lights are `KHR_lights_punctual`; intensities go back to the Unity-like scale with
 //!   [`gltf_to_unity_intensity`] (the inverse of what the rig writer uses), spot angle =
 //!   2 × outer cone angle.
@@ -550,6 +551,7 @@ fn parse_document(bytes: &[u8]) -> Result<(gltf::Document, Option<Vec<u8>>), Sce
         let text = serde_json::to_vec(&value).map_err(json_error)?;
         let root: gltf::json::Root =
             gltf::json::deserialize::from_slice(&text).map_err(json_error)?;
+        check_attribute_indices(&root)?;
         let doc = gltf::Document::from_json(root).map_err(map_gltf_error)?;
         return Ok((doc, bin));
     } else {
@@ -568,8 +570,35 @@ fn parse_document(bytes: &[u8]) -> Result<(gltf::Document, Option<Vec<u8>>), Sce
         json_bytes
     };
     let root: gltf::json::Root = gltf::json::deserialize::from_slice(source).map_err(json_error)?;
+    check_attribute_indices(&root)?;
     let doc = gltf::Document::from_json(root).map_err(map_gltf_error)?;
     Ok((doc, blob))
+}
+
+/// gltf-json 1.4's validation indexes `accessors` with a primitive's POSITION index
+/// before checking it, and panics when it is out of range: check every attribute first.
+fn check_attribute_indices(root: &gltf::json::Root) -> Result<(), SceneError> {
+    for (mi, mesh) in root.meshes.iter().enumerate() {
+        for (pi, prim) in mesh.primitives.iter().enumerate() {
+            for (semantic, index) in &prim.attributes {
+                if index.value() >= root.accessors.len() {
+                    let name = match semantic {
+                        gltf::json::validation::Checked::Valid(s) => s.to_string(),
+                        gltf::json::validation::Checked::Invalid => "?".to_string(),
+                    };
+                    return Err(gerr(
+                        format!("meshes[{mi}].primitives[{pi}].attributes[\"{name}\"]"),
+                        format!(
+                            "accessor {} does not exist ({} accessors)",
+                            index.value(),
+                            root.accessors.len()
+                        ),
+                    ));
+                }
+            }
+        }
+    }
+    Ok(())
 }
 
 fn json_error(e: serde_json::Error) -> SceneError {
@@ -629,8 +658,30 @@ pub fn from_slice(
         Some(v) => extra_surface(v, &format!("{scene_path}.extras.defaultSurface"))?,
         None => Surface::default(),
     };
+    // Active camera: named by the scene's `extras.activeCamera`, else flagged
+    // `"active": true` in node or camera extras, else the first.
+    let named = match sx.as_ref().and_then(|e| e.get("activeCamera")) {
+        None | Some(Value::Null) => None,
+        Some(Value::String(name)) => Some(
+            walk.cameras
+                .iter()
+                .position(|(c, _)| c.name == *name)
+                .ok_or_else(|| {
+                    gerr(
+                        format!("{scene_path}.extras.activeCamera"),
+                        format!("no perspective camera named \"{name}\" in the scene"),
+                    )
+                })?,
+        ),
+        Some(other) => {
+            return Err(gerr(
+                format!("{scene_path}.extras.activeCamera"),
+                format!("expected a camera name, found {other}"),
+            ))
+        }
+    };
     let flagged = walk.cameras.iter().position(|(_, f)| *f);
-    let active_index = flagged.or(if walk.cameras.is_empty() {
+    let active_index = named.or(flagged).or(if walk.cameras.is_empty() {
         None
     } else {
         Some(0)
