@@ -493,3 +493,30 @@ fn table16_lists_each_added_light() {
         "{t}"
     );
 }
+
+#[test]
+fn validator_script_fails_on_a_broken_file() {
+    // The same rig with its light's spot cone made invalid (outer > pi/2) and a node
+    // pointing at a missing mesh: the script must exit non-zero and report errors, so the
+    // passes above mean something.
+    let s = scene::default_scene();
+    let d = doc(RigContent::Alternatives(vec![three_point(&s, 0.0)]));
+    let mut root: Value = serde_json::from_str(&rig::gltf::write_gltf(&s, &d).unwrap()).unwrap();
+    root["extensions"]["KHR_lights_punctual"]["lights"][1]["spot"]["outerConeAngle"] =
+        serde_json::json!(2.0);
+    root["nodes"][0]["mesh"] = serde_json::json!(999);
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("broken.gltf");
+    std::fs::write(&path, serde_json::to_vec(&root).unwrap()).unwrap();
+    let out = std::process::Command::new("node")
+        .arg(scene_support::root().join("scripts/validate-gltf.mjs"))
+        .arg(&path)
+        .output()
+        .expect("cannot run node");
+    assert_eq!(out.status.code(), Some(1));
+    let report: Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert!(
+        report["issues"]["numErrors"].as_u64().unwrap() >= 2,
+        "{report:#}"
+    );
+}
