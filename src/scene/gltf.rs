@@ -27,7 +27,7 @@ use std::path::Path;
 /// glTF intensity (candela for point and spot lights, lux for directional ones) per unit of
 /// Unity-like intensity (the SPICE paper's scale), for every light type.
 ///
-/// Rationale (`docs/rig.md`): Unity's real-time pipelines shade a Lambert surface as
+/// Rationale (`docs/rig.md`): Unity's URP shades a Lambert surface as
 /// `I · albedo · N·L / d²` (point, spot) or `I · albedo · N·L` (directional), with no 1/π in
 /// the diffuse term; glTF's reference viewers (Khronos sample viewer, three.js) use the
 /// physical `E · albedo / π`. Multiplying by π makes a rig look as bright in a glTF viewer
