@@ -9,7 +9,8 @@
 //!   is its only geometry, an oriented box (rotation and scale of the node); for a subtree
 //!   of several meshes, the world-axis-aligned box around them all.
 //! * Cameras are glTF perspective cameras (orthographic ones are skipped). The active one is
-//!   the camera whose node or camera `extras` say `"active": true`, else the first.
+//!   the camera the scene's `extras.activeCamera` names, else the one whose node or camera
+//!   `extras` say `"active": true`, else the first.
 //! * Lights are `KHR_lights_punctual`; intensities go back to the Unity-like scale with
 //!   [`gltf_to_unity_intensity`] (the inverse of what the rig writer uses), spot angle =
 //!   2 × outer cone angle.
@@ -26,7 +27,7 @@ use std::path::Path;
 /// glTF intensity (candela for point and spot lights, lux for directional ones) per unit of
 /// Unity-like intensity (the SPICE paper's scale), for every light type.
 ///
-/// Rationale (`docs/rig.md`): Unity's real-time pipelines shade a Lambert surface as
+/// Rationale (`docs/rig.md`): Unity's URP shades a Lambert surface as
 /// `I · albedo · N·L / d²` (point, spot) or `I · albedo · N·L` (directional), with no 1/π in
 /// the diffuse term; glTF's reference viewers (Khronos sample viewer, three.js) use the
 /// physical `E · albedo / π`. Multiplying by π makes a rig look as bright in a glTF viewer
@@ -139,6 +140,50 @@ fn extra_surface(v: &Value, path: &str) -> Result<Surface, SceneError> {
     })
 }
 
+/// Surface parameters from the first primitive's PBR material, when it has no base colour
+/// texture (a texture's colours are unknown without decoding it): grey level = the
+/// sRGB-encoded Rec. 709 luminance of `baseColorFactor` × 255; smoothness =
+/// (1 − roughness) × 100; gloss = smoothness × (0.5 + 0.5 × metallic) (a rough metal is
+/// not glossy; a smooth dielectric is half as glossy as a smooth metal). Meshes without a
+/// material use the scene's default surface.
+fn surface_from_material(mesh: &gltf::Mesh) -> Option<Surface> {
+    let prim = mesh.primitives().next()?;
+    let material = prim.material();
+    material.index()?;
+    let pbr = material.pbr_metallic_roughness();
+    if pbr.base_color_texture().is_some() {
+        return None;
+    }
+    let [r, g, b, _] = pbr.base_color_factor();
+    let y = 0.2126 * f64::from(r) + 0.7152 * f64::from(g) + 0.0722 * f64::from(b);
+    let encoded = if y <= 0.003_130_8 {
+        12.92 * y
+    } else {
+        1.055 * y.powf(1.0 / 2.4) - 0.055
+    };
+    let smoothness = (1.0 - f64::from(pbr.roughness_factor())).clamp(0.0, 1.0) * 100.0;
+    let metallic = f64::from(pbr.metallic_factor()).clamp(0.0, 1.0);
+    Some(Surface {
+        colour: (encoded * 255.0).clamp(0.0, 255.0),
+        gloss: smoothness * (0.5 + 0.5 * metallic),
+        smoothness,
+    })
+}
+
+/// A node's surface: `extras.surface` (`null` = the scene's default surface), else its
+/// material's.
+fn node_surface(
+    node: &gltf::Node,
+    extras: &Option<Value>,
+    label: &str,
+) -> Result<Option<Surface>, SceneError> {
+    match extras.as_ref().and_then(|e| e.get("surface")) {
+        Some(Value::Null) => Ok(None),
+        Some(v) => Ok(Some(extra_surface(v, &format!("{label}.extras.surface"))?)),
+        None => Ok(node.mesh().and_then(|m| surface_from_material(&m))),
+    }
+}
+
 fn node_label(node: &gltf::Node) -> String {
     match node.name() {
         Some(n) => format!("nodes[{}] '{n}'", node.index()),
@@ -146,76 +191,84 @@ fn node_label(node: &gltf::Node) -> String {
     }
 }
 
-struct Reader;
+/// Deepest node hierarchy read (a deeper one is almost surely a cycle).
+const MAX_DEPTH: usize = 256;
 
-impl Reader {
-    /// Local-space bounds of a mesh from its POSITION accessors' min/max.
-    fn mesh_bounds(&self, mesh: &gltf::Mesh) -> Result<Option<(Vec3, Vec3)>, SceneError> {
-        let mut acc: Option<(Vec3, Vec3)> = None;
-        for prim in mesh.primitives() {
-            let Some(pos) = prim.get(&gltf::Semantic::Positions) else {
-                continue;
-            };
-            let path = format!("accessors[{}]", pos.index());
-            let as3 = |v: Option<Value>| -> Option<Vec3> {
-                let a = v?;
-                let a = a.as_array()?;
-                Some(Vec3::new(
-                    a.first()?.as_f64()?,
-                    a.get(1)?.as_f64()?,
-                    a.get(2)?.as_f64()?,
-                ))
-            };
-            // The spec requires min/max on POSITION (and the gltf crate's validation
-            // enforces it), so the bounds never need the vertex data.
-            let (Some(lo), Some(hi)) = (as3(pos.min()), as3(pos.max())) else {
-                return Err(gerr(path, "POSITION accessor has no min/max"));
-            };
-            if !lo.is_finite() || !hi.is_finite() {
-                return Err(SceneError::NonFinite {
-                    at: path,
-                    field: "POSITION min/max".into(),
-                    value: format!("{lo:?} {hi:?}"),
-                });
-            }
-            acc = Some(match acc {
-                None => (lo, hi),
-                Some((a, b)) => (a.min(lo), b.max(hi)),
+fn too_deep(node: &gltf::Node) -> SceneError {
+    gerr(
+        node_label(node),
+        format!("node hierarchy deeper than {MAX_DEPTH} (a cycle?)"),
+    )
+}
+
+/// Local-space bounds of a mesh from its POSITION accessors' min/max.
+fn mesh_bounds(mesh: &gltf::Mesh) -> Result<Option<(Vec3, Vec3)>, SceneError> {
+    let mut acc: Option<(Vec3, Vec3)> = None;
+    for prim in mesh.primitives() {
+        let Some(pos) = prim.get(&gltf::Semantic::Positions) else {
+            continue;
+        };
+        let path = format!("accessors[{}]", pos.index());
+        let as3 = |v: Option<Value>| -> Option<Vec3> {
+            let a = v?;
+            let a = a.as_array()?;
+            Some(Vec3::new(
+                a.first()?.as_f64()?,
+                a.get(1)?.as_f64()?,
+                a.get(2)?.as_f64()?,
+            ))
+        };
+        // The spec requires min/max on POSITION (and the gltf crate's validation
+        // enforces it), so the bounds never need the vertex data.
+        let (Some(lo), Some(hi)) = (as3(pos.min()), as3(pos.max())) else {
+            return Err(gerr(path, "POSITION accessor has no min/max"));
+        };
+        if !lo.is_finite() || !hi.is_finite() {
+            return Err(SceneError::NonFinite {
+                at: path,
+                field: "POSITION min/max".into(),
+                value: format!("{lo:?} {hi:?}"),
             });
         }
-        Ok(acc)
+        acc = Some(match acc {
+            None => (lo, hi),
+            Some((a, b)) => (a.min(lo), b.max(hi)),
+        });
     }
+    Ok(acc)
+}
 
-    /// World-space points of the mesh boxes in a subtree (8 corners per mesh).
-    fn subtree_corners(
-        &mut self,
-        node: &gltf::Node,
-        world: &Mat4,
-        out: &mut Vec<Vec3>,
-        meshes: &mut usize,
-    ) -> Result<(), SceneError> {
-        if let Some(mesh) = node.mesh() {
-            if let Some((lo, hi)) = self.mesh_bounds(&mesh)? {
-                *meshes += 1;
-                for x in [lo.x, hi.x] {
-                    for y in [lo.y, hi.y] {
-                        for z in [lo.z, hi.z] {
-                            out.push(mat_point(world, Vec3::new(x, y, z)));
-                        }
+/// World-space points of the mesh boxes in a subtree (8 corners per mesh).
+fn subtree_corners(
+    node: &gltf::Node,
+    world: &Mat4,
+    depth: usize,
+    out: &mut Vec<Vec3>,
+    meshes: &mut usize,
+) -> Result<(), SceneError> {
+    if depth > MAX_DEPTH {
+        return Err(too_deep(node));
+    }
+    if let Some(mesh) = node.mesh() {
+        if let Some((lo, hi)) = mesh_bounds(&mesh)? {
+            *meshes += 1;
+            for x in [lo.x, hi.x] {
+                for y in [lo.y, hi.y] {
+                    for z in [lo.z, hi.z] {
+                        out.push(mat_point(world, Vec3::new(x, y, z)));
                     }
                 }
             }
         }
-        for child in node.children() {
-            let w = mat_mul(world, &local_matrix(&child));
-            self.subtree_corners(&child, &w, out, meshes)?;
-        }
-        Ok(())
     }
+    for child in node.children() {
+        let w = mat_mul(world, &local_matrix(&child));
+        subtree_corners(&child, &w, depth + 1, out, meshes)?;
+    }
+    Ok(())
 }
 
 struct Walk {
-    reader: Reader,
     bodies: Vec<Body>,
     cameras: Vec<(Camera, bool)>,
     lights: Vec<SceneLight>,
@@ -274,10 +327,7 @@ impl Walk {
                 } else {
                     name
                 };
-                let surface = match extras.as_ref().and_then(|e| e.get("surface")) {
-                    Some(v) => Some(extra_surface(v, &format!("{label}.extras.surface"))?),
-                    None => None,
-                };
+                let surface = node_surface(node, &extras, &label)?;
                 let emotion = extra_number(&extras, "emotion", &label)?;
                 let only_own = node.children().len() == 0;
                 let body = if only_own {
@@ -287,7 +337,7 @@ impl Walk {
                             "a character, support or plane node needs a mesh",
                         ));
                     };
-                    let Some((lo, hi)) = self.reader.mesh_bounds(&mesh)? else {
+                    let Some((lo, hi)) = mesh_bounds(&mesh)? else {
                         return Err(gerr(label, "mesh has no POSITION attribute"));
                     };
                     let centre = (lo + hi) * 0.5;
@@ -304,8 +354,7 @@ impl Walk {
                 } else {
                     let mut corners = Vec::new();
                     let mut meshes = 0;
-                    self.reader
-                        .subtree_corners(node, &world, &mut corners, &mut meshes)?;
+                    subtree_corners(node, &world, depth, &mut corners, &mut meshes)?;
                     if meshes == 0 {
                         return Err(gerr(label, "no mesh in this node or its children"));
                     }
@@ -342,7 +391,7 @@ impl Walk {
         if kind.is_none() && node.mesh().is_some() && node.light().is_none() {
             // Unnamed geometry: an obstacle (support) with an oriented box.
             if let Some(mesh) = node.mesh() {
-                if let Some((lo, hi)) = self.reader.mesh_bounds(&mesh)? {
+                if let Some((lo, hi)) = mesh_bounds(&mesh)? {
                     let size = hi - lo;
                     let body_name = if !name.is_empty() {
                         name
@@ -357,7 +406,7 @@ impl Walk {
                         position: mat_point(&world, (lo + hi) * 0.5),
                         rotation: r,
                         dimension: Vec3::new(size.x * s.x, size.y * s.y, size.z * s.z),
-                        surface: None,
+                        surface: node_surface(node, &extras, &label)?,
                         emotion: None,
                     });
                 }
@@ -502,6 +551,7 @@ fn parse_document(bytes: &[u8]) -> Result<(gltf::Document, Option<Vec<u8>>), Sce
         let text = serde_json::to_vec(&value).map_err(json_error)?;
         let root: gltf::json::Root =
             gltf::json::deserialize::from_slice(&text).map_err(json_error)?;
+        check_attribute_indices(&root)?;
         let doc = gltf::Document::from_json(root).map_err(map_gltf_error)?;
         return Ok((doc, bin));
     } else {
@@ -520,8 +570,35 @@ fn parse_document(bytes: &[u8]) -> Result<(gltf::Document, Option<Vec<u8>>), Sce
         json_bytes
     };
     let root: gltf::json::Root = gltf::json::deserialize::from_slice(source).map_err(json_error)?;
+    check_attribute_indices(&root)?;
     let doc = gltf::Document::from_json(root).map_err(map_gltf_error)?;
     Ok((doc, blob))
+}
+
+/// gltf-json 1.4's validation indexes `accessors` with a primitive's POSITION index
+/// before checking it, and panics when it is out of range: check every attribute first.
+fn check_attribute_indices(root: &gltf::json::Root) -> Result<(), SceneError> {
+    for (mi, mesh) in root.meshes.iter().enumerate() {
+        for (pi, prim) in mesh.primitives.iter().enumerate() {
+            for (semantic, index) in &prim.attributes {
+                if index.value() >= root.accessors.len() {
+                    let name = match semantic {
+                        gltf::json::validation::Checked::Valid(s) => s.to_string(),
+                        gltf::json::validation::Checked::Invalid => "?".to_string(),
+                    };
+                    return Err(gerr(
+                        format!("meshes[{mi}].primitives[{pi}].attributes[\"{name}\"]"),
+                        format!(
+                            "accessor {} does not exist ({} accessors)",
+                            index.value(),
+                            root.accessors.len()
+                        ),
+                    ));
+                }
+            }
+        }
+    }
+    Ok(())
 }
 
 fn json_error(e: serde_json::Error) -> SceneError {
@@ -550,7 +627,6 @@ pub fn from_slice(
     // min/max values are needed.
     gltf::import_buffers(&document, base, blob).map_err(|e| gerr("buffers", e.to_string()))?;
     let mut walk = Walk {
-        reader: Reader,
         bodies: Vec::new(),
         cameras: Vec::new(),
         lights: Vec::new(),
@@ -582,8 +658,30 @@ pub fn from_slice(
         Some(v) => extra_surface(v, &format!("{scene_path}.extras.defaultSurface"))?,
         None => Surface::default(),
     };
+    // Active camera: named by the scene's `extras.activeCamera`, else flagged
+    // `"active": true` in node or camera extras, else the first.
+    let named = match sx.as_ref().and_then(|e| e.get("activeCamera")) {
+        None | Some(Value::Null) => None,
+        Some(Value::String(name)) => Some(
+            walk.cameras
+                .iter()
+                .position(|(c, _)| c.name == *name)
+                .ok_or_else(|| {
+                    gerr(
+                        format!("{scene_path}.extras.activeCamera"),
+                        format!("no perspective camera named \"{name}\" in the scene"),
+                    )
+                })?,
+        ),
+        Some(other) => {
+            return Err(gerr(
+                format!("{scene_path}.extras.activeCamera"),
+                format!("expected a camera name, found {other}"),
+            ))
+        }
+    };
     let flagged = walk.cameras.iter().position(|(_, f)| *f);
-    let active_index = flagged.or(if walk.cameras.is_empty() {
+    let active_index = named.or(flagged).or(if walk.cameras.is_empty() {
         None
     } else {
         Some(0)
