@@ -1,6 +1,44 @@
+//! SPICE placement on the bundled default scene (the Cornell box) with the shipped fuzzy
+//! systems: the full rig (grid, both FIS, bounce, shaping, search, merge) and the candidate
+//! search alone (one light's ranked choices on the prepared grid). Run once with e.g.
+//! `cargo bench --bench placement -- --warm-up-time 1 --measurement-time 3`.
+
 use criterion::{criterion_group, criterion_main, Criterion};
+use elumination::geometry::Vec3;
+use elumination::scene;
+use elumination::spice::candidates::{self, Goal};
+use elumination::spice::{self, Options, Planner, Systems};
+use std::hint::black_box;
 
-fn placeholder(_c: &mut Criterion) {}
+#[path = "../tests/placement_common/mod.rs"]
+mod common;
 
-criterion_group!(benches, placeholder);
+fn bench(c: &mut Criterion) {
+    let scene = scene::default_scene();
+    let systems = Systems {
+        bounce: spice::bounce::system(),
+        decision: spice::decision::system(),
+    };
+    let a = common::analysis(30.0, 0.6, common::three_point(2.0));
+    c.bench_function("full rig, default scene", |b| {
+        b.iter(|| {
+            let planner = Planner::new(black_box(&scene), systems, Options::default()).unwrap();
+            black_box(planner.rigs(&a).unwrap())
+        })
+    });
+    let planner = Planner::new(&scene, systems, Options::default()).unwrap();
+    c.bench_function("rigs on a prepared planner (one analysis)", |b| {
+        b.iter(|| black_box(planner.rigs(black_box(&a)).unwrap()))
+    });
+    let goal = Goal {
+        target: planner.targets()[0].aim,
+        direction: Vec3::new(0.5, 0.3, 0.8).normalized(),
+        range: 3.0,
+    };
+    c.bench_function("candidate search alone (one light)", |b| {
+        b.iter(|| black_box(candidates::choose(black_box(&goal), planner.grid(), 1, &[])))
+    });
+}
+
+criterion_group!(benches, bench);
 criterion_main!(benches);

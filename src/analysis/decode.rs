@@ -81,11 +81,12 @@ impl Decoded {
         }
     }
 
-    /// Builds a `Decoded` from linear RGB and an optional transparency mask.
+    /// Builds a `Decoded` from linear RGB and an optional transparency mask (`true` =
+    /// transparent). Negative and non-finite values become 0.
     pub fn from_linear(
         width: u32,
         height: u32,
-        rgb: Vec<f32>,
+        mut rgb: Vec<f32>,
         transparent: Option<Vec<bool>>,
     ) -> Result<Decoded, AnalysisError> {
         check_size(width, height, u64::MAX)?;
@@ -95,6 +96,11 @@ impl Decoded {
                 "pixel buffer does not match {width}x{height}"
             )));
         }
+        rgb.par_iter_mut().for_each(|v| {
+            if !v.is_finite() || *v < 0.0 {
+                *v = 0.0;
+            }
+        });
         let clipped = rgb
             .par_chunks(3)
             .filter(|p| p.iter().any(|&c| c > 1.0))
@@ -264,6 +270,10 @@ fn decode_with_hint(
         .map_err(|e| map_image_error(e, fmt, limits))?;
     let (w, h) = decoder.dimensions();
     check_size(w, h, limits.max_pixels)?;
+    if format == ImageFormat::Jpeg && !jpeg_is_complete(bytes) {
+        // The JPEG decoder pads a cut-off scan with grey instead of failing.
+        return Err(AnalysisError::Truncated { format: "JPEG" });
+    }
     // A broken EXIF block must not stop decoding: fall back to no rotation.
     let orientation = decoder
         .orientation()
@@ -276,19 +286,24 @@ fn decode_with_hint(
     Ok(decoded)
 }
 
+/// Whether a JPEG stream has an end-of-image marker after its last start-of-scan marker.
+/// Inside entropy-coded data a 0xFF byte is always followed by 0x00 or a restart marker, so
+/// neither marker can appear there by accident; an embedded EXIF thumbnail ends before the
+/// main image's scans begin.
+pub fn jpeg_is_complete(bytes: &[u8]) -> bool {
+    let last_sos = bytes.windows(2).rposition(|w| w == [0xFF, 0xDA]);
+    match last_sos {
+        None => false,
+        Some(i) => bytes[i..].windows(2).any(|w| w == [0xFF, 0xD9]),
+    }
+}
+
 /// Converts an RGB8 frame (e.g. a decoded video frame, sRGB-encoded) without alpha.
 pub fn from_rgb8(img: &image::RgbImage) -> Result<Decoded, AnalysisError> {
     let (w, h) = img.dimensions();
     check_size(w, h, u64::MAX)?;
     let lut = srgb8_lut();
-    let mut rgb = vec![0.0f32; w as usize * h as usize * 3];
-    rgb.par_chunks_mut(1 << 16)
-        .zip(img.as_raw().par_chunks(1 << 16))
-        .for_each(|(out, inp)| {
-            for (o, &v) in out.iter_mut().zip(inp) {
-                *o = lut[v as usize];
-            }
-        });
+    let rgb = flat_map(img.as_raw(), |v| lut[v as usize]);
     Ok(Decoded {
         width: w,
         height: h,
@@ -297,6 +312,19 @@ pub fn from_rgb8(img: &image::RgbImage) -> Result<Decoded, AnalysisError> {
         clipped_fraction: 0.0,
         format: None,
     })
+}
+
+/// Maps every sample (interleaved RGB without alpha) in parallel.
+fn flat_map<T: Copy + Sync>(samples: &[T], f: impl Fn(T) -> f32 + Sync) -> Vec<f32> {
+    let mut out = vec![0.0f32; samples.len()];
+    out.par_chunks_mut(1 << 15)
+        .zip(samples.par_chunks(1 << 15))
+        .for_each(|(o, s)| {
+            for (o, &v) in o.iter_mut().zip(s) {
+                *o = f(v);
+            }
+        });
+    out
 }
 
 fn srgb8_lut() -> &'static [f32; 256] {
@@ -398,10 +426,7 @@ pub fn from_dynamic(image: &DynamicImage) -> Result<Decoded, AnalysisError> {
             let (r, t) = convert(i.as_raw(), 2, true, true, l8f, a8);
             (r, t, false)
         }
-        DynamicImage::ImageRgb8(i) => {
-            let (r, t) = convert(i.as_raw(), 3, false, false, l8f, a8);
-            (r, t, false)
-        }
+        DynamicImage::ImageRgb8(i) => (flat_map(i.as_raw(), l8f), None, false),
         DynamicImage::ImageRgba8(i) => {
             let (r, t) = convert(i.as_raw(), 4, false, true, l8f, a8);
             (r, t, false)
@@ -414,18 +439,12 @@ pub fn from_dynamic(image: &DynamicImage) -> Result<Decoded, AnalysisError> {
             let (r, t) = convert(i.as_raw(), 2, true, true, l16f, a16);
             (r, t, false)
         }
-        DynamicImage::ImageRgb16(i) => {
-            let (r, t) = convert(i.as_raw(), 3, false, false, l16f, a16);
-            (r, t, false)
-        }
+        DynamicImage::ImageRgb16(i) => (flat_map(i.as_raw(), l16f), None, false),
         DynamicImage::ImageRgba16(i) => {
             let (r, t) = convert(i.as_raw(), 4, false, true, l16f, a16);
             (r, t, false)
         }
-        DynamicImage::ImageRgb32F(i) => {
-            let (r, t) = convert(i.as_raw(), 3, false, false, lf, af);
-            (r, t, true)
-        }
+        DynamicImage::ImageRgb32F(i) => (flat_map(i.as_raw(), lf), None, true),
         DynamicImage::ImageRgba32F(i) => {
             let (r, t) = convert(i.as_raw(), 4, false, true, lf, af);
             (r, t, true)
