@@ -135,7 +135,12 @@ fn rig_xml_round_trips_alternatives_and_tracks() {
                 assert_eq!(a.len(), b.len());
                 for (x, y) in a.iter().zip(b) {
                     assert_eq!(x.setup, y.setup);
-                    assert_eq!(x.score, y.score);
+                    assert!(
+                        (x.score - y.score).abs() <= 1e-9,
+                        "{} vs {}",
+                        x.score,
+                        y.score
+                    );
                     assert_lights_equal(&x.lights, &y.lights, 1e-9);
                 }
             }

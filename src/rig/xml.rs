@@ -32,10 +32,24 @@ fn err(line: usize, message: impl Into<String>) -> RigError {
     }
 }
 
+/// A number as written: rounded to 1e-9 (of its unit), so files stay readable
+/// (`15`, not `15.000000000000004`) while reading back stays within 1e-9.
+fn readable(v: f64) -> f64 {
+    let r = (v * 1e9).round() / 1e9;
+    if r == 0.0 {
+        0.0
+    } else {
+        r
+    }
+}
+
 fn setup_attrs(setup: &Setup) -> String {
     match setup {
         Setup::ThreePoint { key_fill_ratio } => {
-            format!("setup=\"ThreePoint\" keyFillRatio=\"{key_fill_ratio}\"")
+            format!(
+                "setup=\"ThreePoint\" keyFillRatio=\"{}\"",
+                readable(*key_fill_ratio)
+            )
         }
         Setup::CrossKeys => "setup=\"CrossKeys\"".to_string(),
     }
@@ -45,7 +59,9 @@ fn write_xyz(out: &mut String, tag: &str, v: Vec3) {
     let _ = writeln!(
         out,
         "      <{tag} x=\"{}\" y=\"{}\" z=\"{}\"/>",
-        v.x, v.y, v.z
+        readable(v.x),
+        readable(v.y),
+        readable(v.z)
     );
 }
 
@@ -57,9 +73,9 @@ fn write_lights(out: &mut String, lights: &[RigLight]) {
             dom::escape_attr(&l.name),
             l.role.as_str(),
             l.kind.as_str(),
-            l.intensity,
-            l.range,
-            l.spot_angle
+            readable(l.intensity),
+            readable(l.range),
+            readable(l.spot_angle)
         );
         write_xyz(out, "Position", unity::position_to_unity(l.position));
         write_xyz(out, "Rotation", unity::rotation_to_unity_euler(l.rotation));
@@ -67,7 +83,9 @@ fn write_lights(out: &mut String, lights: &[RigLight]) {
         let _ = writeln!(
             out,
             "      <Colour r=\"{}\" g=\"{}\" b=\"{}\"/>",
-            l.colour[0], l.colour[1], l.colour[2]
+            readable(l.colour[0]),
+            readable(l.colour[1]),
+            readable(l.colour[2])
         );
         out.push_str("    </Light>\n");
     }
@@ -92,7 +110,7 @@ pub fn write(doc: &RigDocument) -> String {
                     "  <Alternative rank=\"{}\" {} score=\"{}\">",
                     i + 1,
                     setup_attrs(&rig.setup),
-                    rig.score
+                    readable(rig.score)
                 );
                 write_lights(&mut out, &rig.lights);
                 out.push_str("  </Alternative>\n");
@@ -108,7 +126,7 @@ pub fn write(doc: &RigDocument) -> String {
                     out,
                     "  <Key time=\"{t}\" {} score=\"{}\">",
                     setup_attrs(&rig.setup),
-                    rig.score
+                    readable(rig.score)
                 );
                 write_lights(&mut out, &rig.lights);
                 out.push_str("  </Key>\n");
