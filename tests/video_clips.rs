@@ -162,29 +162,36 @@ fn start_and_end_seek_and_decode_forward_to_the_exact_frame() {
             "yuv420p",
         ],
     };
-    let clip = sweep(dir.path(), "range", codec, 100, 25, 0.0, 3.6);
-    let opts = VideoOptions {
-        start: Some(1.3),
-        end: Some(2.5),
-        smoothing: false,
-        ..Default::default()
+    // MPEG-TS starts its timestamps at 1.4 s: times are from the start of the stream.
+    let ts = Codec {
+        ext: "ts",
+        args: &["-c:v", "mpeg2video", "-g", "50", "-q:v", "2"],
     };
-    let out = run(&clip, &opts).expect("analysed");
-    let track = &out.lighting.analyses;
-    let t = times(track);
-    assert_eq!(track.len(), 30, "{t:?}");
-    assert!((t[0] - 1.32).abs() < 1e-6, "{}", t[0]);
-    assert!((t[29] - 2.48).abs() < 1e-6);
-    for (i, a) in track.iter().enumerate() {
-        assert_eq!(a.timing.map(|t| t.frame), Some(33 + i as u64));
-        let truth = 3.6 * (33 + i) as f64;
-        assert!(angle_error(a.direction.theta, truth) < 4.0);
+    for codec in [codec, ts] {
+        let clip = sweep(dir.path(), "range", codec, 100, 25, 0.0, 3.6);
+        let opts = VideoOptions {
+            start: Some(1.3),
+            end: Some(2.5),
+            smoothing: false,
+            ..Default::default()
+        };
+        let out = run(&clip, &opts).expect("analysed");
+        let track = &out.lighting.analyses;
+        let t = times(track);
+        assert_eq!(track.len(), 30, "{codec:?}: {t:?}");
+        assert!((t[0] - 1.32).abs() < 1e-6, "{codec:?}: {}", t[0]);
+        assert!((t[29] - 2.48).abs() < 1e-6);
+        for (i, a) in track.iter().enumerate() {
+            assert_eq!(a.timing.map(|t| t.frame), Some(33 + i as u64), "{codec:?}");
+            let truth = 3.6 * (33 + i) as f64;
+            assert!(angle_error(a.direction.theta, truth) < 4.0, "{codec:?}");
+        }
+        let sum: f64 = track
+            .iter()
+            .map(|a| a.timing.map_or(0.0, |t| t.delta_time))
+            .sum();
+        assert!((sum - (2.5 - 1.32)).abs() < 1e-6, "{codec:?}: {sum}");
     }
-    let sum: f64 = track
-        .iter()
-        .map(|a| a.timing.map_or(0.0, |t| t.delta_time))
-        .sum();
-    assert!((sum - (2.5 - 1.32)).abs() < 1e-6, "{sum}");
 }
 
 /// Three shots: sphere lit from the left, a bigger brighter scene, the first shot mirrored;

@@ -120,6 +120,7 @@ pub fn analyse_clip_with(
         let decode_source = source.clone();
         let decoder = scope.spawn(move || {
             decode_thread(
+                path,
                 &mut clip,
                 opts,
                 analyser,
@@ -266,6 +267,7 @@ fn early_end(
 }
 
 fn decode_thread(
+    path: &Path,
     clip: &mut Clip,
     opts: &VideoOptions,
     analyser: &dyn FrameAnalyser,
@@ -281,12 +283,7 @@ fn decode_thread(
     let mut seq = 0u64;
     let mut fatal: Option<VideoError> = None;
 
-    let seeked = match opts.start {
-        Some(start) if start > 0.0 => clip.seek(start),
-        _ => false,
-    };
-
-    let mut on_event = |event: DecodeEvent| -> ControlFlow<()> {
+    let mut on_decoded = |event: DecodeEvent| -> ControlFlow<()> {
         match event {
             DecodeEvent::Error {
                 time,
@@ -374,7 +371,68 @@ fn decode_thread(
             }
         }
     };
-    clip.run(seeked, &mut on_event);
+
+    // Seek targets, tried in turn. A demuxer without an index (MPEG-TS) can land after the
+    // target, or on a picture the decoder cannot start from, so that the first frame comes
+    // after `start`: then seek further back (2 s, 10 s), and at last decode from the
+    // beginning.
+    let start = opts.start.filter(|&s| s > 0.0);
+    let targets: Vec<Option<f64>> = match start {
+        Some(s) => [0.0, 2.0, 10.0]
+            .iter()
+            .map(|back| s - back)
+            .filter(|&t| t > 0.0)
+            .map(Some)
+            .chain([None])
+            .collect(),
+        None => vec![None],
+    };
+    for (attempt, target) in targets.iter().enumerate() {
+        let seeked = match *target {
+            Some(t) => clip.seek(t),
+            // From the beginning: reopened, as a seek back to the start can itself land late.
+            None if attempt > 0 => {
+                *clip = Clip::open(path, opts.decoder_threads)?;
+                false
+            }
+            None => false,
+        };
+        let mut verify = target.is_some();
+        let mut held: Vec<(Option<f64>, String)> = Vec::new();
+        let mut overshot = false;
+        let mut on_event = |event: DecodeEvent| -> ControlFlow<()> {
+            match event {
+                // Held until the attempt is known to be the one kept.
+                DecodeEvent::Error { time, message, .. } if verify => {
+                    held.push((time, message));
+                    ControlFlow::Continue(())
+                }
+                DecodeEvent::Frame { time, .. }
+                    if verify && time > start.unwrap_or(0.0) + super::sampler::TIME_EPSILON =>
+                {
+                    overshot = true;
+                    ControlFlow::Break(())
+                }
+                event => {
+                    if verify {
+                        verify = false;
+                        for (time, message) in held.drain(..) {
+                            let _ = on_decoded(DecodeEvent::Error {
+                                time,
+                                message,
+                                counts: true,
+                            });
+                        }
+                    }
+                    on_decoded(event)
+                }
+            }
+        };
+        clip.run(seeked, &mut on_event);
+        if !overshot {
+            break;
+        }
+    }
     drop(jobs);
     match fatal {
         Some(e) => Err(e),
