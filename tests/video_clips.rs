@@ -459,3 +459,20 @@ fn times_come_from_timestamps_not_frame_counters() {
         assert!((a - b).abs() < 1e-6, "{t:?}");
     }
 }
+
+#[test]
+fn progress_total_counts_the_frames_of_the_range() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let clip = sweep(dir.path(), "range_progress", H264_MKV, 50, 25, 0.0, 3.0);
+    let opts = VideoOptions {
+        start: Some(0.4),
+        end: Some(1.2),
+        ..Default::default()
+    };
+    let mut last = Progress::default();
+    let out = video::analyse_clip_with(&clip, &opts, &centroid_analyser, &mut |p| last = p)
+        .expect("analysed");
+    assert_eq!(out.frames_decoded, 20);
+    assert_eq!(last.total_frames, Some(20));
+    assert_eq!(last.frames_decoded, 20);
+}

@@ -94,7 +94,15 @@ pub fn analyse_clip_with(
     let mut clip = Clip::open(path, opts.decoder_threads)?;
     let info = clip.info.clone();
     let source = source_name(path);
-    let total_frames = info.frames;
+    // Frames in the requested range, when the container's numbers tell.
+    let total_frames = match (opts.start, opts.end, info.duration, info.frame_rate) {
+        (None, None, _, _) => info.frames,
+        (start, end, Some(duration), Some(rate)) => {
+            let span = end.unwrap_or(duration).min(duration) - start.unwrap_or(0.0);
+            Some((span * rate).ceil().max(0.0) as u64)
+        }
+        _ => None,
+    };
 
     // A pool of its own: the calling thread blocks on the event channel below, which
     // would starve the global pool when this is called from one of its workers.
