@@ -280,3 +280,84 @@ fn fis_export_describes_the_system() {
     let (_, inexact) = fis::write_checked(bounce::system());
     assert!(inexact.is_empty());
 }
+
+#[test]
+fn fis_round_trip_of_the_shipped_systems_is_exact() {
+    for s in [bounce::system(), decision::system()] {
+        let back = fis::parse(&fis::write(s)).unwrap();
+        // .fis has no DEFAULT: MATLAB uses the range midpoint, which is what ships.
+        assert_eq!(&back, s);
+    }
+}
+
+#[test]
+fn fis_reader_errors_carry_line_numbers() {
+    let text = fis::write(bounce::system());
+    let fails = |t: String, line: usize, needle: &str| match fis::parse(&t) {
+        Err(FuzzyError::Fis { line: got, message }) => {
+            assert_eq!(got, line, "{message}");
+            assert!(message.contains(needle), "'{message}' lacks '{needle}'");
+        }
+        other => panic!("{other:?}"),
+    };
+    let line_of = |needle: &str| text.lines().position(|l| l.contains(needle)).unwrap() + 1;
+    fails(
+        text.replace("AggMethod='max'", "AggMethod='sum'"),
+        line_of("AggMethod"),
+        "AggMethod='sum' is not supported",
+    );
+    fails(
+        text.replace(
+            "MF2='dark':'trimf',[0 63.75 127.5]",
+            "MF2='dark':'gaussmf',[10 63.75]",
+        ),
+        line_of("MF2='dark'"),
+        "'gaussmf' is not supported",
+    );
+    fails(
+        text.replace(
+            "MF2='dark':'trimf',[0 63.75 127.5]",
+            "MF2='dark':'trimf',[0 127.5 63.75]",
+        ),
+        line_of("MF2='dark'"),
+        "must not decrease",
+    );
+    let first_rule = line_of("[Rules]") + 1;
+    let mut lines: Vec<String> = text.lines().map(String::from).collect();
+    lines[first_rule - 1] = "1 1 9, 1 (1) : 1".into();
+    fails(lines.join("\n"), first_rule, "has no term 9");
+    lines[first_rule - 1] = "1 1, 1 (1) : 1".into();
+    fails(
+        lines.join("\n"),
+        first_rule,
+        "expected 3 input and 1 output",
+    );
+}
+
+#[test]
+fn truncated_or_mangled_files_give_errors_not_panics() {
+    let texts = [GOOD.to_string(), fis::write(bounce::system())];
+    let replacements = [
+        "", "(", ")", ";", ":=", "..", "é", "(*", "-", "1e999", "RULE", "END_VAR",
+    ];
+    for text in &texts {
+        let chars: Vec<(usize, char)> = text.char_indices().collect();
+        for (k, &(at, _)) in chars.iter().enumerate().step_by(7) {
+            let cut = &text[..at];
+            let lines = cut.lines().count().max(1);
+            if text == GOOD && at < GOOD.find("END_FUNCTION_BLOCK").unwrap() {
+                // Every strict prefix of an FCL file is incomplete: an error on a real line.
+                match fcl::parse(cut) {
+                    Err(FuzzyError::Fcl { line, .. }) => assert!(line >= 1 && line <= lines),
+                    other => panic!("prefix of {at} bytes: {other:?}"),
+                }
+            }
+            let _ = fis::parse(cut);
+            let rep = replacements[k % replacements.len()];
+            let end = chars.get(k + 1).map_or(text.len(), |c| c.0);
+            let mangled = format!("{}{}{}", &text[..at], rep, &text[end..]);
+            let _ = fcl::parse(&mangled);
+            let _ = fis::parse(&mangled);
+        }
+    }
+}

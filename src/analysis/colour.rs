@@ -12,7 +12,7 @@ use palette::{FromColor, Hsv, Srgb};
 use rayon::prelude::*;
 
 use super::hues::{self, HUE_BINS};
-use super::luminance::{linear_to_srgb, linear_to_srgb8};
+use super::luminance::{linear_to_srgb8, linear_to_srgb_fast};
 use crate::protocol::Colour;
 
 /// Saturation cut-off: S must exceed it for a pixel to count as chromatic.
@@ -23,9 +23,9 @@ pub const MIN_VALUE: f32 = 0.1;
 /// HSV (hue degrees in [0, 360), S, V in [0, 1]) of a linear RGB pixel, via its sRGB encoding.
 pub fn hsv_of_linear(rgb: [f32; 3]) -> (f32, f32, f32) {
     let s = Srgb::new(
-        linear_to_srgb(rgb[0]),
-        linear_to_srgb(rgb[1]),
-        linear_to_srgb(rgb[2]),
+        linear_to_srgb_fast(rgb[0]),
+        linear_to_srgb_fast(rgb[1]),
+        linear_to_srgb_fast(rgb[2]),
     );
     let hsv: Hsv = Hsv::from_color(s);
     let mut h = hsv.hue.into_positive_degrees();
@@ -33,6 +33,16 @@ pub fn hsv_of_linear(rgb: [f32; 3]) -> (f32, f32, f32) {
         h = 0.0;
     }
     (h, hsv.saturation, hsv.value)
+}
+
+/// HSV saturation and value of encoded sRGB (S = (max - min) / max, V = max, as `palette`
+/// and OpenCV define them), without the hue.
+#[inline]
+pub fn saturation_value(e: [f32; 3]) -> (f32, f32) {
+    let max = e[0].max(e[1]).max(e[2]);
+    let min = e[0].min(e[1]).min(e[2]);
+    let s = if max > 0.0 { (max - min) / max } else { 0.0 };
+    (s, max)
 }
 
 /// Whether a pixel with these HSV S and V counts as chromatic.
@@ -58,8 +68,8 @@ impl Acc {
         }
     }
     fn merge(mut self, o: Acc) -> Acc {
-        for k in 0..3 {
-            self.sum[k] += o.sum[k];
+        for (a, b) in self.sum.iter_mut().zip(o.sum) {
+            *a += b;
         }
         self.chromatic += o.chromatic;
         self.opaque += o.opaque;
@@ -86,18 +96,28 @@ pub fn analyse(rgb: &[f32], opaque: Option<&[bool]>) -> Colour {
                 }
                 a.opaque += 1;
                 let p = [rgb[i * 3], rgb[i * 3 + 1], rgb[i * 3 + 2]];
-                let (h, s, v) = hsv_of_linear(p);
+                let e = p.map(linear_to_srgb_fast);
+                let (s, v) = saturation_value(e);
                 if is_chromatic(s, v) {
+                    // Hue from palette, for the pixels that count.
+                    let hsv: Hsv = Hsv::from_color(Srgb::new(e[0], e[1], e[2]));
+                    let mut h = hsv.hue.into_positive_degrees();
+                    if !(0.0..360.0).contains(&h) {
+                        h = 0.0;
+                    }
                     a.chromatic += 1;
-                    for k in 0..3 {
-                        a.sum[k] += p[k].clamp(0.0, 1.0) as f64;
+                    for (s, &c) in a.sum.iter_mut().zip(&p) {
+                        *s += c.clamp(0.0, 1.0) as f64;
                     }
                     a.hist[hues::bin_of(h)] += 1;
                 }
             }
             a
         })
-        .reduce(Acc::new, Acc::merge);
+        // Collected in order and summed sequentially: the same answer on any thread count.
+        .collect::<Vec<_>>()
+        .into_iter()
+        .fold(Acc::new(), Acc::merge);
     if acc.chromatic == 0 {
         return Colour {
             average: None,
@@ -144,6 +164,26 @@ mod tests {
         // A pink just past 360 wraps: (255, 0, 32) is about 352.5.
         let (h, _, _) = hsv_of_linear(lin([255, 0, 32]));
         assert!((h - 352.5).abs() < 0.2, "{h}");
+    }
+
+    #[test]
+    fn saturation_and_value_agree_with_palette() {
+        let mut state = 0x0123_4567_89AB_CDEF_u64;
+        for _ in 0..20_000 {
+            let mut c = [0.0f32; 3];
+            for v in &mut c {
+                state ^= state << 13;
+                state ^= state >> 7;
+                state ^= state << 17;
+                *v = (state >> 40) as f32 / (1u64 << 24) as f32;
+            }
+            let hsv: Hsv = Hsv::from_color(Srgb::new(c[0], c[1], c[2]));
+            let (s, v) = saturation_value(c);
+            assert!(
+                (s - hsv.saturation).abs() < 1e-5 && (v - hsv.value).abs() < 1e-6,
+                "{c:?}"
+            );
+        }
     }
 
     #[test]

@@ -1,6 +1,6 @@
 //! Mamdani inference: variables, terms, rules, evaluation.
 
-use super::centroid::{area_moment, Clipped};
+use super::centroid::{area_moment_of, with_scratch, Clipped};
 use super::{FuzzyError, Membership};
 
 /// A linguistic term: a name and its membership function.
@@ -127,6 +127,13 @@ struct Grid {
     strides: Vec<usize>,
     /// Rule index + 1 per cell; 0 = no rule.
     cells: Vec<u32>,
+    /// Outputs per cell in `slots`.
+    n_out: usize,
+    /// Per cell and output: 1 + the index of the consequent term in the flattened
+    /// activation vector, 0 when the cell's rule says nothing about that output.
+    slots: Vec<u32>,
+    /// Per cell: the rule's weight.
+    weights: Vec<f64>,
 }
 
 /// Largest term-tuple grid the dense index is built for.
@@ -265,7 +272,7 @@ impl System {
             term_offsets.push(off);
             off += o.terms.len();
         }
-        let grid = build_grid(&inputs, &rules);
+        let grid = build_grid(&inputs, &term_offsets, &rules);
         Ok(Self {
             name: name.into(),
             ruleblock: ruleblock.into(),
@@ -343,17 +350,16 @@ impl System {
         Some(s)
     }
 
-    /// Checks and clamps the inputs.
-    fn prepare(&self, inputs: &[f64]) -> Result<(Vec<f64>, Vec<Clamp>), FuzzyError> {
+    /// Checks the inputs and writes them, clamped, into `xs` (same length as the inputs).
+    fn prepare(&self, inputs: &[f64], xs: &mut [f64]) -> Result<Vec<Clamp>, FuzzyError> {
         if inputs.len() != self.inputs.len() {
             return Err(FuzzyError::WrongInputCount {
                 expected: self.inputs.len(),
                 given: inputs.len(),
             });
         }
-        let mut xs = Vec::with_capacity(inputs.len());
         let mut clamped = Vec::new();
-        for (v, &x) in self.inputs.iter().zip(inputs) {
+        for ((v, &x), slot) in self.inputs.iter().zip(inputs).zip(xs.iter_mut()) {
             if !x.is_finite() {
                 return Err(FuzzyError::NotFinite {
                     input: v.name.clone(),
@@ -368,9 +374,9 @@ impl System {
                     used,
                 });
             }
-            xs.push(used);
+            *slot = used;
         }
-        Ok((xs, clamped))
+        Ok(clamped)
     }
 
     /// Fires the rules through the dense index (or the scan when there is none).
@@ -384,64 +390,71 @@ impl System {
         let Some(grid) = &self.grid else {
             return self.activate_scan(xs, act, log);
         };
-        // Active terms of every input, flattened.
         let n = self.inputs.len();
-        let mut active: Vec<(usize, f64)> = Vec::with_capacity(n * 3);
-        let mut start = Vec::with_capacity(n + 1);
-        for (v, &x) in self.inputs.iter().zip(xs) {
-            start.push(active.len());
-            for (t, term) in v.terms.iter().enumerate() {
-                let d = term.membership.degree(x);
-                if d > 0.0 {
-                    active.push((t, d));
-                }
-            }
-            if active.len() == *start.last().unwrap_or(&0) {
-                return 0;
-            }
-        }
-        start.push(active.len());
-        // Odometer over the cartesian product of active terms.
-        let mut pos: Vec<usize> = start[..n].to_vec();
-        let mut fired = 0;
-        loop {
-            let mut cell = 0;
-            let mut strength = f64::INFINITY;
-            for i in 0..n {
-                let (t, d) = active[pos[i]];
-                cell += t * grid.strides[i];
-                strength = strength.min(d);
-            }
-            let r = grid.cells[cell];
-            if r != 0 {
-                let ri = (r - 1) as usize;
-                let rule = &self.rules[ri];
-                let s = strength * rule.weight;
-                if s > 0.0 {
-                    fired += 1;
-                    for c in &rule.consequent {
-                        let slot = &mut act[self.term_offsets[c.output] + c.term];
-                        *slot = slot.max(s);
+        let total_terms: usize = self.inputs.iter().map(|v| v.terms.len()).sum();
+        with_scratch(total_terms, |active: &mut [(usize, f64)]| {
+            with_scratch(2 * n + 1, |idx: &mut [usize]| {
+                let (start, pos) = idx.split_at_mut(n + 1);
+                // Active terms of every input, flattened.
+                let mut len = 0;
+                for (i, (v, &x)) in self.inputs.iter().zip(xs).enumerate() {
+                    start[i] = len;
+                    for (t, term) in v.terms.iter().enumerate() {
+                        let d = term.membership.degree(x);
+                        if d > 0.0 {
+                            active[len] = (t, d);
+                            len += 1;
+                        }
                     }
-                    if let Some(l) = log.as_deref_mut() {
-                        l.push((ri, s));
+                    if len == start[i] {
+                        return 0;
                     }
                 }
-            }
-            // Advance.
-            let mut i = n;
-            loop {
-                if i == 0 {
-                    return fired;
+                start[n] = len;
+                pos.copy_from_slice(&start[..n]);
+                // Odometer over the cartesian product of active terms.
+                let mut fired = 0;
+                loop {
+                    let mut cell = 0;
+                    let mut strength = f64::INFINITY;
+                    for i in 0..n {
+                        let (t, d) = active[pos[i]];
+                        cell += t * grid.strides[i];
+                        strength = strength.min(d);
+                    }
+                    let r = grid.cells[cell];
+                    if r != 0 {
+                        let s = strength * grid.weights[cell];
+                        if s > 0.0 {
+                            fired += 1;
+                            let base = cell * grid.n_out;
+                            for &slot in &grid.slots[base..base + grid.n_out] {
+                                if slot != 0 {
+                                    let a = &mut act[slot as usize - 1];
+                                    *a = a.max(s);
+                                }
+                            }
+                            if let Some(l) = log.as_deref_mut() {
+                                l.push(((r - 1) as usize, s));
+                            }
+                        }
+                    }
+                    // Advance.
+                    let mut i = n;
+                    loop {
+                        if i == 0 {
+                            return fired;
+                        }
+                        i -= 1;
+                        pos[i] += 1;
+                        if pos[i] < start[i + 1] {
+                            break;
+                        }
+                        pos[i] = start[i];
+                    }
                 }
-                i -= 1;
-                pos[i] += 1;
-                if pos[i] < start[i + 1] {
-                    break;
-                }
-                pos[i] = start[i];
-            }
-        }
+            })
+        })
     }
 
     /// Reference path: every rule evaluated in turn.
@@ -478,25 +491,28 @@ impl System {
     fn defuzzify(&self, act: &[f64], fired: usize, clamped: Vec<Clamp>) -> Evaluation {
         let mut outputs = Vec::with_capacity(self.outputs.len());
         let mut warnings = Vec::new();
-        let mut sets: Vec<Clipped<'_>> = Vec::new();
         for (o, v) in self.outputs.iter().enumerate() {
-            sets.clear();
             let off = self.term_offsets[o];
-            for (t, term) in v.terms.iter().enumerate() {
-                let alpha = act[off + t];
-                if alpha > 0.0 {
-                    sets.push(Clipped {
-                        membership: &term.membership,
-                        alpha,
-                    });
+            let alphas = &act[off..off + v.terms.len()];
+            let (am, n) = with_scratch(v.terms.len(), |idx: &mut [usize]| {
+                let mut n = 0;
+                for (t, &alpha) in alphas.iter().enumerate() {
+                    if alpha > 0.0 {
+                        idx[n] = t;
+                        n += 1;
+                    }
                 }
-            }
-            let am = area_moment(v.range.0, v.range.1, &sets);
+                let am = area_moment_of(v.range.0, v.range.1, n, |k| Clipped {
+                    membership: &v.terms[idx[k]].membership,
+                    alpha: alphas[idx[k]],
+                });
+                (am, n)
+            });
             match am.centroid() {
                 Some(z) => outputs.push(z.clamp(v.range.0, v.range.1)),
                 None => {
                     let d = v.no_rule_value();
-                    warnings.push(if sets.is_empty() {
+                    warnings.push(if n == 0 {
                         format!("no rule fired for output '{}'; returned its default {d}", v.name)
                     } else {
                         format!(
@@ -516,33 +532,44 @@ impl System {
         }
     }
 
+    /// Clamps, fires and defuzzifies; `act` (one slot per output term, zeroed) receives the
+    /// aggregated activations.
     fn run(
         &self,
         inputs: &[f64],
         naive: bool,
+        act: &mut [f64],
         log: Option<&mut Vec<(usize, f64)>>,
-    ) -> Result<(Evaluation, Vec<f64>), FuzzyError> {
-        let (xs, clamped) = self.prepare(inputs)?;
-        let total = self.outputs.iter().map(|o| o.terms.len()).sum();
-        let mut act = vec![0.0; total];
-        let fired = if naive {
-            self.activate_scan(&xs, &mut act, log)
-        } else {
-            self.activate(&xs, &mut act, log)
-        };
-        Ok((self.defuzzify(&act, fired, clamped), act))
+    ) -> Result<Evaluation, FuzzyError> {
+        with_scratch(inputs.len(), |xs: &mut [f64]| {
+            let clamped = self.prepare(inputs, xs)?;
+            let fired = if naive {
+                self.activate_scan(xs, act, log)
+            } else {
+                self.activate(xs, act, log)
+            };
+            Ok(self.defuzzify(act, fired, clamped))
+        })
+    }
+
+    fn total_output_terms(&self) -> usize {
+        self.outputs.iter().map(|o| o.terms.len()).sum()
     }
 
     /// Evaluates the system. `inputs` are in declared order; values outside a range are
     /// clamped and reported in [`Evaluation::clamped`]; NaN or infinite inputs are errors.
     pub fn evaluate(&self, inputs: &[f64]) -> Result<Evaluation, FuzzyError> {
-        self.run(inputs, false, None).map(|(e, _)| e)
+        with_scratch(self.total_output_terms(), |act: &mut [f64]| {
+            self.run(inputs, false, act, None)
+        })
     }
 
     /// The reference evaluation: scans every rule instead of using the term-tuple index.
     /// Gives the same result as [`System::evaluate`]; kept for tests and benchmarks.
     pub fn evaluate_naive(&self, inputs: &[f64]) -> Result<Evaluation, FuzzyError> {
-        self.run(inputs, true, None).map(|(e, _)| e)
+        with_scratch(self.total_output_terms(), |act: &mut [f64]| {
+            self.run(inputs, true, act, None)
+        })
     }
 
     /// Orders named inputs into declared order. Every input must be given exactly once.
@@ -572,7 +599,8 @@ impl System {
     /// Evaluates and lists the fired rules with their strengths.
     pub fn explain(&self, inputs: &[f64]) -> Result<Explanation, FuzzyError> {
         let mut log = Vec::new();
-        let (evaluation, act) = self.run(inputs, false, Some(&mut log))?;
+        let mut act = vec![0.0; self.total_output_terms()];
+        let evaluation = self.run(inputs, false, &mut act, Some(&mut log))?;
         log.sort_by(|a, b| b.1.total_cmp(&a.1).then(a.0.cmp(&b.0)));
         let fired = log
             .into_iter()
@@ -597,14 +625,15 @@ impl System {
     }
 }
 
-fn build_grid(inputs: &[Variable], rules: &[Rule]) -> Option<Grid> {
+fn build_grid(inputs: &[Variable], term_offsets: &[usize], rules: &[Rule]) -> Option<Grid> {
     let n = inputs.len();
+    let n_out = term_offsets.len();
     let mut strides = vec![0; n];
     let mut size: usize = 1;
     for i in (0..n).rev() {
         strides[i] = size;
         size = size.checked_mul(inputs[i].terms.len())?;
-        if size > GRID_LIMIT {
+        if size.checked_mul(n_out.max(1))? > GRID_LIMIT {
             return None;
         }
     }
@@ -612,6 +641,8 @@ fn build_grid(inputs: &[Variable], rules: &[Rule]) -> Option<Grid> {
         return None;
     }
     let mut cells = vec![0u32; size];
+    let mut slots = vec![0u32; size * n_out];
+    let mut weights = vec![0.0; size];
     let mut seen = vec![false; n];
     for (ri, r) in rules.iter().enumerate() {
         if r.antecedent.len() != n {
@@ -630,6 +661,21 @@ fn build_grid(inputs: &[Variable], rules: &[Rule]) -> Option<Grid> {
             return None;
         }
         cells[cell] = ri as u32 + 1;
+        weights[cell] = r.weight;
+        for c in &r.consequent {
+            let slot = &mut slots[cell * n_out + c.output];
+            if *slot != 0 {
+                // Two consequents for one output: leave such rule bases to the scan.
+                return None;
+            }
+            *slot = u32::try_from(term_offsets[c.output] + c.term + 1).ok()?;
+        }
     }
-    Some(Grid { strides, cells })
+    Some(Grid {
+        strides,
+        cells,
+        n_out,
+        slots,
+        weights,
+    })
 }

@@ -18,7 +18,7 @@
 use super::{Rig, RigContent, RigDocument, RigError, RigLight, RigTrack, Role};
 use crate::geometry::{Quat, Vec3};
 use crate::protocol::Setup;
-use crate::scene::dom::{self, Element};
+use crate::scene::dom::{self, AttrError, Element};
 use crate::scene::{unity, LightKind};
 use std::fmt::Write as _;
 
@@ -32,18 +32,24 @@ fn err(line: usize, message: impl Into<String>) -> RigError {
     }
 }
 
-fn kind_name(k: LightKind) -> &'static str {
-    match k {
-        LightKind::Directional => "directional",
-        LightKind::Point => "point",
-        LightKind::Spot => "spot",
+/// A number as written: rounded to 1e-9 (of its unit), so files stay readable
+/// (`15`, not `15.000000000000004`) while reading back stays within 1e-9.
+fn readable(v: f64) -> f64 {
+    let r = (v * 1e9).round() / 1e9;
+    if r == 0.0 {
+        0.0
+    } else {
+        r
     }
 }
 
 fn setup_attrs(setup: &Setup) -> String {
     match setup {
         Setup::ThreePoint { key_fill_ratio } => {
-            format!("setup=\"ThreePoint\" keyFillRatio=\"{key_fill_ratio}\"")
+            format!(
+                "setup=\"ThreePoint\" keyFillRatio=\"{}\"",
+                readable(*key_fill_ratio)
+            )
         }
         Setup::CrossKeys => "setup=\"CrossKeys\"".to_string(),
     }
@@ -53,7 +59,9 @@ fn write_xyz(out: &mut String, tag: &str, v: Vec3) {
     let _ = writeln!(
         out,
         "      <{tag} x=\"{}\" y=\"{}\" z=\"{}\"/>",
-        v.x, v.y, v.z
+        readable(v.x),
+        readable(v.y),
+        readable(v.z)
     );
 }
 
@@ -64,10 +72,10 @@ fn write_lights(out: &mut String, lights: &[RigLight]) {
             "    <Light name=\"{}\" role=\"{}\" type=\"{}\" intensity=\"{}\" range=\"{}\" spotAngle=\"{}\">",
             dom::escape_attr(&l.name),
             l.role.as_str(),
-            kind_name(l.kind),
-            l.intensity,
-            l.range,
-            l.spot_angle
+            l.kind.as_str(),
+            readable(l.intensity),
+            readable(l.range),
+            readable(l.spot_angle)
         );
         write_xyz(out, "Position", unity::position_to_unity(l.position));
         write_xyz(out, "Rotation", unity::rotation_to_unity_euler(l.rotation));
@@ -75,7 +83,9 @@ fn write_lights(out: &mut String, lights: &[RigLight]) {
         let _ = writeln!(
             out,
             "      <Colour r=\"{}\" g=\"{}\" b=\"{}\"/>",
-            l.colour[0], l.colour[1], l.colour[2]
+            readable(l.colour[0]),
+            readable(l.colour[1]),
+            readable(l.colour[2])
         );
         out.push_str("    </Light>\n");
     }
@@ -100,7 +110,7 @@ pub fn write(doc: &RigDocument) -> String {
                     "  <Alternative rank=\"{}\" {} score=\"{}\">",
                     i + 1,
                     setup_attrs(&rig.setup),
-                    rig.score
+                    readable(rig.score)
                 );
                 write_lights(&mut out, &rig.lights);
                 out.push_str("  </Alternative>\n");
@@ -116,7 +126,7 @@ pub fn write(doc: &RigDocument) -> String {
                     out,
                     "  <Key time=\"{t}\" {} score=\"{}\">",
                     setup_attrs(&rig.setup),
-                    rig.score
+                    readable(rig.score)
                 );
                 write_lights(&mut out, &rig.lights);
                 out.push_str("  </Key>\n");
@@ -128,44 +138,33 @@ pub fn write(doc: &RigDocument) -> String {
     out
 }
 
-fn check_attrs(el: &Element, allowed: &[&str]) -> Result<(), RigError> {
-    for (k, _) in &el.attrs {
-        if !allowed.contains(&k.as_str()) {
-            return Err(err(
-                el.line,
-                format!("unknown attribute '{k}' on <{}>", el.name),
-            ));
+impl From<dom::SyntaxError> for RigError {
+    fn from(e: dom::SyntaxError) -> Self {
+        err(e.line, e.message)
+    }
+}
+
+impl From<AttrError> for RigError {
+    fn from(e: AttrError) -> Self {
+        match e {
+            AttrError::Syntax(e) => e.into(),
+            AttrError::NonFinite { line, field, value } => {
+                err(line, format!("{field}=\"{value}\" is not a finite number"))
+            }
         }
     }
-    Ok(())
+}
+
+fn check_attrs(el: &Element, allowed: &[&str]) -> Result<(), RigError> {
+    Ok(el.check_attrs(allowed)?)
 }
 
 fn number(el: &Element, key: &str) -> Result<f64, RigError> {
-    let raw = el
-        .attr(key)
-        .ok_or_else(|| err(el.line, format!("<{}> is missing '{key}'", el.name)))?;
-    let v: f64 = raw.trim().parse().map_err(|_| {
-        err(
-            el.line,
-            format!("<{}> {key}=\"{raw}\" is not a number", el.name),
-        )
-    })?;
-    if !v.is_finite() {
-        return Err(err(
-            el.line,
-            format!("<{}> {key}=\"{raw}\" is not a finite number", el.name),
-        ));
-    }
-    Ok(v)
+    Ok(el.required(key)?)
 }
 
 fn xyz(el: &Element) -> Result<Vec3, RigError> {
-    check_attrs(el, &["x", "y", "z"])?;
-    Ok(Vec3::new(
-        number(el, "x")?,
-        number(el, "y")?,
-        number(el, "z")?,
-    ))
+    Ok(el.xyz()?)
 }
 
 fn setup(el: &Element) -> Result<Setup, RigError> {
@@ -198,20 +197,13 @@ fn light(el: &Element) -> Result<RigLight, RigError> {
             format!("light '{name}': role \"{role_raw}\" is not key, fill, back, cross_key or additional"),
         )
     })?;
-    let kind = match el.attr("type").map(str::trim) {
-        Some("directional") => LightKind::Directional,
-        Some("point") => LightKind::Point,
-        Some("spot") => LightKind::Spot,
-        other => {
-            return Err(err(
-                el.line,
-                format!(
-                    "light '{name}': type {:?} is not directional, point or spot",
-                    other.unwrap_or("")
-                ),
-            ))
-        }
-    };
+    let type_raw = el.attr("type").unwrap_or_default();
+    let kind = LightKind::parse(type_raw).ok_or_else(|| {
+        err(
+            el.line,
+            format!("light '{name}': type \"{type_raw}\" is not directional, point or spot"),
+        )
+    })?;
     let mut position = None;
     let mut rotation = None;
     let mut target = None;
@@ -285,7 +277,7 @@ fn rig(el: &Element, extra: &[&str]) -> Result<Rig, RigError> {
 
 /// Read rig XML. Errors carry the line of the fault; a newer version is refused.
 pub fn read(text: &str) -> Result<RigDocument, RigError> {
-    let root = dom::parse(text).map_err(|e| err(e.line, e.message))?;
+    let root = dom::parse(text)?;
     if root.name != "Rig" {
         return Err(err(
             root.line,

@@ -255,6 +255,37 @@ impl ObjectKind {
     }
 }
 
+impl LightKind {
+    /// Lower-case name used in every file format (`directional`, `point`, `spot`).
+    pub fn as_str(self) -> &'static str {
+        match self {
+            LightKind::Directional => "directional",
+            LightKind::Point => "point",
+            LightKind::Spot => "spot",
+        }
+    }
+
+    /// Parse a light type name (case-insensitive).
+    pub fn parse(s: &str) -> Option<LightKind> {
+        [LightKind::Directional, LightKind::Point, LightKind::Spot]
+            .into_iter()
+            .find(|k| k.as_str().eq_ignore_ascii_case(s.trim()))
+    }
+}
+
+impl Storyboard {
+    /// The scene-level values with the names the file formats use (`situation`,
+    /// `pointOfView`, `cameraDistance`, `currentIntensity`).
+    pub fn named_values(&self) -> [(&'static str, Option<f64>); 4] {
+        [
+            ("situation", self.situation),
+            ("pointOfView", self.point_of_view),
+            ("cameraDistance", self.camera_distance),
+            ("currentIntensity", self.current_intensity),
+        ]
+    }
+}
+
 impl Default for Surface {
     /// A mid-grey, fairly dull, neutral surface (used when a scene names none).
     fn default() -> Self {
@@ -332,10 +363,15 @@ fn check_finite(at: &str, field: &str, v: f64) -> Result<(), SceneError> {
     }
 }
 
+/// Largest coordinate or size accepted, in metres: a scene larger than 2000 km is a unit
+/// or data error, and the placement grid could not cover it.
+pub const MAX_EXTENT: f64 = 1e6;
+
 fn check_vec(at: &str, field: &str, v: Vec3) -> Result<(), SceneError> {
-    check_finite(at, &format!("{field}.x"), v.x)?;
-    check_finite(at, &format!("{field}.y"), v.y)?;
-    check_finite(at, &format!("{field}.z"), v.z)
+    for (axis, c) in [("x", v.x), ("y", v.y), ("z", v.z)] {
+        check_range(at, &format!("{field}.{axis}"), c, -MAX_EXTENT, MAX_EXTENT)?;
+    }
+    Ok(())
 }
 
 fn check_quat(at: &str, field: &str, q: Quat) -> Result<(), SceneError> {
@@ -380,13 +416,12 @@ impl Scene {
             let at = b.name.as_str();
             check_vec(at, "position", b.position)?;
             check_quat(at, "rotation", b.rotation)?;
-            check_vec(at, "dimension", b.dimension)?;
             for (axis, v) in [
                 ("x", b.dimension.x),
                 ("y", b.dimension.y),
                 ("z", b.dimension.z),
             ] {
-                check_range(at, &format!("dimension.{axis}"), v, 0.0, f64::MAX)?;
+                check_range(at, &format!("dimension.{axis}"), v, 0.0, MAX_EXTENT)?;
             }
             if let Some(s) = &b.surface {
                 check_surface(at, s)?;
@@ -417,13 +452,7 @@ impl Scene {
             }
         }
         check_surface("default surface", &self.default_surface)?;
-        let sb = &self.storyboard;
-        for (field, v) in [
-            ("situation", sb.situation),
-            ("point of view", sb.point_of_view),
-            ("camera distance", sb.camera_distance),
-            ("current intensity", sb.current_intensity),
-        ] {
+        for (field, v) in self.storyboard.named_values() {
             if let Some(v) = v {
                 check_range("storyboard", field, v, 0.0, 100.0)?;
             }
@@ -499,15 +528,28 @@ impl Scene {
     /// when the file leaves them out (the active camera and the main character; see
     /// `docs/scene.md`). `situation` and `current_intensity` are left as they are.
     pub fn derived_storyboard(&self) -> Storyboard {
+        match self.main_character() {
+            Some(ch) => self.derived_storyboard_for(ch),
+            None => {
+                let mut sb = self.storyboard;
+                if let (None, Some(cam)) = (sb.point_of_view, self.active_camera()) {
+                    sb.point_of_view = Some(point_of_view_from_pitch(cam));
+                }
+                sb
+            }
+        }
+    }
+
+    /// As [`Scene::derived_storyboard`], with the camera distance measured to `character`
+    /// (SPICE decides the needed light per character).
+    pub fn derived_storyboard_for(&self, character: &Body) -> Storyboard {
         let mut sb = self.storyboard;
         if let Some(cam) = self.active_camera() {
             if sb.point_of_view.is_none() {
                 sb.point_of_view = Some(point_of_view_from_pitch(cam));
             }
             if sb.camera_distance.is_none() {
-                if let Some(ch) = self.main_character() {
-                    sb.camera_distance = Some(camera_distance_from_geometry(cam, ch));
-                }
+                sb.camera_distance = Some(camera_distance_from_geometry(cam, character));
             }
         }
         sb
