@@ -476,3 +476,31 @@ fn progress_total_counts_the_frames_of_the_range() {
     assert_eq!(last.total_frames, Some(20));
     assert_eq!(last.frames_decoded, 20);
 }
+
+#[test]
+fn the_still_analysers_remarks_become_one_warning_each_per_clip() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    // Grey frames: the still analyser remarks "no chromatic pixels" on every one.
+    let (w, h) = (160, 120);
+    let frames = (0..12).map(move |i| sphere(w, h, 30.0 * i as f64, 1.0, 16, [1.0, 1.0, 1.0]));
+    let clip = encode(dir.path(), "grey", w, h, 12, FFV1_MKV, frames);
+    let out = video::analyse_clip(
+        &clip,
+        &VideoOptions::default(),
+        &elumination::analysis::Params::default(),
+        &mut |_| {},
+    )
+    .expect("analysed");
+    assert_eq!(out.lighting.analyses.len(), 12);
+    let chromatic: Vec<_> = out
+        .lighting
+        .warnings
+        .iter()
+        .filter(|w| w.message.contains("chromatic"))
+        .collect();
+    assert_eq!(chromatic.len(), 1, "{:?}", out.lighting.warnings);
+    assert!(chromatic[0]
+        .message
+        .contains("(12 of 12 analysed frames, the first at 0.000 s)"));
+    assert_eq!(chromatic[0].time, Some(0.0));
+}

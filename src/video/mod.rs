@@ -185,6 +185,13 @@ pub struct ClipOutcome {
     pub info: VideoInfo,
 }
 
+/// One analysed frame and the analyser's remarks about it ("no dominant light direction").
+#[derive(Debug, Clone, PartialEq)]
+pub struct FrameReport {
+    pub analysis: Analysis,
+    pub remarks: Vec<String>,
+}
+
 /// Reads the lighting of one RGB frame: the still analyser as the video processor sees it.
 ///
 /// Implemented for closures `Fn(&RgbFrame, &str) -> Result<Analysis, String>`; the `&str` is
@@ -201,15 +208,21 @@ pub trait FrameAnalyser: Sync {
     }
 
     /// Analyses a frame converted to [`FrameAnalyser::frame_size`] from a decoded frame of
-    /// `original` size. The pipeline writes `original` into the analysis' width and height.
+    /// `original` size, with the analyser's non-fatal remarks. The pipeline writes `original`
+    /// into the analysis' width and height, and gathers the remarks of all frames into one
+    /// warning per distinct remark.
     fn analyse_scaled(
         &self,
         frame: &RgbFrame,
         source: &str,
         original: (u32, u32),
-    ) -> Result<Analysis, String> {
+    ) -> Result<FrameReport, String> {
         let _ = original;
         self.analyse_frame(frame, source)
+            .map(|analysis| FrameReport {
+                analysis,
+                remarks: Vec::new(),
+            })
     }
 
     /// The setup of a track frame given its (smoothed) entropy, the previous frame's setup in
@@ -247,17 +260,20 @@ impl StillAnalyser {
         frame: &RgbFrame,
         source: &str,
         params: &crate::analysis::Params,
-    ) -> Result<Analysis, String> {
+    ) -> Result<FrameReport, String> {
         let decoded = crate::analysis::from_rgb8(frame).map_err(|e| e.to_string())?;
         crate::analysis::analyse(&decoded, source, params)
-            .map(|report| report.analysis)
+            .map(|report| FrameReport {
+                analysis: report.analysis,
+                remarks: report.warnings,
+            })
             .map_err(|e| e.to_string())
     }
 }
 
 impl FrameAnalyser for StillAnalyser {
     fn analyse_frame(&self, frame: &RgbFrame, source: &str) -> Result<Analysis, String> {
-        Self::run(frame, source, &self.params)
+        Self::run(frame, source, &self.params).map(|r| r.analysis)
     }
 
     fn select_setup(&self, entropy: f64, previous: Option<&Setup>, _per_frame: &Setup) -> Setup {
@@ -283,11 +299,11 @@ impl FrameAnalyser for StillAnalyser {
         frame: &RgbFrame,
         source: &str,
         original: (u32, u32),
-    ) -> Result<Analysis, String> {
+    ) -> Result<FrameReport, String> {
         let longest = original.0.max(original.1);
         let reduced = frame.width().max(frame.height());
         if longest == reduced || longest == 0 {
-            return self.analyse_frame(frame, source);
+            return Self::run(frame, source, &self.params);
         }
         let params = crate::analysis::Params {
             sigma: self

@@ -55,10 +55,31 @@ enum Event {
     },
     Analysed {
         seq: u64,
-        key: Result<Key, (f64, String)>,
+        key: Result<(Key, Vec<String>), (f64, String)>,
     },
     Cut(Cut),
     Warning(Warning),
+}
+
+/// One distinct remark of the still analyser over the frames of a clip.
+struct Remark {
+    message: String,
+    first: f64,
+    count: usize,
+}
+
+fn note_remark(remarks: &mut Vec<Remark>, message: String, time: f64) {
+    match remarks.iter_mut().find(|r| r.message == message) {
+        Some(r) => {
+            r.count += 1;
+            r.first = r.first.min(time);
+        }
+        None => remarks.push(Remark {
+            message,
+            first: time,
+            count: 1,
+        }),
+    }
 }
 
 /// What the decoding thread found.
@@ -118,6 +139,7 @@ pub fn analyse_clip_with(
     let mut cuts: Vec<Cut> = Vec::new();
     let mut warnings: Vec<Warning> = Vec::new();
     let mut first_failure: Option<String> = None;
+    let mut remarks: Vec<Remark> = Vec::new();
     let mut done = Progress {
         total_frames,
         ..Progress::default()
@@ -148,15 +170,15 @@ pub fn analyse_clip_with(
                     .for_each_with(worker_events, |events, job| {
                         let key = analyser
                             .analyse_scaled(&job.image, &worker_source, job.original)
-                            .map(|mut analysis| {
-                                (analysis.width, analysis.height) = job.original;
-                                analysis
-                            })
-                            .map(|analysis| Key {
-                                time: job.time,
-                                frame: job.frame,
-                                segment: job.segment,
-                                analysis,
+                            .map(|mut report| {
+                                (report.analysis.width, report.analysis.height) = job.original;
+                                let key = Key {
+                                    time: job.time,
+                                    frame: job.frame,
+                                    segment: job.segment,
+                                    analysis: report.analysis,
+                                };
+                                (key, report.remarks)
                             })
                             .map_err(|e| (job.time, e));
                         // The receiver lives until every sender is gone.
@@ -172,7 +194,10 @@ pub fn analyse_clip_with(
                 Event::Analysed { seq, key } => {
                     done.frames_analysed += 1;
                     match key {
-                        Ok(key) => {
+                        Ok((key, frame_remarks)) => {
+                            for remark in frame_remarks {
+                                note_remark(&mut remarks, remark, key.time);
+                            }
                             keys.insert(seq, key);
                         }
                         Err((time, message)) => {
@@ -228,6 +253,17 @@ pub fn analyse_clip_with(
     }
 
     let frames_analysed = keys.len() as u64;
+    remarks.sort_by(|a, b| a.first.total_cmp(&b.first));
+    for r in remarks {
+        warnings.push(Warning {
+            source: source.clone(),
+            time: Some(r.first),
+            message: format!(
+                "{} ({} of {frames_analysed} analysed frames, the first at {:.3} s)",
+                r.message, r.count, r.first
+            ),
+        });
+    }
     let keys: Vec<Key> = keys.into_values().collect();
     let analyses = track::build(keys, opts, range_end, analyser);
     let mut lighting = Lighting::new(analyses);
