@@ -12,6 +12,12 @@ fn run(path: &Path, opts: &VideoOptions) -> Result<ClipOutcome, VideoError> {
     video::analyse_clip_with(path, opts, &centroid_analyser, &mut |_p: Progress| {})
 }
 
+/// The clip through the project's still analyser with default parameters.
+fn with_still_analyser(path: &Path) -> ClipOutcome {
+    let params = elumination::analysis::Params::default();
+    video::analyse_clip(path, &VideoOptions::default(), &params, &mut |_| {}).expect("analysed")
+}
+
 fn times(track: &[Analysis]) -> Vec<f64> {
     track
         .iter()
@@ -315,13 +321,7 @@ fn the_project_still_analyser_follows_a_full_turn_of_the_light() {
     let dir = tempfile::tempdir().expect("tempdir");
     // 72 frames at 24 fps, 5 degrees per frame, starting at 350 (through the seam at once).
     let clip = sweep(dir.path(), "real", H264_MP4, 72, 24, 350.0, 5.0);
-    let out = video::analyse_clip(
-        &clip,
-        &VideoOptions::default(),
-        &elumination::analysis::Params::default(),
-        &mut |_| {},
-    )
-    .expect("analysed");
+    let out = with_still_analyser(&clip);
     let track = &out.lighting.analyses;
     assert_eq!(track.len(), 72);
     assert!(out.lighting.cuts.is_empty());
@@ -484,13 +484,7 @@ fn the_still_analysers_remarks_become_one_warning_each_per_clip() {
     let (w, h) = (160, 120);
     let frames = (0..12).map(move |i| sphere(w, h, 30.0 * i as f64, 1.0, 16, [1.0, 1.0, 1.0]));
     let clip = encode(dir.path(), "grey", w, h, 12, FFV1_MKV, frames);
-    let out = video::analyse_clip(
-        &clip,
-        &VideoOptions::default(),
-        &elumination::analysis::Params::default(),
-        &mut |_| {},
-    )
-    .expect("analysed");
+    let out = with_still_analyser(&clip);
     assert_eq!(out.lighting.analyses.len(), 12);
     let chromatic: Vec<_> = out
         .lighting
