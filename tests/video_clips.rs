@@ -12,6 +12,12 @@ fn run(path: &Path, opts: &VideoOptions) -> Result<ClipOutcome, VideoError> {
     video::analyse_clip_with(path, opts, &centroid_analyser, &mut |_p: Progress| {})
 }
 
+/// The clip through the project's still analyser with default parameters.
+fn with_still_analyser(path: &Path) -> ClipOutcome {
+    let params = elumination::analysis::Params::default();
+    video::analyse_clip(path, &VideoOptions::default(), &params, &mut |_| {}).expect("analysed")
+}
+
 fn times(track: &[Analysis]) -> Vec<f64> {
     track
         .iter()
@@ -162,29 +168,36 @@ fn start_and_end_seek_and_decode_forward_to_the_exact_frame() {
             "yuv420p",
         ],
     };
-    let clip = sweep(dir.path(), "range", codec, 100, 25, 0.0, 3.6);
-    let opts = VideoOptions {
-        start: Some(1.3),
-        end: Some(2.5),
-        smoothing: false,
-        ..Default::default()
+    // MPEG-TS starts its timestamps at 1.4 s: times are from the start of the stream.
+    let ts = Codec {
+        ext: "ts",
+        args: &["-c:v", "mpeg2video", "-g", "50", "-q:v", "2"],
     };
-    let out = run(&clip, &opts).expect("analysed");
-    let track = &out.lighting.analyses;
-    let t = times(track);
-    assert_eq!(track.len(), 30, "{t:?}");
-    assert!((t[0] - 1.32).abs() < 1e-6, "{}", t[0]);
-    assert!((t[29] - 2.48).abs() < 1e-6);
-    for (i, a) in track.iter().enumerate() {
-        assert_eq!(a.timing.map(|t| t.frame), Some(33 + i as u64));
-        let truth = 3.6 * (33 + i) as f64;
-        assert!(angle_error(a.direction.theta, truth) < 4.0);
+    for codec in [codec, ts] {
+        let clip = sweep(dir.path(), "range", codec, 100, 25, 0.0, 3.6);
+        let opts = VideoOptions {
+            start: Some(1.3),
+            end: Some(2.5),
+            smoothing: false,
+            ..Default::default()
+        };
+        let out = run(&clip, &opts).expect("analysed");
+        let track = &out.lighting.analyses;
+        let t = times(track);
+        assert_eq!(track.len(), 30, "{codec:?}: {t:?}");
+        assert!((t[0] - 1.32).abs() < 1e-6, "{codec:?}: {}", t[0]);
+        assert!((t[29] - 2.48).abs() < 1e-6);
+        for (i, a) in track.iter().enumerate() {
+            assert_eq!(a.timing.map(|t| t.frame), Some(33 + i as u64), "{codec:?}");
+            let truth = 3.6 * (33 + i) as f64;
+            assert!(angle_error(a.direction.theta, truth) < 4.0, "{codec:?}");
+        }
+        let sum: f64 = track
+            .iter()
+            .map(|a| a.timing.map_or(0.0, |t| t.delta_time))
+            .sum();
+        assert!((sum - (2.5 - 1.32)).abs() < 1e-6, "{codec:?}: {sum}");
     }
-    let sum: f64 = track
-        .iter()
-        .map(|a| a.timing.map_or(0.0, |t| t.delta_time))
-        .sum();
-    assert!((sum - (2.5 - 1.32)).abs() < 1e-6, "{sum}");
 }
 
 /// Three shots: sphere lit from the left, a bigger brighter scene, the first shot mirrored;
@@ -308,13 +321,7 @@ fn the_project_still_analyser_follows_a_full_turn_of_the_light() {
     let dir = tempfile::tempdir().expect("tempdir");
     // 72 frames at 24 fps, 5 degrees per frame, starting at 350 (through the seam at once).
     let clip = sweep(dir.path(), "real", H264_MP4, 72, 24, 350.0, 5.0);
-    let out = video::analyse_clip(
-        &clip,
-        &VideoOptions::default(),
-        &elumination::analysis::Params::default(),
-        &mut |_| {},
-    )
-    .expect("analysed");
+    let out = with_still_analyser(&clip);
     let track = &out.lighting.analyses;
     assert_eq!(track.len(), 72);
     assert!(out.lighting.cuts.is_empty());
@@ -451,4 +458,43 @@ fn times_come_from_timestamps_not_frame_counters() {
     for (a, b) in t.iter().zip(expected) {
         assert!((a - b).abs() < 1e-6, "{t:?}");
     }
+}
+
+#[test]
+fn progress_total_counts_the_frames_of_the_range() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let clip = sweep(dir.path(), "range_progress", H264_MKV, 50, 25, 0.0, 3.0);
+    let opts = VideoOptions {
+        start: Some(0.4),
+        end: Some(1.2),
+        ..Default::default()
+    };
+    let mut last = Progress::default();
+    let out = video::analyse_clip_with(&clip, &opts, &centroid_analyser, &mut |p| last = p)
+        .expect("analysed");
+    assert_eq!(out.frames_decoded, 20);
+    assert_eq!(last.total_frames, Some(20));
+    assert_eq!(last.frames_decoded, 20);
+}
+
+#[test]
+fn the_still_analysers_remarks_become_one_warning_each_per_clip() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    // Grey frames: the still analyser remarks "no chromatic pixels" on every one.
+    let (w, h) = (160, 120);
+    let frames = (0..12).map(move |i| sphere(w, h, 30.0 * i as f64, 1.0, 16, [1.0, 1.0, 1.0]));
+    let clip = encode(dir.path(), "grey", w, h, 12, FFV1_MKV, frames);
+    let out = with_still_analyser(&clip);
+    assert_eq!(out.lighting.analyses.len(), 12);
+    let chromatic: Vec<_> = out
+        .lighting
+        .warnings
+        .iter()
+        .filter(|w| w.message.contains("chromatic"))
+        .collect();
+    assert_eq!(chromatic.len(), 1, "{:?}", out.lighting.warnings);
+    assert!(chromatic[0]
+        .message
+        .contains("(12 of 12 analysed frames, the first at 0.000 s)"));
+    assert_eq!(chromatic[0].time, Some(0.0));
 }

@@ -55,10 +55,31 @@ enum Event {
     },
     Analysed {
         seq: u64,
-        key: Result<Key, (f64, String)>,
+        key: Result<(Key, Vec<String>), (f64, String)>,
     },
     Cut(Cut),
     Warning(Warning),
+}
+
+/// One distinct remark of the still analyser over the frames of a clip.
+struct Remark {
+    message: String,
+    first: f64,
+    count: usize,
+}
+
+fn note_remark(remarks: &mut Vec<Remark>, message: String, time: f64) {
+    match remarks.iter_mut().find(|r| r.message == message) {
+        Some(r) => {
+            r.count += 1;
+            r.first = r.first.min(time);
+        }
+        None => remarks.push(Remark {
+            message,
+            first: time,
+            count: 1,
+        }),
+    }
 }
 
 /// What the decoding thread found.
@@ -94,7 +115,15 @@ pub fn analyse_clip_with(
     let mut clip = Clip::open(path, opts.decoder_threads)?;
     let info = clip.info.clone();
     let source = source_name(path);
-    let total_frames = info.frames;
+    // Frames in the requested range, when the container's numbers tell.
+    let total_frames = match (opts.start, opts.end, info.duration, info.frame_rate) {
+        (None, None, _, _) => info.frames,
+        (start, end, Some(duration), Some(rate)) => {
+            let span = end.unwrap_or(duration).min(duration) - start.unwrap_or(0.0);
+            Some((span * rate).ceil().max(0.0) as u64)
+        }
+        _ => None,
+    };
 
     // A pool of its own: the calling thread blocks on the event channel below, which
     // would starve the global pool when this is called from one of its workers.
@@ -110,6 +139,7 @@ pub fn analyse_clip_with(
     let mut cuts: Vec<Cut> = Vec::new();
     let mut warnings: Vec<Warning> = Vec::new();
     let mut first_failure: Option<String> = None;
+    let mut remarks: Vec<Remark> = Vec::new();
     let mut done = Progress {
         total_frames,
         ..Progress::default()
@@ -120,6 +150,7 @@ pub fn analyse_clip_with(
         let decode_source = source.clone();
         let decoder = scope.spawn(move || {
             decode_thread(
+                path,
                 &mut clip,
                 opts,
                 analyser,
@@ -139,15 +170,15 @@ pub fn analyse_clip_with(
                     .for_each_with(worker_events, |events, job| {
                         let key = analyser
                             .analyse_scaled(&job.image, &worker_source, job.original)
-                            .map(|mut analysis| {
-                                (analysis.width, analysis.height) = job.original;
-                                analysis
-                            })
-                            .map(|analysis| Key {
-                                time: job.time,
-                                frame: job.frame,
-                                segment: job.segment,
-                                analysis,
+                            .map(|mut report| {
+                                (report.analysis.width, report.analysis.height) = job.original;
+                                let key = Key {
+                                    time: job.time,
+                                    frame: job.frame,
+                                    segment: job.segment,
+                                    analysis: report.analysis,
+                                };
+                                (key, report.remarks)
                             })
                             .map_err(|e| (job.time, e));
                         // The receiver lives until every sender is gone.
@@ -163,7 +194,10 @@ pub fn analyse_clip_with(
                 Event::Analysed { seq, key } => {
                     done.frames_analysed += 1;
                     match key {
-                        Ok(key) => {
+                        Ok((key, frame_remarks)) => {
+                            for remark in frame_remarks {
+                                note_remark(&mut remarks, remark, key.time);
+                            }
                             keys.insert(seq, key);
                         }
                         Err((time, message)) => {
@@ -219,6 +253,17 @@ pub fn analyse_clip_with(
     }
 
     let frames_analysed = keys.len() as u64;
+    remarks.sort_by(|a, b| a.first.total_cmp(&b.first));
+    for r in remarks {
+        warnings.push(Warning {
+            source: source.clone(),
+            time: Some(r.first),
+            message: format!(
+                "{} ({} of {frames_analysed} analysed frames, the first at {:.3} s)",
+                r.message, r.count, r.first
+            ),
+        });
+    }
     let keys: Vec<Key> = keys.into_values().collect();
     let analyses = track::build(keys, opts, range_end, analyser);
     let mut lighting = Lighting::new(analyses);
@@ -266,6 +311,7 @@ fn early_end(
 }
 
 fn decode_thread(
+    path: &Path,
     clip: &mut Clip,
     opts: &VideoOptions,
     analyser: &dyn FrameAnalyser,
@@ -281,12 +327,7 @@ fn decode_thread(
     let mut seq = 0u64;
     let mut fatal: Option<VideoError> = None;
 
-    let seeked = match opts.start {
-        Some(start) if start > 0.0 => clip.seek(start),
-        _ => false,
-    };
-
-    let mut on_event = |event: DecodeEvent| -> ControlFlow<()> {
+    let mut on_decoded = |event: DecodeEvent| -> ControlFlow<()> {
         match event {
             DecodeEvent::Error {
                 time,
@@ -374,7 +415,68 @@ fn decode_thread(
             }
         }
     };
-    clip.run(seeked, &mut on_event);
+
+    // Seek targets, tried in turn. A demuxer without an index (MPEG-TS) can land after the
+    // target, or on a picture the decoder cannot start from, so that the first frame comes
+    // after `start`: then seek further back (2 s, 10 s), and at last decode from the
+    // beginning.
+    let start = opts.start.filter(|&s| s > 0.0);
+    let targets: Vec<Option<f64>> = match start {
+        Some(s) => [0.0, 2.0, 10.0]
+            .iter()
+            .map(|back| s - back)
+            .filter(|&t| t > 0.0)
+            .map(Some)
+            .chain([None])
+            .collect(),
+        None => vec![None],
+    };
+    for (attempt, target) in targets.iter().enumerate() {
+        let seeked = match *target {
+            Some(t) => clip.seek(t),
+            // From the beginning: reopened, as a seek back to the start can itself land late.
+            None if attempt > 0 => {
+                *clip = Clip::open(path, opts.decoder_threads)?;
+                false
+            }
+            None => false,
+        };
+        let mut verify = target.is_some();
+        let mut held: Vec<(Option<f64>, String)> = Vec::new();
+        let mut overshot = false;
+        let mut on_event = |event: DecodeEvent| -> ControlFlow<()> {
+            match event {
+                // Held until the attempt is known to be the one kept.
+                DecodeEvent::Error { time, message, .. } if verify => {
+                    held.push((time, message));
+                    ControlFlow::Continue(())
+                }
+                DecodeEvent::Frame { time, .. }
+                    if verify && time > start.unwrap_or(0.0) + super::sampler::TIME_EPSILON =>
+                {
+                    overshot = true;
+                    ControlFlow::Break(())
+                }
+                event => {
+                    if verify {
+                        verify = false;
+                        for (time, message) in held.drain(..) {
+                            let _ = on_decoded(DecodeEvent::Error {
+                                time,
+                                message,
+                                counts: true,
+                            });
+                        }
+                    }
+                    on_decoded(event)
+                }
+            }
+        };
+        clip.run(seeked, &mut on_event);
+        if !overshot {
+            break;
+        }
+    }
     drop(jobs);
     match fatal {
         Some(e) => Err(e),
