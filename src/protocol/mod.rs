@@ -77,7 +77,8 @@ pub struct Analysis {
 pub struct Timing {
     /// Presentation time in seconds.
     pub time: f64,
-    /// Seconds until the next analysis of the same segment (0 for the last one).
+    /// Seconds until the next analysis of the same segment; for a segment's last, until the
+    /// segment ends (its cut or the end of the analysed range).
     pub delta_time: f64,
     /// Index of the decoded frame (for interpolated samples: the frame at or before `time`).
     pub frame: u64,
