@@ -68,8 +68,11 @@ fn bench(c: &mut Criterion) {
     // Each stage alone, 1080p, inputs prepared as the pipeline prepares them.
     let mut s = c.benchmark_group("stages_1080p");
     let sigma_input = analysis::DEFAULT_SIGMA_FRACTION * 1920.0;
-    s.bench_function("1_linearise_rgb8", |b| {
+    s.bench_function("1_from_rgb8", |b| {
         b.iter(|| from_rgb8(black_box(&hd)).expect("ok"))
+    });
+    s.bench_function("1_linearise_all_to_f32", |b| {
+        b.iter(|| black_box(&hd_dec).pixels.to_linear())
     });
     s.bench_function("2a_area_downscale", |b| {
         b.iter(|| resample::to_working(black_box(&hd_dec), Some(analysis::WORKING_SIDE)))
@@ -110,8 +113,9 @@ fn bench(c: &mut Criterion) {
     });
     // For comparison with OpenCV's full-resolution GaussianBlur.
     let full_sigma = sigma_input;
+    let hd_linear = hd_dec.pixels.to_linear();
     s.bench_function("blur_full_resolution_rgb", |b| {
-        b.iter(|| blur::gaussian_blur(black_box(&hd_dec.rgb), 1920, 1080, 3, full_sigma))
+        b.iter(|| blur::gaussian_blur(black_box(&hd_linear), 1920, 1080, 3, full_sigma))
     });
     s.finish();
 }

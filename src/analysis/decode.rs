@@ -6,10 +6,12 @@
 //! allocated when width x height exceeds [`DecodeLimits::max_pixels`]. EXIF orientation is
 //! applied, so `width` and `height` are the displayed size.
 //!
-//! Colour space of [`Decoded`]: **linear-light** RGB in `f32`. Integer formats are taken to be
-//! sRGB-encoded and linearised with the sRGB transfer function (E-Lumination Eq. 3); float
-//! formats (EXR, HDR, float TIFF) are already linear and kept as they are (negative values are
-//! clamped to 0, values above 1 kept; the analysis clips them and warns).
+//! Colour of [`Decoded`]: **linear-light** RGB in `f32`, stored compactly. 8-bit sources keep
+//! their exact 8-bit sRGB codes ([`Pixels::Srgb8`]) and are linearised through a 256-entry
+//! `f32` table (E-Lumination Eq. 3) wherever they are read, which is exact and a quarter of the
+//! memory traffic; 16-bit sources are linearised to `f32` at decode ([`Pixels::Linear`]);
+//! float formats (EXR, HDR, float TIFF) are already linear and kept (negative and non-finite
+//! values become 0, values above 1 are kept; the analysis clips them and warns).
 //! Alpha: a pixel with alpha < 50 % is background (transparent) for every stage.
 
 use std::io::{Cursor, ErrorKind};
@@ -43,8 +45,8 @@ pub struct Decoded {
     pub width: u32,
     /// Displayed height in pixels (after EXIF orientation).
     pub height: u32,
-    /// Linear-light RGB, row-major, top row first, 3 interleaved `f32` per pixel.
-    pub rgb: Vec<f32>,
+    /// The colour, row-major, top row first, 3 interleaved samples per pixel.
+    pub pixels: Pixels,
     /// Per pixel: `true` when transparent (alpha < 50 %), i.e. always background.
     /// `None` when the still has no alpha channel or every pixel is opaque.
     pub transparent: Option<Vec<bool>>,
@@ -52,6 +54,71 @@ pub struct Decoded {
     pub clipped_fraction: f64,
     /// The container format, when decoded from a file or bytes.
     pub format: Option<ImageFormat>,
+}
+
+/// Pixel storage of a [`Decoded`] still.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Pixels {
+    /// 8-bit sRGB code values (exact; linear light is `srgb8_to_linear(code)`).
+    Srgb8(Vec<u8>),
+    /// Linear-light `f32`.
+    Linear(Vec<f32>),
+}
+
+impl Pixels {
+    /// Number of samples (3 per pixel).
+    pub fn len(&self) -> usize {
+        match self {
+            Pixels::Srgb8(v) => v.len(),
+            Pixels::Linear(v) => v.len(),
+        }
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    /// Sample `i` as linear light.
+    #[inline]
+    pub fn linear(&self, i: usize) -> f32 {
+        match self {
+            Pixels::Srgb8(v) => srgb8_lut()[v[i] as usize],
+            Pixels::Linear(v) => v[i],
+        }
+    }
+
+    /// Samples `range` as linear light, written into `out` (same length).
+    pub fn linear_into(&self, range: std::ops::Range<usize>, out: &mut [f32]) {
+        match self {
+            Pixels::Srgb8(v) => {
+                let lut = srgb8_lut();
+                for (o, &c) in out.iter_mut().zip(&v[range]) {
+                    *o = lut[c as usize];
+                }
+            }
+            Pixels::Linear(v) => out.copy_from_slice(&v[range]),
+        }
+    }
+
+    /// Sample `i` as an 8-bit sRGB code (exact for 8-bit sources).
+    #[inline]
+    pub fn srgb8(&self, i: usize) -> u8 {
+        match self {
+            Pixels::Srgb8(v) => v[i],
+            Pixels::Linear(v) => super::luminance::linear_to_srgb8(v[i]),
+        }
+    }
+
+    /// All samples as linear light.
+    pub fn to_linear(&self) -> Vec<f32> {
+        match self {
+            Pixels::Srgb8(v) => {
+                let lut = srgb8_lut();
+                flat_map(v, |c| lut[c as usize])
+            }
+            Pixels::Linear(v) => v.clone(),
+        }
+    }
 }
 
 impl Decoded {
@@ -66,8 +133,14 @@ impl Decoded {
             return None;
         }
         let i = (y as usize * self.width as usize + x as usize) * 3;
-        let p = self.rgb.get(i..i + 3)?;
-        Some([p[0], p[1], p[2]])
+        if i + 3 > self.pixels.len() {
+            return None;
+        }
+        Some([
+            self.pixels.linear(i),
+            self.pixels.linear(i + 1),
+            self.pixels.linear(i + 2),
+        ])
     }
 
     /// Whether pixel (x, y) is transparent (always background).
@@ -108,7 +181,7 @@ impl Decoded {
         Ok(Decoded {
             width,
             height,
-            rgb,
+            pixels: Pixels::Linear(rgb),
             transparent: transparent.filter(|t| t.iter().any(|&b| b)),
             clipped_fraction: clipped as f64 / n as f64,
             format: None,
@@ -281,7 +354,7 @@ fn decode_with_hint(
     let mut image =
         DynamicImage::from_decoder(decoder).map_err(|e| map_image_error(e, fmt, limits))?;
     image.apply_orientation(orientation);
-    let mut decoded = from_dynamic(&image)?;
+    let mut decoded = from_dynamic(image)?;
     decoded.format = fmt;
     Ok(decoded)
 }
@@ -302,12 +375,10 @@ pub fn jpeg_is_complete(bytes: &[u8]) -> bool {
 pub fn from_rgb8(img: &image::RgbImage) -> Result<Decoded, AnalysisError> {
     let (w, h) = img.dimensions();
     check_size(w, h, u64::MAX)?;
-    let lut = srgb8_lut();
-    let rgb = flat_map(img.as_raw(), |v| lut[v as usize]);
     Ok(Decoded {
         width: w,
         height: h,
-        rgb,
+        pixels: Pixels::Srgb8(img.as_raw().clone()),
         transparent: None,
         clipped_fraction: 0.0,
         format: None,
@@ -405,49 +476,93 @@ fn fill<T: Copy>(o: &mut [f32], p: &[T], grey: bool, to_linear: &impl Fn(T) -> f
     }
 }
 
-/// Converts any decoded `DynamicImage` into a [`Decoded`].
-pub fn from_dynamic(image: &DynamicImage) -> Result<Decoded, AnalysisError> {
+/// 8-bit samples with `channels` per pixel to 8-bit RGB and a transparency flag.
+fn convert8(
+    samples: &[u8],
+    channels: usize,
+    grey: bool,
+    has_alpha: bool,
+) -> (Vec<u8>, Option<Vec<bool>>) {
+    let n = samples.len() / channels;
+    let mut rgb = vec![0u8; n * 3];
+    let mut transparent = vec![false; if has_alpha { n } else { 0 }];
+    const CHUNK: usize = 1 << 14;
+    let body = |out: &mut [u8], tr: &mut [bool], inp: &[u8]| {
+        for (k, (o, p)) in out
+            .chunks_exact_mut(3)
+            .zip(inp.chunks_exact(channels))
+            .enumerate()
+        {
+            if grey {
+                o.fill(p[0]);
+            } else {
+                o.copy_from_slice(&p[..3]);
+            }
+            if has_alpha {
+                // alpha < 50 %: below 127.5 of 255.
+                tr[k] = p[channels - 1] < 128;
+            }
+        }
+    };
+    if has_alpha {
+        rgb.par_chunks_mut(CHUNK * 3)
+            .zip(transparent.par_chunks_mut(CHUNK))
+            .zip(samples.par_chunks(CHUNK * channels))
+            .for_each(|((o, t), i)| body(o, t, i));
+    } else {
+        rgb.par_chunks_mut(CHUNK * 3)
+            .zip(samples.par_chunks(CHUNK * channels))
+            .for_each(|(o, i)| body(o, &mut [], i));
+    }
+    let transparent = if has_alpha && transparent.iter().any(|&t| t) {
+        Some(transparent)
+    } else {
+        None
+    };
+    (rgb, transparent)
+}
+
+/// Converts any decoded `DynamicImage` into a [`Decoded`] (8-bit RGB without alpha is moved,
+/// not copied).
+pub fn from_dynamic(image: DynamicImage) -> Result<Decoded, AnalysisError> {
     let (w, h) = (image.width(), image.height());
     check_size(w, h, u64::MAX)?;
-    let l8 = srgb8_lut();
-    let a8 = |v: u8| v as f32 / 255.0;
     let l16 = srgb16_lut();
     let a16 = |v: u16| v as f32 / 65535.0;
     let lf = |v: f32| if v.is_finite() { v.max(0.0) } else { 0.0 };
     let af = |v: f32| v;
-    let l8f = |v: u8| l8[v as usize];
     let l16f = |v: u16| l16[v as usize];
-    let (rgb, transparent, float) = match image {
+    let (pixels, transparent, float) = match image {
+        DynamicImage::ImageRgb8(i) => (Pixels::Srgb8(i.into_raw()), None, false),
         DynamicImage::ImageLuma8(i) => {
-            let (r, t) = convert(i.as_raw(), 1, true, false, l8f, a8);
-            (r, t, false)
+            let (r, t) = convert8(i.as_raw(), 1, true, false);
+            (Pixels::Srgb8(r), t, false)
         }
         DynamicImage::ImageLumaA8(i) => {
-            let (r, t) = convert(i.as_raw(), 2, true, true, l8f, a8);
-            (r, t, false)
+            let (r, t) = convert8(i.as_raw(), 2, true, true);
+            (Pixels::Srgb8(r), t, false)
         }
-        DynamicImage::ImageRgb8(i) => (flat_map(i.as_raw(), l8f), None, false),
         DynamicImage::ImageRgba8(i) => {
-            let (r, t) = convert(i.as_raw(), 4, false, true, l8f, a8);
-            (r, t, false)
+            let (r, t) = convert8(i.as_raw(), 4, false, true);
+            (Pixels::Srgb8(r), t, false)
         }
         DynamicImage::ImageLuma16(i) => {
             let (r, t) = convert(i.as_raw(), 1, true, false, l16f, a16);
-            (r, t, false)
+            (Pixels::Linear(r), t, false)
         }
         DynamicImage::ImageLumaA16(i) => {
             let (r, t) = convert(i.as_raw(), 2, true, true, l16f, a16);
-            (r, t, false)
+            (Pixels::Linear(r), t, false)
         }
-        DynamicImage::ImageRgb16(i) => (flat_map(i.as_raw(), l16f), None, false),
+        DynamicImage::ImageRgb16(i) => (Pixels::Linear(flat_map(i.as_raw(), l16f)), None, false),
         DynamicImage::ImageRgba16(i) => {
             let (r, t) = convert(i.as_raw(), 4, false, true, l16f, a16);
-            (r, t, false)
+            (Pixels::Linear(r), t, false)
         }
-        DynamicImage::ImageRgb32F(i) => (flat_map(i.as_raw(), lf), None, true),
+        DynamicImage::ImageRgb32F(i) => (Pixels::Linear(flat_map(i.as_raw(), lf)), None, true),
         DynamicImage::ImageRgba32F(i) => {
             let (r, t) = convert(i.as_raw(), 4, false, true, lf, af);
-            (r, t, true)
+            (Pixels::Linear(r), t, true)
         }
         other => {
             // Future pixel layouts: go through RGBA f32 (sRGB-encoded for integer sources).
@@ -460,22 +575,23 @@ pub fn from_dynamic(image: &DynamicImage) -> Result<Decoded, AnalysisError> {
                 |v: f32| super::luminance::srgb_to_linear(v.clamp(0.0, 1.0)),
                 af,
             );
-            (r, t, false)
+            (Pixels::Linear(r), t, false)
         }
     };
-    let clipped_fraction = if float {
-        let clipped = rgb
-            .par_chunks(3)
-            .filter(|p| p.iter().any(|&c| c > 1.0))
-            .count();
-        clipped as f64 / (w as f64 * h as f64)
-    } else {
-        0.0
+    let clipped_fraction = match (&pixels, float) {
+        (Pixels::Linear(rgb), true) => {
+            let clipped = rgb
+                .par_chunks(3)
+                .filter(|p| p.iter().any(|&c| c > 1.0))
+                .count();
+            clipped as f64 / (w as f64 * h as f64)
+        }
+        _ => 0.0,
     };
     Ok(Decoded {
         width: w,
         height: h,
-        rgb,
+        pixels,
         transparent,
         clipped_fraction,
         format: None,
@@ -526,7 +642,7 @@ mod tests {
         let img = image::RgbaImage::from_fn(4, 3, |x, _| {
             image::Rgba([200, 100, 50, [0, 127, 128, 255][x as usize]])
         });
-        let d = from_dynamic(&DynamicImage::ImageRgba8(img)).unwrap();
+        let d = from_dynamic(DynamicImage::ImageRgba8(img)).unwrap();
         assert!(d.is_transparent(0, 0));
         assert!(d.is_transparent(1, 0));
         assert!(!d.is_transparent(2, 0));

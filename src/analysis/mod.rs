@@ -34,7 +34,7 @@ pub mod stencil;
 
 use crate::protocol::{Analysis, Direction, StencilInfo, ThresholdMethod};
 
-pub use decode::{decode_bytes, decode_file, from_rgb8, DecodeLimits, Decoded};
+pub use decode::{decode_bytes, decode_file, from_rgb8, DecodeLimits, Decoded, Pixels};
 pub use stencil::write_stencil_preview;
 
 /// The bundled reference still (made by `examples/make_default_still.rs`, see

@@ -12,6 +12,7 @@
 
 use rayon::prelude::*;
 
+use super::decode::Pixels;
 use super::Decoded;
 
 /// The image the analysis stages see.
@@ -100,7 +101,7 @@ pub fn to_working(decoded: &Decoded, max_side: Option<u32>) -> Working {
         return Working {
             width: w,
             height: h,
-            rgb: decoded.rgb.clone(),
+            rgb: decoded.pixels.to_linear(),
             opaque: decoded
                 .transparent
                 .as_ref()
@@ -120,12 +121,19 @@ pub fn to_working(decoded: &Decoded, max_side: Option<u32>) -> Working {
         .par_chunks_mut(ww * ch)
         .zip(yw.par_iter())
         .for_each_init(
-            || vec![0.0f32; w * ch],
-            |vbuf, (out, (first, weights))| {
+            || (vec![0.0f32; w * ch], vec![0.0f32; w * 3]),
+            |(vbuf, rowbuf), (out, (first, weights))| {
                 vbuf.fill(0.0);
                 for (k, &wy) in weights.iter().enumerate() {
                     let y = first + k;
-                    let row = &decoded.rgb[y * w * 3..(y + 1) * w * 3];
+                    let range = y * w * 3..(y + 1) * w * 3;
+                    let row: &[f32] = match &decoded.pixels {
+                        Pixels::Linear(v) => &v[range],
+                        Pixels::Srgb8(_) => {
+                            decoded.pixels.linear_into(range, rowbuf);
+                            rowbuf
+                        }
+                    };
                     match decoded.transparent.as_deref() {
                         None => {
                             for (v, &p) in vbuf.iter_mut().zip(row) {
@@ -256,6 +264,13 @@ mod tests {
             .collect();
         let d = Decoded::from_linear(9, 6, rgb, None).unwrap();
         let wk = to_working(&d, Some(3));
+        // The same from 8-bit storage: identical to linearising first.
+        let img =
+            image::RgbImage::from_fn(9, 6, |x, y| image::Rgb([(x * 20) as u8, (y * 40) as u8, 7]));
+        let d8 = crate::analysis::from_rgb8(&img).unwrap();
+        let lin = Decoded::from_linear(9, 6, d8.pixels.to_linear(), None).unwrap();
+        let (a, b) = (to_working(&d8, Some(3)), to_working(&lin, Some(3)));
+        assert_eq!(a.rgb, b.rgb);
         assert_eq!((wk.width, wk.height, wk.scale), (3, 2, 3.0));
         // Block (1, 1): rows 3-5, columns 3-5, pixel index 9 y + x.
         let mean: f32 = [30, 31, 32, 39, 40, 41, 48, 49, 50]

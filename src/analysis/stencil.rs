@@ -176,7 +176,7 @@ pub fn write_stencil_preview(
     let (w, h) = (decoded.width as usize, decoded.height as usize);
     if s.width == 0
         || s.height == 0
-        || decoded.rgb.len() != w * h * 3
+        || decoded.pixels.len() != w * h * 3
         || report.analysis.width != decoded.width
         || report.analysis.height != decoded.height
         || s.y.len() != s.width * s.height
@@ -198,13 +198,17 @@ pub fn write_stencil_preview(
                 continue;
             }
             let i = (y * w + x) * 3;
-            let c = [decoded.rgb[i], decoded.rgb[i + 1], decoded.rgb[i + 2]];
             let yy = s.y_at((x as f64 + 0.5) * sx, (y as f64 + 0.5) * sy);
             if yy > threshold {
-                for (o, &c) in o.iter_mut().zip(&c) {
-                    *o = linear_to_srgb8(c);
+                for (k, o) in o.iter_mut().enumerate() {
+                    *o = decoded.pixels.srgb8(i + k);
                 }
             } else {
+                let c = [
+                    decoded.pixels.linear(i),
+                    decoded.pixels.linear(i + 1),
+                    decoded.pixels.linear(i + 2),
+                ];
                 let tint = [0.0f32, 0.01, 0.06];
                 for ((o, &c), &t) in o.iter_mut().zip(&c).zip(&tint) {
                     *o = linear_to_srgb8(c * 0.25 + t);
