@@ -59,25 +59,40 @@ pub fn gaussian_blur(
             for _ in 0..r {
                 padded.extend_from_slice(last);
             }
-            out.fill(0.0);
-            for (j, &kw) in k.iter().enumerate() {
-                let src = &padded[j * channels..j * channels + stride];
-                for (o, &s) in out.iter_mut().zip(src) {
-                    *o += kw * s;
+            // Symmetric kernel: centre, then pairs of taps at -i and +i.
+            let ru = r as usize;
+            let centre = &padded[ru * channels..ru * channels + stride];
+            for (o, &s) in out.iter_mut().zip(centre) {
+                *o = k[ru] * s;
+            }
+            for i in 1..=ru {
+                let kw = k[ru + i];
+                let left = &padded[(ru - i) * channels..(ru - i) * channels + stride];
+                let right = &padded[(ru + i) * channels..(ru + i) * channels + stride];
+                for ((o, &a), &b) in out.iter_mut().zip(left).zip(right) {
+                    *o += kw * (a + b);
                 }
             }
         });
 
     // Vertical: output row y is the weighted sum of rows y-r..=y+r (clamped).
     let mut out = vec![0.0f32; data.len()];
+    let row = |y: isize| {
+        let sy = y.clamp(0, height as isize - 1) as usize;
+        &tmp[sy * stride..(sy + 1) * stride]
+    };
     out.par_chunks_mut(stride)
         .enumerate()
         .for_each(|(y, orow)| {
-            for (j, &kw) in k.iter().enumerate() {
-                let sy = (y as isize + j as isize - r).clamp(0, height as isize - 1) as usize;
-                let src = &tmp[sy * stride..(sy + 1) * stride];
-                for (o, &s) in orow.iter_mut().zip(src) {
-                    *o += kw * s;
+            let (y, ru) = (y as isize, r as usize);
+            for (o, &s) in orow.iter_mut().zip(row(y)) {
+                *o = k[ru] * s;
+            }
+            for i in 1..=ru {
+                let kw = k[ru + i];
+                let (above, below) = (row(y - i as isize), row(y + i as isize));
+                for ((o, &a), &b) in orow.iter_mut().zip(above).zip(below) {
+                    *o += kw * (a + b);
                 }
             }
         });

@@ -1,8 +1,8 @@
 //! Stage 7: average colour (and the pixel classification stage 8 uses).
 //!
 //! Works on the working image before the blur (area-averaged, linear RGB), opaque pixels
-//! only. A pixel is **chromatic** when, in HSV of its sRGB encoding (the `palette` crate,
-//! matching OpenCV's HSV), saturation S > [`MIN_SATURATION`] and value V > [`MIN_VALUE`]:
+//! only. A pixel is **chromatic** when, in HSV of its sRGB encoding (the hexcone HSV of the
+//! `palette` crate and OpenCV; computed inline per pixel and checked against `palette`), saturation S > [`MIN_SATURATION`] and value V > [`MIN_VALUE`]:
 //! greys (low S) and blacks (low V) are left out so they cannot darken or wash out the mean.
 //! The average is the mean of the chromatic pixels **in linear light** (the physically
 //! meaningful mix of their light), written back as 8-bit sRGB. `chromatic` is the fraction of
@@ -43,6 +43,32 @@ pub fn saturation_value(e: [f32; 3]) -> (f32, f32) {
     let min = e[0].min(e[1]).min(e[2]);
     let s = if max > 0.0 { (max - min) / max } else { 0.0 };
     (s, max)
+}
+
+/// HSV hue in degrees, [0, 360), of encoded sRGB: the hexcone formula `palette` and OpenCV
+/// use (checked against `palette` in the tests); 0 for greys.
+#[inline]
+pub fn hue_degrees(e: [f32; 3]) -> f32 {
+    let max = e[0].max(e[1]).max(e[2]);
+    let min = e[0].min(e[1]).min(e[2]);
+    let d = max - min;
+    if d <= 0.0 {
+        return 0.0;
+    }
+    let sector = if max == e[0] {
+        (e[1] - e[2]) / d
+    } else if max == e[1] {
+        (e[2] - e[0]) / d + 2.0
+    } else {
+        (e[0] - e[1]) / d + 4.0
+    };
+    let h = sector * 60.0;
+    let h = if h < 0.0 { h + 360.0 } else { h };
+    if (0.0..360.0).contains(&h) {
+        h
+    } else {
+        0.0
+    }
 }
 
 /// Whether a pixel with these HSV S and V counts as chromatic.
@@ -99,12 +125,7 @@ pub fn analyse(rgb: &[f32], opaque: Option<&[bool]>) -> Colour {
                 let e = p.map(linear_to_srgb_fast);
                 let (s, v) = saturation_value(e);
                 if is_chromatic(s, v) {
-                    // Hue from palette, for the pixels that count.
-                    let hsv: Hsv = Hsv::from_color(Srgb::new(e[0], e[1], e[2]));
-                    let mut h = hsv.hue.into_positive_degrees();
-                    if !(0.0..360.0).contains(&h) {
-                        h = 0.0;
-                    }
+                    let h = hue_degrees(e);
                     a.chromatic += 1;
                     for (s, &c) in a.sum.iter_mut().zip(&p) {
                         *s += c.clamp(0.0, 1.0) as f64;
@@ -167,7 +188,7 @@ mod tests {
     }
 
     #[test]
-    fn saturation_and_value_agree_with_palette() {
+    fn saturation_value_and_hue_agree_with_palette() {
         let mut state = 0x0123_4567_89AB_CDEF_u64;
         for _ in 0..20_000 {
             let mut c = [0.0f32; 3];
@@ -183,6 +204,15 @@ mod tests {
                 (s - hsv.saturation).abs() < 1e-5 && (v - hsv.value).abs() < 1e-6,
                 "{c:?}"
             );
+            if s > 1e-3 {
+                let d = (hue_degrees(c) - hsv.hue.into_positive_degrees()).rem_euclid(360.0);
+                assert!(
+                    d.min(360.0 - d) < 1e-2,
+                    "{c:?}: {} vs {}",
+                    hue_degrees(c),
+                    hsv.hue.into_positive_degrees()
+                );
+            }
         }
     }
 
