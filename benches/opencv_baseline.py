@@ -35,9 +35,12 @@ LUT_LINEAR = np.array(
 )
 
 
+LUT_CV = LUT_LINEAR.reshape(1, 256)
+
+
 def linearise(bgr8):
     rgb8 = cv2.cvtColor(bgr8, cv2.COLOR_BGR2RGB)
-    return LUT_LINEAR[rgb8]
+    return cv2.LUT(rgb8, LUT_CV)
 
 
 def to_working(lin):
