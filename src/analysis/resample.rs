@@ -121,8 +121,10 @@ pub fn to_working(decoded: &Decoded, max_side: Option<u32>) -> Working {
         .par_chunks_mut(ww * ch)
         .zip(yw.par_iter())
         .for_each_init(
-            || (vec![0.0f32; w * ch], vec![0.0f32; w * 3]),
-            |(vbuf, rowbuf), (out, (first, weights))| {
+            // State per rayon split: the accumulator, the last linearised 8-bit row and its
+            // index (consecutive output rows share their boundary input row).
+            || (vec![0.0f32; w * ch], vec![0.0f32; w * 3], usize::MAX),
+            |(vbuf, rowbuf, cached), (out, (first, weights))| {
                 vbuf.fill(0.0);
                 for (k, &wy) in weights.iter().enumerate() {
                     let y = first + k;
@@ -130,7 +132,10 @@ pub fn to_working(decoded: &Decoded, max_side: Option<u32>) -> Working {
                     let row: &[f32] = match &decoded.pixels {
                         Pixels::Linear(v) => &v[range],
                         Pixels::Srgb8(_) => {
-                            decoded.pixels.linear_into(range, rowbuf);
+                            if *cached != y {
+                                decoded.pixels.linear_into(range, rowbuf);
+                                *cached = y;
+                            }
                             rowbuf
                         }
                     };
