@@ -221,16 +221,17 @@ pub fn analyse(
         Threshold::Auto => (stencil::otsu(&hist), ThresholdMethod::Otsu),
         Threshold::Fixed(t) => (t, ThresholdMethod::Fixed),
     };
-    let stencil = stencil::Stencil::build(
+    let stencil = stencil::Stencil::build_owned(
         &y8,
-        &y,
+        y,
         working.opaque.as_deref(),
         working.width,
         working.height,
         threshold,
     );
-    let foreground = stencil.foreground_fraction();
-    if stencil.foreground_count() == 0 {
+    let fg_count = stencil.foreground_count();
+    let foreground = fg_count as f64 / stencil.foreground.len().max(1) as f64;
+    if fg_count == 0 {
         warnings.push(format!(
             "the stencil is empty: no pixel is brighter than the threshold {threshold}"
         ));
@@ -241,7 +242,12 @@ pub fn analyse(
     }
 
     // Stage 5: direction.
-    let details = direction::analyse(&y, &stencil.foreground, working.width, working.height);
+    let details = direction::analyse(
+        &stencil.y,
+        &stencil.foreground,
+        working.width,
+        working.height,
+    );
     let dominant = details.confidence >= MIN_CONFIDENCE && details.windows > 0;
     if !dominant {
         warnings.push(format!(

@@ -137,6 +137,20 @@ impl Stencil {
         }
     }
 
+    /// [`Stencil::build`] taking ownership of the blurred Y (no copy).
+    pub fn build_owned(
+        y8: &[u8],
+        y: Vec<f32>,
+        opaque: Option<&[bool]>,
+        width: usize,
+        height: usize,
+        threshold: u8,
+    ) -> Stencil {
+        let mut s = Stencil::build(y8, &[], opaque, width, height, threshold);
+        s.y = y;
+        s
+    }
+
     pub fn foreground_count(&self) -> usize {
         self.foreground.par_iter().filter(|&&f| f).count()
     }
