@@ -202,13 +202,19 @@ pub fn analyse(
     let scale = working.scale;
     let sigma_working = sigma_input / scale;
 
-    // Stage 2b: Gaussian blur of every channel.
-    let blurred = blur::blur_rgb(
-        &working.rgb,
-        working.opaque.as_deref(),
-        working.width,
-        working.height,
-        sigma_working,
+    // Stage 2b: Gaussian blur of every channel; stages 7-8 (colour, on the unblurred
+    // working image) are independent of 2b-6 and run alongside them.
+    let (blurred, colour) = rayon::join(
+        || {
+            blur::blur_rgb(
+                &working.rgb,
+                working.opaque.as_deref(),
+                working.width,
+                working.height,
+                sigma_working,
+            )
+        },
+        || colour::analyse(&working.rgb, working.opaque.as_deref()),
     );
 
     // Stage 3: Y.
@@ -259,8 +265,7 @@ pub fn analyse(
     // Stage 6: entropy.
     let entropy = entropy::normalised_entropy(&hist);
 
-    // Stages 7-8: colour.
-    let colour = colour::analyse(&working.rgb, working.opaque.as_deref());
+    // Stages 7-8: colour (computed above).
     if colour.average.is_none() {
         warnings.push(
             "no chromatic pixels (all grey or black): no average colour or dominant hues".into(),
