@@ -106,6 +106,23 @@ pub fn y_plane(rgb: &[f32]) -> Vec<f32> {
     y
 }
 
+/// The Y plane of interleaved linear RGB and its 8-bit levels, in one pass.
+pub fn y_and_levels(rgb: &[f32]) -> (Vec<f32>, Vec<u8>) {
+    let n = rgb.len() / 3;
+    let mut y = vec![0.0f32; n];
+    let mut y8 = vec![0u8; n];
+    y.par_chunks_mut(4096)
+        .zip(y8.par_chunks_mut(4096))
+        .zip(rgb.par_chunks(4096 * 3))
+        .for_each(|((out, out8), inp)| {
+            for ((o, o8), p) in out.iter_mut().zip(out8.iter_mut()).zip(inp.chunks_exact(3)) {
+                *o = luminance([p[0], p[1], p[2]]);
+                *o8 = quantise(*o);
+            }
+        });
+    (y, y8)
+}
+
 /// The 8-bit levels of a Y plane.
 pub fn quantise_plane(y: &[f32]) -> Vec<u8> {
     y.par_iter().map(|&v| quantise(v)).collect()
@@ -152,6 +169,14 @@ mod tests {
         assert_eq!(linear_to_srgb_fast(-1.0), 0.0);
         assert!((linear_to_srgb_fast(7.0) - 1.0).abs() < 1e-6);
         assert_eq!(linear_to_srgb_fast(f32::NAN), 0.0);
+    }
+
+    #[test]
+    fn fused_pass_equals_the_separate_ones() {
+        let rgb: Vec<f32> = (0..3000).map(|i| (i % 97) as f32 / 80.0 - 0.1).collect();
+        let (y, y8) = y_and_levels(&rgb);
+        assert_eq!(y, y_plane(&rgb));
+        assert_eq!(y8, quantise_plane(&y));
     }
 
     #[test]

@@ -218,8 +218,7 @@ pub fn analyse(
     );
 
     // Stage 3: Y.
-    let y = luminance::y_plane(&blurred);
-    let y8 = luminance::quantise_plane(&y);
+    let (y, y8) = luminance::y_and_levels(&blurred);
 
     // Stage 4: stencil.
     let hist = stencil::histogram(&y8, working.opaque.as_deref());
