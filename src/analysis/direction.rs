@@ -223,8 +223,9 @@ pub fn beta_raw(y: &[f32], fg: &[bool], w: usize, h: usize, theta_deg: f64) -> (
 /// Calibration points (mean run offset, beta): the mean offset measured on Lambertian spheres
 /// (orthographic, 3x3 supersampled, sRGB-encoded, ambient 0 and 0.05, Otsu stencil, default
 /// sigma, 480x360) lit from phi = 0, 10, ..., 90 degrees off the view axis, against sin phi.
-/// Measured with `tests/analysis_direction.rs` (which re-renders the spheres and checks the
-/// result); the offset grows almost linearly, by about 0.13 per unit of sin phi.
+/// Measured once with the sphere renderer of `tests/analysis_support` (480x360, theta 30);
+/// `tests/analysis_direction.rs` renders other spheres (sizes, azimuths, albedos) and checks
+/// beta against sin phi. The offset grows almost linearly, about 0.13 per unit of sin phi.
 pub const BETA_CALIBRATION: [(f64, f64); 10] = [
     (0.0, 0.0),
     (0.0206, 0.1736),
