@@ -34,7 +34,7 @@ pub mod stencil;
 
 use crate::protocol::{Analysis, Direction, StencilInfo, ThresholdMethod};
 
-pub use decode::{decode_bytes, decode_file, from_rgb8, DecodeLimits, Decoded};
+pub use decode::{decode_bytes, decode_file, from_rgb8, DecodeLimits, Decoded, Pixels};
 pub use stencil::write_stencil_preview;
 
 /// The bundled reference still (made by `examples/make_default_still.rs`, see
@@ -202,18 +202,23 @@ pub fn analyse(
     let scale = working.scale;
     let sigma_working = sigma_input / scale;
 
-    // Stage 2b: Gaussian blur of every channel.
-    let blurred = blur::blur_rgb(
-        &working.rgb,
-        working.opaque.as_deref(),
-        working.width,
-        working.height,
-        sigma_working,
+    // Stage 2b: Gaussian blur of every channel; stages 7-8 (colour, on the unblurred
+    // working image) are independent of 2b-6 and run alongside them.
+    let (blurred, colour) = rayon::join(
+        || {
+            blur::blur_rgb(
+                &working.rgb,
+                working.opaque.as_deref(),
+                working.width,
+                working.height,
+                sigma_working,
+            )
+        },
+        || colour::analyse(&working.rgb, working.opaque.as_deref()),
     );
 
     // Stage 3: Y.
-    let y = luminance::y_plane(&blurred);
-    let y8 = luminance::quantise_plane(&y);
+    let (y, y8) = luminance::y_and_levels(&blurred);
 
     // Stage 4: stencil.
     let hist = stencil::histogram(&y8, working.opaque.as_deref());
@@ -221,16 +226,17 @@ pub fn analyse(
         Threshold::Auto => (stencil::otsu(&hist), ThresholdMethod::Otsu),
         Threshold::Fixed(t) => (t, ThresholdMethod::Fixed),
     };
-    let stencil = stencil::Stencil::build(
+    let stencil = stencil::Stencil::build_owned(
         &y8,
-        &y,
+        y,
         working.opaque.as_deref(),
         working.width,
         working.height,
         threshold,
     );
-    let foreground = stencil.foreground_fraction();
-    if stencil.foreground_count() == 0 {
+    let fg_count = stencil.foreground_count();
+    let foreground = fg_count as f64 / stencil.foreground.len().max(1) as f64;
+    if fg_count == 0 {
         warnings.push(format!(
             "the stencil is empty: no pixel is brighter than the threshold {threshold}"
         ));
@@ -241,7 +247,12 @@ pub fn analyse(
     }
 
     // Stage 5: direction.
-    let details = direction::analyse(&y, &stencil.foreground, working.width, working.height);
+    let details = direction::analyse(
+        &stencil.y,
+        &stencil.foreground,
+        working.width,
+        working.height,
+    );
     let dominant = details.confidence >= MIN_CONFIDENCE && details.windows > 0;
     if !dominant {
         warnings.push(format!(
@@ -253,8 +264,7 @@ pub fn analyse(
     // Stage 6: entropy.
     let entropy = entropy::normalised_entropy(&hist);
 
-    // Stages 7-8: colour.
-    let colour = colour::analyse(&working.rgb, working.opaque.as_deref());
+    // Stages 7-8: colour (computed above).
     if colour.average.is_none() {
         warnings.push(
             "no chromatic pixels (all grey or black): no average colour or dominant hues".into(),
