@@ -36,6 +36,16 @@ fn write_sphere(dir: &Path, name: &str) -> PathBuf {
     p
 }
 
+/// Runs `elum analyze ARGS`, expects success and returns standard output.
+fn analyze_ok<I, S>(args: I) -> String
+where
+    I: IntoIterator<Item = S>,
+    S: AsRef<std::ffi::OsStr>,
+{
+    let out = elum().arg("analyze").args(args).assert().success();
+    stdout_xml(&out.get_output().stdout)
+}
+
 fn stdout_xml(out: &[u8]) -> String {
     String::from_utf8(out.to_vec()).unwrap()
 }
@@ -85,14 +95,7 @@ fn no_arguments_analyses_the_bundled_still() {
 fn a_lit_sphere_gives_its_azimuth() {
     let dir = TempDir::new().unwrap();
     let p = write_sphere(dir.path(), "sphere.png");
-    let out = elum()
-        .arg("analyze")
-        .arg(&p)
-        .assert()
-        .success()
-        .get_output()
-        .clone();
-    let a = analyses(&stdout_xml(&out.stdout));
+    let a = analyses(&analyze_ok([&p]));
     assert!(angle_diff(a[0].1, 135.0) < 10.0, "theta {}", a[0].1);
 }
 
@@ -100,26 +103,12 @@ fn a_lit_sphere_gives_its_azimuth() {
 fn json_has_the_same_content() {
     let dir = TempDir::new().unwrap();
     let p = write_sphere(dir.path(), "s.png");
-    let xml = elum()
-        .arg("analyze")
-        .arg(&p)
-        .assert()
-        .success()
-        .get_output()
-        .stdout
-        .clone();
-    let json = elum()
-        .args(["analyze", "--format", "json"])
-        .arg(&p)
-        .assert()
-        .success()
-        .get_output()
-        .stdout
-        .clone();
-    let from_xml = elumination::protocol::xml::from_str(&stdout_xml(&xml)).unwrap();
-    let v: serde_json::Value = serde_json::from_slice(&json).unwrap();
+    let xml = analyze_ok([&p]);
+    let json = analyze_ok([p.as_os_str(), "--format".as_ref(), "json".as_ref()]);
+    let from_xml = elumination::protocol::xml::from_str(&xml).unwrap();
+    let v: serde_json::Value = serde_json::from_str(&json).unwrap();
     assert_eq!(v["version"], 1);
-    let from_json = elumination::protocol::json::from_str(&stdout_xml(&json)).unwrap();
+    let from_json = elumination::protocol::json::from_str(&json).unwrap();
     // XML rounds numbers to six decimals: compare the analyses through the XML writer.
     assert_eq!(
         elumination::protocol::xml::to_string(&from_json),
