@@ -15,7 +15,7 @@
 //! 7. [`rig`]: the resulting light rig and its writers (rig XML, glTF with
 //!    KHR_lights_punctual).
 //!
-//! [`geometry`] holds the small vector types they share. Every module reports failures with
+//! [`geometry`] holds the small vector types they share; `xmldom` the element tree the three XML readers share. Every module reports failures with
 //! its own typed error; only the `elum` binary turns them into messages and exit codes.
 
 pub mod analysis;
@@ -26,3 +26,4 @@ pub mod rig;
 pub mod scene;
 pub mod spice;
 pub mod video;
+pub(crate) mod xmldom;

@@ -1,7 +1,8 @@
 //! Writing and reading the light XML (`docs/protocol.md` is the specification).
 //!
 //! The writer produces an XML declaration, two-space indentation and numbers with at most six
-//! decimals. The reader accepts any document of a version it knows, ignores elements and
+//! decimals. The reader (on the element tree of `crate::xmldom`, shared with the scene and
+//! rig readers) accepts any document of a version it knows, ignores elements and
 //! attributes it does not know (so a newer minor addition does not break an older reader),
 //! and reports problems with the line they are on.
 
@@ -9,9 +10,9 @@ use super::{
     Analysis, Colour, Cut, Direction, Hue, Lighting, ProtocolError, RawValues, Setup, StencilInfo,
     ThresholdMethod, Timing, Warning, VERSION,
 };
+use crate::xmldom::{self, Element};
 use quick_xml::events::{BytesDecl, BytesStart, Event};
-use quick_xml::{Reader, Writer};
-use std::collections::HashMap;
+use quick_xml::Writer;
 use std::fmt::Write as _;
 
 /// Format a number for the document: at most six decimals, trailing zeros removed, never
@@ -210,409 +211,252 @@ fn write_analysis(w: &mut W, a: &Analysis) -> std::io::Result<()> {
 
 /// Read a light document from XML text.
 pub fn from_str(text: &str) -> Result<Lighting, ProtocolError> {
-    Parser::new(text).parse()
-}
-
-/// Line number (1-based) of a byte offset in `text`.
-pub fn line_of(text: &str, offset: usize) -> usize {
-    let end = offset.min(text.len());
-    text.as_bytes()[..end]
-        .iter()
-        .filter(|&&b| b == b'\n')
-        .count()
-        + 1
-}
-
-struct Parser<'a> {
-    text: &'a str,
-    reader: Reader<&'a [u8]>,
-}
-
-/// The attributes of one element, with the line it starts on.
-struct Element {
-    name: String,
-    line: usize,
-    attrs: HashMap<String, String>,
-}
-
-impl Element {
-    fn invalid(&self, message: impl Into<String>) -> ProtocolError {
-        ProtocolError::Invalid {
-            line: self.line,
-            message: message.into(),
-        }
+    let root = xmldom::parse(text).map_err(|e| ProtocolError::Xml {
+        line: e.line,
+        message: e.message,
+    })?;
+    if root.name != "Lighting" {
+        return Err(invalid(
+            &root,
+            format!("the root element is <{}>, expected <Lighting>", root.name),
+        ));
     }
-    fn opt(&self, key: &str) -> Option<&str> {
-        self.attrs.get(key).map(|s| s.as_str())
-    }
-    fn req(&self, key: &str) -> Result<&str, ProtocolError> {
-        self.opt(key)
-            .ok_or_else(|| self.invalid(format!("<{}> lacks the attribute '{}'", self.name, key)))
-    }
-    fn f64(&self, key: &str) -> Result<f64, ProtocolError> {
-        let s = self.req(key)?;
-        match s.trim().parse::<f64>() {
-            Ok(v) if v.is_finite() => Ok(v),
-            _ => Err(self.invalid(format!(
-                "<{}> attribute '{}' is not a finite number: '{}'",
-                self.name, key, s
-            ))),
-        }
-    }
-    fn opt_f64(&self, key: &str) -> Result<Option<f64>, ProtocolError> {
-        match self.opt(key) {
-            None => Ok(None),
-            Some(_) => self.f64(key).map(Some),
-        }
-    }
-    fn int<T: std::str::FromStr>(&self, key: &str) -> Result<T, ProtocolError> {
-        let s = self.req(key)?;
-        s.trim().parse::<T>().map_err(|_| {
-            self.invalid(format!(
-                "<{}> attribute '{}' is not a valid integer: '{}'",
-                self.name, key, s
-            ))
-        })
-    }
-    fn bool(&self, key: &str, default: bool) -> Result<bool, ProtocolError> {
-        match self.opt(key) {
-            None => Ok(default),
-            Some("true") | Some("1") => Ok(true),
-            Some("false") | Some("0") => Ok(false),
-            Some(s) => Err(self.invalid(format!(
-                "<{}> attribute '{}' must be true or false, not '{}'",
-                self.name, key, s
-            ))),
-        }
-    }
-    /// A value that must lie in `[lo, hi]`.
-    fn ranged(&self, key: &str, lo: f64, hi: f64) -> Result<f64, ProtocolError> {
-        let v = self.f64(key)?;
-        if v < lo || v > hi {
-            return Err(self.invalid(format!(
-                "<{}> attribute '{}' = {} is outside [{}, {}]",
-                self.name, key, v, lo, hi
-            )));
-        }
-        Ok(v)
-    }
-}
-
-/// What an `<Analysis>` collects from its children.
-#[derive(Default)]
-struct Partial {
-    direction: Option<Direction>,
-    entropy: Option<f64>,
-    stencil: Option<StencilInfo>,
-    colour: Option<Colour>,
-    setup: Option<Setup>,
-    raw: Option<RawValues>,
-}
-
-impl<'a> Parser<'a> {
-    fn new(text: &'a str) -> Self {
-        let mut reader = Reader::from_str(text);
-        reader.config_mut().trim_text(true);
-        Parser { text, reader }
-    }
-
-    fn xml_error(&self, e: impl std::fmt::Display) -> ProtocolError {
-        ProtocolError::Xml {
-            line: line_of(self.text, self.reader.error_position() as usize),
-            message: e.to_string(),
-        }
-    }
-
-    fn element(&self, e: &BytesStart, start: usize) -> Result<Element, ProtocolError> {
-        let name = e.name().as_ref().to_string();
-        let line = line_of(self.text, start);
-        let mut attrs = HashMap::new();
-        for a in e.attributes() {
-            let a = a.map_err(|err| ProtocolError::Xml {
-                line,
-                message: err.to_string(),
-            })?;
-            let key = a.key.as_ref().to_string();
-            let value = a
-                .normalized_value(quick_xml::XmlVersion::Implicit1_0)
-                .map_err(|err| ProtocolError::Xml {
-                    line,
-                    message: err.to_string(),
-                })?
-                .into_owned();
-            attrs.insert(key, value);
-        }
-        Ok(Element { name, line, attrs })
-    }
-
-    /// Next start/empty/end event, skipping declarations, comments and whitespace.
-    /// Returns (element, is_empty) for starts, None for an end tag, and an error at EOF.
-    fn next(&mut self) -> Result<Option<Next>, ProtocolError> {
-        loop {
-            // The event starts after any whitespace the reader trims.
-            let mut start = self.reader.buffer_position() as usize;
-            let bytes = self.text.as_bytes();
-            while start < bytes.len() && bytes[start].is_ascii_whitespace() {
-                start += 1;
-            }
-            let ev = self.reader.read_event().map_err(|e| self.xml_error(e))?;
-            match ev {
-                Event::Start(e) => {
-                    let el = self.element(&e, start)?;
-                    return Ok(Some(Next::Open(el)));
-                }
-                Event::Empty(e) => {
-                    let el = self.element(&e, start)?;
-                    return Ok(Some(Next::Leaf(el)));
-                }
-                Event::End(_) => return Ok(Some(Next::Close)),
-                Event::Eof => return Ok(None),
-                Event::Text(t) if !t.xml10_content().trim().is_empty() => {
-                    return Err(ProtocolError::Invalid {
-                        line: line_of(self.text, start),
-                        message: "unexpected text content".into(),
-                    });
-                }
-                _ => {}
-            }
-        }
-    }
-
-    /// Skip the rest of an element whose start tag was just read.
-    fn skip(&mut self) -> Result<(), ProtocolError> {
-        let mut depth = 1usize;
-        while depth > 0 {
-            match self.next()? {
-                Some(Next::Open(_)) => depth += 1,
-                Some(Next::Close) => depth -= 1,
-                Some(Next::Leaf(_)) => {}
-                None => return Err(self.eof()),
-            }
-        }
-        Ok(())
-    }
-
-    fn eof(&self) -> ProtocolError {
-        ProtocolError::Xml {
-            line: line_of(self.text, self.text.len()),
-            message: "unexpected end of document (an element is not closed)".into(),
-        }
-    }
-
-    fn parse(mut self) -> Result<Lighting, ProtocolError> {
-        let root = match self.next()? {
-            Some(Next::Open(el)) | Some(Next::Leaf(el)) if el.name == "Lighting" => el,
-            Some(Next::Open(el)) | Some(Next::Leaf(el)) => {
-                return Err(el.invalid(format!(
-                    "the root element is <{}>, expected <Lighting>",
-                    el.name
-                )))
-            }
-            _ => {
-                return Err(ProtocolError::Invalid {
-                    line: 1,
-                    message: "no <Lighting> root element".into(),
-                })
-            }
-        };
-        let version_text = root.req("version")?.to_string();
-        let version: u32 = match version_text.trim().parse() {
-            Ok(v) => v,
-            Err(_) => {
-                return Err(ProtocolError::UnsupportedVersion {
-                    found: version_text,
-                })
-            }
-        };
-        if version == 0 || version > VERSION {
+    let version_text = req(&root, "version")?.to_string();
+    let version = match version_text.trim().parse::<u32>() {
+        Ok(v) if v >= 1 && v <= VERSION => v,
+        _ => {
             return Err(ProtocolError::UnsupportedVersion {
                 found: version_text,
-            });
+            })
         }
-        let mut doc = Lighting {
-            version,
-            generator: root.opt("generator").unwrap_or_default().to_string(),
-            ..Default::default()
-        };
-        loop {
-            match self.next()? {
-                Some(Next::Open(el)) if el.name == "Analysis" => {
-                    let a = self.analysis(el)?;
-                    doc.analyses.push(a);
-                }
-                Some(Next::Leaf(el)) if el.name == "Analysis" => {
-                    return Err(el.invalid("<Analysis> is empty"));
-                }
-                Some(Next::Leaf(el)) if el.name == "Cut" => doc.cuts.push(Cut {
-                    source: el.opt("source").unwrap_or_default().to_string(),
-                    time: el.f64("time")?,
-                    frame: el.int("frame")?,
-                }),
-                Some(Next::Leaf(el)) if el.name == "Warning" => doc.warnings.push(Warning {
-                    source: el.opt("source").unwrap_or_default().to_string(),
-                    time: el.opt_f64("time")?,
-                    message: el.opt("message").unwrap_or_default().to_string(),
-                }),
-                Some(Next::Open(_)) => self.skip()?,
-                Some(Next::Leaf(_)) => {}
-                Some(Next::Close) => break,
-                None => return Err(self.eof()),
-            }
-        }
-        // Nothing but whitespace or comments may follow the root.
-        if let Some(Next::Open(el)) | Some(Next::Leaf(el)) = self.next()? {
-            return Err(el.invalid("content after the </Lighting> root"));
-        }
-        Ok(doc)
-    }
-
-    fn analysis(&mut self, el: Element) -> Result<Analysis, ProtocolError> {
-        let timing = match el.opt("time") {
-            None => None,
-            Some(_) => Some(Timing {
-                time: el.f64("time")?,
-                delta_time: el.opt_f64("DeltaTime")?.unwrap_or(0.0),
-                frame: if el.opt("frame").is_some() {
-                    el.int("frame")?
-                } else {
-                    0
-                },
-                interpolated: el.bool("interpolated", false)?,
-                segment: if el.opt("segment").is_some() {
-                    el.int("segment")?
-                } else {
-                    0
-                },
+    };
+    let mut doc = Lighting {
+        version,
+        generator: root.attr("generator").unwrap_or_default().to_string(),
+        ..Default::default()
+    };
+    // Unknown elements are skipped, so later additions within a version do not break us.
+    for el in &root.children {
+        match el.name.as_str() {
+            "Analysis" => doc.analyses.push(analysis(el)?),
+            "Cut" => doc.cuts.push(Cut {
+                source: el.attr("source").unwrap_or_default().to_string(),
+                time: f64_attr(el, "time")?,
+                frame: int(el, "frame")?,
             }),
-        };
-        if let Some(t) = &timing {
-            if t.delta_time < 0.0 {
-                return Err(el.invalid("DeltaTime must not be negative"));
-            }
-        }
-        let mut p = Partial::default();
-        loop {
-            match self.next()? {
-                Some(Next::Leaf(c)) => self.analysis_child(c, &mut p, None)?,
-                Some(Next::Open(c)) if c.name == "Colour" => {
-                    let mut hues = Vec::new();
-                    loop {
-                        match self.next()? {
-                            Some(Next::Leaf(h)) if h.name == "Hue" => hues.push(Hue {
-                                degrees: h.ranged("degrees", 0.0, 360.0)? % 360.0,
-                                weight: h.ranged("weight", 0.0, 1.0)?,
-                            }),
-                            Some(Next::Leaf(_)) => {}
-                            Some(Next::Open(_)) => self.skip()?,
-                            Some(Next::Close) => break,
-                            None => return Err(self.eof()),
-                        }
-                    }
-                    self.analysis_child(c, &mut p, Some(hues))?;
-                }
-                Some(Next::Open(_)) => self.skip()?,
-                Some(Next::Close) => break,
-                None => return Err(self.eof()),
-            }
-        }
-        let missing = |what: &str| el.invalid(format!("<Analysis> lacks its <{what}> element"));
-        Ok(Analysis {
-            source: el.opt("source").unwrap_or_default().to_string(),
-            width: el.int("width")?,
-            height: el.int("height")?,
-            timing,
-            direction: p.direction.ok_or_else(|| missing("Direction"))?,
-            entropy: p.entropy.ok_or_else(|| missing("Entropy"))?,
-            stencil: p.stencil.ok_or_else(|| missing("Stencil"))?,
-            colour: p.colour.ok_or_else(|| missing("Colour"))?,
-            setup: p.setup.ok_or_else(|| missing("Setup"))?,
-            raw: p.raw,
-        })
-    }
-
-    fn analysis_child(
-        &mut self,
-        c: Element,
-        p: &mut Partial,
-        hues: Option<Vec<Hue>>,
-    ) -> Result<(), ProtocolError> {
-        match c.name.as_str() {
-            "Direction" => {
-                p.direction = Some(Direction {
-                    theta: c.ranged("theta", 0.0, 360.0)? % 360.0,
-                    beta: c.ranged("beta", -1.0, 1.0)?,
-                    confidence: c.ranged("confidence", 0.0, 1.0)?,
-                    dominant: c.bool("dominant", true)?,
-                })
-            }
-            "Entropy" => p.entropy = Some(c.ranged("value", 0.0, 1.0)?),
-            "Stencil" => {
-                p.stencil = Some(StencilInfo {
-                    threshold: c.int("threshold")?,
-                    foreground: c.ranged("foreground", 0.0, 1.0)?,
-                    method: match c.opt("method") {
-                        None | Some("otsu") => ThresholdMethod::Otsu,
-                        Some("fixed") => ThresholdMethod::Fixed,
-                        Some(m) => {
-                            return Err(
-                                c.invalid(format!("unknown stencil method '{m}' (otsu or fixed)"))
-                            )
-                        }
-                    },
-                })
-            }
-            "Colour" => {
-                let avg = c.req("average")?;
-                let average = if avg == "none" {
-                    None
-                } else {
-                    Some(parse_hex_colour(avg).ok_or_else(|| {
-                        c.invalid(format!("average colour '{avg}' is not #rrggbb or none"))
-                    })?)
-                };
-                p.colour = Some(Colour {
-                    average,
-                    chromatic: match c.opt("chromatic") {
-                        Some(_) => c.ranged("chromatic", 0.0, 1.0)?,
-                        None => 0.0,
-                    },
-                    hues: hues.unwrap_or_default(),
-                })
-            }
-            "Setup" => {
-                p.setup = Some(match c.req("type")? {
-                    "ThreePoint" => {
-                        let r = c.f64("keyFillRatio")?;
-                        if r <= 0.0 {
-                            return Err(c.invalid("keyFillRatio must be positive"));
-                        }
-                        Setup::ThreePoint { key_fill_ratio: r }
-                    }
-                    "CrossKeys" => Setup::CrossKeys,
-                    t => {
-                        return Err(c.invalid(format!(
-                            "unknown setup type '{t}' (ThreePoint or CrossKeys)"
-                        )))
-                    }
-                })
-            }
-            "Raw" => {
-                p.raw = Some(RawValues {
-                    theta: c.f64("theta")?,
-                    beta: c.f64("beta")?,
-                    entropy: c.f64("entropy")?,
-                })
-            }
+            "Warning" => doc.warnings.push(Warning {
+                source: el.attr("source").unwrap_or_default().to_string(),
+                time: opt_f64(el, "time")?,
+                message: el.attr("message").unwrap_or_default().to_string(),
+            }),
             _ => {}
         }
-        Ok(())
+    }
+    Ok(doc)
+}
+
+fn invalid(el: &Element, message: impl Into<String>) -> ProtocolError {
+    ProtocolError::Invalid {
+        line: el.line,
+        message: message.into(),
     }
 }
 
-enum Next {
-    Open(Element),
-    Leaf(Element),
-    Close,
+fn req<'a>(el: &'a Element, key: &str) -> Result<&'a str, ProtocolError> {
+    el.attr(key)
+        .ok_or_else(|| invalid(el, format!("<{}> lacks the attribute '{}'", el.name, key)))
+}
+
+fn f64_attr(el: &Element, key: &str) -> Result<f64, ProtocolError> {
+    let s = req(el, key)?;
+    match s.trim().parse::<f64>() {
+        Ok(v) if v.is_finite() => Ok(v),
+        _ => Err(invalid(
+            el,
+            format!(
+                "<{}> attribute '{}' is not a finite number: '{}'",
+                el.name, key, s
+            ),
+        )),
+    }
+}
+
+fn opt_f64(el: &Element, key: &str) -> Result<Option<f64>, ProtocolError> {
+    match el.attr(key) {
+        None => Ok(None),
+        Some(_) => f64_attr(el, key).map(Some),
+    }
+}
+
+fn int<T: std::str::FromStr>(el: &Element, key: &str) -> Result<T, ProtocolError> {
+    let s = req(el, key)?;
+    s.trim().parse::<T>().map_err(|_| {
+        invalid(
+            el,
+            format!(
+                "<{}> attribute '{}' is not a valid integer: '{}'",
+                el.name, key, s
+            ),
+        )
+    })
+}
+
+/// An integer attribute with a default when absent.
+fn int_or<T: std::str::FromStr>(el: &Element, key: &str, default: T) -> Result<T, ProtocolError> {
+    match el.attr(key) {
+        None => Ok(default),
+        Some(_) => int(el, key),
+    }
+}
+
+fn bool_attr(el: &Element, key: &str, default: bool) -> Result<bool, ProtocolError> {
+    match el.attr(key) {
+        None => Ok(default),
+        Some("true") | Some("1") => Ok(true),
+        Some("false") | Some("0") => Ok(false),
+        Some(s) => Err(invalid(
+            el,
+            format!(
+                "<{}> attribute '{}' must be true or false, not '{}'",
+                el.name, key, s
+            ),
+        )),
+    }
+}
+
+/// A value that must lie in `[lo, hi]`.
+fn ranged(el: &Element, key: &str, lo: f64, hi: f64) -> Result<f64, ProtocolError> {
+    let v = f64_attr(el, key)?;
+    if v < lo || v > hi {
+        return Err(invalid(
+            el,
+            format!(
+                "<{}> attribute '{}' = {} is outside [{}, {}]",
+                el.name, key, v, lo, hi
+            ),
+        ));
+    }
+    Ok(v)
+}
+
+fn analysis(el: &Element) -> Result<Analysis, ProtocolError> {
+    if el.children.is_empty() {
+        return Err(invalid(el, "<Analysis> is empty"));
+    }
+    let timing = match el.attr("time") {
+        None => None,
+        Some(_) => Some(Timing {
+            time: f64_attr(el, "time")?,
+            delta_time: opt_f64(el, "DeltaTime")?.unwrap_or(0.0),
+            frame: int_or(el, "frame", 0)?,
+            interpolated: bool_attr(el, "interpolated", false)?,
+            segment: int_or(el, "segment", 0)?,
+        }),
+    };
+    if timing.is_some_and(|t| t.delta_time < 0.0) {
+        return Err(invalid(el, "DeltaTime must not be negative"));
+    }
+    let child = |name: &str| el.children.iter().find(|c| c.name == name);
+    let missing = |what: &str| invalid(el, format!("<Analysis> lacks its <{what}> element"));
+
+    let d = child("Direction").ok_or_else(|| missing("Direction"))?;
+    let direction = Direction {
+        theta: ranged(d, "theta", 0.0, 360.0)? % 360.0,
+        beta: ranged(d, "beta", -1.0, 1.0)?,
+        confidence: ranged(d, "confidence", 0.0, 1.0)?,
+        dominant: bool_attr(d, "dominant", true)?,
+    };
+    let entropy = ranged(
+        child("Entropy").ok_or_else(|| missing("Entropy"))?,
+        "value",
+        0.0,
+        1.0,
+    )?;
+    let st = child("Stencil").ok_or_else(|| missing("Stencil"))?;
+    let stencil = StencilInfo {
+        threshold: int(st, "threshold")?,
+        foreground: ranged(st, "foreground", 0.0, 1.0)?,
+        method: match st.attr("method") {
+            None | Some("otsu") => ThresholdMethod::Otsu,
+            Some("fixed") => ThresholdMethod::Fixed,
+            Some(m) => {
+                return Err(invalid(
+                    st,
+                    format!("unknown stencil method '{m}' (otsu or fixed)"),
+                ))
+            }
+        },
+    };
+    let colour = colour(child("Colour").ok_or_else(|| missing("Colour"))?)?;
+    let setup = setup(child("Setup").ok_or_else(|| missing("Setup"))?)?;
+    let raw = match child("Raw") {
+        None => None,
+        Some(r) => Some(RawValues {
+            theta: f64_attr(r, "theta")?,
+            beta: f64_attr(r, "beta")?,
+            entropy: f64_attr(r, "entropy")?,
+        }),
+    };
+    Ok(Analysis {
+        source: el.attr("source").unwrap_or_default().to_string(),
+        width: int(el, "width")?,
+        height: int(el, "height")?,
+        timing,
+        direction,
+        entropy,
+        stencil,
+        colour,
+        setup,
+        raw,
+    })
+}
+
+fn colour(c: &Element) -> Result<Colour, ProtocolError> {
+    let avg = req(c, "average")?;
+    let average =
+        if avg == "none" {
+            None
+        } else {
+            Some(parse_hex_colour(avg).ok_or_else(|| {
+                invalid(c, format!("average colour '{avg}' is not #rrggbb or none"))
+            })?)
+        };
+    let hues = c
+        .children
+        .iter()
+        .filter(|h| h.name == "Hue")
+        .map(|h| {
+            Ok(Hue {
+                degrees: ranged(h, "degrees", 0.0, 360.0)? % 360.0,
+                weight: ranged(h, "weight", 0.0, 1.0)?,
+            })
+        })
+        .collect::<Result<Vec<_>, ProtocolError>>()?;
+    Ok(Colour {
+        average,
+        chromatic: match c.attr("chromatic") {
+            Some(_) => ranged(c, "chromatic", 0.0, 1.0)?,
+            None => 0.0,
+        },
+        hues,
+    })
+}
+
+fn setup(c: &Element) -> Result<Setup, ProtocolError> {
+    match req(c, "type")? {
+        "ThreePoint" => {
+            let r = f64_attr(c, "keyFillRatio")?;
+            if r <= 0.0 {
+                return Err(invalid(c, "keyFillRatio must be positive"));
+            }
+            Ok(Setup::ThreePoint { key_fill_ratio: r })
+        }
+        "CrossKeys" => Ok(Setup::CrossKeys),
+        t => Err(invalid(
+            c,
+            format!("unknown setup type '{t}' (ThreePoint or CrossKeys)"),
+        )),
+    }
 }
 
 #[cfg(test)]

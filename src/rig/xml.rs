@@ -18,8 +18,8 @@
 use super::{Rig, RigContent, RigDocument, RigError, RigLight, RigTrack, Role};
 use crate::geometry::{Quat, Vec3};
 use crate::protocol::Setup;
-use crate::scene::dom::{self, AttrError, Element};
 use crate::scene::{unity, LightKind};
+use crate::xmldom::{self, AttrError, Element};
 use std::fmt::Write as _;
 
 /// The rig XML version this build writes and reads.
@@ -70,7 +70,7 @@ fn write_lights(out: &mut String, lights: &[RigLight]) {
         let _ = writeln!(
             out,
             "    <Light name=\"{}\" role=\"{}\" type=\"{}\" intensity=\"{}\" range=\"{}\" spotAngle=\"{}\">",
-            dom::escape_attr(&l.name),
+            xmldom::escape_attr(&l.name),
             l.role.as_str(),
             l.kind.as_str(),
             readable(l.intensity),
@@ -99,8 +99,8 @@ pub fn write(doc: &RigDocument) -> String {
     let _ = writeln!(
         out,
         "<Rig version=\"{RIG_XML_VERSION}\" convention=\"unity\" handedness=\"left\" up=\"+Y\" units=\"metres\" rotation=\"euler-zxy-degrees\" scene=\"{}\" source=\"{}\">",
-        dom::escape_attr(&doc.scene),
-        dom::escape_attr(&doc.source)
+        xmldom::escape_attr(&doc.scene),
+        xmldom::escape_attr(&doc.source)
     );
     match &doc.content {
         RigContent::Alternatives(rigs) => {
@@ -138,8 +138,8 @@ pub fn write(doc: &RigDocument) -> String {
     out
 }
 
-impl From<dom::SyntaxError> for RigError {
-    fn from(e: dom::SyntaxError) -> Self {
+impl From<xmldom::SyntaxError> for RigError {
+    fn from(e: xmldom::SyntaxError) -> Self {
         err(e.line, e.message)
     }
 }
@@ -277,7 +277,7 @@ fn rig(el: &Element, extra: &[&str]) -> Result<Rig, RigError> {
 
 /// Read rig XML. Errors carry the line of the fault; a newer version is refused.
 pub fn read(text: &str) -> Result<RigDocument, RigError> {
-    let root = dom::parse(text)?;
+    let root = xmldom::parse(text)?;
     if root.name != "Rig" {
         return Err(err(
             root.line,

@@ -150,7 +150,6 @@ impl Scene {
 }
 
 mod derive;
-pub(crate) mod dom;
 pub mod gltf;
 pub mod unity;
 pub mod xml;
@@ -322,7 +321,7 @@ pub fn from_bytes(
         gltf::from_slice(bytes, base, fallback_name)
     } else if first == Some(b'<') {
         let text = std::str::from_utf8(body).map_err(|e| {
-            let line = dom::line_of(
+            let line = crate::xmldom::line_of(
                 &String::from_utf8_lossy(&body[..e.valid_up_to()]),
                 e.valid_up_to(),
             );

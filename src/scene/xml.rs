@@ -16,12 +16,12 @@
 //! </Scene>
 //! ```
 
-use super::dom::{self, AttrError, Element};
 use super::unity;
 use super::{
     Body, Camera, LightKind, ObjectKind, Scene, SceneError, SceneLight, Storyboard, Surface,
 };
 use crate::geometry::{Quat, Vec3};
+use crate::xmldom::{self, AttrError, Element};
 use std::fmt::Write as _;
 
 /// The format version this reader and writer speak.
@@ -39,8 +39,8 @@ fn err(line: usize, message: impl Into<String>) -> SceneError {
     }
 }
 
-impl From<dom::SyntaxError> for SceneError {
-    fn from(e: dom::SyntaxError) -> Self {
+impl From<xmldom::SyntaxError> for SceneError {
+    fn from(e: xmldom::SyntaxError) -> Self {
         err(e.line, e.message)
     }
 }
@@ -198,7 +198,7 @@ fn light_kind(el: &Element) -> Result<LightKind, SceneError> {
 /// infinite numbers give [`SceneError::NonFinite`] with the line; then
 /// [`Scene::validate`] runs. A single camera with no `active` attribute counts as active.
 pub fn from_xml_str(text: &str) -> Result<Scene, SceneError> {
-    let root = dom::parse(text)?;
+    let root = xmldom::parse(text)?;
     if root.name != "Scene" {
         return Err(err(
             root.line,
@@ -445,7 +445,7 @@ pub fn to_xml_string(scene: &Scene) -> String {
     let _ = writeln!(
         out,
         "<Scene name=\"{}\" version=\"{SCENE_XML_VERSION}\" convention=\"unity\">",
-        dom::escape_attr(&scene.name)
+        xmldom::escape_attr(&scene.name)
     );
     let mut attrs = String::new();
     for (k, v) in scene.storyboard.named_values() {
@@ -463,7 +463,7 @@ pub fn to_xml_string(scene: &Scene) -> String {
         let _ = writeln!(
             out,
             "  <Object name=\"{}\" tag=\"{}\"{extra}>",
-            dom::escape_attr(&b.name),
+            xmldom::escape_attr(&b.name),
             b.kind.tag()
         );
         write_pose(&mut out, b.position, b.rotation);
@@ -477,7 +477,7 @@ pub fn to_xml_string(scene: &Scene) -> String {
         let _ = writeln!(
             out,
             "  <Object name=\"{}\" tag=\"Camera\" active=\"{}\" fieldOfView=\"{}\">",
-            dom::escape_attr(&c.name),
+            xmldom::escape_attr(&c.name),
             c.active,
             c.yfov
         );
@@ -496,7 +496,7 @@ pub fn to_xml_string(scene: &Scene) -> String {
         let _ = writeln!(
             out,
             "  <Object name=\"{}\" tag=\"Light\" type=\"{kind}\" intensity=\"{}\"{extra}>",
-            dom::escape_attr(&l.name),
+            xmldom::escape_attr(&l.name),
             l.intensity
         );
         write_pose(&mut out, l.position, l.rotation);

@@ -1,5 +1,5 @@
 //! A minimal element tree over `quick-xml` events, with the line number of every element,
-//! shared by the native scene XML and rig XML readers. Text content is ignored: both
+//! shared by the light XML, native scene XML and rig XML readers. Text content is ignored: both
 //! formats carry every value in attributes.
 
 use crate::geometry::Vec3;
