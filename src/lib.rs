@@ -24,6 +24,7 @@ pub mod geometry;
 pub mod protocol;
 pub mod rig;
 pub mod scene;
+pub mod simd;
 pub mod spice;
 pub mod video;
 pub(crate) mod xmldom;

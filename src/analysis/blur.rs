@@ -59,20 +59,7 @@ pub fn gaussian_blur(
             for _ in 0..r {
                 padded.extend_from_slice(last);
             }
-            // Symmetric kernel: centre, then pairs of taps at -i and +i.
-            let ru = r as usize;
-            let centre = &padded[ru * channels..ru * channels + stride];
-            for (o, &s) in out.iter_mut().zip(centre) {
-                *o = k[ru] * s;
-            }
-            for i in 1..=ru {
-                let kw = k[ru + i];
-                let left = &padded[(ru - i) * channels..(ru - i) * channels + stride];
-                let right = &padded[(ru + i) * channels..(ru + i) * channels + stride];
-                for ((o, &a), &b) in out.iter_mut().zip(left).zip(right) {
-                    *o += kw * (a + b);
-                }
-            }
+            convolve_row(padded, out, &k, channels);
         });
 
     // Vertical: output row y is the weighted sum of rows y-r..=y+r (clamped).
@@ -84,19 +71,59 @@ pub fn gaussian_blur(
     out.par_chunks_mut(stride)
         .enumerate()
         .for_each(|(y, orow)| {
-            let (y, ru) = (y as isize, r as usize);
-            for (o, &s) in orow.iter_mut().zip(row(y)) {
-                *o = k[ru] * s;
-            }
-            for i in 1..=ru {
-                let kw = k[ru + i];
-                let (above, below) = (row(y - i as isize), row(y + i as isize));
-                for ((o, &a), &b) in orow.iter_mut().zip(above).zip(below) {
-                    *o += kw * (a + b);
-                }
-            }
+            let y = y as isize;
+            combine_rows(orow, &k, |i| row(y + i));
         });
     out
+}
+
+crate::wide_fn! {
+/// One row of the horizontal pass: `padded` is the row with `r` border pixels repeated on
+/// each side (`channels` samples per pixel), `out` the blurred row. The kernel is symmetric:
+/// the centre tap, then pairs of taps at -i and +i.
+fn convolve_row(padded: &[f32], out: &mut [f32], k: &[f32], channels: usize) -> () {
+    let r = k.len() / 2;
+    let stride = out.len();
+    let centre = &padded[r * channels..r * channels + stride];
+    for (o, &s) in out.iter_mut().zip(centre) {
+        *o = k[r] * s;
+    }
+    for i in 1..=r {
+        let kw = k[r + i];
+        let left = &padded[(r - i) * channels..(r - i) * channels + stride];
+        let right = &padded[(r + i) * channels..(r + i) * channels + stride];
+        for ((o, &a), &b) in out.iter_mut().zip(left).zip(right) {
+            *o += kw * (a + b);
+        }
+    }
+}
+}
+
+/// One row of the vertical pass: `out` = the kernel-weighted sum of the rows `row(-r..=r)`
+/// around it (the caller clamps at the image edge).
+#[inline]
+fn combine_rows<'a>(out: &mut [f32], k: &[f32], row: impl Fn(isize) -> &'a [f32]) {
+    let r = k.len() / 2;
+    let mut pairs = Vec::with_capacity(r);
+    for i in 1..=r {
+        pairs.push((k[r + i], row(-(i as isize)), row(i as isize)));
+    }
+    combine_rows_wide(out, k[r], row(0), &pairs);
+}
+
+crate::wide_fn! {
+/// [`combine_rows`] once the rows are fetched: `centre` weighted `kc`, then each
+/// `(weight, above, below)` pair.
+fn combine_rows_wide(out: &mut [f32], kc: f32, centre: &[f32], pairs: &[(f32, &[f32], &[f32])]) -> () {
+    for (o, &s) in out.iter_mut().zip(centre) {
+        *o = kc * s;
+    }
+    for &(kw, above, below) in pairs {
+        for ((o, &a), &b) in out.iter_mut().zip(above).zip(below) {
+            *o += kw * (a + b);
+        }
+    }
+}
 }
 
 /// Blurs interleaved linear RGB; with an opacity mask, by normalised convolution.

@@ -12,7 +12,7 @@ use palette::{FromColor, Hsv, Srgb};
 use rayon::prelude::*;
 
 use super::hues::{self, HUE_BINS};
-use super::luminance::{linear_to_srgb8, linear_to_srgb_fast};
+use super::luminance::{encode_lut, encode_with, linear_to_srgb8, linear_to_srgb_fast, EncodeLut};
 use crate::protocol::Colour;
 
 /// Saturation cut-off: S must exceed it for a pixel to count as chromatic.
@@ -46,25 +46,25 @@ pub fn saturation_value(e: [f32; 3]) -> (f32, f32) {
 }
 
 /// HSV hue in degrees, [0, 360), of encoded sRGB: the hexcone formula `palette` and OpenCV
-/// use (checked against `palette` in the tests); 0 for greys.
+/// use (checked against `palette` in the tests); 0 for greys. Written with selects rather than
+/// branches, so that a loop over pixels of mixed hues does not stall on mispredictions.
 #[inline]
 pub fn hue_degrees(e: [f32; 3]) -> f32 {
     let max = e[0].max(e[1]).max(e[2]);
     let min = e[0].min(e[1]).min(e[2]);
     let d = max - min;
-    if d <= 0.0 {
-        return 0.0;
-    }
-    let sector = if max == e[0] {
-        (e[1] - e[2]) / d
+    let grey = d.is_nan() || d <= 0.0;
+    let d = if grey { 1.0 } else { d };
+    let (num, offset) = if max == e[0] {
+        (e[1] - e[2], 0.0)
     } else if max == e[1] {
-        (e[2] - e[0]) / d + 2.0
+        (e[2] - e[0], 2.0)
     } else {
-        (e[0] - e[1]) / d + 4.0
+        (e[0] - e[1], 4.0)
     };
-    let h = sector * 60.0;
+    let h = (num / d + offset) * 60.0;
     let h = if h < 0.0 { h + 360.0 } else { h };
-    if (0.0..360.0).contains(&h) {
+    if !grey && (0.0..360.0).contains(&h) {
         h
     } else {
         0.0
@@ -106,34 +106,87 @@ impl Acc {
     }
 }
 
+/// Pixels per block of [`accumulate`]'s structure-of-arrays passes.
+const BLOCK: usize = 64;
+
+crate::wide_fn! {
+/// The sums of one run of pixels: the inner loop of [`analyse`]. Pixels go in blocks of
+/// [`BLOCK`] through passes over plain arrays (encode each channel, classify, find the hue
+/// bin, sum the chromatic ones), which the compiler turns into vector code with selects for
+/// the branches of the per-pixel formulas; only the histogram update stays scalar. Pixels
+/// that do not count land in a spare bin past the last hue.
+fn accumulate(pixels: &[f32], opaque: Option<&[bool]>, lut: &EncodeLut) -> Acc {
+    const SPARE: usize = HUE_BINS;
+    let mut hist = [0u32; HUE_BINS + 1];
+    let mut sum = [0.0f64; 3];
+    let mut opaque_count = 0u64;
+    let n = pixels.len() / 3;
+    let mut e = [[0.0f32; BLOCK]; 3];
+    let mut lin = [[0.0f32; BLOCK]; 3];
+    let mut counts = [false; BLOCK];
+    let mut bins = [0u16; BLOCK];
+    for start in (0..n).step_by(BLOCK) {
+        let len = BLOCK.min(n - start);
+        let block = &pixels[start * 3..(start + len) * 3];
+        for (j, p) in block.chunks_exact(3).enumerate() {
+            for k in 0..3 {
+                lin[k][j] = p[k];
+            }
+        }
+        for (ek, lk) in e.iter_mut().zip(&mut lin) {
+            for (ej, lj) in ek.iter_mut().zip(lk.iter_mut()) {
+                *ej = encode_with(lut, *lj);
+                *lj = lj.clamp(0.0, 1.0);
+            }
+        }
+        for j in 0..len {
+            let px = [e[0][j], e[1][j], e[2][j]];
+            let (s, v) = saturation_value(px);
+            counts[j] = is_chromatic(s, v);
+            bins[j] = (hue_degrees(px) as usize).min(HUE_BINS - 1) as u16;
+        }
+        if let Some(op) = opaque {
+            for (c, &o) in counts.iter_mut().zip(&op[start..start + len]) {
+                *c &= o;
+            }
+            opaque_count += op[start..start + len].iter().filter(|&&o| o).count() as u64;
+        } else {
+            opaque_count += len as u64;
+        }
+        for k in 0..3 {
+            let mut s = 0.0f32;
+            for j in 0..len {
+                s += if counts[j] { lin[k][j] } else { 0.0 };
+            }
+            sum[k] += s as f64;
+        }
+        for j in 0..len {
+            hist[if counts[j] { bins[j] as usize } else { SPARE }] += 1;
+        }
+    }
+    let mut a = Acc::new();
+    for (h, &c) in a.hist.iter_mut().zip(&hist) {
+        *h = c as u64;
+    }
+    a.chromatic = a.hist.iter().sum();
+    a.opaque = opaque_count;
+    a.sum = sum;
+    a
+}
+}
+
 /// Average colour, chromatic fraction and dominant hues of linear RGB pixels.
 pub fn analyse(rgb: &[f32], opaque: Option<&[bool]>) -> Colour {
     const CHUNK: usize = 8192;
     let n = rgb.len() / 3;
+    let lut = encode_lut();
     let acc = (0..n.div_ceil(CHUNK))
         .into_par_iter()
         .map(|c| {
-            let mut a = Acc::new();
-            for i in c * CHUNK..((c + 1) * CHUNK).min(n) {
-                if let Some(op) = opaque {
-                    if !op.get(i).copied().unwrap_or(false) {
-                        continue;
-                    }
-                }
-                a.opaque += 1;
-                let p = [rgb[i * 3], rgb[i * 3 + 1], rgb[i * 3 + 2]];
-                let e = p.map(linear_to_srgb_fast);
-                let (s, v) = saturation_value(e);
-                if is_chromatic(s, v) {
-                    let h = hue_degrees(e);
-                    a.chromatic += 1;
-                    for (s, &c) in a.sum.iter_mut().zip(&p) {
-                        *s += c.clamp(0.0, 1.0) as f64;
-                    }
-                    a.hist[hues::bin_of(h)] += 1;
-                }
-            }
-            a
+            let range = c * CHUNK..((c + 1) * CHUNK).min(n);
+            let pixels = &rgb[range.start * 3..range.end * 3];
+            let op = opaque.map(|o| &o[range]);
+            accumulate(pixels, op, lut)
         })
         // Collected in order and summed sequentially: the same answer on any thread count.
         .collect::<Vec<_>>()

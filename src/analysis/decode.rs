@@ -90,12 +90,7 @@ impl Pixels {
     /// Samples `range` as linear light, written into `out` (same length).
     pub fn linear_into(&self, range: std::ops::Range<usize>, out: &mut [f32]) {
         match self {
-            Pixels::Srgb8(v) => {
-                let lut = srgb8_lut();
-                for (o, &c) in out.iter_mut().zip(&v[range]) {
-                    *o = lut[c as usize];
-                }
-            }
+            Pixels::Srgb8(v) => linearise_srgb8(&v[range], out, srgb8_lut()),
             Pixels::Linear(v) => out.copy_from_slice(&v[range]),
         }
     }
@@ -396,6 +391,15 @@ fn flat_map<T: Copy + Sync>(samples: &[T], f: impl Fn(T) -> f32 + Sync) -> Vec<f
             }
         });
     out
+}
+
+crate::wide_fn! {
+/// `out[i] = lut[codes[i]]` (with AVX2, eight look-ups per gather instruction).
+fn linearise_srgb8(codes: &[u8], out: &mut [f32], lut: &[f32; 256]) -> () {
+    for (o, &c) in out.iter_mut().zip(codes) {
+        *o = lut[c as usize];
+    }
+}
 }
 
 fn srgb8_lut() -> &'static [f32; 256] {

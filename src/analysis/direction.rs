@@ -45,63 +45,30 @@ pub struct DirectionDetails {
 }
 
 /// theta, confidence and the number of windows.
+///
+/// Per window, with `v` the nine clamped Y values, offsets `ox` (right +1) and `oy` (up +1):
+/// the bright centre of mass is `(bx, by) / sb` with `sb = sum v`, `bx = sum v ox`,
+/// `by = sum v oy`; the dark one, with weights `1 - v`, is `(-bx, -by) / (9 - sb)` because the
+/// offsets sum to zero. Their difference is `(bx, by) (1 / sb + 1 / (9 - sb))`: the window's
+/// unit vector is `(bx, by) / |(bx, by)|`, and its length decides whether it is flat. So each
+/// window needs only the row sums and row differences of its three rows, which this computes
+/// for whole rows at once (vectorised) instead of visiting the nine pixels.
 pub fn theta(y: &[f32], fg: &[bool], w: usize, h: usize) -> (f64, f64, usize) {
     if w < 3 || h < 3 || y.len() < w * h || fg.len() < w * h {
         return (0.0, 0.0, 0);
     }
     let (sx, sy, n) = (1..h - 1)
         .into_par_iter()
-        .map(|r| {
-            let mut acc = (0.0f64, 0.0f64, 0usize);
-            let rows = [r - 1, r, r + 1];
-            for c in 1..w - 1 {
-                let mut all_fg = true;
-                'check: for &rr in &rows {
-                    for cc in c - 1..=c + 1 {
-                        if !fg[rr * w + cc] {
-                            all_fg = false;
-                            break 'check;
-                        }
-                    }
-                }
-                if !all_fg {
-                    continue;
-                }
-                let (mut sb, mut bx, mut by) = (0.0f64, 0.0f64, 0.0f64);
-                let (mut sd, mut dx, mut dy) = (0.0f64, 0.0f64, 0.0f64);
-                for (k, &rr) in rows.iter().enumerate() {
-                    let oy = 1.0 - k as f64; // row above = +1 (y up)
-                    for (j, cc) in (c - 1..=c + 1).enumerate() {
-                        let ox = j as f64 - 1.0;
-                        let v = (y[rr * w + cc] as f64).clamp(0.0, 1.0);
-                        sb += v;
-                        bx += v * ox;
-                        by += v * oy;
-                        let d = 1.0 - v;
-                        sd += d;
-                        dx += d * ox;
-                        dy += d * oy;
-                    }
-                }
-                let (mut vx, mut vy) = (0.0, 0.0);
-                if sb > 0.0 {
-                    vx += bx / sb;
-                    vy += by / sb;
-                }
-                if sd > 0.0 {
-                    vx -= dx / sd;
-                    vy -= dy / sd;
-                }
-                let len = (vx * vx + vy * vy).sqrt();
-                if len < MIN_WINDOW_VECTOR {
-                    continue;
-                }
-                acc.0 += vx / len;
-                acc.1 += vy / len;
-                acc.2 += 1;
-            }
-            acc
-        })
+        .map_init(
+            || WindowRows::new(w),
+            |buf, r| {
+                theta_row(
+                    buf,
+                    &y[(r - 1) * w..(r + 2) * w],
+                    &fg[(r - 1) * w..(r + 2) * w],
+                )
+            },
+        )
         // Per-row sums collected in order and added sequentially: deterministic.
         .collect::<Vec<_>>()
         .into_iter()
@@ -113,6 +80,107 @@ pub fn theta(y: &[f32], fg: &[bool], w: usize, h: usize) -> (f64, f64, usize) {
     let confidence = (mx * mx + my * my).sqrt().clamp(0.0, 1.0);
     (angle_degrees(mx, my), confidence, n)
 }
+
+/// Scratch rows of [`theta_row`], one set per worker.
+struct WindowRows {
+    /// Per row of the window: horizontal 3-sums and right-minus-left differences.
+    sums: [Vec<f64>; 3],
+    diffs: [Vec<f64>; 3],
+    /// Columns whose three pixels are all foreground.
+    column_fg: Vec<bool>,
+}
+
+impl WindowRows {
+    fn new(w: usize) -> WindowRows {
+        let z = || vec![0.0f64; w];
+        WindowRows {
+            sums: [z(), z(), z()],
+            diffs: [z(), z(), z()],
+            column_fg: vec![false; w],
+        }
+    }
+}
+
+crate::wide_fn! {
+/// The sum of the unit window vectors (x, y up) centred on the middle row of `rows` (three
+/// image rows, `fg` likewise), and their count.
+fn theta_row(buf: &mut WindowRows, rows: &[f32], fg: &[bool]) -> (f64, f64, usize) {
+    let w = rows.len() / 3;
+    for k in 0..3 {
+        let row = &rows[k * w..(k + 1) * w];
+        let (sums, diffs) = (&mut buf.sums[k], &mut buf.diffs[k]);
+        for c in 1..w - 1 {
+            let (l, m, r) = (
+                row[c - 1].clamp(0.0, 1.0) as f64,
+                row[c].clamp(0.0, 1.0) as f64,
+                row[c + 1].clamp(0.0, 1.0) as f64,
+            );
+            sums[c] = l + m + r;
+            diffs[c] = r - l;
+        }
+    }
+    for (c, f) in buf.column_fg.iter_mut().enumerate() {
+        *f = fg[c] & fg[w + c] & fg[2 * w + c];
+    }
+    // Eight independent partial sums (column c goes to lane c % 8), so the loop vectorises
+    // without reordering any one sum.
+    let mut ux = [0.0f64; LANES];
+    let mut uy = [0.0f64; LANES];
+    let mut n = [0usize; LANES];
+    // Column c + 1 of the image is index c of these slices, all of length m.
+    let m = w - 2;
+    let [d0, d1, d2] = &buf.diffs;
+    let [s0, s1, s2] = &buf.sums;
+    let (d0, d1, d2) = (&d0[1..1 + m], &d1[1..1 + m], &d2[1..1 + m]);
+    let (s0, s1, s2) = (&s0[1..1 + m], &s1[1..1 + m], &s2[1..1 + m]);
+    let (fl, fm, fr) = (
+        &buf.column_fg[..m],
+        &buf.column_fg[1..1 + m],
+        &buf.column_fg[2..2 + m],
+    );
+    let full = m - m % LANES;
+    for base in (0..full).step_by(LANES) {
+        for l in 0..LANES {
+            let (x, y, k) = window_vector([d0, d1, d2], [s0, s1, s2], [fl, fm, fr], base + l);
+            ux[l] += x;
+            uy[l] += y;
+            n[l] += k;
+        }
+    }
+    for (l, c) in (full..m).enumerate() {
+        let (x, y, k) = window_vector([d0, d1, d2], [s0, s1, s2], [fl, fm, fr], c);
+        ux[l] += x;
+        uy[l] += y;
+        n[l] += k;
+    }
+    (ux.iter().sum(), uy.iter().sum(), n.iter().sum())
+}
+}
+
+/// The unit vector (x, y up) of the window in column `c` of the row slices, and 1, or zeros
+/// when the window is not all foreground or is flat.
+#[inline(always)]
+fn window_vector(
+    diffs: [&[f64]; 3],
+    sums: [&[f64]; 3],
+    fg: [&[bool]; 3],
+    c: usize,
+) -> (f64, f64, usize) {
+    let window_fg = fg[0][c] & fg[1][c] & fg[2][c];
+    // Row 0 of the window is the upper one: oy = +1.
+    let bx = diffs[0][c] + diffs[1][c] + diffs[2][c];
+    let by = sums[0][c] - sums[2][c];
+    let sb = sums[0][c] + sums[1][c] + sums[2][c];
+    let sd = 9.0 - sb;
+    let scale = if sb > 0.0 { 1.0 / sb } else { 0.0 } + if sd > 0.0 { 1.0 / sd } else { 0.0 };
+    let norm = (bx * bx + by * by).sqrt();
+    let counts = window_fg && norm > 0.0 && norm * scale >= MIN_WINDOW_VECTOR;
+    let inv = if counts { 1.0 / norm } else { 0.0 };
+    (bx * inv, by * inv, counts as usize)
+}
+
+/// Independent partial sums in the vectorised reductions.
+const LANES: usize = 8;
 
 /// Angle of (x, y) in degrees, [0, 360); 0 for the zero vector.
 pub fn angle_degrees(x: f64, y: f64) -> f64 {

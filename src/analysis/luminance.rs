@@ -37,12 +37,20 @@ pub fn linear_to_srgb(l: f32) -> f32 {
 
 const ENCODE_LUT_SIZE: usize = 4096;
 
-fn encode_lut() -> &'static [f32] {
-    static LUT: std::sync::OnceLock<Vec<f32>> = std::sync::OnceLock::new();
+/// The table behind [`linear_to_srgb_fast`]: samples `0..=ENCODE_LUT_SIZE + 1` of the exact
+/// encoding at `i / ENCODE_LUT_SIZE`. Loops over many pixels fetch it once and call
+/// [`encode_with`]; its fixed size lets the compiler drop the bounds checks and gather.
+pub type EncodeLut = [f32; ENCODE_LUT_SIZE + 2];
+
+/// The shared [`EncodeLut`].
+pub fn encode_lut() -> &'static EncodeLut {
+    static LUT: std::sync::OnceLock<EncodeLut> = std::sync::OnceLock::new();
     LUT.get_or_init(|| {
-        (0..=ENCODE_LUT_SIZE + 1)
-            .map(|i| linear_to_srgb(i as f32 / ENCODE_LUT_SIZE as f32))
-            .collect()
+        let mut t = [0.0f32; ENCODE_LUT_SIZE + 2];
+        for (i, v) in t.iter_mut().enumerate() {
+            *v = linear_to_srgb(i as f32 / ENCODE_LUT_SIZE as f32);
+        }
+        t
     })
 }
 
@@ -51,15 +59,19 @@ fn encode_lut() -> &'static [f32] {
 /// are classified; averages and previews use the exact function.
 #[inline]
 pub fn linear_to_srgb_fast(l: f32) -> f32 {
-    let lut = encode_lut();
-    let x = if l.is_finite() {
-        l.clamp(0.0, 1.0)
-    } else {
-        0.0
-    } * ENCODE_LUT_SIZE as f32;
-    let i = (x as usize).min(ENCODE_LUT_SIZE - 1);
+    encode_with(encode_lut(), l)
+}
+
+/// [`linear_to_srgb_fast`] with the table ([`encode_lut`]) passed in. Not-a-number and
+/// infinities encode to 0, like [`linear_to_srgb`].
+#[inline(always)]
+pub fn encode_with(lut: &EncodeLut, l: f32) -> f32 {
+    let l = if l.is_finite() { l } else { 0.0 };
+    let x = l.clamp(0.0, 1.0) * ENCODE_LUT_SIZE as f32;
+    let i = (x as i32).clamp(0, ENCODE_LUT_SIZE as i32 - 1);
     let t = x - i as f32;
-    lut[i] + (lut[i + 1] - lut[i]) * t
+    let (a, b) = (lut[i as usize], lut[i as usize + 1]);
+    a + (b - a) * t
 }
 
 /// An 8-bit sRGB code value to linear light.

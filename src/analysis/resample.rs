@@ -93,6 +93,37 @@ impl FixedTaps {
     }
 }
 
+crate::wide_fn! {
+/// `acc += weight x row`, element by element.
+fn add_weighted(acc: &mut [f32], row: &[f32], weight: f32) -> () {
+    for (v, &p) in acc.iter_mut().zip(row) {
+        *v += weight * p;
+    }
+}
+}
+
+/// The horizontal half of the reduction: one vertically combined row `src` of `CH`-channel
+/// pixels to the output row `out`, with the fixed-tap area weights.
+#[inline]
+fn reduce_row<const CH: usize>(fx: &FixedTaps, src: &[f32], out: &mut [f32]) {
+    let taps = fx.taps;
+    for ((&first_x, wxs), o) in fx
+        .first
+        .iter()
+        .zip(fx.weights.chunks_exact(taps))
+        .zip(out.chunks_exact_mut(CH))
+    {
+        let src = &src[first_x * CH..(first_x + taps) * CH];
+        let mut acc = [0.0f32; CH];
+        for (&wx, p) in wxs.iter().zip(src.chunks_exact(CH)) {
+            for (a, &v) in acc.iter_mut().zip(p) {
+                *a += wx * v;
+            }
+        }
+        o.copy_from_slice(&acc);
+    }
+}
+
 /// Reduces a still to the working resolution.
 pub fn to_working(decoded: &Decoded, max_side: Option<u32>) -> Working {
     let (ww, wh, _) = working_size(decoded.width, decoded.height, max_side);
@@ -140,11 +171,7 @@ pub fn to_working(decoded: &Decoded, max_side: Option<u32>) -> Working {
                         }
                     };
                     match decoded.transparent.as_deref() {
-                        None => {
-                            for (v, &p) in vbuf.iter_mut().zip(row) {
-                                *v += wy * p;
-                            }
-                        }
+                        None => add_weighted(vbuf, row, wy),
                         Some(t) => {
                             let trow = &t[y * w..(y + 1) * w];
                             for ((v, p), &tr) in
@@ -160,21 +187,10 @@ pub fn to_working(decoded: &Decoded, max_side: Option<u32>) -> Working {
                         }
                     }
                 }
-                let taps = fx.taps;
-                for ((&first_x, wxs), o) in fx
-                    .first
-                    .iter()
-                    .zip(fx.weights.chunks_exact(taps))
-                    .zip(out.chunks_exact_mut(ch))
-                {
-                    let src = &vbuf[first_x * ch..(first_x + taps) * ch];
-                    let mut acc = [0.0f32; 4];
-                    for (&wx, p) in wxs.iter().zip(src.chunks_exact(ch)) {
-                        for (a, &v) in acc.iter_mut().zip(p) {
-                            *a += wx * v;
-                        }
-                    }
-                    o.copy_from_slice(&acc[..ch]);
+                if ch == 3 {
+                    reduce_row::<3>(&fx, vbuf, out);
+                } else {
+                    reduce_row::<4>(&fx, vbuf, out);
                 }
             },
         );
