@@ -422,6 +422,34 @@ fn threshold_and_sigma_flags() {
 }
 
 #[test]
+fn working_side_flag() {
+    let dir = TempDir::new().unwrap();
+    let p = dir.path().join("big.png");
+    sphere(640, 480).save(&p).unwrap();
+    let theta = |args: &[&str]| {
+        let xml = analyze_ok(args.iter().copied().chain([p.to_str().unwrap()]));
+        analyses(&xml)[0].1
+    };
+    let default = theta(&[]);
+    // Reduced to 64 px or kept at 640 (larger than the image: never enlarged), the lit side
+    // is found alike, but not with the same digits: the flag reaches the analysis.
+    for side in ["64", "4096"] {
+        let t = theta(&["--working-side", side]);
+        assert!(angle_diff(t, default) < 3.0, "{side}: {t} vs {default}");
+        assert_ne!(t, default, "--working-side {side} changed nothing");
+    }
+    for bad in ["0", "8", "20000", "-5", "wide"] {
+        elum()
+            .arg("analyze")
+            .arg(format!("--working-side={bad}"))
+            .arg(&p)
+            .assert()
+            .code(2)
+            .stderr(predicates::str::contains("working side"));
+    }
+}
+
+#[test]
 fn stencil_preview_is_written_at_input_size() {
     let dir = TempDir::new().unwrap();
     let p = write_sphere(dir.path(), "s.png");
@@ -498,6 +526,7 @@ fn help_explains_every_flag() {
         "--format",
         "--threshold",
         "--sigma",
+        "--working-side",
         "--stencil",
         "--max-pixels",
         "--quiet",

@@ -359,40 +359,50 @@ fn frames_reduced_while_converting_match_the_still_analysis_of_the_full_frame() 
         args: &["-c:v", "ffv1", "-pix_fmt", "bgr0"],
     };
     let clip = encode(dir.path(), "big", w, h, 10, codec, frames.clone());
-    let params = elumination::analysis::Params::default();
+    let still_params = elumination::analysis::Params::default();
     let opts = VideoOptions {
         smoothing: false,
         cut_threshold: 1.0,
         ..Default::default()
     };
-    let out = video::analyse_clip(&clip, &opts, &params, &mut |_| {}).expect("analysed");
-    assert_eq!(out.lighting.analyses.len(), 3);
-    for (a, raw) in out.lighting.analyses.iter().zip(frames) {
-        let image = video::RgbFrame::from_raw(w, h, raw).expect("frame");
-        let decoded = elumination::analysis::from_rgb8(&image).expect("decoded");
-        let still = elumination::analysis::analyse(&decoded, "still", &params)
-            .expect("still")
-            .analysis;
-        assert_eq!((a.width, a.height), (w, h));
-        assert!(
-            angle_error(a.direction.theta, still.direction.theta) < 1.5,
-            "{} vs {}",
-            a.direction.theta,
-            still.direction.theta
-        );
-        assert!((a.direction.beta - still.direction.beta).abs() < 0.05);
-        assert!(
-            (a.entropy - still.entropy).abs() < 0.02,
-            "{} vs {}",
-            a.entropy,
-            still.entropy
-        );
-        match (a.setup, still.setup) {
-            (Setup::ThreePoint { key_fill_ratio: x }, Setup::ThreePoint { key_fill_ratio: y }) => {
-                assert!((x - y).abs() < 0.1, "{x} vs {y}")
+    // At the still's working side, and at the clips' default (a quarter of the pixels), the
+    // frames give what the still analysis of the full frame gives.
+    for params in [
+        still_params.clone(),
+        elumination::analysis::Params::for_clips(),
+    ] {
+        let out = video::analyse_clip(&clip, &opts, &params, &mut |_| {}).expect("analysed");
+        assert_eq!(out.lighting.analyses.len(), 3);
+        for (a, raw) in out.lighting.analyses.iter().zip(frames.clone()) {
+            let image = video::RgbFrame::from_raw(w, h, raw).expect("frame");
+            let decoded = elumination::analysis::from_rgb8(&image).expect("decoded");
+            let still = elumination::analysis::analyse(&decoded, "still", &still_params)
+                .expect("still")
+                .analysis;
+            assert_eq!((a.width, a.height), (w, h));
+            assert!(
+                angle_error(a.direction.theta, still.direction.theta) < 1.5,
+                "{} vs {}",
+                a.direction.theta,
+                still.direction.theta
+            );
+            assert!((a.direction.beta - still.direction.beta).abs() < 0.05);
+            assert!(
+                (a.entropy - still.entropy).abs() < 0.02,
+                "{} vs {}",
+                a.entropy,
+                still.entropy
+            );
+            match (a.setup, still.setup) {
+                (
+                    Setup::ThreePoint { key_fill_ratio: x },
+                    Setup::ThreePoint { key_fill_ratio: y },
+                ) => {
+                    assert!((x - y).abs() < 0.1, "{x} vs {y}")
+                }
+                (Setup::CrossKeys, Setup::CrossKeys) => {}
+                other => panic!("setups differ: {other:?}"),
             }
-            (Setup::CrossKeys, Setup::CrossKeys) => {}
-            other => panic!("setups differ: {other:?}"),
         }
     }
 }

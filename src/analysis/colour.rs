@@ -114,10 +114,11 @@ crate::wide_fn! {
 /// [`BLOCK`] through passes over plain arrays (encode each channel, classify, find the hue
 /// bin, sum the chromatic ones), which the compiler turns into vector code with selects for
 /// the branches of the per-pixel formulas; only the histogram update stays scalar. Pixels
-/// that do not count land in a spare bin past the last hue.
-fn accumulate(pixels: &[f32], opaque: Option<&[bool]>, lut: &EncodeLut) -> Acc {
+/// that do not count land in a spare bin past the last hue. `codes`, when given, are the
+/// pixels' exact 8-bit sRGB codes: then they are the encoding, and no look-up is needed.
+fn accumulate(pixels: &[f32], codes: Option<&[u8]>, opaque: Option<&[bool]>, lut: &EncodeLut) -> Acc {
     const SPARE: usize = HUE_BINS;
-    let mut hist = [0u32; HUE_BINS + 1];
+    let mut hist = [[0u32; HUE_BINS + 1]; 4];
     let mut sum = [0.0f64; 3];
     let mut opaque_count = 0u64;
     let n = pixels.len() / 3;
@@ -133,17 +134,33 @@ fn accumulate(pixels: &[f32], opaque: Option<&[bool]>, lut: &EncodeLut) -> Acc {
                 lin[k][j] = p[k];
             }
         }
-        for (ek, lk) in e.iter_mut().zip(&mut lin) {
-            for (ej, lj) in ek.iter_mut().zip(lk.iter_mut()) {
-                *ej = encode_with(lut, *lj);
-                *lj = lj.clamp(0.0, 1.0);
+        match codes {
+            Some(codes) => {
+                let unit = code_to_unit();
+                for (j, c) in codes[start * 3..(start + len) * 3].chunks_exact(3).enumerate() {
+                    for k in 0..3 {
+                        e[k][j] = unit[c[k] as usize];
+                    }
+                }
+            }
+            None => {
+                for (ek, lk) in e.iter_mut().zip(&lin) {
+                    for (ej, &lj) in ek.iter_mut().zip(lk) {
+                        *ej = encode_with(lut, lj);
+                    }
+                }
+            }
+        }
+        for lk in lin.iter_mut() {
+            for l in lk.iter_mut() {
+                *l = l.clamp(0.0, 1.0);
             }
         }
         for j in 0..len {
             let px = [e[0][j], e[1][j], e[2][j]];
             let (s, v) = saturation_value(px);
             counts[j] = is_chromatic(s, v);
-            bins[j] = (hue_degrees(px) as usize).min(HUE_BINS - 1) as u16;
+            bins[j] = (hue_degrees(px) as i32).clamp(0, HUE_BINS as i32 - 1) as u16;
         }
         if let Some(op) = opaque {
             for (c, &o) in counts.iter_mut().zip(&op[start..start + len]) {
@@ -153,20 +170,34 @@ fn accumulate(pixels: &[f32], opaque: Option<&[bool]>, lut: &EncodeLut) -> Acc {
         } else {
             opaque_count += len as u64;
         }
-        for k in 0..3 {
-            let mut s = 0.0f32;
-            for j in 0..len {
-                s += if counts[j] { lin[k][j] } else { 0.0 };
-            }
-            sum[k] += s as f64;
+        for (b, &c) in bins.iter_mut().zip(&counts) {
+            *b = if c { *b } else { SPARE as u16 };
         }
-        for j in 0..len {
-            hist[if counts[j] { bins[j] as usize } else { SPARE }] += 1;
+        // Eight partial sums per channel (pixel j to lane j % 8): independent additions,
+        // so this vectorises; a fixed order, so it is deterministic.
+        for (k, lk) in lin.iter().enumerate() {
+            let mut lanes = [0.0f32; 8];
+            let (lk, ck) = (&lk[..len], &counts[..len]);
+            for (l8, c8) in lk.chunks_exact(8).zip(ck.chunks_exact(8)) {
+                for i in 0..8 {
+                    lanes[i] += if c8[i] { l8[i] } else { 0.0 };
+                }
+            }
+            let tail = len - len % 8;
+            for (i, (&l, &c)) in lk[tail..].iter().zip(&ck[tail..]).enumerate() {
+                lanes[i] += if c { l } else { 0.0 };
+            }
+            sum[k] += lanes.iter().map(|&v| v as f64).sum::<f64>();
+        }
+        // Four histograms take pixels in turn, so a run of equal bins (greys all land in the
+        // spare one) does not wait on one counter's previous increment.
+        for (j, &b) in bins[..len].iter().enumerate() {
+            hist[j % 4][b as usize] += 1;
         }
     }
     let mut a = Acc::new();
-    for (h, &c) in a.hist.iter_mut().zip(&hist) {
-        *h = c as u64;
+    for (k, h) in a.hist.iter_mut().enumerate() {
+        *h = hist.iter().map(|part| part[k] as u64).sum();
     }
     a.chromatic = a.hist.iter().sum();
     a.opaque = opaque_count;
@@ -175,8 +206,28 @@ fn accumulate(pixels: &[f32], opaque: Option<&[bool]>, lut: &EncodeLut) -> Acc {
 }
 }
 
+/// `code / 255` for every 8-bit code (the same value as the division, fetched).
+fn code_to_unit() -> &'static [f32; 256] {
+    static UNIT: std::sync::OnceLock<[f32; 256]> = std::sync::OnceLock::new();
+    UNIT.get_or_init(|| {
+        let mut t = [0.0f32; 256];
+        for (i, v) in t.iter_mut().enumerate() {
+            *v = i as f32 / 255.0;
+        }
+        t
+    })
+}
+
 /// Average colour, chromatic fraction and dominant hues of linear RGB pixels.
 pub fn analyse(rgb: &[f32], opaque: Option<&[bool]>) -> Colour {
+    analyse_with_codes(rgb, None, opaque)
+}
+
+/// [`analyse`], given also the exact 8-bit sRGB codes of the same pixels (`codes.len() ==
+/// rgb.len()`), as a still or frame analysed at its own resolution has them: the codes are
+/// then the HSV input, exactly, and the encoding step is skipped.
+pub fn analyse_with_codes(rgb: &[f32], codes: Option<&[u8]>, opaque: Option<&[bool]>) -> Colour {
+    let codes = codes.filter(|c| c.len() == rgb.len());
     const CHUNK: usize = 8192;
     let n = rgb.len() / 3;
     let lut = encode_lut();
@@ -185,8 +236,9 @@ pub fn analyse(rgb: &[f32], opaque: Option<&[bool]>) -> Colour {
         .map(|c| {
             let range = c * CHUNK..((c + 1) * CHUNK).min(n);
             let pixels = &rgb[range.start * 3..range.end * 3];
-            let op = opaque.map(|o| &o[range]);
-            accumulate(pixels, op, lut)
+            let op = opaque.map(|o| &o[range.clone()]);
+            let codes = codes.map(|c| &c[range.start * 3..range.end * 3]);
+            accumulate(pixels, codes, op, lut)
         })
         // Collected in order and summed sequentially: the same answer on any thread count.
         .collect::<Vec<_>>()
@@ -267,6 +319,43 @@ mod tests {
                 );
             }
         }
+    }
+
+    #[test]
+    fn exact_codes_give_the_same_colour_as_encoding_the_linear_values() {
+        // Random 8-bit pixels away from the S and V cut-offs (where a 1e-4 encoding error
+        // could flip the class): both paths classify alike and bin alike.
+        let mut state = 0x9E37_79B9_7F4A_7C15_u64;
+        let mut codes = Vec::new();
+        while codes.len() < 3 * 5000 {
+            let mut c = [0u8; 3];
+            for v in &mut c {
+                state ^= state << 13;
+                state ^= state >> 7;
+                state ^= state << 17;
+                *v = (state >> 56) as u8;
+            }
+            let e = c.map(|v| v as f32 / 255.0);
+            let (s, v) = saturation_value(e);
+            let h = hue_degrees(e);
+            let near_bin_edge = (h - h.round()).abs() < 0.01;
+            if (s - MIN_SATURATION).abs() > 0.01 && (v - MIN_VALUE).abs() > 0.01 && !near_bin_edge {
+                codes.extend_from_slice(&c);
+            }
+        }
+        let rgb: Vec<f32> = codes.iter().map(|&c| srgb8_to_linear(c)).collect();
+        let opaque: Vec<bool> = (0..codes.len() / 3).map(|i| i % 7 != 3).collect();
+        for op in [None, Some(opaque.as_slice())] {
+            assert_eq!(
+                analyse_with_codes(&rgb, Some(&codes), op),
+                analyse(&rgb, op)
+            );
+        }
+        // Codes of the wrong length are ignored rather than misread.
+        assert_eq!(
+            analyse_with_codes(&rgb, Some(&codes[3..]), None),
+            analyse(&rgb, None)
+        );
     }
 
     #[test]

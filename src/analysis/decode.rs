@@ -531,6 +531,25 @@ fn convert8(
 pub fn from_dynamic(image: DynamicImage) -> Result<Decoded, AnalysisError> {
     let (w, h) = (image.width(), image.height());
     check_size(w, h, u64::MAX)?;
+    // A 16-bit image whose every sample is an 8-bit value times 257 (an 8-bit image stored
+    // as 16-bit, as farbfeld always is) holds 8-bit codes: read it as the 8-bit image it is,
+    // so it gets exactly the 8-bit analysis (and a quarter of the memory).
+    let eight = |samples: &[u16]| samples.par_iter().all(|&v| v % 257 == 0);
+    let image = match image {
+        DynamicImage::ImageLuma16(ref i) if eight(i.as_raw()) => {
+            DynamicImage::ImageLuma8(image.to_luma8())
+        }
+        DynamicImage::ImageLumaA16(ref i) if eight(i.as_raw()) => {
+            DynamicImage::ImageLumaA8(image.to_luma_alpha8())
+        }
+        DynamicImage::ImageRgb16(ref i) if eight(i.as_raw()) => {
+            DynamicImage::ImageRgb8(image.to_rgb8())
+        }
+        DynamicImage::ImageRgba16(ref i) if eight(i.as_raw()) => {
+            DynamicImage::ImageRgba8(image.to_rgba8())
+        }
+        other => other,
+    };
     let l16 = srgb16_lut();
     let a16 = |v: u16| v as f32 / 65535.0;
     let lf = |v: f32| if v.is_finite() { v.max(0.0) } else { 0.0 };
@@ -605,6 +624,20 @@ pub fn from_dynamic(image: DynamicImage) -> Result<Decoded, AnalysisError> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn sixteen_bit_images_of_eight_bit_values_are_read_as_eight_bit() {
+        let eight = image::RgbImage::from_fn(5, 4, |x, y| image::Rgb([x as u8 * 50, y as u8, 7]));
+        let wide = DynamicImage::ImageRgb8(eight.clone()).to_rgb16();
+        let d = from_dynamic(DynamicImage::ImageRgb16(wide.clone())).expect("decodes");
+        assert_eq!(d.pixels, Pixels::Srgb8(eight.into_raw()));
+        // One sample that is not a multiple of 257: genuine 16-bit, kept in linear light.
+        let mut genuine = wide;
+        genuine.get_pixel_mut(2, 1).0[1] = 1000;
+        let d = from_dynamic(DynamicImage::ImageRgb16(genuine)).expect("decodes");
+        assert!(matches!(d.pixels, Pixels::Linear(_)));
+        assert!((d.pixels.linear(3 * (5 + 2) + 1) - srgb16_to_linear(1000)).abs() < 1e-7);
+    }
 
     #[test]
     fn size_checks_are_distinct() {

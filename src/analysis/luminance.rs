@@ -37,18 +37,21 @@ pub fn linear_to_srgb(l: f32) -> f32 {
 
 const ENCODE_LUT_SIZE: usize = 4096;
 
-/// The table behind [`linear_to_srgb_fast`]: samples `0..=ENCODE_LUT_SIZE + 1` of the exact
-/// encoding at `i / ENCODE_LUT_SIZE`. Loops over many pixels fetch it once and call
-/// [`encode_with`]; its fixed size lets the compiler drop the bounds checks and gather.
-pub type EncodeLut = [f32; ENCODE_LUT_SIZE + 2];
+/// The table behind [`linear_to_srgb_fast`]: for each of the `ENCODE_LUT_SIZE` intervals of
+/// linear light, the exact encoding at its start `i / ENCODE_LUT_SIZE` and the difference to
+/// the next sample, side by side so one 8-byte load fetches both. Loops over many pixels
+/// fetch it once and call [`encode_with`]; its fixed size lets the compiler drop the bounds
+/// checks.
+pub type EncodeLut = [[f32; 2]; ENCODE_LUT_SIZE];
 
 /// The shared [`EncodeLut`].
 pub fn encode_lut() -> &'static EncodeLut {
     static LUT: std::sync::OnceLock<EncodeLut> = std::sync::OnceLock::new();
     LUT.get_or_init(|| {
-        let mut t = [0.0f32; ENCODE_LUT_SIZE + 2];
+        let at = |i: usize| linear_to_srgb(i as f32 / ENCODE_LUT_SIZE as f32);
+        let mut t = [[0.0f32; 2]; ENCODE_LUT_SIZE];
         for (i, v) in t.iter_mut().enumerate() {
-            *v = linear_to_srgb(i as f32 / ENCODE_LUT_SIZE as f32);
+            *v = [at(i), at(i + 1) - at(i)];
         }
         t
     })
@@ -70,8 +73,8 @@ pub fn encode_with(lut: &EncodeLut, l: f32) -> f32 {
     let x = l.clamp(0.0, 1.0) * ENCODE_LUT_SIZE as f32;
     let i = (x as i32).clamp(0, ENCODE_LUT_SIZE as i32 - 1);
     let t = x - i as f32;
-    let (a, b) = (lut[i as usize], lut[i as usize + 1]);
-    a + (b - a) * t
+    let [a, d] = lut[i as usize];
+    a + d * t
 }
 
 /// An 8-bit sRGB code value to linear light.

@@ -48,6 +48,13 @@ pub const DEFAULT_STILL_NAME: &str = "builtin:default-still";
 /// inputs are area-averaged down to it; smaller ones are analysed at their own size.
 pub const WORKING_SIDE: u32 = 512;
 
+/// Longest side of the working image for the frames of a clip (default of
+/// [`Params::for_clips`]). A quarter of the still's pixels, so that analysing every frame
+/// keeps pace with decoding; on the bench scenes theta moves by under 0.3 degrees, beta by
+/// under 0.02 and entropy by under 0.001 against [`WORKING_SIDE`] (see docs/video.md and
+/// `tests/video_clips.rs`).
+pub const CLIP_WORKING_SIDE: u32 = 256;
+
 /// Default Gaussian sigma as a fraction of the input's longest side (0.3 %: 5.76 px for a
 /// 1920x1080 input, 1.54 working pixels at the default working size).
 pub const DEFAULT_SIGMA_FRACTION: f64 = 0.003;
@@ -84,6 +91,17 @@ impl Default for Params {
             sigma: None,
             threshold: Threshold::Auto,
             working_side: Some(WORKING_SIDE),
+        }
+    }
+}
+
+impl Params {
+    /// The defaults for the frames of a clip: as [`Params::default`], with the working side
+    /// [`CLIP_WORKING_SIDE`].
+    pub fn for_clips() -> Self {
+        Params {
+            working_side: Some(CLIP_WORKING_SIDE),
+            ..Params::default()
         }
     }
 }
@@ -214,7 +232,14 @@ pub fn analyse(
                 sigma_working,
             )
         },
-        || colour::analyse(&working.rgb, working.opaque.as_deref()),
+        || {
+            // At the input's own resolution, 8-bit pixels still have their exact codes.
+            let codes = match &decoded.pixels {
+                Pixels::Srgb8(codes) if scale == 1.0 => Some(codes.as_slice()),
+                _ => None,
+            };
+            colour::analyse_with_codes(&working.rgb, codes, working.opaque.as_deref())
+        },
     );
 
     // Stage 3: Y.

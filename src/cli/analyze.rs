@@ -55,6 +55,13 @@ pub struct AnalyzeArgs {
     #[arg(long, value_name = "S", value_parser = parse_sigma)]
     pub sigma: Option<f64>,
 
+    /// Longest side, in pixels, of the working image the analysis runs on (inputs larger
+    /// than this are area-averaged down to it, smaller ones are analysed as they are).
+    /// Default: 512 for stills, 256 for the frames of clips (see docs/analysis.md and
+    /// docs/video.md).
+    #[arg(long, value_name = "PIXELS", value_parser = parse_working_side)]
+    pub working_side: Option<u32>,
+
     /// Write the stencil preview (the stencil blended over the input) as PNG to FILE. With
     /// several inputs FILE must be an existing directory; each preview is then named
     /// INPUT-STEM.stencil.png inside it.
@@ -162,6 +169,15 @@ fn parse_threshold(s: &str) -> Result<Threshold, String> {
         .map_err(|_| format!("'{s}' is neither `auto` nor a level from 0 to 255"))
 }
 
+fn parse_working_side(s: &str) -> Result<u32, String> {
+    match s.parse::<u32>() {
+        Ok(v) if (16..=16384).contains(&v) => Ok(v),
+        _ => Err(format!(
+            "'{s}' is not a working side from 16 to 16384 pixels"
+        )),
+    }
+}
+
 fn parse_sigma(s: &str) -> Result<f64, String> {
     match s.parse::<f64>() {
         Ok(v) if v.is_finite() && v > 0.0 && v <= 1000.0 => Ok(v),
@@ -266,7 +282,11 @@ pub fn run(args: AnalyzeArgs) -> ExitCode {
     let params = Params {
         sigma: args.sigma,
         threshold: args.threshold,
-        ..Params::default()
+        working_side: Some(args.working_side.unwrap_or(analysis::WORKING_SIDE)),
+    };
+    let clip_params = Params {
+        working_side: Some(args.working_side.unwrap_or(analysis::CLIP_WORKING_SIDE)),
+        ..params.clone()
     };
     let limits = DecodeLimits {
         max_pixels: args.max_pixels,
@@ -301,7 +321,7 @@ pub fn run(args: AnalyzeArgs) -> ExitCode {
     // Clips one after another: each already decodes and analyses in parallel.
     for ((input, kind), slot) in inputs.iter().zip(&kinds).zip(results.iter_mut()) {
         if let (Kind::Clip, Input::File(path)) = (kind, input) {
-            *slot = Some(analyse_clip(path, &video_opts, &params));
+            *slot = Some(analyse_clip(path, &video_opts, &clip_params));
         }
     }
 

@@ -407,8 +407,26 @@ fn has_luma_plane(format: Pixel) -> bool {
     )
 }
 
-/// Converts decoded frames on the decoding thread. Holds the (non-`Send`) swscale contexts,
-/// rebuilt when the frame size or format changes.
+/// A new reference to a decoded frame's picture (`av_frame_ref`: the buffers are shared and
+/// reference-counted, not copied), so the frame can travel to a worker while the decoder
+/// goes on with the next one.
+pub(crate) fn share(frame: &VideoFrame) -> Result<VideoFrame, VideoError> {
+    let mut shared = VideoFrame::empty();
+    // SAFETY: both pointers are valid AVFrames owned by their wrappers; av_frame_ref only
+    // adds references to `frame`'s buffers and copies its properties into the empty frame.
+    let status = unsafe { ffmpeg::ffi::av_frame_ref(shared.as_mut_ptr(), frame.as_ptr()) };
+    if status < 0 {
+        return Err(VideoError::Ffmpeg(format!(
+            "cannot reference a decoded frame: {}",
+            ffmpeg::Error::from(status)
+        )));
+    }
+    Ok(shared)
+}
+
+/// Converts decoded frames. Holds the (non-`Send`) swscale contexts, rebuilt when the frame
+/// size or format changes: the decoding thread keeps one for the cut signatures, and every
+/// analysis worker one for the RGB conversion of the frames it analyses.
 pub(crate) struct Converter {
     rgb: Option<scaling::Context>,
     grey: Option<scaling::Context>,

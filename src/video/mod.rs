@@ -250,9 +250,18 @@ where
 /// FFmpeg's area scaler while they are converted (in gamma-encoded RGB; the still path
 /// averages in linear light, see docs/video.md). The still analyser's per-frame remarks are not repeated for every
 /// frame of a clip.
-#[derive(Debug, Clone, Default)]
+#[derive(Debug, Clone)]
 pub struct StillAnalyser {
     pub params: crate::analysis::Params,
+}
+
+impl Default for StillAnalyser {
+    /// The still analyser with the clip defaults ([`crate::analysis::Params::for_clips`]).
+    fn default() -> Self {
+        StillAnalyser {
+            params: crate::analysis::Params::for_clips(),
+        }
+    }
 }
 
 impl StillAnalyser {

@@ -1,14 +1,17 @@
 //! The clip pipeline: decode thread -> bounded channel -> rayon workers -> re-ordering.
 //!
-//! - The **decoding thread** owns the demuxer, the decoder and the swscale contexts (which are
-//!   not `Send`). For every decoded frame it computes the cut signature (cheap, from the luma
-//!   plane), asks the [`Sampler`] whether to analyse it, and converts only sampled frames to
-//!   RGB. Each sampled frame becomes an owned job.
+//! - The **decoding thread** owns the demuxer and the decoder. For every decoded frame it
+//!   computes the cut signature (cheap, straight from the luma plane) and asks the
+//!   [`Sampler`] whether to analyse it. A sampled frame becomes a job holding a new
+//!   reference to the decoded picture (shared buffers, no copy); unsampled frames are never
+//!   converted.
 //! - Jobs go through a **bounded channel** of [`queue_capacity`] slots, so decoding blocks
-//!   when the analysers fall behind: at most `capacity + workers` RGB frames exist at once,
-//!   whatever the clip's length.
-//! - **Rayon workers** (a pool of [`workers`] threads per clip) run the still analyser on
-//!   jobs as they come (`par_bridge`).
+//!   when the analysers fall behind: at most `capacity + workers` sampled pictures are held
+//!   at once, whatever the clip's length.
+//! - **Rayon workers** (a pool of [`workers`] threads per clip) take jobs as they come
+//!   (`par_bridge`), convert the picture to RGB at the analyser's working size with their
+//!   own swscale context (so conversion runs in parallel, off the decoding thread), and run
+//!   the still analyser.
 //! - The calling thread receives results, cuts, warnings and progress, puts analyses back in
 //!   time order (a small re-ordering buffer keyed by sequence number), calls the progress
 //!   callback, and finally builds the track.
@@ -21,13 +24,17 @@ use std::sync::mpsc;
 use rayon::iter::{ParallelBridge, ParallelIterator};
 
 use super::cuts::CutDetector;
-use super::decode::{Clip, Converter, DecodeEvent};
+use super::decode::{share, Clip, Converter, DecodeEvent};
 use super::sampler::{Sampler, Verdict};
 use super::track::{self, Key};
-use super::{
-    source_name, ClipOutcome, FrameAnalyser, Progress, RgbFrame, VideoError, VideoOptions,
-};
+use super::{source_name, ClipOutcome, FrameAnalyser, Progress, VideoError, VideoOptions};
 use crate::protocol::{Cut, Lighting, Warning};
+use ffmpeg_next::util::frame::video::Video as VideoFrame;
+
+thread_local! {
+    /// Each analysis worker's scaler (swscale contexts cannot move between threads).
+    static WORKER_CONVERTER: std::cell::RefCell<Converter> = std::cell::RefCell::new(Converter::new());
+}
 
 /// Analysis threads: one per available core.
 pub fn workers() -> usize {
@@ -41,12 +48,11 @@ pub fn queue_capacity() -> usize {
 
 struct Job {
     seq: u64,
-    /// Size of the decoded frame (the image may be reduced).
-    original: (u32, u32),
     time: f64,
     frame: u64,
     segment: u32,
-    image: RgbFrame,
+    /// The decoded picture (a shared reference, see [`share`]); the worker converts it.
+    picture: VideoFrame,
 }
 
 enum Event {
@@ -149,15 +155,7 @@ pub fn analyse_clip_with(
         let decode_events = ev_tx.clone();
         let decode_source = source.clone();
         let decoder = scope.spawn(move || {
-            decode_thread(
-                path,
-                &mut clip,
-                opts,
-                analyser,
-                &decode_source,
-                job_tx,
-                decode_events,
-            )
+            decode_thread(path, &mut clip, opts, &decode_source, job_tx, decode_events)
         });
 
         let worker_events = ev_tx.clone();
@@ -168,10 +166,17 @@ pub fn analyse_clip_with(
                     .into_iter()
                     .par_bridge()
                     .for_each_with(worker_events, |events, job| {
-                        let key = analyser
-                            .analyse_scaled(&job.image, &worker_source, job.original)
+                        let original = (job.picture.width(), job.picture.height());
+                        let size = analyser.frame_size(original.0, original.1);
+                        let key = WORKER_CONVERTER
+                            .with(|c| c.borrow_mut().rgb(&job.picture, size))
+                            .map_err(|e| e.to_string())
+                            .and_then(|image| {
+                                drop(job.picture);
+                                analyser.analyse_scaled(&image, &worker_source, original)
+                            })
                             .map(|mut report| {
-                                (report.analysis.width, report.analysis.height) = job.original;
+                                (report.analysis.width, report.analysis.height) = original;
                                 let key = Key {
                                     time: job.time,
                                     frame: job.frame,
@@ -314,7 +319,6 @@ fn decode_thread(
     path: &Path,
     clip: &mut Clip,
     opts: &VideoOptions,
-    analyser: &dyn FrameAnalyser,
     source: &str,
     jobs: mpsc::SyncSender<Job>,
     events: mpsc::Sender<Event>,
@@ -385,17 +389,14 @@ fn decode_thread(
                     }
                 }
                 if verdict == Verdict::Sample {
-                    let original = (frame.width(), frame.height());
-                    let size = analyser.frame_size(original.0, original.1);
-                    match converter.rgb(frame, size) {
-                        Ok(image) => {
+                    match share(frame) {
+                        Ok(picture) => {
                             let job = Job {
                                 seq,
-                                original,
                                 time,
                                 frame: index,
                                 segment,
-                                image,
+                                picture,
                             };
                             seq += 1;
                             if jobs.send(job).is_err() {
