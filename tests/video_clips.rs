@@ -386,7 +386,12 @@ fn frames_reduced_while_converting_match_the_still_analysis_of_the_full_frame() 
                 a.direction.theta,
                 still.direction.theta
             );
-            assert!((a.direction.beta - still.direction.beta).abs() < 0.05);
+            assert!(
+                (a.direction.beta - still.direction.beta).abs() < 0.05,
+                "beta {} vs {}",
+                a.direction.beta,
+                still.direction.beta
+            );
             assert!(
                 (a.entropy - still.entropy).abs() < 0.02,
                 "{} vs {}",

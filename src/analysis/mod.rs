@@ -49,11 +49,13 @@ pub const DEFAULT_STILL_NAME: &str = "builtin:default-still";
 pub const WORKING_SIDE: u32 = 512;
 
 /// Longest side of the working image for the frames of a clip (default of
-/// [`Params::for_clips`]). A quarter of the still's pixels, so that analysing every frame
-/// keeps pace with decoding; on the bench scenes theta moves by under 0.3 degrees, beta by
-/// under 0.02 and entropy by under 0.001 against [`WORKING_SIDE`] (see docs/video.md and
-/// `tests/video_clips.rs`).
-pub const CLIP_WORKING_SIDE: u32 = 256;
+/// [`Params::for_clips`]): a fifth of the still's pixels, so that analysing every frame keeps
+/// pace with decoding. On the bench scene theta moves by 0.1 degree, beta by 0.01 and entropy
+/// by 0.0003 against [`WORKING_SIDE`]; `tests/video_clips.rs` holds rendered spheres to the
+/// still analysis of the full frame. Below about 200 px beta drifts (0.92 against 0.86 at
+/// 192 px): its runs of at least [`direction::MIN_RUN`] pixels and its calibration assume a
+/// larger image. See docs/video.md.
+pub const CLIP_WORKING_SIDE: u32 = 224;
 
 /// Default Gaussian sigma as a fraction of the input's longest side (0.3 %: 5.76 px for a
 /// 1920x1080 input, 1.54 working pixels at the default working size).

@@ -57,7 +57,7 @@ pub struct AnalyzeArgs {
 
     /// Longest side, in pixels, of the working image the analysis runs on (inputs larger
     /// than this are area-averaged down to it, smaller ones are analysed as they are).
-    /// Default: 512 for stills, 256 for the frames of clips (see docs/analysis.md and
+    /// Default: 512 for stills, 224 for the frames of clips (see docs/analysis.md and
     /// docs/video.md).
     #[arg(long, value_name = "PIXELS", value_parser = parse_working_side)]
     pub working_side: Option<u32>,
