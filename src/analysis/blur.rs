@@ -48,6 +48,7 @@ pub fn gaussian_blur(
     let mut tmp = vec![0.0f32; data.len()];
     tmp.par_chunks_mut(stride)
         .zip(data.par_chunks(stride))
+        .with_min_len(super::MIN_ROWS_PER_TASK)
         .for_each_init(Vec::new, |padded: &mut Vec<f32>, (out, row)| {
             padded.clear();
             let first = &row[..channels];
@@ -70,6 +71,7 @@ pub fn gaussian_blur(
     };
     out.par_chunks_mut(stride)
         .enumerate()
+        .with_min_len(super::MIN_ROWS_PER_TASK)
         .for_each(|(y, orow)| {
             let y = y as isize;
             combine_rows(orow, &k, |i| row(y + i));

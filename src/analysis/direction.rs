@@ -59,6 +59,7 @@ pub fn theta(y: &[f32], fg: &[bool], w: usize, h: usize) -> (f64, f64, usize) {
     }
     let (sx, sy, n) = (1..h - 1)
         .into_par_iter()
+        .with_min_len(super::MIN_ROWS_PER_TASK)
         .map_init(
             || WindowRows::new(w),
             |buf, r| {
@@ -222,6 +223,7 @@ pub fn beta_raw(y: &[f32], fg: &[bool], w: usize, h: usize, theta_deg: f64) -> (
     let steps = (s1 - s0).ceil().max(0.0) as usize;
     let (sum, runs) = (0..lines)
         .into_par_iter()
+        .with_min_len(super::MIN_ROWS_PER_TASK)
         .map(|k| {
             let tt = t0 + 0.5 + k as f64;
             let mut acc = (0.0f64, 0usize);

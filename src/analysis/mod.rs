@@ -61,6 +61,14 @@ pub const CLIP_WORKING_SIDE: u32 = 224;
 /// 1920x1080 input, 1.54 working pixels at the default working size).
 pub const DEFAULT_SIGMA_FRACTION: f64 = 0.003;
 
+/// Parallel loops over rows hand at least this many rows to each task, and loops over pixels
+/// at least [`MIN_PIXELS_PER_TASK`] pixels: a small image (a clip frame at its working size)
+/// is then split into a few tasks instead of dozens, whose scheduling and per-task buffers
+/// would cost more than they share out.
+pub(crate) const MIN_ROWS_PER_TASK: usize = 16;
+/// See [`MIN_ROWS_PER_TASK`].
+pub(crate) const MIN_PIXELS_PER_TASK: usize = 1 << 14;
+
 /// Below this direction confidence the image is reported as having no dominant light direction.
 pub const MIN_CONFIDENCE: f64 = 0.05;
 

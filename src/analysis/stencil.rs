@@ -120,10 +120,15 @@ impl Stencil {
         threshold: u8,
     ) -> Stencil {
         let foreground: Vec<bool> = match opaque {
-            None => y8.par_iter().map(|&v| v > threshold).collect(),
+            None => y8
+                .par_iter()
+                .with_min_len(super::MIN_PIXELS_PER_TASK)
+                .map(|&v| v > threshold)
+                .collect(),
             Some(op) => y8
                 .par_iter()
                 .zip(op.par_iter())
+                .with_min_len(super::MIN_PIXELS_PER_TASK)
                 .map(|(&v, &o)| o && v > threshold)
                 .collect(),
         };
@@ -152,7 +157,11 @@ impl Stencil {
     }
 
     pub fn foreground_count(&self) -> usize {
-        self.foreground.par_iter().filter(|&&f| f).count()
+        self.foreground
+            .par_iter()
+            .with_min_len(super::MIN_PIXELS_PER_TASK)
+            .filter(|&&f| f)
+            .count()
     }
 
     /// Fraction of all working pixels that are foreground.

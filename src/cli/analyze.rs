@@ -22,7 +22,8 @@ use std::process::ExitCode;
     elum analyze photo.jpg --format json       # the same content as JSON\n  \
     elum analyze shots/*.png -o lighting.xml   # a batch, one <Analysis> each\n  \
     elum analyze photo.jpg --threshold 40 --stencil stencil.png\n  \
-    elum analyze clip.mp4 --step-ms 100 --fps 25 # a clip: a light track\n\n\
+    elum analyze clip.mp4 --step-ms 100 --fps 25 # a clip: a light track\n  \
+    elum analyze clip.mp4 --working-side 512   # clip frames at the stills' size\n\n\
     Clips are recognised by their content (any container and codec FFmpeg decodes) and give \
     one <Analysis> per sampled frame (with time, DeltaTime, frame, segment), <Cut> elements \
     at hard cuts and <Warning>s for damaged data; see docs/video.md.\n\n\
