@@ -56,10 +56,10 @@ pub struct AnalyzeArgs {
     #[arg(long, value_name = "S", value_parser = parse_sigma)]
     pub sigma: Option<f64>,
 
-    /// Longest side, in pixels, of the working image the analysis runs on (inputs larger
-    /// than this are area-averaged down to it, smaller ones are analysed as they are).
-    /// Default: 512 for stills, 224 for the frames of clips (see docs/analysis.md and
-    /// docs/video.md).
+    /// Longest side, in pixels (16-16384), of the working image the analysis runs on: inputs
+    /// larger than this are area-averaged down to it, smaller ones are analysed as they are.
+    /// Default: 512 for stills, 224 for the frames of clips, which keeps analysing every
+    /// frame close to the decoding speed (see docs/analysis.md and docs/video.md).
     #[arg(long, value_name = "PIXELS", value_parser = parse_working_side)]
     pub working_side: Option<u32>,
 
