@@ -2,6 +2,8 @@
 //! Inputs are real image files the tests write with the image crate (or by hand, for the
 //! broken ones); outputs are parsed back with independent readers (roxmltree, serde_json).
 
+mod analysis_support;
+
 use assert_cmd::Command;
 use image::{Rgb, RgbImage};
 use std::path::{Path, PathBuf};
@@ -178,44 +180,6 @@ fn expect_error(path: &Path, extra: &[&str], cause: &str) {
     );
 }
 
-/// A PNG header claiming `w` x `h` pixels, with valid CRCs and no image data.
-fn png_header(w: u32, h: u32) -> Vec<u8> {
-    fn crc32(bytes: &[u8]) -> u32 {
-        let mut c = 0xffff_ffffu32;
-        for &b in bytes {
-            c ^= b as u32;
-            for _ in 0..8 {
-                c = if c & 1 != 0 {
-                    0xedb8_8320 ^ (c >> 1)
-                } else {
-                    c >> 1
-                };
-            }
-        }
-        !c
-    }
-    let mut v = vec![0x89, b'P', b'N', b'G', 0x0d, 0x0a, 0x1a, 0x0a];
-    let mut ihdr = b"IHDR".to_vec();
-    ihdr.extend_from_slice(&w.to_be_bytes());
-    ihdr.extend_from_slice(&h.to_be_bytes());
-    ihdr.extend_from_slice(&[8, 2, 0, 0, 0]);
-    v.extend_from_slice(&13u32.to_be_bytes());
-    v.extend_from_slice(&ihdr);
-    v.extend_from_slice(&crc32(&ihdr).to_be_bytes());
-    // A first IDAT chunk (the start of a zlib stream) as a real file would have, then IEND.
-    for (kind, data) in [
-        (&b"IDAT"[..], &[0x78u8, 0x9c, 0x62, 0x60][..]),
-        (&b"IEND"[..], &[][..]),
-    ] {
-        let mut chunk = kind.to_vec();
-        chunk.extend_from_slice(data);
-        v.extend_from_slice(&(data.len() as u32).to_be_bytes());
-        v.extend_from_slice(&chunk);
-        v.extend_from_slice(&crc32(&chunk).to_be_bytes());
-    }
-    v
-}
-
 #[test]
 fn bad_inputs_get_one_clear_line() {
     let dir = TempDir::new().unwrap();
@@ -250,7 +214,7 @@ fn bad_inputs_get_one_clear_line() {
     );
 
     let huge = d.join("huge.png");
-    std::fs::write(&huge, png_header(100_000, 100_000)).unwrap();
+    std::fs::write(&huge, analysis_support::png_header_only(100_000, 100_000)).unwrap();
     expect_error(&huge, &[], "100000");
 
     let tiny = d.join("tiny.png");
