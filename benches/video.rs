@@ -13,6 +13,9 @@
 //!   still analyser alone on 50 frames of its working size, one after another: the cost the
 //!   pipeline spreads over its workers), `step_100ms_analyse`.
 
+#[path = "../tests/video_support/mod.rs"]
+mod video_support;
+
 use std::hint::black_box;
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -22,20 +25,11 @@ use criterion::{Criterion, Throughput};
 use elumination::protocol::{Analysis, Colour, Direction, Setup, StencilInfo, ThresholdMethod};
 use elumination::video::{self, RgbFrame, VideoOptions};
 
-fn ffmpeg(args: &[&str]) {
-    let status = Command::new("ffmpeg")
-        .args(["-hide_banner", "-loglevel", "error", "-y"])
-        .args(args)
-        .status()
-        .expect("ffmpeg CLI");
-    assert!(status.success(), "ffmpeg {args:?}");
-}
-
 /// A clip of moving test patterns with a moving light-like gradient, H.264 in MP4.
 fn make_clip(dir: &Path, name: &str, size: &str, seconds: u32) -> PathBuf {
     let out = dir.join(name);
     let src = format!("testsrc2=size={size}:rate=25:duration={seconds}");
-    ffmpeg(&[
+    video_support::ffmpeg(&[
         "-f",
         "lavfi",
         "-i",
