@@ -7,11 +7,16 @@
 //! processes of this bench binary so that each has its own high-water mark.
 //!
 //! Groups (all in the same run, so their ratios are meaningful):
-//! - `video/720p` and `video/1080p`: `decode_only` (every frame decoded, one converted),
-//!   `decode_convert` (every frame decoded and converted to RGB, analysis skipped),
+//! - `video/720p` and `video/1080p`: `decode_only` (the pipeline with every frame decoded,
+//!   its cut signature computed, one converted), `ffmpeg_decode` and `ffmpeg_decode_rgb`
+//!   (baselines with ffmpeg-next alone: bare decoding, and decoding with every frame
+//!   converted to full-size RGB by swscale),
 //!   `decode_analyse` (every frame through the still analyser), `analyser_only_serial` (the
 //!   still analyser alone on 50 frames of its working size, one after another: the cost the
 //!   pipeline spreads over its workers), `step_100ms_analyse`.
+//! - `convert/720p_to_224x126` and `convert/1080p_to_224x126`: one decoded 4:2:0 frame to RGB
+//!   at the clip working size, by `video::yuv` (`rust_area`, what the pipeline uses) and by
+//!   swscale's area scaler (`swscale_area`, the baseline).
 
 #[path = "../tests/video_support/mod.rs"]
 mod video_support;
@@ -105,8 +110,11 @@ fn throughput(c: &mut Criterion, dir: &Path) {
         group.bench_function("decode_only", |b| {
             b.iter(|| run(&clip, &decode_only, &no_analysis))
         });
-        group.bench_function("decode_convert", |b| {
-            b.iter(|| run(&clip, &every, &no_analysis))
+        group.bench_function("ffmpeg_decode", |b| {
+            b.iter(|| ffmpeg_baseline(&clip, false))
+        });
+        group.bench_function("ffmpeg_decode_rgb", |b| {
+            b.iter(|| ffmpeg_baseline(&clip, true))
         });
         group.bench_function("decode_analyse", |b| {
             b.iter(|| run(&clip, &every, &analyser))
@@ -136,6 +144,142 @@ fn throughput(c: &mut Criterion, dir: &Path) {
         });
         group.bench_function("step_100ms_analyse", |b| {
             b.iter(|| run(&clip, &step, &analyser))
+        });
+        group.finish();
+    }
+}
+
+/// Baselines outside the project's pipeline, with ffmpeg-next alone: every frame decoded
+/// (frame threads, FFmpeg's default count, as the pipeline's decoder), and with `rgb` each
+/// one converted to full-size RGB24 by swscale on the decoding thread, as a player or
+/// OpenCV's `VideoCapture::read` does. Returns the frame count.
+fn ffmpeg_baseline(path: &Path, rgb: bool) -> usize {
+    use ffmpeg_next::codec::threading;
+    use ffmpeg_next::format::Pixel;
+    use ffmpeg_next::software::scaling;
+    use ffmpeg_next::util::frame::video::Video;
+    let mut input = ffmpeg_next::format::input(path).expect("opens");
+    let stream = input
+        .streams()
+        .best(ffmpeg_next::media::Type::Video)
+        .expect("video");
+    let index = stream.index();
+    let mut context =
+        ffmpeg_next::codec::Context::from_parameters(stream.parameters()).expect("codec");
+    context.set_threading(threading::Config {
+        kind: threading::Type::Frame,
+        count: 0,
+        ..Default::default()
+    });
+    let mut decoder = context.decoder().video().expect("decoder");
+    let mut scaler = None;
+    let (mut frame, mut out) = (Video::empty(), Video::empty());
+    let mut frames = 0;
+    let mut receive = |decoder: &mut ffmpeg_next::decoder::Video| {
+        while decoder.receive_frame(&mut frame).is_ok() {
+            frames += 1;
+            if rgb {
+                let sws = scaler.get_or_insert_with(|| {
+                    scaling::Context::get(
+                        frame.format(),
+                        frame.width(),
+                        frame.height(),
+                        Pixel::RGB24,
+                        frame.width(),
+                        frame.height(),
+                        scaling::Flags::BILINEAR,
+                    )
+                    .expect("swscale")
+                });
+                sws.run(&frame, &mut out).expect("converts");
+                black_box(out.data(0)[0]);
+            }
+        }
+    };
+    for (s, packet) in input.packets() {
+        if s.index() == index {
+            decoder.send_packet(&packet).expect("decodes");
+            receive(&mut decoder);
+        }
+    }
+    decoder.send_eof().expect("flushes");
+    receive(&mut decoder);
+    frames
+}
+
+/// A 4:2:0 frame of smooth asymmetric content (BT.709, limited range), as decoders give.
+fn yuv_frame(w: u32, h: u32) -> ffmpeg_next::util::frame::video::Video {
+    use ffmpeg_next::format::Pixel;
+    let mut f = ffmpeg_next::util::frame::video::Video::new(Pixel::YUV420P, w, h);
+    for plane in 0..3 {
+        let (pw, ph) = if plane == 0 {
+            (w as usize, h as usize)
+        } else {
+            ((w as usize).div_ceil(2), (h as usize).div_ceil(2))
+        };
+        let stride = f.stride(plane);
+        for (y, row) in f.data_mut(plane).chunks_mut(stride).take(ph).enumerate() {
+            for (x, v) in row[..pw].iter_mut().enumerate() {
+                *v = (16 + (x * 150 / pw + y * 60 / ph + plane * 20) % 220) as u8;
+            }
+        }
+    }
+    f
+}
+
+/// Converting one decoded 4:2:0 frame to RGB at the clip working size: the project's
+/// area reduction (`video::yuv`) against swscale's area scaler (the baseline: what the
+/// pipeline used before), in the same run.
+fn conversion(c: &mut Criterion) {
+    use ffmpeg_next::format::Pixel;
+    use ffmpeg_next::software::scaling;
+    use video::yuv::{Chroma, Matrix, Plane, Reducer, YuvImage, YuvToRgb};
+    ffmpeg_next::init().expect("ffmpeg");
+    for (label, (w, h)) in [("720p", (1280u32, 720u32)), ("1080p", (1920, 1080))] {
+        let frame = yuv_frame(w, h);
+        let analyser = still_analysis();
+        let (ow, oh) = video::FrameAnalyser::frame_size(&analyser, w, h);
+        let mut group = c.benchmark_group(format!("convert/{label}_to_{ow}x{oh}"));
+        group.sample_size(30);
+        let mut sws = scaling::Context::get(
+            Pixel::YUV420P,
+            w,
+            h,
+            Pixel::RGB24,
+            ow,
+            oh,
+            scaling::Flags::AREA,
+        )
+        .expect("swscale");
+        let mut out = ffmpeg_next::util::frame::video::Video::empty();
+        group.bench_function("swscale_area", |b| {
+            b.iter(|| {
+                sws.run(&frame, &mut out).expect("converts");
+                black_box(out.data(0)[0])
+            })
+        });
+        let (cw, ch) = ((w as usize).div_ceil(2), (h as usize).div_ceil(2));
+        let plane = |i: usize, width, height| Plane {
+            data: frame.data(i),
+            stride: frame.stride(i),
+            width,
+            height,
+        };
+        let image = YuvImage {
+            luma: plane(0, w as usize, h as usize),
+            chroma: Chroma::Planar {
+                cb: plane(1, cw, ch),
+                cr: plane(2, cw, ch),
+            },
+        };
+        let matrix = YuvToRgb::new(Matrix::Bt709, false);
+        let mut reducer = Reducer::new(
+            (w as usize, h as usize),
+            (cw, ch),
+            (ow as usize, oh as usize),
+        );
+        group.bench_function("rust_area", |b| {
+            b.iter(|| black_box(reducer.to_rgb(&image, &matrix).expect("complete")))
         });
         group.finish();
     }
@@ -187,6 +331,7 @@ fn main() {
     if std::env::var_os("ELUM_VIDEO_SKIP_MEMORY").is_none() {
         memory(dir.path());
     }
+    conversion(&mut c);
     throughput(&mut c, dir.path());
     c.final_summary();
 }

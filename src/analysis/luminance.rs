@@ -57,6 +57,14 @@ pub fn encode_lut() -> &'static EncodeLut {
     })
 }
 
+/// `v` clipped to [0, 1], with NaN to 0. Unlike `f32::clamp` (which keeps NaN), the result
+/// is always a number, which lets the compiler convert it to an integer without checks.
+#[inline(always)]
+#[allow(clippy::manual_clamp)]
+pub(crate) fn clip_unit(v: f32) -> f32 {
+    v.max(0.0).min(1.0)
+}
+
 /// [`linear_to_srgb`] by table look-up with linear interpolation (4096 intervals; the
 /// table is exact on the linear segment and within 1e-4 elsewhere). Used where many pixels
 /// are classified; averages and previews use the exact function.
@@ -70,8 +78,10 @@ pub fn linear_to_srgb_fast(l: f32) -> f32 {
 #[inline(always)]
 pub fn encode_with(lut: &EncodeLut, l: f32) -> f32 {
     let l = if l.is_finite() { l } else { 0.0 };
-    let x = l.clamp(0.0, 1.0) * ENCODE_LUT_SIZE as f32;
-    let i = (x as i32).clamp(0, ENCODE_LUT_SIZE as i32 - 1);
+    let x = clip_unit(l) * ENCODE_LUT_SIZE as f32;
+    // SAFETY: `x` is finite and in [0, ENCODE_LUT_SIZE] (`clip_unit` maps NaN to 0). The
+    // unchecked conversion keeps loops over pixels vectorised.
+    let i = unsafe { x.to_int_unchecked::<i32>() }.min(ENCODE_LUT_SIZE as i32 - 1);
     let t = x - i as f32;
     let [a, d] = lut[i as usize];
     a + d * t
@@ -99,13 +109,14 @@ pub fn luminance(rgb: [f32; 3]) -> f32 {
 }
 
 /// Linear Y in [0, 1] to the 8-bit level: `round(255 x clamp(Y, 0, 1))`.
-#[inline]
+#[inline(always)]
 pub fn quantise(y: f32) -> u8 {
-    if y.is_finite() {
-        (y.clamp(0.0, 1.0) * 255.0 + 0.5) as u8
-    } else {
-        0
-    }
+    // Selects rather than branches, and an unchecked conversion of a value known to be in
+    // [0.5, 255.5], so that loops over pixels vectorise (a checked float-to-u8 cast does not).
+    let y = if y.is_finite() { y } else { 0.0 };
+    let t = clip_unit(y) * 255.0 + 0.5;
+    // SAFETY: `t` is finite and in [0.5, 255.5] (`clip_unit` maps NaN to 0), inside i32.
+    unsafe { t.to_int_unchecked::<i32>() as u8 }
 }
 
 /// The Y plane of interleaved linear RGB.
@@ -129,13 +140,18 @@ pub fn y_and_levels(rgb: &[f32]) -> (Vec<f32>, Vec<u8>) {
     y.par_chunks_mut(4096)
         .zip(y8.par_chunks_mut(4096))
         .zip(rgb.par_chunks(4096 * 3))
-        .for_each(|((out, out8), inp)| {
-            for ((o, o8), p) in out.iter_mut().zip(out8.iter_mut()).zip(inp.chunks_exact(3)) {
-                *o = luminance([p[0], p[1], p[2]]);
-                *o8 = quantise(*o);
-            }
-        });
+        .for_each(|((out, out8), inp)| y_and_levels_run(inp, out, out8));
     (y, y8)
+}
+
+crate::wide_fn! {
+/// [`y_and_levels`] of one run of pixels.
+fn y_and_levels_run(rgb: &[f32], y: &mut [f32], y8: &mut [u8]) -> () {
+    for ((o, o8), p) in y.iter_mut().zip(y8.iter_mut()).zip(rgb.chunks_exact(3)) {
+        *o = luminance([p[0], p[1], p[2]]);
+        *o8 = quantise(*o);
+    }
+}
 }
 
 /// The 8-bit levels of a Y plane.

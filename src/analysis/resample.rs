@@ -43,7 +43,7 @@ pub fn working_size(w: u32, h: u32, max_side: Option<u32>) -> (usize, usize, f64
 }
 
 /// For each output index, the input indices and weights (summing to 1) it averages.
-fn area_weights(n_in: usize, n_out: usize) -> Vec<(usize, Vec<f32>)> {
+pub(crate) fn area_weights(n_in: usize, n_out: usize) -> Vec<(usize, Vec<f32>)> {
     let f = n_in as f64 / n_out as f64;
     (0..n_out)
         .map(|o| {
@@ -65,14 +65,29 @@ fn area_weights(n_in: usize, n_out: usize) -> Vec<(usize, Vec<f32>)> {
 
 /// [`area_weights`] laid out with a fixed number of taps per output (zero-padded, windows
 /// shifted to stay inside the input), for a branch-free inner loop.
-struct FixedTaps {
+pub(crate) struct FixedTaps {
     taps: usize,
     first: Vec<usize>,
     weights: Vec<f32>,
 }
 
 impl FixedTaps {
-    fn new(n_in: usize, n_out: usize) -> FixedTaps {
+    /// Taps per output.
+    pub(crate) fn taps(&self) -> usize {
+        self.taps
+    }
+
+    /// Per output: the first input index of its window (`first + taps <= n_in`).
+    pub(crate) fn first(&self) -> &[usize] {
+        &self.first
+    }
+
+    /// Per output, `taps` weights (output-major).
+    pub(crate) fn weights(&self) -> &[f32] {
+        &self.weights
+    }
+
+    pub(crate) fn new(n_in: usize, n_out: usize) -> FixedTaps {
         let aw = area_weights(n_in, n_out);
         let taps = aw.iter().map(|(_, w)| w.len()).max().unwrap_or(1).min(n_in);
         let mut first = Vec::with_capacity(n_out);
@@ -105,7 +120,7 @@ fn add_weighted(acc: &mut [f32], row: &[f32], weight: f32) -> () {
 /// The horizontal half of the reduction: one vertically combined row `src` of `CH`-channel
 /// pixels to the output row `out`, with the fixed-tap area weights.
 #[inline]
-fn reduce_row<const CH: usize>(fx: &FixedTaps, src: &[f32], out: &mut [f32]) {
+pub(crate) fn reduce_row<const CH: usize>(fx: &FixedTaps, src: &[f32], out: &mut [f32]) {
     let taps = fx.taps;
     for ((&first_x, wxs), o) in fx
         .first

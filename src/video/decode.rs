@@ -7,11 +7,14 @@
 //! - Frame index: counted from the first frame of the stream. After a seek (for `start`) the
 //!   index of the first decoded frame is estimated as `round(time x average frame rate)` and
 //!   counted on from there.
-//! - Conversion: only frames that are analysed are converted to RGB24 (swscale; area
-//!   averaging when the analyser asks for a smaller size, bilinear otherwise;
-//!   BT.709 matrix when the stream says so or is at least 720 lines high and unspecified,
-//!   BT.601 otherwise; full or limited range as the frame says). Rows are copied one by one
-//!   with the frame's stride, so padded rows are handled.
+//! - Conversion: only frames that are analysed are converted to 8-bit RGB, at the size the
+//!   analyser asks for. 8-bit planar Y′CbCr and NV12/NV21 frames (what nearly every decoder
+//!   delivers) go through [`super::yuv`]: exact area averaging of each plane, then the
+//!   matrix. Other formats (RGB, palette, high bit depth, ...) go through swscale: area
+//!   averaging when smaller, bilinear otherwise. Both use the BT.709 matrix when the stream
+//!   says so or is at least 720 lines high and unspecified, BT.2020 or SMPTE 240M when the
+//!   stream says so, BT.601 otherwise, and full or limited range as the frame says. Rows are
+//!   read with the frame's stride, so padded rows are handled.
 
 use std::ops::ControlFlow;
 use std::path::Path;
@@ -24,6 +27,7 @@ use ffmpeg::util::frame::video::Video as VideoFrame;
 use ffmpeg_next as ffmpeg;
 
 use super::cuts::Signature;
+use super::yuv::{self, Chroma, Matrix, Plane, YuvImage, YuvToRgb};
 use super::{RgbFrame, VideoError};
 
 /// What a file is, judged by its content.
@@ -428,6 +432,7 @@ pub(crate) fn share(frame: &VideoFrame) -> Result<VideoFrame, VideoError> {
 /// size or format changes: the decoding thread keeps one for the cut signatures, and every
 /// analysis worker one for the RGB conversion of the frames it analyses.
 pub(crate) struct Converter {
+    yuv: Option<yuv::Reducer>,
     rgb: Option<scaling::Context>,
     grey: Option<scaling::Context>,
     rgb_out: VideoFrame,
@@ -445,6 +450,7 @@ fn same_input(ctx: &scaling::Context, frame: &VideoFrame) -> bool {
 impl Converter {
     pub fn new() -> Self {
         Converter {
+            yuv: None,
             rgb: None,
             grey: None,
             rgb_out: VideoFrame::empty(),
@@ -495,6 +501,38 @@ impl Converter {
         if w == 0 || h == 0 || frame.width() == 0 || frame.height() == 0 {
             return Err(VideoError::Ffmpeg("decoded frame has no pixels".into()));
         }
+        if let Some(image) = yuv_image(frame) {
+            let out = (w as usize, h as usize);
+            let reducer = match self.yuv.take() {
+                Some(r) if r.fits(&image, out) => self.yuv.insert(r),
+                _ => {
+                    let chroma = match image.chroma {
+                        Chroma::Planar { cb, .. } => (cb.width, cb.height),
+                        Chroma::Interleaved { pairs, .. } => (pairs.width, pairs.height),
+                    };
+                    let luma = (image.luma.width, image.luma.height);
+                    self.yuv.insert(yuv::Reducer::new(luma, chroma, out))
+                }
+            };
+            let (matrix, full) = colour_matrix(frame);
+            let pixels = reducer
+                .to_rgb(&image, &YuvToRgb::new(matrix, full))
+                .ok_or_else(|| {
+                    VideoError::Ffmpeg("decoded frame is shorter than its size".into())
+                })?;
+            return RgbFrame::from_raw(w, h, pixels)
+                .ok_or_else(|| VideoError::Internal("RGB buffer size mismatch".into()));
+        }
+        self.rgb_swscale(frame, size)
+    }
+
+    /// [`Converter::rgb`] through swscale, for the formats [`yuv`] does not handle.
+    fn rgb_swscale(
+        &mut self,
+        frame: &VideoFrame,
+        size: (u32, u32),
+    ) -> Result<RgbFrame, VideoError> {
+        let (w, h) = size;
         let reusable = self.rgb.as_ref().is_some_and(|c| {
             same_input(c, frame) && c.output().width == w && c.output().height == h
         });
@@ -518,6 +556,8 @@ impl Converter {
             })?;
             set_colourspace(&mut ctx, frame);
             self.rgb = Some(ctx);
+            // A new output size needs a new output frame (swscale refuses a changed one).
+            self.rgb_out = VideoFrame::empty();
         }
         let Some(ctx) = self.rgb.as_mut() else {
             return Err(VideoError::Internal("no scaling context".into()));
@@ -539,10 +579,76 @@ impl Converter {
     }
 }
 
+/// The Y′CbCr matrix and range (`true`: full) of a frame: what the stream says; when it says
+/// nothing, BT.709 from 720 lines up and BT.601 below (what players assume). Full range when
+/// the frame says so or has a JPEG ("J") pixel format.
+pub(crate) fn colour_matrix(frame: &VideoFrame) -> (Matrix, bool) {
+    use ffmpeg::color::{Range, Space};
+    let matrix = match frame.color_space() {
+        Space::BT709 => Matrix::Bt709,
+        Space::Unspecified if frame.height() >= 720 => Matrix::Bt709,
+        Space::BT2020NCL | Space::BT2020CL => Matrix::Bt2020,
+        Space::SMPTE240M => Matrix::Smpte240m,
+        _ => Matrix::Bt601,
+    };
+    let full = frame.color_range() == Range::JPEG
+        || matches!(
+            frame.format(),
+            Pixel::YUVJ420P | Pixel::YUVJ422P | Pixel::YUVJ444P | Pixel::YUVJ440P
+        );
+    (matrix, full)
+}
+
+/// The planes of an 8-bit planar Y′CbCr or NV12/NV21 frame, for [`yuv::Reducer`]; `None` for
+/// any other format, or rows stored bottom-up (negative strides).
+fn yuv_image(frame: &VideoFrame) -> Option<YuvImage<'_>> {
+    // (log2 of the chroma subsampling horizontally, vertically; interleaved; Cr first)
+    let (sx, sy, interleaved, cr_first) = match frame.format() {
+        Pixel::YUV420P | Pixel::YUVJ420P => (1, 1, false, false),
+        Pixel::YUV422P | Pixel::YUVJ422P => (1, 0, false, false),
+        Pixel::YUV444P | Pixel::YUVJ444P => (0, 0, false, false),
+        Pixel::YUV440P | Pixel::YUVJ440P => (0, 1, false, false),
+        Pixel::YUV411P => (2, 0, false, false),
+        Pixel::YUV410P => (2, 2, false, false),
+        Pixel::NV12 => (1, 1, true, false),
+        Pixel::NV21 => (1, 1, true, true),
+        _ => return None,
+    };
+    let planes = if interleaved { 2 } else { 3 };
+    // SAFETY: the pointer is the frame's own AVFrame, valid while `frame` is borrowed.
+    let linesize = unsafe { (*frame.as_ptr()).linesize };
+    if frame.planes() < planes || linesize[..planes].iter().any(|&l| l <= 0) {
+        return None;
+    }
+    let (w, h) = (frame.width() as usize, frame.height() as usize);
+    // Chroma sizes round up (AV_CEIL_RSHIFT), as the decoders allocate them.
+    let (cw, ch) = ((w + (1 << sx) - 1) >> sx, (h + (1 << sy) - 1) >> sy);
+    let plane = |index: usize, width, height| Plane {
+        data: frame.data(index),
+        stride: frame.stride(index),
+        width,
+        height,
+    };
+    let chroma = if interleaved {
+        Chroma::Interleaved {
+            pairs: plane(1, cw, ch),
+            cr_first,
+        }
+    } else {
+        Chroma::Planar {
+            cb: plane(1, cw, ch),
+            cr: plane(2, cw, ch),
+        }
+    };
+    Some(YuvImage {
+        luma: plane(0, w, h),
+        chroma,
+    })
+}
+
 /// Tells swscale which YUV matrix and range the frame uses (it assumes BT.601 limited range
 /// otherwise). RGB output is always full range.
 fn set_colourspace(ctx: &mut scaling::Context, frame: &VideoFrame) {
-    use ffmpeg::color::{Range, Space};
     use ffmpeg::ffi;
     let yuv = frame
         .format()
@@ -551,20 +657,13 @@ fn set_colourspace(ctx: &mut scaling::Context, frame: &VideoFrame) {
     if !yuv {
         return;
     }
-    let matrix = match frame.color_space() {
-        Space::BT709 => ffi::SWS_CS_ITU709,
-        Space::Unspecified if frame.height() >= 720 => ffi::SWS_CS_ITU709,
-        Space::BT2020NCL | Space::BT2020CL => ffi::SWS_CS_BT2020,
-        Space::SMPTE240M => ffi::SWS_CS_SMPTE240M,
-        _ => ffi::SWS_CS_ITU601,
+    let (matrix, full) = colour_matrix(frame);
+    let matrix = match matrix {
+        Matrix::Bt709 => ffi::SWS_CS_ITU709,
+        Matrix::Bt2020 => ffi::SWS_CS_BT2020,
+        Matrix::Smpte240m => ffi::SWS_CS_SMPTE240M,
+        Matrix::Bt601 => ffi::SWS_CS_ITU601,
     };
-    let full = i32::from(
-        frame.color_range() == Range::JPEG
-            || matches!(
-                frame.format(),
-                Pixel::YUVJ420P | Pixel::YUVJ422P | Pixel::YUVJ444P | Pixel::YUVJ440P
-            ),
-    );
     // SAFETY: the context pointer is valid for the lifetime of `ctx`; the coefficient tables
     // are static data owned by libswscale.
     unsafe {
@@ -573,12 +672,182 @@ fn set_colourspace(ctx: &mut scaling::Context, frame: &VideoFrame) {
         ffi::sws_setColorspaceDetails(
             ctx.as_mut_ptr(),
             table,
-            full,
+            i32::from(full),
             rgb_table,
             1,
             0,
             1 << 16,
             1 << 16,
         );
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use ffmpeg::color::{Range, Space};
+
+    /// A 4:2:0 or NV12 frame of smooth, asymmetric content: luma rises to the right and
+    /// down, Cb along x, Cr against y, with no hard edges (where the two filters differ).
+    fn frame(format: Pixel, (w, h): (u32, u32), space: Space, range: Range) -> VideoFrame {
+        init();
+        let mut f = VideoFrame::new(format, w, h);
+        f.set_color_space(space);
+        f.set_color_range(range);
+        let (w, h) = (w as usize, h as usize);
+        let stride = f.stride(0);
+        for (y, row) in f.data_mut(0).chunks_mut(stride).take(h).enumerate() {
+            for (x, v) in row[..w].iter_mut().enumerate() {
+                *v = (30 + 150 * x / w + 40 * y / h) as u8;
+            }
+        }
+        let (cw, ch) = (w.div_ceil(2), h.div_ceil(2));
+        let cb = |x: usize, _y: usize| (70 + 120 * x / cw) as u8;
+        let cr = |_x: usize, y: usize| (190 - 110 * y / ch) as u8;
+        if format == Pixel::NV12 {
+            let stride = f.stride(1);
+            for (y, row) in f.data_mut(1).chunks_mut(stride).take(ch).enumerate() {
+                for x in 0..cw {
+                    row[2 * x] = cb(x, y);
+                    row[2 * x + 1] = cr(x, y);
+                }
+            }
+        } else {
+            for (plane, value) in [(1usize, &cb as &dyn Fn(usize, usize) -> u8), (2, &cr)] {
+                let stride = f.stride(plane);
+                for (y, row) in f.data_mut(plane).chunks_mut(stride).take(ch).enumerate() {
+                    for (x, v) in row[..cw].iter_mut().enumerate() {
+                        *v = value(x, y);
+                    }
+                }
+            }
+        }
+        f
+    }
+
+    fn differences(a: &RgbFrame, b: &RgbFrame) -> (f64, u8) {
+        assert_eq!(a.dimensions(), b.dimensions());
+        let mut sum = 0u64;
+        let mut max = 0u8;
+        for (p, q) in a.as_raw().iter().zip(b.as_raw()) {
+            let d = p.abs_diff(*q);
+            sum += u64::from(d);
+            max = max.max(d);
+        }
+        (sum as f64 / a.as_raw().len() as f64, max)
+    }
+
+    /// The exact R′G′B′ codes of one Y′CbCr triple, from the standards' equations in f64:
+    /// `E′R = Y + 2(1 − Kr)·Cr`, `E′B = Y + 2(1 − Kb)·Cb`, `E′G = (Y − Kr·E′R − Kb·E′B)/Kg`.
+    fn exact(matrix: Matrix, full: bool, yuv: [u8; 3]) -> [u8; 3] {
+        let (kr, kb) = match matrix {
+            Matrix::Bt601 => (0.299, 0.114),
+            Matrix::Bt709 => (0.2126, 0.0722),
+            Matrix::Bt2020 => (0.2627, 0.0593),
+            Matrix::Smpte240m => (0.212, 0.087),
+        };
+        let [y, cb, cr] = yuv.map(f64::from);
+        let (y, cb, cr) = if full {
+            (y / 255.0, (cb - 128.0) / 255.0, (cr - 128.0) / 255.0)
+        } else {
+            (
+                (y - 16.0) / 219.0,
+                (cb - 128.0) / 224.0,
+                (cr - 128.0) / 224.0,
+            )
+        };
+        let r = y + 2.0 * (1.0 - kr) * cr;
+        let b = y + 2.0 * (1.0 - kb) * cb;
+        let g = (y - kr * r - kb * b) / (1.0 - kr - kb);
+        [r, g, b].map(|v| (v.clamp(0.0, 1.0) * 255.0).round() as u8)
+    }
+
+    #[test]
+    fn constant_frames_give_the_exact_colour_in_every_matrix_and_range() {
+        // An asymmetric colour (all channels apart), in each matrix and range the frame can
+        // declare; swscale, reading the same frame, is the independent check that the frame's
+        // metadata picked the same matrix and range (within its fixed-point rounding).
+        for (space, matrix) in [
+            (Space::BT709, Matrix::Bt709),
+            (Space::BT470BG, Matrix::Bt601),
+            (Space::BT2020NCL, Matrix::Bt2020),
+            (Space::SMPTE240M, Matrix::Smpte240m),
+        ] {
+            for (range, full) in [(Range::MPEG, false), (Range::JPEG, true)] {
+                for yuv in [[120u8, 90, 200], [60, 170, 100]] {
+                    init();
+                    let mut f = VideoFrame::new(Pixel::YUV420P, 96, 54);
+                    f.set_color_space(space);
+                    f.set_color_range(range);
+                    for (plane, v) in yuv.iter().enumerate() {
+                        f.data_mut(plane).fill(*v);
+                    }
+                    let mut c = Converter::new();
+                    let want = exact(matrix, full, yuv);
+                    for size in [(96, 54), (17, 10)] {
+                        let ours = c.rgb(&f, size).expect("rust path");
+                        assert!(
+                            ours.pixels().all(|p| p.0 == want),
+                            "{space:?} {range:?} {yuv:?}: {:?} != {want:?}",
+                            ours.get_pixel(0, 0)
+                        );
+                    }
+                    let theirs = c.rgb_swscale(&f, (96, 54)).expect("swscale");
+                    let p = theirs.get_pixel(5, 5).0;
+                    for k in 0..3 {
+                        assert!(
+                            p[k].abs_diff(want[k]) <= 2,
+                            "{space:?} {range:?} {yuv:?}: swscale {p:?}, exact {want:?}"
+                        );
+                    }
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn rust_reduction_agrees_with_swscale_on_a_smooth_frame() {
+        // The same frame through both paths, at the clip working size (both area-average in
+        // Y′CbCr) and at full size (conversion only, chroma upsampled). swscale's fixed-point
+        // area filter loses about 1 % of the level in limited range (235 comes out as 253, not
+        // 255; see the test above for the exact values), hence the wider bound when reducing.
+        for range in [Range::MPEG, Range::JPEG] {
+            let f = frame(Pixel::YUV420P, (1280, 720), Space::BT709, range);
+            for (size, mean_bound, max_bound) in [((224, 126), 2.0, 6), ((1280, 720), 1.1, 3)] {
+                let mut c = Converter::new();
+                let ours = c.rgb(&f, size).expect("rust path");
+                let theirs = c.rgb_swscale(&f, size).expect("swscale path");
+                let (mean, max) = differences(&ours, &theirs);
+                assert!(
+                    mean < mean_bound && max <= max_bound,
+                    "{range:?} {size:?}: mean {mean:.3}, max {max}"
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn nv12_frames_convert_like_planar_ones() {
+        let planar = frame(Pixel::YUV420P, (333, 187), Space::BT709, Range::MPEG);
+        let nv12 = frame(Pixel::NV12, (333, 187), Space::BT709, Range::MPEG);
+        let mut c = Converter::new();
+        let a = c.rgb(&planar, (97, 55)).expect("planar");
+        let b = c.rgb(&nv12, (97, 55)).expect("nv12");
+        assert_eq!(a, b);
+        let theirs = c.rgb_swscale(&nv12, (97, 55)).expect("swscale");
+        let (mean, max) = differences(&b, &theirs);
+        assert!(mean < 2.0 && max <= 6, "mean {mean:.3}, max {max}");
+    }
+
+    #[test]
+    fn matrix_follows_the_stream_then_the_frame_height() {
+        let f = frame(Pixel::YUV420P, (64, 48), Space::Unspecified, Range::MPEG);
+        assert_eq!(colour_matrix(&f), (Matrix::Bt601, false));
+        let f = frame(Pixel::YUV420P, (1280, 720), Space::Unspecified, Range::JPEG);
+        assert_eq!(colour_matrix(&f), (Matrix::Bt709, true));
+        let f = frame(Pixel::YUV420P, (64, 48), Space::BT2020NCL, Range::MPEG);
+        assert_eq!(colour_matrix(&f), (Matrix::Bt2020, false));
+        let f = frame(Pixel::YUVJ420P, (64, 48), Space::BT709, Range::Unspecified);
+        assert_eq!(colour_matrix(&f), (Matrix::Bt709, true));
     }
 }

@@ -22,6 +22,7 @@ pub mod decode;
 pub mod pipeline;
 pub mod sampler;
 pub mod track;
+pub mod yuv;
 
 use std::path::Path;
 
