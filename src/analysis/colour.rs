@@ -136,10 +136,15 @@ fn accumulate(pixels: &[f32], codes: Option<&[u8]>, opaque: Option<&[bool]>, lut
         }
         match codes {
             Some(codes) => {
-                let unit = code_to_unit();
+                // code / 255, divided rather than looked up: the same value, in vector code.
                 for (j, c) in codes[start * 3..(start + len) * 3].chunks_exact(3).enumerate() {
                     for k in 0..3 {
-                        e[k][j] = unit[c[k] as usize];
+                        e[k][j] = f32::from(c[k]);
+                    }
+                }
+                for ek in e.iter_mut() {
+                    for v in ek.iter_mut() {
+                        *v /= 255.0;
                     }
                 }
             }
@@ -160,7 +165,11 @@ fn accumulate(pixels: &[f32], codes: Option<&[u8]>, opaque: Option<&[bool]>, lut
             let px = [e[0][j], e[1][j], e[2][j]];
             let (s, v) = saturation_value(px);
             counts[j] = is_chromatic(s, v);
-            bins[j] = (hue_degrees(px) as i32).clamp(0, HUE_BINS as i32 - 1) as u16;
+            // hue_degrees is finite and in [0, 360); clamped to the last bin and truncated
+            // (the bin is the whole degree) without a checked cast, which would not vectorise.
+            let h = hue_degrees(px).max(0.0).min((HUE_BINS - 1) as f32);
+            // SAFETY: `h` is finite and in [0, HUE_BINS - 1] (`max` also maps NaN to 0).
+            bins[j] = unsafe { h.to_int_unchecked::<i32>() } as u16;
         }
         if let Some(op) = opaque {
             for (c, &o) in counts.iter_mut().zip(&op[start..start + len]) {
@@ -204,18 +213,6 @@ fn accumulate(pixels: &[f32], codes: Option<&[u8]>, opaque: Option<&[bool]>, lut
     a.sum = sum;
     a
 }
-}
-
-/// `code / 255` for every 8-bit code (the same value as the division, fetched).
-fn code_to_unit() -> &'static [f32; 256] {
-    static UNIT: std::sync::OnceLock<[f32; 256]> = std::sync::OnceLock::new();
-    UNIT.get_or_init(|| {
-        let mut t = [0.0f32; 256];
-        for (i, v) in t.iter_mut().enumerate() {
-            *v = i as f32 / 255.0;
-        }
-        t
-    })
 }
 
 /// Average colour, chromatic fraction and dominant hues of linear RGB pixels.

@@ -65,6 +65,7 @@ pub fn theta(y: &[f32], fg: &[bool], w: usize, h: usize) -> (f64, f64, usize) {
             |buf, r| {
                 theta_row(
                     buf,
+                    r,
                     &y[(r - 1) * w..(r + 2) * w],
                     &fg[(r - 1) * w..(r + 2) * w],
                 )
@@ -84,9 +85,13 @@ pub fn theta(y: &[f32], fg: &[bool], w: usize, h: usize) -> (f64, f64, usize) {
 
 /// Scratch rows of [`theta_row`], one set per worker.
 struct WindowRows {
-    /// Per row of the window: horizontal 3-sums and right-minus-left differences.
+    /// Per image row, in slot `row % 3`: horizontal 3-sums and right-minus-left differences.
+    /// Consecutive windows share two of their three rows, so each row is computed once per
+    /// run of windows.
     sums: [Vec<f64>; 3],
     diffs: [Vec<f64>; 3],
+    /// The image row each slot holds (`usize::MAX`: none yet).
+    held: [usize; 3],
     /// Columns whose three pixels are all foreground.
     column_fg: Vec<bool>,
 }
@@ -97,27 +102,39 @@ impl WindowRows {
         WindowRows {
             sums: [z(), z(), z()],
             diffs: [z(), z(), z()],
+            held: [usize::MAX; 3],
             column_fg: vec![false; w],
         }
     }
 }
 
 crate::wide_fn! {
-/// The sum of the unit window vectors (x, y up) centred on the middle row of `rows` (three
-/// image rows, `fg` likewise), and their count.
-fn theta_row(buf: &mut WindowRows, rows: &[f32], fg: &[bool]) -> (f64, f64, usize) {
+/// Row sums and differences of one image row, into `sums` and `diffs` (columns 1..w-1).
+fn row_sums(row: &[f32], sums: &mut [f64], diffs: &mut [f64]) -> () {
+    let w = row.len();
+    for c in 1..w - 1 {
+        let (l, m, r) = (
+            row[c - 1].clamp(0.0, 1.0) as f64,
+            row[c].clamp(0.0, 1.0) as f64,
+            row[c + 1].clamp(0.0, 1.0) as f64,
+        );
+        sums[c] = l + m + r;
+        diffs[c] = r - l;
+    }
+}
+}
+
+crate::wide_fn! {
+/// The sum of the unit window vectors (x, y up) centred on image row `centre` (`rows` and
+/// `fg` are image rows centre - 1 ..= centre + 1), and their count.
+fn theta_row(buf: &mut WindowRows, centre: usize, rows: &[f32], fg: &[bool]) -> (f64, f64, usize) {
     let w = rows.len() / 3;
     for k in 0..3 {
-        let row = &rows[k * w..(k + 1) * w];
-        let (sums, diffs) = (&mut buf.sums[k], &mut buf.diffs[k]);
-        for c in 1..w - 1 {
-            let (l, m, r) = (
-                row[c - 1].clamp(0.0, 1.0) as f64,
-                row[c].clamp(0.0, 1.0) as f64,
-                row[c + 1].clamp(0.0, 1.0) as f64,
-            );
-            sums[c] = l + m + r;
-            diffs[c] = r - l;
+        let image_row = centre - 1 + k;
+        let slot = image_row % 3;
+        if buf.held[slot] != image_row {
+            row_sums(&rows[k * w..(k + 1) * w], &mut buf.sums[slot], &mut buf.diffs[slot]);
+            buf.held[slot] = image_row;
         }
     }
     for (c, f) in buf.column_fg.iter_mut().enumerate() {
@@ -130,8 +147,10 @@ fn theta_row(buf: &mut WindowRows, rows: &[f32], fg: &[bool]) -> (f64, f64, usiz
     let mut n = [0usize; LANES];
     // Column c + 1 of the image is index c of these slices, all of length m.
     let m = w - 2;
-    let [d0, d1, d2] = &buf.diffs;
-    let [s0, s1, s2] = &buf.sums;
+    // Slots of the rows above, at and below the centre.
+    let (a, b, c) = ((centre - 1) % 3, centre % 3, (centre + 1) % 3);
+    let (d0, d1, d2) = (&buf.diffs[a], &buf.diffs[b], &buf.diffs[c]);
+    let (s0, s1, s2) = (&buf.sums[a], &buf.sums[b], &buf.sums[c]);
     let (d0, d1, d2) = (&d0[1..1 + m], &d1[1..1 + m], &d2[1..1 + m]);
     let (s0, s1, s2) = (&s0[1..1 + m], &s1[1..1 + m], &s2[1..1 + m]);
     let (fl, fm, fr) = (
@@ -261,21 +280,41 @@ pub fn beta_raw(y: &[f32], fg: &[bool], w: usize, h: usize, theta_deg: f64) -> (
             }
             let j_first = (lo.floor() as isize - 1).max(0) as usize;
             let j_last = ((hi.ceil() as isize + 1).max(0) as usize).min(steps);
-            for j in j_first..j_last {
-                let px = x0 + j as f64 * d.0;
-                let py = y0 + j as f64 * d.1;
-                let inside = px >= 0.0 && py >= 0.0 && px < w as f64 && py < h as f64;
-                if inside {
-                    let i = py as usize * w + px as usize;
-                    if fg[i] {
-                        let v = (y[i] as f64).clamp(0.0, 1.0);
-                        total += v;
-                        moment += m as f64 * v;
-                        m += 1;
-                        continue;
-                    }
+            let position = |j: usize| (x0 + j as f64 * d.0, y0 + j as f64 * d.1);
+            let inside = |j: usize| {
+                let (px, py) = position(j);
+                px >= 0.0 && py >= 0.0 && px < w as f64 && py < h as f64
+            };
+            // A line meets the rectangle in one interval (each bound is monotone in j, so
+            // is their conjunction): its inside samples are the contiguous run j_in..j_out,
+            // and the samples around it are outside, where runs end anyway.
+            let mut j_in = j_first;
+            while j_in < j_last && !inside(j_in) {
+                j_in += 1;
+            }
+            let mut j_out = j_last;
+            while j_out > j_in && !inside(j_out - 1) {
+                j_out -= 1;
+            }
+            for j in j_in..j_out {
+                let (px, py) = position(j);
+                // SAFETY: `inside(j)` holds for every j here, so 0 <= px < w and
+                // 0 <= py < h: finite, non-negative and within usize.
+                let (ix, iy) = unsafe {
+                    (
+                        px.to_int_unchecked::<usize>(),
+                        py.to_int_unchecked::<usize>(),
+                    )
+                };
+                let i = iy * w + ix;
+                if fg[i] {
+                    let v = (y[i] as f64).clamp(0.0, 1.0);
+                    total += v;
+                    moment += m as f64 * v;
+                    m += 1;
+                } else {
+                    flush(&mut m, &mut total, &mut moment);
                 }
-                flush(&mut m, &mut total, &mut moment);
             }
             flush(&mut m, &mut total, &mut moment);
             acc

@@ -18,20 +18,24 @@ use super::{AnalysisError, Decoded, StillReport};
 pub fn histogram(y8: &[u8], opaque: Option<&[bool]>) -> [u64; 256] {
     let chunk = 1 << 15;
     let partial = |range: std::ops::Range<usize>| {
-        let mut h = [0u64; 256];
+        // Four histograms take the pixels in turn: neighbouring pixels of a blurred image
+        // often share a level, and one counter would make each increment wait on the last.
+        let mut parts = [[0u32; 256]; 4];
         match opaque {
             None => {
-                for &v in &y8[range] {
-                    h[v as usize] += 1;
+                for (j, &v) in y8[range].iter().enumerate() {
+                    parts[j % 4][v as usize] += 1;
                 }
             }
             Some(op) => {
-                for (&v, &o) in y8[range.clone()].iter().zip(&op[range]) {
-                    if o {
-                        h[v as usize] += 1;
-                    }
+                for (j, (&v, &o)) in y8[range.clone()].iter().zip(&op[range]).enumerate() {
+                    parts[j % 4][v as usize] += u32::from(o);
                 }
             }
+        }
+        let mut h = [0u64; 256];
+        for (k, bin) in h.iter_mut().enumerate() {
+            *bin = parts.iter().map(|p| u64::from(p[k])).sum();
         }
         h
     };
