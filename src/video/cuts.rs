@@ -32,14 +32,21 @@ pub const HISTORY: usize = 8;
 /// they refill the history of the new shot.
 pub const MIN_SHOT_FRAMES: usize = 4;
 
+/// Columns and rows of the luma subsample a [`Signature`] reads (at most about; every row
+/// it samples is read whole from memory, so rows are what the cost depends on).
+pub const SAMPLE_COLUMNS: usize = 256;
+pub const SAMPLE_ROWS: usize = 72;
+
 /// Mean luma of each block, row-major, [0, 255].
 #[derive(Debug, Clone, PartialEq)]
 pub struct Signature(pub [f32; GRID_W * GRID_H]);
 
 impl Signature {
     /// Computes the signature of an 8-bit luma plane of `width` x `height` pixels whose rows
-    /// are `stride` bytes apart. Reads at most about 256 x 144 pixels (a regular subsample)
-    /// so that the cost does not grow with the resolution. Returns `None` when the plane is
+    /// are `stride` bytes apart. Reads a regular subsample of at most about
+    /// [`SAMPLE_COLUMNS`] x [`SAMPLE_ROWS`] pixels (every `width / 256`-th pixel of every
+    /// `height / 72`-th row; 128 samples per block), so that the cost does not grow with the
+    /// resolution. Returns `None` when the plane is
     /// smaller than the grid or shorter than its size says.
     pub fn from_luma(plane: &[u8], width: usize, height: usize, stride: usize) -> Option<Self> {
         if width < GRID_W || height < GRID_H || stride < width {
@@ -49,24 +56,33 @@ impl Signature {
         if plane.len() < needed {
             return None;
         }
-        let step_x = (width / 256).max(1);
-        let step_y = (height / 144).max(1);
-        let mut sums = [0f64; GRID_W * GRID_H];
+        let step_x = (width / SAMPLE_COLUMNS).max(1);
+        let step_y = (height / SAMPLE_ROWS).max(1);
+        // Block bx holds the columns x with x * GRID_W / width == bx: a contiguous range,
+        // summed as integers (exact) without a division per pixel.
+        let column_start = |bx: usize| (bx * width).div_ceil(GRID_W);
+        let mut sums = [0u64; GRID_W * GRID_H];
         let mut counts = [0u32; GRID_W * GRID_H];
         for y in (0..height).step_by(step_y) {
             let by = y * GRID_H / height;
             let row = &plane[y * stride..y * stride + width];
-            for x in (0..width).step_by(step_x) {
-                let bx = x * GRID_W / width;
+            for bx in 0..GRID_W {
+                // The first sampled column (a multiple of step_x) at or after the start.
+                let lo = column_start(bx).div_ceil(step_x) * step_x;
+                let hi = column_start(bx + 1).min(width);
+                if lo >= hi {
+                    continue;
+                }
                 let i = by * GRID_W + bx;
-                sums[i] += f64::from(row[x]);
-                counts[i] += 1;
+                let samples = row[lo..hi].iter().step_by(step_x);
+                counts[i] += samples.len() as u32;
+                sums[i] += samples.map(|&v| u64::from(v)).sum::<u64>();
             }
         }
         let mut means = [0f32; GRID_W * GRID_H];
         for ((m, s), c) in means.iter_mut().zip(sums.iter()).zip(counts.iter()) {
             *m = if *c > 0 {
-                (*s / f64::from(*c)) as f32
+                (*s as f64 / f64::from(*c)) as f32
             } else {
                 0.0
             };
@@ -171,6 +187,44 @@ mod tests {
         assert_eq!(s.0[GRID_W * GRID_H - 1], 200.0);
         assert!(Signature::from_luma(&plane[..100], w, h, stride).is_none());
         assert!(Signature::from_luma(&plane, 8, 4, 8).is_none());
+    }
+
+    #[test]
+    fn signature_is_the_block_mean_of_the_regular_subsample() {
+        // Against the definition, pixel by pixel: every sampled pixel (x a multiple of
+        // step_x, y of step_y) lands in block (x * GRID_W / width, y * GRID_H / height).
+        let mut state = 0x2545_F491_4F6C_DD1D_u64;
+        for (w, h, stride) in [
+            (1280, 720, 1344),
+            (333, 97, 333),
+            (1920, 1080, 1920),
+            (17, 9, 20),
+            (515, 290, 515),
+        ] {
+            let plane: Vec<u8> = (0..stride * h)
+                .map(|_| {
+                    state ^= state << 13;
+                    state ^= state >> 7;
+                    state ^= state << 17;
+                    (state >> 56) as u8
+                })
+                .collect();
+            let (step_x, step_y) = ((w / SAMPLE_COLUMNS).max(1), (h / SAMPLE_ROWS).max(1));
+            let mut sums = [0f64; GRID_W * GRID_H];
+            let mut counts = [0f64; GRID_W * GRID_H];
+            for y in (0..h).step_by(step_y) {
+                for x in (0..w).step_by(step_x) {
+                    let i = (y * GRID_H / h) * GRID_W + x * GRID_W / w;
+                    sums[i] += f64::from(plane[y * stride + x]);
+                    counts[i] += 1.0;
+                }
+            }
+            let s = Signature::from_luma(&plane, w, h, stride).expect("big enough");
+            for i in 0..GRID_W * GRID_H {
+                assert!(counts[i] > 0.0, "{w}x{h}: block {i} empty");
+                assert_eq!(s.0[i], (sums[i] / counts[i]) as f32, "{w}x{h}: block {i}");
+            }
+        }
     }
 
     #[test]
