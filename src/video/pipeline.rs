@@ -41,6 +41,9 @@ pub fn workers() -> usize {
     std::thread::available_parallelism().map_or(2, |n| n.get())
 }
 
+/// Decoded frames between two progress reports of the decoding thread.
+const PROGRESS_FRAMES: u64 = 8;
+
 /// Slots of the frame queue between the decoder and the analysers.
 pub fn queue_capacity() -> usize {
     2 * workers()
@@ -220,9 +223,12 @@ pub fn analyse_clip_with(
             }
             progress(done);
         }
-        decoder
+        let summary = decoder
             .join()
-            .map_err(|_| VideoError::Internal("the decoding thread panicked".into()))?
+            .map_err(|_| VideoError::Internal("the decoding thread panicked".into()))??;
+        done.frames_decoded = summary.frames_in_range;
+        progress(done);
+        Ok(summary)
     })?;
 
     if summary.frames_in_range == 0 {
@@ -409,9 +415,14 @@ fn decode_thread(
                         }
                     }
                 }
-                let _ = events.send(Event::Decoded {
-                    frames: summary.frames_in_range,
-                });
+                // Progress every PROGRESS_FRAMES frames, not every frame: each event wakes
+                // the calling thread, which would take a core from the decoder 25-60 times
+                // a second for a counter. The last count is reported after decoding.
+                if summary.frames_in_range % PROGRESS_FRAMES == 0 {
+                    let _ = events.send(Event::Decoded {
+                        frames: summary.frames_in_range,
+                    });
+                }
                 ControlFlow::Continue(())
             }
         }
