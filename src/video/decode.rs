@@ -8,10 +8,10 @@
 //!   index of the first decoded frame is estimated as `round(time x average frame rate)` and
 //!   counted on from there.
 //! - Conversion: only frames that are analysed are converted to 8-bit RGB, at the size the
-//!   analyser asks for. 8-bit planar Y′CbCr and NV12/NV21 frames (what nearly every decoder
-//!   delivers) go through [`super::yuv`]: exact area averaging of each plane, then the
-//!   matrix. Other formats (RGB, palette, high bit depth, ...) go through swscale: area
-//!   averaging when smaller, bilinear otherwise. Both use the BT.709 matrix when the stream
+//!   analyser asks for. Reductions of 8-bit planar Y′CbCr and NV12/NV21 frames (what nearly
+//!   every decoder delivers) go through [`super::yuv`]: exact area averaging of each plane,
+//!   then the matrix. A frame at its own size, and other formats (RGB, palette, high bit
+//!   depth, ...), go through swscale: area averaging when smaller, bilinear otherwise. Both use the BT.709 matrix when the stream
 //!   says so or is at least 720 lines high and unspecified, BT.2020 or SMPTE 240M when the
 //!   stream says so, BT.601 otherwise, and full or limited range as the frame says. Rows are
 //!   read with the frame's stride, so padded rows are handled.
@@ -501,29 +501,46 @@ impl Converter {
         if w == 0 || h == 0 || frame.width() == 0 || frame.height() == 0 {
             return Err(VideoError::Ffmpeg("decoded frame has no pixels".into()));
         }
-        if let Some(image) = yuv_image(frame) {
-            let out = (w as usize, h as usize);
-            let reducer = match self.yuv.take() {
-                Some(r) if r.fits(&image, out) => self.yuv.insert(r),
-                _ => {
-                    let chroma = match image.chroma {
-                        Chroma::Planar { cb, .. } => (cb.width, cb.height),
-                        Chroma::Interleaved { pairs, .. } => (pairs.width, pairs.height),
-                    };
-                    let luma = (image.luma.width, image.luma.height);
-                    self.yuv.insert(yuv::Reducer::new(luma, chroma, out))
-                }
-            };
-            let (matrix, full) = colour_matrix(frame);
-            let pixels = reducer
-                .to_rgb(&image, &YuvToRgb::new(matrix, full))
-                .ok_or_else(|| {
-                    VideoError::Ffmpeg("decoded frame is shorter than its size".into())
-                })?;
-            return RgbFrame::from_raw(w, h, pixels)
-                .ok_or_else(|| VideoError::Internal("RGB buffer size mismatch".into()));
+        // Reductions (the clip working size) in Rust; a frame at its own size, or of another
+        // format, through swscale, whose unscaled Y′CbCr converter is the faster one there.
+        if (w, h) != (frame.width(), frame.height()) {
+            if let Some(rgb) = self.rgb_area(frame, size) {
+                return rgb;
+            }
         }
         self.rgb_swscale(frame, size)
+    }
+
+    /// [`Converter::rgb`] through [`yuv`] (area reduction and conversion in Rust), for 8-bit
+    /// planar Y′CbCr and NV12/NV21 frames; `None` for other formats.
+    fn rgb_area(
+        &mut self,
+        frame: &VideoFrame,
+        (w, h): (u32, u32),
+    ) -> Option<Result<RgbFrame, VideoError>> {
+        let image = yuv_image(frame)?;
+        let out = (w as usize, h as usize);
+        let reducer = match self.yuv.take() {
+            Some(r) if r.fits(&image, out) => self.yuv.insert(r),
+            _ => {
+                let chroma = match image.chroma {
+                    Chroma::Planar { cb, .. } => (cb.width, cb.height),
+                    Chroma::Interleaved { pairs, .. } => (pairs.width, pairs.height),
+                };
+                let luma = (image.luma.width, image.luma.height);
+                self.yuv.insert(yuv::Reducer::new(luma, chroma, out))
+            }
+        };
+        let (matrix, full) = colour_matrix(frame);
+        let Some(pixels) = reducer.to_rgb(&image, &YuvToRgb::new(matrix, full)) else {
+            return Some(Err(VideoError::Ffmpeg(
+                "decoded frame is shorter than its size".into(),
+            )));
+        };
+        Some(
+            RgbFrame::from_raw(w, h, pixels)
+                .ok_or_else(|| VideoError::Internal("RGB buffer size mismatch".into())),
+        )
     }
 
     /// [`Converter::rgb`] through swscale, for the formats [`yuv`] does not handle.
@@ -784,8 +801,8 @@ mod tests {
                     }
                     let mut c = Converter::new();
                     let want = exact(matrix, full, yuv);
-                    for size in [(96, 54), (17, 10)] {
-                        let ours = c.rgb(&f, size).expect("rust path");
+                    for size in [(96, 54), (48, 27), (17, 10)] {
+                        let ours = c.rgb_area(&f, size).expect("Y′CbCr").expect("rust path");
                         assert!(
                             ours.pixels().all(|p| p.0 == want),
                             "{space:?} {range:?} {yuv:?}: {:?} != {want:?}",
@@ -815,7 +832,7 @@ mod tests {
             let f = frame(Pixel::YUV420P, (1280, 720), Space::BT709, range);
             for (size, mean_bound, max_bound) in [((224, 126), 2.0, 6), ((1280, 720), 1.1, 3)] {
                 let mut c = Converter::new();
-                let ours = c.rgb(&f, size).expect("rust path");
+                let ours = c.rgb_area(&f, size).expect("Y′CbCr").expect("rust path");
                 let theirs = c.rgb_swscale(&f, size).expect("swscale path");
                 let (mean, max) = differences(&ours, &theirs);
                 assert!(
@@ -824,6 +841,22 @@ mod tests {
                 );
             }
         }
+    }
+
+    #[test]
+    fn reductions_go_through_rust_and_full_size_through_swscale() {
+        let f = frame(Pixel::YUV420P, (320, 180), Space::BT709, Range::MPEG);
+        let mut c = Converter::new();
+        let reduced = c.rgb(&f, (224, 126)).expect("reduced");
+        let rust = c.rgb_area(&f, (224, 126)).expect("Y′CbCr").expect("rust");
+        assert_eq!(reduced, rust);
+        let full = c.rgb(&f, (320, 180)).expect("full size");
+        assert_eq!(full, c.rgb_swscale(&f, (320, 180)).expect("swscale"));
+        // The two paths really differ (swscale's rounding), so the checks above can fail.
+        assert_ne!(
+            full,
+            c.rgb_area(&f, (320, 180)).expect("Y′CbCr").expect("rust")
+        );
     }
 
     #[test]

@@ -10,8 +10,8 @@
 //!   at once, whatever the clip's length.
 //! - **Rayon workers** (a pool of [`workers`] threads per clip) take jobs as they come
 //!   (`par_bridge`), convert the picture to RGB at the analyser's working size with their
-//!   own swscale context (so conversion runs in parallel, off the decoding thread), and run
-//!   the still analyser.
+//!   own [`Converter`] ([`super::yuv`] for Y′CbCr frames, swscale for other formats; so
+//!   conversion runs in parallel, off the decoding thread), and run the still analyser.
 //! - The calling thread receives results, cuts, warnings and progress, puts analyses back in
 //!   time order (a small re-ordering buffer keyed by sequence number), calls the progress
 //!   callback, and finally builds the track.
@@ -32,7 +32,8 @@ use crate::protocol::{Cut, Lighting, Warning};
 use ffmpeg_next::util::frame::video::Video as VideoFrame;
 
 thread_local! {
-    /// Each analysis worker's scaler (swscale contexts cannot move between threads).
+    /// Each analysis worker's converter (its weights and buffers are reused frame after
+    /// frame; swscale contexts cannot move between threads).
     static WORKER_CONVERTER: std::cell::RefCell<Converter> = std::cell::RefCell::new(Converter::new());
 }
 
