@@ -1,4 +1,5 @@
-//! Stage 2: Gaussian blur of every colour channel, in `f32`.
+//! Stage 2: Gaussian blur, in `f32`: of the Y plane in the analysis ([`blur_plane`]; equal to
+//! Y of the blurred channels, as both are linear), or of every colour channel ([`blur_rgb`]).
 //!
 //! A separable filter: a horizontal pass over rows, then a vertical pass that combines whole
 //! rows (so the inner loop runs over contiguous memory and vectorises); both passes run rows in
@@ -7,8 +8,8 @@
 //! constant image blurs to itself. sigma is in pixels of the image being blurred; sigma < 0.1
 //! leaves the image unchanged.
 //!
-//! With a transparency mask the blur is a normalised convolution: colour x opacity and opacity
-//! are blurred alike and divided, so transparent pixels lend no colour to their neighbours.
+//! With a transparency mask the blur is a normalised convolution: value x opacity and opacity
+//! are blurred alike and divided, so transparent pixels lend nothing to their neighbours.
 
 use rayon::prelude::*;
 
@@ -128,6 +129,32 @@ fn combine_rows_wide(out: &mut [f32], kc: f32, centre: &[f32], pairs: &[(f32, &[
 }
 }
 
+/// Blurs one plane (the analysis blurs Y); with an opacity mask, by normalised convolution.
+///
+/// Blurring and Y are both linear, so blurring the Y plane gives the Y of the blurred
+/// channels (what the paper's order, blur then Y, asks for) at a third of the work; the two
+/// agree to rounding (tested).
+pub fn blur_plane(
+    plane: &[f32],
+    opaque: Option<&[bool]>,
+    width: usize,
+    height: usize,
+    sigma: f64,
+) -> Vec<f32> {
+    let Some(opaque) = opaque else {
+        return gaussian_blur(plane, width, height, 1, sigma);
+    };
+    let weighted: Vec<f32> = plane
+        .iter()
+        .zip(opaque)
+        .flat_map(|(&v, &op)| if op { [v, 1.0] } else { [0.0, 0.0] })
+        .collect();
+    let b = gaussian_blur(&weighted, width, height, 2, sigma);
+    b.chunks_exact(2)
+        .map(|p| if p[1] > 1e-6 { p[0] / p[1] } else { 0.0 })
+        .collect()
+}
+
 /// Blurs interleaved linear RGB; with an opacity mask, by normalised convolution.
 pub fn blur_rgb(
     rgb: &[f32],
@@ -182,6 +209,37 @@ mod tests {
         assert!(k[6] > k[5] && k[5] > k[4]);
         assert_eq!(kernel(0.0, 10), vec![1.0]);
         assert_eq!(kernel(f64::NAN, 10), vec![1.0]);
+    }
+
+    #[test]
+    fn blurred_y_is_y_of_the_blurred_channels() {
+        // Linearity: the analysis blurs Y instead of R, G and B. Asymmetric channels, with
+        // and without a transparency mask.
+        let (w, h) = (41, 29);
+        let rgb: Vec<f32> = (0..w * h)
+            .flat_map(|i| {
+                let (x, y) = ((i % w) as f32, (i / w) as f32);
+                [
+                    x / w as f32,
+                    (y / h as f32).powi(2),
+                    ((x * 0.7 + y * 1.3) % 5.0) / 5.0,
+                ]
+            })
+            .collect();
+        let opaque: Vec<bool> = (0..w * h).map(|i| (i * 7) % 11 != 0).collect();
+        let y = crate::analysis::luminance::y_plane(&rgb);
+        for mask in [None, Some(opaque.as_slice())] {
+            let via_channels =
+                crate::analysis::luminance::y_plane(&blur_rgb(&rgb, mask, w, h, 2.2));
+            let via_y = blur_plane(&y, mask, w, h, 2.2);
+            for (i, (a, b)) in via_channels.iter().zip(&via_y).enumerate() {
+                let transparent_hole = mask.is_some_and(|m| !m[i]) && *a == 0.0;
+                assert!(
+                    transparent_hole || (a - b).abs() < 1e-6,
+                    "pixel {i}: {a} vs {b}"
+                );
+            }
+        }
     }
 
     #[test]

@@ -115,7 +115,7 @@ crate::wide_fn! {
 /// bin, sum the chromatic ones), which the compiler turns into vector code with selects for
 /// the branches of the per-pixel formulas; only the histogram update stays scalar. Pixels
 /// that do not count land in a spare bin past the last hue. `codes`, when given, are the
-/// pixels' exact 8-bit sRGB codes: then they are the encoding, and no look-up is needed.
+/// pixels' exact 8-bit sRGB codes: then S, H and V come from them directly (no look-up).
 fn accumulate(pixels: &[f32], codes: Option<&[u8]>, opaque: Option<&[bool]>, lut: &EncodeLut) -> Acc {
     const SPARE: usize = HUE_BINS;
     let mut hist = [[0u32; HUE_BINS + 1]; 4];
@@ -126,6 +126,13 @@ fn accumulate(pixels: &[f32], codes: Option<&[u8]>, opaque: Option<&[bool]>, lut
     let mut lin = [[0.0f32; BLOCK]; 3];
     let mut counts = [false; BLOCK];
     let mut bins = [0u16; BLOCK];
+    // V's threshold on the scale of `e`: encoded values in [0, 1], or codes in [0, 255]. For
+    // codes, V > 0.1 is code >= 26 either way (25.5 lies between two codes).
+    let min_value = if codes.is_some() {
+        MIN_VALUE * 255.0
+    } else {
+        MIN_VALUE
+    };
     for start in (0..n).step_by(BLOCK) {
         let len = BLOCK.min(n - start);
         let block = &pixels[start * 3..(start + len) * 3];
@@ -136,15 +143,12 @@ fn accumulate(pixels: &[f32], codes: Option<&[u8]>, opaque: Option<&[bool]>, lut
         }
         match codes {
             Some(codes) => {
-                // code / 255, divided rather than looked up: the same value, in vector code.
+                // The codes themselves, 0-255: S and H are ratios of differences, the same
+                // at any scale (and computed from exact integers here), and V is compared
+                // with the threshold scaled by 255 (below).
                 for (j, c) in codes[start * 3..(start + len) * 3].chunks_exact(3).enumerate() {
                     for k in 0..3 {
                         e[k][j] = f32::from(c[k]);
-                    }
-                }
-                for ek in e.iter_mut() {
-                    for v in ek.iter_mut() {
-                        *v /= 255.0;
                     }
                 }
             }
@@ -164,7 +168,7 @@ fn accumulate(pixels: &[f32], codes: Option<&[u8]>, opaque: Option<&[bool]>, lut
         for j in 0..len {
             let px = [e[0][j], e[1][j], e[2][j]];
             let (s, v) = saturation_value(px);
-            counts[j] = is_chromatic(s, v);
+            counts[j] = s > MIN_SATURATION && v > min_value;
             // hue_degrees is finite and in [0, 360); clamped to the last bin and truncated
             // (the bin is the whole degree) without a checked cast, which would not vectorise.
             let h = hue_degrees(px).max(0.0).min((HUE_BINS - 1) as f32);
@@ -353,6 +357,19 @@ mod tests {
             analyse_with_codes(&rgb, Some(&codes[3..]), None),
             analyse(&rgb, None)
         );
+    }
+
+    #[test]
+    fn value_threshold_falls_between_codes_25_and_26_on_both_paths() {
+        // V > 0.1: 25/255 = 0.098 is too dark, 26/255 = 0.102 counts; the code path compares
+        // codes with 25.5, the linear path encoded values with 0.1.
+        for (code, counts) in [(25u8, false), (26, true)] {
+            let c = [code, 0, code / 2];
+            let rgb = lin(c);
+            let with_codes = analyse_with_codes(&rgb, Some(&c), None);
+            assert_eq!(with_codes, analyse(&rgb, None), "code {code}");
+            assert_eq!(with_codes.chromatic > 0.0, counts, "code {code}");
+        }
     }
 
     #[test]

@@ -124,12 +124,17 @@ pub fn y_plane(rgb: &[f32]) -> Vec<f32> {
     let mut y = vec![0.0f32; rgb.len() / 3];
     y.par_chunks_mut(4096)
         .zip(rgb.par_chunks(4096 * 3))
-        .for_each(|(out, inp)| {
-            for (o, p) in out.iter_mut().zip(inp.chunks_exact(3)) {
-                *o = luminance([p[0], p[1], p[2]]);
-            }
-        });
+        .for_each(|(out, inp)| y_run(inp, out));
     y
+}
+
+crate::wide_fn! {
+/// [`y_plane`] of one run of pixels.
+fn y_run(rgb: &[f32], y: &mut [f32]) -> () {
+    for (o, p) in y.iter_mut().zip(rgb.chunks_exact(3)) {
+        *o = luminance([p[0], p[1], p[2]]);
+    }
+}
 }
 
 /// The Y plane of interleaved linear RGB and its 8-bit levels, in one pass.
@@ -156,7 +161,20 @@ fn y_and_levels_run(rgb: &[f32], y: &mut [f32], y8: &mut [u8]) -> () {
 
 /// The 8-bit levels of a Y plane.
 pub fn quantise_plane(y: &[f32]) -> Vec<u8> {
-    y.par_iter().map(|&v| quantise(v)).collect()
+    let mut y8 = vec![0u8; y.len()];
+    y8.par_chunks_mut(4096)
+        .zip(y.par_chunks(4096))
+        .for_each(|(out, inp)| quantise_run(inp, out));
+    y8
+}
+
+crate::wide_fn! {
+/// [`quantise_plane`] of one run of levels.
+fn quantise_run(y: &[f32], y8: &mut [u8]) -> () {
+    for (o, &v) in y8.iter_mut().zip(y) {
+        *o = quantise(v);
+    }
+}
 }
 
 #[cfg(test)]

@@ -230,12 +230,14 @@ pub fn analyse(
     let scale = working.scale;
     let sigma_working = sigma_input / scale;
 
-    // Stage 2b: Gaussian blur of every channel; stages 7-8 (colour, on the unblurred
-    // working image) are independent of 2b-6 and run alongside them.
-    let (blurred, colour) = rayon::join(
+    // Stages 2b-3: the Gaussian blur and Y. Y is taken first and blurred: both are linear,
+    // so this is Y of the blurred channels (the paper's order) at a third of the blur's
+    // work. Stages 7-8 (colour, on the unblurred working image) are independent of 2b-6
+    // and run alongside them.
+    let (y, colour) = rayon::join(
         || {
-            blur::blur_rgb(
-                &working.rgb,
+            blur::blur_plane(
+                &luminance::y_plane(&working.rgb),
                 working.opaque.as_deref(),
                 working.width,
                 working.height,
@@ -252,8 +254,8 @@ pub fn analyse(
         },
     );
 
-    // Stage 3: Y.
-    let (y, y8) = luminance::y_and_levels(&blurred);
+    // Stage 3: the 8-bit levels of Y.
+    let y8 = luminance::quantise_plane(&y);
 
     // Stage 4: stencil.
     let hist = stencil::histogram(&y8, working.opaque.as_deref());
