@@ -133,6 +133,10 @@ mod tests {
                 luminance::y_and_levels(&rgb),
                 colour::analyse_with_codes(&coded, Some(&codes), None),
                 yuv::Reducer::new((fw, fh), (cw, ch), (224, 125)).to_rgb(&frame, &matrix),
+                (
+                    luminance::y_plane_srgb8(&codes),
+                    colour::analyse_codes(&codes, Some(&opaque)),
+                ),
             )
         };
         let wide = run();
@@ -146,5 +150,6 @@ mod tests {
         assert_eq!(wide.6, baseline.6);
         assert!(wide.7.is_some());
         assert_eq!(wide.7, baseline.7);
+        assert_eq!(wide.8, baseline.8);
     }
 }

@@ -116,12 +116,13 @@ crate::wide_fn! {
 /// the branches of the per-pixel formulas; only the histogram update stays scalar. Pixels
 /// that do not count land in a spare bin past the last hue. `codes`, when given, are the
 /// pixels' exact 8-bit sRGB codes: then S, H and V come from them directly (no look-up).
-fn accumulate(pixels: &[f32], codes: Option<&[u8]>, opaque: Option<&[bool]>, lut: &EncodeLut) -> Acc {
+fn accumulate(pixels: Option<&[f32]>, codes: Option<&[u8]>, opaque: Option<&[bool]>, lut: &EncodeLut) -> Acc {
     const SPARE: usize = HUE_BINS;
     let mut hist = [[0u32; HUE_BINS + 1]; 4];
     let mut sum = [0.0f64; 3];
     let mut opaque_count = 0u64;
-    let n = pixels.len() / 3;
+    let n = pixels.map_or(0, |p| p.len()).max(codes.map_or(0, |c| c.len())) / 3;
+    let linear = super::decode::srgb8_lut();
     let mut e = [[0.0f32; BLOCK]; 3];
     let mut lin = [[0.0f32; BLOCK]; 3];
     let mut counts = [false; BLOCK];
@@ -135,11 +136,22 @@ fn accumulate(pixels: &[f32], codes: Option<&[u8]>, opaque: Option<&[bool]>, lut
     };
     for start in (0..n).step_by(BLOCK) {
         let len = BLOCK.min(n - start);
-        let block = &pixels[start * 3..(start + len) * 3];
-        for (j, p) in block.chunks_exact(3).enumerate() {
-            for k in 0..3 {
-                lin[k][j] = p[k];
+        match (pixels, codes) {
+            (Some(pixels), _) => {
+                for (j, p) in pixels[start * 3..(start + len) * 3].chunks_exact(3).enumerate() {
+                    for k in 0..3 {
+                        lin[k][j] = p[k];
+                    }
+                }
             }
+            (None, Some(codes)) => {
+                for (j, c) in codes[start * 3..(start + len) * 3].chunks_exact(3).enumerate() {
+                    for k in 0..3 {
+                        lin[k][j] = linear[c[k] as usize];
+                    }
+                }
+            }
+            (None, None) => {}
         }
         match codes {
             Some(codes) => {
@@ -224,24 +236,42 @@ pub fn analyse(rgb: &[f32], opaque: Option<&[bool]>) -> Colour {
     analyse_with_codes(rgb, None, opaque)
 }
 
+/// [`analyse`] of 8-bit sRGB pixels given by their codes alone: the same result as
+/// [`analyse_with_codes`] with their linear light, which is looked up as needed instead of
+/// stored.
+pub fn analyse_codes(codes: &[u8], opaque: Option<&[bool]>) -> Colour {
+    summarise(codes.len() / 3, |range| {
+        accumulate(
+            None,
+            Some(&codes[range.start * 3..range.end * 3]),
+            opaque.map(|o| &o[range]),
+            encode_lut(),
+        )
+    })
+}
+
 /// [`analyse`], given also the exact 8-bit sRGB codes of the same pixels (`codes.len() ==
 /// rgb.len()`), as a still or frame analysed at its own resolution has them: the codes are
 /// then the HSV input, exactly, and the encoding step is skipped.
 pub fn analyse_with_codes(rgb: &[f32], codes: Option<&[u8]>, opaque: Option<&[bool]>) -> Colour {
     let codes = codes.filter(|c| c.len() == rgb.len());
+    summarise(rgb.len() / 3, |range| {
+        accumulate(
+            Some(&rgb[range.start * 3..range.end * 3]),
+            codes.map(|c| &c[range.start * 3..range.end * 3]),
+            opaque.map(|o| &o[range]),
+            encode_lut(),
+        )
+    })
+}
+
+/// Runs `chunk` over the `n` pixels in chunks (in parallel), adds the sums in order (the
+/// same answer on any thread count) and turns them into the colour statistics.
+fn summarise(n: usize, chunk: impl Fn(std::ops::Range<usize>) -> Acc + Sync) -> Colour {
     const CHUNK: usize = 8192;
-    let n = rgb.len() / 3;
-    let lut = encode_lut();
     let acc = (0..n.div_ceil(CHUNK))
         .into_par_iter()
-        .map(|c| {
-            let range = c * CHUNK..((c + 1) * CHUNK).min(n);
-            let pixels = &rgb[range.start * 3..range.end * 3];
-            let op = opaque.map(|o| &o[range.clone()]);
-            let codes = codes.map(|c| &c[range.start * 3..range.end * 3]);
-            accumulate(pixels, codes, op, lut)
-        })
-        // Collected in order and summed sequentially: the same answer on any thread count.
+        .map(|c| chunk(c * CHUNK..((c + 1) * CHUNK).min(n)))
         .collect::<Vec<_>>()
         .into_iter()
         .fold(Acc::new(), Acc::merge);
@@ -357,6 +387,26 @@ mod tests {
             analyse_with_codes(&rgb, Some(&codes[3..]), None),
             analyse(&rgb, None)
         );
+    }
+
+    #[test]
+    fn codes_alone_give_the_same_colour_as_codes_with_their_linear_light() {
+        let mut state = 0x5DEE_CE66_D1CE_4E5B_u64;
+        let codes: Vec<u8> = (0..3 * 20_000)
+            .map(|_| {
+                state ^= state << 13;
+                state ^= state >> 7;
+                state ^= state << 17;
+                (state >> 56) as u8
+            })
+            .collect();
+        let rgb: Vec<f32> = codes.iter().map(|&c| srgb8_to_linear(c)).collect();
+        let opaque: Vec<bool> = (0..codes.len() / 3).map(|i| i % 5 != 1).collect();
+        for op in [None, Some(opaque.as_slice())] {
+            let direct = analyse_codes(&codes, op);
+            assert_eq!(direct, analyse_with_codes(&rgb, Some(&codes), op));
+            assert!(direct.chromatic > 0.3 && !direct.hues.is_empty());
+        }
     }
 
     #[test]

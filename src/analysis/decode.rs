@@ -402,7 +402,8 @@ fn linearise_srgb8(codes: &[u8], out: &mut [f32], lut: &[f32; 256]) -> () {
 }
 }
 
-fn srgb8_lut() -> &'static [f32; 256] {
+/// Linear light of every 8-bit sRGB code.
+pub(crate) fn srgb8_lut() -> &'static [f32; 256] {
     static LUT: std::sync::OnceLock<[f32; 256]> = std::sync::OnceLock::new();
     LUT.get_or_init(|| {
         let mut t = [0.0f32; 256];

@@ -128,6 +128,26 @@ pub fn y_plane(rgb: &[f32]) -> Vec<f32> {
     y
 }
 
+/// The Y plane of interleaved 8-bit sRGB codes: the same values as [`y_plane`] of their
+/// linear light, without storing the linear image.
+pub fn y_plane_srgb8(codes: &[u8]) -> Vec<f32> {
+    let lut = super::decode::srgb8_lut();
+    let mut y = vec![0.0f32; codes.len() / 3];
+    y.par_chunks_mut(4096)
+        .zip(codes.par_chunks(4096 * 3))
+        .for_each(|(out, inp)| y_run_srgb8(inp, out, lut));
+    y
+}
+
+crate::wide_fn! {
+/// [`y_plane_srgb8`] of one run of pixels.
+fn y_run_srgb8(codes: &[u8], y: &mut [f32], lut: &[f32; 256]) -> () {
+    for (o, p) in y.iter_mut().zip(codes.chunks_exact(3)) {
+        *o = luminance([lut[p[0] as usize], lut[p[1] as usize], lut[p[2] as usize]]);
+    }
+}
+}
+
 crate::wide_fn! {
 /// [`y_plane`] of one run of pixels.
 fn y_run(rgb: &[f32], y: &mut [f32]) -> () {
@@ -180,6 +200,20 @@ fn quantise_run(y: &[f32], y8: &mut [u8]) -> () {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn y_of_codes_is_y_of_their_linear_light() {
+        let codes: Vec<u8> = (0..3 * 5000)
+            .map(|i| ((i * 37 + i / 7) % 256) as u8)
+            .collect();
+        let linear: Vec<f32> = codes.iter().map(|&c| srgb8_to_linear(c)).collect();
+        assert_eq!(y_plane_srgb8(&codes), y_plane(&linear));
+        // Asymmetric: pure 8-bit red, green and blue keep their Rec. 709 weights.
+        assert_eq!(
+            y_plane_srgb8(&[255, 0, 0, 0, 255, 0, 0, 0, 255]),
+            [0.2126, 0.7152, 0.0722]
+        );
+    }
 
     #[test]
     fn primaries_have_rec709_luminance() {

@@ -225,8 +225,33 @@ pub fn analyse(
         ));
     }
 
-    // Stage 2a: working resolution.
-    let working = resample::to_working(decoded, params.working_side.map(|s| s.max(3)));
+    // Stage 2a: working resolution. An opaque 8-bit image already at its working size is
+    // read straight from its codes: its linear light is looked up as Y and the colour
+    // statistics need it, never stored (a clip frame, reduced while converting, is one).
+    let (ww, wh, _) = resample::working_size(
+        decoded.width,
+        decoded.height,
+        params.working_side.map(|s| s.max(3)),
+    );
+    let direct = match &decoded.pixels {
+        Pixels::Srgb8(codes)
+            if decoded.transparent.is_none()
+                && (ww, wh) == (decoded.width as usize, decoded.height as usize) =>
+        {
+            Some(codes.as_slice())
+        }
+        _ => None,
+    };
+    let working = match direct {
+        Some(_) => resample::Working {
+            width: ww,
+            height: wh,
+            rgb: Vec::new(),
+            opaque: None,
+            scale: 1.0,
+        },
+        None => resample::to_working(decoded, params.working_side.map(|s| s.max(3))),
+    };
     let scale = working.scale;
     let sigma_working = sigma_input / scale;
 
@@ -236,21 +261,28 @@ pub fn analyse(
     // and run alongside them.
     let (y, colour) = rayon::join(
         || {
+            let y = match direct {
+                Some(codes) => luminance::y_plane_srgb8(codes),
+                None => luminance::y_plane(&working.rgb),
+            };
             blur::blur_plane(
-                &luminance::y_plane(&working.rgb),
+                &y,
                 working.opaque.as_deref(),
                 working.width,
                 working.height,
                 sigma_working,
             )
         },
-        || {
-            // At the input's own resolution, 8-bit pixels still have their exact codes.
-            let codes = match &decoded.pixels {
-                Pixels::Srgb8(codes) if scale == 1.0 => Some(codes.as_slice()),
-                _ => None,
-            };
-            colour::analyse_with_codes(&working.rgb, codes, working.opaque.as_deref())
+        || match direct {
+            Some(codes) => colour::analyse_codes(codes, None),
+            None => {
+                // At the input's own resolution, 8-bit pixels still have their exact codes.
+                let codes = match &decoded.pixels {
+                    Pixels::Srgb8(codes) if scale == 1.0 => Some(codes.as_slice()),
+                    _ => None,
+                };
+                colour::analyse_with_codes(&working.rgb, codes, working.opaque.as_deref())
+            }
         },
     );
 
