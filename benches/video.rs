@@ -6,6 +6,11 @@
 //! whole pipeline on a 10 s and then a 10 min clip (320x240, 25 fps), measured in child
 //! processes of this bench binary so that each has its own high-water mark.
 //!
+//! Then, before the criterion groups, `interleaved/720p` and `interleaved/1080p`: the clip
+//! modes below taking turns for `ELUM_VIDEO_ROUNDS` rounds (default 15), each summarised by
+//! its median, with their ratios (a burst of load on a shared machine then hits every mode
+//! alike, where criterion measures one benchmark after another).
+//!
 //! Groups (all in the same run, so their ratios are meaningful):
 //! - `video/720p` and `video/1080p`: `decode_only` (the pipeline with every frame decoded,
 //!   its cut signature computed, one converted), `ffmpeg_decode` and `ffmpeg_decode_rgb`
@@ -285,6 +290,59 @@ fn conversion(c: &mut Criterion) {
     }
 }
 
+/// The throughput comparison again, robust to the bursts of load a shared machine has:
+/// the modes take turns, round after round, and each is summarised by its median.
+fn interleaved(dir: &Path) {
+    let rounds: usize = std::env::var("ELUM_VIDEO_ROUNDS")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(15);
+    let analyser = still_analysis();
+    for (label, size) in [("720p", "1280x720"), ("1080p", "1920x1080")] {
+        let clip = make_clip(dir, &format!("interleaved-{label}.mp4"), size, 2);
+        let decode_only = VideoOptions {
+            step_ms: Some(1e9),
+            ..Default::default()
+        };
+        let step = VideoOptions {
+            step_ms: Some(100.0),
+            ..Default::default()
+        };
+        let every = VideoOptions::default();
+        let modes: [(&str, &dyn Fn() -> usize); 5] = [
+            ("ffmpeg_decode", &|| ffmpeg_baseline(&clip, false)),
+            ("ffmpeg_decode_rgb", &|| ffmpeg_baseline(&clip, true)),
+            ("decode_only", &|| run(&clip, &decode_only, &no_analysis)),
+            ("decode_analyse", &|| run(&clip, &every, &analyser)),
+            ("step_100ms_analyse", &|| run(&clip, &step, &analyser)),
+        ];
+        let mut times = vec![Vec::with_capacity(rounds); modes.len()];
+        for _ in 0..rounds {
+            for (t, (_, f)) in times.iter_mut().zip(&modes) {
+                let start = std::time::Instant::now();
+                black_box(f());
+                t.push(start.elapsed().as_secs_f64() * 1e3);
+            }
+        }
+        let medians: Vec<f64> = times
+            .iter_mut()
+            .map(|t| {
+                t.sort_by(f64::total_cmp);
+                t[t.len() / 2]
+            })
+            .collect();
+        println!("interleaved/{label} ({rounds} rounds, medians, 50 frames):");
+        for ((name, _), m) in modes.iter().zip(&medians) {
+            println!(
+                "  {name:20} {m:8.2} ms  = {:.2}x ffmpeg_decode, {:.2}x decode_only, {:.2}x ffmpeg_decode_rgb",
+                m / medians[0],
+                m / medians[2],
+                m / medians[1]
+            );
+        }
+    }
+}
+
 fn vm_hwm_kib() -> Option<u64> {
     let status = std::fs::read_to_string("/proc/self/status").ok()?;
     let line = status.lines().find(|l| l.starts_with("VmHWM:"))?;
@@ -331,6 +389,7 @@ fn main() {
     if std::env::var_os("ELUM_VIDEO_SKIP_MEMORY").is_none() {
         memory(dir.path());
     }
+    interleaved(dir.path());
     conversion(&mut c);
     throughput(&mut c, dir.path());
     c.final_summary();
