@@ -201,8 +201,8 @@ pub trait FrameAnalyser: Sync {
     fn analyse_frame(&self, frame: &RgbFrame, source: &str) -> Result<Analysis, String>;
 
     /// The size a decoded frame of `width` x `height` is converted to before analysis. An
-    /// analyser that works at a reduced resolution anyway says so here, and the decoder's
-    /// scaler (area averaging) does the reduction while converting to RGB, instead of
+    /// analyser that works at a reduced resolution anyway says so here, and the conversion
+    /// ([`yuv`], area averaging) does the reduction while converting to RGB, instead of
     /// converting the full frame and reducing it again. Default: the frame's own size.
     fn frame_size(&self, width: u32, height: u32) -> (u32, u32) {
         (width, height)
@@ -247,10 +247,10 @@ where
 
 /// The project's still analyser (`crate::analysis`) as a [`FrameAnalyser`]: stages 2-9 on
 /// each frame, and `analysis::setup::select` (with the previous frame's setup) for the
-/// hysteresis of the track. Frames larger than the working resolution are reduced to it by
-/// FFmpeg's area scaler while they are converted (in gamma-encoded RGB; the still path
-/// averages in linear light, see docs/video.md). The still analyser's per-frame remarks are not repeated for every
-/// frame of a clip.
+/// hysteresis of the track. Frames larger than the working resolution are reduced to it
+/// while they are converted ([`yuv`]: area averaging of the encoded Y′CbCr planes; the still
+/// path averages in linear light, see docs/video.md). The still analyser's per-frame remarks
+/// are not repeated for every frame of a clip.
 #[derive(Debug, Clone)]
 pub struct StillAnalyser {
     pub params: crate::analysis::Params,
