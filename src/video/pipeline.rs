@@ -10,7 +10,7 @@
 //!   at once, whatever the clip's length.
 //! - **Rayon workers** (a pool of [`workers`] threads per clip) take jobs as they come
 //!   (`par_bridge`), convert the picture to RGB at the analyser's working size with their
-//!   own [`Converter`] ([`super::yuv`] for Y′CbCr frames, swscale for other formats; so
+//!   own `Converter` ([`super::yuv`] for Y′CbCr frames, swscale for other formats; so
 //!   conversion runs in parallel, off the decoding thread), and run the still analyser.
 //! - The calling thread receives results, cuts, warnings and progress, puts analyses back in
 //!   time order (a small re-ordering buffer keyed by sequence number), calls the progress
