@@ -136,6 +136,7 @@ mod tests {
                 (
                     luminance::y_plane_srgb8(&codes),
                     colour::analyse_codes(&codes, Some(&opaque)),
+                    direction::beta_raw(&y, &fg, w, h, 133.3),
                 ),
             )
         };

@@ -215,8 +215,37 @@ pub fn angle_degrees(x: f64, y: f64) -> f64 {
     }
 }
 
+crate::wide_fn! {
+/// `out[n]` = the index of the pixel under sample `first + n` of the line starting at `start`
+/// with step `d`, for an image `w` pixels wide. Every sample must lie inside the image, and
+/// the image must have at most `u32::MAX` pixels.
+fn line_pixels(out: &mut [u32], first: usize, start: (f64, f64), d: (f64, f64), w: usize) -> () {
+    for (n, o) in out.iter_mut().enumerate() {
+        let j = (first + n) as f64;
+        let (px, py) = (start.0 + j * d.0, start.1 + j * d.1);
+        // SAFETY: the caller passes inside samples only: 0 <= px < w and 0 <= py < h, so both
+        // are finite and non-negative, and the caller checks that w x h fits u32.
+        let (ix, iy) = unsafe { (px.to_int_unchecked::<u32>(), py.to_int_unchecked::<u32>()) };
+        *o = iy * w as u32 + ix;
+    }
+}
+}
+
 /// Mean run offset along x' (uncalibrated beta) and the number of runs.
 pub fn beta_raw(y: &[f32], fg: &[bool], w: usize, h: usize, theta_deg: f64) -> (f64, usize) {
+    beta_raw_indexed(y, fg, w, h, theta_deg, u32::MAX as usize)
+}
+
+/// [`beta_raw`], taking the vectorised u32 pixel indices for images of at most
+/// `max_indexed` pixels (tests compare both paths).
+fn beta_raw_indexed(
+    y: &[f32],
+    fg: &[bool],
+    w: usize,
+    h: usize,
+    theta_deg: f64,
+    max_indexed: usize,
+) -> (f64, usize) {
     if w == 0 || h == 0 || y.len() < w * h || fg.len() < w * h {
         return (0.0, 0);
     }
@@ -240,10 +269,12 @@ pub fn beta_raw(y: &[f32], fg: &[bool], w: usize, h: usize, theta_deg: f64) -> (
     }
     let lines = (t1 - t0).ceil().max(0.0) as usize;
     let steps = (s1 - s0).ceil().max(0.0) as usize;
+    // Pixel indices as u32 (whose conversions vectorise) unless the image is larger.
+    let small_indices = w * h <= max_indexed.min(u32::MAX as usize);
     let (sum, runs) = (0..lines)
         .into_par_iter()
         .with_min_len(super::MIN_ROWS_PER_TASK)
-        .map(|k| {
+        .map_init(Vec::new, |indices: &mut Vec<u32>, k| {
             let tt = t0 + 0.5 + k as f64;
             let mut acc = (0.0f64, 0usize);
             // Running sums of the current run: samples, total, first moment.
@@ -296,17 +327,7 @@ pub fn beta_raw(y: &[f32], fg: &[bool], w: usize, h: usize, theta_deg: f64) -> (
             while j_out > j_in && !inside(j_out - 1) {
                 j_out -= 1;
             }
-            for j in j_in..j_out {
-                let (px, py) = position(j);
-                // SAFETY: `inside(j)` holds for every j here, so 0 <= px < w and
-                // 0 <= py < h: finite, non-negative and within usize.
-                let (ix, iy) = unsafe {
-                    (
-                        px.to_int_unchecked::<usize>(),
-                        py.to_int_unchecked::<usize>(),
-                    )
-                };
-                let i = iy * w + ix;
+            let mut visit = |i: usize| {
                 if fg[i] {
                     let v = (y[i] as f64).clamp(0.0, 1.0);
                     total += v;
@@ -314,6 +335,19 @@ pub fn beta_raw(y: &[f32], fg: &[bool], w: usize, h: usize, theta_deg: f64) -> (
                     m += 1;
                 } else {
                     flush(&mut m, &mut total, &mut moment);
+                }
+            };
+            if small_indices {
+                // The pixels of the inside samples first (vectorised), then the walk.
+                indices.resize(j_out - j_in, 0);
+                line_pixels(indices, j_in, (x0, y0), d, w);
+                for &i in indices.iter() {
+                    visit(i as usize);
+                }
+            } else {
+                for j in j_in..j_out {
+                    let (px, py) = position(j);
+                    visit(py as usize * w + px as usize);
                 }
             }
             flush(&mut m, &mut total, &mut moment);
@@ -541,6 +575,8 @@ mod tests {
             assert_eq!(na, nb, "theta {theta}");
             assert!((a - b).abs() < 1e-9, "theta {theta}: {a} vs {b}");
             assert!(na > 0);
+            // The path for images too large for u32 pixel indices gives the same.
+            assert_eq!(beta_raw_indexed(&y, &fg, w, h, theta, 0), (a, na));
         }
     }
 
