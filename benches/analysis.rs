@@ -80,14 +80,15 @@ fn bench(c: &mut Criterion) {
     let working = resample::to_working(&hd_dec, Some(analysis::WORKING_SIDE));
     let (w, h) = (working.width, working.height);
     let sigma_working = sigma_input / working.scale;
+    // As the pipeline does it: Y of the working image, then the blur of that one plane.
+    let unblurred = luminance::y_plane(&working.rgb);
     s.bench_function("2b_blur_working", |b| {
-        b.iter(|| blur::blur_rgb(black_box(&working.rgb), None, w, h, sigma_working))
+        b.iter(|| blur::blur_plane(black_box(&unblurred), None, w, h, sigma_working))
     });
-    let blurred = blur::blur_rgb(&working.rgb, None, w, h, sigma_working);
+    let y = blur::blur_plane(&unblurred, None, w, h, sigma_working);
     s.bench_function("3_luminance_quantise", |b| {
-        b.iter(|| luminance::quantise_plane(&luminance::y_plane(black_box(&blurred))))
+        b.iter(|| luminance::quantise_plane(black_box(&luminance::y_plane(&working.rgb))))
     });
-    let y = luminance::y_plane(&blurred);
     let y8 = luminance::quantise_plane(&y);
     s.bench_function("4_histogram_otsu_stencil", |b| {
         b.iter(|| {

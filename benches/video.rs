@@ -38,6 +38,9 @@ use elumination::video::{self, RgbFrame, VideoOptions};
 /// A clip of moving test patterns with a moving light-like gradient, H.264 in MP4.
 fn make_clip(dir: &Path, name: &str, size: &str, seconds: u32) -> PathBuf {
     let out = dir.join(name);
+    if out.exists() {
+        return out;
+    }
     let src = format!("testsrc2=size={size}:rate=25:duration={seconds}");
     video_support::ffmpeg(&[
         "-f",
@@ -95,6 +98,20 @@ fn run(path: &Path, opts: &VideoOptions, analyser: &dyn video::FrameAnalyser) ->
     out.lighting.analyses.len()
 }
 
+/// The clip modes' options: every frame analysed, decode only (no frame sampled after the
+/// first), and the paper's 100 ms step.
+fn clip_options() -> (VideoOptions, VideoOptions, VideoOptions) {
+    let decode_only = VideoOptions {
+        step_ms: Some(1e9),
+        ..Default::default()
+    };
+    let step = VideoOptions {
+        step_ms: Some(100.0),
+        ..Default::default()
+    };
+    (VideoOptions::default(), decode_only, step)
+}
+
 fn throughput(c: &mut Criterion, dir: &Path) {
     for (label, size) in [("720p", "1280x720"), ("1080p", "1920x1080")] {
         let clip = make_clip(dir, &format!("{label}.mp4"), size, 2);
@@ -103,15 +120,7 @@ fn throughput(c: &mut Criterion, dir: &Path) {
         group.sample_size(10);
         group.throughput(Throughput::Elements(frames));
         let analyser = still_analysis();
-        let every = VideoOptions::default();
-        let decode_only = VideoOptions {
-            step_ms: Some(1e9),
-            ..Default::default()
-        };
-        let step = VideoOptions {
-            step_ms: Some(100.0),
-            ..Default::default()
-        };
+        let (every, decode_only, step) = clip_options();
         group.bench_function("decode_only", |b| {
             b.iter(|| run(&clip, &decode_only, &no_analysis))
         });
@@ -299,16 +308,8 @@ fn interleaved(dir: &Path) {
         .unwrap_or(15);
     let analyser = still_analysis();
     for (label, size) in [("720p", "1280x720"), ("1080p", "1920x1080")] {
-        let clip = make_clip(dir, &format!("interleaved-{label}.mp4"), size, 2);
-        let decode_only = VideoOptions {
-            step_ms: Some(1e9),
-            ..Default::default()
-        };
-        let step = VideoOptions {
-            step_ms: Some(100.0),
-            ..Default::default()
-        };
-        let every = VideoOptions::default();
+        let clip = make_clip(dir, &format!("{label}.mp4"), size, 2);
+        let (every, decode_only, step) = clip_options();
         let modes: [(&str, &dyn Fn() -> usize); 5] = [
             ("ffmpeg_decode", &|| ffmpeg_baseline(&clip, false)),
             ("ffmpeg_decode_rgb", &|| ffmpeg_baseline(&clip, true)),

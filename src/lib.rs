@@ -26,5 +26,7 @@ pub mod rig;
 pub mod scene;
 pub mod simd;
 pub mod spice;
+#[cfg(test)]
+mod testing;
 pub mod video;
 pub(crate) mod xmldom;

@@ -141,18 +141,7 @@ pub fn blur_plane(
     height: usize,
     sigma: f64,
 ) -> Vec<f32> {
-    let Some(opaque) = opaque else {
-        return gaussian_blur(plane, width, height, 1, sigma);
-    };
-    let weighted: Vec<f32> = plane
-        .iter()
-        .zip(opaque)
-        .flat_map(|(&v, &op)| if op { [v, 1.0] } else { [0.0, 0.0] })
-        .collect();
-    let b = gaussian_blur(&weighted, width, height, 2, sigma);
-    b.chunks_exact(2)
-        .map(|p| if p[1] > 1e-6 { p[0] / p[1] } else { 0.0 })
-        .collect()
+    blur_masked::<1>(plane, opaque, width, height, sigma)
 }
 
 /// Blurs interleaved linear RGB; with an opacity mask, by normalised convolution.
@@ -163,30 +152,42 @@ pub fn blur_rgb(
     height: usize,
     sigma: f64,
 ) -> Vec<f32> {
+    blur_masked::<3>(rgb, opaque, width, height, sigma)
+}
+
+/// Blurs `CH`-channel interleaved values; with an opacity mask, by normalised convolution:
+/// the values of opaque pixels and their coverage (1) are blurred together, and each blurred
+/// value divided by the blurred coverage (0 where nothing opaque is near).
+fn blur_masked<const CH: usize>(
+    data: &[f32],
+    opaque: Option<&[bool]>,
+    width: usize,
+    height: usize,
+    sigma: f64,
+) -> Vec<f32> {
     let Some(opaque) = opaque else {
-        return gaussian_blur(rgb, width, height, 3, sigma);
+        return gaussian_blur(data, width, height, CH, sigma);
     };
-    let mut rgba = vec![0.0f32; width * height * 4];
-    rgba.par_chunks_mut(4)
-        .zip(rgb.par_chunks(3))
+    let mut covered = vec![0.0f32; width * height * (CH + 1)];
+    covered
+        .par_chunks_mut(CH + 1)
+        .zip(data.par_chunks(CH))
         .zip(opaque.par_iter())
         .for_each(|((o, p), &op)| {
             if op {
-                o[0] = p[0];
-                o[1] = p[1];
-                o[2] = p[2];
-                o[3] = 1.0;
+                o[..CH].copy_from_slice(p);
+                o[CH] = 1.0;
             }
         });
-    let b = gaussian_blur(&rgba, width, height, 4, sigma);
-    let mut out = vec![0.0f32; width * height * 3];
-    out.par_chunks_mut(3)
-        .zip(b.par_chunks(4))
+    let b = gaussian_blur(&covered, width, height, CH + 1, sigma);
+    let mut out = vec![0.0f32; width * height * CH];
+    out.par_chunks_mut(CH)
+        .zip(b.par_chunks(CH + 1))
         .for_each(|(o, p)| {
-            if p[3] > 1e-6 {
-                o[0] = p[0] / p[3];
-                o[1] = p[1] / p[3];
-                o[2] = p[2] / p[3];
+            if p[CH] > 1e-6 {
+                for (v, &q) in o.iter_mut().zip(&p[..CH]) {
+                    *v = q / p[CH];
+                }
             }
         });
     out

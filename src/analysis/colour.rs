@@ -391,15 +391,7 @@ mod tests {
 
     #[test]
     fn codes_alone_give_the_same_colour_as_codes_with_their_linear_light() {
-        let mut state = 0x5DEE_CE66_D1CE_4E5B_u64;
-        let codes: Vec<u8> = (0..3 * 20_000)
-            .map(|_| {
-                state ^= state << 13;
-                state ^= state >> 7;
-                state ^= state << 17;
-                (state >> 56) as u8
-            })
-            .collect();
+        let codes = crate::testing::XorShift(0x5DEE_CE66_D1CE_4E5B).bytes(3 * 20_000);
         let rgb: Vec<f32> = codes.iter().map(|&c| srgb8_to_linear(c)).collect();
         let opaque: Vec<bool> = (0..codes.len() / 3).map(|i| i % 5 != 1).collect();
         for op in [None, Some(opaque.as_slice())] {

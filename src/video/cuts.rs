@@ -193,7 +193,7 @@ mod tests {
     fn signature_is_the_block_mean_of_the_regular_subsample() {
         // Against the definition, pixel by pixel: every sampled pixel (x a multiple of
         // step_x, y of step_y) lands in block (x * GRID_W / width, y * GRID_H / height).
-        let mut state = 0x2545_F491_4F6C_DD1D_u64;
+        let mut rng = crate::testing::XorShift(0x2545_F491_4F6C_DD1D);
         for (w, h, stride) in [
             (1280, 720, 1344),
             (333, 97, 333),
@@ -201,14 +201,7 @@ mod tests {
             (17, 9, 20),
             (515, 290, 515),
         ] {
-            let plane: Vec<u8> = (0..stride * h)
-                .map(|_| {
-                    state ^= state << 13;
-                    state ^= state >> 7;
-                    state ^= state << 17;
-                    (state >> 56) as u8
-                })
-                .collect();
+            let plane = rng.bytes(stride * h);
             let (step_x, step_y) = ((w / SAMPLE_COLUMNS).max(1), (h / SAMPLE_ROWS).max(1));
             let mut sums = [0f64; GRID_W * GRID_H];
             let mut counts = [0f64; GRID_W * GRID_H];

@@ -523,12 +523,9 @@ impl Converter {
         let reducer = match self.yuv.take() {
             Some(r) if r.fits(&image, out) => self.yuv.insert(r),
             _ => {
-                let chroma = match image.chroma {
-                    Chroma::Planar { cb, .. } => (cb.width, cb.height),
-                    Chroma::Interleaved { pairs, .. } => (pairs.width, pairs.height),
-                };
                 let luma = (image.luma.width, image.luma.height);
-                self.yuv.insert(yuv::Reducer::new(luma, chroma, out))
+                self.yuv
+                    .insert(yuv::Reducer::new(luma, image.chroma_size(), out))
             }
         };
         let (matrix, full) = colour_matrix(frame);

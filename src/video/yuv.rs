@@ -166,6 +166,16 @@ pub struct YuvImage<'a> {
     pub chroma: Chroma<'a>,
 }
 
+impl YuvImage<'_> {
+    /// Width and height of the chroma planes, in samples (pairs for NV12/NV21).
+    pub fn chroma_size(&self) -> (usize, usize) {
+        match self.chroma {
+            Chroma::Planar { cb, .. } => (cb.width, cb.height),
+            Chroma::Interleaved { pairs, .. } => (pairs.width, pairs.height),
+        }
+    }
+}
+
 /// The area weights of one plane's reduction to the output size.
 struct PlaneWeights {
     /// Input size (samples).
@@ -371,13 +381,9 @@ impl Reducer {
 
     /// Whether this reducer was made for these plane sizes and this output size.
     pub fn fits(&self, image: &YuvImage, output: (usize, usize)) -> bool {
-        let chroma = match image.chroma {
-            Chroma::Planar { cb, .. } => (cb.width, cb.height),
-            Chroma::Interleaved { pairs, .. } => (pairs.width, pairs.height),
-        };
         self.output == output
             && self.luma.input == (image.luma.width, image.luma.height)
-            && self.chroma.input == chroma
+            && self.chroma.input == image.chroma_size()
     }
 
     /// The picture at the output size as interleaved 8-bit R′G′B′ (`3 w h` bytes), or `None`
