@@ -6,8 +6,10 @@
 //! whole pipeline on a 10 s and then a 10 min clip (320x240, 25 fps), measured in child
 //! processes of this bench binary so that each has its own high-water mark.
 //!
-//! Then, before the criterion groups, `interleaved/720p` and `interleaved/1080p`: the clip
-//! modes below taking turns for `ELUM_VIDEO_ROUNDS` rounds (default 15), each summarised by
+//! Then, before the criterion groups, `interleaved/720p` and `interleaved/1080p` (x264
+//! ultrafast, no B-frames) and `interleaved/720p_bframes` and `interleaved/1080p_bframes`
+//! (x264 medium): the clip modes below, and `step_100ms_every_frame` (`--step-ms 100
+//! --decode-every-frame`), taking turns for `ELUM_VIDEO_ROUNDS` rounds (default 15), each summarised by
 //! its median, with their ratios (a burst of load on a shared machine then hits every mode
 //! alike, where criterion measures one benchmark after another).
 //!
@@ -35,8 +37,15 @@ use criterion::{Criterion, Throughput};
 use elumination::protocol::{Analysis, Colour, Direction, Setup, StencilInfo, ThresholdMethod};
 use elumination::video::{self, RgbFrame, VideoOptions};
 
-/// A clip of moving test patterns with a moving light-like gradient, H.264 in MP4.
+/// A clip of moving test patterns with a moving light-like gradient, H.264 in MP4, by
+/// x264's ultrafast preset (no B-frames).
 fn make_clip(dir: &Path, name: &str, size: &str, seconds: u32) -> PathBuf {
+    make_clip_with(dir, name, size, seconds, "ultrafast")
+}
+
+/// The same with another x264 preset: `medium` (x264's default) gives three B-frames
+/// between references, the middle one a reference itself, as most encoded video has.
+fn make_clip_with(dir: &Path, name: &str, size: &str, seconds: u32, preset: &str) -> PathBuf {
     let out = dir.join(name);
     if out.exists() {
         return out;
@@ -50,7 +59,7 @@ fn make_clip(dir: &Path, name: &str, size: &str, seconds: u32) -> PathBuf {
         "-c:v",
         "libx264",
         "-preset",
-        "ultrafast",
+        preset,
         "-pix_fmt",
         "yuv420p",
         out.to_str().expect("utf-8"),
@@ -101,8 +110,11 @@ fn run(path: &Path, opts: &VideoOptions, analyser: &dyn video::FrameAnalyser) ->
 /// The clip modes' options: every frame analysed, decode only (no frame sampled after the
 /// first), and the paper's 100 ms step.
 fn clip_options() -> (VideoOptions, VideoOptions, VideoOptions) {
+    // Every frame decoded: without the flag, a step this long would let the decoder skip
+    // the non-reference frames of streams with B-frames.
     let decode_only = VideoOptions {
         step_ms: Some(1e9),
+        decode_every_frame: true,
         ..Default::default()
     };
     let step = VideoOptions {
@@ -307,15 +319,27 @@ fn interleaved(dir: &Path) {
         .and_then(|v| v.parse().ok())
         .unwrap_or(15);
     let analyser = still_analysis();
-    for (label, size) in [("720p", "1280x720"), ("1080p", "1920x1080")] {
-        let clip = make_clip(dir, &format!("{label}.mp4"), size, 2);
+    for (label, size, preset) in [
+        ("720p", "1280x720", "ultrafast"),
+        ("1080p", "1920x1080", "ultrafast"),
+        ("720p_bframes", "1280x720", "medium"),
+        ("1080p_bframes", "1920x1080", "medium"),
+    ] {
+        let clip = make_clip_with(dir, &format!("{label}.mp4"), size, 2, preset);
         let (every, decode_only, step) = clip_options();
-        let modes: [(&str, &dyn Fn() -> usize); 5] = [
+        let step_every_frame = VideoOptions {
+            decode_every_frame: true,
+            ..step.clone()
+        };
+        let modes: [(&str, &dyn Fn() -> usize); 6] = [
             ("ffmpeg_decode", &|| ffmpeg_baseline(&clip, false)),
             ("ffmpeg_decode_rgb", &|| ffmpeg_baseline(&clip, true)),
             ("decode_only", &|| run(&clip, &decode_only, &no_analysis)),
             ("decode_analyse", &|| run(&clip, &every, &analyser)),
             ("step_100ms_analyse", &|| run(&clip, &step, &analyser)),
+            ("step_100ms_every_frame", &|| {
+                run(&clip, &step_every_frame, &analyser)
+            }),
         ];
         let mut times = vec![Vec::with_capacity(rounds); modes.len()];
         for _ in 0..rounds {
@@ -335,7 +359,7 @@ fn interleaved(dir: &Path) {
         println!("interleaved/{label} ({rounds} rounds, medians, 50 frames):");
         for ((name, _), m) in modes.iter().zip(&medians) {
             println!(
-                "  {name:20} {m:8.2} ms  = {:.2}x ffmpeg_decode, {:.2}x decode_only, {:.2}x ffmpeg_decode_rgb",
+                "  {name:22} {m:8.2} ms  = {:.2}x ffmpeg_decode, {:.2}x decode_only, {:.2}x ffmpeg_decode_rgb",
                 m / medians[0],
                 m / medians[2],
                 m / medians[1]

@@ -11,6 +11,11 @@ impl XorShift {
         self.0
     }
 
+    /// A uniform number in [0, 1) from the top 53 bits.
+    pub(crate) fn unit(&mut self) -> f64 {
+        (self.next_u64() >> 11) as f64 / (1u64 << 53) as f64
+    }
+
     /// `n` bytes, each the top byte of the next value.
     pub(crate) fn bytes(&mut self, n: usize) -> Vec<u8> {
         (0..n).map(|_| (self.next_u64() >> 56) as u8).collect()

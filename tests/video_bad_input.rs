@@ -21,26 +21,6 @@ fn write(dir: &Path, name: &str, bytes: &[u8]) -> PathBuf {
     p
 }
 
-/// Replaces `len` bytes at `at` (a fraction of the file) with a fixed pseudo-random pattern.
-fn corrupt(src: &Path, dst: &Path, at: f64, len: usize) {
-    let mut bytes = std::fs::read(src).expect("read");
-    let start = (bytes.len() as f64 * at) as usize;
-    let mut x: u32 = 0x1234_5678;
-    for b in bytes.iter_mut().skip(start).take(len) {
-        x ^= x << 13;
-        x ^= x >> 17;
-        x ^= x << 5;
-        *b = x as u8;
-    }
-    std::fs::write(dst, bytes).expect("write");
-}
-
-fn truncate(src: &Path, dst: &Path, keep: f64) {
-    let bytes = std::fs::read(src).expect("read");
-    let n = (bytes.len() as f64 * keep) as usize;
-    std::fs::write(dst, &bytes[..n]).expect("write");
-}
-
 #[test]
 fn probe_reads_the_content_not_the_extension() {
     let dir = tempfile::tempdir().expect("tempdir");

@@ -164,6 +164,27 @@ fn step_ms_start_and_end() {
 }
 
 #[test]
+fn decode_every_frame_gives_the_same_document_on_a_clip_with_b_frames() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let b_frames = Codec {
+        ext: "mp4",
+        args: &[
+            "-c:v", "libx264", "-preset", "medium", "-g", "25", "-pix_fmt", "yuv420p",
+        ],
+    };
+    let clip = sweep(dir.path(), "bframes", b_frames, 50, 25, 0.0, 7.2);
+    let fast = analyze(&["--step-ms", "100"], &[&clip]);
+    let exact = analyze(&["--step-ms", "100", "--decode-every-frame"], &[&clip]);
+    assert_eq!(fast.code, Some(0), "{}", fast.stderr);
+    assert_eq!(exact.code, Some(0), "{}", exact.stderr);
+    assert_eq!(rows(&fast.stdout).0.len(), 20);
+    assert_eq!(fast.stdout, exact.stdout);
+    let help = elum().args(["analyze", "--help"]).output().expect("help");
+    let help = String::from_utf8_lossy(&help.stdout);
+    assert!(help.contains("--decode-every-frame"), "{help}");
+}
+
+#[test]
 fn fps_resamples_and_marks_interpolated_samples() {
     let dir = tempfile::tempdir().expect("tempdir");
     let clip = sweep_clip(dir.path());

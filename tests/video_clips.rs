@@ -270,17 +270,7 @@ fn a_slow_fade_and_a_moving_light_give_no_cut() {
     let dir = tempfile::tempdir().expect("tempdir");
     let (w, h) = (160, 120);
     // 1 s steady, 2 s fade to black, 1 s fade back up, with the light turning throughout.
-    let frames = (0..100).map(move |i| {
-        let t = i as f64 / 25.0;
-        let gain = if t < 1.0 {
-            1.0
-        } else if t < 3.0 {
-            1.0 - (t - 1.0) / 2.0
-        } else {
-            t - 3.0
-        };
-        sphere(w, h, 30.0 * t, gain.max(0.02), 40, [1.0, 1.0, 1.0])
-    });
+    let frames = fade_frames(w, h, 25, 100);
     let clip = encode(dir.path(), "fade", w, h, 25, H264_MP4, frames);
     // Near-black frames at the bottom of the fade have no foreground: the analyser refuses
     // them (warnings), the track goes on.

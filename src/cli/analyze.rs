@@ -110,6 +110,15 @@ pub struct AnalyzeArgs {
     #[arg(long, value_name = "D", value_parser = parse_cut_threshold,
           allow_hyphen_values = true, default_value_t = video::cuts::DEFAULT_CUT_THRESHOLD, help_heading = "Clips")]
     pub cut_threshold: f64,
+
+    /// Clips: decode every frame. By default, frames that --step-ms or --start leaves
+    /// unanalysed and that no other frame refers to (non-reference B-frames of H.264, HEVC,
+    /// MPEG-4 Part 2, ...) are skipped by the decoder: the same analyses, sooner. Cut
+    /// detection then compares the decoded frames only, so a cut that falls on a skipped
+    /// frame is reported at the next decoded one (encoders start a shot with a reference
+    /// frame, so this is rare).
+    #[arg(long, help_heading = "Clips")]
+    pub decode_every_frame: bool,
 }
 
 fn parse_number(s: &str) -> Result<f64, String> {
@@ -156,6 +165,7 @@ impl AnalyzeArgs {
             fps: self.fps,
             smoothing: !self.no_smoothing,
             cut_threshold: self.cut_threshold,
+            decode_every_frame: self.decode_every_frame,
             ..VideoOptions::default()
         }
     }
@@ -415,7 +425,7 @@ fn analyse_clip(path: &Path, opts: &VideoOptions, params: &Params) -> Result<Out
     let result = video::analyse_clip(path, opts, params, &mut |p| {
         let bar = bar
             .get_or_insert_with(|| super::progress::bar(p.total_frames.unwrap_or(0), &label, true));
-        bar.set_position(p.frames_decoded);
+        bar.set_position(p.frames_decoded + p.frames_skipped);
     });
     if let Some(bar) = bar {
         bar.finish_and_clear();

@@ -16,6 +16,7 @@
 //!   stream says so, BT.601 otherwise, and full or limited range as the frame says. Rows are
 //!   read with the frame's stride, so padded rows are handled.
 
+use std::collections::{BTreeMap, VecDeque};
 use std::ops::ControlFlow;
 use std::path::Path;
 use std::sync::Once;
@@ -24,9 +25,11 @@ use ffmpeg::codec::threading;
 use ffmpeg::format::Pixel;
 use ffmpeg::software::scaling;
 use ffmpeg::util::frame::video::Video as VideoFrame;
+use ffmpeg::Discard;
 use ffmpeg_next as ffmpeg;
 
 use super::cuts::Signature;
+use super::sampler::TIME_EPSILON;
 use super::yuv::{self, Chroma, Matrix, Plane, YuvImage, YuvToRgb};
 use super::{RgbFrame, VideoError};
 
@@ -111,6 +114,8 @@ pub(crate) struct Clip {
     time_base: f64,
     /// Stream start time in ticks (0 when unknown).
     start_ticks: i64,
+    /// The decoder's current `skip_frame`.
+    discard: Discard,
     pub info: VideoInfo,
 }
 
@@ -122,6 +127,9 @@ pub(crate) enum DecodeEvent<'a> {
         time: f64,
         index: u64,
     },
+    /// A frame the decoder skipped (an unneeded non-reference frame), at its place in
+    /// presentation order, with its time from its packet.
+    Skipped { time: f64 },
     /// A packet or frame the decoder rejected, a demuxer read error, a timestamp problem.
     Error {
         time: Option<f64>,
@@ -203,6 +211,7 @@ impl Clip {
             decoder,
             time_base,
             start_ticks,
+            discard: Discard::Default,
             info,
         })
     }
@@ -224,9 +233,18 @@ impl Clip {
 
     /// Demuxes and decodes to the end (or until `on` breaks), giving every decoded frame in
     /// presentation order. `estimate_index` is true after a seek.
+    ///
+    /// With `needed`, packets are read [`LOOKAHEAD`] ahead of the decoder, so that each
+    /// packet's predecessor in presentation order is known, and a packet for which
+    /// `needed(predecessor time, time)` is false is sent with `skip_frame = NONREF`: the
+    /// decoder drops it when no other frame refers to it. Its frame then comes out as a
+    /// [`DecodeEvent::Skipped`] at its place in presentation order, and still counts for the
+    /// frame index. Skipping stops for good at the first timestamp the bookkeeping cannot
+    /// follow (a packet or frame without one) or the first counted error.
     pub fn run(
         &mut self,
         estimate_index: bool,
+        needed: Option<&dyn Fn(Option<f64>, f64) -> bool>,
         on: &mut dyn FnMut(DecodeEvent) -> ControlFlow<()>,
     ) {
         let interval = self.info.frame_rate.map_or(1.0 / 25.0, |r| 1.0 / r);
@@ -237,7 +255,10 @@ impl Clip {
             interval,
             frame_rate: self.info.frame_rate,
             warned_backwards: false,
+            skipping: needed.is_some(),
+            candidates: VecDeque::new(),
         };
+        let mut ahead = Lookahead::default();
         let mut frame = VideoFrame::empty();
         let mut invalid_in_a_row = 0usize;
         loop {
@@ -248,24 +269,28 @@ impl Clip {
                     if packet.stream() != self.stream_index {
                         continue;
                     }
-                    let packet_time = packet.pts().or(packet.dts()).map(|t| self.time_of(t));
-                    if let Err(e) = self.decoder.send_packet(&packet) {
-                        let flow = on(DecodeEvent::Error {
-                            time: packet_time,
-                            message: format!("corrupt packet skipped: {e}"),
-                            counts: true,
-                        });
-                        if flow.is_break() {
+                    if needed.is_none() {
+                        if self
+                            .decode(&packet, false, &mut frame, &mut state, on)
+                            .is_break()
+                        {
                             return;
                         }
+                        continue;
                     }
-                    if self.drain(&mut frame, &mut state, on).is_break() {
+                    ahead.push(packet);
+                    if ahead.packets.len() > LOOKAHEAD
+                        && self
+                            .decode_next(&mut ahead, needed, &mut frame, &mut state, on)
+                            .is_break()
+                    {
                         return;
                     }
                 }
                 Err(ffmpeg::Error::Eof) => break,
                 Err(ffmpeg::Error::InvalidData) => {
                     invalid_in_a_row += 1;
+                    state.skipping = false;
                     let flow = on(DecodeEvent::Error {
                         time: state.last_time,
                         message: "invalid data in the container skipped".into(),
@@ -288,10 +313,80 @@ impl Clip {
                 }
             }
         }
-        // End of stream: flush the frames the decoder still holds.
-        if self.decoder.send_eof().is_ok() {
-            let _ = self.drain(&mut frame, &mut state, on);
+        while !ahead.packets.is_empty() {
+            if self
+                .decode_next(&mut ahead, needed, &mut frame, &mut state, on)
+                .is_break()
+            {
+                return;
+            }
         }
+        // End of stream: flush the frames the decoder still holds, then report the skipped
+        // frames after the last decoded one.
+        if self.decoder.send_eof().is_ok() && self.drain(&mut frame, &mut state, on).is_break() {
+            return;
+        }
+        let _ = state.skipped_before(f64::INFINITY, on);
+    }
+
+    /// Sends the oldest look-ahead packet, skippable or not.
+    fn decode_next(
+        &mut self,
+        ahead: &mut Lookahead,
+        needed: Option<&dyn Fn(Option<f64>, f64) -> bool>,
+        frame: &mut VideoFrame,
+        state: &mut FrameState,
+        on: &mut dyn FnMut(DecodeEvent) -> ControlFlow<()>,
+    ) -> ControlFlow<()> {
+        let Some(packet) = ahead.packets.pop_front() else {
+            return ControlFlow::Continue(());
+        };
+        let skippable = match (needed, packet.pts()) {
+            (Some(needed), Some(pts)) if state.skipping => {
+                let after = ahead.predecessor(pts).map(|t| self.time_of(t));
+                !needed(after, self.time_of(pts))
+            }
+            _ => false,
+        };
+        self.decode(&packet, skippable, frame, state, on)
+    }
+
+    /// Sends one packet (with `skip_frame = NONREF` when `skippable`) and passes on the
+    /// frames that come out.
+    fn decode(
+        &mut self,
+        packet: &ffmpeg::Packet,
+        skippable: bool,
+        frame: &mut VideoFrame,
+        state: &mut FrameState,
+        on: &mut dyn FnMut(DecodeEvent) -> ControlFlow<()>,
+    ) -> ControlFlow<()> {
+        let packet_time = packet.pts().or(packet.dts()).map(|t| self.time_of(t));
+        if state.skipping {
+            match packet.pts() {
+                Some(pts) if skippable => state.candidates.push_back(self.time_of(pts)),
+                Some(_) => {}
+                None => state.skipping = false,
+            }
+        }
+        let discard = if skippable && state.skipping {
+            Discard::NonReference
+        } else {
+            Discard::Default
+        };
+        if self.discard != discard {
+            self.decoder.skip_frame(discard);
+            self.discard = discard;
+        }
+        if let Err(e) = self.decoder.send_packet(packet) {
+            state.skipping = false;
+            on(DecodeEvent::Error {
+                time: packet_time,
+                message: format!("corrupt packet skipped: {e}"),
+                counts: true,
+            })?;
+        }
+        self.drain(frame, state, on)
     }
 
     fn drain(
@@ -308,14 +403,19 @@ impl Clip {
                     return ControlFlow::Continue(())
                 }
                 Err(e) => {
+                    state.skipping = false;
                     return on(DecodeEvent::Error {
                         time: state.last_time,
                         message: format!("decoding error: {e}"),
                         counts: true,
-                    })
+                    });
                 }
             }
             let stamped = frame.timestamp().or(frame.pts()).map(|t| self.time_of(t));
+            match stamped {
+                Some(t) => state.skipped_before(t, on)?,
+                None => state.skipping = false,
+            }
             let (time, note) = state.place(stamped);
             if let Some(message) = note {
                 on(DecodeEvent::Error {
@@ -325,6 +425,7 @@ impl Clip {
                 })?;
             }
             if frame.is_corrupt() || frame.has_decode_errors() {
+                state.skipping = false;
                 on(DecodeEvent::Error {
                     time: Some(time),
                     message: "frame decoded with errors, not analysed".into(),
@@ -338,6 +439,50 @@ impl Clip {
     }
 }
 
+/// Packets read ahead of the decoder when frames may be skipped: more than the deepest
+/// reordering of the common codecs (H.264 and HEVC allow 16 frames, encoders use 1-4).
+pub const LOOKAHEAD: usize = 16;
+
+/// Timestamps of recent packets kept to find predecessors.
+const RECENT: usize = 4 * LOOKAHEAD;
+
+/// The packets read ahead and the timestamps of recent ones.
+#[derive(Default)]
+struct Lookahead {
+    packets: VecDeque<ffmpeg::Packet>,
+    /// Timestamps (ticks) of the last [`RECENT`] packets that have one, in reading order,
+    /// and counted by value.
+    order: VecDeque<i64>,
+    sorted: BTreeMap<i64, u32>,
+}
+
+impl Lookahead {
+    fn push(&mut self, packet: ffmpeg::Packet) {
+        if let Some(pts) = packet.pts() {
+            self.order.push_back(pts);
+            *self.sorted.entry(pts).or_default() += 1;
+            if self.order.len() > RECENT {
+                if let Some(old) = self.order.pop_front() {
+                    if let Some(n) = self.sorted.get_mut(&old) {
+                        *n -= 1;
+                        if *n == 0 {
+                            self.sorted.remove(&old);
+                        }
+                    }
+                }
+            }
+        }
+        self.packets.push_back(packet);
+    }
+
+    /// The latest known timestamp before `pts`: the frame's predecessor in presentation
+    /// order when the reordering is shallower than the look-ahead, an earlier frame (a
+    /// looser bound) otherwise.
+    fn predecessor(&self, pts: i64) -> Option<i64> {
+        self.sorted.range(..pts).next_back().map(|(&t, _)| t)
+    }
+}
+
 /// A gap between two frame times longer than this many nominal intervals is reported.
 const GAP_FACTOR: f64 = 2.5;
 
@@ -348,9 +493,56 @@ struct FrameState {
     interval: f64,
     frame_rate: Option<f64>,
     warned_backwards: bool,
+    /// Whether packets may still be sent skippable.
+    skipping: bool,
+    /// Times of the packets sent skippable whose frames have not come out yet.
+    candidates: VecDeque<f64>,
 }
 
 impl FrameState {
+    /// Reports the skipped frames before a decoded frame at `time`: the skippable packets
+    /// with earlier times whose frames did not come out, in time order. A skippable packet
+    /// at `time` itself was decoded after all (a reference frame).
+    fn skipped_before(
+        &mut self,
+        time: f64,
+        on: &mut dyn FnMut(DecodeEvent) -> ControlFlow<()>,
+    ) -> ControlFlow<()> {
+        if self.candidates.is_empty() {
+            return ControlFlow::Continue(());
+        }
+        let mut earlier: Vec<f64> = Vec::new();
+        self.candidates.retain(|&t| {
+            let before = t < time - TIME_EPSILON;
+            if before {
+                earlier.push(t);
+            }
+            !before
+        });
+        if let Some(i) = self
+            .candidates
+            .iter()
+            .position(|&t| (t - time).abs() <= TIME_EPSILON)
+        {
+            self.candidates.remove(i);
+        }
+        earlier.sort_by(f64::total_cmp);
+        for t in earlier {
+            let (t, note) = self.place(Some(t));
+            if let Some(message) = note {
+                on(DecodeEvent::Error {
+                    time: Some(t),
+                    message,
+                    counts: false,
+                })?;
+            }
+            // A skipped frame keeps its number: later frames are numbered as when decoded.
+            self.index_of(t);
+            on(DecodeEvent::Skipped { time: t })?;
+        }
+        ControlFlow::Continue(())
+    }
+
     /// The frame's time, repaired when missing or going backwards, and a note about it.
     fn place(&mut self, stamped: Option<f64>) -> (f64, Option<String>) {
         let (time, note) = match (stamped, self.last_time) {

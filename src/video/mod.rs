@@ -89,6 +89,11 @@ pub struct VideoOptions {
     pub cut_threshold: f64,
     /// Decoder threads; 0 lets FFmpeg choose.
     pub decoder_threads: usize,
+    /// Decode every frame. By default, when `step_ms` or `start` leaves frames unanalysed,
+    /// the decoder skips those that no other frame refers to (non-reference B-frames), which
+    /// gives the same analyses faster; cut detection then compares the decoded frames (see
+    /// `docs/video.md`, "Skipping frames").
+    pub decode_every_frame: bool,
 }
 
 impl Default for VideoOptions {
@@ -102,6 +107,7 @@ impl Default for VideoOptions {
             smoothing_sigma: track::DEFAULT_SMOOTHING_SIGMA,
             cut_threshold: cuts::DEFAULT_CUT_THRESHOLD,
             decoder_threads: 0,
+            decode_every_frame: false,
         }
     }
 }
@@ -164,6 +170,9 @@ impl VideoOptions {
 pub struct Progress {
     /// Frames decoded so far (all frames, sampled or not, from the start of the range).
     pub frames_decoded: u64,
+    /// Frames of the range passed so far without decoding (see
+    /// [`VideoOptions::decode_every_frame`]).
+    pub frames_skipped: u64,
     /// Sampled frames whose analysis is done.
     pub frames_analysed: u64,
     /// Total frames of the stream, when the container says (or its duration and frame rate
@@ -180,6 +189,9 @@ pub struct ClipOutcome {
     pub decode_errors: usize,
     /// Frames decoded inside the time range.
     pub frames_decoded: u64,
+    /// Frames inside the time range the decoder skipped: unanalysed frames no other frame
+    /// refers to (see [`VideoOptions::decode_every_frame`]).
+    pub frames_skipped: u64,
     /// Frames that went through the still analyser successfully.
     pub frames_analysed: u64,
     /// What the probe found.

@@ -16,6 +16,7 @@
 //!   time order (a small re-ordering buffer keyed by sequence number), calls the progress
 //!   callback, and finally builds the track.
 
+use std::cell::RefCell;
 use std::collections::BTreeMap;
 use std::ops::ControlFlow;
 use std::path::Path;
@@ -62,6 +63,7 @@ struct Job {
 enum Event {
     Decoded {
         frames: u64,
+        skipped: u64,
     },
     Analysed {
         seq: u64,
@@ -97,8 +99,10 @@ fn note_remark(remarks: &mut Vec<Remark>, message: String, time: f64) {
 struct Summary {
     /// Frames decoded in the whole run (including those before `start`).
     frames_seen: u64,
-    /// Frames decoded inside the range.
+    /// Frames inside the range: decoded, or skipped by the decoder (see `frames_skipped`).
     frames_in_range: u64,
+    /// Frames inside the range the decoder skipped (unsampled non-reference frames).
+    frames_skipped: u64,
     first_seen: Option<f64>,
     last_seen: Option<f64>,
     /// Last in-range frame time and the interval before it.
@@ -107,6 +111,44 @@ struct Summary {
     decode_errors: usize,
     /// Time of the first frame at or after `end`, when decoding stopped there.
     stopped_at: Option<f64>,
+}
+
+impl Summary {
+    /// Judges the next frame (decoded or skipped) and counts it.
+    fn judge(&mut self, sampler: &mut Sampler, time: f64) -> Verdict {
+        self.frames_seen += 1;
+        self.first_seen.get_or_insert(time);
+        self.last_seen = Some(time);
+        let verdict = sampler.judge(time);
+        match verdict {
+            Verdict::Before => {}
+            Verdict::After => self.stopped_at = Some(time),
+            Verdict::Skip | Verdict::Sample => {
+                self.frames_in_range += 1;
+                if let Some(last) = self.last_in_range {
+                    self.last_interval = Some(time - last);
+                }
+                self.last_in_range = Some(time);
+            }
+        }
+        verdict
+    }
+
+    fn progress(&self) -> Event {
+        Event::Decoded {
+            frames: self.frames_in_range - self.frames_skipped,
+            skipped: self.frames_skipped,
+        }
+    }
+}
+
+/// Progress every [`PROGRESS_FRAMES`] frames, not every frame: each event wakes the calling
+/// thread, which would take a core from the decoder 25-60 times a second for a counter. The
+/// last count is reported after decoding.
+fn progress_tick(summary: &Summary, events: &mpsc::Sender<Event>) {
+    if summary.frames_in_range.is_multiple_of(PROGRESS_FRAMES) {
+        let _ = events.send(summary.progress());
+    }
 }
 
 /// Analyses a clip with the given still analyser.
@@ -199,7 +241,10 @@ pub fn analyse_clip_with(
 
         for event in ev_rx {
             match event {
-                Event::Decoded { frames } => done.frames_decoded = frames,
+                Event::Decoded { frames, skipped } => {
+                    done.frames_decoded = frames;
+                    done.frames_skipped = skipped;
+                }
                 Event::Analysed { seq, key } => {
                     done.frames_analysed += 1;
                     match key {
@@ -227,7 +272,8 @@ pub fn analyse_clip_with(
         let summary = decoder
             .join()
             .map_err(|_| VideoError::Internal("the decoding thread panicked".into()))??;
-        done.frames_decoded = summary.frames_in_range;
+        done.frames_decoded = summary.frames_in_range - summary.frames_skipped;
+        done.frames_skipped = summary.frames_skipped;
         progress(done);
         Ok(summary)
     })?;
@@ -284,7 +330,8 @@ pub fn analyse_clip_with(
     Ok(ClipOutcome {
         lighting,
         decode_errors: summary.decode_errors,
-        frames_decoded: summary.frames_in_range,
+        frames_decoded: summary.frames_in_range - summary.frames_skipped,
+        frames_skipped: summary.frames_skipped,
         frames_analysed,
         info,
     })
@@ -330,7 +377,12 @@ fn decode_thread(
     jobs: mpsc::SyncSender<Job>,
     events: mpsc::Sender<Event>,
 ) -> Result<Summary, VideoError> {
-    let mut sampler = Sampler::new(opts.step_ms, opts.start, opts.end);
+    let sampler = RefCell::new(Sampler::new(opts.step_ms, opts.start, opts.end));
+    // Frames the sampler can refuse before decoding: those between samples and those
+    // before the start.
+    let may_skip =
+        !opts.decode_every_frame && (opts.step_ms.is_some() || opts.start.is_some_and(|s| s > 0.0));
+    let needed = |after: Option<f64>, time: f64| sampler.borrow().may_sample(after, time);
     let mut detector = CutDetector::new(opts.cut_threshold);
     let mut converter = Converter::new();
     let mut summary = Summary::default();
@@ -357,25 +409,35 @@ fn decode_thread(
                 }));
                 ControlFlow::Continue(())
             }
+            DecodeEvent::Skipped { time } => {
+                let verdict = summary.judge(&mut sampler.borrow_mut(), time);
+                match verdict {
+                    Verdict::After => return ControlFlow::Break(()),
+                    Verdict::Before => {}
+                    Verdict::Skip => summary.frames_skipped += 1,
+                    Verdict::Sample => {
+                        // may_sample guarantees this cannot happen, short of a damaged
+                        // stream whose frames the sampler did not all see.
+                        summary.frames_skipped += 1;
+                        let _ = events.send(Event::Warning(Warning {
+                            source: source.to_string(),
+                            time: Some(time),
+                            message: "a sampled frame was skipped by the decoder (use --decode-every-frame)".into(),
+                        }));
+                    }
+                }
+                if verdict != Verdict::Before {
+                    progress_tick(&summary, &events);
+                }
+                ControlFlow::Continue(())
+            }
             DecodeEvent::Frame { frame, time, index } => {
-                summary.frames_seen += 1;
-                summary.first_seen.get_or_insert(time);
-                summary.last_seen = Some(time);
-                let verdict = sampler.judge(time);
+                let mut verdict = summary.judge(&mut sampler.borrow_mut(), time);
                 match verdict {
                     Verdict::Before => return ControlFlow::Continue(()),
-                    Verdict::After => {
-                        summary.stopped_at = Some(time);
-                        return ControlFlow::Break(());
-                    }
+                    Verdict::After => return ControlFlow::Break(()),
                     Verdict::Skip | Verdict::Sample => {}
                 }
-                summary.frames_in_range += 1;
-                if let Some(last) = summary.last_in_range {
-                    summary.last_interval = Some(time - last);
-                }
-                summary.last_in_range = Some(time);
-                let mut verdict = verdict;
                 match converter.signature(frame) {
                     Ok(Some(signature)) => {
                         if detector.push(signature).is_some() {
@@ -416,14 +478,7 @@ fn decode_thread(
                         }
                     }
                 }
-                // Progress every PROGRESS_FRAMES frames, not every frame: each event wakes
-                // the calling thread, which would take a core from the decoder 25-60 times
-                // a second for a counter. The last count is reported after decoding.
-                if summary.frames_in_range % PROGRESS_FRAMES == 0 {
-                    let _ = events.send(Event::Decoded {
-                        frames: summary.frames_in_range,
-                    });
-                }
+                progress_tick(&summary, &events);
                 ControlFlow::Continue(())
             }
         }
@@ -464,7 +519,7 @@ fn decode_thread(
                     held.push((time, message));
                     ControlFlow::Continue(())
                 }
-                DecodeEvent::Frame { time, .. }
+                DecodeEvent::Frame { time, .. } | DecodeEvent::Skipped { time }
                     if verify && time > start.unwrap_or(0.0) + super::sampler::TIME_EPSILON =>
                 {
                     overshot = true;
@@ -485,7 +540,11 @@ fn decode_thread(
                 }
             }
         };
-        clip.run(seeked, &mut on_event);
+        clip.run(
+            seeked,
+            may_skip.then_some(&needed as &dyn Fn(Option<f64>, f64) -> bool),
+            &mut on_event,
+        );
         if !overshot {
             break;
         }

@@ -8,10 +8,20 @@
 //! (within [`TIME_EPSILON`]). Grid points that fall between two frames do not accumulate:
 //! a long gap in a variable-frame-rate clip yields one sample, and the grid is never shifted
 //! by rounding of the frame times.
+//!
+//! Equivalently, a frame is sampled exactly when a grid point lies in the interval from the
+//! previous frame's time (exclusive) to its own (inclusive). [`Sampler::may_sample`] uses
+//! this to tell, before a packet is decoded, that its frame cannot be sampled: the decoder
+//! may then skip it when no other frame refers to it (see `docs/video.md`, "Skipping
+//! frames").
 
 /// Tolerance when comparing presentation times (seconds): a microsecond is far below any
 /// frame interval and above the rounding of `pts x time_base`.
 pub const TIME_EPSILON: f64 = 1e-6;
+
+/// Rounding allowance (seconds) of [`Sampler::may_sample`]: far above the rounding of grid
+/// points and frame times (about 1e-13 s for a 10-minute clip), far below [`TIME_EPSILON`].
+const ROUNDING: f64 = 1e-9;
 
 /// The frame selector for one clip.
 #[derive(Debug, Clone)]
@@ -53,6 +63,37 @@ impl Sampler {
         self.start
     }
 
+    /// Whether a frame at `time` may be sampled (or stop the run), told before it is decoded,
+    /// given a lower bound `after` of its predecessor's time in presentation order (`None`
+    /// when unknown). `false` guarantees that [`Sampler::judge`] will call it
+    /// [`Verdict::Before`] or [`Verdict::Skip`], whatever frames come between: every frame
+    /// before `start` is unsampled, and in range, while the grid is anchored, a frame is
+    /// sampled only when a grid point lies in `(predecessor, time]`, an interval inside
+    /// `(after, time]`. Frames at or after `end` answer `true`: the first of them ends the
+    /// run and must be seen.
+    pub fn may_sample(&self, after: Option<f64>, time: f64) -> bool {
+        if time < self.start - TIME_EPSILON - ROUNDING {
+            return false;
+        }
+        if time >= self.end - TIME_EPSILON - ROUNDING {
+            return true;
+        }
+        let (Some(step), Some(anchor), Some(after)) = (self.step, self.anchor, after) else {
+            return true;
+        };
+        // The last grid point this frame could take (judge: time >= point - epsilon)...
+        let reach = time + TIME_EPSILON + ROUNDING;
+        let mut k = ((reach - anchor) / step).floor();
+        if anchor + (k + 1.0) * step <= reach {
+            k += 1.0;
+        }
+        if k < 0.0 {
+            return true;
+        }
+        // ... is free when the predecessor could not take it.
+        anchor + k * step > after + TIME_EPSILON - ROUNDING
+    }
+
     /// Classifies the next decoded frame. Frames must come in presentation order.
     pub fn judge(&mut self, time: f64) -> Verdict {
         if time < self.start - TIME_EPSILON {
@@ -66,7 +107,8 @@ impl Sampler {
         };
         let anchor = *self.anchor.get_or_insert(time);
         if time >= self.next - TIME_EPSILON {
-            let k = ((time - anchor) / step + TIME_EPSILON).floor() + 1.0;
+            // This frame takes every grid point up to time + epsilon.
+            let k = ((time + TIME_EPSILON - anchor) / step).floor() + 1.0;
             self.next = anchor + k * step;
             Verdict::Sample
         } else {
@@ -123,6 +165,83 @@ mod tests {
         assert_eq!(verdicts[16], Verdict::Sample); // 1.6 >= 1.6
         assert_eq!(verdicts[19], Verdict::Sample); // 1.9 >= 1.85
         assert_eq!(verdicts[20], Verdict::After);
+    }
+
+    /// Frame times of a stream: regular, or with jitter and gaps (variable frame rate).
+    fn stream(rng: &mut crate::testing::XorShift, n: usize, interval: f64, vfr: bool) -> Vec<f64> {
+        let mut t = 0.0;
+        (0..n)
+            .map(|_| {
+                let now = t;
+                t += if vfr {
+                    interval * (0.3 + 2.0 * rng.unit())
+                } else {
+                    interval
+                };
+                now
+            })
+            .collect()
+    }
+
+    #[test]
+    fn may_sample_never_refuses_a_frame_the_judge_samples_and_refuses_most_others() {
+        let mut rng = crate::testing::XorShift(0x9E37_79B9_7F4A_7C15);
+        for (interval, step_ms, vfr) in [
+            (1.0 / 30.0, 100.0, false),
+            (1.0 / 25.0, 100.0, false),
+            (1.001 / 60.0, 250.0, false),
+            (1.0 / 24.0, 41.0, false),
+            (1.0 / 30.0, 100.0, true),
+            (1.0 / 50.0, 1000.0, true),
+        ] {
+            let times = stream(&mut rng, 600, interval, vfr);
+            let mut s = Sampler::new(Some(step_ms), Some(0.5), Some(15.0));
+            let (mut refused, mut unsampled) = (0, 0);
+            for (i, &t) in times.iter().enumerate() {
+                // The predecessor's time, or an earlier frame's (a looser bound).
+                let back = 1 + (rng.unit() * 3.0) as usize * usize::from(rng.unit() < 0.3);
+                let after = i.checked_sub(back).map(|j| times[j]);
+                let may = s.may_sample(after, t);
+                let verdict = s.judge(t);
+                if verdict == Verdict::Sample {
+                    assert!(may, "{interval} {step_ms} {vfr}: frame {i} at {t} refused");
+                } else if verdict != Verdict::After {
+                    unsampled += 1;
+                    refused += usize::from(!may);
+                }
+                if verdict == Verdict::After {
+                    assert!(may, "the first frame after the end must be decoded");
+                    break;
+                }
+            }
+            // Only the frames before the anchor and those with a loose bound are kept.
+            assert!(
+                refused * 10 > unsampled * 6,
+                "{interval} {step_ms} {vfr}: {refused} of {unsampled}"
+            );
+        }
+    }
+
+    #[test]
+    fn may_sample_is_exact_with_the_true_predecessor() {
+        // 30 fps, 100 ms: every third frame is sampled, the two between are not.
+        let times: Vec<f64> = (0..90).map(|i| i as f64 / 30.0).collect();
+        let mut s = Sampler::new(Some(100.0), None, None);
+        for (i, &t) in times.iter().enumerate() {
+            let may = s.may_sample(i.checked_sub(1).map(|j| times[j]), t);
+            let sampled = s.judge(t) == Verdict::Sample;
+            if i > 0 {
+                assert_eq!(may, sampled, "frame {i}");
+            }
+        }
+        // Without a step every frame in range is needed; before the start none is.
+        let s = Sampler::new(None, Some(1.0), None);
+        assert!(!s.may_sample(Some(0.5), 0.9));
+        assert!(s.may_sample(Some(0.9), 1.0));
+        assert!(s.may_sample(Some(1.0), 1.1));
+        // Without an anchor (no frame judged yet) or a predecessor, nothing is refused.
+        let s = Sampler::new(Some(100.0), None, None);
+        assert!(s.may_sample(Some(0.0), 0.04));
     }
 
     #[test]

@@ -296,3 +296,40 @@ pub fn angle_error(a: f64, b: f64) -> f64 {
     let d = (a - b).rem_euclid(360.0);
     d.min(360.0 - d)
 }
+
+/// Replaces `len` bytes at `at` (a fraction of the file) with a fixed pseudo-random pattern.
+pub fn corrupt(src: &Path, dst: &Path, at: f64, len: usize) {
+    let mut bytes = std::fs::read(src).expect("read");
+    let start = (bytes.len() as f64 * at) as usize;
+    let mut x: u32 = 0x1234_5678;
+    for b in bytes.iter_mut().skip(start).take(len) {
+        x ^= x << 13;
+        x ^= x >> 17;
+        x ^= x << 5;
+        *b = x as u8;
+    }
+    std::fs::write(dst, bytes).expect("write");
+}
+
+/// Keeps the first `keep` fraction of the file.
+pub fn truncate(src: &Path, dst: &Path, keep: f64) {
+    let bytes = std::fs::read(src).expect("read");
+    let n = (bytes.len() as f64 * keep) as usize;
+    std::fs::write(dst, &bytes[..n]).expect("write");
+}
+
+/// A fade clip's frames at `fps`: 1 s steady, 2 s fading to black, then back up at the same
+/// rate, with the light turning 30 degrees a second throughout.
+pub fn fade_frames(w: u32, h: u32, fps: u32, n: u32) -> impl Iterator<Item = Vec<u8>> {
+    (0..n).map(move |i| {
+        let t = f64::from(i) / f64::from(fps);
+        let gain = if t < 1.0 {
+            1.0
+        } else if t < 3.0 {
+            1.0 - (t - 1.0) / 2.0
+        } else {
+            t - 3.0
+        };
+        sphere(w, h, 30.0 * t, gain.max(0.02), 40, [1.0, 1.0, 1.0])
+    })
+}
