@@ -47,7 +47,7 @@ pub struct AnalyzeArgs {
     pub format: Format,
 
     /// Stencil threshold on the 8-bit Y image (0-255; pixels brighter than N are
-    /// foreground), or `auto` for Otsu's method. The chosen value is reported in <Stencil>.
+    /// foreground), or `auto` for Otsu's method. The chosen value is reported in the Stencil element.
     #[arg(long, value_name = "N|auto", default_value = "auto", value_parser = parse_threshold)]
     pub threshold: Threshold,
 
