@@ -57,6 +57,10 @@ const MPEG4_B_MKV: Codec = Codec {
     ext: "mkv",
     args: &["-c:v", "mpeg4", "-bf", "2", "-g", "30", "-q:v", "3"],
 };
+const MPEG2_B_TS: Codec = Codec {
+    ext: "ts",
+    args: &["-c:v", "mpeg2video", "-bf", "2", "-g", "30", "-q:v", "3"],
+};
 const MPEG4_B_AVI: Codec = Codec {
     ext: "avi",
     args: &["-c:v", "mpeg4", "-bf", "2", "-g", "30", "-q:v", "3"],
@@ -85,11 +89,12 @@ fn clip(dir: &Path, codec: Codec) -> PathBuf {
 #[test]
 fn skipped_frames_change_nothing_in_the_track_on_every_codec_with_b_frames() {
     let dir = tempfile::tempdir().expect("tempdir");
-    let cases: [(&str, Codec, bool); 5] = [
+    let cases: [(&str, Codec, bool); 6] = [
         ("h264", H264_B_FLAT, true),
         ("h264 pyramid", H264_B_PYRAMID_MKV, true),
         ("hevc", HEVC_MP4, true),
         ("mpeg4", MPEG4_B_MKV, true),
+        ("mpeg2 ts", MPEG2_B_TS, true),
         // AVI stores no presentation times: nothing can be skipped, nothing changes.
         ("mpeg4 avi", MPEG4_B_AVI, false),
     ];
