@@ -73,6 +73,16 @@ fn every_frame(opts: &VideoOptions) -> VideoOptions {
     }
 }
 
+/// `--step-ms 100 --no-smoothing`, with skipping and with `--decode-every-frame`.
+fn step_100ms_both_ways(path: &Path) -> (ClipOutcome, ClipOutcome) {
+    let opts = VideoOptions {
+        step_ms: Some(100.0),
+        smoothing: false,
+        ..Default::default()
+    };
+    (run(path, &opts), run(path, &every_frame(&opts)))
+}
+
 fn clip(dir: &Path, codec: Codec) -> PathBuf {
     // 3 s at 30 fps, the light turning 4 degrees per frame.
     sweep(
@@ -344,13 +354,7 @@ fn damaged_clips_with_b_frames_keep_the_frames_before_the_damage_when_skipping()
         let whole = clip(dir.path(), codec);
         let broken = dir.path().join(format!("broken.{}", codec.ext));
         corrupt(&whole, &broken, 0.5, 3000);
-        let opts = VideoOptions {
-            step_ms: Some(100.0),
-            smoothing: false,
-            ..Default::default()
-        };
-        let fast = run(&broken, &opts);
-        let exact = run(&broken, &every_frame(&opts));
+        let (fast, exact) = step_100ms_both_ways(&broken);
         assert!(fast.decode_errors > 0 || !fast.lighting.warnings.is_empty());
         // The damage is half-way through the file, about 1.5 s in: the first second is
         // intact, analysed alike, with its true light.
@@ -402,4 +406,63 @@ fn a_truncated_clip_with_b_frames_gives_the_same_track_when_skipping() {
     assert!(fast.lighting.analyses.len() >= 10);
     // The same analyses, and the last one lasts until the last frame there is.
     assert_eq!(fast.lighting, exact.lighting);
+}
+
+#[test]
+fn timestamps_out_of_order_are_detected_and_the_track_is_still_written() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let whole = clip(dir.path(), H264_B_PYRAMID_MKV);
+    let broken = dir.path().join("broken-pts.mkv");
+    // Three packets in the middle get timestamps 0.4 s too early (setts keeps them after
+    // the previous packet's decoding time, so they land just after it).
+    ffmpeg(&[
+        "-i",
+        whole.to_str().expect("utf-8"),
+        "-c",
+        "copy",
+        "-bsf:v",
+        "setts=pts=if(between(N\\,20\\,22)\\,PTS-400\\,PTS)",
+        broken.to_str().expect("utf-8"),
+    ]);
+    let (fast, exact) = step_100ms_both_ways(&broken);
+    let warned = |out: &ClipOutcome, what: &str| {
+        out.lighting
+            .warnings
+            .iter()
+            .any(|w| w.message.contains(what))
+    };
+    assert!(warned(&exact, "timestamps go backwards"));
+    assert!(
+        warned(&fast, "out of order"),
+        "{:?}",
+        fast.lighting.warnings
+    );
+    assert!(!warned(&exact, "out of order"));
+    // The same analyses away from the fault (about 0.57 to 0.73 s); near it, the same
+    // times, and frame numbers off by a few.
+    let light = |out: &ClipOutcome| -> Vec<(f64, f64, u64)> {
+        out.lighting
+            .analyses
+            .iter()
+            .map(|a| {
+                let timing = a.timing.expect("timing");
+                (timing.time, a.direction.theta, timing.frame)
+            })
+            .collect()
+    };
+    let (a, b) = (light(&fast), light(&exact));
+    assert_eq!(a.len(), b.len());
+    for (x, y) in a.iter().zip(&b) {
+        assert_eq!(x.0, y.0);
+        if x.0 < 0.55 || x.0 > 0.8 {
+            assert_eq!(x, y);
+        } else {
+            assert!(x.2.abs_diff(y.2) <= 4, "{x:?} {y:?}");
+        }
+    }
+    assert_eq!(
+        fast.frames_decoded + fast.frames_skipped,
+        exact.frames_decoded
+    );
+    assert!(fast.frames_skipped > 0);
 }

@@ -29,7 +29,6 @@ use ffmpeg::Discard;
 use ffmpeg_next as ffmpeg;
 
 use super::cuts::Signature;
-use super::sampler::TIME_EPSILON;
 use super::yuv::{self, Chroma, Matrix, Plane, YuvImage, YuvToRgb};
 use super::{RgbFrame, VideoError};
 
@@ -130,6 +129,9 @@ pub(crate) enum DecodeEvent<'a> {
     /// A frame the decoder skipped (an unneeded non-reference frame), at its place in
     /// presentation order, with its time from its packet.
     Skipped { time: f64 },
+    /// A frame reported [`DecodeEvent::Skipped`] that came out decoded after all (broken
+    /// timestamps): it is not to be counted twice. Its own [`DecodeEvent::Frame`] follows.
+    Unskipped,
     /// A packet or frame the decoder rejected, a demuxer read error, a timestamp problem.
     Error {
         time: Option<f64>,
@@ -240,7 +242,8 @@ impl Clip {
     /// decoder drops it when no other frame refers to it. Its frame then comes out as a
     /// [`DecodeEvent::Skipped`] at its place in presentation order, and still counts for the
     /// frame index. Skipping stops for good at the first timestamp the bookkeeping cannot
-    /// follow (a packet or frame without one) or the first counted error.
+    /// follow (a packet or frame without one, times going backwards) or the first counted
+    /// error.
     pub fn run(
         &mut self,
         estimate_index: bool,
@@ -257,6 +260,9 @@ impl Clip {
             warned_backwards: false,
             skipping: needed.is_some(),
             candidates: VecDeque::new(),
+            declared: VecDeque::new(),
+            last_pts: None,
+            warned_order: false,
         };
         let mut ahead = Lookahead::default();
         let mut frame = VideoFrame::empty();
@@ -326,7 +332,7 @@ impl Clip {
         if self.decoder.send_eof().is_ok() && self.drain(&mut frame, &mut state, on).is_break() {
             return;
         }
-        let _ = state.skipped_before(f64::INFINITY, on);
+        let _ = state.skipped_before(None, on);
     }
 
     /// Sends the oldest look-ahead packet, skippable or not.
@@ -364,7 +370,11 @@ impl Clip {
         let packet_time = packet.pts().or(packet.dts()).map(|t| self.time_of(t));
         if state.skipping {
             match packet.pts() {
-                Some(pts) if skippable => state.candidates.push_back(self.time_of(pts)),
+                // Its frame would come out after one with a later time: broken timestamps.
+                Some(pts) if state.last_pts.is_some_and(|last| pts <= last) => {
+                    state.skipping = false;
+                }
+                Some(pts) if skippable => state.candidates.push_back((pts, self.time_of(pts))),
                 Some(_) => {}
                 None => state.skipping = false,
             }
@@ -412,8 +422,8 @@ impl Clip {
                 }
             }
             let stamped = frame.timestamp().or(frame.pts()).map(|t| self.time_of(t));
-            match stamped {
-                Some(t) => state.skipped_before(t, on)?,
+            match frame.pts() {
+                Some(pts) => state.came_out(pts, self.time_of(pts), on)?,
                 None => state.skipping = false,
             }
             let (time, note) = state.place(stamped);
@@ -495,39 +505,92 @@ struct FrameState {
     warned_backwards: bool,
     /// Whether packets may still be sent skippable.
     skipping: bool,
-    /// Times of the packets sent skippable whose frames have not come out yet.
-    candidates: VecDeque<f64>,
+    /// The packets sent skippable whose frames have not come out yet: pts (ticks) and time.
+    candidates: VecDeque<(i64, f64)>,
+    /// The pts of the last [`RECENT`] candidates reported skipped.
+    declared: VecDeque<i64>,
+    /// The highest pts of the frames out of the decoder so far.
+    last_pts: Option<i64>,
+    warned_order: bool,
 }
 
 impl FrameState {
-    /// Reports the skipped frames before a decoded frame at `time`: the skippable packets
-    /// with earlier times whose frames did not come out, in time order. A skippable packet
-    /// at `time` itself was decoded after all (a reference frame).
+    /// A decoded frame with this pts (its packet's, ticks) came out: its own candidate is
+    /// resolved, and when it is the latest so far (frames come out in presentation order),
+    /// the candidates before it are skipped frames. A frame earlier than one already out
+    /// has a broken timestamp: it resolves its own candidate only, and skipping stops.
+    fn came_out(
+        &mut self,
+        pts: i64,
+        time: f64,
+        on: &mut dyn FnMut(DecodeEvent) -> ControlFlow<()>,
+    ) -> ControlFlow<()> {
+        let latest = self.last_pts.is_none_or(|last| pts > last);
+        if latest {
+            self.last_pts = Some(pts);
+        } else {
+            self.skipping = false;
+        }
+        if let Some(i) = self.declared.iter().position(|&c| c == pts) {
+            // Reported skipped, and decoded after all: the timestamps are out of order. The
+            // number it took goes back, so that later frames are numbered as when decoded.
+            self.declared.remove(i);
+            self.skipping = false;
+            self.next_index = self.next_index.map(|n| n.saturating_sub(1));
+            on(DecodeEvent::Unskipped)?;
+            if !self.warned_order {
+                self.warned_order = true;
+                on(DecodeEvent::Error {
+                    time: Some(time),
+                    message: "frame timestamps out of order: the frame numbers near here may be \
+                              off by a few (decoding every frame numbers them as decoded)"
+                        .into(),
+                    counts: false,
+                })?;
+            }
+        }
+        if latest {
+            self.skipped_before(Some(pts), on)
+        } else {
+            if let Some(i) = self.candidates.iter().position(|&(c, _)| c == pts) {
+                self.candidates.remove(i);
+            }
+            ControlFlow::Continue(())
+        }
+    }
+
+    /// Reports the skipped frames before the latest decoded frame, with this pts (`None`:
+    /// the end of the stream): the candidates with lower pts (all that are left at the end),
+    /// in pts order. A candidate with this very pts was decoded after all (a reference
+    /// frame).
     fn skipped_before(
         &mut self,
-        time: f64,
+        pts: Option<i64>,
         on: &mut dyn FnMut(DecodeEvent) -> ControlFlow<()>,
     ) -> ControlFlow<()> {
         if self.candidates.is_empty() {
             return ControlFlow::Continue(());
         }
-        let mut earlier: Vec<f64> = Vec::new();
-        self.candidates.retain(|&t| {
-            let before = t < time - TIME_EPSILON;
-            if before {
-                earlier.push(t);
-            }
-            !before
-        });
-        if let Some(i) = self
-            .candidates
-            .iter()
-            .position(|&t| (t - time).abs() <= TIME_EPSILON)
-        {
+        if let Some(i) = pts.and_then(|p| self.candidates.iter().position(|&(c, _)| c == p)) {
             self.candidates.remove(i);
         }
-        earlier.sort_by(f64::total_cmp);
-        for t in earlier {
+        let declare = |c: i64| pts.is_none_or(|p| c < p);
+        let mut skipped: Vec<(i64, f64)> = Vec::new();
+        let mut kept = VecDeque::with_capacity(self.candidates.len());
+        for candidate in self.candidates.drain(..) {
+            if declare(candidate.0) {
+                skipped.push(candidate);
+            } else {
+                kept.push_back(candidate);
+            }
+        }
+        self.candidates = kept;
+        skipped.sort_by_key(|&(c, _)| c);
+        for (c, t) in skipped {
+            self.declared.push_back(c);
+            if self.declared.len() > RECENT {
+                self.declared.pop_front();
+            }
             let (t, note) = self.place(Some(t));
             if let Some(message) = note {
                 on(DecodeEvent::Error {
@@ -551,6 +614,8 @@ impl FrameState {
                     format!("timestamps go backwards ({t:.3} s after {last:.3} s); frames kept in decoding order")
                 });
                 self.warned_backwards = true;
+                // Frames are no longer matched to their packets by time: decode them all.
+                self.skipping = false;
                 (last + 1e-3, note)
             }
             (Some(t), Some(last)) if t - last > GAP_FACTOR * self.interval => (

@@ -431,6 +431,12 @@ fn decode_thread(
                 }
                 ControlFlow::Continue(())
             }
+            DecodeEvent::Unskipped => {
+                summary.frames_seen -= 1;
+                summary.frames_in_range = summary.frames_in_range.saturating_sub(1);
+                summary.frames_skipped = summary.frames_skipped.saturating_sub(1);
+                ControlFlow::Continue(())
+            }
             DecodeEvent::Frame { frame, time, index } => {
                 let mut verdict = summary.judge(&mut sampler.borrow_mut(), time);
                 match verdict {
