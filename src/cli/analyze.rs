@@ -115,8 +115,8 @@ pub struct AnalyzeArgs {
     /// unanalysed and that no other frame refers to (non-reference B-frames of H.264, HEVC,
     /// MPEG-4 Part 2, ...) are skipped by the decoder: the same analyses, sooner. Cut
     /// detection then compares the decoded frames only, so a cut that falls on a skipped
-    /// frame is reported at the next decoded one (encoders start a shot with a reference
-    /// frame, so this is rare).
+    /// frame is reported at the next decoded one (encoders with scene-cut detection start
+    /// a shot with an I-frame, which is always decoded).
     #[arg(long, help_heading = "Clips")]
     pub decode_every_frame: bool,
 }
