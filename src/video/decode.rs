@@ -4,7 +4,8 @@
 //!   base, minus the stream's start time, in seconds. Frames without a timestamp get the
 //!   previous time plus one frame interval; a timestamp that goes backwards is moved just
 //!   after the previous one (with a warning).
-//! - Frame index: counted from the first frame of the stream. After a seek (for `start`) the
+//! - Frame index: counted from the first frame of the stream, decoded or skipped (see
+//!   `docs/video.md`, "Skipping frames"). After a seek (for `start`) the
 //!   index of the first decoded frame is estimated as `round(time x average frame rate)` and
 //!   counted on from there.
 //! - Conversion: only frames that are analysed are converted to 8-bit RGB, at the size the
@@ -130,8 +131,9 @@ pub(crate) enum DecodeEvent<'a> {
     /// presentation order, with its time from its packet.
     Skipped { time: f64 },
     /// A frame reported [`DecodeEvent::Skipped`] that came out decoded after all (broken
-    /// timestamps): it is not to be counted twice. Its own [`DecodeEvent::Frame`] follows.
-    Unskipped,
+    /// timestamps), with the time it was reported at: it is not to be counted twice. Its own
+    /// [`DecodeEvent::Frame`] follows.
+    Unskipped { time: f64 },
     /// A packet or frame the decoder rejected, a demuxer read error, a timestamp problem.
     Error {
         time: Option<f64>,
@@ -507,8 +509,9 @@ struct FrameState {
     skipping: bool,
     /// The packets sent skippable whose frames have not come out yet: pts (ticks) and time.
     candidates: VecDeque<(i64, f64)>,
-    /// The pts of the last [`RECENT`] candidates reported skipped.
-    declared: VecDeque<i64>,
+    /// The pts of the last [`RECENT`] candidates reported skipped, and the times they were
+    /// reported at.
+    declared: VecDeque<(i64, f64)>,
     /// The highest pts of the frames out of the decoder so far.
     last_pts: Option<i64>,
     warned_order: bool,
@@ -531,13 +534,13 @@ impl FrameState {
         } else {
             self.skipping = false;
         }
-        if let Some(i) = self.declared.iter().position(|&c| c == pts) {
+        if let Some(i) = self.declared.iter().position(|&(c, _)| c == pts) {
             // Reported skipped, and decoded after all: the timestamps are out of order. The
             // number it took goes back, so that later frames are numbered as when decoded.
-            self.declared.remove(i);
+            let reported = self.declared.remove(i).map_or(time, |(_, t)| t);
             self.skipping = false;
             self.next_index = self.next_index.map(|n| n.saturating_sub(1));
-            on(DecodeEvent::Unskipped)?;
+            on(DecodeEvent::Unskipped { time: reported })?;
             if !self.warned_order {
                 self.warned_order = true;
                 on(DecodeEvent::Error {
@@ -587,11 +590,11 @@ impl FrameState {
         self.candidates = kept;
         skipped.sort_by_key(|&(c, _)| c);
         for (c, t) in skipped {
-            self.declared.push_back(c);
+            let (t, note) = self.place(Some(t));
+            self.declared.push_back((c, t));
             if self.declared.len() > RECENT {
                 self.declared.pop_front();
             }
-            let (t, note) = self.place(Some(t));
             if let Some(message) = note {
                 on(DecodeEvent::Error {
                     time: Some(t),

@@ -4,7 +4,8 @@
 //!   computes the cut signature (cheap, straight from the luma plane) and asks the
 //!   [`Sampler`] whether to analyse it. A sampled frame becomes a job holding a new
 //!   reference to the decoded picture (shared buffers, no copy); unsampled frames are never
-//!   converted.
+//!   converted, and unless [`VideoOptions::decode_every_frame`], the unsampled ones no other
+//!   frame refers to are not even decoded ([`Sampler::may_sample`] tells them in advance).
 //! - Jobs go through a **bounded channel** of [`queue_capacity`] slots, so decoding blocks
 //!   when the analysers fall behind: at most `capacity + workers` sampled pictures are held
 //!   at once, whatever the clip's length.
@@ -411,30 +412,34 @@ fn decode_thread(
             }
             DecodeEvent::Skipped { time } => {
                 let verdict = summary.judge(&mut sampler.borrow_mut(), time);
-                match verdict {
-                    Verdict::After => return ControlFlow::Break(()),
-                    Verdict::Before => {}
-                    Verdict::Skip => summary.frames_skipped += 1,
-                    Verdict::Sample => {
-                        // may_sample guarantees this cannot happen, short of a damaged
-                        // stream whose frames the sampler did not all see.
-                        summary.frames_skipped += 1;
-                        let _ = events.send(Event::Warning(Warning {
-                            source: source.to_string(),
-                            time: Some(time),
-                            message: "a sampled frame was skipped by the decoder (use --decode-every-frame)".into(),
-                        }));
-                    }
+                if verdict == Verdict::After {
+                    return ControlFlow::Break(());
                 }
-                if verdict != Verdict::Before {
-                    progress_tick(&summary, &events);
+                if verdict == Verdict::Before {
+                    return ControlFlow::Continue(());
                 }
+                summary.frames_skipped += 1;
+                if verdict == Verdict::Sample {
+                    // may_sample guarantees this cannot happen, short of a damaged stream
+                    // whose frames the sampler did not all see.
+                    let _ = events.send(Event::Warning(Warning {
+                        source: source.to_string(),
+                        time: Some(time),
+                        message:
+                            "a sampled frame was skipped by the decoder (use --decode-every-frame)"
+                                .into(),
+                    }));
+                }
+                progress_tick(&summary, &events);
                 ControlFlow::Continue(())
             }
-            DecodeEvent::Unskipped => {
-                summary.frames_seen -= 1;
-                summary.frames_in_range = summary.frames_in_range.saturating_sub(1);
-                summary.frames_skipped = summary.frames_skipped.saturating_sub(1);
+            DecodeEvent::Unskipped { time } => {
+                // Counted as a skipped frame of the range (or before it): uncounted.
+                summary.frames_seen = summary.frames_seen.saturating_sub(1);
+                if time >= sampler.borrow().start() - super::sampler::TIME_EPSILON {
+                    summary.frames_in_range = summary.frames_in_range.saturating_sub(1);
+                    summary.frames_skipped = summary.frames_skipped.saturating_sub(1);
+                }
                 ControlFlow::Continue(())
             }
             DecodeEvent::Frame { frame, time, index } => {
