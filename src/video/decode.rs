@@ -498,6 +498,9 @@ impl Lookahead {
 /// A gap between two frame times longer than this many nominal intervals is reported.
 const GAP_FACTOR: f64 = 2.5;
 
+/// A packet sent skippable: its pts (ticks) and time (seconds).
+type Candidate = (i64, f64);
+
 struct FrameState {
     last_time: Option<f64>,
     next_index: Option<u64>,
@@ -507,8 +510,8 @@ struct FrameState {
     warned_backwards: bool,
     /// Whether packets may still be sent skippable.
     skipping: bool,
-    /// The packets sent skippable whose frames have not come out yet: pts (ticks) and time.
-    candidates: VecDeque<(i64, f64)>,
+    /// The packets sent skippable whose frames have not come out yet.
+    candidates: VecDeque<Candidate>,
     /// The pts of the last [`RECENT`] candidates reported skipped, and the times they were
     /// reported at.
     declared: VecDeque<(i64, f64)>,
@@ -552,20 +555,20 @@ impl FrameState {
                 })?;
             }
         }
+        // A candidate with this very pts was decoded after all (a reference frame).
+        if let Some(i) = self.candidates.iter().position(|&(c, _)| c == pts) {
+            self.candidates.remove(i);
+        }
         if latest {
             self.skipped_before(Some(pts), on)
         } else {
-            if let Some(i) = self.candidates.iter().position(|&(c, _)| c == pts) {
-                self.candidates.remove(i);
-            }
             ControlFlow::Continue(())
         }
     }
 
     /// Reports the skipped frames before the latest decoded frame, with this pts (`None`:
     /// the end of the stream): the candidates with lower pts (all that are left at the end),
-    /// in pts order. A candidate with this very pts was decoded after all (a reference
-    /// frame).
+    /// in pts order.
     fn skipped_before(
         &mut self,
         pts: Option<i64>,
@@ -574,20 +577,11 @@ impl FrameState {
         if self.candidates.is_empty() {
             return ControlFlow::Continue(());
         }
-        if let Some(i) = pts.and_then(|p| self.candidates.iter().position(|&(c, _)| c == p)) {
-            self.candidates.remove(i);
-        }
-        let declare = |c: i64| pts.is_none_or(|p| c < p);
-        let mut skipped: Vec<(i64, f64)> = Vec::new();
-        let mut kept = VecDeque::with_capacity(self.candidates.len());
-        for candidate in self.candidates.drain(..) {
-            if declare(candidate.0) {
-                skipped.push(candidate);
-            } else {
-                kept.push_back(candidate);
-            }
-        }
-        self.candidates = kept;
+        let (mut skipped, kept): (Vec<Candidate>, Vec<Candidate>) = self
+            .candidates
+            .drain(..)
+            .partition(|&(c, _)| pts.is_none_or(|p| c < p));
+        self.candidates = kept.into();
         skipped.sort_by_key(|&(c, _)| c);
         for (c, t) in skipped {
             let (t, note) = self.place(Some(t));
