@@ -15,10 +15,8 @@ use std::hint::black_box;
 use std::path::PathBuf;
 
 use criterion::{criterion_group, criterion_main, Criterion};
-use elumination::analysis::{
-    self, blur, colour, decode_bytes, direction, entropy, from_rgb8, luminance, resample, stencil,
-    DecodeLimits, Params,
-};
+use elumination::__bench::{blur, colour, direction, entropy, luminance, resample, stencil};
+use elumination::analysis::{self, decode_bytes, from_rgb8, DecodeLimits, Params};
 
 fn inputs() -> (image::RgbImage, image::RgbImage) {
     let hd = analysis_support::realistic(1920, 1080, 135.0, 60.0, 42);

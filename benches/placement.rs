@@ -4,9 +4,9 @@
 //! `cargo bench --bench placement -- --warm-up-time 1 --measurement-time 3`.
 
 use criterion::{criterion_group, criterion_main, Criterion};
+use elumination::__bench::candidates::{self, Goal};
 use elumination::geometry::Vec3;
 use elumination::scene;
-use elumination::spice::candidates::{self, Goal};
 use elumination::spice::{self, Options, Planner, Systems};
 use std::hint::black_box;
 

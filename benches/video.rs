@@ -257,9 +257,9 @@ fn yuv_frame(w: u32, h: u32) -> ffmpeg_next::util::frame::video::Video {
 /// area reduction (`video::yuv`) against swscale's area scaler (the baseline: what the
 /// pipeline used before), in the same run.
 fn conversion(c: &mut Criterion) {
+    use elumination::__bench::yuv::{Chroma, Matrix, Plane, Reducer, YuvImage, YuvToRgb};
     use ffmpeg_next::format::Pixel;
     use ffmpeg_next::software::scaling;
-    use video::yuv::{Chroma, Matrix, Plane, Reducer, YuvImage, YuvToRgb};
     ffmpeg_next::init().expect("ffmpeg");
     for (label, (w, h)) in [("720p", (1280u32, 720u32)), ("1080p", (1920, 1080))] {
         let frame = yuv_frame(w, h);

@@ -26,7 +26,6 @@ pub fn wide_vectors() -> bool {
 /// Defines `fn name(args) -> ret { body }` compiled twice, for the baseline and for AVX2 +
 /// FMA, calling the AVX2 copy when [`wide_vectors`] says so. `force_baseline` (tests only)
 /// runs the baseline copy.
-#[macro_export]
 macro_rules! wide_fn {
     ($(#[$meta:meta])* $vis:vis fn $name:ident $(<$lt:lifetime>)? ($($arg:ident: $ty:ty),* $(,)?) -> $ret:ty $body:block) => {
         $(#[$meta])*
@@ -48,6 +47,8 @@ macro_rules! wide_fn {
     };
 }
 
+pub(crate) use wide_fn;
+
 static FORCE_BASELINE: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(false);
 
 /// Whether the baseline copies were forced (see [`with_baseline`]).
@@ -56,6 +57,7 @@ pub fn baseline_forced() -> bool {
     FORCE_BASELINE.load(std::sync::atomic::Ordering::Relaxed)
 }
 
+#[cfg(test)]
 /// Runs `f` with the baseline copies on every thread (for comparing the two copies; as both
 /// give the same results, other work running meanwhile is not affected beyond its speed).
 pub fn with_baseline<R>(f: impl FnOnce() -> R) -> R {

@@ -144,6 +144,7 @@ pub fn blur_plane(
     blur_masked::<1>(plane, opaque, width, height, sigma)
 }
 
+#[cfg(test)]
 /// Blurs interleaved linear RGB; with an opacity mask, by normalised convolution.
 pub fn blur_rgb(
     rgb: &[f32],

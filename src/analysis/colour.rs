@@ -8,11 +8,14 @@
 //! meaningful mix of their light), written back as 8-bit sRGB. `chromatic` is the fraction of
 //! opaque pixels that counted; with none, there is no average and no hue.
 
+#[cfg(test)]
 use palette::{FromColor, Hsv, Srgb};
 use rayon::prelude::*;
 
 use super::hues::{self, HUE_BINS};
-use super::luminance::{encode_lut, encode_with, linear_to_srgb8, linear_to_srgb_fast, EncodeLut};
+#[cfg(test)]
+use super::luminance::linear_to_srgb_fast;
+use super::luminance::{encode_lut, encode_with, linear_to_srgb8, EncodeLut};
 use crate::protocol::Colour;
 
 /// Saturation cut-off: S must exceed it for a pixel to count as chromatic.
@@ -20,6 +23,7 @@ pub const MIN_SATURATION: f32 = 0.15;
 /// Value cut-off: V must exceed it for a pixel to count as chromatic.
 pub const MIN_VALUE: f32 = 0.1;
 
+#[cfg(test)]
 /// HSV (hue degrees in [0, 360), S, V in [0, 1]) of a linear RGB pixel, via its sRGB encoding.
 pub fn hsv_of_linear(rgb: [f32; 3]) -> (f32, f32, f32) {
     let s = Srgb::new(
@@ -69,11 +73,6 @@ pub fn hue_degrees(e: [f32; 3]) -> f32 {
     } else {
         0.0
     }
-}
-
-/// Whether a pixel with these HSV S and V counts as chromatic.
-pub fn is_chromatic(s: f32, v: f32) -> bool {
-    s > MIN_SATURATION && v > MIN_VALUE
 }
 
 #[derive(Clone)]

@@ -22,6 +22,7 @@ pub const MIN_WEIGHT: f64 = 0.01;
 /// At most this many hues.
 pub const MAX_HUES: usize = 5;
 
+#[cfg(test)]
 /// The bin of a hue in degrees (any real; wrapped into [0, 360)).
 pub fn bin_of(h: f32) -> usize {
     let h = if h.is_finite() {

@@ -65,6 +65,7 @@ pub(crate) fn clip_unit(v: f32) -> f32 {
     v.max(0.0).min(1.0)
 }
 
+#[cfg(test)]
 /// [`linear_to_srgb`] by table look-up with linear interpolation (4096 intervals; the
 /// table is exact on the linear segment and within 1e-4 elsewhere). Used where many pixels
 /// are classified; averages and previews use the exact function.
@@ -157,6 +158,7 @@ fn y_run(rgb: &[f32], y: &mut [f32]) -> () {
 }
 }
 
+#[cfg(test)]
 /// The Y plane of interleaved linear RGB and its 8-bit levels, in one pass.
 pub fn y_and_levels(rgb: &[f32]) -> (Vec<f32>, Vec<u8>) {
     let n = rgb.len() / 3;
@@ -169,6 +171,7 @@ pub fn y_and_levels(rgb: &[f32]) -> (Vec<f32>, Vec<u8>) {
     (y, y8)
 }
 
+#[cfg(test)]
 crate::wide_fn! {
 /// [`y_and_levels`] of one run of pixels.
 fn y_and_levels_run(rgb: &[f32], y: &mut [f32], y8: &mut [u8]) -> () {

@@ -21,23 +21,24 @@
 //!
 //! `docs/analysis.md` documents every unit, convention and cut-off.
 
-pub mod blur;
-pub mod colour;
-pub mod decode;
-pub mod direction;
-pub mod entropy;
-pub mod hues;
-pub mod luminance;
-pub mod resample;
-pub mod setup;
-pub mod stencil;
+pub(crate) mod blur;
+pub(crate) mod colour;
+pub(crate) mod decode;
+pub(crate) mod direction;
+pub(crate) mod entropy;
+pub(crate) mod hues;
+pub(crate) mod luminance;
+pub(crate) mod resample;
+pub(crate) mod setup;
+pub(crate) mod stencil;
 
 use crate::protocol::{Analysis, Direction, StencilInfo, ThresholdMethod};
 
 pub use decode::{decode_bytes, decode_file, from_rgb8, DecodeLimits, Decoded, Pixels};
-pub use stencil::write_stencil_preview;
+pub use direction::DirectionDetails;
+pub use stencil::{stencil_preview, write_stencil_preview, Stencil};
 
-/// The bundled reference still (made by `examples/make_default_still.rs`, see
+/// The bundled reference still (made by `generators/make_default_still.rs`, see
 /// `fixtures/README.md`): a ray-cast bust on a floor before a backdrop, warm key from the upper
 /// left, dim cool fill from the right.
 pub const DEFAULT_STILL: &[u8] = include_bytes!("../../fixtures/stills/default-still.jpg");
@@ -106,6 +107,11 @@ impl Default for Params {
 }
 
 impl Params {
+    // MERGE-TEMP: replaced by the rules branch's validator.
+    pub fn validate(&self) -> Result<(), AnalysisError> {
+        Ok(())
+    }
+
     /// The defaults for the frames of a clip: as [`Params::default`], with the working side
     /// [`CLIP_WORKING_SIDE`].
     pub fn for_clips() -> Self {

@@ -199,6 +199,16 @@ pub fn write_stencil_preview(
     report: &StillReport,
     path: &Path,
 ) -> Result<(), AnalysisError> {
+    stencil_preview(decoded, report)?
+        .save_with_format(path, image::ImageFormat::Png)
+        .map_err(|e| AnalysisError::Write(e.to_string()))
+}
+
+/// The stencil preview of [`write_stencil_preview`] as an image.
+pub fn stencil_preview(
+    decoded: &Decoded,
+    report: &StillReport,
+) -> Result<image::RgbImage, AnalysisError> {
     let s = &report.stencil;
     let (w, h) = (decoded.width as usize, decoded.height as usize);
     if s.width == 0
@@ -243,10 +253,8 @@ pub fn write_stencil_preview(
             }
         }
     });
-    let img = image::RgbImage::from_raw(w as u32, h as u32, out)
-        .ok_or_else(|| AnalysisError::Write("pixel buffer size mismatch".into()))?;
-    img.save_with_format(path, image::ImageFormat::Png)
-        .map_err(|e| AnalysisError::Write(e.to_string()))
+    image::RgbImage::from_raw(w as u32, h as u32, out)
+        .ok_or_else(|| AnalysisError::Write("pixel buffer size mismatch".into()))
 }
 
 #[cfg(test)]

@@ -1,9 +1,9 @@
 //! `elum fis`: export the SPICE fuzzy inference systems (FCL or MATLAB .fis) and evaluate
 //! them (JSON on stdout).
 
-use elumination::fuzzy::{fcl, fis, FuzzyError, System};
-use elumination::spice::{bounce, decision};
-use serde_json::{json, Map, Value};
+use super::{output, warn, Stop};
+use elumination::fuzzy::System;
+use elumination::{FisFormat, FisRole};
 use std::borrow::Cow;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
@@ -68,7 +68,7 @@ struct ExportArgs {
     /// Output format.
     #[arg(long, value_enum, default_value = "fcl")]
     format: Format,
-    /// Write to FILE instead of stdout.
+    /// Write to FILE instead of stdout (replaced only once complete; never an input).
     #[arg(short, long, value_name = "FILE")]
     output: Option<PathBuf>,
 }
@@ -101,150 +101,83 @@ fn parse_input(s: &str) -> Result<(String, f64), String> {
 /// The embedded system, or one read from a file.
 type Loaded = Cow<'static, System>;
 
-fn fail(path: Option<&Path>, cause: impl std::fmt::Display) -> ExitCode {
-    match path {
-        Some(p) => eprintln!("elum: {}: {cause}", p.display()),
-        None => eprintln!("elum: {cause}"),
+impl Source {
+    fn name(&self) -> String {
+        match (self.file(), self.system) {
+            (Some(p), _) => p.display().to_string(),
+            (None, Some(Which::Bounce)) => "builtin:bounce".into(),
+            (None, _) => "builtin:decision".into(),
+        }
     }
-    ExitCode::FAILURE
-}
 
-fn load(src: &Source) -> Result<Loaded, ExitCode> {
-    if let Some(path) = src.file() {
-        let text = std::fs::read_to_string(path).map_err(|e| fail(Some(path), e))?;
-        let parsed = if src.fcl.is_some() {
-            fcl::parse(&text)
-        } else {
-            fis::parse(&text)
-        };
-        return parsed.map(Cow::Owned).map_err(|e| fail(Some(path), e));
+    fn load(&self) -> Result<Loaded, Stop> {
+        if let Some(path) = &self.fcl {
+            return Ok(Cow::Owned(elumination::read_fis(
+                path,
+                Some(FisFormat::Fcl),
+            )?));
+        }
+        if let Some(path) = &self.fis {
+            return Ok(Cow::Owned(elumination::read_fis(
+                path,
+                Some(FisFormat::Fis),
+            )?));
+        }
+        Ok(Cow::Borrowed(match self.system {
+            Some(Which::Bounce) => FisRole::Bounce.builtin(),
+            _ => FisRole::Decision.builtin(),
+        }))
     }
-    Ok(Cow::Borrowed(match src.system {
-        Some(Which::Bounce) => bounce::system(),
-        _ => decision::system(),
-    }))
 }
 
 pub fn run(args: FisArgs) -> ExitCode {
-    match args.command {
-        FisCommand::Export(a) => export(a),
-        FisCommand::Eval(a) => eval(a),
-    }
+    super::finish(match args.command {
+        FisCommand::Export(a) => export(&a),
+        FisCommand::Eval(a) => eval(&a),
+    })
 }
 
-fn export(a: ExportArgs) -> ExitCode {
-    let loaded = match load(&a.source) {
-        Ok(l) => l,
-        Err(code) => return code,
+fn export(a: &ExportArgs) -> Result<ExitCode, Stop> {
+    let inputs: Vec<&Path> = a.source.file().into_iter().collect();
+    output::refuse_inputs(a.output.as_deref(), &inputs)?;
+    let system = a.source.load()?;
+    let format = match a.format {
+        Format::Fcl => FisFormat::Fcl,
+        Format::Fis => FisFormat::Fis,
     };
-    let s: &System = &loaded;
-    let text = match a.format {
-        Format::Fcl => fcl::write(s),
-        Format::Fis => {
-            let (text, inexact) = fis::write_checked(s);
-            for t in inexact {
-                eprintln!("elum: warning: term {t} has no exact .fis shape; written as the trapezoid through its support and core");
-            }
-            text
-        }
-    };
-    match &a.output {
-        Some(path) => match std::fs::write(path, text) {
-            Ok(()) => ExitCode::SUCCESS,
-            Err(e) => fail(Some(path), e),
-        },
-        None => {
-            print!("{text}");
-            ExitCode::SUCCESS
-        }
+    let (text, remarks) = elumination::write_fis(&system, format);
+    for r in &remarks {
+        warn(None, None, r);
     }
+    output::write(a.output.as_deref(), text.as_bytes())?;
+    Ok(ExitCode::SUCCESS)
 }
 
-fn eval(a: EvalArgs) -> ExitCode {
-    let loaded = match load(&a.source) {
-        Ok(l) => l,
-        Err(code) => return code,
-    };
-    let s: &System = &loaded;
-    let named: Vec<(&str, f64)> = a.inputs.iter().map(|(n, x)| (n.as_str(), *x)).collect();
-    let xs = match s.order_inputs(&named) {
-        Ok(xs) => xs,
-        Err(e) => {
-            let hint = match e {
-                FuzzyError::UnknownInput(_) | FuzzyError::MissingInput(_) => {
-                    format!(
-                        " (system '{}' has inputs: {})",
-                        s.name(),
-                        s.input_names().join(", ")
-                    )
-                }
-                _ => String::new(),
-            };
-            return fail(a.source.file(), format!("{e}{hint}"));
+fn eval(a: &EvalArgs) -> Result<ExitCode, Stop> {
+    let system = a.source.load()?;
+    let report = elumination::evaluate_fis(&a.source.name(), &system, &a.inputs, a.explain)?;
+    if let Some(warnings) = report["warnings"].as_array() {
+        for w in warnings.iter().filter_map(|w| w.as_str()) {
+            warn(None, None, w);
         }
-    };
-    let result = if a.explain {
-        s.explain(&xs).map(|e| (e.evaluation.clone(), Some(e)))
-    } else {
-        s.evaluate(&xs).map(|e| (e, None))
-    };
-    let (evaluation, explanation) = match result {
-        Ok(r) => r,
-        Err(e) => return fail(a.source.file(), e),
-    };
-    let mut inputs = Map::new();
-    // The values the system used: clamped where "clamped" says so.
-    for (v, x) in s.inputs().iter().zip(&xs) {
-        let used = evaluation
-            .clamped
-            .iter()
-            .find(|c| c.input == v.name)
-            .map_or(*x, |c| c.used);
-        inputs.insert(v.name.clone(), json!(used));
     }
-    let mut outputs = Map::new();
-    for (v, z) in s.outputs().iter().zip(&evaluation.outputs) {
-        outputs.insert(v.name.clone(), json!(z));
-    }
-    let mut doc = json!({
-        "system": s.name(),
-        "inputs": inputs,
-        "outputs": outputs,
-        "fired_rules": evaluation.fired_rules,
-        "clamped": evaluation.clamped,
-        "warnings": evaluation.warnings,
-    });
-    if let (Some(e), Some(obj)) = (explanation, doc.as_object_mut()) {
-        let rules: Vec<Value> = e
-            .fired
-            .iter()
-            .map(|r| json!({"number": r.number, "rule": r.text, "strength": r.strength}))
-            .collect();
-        let mut act = Map::new();
-        for (v, levels) in s.outputs().iter().zip(&e.activations) {
-            let mut m = Map::new();
-            for (t, a) in v.terms.iter().zip(levels) {
-                m.insert(t.name.clone(), json!(a));
-            }
-            act.insert(v.name.clone(), Value::Object(m));
+    if let Some(clamped) = report["clamped"].as_array() {
+        for c in clamped {
+            warn(
+                None,
+                None,
+                &format!(
+                    "input '{}' = {} is outside its range; clamped to {}",
+                    c["input"].as_str().unwrap_or("?"),
+                    c["given"].as_f64().unwrap_or(f64::NAN),
+                    c["used"].as_f64().unwrap_or(f64::NAN)
+                ),
+            );
         }
-        obj.insert("rules".into(), Value::Array(rules));
-        obj.insert("activations".into(), Value::Object(act));
     }
-    for w in &evaluation.warnings {
-        eprintln!("elum: warning: {w}");
-    }
-    for c in &evaluation.clamped {
-        eprintln!(
-            "elum: warning: input '{}' = {} is outside its range; clamped to {}",
-            c.input, c.given, c.used
-        );
-    }
-    match serde_json::to_string_pretty(&doc) {
-        Ok(text) => {
-            println!("{text}");
-            ExitCode::SUCCESS
-        }
-        Err(e) => fail(None, e),
-    }
+    let mut text = serde_json::to_string_pretty(&report)
+        .map_err(|e| Stop::Usage(format!("cannot write the report: {e}")))?;
+    text.push('\n');
+    output::stdout(text.as_bytes())?;
+    Ok(ExitCode::SUCCESS)
 }

@@ -1,12 +1,8 @@
 //! `elum rig`: light a 3-D scene from a light XML or a reference still/clip (SPICE).
 
-use elumination::analysis;
-use elumination::fuzzy::{self, System};
-use elumination::protocol::{self, Lighting};
-use elumination::rig::{self, RigContent, RigDocument};
-use elumination::scene::{self, Scene};
-use elumination::spice::{self, Options, Systems};
-use elumination::video;
+use super::{output, warn, Stop};
+use elumination::spice;
+use elumination::{AnalyseOptions, FisRole, LightOptions, Lighting, Reference, RigFormat};
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
@@ -20,8 +16,8 @@ use std::process::ExitCode;
 #[command(
     after_help = "With no arguments, rigs the bundled Cornell box from the bundled default \
 still (analysed on the fly) and prints the rig XML. Warnings go to stderr as `elum: warning: \
-...`; an error is one line `elum: FILE: cause` and exit code 1. Model and units: \
-docs/placement.md.\n\nExamples:\n  elum rig\n  elum rig --scene set.gltf --from reference.jpg -o rig.glb --report\n  elum analyze clip.mp4 -o track.xml && elum rig --scene set.xml --lighting track.xml -o rig.gltf"
+...`; an error is one line `elum: FILE: cause` and exit status 1 (2 for a bad flag value). \
+Model and units: docs/placement.md.\n\nExamples:\n  elum rig\n  elum rig --scene set.gltf --from reference.jpg -o rig.glb --report\n  elum analyze clip.mp4 -o track.xml && elum rig --scene set.xml --lighting track.xml -o rig.gltf"
 )]
 pub struct RigArgs {
     /// Scene to light: native scene XML (Unity convention) or glTF 2.0 (.gltf or .glb),
@@ -48,9 +44,8 @@ pub struct RigArgs {
 
     /// Number of ranked, distinct alternative rigs to write (1-100; stills only). Any two
     /// differ by at least one light moved by a grid step or more.
-    #[arg(long, value_name = "N", default_value_t = 1,
-          value_parser = clap::value_parser!(u32).range(1..=100))]
-    pub alternatives: u32,
+    #[arg(long, value_name = "N", default_value_t = 1)]
+    pub alternatives: usize,
 
     /// Replace the bounce FIS (FIS 1) with this FCL file: inputs colour, gloss, smoothness;
     /// output bounce percentage.
@@ -67,333 +62,86 @@ pub struct RigArgs {
     #[arg(long)]
     pub report: bool,
 
-    /// Candidate grid spacing in metres (the paper's 0.5). Coarsened, with a warning, when the
-    /// room would exceed the point budget.
-    #[arg(long, value_name = "S", default_value_t = spice::candidates::DEFAULT_SPACING,
+    /// Candidate grid spacing in metres (the paper's 0.5; at least 0.01). Coarsened, with a
+    /// warning, when the room would exceed the point budget.
+    #[arg(long, value_name = "S", default_value_t = spice::Options::default().grid_spacing,
           allow_negative_numbers = true)]
     pub grid_spacing: f64,
 
-    /// Range of every added light in metres (the paper's 3); intensity = needed x range.
+    /// Range of every added light in metres (the paper's 3; at least 0.01); intensity =
+    /// needed x range.
     #[arg(
         long,
         value_name = "R",
-        default_value_t = 3.0,
+        default_value_t = spice::Options::default().range,
         allow_negative_numbers = true
     )]
     pub range: f64,
 }
 
-/// A failure: the file it concerns (if any) and the cause.
-struct Failure {
-    file: Option<String>,
-    cause: String,
-}
-
-impl Failure {
-    fn at(file: impl Into<String>, cause: impl std::fmt::Display) -> Self {
-        Failure {
-            file: Some(file.into()),
-            cause: cause.to_string(),
-        }
-    }
-    fn plain(cause: impl std::fmt::Display) -> Self {
-        Failure {
-            file: None,
-            cause: cause.to_string(),
-        }
-    }
-}
-
 pub fn run(args: RigArgs) -> ExitCode {
-    match execute(&args) {
-        Ok(()) => ExitCode::SUCCESS,
-        Err(f) => {
-            match f.file {
-                Some(file) => eprintln!("elum: {file}: {}", f.cause),
-                None => eprintln!("elum: {}", f.cause),
-            }
-            ExitCode::FAILURE
-        }
-    }
+    super::finish(execute(&args))
 }
 
-/// Output formats, by extension.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-enum Format {
-    Xml,
-    Gltf,
-    Glb,
-}
-
-fn output_format(path: &Path) -> Result<Format, Failure> {
-    let ext = path
-        .extension()
-        .and_then(|e| e.to_str())
-        .map(|e| e.to_ascii_lowercase());
-    match ext.as_deref() {
-        Some("xml") => Ok(Format::Xml),
-        Some("gltf") => Ok(Format::Gltf),
-        Some("glb") => Ok(Format::Glb),
-        _ => Err(Failure::at(
-            path.display().to_string(),
-            "unknown output format: use a .xml, .gltf or .glb file name",
-        )),
-    }
-}
-
-/// The same file, whether or not `b` exists yet.
-fn same_file(a: &Path, b: &Path) -> bool {
-    let canon = |p: &Path| -> Option<PathBuf> {
-        if let Ok(c) = p.canonicalize() {
-            return Some(c);
-        }
-        let parent = match p.parent() {
-            Some(d) if !d.as_os_str().is_empty() => d.canonicalize().ok()?,
-            _ => std::env::current_dir().ok()?,
-        };
-        Some(parent.join(p.file_name()?))
-    };
-    matches!((canon(a), canon(b)), (Some(x), Some(y)) if x == y)
-}
-
-fn execute(args: &RigArgs) -> Result<(), Failure> {
+fn execute(args: &RigArgs) -> Result<ExitCode, Stop> {
     // Check the output before doing any work.
+    let inputs: Vec<&Path> = [
+        &args.scene,
+        &args.lighting,
+        &args.from,
+        &args.fis_bounce,
+        &args.fis_decision,
+    ]
+    .into_iter()
+    .flatten()
+    .map(PathBuf::as_path)
+    .collect();
+    output::refuse_inputs(args.output.as_deref(), &inputs)?;
     let format = match &args.output {
-        Some(out) => {
-            let inputs = [
-                &args.scene,
-                &args.lighting,
-                &args.from,
-                &args.fis_bounce,
-                &args.fis_decision,
-            ];
-            for input in inputs.into_iter().flatten() {
-                if same_file(input, out) {
-                    return Err(Failure::at(
-                        out.display().to_string(),
-                        "is also an input; refusing to overwrite it",
-                    ));
-                }
-            }
-            output_format(out)?
-        }
-        None => Format::Xml,
+        Some(out) => RigFormat::from_path(out).map_err(|e| Stop::Usage(e.to_string()))?,
+        None => RigFormat::Xml,
     };
+    let mut options = LightOptions::default();
+    options.placement.grid_spacing = args.grid_spacing;
+    options.placement.range = args.range;
+    options.placement.alternatives = args.alternatives;
 
-    let options = Options {
-        grid_spacing: args.grid_spacing,
-        range: args.range,
-        alternatives: args.alternatives as usize,
-        ..Options::default()
-    };
-    options
-        .check()
-        .map_err(|e| Failure::plain(format!("--{e}")))?;
-
-    let (scene, scene_name) = load_scene(args.scene.as_deref())?;
-    let (lighting, source) = load_lighting(args)?;
-    let custom_bounce = load_fis(args.fis_bounce.as_deref(), 3, 1, "bounce")?;
-    let custom_decision = load_fis(args.fis_decision.as_deref(), 5, 2, "decision")?;
-    let bounce: &System = custom_bounce
-        .as_ref()
-        .unwrap_or_else(|| spice::bounce::system());
-    let decision: &System = custom_decision
-        .as_ref()
-        .unwrap_or_else(|| spice::decision::system());
-    let systems = Systems { bounce, decision };
-
-    let timed = lighting.analyses.iter().any(|a| a.timing.is_some());
-    let (content, warnings) = if timed {
-        let placed = spice::plan_track(&scene, &lighting, systems, options)
-            .map_err(|e| Failure::at(source.clone(), e))?;
-        (RigContent::Track(placed.track), placed.warnings)
-    } else {
-        let Some(first) = lighting.analyses.first() else {
-            return Err(Failure::at(source, spice::SpiceError::NoAnalysis));
-        };
-        let mut placed = spice::plan(&scene, first, systems, options)
-            .map_err(|e| Failure::at(scene_name.clone(), e))?;
-        if lighting.analyses.len() > 1 {
-            placed.warnings.insert(
-                0,
-                format!(
-                    "{source}: {} untimed analyses; rigging the first ({})",
-                    lighting.analyses.len(),
-                    first.source
-                ),
-            );
-        }
-        (RigContent::Alternatives(placed.rigs), placed.warnings)
-    };
-    for w in &warnings {
-        eprintln!("elum: warning: {w}");
+    let scene = elumination::load_scene(args.scene.as_deref())?;
+    let (lighting, source) = lighting(args)?;
+    if let Some(path) = &args.fis_bounce {
+        options.bounce = Some(elumination::load_fis(path, FisRole::Bounce)?);
     }
-    let doc = RigDocument {
-        scene: scene_name,
-        source,
-        content,
-    };
+    if let Some(path) = &args.fis_decision {
+        options.decision = Some(elumination::load_fis(path, FisRole::Decision)?);
+    }
+    let lit = elumination::light_scene(&scene, &lighting, &source, &options)?;
+    for w in &lit.warnings {
+        warn(None, None, w);
+    }
     if args.report {
-        eprint!("{}", rig::report::table16(&doc));
+        eprint!("{}", elumination::rig_report(&lit.document));
     }
-    write_output(args.output.as_deref(), format, &scene, &doc)
+    let bytes = elumination::write_rig(&lit.document, &scene, format)?;
+    output::write(args.output.as_deref(), &bytes)?;
+    Ok(ExitCode::SUCCESS)
 }
 
-fn load_scene(path: Option<&Path>) -> Result<(Scene, String), Failure> {
-    let Some(path) = path else {
-        return Ok((
-            scene::default_scene(),
-            scene::DEFAULT_SCENE_NAME.to_string(),
-        ));
-    };
-    let name = path.display().to_string();
-    let scene = scene::load(path).map_err(|e| Failure::at(name.clone(), e))?;
-    scene.validate().map_err(|e| Failure::at(name.clone(), e))?;
-    Ok((scene, name))
-}
-
-fn load_lighting(args: &RigArgs) -> Result<(Lighting, String), Failure> {
+/// The lighting to rig from, and the name of where it came from: a light document, or a
+/// reference analysed on the fly (the bundled still by default).
+fn lighting(args: &RigArgs) -> Result<(Lighting, String), Stop> {
     if let Some(path) = &args.lighting {
-        let name = path.display().to_string();
-        let text =
-            std::fs::read_to_string(path).map_err(|e| Failure::at(name.clone(), io_cause(&e)))?;
-        let doc = if text.trim_start().starts_with('{') {
-            protocol::json::from_str(&text)
-        } else {
-            protocol::xml::from_str(&text)
-        }
-        .map_err(|e| Failure::at(name.clone(), e))?;
-        if doc.analyses.is_empty() {
-            return Err(Failure::at(name, spice::SpiceError::NoAnalysis));
-        }
-        return Ok((doc, name));
-    }
-    let params = analysis::Params::default();
-    let limits = analysis::DecodeLimits::default();
-    match &args.from {
-        Some(path) => {
-            let name = path.display().to_string();
-            // Still or clip by content (magic bytes, then libavformat), never by name.
-            match video::probe(path).map_err(|e| Failure::at(name.clone(), e))? {
-                video::MediaKind::Video(_) => return analyse_clip(path, &name, &params),
-                video::MediaKind::Still { .. } => {}
-            }
-            let decoded =
-                analysis::decode_file(path, &limits).map_err(|e| Failure::at(name.clone(), e))?;
-            let report = analysis::analyse(&decoded, &name, &params)
-                .map_err(|e| Failure::at(name.clone(), e))?;
-            for w in &report.warnings {
-                eprintln!("elum: warning: {name}: {w}");
-            }
-            Ok((Lighting::new(vec![report.analysis]), name))
-        }
-        None => {
-            let name = analysis::DEFAULT_STILL_NAME.to_string();
-            let decoded = analysis::decode_bytes(analysis::DEFAULT_STILL, &limits)
-                .map_err(|e| Failure::at(name.clone(), e))?;
-            let report = analysis::analyse(&decoded, &name, &params)
-                .map_err(|e| Failure::at(name.clone(), e))?;
-            Ok((Lighting::new(vec![report.analysis]), name))
-        }
-    }
-}
-
-/// A clip's light track, with the video module's default sampling (as `elum analyze`).
-fn analyse_clip(
-    path: &Path,
-    name: &str,
-    params: &analysis::Params,
-) -> Result<(Lighting, String), Failure> {
-    let outcome = video::analyse_clip(path, &video::VideoOptions::default(), params, &mut |_| {})
-        .map_err(|e| Failure::at(name, e))?;
-    for w in &outcome.lighting.warnings {
-        match w.time {
-            Some(t) => eprintln!("elum: warning: {name}: at {t:.3} s: {}", w.message),
-            None => eprintln!("elum: warning: {name}: {}", w.message),
-        }
-    }
-    Ok((outcome.lighting, name.to_string()))
-}
-
-/// A user's FCL file with the right numbers of inputs and outputs (`None`: use the built-in
-/// system).
-fn load_fis(
-    path: Option<&Path>,
-    inputs: usize,
-    outputs: usize,
-    what: &str,
-) -> Result<Option<System>, Failure> {
-    let Some(path) = path else {
-        return Ok(None);
-    };
-    let name = path.display().to_string();
-    let text =
-        std::fs::read_to_string(path).map_err(|e| Failure::at(name.clone(), io_cause(&e)))?;
-    let system = fuzzy::fcl::parse(&text).map_err(|e| Failure::at(name.clone(), e))?;
-    let (i, o) = (system.input_names().len(), system.output_names().len());
-    if i != inputs || o != outputs {
-        return Err(Failure::at(
-            name,
-            format!(
-                "a {what} FIS needs {inputs} inputs and {outputs} outputs; this one has {i} and {o}"
-            ),
+        return Ok((
+            elumination::read_lighting(path)?,
+            path.display().to_string(),
         ));
     }
-    Ok(Some(system))
-}
-
-fn write_output(
-    path: Option<&Path>,
-    format: Format,
-    scene: &Scene,
-    doc: &RigDocument,
-) -> Result<(), Failure> {
-    let bytes: Vec<u8> = match format {
-        Format::Xml => rig::xml::write(doc).into_bytes(),
-        Format::Gltf => rig::gltf::write_gltf(scene, doc)
-            .map_err(Failure::plain)?
-            .into_bytes(),
-        Format::Glb => rig::gltf::write_glb(scene, doc).map_err(Failure::plain)?,
+    let reference = match &args.from {
+        Some(path) => Reference::File(path.clone()),
+        None => Reference::Default,
     };
-    match path {
-        None => {
-            use std::io::Write;
-            let mut out = std::io::stdout().lock();
-            out.write_all(&bytes)
-                .and_then(|_| out.flush())
-                .map_err(|e| Failure::at("stdout", io_cause(&e)))
-        }
-        Some(p) => std::fs::write(p, &bytes)
-            .map_err(|e| Failure::at(p.display().to_string(), io_cause(&e))),
+    let analysed = elumination::analyse(&reference, &AnalyseOptions::default())?;
+    for w in &analysed.lighting.warnings {
+        warn(Some(&w.source), w.time, &w.message);
     }
-}
-
-/// The cause of an I/O error without Rust's "(os error N)" suffix.
-fn io_cause(e: &std::io::Error) -> String {
-    match e.kind() {
-        std::io::ErrorKind::NotFound => "no such file".to_string(),
-        std::io::ErrorKind::PermissionDenied => "permission denied".to_string(),
-        std::io::ErrorKind::IsADirectory => "is a directory".to_string(),
-        _ => {
-            let s = e.to_string();
-            match s.find(" (os error") {
-                Some(i) => s[..i].to_string(),
-                None => s,
-            }
-        }
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn formats_by_extension() {
-        assert_eq!(output_format(Path::new("a/b.XML")).ok(), Some(Format::Xml));
-        assert_eq!(output_format(Path::new("r.gltf")).ok(), Some(Format::Gltf));
-        assert_eq!(output_format(Path::new("r.glb")).ok(), Some(Format::Glb));
-        assert!(output_format(Path::new("r.txt")).is_err());
-        assert!(output_format(Path::new("rig")).is_err());
-    }
+    Ok((analysed.lighting, reference.name()))
 }

@@ -37,10 +37,12 @@ impl AreaMoment {
 }
 
 #[inline]
+#[cfg(test)]
 fn clipped_value(c: &Clipped<'_>, x: f64) -> f64 {
     c.membership.degree(x).min(c.alpha)
 }
 
+#[cfg(test)]
 /// The aggregated set's membership at `z`: the maximum of the clipped sets (0 if none).
 pub fn aggregated(sets: &[Clipped<'_>], z: f64) -> f64 {
     sets.iter().map(|c| clipped_value(c, z)).fold(0.0, f64::max)
@@ -132,6 +134,7 @@ fn integrate_segment(
     }
 }
 
+#[cfg(test)]
 /// Exact area and moment of the max-aggregated clipped sets over `[lo, hi]`.
 /// Sets with `alpha <= 0` contribute nothing and are skipped.
 pub fn area_moment(lo: f64, hi: f64, sets: &[Clipped<'_>]) -> AreaMoment {

@@ -15,7 +15,7 @@
 //! errors. When no rule fires for an output, its FCL `DEFAULT` (else the range midpoint) is
 //! returned with a warning: never NaN. See `docs/fuzzy.md`.
 
-pub mod centroid;
+pub(crate) mod centroid;
 pub mod fcl;
 pub mod fis;
 mod membership;

@@ -191,3 +191,13 @@ pub enum ProtocolError {
     #[error("malformed JSON: {0}")]
     Json(String),
 }
+
+// MERGE-TEMP: replaced by the readers branch's reader.
+pub fn from_slice(bytes: &[u8]) -> Result<Lighting, ProtocolError> {
+    let text = std::str::from_utf8(bytes).map_err(|e| ProtocolError::Json(e.to_string()))?;
+    if text.trim_start().starts_with('{') {
+        json::from_str(text)
+    } else {
+        xml::from_str(text)
+    }
+}

@@ -209,11 +209,6 @@ pub struct Goal {
 }
 
 impl Goal {
-    /// The ideal position: one range from the target along the ideal direction.
-    pub fn ideal(&self) -> Vec3 {
-        self.target + self.direction * self.range
-    }
-
     /// Delivered / needed intensity for a light at `p` (0 beyond the range).
     pub fn delivery_ratio(&self, p: Vec3) -> f64 {
         let d = p.distance(self.target);

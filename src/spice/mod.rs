@@ -17,12 +17,12 @@
 //! `docs/placement.md` documents the model, units and every departure from the paper.
 
 pub mod bounce;
-pub mod candidates;
+pub(crate) mod candidates;
 pub mod decision;
-pub mod intensity;
+pub(crate) mod intensity;
 pub mod rules;
-pub mod shaping;
-pub mod track;
+pub(crate) mod shaping;
+pub(crate) mod track;
 
 use crate::geometry::{Aabb, Quat, Vec3};
 use crate::protocol::Analysis;

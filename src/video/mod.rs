@@ -17,17 +17,18 @@
 //!
 //! `docs/video.md` documents the measures, conventions and choices.
 
-pub mod cuts;
-pub mod decode;
-pub mod pipeline;
-pub mod sampler;
-pub mod track;
-pub mod yuv;
+pub(crate) mod cuts;
+pub(crate) mod decode;
+pub(crate) mod pipeline;
+pub(crate) mod sampler;
+pub(crate) mod track;
+pub(crate) mod yuv;
 
 use std::path::Path;
 
 use crate::protocol::{Analysis, Lighting, Setup};
 
+pub use cuts::DEFAULT_CUT_THRESHOLD;
 pub use decode::{probe, MediaKind, VideoInfo};
 pub use pipeline::analyse_clip_with;
 

@@ -126,6 +126,7 @@ pub struct Plane<'a> {
 }
 
 impl<'a> Plane<'a> {
+    #[cfg(test)]
     /// A plane whose rows follow each other without padding (`stride` = `width` x
     /// `bytes_per_sample`).
     pub fn packed(data: &'a [u8], width: usize, height: usize, bytes_per_sample: usize) -> Self {

@@ -1,5 +1,5 @@
 //! Rewrites `rules/bounce.fcl` and `rules/decision.fcl` from the generator in
-//! `src/spice/rules.rs`. Run from the repository root: `cargo run --example gen_rules`.
+//! `src/spice/rules.rs`. Run from the repository root: `cargo run --features generators --bin gen-rules`.
 
 use elumination::spice::rules;
 use std::process::ExitCode;

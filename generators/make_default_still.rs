@@ -5,7 +5,7 @@
 //! a light Blinn-Phong highlight), a dim cool fill from the right, a little ambient, procedural
 //! texture and film grain. Output: 512x384 baseline JPEG, quality 88, sRGB.
 //!
-//! `cargo run --example make_default_still [-- OUTPUT]`
+//! `cargo run --features generators --bin make-default-still [-- OUTPUT]`
 
 use std::path::PathBuf;
 

@@ -1,0 +1,131 @@
+//! The crate-level error of the front door: every module's error, with the file (or the
+//! option) it concerns.
+
+use crate::analysis::AnalysisError;
+use crate::fuzzy::FuzzyError;
+use crate::protocol::ProtocolError;
+use crate::rig::RigError;
+use crate::scene::SceneError;
+use crate::spice::SpiceError;
+use crate::video::VideoError;
+
+/// Everything the front door can fail with. The Display is one line, `FILE: cause` (or
+/// `OPTION: cause` for [`Error::InvalidOption`]); the `elum` binary prints it after `elum: `.
+#[derive(Debug, thiserror::Error)]
+pub enum Error {
+    /// A still could not be read, decoded or analysed.
+    #[error("{file}: {source}")]
+    Analysis {
+        file: String,
+        #[source]
+        source: AnalysisError,
+    },
+    /// A clip could not be read, decoded or analysed.
+    #[error("{file}: {source}")]
+    Video {
+        file: String,
+        #[source]
+        source: VideoError,
+    },
+    /// A light document (XML or JSON) is malformed or is something else.
+    #[error("{file}: {source}")]
+    Lighting {
+        file: String,
+        #[source]
+        source: ProtocolError,
+    },
+    /// A scene is malformed or unusable.
+    #[error("{file}: {source}")]
+    Scene {
+        file: String,
+        #[source]
+        source: SceneError,
+    },
+    /// A fuzzy system file is malformed, or a system could not be evaluated.
+    #[error("{file}: {source}")]
+    Fuzzy {
+        file: String,
+        #[source]
+        source: FuzzyError,
+    },
+    /// A fuzzy system is well formed but does not fit the role it was given.
+    #[error("{file}: {message}")]
+    WrongSystem { file: String, message: String },
+    /// The placement core could not light the scene (`file` is the scene or the light
+    /// document, whichever the cause lies in).
+    #[error("{file}: {source}")]
+    Placement {
+        file: String,
+        #[source]
+        source: SpiceError,
+    },
+    /// A rig could not be read or written.
+    #[error("{file}: {source}")]
+    Rig {
+        file: String,
+        #[source]
+        source: RigError,
+    },
+    /// A file could not be read or written; `cause` is human ("no such file", ...).
+    #[error("{file}: {cause}")]
+    Io { file: String, cause: String },
+    /// An option value the library refuses. The message starts with the option's name,
+    /// spelled as the command line's flag without its dashes (`sigma`, `grid-spacing`).
+    #[error("{0}")]
+    InvalidOption(String),
+}
+
+impl Error {
+    /// True for errors in what the caller asked for (an option value), as opposed to a
+    /// failure of an input or output: the command line exits with status 2 for these.
+    pub fn is_usage(&self) -> bool {
+        matches!(self, Error::InvalidOption(_))
+    }
+
+    /// The file the error concerns, if any.
+    pub fn file(&self) -> Option<&str> {
+        match self {
+            Error::Analysis { file, .. }
+            | Error::Video { file, .. }
+            | Error::Lighting { file, .. }
+            | Error::Scene { file, .. }
+            | Error::Fuzzy { file, .. }
+            | Error::WrongSystem { file, .. }
+            | Error::Placement { file, .. }
+            | Error::Rig { file, .. }
+            | Error::Io { file, .. } => Some(file),
+            Error::InvalidOption(_) => None,
+        }
+    }
+
+    /// An I/O failure on `file`, with a human cause.
+    pub fn io(file: impl Into<String>, e: &std::io::Error) -> Self {
+        Error::Io {
+            file: file.into(),
+            cause: crate::files::io_cause(e),
+        }
+    }
+}
+
+/// The front door's result type.
+pub type Result<T, E = Error> = std::result::Result<T, E>;
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn display_names_the_file_then_the_cause() {
+        let e = Error::io(
+            "shots/a.png",
+            &std::io::Error::from(std::io::ErrorKind::NotFound),
+        );
+        assert_eq!(e.to_string(), "shots/a.png: no such file");
+        assert_eq!(e.file(), Some("shots/a.png"));
+        assert!(!e.is_usage());
+        let o = Error::InvalidOption("range: must be > 0".into());
+        assert_eq!(o.to_string(), "range: must be > 0");
+        assert!(o.is_usage());
+        assert_eq!(o.file(), None);
+    }
+}

@@ -1,0 +1,809 @@
+//! The front door: the few calls that take a user from a reference still or clip to a lit
+//! scene, re-exported at the crate root. The `elum` binary and the servers call only these.
+//!
+//! ```text
+//! Reference ──analyse──▶ Lighting ──light_scene(LoadedScene)──▶ Lit ──write_rig──▶ bytes
+//!                          │ write_lighting / read_lighting (light XML or JSON)
+//! ```
+
+use crate::analysis::{self, DecodeLimits, Params};
+use crate::error::{Error, Result};
+use crate::fuzzy::{self, System};
+use crate::protocol::{self, Lighting, Warning};
+use crate::rig::{self, RigContent, RigDocument};
+use crate::scene::{self, Scene};
+use crate::spice::{self, Systems};
+use crate::video::{self, MediaKind, VideoError, VideoOptions};
+use rayon::prelude::*;
+use std::path::{Path, PathBuf};
+
+// ---------------------------------------------------------------------------------------
+// References and their analysis
+// ---------------------------------------------------------------------------------------
+
+/// A reference whose lighting is to be read.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Reference {
+    /// A file: a still or a clip, told apart by its content (never by its name).
+    File(PathBuf),
+    /// The bytes of a still (an upload, standard input), with the name to report it under.
+    StillBytes { name: String, bytes: Vec<u8> },
+    /// The bundled default still ([`analysis::DEFAULT_STILL`]).
+    Default,
+}
+
+impl Reference {
+    /// The name the reference is reported under: the path as given, the given name, or
+    /// [`analysis::DEFAULT_STILL_NAME`].
+    pub fn name(&self) -> String {
+        match self {
+            Reference::File(p) => p.display().to_string(),
+            Reference::StillBytes { name, .. } => name.clone(),
+            Reference::Default => analysis::DEFAULT_STILL_NAME.to_string(),
+        }
+    }
+}
+
+/// What a reference is.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ReferenceKind {
+    /// One image: one analysis.
+    Still,
+    /// A video: a timed light track.
+    Clip,
+}
+
+/// What probing a file found, before any decoding.
+enum Probe {
+    Still,
+    Clip,
+    /// Neither the image crate nor FFmpeg recognised it; the still decoder then gives the
+    /// precise cause (missing, empty, a directory, ...), or FFmpeg's reason when it only
+    /// says "not an image".
+    Unknown(VideoError),
+}
+
+fn probe(path: &Path) -> Probe {
+    if !path.is_file() {
+        return Probe::Still;
+    }
+    match video::probe(path) {
+        Ok(MediaKind::Still { .. }) => Probe::Still,
+        // FFmpeg's image demuxers (image2, png_pipe, ...) open stills too: those go to the
+        // still decoder, which knows more about them.
+        Ok(MediaKind::Video(info))
+            if info.container == "image2" || info.container.ends_with("_pipe") =>
+        {
+            Probe::Still
+        }
+        Ok(MediaKind::Video(_)) => Probe::Clip,
+        Err(e) => Probe::Unknown(e),
+    }
+}
+
+/// Whether `path` holds a still or a clip, by content: the image crate's magic bytes first,
+/// then libavformat. A file that is neither gives the still decoder's or FFmpeg's cause.
+pub fn reference_kind(path: &Path) -> Result<ReferenceKind> {
+    let file = path.display().to_string();
+    match probe(path) {
+        Probe::Clip => Ok(ReferenceKind::Clip),
+        Probe::Still if path.is_file() => Ok(ReferenceKind::Still),
+        Probe::Still => match std::fs::metadata(path) {
+            Ok(m) if m.is_dir() => Err(Error::Analysis {
+                file,
+                source: analysis::AnalysisError::IsDirectory,
+            }),
+            Ok(_) => Ok(ReferenceKind::Still),
+            Err(e) => Err(Error::io(file, &e)),
+        },
+        Probe::Unknown(source) => Err(Error::Video { file, source }),
+    }
+}
+
+/// How references are analysed.
+#[derive(Debug, Clone, PartialEq)]
+pub struct AnalyseOptions {
+    /// Parameters for stills (working side [`analysis::WORKING_SIDE`] by default).
+    pub still: Params,
+    /// Parameters for the frames of clips (working side [`analysis::CLIP_WORKING_SIDE`]).
+    pub clip: Params,
+    /// Limits checked from an image's header before anything is allocated.
+    pub limits: DecodeLimits,
+    /// How clips are sampled, cut and smoothed.
+    pub video: VideoOptions,
+    /// Also make the stencil preview of each still ([`Analysed::stencil_preview`]).
+    pub stencil_preview: bool,
+}
+
+impl Default for AnalyseOptions {
+    fn default() -> Self {
+        AnalyseOptions {
+            still: Params::default(),
+            clip: Params::for_clips(),
+            limits: DecodeLimits::default(),
+            video: VideoOptions::default(),
+            stencil_preview: false,
+        }
+    }
+}
+
+impl AnalyseOptions {
+    /// Refuse option values the analysis cannot use, naming the option.
+    pub fn validate(&self) -> Result<()> {
+        for p in [&self.still, &self.clip] {
+            p.validate()
+                .map_err(|e| Error::InvalidOption(e.to_string()))?;
+        }
+        if self.limits.max_pixels == 0 {
+            return Err(Error::InvalidOption(
+                "max-pixels: must be at least 1".into(),
+            ));
+        }
+        self.video.validate().map_err(|e| match e {
+            VideoError::InvalidOption(m) => Error::InvalidOption(m),
+            e => Error::InvalidOption(e.to_string()),
+        })
+    }
+}
+
+/// What the analysis of one reference gave.
+#[derive(Debug, Clone)]
+pub struct Analysed {
+    /// One analysis for a still; the timed track, cuts and warnings for a clip. Warnings of
+    /// a still are in `lighting.warnings` too.
+    pub lighting: Lighting,
+    pub kind: ReferenceKind,
+    /// The stencil preview (the stencil blended over the still), when asked for.
+    pub stencil_preview: Option<image::RgbImage>,
+}
+
+/// Progress of [`analyse`] and [`analyse_batch`], for a progress bar.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Progress<'a> {
+    /// `done` of the batch's `total` stills are analysed.
+    Stills { done: usize, total: usize },
+    /// Frames of one clip (named as its reference).
+    Clip {
+        reference: &'a str,
+        progress: video::Progress,
+    },
+    /// A clip's analysis ended (successfully or not).
+    ClipDone { reference: &'a str },
+}
+
+/// Read the lighting of one reference: a still gives one analysis, a clip a light track.
+///
+/// ```
+/// use elumination::{analyse, AnalyseOptions, Reference, ReferenceKind};
+///
+/// let analysed = analyse(&Reference::Default, &AnalyseOptions::default())?;
+/// assert_eq!(analysed.kind, ReferenceKind::Still);
+/// let a = &analysed.lighting.analyses[0];
+/// assert!((0.0..360.0).contains(&a.direction.theta));
+/// assert!((0.0..=1.0).contains(&a.entropy));
+/// # Ok::<(), elumination::Error>(())
+/// ```
+pub fn analyse(reference: &Reference, options: &AnalyseOptions) -> Result<Analysed> {
+    analyse_with_progress(reference, options, &|_| {})
+}
+
+/// [`analyse`], reporting progress (frames of a clip) to `progress`.
+pub fn analyse_with_progress(
+    reference: &Reference,
+    options: &AnalyseOptions,
+    progress: &(dyn Fn(Progress<'_>) + Sync),
+) -> Result<Analysed> {
+    options.validate()?;
+    analyse_checked(reference, options, progress)
+}
+
+fn analyse_checked(
+    reference: &Reference,
+    options: &AnalyseOptions,
+    progress: &(dyn Fn(Progress<'_>) + Sync),
+) -> Result<Analysed> {
+    match reference {
+        Reference::File(path) => match probe(path) {
+            Probe::Clip => analyse_clip(path, options, progress),
+            Probe::Still => analyse_still(reference, options),
+            Probe::Unknown(video_error) => match analyse_still(reference, options) {
+                // Not an image: say that it is no video either, with FFmpeg's reason.
+                Err(Error::Analysis {
+                    file,
+                    source: analysis::AnalysisError::UnrecognisedFormat { .. },
+                }) => Err(Error::Video {
+                    file,
+                    source: video_error,
+                }),
+                other => other,
+            },
+        },
+        _ => analyse_still(reference, options),
+    }
+}
+
+/// Analyse several references: stills in parallel, then clips one after another (each
+/// already decodes and analyses in parallel). One result per reference, in order; a failed
+/// reference does not stop the others.
+pub fn analyse_batch(
+    references: &[Reference],
+    options: &AnalyseOptions,
+    progress: &(dyn Fn(Progress<'_>) + Sync),
+) -> Result<Vec<Result<Analysed>>> {
+    options.validate()?;
+    let clips: Vec<bool> = references
+        .par_iter()
+        .map(|r| matches!(r, Reference::File(p) if matches!(probe(p), Probe::Clip)))
+        .collect();
+    let total = clips.iter().filter(|c| !**c).count();
+    let done = std::sync::atomic::AtomicUsize::new(0);
+    let mut results: Vec<Option<Result<Analysed>>> = references
+        .par_iter()
+        .zip(clips.par_iter())
+        .map(|(r, &clip)| {
+            if clip {
+                return None;
+            }
+            let result = analyse_checked(r, options, progress);
+            let done = done.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1;
+            progress(Progress::Stills { done, total });
+            Some(result)
+        })
+        .collect();
+    for ((r, &clip), slot) in references.iter().zip(&clips).zip(results.iter_mut()) {
+        if clip {
+            *slot = Some(analyse_checked(r, options, progress));
+        }
+    }
+    Ok(results.into_iter().flatten().collect())
+}
+
+fn analyse_still(reference: &Reference, options: &AnalyseOptions) -> Result<Analysed> {
+    let name = reference.name();
+    let failed = |source| Error::Analysis {
+        file: name.clone(),
+        source,
+    };
+    let decoded = match reference {
+        Reference::Default => analysis::decode_bytes(analysis::DEFAULT_STILL, &options.limits),
+        Reference::StillBytes { bytes, .. } => analysis::decode_bytes(bytes, &options.limits),
+        Reference::File(p) => analysis::decode_file(p, &options.limits),
+    }
+    .map_err(failed)?;
+    let report = analysis::analyse(&decoded, &name, &options.still).map_err(failed)?;
+    let stencil_preview = if options.stencil_preview {
+        Some(analysis::stencil_preview(&decoded, &report).map_err(failed)?)
+    } else {
+        None
+    };
+    let mut lighting = Lighting::new(vec![report.analysis]);
+    lighting.warnings = report
+        .warnings
+        .into_iter()
+        .map(|message| Warning {
+            source: name.clone(),
+            time: None,
+            message,
+        })
+        .collect();
+    Ok(Analysed {
+        lighting,
+        kind: ReferenceKind::Still,
+        stencil_preview,
+    })
+}
+
+fn analyse_clip(
+    path: &Path,
+    options: &AnalyseOptions,
+    progress: &(dyn Fn(Progress<'_>) + Sync),
+) -> Result<Analysed> {
+    let name = path.display().to_string();
+    let result = video::analyse_clip(path, &options.video, &options.clip, &mut |p| {
+        progress(Progress::Clip {
+            reference: &name,
+            progress: p,
+        })
+    });
+    progress(Progress::ClipDone { reference: &name });
+    let outcome = result.map_err(|source| Error::Video {
+        file: name.clone(),
+        source,
+    })?;
+    Ok(Analysed {
+        lighting: outcome.lighting,
+        kind: ReferenceKind::Clip,
+        stencil_preview: None,
+    })
+}
+
+// ---------------------------------------------------------------------------------------
+// Light documents
+// ---------------------------------------------------------------------------------------
+
+/// The two forms of the light document (docs/protocol.md).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum LightFormat {
+    /// The light XML.
+    Xml,
+    /// The same content as JSON.
+    Json,
+}
+
+/// A light document as text in the chosen form.
+pub fn write_lighting(doc: &Lighting, format: LightFormat) -> String {
+    match format {
+        LightFormat::Xml => protocol::xml::to_string(doc),
+        LightFormat::Json => protocol::json::to_string(doc),
+    }
+}
+
+/// Read a light document (XML or JSON, told apart by content) from bytes; `name` is the
+/// file name errors carry. A still, a clip or other binary data is refused with a message
+/// that says what it is.
+pub fn read_lighting_bytes(name: &str, bytes: &[u8]) -> Result<Lighting> {
+    protocol::from_slice(bytes).map_err(|source| Error::Lighting {
+        file: name.to_string(),
+        source,
+    })
+}
+
+/// Read a light document from a file ([`read_lighting_bytes`]).
+pub fn read_lighting(path: &Path) -> Result<Lighting> {
+    read_lighting_bytes(&path.display().to_string(), &crate::files::read(path)?)
+}
+
+// ---------------------------------------------------------------------------------------
+// Scenes, fuzzy systems and the placement
+// ---------------------------------------------------------------------------------------
+
+/// A scene with the name it is reported under.
+#[derive(Debug, Clone)]
+pub struct LoadedScene {
+    /// The file path as given, or [`scene::DEFAULT_SCENE_NAME`].
+    pub name: String,
+    pub scene: Scene,
+}
+
+/// Read and check a scene (native scene XML, glTF or GLB, by content); `None` gives the
+/// bundled Cornell box.
+pub fn load_scene(path: Option<&Path>) -> Result<LoadedScene> {
+    let Some(path) = path else {
+        return Ok(LoadedScene {
+            name: scene::DEFAULT_SCENE_NAME.to_string(),
+            scene: scene::default_scene(),
+        });
+    };
+    let name = path.display().to_string();
+    let failed = |source| Error::Scene {
+        file: name.clone(),
+        source,
+    };
+    let scene = match scene::load(path) {
+        Err(scene::SceneError::Io(e)) => return Err(Error::io(name, &e)),
+        other => other.map_err(failed)?,
+    };
+    scene.validate().map_err(failed)?;
+    Ok(LoadedScene { name, scene })
+}
+
+/// The part a fuzzy system plays in SPICE.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum FisRole {
+    /// FIS 1: colour, gloss, smoothness → bounce percentage.
+    Bounce,
+    /// FIS 2: situation, point of view, current intensity, camera distance, emotion →
+    /// needed intensity, spot angle.
+    Decision,
+}
+
+impl FisRole {
+    /// (inputs, outputs) a system in this role must have.
+    pub fn shape(self) -> (usize, usize) {
+        match self {
+            FisRole::Bounce => (3, 1),
+            FisRole::Decision => (5, 2),
+        }
+    }
+
+    fn name(self) -> &'static str {
+        match self {
+            FisRole::Bounce => "bounce",
+            FisRole::Decision => "decision",
+        }
+    }
+
+    /// The shipped system (`rules/bounce.fcl`, `rules/decision.fcl`).
+    pub fn builtin(self) -> &'static System {
+        match self {
+            FisRole::Bounce => spice::bounce::system(),
+            FisRole::Decision => spice::decision::system(),
+        }
+    }
+}
+
+/// The text forms of a fuzzy system.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum FisFormat {
+    /// FCL (IEC 61131-7).
+    Fcl,
+    /// MATLAB Fuzzy Logic Toolbox `.fis`.
+    Fis,
+}
+
+impl FisFormat {
+    /// The form of `text`: `.fis` when its first meaningful line is an INI section
+    /// (`[System]`), FCL otherwise.
+    pub fn detect(text: &str) -> FisFormat {
+        let first = text
+            .lines()
+            .map(str::trim)
+            .find(|l| !l.is_empty() && !l.starts_with('%') && !l.starts_with("//"));
+        match first {
+            Some(l) if l.starts_with('[') => FisFormat::Fis,
+            _ => FisFormat::Fcl,
+        }
+    }
+}
+
+/// Read a fuzzy system from a file in the given form (`None`: detected from the content).
+pub fn read_fis(path: &Path, format: Option<FisFormat>) -> Result<System> {
+    let file = path.display().to_string();
+    let bytes = crate::files::read(path)?;
+    let text = std::str::from_utf8(&bytes).map_err(|_| Error::Io {
+        file: file.clone(),
+        cause: "is not a text file (FCL or .fis expected)".into(),
+    })?;
+    let parsed = match format.unwrap_or_else(|| FisFormat::detect(text)) {
+        FisFormat::Fcl => fuzzy::fcl::parse(text),
+        FisFormat::Fis => fuzzy::fis::parse(text),
+    };
+    parsed.map_err(|source| Error::Fuzzy { file, source })
+}
+
+/// Read a user's fuzzy system for `role`, checking its numbers of inputs and outputs.
+pub fn load_fis(path: &Path, role: FisRole) -> Result<System> {
+    let system = read_fis(path, None)?;
+    let (inputs, outputs) = role.shape();
+    let (i, o) = (system.input_names().len(), system.output_names().len());
+    if (i, o) != (inputs, outputs) {
+        return Err(Error::WrongSystem {
+            file: path.display().to_string(),
+            message: format!(
+                "a {} FIS needs {inputs} inputs and {outputs} outputs; this one has {i} and {o}",
+                role.name()
+            ),
+        });
+    }
+    Ok(system)
+}
+
+/// A fuzzy system as text; the second value lists remarks about terms the form cannot
+/// express exactly (`.fis` has no exact shape for some FCL terms).
+pub fn write_fis(system: &System, format: FisFormat) -> (String, Vec<String>) {
+    match format {
+        FisFormat::Fcl => (fuzzy::fcl::write(system), Vec::new()),
+        FisFormat::Fis => {
+            let (text, inexact) = fuzzy::fis::write_checked(system);
+            let remarks = inexact
+                .into_iter()
+                .map(|t| {
+                    format!(
+                        "term {t} has no exact .fis shape; written as the trapezoid through its support and core"
+                    )
+                })
+                .collect();
+            (text, remarks)
+        }
+    }
+}
+
+/// Evaluate `system` at the named inputs (every input once; values outside a variable's
+/// range are clamped and reported). The report is the JSON `elum fis eval` prints: the
+/// inputs used, the outputs, the fired-rule count, clamps and warnings, and with `explain`
+/// the fired rules (strongest first) and each output term's activation. `file` names the
+/// system in errors.
+pub fn evaluate_fis(
+    file: &str,
+    system: &System,
+    inputs: &[(String, f64)],
+    explain: bool,
+) -> Result<serde_json::Value> {
+    use serde_json::{json, Map, Value};
+    let failed = |source| Error::Fuzzy {
+        file: file.to_string(),
+        source,
+    };
+    let named: Vec<(&str, f64)> = inputs.iter().map(|(n, x)| (n.as_str(), *x)).collect();
+    let xs = system.order_inputs(&named).map_err(|e| match e {
+        fuzzy::FuzzyError::UnknownInput(_) | fuzzy::FuzzyError::MissingInput(_) => {
+            Error::WrongSystem {
+                file: file.to_string(),
+                message: format!(
+                    "{e} (system '{}' has inputs: {})",
+                    system.name(),
+                    system.input_names().join(", ")
+                ),
+            }
+        }
+        e => failed(e),
+    })?;
+    let (evaluation, explanation) = if explain {
+        let e = system.explain(&xs).map_err(failed)?;
+        (e.evaluation.clone(), Some(e))
+    } else {
+        (system.evaluate(&xs).map_err(failed)?, None)
+    };
+    let mut used = Map::new();
+    for (v, x) in system.inputs().iter().zip(&xs) {
+        let value = evaluation
+            .clamped
+            .iter()
+            .find(|c| c.input == v.name)
+            .map_or(*x, |c| c.used);
+        used.insert(v.name.clone(), json!(value));
+    }
+    let mut outputs = Map::new();
+    for (v, z) in system.outputs().iter().zip(&evaluation.outputs) {
+        outputs.insert(v.name.clone(), json!(z));
+    }
+    let mut doc = json!({
+        "system": system.name(),
+        "inputs": used,
+        "outputs": outputs,
+        "fired_rules": evaluation.fired_rules,
+        "clamped": evaluation.clamped,
+        "warnings": evaluation.warnings,
+    });
+    if let (Some(e), Some(obj)) = (explanation, doc.as_object_mut()) {
+        let rules: Vec<Value> = e
+            .fired
+            .iter()
+            .map(|r| json!({"number": r.number, "rule": r.text, "strength": r.strength}))
+            .collect();
+        let mut activations = Map::new();
+        for (v, levels) in system.outputs().iter().zip(&e.activations) {
+            let mut m = Map::new();
+            for (t, a) in v.terms.iter().zip(levels) {
+                m.insert(t.name.clone(), json!(a));
+            }
+            activations.insert(v.name.clone(), Value::Object(m));
+        }
+        obj.insert("rules".into(), Value::Array(rules));
+        obj.insert("activations".into(), Value::Object(activations));
+    }
+    Ok(doc)
+}
+
+/// How [`light_scene`] places lights.
+#[derive(Debug, Clone, Default)]
+pub struct LightOptions {
+    /// Candidate grid, light range, alternatives (SPICE's settings).
+    pub placement: spice::Options,
+    /// A replacement bounce FIS ([`load_fis`] with [`FisRole::Bounce`]).
+    pub bounce: Option<System>,
+    /// A replacement decision FIS.
+    pub decision: Option<System>,
+}
+
+/// A lit scene: the rig document and the placement's remarks.
+#[derive(Debug, Clone)]
+pub struct Lit {
+    pub document: RigDocument,
+    /// Remarks (coarsened grid, clamped FIS inputs, ...), each a sentence.
+    pub warnings: Vec<String>,
+}
+
+/// Light `scene` from `lighting` (SPICE): a timed track gives an animated rig, one key per
+/// analysis; a still's analysis gives ranked alternatives. `source` names where the
+/// lighting came from (written into the rig document).
+///
+/// ```
+/// use elumination::{analyse, light_scene, load_scene, AnalyseOptions, LightOptions, Reference};
+///
+/// let lighting = analyse(&Reference::Default, &AnalyseOptions::default())?.lighting;
+/// let scene = load_scene(None)?; // the bundled Cornell box
+/// let lit = light_scene(&scene, &lighting, "builtin:default-still", &LightOptions::default())?;
+/// let rig = lit.document.best().expect("one rig");
+/// assert!(rig.lights.iter().any(|l| l.name == "key"));
+/// # Ok::<(), elumination::Error>(())
+/// ```
+pub fn light_scene(
+    scene: &LoadedScene,
+    lighting: &Lighting,
+    source: &str,
+    options: &LightOptions,
+) -> Result<Lit> {
+    options.placement.check().map_err(|e| match e {
+        spice::SpiceError::InvalidOption { name, message } => {
+            Error::InvalidOption(format!("{name}: {message}"))
+        }
+        e => Error::InvalidOption(e.to_string()),
+    })?;
+    let bounce = options
+        .bounce
+        .as_ref()
+        .unwrap_or_else(|| FisRole::Bounce.builtin());
+    let decision = options
+        .decision
+        .as_ref()
+        .unwrap_or_else(|| FisRole::Decision.builtin());
+    let systems = Systems { bounce, decision };
+    let at = |file: &str| {
+        let file = file.to_string();
+        move |source| Error::Placement { file, source }
+    };
+    let Some(first) = lighting.analyses.first() else {
+        return Err(at(source)(spice::SpiceError::NoAnalysis));
+    };
+    let timed = lighting.analyses.iter().any(|a| a.timing.is_some());
+    let (content, warnings) = if timed {
+        let placed = spice::plan_track(&scene.scene, lighting, systems, options.placement)
+            .map_err(at(source))?;
+        (RigContent::Track(placed.track), placed.warnings)
+    } else {
+        let mut placed = spice::plan(&scene.scene, first, systems, options.placement)
+            .map_err(at(&scene.name))?;
+        if lighting.analyses.len() > 1 {
+            placed.warnings.insert(
+                0,
+                format!(
+                    "{source}: {} untimed analyses; rigging the first ({})",
+                    lighting.analyses.len(),
+                    first.source
+                ),
+            );
+        }
+        (RigContent::Alternatives(placed.rigs), placed.warnings)
+    };
+    Ok(Lit {
+        document: RigDocument {
+            scene: scene.name.clone(),
+            source: source.to_string(),
+            content,
+        },
+        warnings,
+    })
+}
+
+// ---------------------------------------------------------------------------------------
+// Rig writers
+// ---------------------------------------------------------------------------------------
+
+/// The files a rig is written as.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum RigFormat {
+    /// The rig XML (docs/rig.md).
+    Xml,
+    /// glTF 2.0 JSON with embedded buffers and KHR_lights_punctual.
+    Gltf,
+    /// Binary glTF.
+    Glb,
+}
+
+impl RigFormat {
+    /// The format a file name asks for: `.xml`, `.gltf` or `.glb` (any case).
+    pub fn from_path(path: &Path) -> Result<RigFormat> {
+        let ext = path
+            .extension()
+            .and_then(|e| e.to_str())
+            .map(str::to_ascii_lowercase);
+        match ext.as_deref() {
+            Some("xml") => Ok(RigFormat::Xml),
+            Some("gltf") => Ok(RigFormat::Gltf),
+            Some("glb") => Ok(RigFormat::Glb),
+            _ => Err(Error::Io {
+                file: path.display().to_string(),
+                cause: "unknown output format: use a .xml, .gltf or .glb file name".into(),
+            }),
+        }
+    }
+}
+
+/// A rig document as the bytes of a file in `format`.
+pub fn write_rig(doc: &RigDocument, scene: &LoadedScene, format: RigFormat) -> Result<Vec<u8>> {
+    let failed = |source| Error::Rig {
+        file: scene.name.clone(),
+        source,
+    };
+    Ok(match format {
+        RigFormat::Xml => rig::xml::write(doc).into_bytes(),
+        RigFormat::Gltf => rig::gltf::write_gltf(&scene.scene, doc)
+            .map_err(failed)?
+            .into_bytes(),
+        RigFormat::Glb => rig::gltf::write_glb(&scene.scene, doc).map_err(failed)?,
+    })
+}
+
+/// SPICE Table 16-style text report of a rig document (each added light's position, spot
+/// angle and intensity).
+pub fn rig_report(doc: &RigDocument) -> String {
+    rig::report::table16(doc)
+}
+
+/// An image as PNG bytes (for stencil previews).
+pub fn encode_png(image: &image::RgbImage) -> Result<Vec<u8>> {
+    let mut bytes = std::io::Cursor::new(Vec::new());
+    image
+        .write_to(&mut bytes, image::ImageFormat::Png)
+        .map_err(|e| Error::Io {
+            file: "PNG".into(),
+            cause: e.to_string(),
+        })?;
+    Ok(bytes.into_inner())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn rig_formats_follow_the_extension_in_any_case() {
+        assert_eq!(
+            RigFormat::from_path(Path::new("a/b.XML")).ok(),
+            Some(RigFormat::Xml)
+        );
+        assert_eq!(
+            RigFormat::from_path(Path::new("r.gltf")).ok(),
+            Some(RigFormat::Gltf)
+        );
+        assert_eq!(
+            RigFormat::from_path(Path::new("r.Glb")).ok(),
+            Some(RigFormat::Glb)
+        );
+        assert!(RigFormat::from_path(Path::new("r.txt")).is_err());
+        assert!(RigFormat::from_path(Path::new("rig")).is_err());
+    }
+
+    #[test]
+    fn fis_format_is_detected_from_the_first_meaningful_line() {
+        assert_eq!(
+            FisFormat::detect("% comment\n\n[System]\nName='x'"),
+            FisFormat::Fis
+        );
+        assert_eq!(
+            FisFormat::detect("// c\nFUNCTION_BLOCK x\nEND_FUNCTION_BLOCK"),
+            FisFormat::Fcl
+        );
+        assert_eq!(FisFormat::detect(""), FisFormat::Fcl);
+    }
+
+    #[test]
+    fn builtin_systems_have_their_roles_shape() {
+        for role in [FisRole::Bounce, FisRole::Decision] {
+            let s = role.builtin();
+            assert_eq!(
+                (s.input_names().len(), s.output_names().len()),
+                role.shape()
+            );
+        }
+    }
+
+    #[test]
+    fn a_bad_option_is_a_usage_error_before_any_work() {
+        let mut options = AnalyseOptions::default();
+        options.video.step_ms = Some(-1.0);
+        let e = analyse(&Reference::File("does-not-exist.png".into()), &options).unwrap_err();
+        assert!(e.is_usage(), "{e}");
+        assert!(e.to_string().starts_with("step-ms"), "{e}");
+        let scene = load_scene(None).unwrap();
+        let lighting = Lighting::new(Vec::new());
+        let mut lo = LightOptions::default();
+        lo.placement.range = 0.0;
+        let e = light_scene(&scene, &lighting, "x", &lo).unwrap_err();
+        assert!(e.is_usage(), "{e}");
+        assert!(e.to_string().starts_with("range: "), "{e}");
+    }
+
+    #[test]
+    fn a_missing_reference_names_the_file_and_the_cause() {
+        let e = analyse(
+            &Reference::File("no/such/still.png".into()),
+            &AnalyseOptions::default(),
+        )
+        .unwrap_err();
+        assert_eq!(e.file(), Some("no/such/still.png"));
+        assert!(!e.is_usage());
+        assert!(e.to_string().starts_with("no/such/still.png: "), "{e}");
+    }
+}
