@@ -26,6 +26,7 @@ pub mod rig;
 pub mod scene;
 pub mod simd;
 pub mod spice;
+pub mod study;
 #[cfg(test)]
 mod testing;
 pub mod video;
