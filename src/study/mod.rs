@@ -5,10 +5,12 @@
 //! - [`ratings`]: the long-format CSV of the answers (one row per rating).
 //! - [`stats`]: the Mann-Whitney U test (Figure 4), the Wilcoxon signed-rank test for the
 //!   paired design, effect sizes and multiple-testing adjustments.
+//! - [`figure`]: Figure 4 as SVG and PNG.
 //!
 //! [`compare`] runs the tests of a whole study: one [`Comparison`] per image set and
 //! category.
 
+pub mod figure;
 pub mod ratings;
 pub mod stats;
 
