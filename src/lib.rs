@@ -67,6 +67,7 @@ pub mod scene;
 pub(crate) mod simd;
 pub(crate) use simd::wide_fn;
 pub mod spice;
+pub mod study;
 #[cfg(test)]
 mod testing;
 pub mod video;
