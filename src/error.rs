@@ -7,6 +7,7 @@ use crate::protocol::ProtocolError;
 use crate::rig::RigError;
 use crate::scene::SceneError;
 use crate::spice::SpiceError;
+use crate::study::StudyError;
 use crate::video::VideoError;
 
 /// Everything the front door can fail with. The Display is one line, `FILE: cause` (or
@@ -66,6 +67,13 @@ pub enum Error {
         #[source]
         source: RigError,
     },
+    /// A study's ratings are malformed, or cannot be compared.
+    #[error("{file}: {source}")]
+    Study {
+        file: String,
+        #[source]
+        source: StudyError,
+    },
     /// A file could not be read or written; `cause` is human ("no such file", ...).
     #[error("{file}: {cause}")]
     Io { file: String, cause: String },
@@ -93,6 +101,7 @@ impl Error {
             | Error::WrongSystem { file, .. }
             | Error::Placement { file, .. }
             | Error::Rig { file, .. }
+            | Error::Study { file, .. }
             | Error::Io { file, .. } => Some(file),
             Error::InvalidOption(_) => None,
         }

@@ -13,6 +13,7 @@ use crate::protocol::{self, Lighting, Warning};
 use crate::rig::{self, RigContent, RigDocument};
 use crate::scene::{self, Scene};
 use crate::spice::{self, Systems};
+use crate::study;
 use crate::video::{self, MediaKind, VideoError, VideoOptions};
 use rayon::prelude::*;
 use std::path::{Path, PathBuf};
@@ -719,6 +720,88 @@ pub fn write_rig(doc: &RigDocument, scene: &LoadedScene, format: RigFormat) -> R
 /// angle and intensity).
 pub fn rig_report(doc: &RigDocument) -> String {
     rig::report::table16(doc)
+}
+
+// ---------------------------------------------------------------------------------------
+// Mood studies
+// ---------------------------------------------------------------------------------------
+
+/// Read a study's ratings in the long format (`participant,query,image_set,category,group,
+/// rating`; other columns ignored).
+pub fn read_ratings(path: &Path) -> Result<Vec<study::ratings::Rating>> {
+    let file = path.display().to_string();
+    let bytes = crate::files::read(path)?;
+    let text = std::str::from_utf8(&bytes).map_err(|_| Error::Io {
+        file: file.clone(),
+        cause: "is not UTF-8 text (a CSV file of ratings expected)".into(),
+    })?;
+    study::ratings::read_long(text).map_err(|source| Error::Study { file, source })
+}
+
+/// Compare the input and result ratings of every image set and category: Mann-Whitney U
+/// (Figure 4), the paired Wilcoxon test, effect sizes, Holm and BH adjustments. `file`
+/// names the ratings in errors.
+pub fn compare_ratings(
+    file: &str,
+    ratings: &[study::ratings::Rating],
+    method: study::stats::Method,
+    alpha: f64,
+) -> Result<Vec<study::Comparison>> {
+    if !(alpha > 0.0 && alpha < 1.0) {
+        return Err(Error::InvalidOption(format!(
+            "alpha: must be in (0, 1), got {alpha}"
+        )));
+    }
+    study::compare(ratings, method, alpha).map_err(|source| Error::Study {
+        file: file.to_string(),
+        source,
+    })
+}
+
+/// The files Figure 4 is written as.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum FigureFormat {
+    Svg,
+    Png,
+}
+
+impl FigureFormat {
+    /// `.svg` or `.png` (any case).
+    pub fn from_path(path: &Path) -> Result<FigureFormat> {
+        match path
+            .extension()
+            .and_then(|e| e.to_str())
+            .map(str::to_ascii_lowercase)
+            .as_deref()
+        {
+            Some("svg") => Ok(FigureFormat::Svg),
+            Some("png") => Ok(FigureFormat::Png),
+            _ => Err(Error::Io {
+                file: path.display().to_string(),
+                cause: "unknown figure format: use a .svg or .png file name".into(),
+            }),
+        }
+    }
+}
+
+/// E-Lumination's Figure 4 of `rows` as the bytes of an SVG or PNG file. The PNG needs
+/// DejaVu Sans (Debian's `fonts-dejavu-core`).
+pub fn write_figure(
+    rows: &[study::Comparison],
+    alpha: f64,
+    format: FigureFormat,
+) -> Result<Vec<u8>> {
+    let figure = study::figure::layout(rows, alpha);
+    match format {
+        FigureFormat::Svg => Ok(study::figure::to_svg(&figure).into_bytes()),
+        FigureFormat::Png => {
+            let fonts = study::figure::Fonts::system().map_err(|cause| Error::Io {
+                file: "font".into(),
+                cause,
+            })?;
+            encode_png(&study::figure::to_image(&figure, &fonts))
+        }
+    }
 }
 
 /// An image as PNG bytes (for stencil previews).

@@ -23,6 +23,8 @@ enum Command {
     Rig(cli::rig::RigArgs),
     /// Inspect, evaluate and export the SPICE fuzzy inference systems.
     Fis(cli::fis::FisArgs),
+    /// Mood user studies: statistics (Mann-Whitney U, Wilcoxon) and the paper's Figure 4.
+    Study(cli::study::StudyArgs),
 }
 
 fn main() -> ExitCode {
@@ -31,5 +33,6 @@ fn main() -> ExitCode {
         Command::Analyze(args) => cli::analyze::run(args),
         Command::Rig(args) => cli::rig::run(args),
         Command::Fis(args) => cli::fis::run(args),
+        Command::Study(args) => cli::study::run(args),
     }
 }

@@ -12,6 +12,7 @@
 pub mod analyze;
 pub mod fis;
 pub mod rig;
+pub mod study;
 
 mod output;
 mod progress;
