@@ -22,6 +22,7 @@ pub mod analysis;
 pub mod fuzzy;
 pub mod geometry;
 pub mod protocol;
+pub mod render;
 pub mod rig;
 pub mod scene;
 pub mod simd;

@@ -1,0 +1,86 @@
+//! The renderer on the bundled default scene: the Cornell box rigged from the bundled
+//! default still (as `elum rig` does it: analyse, `spice::plan`, the rig's glTF), read back
+//! as a render scene, rendered at 960 × 540 with the default preview settings (4 samples,
+//! hard shadows). The baseline in the same run is the bare primary visibility of the same
+//! picture: 1 sample per pixel, no shadow rays.
+//!
+//! Also writes `target/render-check.png` (exposed so the frame's log-average luminance is
+//! middle grey) and `target/render-check-ev0.png` (the default exposure) to look at.
+//! Run once with `cargo bench --bench render -- --warm-up-time 1 --measurement-time 5`.
+
+use criterion::{criterion_group, criterion_main, Criterion};
+use elumination::render::{self, RenderOptions, RenderScene, ToneMapping};
+use elumination::rig::{RigContent, RigDocument};
+use elumination::{analysis, scene, spice};
+use std::hint::black_box;
+
+fn rigged_default_scene() -> RenderScene {
+    let scene = scene::default_scene();
+    let decoded =
+        analysis::decode_bytes(analysis::DEFAULT_STILL, &analysis::DecodeLimits::default())
+            .expect("the bundled still decodes");
+    let report = analysis::analyse(
+        &decoded,
+        analysis::DEFAULT_STILL_NAME,
+        &analysis::Params::default(),
+    )
+    .expect("the bundled still analyses");
+    let systems = spice::Systems {
+        bounce: spice::bounce::system(),
+        decision: spice::decision::system(),
+    };
+    let placed = spice::plan(&scene, &report.analysis, systems, spice::Options::default())
+        .expect("the bundled scene rigs");
+    let doc = RigDocument {
+        scene: scene::DEFAULT_SCENE_NAME.into(),
+        source: analysis::DEFAULT_STILL_NAME.into(),
+        content: RigContent::Alternatives(placed.rigs),
+    };
+    RenderScene::from_rig(&scene, &doc).expect("the rig's glTF reads back")
+}
+
+fn bench(c: &mut Criterion) {
+    let rs = rigged_default_scene();
+    let preview = RenderOptions::default();
+    // The pictures to look at.
+    let frame = render::render(&rs, &preview).expect("renders");
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("target");
+    let _ = std::fs::create_dir_all(&dir);
+    let ev = frame.middle_grey_ev();
+    let auto = ToneMapping {
+        exposure_ev: ev,
+        ..ToneMapping::default()
+    };
+    frame
+        .to_png(&dir.join("render-check.png"), &auto)
+        .expect("writes the check picture");
+    frame
+        .to_png(&dir.join("render-check-ev0.png"), &ToneMapping::default())
+        .expect("writes the check picture");
+    eprintln!(
+        "render-check.png: {} triangles ({} degenerate skipped), {} lights, mean luminance \
+         {:.3} cd/m2, middle-grey exposure {ev:+.2} EV",
+        rs.triangle_count(),
+        rs.degenerate_triangles(),
+        rs.lights.len(),
+        frame.mean_luminance()
+    );
+
+    let mut g = c.benchmark_group("render");
+    g.sample_size(10);
+    g.bench_function("960x540 preview (4 spp, hard shadows)", |b| {
+        b.iter(|| black_box(render::render(black_box(&rs), &preview).unwrap()))
+    });
+    let bare = RenderOptions {
+        samples: 1,
+        shadows: false,
+        ..RenderOptions::default()
+    };
+    g.bench_function("baseline: 960x540 primary rays only (1 spp, no shadows)", |b| {
+        b.iter(|| black_box(render::render(black_box(&rs), &bare).unwrap()))
+    });
+    g.finish();
+}
+
+criterion_group!(benches, bench);
+criterion_main!(benches);

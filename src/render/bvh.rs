@@ -1,0 +1,591 @@
+//! The acceleration structure: a bounding volume hierarchy over triangles, built with the
+//! surface area heuristic over binned centroids, flattened into 32-byte nodes.
+//!
+//! * Build: each node's triangles are binned by centroid into [`BINS`] slabs along each
+//!   axis; the split plane with the lowest SAH cost (traversal 1, triangle test 1) wins,
+//!   and a node becomes a leaf when no split beats testing its triangles (at most
+//!   [`MAX_LEAF`] of them; a larger node whose centroids coincide is split at the middle
+//!   of its list). Iterative, so deep trees do not overflow the stack.
+//! * Traversal: slab test against each child, nearer child first, pruned by the closest
+//!   hit so far ([`Bvh::intersect`]); shadow rays stop at the first hit
+//!   ([`Bvh::occluded`]). Triangles are tested with Möller–Trumbore, both faces.
+//!
+//! Our own rather than the `bvh` crate (0.12): that crate brings a second `nalgebra`
+//! (0.34, with serde; `imageproc` already pulls 0.35) and its traversal yields every
+//! shape whose box the ray crosses, leaving the closest-hit pruning to the caller.
+
+use super::math::{Ray, V3};
+
+/// Centroid bins per axis in the SAH build.
+pub const BINS: usize = 16;
+/// Most triangles in a leaf.
+pub const MAX_LEAF: usize = 8;
+/// From this depth on, nodes are split at the middle of their list instead of by SAH, so
+/// the tree is at most `SAH_DEPTH + 32` deep and the traversal stack cannot overflow.
+const SAH_DEPTH: usize = 48;
+/// Traversal stack size (one deferred child per level).
+const STACK: usize = SAH_DEPTH + 40;
+
+#[derive(Debug, Clone, Copy)]
+struct Aabb {
+    min: V3,
+    max: V3,
+}
+
+impl Aabb {
+    const EMPTY: Aabb = Aabb {
+        min: V3::splat(f32::INFINITY),
+        max: V3::splat(f32::NEG_INFINITY),
+    };
+    fn grow(&mut self, p: V3) {
+        self.min = self.min.min(p);
+        self.max = self.max.max(p);
+    }
+    fn join(&mut self, o: &Aabb) {
+        self.min = self.min.min(o.min);
+        self.max = self.max.max(o.max);
+    }
+    fn area(&self) -> f32 {
+        let d = self.max - self.min;
+        if d.x < 0.0 {
+            return 0.0;
+        }
+        2.0 * (d.x * d.y + d.y * d.z + d.z * d.x)
+    }
+}
+
+/// A node: bounds, and either two children (`count == 0`: children at `first` and
+/// `first + 1`) or a leaf of `count` triangles from slot `first`.
+#[derive(Debug, Clone, Copy)]
+#[repr(C)]
+struct Node {
+    min: [f32; 3],
+    first: u32,
+    max: [f32; 3],
+    count: u32,
+}
+
+/// A triangle as the intersection test wants it: a vertex and two edges.
+#[derive(Debug, Clone, Copy)]
+struct Tri {
+    v0: V3,
+    e1: V3,
+    e2: V3,
+}
+
+/// The closest intersection: distance along the ray, barycentrics of vertices 1 and 2, and
+/// the index of the triangle in the list the BVH was built from.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Hit {
+    pub t: f32,
+    pub u: f32,
+    pub v: f32,
+    pub prim: u32,
+}
+
+/// A ray prepared for box tests.
+struct RayBox {
+    origin: V3,
+    inv: V3,
+}
+
+impl RayBox {
+    fn new(ray: &Ray) -> Self {
+        // A zero component would give 0 × ∞ = NaN for an origin on a slab plane.
+        let safe = |d: f32| {
+            if d.abs() < 1e-20 {
+                1e-20f32.copysign(d)
+            } else {
+                d
+            }
+        };
+        let d = ray.dir;
+        RayBox {
+            origin: ray.origin,
+            inv: V3::new(1.0 / safe(d.x), 1.0 / safe(d.y), 1.0 / safe(d.z)),
+        }
+    }
+
+    /// Entry distance into the node's box within [t_min, t_max], or `None`.
+    #[inline]
+    fn enter(&self, n: &Node, t_min: f32, t_max: f32) -> Option<f32> {
+        let mut lo = t_min;
+        let mut hi = t_max;
+        for a in 0..3 {
+            let t1 = (n.min[a] - self.origin[a]) * self.inv[a];
+            let t2 = (n.max[a] - self.origin[a]) * self.inv[a];
+            lo = lo.max(t1.min(t2));
+            hi = hi.min(t1.max(t2));
+        }
+        (lo <= hi).then_some(lo)
+    }
+}
+
+/// Möller–Trumbore, both faces: (t, u, v) when the ray crosses the triangle inside
+/// (t_min, t_max).
+#[inline]
+fn hit_tri(tri: &Tri, ray: &Ray, t_max: f32) -> Option<(f32, f32, f32)> {
+    let p = ray.dir.cross(tri.e2);
+    let det = tri.e1.dot(p);
+    if det.abs() < 1e-20 {
+        return None;
+    }
+    let inv = 1.0 / det;
+    let s = ray.origin - tri.v0;
+    let u = s.dot(p) * inv;
+    if !(0.0..=1.0).contains(&u) {
+        return None;
+    }
+    let q = s.cross(tri.e1);
+    let v = ray.dir.dot(q) * inv;
+    if v < 0.0 || u + v > 1.0 {
+        return None;
+    }
+    let t = tri.e2.dot(q) * inv;
+    (t > ray.t_min && t < t_max).then_some((t, u, v))
+}
+
+/// A built hierarchy. The triangles are stored in tree order; `prim` maps back.
+#[derive(Debug, Clone)]
+pub struct Bvh {
+    nodes: Vec<Node>,
+    tris: Vec<Tri>,
+    prim: Vec<u32>,
+}
+
+struct Build<'a> {
+    bounds: &'a [Aabb],
+    centroids: &'a [V3],
+}
+
+impl Bvh {
+    /// Build over `triangles` (three vertices each). Triangles are referred to by their
+    /// index in this slice.
+    pub fn build(triangles: &[[V3; 3]]) -> Bvh {
+        let n = triangles.len();
+        let bounds: Vec<Aabb> = triangles
+            .iter()
+            .map(|t| {
+                let mut b = Aabb::EMPTY;
+                for &p in t {
+                    b.grow(p);
+                }
+                b
+            })
+            .collect();
+        let centroids: Vec<V3> = bounds.iter().map(|b| (b.min + b.max) * 0.5).collect();
+        let mut order: Vec<u32> = (0..n as u32).collect();
+        let ctx = Build {
+            bounds: &bounds,
+            centroids: &centroids,
+        };
+        let mut nodes: Vec<Node> = Vec::with_capacity(if n == 0 { 1 } else { 2 * n - 1 });
+        nodes.push(Node {
+            min: [0.0; 3],
+            first: 0,
+            max: [0.0; 3],
+            count: n as u32,
+        });
+        // (node index, start, end) still to process.
+        let mut todo = vec![(0usize, 0usize, n, 0usize)];
+        while let Some((ni, start, end, depth)) = todo.pop() {
+            let mut bb = Aabb::EMPTY;
+            let mut cb = Aabb::EMPTY;
+            for &i in &order[start..end] {
+                bb.join(&ctx.bounds[i as usize]);
+                cb.grow(ctx.centroids[i as usize]);
+            }
+            let count = end - start;
+            nodes[ni].min = if count == 0 {
+                [0.0; 3]
+            } else {
+                bb.min.to_array()
+            };
+            nodes[ni].max = if count == 0 {
+                [-1.0; 3]
+            } else {
+                bb.max.to_array()
+            };
+            let mid = if count <= 2 {
+                None
+            } else if depth >= SAH_DEPTH {
+                (count > MAX_LEAF).then_some(start + count / 2)
+            } else {
+                ctx.split(&mut order[start..end], &bb, &cb)
+                    .map(|m| start + m)
+                    .or_else(|| (count > MAX_LEAF).then_some(start + count / 2))
+            };
+            match mid {
+                Some(mid) if mid > start && mid < end => {
+                    let left = nodes.len();
+                    for _ in 0..2 {
+                        nodes.push(Node {
+                            min: [0.0; 3],
+                            first: 0,
+                            max: [0.0; 3],
+                            count: 0,
+                        });
+                    }
+                    nodes[ni].first = left as u32;
+                    nodes[ni].count = 0;
+                    todo.push((left, start, mid, depth + 1));
+                    todo.push((left + 1, mid, end, depth + 1));
+                }
+                _ => {
+                    nodes[ni].first = start as u32;
+                    nodes[ni].count = count as u32;
+                }
+            }
+        }
+        let tris = order
+            .iter()
+            .map(|&i| {
+                let [a, b, c] = triangles[i as usize];
+                Tri {
+                    v0: a,
+                    e1: b - a,
+                    e2: c - a,
+                }
+            })
+            .collect();
+        Bvh {
+            nodes,
+            tris,
+            prim: order,
+        }
+    }
+
+    /// Number of triangles.
+    pub fn len(&self) -> usize {
+        self.tris.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.tris.is_empty()
+    }
+
+    /// Closest hit of `ray` within (t_min, t_max).
+    pub fn intersect(&self, ray: &Ray) -> Option<Hit> {
+        if self.tris.is_empty() {
+            return None;
+        }
+        let rb = RayBox::new(ray);
+        let mut best: Option<Hit> = None;
+        let mut t_max = ray.t_max;
+        let mut stack = [0u32; STACK];
+        let mut sp = 0usize;
+        let mut node = &self.nodes[0];
+        rb.enter(node, ray.t_min, t_max)?;
+        loop {
+            if node.count > 0 {
+                let first = node.first as usize;
+                for (k, tri) in self.tris[first..first + node.count as usize]
+                    .iter()
+                    .enumerate()
+                {
+                    if let Some((t, u, v)) = hit_tri(tri, ray, t_max) {
+                        t_max = t;
+                        best = Some(Hit {
+                            t,
+                            u,
+                            v,
+                            prim: self.prim[first + k],
+                        });
+                    }
+                }
+            } else {
+                let l = node.first as usize;
+                let (a, b) = (&self.nodes[l], &self.nodes[l + 1]);
+                let ta = rb.enter(a, ray.t_min, t_max);
+                let tb = rb.enter(b, ray.t_min, t_max);
+                match (ta, tb) {
+                    (Some(x), Some(y)) => {
+                        let (near, far) = if x <= y { (l, l + 1) } else { (l + 1, l) };
+                        if sp < stack.len() {
+                            stack[sp] = far as u32;
+                            sp += 1;
+                        }
+                        node = &self.nodes[near];
+                        continue;
+                    }
+                    (Some(_), None) => {
+                        node = a;
+                        continue;
+                    }
+                    (None, Some(_)) => {
+                        node = b;
+                        continue;
+                    }
+                    (None, None) => {}
+                }
+            }
+            // Pop the next node still worth visiting.
+            loop {
+                if sp == 0 {
+                    return best;
+                }
+                sp -= 1;
+                let cand = &self.nodes[stack[sp] as usize];
+                if rb.enter(cand, ray.t_min, t_max).is_some() {
+                    node = cand;
+                    break;
+                }
+            }
+        }
+    }
+
+    /// Whether anything lies on `ray` within (t_min, t_max): the shadow test.
+    pub fn occluded(&self, ray: &Ray) -> bool {
+        if self.tris.is_empty() {
+            return false;
+        }
+        let rb = RayBox::new(ray);
+        let mut stack = [0u32; STACK];
+        let mut sp = 0usize;
+        if rb.enter(&self.nodes[0], ray.t_min, ray.t_max).is_none() {
+            return false;
+        }
+        stack[sp] = 0;
+        sp += 1;
+        while sp > 0 {
+            sp -= 1;
+            let node = &self.nodes[stack[sp] as usize];
+            if node.count > 0 {
+                let first = node.first as usize;
+                let tris = &self.tris[first..first + node.count as usize];
+                if tris.iter().any(|t| hit_tri(t, ray, ray.t_max).is_some()) {
+                    return true;
+                }
+            } else {
+                for c in [node.first, node.first + 1] {
+                    if sp < stack.len()
+                        && rb
+                            .enter(&self.nodes[c as usize], ray.t_min, ray.t_max)
+                            .is_some()
+                    {
+                        stack[sp] = c;
+                        sp += 1;
+                    }
+                }
+            }
+        }
+        false
+    }
+}
+
+impl Build<'_> {
+    /// Partition `order` at the best SAH plane and return the split position, or `None`
+    /// when a leaf is cheaper (or the centroids coincide).
+    fn split(&self, order: &mut [u32], bb: &Aabb, cb: &Aabb) -> Option<usize> {
+        let count = order.len();
+        let leaf_cost = count as f32;
+        let parent_area = bb.area().max(f32::MIN_POSITIVE);
+        let mut best: Option<(f32, usize, f32)> = None; // (cost, axis, plane)
+        for axis in 0..3 {
+            let (lo, hi) = (cb.min[axis], cb.max[axis]);
+            if hi - lo <= 0.0 {
+                continue;
+            }
+            let scale = BINS as f32 / (hi - lo);
+            let mut bins = [(Aabb::EMPTY, 0usize); BINS];
+            for &i in order.iter() {
+                let c = self.centroids[i as usize][axis];
+                let b = (((c - lo) * scale) as usize).min(BINS - 1);
+                bins[b].0.join(&self.bounds[i as usize]);
+                bins[b].1 += 1;
+            }
+            // Sweep: areas and counts left of each plane, then right of it.
+            let mut left_area = [0.0f32; BINS - 1];
+            let mut left_count = [0usize; BINS - 1];
+            let mut acc = Aabb::EMPTY;
+            let mut n = 0;
+            for k in 0..BINS - 1 {
+                acc.join(&bins[k].0);
+                n += bins[k].1;
+                left_area[k] = acc.area();
+                left_count[k] = n;
+            }
+            let mut acc = Aabb::EMPTY;
+            let mut n = 0;
+            for k in (1..BINS).rev() {
+                acc.join(&bins[k].0);
+                n += bins[k].1;
+                let (nl, nr) = (left_count[k - 1], n);
+                if nl == 0 || nr == 0 {
+                    continue;
+                }
+                let cost = 1.0 + (left_area[k - 1] * nl as f32 + acc.area() * nr as f32) / parent_area;
+                if best.is_none_or(|(c, _, _)| cost < c) {
+                    best = Some((cost, axis, lo + k as f32 / scale));
+                }
+            }
+        }
+        let (cost, axis, plane) = best?;
+        if cost >= leaf_cost && count <= MAX_LEAF {
+            return None;
+        }
+        // Partition by the same binning rule that chose the plane.
+        let (lo, hi) = (cb.min[axis], cb.max[axis]);
+        let scale = BINS as f32 / (hi - lo);
+        let split_bin = ((plane - lo) * scale).round() as usize;
+        let mut i = 0;
+        let mut j = count;
+        while i < j {
+            let c = self.centroids[order[i] as usize][axis];
+            let b = (((c - lo) * scale) as usize).min(BINS - 1);
+            if b < split_bin {
+                i += 1;
+            } else {
+                j -= 1;
+                order.swap(i, j);
+            }
+        }
+        (i > 0 && i < count).then_some(i)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::testing::XorShift;
+
+    fn rand_v(r: &mut XorShift, s: f32) -> V3 {
+        V3::new(
+            (r.unit() as f32 - 0.5) * s,
+            (r.unit() as f32 - 0.5) * s,
+            (r.unit() as f32 - 0.5) * s,
+        )
+    }
+
+    fn brute(tris: &[[V3; 3]], ray: &Ray) -> Option<Hit> {
+        let mut best: Option<Hit> = None;
+        let mut t_max = ray.t_max;
+        for (i, t) in tris.iter().enumerate() {
+            let tri = Tri {
+                v0: t[0],
+                e1: t[1] - t[0],
+                e2: t[2] - t[0],
+            };
+            if let Some((t, u, v)) = hit_tri(&tri, ray, t_max) {
+                t_max = t;
+                best = Some(Hit {
+                    t,
+                    u,
+                    v,
+                    prim: i as u32,
+                });
+            }
+        }
+        best
+    }
+
+    fn random_scene(r: &mut XorShift, n: usize) -> Vec<[V3; 3]> {
+        (0..n)
+            .map(|_| {
+                let c = rand_v(r, 10.0);
+                [c + rand_v(r, 1.0), c + rand_v(r, 1.0), c + rand_v(r, 1.0)]
+            })
+            .collect()
+    }
+
+    #[test]
+    fn closest_hit_equals_brute_force_on_random_triangles() {
+        let mut r = XorShift(0x9e37_79b9_7f4a_7c15);
+        let tris = random_scene(&mut r, 500);
+        let bvh = Bvh::build(&tris);
+        assert_eq!(bvh.len(), 500);
+        let mut hits = 0;
+        for _ in 0..600 {
+            let origin = rand_v(&mut r, 14.0);
+            // Aim at a random triangle half the time, so most rays hit something.
+            let dir = if r.unit() < 0.5 {
+                let t = &tris[(r.unit() * tris.len() as f64) as usize];
+                ((t[0] + t[1] + t[2]) * (1.0 / 3.0) - origin).normalized()
+            } else {
+                rand_v(&mut r, 2.0).normalized()
+            };
+            let ray = Ray {
+                origin,
+                dir,
+                t_min: 1e-4,
+                t_max: f32::INFINITY,
+            };
+            let a = bvh.intersect(&ray);
+            let b = brute(&tris, &ray);
+            match (a, b) {
+                (Some(a), Some(b)) => {
+                    hits += 1;
+                    assert!((a.t - b.t).abs() <= 1e-5 * b.t.max(1.0), "{a:?} vs {b:?}");
+                    assert_eq!(a.prim, b.prim, "{a:?} vs {b:?}");
+                }
+                (None, None) => {}
+                other => panic!("BVH and brute force disagree: {other:?}"),
+            }
+            assert_eq!(bvh.occluded(&ray), b.is_some());
+            // A shortened ray is occluded only when the closest hit lies on it.
+            if let Some(b) = b {
+                let short = Ray {
+                    t_max: b.t * 0.999,
+                    ..ray
+                };
+                assert!(!bvh.occluded(&short));
+                assert!(bvh.intersect(&short).is_none());
+            }
+        }
+        assert!(hits > 250, "only {hits} rays hit: the test is too easy");
+    }
+
+    #[test]
+    fn coincident_centroids_and_tiny_inputs_build() {
+        // 40 copies of one triangle: centroids coincide, so the build splits by list order.
+        let t = [
+            V3::new(0.0, 0.0, 0.0),
+            V3::new(1.0, 0.0, 0.0),
+            V3::new(0.0, 1.0, 0.0),
+        ];
+        let bvh = Bvh::build(&vec![t; 40]);
+        let ray = Ray {
+            origin: V3::new(0.2, 0.2, 1.0),
+            dir: V3::new(0.0, 0.0, -1.0),
+            t_min: 0.0,
+            t_max: f32::INFINITY,
+        };
+        let h = bvh.intersect(&ray).expect("hit");
+        assert!((h.t - 1.0).abs() < 1e-6);
+        assert!(bvh.nodes.iter().all(|n| n.count as usize <= MAX_LEAF));
+        assert!(Bvh::build(&[]).intersect(&ray).is_none());
+        assert!(!Bvh::build(&[]).occluded(&ray));
+        assert!(Bvh::build(&[t]).occluded(&ray));
+    }
+
+    #[test]
+    fn axis_parallel_ray_through_a_slab_plane_hits() {
+        // The ray runs exactly in the plane x = 0 where boxes begin: no NaN in the slab test.
+        let tris = vec![
+            [
+                V3::new(0.0, -1.0, -1.0),
+                V3::new(1.0, -1.0, -1.0),
+                V3::new(0.0, 1.0, -1.0),
+            ],
+            [
+                V3::new(-1.0, -1.0, -2.0),
+                V3::new(0.0, -1.0, -2.0),
+                V3::new(0.0, 1.0, -2.0),
+            ],
+            [
+                V3::new(5.0, 5.0, 5.0),
+                V3::new(6.0, 5.0, 5.0),
+                V3::new(5.0, 6.0, 5.0),
+            ],
+        ];
+        let bvh = Bvh::build(&tris);
+        let ray = Ray {
+            origin: V3::new(0.0, 0.0, 0.0),
+            dir: V3::new(0.0, 0.0, -1.0),
+            t_min: 0.0,
+            t_max: f32::INFINITY,
+        };
+        let h = bvh.intersect(&ray).expect("hit on the edge x = 0");
+        assert_eq!(h.prim, 0);
+    }
+}

@@ -1,0 +1,219 @@
+//! The offline renderer (issue 12): a CPU ray tracer for what the rig writes.
+//!
+//! Stages, one module each:
+//! 1. [`scene`]: a [`RenderScene`] from glTF 2.0 (meshes, the node hierarchy, cameras,
+//!    metallic-roughness materials, `KHR_lights_punctual`), from a box scene or a rig
+//!    through the rig's glTF writer, or built by hand ([`SceneBuilder`]);
+//! 2. `bvh`: the acceleration structure (binned-SAH BVH, our own);
+//! 3. [`lights`]: the punctual lights exactly as their specification says;
+//! 4. `shade`: the glTF metallic-roughness BRDF (Lambert + GGX);
+//! 5. [`camera`]: perspective and orthographic cameras;
+//! 6. `trace`: stratified antialiasing, one hard-shadow ray per light, rows in parallel;
+//! 7. [`output`]: the linear framebuffer ([`Frame`], cd/m²), PNG with exposure and tone
+//!    map, OpenEXR.
+//!
+//! ```no_run
+//! use elumination::render::{self, RenderOptions, RenderScene, ToneMapping};
+//! let scene = RenderScene::from_gltf_path(std::path::Path::new("rig.gltf"))?;
+//! let frame = render::render(&scene, &RenderOptions::default())?;
+//! frame.to_png(std::path::Path::new("render.png"), &ToneMapping::default())?;
+//! frame.to_exr(std::path::Path::new("render.exr"))?;
+//! # Ok::<(), render::RenderError>(())
+//! ```
+//!
+//! Units and conventions: `docs/render.md`.
+
+mod bvh;
+pub mod camera;
+pub mod lights;
+mod math;
+pub mod output;
+pub mod scene;
+mod shade;
+mod trace;
+
+pub use camera::{Camera, Projection};
+pub use lights::{distance_attenuation, spot_attenuation, Light, LightKind};
+pub use output::{Frame, ToneCurve, ToneMapping, LUMENS_PER_WATT, MIDDLE_GREY};
+pub use scene::{Material, RenderScene, SceneBuilder, Texture, Wrap, DEGENERATE_RATIO};
+pub use shade::MIN_ROUGHNESS;
+
+/// The largest picture rendered, in pixels (64 Mpixel), checked before anything is
+/// allocated.
+pub const MAX_PIXELS: u64 = 64 * 1024 * 1024;
+
+/// The most samples per pixel.
+pub const MAX_SAMPLES: u32 = 4096;
+
+/// Vertical field of view of the framing camera used when a scene has none (radians; 40°).
+pub const FRAMING_YFOV: f32 = 0.698_131_7;
+
+/// Everything that can go wrong loading or rendering. The Display is the cause only; the
+/// caller adds the file name.
+#[derive(Debug, thiserror::Error)]
+pub enum RenderError {
+    #[error("cannot read: {0}")]
+    Io(String),
+    /// Not glTF at all: bad JSON, a bad GLB container.
+    #[error("not a glTF 2.0 file: {0}")]
+    NotGltf(String),
+    /// An unusable glTF document: `path` is a JSON path (`accessors[3]`), `buffers`, or
+    /// a node.
+    #[error("{path}: {message}")]
+    Gltf { path: String, message: String },
+    #[error("{at}: {what} is not finite")]
+    NonFinite { at: String, what: String },
+    #[error("{width}x{height} is more than the {limit}-pixel limit")]
+    TooManyPixels { width: u32, height: u32, limit: u64 },
+    #[error("the picture size must be at least 1x1, not {width}x{height}")]
+    EmptySize { width: u32, height: u32 },
+    #[error("samples per pixel must be 1 to {max}, not {samples}")]
+    Samples { samples: u32, max: u32 },
+    #[error("no camera named \"{name}\" (the scene has: {available})")]
+    UnknownCamera { name: String, available: String },
+    #[error(transparent)]
+    Rig(#[from] crate::rig::RigError),
+    #[error("cannot write: {0}")]
+    Write(String),
+    #[error("cannot encode the picture: {0}")]
+    Encode(String),
+}
+
+/// How to render.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RenderOptions {
+    /// Picture size in pixels (default 960 × 540).
+    pub width: u32,
+    pub height: u32,
+    /// Camera rays per pixel (default 4: a jittered 2 × 2 grid).
+    pub samples: u32,
+    /// One hard-shadow ray per light and hit (default on).
+    pub shadows: bool,
+    /// The camera to render by name; `None`: the scene's active camera, else a framing
+    /// of the scene's bounds ([`Camera::framing`]).
+    pub camera: Option<String>,
+    /// Radiance of rays that hit nothing (cd/m², linear RGB; default black).
+    pub background: [f32; 3],
+    /// A uniform, unshadowed ambient radiance lighting every surface's diffuse colour
+    /// (cd/m²; default 0: direct light only).
+    pub ambient: [f32; 3],
+    /// Seed of the sample jitter.
+    pub seed: u32,
+}
+
+impl Default for RenderOptions {
+    /// The preview settings: 960 × 540, 4 samples, hard shadows, the active camera.
+    fn default() -> Self {
+        RenderOptions {
+            width: 960,
+            height: 540,
+            samples: 4,
+            shadows: true,
+            camera: None,
+            background: [0.0; 3],
+            ambient: [0.0; 3],
+            seed: 0,
+        }
+    }
+}
+
+impl RenderOptions {
+    /// Check the size and sample count (before anything is allocated).
+    pub fn check(&self) -> Result<(), RenderError> {
+        if self.width == 0 || self.height == 0 {
+            return Err(RenderError::EmptySize {
+                width: self.width,
+                height: self.height,
+            });
+        }
+        if u64::from(self.width) * u64::from(self.height) > MAX_PIXELS {
+            return Err(RenderError::TooManyPixels {
+                width: self.width,
+                height: self.height,
+                limit: MAX_PIXELS,
+            });
+        }
+        if self.samples == 0 || self.samples > MAX_SAMPLES {
+            return Err(RenderError::Samples {
+                samples: self.samples,
+                max: MAX_SAMPLES,
+            });
+        }
+        Ok(())
+    }
+}
+
+/// The camera `options` asks for.
+pub fn choose_camera(scene: &RenderScene, options: &RenderOptions) -> Result<Camera, RenderError> {
+    if let Some(name) = &options.camera {
+        return scene
+            .camera(name)
+            .cloned()
+            .ok_or_else(|| RenderError::UnknownCamera {
+                name: name.clone(),
+                available: if scene.cameras.is_empty() {
+                    "no cameras".into()
+                } else {
+                    scene
+                        .cameras
+                        .iter()
+                        .map(|c| c.name.as_str())
+                        .collect::<Vec<_>>()
+                        .join(", ")
+                },
+            });
+    }
+    if let Some(c) = scene.active_camera.and_then(|i| scene.cameras.get(i)) {
+        return Ok(c.clone());
+    }
+    let (lo, hi) = scene.bounds().unwrap_or(([-1.0; 3], [1.0; 3]));
+    Ok(Camera::framing(
+        lo,
+        hi,
+        FRAMING_YFOV,
+        options.width as f32 / options.height.max(1) as f32,
+    ))
+}
+
+/// Render `scene` as `options` say.
+pub fn render(scene: &RenderScene, options: &RenderOptions) -> Result<Frame, RenderError> {
+    options.check()?;
+    let camera = choose_camera(scene, options)?;
+    render_with_camera(scene, &camera, options)
+}
+
+/// Render `scene` through `camera` (`options.camera` is ignored).
+pub fn render_with_camera(
+    scene: &RenderScene,
+    camera: &Camera,
+    options: &RenderOptions,
+) -> Result<Frame, RenderError> {
+    options.check()?;
+    let finite = |a: &[f32; 3]| a.iter().all(|v| v.is_finite());
+    if !finite(&camera.position) || !finite(&camera.forward) {
+        return Err(RenderError::NonFinite {
+            at: format!("camera '{}'", camera.name),
+            what: "the transform".into(),
+        });
+    }
+    let tracer = trace::Tracer {
+        scene,
+        lights: scene
+            .lights
+            .iter()
+            .map(lights::PreparedLight::new)
+            .collect(),
+        shadows: options.shadows,
+        background: math::V3::from_array(options.background),
+        ambient: math::V3::from_array(options.ambient),
+    };
+    let pixels = trace::render_pixels(&tracer, camera, options);
+    Ok(Frame {
+        width: options.width,
+        height: options.height,
+        pixels,
+    })
+}
+
+#[cfg(test)]
+mod tests;

@@ -1,0 +1,257 @@
+//! The integrator: per pixel, stratified camera rays; per hit, direct light from every
+//! punctual light with one hard-shadow ray each; rows in parallel with rayon.
+//!
+//! * Samples: `samples = 1` takes the pixel centre; a square count `k²` takes a jittered
+//!   `k × k` grid; any other count `n` takes n-rooks (Latin hypercube) samples, one per
+//!   column and row stratum of an `n × n` grid, the rows permuted per pixel. The jitter
+//!   comes from a hash of the pixel, sample and seed: the same picture on any number of
+//!   threads.
+//! * Surfaces are shaded on both sides (the side facing the ray, as Cycles does); the
+//!   shading normal is flipped with the geometric one. A light below the geometric
+//!   surface contributes nothing.
+//! * Shadow rays leave the hit point offset by `SHADOW_OFFSET × (1 + |p|∞)` along the
+//!   geometric normal on the light's side and stop that far short of the light.
+
+use super::camera::Camera;
+use super::lights::PreparedLight;
+use super::math::{Ray, V3};
+use super::scene::RenderScene;
+use super::shade::{brdf_cos, SurfaceSample};
+use super::RenderOptions;
+use rayon::prelude::*;
+
+/// Relative offset of shadow-ray origins (metres per metre of coordinate magnitude).
+pub const SHADOW_OFFSET: f32 = 1e-4;
+
+/// A 32-bit integer hash (xorshift-multiply rounds).
+#[inline]
+fn hash(mut x: u32) -> u32 {
+    x ^= x >> 16;
+    x = x.wrapping_mul(0x21f0_aaad);
+    x ^= x >> 15;
+    x = x.wrapping_mul(0x735a_2d97);
+    x ^= x >> 15;
+    x
+}
+
+#[inline]
+fn unit(h: u32) -> f32 {
+    (h >> 8) as f32 * (1.0 / 16_777_216.0)
+}
+
+fn gcd(mut a: u32, mut b: u32) -> u32 {
+    while b != 0 {
+        (a, b) = (b, a % b);
+    }
+    a
+}
+
+/// Sample offsets within pixel (x, y), in [0, 1)².
+pub(crate) struct Pattern {
+    samples: u32,
+    grid: Option<u32>,
+    seed: u32,
+}
+
+impl Pattern {
+    pub(crate) fn new(samples: u32, seed: u32) -> Self {
+        let k = (f64::from(samples).sqrt().round()) as u32;
+        Pattern {
+            samples,
+            grid: (k * k == samples && samples > 1).then_some(k),
+            seed,
+        }
+    }
+
+    /// Offsets for every sample of the pixel, written into `out`.
+    pub(crate) fn offsets(&self, x: u32, y: u32, out: &mut Vec<(f32, f32)>) {
+        out.clear();
+        let n = self.samples;
+        if n == 1 {
+            out.push((0.5, 0.5));
+            return;
+        }
+        let px = hash(x.wrapping_mul(0x9e37_79b9) ^ hash(y ^ hash(self.seed)));
+        match self.grid {
+            Some(k) => {
+                for i in 0..n {
+                    let h = hash(px ^ i.wrapping_mul(0x85eb_ca6b));
+                    let (cx, cy) = (i % k, i / k);
+                    out.push((
+                        (cx as f32 + unit(h)) / k as f32,
+                        (cy as f32 + unit(hash(h))) / k as f32,
+                    ));
+                }
+            }
+            None => {
+                // Rows permuted by i → (a i + b) mod n with a coprime to n.
+                let mut a = 1 + hash(px) % n;
+                while gcd(a, n) != 1 {
+                    a = a % n + 1;
+                }
+                let b = hash(px ^ 0x68e3_1da4) % n;
+                for i in 0..n {
+                    let h = hash(px ^ i.wrapping_mul(0x85eb_ca6b));
+                    let row = (a.wrapping_mul(i) % n + b) % n;
+                    out.push((
+                        (i as f32 + unit(h)) / n as f32,
+                        (row as f32 + unit(hash(h))) / n as f32,
+                    ));
+                }
+            }
+        }
+    }
+}
+
+pub(crate) struct Tracer<'a> {
+    pub(crate) scene: &'a RenderScene,
+    pub(crate) lights: Vec<PreparedLight>,
+    pub(crate) shadows: bool,
+    pub(crate) background: V3,
+    pub(crate) ambient: V3,
+}
+
+impl Tracer<'_> {
+    /// Radiance (cd/m²) arriving along `ray`.
+    pub(crate) fn radiance(&self, ray: &Ray) -> V3 {
+        let scene = self.scene;
+        let Some(hit) = scene.bvh.intersect(ray) else {
+            return self.background;
+        };
+        let tri = &scene.shading[hit.prim as usize];
+        let p = ray.origin + ray.dir * hit.t;
+        let v = -ray.dir;
+        let w = 1.0 - hit.u - hit.v;
+        let front = tri.geometric.dot(v) >= 0.0;
+        let ng = if front { tri.geometric } else { -tri.geometric };
+        let mut ns = (tri.normals[0] * w + tri.normals[1] * hit.u + tri.normals[2] * hit.v).normalized();
+        if !front {
+            ns = -ns;
+        }
+        if ns == V3::ZERO {
+            ns = ng;
+        }
+        let mat = &scene.materials[tri.material as usize];
+        let mut base = V3::from_array(mat.base_colour);
+        if let Some(t) = mat.base_colour_texture.and_then(|t| scene.textures.get(t)) {
+            let uv = |k: usize| tri.uvs[k];
+            let su = uv(0)[0] * w + uv(1)[0] * hit.u + uv(2)[0] * hit.v;
+            let sv = uv(0)[1] * w + uv(1)[1] * hit.u + uv(2)[1] * hit.v;
+            base = base.mul_elem(t.sample(su, sv));
+        }
+        let surf = SurfaceSample {
+            base,
+            metallic: mat.metallic,
+            roughness: mat.roughness,
+            specular: mat.specular,
+        };
+        let mut out = surf.diffuse_colour().mul_elem(self.ambient);
+        let eps = SHADOW_OFFSET * (1.0 + p.max_abs());
+        let origin = p + ng * eps;
+        for light in &self.lights {
+            let Some(inc) = light.incident(p) else {
+                continue;
+            };
+            if ng.dot(inc.to_light) <= 0.0 {
+                continue;
+            }
+            let f = brdf_cos(ns, v, inc.to_light, &surf);
+            if f.max_elem() <= 0.0 {
+                continue;
+            }
+            if self.shadows {
+                let shadow = Ray {
+                    origin,
+                    dir: inc.to_light,
+                    t_min: 0.0,
+                    t_max: if inc.distance.is_finite() {
+                        inc.distance - 2.0 * eps
+                    } else {
+                        f32::INFINITY
+                    },
+                };
+                if shadow.t_max > 0.0 && scene.bvh.occluded(&shadow) {
+                    continue;
+                }
+            }
+            out += f.mul_elem(inc.irradiance);
+        }
+        out
+    }
+}
+
+/// Render every pixel of `camera`'s view into a row-major buffer.
+pub(crate) fn render_pixels(
+    tracer: &Tracer,
+    camera: &Camera,
+    options: &RenderOptions,
+) -> Vec<[f32; 3]> {
+    let (w, h) = (options.width, options.height);
+    let mut pixels = vec![[0.0f32; 3]; w as usize * h as usize];
+    let pattern = Pattern::new(options.samples, options.seed);
+    let inv = 1.0 / options.samples as f32;
+    pixels
+        .par_chunks_mut(w as usize)
+        .enumerate()
+        .for_each_init(Vec::new, |offsets, (y, row)| {
+            let y = y as u32;
+            for (x, px) in row.iter_mut().enumerate() {
+                let x = x as u32;
+                pattern.offsets(x, y, offsets);
+                let mut sum = V3::ZERO;
+                for &(ox, oy) in offsets.iter() {
+                    let ray = camera.ray(x as f32 + ox, y as f32 + oy, w, h);
+                    sum += tracer.radiance(&ray);
+                }
+                *px = (sum * inv).to_array();
+            }
+        });
+    pixels
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn check_strata(n: u32) {
+        let p = Pattern::new(n, 7);
+        let mut out = Vec::new();
+        for (x, y) in [(0, 0), (5, 9), (123, 77)] {
+            p.offsets(x, y, &mut out);
+            assert_eq!(out.len(), n as usize);
+            assert!(out
+                .iter()
+                .all(|&(a, b)| (0.0..1.0).contains(&a) && (0.0..1.0).contains(&b)));
+            let k = (n as f32).sqrt().round() as u32;
+            if k * k == n {
+                // One sample in each cell of the k × k grid.
+                let mut cells: Vec<u32> = out
+                    .iter()
+                    .map(|&(a, b)| (a * k as f32) as u32 + k * (b * k as f32) as u32)
+                    .collect();
+                cells.sort_unstable();
+                assert_eq!(cells, (0..n).collect::<Vec<_>>());
+            } else {
+                // One sample in each column stratum and each row stratum.
+                for axis in 0..2 {
+                    let mut s: Vec<u32> = out
+                        .iter()
+                        .map(|&(a, b)| ((if axis == 0 { a } else { b }) * n as f32) as u32)
+                        .collect();
+                    s.sort_unstable();
+                    assert_eq!(s, (0..n).collect::<Vec<_>>(), "n = {n} axis {axis}");
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn samples_are_stratified() {
+        for n in [2, 3, 4, 5, 6, 8, 9, 12, 16] {
+            check_strata(n);
+        }
+        let mut out = Vec::new();
+        Pattern::new(1, 0).offsets(3, 4, &mut out);
+        assert_eq!(out, vec![(0.5, 0.5)]);
+    }
+}
