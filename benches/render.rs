@@ -1,8 +1,9 @@
 //! The renderer on the bundled default scene: the Cornell box rigged from the bundled
 //! default still (as `elum rig` does it: analyse, `spice::plan`, the rig's glTF), read back
 //! as a render scene, rendered at 960 × 540 with the default preview settings (4 samples,
-//! hard shadows). The baseline in the same run is the bare primary visibility of the same
-//! picture: 1 sample per pixel, no shadow rays.
+//! hard shadows, adaptive antialiasing). Baselines in the same run: the same picture with
+//! 4 samples in every pixel (adaptive off), and its bare primary visibility (1 sample per
+//! pixel, no shadow rays).
 //!
 //! Also writes `target/render-check.png` (exposed so the frame's log-average luminance is
 //! middle grey) and `target/render-check-ev0.png` (the default exposure) to look at.
@@ -71,14 +72,22 @@ fn bench(c: &mut Criterion) {
     g.bench_function("960x540 preview (4 spp, hard shadows)", |b| {
         b.iter(|| black_box(render::render(black_box(&rs), &preview).unwrap()))
     });
+    let everywhere = RenderOptions {
+        adaptive: false,
+        ..RenderOptions::default()
+    };
+    g.bench_function("960x540 4 spp in every pixel (adaptive off)", |b| {
+        b.iter(|| black_box(render::render(black_box(&rs), &everywhere).unwrap()))
+    });
     let bare = RenderOptions {
         samples: 1,
         shadows: false,
         ..RenderOptions::default()
     };
-    g.bench_function("baseline: 960x540 primary rays only (1 spp, no shadows)", |b| {
-        b.iter(|| black_box(render::render(black_box(&rs), &bare).unwrap()))
-    });
+    g.bench_function(
+        "baseline: 960x540 primary rays only (1 spp, no shadows)",
+        |b| b.iter(|| black_box(render::render(black_box(&rs), &bare).unwrap())),
+    );
     g.finish();
 }
 

@@ -260,10 +260,6 @@ impl Bvh {
         self.tris.len()
     }
 
-    pub fn is_empty(&self) -> bool {
-        self.tris.is_empty()
-    }
-
     /// Closest hit of `ray` within (t_min, t_max).
     pub fn intersect(&self, ray: &Ray) -> Option<Hit> {
         if self.tris.is_empty() {
@@ -414,7 +410,8 @@ impl Build<'_> {
                 if nl == 0 || nr == 0 {
                     continue;
                 }
-                let cost = 1.0 + (left_area[k - 1] * nl as f32 + acc.area() * nr as f32) / parent_area;
+                let cost =
+                    1.0 + (left_area[k - 1] * nl as f32 + acc.area() * nr as f32) / parent_area;
                 if best.is_none_or(|(c, _, _)| cost < c) {
                     best = Some((cost, axis, lo + k as f32 / scale));
                 }

@@ -79,36 +79,9 @@ impl Camera {
 
     /// The ray through the continuous pixel position (`px`, `py`) of a `width` × `height`
     /// picture.
-    #[inline]
+    #[cfg(test)]
     pub(crate) fn ray(&self, px: f32, py: f32, width: u32, height: u32) -> Ray {
-        let aspect = width as f32 / height as f32;
-        let sx = 2.0 * px / width as f32 - 1.0;
-        let sy = 1.0 - 2.0 * py / height as f32;
-        let (r, u, f) = (
-            V3::from_array(self.right),
-            V3::from_array(self.up),
-            V3::from_array(self.forward),
-        );
-        let o = V3::from_array(self.position);
-        match self.projection {
-            Projection::Perspective { yfov } => {
-                let t = (yfov * 0.5).tan();
-                let d = (f + r * (sx * t * aspect) + u * (sy * t)).normalized();
-                let cos = d.dot(f).max(1e-6);
-                Ray {
-                    origin: o,
-                    dir: d,
-                    t_min: self.znear / cos,
-                    t_max: f32::INFINITY,
-                }
-            }
-            Projection::Orthographic { ymag } => Ray {
-                origin: o + r * (sx * ymag * aspect) + u * (sy * ymag),
-                dir: f,
-                t_min: self.znear,
-                t_max: f32::INFINITY,
-            },
-        }
+        RayGen::new(self, width, height).ray(px, py)
     }
 
     /// Where a world point lands in a `width` × `height` picture (continuous pixel
@@ -135,6 +108,71 @@ impl Camera {
             (sx + 1.0) * 0.5 * width as f32,
             (1.0 - sy) * 0.5 * height as f32,
         ))
+    }
+}
+
+/// A camera prepared for one picture size: the per-ray work is a few multiply-adds.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct RayGen {
+    origin: V3,
+    forward: V3,
+    /// World step per unit of continuous pixel x and y (right and down).
+    dx: V3,
+    dy: V3,
+    /// The view direction (perspective) or origin (orthographic) at pixel (0, 0).
+    corner: V3,
+    znear: f32,
+    ortho: bool,
+}
+
+impl RayGen {
+    pub(crate) fn new(cam: &Camera, width: u32, height: u32) -> Self {
+        let aspect = width as f32 / height as f32;
+        let (r, u, f) = (
+            V3::from_array(cam.right),
+            V3::from_array(cam.up),
+            V3::from_array(cam.forward),
+        );
+        let o = V3::from_array(cam.position);
+        // Half extents of the view at unit distance (perspective) or in metres (ortho).
+        let (half_y, ortho) = match cam.projection {
+            Projection::Perspective { yfov } => ((yfov * 0.5).tan(), false),
+            Projection::Orthographic { ymag } => (ymag, true),
+        };
+        let half_x = half_y * aspect;
+        let dx = r * (2.0 * half_x / width as f32);
+        let dy = u * (-2.0 * half_y / height as f32);
+        let top_left = r * (-half_x) + u * half_y;
+        RayGen {
+            origin: o,
+            forward: f,
+            dx,
+            dy,
+            corner: if ortho { o + top_left } else { f + top_left },
+            znear: cam.znear,
+            ortho,
+        }
+    }
+
+    #[inline]
+    pub(crate) fn ray(&self, px: f32, py: f32) -> Ray {
+        let v = self.corner + self.dx * px + self.dy * py;
+        if self.ortho {
+            Ray {
+                origin: v,
+                dir: self.forward,
+                t_min: self.znear,
+                t_max: f32::INFINITY,
+            }
+        } else {
+            let d = v.normalized();
+            Ray {
+                origin: self.origin,
+                dir: d,
+                t_min: self.znear / d.dot(self.forward).max(1e-6),
+                t_max: f32::INFINITY,
+            }
+        }
     }
 }
 

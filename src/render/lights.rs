@@ -192,10 +192,16 @@ mod tests {
             let a = (cd * scale + offset).clamp(0.0, 1.0);
             let expect = a * a;
             let got = spot_attenuation(cd, inner, outer);
-            assert!((got - expect).abs() < 1e-6, "θ = {theta}: {got} vs {expect}");
+            assert!(
+                (got - expect).abs() < 1e-6,
+                "θ = {theta}: {got} vs {expect}"
+            );
             // And in closed form: ((cos θ − cos outer) / (cos inner − cos outer))².
             let closed = ((cd - outer.cos()) / (inner.cos() - outer.cos())).powi(2);
-            assert!((got - closed).abs() < 2e-4, "θ = {theta}: {got} vs {closed}");
+            assert!(
+                (got - closed).abs() < 2e-4,
+                "θ = {theta}: {got} vs {closed}"
+            );
         }
         assert_eq!(spot_attenuation(1.0, inner, outer), 1.0);
         assert_eq!(spot_attenuation(0.6f32.cos(), inner, outer), 0.0);

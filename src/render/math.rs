@@ -64,9 +64,6 @@ impl V3 {
     pub fn max_abs(self) -> f32 {
         self.x.abs().max(self.y.abs()).max(self.z.abs())
     }
-    pub fn is_finite(self) -> bool {
-        self.x.is_finite() && self.y.is_finite() && self.z.is_finite()
-    }
     pub fn lerp(self, o: V3, t: f32) -> V3 {
         self + (o - self) * t
     }
@@ -165,6 +162,7 @@ impl Mat4 {
         ]
     }
 
+    #[cfg(test)]
     pub fn vector(&self, v: [f64; 3]) -> [f64; 3] {
         let m = &self.0;
         [

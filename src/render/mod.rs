@@ -37,6 +37,7 @@ pub use lights::{distance_attenuation, spot_attenuation, Light, LightKind};
 pub use output::{Frame, ToneCurve, ToneMapping, LUMENS_PER_WATT, MIDDLE_GREY};
 pub use scene::{Material, RenderScene, SceneBuilder, Texture, Wrap, DEGENERATE_RATIO};
 pub use shade::MIN_ROUGHNESS;
+pub use trace::{ADAPTIVE_CONTRAST, SHADOW_OFFSET};
 
 /// The largest picture rendered, in pixels (64 Mpixel), checked before anything is
 /// allocated.
@@ -87,6 +88,9 @@ pub struct RenderOptions {
     pub height: u32,
     /// Camera rays per pixel (default 4: a jittered 2 × 2 grid).
     pub samples: u32,
+    /// Adaptive antialiasing (default on): `samples` rays only where a pixel's 3 × 3
+    /// neighbourhood shows an edge, the pixel centre elsewhere (see `docs/render.md`).
+    pub adaptive: bool,
     /// One hard-shadow ray per light and hit (default on).
     pub shadows: bool,
     /// The camera to render by name; `None`: the scene's active camera, else a framing
@@ -102,12 +106,14 @@ pub struct RenderOptions {
 }
 
 impl Default for RenderOptions {
-    /// The preview settings: 960 × 540, 4 samples, hard shadows, the active camera.
+    /// The preview settings: 960 × 540, 4 samples (adaptive), hard shadows, the active
+    /// camera.
     fn default() -> Self {
         RenderOptions {
             width: 960,
             height: 540,
             samples: 4,
+            adaptive: true,
             shadows: true,
             camera: None,
             background: [0.0; 3],

@@ -39,7 +39,9 @@ impl ToneCurve {
     pub fn apply(self, x: f32) -> f32 {
         let x = x.max(0.0);
         match self {
-            ToneCurve::Aces => ((x * (2.51 * x + 0.03)) / (x * (2.43 * x + 0.59) + 0.14)).clamp(0.0, 1.0),
+            ToneCurve::Aces => {
+                ((x * (2.51 * x + 0.03)) / (x * (2.43 * x + 0.59) + 0.14)).clamp(0.0, 1.0)
+            }
             ToneCurve::Clip => x.min(1.0),
         }
     }
@@ -258,11 +260,9 @@ mod tests {
         let png = f.to_png_bytes(&tone).unwrap();
         let back = image::load_from_memory(&png).unwrap().to_rgb8();
         assert_eq!(back.dimensions(), (w, h));
-        for (i, p) in back.pixels().enumerate() {
-            for c in 0..3 {
-                let expect = (tone.encode(pixels[i][c]) * 255.0 + 0.5) as u8;
-                assert_eq!(p.0[c], expect);
-            }
+        for (p, src) in back.pixels().zip(&pixels) {
+            let expect = src.map(|c| (tone.encode(c) * 255.0 + 0.5) as u8);
+            assert_eq!(p.0, expect);
         }
         let exr = f.to_exr_bytes().unwrap();
         let back = image::load_from_memory(&exr).unwrap().to_rgb32f();

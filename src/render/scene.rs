@@ -395,11 +395,7 @@ fn gerr(path: impl Into<String>, message: impl Into<String>) -> RenderError {
 }
 
 fn json_error(e: serde_json::Error) -> RenderError {
-    RenderError::NotGltf(format!(
-        "JSON line {} column {}: {e}",
-        e.line(),
-        e.column()
-    ))
+    RenderError::NotGltf(format!("JSON line {} column {}: {e}", e.line(), e.column()))
 }
 
 fn map_gltf_error(e: gltf::Error) -> RenderError {
@@ -425,8 +421,7 @@ fn map_gltf_error(e: gltf::Error) -> RenderError {
 /// the `gltf` crate (1.4) rejects `KHR_animation_pointer` channels, which the rig's tracks
 /// use.
 fn parse(bytes: &[u8]) -> Result<(gltf::Document, Option<Vec<u8>>), RenderError> {
-    let (json, blob): (std::borrow::Cow<[u8]>, Option<Vec<u8>>) = if bytes.starts_with(b"glTF")
-    {
+    let (json, blob): (std::borrow::Cow<[u8]>, Option<Vec<u8>>) = if bytes.starts_with(b"glTF") {
         let glb = gltf::binary::Glb::from_slice(bytes).map_err(map_gltf_error)?;
         (
             std::borrow::Cow::Owned(glb.json.into_owned()),
@@ -614,9 +609,8 @@ fn image_bytes(
                     ));
                 };
                 let file = base.join(percent_decode(uri));
-                std::fs::read(&file).map_err(|e| {
-                    gerr(&path, format!("\"{}\": {}", file.display(), io_cause(&e)))
-                })
+                std::fs::read(&file)
+                    .map_err(|e| gerr(&path, format!("\"{}\": {}", file.display(), io_cause(&e))))
             }
         }
     }
@@ -754,7 +748,10 @@ impl Loader<'_> {
         for prim in mesh.primitives() {
             let at = format!("meshes[{}].primitives[{}]", mesh.index(), prim.index());
             let mode = prim.mode();
-            if !matches!(mode, Mode::Triangles | Mode::TriangleStrip | Mode::TriangleFan) {
+            if !matches!(
+                mode,
+                Mode::Triangles | Mode::TriangleStrip | Mode::TriangleFan
+            ) {
                 self.skipped_modes += 1;
                 continue;
             }
@@ -786,7 +783,9 @@ impl Loader<'_> {
                     Some(
                         reader
                             .read_tex_coords(set)
-                            .ok_or_else(|| short(format!("accessors[{}]", acc.index()), "TEXCOORD"))?
+                            .ok_or_else(|| {
+                                short(format!("accessors[{}]", acc.index()), "TEXCOORD")
+                            })?
                             .into_f32()
                             .collect(),
                     )
@@ -964,10 +963,7 @@ fn load_gltf(
         Some(i) => document.scenes().nth(i).ok_or_else(|| {
             gerr(
                 "scenes",
-                format!(
-                    "no scene {i} (the file has {})",
-                    document.scenes().len()
-                ),
+                format!("no scene {i} (the file has {})", document.scenes().len()),
             )
         })?,
         None => document
@@ -975,8 +971,8 @@ fn load_gltf(
             .or_else(|| document.scenes().next())
             .ok_or_else(|| gerr("scenes", "the file has no scene"))?,
     };
-    let buffers = gltf::import_buffers(&document, base, blob)
-        .map_err(|e| gerr("buffers", e.to_string()))?;
+    let buffers =
+        gltf::import_buffers(&document, base, blob).map_err(|e| gerr("buffers", e.to_string()))?;
     let mut loader = Loader {
         buffers: &buffers,
         base,

@@ -82,7 +82,11 @@ fn point_light_above_a_lambert_plane_gives_rho_i_over_pi_d2() {
         let r2 = p.x * p.x + p.z * p.z + d * d;
         let cos = d / r2.sqrt();
         let e = rho / PI * cd * cos / r2;
-        assert!(rel(px(&f, x, y), e) < 1e-3, "({x},{y}) {} vs {e}", px(&f, x, y));
+        assert!(
+            rel(px(&f, x, y), e) < 1e-3,
+            "({x},{y}) {} vs {e}",
+            px(&f, x, y)
+        );
     }
 }
 
@@ -214,14 +218,7 @@ fn a_blocker_casts_a_hard_shadow_that_follows_the_light() {
         blocker(&mut b, 0.0);
         b.light(point("p", [light_x, 2.0, 0.0], 100.0, None));
         b.camera(cam.clone());
-        render(
-            &b.build(),
-            &RenderOptions {
-                shadows,
-                ..opts()
-            },
-        )
-        .unwrap()
+        render(&b.build(), &RenderOptions { shadows, ..opts() }).unwrap()
     };
     // Light above the blocker: the shadow is centred under it, at (0, 0, 0).
     // Light at x = 1: the shadow centre is where the line from the light through the
@@ -235,7 +232,11 @@ fn a_blocker_casts_a_hard_shadow_that_follows_the_light() {
     let floor_seen = |f: &Frame, p: (u32, u32)| px(f, p.0, p.1);
     assert_eq!(floor_seen(&a, under), 0.0, "shadow under the blocker");
     assert!(floor_seen(&a, moved) > 0.0, "lit away from the blocker");
-    assert_eq!(floor_seen(&b, moved), 0.0, "the shadow moved with the light");
+    assert_eq!(
+        floor_seen(&b, moved),
+        0.0,
+        "the shadow moved with the light"
+    );
     assert!(floor_seen(&b, under) > 0.0, "the old shadow is lit");
     // Without shadows nothing is black there.
     let c = shot(0.0, false);
@@ -302,8 +303,14 @@ fn a_mirror_symmetric_scene_renders_mirror_symmetric() {
             }
         }
     }
-    assert!(asym > 10.0 * diff.max(1e-6), "the light on one side must break symmetry: {asym} vs {diff}");
-    assert!(bad <= (W * H * 3 / 200) as usize, "{bad} channels differ from their mirror");
+    assert!(
+        asym > 10.0 * diff.max(1e-6),
+        "the light on one side must break symmetry: {asym} vs {diff}"
+    );
+    assert!(
+        bad <= (W * H * 3 / 200) as usize,
+        "{bad} channels differ from their mirror"
+    );
 }
 
 #[test]
@@ -370,12 +377,20 @@ fn degenerate_triangles_are_skipped_and_counted() {
     let s = b.build();
     assert_eq!(s.degenerate_triangles(), 3);
     assert_eq!(s.triangle_count(), 1);
-    assert_eq!(s.warnings, vec!["skipped 3 degenerate (zero-area) triangles"]);
+    assert_eq!(
+        s.warnings,
+        vec!["skipped 3 degenerate (zero-area) triangles"]
+    );
     // Non-finite input is an error, not a skip.
     let mut b = SceneBuilder::new();
     let m = b.material(Material::diffuse("m", [0.5; 3]));
     assert!(matches!(
-        b.triangle([[f32::NAN, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]], None, None, m),
+        b.triangle(
+            [[f32::NAN, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]],
+            None,
+            None,
+            m
+        ),
         Err(RenderError::NonFinite { .. })
     ));
     // The box set's planes (zero thickness) have 8 zero-area side triangles each.
@@ -407,7 +422,12 @@ fn b64(bytes: &[u8]) -> String {
 
 /// A glTF with a unit cube mesh, one node per (translation, colour) box, a camera node
 /// with the given translation and rotation quaternion, and a directional light.
-fn boxes_gltf(boxes: &[([f32; 3], [f32; 3])], cam_t: [f32; 3], cam_q: [f32; 4], extra: &str) -> String {
+fn boxes_gltf(
+    boxes: &[([f32; 3], [f32; 3])],
+    cam_t: [f32; 3],
+    cam_q: [f32; 4],
+    extra: &str,
+) -> String {
     let mut pos: Vec<f32> = Vec::new();
     let mut idx: Vec<u16> = Vec::new();
     let faces: [([f32; 3], [f32; 3], [f32; 3]); 6] = [
@@ -445,7 +465,9 @@ fn boxes_gltf(boxes: &[([f32; 3], [f32; 3])], cam_t: [f32; 3], cam_q: [f32; 4], 
     }
     let meshes: Vec<String> = (0..boxes.len())
         .map(|i| {
-            format!(r#"{{"primitives":[{{"attributes":{{"POSITION":0}},"indices":1,"material":{i}}}]}}"#)
+            format!(
+                r#"{{"primitives":[{{"attributes":{{"POSITION":0}},"indices":1,"material":{i}}}]}}"#
+            )
         })
         .collect();
     let n = boxes.len();
@@ -473,7 +495,10 @@ fn boxes_gltf(boxes: &[([f32; 3], [f32; 3])], cam_t: [f32; 3], cam_q: [f32; 4], 
         materials.join(","),
         bin.len(),
         if extra.is_empty() {
-            format!(r#","uri":"data:application/octet-stream;base64,{}""#, b64(&bin))
+            format!(
+                r#","uri":"data:application/octet-stream;base64,{}""#,
+                b64(&bin)
+            )
         } else {
             extra.to_string()
         }
@@ -504,7 +529,10 @@ fn sides(f: &Frame) -> ([f32; 3], [f32; 3]) {
 
 #[test]
 fn a_gltf_camera_keeps_left_on_the_left() {
-    let boxes = [([-1.0, 0.0, 0.0], [1.0, 0.0, 0.0]), ([1.0, 0.0, 0.0], [0.0, 1.0, 0.0])];
+    let boxes = [
+        ([-1.0, 0.0, 0.0], [1.0, 0.0, 0.0]),
+        ([1.0, 0.0, 0.0], [0.0, 1.0, 0.0]),
+    ];
     // Camera at z = +4 with identity rotation: it looks down −Z at both boxes; the red
     // box (x = −1) is on the left of the picture.
     let text = boxes_gltf(&boxes, [0.0, 0.0, 4.0], [0.0, 0.0, 0.0, 1.0], "");
@@ -523,7 +551,14 @@ fn a_gltf_camera_keeps_left_on_the_left() {
     // red box is on the right.
     let text = boxes_gltf(&boxes, [0.0, 0.0, -4.0], [0.0, 1.0, 0.0, 0.0], "");
     let scene = RenderScene::from_gltf_slice(text.as_bytes(), None).unwrap();
-    let f = render(&scene, &RenderOptions { ambient: [1.0; 3], ..opts() }).unwrap();
+    let f = render(
+        &scene,
+        &RenderOptions {
+            ambient: [1.0; 3],
+            ..opts()
+        },
+    )
+    .unwrap();
     let (l, r) = sides(&f);
     assert!(r[0] > 10.0 * r[1], "right is red from behind: {r:?}");
     assert!(l[1] > 10.0 * l[0], "left is green from behind: {l:?}");
@@ -534,7 +569,12 @@ fn gltf_errors_are_typed() {
     let boxes = [([0.0, 0.0, 0.0], [1.0, 1.0, 1.0])];
     // External buffer that does not exist.
     let dir = tempfile::tempdir().unwrap();
-    let text = boxes_gltf(&boxes, [0.0, 0.0, 4.0], [0.0, 0.0, 0.0, 1.0], r#","uri":"missing.bin""#);
+    let text = boxes_gltf(
+        &boxes,
+        [0.0, 0.0, 4.0],
+        [0.0, 0.0, 0.0, 1.0],
+        r#","uri":"missing.bin""#,
+    );
     match RenderScene::from_gltf_slice(text.as_bytes(), Some(dir.path())) {
         Err(RenderError::Gltf { path, .. }) => assert_eq!(path, "buffers"),
         other => panic!("expected a buffers error, got {other:?}"),
@@ -572,11 +612,17 @@ fn gltf_errors_are_typed() {
         },
     )
     .unwrap_err();
-    assert_eq!(err.to_string(), "no camera named \"nope\" (the scene has: cam)");
+    assert_eq!(
+        err.to_string(),
+        "no camera named \"nope\" (the scene has: cam)"
+    );
     // From a file, with its buffer next to it.
     let path = dir.path().join("scene.gltf");
     std::fs::write(&path, &good).unwrap();
-    assert_eq!(RenderScene::from_gltf_path(&path).unwrap().triangle_count(), 12);
+    assert_eq!(
+        RenderScene::from_gltf_path(&path).unwrap().triangle_count(),
+        12
+    );
     assert!(matches!(
         RenderScene::from_gltf_path(&dir.path().join("none.gltf")),
         Err(RenderError::Io(_))
@@ -645,7 +691,10 @@ fn png_of_a_render_reads_back() {
     let exr = dir.path().join("r.exr");
     f.to_exr(&exr).unwrap();
     let back = image::open(&exr).unwrap().to_rgb32f();
-    assert_eq!(back.get_pixel(W / 2, H / 2).0, f.pixel(W / 2, H / 2).unwrap());
+    assert_eq!(
+        back.get_pixel(W / 2, H / 2).0,
+        f.pixel(W / 2, H / 2).unwrap()
+    );
 }
 
 #[test]
@@ -657,10 +706,23 @@ fn antialiasing_averages_an_edge() {
         kind: LightKind::Directional,
         ..point("sun", [0.0; 3], 100.0, None)
     });
-    b.camera(Camera::look_at("c", [0.0, 1.0, 0.0], [0.0, 1.0, -5.0], [0.0, 1.0, 0.0], 0.8));
+    b.camera(Camera::look_at(
+        "c",
+        [0.0, 1.0, 0.0],
+        [0.0, 1.0, -5.0],
+        [0.0, 1.0, 0.0],
+        0.8,
+    ));
     let scene = b.build();
     let one = render(&scene, &opts()).unwrap();
-    let aa = render(&scene, &RenderOptions { samples: 16, ..opts() }).unwrap();
+    let aa = render(
+        &scene,
+        &RenderOptions {
+            samples: 16,
+            ..opts()
+        },
+    )
+    .unwrap();
     let lit = 0.5 / PI * 100.0;
     let between = aa
         .pixels()
@@ -671,7 +733,17 @@ fn antialiasing_averages_an_edge() {
     let (m1, m2) = (one.mean_luminance(), aa.mean_luminance());
     assert!(rel(m2, m1) < 0.05, "{m1} vs {m2}");
     // Deterministic: the same picture twice.
-    assert_eq!(aa, render(&scene, &RenderOptions { samples: 16, ..opts() }).unwrap());
+    assert_eq!(
+        aa,
+        render(
+            &scene,
+            &RenderOptions {
+                samples: 16,
+                ..opts()
+            }
+        )
+        .unwrap()
+    );
 }
 
 #[test]
@@ -722,7 +794,14 @@ fn the_bundled_scene_rigged_from_the_default_still_renders_lit() {
     assert!(lit > f.pixels().len() / 2, "{lit} lit pixels");
     // Shadows: where the figure blocks a light, pixels are much darker than without
     // shadow rays.
-    let open = render(&rs, &RenderOptions { shadows: false, ..o }).unwrap();
+    let open = render(
+        &rs,
+        &RenderOptions {
+            shadows: false,
+            ..o
+        },
+    )
+    .unwrap();
     let shadowed = f
         .pixels()
         .iter()
@@ -730,4 +809,81 @@ fn the_bundled_scene_rigged_from_the_default_still_renders_lit() {
         .filter(|(a, b)| Frame::luminance_of(**a) < 0.5 * Frame::luminance_of(**b))
         .count();
     assert!(shadowed >= 5, "{shadowed} shadowed pixels");
+}
+
+#[test]
+fn adaptive_antialiasing_matches_full_supersampling() {
+    // Geometry edges (the blocker, the floor's horizon) and a hard shadow edge.
+    let mut b = floor(0.8);
+    blocker(&mut b, 0.0);
+    b.light(point("p", [0.7, 2.0, 0.3], 100.0, None));
+    b.camera(Camera::look_at(
+        "c",
+        [0.3, 2.0, 3.0],
+        [0.0, 0.5, 0.0],
+        [0.0, 1.0, 0.0],
+        1.0,
+    ));
+    let scene = b.build();
+    let o = RenderOptions {
+        samples: 4,
+        ..opts()
+    };
+    let adaptive = render(&scene, &o).unwrap();
+    let full = render(
+        &scene,
+        &RenderOptions {
+            adaptive: false,
+            ..o.clone()
+        },
+    )
+    .unwrap();
+    let reference = render(
+        &scene,
+        &RenderOptions {
+            samples: 64,
+            adaptive: false,
+            ..o
+        },
+    )
+    .unwrap();
+    let same = adaptive
+        .pixels()
+        .iter()
+        .zip(full.pixels())
+        .filter(|(a, f)| a == f)
+        .count();
+    let n = adaptive.pixels().len();
+    // Refined pixels take the very same stratified samples as full supersampling.
+    assert!(same > n / 50, "edges were refined: {same} of {n}");
+    assert!(same < n / 2, "smooth pixels were not: {same} of {n}");
+    // Against a 64-sample reference the adaptive picture is as good as 4 samples
+    // everywhere, and no kept centre sample is far off.
+    let err = |f: &Frame| -> (f64, f32) {
+        let mut sum = 0.0f64;
+        let mut worst = 0.0f32;
+        for (a, r) in f.pixels().iter().zip(reference.pixels()) {
+            for c in 0..3 {
+                sum += f64::from((a[c] - r[c]).abs());
+                worst = worst.max((a[c] - r[c]).abs());
+            }
+        }
+        (sum, worst)
+    };
+    let (ea, _) = err(&adaptive);
+    let (ef, _) = err(&full);
+    assert!(ea <= 1.25 * ef, "adaptive error {ea} vs full {ef}");
+    let lit = 0.8 / PI * 100.0 / 4.0;
+    for ((a, f), r) in adaptive
+        .pixels()
+        .iter()
+        .zip(full.pixels())
+        .zip(reference.pixels())
+    {
+        if a != f {
+            for c in 0..3 {
+                assert!((a[c] - r[c]).abs() < 0.03 * lit, "{a:?} vs reference {r:?}");
+            }
+        }
+    }
 }

@@ -12,7 +12,7 @@
 //! * Shadow rays leave the hit point offset by `SHADOW_OFFSET × (1 + |p|∞)` along the
 //!   geometric normal on the light's side and stop that far short of the light.
 
-use super::camera::Camera;
+use super::camera::{Camera, RayGen};
 use super::lights::PreparedLight;
 use super::math::{Ray, V3};
 use super::scene::RenderScene;
@@ -112,11 +112,11 @@ pub(crate) struct Tracer<'a> {
 }
 
 impl Tracer<'_> {
-    /// Radiance (cd/m²) arriving along `ray`.
-    pub(crate) fn radiance(&self, ray: &Ray) -> V3 {
+    /// Radiance (cd/m²) arriving along `ray`, and the material seen ([`MISS`] for none).
+    pub(crate) fn radiance(&self, ray: &Ray) -> (V3, u32) {
         let scene = self.scene;
         let Some(hit) = scene.bvh.intersect(ray) else {
-            return self.background;
+            return (self.background, MISS);
         };
         let tri = &scene.shading[hit.prim as usize];
         let p = ray.origin + ray.dir * hit.t;
@@ -124,7 +124,8 @@ impl Tracer<'_> {
         let w = 1.0 - hit.u - hit.v;
         let front = tri.geometric.dot(v) >= 0.0;
         let ng = if front { tri.geometric } else { -tri.geometric };
-        let mut ns = (tri.normals[0] * w + tri.normals[1] * hit.u + tri.normals[2] * hit.v).normalized();
+        let mut ns =
+            (tri.normals[0] * w + tri.normals[1] * hit.u + tri.normals[2] * hit.v).normalized();
         if !front {
             ns = -ns;
         }
@@ -176,20 +177,76 @@ impl Tracer<'_> {
             }
             out += f.mul_elem(inc.irradiance);
         }
-        out
+        (out, tri.material)
     }
 }
 
+/// The material key of a ray that hits nothing.
+pub(crate) const MISS: u32 = u32::MAX;
+
+/// Adaptive antialiasing refines a pixel whose centre samples and its two neighbours'
+/// along a line have a second difference above this fraction of the largest, in any
+/// channel.
+pub const ADAPTIVE_CONTRAST: f32 = 0.04;
+
 /// Render every pixel of `camera`'s view into a row-major buffer.
+///
+/// With `samples = n > 1` and `adaptive` off, every pixel averages n stratified samples.
+/// With `adaptive` on (the default), a first pass traces each pixel's centre; a pixel
+/// whose 3 × 3 neighbourhood sees another material (or nothing) or has a second
+/// difference above [`ADAPTIVE_CONTRAST`] then averages n stratified samples, and the
+/// others keep their centre sample (the midpoint rule: exact for a linear gradient).
 pub(crate) fn render_pixels(
     tracer: &Tracer,
     camera: &Camera,
     options: &RenderOptions,
 ) -> Vec<[f32; 3]> {
     let (w, h) = (options.width, options.height);
-    let mut pixels = vec![[0.0f32; 3]; w as usize * h as usize];
+    let gen = RayGen::new(camera, w, h);
     let pattern = Pattern::new(options.samples, options.seed);
     let inv = 1.0 / options.samples as f32;
+    let full = |x: u32, y: u32, offsets: &mut Vec<(f32, f32)>| {
+        pattern.offsets(x, y, offsets);
+        let mut sum = V3::ZERO;
+        for &(ox, oy) in offsets.iter() {
+            sum += tracer.radiance(&gen.ray(x as f32 + ox, y as f32 + oy)).0;
+        }
+        (sum * inv).to_array()
+    };
+    if options.samples == 1 || !options.adaptive {
+        let mut pixels = vec![[0.0f32; 3]; w as usize * h as usize];
+        pixels.par_chunks_mut(w as usize).enumerate().for_each_init(
+            Vec::new,
+            |offsets, (y, row)| {
+                for (x, px) in row.iter_mut().enumerate() {
+                    *px = full(x as u32, y as u32, offsets);
+                }
+            },
+        );
+        return pixels;
+    }
+    // Pass 1: pixel centres.
+    let mut centre = vec![([0.0f32; 3], MISS); w as usize * h as usize];
+    centre
+        .par_chunks_mut(w as usize)
+        .enumerate()
+        .for_each(|(y, row)| {
+            for (x, c) in row.iter_mut().enumerate() {
+                let (l, key) = tracer.radiance(&gen.ray(x as f32 + 0.5, y as f32 + 0.5));
+                *c = (l.to_array(), key);
+            }
+        });
+    // Pass 2: refine where the neighbourhood shows a discontinuity: another material (or
+    // none), or a second difference |a + b − 2c| across the pixel, along a row, a column or
+    // a diagonal, above ADAPTIVE_CONTRAST of the largest of the three (a smooth gradient
+    // has none; the centre sample is then the pixel's mean to second order).
+    let at = |x: i64, y: i64| {
+        let xc = x.clamp(0, i64::from(w) - 1) as usize;
+        let yc = y.clamp(0, i64::from(h) - 1) as usize;
+        &centre[yc * w as usize + xc]
+    };
+    let centre_ref = &centre;
+    let mut pixels = vec![[0.0f32; 3]; w as usize * h as usize];
     pixels
         .par_chunks_mut(w as usize)
         .enumerate()
@@ -197,13 +254,24 @@ pub(crate) fn render_pixels(
             let y = y as u32;
             for (x, px) in row.iter_mut().enumerate() {
                 let x = x as u32;
-                pattern.offsets(x, y, offsets);
-                let mut sum = V3::ZERO;
-                for &(ox, oy) in offsets.iter() {
-                    let ray = camera.ray(x as f32 + ox, y as f32 + oy, w, h);
-                    sum += tracer.radiance(&ray);
+                let me = &centre_ref[(y * w + x) as usize];
+                let (xi, yi) = (i64::from(x), i64::from(y));
+                let mut edge = false;
+                for (dx, dy) in [(1, 0), (0, 1), (1, 1), (1, -1)] {
+                    let (a, b) = (at(xi - dx, yi - dy), at(xi + dx, yi + dy));
+                    if a.1 != me.1 || b.1 != me.1 {
+                        edge = true;
+                        break;
+                    }
+                    if (0..3).any(|c| {
+                        let (p, q, m) = (a.0[c], b.0[c], me.0[c]);
+                        (p + q - 2.0 * m).abs() > ADAPTIVE_CONTRAST * p.max(q).max(m)
+                    }) {
+                        edge = true;
+                        break;
+                    }
                 }
-                *px = (sum * inv).to_array();
+                *px = if edge { full(x, y, offsets) } else { me.0 };
             }
         });
     pixels
