@@ -145,6 +145,17 @@ impl RenderOptions {
                 max: MAX_SAMPLES,
             });
         }
+        if self
+            .background
+            .iter()
+            .chain(&self.ambient)
+            .any(|v| !v.is_finite())
+        {
+            return Err(RenderError::NonFinite {
+                at: "render options".into(),
+                what: "the background or ambient radiance".into(),
+            });
+        }
         Ok(())
     }
 }

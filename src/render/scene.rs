@@ -77,7 +77,8 @@ impl Texture {
     /// Bilinear sample at texture coordinates (u, v), glTF's convention: (0, 0) is the
     /// top-left corner of the image.
     pub(crate) fn sample(&self, u: f32, v: f32) -> V3 {
-        if self.width == 0 || self.height == 0 || !u.is_finite() || !v.is_finite() {
+        let n = self.width as usize * self.height as usize;
+        if n == 0 || self.texels.len() != n || !u.is_finite() || !v.is_finite() {
             return V3::ONE;
         }
         let x = u * self.width as f32 - 0.5;
@@ -87,7 +88,9 @@ impl Texture {
         let x1 = Self::wrap(x + 1.0, self.width, self.wrap_s);
         let y0 = Self::wrap(y, self.height, self.wrap_t);
         let y1 = Self::wrap(y + 1.0, self.height, self.wrap_t);
-        let t = |x: u32, y: u32| V3::from_array(self.texels[(y * self.width + x) as usize]);
+        let t = |x: u32, y: u32| {
+            V3::from_array(self.texels[y as usize * self.width as usize + x as usize])
+        };
         let top = t(x0, y0).lerp(t(x1, y0), fx);
         let bottom = t(x0, y1).lerp(t(x1, y1), fx);
         top.lerp(bottom, fy)
@@ -252,10 +255,21 @@ impl SceneBuilder {
         self.materials.len() - 1
     }
 
-    /// Add a texture; returns its index.
-    pub fn texture(&mut self, t: Texture) -> usize {
+    /// Add a texture; returns its index. Its texel count must be width × height.
+    pub fn texture(&mut self, t: Texture) -> Result<usize, RenderError> {
+        if t.texels.len() as u64 != u64::from(t.width) * u64::from(t.height) {
+            return Err(gerr(
+                "texture",
+                format!(
+                    "{} texels for a {}x{} texture",
+                    t.texels.len(),
+                    t.width,
+                    t.height
+                ),
+            ));
+        }
         self.textures.push(t);
-        self.textures.len() - 1
+        Ok(self.textures.len() - 1)
     }
 
     pub fn light(&mut self, l: Light) -> &mut Self {
@@ -666,7 +680,7 @@ impl Loader<'_> {
             texels,
             wrap_s: wrap_mode(sampler.wrap_s()),
             wrap_t: wrap_mode(sampler.wrap_t()),
-        });
+        })?;
         self.textures.insert(tex.index(), t);
         Ok(t)
     }

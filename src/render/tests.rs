@@ -352,6 +352,14 @@ fn oversize_pictures_are_refused_before_allocating() {
         render(&scene, &none),
         Err(RenderError::Samples { .. })
     ));
+    let nan = RenderOptions {
+        ambient: [f32::NAN, 0.0, 0.0],
+        ..opts()
+    };
+    assert!(matches!(
+        render(&scene, &nan),
+        Err(RenderError::NonFinite { .. })
+    ));
     let msg = render(&scene, &huge).unwrap_err().to_string();
     assert_eq!(msg, "100000x100000 is more than the 67108864-pixel limit");
 }
