@@ -1,15 +1,15 @@
 //! The offline renderer (issue 12): a CPU ray tracer for what the rig writes.
 //!
-//! Stages, one module each:
-//! 1. [`scene`]: a [`RenderScene`] from glTF 2.0 (meshes, the node hierarchy, cameras,
+//! Stages, one private module each (their public items are re-exported here):
+//! 1. `scene`: a [`RenderScene`] from glTF 2.0 (meshes, the node hierarchy, cameras,
 //!    metallic-roughness materials, `KHR_lights_punctual`), from a box scene or a rig
 //!    through the rig's glTF writer, or built by hand ([`SceneBuilder`]);
 //! 2. `bvh`: the acceleration structure (binned-SAH BVH, our own);
-//! 3. [`lights`]: the punctual lights exactly as their specification says;
+//! 3. `lights`: the punctual lights exactly as their specification says;
 //! 4. `shade`: the glTF metallic-roughness BRDF (Lambert + GGX);
-//! 5. [`camera`]: perspective and orthographic cameras;
+//! 5. `camera`: perspective and orthographic cameras;
 //! 6. `trace`: stratified antialiasing, one hard-shadow ray per light, rows in parallel;
-//! 7. [`output`]: the linear framebuffer ([`Frame`], cd/m²), PNG with exposure and tone
+//! 7. `output`: the linear framebuffer ([`Frame`], cd/m²), PNG with exposure and tone
 //!    map, OpenEXR.
 //!
 //! ```no_run
@@ -24,17 +24,17 @@
 //! Units and conventions: `docs/render.md`.
 
 mod bvh;
-pub mod camera;
-pub mod lights;
+mod camera;
+mod lights;
 mod math;
-pub mod output;
-pub mod scene;
+mod output;
+mod scene;
 mod shade;
 mod trace;
 
 pub use camera::{Camera, Projection};
 pub use lights::{distance_attenuation, spot_attenuation, Light, LightKind};
-pub use output::{Frame, ToneCurve, ToneMapping, LUMENS_PER_WATT, MIDDLE_GREY};
+pub use output::{srgb_oetf, Frame, ToneCurve, ToneMapping, LUMENS_PER_WATT, MIDDLE_GREY};
 pub use scene::{Material, RenderScene, SceneBuilder, Texture, Wrap, DEGENERATE_RATIO};
 pub use shade::MIN_ROUGHNESS;
 pub use trace::{ADAPTIVE_CONTRAST, SHADOW_OFFSET};
