@@ -62,6 +62,7 @@ pub mod files;
 pub mod fuzzy;
 pub mod geometry;
 pub mod protocol;
+pub mod render;
 pub mod rig;
 pub mod scene;
 pub(crate) mod simd;
