@@ -1,4 +1,6 @@
-//! Small 3-D vector and quaternion types shared by the scene, placement and rig stages.
+//! Small 3-D vector and quaternion types shared by the scene, placement and rig stages, and
+//! the arithmetic of angles in degrees (wrapping, differences the short way round) shared by
+//! the analysis and the video track.
 //!
 //! Internal convention (everything in the library after import): **right-handed, +Y up,
 //! metres**, the same frame as glTF 2.0. A light or camera with identity rotation looks down
@@ -306,9 +308,102 @@ impl Aabb {
     }
 }
 
+/// An angle in degrees wrapped into [0, 360). Not-a-number stays not-a-number.
+///
+/// `rem_euclid` alone can return 360 itself for a tiny negative angle (-1e-17 rounds up to
+/// 360): that case is 0 here.
+pub fn wrap_degrees(a: f64) -> f64 {
+    let w = a.rem_euclid(360.0);
+    if w >= 360.0 {
+        0.0
+    } else {
+        w
+    }
+}
+
+/// `a - b` taken the short way round, in degrees, in (-180, 180]: the signed turn that takes
+/// `b` to `a` (positive counter-clockwise when angles grow counter-clockwise). Opposite
+/// angles give +180. Not-a-number in, not-a-number out.
+pub fn angle_difference_deg(a: f64, b: f64) -> f64 {
+    let d = (a - b).rem_euclid(360.0);
+    if d > 180.0 {
+        d - 360.0
+    } else {
+        d
+    }
+}
+
+/// The angle between the directions `a` and `b` in degrees, in [0, 180]:
+/// `|angle_difference_deg(a, b)|`.
+pub fn angular_distance_deg(a: f64, b: f64) -> f64 {
+    angle_difference_deg(a, b).abs()
+}
+
+/// Unwraps a sequence of angles in degrees: each step is taken the short way round, so
+/// `[350, 10]` becomes `[350, 370]` (the first angle is kept as it is).
+pub fn unwrap_degrees(angles: &[f64]) -> Vec<f64> {
+    let mut out: Vec<f64> = Vec::with_capacity(angles.len());
+    for &a in angles {
+        let next = match out.last() {
+            Some(&prev) => prev + angle_difference_deg(a, prev),
+            None => a,
+        };
+        out.push(next);
+    }
+    out
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn angle_differences_take_the_short_way_round() {
+        // Asymmetric pairs: the sign says which way, across the seam too.
+        assert_eq!(angle_difference_deg(10.0, 350.0), 20.0);
+        assert_eq!(angle_difference_deg(350.0, 10.0), -20.0);
+        assert_eq!(angle_difference_deg(100.0, 30.0), 70.0);
+        assert_eq!(angle_difference_deg(30.0, 100.0), -70.0);
+        assert_eq!(angle_difference_deg(725.0, -10.0), 15.0);
+        assert_eq!(angle_difference_deg(0.0, 0.0), 0.0);
+        // Opposite directions: +180 from either side, never -180.
+        assert_eq!(angle_difference_deg(180.0, 0.0), 180.0);
+        assert_eq!(angle_difference_deg(0.0, 180.0), 180.0);
+        assert_eq!(angle_difference_deg(90.0, 270.0), 180.0);
+        assert!(angle_difference_deg(f64::NAN, 1.0).is_nan());
+        // The difference added back gives the first angle (mod 360), and stays in range.
+        for i in 0..720 {
+            let a = i as f64 * 1.37 - 300.0;
+            let b = i as f64 * -2.11 + 45.0;
+            let d = angle_difference_deg(a, b);
+            assert!(d > -180.0 && d <= 180.0, "{a} {b}: {d}");
+            let back = wrap_degrees(b + d);
+            assert!(angular_distance_deg(back, a) < 1e-9, "{a} {b}: {back}");
+            assert_eq!(angular_distance_deg(a, b), angular_distance_deg(b, a));
+        }
+        assert_eq!(angular_distance_deg(10.0, 350.0), 20.0);
+        assert_eq!(angular_distance_deg(350.0, 10.0), 20.0);
+    }
+
+    #[test]
+    fn wrapping_lands_in_zero_to_360() {
+        assert_eq!(wrap_degrees(370.0), 10.0);
+        assert_eq!(wrap_degrees(-30.0), 330.0);
+        assert_eq!(wrap_degrees(360.0), 0.0);
+        assert_eq!(wrap_degrees(-1e-17), 0.0);
+        assert_eq!(wrap_degrees(359.5), 359.5);
+        assert!(wrap_degrees(f64::NAN).is_nan());
+    }
+
+    #[test]
+    fn unwrapping_follows_the_short_way() {
+        assert_eq!(
+            unwrap_degrees(&[340.0, 355.0, 5.0, 20.0, 10.0]),
+            vec![340.0, 355.0, 365.0, 380.0, 370.0]
+        );
+        assert_eq!(unwrap_degrees(&[10.0, 350.0]), vec![10.0, -10.0]);
+        assert_eq!(unwrap_degrees(&[]), Vec::<f64>::new());
+    }
 
     fn close(a: Vec3, b: Vec3) -> bool {
         (a - b).length() < 1e-9

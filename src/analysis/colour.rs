@@ -341,9 +341,12 @@ mod tests {
                 "{c:?}"
             );
             if s > 1e-3 {
-                let d = (hue_degrees(c) - hsv.hue.into_positive_degrees()).rem_euclid(360.0);
+                let d = crate::geometry::angular_distance_deg(
+                    f64::from(hue_degrees(c)),
+                    f64::from(hsv.hue.into_positive_degrees()),
+                );
                 assert!(
-                    d.min(360.0 - d) < 1e-2,
+                    d < 1e-2,
                     "{c:?}: {} vs {}",
                     hue_degrees(c),
                     hsv.hue.into_positive_degrees()

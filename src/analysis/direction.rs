@@ -207,12 +207,7 @@ pub fn angle_degrees(x: f64, y: f64) -> f64 {
     if x == 0.0 && y == 0.0 {
         return 0.0;
     }
-    let a = y.atan2(x).to_degrees().rem_euclid(360.0);
-    if a >= 360.0 {
-        0.0
-    } else {
-        a
-    }
+    crate::geometry::wrap_degrees(y.atan2(x).to_degrees())
 }
 
 crate::wide_fn! {
@@ -448,7 +443,7 @@ mod tests {
             (-0.004, 0.007, 180.0 - (7.0f64 / 4.0).atan().to_degrees()),
         ] {
             let (t, c, n) = theta(&ramp(w, h, gx, gy), &fg, w, h);
-            let err = ((t - want + 540.0).rem_euclid(360.0) - 180.0).abs();
+            let err = crate::geometry::angular_distance_deg(t, want);
             assert!(err < 0.5, "{gx} {gy}: {t} vs {want}");
             assert!(c > 0.99);
             assert_eq!(n, 38 * 28);

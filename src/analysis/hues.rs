@@ -104,10 +104,10 @@ pub fn dominant_hues(hist: &[u64]) -> Vec<Hue> {
         let degrees = if sx == 0.0 && sy == 0.0 {
             p as f64 + 0.5
         } else {
-            sy.atan2(sx).to_degrees().rem_euclid(360.0)
+            crate::geometry::wrap_degrees(sy.atan2(sx).to_degrees())
         };
         out.push(Hue {
-            degrees: if degrees >= 360.0 { 0.0 } else { degrees },
+            degrees,
             weight,
         });
     }
@@ -129,7 +129,7 @@ mod tests {
     }
 
     fn ang_err(a: f64, b: f64) -> f64 {
-        ((a - b + 540.0).rem_euclid(360.0) - 180.0).abs()
+        crate::geometry::angular_distance_deg(a, b)
     }
 
     #[test]

@@ -26,7 +26,7 @@ pub mod yuv;
 
 use std::path::Path;
 
-use crate::protocol::{Analysis, Lighting, Setup};
+use crate::protocol::{Analysis, Lighting};
 
 pub use decode::{probe, MediaKind, VideoInfo};
 pub use pipeline::analyse_clip_with;
@@ -208,7 +208,9 @@ pub struct FrameReport {
 /// Reads the lighting of one RGB frame: the still analyser as the video processor sees it.
 ///
 /// Implemented for closures `Fn(&RgbFrame, &str) -> Result<Analysis, String>`; the `&str` is
-/// the source name to put into the analysis. The pipeline fills `timing` and `raw` itself.
+/// the source name to put into the analysis. The pipeline fills `timing` and `raw` itself,
+/// and the track replaces each frame's `setup` with the one chosen from its (smoothed)
+/// entropy and the previous frame's setup ([`track::select_setups`]).
 pub trait FrameAnalyser: Sync {
     fn analyse_frame(&self, frame: &RgbFrame, source: &str) -> Result<Analysis, String>;
 
@@ -237,15 +239,6 @@ pub trait FrameAnalyser: Sync {
                 remarks: Vec::new(),
             })
     }
-
-    /// The setup of a track frame given its (smoothed) entropy, the previous frame's setup in
-    /// the same segment and the setup the still analyser chose for the frame alone.
-    ///
-    /// The default is the E-Lumination selector with hysteresis: from ThreePoint switch to
-    /// CrossKeys only when entropy > 0.65, back to ThreePoint only when entropy <= 0.6.
-    fn select_setup(&self, entropy: f64, previous: Option<&Setup>, per_frame: &Setup) -> Setup {
-        track::setup_with_hysteresis(entropy, previous, per_frame)
-    }
 }
 
 impl<F> FrameAnalyser for F
@@ -258,8 +251,7 @@ where
 }
 
 /// The project's still analyser (`crate::analysis`) as a [`FrameAnalyser`]: stages 2-9 on
-/// each frame, and `analysis::setup::select` (with the previous frame's setup) for the
-/// hysteresis of the track. Frames larger than the working resolution are reduced to it
+/// each frame. Frames larger than the working resolution are reduced to it
 /// while they are converted ([`yuv`]: area averaging of the encoded Y′CbCr planes; the still
 /// path averages in linear light, see docs/video.md). The still analyser's per-frame remarks
 /// are not repeated for every frame of a clip.
@@ -296,10 +288,6 @@ impl StillAnalyser {
 impl FrameAnalyser for StillAnalyser {
     fn analyse_frame(&self, frame: &RgbFrame, source: &str) -> Result<Analysis, String> {
         Self::run(frame, source, &self.params).map(|r| r.analysis)
-    }
-
-    fn select_setup(&self, entropy: f64, previous: Option<&Setup>, _per_frame: &Setup) -> Setup {
-        crate::analysis::setup::select(entropy, previous)
     }
 
     /// The analyser's working resolution (longest side `working_side`, never enlarged).

@@ -324,7 +324,7 @@ pub fn analyse_clip_with(
         });
     }
     let keys: Vec<Key> = keys.into_values().collect();
-    let analyses = track::build(keys, opts, range_end, analyser);
+    let analyses = track::build(keys, opts, range_end);
     let mut lighting = Lighting::new(analyses);
     lighting.cuts = cuts;
     lighting.warnings = warnings;

@@ -8,7 +8,9 @@
 //!   segment; see [`smooth`]. Theta is fitted circularly and weighted by each frame's
 //!   confidence, so frames without a dominant light count little. When smoothing changes a
 //!   frame's values its per-frame values are kept in `raw`.
-//! - **Setup hysteresis**: see [`setup_with_hysteresis`]; it restarts at every cut.
+//! - **Setup hysteresis**: [`select_setups`], the still selector
+//!   ([`crate::analysis::setup::select`]) given the previous frame's setup, which it holds
+//!   inside the band (0.6, 0.65]; it restarts at every cut.
 //! - **Resampling** (`fps`): per segment, at the global grid `k / fps` seconds plus the
 //!   segment's first key. Theta is unwrapped first (each step taken the short way round, so
 //!   350 -> 10 goes through 0), then theta, beta and entropy are Catmull-Rom splines through
@@ -28,18 +30,15 @@
 use splines::{Interpolation, Key as SplineKey, Spline};
 
 use super::sampler::TIME_EPSILON;
-use super::{FrameAnalyser, VideoOptions};
+use crate::geometry::{angle_difference_deg, wrap_degrees};
+use super::VideoOptions;
 use crate::protocol::{Analysis, RawValues, Setup, Timing};
+
+/// Re-exported for the callers that unwrap a track's theta (see [`crate::geometry`]).
+pub use crate::geometry::unwrap_degrees;
 
 /// Default standard deviation of the smoothing window, seconds (about 3 frames at 25 fps).
 pub const DEFAULT_SMOOTHING_SIGMA: f64 = 0.12;
-/// Entropy above which the selector switches from ThreePoint to CrossKeys.
-pub const CROSS_KEYS_ABOVE: f64 = 0.65;
-/// Entropy at or below which the selector switches from CrossKeys back to ThreePoint.
-pub const THREE_POINT_AT_OR_BELOW: f64 = 0.6;
-/// Key/fill ratio used when hysteresis has to make up a ThreePoint setup (SAIL's 2:1).
-pub const DEFAULT_KEY_FILL_RATIO: f64 = 2.0;
-
 /// One analysed frame before the track is built.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Key {
@@ -49,49 +48,10 @@ pub struct Key {
     pub analysis: Analysis,
 }
 
-/// E-Lumination's selector with hysteresis around the unspecified band (0.6, 0.65].
-///
-/// From ThreePoint the setup becomes CrossKeys only when `entropy > 0.65`; from CrossKeys it
-/// returns to ThreePoint only when `entropy <= 0.6`. With no previous setup the band keeps the
-/// still analyser's own choice. A ThreePoint setup keeps the analyser's key/fill ratio when
-/// it has one, else the previous frame's, else [`DEFAULT_KEY_FILL_RATIO`].
-pub fn setup_with_hysteresis(entropy: f64, previous: Option<&Setup>, per_frame: &Setup) -> Setup {
-    let three_point = |fallback: f64| match per_frame {
-        Setup::ThreePoint { .. } => *per_frame,
-        Setup::CrossKeys => Setup::ThreePoint {
-            key_fill_ratio: fallback,
-        },
-    };
-    match previous {
-        None if entropy > CROSS_KEYS_ABOVE => Setup::CrossKeys,
-        None if entropy <= THREE_POINT_AT_OR_BELOW => three_point(DEFAULT_KEY_FILL_RATIO),
-        None => *per_frame,
-        Some(Setup::ThreePoint { key_fill_ratio }) => {
-            if entropy > CROSS_KEYS_ABOVE {
-                Setup::CrossKeys
-            } else {
-                three_point(*key_fill_ratio)
-            }
-        }
-        Some(Setup::CrossKeys) => {
-            if entropy <= THREE_POINT_AT_OR_BELOW {
-                three_point(DEFAULT_KEY_FILL_RATIO)
-            } else {
-                Setup::CrossKeys
-            }
-        }
-    }
-}
-
 /// Builds the track from the analysed frames (in time order).
 ///
 /// `range_end` is the end of the analysed range in seconds (for the last `DeltaTime`).
-pub fn build(
-    keys: Vec<Key>,
-    opts: &VideoOptions,
-    range_end: f64,
-    analyser: &dyn FrameAnalyser,
-) -> Vec<Analysis> {
+pub fn build(keys: Vec<Key>, opts: &VideoOptions, range_end: f64) -> Vec<Analysis> {
     let mut segments: Vec<Vec<Analysis>> = Vec::new();
     let mut current: Option<u32> = None;
     for key in keys {
@@ -121,11 +81,7 @@ pub fn build(
         if opts.smoothing {
             smooth(&mut segment, opts.smoothing_sigma);
         }
-        let mut previous: Option<Setup> = None;
-        for a in segment.iter_mut() {
-            a.setup = analyser.select_setup(a.entropy, previous.as_ref(), &a.setup);
-            previous = Some(a.setup);
-        }
+        select_setups(&mut segment);
         match opts.fps {
             Some(fps) => {
                 let end = starts.get(k + 1).copied().unwrap_or(range_end);
@@ -136,6 +92,18 @@ pub fn build(
     }
     set_delta_times(&mut out, range_end);
     out
+}
+
+/// The setup of every frame of one segment, from its (smoothed) entropy and the setup of the
+/// frame before: [`analysis::setup::select`](crate::analysis::setup::select), which holds the
+/// previous setup inside the band (0.6, 0.65]. The first frame has no history (a cut starts
+/// afresh) and is chosen like a still.
+pub fn select_setups(segment: &mut [Analysis]) {
+    let mut previous: Option<Setup> = None;
+    for a in segment.iter_mut() {
+        a.setup = crate::analysis::setup::select(a.entropy, previous.as_ref());
+        previous = Some(a.setup);
+    }
 }
 
 fn time_of(a: &Analysis) -> f64 {
@@ -227,7 +195,7 @@ pub fn smooth(segment: &mut [Analysis], sigma: f64) {
             theta_fit.add(
                 w * confidence.clamp(1e-3, 1.0),
                 x,
-                angle_diff(rj.theta, r.theta),
+                angle_difference_deg(rj.theta, r.theta),
             );
             beta_fit.add(w, x, rj.beta);
             entropy_fit.add(w, x, rj.entropy);
@@ -239,16 +207,12 @@ pub fn smooth(segment: &mut [Analysis], sigma: f64) {
         ) else {
             continue;
         };
-        let mut theta = (r.theta + dtheta).rem_euclid(360.0);
-        if theta >= 360.0 {
-            theta = 0.0;
-        }
         let smoothed = RawValues {
-            theta,
+            theta: wrap_degrees(r.theta + dtheta),
             beta: beta.clamp(-1.0, 1.0),
             entropy: entropy.clamp(0.0, 1.0),
         };
-        let changed = angle_diff(smoothed.theta, r.theta).abs() > 1e-9
+        let changed = angle_difference_deg(smoothed.theta, r.theta).abs() > 1e-9
             || (smoothed.beta - r.beta).abs() > 1e-12
             || (smoothed.entropy - r.entropy).abs() > 1e-12;
         if changed {
@@ -258,29 +222,6 @@ pub fn smooth(segment: &mut [Analysis], sigma: f64) {
             a.raw = Some(r);
         }
     }
-}
-
-/// `b - a` taken the short way round, in (-180, 180] degrees.
-pub fn angle_diff(b: f64, a: f64) -> f64 {
-    let d = (b - a).rem_euclid(360.0);
-    if d > 180.0 {
-        d - 360.0
-    } else {
-        d
-    }
-}
-
-/// Unwraps a sequence of angles in degrees: each step is taken the short way round.
-pub fn unwrap_degrees(angles: &[f64]) -> Vec<f64> {
-    let mut out: Vec<f64> = Vec::with_capacity(angles.len());
-    for &a in angles {
-        let next = match out.last() {
-            Some(&prev) => prev + angle_diff(a, prev),
-            None => a,
-        };
-        out.push(next);
-    }
-    out
 }
 
 /// A Catmull-Rom curve through `(t, v)` keys with mirrored phantom end keys.
@@ -399,10 +340,7 @@ pub fn resample(segment: &[Analysis], fps: f64, end: f64) -> Vec<Analysis> {
             continue;
         }
         let mut a = base.clone();
-        a.direction.theta = theta.at(t).rem_euclid(360.0);
-        if a.direction.theta >= 360.0 {
-            a.direction.theta = 0.0;
-        }
+        a.direction.theta = wrap_degrees(theta.at(t));
         a.direction.beta = beta.at(t).clamp(-1.0, 1.0);
         a.entropy = entropy.at(t).clamp(0.0, 1.0);
         a.raw = None;
@@ -465,22 +403,6 @@ mod tests {
         }
     }
 
-    fn per_frame_analyser(_: &crate::video::RgbFrame, _: &str) -> Result<Analysis, String> {
-        Err("unused".into())
-    }
-
-    #[test]
-    fn angle_helpers_take_the_short_way_round() {
-        assert_eq!(angle_diff(10.0, 350.0), 20.0);
-        assert_eq!(angle_diff(350.0, 10.0), -20.0);
-        assert_eq!(angle_diff(180.0, 0.0), 180.0);
-        assert_eq!(
-            unwrap_degrees(&[340.0, 355.0, 5.0, 20.0, 10.0]),
-            vec![340.0, 355.0, 365.0, 380.0, 370.0]
-        );
-        assert_eq!(unwrap_degrees(&[10.0, 350.0]), vec![10.0, -10.0]);
-    }
-
     #[test]
     fn smoothing_removes_jitter_keeps_ramps_and_the_raw_values() {
         // Theta turns 4 degrees per frame through the seam, with +-6 degrees of alternating
@@ -495,7 +417,7 @@ mod tests {
         smooth(&mut seg, 0.12);
         for (i, a) in seg.iter().enumerate() {
             let truth = (300.0 + 4.0 * i as f64).rem_euclid(360.0);
-            let err = angle_diff(a.direction.theta, truth).abs();
+            let err = angle_difference_deg(a.direction.theta, truth).abs();
             assert!(err < 2.0, "frame {i}: {} vs {truth}", a.direction.theta);
             assert!(
                 (a.direction.beta - 0.5).abs() < 0.04,
@@ -504,7 +426,7 @@ mod tests {
             );
             assert!((0.0..360.0).contains(&a.direction.theta));
             let raw = a.raw.expect("values changed");
-            assert!(angle_diff(raw.theta, truth).abs() > 5.9);
+            assert!(angle_difference_deg(raw.theta, truth).abs() > 5.9);
         }
     }
 
@@ -531,7 +453,7 @@ mod tests {
                 }
             })
             .collect();
-        let track = build(keys, &VideoOptions::default(), 0.8, &per_frame_analyser);
+        let track = build(keys, &VideoOptions::default(), 0.8);
         assert_eq!(track.len(), 20);
         for (i, a) in track.iter().enumerate() {
             let want = if i < 10 { 30.0 } else { 200.0 };
@@ -544,36 +466,59 @@ mod tests {
     }
 
     #[test]
-    fn hysteresis_needs_the_far_side_of_the_band() {
-        let tp = Setup::ThreePoint {
-            key_fill_ratio: 3.0,
+    fn the_track_holds_the_setup_in_the_band_and_restarts_at_cuts() {
+        // Segment 0 enters the band from below, segment 1 from above, segment 2 starts in
+        // it (no history: three-point, like a still). Each frame's own setup is wrong on
+        // purpose: the track chooses from the entropy alone.
+        let entropies: [(u32, f64); 12] = [
+            (0, 0.5),
+            (0, 0.62),
+            (0, 0.64),
+            (0, 0.65),
+            (1, 0.8),
+            (1, 0.64),
+            (1, 0.61),
+            (1, 0.63),
+            (2, 0.63),
+            (2, 0.64),
+            (2, 0.66),
+            (2, 0.61),
+        ];
+        let keys: Vec<Key> = entropies
+            .iter()
+            .enumerate()
+            .map(|(i, &(segment, entropy))| {
+                let mut k = key(i as f64 * 0.1, segment, 90.0);
+                k.analysis.entropy = entropy;
+                k.analysis.setup = if entropy > 0.63 {
+                    Setup::ThreePoint {
+                        key_fill_ratio: 9.0,
+                    }
+                } else {
+                    Setup::CrossKeys
+                };
+                k
+            })
+            .collect();
+        let opts = VideoOptions {
+            smoothing: false,
+            ..Default::default()
         };
-        // From ThreePoint, 0.62 and 0.65 stay ThreePoint (keeping the ratio); 0.66 switches.
+        let track = build(keys, &opts, 1.2);
+        let kinds: Vec<bool> = track
+            .iter()
+            .map(|a| matches!(a.setup, Setup::CrossKeys))
+            .collect();
         assert_eq!(
-            setup_with_hysteresis(0.62, Some(&tp), &Setup::CrossKeys),
-            tp
+            kinds,
+            [false, false, false, false, true, true, true, true, false, false, true, true]
         );
-        assert_eq!(
-            setup_with_hysteresis(0.65, Some(&tp), &Setup::CrossKeys),
-            tp
-        );
-        assert_eq!(
-            setup_with_hysteresis(0.66, Some(&tp), &tp),
-            Setup::CrossKeys
-        );
-        // From CrossKeys, 0.61 stays; 0.6 switches back, with the analyser's ratio.
-        let ck = Setup::CrossKeys;
-        assert_eq!(setup_with_hysteresis(0.61, Some(&ck), &tp), ck);
-        assert_eq!(setup_with_hysteresis(0.6, Some(&ck), &tp), tp);
-        assert_eq!(
-            setup_with_hysteresis(0.5, Some(&ck), &ck),
-            Setup::ThreePoint {
-                key_fill_ratio: DEFAULT_KEY_FILL_RATIO
+        // Three-point frames take the ratio of their own entropy.
+        for a in &track {
+            if let Setup::ThreePoint { key_fill_ratio } = a.setup {
+                assert!((key_fill_ratio - (5.0 - 4.5 * a.entropy)).abs() < 1e-12);
             }
-        );
-        // No history: the band keeps the analyser's choice.
-        assert_eq!(setup_with_hysteresis(0.63, None, &ck), ck);
-        assert_eq!(setup_with_hysteresis(0.63, None, &tp), tp);
+        }
     }
 
     #[test]
@@ -602,7 +547,7 @@ mod tests {
             smoothing: false,
             ..Default::default()
         };
-        let track = build(keys, &opts, 3.0, &per_frame_analyser);
+        let track = build(keys, &opts, 3.0);
         let kinds: Vec<bool> = track
             .iter()
             .map(|a| matches!(a.setup, Setup::CrossKeys))
@@ -654,11 +599,11 @@ mod tests {
         let out = resample(&seg, 100.0, 0.6);
         let got: Vec<f64> = out.iter().map(|a| a.direction.theta).collect();
         for (i, pair) in got.windows(2).enumerate() {
-            assert!(angle_diff(pair[1], pair[0]).abs() < 3.0, "{i}: {pair:?}");
-            assert!(angle_diff(pair[1], pair[0]) >= -1e-9, "{i}: {pair:?}");
+            assert!(angle_difference_deg(pair[1], pair[0]).abs() < 3.0, "{i}: {pair:?}");
+            assert!(angle_difference_deg(pair[1], pair[0]) >= -1e-9, "{i}: {pair:?}");
         }
         for (i, &th) in thetas.iter().enumerate() {
-            assert!(angle_diff(got[i * 10], th).abs() < 1e-9);
+            assert!(angle_difference_deg(got[i * 10], th).abs() < 1e-9);
         }
         // Never through 180.
         assert!(got.iter().all(|&t| !(60.0..300.0).contains(&t)), "{got:?}");
@@ -681,7 +626,7 @@ mod tests {
             smoothing: false,
             ..Default::default()
         };
-        let track = build(keys, &opts, 1.1, &per_frame_analyser);
+        let track = build(keys, &opts, 1.1);
         let mut sum = 0.0;
         for a in &track {
             let timing = a.timing.expect("timing");
