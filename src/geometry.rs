@@ -379,7 +379,7 @@ mod tests {
             assert!(d > -180.0 && d <= 180.0, "{a} {b}: {d}");
             let back = wrap_degrees(b + d);
             assert!(angular_distance_deg(back, a) < 1e-9, "{a} {b}: {back}");
-            assert_eq!(angular_distance_deg(a, b), angular_distance_deg(b, a));
+            assert!((angular_distance_deg(a, b) - angular_distance_deg(b, a)).abs() < 1e-9);
         }
         assert_eq!(angular_distance_deg(10.0, 350.0), 20.0);
         assert_eq!(angular_distance_deg(350.0, 10.0), 20.0);

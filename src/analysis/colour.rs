@@ -12,7 +12,7 @@ use palette::{FromColor, Hsv, Srgb};
 use rayon::prelude::*;
 
 use super::hues::{self, HUE_BINS};
-use super::luminance::{encode_lut, encode_with, linear_to_srgb8, linear_to_srgb_fast, EncodeLut};
+use super::srgb::{encode_lut, encode_with, linear_to_srgb8, linear_to_srgb_fast, srgb8_lut, EncodeLut};
 use crate::protocol::Colour;
 
 /// Saturation cut-off: S must exceed it for a pixel to count as chromatic.
@@ -122,7 +122,7 @@ fn accumulate(pixels: Option<&[f32]>, codes: Option<&[u8]>, opaque: Option<&[boo
     let mut sum = [0.0f64; 3];
     let mut opaque_count = 0u64;
     let n = pixels.map_or(0, |p| p.len()).max(codes.map_or(0, |c| c.len())) / 3;
-    let linear = super::decode::srgb8_lut();
+    let linear = srgb8_lut();
     let mut e = [[0.0f32; BLOCK]; 3];
     let mut lin = [[0.0f32; BLOCK]; 3];
     let mut counts = [false; BLOCK];
@@ -298,7 +298,7 @@ fn summarise(n: usize, chunk: impl Fn(std::ops::Range<usize>) -> Acc + Sync) -> 
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::analysis::luminance::srgb8_to_linear;
+    use crate::analysis::srgb::srgb8_to_linear;
 
     fn lin(c: [u8; 3]) -> [f32; 3] {
         [

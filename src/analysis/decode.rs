@@ -20,7 +20,7 @@ use std::path::Path;
 use image::{DynamicImage, ImageDecoder, ImageError, ImageFormat, ImageReader, Limits};
 use rayon::prelude::*;
 
-use super::luminance::{srgb16_to_linear, srgb8_to_linear};
+use super::srgb::{self, srgb16_lut, srgb8_lut};
 use super::AnalysisError;
 
 /// Decoding limits.
@@ -59,7 +59,7 @@ pub struct Decoded {
 /// Pixel storage of a [`Decoded`] still.
 #[derive(Debug, Clone, PartialEq)]
 pub enum Pixels {
-    /// 8-bit sRGB code values (exact; linear light is `srgb8_to_linear(code)`).
+    /// 8-bit sRGB code values (exact; linear light is `srgb::srgb8_to_linear(code)`).
     Srgb8(Vec<u8>),
     /// Linear-light `f32`.
     Linear(Vec<f32>),
@@ -100,7 +100,7 @@ impl Pixels {
     pub fn srgb8(&self, i: usize) -> u8 {
         match self {
             Pixels::Srgb8(v) => v[i],
-            Pixels::Linear(v) => super::luminance::linear_to_srgb8(v[i]),
+            Pixels::Linear(v) => srgb::linear_to_srgb8(v[i]),
         }
     }
 
@@ -402,23 +402,6 @@ fn linearise_srgb8(codes: &[u8], out: &mut [f32], lut: &[f32; 256]) -> () {
 }
 }
 
-/// Linear light of every 8-bit sRGB code.
-pub(crate) fn srgb8_lut() -> &'static [f32; 256] {
-    static LUT: std::sync::OnceLock<[f32; 256]> = std::sync::OnceLock::new();
-    LUT.get_or_init(|| {
-        let mut t = [0.0f32; 256];
-        for (i, v) in t.iter_mut().enumerate() {
-            *v = srgb8_to_linear(i as u8);
-        }
-        t
-    })
-}
-
-fn srgb16_lut() -> &'static [f32] {
-    static LUT: std::sync::OnceLock<Vec<f32>> = std::sync::OnceLock::new();
-    LUT.get_or_init(|| (0..=u16::MAX).map(srgb16_to_linear).collect())
-}
-
 /// Per-pixel conversion of one row-chunk of `channels`-interleaved samples into linear RGB and
 /// a transparency flag. `alpha_of` gives the alpha in [0, 1] of a pixel's samples.
 fn convert<T: Copy + Sync>(
@@ -596,7 +579,7 @@ pub fn from_dynamic(image: DynamicImage) -> Result<Decoded, AnalysisError> {
                 4,
                 false,
                 true,
-                |v: f32| super::luminance::srgb_to_linear(v.clamp(0.0, 1.0)),
+                |v: f32| srgb::srgb_to_linear(v.clamp(0.0, 1.0)),
                 af,
             );
             (Pixels::Linear(r), t, false)
@@ -637,7 +620,7 @@ mod tests {
         genuine.get_pixel_mut(2, 1).0[1] = 1000;
         let d = from_dynamic(DynamicImage::ImageRgb16(genuine)).expect("decodes");
         assert!(matches!(d.pixels, Pixels::Linear(_)));
-        assert!((d.pixels.linear(3 * (5 + 2) + 1) - srgb16_to_linear(1000)).abs() < 1e-7);
+        assert!((d.pixels.linear(3 * (5 + 2) + 1) - srgb::srgb16_to_linear(1000)).abs() < 1e-7);
     }
 
     #[test]

@@ -1,7 +1,7 @@
 //! Stage 3: grey-scale Y.
 //!
-//! The sRGB transfer function (E-Lumination Eq. 3) turns encoded values C in [0, 1] into
-//! linear ones; Y = 0.2126 R + 0.7152 G + 0.0722 B of the linear values (Eq. 2 with the
+//! The sRGB transfer function (E-Lumination Eq. 3, in [`super::srgb`]) turns encoded values C
+//! in [0, 1] into linear ones; Y = 0.2126 R + 0.7152 G + 0.0722 B of the linear values (Eq. 2 with the
 //! Rec. 709 weights: the paper's `0.722` is a typo for 0.0722, the weights must sum to 1).
 //! The 8-bit Y used by the stencil and the entropy is **linear** Y, `round(255 x clamp(Y))`,
 //! not re-encoded: that is the paper's pipeline (linearise, weight, quantise) and the scale the
@@ -9,98 +9,10 @@
 
 use rayon::prelude::*;
 
+use super::srgb::{clip_unit, srgb8_lut};
+
 /// Rec. 709 / sRGB luminance weights of linear R, G, B.
 pub const Y_WEIGHTS: [f32; 3] = [0.2126, 0.7152, 0.0722];
-
-/// sRGB-encoded value in [0, 1] to linear light (Eq. 3).
-pub fn srgb_to_linear(c: f32) -> f32 {
-    if c > 0.04045 {
-        ((c + 0.055) / 1.055).powf(2.4)
-    } else {
-        c / 12.92
-    }
-}
-
-/// Linear light in [0, 1] to the sRGB encoding (inverse of Eq. 3); input is clamped to [0, 1].
-pub fn linear_to_srgb(l: f32) -> f32 {
-    let l = if l.is_finite() {
-        l.clamp(0.0, 1.0)
-    } else {
-        0.0
-    };
-    if l > 0.0031308 {
-        1.055 * l.powf(1.0 / 2.4) - 0.055
-    } else {
-        12.92 * l
-    }
-}
-
-const ENCODE_LUT_SIZE: usize = 4096;
-
-/// The table behind [`linear_to_srgb_fast`]: for each of the `ENCODE_LUT_SIZE` intervals of
-/// linear light, the exact encoding at its start `i / ENCODE_LUT_SIZE` and the difference to
-/// the next sample, side by side so one 8-byte load fetches both. Loops over many pixels
-/// fetch it once and call [`encode_with`]; its fixed size lets the compiler drop the bounds
-/// checks.
-pub type EncodeLut = [[f32; 2]; ENCODE_LUT_SIZE];
-
-/// The shared [`EncodeLut`].
-pub fn encode_lut() -> &'static EncodeLut {
-    static LUT: std::sync::OnceLock<EncodeLut> = std::sync::OnceLock::new();
-    LUT.get_or_init(|| {
-        let at = |i: usize| linear_to_srgb(i as f32 / ENCODE_LUT_SIZE as f32);
-        let mut t = [[0.0f32; 2]; ENCODE_LUT_SIZE];
-        for (i, v) in t.iter_mut().enumerate() {
-            *v = [at(i), at(i + 1) - at(i)];
-        }
-        t
-    })
-}
-
-/// `v` clipped to [0, 1], with NaN to 0. Unlike `f32::clamp` (which keeps NaN), the result
-/// is always a number, which lets the compiler convert it to an integer without checks.
-#[inline(always)]
-#[allow(clippy::manual_clamp)]
-pub(crate) fn clip_unit(v: f32) -> f32 {
-    v.max(0.0).min(1.0)
-}
-
-/// [`linear_to_srgb`] by table look-up with linear interpolation (4096 intervals; the
-/// table is exact on the linear segment and within 1e-4 elsewhere). Used where many pixels
-/// are classified; averages and previews use the exact function.
-#[inline]
-pub fn linear_to_srgb_fast(l: f32) -> f32 {
-    encode_with(encode_lut(), l)
-}
-
-/// [`linear_to_srgb_fast`] with the table ([`encode_lut`]) passed in. Not-a-number and
-/// infinities encode to 0, like [`linear_to_srgb`].
-#[inline(always)]
-pub fn encode_with(lut: &EncodeLut, l: f32) -> f32 {
-    let l = if l.is_finite() { l } else { 0.0 };
-    let x = clip_unit(l) * ENCODE_LUT_SIZE as f32;
-    // SAFETY: `x` is finite and in [0, ENCODE_LUT_SIZE] (`clip_unit` maps NaN to 0). The
-    // unchecked conversion keeps loops over pixels vectorised.
-    let i = unsafe { x.to_int_unchecked::<i32>() }.min(ENCODE_LUT_SIZE as i32 - 1);
-    let t = x - i as f32;
-    let [a, d] = lut[i as usize];
-    a + d * t
-}
-
-/// An 8-bit sRGB code value to linear light.
-pub fn srgb8_to_linear(v: u8) -> f32 {
-    srgb_to_linear(v as f32 / 255.0)
-}
-
-/// A 16-bit sRGB code value to linear light.
-pub fn srgb16_to_linear(v: u16) -> f32 {
-    srgb_to_linear(v as f32 / 65535.0)
-}
-
-/// Linear light to an 8-bit sRGB code value.
-pub fn linear_to_srgb8(l: f32) -> u8 {
-    (linear_to_srgb(l) * 255.0).round() as u8
-}
 
 /// Y of one linear RGB triple.
 #[inline]
@@ -131,7 +43,7 @@ pub fn y_plane(rgb: &[f32]) -> Vec<f32> {
 /// The Y plane of interleaved 8-bit sRGB codes: the same values as [`y_plane`] of their
 /// linear light, without storing the linear image.
 pub fn y_plane_srgb8(codes: &[u8]) -> Vec<f32> {
-    let lut = super::decode::srgb8_lut();
+    let lut = srgb8_lut();
     let mut y = vec![0.0f32; codes.len() / 3];
     y.par_chunks_mut(4096)
         .zip(codes.par_chunks(4096 * 3))
@@ -200,6 +112,7 @@ fn quantise_run(y: &[f32], y8: &mut [u8]) -> () {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::analysis::srgb::srgb8_to_linear;
 
     #[test]
     fn y_of_codes_is_y_of_their_linear_light() {
@@ -224,34 +137,6 @@ mod tests {
         assert_eq!(quantise(luminance([1.0, 0.0, 0.0])), 54);
         assert_eq!(quantise(luminance([0.0, 1.0, 0.0])), 182);
         assert_eq!(quantise(luminance([0.0, 0.0, 1.0])), 18);
-    }
-
-    #[test]
-    fn transfer_function_matches_eq3_and_inverts() {
-        // Linear branch below 0.04045, power branch above; known values.
-        assert!((srgb_to_linear(0.04) - 0.04 / 12.92).abs() < 1e-7);
-        assert!((srgb_to_linear(0.5) - 0.214_041).abs() < 1e-5);
-        assert_eq!(srgb_to_linear(0.0), 0.0);
-        assert!((srgb_to_linear(1.0) - 1.0).abs() < 1e-6);
-        for v in 0..=255u8 {
-            assert_eq!(linear_to_srgb8(srgb8_to_linear(v)), v);
-        }
-        // Asymmetric: mid-grey code 128 is far below half the light.
-        assert!(srgb8_to_linear(128) < 0.22);
-        assert!(linear_to_srgb(0.5) > 0.73);
-    }
-
-    #[test]
-    fn fast_encoding_matches_the_exact_one() {
-        let mut worst = 0.0f32;
-        for i in 0..=100_000 {
-            let l = i as f32 / 100_000.0;
-            worst = worst.max((linear_to_srgb_fast(l) - linear_to_srgb(l)).abs());
-        }
-        assert!(worst < 1e-4, "{worst}");
-        assert_eq!(linear_to_srgb_fast(-1.0), 0.0);
-        assert!((linear_to_srgb_fast(7.0) - 1.0).abs() < 1e-6);
-        assert_eq!(linear_to_srgb_fast(f32::NAN), 0.0);
     }
 
     #[test]

@@ -30,6 +30,7 @@ pub mod hues;
 pub mod luminance;
 pub mod resample;
 pub mod setup;
+pub mod srgb;
 pub mod stencil;
 
 use crate::protocol::{Analysis, Direction, StencilInfo, ThresholdMethod};

@@ -11,7 +11,7 @@ use std::path::Path;
 
 use rayon::prelude::*;
 
-use super::luminance::linear_to_srgb8;
+use super::srgb::linear_to_srgb8;
 use super::{AnalysisError, Decoded, StillReport};
 
 /// The 256-bin histogram of the 8-bit levels of the opaque pixels.

@@ -21,6 +21,7 @@
 //!   before the cut and the incoming state starts at the cut, so nothing blends across it.
 
 use super::{Rig, RigContent, RigDocument, RigError, RigLight};
+use crate::analysis::srgb::srgb_to_linear_f64;
 use crate::geometry::{Quat, Vec3};
 use crate::scene::gltf::{unity_to_gltf_intensity, GLTF_PER_UNITY_INTENSITY};
 use crate::scene::{LightKind, Scene, SceneLight, Surface};
@@ -240,8 +241,7 @@ impl Doc {
             finite(at, "rotation", &body.rotation.to_array())?;
             finite(at, "dimension", &body.dimension.to_array())?;
             let surface = body.surface.unwrap_or(scene.default_surface);
-            let grey =
-                crate::scene::xml::srgb_to_linear((surface.colour / 255.0).clamp(0.0, 1.0)) as f32;
+            let grey = srgb_to_linear_f64((surface.colour / 255.0).clamp(0.0, 1.0)) as f32;
             self.materials.push(json!({
                 "name": body.name,
                 "pbrMetallicRoughness": {

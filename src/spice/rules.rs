@@ -159,16 +159,6 @@ fn level(score: f64) -> usize {
     (score + 0.5).floor().clamp(0.0, 4.0) as usize
 }
 
-/// Linear reflectance of an sRGB-encoded grey level `v` in `[0, 1]` (IEC 61966-2-1
-/// decoding), which is what a photometer measures off a printed or painted grey.
-pub fn srgb_to_linear(v: f64) -> f64 {
-    if v <= 0.04045 {
-        v / 12.92
-    } else {
-        ((v + 0.055) / 1.055).powf(2.4)
-    }
-}
-
 /// Bounce FIS consequent (0 very_low .. 4 very_high) for term indices (colour, gloss,
 /// smoothness), each 0..4.
 ///
@@ -181,7 +171,8 @@ pub fn srgb_to_linear(v: f64) -> f64 {
 /// at most 1 1/3 steps (a black surface never bounces more than "low"). This reproduces
 /// all six Table 1 rules without overrides.
 pub fn bounce_score(colour: usize, gloss: usize, smoothness: usize) -> usize {
-    let albedo = srgb_to_linear(colour as f64 / 4.0);
+    // The linear reflectance of the encoded grey: what a photometer measures off it.
+    let albedo = crate::analysis::srgb::srgb_to_linear_f64(colour as f64 / 4.0);
     level(4.0 * albedo + (gloss + smoothness) as f64 / 6.0)
 }
 
@@ -353,15 +344,6 @@ pub fn decision_fcl() -> Result<String, fuzzy::FuzzyError> {
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn srgb_decoding() {
-        assert_eq!(srgb_to_linear(0.0), 0.0);
-        assert!((srgb_to_linear(1.0) - 1.0).abs() < 1e-12);
-        assert!((srgb_to_linear(0.5) - 0.21404).abs() < 1e-5);
-        assert!((srgb_to_linear(0.04) - 0.04 / 12.92).abs() < 1e-15);
-        assert!((srgb_to_linear(0.25) - 0.05088).abs() < 1e-5);
-    }
 
     #[test]
     fn level_rounds_halves_up_and_clamps() {

@@ -12,7 +12,7 @@ use crate::geometry::Vec3;
 use crate::protocol::{Colour, Direction, Setup};
 use crate::rig::Role;
 use crate::scene::Camera;
-use palette::{FromColor, Hsv, IntoColor, LinSrgb, Srgb};
+use palette::{FromColor, Hsv, Srgb};
 
 /// Smallest key yaw (degrees): beta 0 puts the key this far round from the camera axis, so it
 /// does not stand in front of the lens and theta still chooses its side.
@@ -246,10 +246,7 @@ impl Palette {
 
 /// 8-bit sRGB (gamma-encoded) to linear RGB in [0, 1] (the sRGB transfer function).
 pub fn srgb8_to_linear(rgb: [u8; 3]) -> [f64; 3] {
-    let lin: LinSrgb<f64> = Srgb::new(rgb[0], rgb[1], rgb[2])
-        .into_format::<f64>()
-        .into_linear();
-    [lin.red, lin.green, lin.blue]
+    rgb.map(|c| crate::analysis::srgb::srgb_to_linear_f64(f64::from(c) / 255.0))
 }
 
 /// Scale so the brightest channel is 1 (black becomes white: a light's brightness is its
@@ -268,8 +265,7 @@ pub fn normalise(c: [f64; 3]) -> [f64; 3] {
 pub fn hue_light(hue: f64, saturation: f64) -> [f64; 3] {
     let hsv: Hsv<palette::encoding::Srgb, f64> = Hsv::new(hue, saturation.clamp(0.0, 1.0), 1.0);
     let encoded: Srgb<f64> = Srgb::from_color(hsv);
-    let lin: LinSrgb<f64> = encoded.into_color();
-    normalise([lin.red, lin.green, lin.blue])
+    normalise([encoded.red, encoded.green, encoded.blue].map(crate::analysis::srgb::srgb_to_linear_f64))
 }
 
 #[cfg(test)]
