@@ -104,10 +104,7 @@ mod tests {
             .iter()
             .map(|&v| (v * 255.0) as u8)
             .collect();
-        let coded: Vec<f32> = codes
-            .iter()
-            .map(|&c| srgb::srgb8_to_linear(c))
-            .collect();
+        let coded: Vec<f32> = codes.iter().map(|&c| srgb::srgb8_to_linear(c)).collect();
         // A 4:2:0 frame of noise (odd sizes: chroma rounds up), reduced by 4.2 and 3.9.
         let (fw, fh) = (941usize, 487usize);
         let (cw, ch) = (fw.div_ceil(2), fh.div_ceil(2));

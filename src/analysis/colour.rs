@@ -12,7 +12,9 @@ use palette::{FromColor, Hsv, Srgb};
 use rayon::prelude::*;
 
 use super::hues::{self, HUE_BINS};
-use super::srgb::{encode_lut, encode_with, linear_to_srgb8, linear_to_srgb_fast, srgb8_lut, EncodeLut};
+use super::srgb::{
+    encode_lut, encode_with, linear_to_srgb8, linear_to_srgb_fast, srgb8_lut, EncodeLut,
+};
 use crate::protocol::Colour;
 
 /// Saturation cut-off: S must exceed it for a pixel to count as chromatic.

@@ -160,9 +160,7 @@ impl Decoded {
         check_size(width, height, u64::MAX)?;
         let n = width as usize * height as usize;
         if rgb.len() != n * 3 || transparent.as_ref().is_some_and(|t| t.len() != n) {
-            return Err(AnalysisError::InvalidParams(format!(
-                "pixel buffer does not match {width}x{height}"
-            )));
+            return Err(AnalysisError::BufferSize { width, height });
         }
         rgb.par_iter_mut().for_each(|v| {
             if !v.is_finite() || *v < 0.0 {

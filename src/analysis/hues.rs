@@ -106,10 +106,7 @@ pub fn dominant_hues(hist: &[u64]) -> Vec<Hue> {
         } else {
             crate::geometry::wrap_degrees(sy.atan2(sx).to_degrees())
         };
-        out.push(Hue {
-            degrees,
-            weight,
-        });
+        out.push(Hue { degrees, weight });
     }
     // Strongest (largest share) first; ties keep the order of choice.
     out.sort_by(|a, b| b.weight.total_cmp(&a.weight));

@@ -83,16 +83,90 @@ pub enum Threshold {
     Fixed(u8),
 }
 
-/// Analysis parameters.
+impl std::str::FromStr for Threshold {
+    type Err = ParamError;
+
+    /// `auto` (or `otsu`, any case) for [`Threshold::Auto`], a level from 0 to 255 for
+    /// [`Threshold::Fixed`]: the `--threshold` syntax.
+    fn from_str(s: &str) -> Result<Threshold, ParamError> {
+        let t = s.trim();
+        if t.eq_ignore_ascii_case("auto") || t.eq_ignore_ascii_case("otsu") {
+            return Ok(Threshold::Auto);
+        }
+        t.parse::<u8>()
+            .map(Threshold::Fixed)
+            .map_err(|_| ParamError::Threshold(s.to_string()))
+    }
+}
+
+/// Smallest user-given Gaussian sigma, input pixels: 0 turns the blur off.
+pub const SIGMA_MIN: f64 = 0.0;
+/// Largest user-given Gaussian sigma, input pixels (a fifth of an 8K frame's width: far
+/// beyond any useful blur, and a bound on the kernel's size).
+pub const SIGMA_MAX: f64 = 1000.0;
+/// Smallest working side, pixels. Below it SAIL's 3x3 windows and 9-pixel runs see too few
+/// pixels to measure anything (beta drifts already below about 200 px, see
+/// [`CLIP_WORKING_SIDE`]).
+pub const WORKING_SIDE_MIN: u32 = 16;
+/// Largest working side, pixels (a 16K image: the working image's buffers stay bounded).
+pub const WORKING_SIDE_MAX: u32 = 16384;
+
+/// An analysis parameter outside its range. The Display names the parameter as the CLI flag
+/// does (`sigma`, `working-side`, `threshold`), then its range and the value given.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum ParamError {
+    #[error(
+        "sigma: must be a number in [{SIGMA_MIN}, {SIGMA_MAX}] input pixels (0: no blur), got {0}"
+    )]
+    Sigma(f64),
+    #[error("working-side: must be {WORKING_SIDE_MIN} to {WORKING_SIDE_MAX} pixels, got {0}")]
+    WorkingSide(u32),
+    #[error("threshold: must be `auto` or a level from 0 to 255, got '{0}'")]
+    Threshold(String),
+}
+
+impl ParamError {
+    /// The parameter's name, as the CLI flag spells it without its dashes.
+    pub fn option(&self) -> &'static str {
+        match self {
+            ParamError::Sigma(_) => "sigma",
+            ParamError::WorkingSide(_) => "working-side",
+            ParamError::Threshold(_) => "threshold",
+        }
+    }
+}
+
+/// Checks a user-given sigma (input pixels): a number in [[`SIGMA_MIN`], [`SIGMA_MAX`]].
+/// 0 is valid and means no blur.
+pub fn check_sigma(sigma: f64) -> Result<f64, ParamError> {
+    if (SIGMA_MIN..=SIGMA_MAX).contains(&sigma) {
+        Ok(sigma)
+    } else {
+        Err(ParamError::Sigma(sigma))
+    }
+}
+
+/// Checks a working side (pixels): [`WORKING_SIDE_MIN`] to [`WORKING_SIDE_MAX`].
+pub fn check_working_side(side: u32) -> Result<u32, ParamError> {
+    if (WORKING_SIDE_MIN..=WORKING_SIDE_MAX).contains(&side) {
+        Ok(side)
+    } else {
+        Err(ParamError::WorkingSide(side))
+    }
+}
+
+/// Analysis parameters. [`analyse`] refuses parameters that [`Params::validate`] refuses.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Params {
-    /// Gaussian sigma in **input-image pixels** (after EXIF orientation). `None` = automatic:
-    /// [`DEFAULT_SIGMA_FRACTION`] x the longest side. 0 turns the blur off.
+    /// Gaussian sigma in **input-image pixels** (after EXIF orientation), in
+    /// [[`SIGMA_MIN`], [`SIGMA_MAX`]]. `None` = automatic: [`DEFAULT_SIGMA_FRACTION`] x the
+    /// longest side. 0 turns the blur off.
     pub sigma: Option<f64>,
     /// Stencil threshold.
     pub threshold: Threshold,
-    /// Longest side of the working image in pixels (default [`WORKING_SIDE`]); `None` analyses
-    /// at the input's own resolution (the 3x3 windows then see a resolution-dependent scale).
+    /// Longest side of the working image in pixels, [`WORKING_SIDE_MIN`] to
+    /// [`WORKING_SIDE_MAX`] (default [`WORKING_SIDE`]); `None` analyses at the input's own
+    /// resolution (the 3x3 windows then see a resolution-dependent scale).
     pub working_side: Option<u32>,
 }
 
@@ -107,6 +181,19 @@ impl Default for Params {
 }
 
 impl Params {
+    /// Refuses a sigma outside [[`SIGMA_MIN`], [`SIGMA_MAX`]] (negative, not-a-number,
+    /// infinite, too large) and a working side outside [`WORKING_SIDE_MIN`] to
+    /// [`WORKING_SIDE_MAX`]. Every threshold the type holds is valid.
+    pub fn validate(&self) -> Result<(), ParamError> {
+        if let Some(sigma) = self.sigma {
+            check_sigma(sigma)?;
+        }
+        if let Some(side) = self.working_side {
+            check_working_side(side)?;
+        }
+        Ok(())
+    }
+
     /// The defaults for the frames of a clip: as [`Params::default`], with the working side
     /// [`CLIP_WORKING_SIDE`].
     pub fn for_clips() -> Self {
@@ -185,8 +272,10 @@ pub enum AnalysisError {
         format: &'static str,
         message: String,
     },
-    #[error("invalid parameter: {0}")]
-    InvalidParams(String),
+    #[error("invalid parameter {0}")]
+    InvalidParams(#[from] ParamError),
+    #[error("the pixel buffer does not match {width}x{height} pixels")]
+    BufferSize { width: u32, height: u32 },
     #[error("cannot write stencil preview: {0}")]
     Write(String),
 }
@@ -197,6 +286,7 @@ pub fn analyse(
     source: &str,
     params: &Params,
 ) -> Result<StillReport, AnalysisError> {
+    params.validate()?;
     let mut warnings = Vec::new();
     if decoded.width < 3 || decoded.height < 3 {
         return Err(AnalysisError::TooSmall {
@@ -205,20 +295,7 @@ pub fn analyse(
         });
     }
     let longest = decoded.width.max(decoded.height) as f64;
-    let sigma_input = match params.sigma {
-        None => DEFAULT_SIGMA_FRACTION * longest,
-        Some(s) if s.is_finite() && s >= 0.0 => s,
-        Some(s) => {
-            return Err(AnalysisError::InvalidParams(format!(
-                "sigma must be a finite number >= 0, not {s}"
-            )))
-        }
-    };
-    if params.working_side == Some(0) {
-        return Err(AnalysisError::InvalidParams(
-            "working side must be at least 3 pixels".into(),
-        ));
-    }
+    let sigma_input = params.sigma.unwrap_or(DEFAULT_SIGMA_FRACTION * longest);
     if decoded.clipped_fraction > 0.01 {
         warnings.push(format!(
             "{:.1} % of the pixels are brighter than 1.0 (HDR) and were clipped",
@@ -229,11 +306,7 @@ pub fn analyse(
     // Stage 2a: working resolution. An opaque 8-bit image already at its working size is
     // read straight from its codes: its linear light is looked up as Y and the colour
     // statistics need it, never stored (a clip frame, reduced while converting, is one).
-    let (ww, wh, _) = resample::working_size(
-        decoded.width,
-        decoded.height,
-        params.working_side.map(|s| s.max(3)),
-    );
+    let (ww, wh, _) = resample::working_size(decoded.width, decoded.height, params.working_side);
     let direct = match &decoded.pixels {
         Pixels::Srgb8(codes)
             if decoded.transparent.is_none()
@@ -251,7 +324,7 @@ pub fn analyse(
             opaque: None,
             scale: 1.0,
         },
-        None => resample::to_working(decoded, params.working_side.map(|s| s.max(3))),
+        None => resample::to_working(decoded, params.working_side),
     };
     let scale = working.scale;
     let sigma_working = sigma_input / scale;
@@ -378,4 +451,147 @@ pub fn analyse(
         },
         direction: details,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn still(w: u32, h: u32) -> Decoded {
+        let img = image::RgbImage::from_fn(w, h, |x, y| {
+            image::Rgb([(x * 255 / w) as u8, (y * 255 / h) as u8, 40])
+        });
+        from_rgb8(&img).expect("an RGB image decodes")
+    }
+
+    #[test]
+    fn limits_are_inclusive_and_name_the_option() {
+        assert_eq!(check_sigma(0.0), Ok(0.0));
+        assert_eq!(check_sigma(SIGMA_MAX), Ok(SIGMA_MAX));
+        assert_eq!(check_working_side(WORKING_SIDE_MIN), Ok(16));
+        assert_eq!(check_working_side(WORKING_SIDE_MAX), Ok(16384));
+        for bad in [-0.5, 1000.5, f64::NAN, f64::INFINITY, f64::NEG_INFINITY] {
+            let e = check_sigma(bad).expect_err("refused");
+            assert_eq!(e.option(), "sigma");
+            assert!(e.to_string().starts_with("sigma: must be"), "{e}");
+            assert!(e.to_string().contains("(0: no blur)"), "{e}");
+        }
+        for bad in [0, 3, 15, 16385, u32::MAX] {
+            let e = check_working_side(bad).expect_err("refused");
+            assert_eq!(e, ParamError::WorkingSide(bad));
+            assert_eq!(
+                e.to_string(),
+                format!("working-side: must be 16 to 16384 pixels, got {bad}")
+            );
+        }
+    }
+
+    #[test]
+    fn params_validate_every_field() {
+        assert_eq!(Params::default().validate(), Ok(()));
+        assert_eq!(Params::for_clips().validate(), Ok(()));
+        let native = Params {
+            working_side: None,
+            sigma: Some(0.0),
+            ..Params::default()
+        };
+        assert_eq!(native.validate(), Ok(()));
+        let p = Params {
+            sigma: Some(-1.0),
+            ..Params::default()
+        };
+        assert_eq!(p.validate(), Err(ParamError::Sigma(-1.0)));
+        let p = Params {
+            working_side: Some(8),
+            ..Params::default()
+        };
+        assert_eq!(p.validate(), Err(ParamError::WorkingSide(8)));
+    }
+
+    #[test]
+    fn analyse_refuses_invalid_params_with_a_typed_error() {
+        let d = still(40, 30);
+        for p in [
+            Params {
+                sigma: Some(f64::NAN),
+                ..Params::default()
+            },
+            Params {
+                sigma: Some(2000.0),
+                ..Params::default()
+            },
+            Params {
+                working_side: Some(0),
+                ..Params::default()
+            },
+        ] {
+            match analyse(&d, "x", &p) {
+                Err(AnalysisError::InvalidParams(e)) => {
+                    assert!(e.to_string().starts_with(e.option()), "{e}");
+                }
+                other => panic!("{p:?}: {other:?}"),
+            }
+        }
+    }
+
+    #[test]
+    fn sigma_zero_is_no_blur() {
+        // A one-pixel checkerboard: any blur at all pulls its levels together, so the
+        // unblurred one keeps exactly two levels.
+        let img = image::RgbImage::from_fn(32, 32, |x, y| {
+            image::Rgb(if (x + y) % 2 == 0 { [220; 3] } else { [30; 3] })
+        });
+        let d = from_rgb8(&img).unwrap();
+        let run = |sigma| {
+            analyse(
+                &d,
+                "x",
+                &Params {
+                    sigma: Some(sigma),
+                    ..Params::default()
+                },
+            )
+            .expect("valid")
+        };
+        let levels = |r: &StillReport| {
+            let mut v: Vec<u32> = r.stencil.y.iter().map(|y| y.to_bits()).collect();
+            v.sort_unstable();
+            v.dedup();
+            v.len()
+        };
+        let sharp = run(0.0);
+        assert_eq!(sharp.working.sigma_input, 0.0);
+        assert_eq!(levels(&sharp), 2);
+        assert!((sharp.analysis.entropy - 1.0 / 8.0).abs() < 1e-12);
+        assert!(levels(&run(1.0)) > 2);
+    }
+
+    #[test]
+    fn thresholds_parse_as_the_flag_writes_them() {
+        assert_eq!("auto".parse::<Threshold>(), Ok(Threshold::Auto));
+        assert_eq!("Otsu".parse::<Threshold>(), Ok(Threshold::Auto));
+        assert_eq!("0".parse::<Threshold>(), Ok(Threshold::Fixed(0)));
+        assert_eq!("255".parse::<Threshold>(), Ok(Threshold::Fixed(255)));
+        for bad in ["256", "-1", "bright", ""] {
+            let e = bad.parse::<Threshold>().expect_err("refused");
+            assert_eq!(e.option(), "threshold");
+            assert!(e.to_string().contains(&format!("'{bad}'")), "{e}");
+        }
+    }
+
+    #[test]
+    fn an_extreme_aspect_ratio_is_analysed_or_refused_never_a_panic() {
+        for (w, h) in [(2000, 3), (3, 2000), (16384, 4)] {
+            let d = still(w, h);
+            for side in [Some(WORKING_SIDE_MIN), Some(WORKING_SIDE), None] {
+                let p = Params {
+                    working_side: side,
+                    ..Params::default()
+                };
+                if let Ok(r) = analyse(&d, "x", &p) {
+                    assert!((0.0..=1.0).contains(&r.analysis.entropy));
+                }
+            }
+        }
+    }
 }

@@ -188,12 +188,23 @@ mod tests {
         }
         for i in 0..=1000 {
             let c = i as f64 / 1000.0;
-            assert!((linear_to_srgb_f64(srgb_to_linear_f64(c)) - c).abs() < 1e-12, "{c}");
-            assert!((srgb_to_linear_f64(linear_to_srgb_f64(c)) - c).abs() < 1e-12, "{c}");
+            assert!(
+                (linear_to_srgb_f64(srgb_to_linear_f64(c)) - c).abs() < 1e-12,
+                "{c}"
+            );
+            assert!(
+                (srgb_to_linear_f64(linear_to_srgb_f64(c)) - c).abs() < 1e-12,
+                "{c}"
+            );
             let c32 = c as f32;
-            assert!((linear_to_srgb(srgb_to_linear(c32)) - c32).abs() < 1e-5, "{c}");
+            assert!(
+                (linear_to_srgb(srgb_to_linear(c32)) - c32).abs() < 1e-5,
+                "{c}"
+            );
             // The f32 and f64 functions are the same function.
-            assert!((f64::from(srgb_to_linear(c32)) - srgb_to_linear_f64(f64::from(c32))).abs() < 1e-6);
+            assert!(
+                (f64::from(srgb_to_linear(c32)) - srgb_to_linear_f64(f64::from(c32))).abs() < 1e-6
+            );
         }
         for v in [0u16, 1, 257, 1000, 32768, 65534, 65535] {
             assert_eq!(srgb16_lut()[v as usize], srgb16_to_linear(v));

@@ -127,10 +127,20 @@ impl Default for Options {
     }
 }
 
+/// Smallest candidate grid spacing, metres.
+pub const MIN_GRID_SPACING: f64 = 0.01;
+/// Smallest light range, metres.
+pub const MIN_RANGE: f64 = 0.01;
+/// Smallest candidate point budget.
+pub const MIN_POINT_BUDGET: usize = 8;
+
 impl Options {
-    /// Refuse options the placement cannot use (non-finite or too small spacing or range, no
-    /// alternatives, a budget under 8 points).
-    pub fn check(&self) -> Result<(), SpiceError> {
+    /// Refuse options the placement cannot use (non-finite, or spacing and range under
+    /// [`MIN_GRID_SPACING`] and [`MIN_RANGE`], a negative clearance, alternatives outside 1 to
+    /// [`MAX_ALTERNATIVES`], a budget under [`MIN_POINT_BUDGET`] points), with a
+    /// [`SpiceError::InvalidOption`] that names the option as its CLI flag does
+    /// (`grid-spacing`, `range`, `clearance`, `alternatives`, `point-budget`).
+    pub fn validate(&self) -> Result<(), SpiceError> {
         let positive = |name: &'static str, v: f64, min: f64| {
             if v.is_finite() && v >= min {
                 Ok(())
@@ -141,8 +151,8 @@ impl Options {
                 })
             }
         };
-        positive("grid-spacing", self.grid_spacing, 0.01)?;
-        positive("range", self.range, 0.01)?;
+        positive("grid-spacing", self.grid_spacing, MIN_GRID_SPACING)?;
+        positive("range", self.range, MIN_RANGE)?;
         positive("clearance", self.clearance, 0.0)?;
         if self.alternatives == 0 || self.alternatives > MAX_ALTERNATIVES {
             return Err(SpiceError::InvalidOption {
@@ -150,13 +160,21 @@ impl Options {
                 message: format!("must be 1 to {MAX_ALTERNATIVES}, got {}", self.alternatives),
             });
         }
-        if self.point_budget < 8 {
+        if self.point_budget < MIN_POINT_BUDGET {
             return Err(SpiceError::InvalidOption {
                 name: "point-budget",
-                message: format!("must be at least 8, got {}", self.point_budget),
+                message: format!(
+                    "must be at least {MIN_POINT_BUDGET}, got {}",
+                    self.point_budget
+                ),
             });
         }
         Ok(())
+    }
+
+    /// The former name of [`Options::validate`].
+    pub fn check(&self) -> Result<(), SpiceError> {
+        self.validate()
     }
 }
 
@@ -206,7 +224,7 @@ pub struct Placement {
 impl Planner {
     /// Check the scene, build the candidate grid and run both FIS for every character.
     pub fn new(scene: &Scene, systems: Systems<'_>, options: Options) -> Result<Self, SpiceError> {
-        options.check()?;
+        options.validate()?;
         check_scene(scene)?;
         let camera = scene
             .active_camera()
@@ -637,6 +655,72 @@ pub fn situation_from_count(characters: usize) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn options_are_refused_with_the_option_name() {
+        assert!(Options::default().validate().is_ok());
+        let base = Options::default;
+        for (opts, option, words) in [
+            (
+                Options {
+                    grid_spacing: 0.0,
+                    ..base()
+                },
+                "grid-spacing",
+                ">= 0.01, got 0",
+            ),
+            (
+                Options {
+                    range: f64::NAN,
+                    ..base()
+                },
+                "range",
+                "got NaN",
+            ),
+            (
+                Options {
+                    clearance: -1.0,
+                    ..base()
+                },
+                "clearance",
+                ">= 0, got -1",
+            ),
+            (
+                Options {
+                    alternatives: 0,
+                    ..base()
+                },
+                "alternatives",
+                "1 to 100, got 0",
+            ),
+            (
+                Options {
+                    alternatives: 101,
+                    ..base()
+                },
+                "alternatives",
+                "got 101",
+            ),
+            (
+                Options {
+                    point_budget: 7,
+                    ..base()
+                },
+                "point-budget",
+                "at least 8, got 7",
+            ),
+        ] {
+            match opts.validate() {
+                Err(e @ SpiceError::InvalidOption { name, .. }) => {
+                    assert_eq!(name, option);
+                    let text = e.to_string();
+                    assert!(text.starts_with(&format!("{option}: must be")), "{text}");
+                    assert!(text.contains(words), "{text:?} should say {words}");
+                }
+                other => panic!("{opts:?}: {other:?}"),
+            }
+        }
+    }
 
     #[test]
     fn k_best_enumerates_sums_in_order_and_skips_disallowed() {

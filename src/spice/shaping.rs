@@ -265,7 +265,9 @@ pub fn normalise(c: [f64; 3]) -> [f64; 3] {
 pub fn hue_light(hue: f64, saturation: f64) -> [f64; 3] {
     let hsv: Hsv<palette::encoding::Srgb, f64> = Hsv::new(hue, saturation.clamp(0.0, 1.0), 1.0);
     let encoded: Srgb<f64> = Srgb::from_color(hsv);
-    normalise([encoded.red, encoded.green, encoded.blue].map(crate::analysis::srgb::srgb_to_linear_f64))
+    normalise(
+        [encoded.red, encoded.green, encoded.blue].map(crate::analysis::srgb::srgb_to_linear_f64),
+    )
 }
 
 #[cfg(test)]

@@ -59,8 +59,13 @@ pub enum VideoError {
     NothingInRange { first: f64, last: f64 },
     #[error("no frame could be analysed: {0}")]
     NothingAnalysed(String),
-    #[error("invalid option: {0}")]
-    InvalidOption(String),
+    /// A [`VideoOptions`] field outside its range: `name` as the CLI flag spells it without
+    /// its dashes, `message` the range and the value given.
+    #[error("{name}: {message}")]
+    InvalidOption { name: &'static str, message: String },
+    /// An analysis parameter outside its range (see [`crate::analysis::Params::validate`]).
+    #[error(transparent)]
+    InvalidParams(#[from] crate::analysis::ParamError),
     #[error("FFmpeg error: {0}")]
     Ffmpeg(String),
     #[error("internal error: {0}")]
@@ -112,53 +117,67 @@ impl Default for VideoOptions {
     }
 }
 
-fn check_positive(name: &str, value: Option<f64>, allow_zero: bool) -> Result<(), VideoError> {
-    match value {
-        Some(v) if !v.is_finite() => Err(VideoError::InvalidOption(format!(
-            "{name} must be a finite number, got {v}"
-        ))),
-        Some(v) if v < 0.0 || (!allow_zero && v == 0.0) => Err(VideoError::InvalidOption(format!(
-            "{name} must be {}, got {v}",
-            if allow_zero {
-                "zero or positive"
-            } else {
-                "positive"
-            }
-        ))),
-        _ => Ok(()),
+/// Largest `fps` of a resampled track.
+pub const MAX_FPS: f64 = 1000.0;
+
+/// `Err` naming the option unless `value` is a finite number above 0 (or at 0 when
+/// `allow_zero`).
+fn check_number(name: &'static str, value: f64, allow_zero: bool) -> Result<(), VideoError> {
+    let ok = value.is_finite() && (value > 0.0 || (allow_zero && value == 0.0));
+    if ok {
+        Ok(())
+    } else {
+        Err(VideoError::InvalidOption {
+            name,
+            message: format!(
+                "must be a finite number {} 0, got {value}",
+                if allow_zero { ">=" } else { ">" }
+            ),
+        })
     }
 }
 
 impl VideoOptions {
-    /// Refuses negative, zero, NaN or infinite values and an empty time range, with a message
-    /// that names the option.
+    /// Refuses negative, zero (except `start`), not-a-number or infinite values, `fps` above
+    /// [`MAX_FPS`], a cut threshold outside (0, 1] and an empty time range, each with a
+    /// [`VideoError::InvalidOption`] that names the option as its CLI flag does (`step-ms`,
+    /// `start`, `end`, `fps`, `smoothing-sigma`, `cut-threshold`).
     pub fn validate(&self) -> Result<(), VideoError> {
-        check_positive("step-ms", self.step_ms, false)?;
-        check_positive("start", self.start, true)?;
-        check_positive("end", self.end, false)?;
-        check_positive("fps", self.fps, false)?;
-        check_positive("smoothing sigma", Some(self.smoothing_sigma), false)?;
+        let optional = [
+            ("step-ms", self.step_ms, false),
+            ("start", self.start, true),
+            ("end", self.end, false),
+            ("fps", self.fps, false),
+        ];
+        for (name, value, allow_zero) in optional {
+            if let Some(v) = value {
+                check_number(name, v, allow_zero)?;
+            }
+        }
+        check_number("smoothing-sigma", self.smoothing_sigma, false)?;
         if let Some(fps) = self.fps {
-            if fps > 1000.0 {
-                return Err(VideoError::InvalidOption(format!(
-                    "fps must be at most 1000, got {fps}"
-                )));
+            if fps > MAX_FPS {
+                return Err(VideoError::InvalidOption {
+                    name: "fps",
+                    message: format!("must be at most {MAX_FPS}, got {fps}"),
+                });
             }
         }
         if !(self.cut_threshold.is_finite()
             && self.cut_threshold > 0.0
             && self.cut_threshold <= 1.0)
         {
-            return Err(VideoError::InvalidOption(format!(
-                "cut-threshold must be in (0, 1], got {}",
-                self.cut_threshold
-            )));
+            return Err(VideoError::InvalidOption {
+                name: "cut-threshold",
+                message: format!("must be in (0, 1], got {}", self.cut_threshold),
+            });
         }
         if let (Some(start), Some(end)) = (self.start, self.end) {
             if end <= start {
-                return Err(VideoError::InvalidOption(format!(
-                    "end ({end} s) must be after start ({start} s)"
-                )));
+                return Err(VideoError::InvalidOption {
+                    name: "end",
+                    message: format!("must be after start ({start} s), got {end} s"),
+                });
             }
         }
         Ok(())
@@ -326,13 +345,15 @@ impl FrameAnalyser for StillAnalyser {
     }
 }
 
-/// Analyses a clip with the project's still analyser: see [`analyse_clip_with`].
+/// Analyses a clip with the project's still analyser: see [`analyse_clip_with`]. Invalid
+/// `params` are refused ([`VideoError::InvalidParams`]) before the file is opened.
 pub fn analyse_clip(
     path: &Path,
     opts: &VideoOptions,
     params: &crate::analysis::Params,
     progress: &mut dyn FnMut(Progress),
 ) -> Result<ClipOutcome, VideoError> {
+    params.validate()?;
     let analyser = StillAnalyser {
         params: params.clone(),
     };
@@ -355,69 +376,122 @@ mod tests {
 
     #[test]
     fn invalid_options_are_refused_with_the_option_name() {
-        let cases: Vec<(VideoOptions, &str)> = vec![
+        let base = VideoOptions::default;
+        let cases: Vec<(VideoOptions, &str, &str)> = vec![
             (
                 VideoOptions {
                     step_ms: Some(0.0),
-                    ..Default::default()
+                    ..base()
                 },
                 "step-ms",
+                "got 0",
             ),
             (
                 VideoOptions {
                     step_ms: Some(-5.0),
-                    ..Default::default()
+                    ..base()
                 },
                 "step-ms",
+                "got -5",
             ),
             (
                 VideoOptions {
                     fps: Some(f64::NAN),
-                    ..Default::default()
+                    ..base()
                 },
                 "fps",
+                "got NaN",
+            ),
+            (
+                VideoOptions {
+                    fps: Some(1000.5),
+                    ..base()
+                },
+                "fps",
+                "at most 1000",
             ),
             (
                 VideoOptions {
                     start: Some(-1.0),
-                    ..Default::default()
+                    ..base()
                 },
                 "start",
+                ">= 0",
             ),
             (
                 VideoOptions {
                     start: Some(2.0),
                     end: Some(2.0),
-                    ..Default::default()
+                    ..base()
                 },
-                "after start",
+                "end",
+                "after start (2 s), got 2 s",
             ),
             (
                 VideoOptions {
                     end: Some(f64::INFINITY),
-                    ..Default::default()
+                    ..base()
                 },
                 "end",
+                "got inf",
+            ),
+            (
+                VideoOptions {
+                    smoothing_sigma: 0.0,
+                    ..base()
+                },
+                "smoothing-sigma",
+                "> 0",
             ),
             (
                 VideoOptions {
                     cut_threshold: 0.0,
-                    ..Default::default()
+                    ..base()
                 },
                 "cut-threshold",
+                "(0, 1]",
+            ),
+            (
+                VideoOptions {
+                    cut_threshold: 1.5,
+                    ..base()
+                },
+                "cut-threshold",
+                "got 1.5",
             ),
         ];
-        for (opts, needle) in cases {
-            let err = opts.validate().expect_err("must be refused").to_string();
-            assert!(err.contains(needle), "{err:?} should name {needle}");
+        for (opts, option, words) in cases {
+            match opts.validate() {
+                Err(e @ VideoError::InvalidOption { name, .. }) => {
+                    assert_eq!(name, option, "{e}");
+                    let text = e.to_string();
+                    assert!(text.starts_with(&format!("{option}: must be")), "{text}");
+                    assert!(text.contains(words), "{text:?} should say {words}");
+                }
+                other => panic!("{opts:?}: {other:?}"),
+            }
         }
         let ok = VideoOptions {
             start: Some(0.0),
             end: Some(0.5),
             step_ms: Some(0.5),
-            fps: Some(30.0),
+            fps: Some(MAX_FPS),
+            cut_threshold: 1.0,
             ..Default::default()
         };
         assert!(ok.validate().is_ok());
+    }
+
+    #[test]
+    fn clip_analysis_refuses_invalid_params_before_opening_the_file() {
+        let params = crate::analysis::Params {
+            sigma: Some(-2.0),
+            ..crate::analysis::Params::for_clips()
+        };
+        let missing = Path::new("/nonexistent/clip.mp4");
+        match analyse_clip(missing, &VideoOptions::default(), &params, &mut |_| {}) {
+            Err(VideoError::InvalidParams(e)) => assert_eq!(e.option(), "sigma"),
+            other => panic!("{other:?}"),
+        }
     }
 }

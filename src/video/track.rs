@@ -30,8 +30,8 @@
 use splines::{Interpolation, Key as SplineKey, Spline};
 
 use super::sampler::TIME_EPSILON;
-use crate::geometry::{angle_difference_deg, wrap_degrees};
 use super::VideoOptions;
+use crate::geometry::{angle_difference_deg, wrap_degrees};
 use crate::protocol::{Analysis, RawValues, Setup, Timing};
 
 /// Re-exported for the callers that unwrap a track's theta (see [`crate::geometry`]).
@@ -599,8 +599,14 @@ mod tests {
         let out = resample(&seg, 100.0, 0.6);
         let got: Vec<f64> = out.iter().map(|a| a.direction.theta).collect();
         for (i, pair) in got.windows(2).enumerate() {
-            assert!(angle_difference_deg(pair[1], pair[0]).abs() < 3.0, "{i}: {pair:?}");
-            assert!(angle_difference_deg(pair[1], pair[0]) >= -1e-9, "{i}: {pair:?}");
+            assert!(
+                angle_difference_deg(pair[1], pair[0]).abs() < 3.0,
+                "{i}: {pair:?}"
+            );
+            assert!(
+                angle_difference_deg(pair[1], pair[0]) >= -1e-9,
+                "{i}: {pair:?}"
+            );
         }
         for (i, &th) in thetas.iter().enumerate() {
             assert!(angle_difference_deg(got[i * 10], th).abs() < 1e-9);

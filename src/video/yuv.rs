@@ -25,8 +25,8 @@
 //! edges (a white/black boundary inside one output pixel) the encoded mean is darker. The
 //! clip-against-still tests in `tests/video_analysis.rs` bound the effect on θ, β and entropy.
 
-use crate::analysis::srgb::clip_unit;
 use crate::analysis::resample::{area_weights, reduce_row, FixedTaps};
+use crate::analysis::srgb::clip_unit;
 
 #[cfg(target_arch = "x86_64")]
 use std::arch::x86_64 as arch;
