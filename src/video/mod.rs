@@ -8,8 +8,10 @@
 //! segment, optionally smoothed and resampled with Catmull-Rom splines.
 //!
 //! Modules, in the order data flows through them:
-//! - [`decode`]: probing (still or video, by content), demuxing, multithreaded decoding,
-//!   seeking, conversion of sampled frames to RGB.
+//! - [`probe`]: still or video (by content); opening a clip's container, stream and decoder.
+//! - [`decode`]: demuxing, multithreaded decoding, seeking, skipping unneeded frames.
+//! - [`convert`]: sampled frames to RGB at the analyser's size ([`yuv`] or swscale), and the
+//!   luma signatures of the cut detector.
 //! - [`sampler`]: which decoded frames are analysed (`step_ms`, `start`, `end`).
 //! - [`cuts`]: the hard-cut detector (block-luma frame difference, adaptive threshold).
 //! - [`pipeline`]: decode thread -> bounded channel -> rayon workers -> re-ordering.
@@ -17,9 +19,11 @@
 //!
 //! `docs/video.md` documents the measures, conventions and choices.
 
+pub mod convert;
 pub mod cuts;
 pub mod decode;
 pub mod pipeline;
+pub mod probe;
 pub mod sampler;
 pub mod track;
 pub mod yuv;
@@ -28,8 +32,8 @@ use std::path::Path;
 
 use crate::protocol::{Analysis, Lighting};
 
-pub use decode::{probe, MediaKind, VideoInfo};
 pub use pipeline::analyse_clip_with;
+pub use probe::{probe, MediaKind, VideoInfo};
 
 /// An RGB frame handed to the analyser: 8-bit sRGB (as decoded and converted by FFmpeg),
 /// row-major, top row first, no padding.

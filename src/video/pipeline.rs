@@ -25,8 +25,9 @@ use std::sync::mpsc;
 
 use rayon::iter::{ParallelBridge, ParallelIterator};
 
+use super::convert::Converter;
 use super::cuts::CutDetector;
-use super::decode::{share, Clip, Converter, DecodeEvent};
+use super::decode::{share, Clip, DecodeEvent};
 use super::sampler::{Sampler, Verdict};
 use super::track::{self, Key};
 use super::{source_name, ClipOutcome, FrameAnalyser, Progress, VideoError, VideoOptions};
