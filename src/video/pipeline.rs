@@ -371,6 +371,9 @@ fn early_end(
     })
 }
 
+/// The decoding thread: decodes the clip (seeking for `start`), judges every frame with the
+/// sampler, detects cuts, and sends the sampled frames to the workers as jobs and everything
+/// else as events. Returns what it found.
 fn decode_thread(
     path: &Path,
     clip: &mut Clip,
@@ -385,134 +388,22 @@ fn decode_thread(
     let may_skip =
         !opts.decode_every_frame && (opts.step_ms.is_some() || opts.start.is_some_and(|s| s > 0.0));
     let needed = |after: Option<f64>, time: f64| sampler.borrow().may_sample(after, time);
-    let mut detector = CutDetector::new(opts.cut_threshold);
-    let mut converter = Converter::new();
-    let mut summary = Summary::default();
-    let mut segment = 0u32;
-    let mut seq = 0u64;
-    let mut fatal: Option<VideoError> = None;
-
-    let mut on_decoded = |event: DecodeEvent| -> ControlFlow<()> {
-        match event {
-            DecodeEvent::Error {
-                time,
-                message,
-                counts,
-            } => {
-                if counts {
-                    summary.decode_errors += 1;
-                    // A gap in the picture sequence: do not compare across it.
-                    detector.reset();
-                }
-                let _ = events.send(Event::Warning(Warning {
-                    source: source.to_string(),
-                    time,
-                    message,
-                }));
-                ControlFlow::Continue(())
-            }
-            DecodeEvent::Skipped { time } => {
-                let verdict = summary.judge(&mut sampler.borrow_mut(), time);
-                if verdict == Verdict::After {
-                    return ControlFlow::Break(());
-                }
-                if verdict == Verdict::Before {
-                    return ControlFlow::Continue(());
-                }
-                summary.frames_skipped += 1;
-                if verdict == Verdict::Sample {
-                    // may_sample guarantees this cannot happen, short of a damaged stream
-                    // whose frames the sampler did not all see.
-                    let _ = events.send(Event::Warning(Warning {
-                        source: source.to_string(),
-                        time: Some(time),
-                        message:
-                            "a sampled frame was skipped by the decoder (use --decode-every-frame)"
-                                .into(),
-                    }));
-                }
-                progress_tick(&summary, &events);
-                ControlFlow::Continue(())
-            }
-            DecodeEvent::Unskipped { time } => {
-                // Counted as a skipped frame of the range (or before it): uncounted.
-                summary.frames_seen = summary.frames_seen.saturating_sub(1);
-                if time >= sampler.borrow().start() - super::sampler::TIME_EPSILON {
-                    summary.frames_in_range = summary.frames_in_range.saturating_sub(1);
-                    summary.frames_skipped = summary.frames_skipped.saturating_sub(1);
-                }
-                ControlFlow::Continue(())
-            }
-            DecodeEvent::Frame { frame, time, index } => {
-                let mut verdict = summary.judge(&mut sampler.borrow_mut(), time);
-                match verdict {
-                    Verdict::Before => return ControlFlow::Continue(()),
-                    Verdict::After => return ControlFlow::Break(()),
-                    Verdict::Skip | Verdict::Sample => {}
-                }
-                match converter.signature(frame) {
-                    Ok(Some(signature)) => {
-                        if detector.push(signature).is_some() {
-                            // Every segment begins with an analysis of its first frame.
-                            verdict = Verdict::Sample;
-                            segment += 1;
-                            let _ = events.send(Event::Cut(Cut {
-                                source: source.to_string(),
-                                time,
-                                frame: index,
-                            }));
-                        }
-                    }
-                    Ok(None) => detector.reset(),
-                    Err(e) => {
-                        fatal = Some(e);
-                        return ControlFlow::Break(());
-                    }
-                }
-                if verdict == Verdict::Sample {
-                    match share(frame) {
-                        Ok(picture) => {
-                            let job = Job {
-                                seq,
-                                time,
-                                frame: index,
-                                segment,
-                                picture,
-                            };
-                            seq += 1;
-                            if jobs.send(job).is_err() {
-                                return ControlFlow::Break(());
-                            }
-                        }
-                        Err(e) => {
-                            fatal = Some(e);
-                            return ControlFlow::Break(());
-                        }
-                    }
-                }
-                progress_tick(&summary, &events);
-                ControlFlow::Continue(())
-            }
-        }
+    let needed = may_skip.then_some(&needed as &dyn Fn(Option<f64>, f64) -> bool);
+    let mut decoding = Decoding {
+        sampler: &sampler,
+        detector: CutDetector::new(opts.cut_threshold),
+        converter: Converter::new(),
+        summary: Summary::default(),
+        segment: 0,
+        seq: 0,
+        fatal: None,
+        source,
+        jobs,
+        events,
     };
-
-    // Seek targets, tried in turn. A demuxer without an index (MPEG-TS) can land after the
-    // target, or on a picture the decoder cannot start from, so that the first frame comes
-    // after `start`: then seek further back (2 s, 10 s), and at last decode from the
-    // beginning.
     let start = opts.start.filter(|&s| s > 0.0);
-    let targets: Vec<Option<f64>> = match start {
-        Some(s) => [0.0, 2.0, 10.0]
-            .iter()
-            .map(|back| s - back)
-            .filter(|&t| t > 0.0)
-            .map(Some)
-            .chain([None])
-            .collect(),
-        None => vec![None],
-    };
-    for (attempt, target) in targets.iter().enumerate() {
-        let seeked = match *target {
+    for (attempt, target) in seek_targets(start).into_iter().enumerate() {
+        let seeked = match target {
             Some(t) => clip.seek(t),
             // From the beginning: reopened, as a seek back to the start can itself land late.
             None if attempt > 0 => {
@@ -521,49 +412,240 @@ fn decode_thread(
             }
             None => false,
         };
-        let mut verify = target.is_some();
-        let mut held: Vec<(Option<f64>, String)> = Vec::new();
-        let mut overshot = false;
-        let mut on_event = |event: DecodeEvent| -> ControlFlow<()> {
-            match event {
-                // Held until the attempt is known to be the one kept.
-                DecodeEvent::Error { time, message, .. } if verify => {
-                    held.push((time, message));
-                    ControlFlow::Continue(())
-                }
-                DecodeEvent::Frame { time, .. } | DecodeEvent::Skipped { time }
-                    if verify && time > start.unwrap_or(0.0) + super::sampler::TIME_EPSILON =>
-                {
-                    overshot = true;
-                    ControlFlow::Break(())
-                }
-                event => {
-                    if verify {
-                        verify = false;
-                        for (time, message) in held.drain(..) {
-                            let _ = on_decoded(DecodeEvent::Error {
-                                time,
-                                message,
-                                counts: true,
-                            });
-                        }
-                    }
-                    on_decoded(event)
-                }
-            }
-        };
-        clip.run(
-            seeked,
-            may_skip.then_some(&needed as &dyn Fn(Option<f64>, f64) -> bool),
-            &mut on_event,
-        );
+        let overshot = decode_attempt(clip, seeked, target.is_some(), start, needed, &mut decoding);
         if !overshot {
             break;
         }
     }
-    drop(jobs);
-    match fatal {
-        Some(e) => Err(e),
-        None => Ok(summary),
+    decoding.finish()
+}
+
+/// Seek targets for `start`, tried in turn. A demuxer without an index (MPEG-TS) can land
+/// after the target, or on a picture the decoder cannot start from, so that the first frame
+/// comes after `start`: then seek further back (2 s, 10 s), and at last decode from the
+/// beginning (`None`). Without a start: from the beginning only.
+fn seek_targets(start: Option<f64>) -> Vec<Option<f64>> {
+    match start {
+        Some(s) => [0.0, 2.0, 10.0]
+            .iter()
+            .map(|back| s - back)
+            .filter(|&t| t > 0.0)
+            .map(Some)
+            .chain([None])
+            .collect(),
+        None => vec![None],
+    }
+}
+
+/// Decodes the clip from where it stands (`seeked`: after a seek). With `verify`, the first
+/// frame is checked first: when it comes after `start` the attempt stops and `true` is
+/// returned, with nothing passed on (its warnings are held until the first frame is known
+/// good, and then passed on).
+fn decode_attempt(
+    clip: &mut Clip,
+    seeked: bool,
+    mut verify: bool,
+    start: Option<f64>,
+    needed: Option<&dyn Fn(Option<f64>, f64) -> bool>,
+    decoding: &mut Decoding<'_>,
+) -> bool {
+    let mut held: Vec<(Option<f64>, String)> = Vec::new();
+    let mut overshot = false;
+    let mut on_event = |event: DecodeEvent| -> ControlFlow<()> {
+        match event {
+            // Held until the attempt is known to be the one kept.
+            DecodeEvent::Error { time, message, .. } if verify => {
+                held.push((time, message));
+                ControlFlow::Continue(())
+            }
+            DecodeEvent::Frame { time, .. } | DecodeEvent::Skipped { time }
+                if verify && time > start.unwrap_or(0.0) + super::sampler::TIME_EPSILON =>
+            {
+                overshot = true;
+                ControlFlow::Break(())
+            }
+            event => {
+                if verify {
+                    verify = false;
+                    for (time, message) in held.drain(..) {
+                        decoding.on_error(time, message, true);
+                    }
+                }
+                decoding.on_event(event)
+            }
+        }
+    };
+    clip.run(seeked, needed, &mut on_event);
+    overshot
+}
+
+/// The decoding thread's state: the sampler's and the cut detector's, the counts, and where
+/// jobs and events go.
+struct Decoding<'a> {
+    /// Shared with the decoder's `needed` test, which asks it about frames ahead.
+    sampler: &'a RefCell<Sampler>,
+    detector: CutDetector,
+    /// For the cut signatures of frames without a luma plane.
+    converter: Converter,
+    summary: Summary,
+    segment: u32,
+    /// Sequence number of the next job.
+    seq: u64,
+    /// The error that stopped decoding.
+    fatal: Option<VideoError>,
+    source: &'a str,
+    jobs: mpsc::SyncSender<Job>,
+    events: mpsc::Sender<Event>,
+}
+
+impl Decoding<'_> {
+    fn on_event(&mut self, event: DecodeEvent) -> ControlFlow<()> {
+        match event {
+            DecodeEvent::Error {
+                time,
+                message,
+                counts,
+            } => {
+                self.on_error(time, message, counts);
+                ControlFlow::Continue(())
+            }
+            DecodeEvent::Skipped { time } => self.on_skipped(time),
+            DecodeEvent::Unskipped { time } => {
+                self.on_unskipped(time);
+                ControlFlow::Continue(())
+            }
+            DecodeEvent::Frame { frame, time, index } => self.on_frame(frame, time, index),
+        }
+    }
+
+    fn warn(&self, time: Option<f64>, message: String) {
+        let _ = self.events.send(Event::Warning(Warning {
+            source: self.source.to_string(),
+            time,
+            message,
+        }));
+    }
+
+    /// A decoding problem: a warning, and when it `counts`, a decode error and a gap in the
+    /// picture sequence, which the cut detector does not compare across.
+    fn on_error(&mut self, time: Option<f64>, message: String, counts: bool) {
+        if counts {
+            self.summary.decode_errors += 1;
+            self.detector.reset();
+        }
+        self.warn(time, message);
+    }
+
+    /// A frame the decoder skipped: counted (in the range) as skipped.
+    fn on_skipped(&mut self, time: f64) -> ControlFlow<()> {
+        let verdict = self.summary.judge(&mut self.sampler.borrow_mut(), time);
+        match verdict {
+            Verdict::After => return ControlFlow::Break(()),
+            Verdict::Before => return ControlFlow::Continue(()),
+            Verdict::Skip => {}
+            Verdict::Sample => {
+                // may_sample guarantees this cannot happen, short of a damaged stream whose
+                // frames the sampler did not all see.
+                self.warn(
+                    Some(time),
+                    "a sampled frame was skipped by the decoder (use --decode-every-frame)".into(),
+                );
+            }
+        }
+        self.summary.frames_skipped += 1;
+        progress_tick(&self.summary, &self.events);
+        ControlFlow::Continue(())
+    }
+
+    /// A frame counted as skipped that came out decoded after all: uncounted from the whole
+    /// run, and from the range when it was in it.
+    fn on_unskipped(&mut self, time: f64) {
+        let summary = &mut self.summary;
+        summary.frames_seen = summary.frames_seen.saturating_sub(1);
+        if time >= self.sampler.borrow().start() - super::sampler::TIME_EPSILON {
+            summary.frames_in_range = summary.frames_in_range.saturating_sub(1);
+            summary.frames_skipped = summary.frames_skipped.saturating_sub(1);
+        }
+    }
+
+    /// A decoded frame: judged, passed to the cut detector, and sent to the workers when it
+    /// is sampled or starts a segment.
+    fn on_frame(&mut self, frame: &VideoFrame, time: f64, index: u64) -> ControlFlow<()> {
+        let mut verdict = self.summary.judge(&mut self.sampler.borrow_mut(), time);
+        match verdict {
+            Verdict::Before => return ControlFlow::Continue(()),
+            Verdict::After => return ControlFlow::Break(()),
+            Verdict::Skip | Verdict::Sample => {}
+        }
+        match self.starts_segment(frame, time, index) {
+            // Every segment begins with an analysis of its first frame.
+            Ok(true) => verdict = Verdict::Sample,
+            Ok(false) => {}
+            Err(e) => {
+                self.fatal = Some(e);
+                return ControlFlow::Break(());
+            }
+        }
+        if verdict == Verdict::Sample {
+            self.send_job(frame, time, index)?;
+        }
+        progress_tick(&self.summary, &self.events);
+        ControlFlow::Continue(())
+    }
+
+    /// Gives the frame's signature to the cut detector; at a cut, reports it and starts the
+    /// next segment (`true`).
+    fn starts_segment(
+        &mut self,
+        frame: &VideoFrame,
+        time: f64,
+        index: u64,
+    ) -> Result<bool, VideoError> {
+        let Some(signature) = self.converter.signature(frame)? else {
+            self.detector.reset();
+            return Ok(false);
+        };
+        if self.detector.push(signature).is_none() {
+            return Ok(false);
+        }
+        self.segment += 1;
+        let _ = self.events.send(Event::Cut(Cut {
+            source: self.source.to_string(),
+            time,
+            frame: index,
+        }));
+        Ok(true)
+    }
+
+    /// Sends a sampled frame (a new reference to its picture) to the workers; breaks when
+    /// they are gone or the picture cannot be referenced.
+    fn send_job(&mut self, frame: &VideoFrame, time: f64, index: u64) -> ControlFlow<()> {
+        let picture = match share(frame) {
+            Ok(picture) => picture,
+            Err(e) => {
+                self.fatal = Some(e);
+                return ControlFlow::Break(());
+            }
+        };
+        let job = Job {
+            seq: self.seq,
+            time,
+            frame: index,
+            segment: self.segment,
+            picture,
+        };
+        self.seq += 1;
+        if self.jobs.send(job).is_err() {
+            return ControlFlow::Break(());
+        }
+        ControlFlow::Continue(())
+    }
+
+    /// The summary, or the error that stopped decoding. The job channel closes here.
+    fn finish(self) -> Result<Summary, VideoError> {
+        match self.fatal {
+            Some(e) => Err(e),
+            None => Ok(self.summary),
+        }
     }
 }
