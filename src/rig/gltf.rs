@@ -223,6 +223,77 @@ struct Doc {
 }
 
 impl Doc {
+    fn new() -> Doc {
+        Doc {
+            b: Builder {
+                bin: Vec::new(),
+                views: Vec::new(),
+                accessors: Vec::new(),
+            },
+            nodes: Vec::new(),
+            meshes: Vec::new(),
+            materials: Vec::new(),
+            cameras: Vec::new(),
+            lights: Vec::new(),
+        }
+    }
+
+    /// The document root over everything added, with the `scenes` (the first the default)
+    /// and the track's `animation`; and the binary buffer.
+    fn into_gltf(
+        mut self,
+        doc: &RigDocument,
+        scenes: Vec<Value>,
+        animation: Option<Value>,
+    ) -> (Value, Vec<u8>) {
+        self.b.align();
+        let mut used = Vec::new();
+        if !self.lights.is_empty() {
+            used.push("KHR_lights_punctual");
+        }
+        if animation.is_some() {
+            used.push("KHR_animation_pointer");
+        }
+        let mut root = json!({
+            "asset": {
+                "version": "2.0",
+                "generator": concat!("elumination ", env!("CARGO_PKG_VERSION")),
+                "extras": {
+                    "scene": doc.scene, "source": doc.source,
+                    "intensityConversion": format!("glTF intensity = {GLTF_PER_UNITY_INTENSITY} x Unity intensity (candela for point and spot, lux for directional)"),
+                    "spotInnerFraction": SPOT_INNER_FRACTION
+                }
+            },
+            "extensionsUsed": used,
+            "scene": 0,
+            "scenes": scenes,
+            "nodes": self.nodes,
+            "meshes": self.meshes,
+            "materials": self.materials,
+            "accessors": self.b.accessors,
+            "bufferViews": self.b.views,
+            "buffers": [{"byteLength": self.b.bin.len()}],
+        });
+        if let Some(obj) = root.as_object_mut() {
+            if !self.lights.is_empty() {
+                obj.insert(
+                    "extensions".into(),
+                    json!({"KHR_lights_punctual": {"lights": self.lights}}),
+                );
+            }
+            if used.is_empty() {
+                obj.remove("extensionsUsed");
+            }
+            if !self.cameras.is_empty() {
+                obj.insert("cameras".into(), Value::Array(self.cameras));
+            }
+            if let Some(animation) = animation {
+                obj.insert("animations".into(), json!([animation]));
+            }
+        }
+        (root, self.b.bin)
+    }
+
     fn node(&mut self, v: Value) -> usize {
         self.nodes.push(v);
         self.nodes.len() - 1
@@ -412,219 +483,250 @@ fn track_samples(keys: &[(f64, Rig)], cuts: &[f64]) -> Vec<(f32, usize)> {
     out
 }
 
+/// The glTF JSON and binary buffer of a rig document: the set (shared root nodes), then one
+/// glTF scene per alternative or one animated scene for a track, then the document root.
 fn build(scene: &Scene, doc: &RigDocument) -> Result<(Value, Vec<u8>), RigError> {
-    let mut d = Doc {
-        b: Builder {
-            bin: Vec::new(),
-            views: Vec::new(),
-            accessors: Vec::new(),
-        },
-        nodes: Vec::new(),
-        meshes: Vec::new(),
-        materials: Vec::new(),
-        cameras: Vec::new(),
-        lights: Vec::new(),
-    };
+    let mut d = Doc::new();
     let roots = d.set(scene)?;
-    let mut scenes = Vec::new();
-    let mut animations = Vec::new();
-    let mut uses_pointer = false;
     let base_extras = storyboard_extras(scene);
-    match &doc.content {
-        RigContent::Alternatives(rigs) => {
-            if rigs.is_empty() {
-                let mut extras = base_extras.clone();
-                extras.insert("rank".into(), json!(0));
-                scenes.push(json!({"name": scene.name, "nodes": roots, "extras": extras}));
-            }
-            for (i, rig) in rigs.iter().enumerate() {
-                let name = format!("alternative_{}", i + 1);
-                let (group, _) = d.rig_group(&name, rig)?;
-                let mut nodes = roots.clone();
-                nodes.push(group);
-                let mut extras = base_extras.clone();
-                extras.insert("rank".into(), json!(i + 1));
-                extras.insert("score".into(), json!(rig.score));
-                if let Value::Object(s) = setup_json(rig) {
-                    extras.extend(s);
-                }
-                let label = if i == 0 {
-                    format!("{} ({name}, best)", scene.name)
-                } else {
-                    format!("{} ({name})", scene.name)
-                };
-                scenes.push(json!({"name": label, "nodes": nodes, "extras": extras}));
-            }
-        }
+    let (scenes, animation) = match &doc.content {
+        RigContent::Alternatives(rigs) => (
+            alternative_scenes(&mut d, scene, &roots, &base_extras, rigs)?,
+            None,
+        ),
         RigContent::Track(track) => {
-            let Some((_, first)) = track.keys.first() else {
-                return Err(RigError::Empty);
-            };
-            for (t, rig) in &track.keys {
-                finite("track", "key time", &[*t])?;
-                let same = rig.lights.len() == first.lights.len()
-                    && rig
-                        .lights
-                        .iter()
-                        .zip(&first.lights)
-                        .all(|(a, b)| a.name == b.name && a.kind == b.kind);
-                if !same {
-                    return Err(RigError::Track(format!(
-                        "the key at {t} s does not have the first key's lights (same names and types)"
-                    )));
-                }
-            }
-            if track.keys.windows(2).any(|w| w[1].0 <= w[0].0) {
-                return Err(RigError::Track("key times must increase".into()));
-            }
-            let first_light = d.lights.len();
-            let (group, light_nodes) = d.rig_group("rig", first)?;
-            let mut nodes = roots.clone();
-            nodes.push(group);
-            let mut extras = base_extras.clone();
-            extras.insert("cuts".into(), json!(track.cuts));
-            scenes.push(json!({"name": scene.name, "nodes": nodes, "extras": extras}));
+            let (scene, animation) = track_scene(&mut d, scene, &roots, &base_extras, track)?;
+            (vec![scene], Some(animation))
+        }
+    };
+    Ok(d.into_gltf(doc, scenes, animation))
+}
 
-            let samples = track_samples(&track.keys, &track.cuts);
-            let times: Vec<f32> = samples.iter().map(|(t, _)| *t).collect();
-            let input = d.b.floats(&times, "SCALAR", 1, None);
-            let mut samplers = Vec::new();
-            let mut channels = Vec::new();
-            let mut add = |d: &mut Doc, data: Vec<f32>, ty: &str, comps: usize, target: Value| {
-                let output = d.b.floats(&data, ty, comps, None);
-                samplers.push(json!({"input": input, "output": output, "interpolation": "LINEAR"}));
-                channels.push(json!({"sampler": samplers.len() - 1, "target": target}));
-            };
-            for (j, node) in light_nodes.iter().enumerate() {
-                let light_index = first_light + j;
-                let at = |k: usize| track.keys.get(k).and_then(|(_, r)| r.lights.get(j));
-                let mut translation = Vec::new();
-                let mut rotation = Vec::new();
-                let mut intensity = Vec::new();
-                let mut colour = Vec::new();
-                let mut outer = Vec::new();
-                let mut inner = Vec::new();
-                let mut prev_q: Option<Quat> = None;
-                for &(_, k) in &samples {
-                    let Some(l) = at(k) else {
-                        return Err(RigError::Track("key without this light".into()));
-                    };
-                    finite(&l.name, "position", &l.position.to_array())?;
-                    finite(&l.name, "intensity", &[l.intensity])?;
-                    finite(&l.name, "colour", &l.colour)?;
-                    finite(&l.name, "spot angle", &[l.spot_angle])?;
-                    translation.extend(f32s(&l.position.to_array()));
-                    let mut q = aim(l.position, l.target, l.rotation);
-                    if let Some(p) = prev_q {
-                        if p.x * q.x + p.y * q.y + p.z * q.z + p.w * q.w < 0.0 {
-                            q = Quat {
-                                x: -q.x,
-                                y: -q.y,
-                                z: -q.z,
-                                w: -q.w,
-                            };
-                        }
-                    }
-                    prev_q = Some(q);
-                    rotation.extend(f32s(&q.to_array()));
-                    intensity.push(unity_to_gltf_intensity(l.kind, l.intensity) as f32);
-                    colour.extend(f32s(&l.colour));
-                    let (i, o) = cone(l.spot_angle);
-                    inner.push(i as f32);
-                    outer.push(o as f32);
-                }
-                add(
-                    &mut d,
-                    translation,
-                    "VEC3",
-                    3,
-                    json!({"node": node, "path": "translation"}),
-                );
-                add(
-                    &mut d,
-                    rotation,
-                    "VEC4",
-                    4,
-                    json!({"node": node, "path": "rotation"}),
-                );
-                let pointer = |p: String| json!({"path": "pointer", "extensions": {"KHR_animation_pointer": {"pointer": p}}});
-                let base = format!("/extensions/KHR_lights_punctual/lights/{light_index}");
-                add(
-                    &mut d,
-                    intensity,
-                    "SCALAR",
-                    1,
-                    pointer(format!("{base}/intensity")),
-                );
-                add(&mut d, colour, "VEC3", 3, pointer(format!("{base}/color")));
-                if first.lights.get(j).map(|l| l.kind) == Some(LightKind::Spot) {
-                    add(
-                        &mut d,
-                        outer,
-                        "SCALAR",
-                        1,
-                        pointer(format!("{base}/spot/outerConeAngle")),
-                    );
-                    add(
-                        &mut d,
-                        inner,
-                        "SCALAR",
-                        1,
-                        pointer(format!("{base}/spot/innerConeAngle")),
-                    );
-                }
-            }
-            uses_pointer = true;
-            animations
-                .push(json!({"name": "light_track", "samplers": samplers, "channels": channels}));
+/// One glTF scene per alternative, the best first (`alternative_N` groups over the shared
+/// roots); a scene of the set alone when there is none.
+fn alternative_scenes(
+    d: &mut Doc,
+    scene: &Scene,
+    roots: &[usize],
+    base_extras: &Map<String, Value>,
+    rigs: &[Rig],
+) -> Result<Vec<Value>, RigError> {
+    let mut scenes = Vec::new();
+    if rigs.is_empty() {
+        let mut extras = base_extras.clone();
+        extras.insert("rank".into(), json!(0));
+        scenes.push(json!({"name": scene.name, "nodes": roots, "extras": extras}));
+    }
+    for (i, rig) in rigs.iter().enumerate() {
+        let name = format!("alternative_{}", i + 1);
+        let (group, _) = d.rig_group(&name, rig)?;
+        let mut nodes = roots.to_vec();
+        nodes.push(group);
+        let mut extras = base_extras.clone();
+        extras.insert("rank".into(), json!(i + 1));
+        extras.insert("score".into(), json!(rig.score));
+        if let Value::Object(s) = setup_json(rig) {
+            extras.extend(s);
+        }
+        let label = if i == 0 {
+            format!("{} ({name}, best)", scene.name)
+        } else {
+            format!("{} ({name})", scene.name)
+        };
+        scenes.push(json!({"name": label, "nodes": nodes, "extras": extras}));
+    }
+    Ok(scenes)
+}
+
+/// Refuses a track whose keys do not all have the first key's lights (same names and types,
+/// same order), whose key times are not finite, or do not increase. Returns the first key.
+fn check_track(track: &super::RigTrack) -> Result<&Rig, RigError> {
+    let Some((_, first)) = track.keys.first() else {
+        return Err(RigError::Empty);
+    };
+    for (t, rig) in &track.keys {
+        finite("track", "key time", &[*t])?;
+        let same = rig.lights.len() == first.lights.len()
+            && rig
+                .lights
+                .iter()
+                .zip(&first.lights)
+                .all(|(a, b)| a.name == b.name && a.kind == b.kind);
+        if !same {
+            return Err(RigError::Track(format!(
+                "the key at {t} s does not have the first key's lights (same names and types)"
+            )));
         }
     }
-    d.b.align();
-    let mut used = Vec::new();
-    if !d.lights.is_empty() {
-        used.push("KHR_lights_punctual");
+    if track.keys.windows(2).any(|w| w[1].0 <= w[0].0) {
+        return Err(RigError::Track("key times must increase".into()));
     }
-    if uses_pointer {
-        used.push("KHR_animation_pointer");
+    Ok(first)
+}
+
+/// The scene of a track (its first key's lights in a `rig` group) and its `light_track`
+/// animation: translation and rotation channels on each light node, `KHR_animation_pointer`
+/// channels for intensity, colour and (spots) the cone angles.
+fn track_scene(
+    d: &mut Doc,
+    scene: &Scene,
+    roots: &[usize],
+    base_extras: &Map<String, Value>,
+    track: &super::RigTrack,
+) -> Result<(Value, Value), RigError> {
+    let first = check_track(track)?;
+    let first_light = d.lights.len();
+    let (group, light_nodes) = d.rig_group("rig", first)?;
+    let mut nodes = roots.to_vec();
+    nodes.push(group);
+    let mut extras = base_extras.clone();
+    extras.insert("cuts".into(), json!(track.cuts));
+    let gltf_scene = json!({"name": scene.name, "nodes": nodes, "extras": extras});
+
+    let samples = track_samples(&track.keys, &track.cuts);
+    let times: Vec<f32> = samples.iter().map(|(t, _)| *t).collect();
+    let mut animation = Animation::new(d.b.floats(&times, "SCALAR", 1, None));
+    for (j, &node) in light_nodes.iter().enumerate() {
+        let curves = LightCurves::sample(track, &samples, j)?;
+        let spot = first.lights.get(j).map(|l| l.kind) == Some(LightKind::Spot);
+        animation.add_light(d, node, first_light + j, curves, spot);
     }
-    let mut root = json!({
-        "asset": {
-            "version": "2.0",
-            "generator": concat!("elumination ", env!("CARGO_PKG_VERSION")),
-            "extras": {
-                "scene": doc.scene, "source": doc.source,
-                "intensityConversion": format!("glTF intensity = {GLTF_PER_UNITY_INTENSITY} x Unity intensity (candela for point and spot, lux for directional)"),
-                "spotInnerFraction": SPOT_INNER_FRACTION
+    Ok((gltf_scene, animation.into_json()))
+}
+
+/// The values of one light at every sample time of a track, as glTF stores them.
+struct LightCurves {
+    translation: Vec<f32>,
+    rotation: Vec<f32>,
+    intensity: Vec<f32>,
+    colour: Vec<f32>,
+    outer: Vec<f32>,
+    inner: Vec<f32>,
+}
+
+impl LightCurves {
+    /// Light `j` of the key each sample shows. Successive rotations are kept in the same
+    /// hemisphere of quaternions, so that linear interpolation takes the short way.
+    fn sample(
+        track: &super::RigTrack,
+        samples: &[(f32, usize)],
+        j: usize,
+    ) -> Result<LightCurves, RigError> {
+        let mut c = LightCurves {
+            translation: Vec::new(),
+            rotation: Vec::new(),
+            intensity: Vec::new(),
+            colour: Vec::new(),
+            outer: Vec::new(),
+            inner: Vec::new(),
+        };
+        let mut prev_q: Option<Quat> = None;
+        for &(_, k) in samples {
+            let Some(l) = track.keys.get(k).and_then(|(_, r)| r.lights.get(j)) else {
+                return Err(RigError::Track("key without this light".into()));
+            };
+            finite(&l.name, "position", &l.position.to_array())?;
+            finite(&l.name, "intensity", &[l.intensity])?;
+            finite(&l.name, "colour", &l.colour)?;
+            finite(&l.name, "spot angle", &[l.spot_angle])?;
+            c.translation.extend(f32s(&l.position.to_array()));
+            let mut q = aim(l.position, l.target, l.rotation);
+            if let Some(p) = prev_q {
+                if p.x * q.x + p.y * q.y + p.z * q.z + p.w * q.w < 0.0 {
+                    q = Quat {
+                        x: -q.x,
+                        y: -q.y,
+                        z: -q.z,
+                        w: -q.w,
+                    };
+                }
             }
-        },
-        "extensionsUsed": used,
-        "scene": 0,
-        "scenes": scenes,
-        "nodes": d.nodes,
-        "meshes": d.meshes,
-        "materials": d.materials,
-        "accessors": d.b.accessors,
-        "bufferViews": d.b.views,
-        "buffers": [{"byteLength": d.b.bin.len()}],
-    });
-    if let Some(obj) = root.as_object_mut() {
-        if !d.lights.is_empty() {
-            obj.insert(
-                "extensions".into(),
-                json!({"KHR_lights_punctual": {"lights": d.lights}}),
+            prev_q = Some(q);
+            c.rotation.extend(f32s(&q.to_array()));
+            c.intensity
+                .push(unity_to_gltf_intensity(l.kind, l.intensity) as f32);
+            c.colour.extend(f32s(&l.colour));
+            let (i, o) = cone(l.spot_angle);
+            c.inner.push(i as f32);
+            c.outer.push(o as f32);
+        }
+        Ok(c)
+    }
+}
+
+/// A glTF animation under construction: LINEAR samplers sharing one time accessor.
+struct Animation {
+    input: usize,
+    samplers: Vec<Value>,
+    channels: Vec<Value>,
+}
+
+impl Animation {
+    fn new(input: usize) -> Animation {
+        Animation {
+            input,
+            samplers: Vec::new(),
+            channels: Vec::new(),
+        }
+    }
+
+    /// A sampler over `data` (`ty`, `comps` floats per sample) and its channel to `target`.
+    fn add(&mut self, d: &mut Doc, data: &[f32], ty: &str, comps: usize, target: Value) {
+        let output = d.b.floats(data, ty, comps, None);
+        self.samplers
+            .push(json!({"input": self.input, "output": output, "interpolation": "LINEAR"}));
+        self.channels
+            .push(json!({"sampler": self.samplers.len() - 1, "target": target}));
+    }
+
+    /// The channels of one light: its node's translation and rotation, and through
+    /// `KHR_animation_pointer` the light's intensity, colour and, for a spot, cone angles.
+    fn add_light(&mut self, d: &mut Doc, node: usize, light: usize, c: LightCurves, spot: bool) {
+        self.add(
+            d,
+            &c.translation,
+            "VEC3",
+            3,
+            json!({"node": node, "path": "translation"}),
+        );
+        self.add(
+            d,
+            &c.rotation,
+            "VEC4",
+            4,
+            json!({"node": node, "path": "rotation"}),
+        );
+        let pointer = |p: String| json!({"path": "pointer", "extensions": {"KHR_animation_pointer": {"pointer": p}}});
+        let base = format!("/extensions/KHR_lights_punctual/lights/{light}");
+        self.add(
+            d,
+            &c.intensity,
+            "SCALAR",
+            1,
+            pointer(format!("{base}/intensity")),
+        );
+        self.add(d, &c.colour, "VEC3", 3, pointer(format!("{base}/color")));
+        if spot {
+            self.add(
+                d,
+                &c.outer,
+                "SCALAR",
+                1,
+                pointer(format!("{base}/spot/outerConeAngle")),
+            );
+            self.add(
+                d,
+                &c.inner,
+                "SCALAR",
+                1,
+                pointer(format!("{base}/spot/innerConeAngle")),
             );
         }
-        if used.is_empty() {
-            obj.remove("extensionsUsed");
-        }
-        if !d.cameras.is_empty() {
-            obj.insert("cameras".into(), Value::Array(d.cameras));
-        }
-        if !animations.is_empty() {
-            obj.insert("animations".into(), Value::Array(animations));
-        }
     }
-    Ok((root, d.b.bin))
+
+    fn into_json(self) -> Value {
+        json!({"name": "light_track", "samplers": self.samplers, "channels": self.channels})
+    }
 }
 
 fn base64(data: &[u8]) -> String {
