@@ -4,13 +4,15 @@
 //!
 //! 1. [`decode`]: every still format the `image` crate is built with here, EXIF orientation,
 //!    alpha (< 50 %) as background, header-first size limit. Colour becomes linear-light
-//!    `f32` RGB (sRGB transfer removed with Eq. 3; float formats are already linear).
-//! 2. [`resample`] then [`blur`]: the still is area-averaged (in linear light) down to the
-//!    working resolution (longest side [`WORKING_SIDE`] px, never upscaled), then every
-//!    colour channel gets a separable `f32` Gaussian blur. sigma defaults to
-//!    [`DEFAULT_SIGMA_FRACTION`] of the input's longest side.
-//! 3. [`luminance`]: Y = 0.2126 R + 0.7152 G + 0.0722 B of the blurred linear RGB, quantised to
-//!    8-bit **linear** Y in [0, 255].
+//!    `f32` RGB (sRGB transfer removed with Eq. 3, [`srgb`]; float formats are already
+//!    linear); 8-bit stills keep their codes and are linearised through a table.
+//! 2. [`resample`]: the still is area-averaged (in linear light) down to the working
+//!    resolution (longest side [`WORKING_SIDE`] px, never upscaled).
+//! 3. [`luminance`] then [`blur`]: Y = 0.2126 R + 0.7152 G + 0.0722 B of the linear working
+//!    image, then a separable `f32` Gaussian blur of that one plane. Both steps are linear, so
+//!    this is the Y of the paper's blurred channels, at a third of the work. sigma defaults
+//!    to [`DEFAULT_SIGMA_FRACTION`] of the input's longest side. The blurred Y is quantised
+//!    to 8-bit **linear** Y in [0, 255].
 //! 4. [`stencil`]: Otsu (or fixed) threshold, Y > threshold is foreground; transparent pixels are
 //!    always background.
 //! 5. [`direction`]: SAIL's theta (3x3 centres of mass) and beta (runs along the light axis x').
@@ -19,6 +21,8 @@
 //! 8. [`hues`]: up to five dominant hues from a circular hue histogram.
 //! 9. [`setup`]: three-point (with key/fill ratio) or cross keys.
 //!
+//! [`Params::validate`] holds the limits of the parameters ([`SIGMA_MIN`]..[`SIGMA_MAX`],
+//! [`WORKING_SIDE_MIN`]..[`WORKING_SIDE_MAX`]); [`analyse`] refuses what it refuses.
 //! `docs/analysis.md` documents every unit, convention and cut-off.
 
 pub mod blur;
