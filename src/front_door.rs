@@ -140,10 +140,9 @@ impl AnalyseOptions {
                 "max-pixels: must be at least 1".into(),
             ));
         }
-        self.video.validate().map_err(|e| match e {
-            VideoError::InvalidOption(m) => Error::InvalidOption(m),
-            e => Error::InvalidOption(e.to_string()),
-        })
+        self.video
+            .validate()
+            .map_err(|e| Error::InvalidOption(e.to_string()))
     }
 }
 
@@ -615,7 +614,7 @@ pub fn light_scene(
     source: &str,
     options: &LightOptions,
 ) -> Result<Lit> {
-    options.placement.check().map_err(|e| match e {
+    options.placement.validate().map_err(|e| match e {
         spice::SpiceError::InvalidOption { name, message } => {
             Error::InvalidOption(format!("{name}: {message}"))
         }

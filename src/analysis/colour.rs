@@ -14,8 +14,8 @@ use rayon::prelude::*;
 
 use super::hues::{self, HUE_BINS};
 #[cfg(test)]
-use super::luminance::linear_to_srgb_fast;
-use super::luminance::{encode_lut, encode_with, linear_to_srgb8, EncodeLut};
+use super::srgb::linear_to_srgb_fast;
+use super::srgb::{encode_lut, encode_with, linear_to_srgb8, srgb8_lut, EncodeLut};
 use crate::protocol::Colour;
 
 /// Saturation cut-off: S must exceed it for a pixel to count as chromatic.
@@ -23,8 +23,8 @@ pub const MIN_SATURATION: f32 = 0.15;
 /// Value cut-off: V must exceed it for a pixel to count as chromatic.
 pub const MIN_VALUE: f32 = 0.1;
 
-#[cfg(test)]
 /// HSV (hue degrees in [0, 360), S, V in [0, 1]) of a linear RGB pixel, via its sRGB encoding.
+#[cfg(test)]
 pub fn hsv_of_linear(rgb: [f32; 3]) -> (f32, f32, f32) {
     let s = Srgb::new(
         linear_to_srgb_fast(rgb[0]),
@@ -121,7 +121,7 @@ fn accumulate(pixels: Option<&[f32]>, codes: Option<&[u8]>, opaque: Option<&[boo
     let mut sum = [0.0f64; 3];
     let mut opaque_count = 0u64;
     let n = pixels.map_or(0, |p| p.len()).max(codes.map_or(0, |c| c.len())) / 3;
-    let linear = super::decode::srgb8_lut();
+    let linear = srgb8_lut();
     let mut e = [[0.0f32; BLOCK]; 3];
     let mut lin = [[0.0f32; BLOCK]; 3];
     let mut counts = [false; BLOCK];
@@ -297,7 +297,7 @@ fn summarise(n: usize, chunk: impl Fn(std::ops::Range<usize>) -> Acc + Sync) -> 
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::analysis::luminance::srgb8_to_linear;
+    use crate::analysis::srgb::srgb8_to_linear;
 
     fn lin(c: [u8; 3]) -> [f32; 3] {
         [
@@ -340,9 +340,12 @@ mod tests {
                 "{c:?}"
             );
             if s > 1e-3 {
-                let d = (hue_degrees(c) - hsv.hue.into_positive_degrees()).rem_euclid(360.0);
+                let d = crate::geometry::angular_distance_deg(
+                    f64::from(hue_degrees(c)),
+                    f64::from(hsv.hue.into_positive_degrees()),
+                );
                 assert!(
-                    d.min(360.0 - d) < 1e-2,
+                    d < 1e-2,
                     "{c:?}: {} vs {}",
                     hue_degrees(c),
                     hsv.hue.into_positive_degrees()

@@ -181,12 +181,7 @@ impl AnalyzeArgs {
 }
 
 fn parse_threshold(s: &str) -> Result<Threshold, String> {
-    if s.eq_ignore_ascii_case("auto") || s.eq_ignore_ascii_case("otsu") {
-        return Ok(Threshold::Auto);
-    }
-    s.parse::<u8>()
-        .map(Threshold::Fixed)
-        .map_err(|_| format!("'{s}' is neither `auto` nor a level from 0 to 255"))
+    s.parse::<Threshold>().map_err(|e| e.to_string())
 }
 
 fn reference(path: &Path) -> Reference {

@@ -8,8 +8,10 @@
 //! segment, optionally smoothed and resampled with Catmull-Rom splines.
 //!
 //! Modules, in the order data flows through them:
-//! - [`decode`]: probing (still or video, by content), demuxing, multithreaded decoding,
-//!   seeking, conversion of sampled frames to RGB.
+//! - [`probe`]: still or video (by content); opening a clip's container, stream and decoder.
+//! - [`decode`]: demuxing, multithreaded decoding, seeking, skipping unneeded frames.
+//! - [`convert`]: sampled frames to RGB at the analyser's size ([`yuv`] or swscale), and the
+//!   luma signatures of the cut detector.
 //! - [`sampler`]: which decoded frames are analysed (`step_ms`, `start`, `end`).
 //! - [`cuts`]: the hard-cut detector (block-luma frame difference, adaptive threshold).
 //! - [`pipeline`]: decode thread -> bounded channel -> rayon workers -> re-ordering.
@@ -17,20 +19,22 @@
 //!
 //! `docs/video.md` documents the measures, conventions and choices.
 
+pub(crate) mod convert;
 pub(crate) mod cuts;
 pub(crate) mod decode;
 pub(crate) mod pipeline;
+pub(crate) mod probe;
 pub(crate) mod sampler;
 pub(crate) mod track;
 pub(crate) mod yuv;
 
 use std::path::Path;
 
-use crate::protocol::{Analysis, Lighting, Setup};
+use crate::protocol::{Analysis, Lighting};
 
 pub use cuts::DEFAULT_CUT_THRESHOLD;
-pub use decode::{probe, MediaKind, VideoInfo};
 pub use pipeline::analyse_clip_with;
+pub use probe::{probe, MediaKind, VideoInfo};
 
 /// An RGB frame handed to the analyser: 8-bit sRGB (as decoded and converted by FFmpeg),
 /// row-major, top row first, no padding.
@@ -60,8 +64,13 @@ pub enum VideoError {
     NothingInRange { first: f64, last: f64 },
     #[error("no frame could be analysed: {0}")]
     NothingAnalysed(String),
-    #[error("invalid option: {0}")]
-    InvalidOption(String),
+    /// A [`VideoOptions`] field outside its range: `name` as the CLI flag spells it without
+    /// its dashes, `message` the range and the value given.
+    #[error("{name}: {message}")]
+    InvalidOption { name: &'static str, message: String },
+    /// An analysis parameter outside its range (see [`crate::analysis::Params::validate`]).
+    #[error(transparent)]
+    InvalidParams(#[from] crate::analysis::ParamError),
     #[error("FFmpeg error: {0}")]
     Ffmpeg(String),
     #[error("internal error: {0}")]
@@ -113,53 +122,67 @@ impl Default for VideoOptions {
     }
 }
 
-fn check_positive(name: &str, value: Option<f64>, allow_zero: bool) -> Result<(), VideoError> {
-    match value {
-        Some(v) if !v.is_finite() => Err(VideoError::InvalidOption(format!(
-            "{name} must be a finite number, got {v}"
-        ))),
-        Some(v) if v < 0.0 || (!allow_zero && v == 0.0) => Err(VideoError::InvalidOption(format!(
-            "{name} must be {}, got {v}",
-            if allow_zero {
-                "zero or positive"
-            } else {
-                "positive"
-            }
-        ))),
-        _ => Ok(()),
+/// Largest `fps` of a resampled track.
+pub const MAX_FPS: f64 = 1000.0;
+
+/// `Err` naming the option unless `value` is a finite number above 0 (or at 0 when
+/// `allow_zero`).
+fn check_number(name: &'static str, value: f64, allow_zero: bool) -> Result<(), VideoError> {
+    let ok = value.is_finite() && (value > 0.0 || (allow_zero && value == 0.0));
+    if ok {
+        Ok(())
+    } else {
+        Err(VideoError::InvalidOption {
+            name,
+            message: format!(
+                "must be a finite number {} 0, got {value}",
+                if allow_zero { ">=" } else { ">" }
+            ),
+        })
     }
 }
 
 impl VideoOptions {
-    /// Refuses negative, zero, NaN or infinite values and an empty time range, with a message
-    /// that names the option.
+    /// Refuses negative, zero (except `start`), not-a-number or infinite values, `fps` above
+    /// [`MAX_FPS`], a cut threshold outside (0, 1] and an empty time range, each with a
+    /// [`VideoError::InvalidOption`] that names the option as its CLI flag does (`step-ms`,
+    /// `start`, `end`, `fps`, `smoothing-sigma`, `cut-threshold`).
     pub fn validate(&self) -> Result<(), VideoError> {
-        check_positive("step-ms", self.step_ms, false)?;
-        check_positive("start", self.start, true)?;
-        check_positive("end", self.end, false)?;
-        check_positive("fps", self.fps, false)?;
-        check_positive("smoothing sigma", Some(self.smoothing_sigma), false)?;
+        let optional = [
+            ("step-ms", self.step_ms, false),
+            ("start", self.start, true),
+            ("end", self.end, false),
+            ("fps", self.fps, false),
+        ];
+        for (name, value, allow_zero) in optional {
+            if let Some(v) = value {
+                check_number(name, v, allow_zero)?;
+            }
+        }
+        check_number("smoothing-sigma", self.smoothing_sigma, false)?;
         if let Some(fps) = self.fps {
-            if fps > 1000.0 {
-                return Err(VideoError::InvalidOption(format!(
-                    "fps must be at most 1000, got {fps}"
-                )));
+            if fps > MAX_FPS {
+                return Err(VideoError::InvalidOption {
+                    name: "fps",
+                    message: format!("must be at most {MAX_FPS}, got {fps}"),
+                });
             }
         }
         if !(self.cut_threshold.is_finite()
             && self.cut_threshold > 0.0
             && self.cut_threshold <= 1.0)
         {
-            return Err(VideoError::InvalidOption(format!(
-                "cut-threshold must be in (0, 1], got {}",
-                self.cut_threshold
-            )));
+            return Err(VideoError::InvalidOption {
+                name: "cut-threshold",
+                message: format!("must be in (0, 1], got {}", self.cut_threshold),
+            });
         }
         if let (Some(start), Some(end)) = (self.start, self.end) {
             if end <= start {
-                return Err(VideoError::InvalidOption(format!(
-                    "end ({end} s) must be after start ({start} s)"
-                )));
+                return Err(VideoError::InvalidOption {
+                    name: "end",
+                    message: format!("must be after start ({start} s), got {end} s"),
+                });
             }
         }
         Ok(())
@@ -209,7 +232,9 @@ pub struct FrameReport {
 /// Reads the lighting of one RGB frame: the still analyser as the video processor sees it.
 ///
 /// Implemented for closures `Fn(&RgbFrame, &str) -> Result<Analysis, String>`; the `&str` is
-/// the source name to put into the analysis. The pipeline fills `timing` and `raw` itself.
+/// the source name to put into the analysis. The pipeline fills `timing` and `raw` itself,
+/// and the track replaces each frame's `setup` with the one chosen from its (smoothed)
+/// entropy and the previous frame's setup ([`track::select_setups`]).
 pub trait FrameAnalyser: Sync {
     fn analyse_frame(&self, frame: &RgbFrame, source: &str) -> Result<Analysis, String>;
 
@@ -238,15 +263,6 @@ pub trait FrameAnalyser: Sync {
                 remarks: Vec::new(),
             })
     }
-
-    /// The setup of a track frame given its (smoothed) entropy, the previous frame's setup in
-    /// the same segment and the setup the still analyser chose for the frame alone.
-    ///
-    /// The default is the E-Lumination selector with hysteresis: from ThreePoint switch to
-    /// CrossKeys only when entropy > 0.65, back to ThreePoint only when entropy <= 0.6.
-    fn select_setup(&self, entropy: f64, previous: Option<&Setup>, per_frame: &Setup) -> Setup {
-        track::setup_with_hysteresis(entropy, previous, per_frame)
-    }
 }
 
 impl<F> FrameAnalyser for F
@@ -259,8 +275,7 @@ where
 }
 
 /// The project's still analyser (`crate::analysis`) as a [`FrameAnalyser`]: stages 2-9 on
-/// each frame, and `analysis::setup::select` (with the previous frame's setup) for the
-/// hysteresis of the track. Frames larger than the working resolution are reduced to it
+/// each frame. Frames larger than the working resolution are reduced to it
 /// while they are converted ([`yuv`]: area averaging of the encoded Y′CbCr planes; the still
 /// path averages in linear light, see docs/video.md). The still analyser's per-frame remarks
 /// are not repeated for every frame of a clip.
@@ -299,10 +314,6 @@ impl FrameAnalyser for StillAnalyser {
         Self::run(frame, source, &self.params).map(|r| r.analysis)
     }
 
-    fn select_setup(&self, entropy: f64, previous: Option<&Setup>, _per_frame: &Setup) -> Setup {
-        crate::analysis::setup::select(entropy, previous)
-    }
-
     /// The analyser's working resolution (longest side `working_side`, never enlarged).
     fn frame_size(&self, width: u32, height: u32) -> (u32, u32) {
         let longest = width.max(height);
@@ -339,13 +350,15 @@ impl FrameAnalyser for StillAnalyser {
     }
 }
 
-/// Analyses a clip with the project's still analyser: see [`analyse_clip_with`].
+/// Analyses a clip with the project's still analyser: see [`analyse_clip_with`]. Invalid
+/// `params` are refused ([`VideoError::InvalidParams`]) before the file is opened.
 pub fn analyse_clip(
     path: &Path,
     opts: &VideoOptions,
     params: &crate::analysis::Params,
     progress: &mut dyn FnMut(Progress),
 ) -> Result<ClipOutcome, VideoError> {
+    params.validate()?;
     let analyser = StillAnalyser {
         params: params.clone(),
     };
@@ -368,69 +381,122 @@ mod tests {
 
     #[test]
     fn invalid_options_are_refused_with_the_option_name() {
-        let cases: Vec<(VideoOptions, &str)> = vec![
+        let base = VideoOptions::default;
+        let cases: Vec<(VideoOptions, &str, &str)> = vec![
             (
                 VideoOptions {
                     step_ms: Some(0.0),
-                    ..Default::default()
+                    ..base()
                 },
                 "step-ms",
+                "got 0",
             ),
             (
                 VideoOptions {
                     step_ms: Some(-5.0),
-                    ..Default::default()
+                    ..base()
                 },
                 "step-ms",
+                "got -5",
             ),
             (
                 VideoOptions {
                     fps: Some(f64::NAN),
-                    ..Default::default()
+                    ..base()
                 },
                 "fps",
+                "got NaN",
+            ),
+            (
+                VideoOptions {
+                    fps: Some(1000.5),
+                    ..base()
+                },
+                "fps",
+                "at most 1000",
             ),
             (
                 VideoOptions {
                     start: Some(-1.0),
-                    ..Default::default()
+                    ..base()
                 },
                 "start",
+                ">= 0",
             ),
             (
                 VideoOptions {
                     start: Some(2.0),
                     end: Some(2.0),
-                    ..Default::default()
+                    ..base()
                 },
-                "after start",
+                "end",
+                "after start (2 s), got 2 s",
             ),
             (
                 VideoOptions {
                     end: Some(f64::INFINITY),
-                    ..Default::default()
+                    ..base()
                 },
                 "end",
+                "got inf",
+            ),
+            (
+                VideoOptions {
+                    smoothing_sigma: 0.0,
+                    ..base()
+                },
+                "smoothing-sigma",
+                "> 0",
             ),
             (
                 VideoOptions {
                     cut_threshold: 0.0,
-                    ..Default::default()
+                    ..base()
                 },
                 "cut-threshold",
+                "(0, 1]",
+            ),
+            (
+                VideoOptions {
+                    cut_threshold: 1.5,
+                    ..base()
+                },
+                "cut-threshold",
+                "got 1.5",
             ),
         ];
-        for (opts, needle) in cases {
-            let err = opts.validate().expect_err("must be refused").to_string();
-            assert!(err.contains(needle), "{err:?} should name {needle}");
+        for (opts, option, words) in cases {
+            match opts.validate() {
+                Err(e @ VideoError::InvalidOption { name, .. }) => {
+                    assert_eq!(name, option, "{e}");
+                    let text = e.to_string();
+                    assert!(text.starts_with(&format!("{option}: must be")), "{text}");
+                    assert!(text.contains(words), "{text:?} should say {words}");
+                }
+                other => panic!("{opts:?}: {other:?}"),
+            }
         }
         let ok = VideoOptions {
             start: Some(0.0),
             end: Some(0.5),
             step_ms: Some(0.5),
-            fps: Some(30.0),
+            fps: Some(MAX_FPS),
+            cut_threshold: 1.0,
             ..Default::default()
         };
         assert!(ok.validate().is_ok());
+    }
+
+    #[test]
+    fn clip_analysis_refuses_invalid_params_before_opening_the_file() {
+        let params = crate::analysis::Params {
+            sigma: Some(-2.0),
+            ..crate::analysis::Params::for_clips()
+        };
+        let missing = Path::new("/nonexistent/clip.mp4");
+        match analyse_clip(missing, &VideoOptions::default(), &params, &mut |_| {}) {
+            Err(VideoError::InvalidParams(e)) => assert_eq!(e.option(), "sigma"),
+            other => panic!("{other:?}"),
+        }
     }
 }
