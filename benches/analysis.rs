@@ -8,8 +8,8 @@
 //!
 //! `cargo bench --bench analysis -- --warm-up-time 1 --measurement-time 3`
 
-#[path = "../tests/analysis_support/mod.rs"]
-mod analysis_support;
+#[path = "../tests/suite/support/mod.rs"]
+mod support;
 
 use std::hint::black_box;
 use std::path::PathBuf;
@@ -21,8 +21,8 @@ use elumination::analysis::{
 };
 
 fn inputs() -> (image::RgbImage, image::RgbImage) {
-    let hd = analysis_support::realistic(1920, 1080, 135.0, 60.0, 42);
-    let uhd = analysis_support::realistic(3840, 2160, 135.0, 60.0, 42);
+    let hd = support::images::realistic(1920, 1080, 135.0, 60.0, 42);
+    let uhd = support::images::realistic(3840, 2160, 135.0, 60.0, 42);
     (hd, uhd)
 }
 
@@ -38,8 +38,8 @@ fn write_inputs(hd: &image::RgbImage, uhd: &image::RgbImage, hd_jpeg: &[u8], uhd
 
 fn bench(c: &mut Criterion) {
     let (hd, uhd) = inputs();
-    let hd_jpeg = analysis_support::jpeg_bytes(&hd, 90);
-    let uhd_jpeg = analysis_support::jpeg_bytes(&uhd, 90);
+    let hd_jpeg = support::images::jpeg_bytes(&hd, 90);
+    let uhd_jpeg = support::images::jpeg_bytes(&uhd, 90);
     write_inputs(&hd, &uhd, &hd_jpeg, &uhd_jpeg);
     let limits = DecodeLimits::default();
     let params = Params::default();

@@ -10,8 +10,8 @@ use elumination::spice::candidates::{self, Goal};
 use elumination::spice::{self, Options, Planner, Systems};
 use std::hint::black_box;
 
-#[path = "../tests/placement_common/mod.rs"]
-mod common;
+#[path = "../tests/suite/support/mod.rs"]
+mod support;
 
 fn bench(c: &mut Criterion) {
     let scene = scene::default_scene();
@@ -19,7 +19,7 @@ fn bench(c: &mut Criterion) {
         bounce: spice::bounce::system(),
         decision: spice::decision::system(),
     };
-    let a = common::analysis(30.0, 0.6, common::three_point(2.0));
+    let a = support::scenes::analysis(30.0, 0.6, support::scenes::three_point(2.0));
     c.bench_function("full rig, default scene", |b| {
         b.iter(|| {
             let planner = Planner::new(black_box(&scene), systems, Options::default()).unwrap();

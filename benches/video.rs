@@ -25,8 +25,8 @@
 //!   at the clip working size, by `video::yuv` (`rust_area`, what the pipeline uses) and by
 //!   swscale's area scaler (`swscale_area`, the baseline).
 
-#[path = "../tests/video_support/mod.rs"]
-mod video_support;
+#[path = "../tests/suite/support/mod.rs"]
+mod support;
 
 use std::hint::black_box;
 use std::path::{Path, PathBuf};
@@ -51,7 +51,7 @@ fn make_clip_with(dir: &Path, name: &str, size: &str, seconds: u32, preset: &str
         return out;
     }
     let src = format!("testsrc2=size={size}:rate=25:duration={seconds}");
-    video_support::ffmpeg(&[
+    support::external::ffmpeg(&[
         "-f",
         "lavfi",
         "-i",

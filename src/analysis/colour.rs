@@ -325,14 +325,11 @@ mod tests {
 
     #[test]
     fn saturation_value_and_hue_agree_with_palette() {
-        let mut state = 0x0123_4567_89AB_CDEF_u64;
+        let mut rng = crate::testing::Rng(0x0123_4567_89AB_CDEF);
         for _ in 0..20_000 {
             let mut c = [0.0f32; 3];
             for v in &mut c {
-                state ^= state << 13;
-                state ^= state >> 7;
-                state ^= state << 17;
-                *v = (state >> 40) as f32 / (1u64 << 24) as f32;
+                *v = (rng.next_u64() >> 40) as f32 / (1u64 << 24) as f32;
             }
             let hsv: Hsv = Hsv::from_color(Srgb::new(c[0], c[1], c[2]));
             let (s, v) = saturation_value(c);
@@ -356,15 +353,12 @@ mod tests {
     fn exact_codes_give_the_same_colour_as_encoding_the_linear_values() {
         // Random 8-bit pixels away from the S and V cut-offs (where a 1e-4 encoding error
         // could flip the class): both paths classify alike and bin alike.
-        let mut state = 0x9E37_79B9_7F4A_7C15_u64;
+        let mut rng = crate::testing::Rng(0x9E37_79B9_7F4A_7C15);
         let mut codes = Vec::new();
         while codes.len() < 3 * 5000 {
             let mut c = [0u8; 3];
             for v in &mut c {
-                state ^= state << 13;
-                state ^= state >> 7;
-                state ^= state << 17;
-                *v = (state >> 56) as u8;
+                *v = (rng.next_u64() >> 56) as u8;
             }
             let e = c.map(|v| v as f32 / 255.0);
             let (s, v) = saturation_value(e);
@@ -391,7 +385,7 @@ mod tests {
 
     #[test]
     fn codes_alone_give_the_same_colour_as_codes_with_their_linear_light() {
-        let codes = crate::testing::XorShift(0x5DEE_CE66_D1CE_4E5B).bytes(3 * 20_000);
+        let codes = crate::testing::Rng(0x5DEE_CE66_D1CE_4E5B).bytes(3 * 20_000);
         let rgb: Vec<f32> = codes.iter().map(|&c| srgb8_to_linear(c)).collect();
         let opaque: Vec<bool> = (0..codes.len() / 3).map(|i| i % 5 != 1).collect();
         for op in [None, Some(opaque.as_slice())] {

@@ -554,14 +554,8 @@ mod tests {
     #[test]
     fn clipped_lines_match_the_naive_scan() {
         let (w, h) = (53, 31);
-        let mut state = 12345u64;
-        let mut rnd = || {
-            state ^= state << 13;
-            state ^= state >> 7;
-            state ^= state << 17;
-            (state >> 11) as f64 / (1u64 << 53) as f64
-        };
-        let y: Vec<f32> = (0..w * h).map(|_| rnd() as f32).collect();
+        let mut rng = crate::testing::Rng(12345);
+        let y: Vec<f32> = (0..w * h).map(|_| rng.unit() as f32).collect();
         // Blobs of foreground so that long runs exist.
         let fg: Vec<bool> = (0..w * h)
             .map(|i| {

@@ -45,6 +45,10 @@ pub fn select(entropy: f64, previous: Option<&Setup>) -> Setup {
 }
 
 #[cfg(test)]
+#[path = "setup_tests.rs"]
+mod setup_tests;
+
+#[cfg(test)]
 mod tests {
     use super::*;
 

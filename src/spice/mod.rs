@@ -635,6 +635,9 @@ pub fn situation_from_count(characters: usize) -> f64 {
 }
 
 #[cfg(test)]
+mod planner_tests;
+
+#[cfg(test)]
 mod tests {
     use super::*;
 

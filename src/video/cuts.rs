@@ -193,7 +193,7 @@ mod tests {
     fn signature_is_the_block_mean_of_the_regular_subsample() {
         // Against the definition, pixel by pixel: every sampled pixel (x a multiple of
         // step_x, y of step_y) lands in block (x * GRID_W / width, y * GRID_H / height).
-        let mut rng = crate::testing::XorShift(0x2545_F491_4F6C_DD1D);
+        let mut rng = crate::testing::Rng(0x2545_F491_4F6C_DD1D);
         for (w, h, stride) in [
             (1280, 720, 1344),
             (333, 97, 333),

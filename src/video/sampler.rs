@@ -168,7 +168,7 @@ mod tests {
     }
 
     /// Frame times of a stream: regular, or with jitter and gaps (variable frame rate).
-    fn stream(rng: &mut crate::testing::XorShift, n: usize, interval: f64, vfr: bool) -> Vec<f64> {
+    fn stream(rng: &mut crate::testing::Rng, n: usize, interval: f64, vfr: bool) -> Vec<f64> {
         let mut t = 0.0;
         (0..n)
             .map(|_| {
@@ -185,7 +185,7 @@ mod tests {
 
     #[test]
     fn may_sample_never_refuses_a_frame_the_judge_samples_and_refuses_most_others() {
-        let mut rng = crate::testing::XorShift(0x9E37_79B9_7F4A_7C15);
+        let mut rng = crate::testing::Rng(0x9E37_79B9_7F4A_7C15);
         for (interval, step_ms, vfr) in [
             (1.0 / 30.0, 100.0, false),
             (1.0 / 25.0, 100.0, false),

@@ -1,0 +1,61 @@
+//! The integration tests, as one binary (one link against the library and FFmpeg instead of
+//! one per file). One module per area; `support` holds what they share.
+//!
+//! Run one area or one test by its path: `cargo test --test suite video::`,
+//! `cargo test --test suite cli::rig::report_goes_to_stderr`.
+//! Unit tests of internals live next to their code in `src/` (`cargo test --lib`).
+
+mod golden;
+mod support;
+
+/// The still analyser through the library API.
+mod analysis {
+    mod bad_input;
+    mod direction;
+    mod formats;
+    mod pipeline;
+}
+
+/// The `elum` binary end to end, run as a user would.
+mod cli {
+    mod analyze;
+    mod fis;
+    mod rig;
+    mod video;
+}
+
+/// The fuzzy engine, its file formats and the shipped SPICE rule bases.
+mod fuzzy {
+    mod engine;
+    mod fcl;
+    mod fis_python;
+    mod rules;
+}
+
+/// SPICE placement: rigs on scenes built in code and on the scene fixtures.
+mod placement {
+    mod fixtures;
+    mod rig;
+}
+
+/// Rig outputs: rig XML, glTF and GLB.
+mod rig {
+    mod formats;
+}
+
+/// Scene readers and writers: native XML, glTF, handedness, robustness.
+mod scene {
+    mod fixtures;
+    mod gltf;
+    mod handedness;
+    mod robustness;
+    mod xml;
+}
+
+/// The clip processor through the library API.
+mod video {
+    mod bad_input;
+    mod clips;
+    mod skipping;
+    mod xml;
+}

@@ -1,0 +1,109 @@
+//! The external checkers the tests run, and the suite's one policy when one is missing: the
+//! test fails loudly, with a message naming what to install. Nothing is skipped: a check
+//! that silently does not run passes without meaning anything. `scripts/setup.sh` installs
+//! every one of them:
+//!
+//! - `ffmpeg` and `ffprobe` (Debian package `ffmpeg`): make the test clips, read frame types;
+//! - `python3` (Debian package `python3`; standard library only): the independent `.fis`
+//!   evaluator `tests/suite/support/fis_eval.py`;
+//! - `node` (Debian package `nodejs`) and the npm package `gltf-validator` (`npm ci`, from
+//!   `package-lock.json`): the Khronos glTF validator run by `scripts/validate-gltf.mjs`.
+
+use serde_json::Value;
+use std::path::Path;
+use std::process::{Child, Command, ExitStatus, Output};
+
+use super::root;
+
+/// What to install for each external program, for the failure message.
+fn install_hint(program: &str) -> &'static str {
+    match program {
+        "ffmpeg" | "ffprobe" => "the ffmpeg CLI (Debian package `ffmpeg`)",
+        "python3" => "Python 3 (Debian package `python3`; only its standard library is used)",
+        "node" => "Node.js 18 or later (Debian package `nodejs`)",
+        _ => "it",
+    }
+}
+
+/// Fails the test: `program` could not be started.
+fn missing(cmd: &Command, e: std::io::Error) -> ! {
+    let program = cmd.get_program().to_string_lossy().into_owned();
+    panic!(
+        "cannot run `{program}` ({e}): the tests need {}; run scripts/setup.sh to install it",
+        install_hint(&program)
+    )
+}
+
+/// Starts `cmd`, failing the test with an install hint when its program is missing.
+pub fn spawn(cmd: &mut Command) -> Child {
+    cmd.spawn().unwrap_or_else(|e| missing(cmd, e))
+}
+
+/// Runs `cmd` to completion and returns its output (failing when the program is missing).
+pub fn output(cmd: &mut Command) -> Output {
+    cmd.output().unwrap_or_else(|e| missing(cmd, e))
+}
+
+/// Runs `cmd` to completion and returns its exit status (failing when it is missing).
+pub fn status(cmd: &mut Command) -> ExitStatus {
+    cmd.status().unwrap_or_else(|e| missing(cmd, e))
+}
+
+/// Runs the Khronos validator through `scripts/validate-gltf.mjs` on `file`: its exit
+/// status and its JSON report. Fails when Node.js or the npm package is missing, or when the
+/// script prints no JSON.
+pub fn khronos_report(file: &Path) -> (ExitStatus, Value) {
+    let module = root().join("node_modules/gltf-validator");
+    assert!(
+        module.exists(),
+        "node_modules/gltf-validator is missing: run scripts/setup.sh (it runs `npm ci` in {}; \
+         needs Node.js and npm)",
+        root().display()
+    );
+    let out = output(
+        Command::new("node")
+            .arg(root().join("scripts/validate-gltf.mjs"))
+            .arg(file),
+    );
+    let report: Value = serde_json::from_slice(&out.stdout).unwrap_or_else(|e| {
+        panic!(
+            "validator printed no JSON ({e}); stderr: {}",
+            String::from_utf8_lossy(&out.stderr)
+        )
+    });
+    (out.status, report)
+}
+
+/// The Khronos validator finds neither errors nor warnings in `file`; returns its report.
+pub fn khronos_validate(file: &Path) -> Value {
+    let (status, report) = khronos_report(file);
+    let issues = &report["issues"];
+    let errors: Vec<&Value> = issues["messages"]
+        .as_array()
+        .map(|m| m.iter().filter(|m| m["severity"] == 0).collect())
+        .unwrap_or_default();
+    assert!(
+        status.success() && issues["numErrors"] == 0,
+        "Khronos validator found errors in {}: {errors:#?}",
+        file.display()
+    );
+    // Warnings are not tolerated either: they are what viewers trip on.
+    assert_eq!(
+        issues["numWarnings"],
+        0,
+        "validator warnings in {}: {:#?}",
+        file.display(),
+        issues["messages"]
+    );
+    report
+}
+
+/// The `ffmpeg` CLI with the given arguments, quiet and overwriting; fails unless it succeeds.
+pub fn ffmpeg(args: &[&str]) {
+    let ok = status(
+        Command::new("ffmpeg")
+            .args(["-hide_banner", "-loglevel", "error", "-y"])
+            .args(args),
+    );
+    assert!(ok.success(), "ffmpeg {args:?} failed");
+}
