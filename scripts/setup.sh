@@ -2,10 +2,14 @@
 # Installs what elumination needs to build and test on Debian 12, and nothing that is
 # already there. Safe to run again: each step checks first.
 #   - Debian packages: the FFmpeg 5.1 development libraries, clang/libclang and pkg-config
-#     (for ffmpeg-next's bindings), the ffmpeg CLI (the video tests make their clips with it),
-#     Node.js and npm (for the Khronos glTF validator the tests run).
+#     (for ffmpeg-next's bindings), the ffmpeg CLI (the video tests make their clips with it
+#     and read frame types with its ffprobe), Node.js and npm (for the Khronos glTF validator
+#     the tests run), Python 3 (for the tests' independent .fis evaluator; it uses only the
+#     standard library, so no pip package is needed).
 #   - npm packages from package-lock.json (gltf-validator), into ./node_modules.
 #   - Rust: the machine's rustup toolchain is used as it is.
+# The tests never skip a check whose tool is missing: they fail and name it
+# (tests/suite/support/external.rs). This script is how to get every tool.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
@@ -13,6 +17,9 @@ packages=(pkg-config clang libclang-dev libavcodec-dev libavformat-dev libavutil
           libswscale-dev ffmpeg make)
 command -v node >/dev/null 2>&1 || packages+=(nodejs)
 command -v npm >/dev/null 2>&1 || packages+=(npm)
+# Any working python3 on PATH will do (a pyenv shim, say); otherwise Debian's.
+python3 -c 'import json, sys; sys.exit(sys.version_info < (3, 6))' >/dev/null 2>&1 \
+  || packages+=(python3)
 
 missing=()
 for p in "${packages[@]}"; do
@@ -34,4 +41,15 @@ command -v cargo >/dev/null 2>&1 || { echo "setup: cargo not found: install Rust
 if [ -f package-lock.json ] && [ ! -d node_modules/gltf-validator ]; then
   echo "setup: installing npm packages (gltf-validator)" >&2
   npm ci --no-audit --no-fund --loglevel=error >&2
+fi
+
+# The external tools the tests run: each must work now.
+missing_tools=()
+for t in ffmpeg ffprobe node; do
+  command -v "$t" >/dev/null 2>&1 || missing_tools+=("$t")
+done
+python3 -c 'import json, sys' >/dev/null 2>&1 || missing_tools+=(python3)
+if [ ${#missing_tools[@]} -gt 0 ]; then
+  echo "setup: the tests need ${missing_tools[*]}, which still do not run after installing" >&2
+  exit 1
 fi
