@@ -3,11 +3,13 @@
 # integration suite tests/suite, which includes the CLI and golden-file tests, doc tests)
 # and checks that the examples and the criterion benches still build.
 #
-# Everything is built in one cargo invocation first (so cargo can keep both cores busy
-# across all targets, benches included), then run. A check whose external tool is missing
-# fails rather than skips (scripts/setup.sh installs them all).
+# The test targets and the benches are built in one cargo invocation first, so that cargo
+# keeps both cores busy across all of them; the second builds the examples (as plain
+# binaries, which `--all-targets` would build a second time as tests) and runs the tests.
+# A check whose external tool is missing fails rather than skips (scripts/setup.sh
+# installs them all).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 ./scripts/setup.sh
-cargo test --all-targets --no-run --quiet
+cargo test --tests --benches --no-run --quiet
 cargo test --no-fail-fast
