@@ -36,18 +36,6 @@ impl AreaMoment {
     }
 }
 
-#[inline]
-#[cfg(test)]
-fn clipped_value(c: &Clipped<'_>, x: f64) -> f64 {
-    c.membership.degree(x).min(c.alpha)
-}
-
-#[cfg(test)]
-/// The aggregated set's membership at `z`: the maximum of the clipped sets (0 if none).
-pub fn aggregated(sets: &[Clipped<'_>], z: f64) -> f64 {
-    sets.iter().map(|c| clipped_value(c, z)).fold(0.0, f64::max)
-}
-
 /// Runs `f` on a scratch slice of `n` default values: on the stack when `n` is small, so
 /// the evaluation hot path does not allocate.
 #[inline]

@@ -444,9 +444,9 @@ impl Build<'_> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::testing::XorShift;
+    use crate::testing::Rng;
 
-    fn rand_v(r: &mut XorShift, s: f32) -> V3 {
+    fn rand_v(r: &mut Rng, s: f32) -> V3 {
         V3::new(
             (r.unit() as f32 - 0.5) * s,
             (r.unit() as f32 - 0.5) * s,
@@ -476,7 +476,7 @@ mod tests {
         best
     }
 
-    fn random_scene(r: &mut XorShift, n: usize) -> Vec<[V3; 3]> {
+    fn random_scene(r: &mut Rng, n: usize) -> Vec<[V3; 3]> {
         (0..n)
             .map(|_| {
                 let c = rand_v(r, 10.0);
@@ -487,7 +487,7 @@ mod tests {
 
     #[test]
     fn closest_hit_equals_brute_force_on_random_triangles() {
-        let mut r = XorShift(0x9e37_79b9_7f4a_7c15);
+        let mut r = Rng(0x9e37_79b9_7f4a_7c15);
         let tris = random_scene(&mut r, 500);
         let bvh = Bvh::build(&tris);
         assert_eq!(bvh.len(), 500);

@@ -3,7 +3,7 @@
 //! fails loudly without them.
 
 use super::stats::{mann_whitney_u, wilcoxon, Method};
-use crate::testing::XorShift;
+use crate::testing::Rng;
 use serde_json::{json, Value};
 use std::io::Write;
 use std::process::{Command, Stdio};
@@ -33,7 +33,7 @@ fn scipy(cases: &[Value]) -> Vec<Value> {
 }
 
 /// Likert ratings 1-5 (many ties), or distinct reals (no ties).
-fn sample(rng: &mut XorShift, n: usize, ties: bool, shift: f64) -> Vec<f64> {
+fn sample(rng: &mut Rng, n: usize, ties: bool, shift: f64) -> Vec<f64> {
     (0..n)
         .map(|_| {
             if ties {
@@ -51,7 +51,7 @@ fn close(ours: f64, theirs: f64, rel: f64) -> bool {
 
 #[test]
 fn mann_whitney_and_wilcoxon_agree_with_scipy() {
-    let mut rng = XorShift(0x5eed_57a7);
+    let mut rng = Rng(0x5eed_57a7);
     let mut cases = Vec::new();
     let mut inputs = Vec::new();
     let sizes = [
