@@ -129,7 +129,7 @@ mod tests {
             "shots/a.png",
             &std::io::Error::from(std::io::ErrorKind::NotFound),
         );
-        assert_eq!(e.to_string(), "shots/a.png: no such file");
+        assert_eq!(e.to_string(), "shots/a.png: no such file or directory");
         assert_eq!(e.file(), Some("shots/a.png"));
         assert!(!e.is_usage());
         let o = Error::InvalidOption("range: must be > 0".into());

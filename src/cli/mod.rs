@@ -46,13 +46,14 @@ pub fn finish(result: Result<ExitCode, Stop>) -> ExitCode {
             eprintln!("elum: {message}");
             ExitCode::from(2)
         }
+        Err(Stop::Failed(e)) if e.is_usage() => {
+            // The library names the option as its flag without the dashes.
+            eprintln!("elum: --{e}");
+            ExitCode::from(2)
+        }
         Err(Stop::Failed(e)) => {
             error(&e);
-            if e.is_usage() {
-                ExitCode::from(2)
-            } else {
-                ExitCode::FAILURE
-            }
+            ExitCode::FAILURE
         }
     }
 }

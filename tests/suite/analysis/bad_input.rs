@@ -213,7 +213,9 @@ fn huge_header_is_refused_before_allocating() {
 #[test]
 fn bad_parameters_are_errors_not_panics() {
     let d = from_rgb8(&realistic(64, 48, 0.0, 60.0, 2)).unwrap();
-    for s in [-1.0, f64::NAN, f64::INFINITY] {
+    // Out of the library's limits (sigma in [0, 1000] input pixels, working side 16 to
+    // 16384): typed errors, checked once in the library.
+    for s in [-1.0, f64::NAN, f64::INFINITY, 1e15] {
         let p = Params {
             sigma: Some(s),
             ..Params::default()
@@ -221,6 +223,16 @@ fn bad_parameters_are_errors_not_panics() {
         assert!(
             matches!(analyse(&d, "x", &p), Err(AnalysisError::InvalidParams(_))),
             "{s}"
+        );
+    }
+    for side in [0, 3, 15, 16385] {
+        let p = Params {
+            working_side: Some(side),
+            ..Params::default()
+        };
+        assert!(
+            matches!(analyse(&d, "x", &p), Err(AnalysisError::InvalidParams(_))),
+            "{side}"
         );
     }
     // Extreme but valid parameters work.
@@ -234,7 +246,7 @@ fn bad_parameters_are_errors_not_panics() {
             ..Params::default()
         },
         Params {
-            sigma: Some(1e15),
+            sigma: Some(1000.0),
             ..Params::default()
         },
         Params {
@@ -246,7 +258,7 @@ fn bad_parameters_are_errors_not_panics() {
             ..Params::default()
         },
         Params {
-            working_side: Some(3),
+            working_side: Some(16),
             ..Params::default()
         },
         Params {

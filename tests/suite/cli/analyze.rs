@@ -361,12 +361,19 @@ fn threshold_and_sigma_flags() {
         .arg(&p)
         .assert()
         .success();
-    for bad in ["0", "-3", "nan", "x"] {
+    // 0 turns the blur off (the library's rule, docs/analysis.md).
+    elum()
+        .args(["analyze", "--sigma", "0"])
+        .arg(&p)
+        .assert()
+        .success();
+    for bad in ["-3", "nan", "x", "1001"] {
         elum()
             .args(["analyze", "--sigma", bad])
             .arg(&p)
             .assert()
-            .code(2);
+            .code(2)
+            .stderr(predicates::str::contains("sigma"));
     }
 }
 
@@ -394,7 +401,7 @@ fn working_side_flag() {
             .arg(&p)
             .assert()
             .code(2)
-            .stderr(predicates::str::contains("working side"));
+            .stderr(predicates::str::contains("working-side"));
     }
 }
 

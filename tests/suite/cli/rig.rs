@@ -96,7 +96,17 @@ fn stdout_of(cmd: &mut Command) -> String {
 }
 
 fn stderr_of_failure(cmd: &mut Command) -> String {
-    let out = cmd.assert().failure().code(1).get_output().clone();
+    stderr_of_exit(cmd, 1)
+}
+
+/// A command-line error (a bad flag value, an output that names an input): status 2, as in
+/// every subcommand.
+fn stderr_of_usage(cmd: &mut Command) -> String {
+    stderr_of_exit(cmd, 2)
+}
+
+fn stderr_of_exit(cmd: &mut Command, code: i32) -> String {
+    let out = cmd.assert().failure().code(code).get_output().clone();
     let err = String::from_utf8(out.stderr).unwrap();
     assert_eq!(err.trim_end().lines().count(), 1, "one line: {err}");
     assert!(!err.contains("panicked"), "{err}");
@@ -245,7 +255,7 @@ fn output_formats_by_extension() {
 fn unknown_output_extension_is_refused() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("rig.txt");
-    let err = stderr_of_failure(elum().arg("rig").arg("-o").arg(&out));
+    let err = stderr_of_usage(elum().arg("rig").arg("-o").arg(&out));
     assert!(
         err.starts_with(&format!("elum: {}: ", out.display())),
         "{err}"
@@ -478,7 +488,7 @@ fn never_overwrites_an_input() {
     let before = std::fs::read_to_string(&light).unwrap();
     let renamed = dir.path().join("light.XML");
     std::fs::copy(&light, &renamed).unwrap();
-    let err = stderr_of_failure(
+    let err = stderr_of_usage(
         elum()
             .args(["rig", "--lighting"])
             .arg(&renamed)
@@ -489,7 +499,7 @@ fn never_overwrites_an_input() {
     assert_eq!(std::fs::read_to_string(&renamed).unwrap(), before);
     // Through a different spelling of the same path.
     let sneaky = dir.path().join(".").join("light.xml");
-    let err = stderr_of_failure(
+    let err = stderr_of_usage(
         elum()
             .args(["rig", "--lighting"])
             .arg(&light)
@@ -582,7 +592,7 @@ fn bad_light_documents() {
         ["--grid-spacing", "-1"],
         ["--range", "NaN"],
     ] {
-        let err = stderr_of_failure(elum().arg("rig").args(bad));
+        let err = stderr_of_usage(elum().arg("rig").args(bad));
         assert!(
             err.starts_with(&format!("elum: {}: must be a finite number", bad[0])),
             "{err}"

@@ -50,7 +50,7 @@ fn embedded_rule_bases_parse_with_the_papers_rule_counts() {
 
 #[test]
 fn committed_fcl_files_match_the_generator() {
-    let hint = "rules/*.fcl is out of date with src/spice/rules.rs: run `cargo run --example gen_rules` and commit the result";
+    let hint = "rules/*.fcl is out of date with src/spice/rules.rs: run `cargo run --features generators --bin gen-rules` and commit the result";
     assert!(bounce::FCL == rules::bounce_fcl().unwrap(), "{hint}");
     assert!(decision::FCL == rules::decision_fcl().unwrap(), "{hint}");
     assert_eq!(*bounce::system(), rules::bounce_system().unwrap());

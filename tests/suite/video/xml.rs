@@ -4,7 +4,7 @@
 use std::path::Path;
 
 use crate::support::clips::*;
-use elumination::protocol::{xml, Analysis, Lighting};
+use elumination::protocol::{xml, Analysis, Lighting, Setup};
 use elumination::video::{self, VideoOptions};
 
 /// Two shots with a cut at 0.6 s, the light crossing 0 degrees in the first.
@@ -41,7 +41,13 @@ fn same_analysis(a: &Analysis, b: &Analysis) {
     );
     assert!(close(a.direction.beta, b.direction.beta));
     assert!(close(a.entropy, b.entropy));
-    assert_eq!(a.setup.clone(), b.setup.clone());
+    // The ratio is written with 6 decimals: compare it within `close`, the setup exactly.
+    match (&a.setup, &b.setup) {
+        (Setup::ThreePoint { key_fill_ratio: ra }, Setup::ThreePoint { key_fill_ratio: rb }) => {
+            assert!(close(*ra, *rb), "key/fill ratio {ra} vs {rb}")
+        }
+        (x, y) => assert_eq!(x, y),
+    }
     match (a.raw, b.raw) {
         (None, None) => {}
         (Some(x), Some(y)) => {
