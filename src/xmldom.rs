@@ -1,18 +1,25 @@
 //! A minimal element tree over `quick-xml` events, with the line number of every element,
 //! shared by the light XML, native scene XML and rig XML readers. Text content is ignored: both
 //! formats carry every value in attributes.
+//!
+//! The tree borrows from the text: element names and attribute names are slices of it, and
+//! attribute values too unless they hold an entity or a character that normalisation
+//! rewrites. Reading is linear in the text: line numbers come from one counter that only
+//! moves forward, and no event is scanned twice.
 
 use crate::geometry::Vec3;
+use quick_xml::events::attributes::Attributes;
 use quick_xml::events::{BytesStart, Event};
 use quick_xml::{Reader, XmlVersion};
+use std::borrow::Cow;
 
 /// One XML element: its name, attributes (unescaped, in document order), children and the
 /// 1-based line its start tag begins on.
 #[derive(Debug, Clone)]
-pub(crate) struct Element {
-    pub name: String,
-    pub attrs: Vec<(String, String)>,
-    pub children: Vec<Element>,
+pub(crate) struct Element<'a> {
+    pub name: &'a str,
+    pub attrs: Vec<(&'a str, Cow<'a, str>)>,
+    pub children: Vec<Element<'a>>,
     pub line: usize,
 }
 
@@ -23,33 +30,96 @@ pub(crate) struct SyntaxError {
     pub message: String,
 }
 
-/// 1-based line number of byte offset `pos` in `text`.
+/// 1-based line number of byte offset `pos` in `text` (counts from the start: for one-off
+/// use; [`parse`] counts incrementally).
 pub(crate) fn line_of(text: &str, pos: usize) -> usize {
-    let end = pos.min(text.len());
-    text.as_bytes()
-        .get(..end)
-        .map_or(0, |b| b.iter().filter(|&&c| c == b'\n').count())
-        + 1
+    Lines::new(text).at(pos)
 }
 
-fn element_from(text: &str, start: &BytesStart, pos: usize) -> Result<Element, SyntaxError> {
-    let line = line_of(text, pos);
-    let name = start.name().as_ref().to_string();
-    let mut attrs = Vec::new();
-    for attr in start.attributes() {
+/// Line numbers of increasing byte offsets, counted incrementally: the newlines between the
+/// previous offset and the next are counted once, so numbering a whole document is linear.
+struct Lines<'a> {
+    bytes: &'a [u8],
+    /// Offset counted up to, and the 1-based line there.
+    pos: usize,
+    line: usize,
+}
+
+impl<'a> Lines<'a> {
+    fn new(text: &'a str) -> Self {
+        Lines {
+            bytes: text.as_bytes(),
+            pos: 0,
+            line: 1,
+        }
+    }
+
+    /// The 1-based line of byte offset `pos` (clamped to the text). An offset before the
+    /// last one asked restarts the count (never happens while reading forward).
+    fn at(&mut self, pos: usize) -> usize {
+        let pos = pos.min(self.bytes.len());
+        if pos < self.pos {
+            self.pos = 0;
+            self.line = 1;
+        }
+        self.line += count_newlines(self.bytes.get(self.pos..pos).unwrap_or_default());
+        self.pos = pos;
+        self.line
+    }
+}
+
+fn count_newlines(bytes: &[u8]) -> usize {
+    bytes.iter().filter(|&&c| c == b'\n').count()
+}
+
+/// Attribute count from which duplicates are looked up in a hash set rather than by a scan of
+/// the attributes before (which is quadratic in the count).
+const SCAN_LIMIT: usize = 16;
+
+fn element_from<'a>(
+    text: &'a str,
+    start: &BytesStart<'_>,
+    line: usize,
+) -> Result<Element<'a>, SyntaxError> {
+    // The reader borrows every event from `text`: find the tag's content (between `<` and
+    // `>`) there, so that names and values can borrow from the text rather than the event.
+    let content: &str = start;
+    let content = (content.as_ptr() as usize)
+        .checked_sub(text.as_ptr() as usize)
+        .and_then(|off| text.get(off..off + content.len()))
+        .ok_or_else(|| SyntaxError {
+            line,
+            message: "internal: a tag not borrowed from the document".into(),
+        })?;
+    let name_len = start.name().as_ref().len();
+    let name = content.get(..name_len).unwrap_or(content);
+    let mut attrs: Vec<(&'a str, Cow<'a, str>)> = Vec::new();
+    let mut seen: Option<std::collections::HashSet<&'a str>> = None;
+    let mut iter = Attributes::new(content, name_len);
+    iter.with_checks(false);
+    for attr in iter {
         let attr = attr.map_err(|e| SyntaxError {
             line,
             message: format!("bad attribute in <{name}>: {e}"),
         })?;
-        let key = attr.key.as_ref().to_string();
+        let key = attr.key.0;
         let value = attr
             .normalized_value(XmlVersion::Explicit1_0)
             .map_err(|e| SyntaxError {
                 line,
                 message: format!("bad value of attribute '{key}' in <{name}>: {e}"),
-            })?
-            .into_owned();
-        if attrs.iter().any(|(k, _)| *k == key) {
+            })?;
+        let duplicate = match &mut seen {
+            Some(set) => !set.insert(key),
+            None => {
+                let dup = attrs.iter().any(|(k, _)| *k == key);
+                if attrs.len() >= SCAN_LIMIT {
+                    seen = Some(attrs.iter().map(|(k, _)| *k).chain([key]).collect());
+                }
+                dup
+            }
+        };
+        if duplicate {
             return Err(SyntaxError {
                 line,
                 message: format!("duplicate attribute '{key}' in <{name}>"),
@@ -66,43 +136,50 @@ fn element_from(text: &str, start: &BytesStart, pos: usize) -> Result<Element, S
 }
 
 /// Parse `text` into its root element. Errors carry the line of the fault.
-pub(crate) fn parse(text: &str) -> Result<Element, SyntaxError> {
+pub(crate) fn parse(text: &str) -> Result<Element<'_>, SyntaxError> {
     let mut reader = Reader::from_str(text);
     reader.config_mut().check_end_names = true;
+    let mut lines = Lines::new(text);
     let mut stack: Vec<Element> = Vec::new();
     let mut root: Option<Element> = None;
+    let after_root = |line| SyntaxError {
+        line,
+        message: "content after the root element".into(),
+    };
     loop {
         let before = usize::try_from(reader.buffer_position()).unwrap_or(usize::MAX);
-        let event = reader.read_event().map_err(|e| SyntaxError {
-            line: line_of(
-                text,
-                usize::try_from(reader.error_position()).unwrap_or(before),
-            ),
-            message: e.to_string(),
-        })?;
-        // Position of the '<' of this event: skip leading whitespace that belongs to it.
-        let start_pos = before
-            + text
-                .get(before..)
-                .map_or(0, |t| t.len() - t.trim_start().len());
+        let event = match reader.read_event() {
+            Ok(event) => event,
+            Err(e) => {
+                let at = usize::try_from(reader.error_position()).unwrap_or(before);
+                return Err(SyntaxError {
+                    line: lines.at(at),
+                    message: e.to_string(),
+                });
+            }
+        };
+        // The '<' of a tag: skip whitespace before it that no text event carried (bounded
+        // by that whitespace, so still linear).
+        let tag_at = || {
+            before
+                + text
+                    .get(before..)
+                    .map_or(0, |t| t.len() - t.trim_start().len())
+        };
         match event {
             Event::Start(s) => {
+                let line = lines.at(tag_at());
                 if root.is_some() {
-                    return Err(SyntaxError {
-                        line: line_of(text, start_pos),
-                        message: "content after the root element".into(),
-                    });
+                    return Err(after_root(line));
                 }
-                stack.push(element_from(text, &s, start_pos)?);
+                stack.push(element_from(text, &s, line)?);
             }
             Event::Empty(s) => {
+                let line = lines.at(tag_at());
                 if root.is_some() {
-                    return Err(SyntaxError {
-                        line: line_of(text, start_pos),
-                        message: "content after the root element".into(),
-                    });
+                    return Err(after_root(line));
                 }
-                let el = element_from(text, &s, start_pos)?;
+                let el = element_from(text, &s, line)?;
                 match stack.last_mut() {
                     Some(parent) => parent.children.push(el),
                     None => root = Some(el),
@@ -111,7 +188,7 @@ pub(crate) fn parse(text: &str) -> Result<Element, SyntaxError> {
             Event::End(_) => {
                 let Some(el) = stack.pop() else {
                     return Err(SyntaxError {
-                        line: line_of(text, start_pos),
+                        line: lines.at(tag_at()),
                         message: "end tag without a start tag".into(),
                     });
                 };
@@ -121,16 +198,12 @@ pub(crate) fn parse(text: &str) -> Result<Element, SyntaxError> {
                 }
             }
             Event::Text(t) => {
-                let raw: &str = t.as_ref();
-                if !raw.chars().all(char::is_whitespace) {
-                    let line = line_of(text, before);
-                    if stack.is_empty() {
-                        return Err(SyntaxError {
-                            line,
-                            message: "text outside the root element".into(),
-                        });
-                    }
-                    // Text inside elements is not part of either format: ignore it.
+                // Text inside elements is not part of either format: ignored.
+                if stack.is_empty() && !t.chars().all(char::is_whitespace) {
+                    return Err(SyntaxError {
+                        line: lines.at(before),
+                        message: "text outside the root element".into(),
+                    });
                 }
             }
             Event::Eof => break,
@@ -139,7 +212,7 @@ pub(crate) fn parse(text: &str) -> Result<Element, SyntaxError> {
     }
     if let Some(open) = stack.last() {
         return Err(SyntaxError {
-            line: line_of(text, text.len()),
+            line: lines.at(text.len()),
             message: format!(
                 "unexpected end of document: <{}> (line {}) is not closed",
                 open.name, open.line
@@ -147,7 +220,7 @@ pub(crate) fn parse(text: &str) -> Result<Element, SyntaxError> {
         });
     }
     root.ok_or(SyntaxError {
-        line: line_of(text, text.len()),
+        line: lines.at(text.len()),
         message: "no root element".into(),
     })
 }
@@ -170,7 +243,7 @@ impl From<SyntaxError> for AttrError {
     }
 }
 
-impl Element {
+impl Element<'_> {
     /// An error at this element's line.
     pub fn error(&self, message: impl Into<String>) -> SyntaxError {
         SyntaxError {
@@ -184,7 +257,7 @@ impl Element {
         match self
             .attrs
             .iter()
-            .find(|(k, _)| !allowed.contains(&k.as_str()))
+            .find(|(k, _)| !allowed.contains(k))
         {
             Some((k, _)) => Err(self.error(format!(
                 "unknown attribute '{k}' on <{}> (allowed: {})",
@@ -234,8 +307,8 @@ impl Element {
     pub fn attr(&self, key: &str) -> Option<&str> {
         self.attrs
             .iter()
-            .find(|(k, _)| k == key)
-            .map(|(_, v)| v.as_str())
+            .find(|(k, _)| *k == key)
+            .map(|(_, v)| v.as_ref())
     }
 }
 

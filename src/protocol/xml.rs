@@ -237,7 +237,7 @@ pub fn from_str(text: &str) -> Result<Lighting, ProtocolError> {
     };
     // Unknown elements are skipped, so later additions within a version do not break us.
     for el in &root.children {
-        match el.name.as_str() {
+        match el.name {
             "Analysis" => doc.analyses.push(analysis(el)?),
             "Cut" => doc.cuts.push(Cut {
                 source: el.attr("source").unwrap_or_default().to_string(),

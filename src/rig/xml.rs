@@ -209,7 +209,7 @@ fn light(el: &Element) -> Result<RigLight, RigError> {
     let mut target = None;
     let mut colour = None;
     for c in &el.children {
-        let slot = match c.name.as_str() {
+        let slot = match c.name {
             "Position" => &mut position,
             "Rotation" => &mut rotation,
             "Target" => &mut target,
@@ -323,7 +323,7 @@ pub fn read(text: &str) -> Result<RigDocument, RigError> {
     let mut alternatives: Vec<(usize, usize, Rig)> = Vec::new();
     let mut track: Option<RigTrack> = None;
     for el in &root.children {
-        match el.name.as_str() {
+        match el.name {
             "Alternative" => {
                 let rank = number(el, "rank")?;
                 if rank < 1.0 || rank.fract() != 0.0 {
@@ -342,7 +342,7 @@ pub fn read(text: &str) -> Result<RigDocument, RigError> {
                     cuts: Vec::new(),
                 };
                 for c in &el.children {
-                    match c.name.as_str() {
+                    match c.name {
                         "Cut" => {
                             check_attrs(c, &["time"])?;
                             t.cuts.push(number(c, "time")?);
@@ -362,7 +362,9 @@ pub fn read(text: &str) -> Result<RigDocument, RigError> {
                                 let names = |r: &Rig| {
                                     r.lights.iter().map(|l| l.name.clone()).collect::<Vec<_>>()
                                 };
-                                if names(first) != names(&r) {
+                                let same = first.lights.len() == r.lights.len()
+                                    && first.lights.iter().zip(&r.lights).all(|(a, b)| a.name == b.name);
+                                if !same {
                                     return Err(err(
                                         c.line,
                                         format!(

@@ -143,7 +143,7 @@ fn pose(obj: &Element, allowed_children: &[&str]) -> Result<Pose, SceneError> {
     let mut surf = None;
     let mut col = None;
     for c in &obj.children {
-        if !allowed_children.contains(&c.name.as_str()) {
+        if !allowed_children.contains(&c.name) {
             return Err(err(
                 c.line,
                 format!(
@@ -153,7 +153,7 @@ fn pose(obj: &Element, allowed_children: &[&str]) -> Result<Pose, SceneError> {
                 ),
             ));
         }
-        let dup = match c.name.as_str() {
+        let dup = match c.name {
             "Position" => position.replace(xyz(c)?).is_some(),
             "Rotation" => rotation.replace(xyz(c)?).is_some(),
             "Dimension" => dimension.replace(xyz(c)?).is_some(),
@@ -235,7 +235,7 @@ pub fn from_xml_str(text: &str) -> Result<Scene, SceneError> {
     let mut camera_pov: Vec<(bool, f64)> = Vec::new();
     let mut any_active_attr = false;
     for el in &root.children {
-        match el.name.as_str() {
+        match el.name {
             "Storyboard" => {
                 if std::mem::replace(&mut seen_storyboard, true) {
                     return Err(err(el.line, "second <Storyboard>"));

@@ -226,14 +226,24 @@ impl Goal {
 
     /// Score of a light at `p` (lower is better); `None` when it delivers nothing.
     pub fn score(&self, p: Vec3) -> Option<f64> {
+        self.reach(p)
+            .map(|(falloff, dir)| falloff + angle_off(dir, self.direction))
+    }
+
+    /// The part of the score that does not depend on the direction: `|ln(E(p) / N)|` and
+    /// the unit direction from the target to `p`; `None` when `p` delivers nothing.
+    fn reach(&self, p: Vec3) -> Option<(f64, Vec3)> {
         let ratio = self.delivery_ratio(p);
         if ratio <= 0.0 {
             return None;
         }
-        let dir = (p - self.target).normalized();
-        let angle = dir.dot(self.direction).clamp(-1.0, 1.0).acos();
-        Some(ratio.ln().abs() + angle)
+        Some((ratio.ln().abs(), (p - self.target).normalized()))
     }
+}
+
+/// Angle (radians) between the unit vectors `dir` and `ideal`.
+fn angle_off(dir: Vec3, ideal: Vec3) -> f64 {
+    dir.dot(ideal).clamp(-1.0, 1.0).acos()
 }
 
 /// A merged light position and its score (the best score of the points merged into it).
@@ -270,41 +280,220 @@ pub fn merge(best: &[Vec3], valid: &[Vec3]) -> Option<Vec3> {
 /// remaining points; points within one grid step of an earlier choice are excluded, so the
 /// choices differ by at least a grid step. `taken` positions (other lights) are excluded too.
 pub fn choose(goal: &Goal, grid: &Grid, n: usize, taken: &[Vec3]) -> Vec<Choice> {
-    let step = grid.spacing;
-    let tolerance = 0.5 * step / goal.range.max(step);
-    let mut scored: Vec<(Vec3, f64)> = grid
-        .points
-        .iter()
-        .filter(|p| taken.iter().all(|t| t.distance(**p) > 0.5 * step))
-        .filter_map(|&p| goal.score(p).map(|s| (p, s)))
-        .collect();
-    scored.sort_by(|a, b| a.1.total_cmp(&b.1));
-    let mut out: Vec<Choice> = Vec::new();
-    while out.len() < n {
-        let remaining: Vec<&(Vec3, f64)> = scored
-            .iter()
-            .filter(|(p, _)| out.iter().all(|c| c.position.distance(*p) >= step * 0.999))
-            .collect();
-        let Some(&&(_, best_score)) = remaining.first() else {
-            break;
+    Reach::new(goal.target, goal.range, grid, taken).choose(goal.direction, n)
+}
+
+/// The grid points that can light one target at one range, with the part of their score
+/// that does not depend on the light's direction: prepared once per target, then
+/// [`Reach::choose`] searches them for any direction with the result of [`choose`].
+#[derive(Debug, Clone, PartialEq)]
+pub struct Reach {
+    range: f64,
+    spacing: f64,
+    /// In grid order: the points within range (not taken), their unit direction from the
+    /// target and their `|ln(E / N)|`.
+    points: Vec<Vec3>,
+    dirs: Vec<Vec3>,
+    falloff: Vec<f64>,
+}
+
+/// Margin (radians) first allowed above the best point's score when only the points whose
+/// angle alone cannot exceed a bound are scored; doubled until the search fits.
+const FIRST_MARGIN: f64 = 0.5;
+
+impl Reach {
+    pub fn new(target: Vec3, range: f64, grid: &Grid, taken: &[Vec3]) -> Reach {
+        let goal = Goal {
+            target,
+            direction: Vec3::ZERO,
+            range,
         };
-        let best: Vec<Vec3> = remaining
-            .iter()
-            .take_while(|(_, s)| *s <= best_score + tolerance)
-            .take(3)
-            .map(|(p, _)| *p)
-            .collect();
-        let pool: Vec<Vec3> = remaining.iter().map(|(p, _)| *p).collect();
-        let Some(position) = merge(&best, &pool) else {
-            break;
+        let step = grid.spacing;
+        let mut reach = Reach {
+            range,
+            spacing: step,
+            points: Vec::new(),
+            dirs: Vec::new(),
+            falloff: Vec::new(),
         };
-        // Ranked by the best point merged into it, so the choices come out in order.
-        out.push(Choice {
-            position,
-            score: best_score,
-        });
+        for &p in &grid.points {
+            if !taken.iter().all(|t| t.distance(p) > 0.5 * step) {
+                continue;
+            }
+            if let Some((falloff, dir)) = goal.reach(p) {
+                reach.points.push(p);
+                reach.dirs.push(dir);
+                reach.falloff.push(falloff);
+            }
+        }
+        reach
     }
-    out
+
+    /// Number of points within range.
+    pub fn len(&self) -> usize {
+        self.points.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.points.is_empty()
+    }
+
+    /// [`Goal::score`] of point `i` for the ideal direction `ideal`.
+    fn score(&self, i: usize, ideal: Vec3) -> f64 {
+        self.falloff[i] + angle_off(self.dirs[i], ideal)
+    }
+
+    /// Up to `n` distinct choices for a light from the ideal direction `ideal` (unit, from the
+    /// target), best first: the result of [`choose`] for the same goal.
+    ///
+    /// [`choose`] scores and sorts every point; this scores only the points whose angle
+    /// alone stays under a bound (the score is that angle plus a non-negative term), and
+    /// checks that every point a choice looks at is among them, else searches again with a
+    /// wider bound (at last every point). Points are ranked by score, then grid order, as
+    /// the stable sort of [`choose`] ranks them.
+    pub fn choose(&self, ideal: Vec3, n: usize) -> Vec<Choice> {
+        let Some(nearest) = (0..self.points.len()).max_by(|&a, &b| {
+            self.dirs[a]
+                .dot(ideal)
+                .total_cmp(&self.dirs[b].dot(ideal))
+        }) else {
+            return Vec::new();
+        };
+        let tolerance = 0.5 * self.spacing / self.range.max(self.spacing);
+        let floor = self.score(nearest, ideal) + tolerance;
+        let mut margin = FIRST_MARGIN;
+        loop {
+            let bound = floor + margin;
+            // A bound past 3 radians leaves out too little to matter: score every point.
+            let bound = (bound.is_finite() && bound < 3.0).then_some(bound);
+            if let Some(found) = self.search(ideal, n, tolerance, bound) {
+                return found;
+            }
+            margin *= 2.0;
+        }
+    }
+
+    /// The search over the points whose angle may be at most `bound` (all when `None`);
+    /// `None` when a choice would need a point beyond it.
+    fn search(
+        &self,
+        ideal: Vec3,
+        n: usize,
+        tolerance: f64,
+        bound: Option<f64>,
+    ) -> Option<Vec<Choice>> {
+        // Left out: cos(angle) below cos(bound) by more than rounding, so angle > bound and
+        // the score too. (A NaN is kept and scored.)
+        let cos_limit = bound.map(|b| b.cos() - 1e-9);
+        let mut ranked: Vec<(f64, usize)> = (0..self.points.len())
+            .filter(|&i| cos_limit.is_none_or(|c| !(self.dirs[i].dot(ideal) < c)))
+            .map(|i| (self.score(i, ideal), i))
+            .collect();
+        ranked.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+        let apart = Apart::new(self.spacing * 0.999);
+        let mut out: Vec<Choice> = Vec::new();
+        while out.len() < n {
+            let free = |i: usize| out.iter().all(|c| apart.far(c.position, self.points[i]));
+            let mut remaining = ranked.iter().filter(|(_, i)| free(*i));
+            let Some(&(best_score, first)) = remaining.next() else {
+                // Out of points: the search is over only when every point was ranked.
+                return match bound {
+                    Some(_) => None,
+                    None => Some(out),
+                };
+            };
+            let within = best_score + tolerance;
+            // Every point scoring up to `within` must have been ranked.
+            if bound.is_some_and(|b| !(within <= b)) {
+                return None;
+            }
+            // A NaN score merges nothing, and ends the search as in `choose`.
+            if !(best_score <= within) {
+                break;
+            }
+            let mut best = vec![first];
+            best.extend(
+                remaining
+                    .take_while(|(s, _)| *s <= within)
+                    .take(2)
+                    .map(|&(_, i)| i),
+            );
+            let position = if best.len() == 1 {
+                self.points[first]
+            } else {
+                let sum = best
+                    .iter()
+                    .fold(Vec3::ZERO, |acc, &i| acc + self.points[i]);
+                self.nearest_free(sum / best.len() as f64, first, &free, ideal)
+            };
+            out.push(Choice {
+                position,
+                score: best_score,
+            });
+        }
+        Some(out)
+    }
+
+    /// The free point nearest `to` (Eq. 15), the best ranked on a tie; `first` is a free
+    /// point. Points clearly farther than `first` are passed over on their squared distance.
+    fn nearest_free(&self, to: Vec3, first: usize, free: &dyn Fn(usize) -> bool, ideal: Vec3) -> Vec3 {
+        let sq = |i: usize| {
+            let d = self.points[i] - to;
+            d.dot(d)
+        };
+        let limit = sq(first) * (1.0 + 1e-9);
+        let rank = |i: usize| (self.score(i, ideal), i);
+        let mut winner = (sq(first).sqrt(), first);
+        for i in 0..self.points.len() {
+            if sq(i) > limit || i == winner.1 || !free(i) {
+                continue;
+            }
+            let d = sq(i).sqrt();
+            let better = match d.total_cmp(&winner.0) {
+                std::cmp::Ordering::Less => true,
+                std::cmp::Ordering::Greater => false,
+                std::cmp::Ordering::Equal => {
+                    let (a, b) = (rank(i), rank(winner.1));
+                    a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)).is_lt()
+                }
+            };
+            if better {
+                winner = (d, i);
+            }
+        }
+        self.points[winner.1]
+    }
+}
+
+/// "At least `limit` apart" as `a.distance(b) >= limit` decides it, on the squared distance
+/// unless it is within rounding of the limit.
+struct Apart {
+    limit: f64,
+    below: f64,
+    above: f64,
+}
+
+impl Apart {
+    fn new(limit: f64) -> Apart {
+        let sq = limit * limit;
+        Apart {
+            limit,
+            below: sq * (1.0 - 1e-9),
+            above: sq * (1.0 + 1e-9),
+        }
+    }
+
+    fn far(&self, a: Vec3, b: Vec3) -> bool {
+        let d = a - b;
+        let sq = d.dot(d);
+        if sq > self.above {
+            true
+        } else if sq < self.below {
+            false
+        } else {
+            a.distance(b) >= self.limit
+        }
+    }
 }
 
 #[cfg(test)]
@@ -422,6 +611,122 @@ mod tests {
             assert!(room.contains(*p));
         }
         assert!(g.points.len() < g.total);
+    }
+
+    /// The first implementation of [`choose`]: score and sort every point, filter the
+    /// remaining ones again for each choice.
+    fn choose_by_sorting(goal: &Goal, grid: &Grid, n: usize, taken: &[Vec3]) -> Vec<Choice> {
+        let step = grid.spacing;
+        let tolerance = 0.5 * step / goal.range.max(step);
+        let mut scored: Vec<(Vec3, f64)> = grid
+            .points
+            .iter()
+            .filter(|p| taken.iter().all(|t| t.distance(**p) > 0.5 * step))
+            .filter_map(|&p| goal.score(p).map(|s| (p, s)))
+            .collect();
+        scored.sort_by(|a, b| a.1.total_cmp(&b.1));
+        let mut out: Vec<Choice> = Vec::new();
+        while out.len() < n {
+            let remaining: Vec<&(Vec3, f64)> = scored
+                .iter()
+                .filter(|(p, _)| out.iter().all(|c| c.position.distance(*p) >= step * 0.999))
+                .collect();
+            let Some(&&(_, best_score)) = remaining.first() else {
+                break;
+            };
+            let best: Vec<Vec3> = remaining
+                .iter()
+                .take_while(|(_, s)| *s <= best_score + tolerance)
+                .take(3)
+                .map(|(p, _)| *p)
+                .collect();
+            let pool: Vec<Vec3> = remaining.iter().map(|(p, _)| *p).collect();
+            let Some(position) = merge(&best, &pool) else {
+                break;
+            };
+            out.push(Choice {
+                position,
+                score: best_score,
+            });
+        }
+        out
+    }
+
+    #[test]
+    fn prepared_search_chooses_what_sorting_every_point_chose() {
+        let mut state = 7u64;
+        let mut unit = move || {
+            state = state
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (state >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let room = Aabb {
+            min: Vec3::new(-3.0, 0.0, -3.0),
+            max: Vec3::new(3.0, 3.0, 3.0),
+        };
+        let cam = camera_at(Vec3::new(0.0, 1.5, 3.0), Vec3::new(0.0, 1.0, 0.0));
+        let boxes = vec![cube(Vec3::new(0.0, 0.9, 0.0), 0.8)];
+        let mut checked = 0;
+        for (spacing, range) in [(0.5, 3.0), (0.25, 2.0), (0.7, 1.2), (0.5, 8.0)] {
+            let grid = build(&room, &room, &boxes, &cam, spacing, 0.25, 100_000);
+            for round in 0..60 {
+                // Grid points as targets make the distances of neighbours tie exactly.
+                let target = if round % 3 == 0 {
+                    grid.points[round * 7 % grid.points.len()]
+                } else {
+                    Vec3::new(unit() * 2.0 - 1.0, unit() * 2.0, unit() * 2.0 - 1.0)
+                };
+                // Axis directions (ties between symmetric points) and random ones.
+                let direction = match round % 4 {
+                    0 => Vec3::X,
+                    1 => Vec3::new(0.0, 1.0, 1.0).normalized(),
+                    _ => Vec3::new(unit() - 0.5, unit() - 0.5, unit() - 0.5).normalized(),
+                };
+                let goal = Goal {
+                    target,
+                    direction,
+                    range,
+                };
+                let taken: Vec<Vec3> = if round % 5 == 0 {
+                    choose_by_sorting(&goal, &grid, 2, &[])
+                        .iter()
+                        .map(|c| c.position)
+                        .collect()
+                } else {
+                    Vec::new()
+                };
+                for n in [1, 3, 6, 40] {
+                    let want = choose_by_sorting(&goal, &grid, n, &taken);
+                    assert_eq!(
+                        choose(&goal, &grid, n, &taken),
+                        want,
+                        "spacing {spacing}, range {range}, round {round}, n {n}"
+                    );
+                    checked += want.len();
+                }
+            }
+        }
+        assert!(checked > 1000, "{checked}");
+    }
+
+    #[test]
+    fn a_nan_direction_chooses_nothing_either_way() {
+        let room = Aabb {
+            min: Vec3::new(-2.0, 0.0, -2.0),
+            max: Vec3::new(2.0, 2.0, 2.0),
+        };
+        let cam = camera_at(Vec3::new(0.0, 1.0, 2.0), Vec3::ZERO);
+        let grid = build(&room, &room, &[], &cam, 0.5, 0.25, 100_000);
+        let goal = Goal {
+            target: Vec3::new(0.0, 1.0, 0.0),
+            direction: Vec3::new(f64::NAN, 0.0, 0.0),
+            range: 3.0,
+        };
+        assert_eq!(
+            choose(&goal, &grid, 3, &[]),
+            choose_by_sorting(&goal, &grid, 3, &[])
+        );
     }
 
     #[test]

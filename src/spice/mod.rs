@@ -191,6 +191,8 @@ pub struct Planner {
     grid: candidates::Grid,
     /// The main character first (the scene's main character), then the others.
     targets: Vec<Target>,
+    /// Per target: the grid points within range, prepared for the candidate search.
+    reach: Vec<candidates::Reach>,
     options: Options,
     warnings: Vec<String>,
 }
@@ -285,11 +287,16 @@ impl Planner {
                 spot_angle: spot.clamp(1.0, 179.0),
             });
         }
+        let reach = targets
+            .iter()
+            .map(|t| candidates::Reach::new(t.aim, options.range, &grid, &[]))
+            .collect();
         Ok(Planner {
             camera,
             room,
             grid,
             targets,
+            reach,
             options,
             warnings,
         })
@@ -351,15 +358,12 @@ impl Planner {
         let mut warnings = Vec::new();
         let mut lights: Vec<(shaping::IdealLight, &Target, Vec<candidates::Choice>)> = Vec::new();
         for (ideal, ti) in self.wanted(analysis) {
-            let Some(target) = self.targets.get(ti) else {
+            let (Some(target), Some(reach)) = (self.targets.get(ti), self.reach.get(ti)) else {
                 continue;
             };
-            let goal = candidates::Goal {
-                target: target.aim,
-                direction: ideal.direction,
-                range,
-            };
-            let choices = candidates::choose(&goal, &self.grid, n + 2, &[]);
+            // `candidates::choose` for the goal (target.aim, ideal.direction, range), on the
+            // points prepared once per target.
+            let choices = reach.choose(ideal.direction, n + 2);
             if choices.is_empty() {
                 warnings.push(format!(
                     "no valid candidate point within {range} m of {} for the {} light; \
