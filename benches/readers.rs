@@ -12,7 +12,8 @@
 //! `cargo bench --bench readers -- --warm-up-time 1 --measurement-time 3`.
 //!
 //! `ELUM_READERS_WRITE_TRACK=DIR` writes the track as `DIR/track.xml` and `DIR/track.json`
-//! and exits (for timing `elum rig --lighting` end to end).
+//! and exits (for timing `elum rig --lighting` end to end). `ELUM_READERS_PROFILE=GROUP`
+//! (`light_xml`, `light_json` or `rig_xml`) runs only that reader, 50 times, for a profiler.
 
 use criterion::Criterion;
 use elumination::protocol::{
@@ -264,6 +265,14 @@ fn main() {
         return;
     }
     let inputs = inputs();
+    if let Ok(group) = std::env::var("ELUM_READERS_PROFILE") {
+        for (name, (_, reader), _) in pairs(&inputs) {
+            if name == group {
+                (0..50).for_each(|_| reader());
+            }
+        }
+        return;
+    }
     let mut c = Criterion::default()
         .warm_up_time(Duration::from_secs(1))
         .measurement_time(Duration::from_secs(3))

@@ -2,25 +2,101 @@
 //! shared by the light XML, native scene XML and rig XML readers. Text content is ignored: both
 //! formats carry every value in attributes.
 //!
-//! The tree borrows from the text: element names and attribute names are slices of it, and
-//! attribute values too unless they hold an entity or a character that normalisation
-//! rewrites. Reading is linear in the text: line numbers come from one counter that only
-//! moves forward, and no event is scanned twice.
+//! The tree is flat and borrows from the text: one vector of elements in document order
+//! (each linked to its first child and next sibling) and one of attributes, so a document
+//! costs a few allocations however many elements it has. Element and attribute names are
+//! slices of the text, and attribute values too unless they hold an entity or a character
+//! that normalisation rewrites. Reading is linear in the text: an element keeps the offset
+//! of its tag, and its line is looked up only when asked (for an error message) in an index
+//! of the newlines built once, on the first such question.
 
 use crate::geometry::Vec3;
-use quick_xml::events::attributes::Attributes;
+use quick_xml::events::attributes::Attribute;
 use quick_xml::events::{BytesStart, Event};
+use quick_xml::name::QName;
 use quick_xml::{Reader, XmlVersion};
 use std::borrow::Cow;
 
-/// One XML element: its name, attributes (unescaped, in document order), children and the
-/// 1-based line its start tag begins on.
+/// A parsed document: its elements in document order (the root first) and their
+/// attributes.
 #[derive(Debug, Clone)]
-pub(crate) struct Element<'a> {
-    pub name: &'a str,
-    pub attrs: Vec<(&'a str, Cow<'a, str>)>,
-    pub children: Vec<Element<'a>>,
-    pub line: usize,
+pub(crate) struct Document<'a> {
+    text: &'a str,
+    nodes: Vec<Node<'a>>,
+    attrs: Vec<(&'a str, Value<'a>)>,
+    /// Attribute values that normalisation changed.
+    owned: Vec<String>,
+    /// Byte offsets of the text's newlines, built on the first line asked.
+    newlines: std::cell::OnceCell<Vec<usize>>,
+}
+
+/// An attribute value: a slice of the text, or one of the document's normalised values.
+#[derive(Debug, Clone, Copy)]
+enum Value<'a> {
+    Text(&'a str),
+    Owned(usize),
+}
+
+/// Index meaning "none" in the links between nodes.
+const NONE: u32 = u32::MAX;
+
+#[derive(Debug, Clone)]
+struct Node<'a> {
+    name: &'a str,
+    /// Byte offset of the tag's `<`.
+    pos: usize,
+    /// `attrs[first_attr..end_attr]` of the document.
+    first_attr: usize,
+    end_attr: usize,
+    first_child: u32,
+    next_sibling: u32,
+}
+
+/// One XML element of a [`Document`]: its name, attributes (unescaped, in document order),
+/// children and the 1-based line its start tag begins on.
+#[derive(Clone, Copy)]
+pub(crate) struct Element<'d> {
+    doc: &'d Document<'d>,
+    index: u32,
+}
+
+impl std::fmt::Debug for Element<'_> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Element")
+            .field("name", &self.name())
+            .field("line", &self.line())
+            .field("attrs", &self.attrs().collect::<Vec<_>>())
+            .finish()
+    }
+}
+
+impl<'a> Document<'a> {
+    /// The root element.
+    pub fn root(&self) -> Element<'_> {
+        Element {
+            doc: self,
+            index: 0,
+        }
+    }
+
+    fn value(&self, v: Value<'a>) -> &str {
+        match v {
+            Value::Text(t) => t,
+            Value::Owned(i) => self.owned.get(i).map_or("", String::as_str),
+        }
+    }
+
+    /// The 1-based line of byte offset `pos`.
+    fn line_at(&self, pos: usize) -> usize {
+        let newlines = self.newlines.get_or_init(|| {
+            self.text
+                .bytes()
+                .enumerate()
+                .filter_map(|(i, b)| (b == b'\n').then_some(i))
+                .collect()
+        });
+        newlines.partition_point(|&n| n < pos) + 1
+    }
 }
 
 /// A syntax error: 1-based line and the cause.
@@ -30,121 +106,192 @@ pub(crate) struct SyntaxError {
     pub message: String,
 }
 
-/// 1-based line number of byte offset `pos` in `text` (counts from the start: for one-off
-/// use; [`parse`] counts incrementally).
+/// 1-based line number of byte offset `pos` in `text`.
 pub(crate) fn line_of(text: &str, pos: usize) -> usize {
-    Lines::new(text).at(pos)
+    let end = pos.min(text.len());
+    count_newlines(text.as_bytes().get(..end).unwrap_or_default()) + 1
 }
 
-/// Line numbers of increasing byte offsets, counted incrementally: the newlines between the
-/// previous offset and the next are counted once, so numbering a whole document is linear.
-struct Lines<'a> {
-    bytes: &'a [u8],
-    /// Offset counted up to, and the 1-based line there.
-    pos: usize,
-    line: usize,
-}
-
-impl<'a> Lines<'a> {
-    fn new(text: &'a str) -> Self {
-        Lines {
-            bytes: text.as_bytes(),
-            pos: 0,
-            line: 1,
-        }
-    }
-
-    /// The 1-based line of byte offset `pos` (clamped to the text). An offset before the
-    /// last one asked restarts the count (never happens while reading forward).
-    fn at(&mut self, pos: usize) -> usize {
-        let pos = pos.min(self.bytes.len());
-        if pos < self.pos {
-            self.pos = 0;
-            self.line = 1;
-        }
-        self.line += count_newlines(self.bytes.get(self.pos..pos).unwrap_or_default());
-        self.pos = pos;
-        self.line
-    }
-}
-
+/// Newlines in `bytes`, counted in blocks of 128 with byte-wide sums (which vectorise).
 fn count_newlines(bytes: &[u8]) -> usize {
-    bytes.iter().filter(|&&c| c == b'\n').count()
+    let mut blocks = bytes.chunks_exact(128);
+    let mut n = 0;
+    for block in &mut blocks {
+        n += usize::from(block.iter().fold(0u8, |acc, &b| acc + u8::from(b == b'\n')));
+    }
+    n + blocks.remainder().iter().filter(|&&b| b == b'\n').count()
 }
 
 /// Attribute count from which duplicates are looked up in a hash set rather than by a scan of
 /// the attributes before (which is quadratic in the count).
 const SCAN_LIMIT: usize = 16;
 
-fn element_from<'a>(
+/// Builds the flat tree from the events.
+struct Builder<'a> {
     text: &'a str,
-    start: &BytesStart<'_>,
-    line: usize,
-) -> Result<Element<'a>, SyntaxError> {
-    // The reader borrows every event from `text`: find the tag's content (between `<` and
-    // `>`) there, so that names and values can borrow from the text rather than the event.
-    let content: &str = start;
-    let content = (content.as_ptr() as usize)
-        .checked_sub(text.as_ptr() as usize)
-        .and_then(|off| text.get(off..off + content.len()))
-        .ok_or_else(|| SyntaxError {
-            line,
-            message: "internal: a tag not borrowed from the document".into(),
-        })?;
-    let name_len = start.name().as_ref().len();
-    let name = content.get(..name_len).unwrap_or(content);
-    let mut attrs: Vec<(&'a str, Cow<'a, str>)> = Vec::new();
-    let mut seen: Option<std::collections::HashSet<&'a str>> = None;
-    let mut iter = Attributes::new(content, name_len);
-    iter.with_checks(false);
-    for attr in iter {
-        let attr = attr.map_err(|e| SyntaxError {
-            line,
-            message: format!("bad attribute in <{name}>: {e}"),
-        })?;
-        let key = attr.key.0;
-        let value = attr
-            .normalized_value(XmlVersion::Explicit1_0)
-            .map_err(|e| SyntaxError {
-                line,
-                message: format!("bad value of attribute '{key}' in <{name}>: {e}"),
-            })?;
-        let duplicate = match &mut seen {
-            Some(set) => !set.insert(key),
-            None => {
-                let dup = attrs.iter().any(|(k, _)| *k == key);
-                if attrs.len() >= SCAN_LIMIT {
-                    seen = Some(attrs.iter().map(|(k, _)| *k).chain([key]).collect());
-                }
-                dup
-            }
-        };
-        if duplicate {
-            return Err(SyntaxError {
-                line,
-                message: format!("duplicate attribute '{key}' in <{name}>"),
-            });
-        }
-        attrs.push((key, value));
-    }
-    Ok(Element {
-        name,
-        attrs,
-        children: Vec::new(),
-        line,
-    })
+    doc: Document<'a>,
+    /// Open elements: index and last child so far.
+    open: Vec<(u32, u32)>,
+    /// Last child of the document (the root, once there is one).
+    top: u32,
 }
 
-/// Parse `text` into its root element. Errors carry the line of the fault.
-pub(crate) fn parse(text: &str) -> Result<Element<'_>, SyntaxError> {
+impl<'a> Builder<'a> {
+    /// Add the element of a start (or empty) tag under the innermost open element.
+    fn add(&mut self, start: &BytesStart<'_>, pos: usize) -> Result<u32, SyntaxError> {
+        let text = self.text;
+        let err = |message: String| SyntaxError {
+            line: line_of(text, pos),
+            message,
+        };
+        if self.top != NONE && self.open.is_empty() {
+            return Err(err("content after the root element".into()));
+        }
+        let index = u32::try_from(self.doc.nodes.len())
+            .ok()
+            .filter(|&i| i != NONE)
+            .ok_or_else(|| err("too many elements".into()))?;
+        // The reader borrows every event from the text: find the tag's content (between `<`
+        // and `>`) there, so that names and values borrow from the text, not the event.
+        let content: &str = start;
+        let content = (content.as_ptr() as usize)
+            .checked_sub(self.text.as_ptr() as usize)
+            .and_then(|off| self.text.get(off..off + content.len()))
+            .ok_or_else(|| err("internal: a tag not borrowed from the document".into()))?;
+        let name_len = start.name().as_ref().len();
+        let name = content.get(..name_len).unwrap_or(content);
+        let first_attr = self.doc.attrs.len();
+        self.attributes(content, name_len)
+            .map_err(|cause| err(format!("bad attribute in <{name}>: {cause}")))?;
+        self.doc.nodes.push(Node {
+            name,
+            pos,
+            first_attr,
+            end_attr: self.doc.attrs.len(),
+            first_child: NONE,
+            next_sibling: NONE,
+        });
+        let previous = match self.open.last_mut() {
+            Some((parent, last)) => {
+                if *last == NONE {
+                    self.doc.nodes[*parent as usize].first_child = index;
+                }
+                std::mem::replace(last, index)
+            }
+            None => std::mem::replace(&mut self.top, index),
+        };
+        if previous != NONE {
+            self.doc.nodes[previous as usize].next_sibling = index;
+        }
+        Ok(index)
+    }
+
+    /// Scan the attributes of a tag's `content` (between `<` and `>`, the name first) as
+    /// `name="value"` or `name='value'` separated by whitespace, and add them. Values are
+    /// normalised as XML 1.0 says (entities resolved; tab, CR and LF to spaces) when they
+    /// hold anything to normalise, else borrowed.
+    fn attributes(&mut self, content: &'a str, from: usize) -> Result<(), String> {
+        let bytes = content.as_bytes();
+        let first = self.doc.attrs.len();
+        let mut seen: Option<std::collections::HashSet<&'a str>> = None;
+        let mut i = from;
+        let skip_space = |mut i: usize| {
+            while bytes.get(i).is_some_and(|b| b.is_ascii_whitespace()) {
+                i += 1;
+            }
+            i
+        };
+        loop {
+            i = skip_space(i);
+            if i >= bytes.len() {
+                return Ok(());
+            }
+            let start = i;
+            while bytes
+                .get(i)
+                .is_some_and(|&b| b != b'=' && !b.is_ascii_whitespace())
+            {
+                i += 1;
+            }
+            // `start` and `i` sit next to ASCII bytes (or the ends): char boundaries.
+            let key = content.get(start..i).unwrap_or_default();
+            i = skip_space(i);
+            if bytes.get(i) != Some(&b'=') {
+                return Err(format!("'{key}' is not followed by '='"));
+            }
+            i = skip_space(i + 1);
+            let quote = match bytes.get(i) {
+                Some(&q @ (b'"' | b'\'')) => q,
+                _ => return Err(format!("the value of '{key}' is not in quotes")),
+            };
+            // One pass to the closing quote, noting what normalisation would change.
+            let begin = i + 1;
+            let mut end = begin;
+            let mut normalise = false;
+            loop {
+                match bytes.get(end) {
+                    None => return Err(format!("the value of '{key}' is not closed")),
+                    Some(&b) if b == quote => break,
+                    Some(b'&' | b'\t' | b'\n' | b'\r') => normalise = true,
+                    Some(_) => {}
+                }
+                end += 1;
+            }
+            i = end + 1;
+            let raw = content.get(begin..end).unwrap_or_default();
+            let value = if normalise {
+                let attr = Attribute {
+                    key: QName(key),
+                    value: Cow::Borrowed(raw),
+                };
+                let v = attr
+                    .normalized_value(XmlVersion::Explicit1_0)
+                    .map_err(|e| format!("the value of '{key}': {e}"))?;
+                self.doc.owned.push(v.into_owned());
+                Value::Owned(self.doc.owned.len() - 1)
+            } else {
+                Value::Text(raw)
+            };
+            let before = &self.doc.attrs[first..];
+            let duplicate = match &mut seen {
+                Some(set) => !set.insert(key),
+                None => {
+                    let dup = before.iter().any(|(k, _)| *k == key);
+                    if before.len() >= SCAN_LIMIT {
+                        seen = Some(before.iter().map(|(k, _)| *k).chain([key]).collect());
+                    }
+                    dup
+                }
+            };
+            if duplicate {
+                return Err(format!("duplicate attribute '{key}'"));
+            }
+            self.doc.attrs.push((key, value));
+        }
+    }
+}
+
+/// Parse `text` into a document. Errors carry the line of the fault.
+pub(crate) fn parse(text: &str) -> Result<Document<'_>, SyntaxError> {
     let mut reader = Reader::from_str(text);
     reader.config_mut().check_end_names = true;
-    let mut lines = Lines::new(text);
-    let mut stack: Vec<Element> = Vec::new();
-    let mut root: Option<Element> = None;
-    let after_root = |line| SyntaxError {
-        line,
-        message: "content after the root element".into(),
+    let err = |pos: usize, message: String| SyntaxError {
+        line: line_of(text, pos),
+        message,
+    };
+    // Room for the elements and attributes of a typical document (the three formats write
+    // 60-100 bytes per element and 20-30 per attribute), so the vectors seldom grow.
+    let mut b = Builder {
+        text,
+        doc: Document {
+            text,
+            nodes: Vec::with_capacity(text.len() / 48),
+            attrs: Vec::with_capacity(text.len() / 20),
+            owned: Vec::new(),
+            newlines: std::cell::OnceCell::new(),
+        },
+        open: Vec::new(),
+        top: NONE,
     };
     loop {
         let before = usize::try_from(reader.buffer_position()).unwrap_or(usize::MAX);
@@ -152,10 +299,7 @@ pub(crate) fn parse(text: &str) -> Result<Element<'_>, SyntaxError> {
             Ok(event) => event,
             Err(e) => {
                 let at = usize::try_from(reader.error_position()).unwrap_or(before);
-                return Err(SyntaxError {
-                    line: lines.at(at),
-                    message: e.to_string(),
-                });
+                return Err(err(at, e.to_string()));
             }
         };
         // The '<' of a tag: skip whitespace before it that no text event carried (bounded
@@ -168,61 +312,42 @@ pub(crate) fn parse(text: &str) -> Result<Element<'_>, SyntaxError> {
         };
         match event {
             Event::Start(s) => {
-                let line = lines.at(tag_at());
-                if root.is_some() {
-                    return Err(after_root(line));
-                }
-                stack.push(element_from(text, &s, line)?);
+                let index = b.add(&s, tag_at())?;
+                b.open.push((index, NONE));
             }
             Event::Empty(s) => {
-                let line = lines.at(tag_at());
-                if root.is_some() {
-                    return Err(after_root(line));
-                }
-                let el = element_from(text, &s, line)?;
-                match stack.last_mut() {
-                    Some(parent) => parent.children.push(el),
-                    None => root = Some(el),
-                }
+                b.add(&s, tag_at())?;
             }
             Event::End(_) => {
-                let Some(el) = stack.pop() else {
-                    return Err(SyntaxError {
-                        line: lines.at(tag_at()),
-                        message: "end tag without a start tag".into(),
-                    });
-                };
-                match stack.last_mut() {
-                    Some(parent) => parent.children.push(el),
-                    None => root = Some(el),
+                if b.open.pop().is_none() {
+                    return Err(err(tag_at(), "end tag without a start tag".into()));
                 }
             }
             Event::Text(t) => {
                 // Text inside elements is not part of either format: ignored.
-                if stack.is_empty() && !t.chars().all(char::is_whitespace) {
-                    return Err(SyntaxError {
-                        line: lines.at(before),
-                        message: "text outside the root element".into(),
-                    });
+                if b.open.is_empty() && !t.chars().all(char::is_whitespace) {
+                    return Err(err(before, "text outside the root element".into()));
                 }
             }
             Event::Eof => break,
             _ => {}
         }
     }
-    if let Some(open) = stack.last() {
-        return Err(SyntaxError {
-            line: lines.at(text.len()),
-            message: format!(
+    if let Some(&(open, _)) = b.open.last() {
+        let open = &b.doc.nodes[open as usize];
+        return Err(err(
+            text.len(),
+            format!(
                 "unexpected end of document: <{}> (line {}) is not closed",
-                open.name, open.line
+                open.name,
+                line_of(text, open.pos)
             ),
-        });
+        ));
     }
-    root.ok_or(SyntaxError {
-        line: lines.at(text.len()),
-        message: "no root element".into(),
-    })
+    if b.doc.nodes.is_empty() {
+        return Err(err(text.len(), "no root element".into()));
+    }
+    Ok(b.doc)
 }
 
 /// An attribute problem: a structural fault, or a NaN / infinite number (which the scene
@@ -243,25 +368,64 @@ impl From<SyntaxError> for AttrError {
     }
 }
 
-impl Element<'_> {
+impl<'d> Element<'d> {
+    fn node(&self) -> &'d Node<'d> {
+        &self.doc.nodes[self.index as usize]
+    }
+
+    pub fn name(&self) -> &'d str {
+        self.node().name
+    }
+
+    /// The 1-based line of the start tag.
+    pub fn line(&self) -> usize {
+        self.doc.line_at(self.node().pos)
+    }
+
+    /// Attributes in document order: (name, unescaped value).
+    pub fn attrs(&self) -> impl Iterator<Item = (&'d str, &'d str)> + 'd {
+        let n = self.node();
+        let doc = self.doc;
+        doc.attrs[n.first_attr..n.end_attr]
+            .iter()
+            .map(move |&(k, v)| (k, doc.value(v)))
+    }
+
+    pub fn attr(&self, key: &str) -> Option<&'d str> {
+        let n = self.node();
+        self.doc.attrs[n.first_attr..n.end_attr]
+            .iter()
+            .find(|(k, _)| *k == key)
+            .map(|&(_, v)| self.doc.value(v))
+    }
+
+    /// The child elements in document order.
+    pub fn children(&self) -> Children<'d> {
+        Children {
+            doc: self.doc,
+            next: self.node().first_child,
+        }
+    }
+
+    /// The first child element named `name`.
+    pub fn child(&self, name: &str) -> Option<Element<'d>> {
+        self.children().find(|c| c.name() == name)
+    }
+
     /// An error at this element's line.
     pub fn error(&self, message: impl Into<String>) -> SyntaxError {
         SyntaxError {
-            line: self.line,
+            line: self.line(),
             message: message.into(),
         }
     }
 
     /// Fail on any attribute not in `allowed` (they are usually typos).
     pub fn check_attrs(&self, allowed: &[&str]) -> Result<(), SyntaxError> {
-        match self
-            .attrs
-            .iter()
-            .find(|(k, _)| !allowed.contains(k))
-        {
+        match self.attrs().find(|(k, _)| !allowed.contains(k)) {
             Some((k, _)) => Err(self.error(format!(
                 "unknown attribute '{k}' on <{}> (allowed: {})",
-                self.name,
+                self.name(),
                 allowed.join(", ")
             ))),
             None => Ok(()),
@@ -273,14 +437,13 @@ impl Element<'_> {
         let Some(raw) = self.attr(key) else {
             return Ok(None);
         };
-        let v: f64 = raw
-            .trim()
-            .parse()
-            .map_err(|_| self.error(format!("<{}> {key}=\"{raw}\" is not a number", self.name)))?;
+        let v: f64 = raw.trim().parse().map_err(|_| {
+            self.error(format!("<{}> {key}=\"{raw}\" is not a number", self.name()))
+        })?;
         if !v.is_finite() {
             return Err(AttrError::NonFinite {
-                line: self.line,
-                field: format!("<{}> {key}", self.name),
+                line: self.line(),
+                field: format!("<{}> {key}", self.name()),
                 value: raw.to_string(),
             });
         }
@@ -290,7 +453,7 @@ impl Element<'_> {
     /// A finite number that must be present.
     pub fn required(&self, key: &str) -> Result<f64, AttrError> {
         self.number(key)?.ok_or_else(|| {
-            AttrError::Syntax(self.error(format!("<{}> is missing attribute '{key}'", self.name)))
+            AttrError::Syntax(self.error(format!("<{}> is missing attribute '{key}'", self.name())))
         })
     }
 
@@ -303,12 +466,25 @@ impl Element<'_> {
             self.required("z")?,
         ))
     }
+}
 
-    pub fn attr(&self, key: &str) -> Option<&str> {
-        self.attrs
-            .iter()
-            .find(|(k, _)| *k == key)
-            .map(|(_, v)| v.as_ref())
+/// Iterator over the children of an [`Element`].
+pub(crate) struct Children<'d> {
+    doc: &'d Document<'d>,
+    next: u32,
+}
+
+impl<'d> Iterator for Children<'d> {
+    type Item = Element<'d>;
+
+    fn next(&mut self) -> Option<Element<'d>> {
+        let index = self.next;
+        let node = self.doc.nodes.get(index as usize)?;
+        self.next = node.next_sibling;
+        Some(Element {
+            doc: self.doc,
+            index,
+        })
     }
 }
 
@@ -338,17 +514,22 @@ mod tests {
     #[test]
     fn tree_and_lines() {
         let t = "<?xml version=\"1.0\"?>\n<A x=\"1 &amp; 2\">\n  <B/>\n  <C>\n    <D y=\"z\"/>\n  </C>\n</A>\n";
-        let root = parse(t).unwrap();
-        assert_eq!(root.name, "A");
-        assert_eq!(root.line, 2);
+        let doc = parse(t).unwrap();
+        let root = doc.root();
+        assert_eq!(root.name(), "A");
+        assert_eq!(root.line(), 2);
         assert_eq!(root.attr("x"), Some("1 & 2"));
-        assert_eq!(root.children.len(), 2);
-        assert_eq!(root.children[0].line, 3);
-        let c = &root.children[1];
-        assert_eq!(c.name, "C");
-        assert_eq!(c.line, 4);
-        assert_eq!(c.children[0].line, 5);
-        assert_eq!(c.children[0].attr("y"), Some("z"));
+        let children: Vec<Element> = root.children().collect();
+        assert_eq!(children.len(), 2);
+        assert_eq!(children[0].line(), 3);
+        let c = children[1];
+        assert_eq!(c.name(), "C");
+        assert_eq!(c.line(), 4);
+        let d: Vec<Element> = c.children().collect();
+        assert_eq!(d.len(), 1);
+        assert_eq!(d[0].line(), 5);
+        assert_eq!(d[0].attr("y"), Some("z"));
+        assert_eq!(children[0].children().count(), 0);
     }
 
     #[test]
@@ -367,6 +548,6 @@ mod tests {
     fn escaping_round_trips() {
         let s = "a<b>&\"c'\n";
         let doc = format!("<A v=\"{}\"/>", escape_attr(s));
-        assert_eq!(parse(&doc).unwrap().attr("v"), Some(s));
+        assert_eq!(parse(&doc).unwrap().root().attr("v"), Some(s));
     }
 }

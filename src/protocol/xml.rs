@@ -210,15 +210,19 @@ fn write_analysis(w: &mut W, a: &Analysis) -> std::io::Result<()> {
 }
 
 /// Read a light document from XML text.
+///
+/// Linear in the text: one pass of quick-xml's tokeniser builds a flat element tree that
+/// borrows from the text, then one pass over the tree builds the document.
 pub fn from_str(text: &str) -> Result<Lighting, ProtocolError> {
-    let root = xmldom::parse(text).map_err(|e| ProtocolError::Xml {
+    let doc = xmldom::parse(text).map_err(|e| ProtocolError::Xml {
         line: e.line,
         message: e.message,
     })?;
-    if root.name != "Lighting" {
+    let root = doc.root();
+    if root.name() != "Lighting" {
         return Err(invalid(
             &root,
-            format!("the root element is <{}>, expected <Lighting>", root.name),
+            format!("the root element is <{}>, expected <Lighting>", root.name()),
         ));
     }
     let version_text = req(&root, "version")?.to_string();
@@ -230,21 +234,23 @@ pub fn from_str(text: &str) -> Result<Lighting, ProtocolError> {
             })
         }
     };
-    let mut doc = Lighting {
+    let mut lighting = Lighting {
         version,
         generator: root.attr("generator").unwrap_or_default().to_string(),
+        analyses: Vec::with_capacity(root.children().count()),
         ..Default::default()
     };
     // Unknown elements are skipped, so later additions within a version do not break us.
-    for el in &root.children {
-        match el.name {
-            "Analysis" => doc.analyses.push(analysis(el)?),
-            "Cut" => doc.cuts.push(Cut {
+    for el in root.children() {
+        let el = &el;
+        match el.name() {
+            "Analysis" => lighting.analyses.push(analysis(el)?),
+            "Cut" => lighting.cuts.push(Cut {
                 source: el.attr("source").unwrap_or_default().to_string(),
                 time: f64_attr(el, "time")?,
                 frame: int(el, "frame")?,
             }),
-            "Warning" => doc.warnings.push(Warning {
+            "Warning" => lighting.warnings.push(Warning {
                 source: el.attr("source").unwrap_or_default().to_string(),
                 time: opt_f64(el, "time")?,
                 message: el.attr("message").unwrap_or_default().to_string(),
@@ -252,60 +258,80 @@ pub fn from_str(text: &str) -> Result<Lighting, ProtocolError> {
             _ => {}
         }
     }
-    Ok(doc)
+    Ok(lighting)
 }
 
 fn invalid(el: &Element, message: impl Into<String>) -> ProtocolError {
     ProtocolError::Invalid {
-        line: el.line,
+        line: el.line(),
         message: message.into(),
     }
 }
 
-fn req<'a>(el: &'a Element, key: &str) -> Result<&'a str, ProtocolError> {
+fn req<'d>(el: &Element<'d>, key: &str) -> Result<&'d str, ProtocolError> {
     el.attr(key)
-        .ok_or_else(|| invalid(el, format!("<{}> lacks the attribute '{}'", el.name, key)))
+        .ok_or_else(|| invalid(el, format!("<{}> lacks the attribute '{}'", el.name(), key)))
 }
 
-fn f64_attr(el: &Element, key: &str) -> Result<f64, ProtocolError> {
-    let s = req(el, key)?;
-    match s.trim().parse::<f64>() {
+/// `s` without surrounding whitespace (checked on the end bytes first: values seldom have
+/// any).
+fn trimmed(s: &str) -> &str {
+    let b = s.as_bytes();
+    if b.first().is_some_and(u8::is_ascii_graphic) && b.last().is_some_and(u8::is_ascii_graphic) {
+        s
+    } else {
+        s.trim()
+    }
+}
+
+/// The value `s` of attribute `key` as a finite number.
+fn finite(el: &Element, key: &str, s: &str) -> Result<f64, ProtocolError> {
+    match trimmed(s).parse::<f64>() {
         Ok(v) if v.is_finite() => Ok(v),
         _ => Err(invalid(
             el,
             format!(
                 "<{}> attribute '{}' is not a finite number: '{}'",
-                el.name, key, s
+                el.name(),
+                key,
+                s
             ),
         )),
     }
 }
 
-fn opt_f64(el: &Element, key: &str) -> Result<Option<f64>, ProtocolError> {
-    match el.attr(key) {
-        None => Ok(None),
-        Some(_) => f64_attr(el, key).map(Some),
-    }
+fn f64_attr(el: &Element, key: &str) -> Result<f64, ProtocolError> {
+    finite(el, key, req(el, key)?)
 }
 
-fn int<T: std::str::FromStr>(el: &Element, key: &str) -> Result<T, ProtocolError> {
-    let s = req(el, key)?;
-    s.trim().parse::<T>().map_err(|_| {
+fn opt_f64(el: &Element, key: &str) -> Result<Option<f64>, ProtocolError> {
+    el.attr(key).map(|s| finite(el, key, s)).transpose()
+}
+
+/// The value `s` of attribute `key` as an integer.
+fn integer<T: std::str::FromStr>(el: &Element, key: &str, s: &str) -> Result<T, ProtocolError> {
+    trimmed(s).parse::<T>().map_err(|_| {
         invalid(
             el,
             format!(
                 "<{}> attribute '{}' is not a valid integer: '{}'",
-                el.name, key, s
+                el.name(),
+                key,
+                s
             ),
         )
     })
+}
+
+fn int<T: std::str::FromStr>(el: &Element, key: &str) -> Result<T, ProtocolError> {
+    integer(el, key, req(el, key)?)
 }
 
 /// An integer attribute with a default when absent.
 fn int_or<T: std::str::FromStr>(el: &Element, key: &str, default: T) -> Result<T, ProtocolError> {
     match el.attr(key) {
         None => Ok(default),
-        Some(_) => int(el, key),
+        Some(s) => integer(el, key, s),
     }
 }
 
@@ -318,7 +344,9 @@ fn bool_attr(el: &Element, key: &str, default: bool) -> Result<bool, ProtocolErr
             el,
             format!(
                 "<{}> attribute '{}' must be true or false, not '{}'",
-                el.name, key, s
+                el.name(),
+                key,
+                s
             ),
         )),
     }
@@ -332,48 +360,76 @@ fn ranged(el: &Element, key: &str, lo: f64, hi: f64) -> Result<f64, ProtocolErro
             el,
             format!(
                 "<{}> attribute '{}' = {} is outside [{}, {}]",
-                el.name, key, v, lo, hi
+                el.name(),
+                key,
+                v,
+                lo,
+                hi
             ),
         ));
     }
     Ok(v)
 }
 
-fn analysis(el: &Element) -> Result<Analysis, ProtocolError> {
-    if el.children.is_empty() {
-        return Err(invalid(el, "<Analysis> is empty"));
+/// The first child of each name an `<Analysis>` reads.
+#[derive(Default)]
+struct Parts<'d> {
+    direction: Option<Element<'d>>,
+    entropy: Option<Element<'d>>,
+    stencil: Option<Element<'d>>,
+    colour: Option<Element<'d>>,
+    setup: Option<Element<'d>>,
+    raw: Option<Element<'d>>,
+}
+
+impl<'d> Parts<'d> {
+    /// One pass over the children; others are ignored.
+    fn of(el: &Element<'d>) -> Self {
+        let mut parts = Parts::default();
+        for c in el.children() {
+            let slot = match c.name() {
+                "Direction" => &mut parts.direction,
+                "Entropy" => &mut parts.entropy,
+                "Stencil" => &mut parts.stencil,
+                "Colour" => &mut parts.colour,
+                "Setup" => &mut parts.setup,
+                "Raw" => &mut parts.raw,
+                _ => continue,
+            };
+            slot.get_or_insert(c);
+        }
+        parts
     }
-    let timing = match el.attr("time") {
-        None => None,
-        Some(_) => Some(Timing {
-            time: f64_attr(el, "time")?,
-            delta_time: opt_f64(el, "DeltaTime")?.unwrap_or(0.0),
-            frame: int_or(el, "frame", 0)?,
-            interpolated: bool_attr(el, "interpolated", false)?,
-            segment: int_or(el, "segment", 0)?,
-        }),
+}
+
+fn timing(el: &Element) -> Result<Option<Timing>, ProtocolError> {
+    let Some(time) = el.attr("time") else {
+        return Ok(None);
     };
-    if timing.is_some_and(|t| t.delta_time < 0.0) {
+    let t = Timing {
+        time: finite(el, "time", time)?,
+        delta_time: opt_f64(el, "DeltaTime")?.unwrap_or(0.0),
+        frame: int_or(el, "frame", 0)?,
+        interpolated: bool_attr(el, "interpolated", false)?,
+        segment: int_or(el, "segment", 0)?,
+    };
+    if t.delta_time < 0.0 {
         return Err(invalid(el, "DeltaTime must not be negative"));
     }
-    let child = |name: &str| el.children.iter().find(|c| c.name == name);
-    let missing = |what: &str| invalid(el, format!("<Analysis> lacks its <{what}> element"));
+    Ok(Some(t))
+}
 
-    let d = child("Direction").ok_or_else(|| missing("Direction"))?;
-    let direction = Direction {
+fn direction(d: &Element) -> Result<Direction, ProtocolError> {
+    Ok(Direction {
         theta: ranged(d, "theta", 0.0, 360.0)? % 360.0,
         beta: ranged(d, "beta", -1.0, 1.0)?,
         confidence: ranged(d, "confidence", 0.0, 1.0)?,
         dominant: bool_attr(d, "dominant", true)?,
-    };
-    let entropy = ranged(
-        child("Entropy").ok_or_else(|| missing("Entropy"))?,
-        "value",
-        0.0,
-        1.0,
-    )?;
-    let st = child("Stencil").ok_or_else(|| missing("Stencil"))?;
-    let stencil = StencilInfo {
+    })
+}
+
+fn stencil(st: &Element) -> Result<StencilInfo, ProtocolError> {
+    Ok(StencilInfo {
         threshold: int(st, "threshold")?,
         foreground: ranged(st, "foreground", 0.0, 1.0)?,
         method: match st.attr("method") {
@@ -386,12 +442,26 @@ fn analysis(el: &Element) -> Result<Analysis, ProtocolError> {
                 ))
             }
         },
+    })
+}
+
+fn analysis<'d>(el: &Element<'d>) -> Result<Analysis, ProtocolError> {
+    if el.children().next().is_none() {
+        return Err(invalid(el, "<Analysis> is empty"));
+    }
+    let timing = timing(el)?;
+    let parts = Parts::of(el);
+    let need = |part: Option<Element<'d>>, what: &str| {
+        part.ok_or_else(|| invalid(el, format!("<Analysis> lacks its <{what}> element")))
     };
-    let colour = colour(child("Colour").ok_or_else(|| missing("Colour"))?)?;
-    let setup = setup(child("Setup").ok_or_else(|| missing("Setup"))?)?;
-    let raw = match child("Raw") {
+    let direction = direction(&need(parts.direction, "Direction")?)?;
+    let entropy = ranged(&need(parts.entropy, "Entropy")?, "value", 0.0, 1.0)?;
+    let stencil = stencil(&need(parts.stencil, "Stencil")?)?;
+    let colour = colour(&need(parts.colour, "Colour")?)?;
+    let setup = setup(&need(parts.setup, "Setup")?)?;
+    let raw = match parts.raw {
         None => None,
-        Some(r) => Some(RawValues {
+        Some(ref r) => Some(RawValues {
             theta: f64_attr(r, "theta")?,
             beta: f64_attr(r, "beta")?,
             entropy: f64_attr(r, "entropy")?,
@@ -421,17 +491,13 @@ fn colour(c: &Element) -> Result<Colour, ProtocolError> {
                 invalid(c, format!("average colour '{avg}' is not #rrggbb or none"))
             })?)
         };
-    let hues = c
-        .children
-        .iter()
-        .filter(|h| h.name == "Hue")
-        .map(|h| {
-            Ok(Hue {
-                degrees: ranged(h, "degrees", 0.0, 360.0)? % 360.0,
-                weight: ranged(h, "weight", 0.0, 1.0)?,
-            })
-        })
-        .collect::<Result<Vec<_>, ProtocolError>>()?;
+    let mut hues = Vec::new();
+    for h in c.children().filter(|h| h.name() == "Hue") {
+        hues.push(Hue {
+            degrees: ranged(&h, "degrees", 0.0, 360.0)? % 360.0,
+            weight: ranged(&h, "weight", 0.0, 1.0)?,
+        });
+    }
     Ok(Colour {
         average,
         chromatic: match c.attr("chromatic") {

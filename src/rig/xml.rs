@@ -174,10 +174,10 @@ fn setup(el: &Element) -> Result<Setup, RigError> {
         }),
         Some("CrossKeys") => Ok(Setup::CrossKeys),
         Some(other) => Err(err(
-            el.line,
+            el.line(),
             format!("setup \"{other}\" is not ThreePoint or CrossKeys"),
         )),
-        None => Err(err(el.line, format!("<{}> has no setup", el.name))),
+        None => Err(err(el.line(), format!("<{}> has no setup", el.name()))),
     }
 }
 
@@ -188,19 +188,19 @@ fn light(el: &Element) -> Result<RigLight, RigError> {
     )?;
     let name = el
         .attr("name")
-        .ok_or_else(|| err(el.line, "<Light> has no name"))?
+        .ok_or_else(|| err(el.line(), "<Light> has no name"))?
         .to_string();
     let role_raw = el.attr("role").unwrap_or_default();
     let role = Role::parse(role_raw).ok_or_else(|| {
         err(
-            el.line,
+            el.line(),
             format!("light '{name}': role \"{role_raw}\" is not key, fill, back, cross_key or additional"),
         )
     })?;
     let type_raw = el.attr("type").unwrap_or_default();
     let kind = LightKind::parse(type_raw).ok_or_else(|| {
         err(
-            el.line,
+            el.line(),
             format!("light '{name}': type \"{type_raw}\" is not directional, point or spot"),
         )
     })?;
@@ -208,8 +208,9 @@ fn light(el: &Element) -> Result<RigLight, RigError> {
     let mut rotation = None;
     let mut target = None;
     let mut colour = None;
-    for c in &el.children {
-        let slot = match c.name {
+    for c in el.children() {
+        let c = &c;
+        let slot = match c.name() {
             "Position" => &mut position,
             "Rotation" => &mut rotation,
             "Target" => &mut target,
@@ -219,23 +220,23 @@ fn light(el: &Element) -> Result<RigLight, RigError> {
                     .replace([number(c, "r")?, number(c, "g")?, number(c, "b")?])
                     .is_some()
                 {
-                    return Err(err(c.line, "second <Colour> in one light"));
+                    return Err(err(c.line(), "second <Colour> in one light"));
                 }
                 continue;
             }
-            other => return Err(err(c.line, format!("unexpected <{other}> in <Light>"))),
+            other => return Err(err(c.line(), format!("unexpected <{other}> in <Light>"))),
         };
         if slot.replace(xyz(c)?).is_some() {
-            return Err(err(c.line, format!("second <{}> in one light", c.name)));
+            return Err(err(c.line(), format!("second <{}> in one light", c.name())));
         }
     }
     let need = |v: Option<Vec3>, what: &str| {
-        v.ok_or_else(|| err(el.line, format!("light '{name}' has no <{what}>")))
+        v.ok_or_else(|| err(el.line(), format!("light '{name}' has no <{what}>")))
     };
     let position = unity::position_from_unity(need(position, "Position")?);
     let rotation: Quat = unity::rotation_from_unity_euler(need(rotation, "Rotation")?);
     let target = unity::position_from_unity(need(target, "Target")?);
-    let colour = colour.ok_or_else(|| err(el.line, format!("light '{name}' has no <Colour>")))?;
+    let colour = colour.ok_or_else(|| err(el.line(), format!("light '{name}' has no <Colour>")))?;
     Ok(RigLight {
         intensity: number(el, "intensity")?,
         range: number(el, "range")?,
@@ -255,15 +256,14 @@ fn rig(el: &Element, extra: &[&str]) -> Result<Rig, RigError> {
     allowed.extend_from_slice(extra);
     check_attrs(el, &allowed)?;
     let lights = el
-        .children
-        .iter()
+        .children()
         .map(|c| {
-            if c.name == "Light" {
-                light(c)
+            if c.name() == "Light" {
+                light(&c)
             } else {
                 Err(err(
-                    c.line,
-                    format!("unexpected <{}> in <{}>", c.name, el.name),
+                    c.line(),
+                    format!("unexpected <{}> in <{}>", c.name(), el.name()),
                 ))
             }
         })
@@ -277,11 +277,12 @@ fn rig(el: &Element, extra: &[&str]) -> Result<Rig, RigError> {
 
 /// Read rig XML. Errors carry the line of the fault; a newer version is refused.
 pub fn read(text: &str) -> Result<RigDocument, RigError> {
-    let root = xmldom::parse(text)?;
-    if root.name != "Rig" {
+    let doc = xmldom::parse(text)?;
+    let root = doc.root();
+    if root.name() != "Rig" {
         return Err(err(
-            root.line,
-            format!("root element is <{}>, expected <Rig>", root.name),
+            root.line(),
+            format!("root element is <{}>, expected <Rig>", root.name()),
         ));
     }
     check_attrs(
@@ -314,7 +315,7 @@ pub fn read(text: &str) -> Result<RigDocument, RigError> {
         if let Some(v) = root.attr(attr) {
             if v.trim() != expected {
                 return Err(err(
-                    root.line,
+                    root.line(),
                     format!("{attr}=\"{v}\" is not supported (rig XML is {attr}=\"{expected}\")"),
                 ));
             }
@@ -322,27 +323,29 @@ pub fn read(text: &str) -> Result<RigDocument, RigError> {
     }
     let mut alternatives: Vec<(usize, usize, Rig)> = Vec::new();
     let mut track: Option<RigTrack> = None;
-    for el in &root.children {
-        match el.name {
+    for el in root.children() {
+        let el = &el;
+        match el.name() {
             "Alternative" => {
                 let rank = number(el, "rank")?;
                 if rank < 1.0 || rank.fract() != 0.0 {
-                    return Err(err(el.line, format!("rank {rank} is not 1, 2, 3, ...")));
+                    return Err(err(el.line(), format!("rank {rank} is not 1, 2, 3, ...")));
                 }
                 // Ranks are small positive integers: the conversion is exact.
-                alternatives.push((rank as usize, el.line, rig(el, &["rank"])?));
+                alternatives.push((rank as usize, el.line(), rig(el, &["rank"])?));
             }
             "Track" => {
                 if track.is_some() {
-                    return Err(err(el.line, "second <Track>"));
+                    return Err(err(el.line(), "second <Track>"));
                 }
                 check_attrs(el, &[])?;
                 let mut t = RigTrack {
                     keys: Vec::new(),
                     cuts: Vec::new(),
                 };
-                for c in &el.children {
-                    match c.name {
+                for c in el.children() {
+                    let c = &c;
+                    match c.name() {
                         "Cut" => {
                             check_attrs(c, &["time"])?;
                             t.cuts.push(number(c, "time")?);
@@ -352,7 +355,7 @@ pub fn read(text: &str) -> Result<RigDocument, RigError> {
                             if let Some((last, _)) = t.keys.last() {
                                 if time <= *last {
                                     return Err(err(
-                                        c.line,
+                                        c.line(),
                                         format!("key time {time} is not after {last}"),
                                     ));
                                 }
@@ -363,10 +366,14 @@ pub fn read(text: &str) -> Result<RigDocument, RigError> {
                                     r.lights.iter().map(|l| l.name.clone()).collect::<Vec<_>>()
                                 };
                                 let same = first.lights.len() == r.lights.len()
-                                    && first.lights.iter().zip(&r.lights).all(|(a, b)| a.name == b.name);
+                                    && first
+                                        .lights
+                                        .iter()
+                                        .zip(&r.lights)
+                                        .all(|(a, b)| a.name == b.name);
                                 if !same {
                                     return Err(err(
-                                        c.line,
+                                        c.line(),
                                         format!(
                                             "key at {time} has lights {:?}, the first key has {:?}",
                                             names(&r),
@@ -378,7 +385,7 @@ pub fn read(text: &str) -> Result<RigDocument, RigError> {
                             t.keys.push((time, r));
                         }
                         other => {
-                            return Err(err(c.line, format!("unexpected <{other}> in <Track>")))
+                            return Err(err(c.line(), format!("unexpected <{other}> in <Track>")))
                         }
                     }
                 }
@@ -387,7 +394,7 @@ pub fn read(text: &str) -> Result<RigDocument, RigError> {
             }
             other => {
                 return Err(err(
-                    el.line,
+                    el.line(),
                     format!("unexpected <{other}> in <Rig> (Alternative or Track)"),
                 ))
             }
@@ -396,7 +403,7 @@ pub fn read(text: &str) -> Result<RigDocument, RigError> {
     let content = match (track, alternatives.is_empty()) {
         (Some(_), false) => {
             return Err(err(
-                root.line,
+                root.line(),
                 "a rig holds either alternatives or a track, not both",
             ))
         }

@@ -76,8 +76,8 @@ fn boolean(el: &Element, key: &str) -> Result<Option<bool>, SceneError> {
         Some("true" | "1") => Ok(Some(true)),
         Some("false" | "0") => Ok(Some(false)),
         Some(other) => Err(err(
-            el.line,
-            format!("<{}> {key}=\"{other}\" is not true or false", el.name),
+            el.line(),
+            format!("<{}> {key}=\"{other}\" is not true or false", el.name()),
         )),
     }
 }
@@ -108,10 +108,10 @@ fn colour(el: &Element) -> Result<[f64; 3], SceneError> {
     check_attrs(el, &["r", "g", "b", "hex"])?;
     if let Some(hex) = el.attr("hex") {
         if el.attr("r").is_some() || el.attr("g").is_some() || el.attr("b").is_some() {
-            return Err(err(el.line, "<Colour> has both hex and r/g/b"));
+            return Err(err(el.line(), "<Colour> has both hex and r/g/b"));
         }
         let h = hex.trim().trim_start_matches('#');
-        let bad = || err(el.line, format!("<Colour hex=\"{hex}\"> is not #RRGGBB"));
+        let bad = || err(el.line(), format!("<Colour hex=\"{hex}\"> is not #RRGGBB"));
         if h.len() != 6 || !h.is_ascii() {
             return Err(bad());
         }
@@ -142,18 +142,19 @@ fn pose(obj: &Element, allowed_children: &[&str]) -> Result<Pose, SceneError> {
     let mut dimension = None;
     let mut surf = None;
     let mut col = None;
-    for c in &obj.children {
-        if !allowed_children.contains(&c.name) {
+    for c in obj.children() {
+        let c = &c;
+        if !allowed_children.contains(&c.name()) {
             return Err(err(
-                c.line,
+                c.line(),
                 format!(
                     "unexpected <{}> in object (allowed: {})",
-                    c.name,
+                    c.name(),
                     allowed_children.join(", ")
                 ),
             ));
         }
-        let dup = match c.name {
+        let dup = match c.name() {
             "Position" => position.replace(xyz(c)?).is_some(),
             "Rotation" => rotation.replace(xyz(c)?).is_some(),
             "Dimension" => dimension.replace(xyz(c)?).is_some(),
@@ -162,10 +163,13 @@ fn pose(obj: &Element, allowed_children: &[&str]) -> Result<Pose, SceneError> {
             _ => false,
         };
         if dup {
-            return Err(err(c.line, format!("second <{}> in one object", c.name)));
+            return Err(err(
+                c.line(),
+                format!("second <{}> in one object", c.name()),
+            ));
         }
     }
-    let position = position.ok_or_else(|| err(obj.line, "object has no <Position>"))?;
+    let position = position.ok_or_else(|| err(obj.line(), "object has no <Position>"))?;
     Ok(Pose {
         position: unity::position_from_unity(position),
         rotation: rotation
@@ -181,12 +185,12 @@ fn light_kind(el: &Element) -> Result<LightKind, SceneError> {
     match el.attr("type") {
         Some(t) => LightKind::parse(t).ok_or_else(|| {
             err(
-                el.line,
+                el.line(),
                 format!("light type \"{t}\" is not directional, point or spot"),
             )
         }),
         None => Err(err(
-            el.line,
+            el.line(),
             "light has no type (directional, point or spot)",
         )),
     }
@@ -198,18 +202,19 @@ fn light_kind(el: &Element) -> Result<LightKind, SceneError> {
 /// infinite numbers give [`SceneError::NonFinite`] with the line; then
 /// [`Scene::validate`] runs. A single camera with no `active` attribute counts as active.
 pub fn from_xml_str(text: &str) -> Result<Scene, SceneError> {
-    let root = xmldom::parse(text)?;
-    if root.name != "Scene" {
+    let doc = xmldom::parse(text)?;
+    let root = doc.root();
+    if root.name() != "Scene" {
         return Err(err(
-            root.line,
-            format!("root element is <{}>, expected <Scene>", root.name),
+            root.line(),
+            format!("root element is <{}>, expected <Scene>", root.name()),
         ));
     }
     check_attrs(&root, &["name", "version", "convention"])?;
     if let Some(v) = root.attr("version") {
         if v.trim() != SCENE_XML_VERSION {
             return Err(err(
-                root.line,
+                root.line(),
                 format!("scene XML version {v} is not supported (this build reads version {SCENE_XML_VERSION})"),
             ));
         }
@@ -217,7 +222,7 @@ pub fn from_xml_str(text: &str) -> Result<Scene, SceneError> {
     if let Some(c) = root.attr("convention") {
         if !c.trim().eq_ignore_ascii_case("unity") {
             return Err(err(
-                root.line,
+                root.line(),
                 format!("convention \"{c}\" is not supported: scene XML is in Unity's convention (convention=\"unity\")"),
             ));
         }
@@ -234,11 +239,12 @@ pub fn from_xml_str(text: &str) -> Result<Scene, SceneError> {
     let mut seen_surface = false;
     let mut camera_pov: Vec<(bool, f64)> = Vec::new();
     let mut any_active_attr = false;
-    for el in &root.children {
-        match el.name {
+    for el in root.children() {
+        let el = &el;
+        match el.name() {
             "Storyboard" => {
                 if std::mem::replace(&mut seen_storyboard, true) {
-                    return Err(err(el.line, "second <Storyboard>"));
+                    return Err(err(el.line(), "second <Storyboard>"));
                 }
                 check_attrs(
                     el,
@@ -254,13 +260,13 @@ pub fn from_xml_str(text: &str) -> Result<Scene, SceneError> {
                 if let Some(shot) = el.attr("shotSize") {
                     if distance.is_some() {
                         return Err(err(
-                            el.line,
+                            el.line(),
                             "<Storyboard> has both cameraDistance and shotSize",
                         ));
                     }
                     distance = Some(super::shot_size_value(shot).ok_or_else(|| {
                         err(
-                            el.line,
+                            el.line(),
                             format!(
                                 "unknown shotSize \"{shot}\" (one of: {})",
                                 super::SHOT_SIZES.map(|s| s.name).join(", ")
@@ -277,25 +283,25 @@ pub fn from_xml_str(text: &str) -> Result<Scene, SceneError> {
             }
             "DefaultSurface" => {
                 if std::mem::replace(&mut seen_surface, true) {
-                    return Err(err(el.line, "second <DefaultSurface>"));
+                    return Err(err(el.line(), "second <DefaultSurface>"));
                 }
                 scene.default_surface = surface(el)?;
             }
             "Object" => {
                 let name = el
                     .attr("name")
-                    .ok_or_else(|| err(el.line, "<Object> has no name"))?
+                    .ok_or_else(|| err(el.line(), "<Object> has no name"))?
                     .to_string();
                 let kind = match el.attr("tag") {
                     Some(tag) => ObjectKind::from_tag(tag).ok_or_else(|| {
                         err(
-                            el.line,
+                            el.line(),
                             format!("'{name}': unknown tag \"{tag}\" (Character, Support, Camera, Light, Plane or UI)"),
                         )
                     })?,
                     None => ObjectKind::from_name(&name).ok_or_else(|| {
                         err(
-                            el.line,
+                            el.line(),
                             format!("'{name}' has no Table 3 prefix (char_, supp_, cam_, lgt_, pln_, ui_) and no tag"),
                         )
                     })?,
@@ -319,9 +325,9 @@ pub fn from_xml_str(text: &str) -> Result<Scene, SceneError> {
                         check_attrs(el, &allowed).map_err(at)?;
                         let p = pose(el, &["Position", "Rotation", "Dimension", "Surface"])
                             .map_err(at)?;
-                        let dimension = p
-                            .dimension
-                            .ok_or_else(|| err(el.line, format!("'{name}' has no <Dimension>")))?;
+                        let dimension = p.dimension.ok_or_else(|| {
+                            err(el.line(), format!("'{name}' has no <Dimension>"))
+                        })?;
                         scene.bodies.push(Body {
                             name,
                             kind,
@@ -384,7 +390,7 @@ pub fn from_xml_str(text: &str) -> Result<Scene, SceneError> {
             }
             other => {
                 return Err(err(
-                    el.line,
+                    el.line(),
                     format!(
                         "unexpected <{other}> in <Scene> (Storyboard, DefaultSurface or Object)"
                     ),

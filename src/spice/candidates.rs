@@ -352,11 +352,9 @@ impl Reach {
     /// wider bound (at last every point). Points are ranked by score, then grid order, as
     /// the stable sort of [`choose`] ranks them.
     pub fn choose(&self, ideal: Vec3, n: usize) -> Vec<Choice> {
-        let Some(nearest) = (0..self.points.len()).max_by(|&a, &b| {
-            self.dirs[a]
-                .dot(ideal)
-                .total_cmp(&self.dirs[b].dot(ideal))
-        }) else {
+        let Some(nearest) = (0..self.points.len())
+            .max_by(|&a, &b| self.dirs[a].dot(ideal).total_cmp(&self.dirs[b].dot(ideal)))
+        else {
             return Vec::new();
         };
         let tolerance = 0.5 * self.spacing / self.range.max(self.spacing);
@@ -385,25 +383,36 @@ impl Reach {
         // Left out: cos(angle) below cos(bound) by more than rounding, so angle > bound and
         // the score too. (A NaN is kept and scored.)
         let cos_limit = bound.map(|b| b.cos() - 1e-9);
-        let mut ranked: Vec<(f64, usize)> = (0..self.points.len())
+        let scored: Vec<(f64, usize)> = (0..self.points.len())
             .filter(|&i| cos_limit.is_none_or(|c| !(self.dirs[i].dot(ideal) < c)))
             .map(|i| (self.score(i, ideal), i))
             .collect();
-        ranked.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
         let apart = Apart::new(self.spacing * 0.999);
         let mut out: Vec<Choice> = Vec::new();
         while out.len() < n {
             let free = |i: usize| out.iter().all(|c| apart.far(c.position, self.points[i]));
-            let mut remaining = ranked.iter().filter(|(_, i)| free(*i));
-            let Some(&(best_score, first)) = remaining.next() else {
-                // Out of points: the search is over only when every point was ranked.
+            // The first three free points in rank order, by one scan (no sort needed).
+            let mut top: Vec<(f64, usize)> = Vec::with_capacity(4);
+            for &(s, i) in &scored {
+                if top.len() == 3 && !ranks_before((s, i), top[2]) {
+                    continue;
+                }
+                if !free(i) {
+                    continue;
+                }
+                let at = top.partition_point(|&t| ranks_before(t, (s, i)));
+                top.insert(at, (s, i));
+                top.truncate(3);
+            }
+            let Some(&(best_score, first)) = top.first() else {
+                // Out of points: the search is over only when every point was scored.
                 return match bound {
                     Some(_) => None,
                     None => Some(out),
                 };
             };
             let within = best_score + tolerance;
-            // Every point scoring up to `within` must have been ranked.
+            // Every point scoring up to `within` must have been scored.
             if bound.is_some_and(|b| !(within <= b)) {
                 return None;
             }
@@ -411,19 +420,15 @@ impl Reach {
             if !(best_score <= within) {
                 break;
             }
-            let mut best = vec![first];
-            best.extend(
-                remaining
-                    .take_while(|(s, _)| *s <= within)
-                    .take(2)
-                    .map(|&(_, i)| i),
-            );
+            let best: Vec<usize> = top
+                .iter()
+                .take_while(|(s, _)| *s <= within)
+                .map(|&(_, i)| i)
+                .collect();
             let position = if best.len() == 1 {
                 self.points[first]
             } else {
-                let sum = best
-                    .iter()
-                    .fold(Vec3::ZERO, |acc, &i| acc + self.points[i]);
+                let sum = best.iter().fold(Vec3::ZERO, |acc, &i| acc + self.points[i]);
                 self.nearest_free(sum / best.len() as f64, first, &free, ideal)
             };
             out.push(Choice {
@@ -436,7 +441,13 @@ impl Reach {
 
     /// The free point nearest `to` (Eq. 15), the best ranked on a tie; `first` is a free
     /// point. Points clearly farther than `first` are passed over on their squared distance.
-    fn nearest_free(&self, to: Vec3, first: usize, free: &dyn Fn(usize) -> bool, ideal: Vec3) -> Vec3 {
+    fn nearest_free(
+        &self,
+        to: Vec3,
+        first: usize,
+        free: &dyn Fn(usize) -> bool,
+        ideal: Vec3,
+    ) -> Vec3 {
         let sq = |i: usize| {
             let d = self.points[i] - to;
             d.dot(d)
@@ -452,10 +463,7 @@ impl Reach {
             let better = match d.total_cmp(&winner.0) {
                 std::cmp::Ordering::Less => true,
                 std::cmp::Ordering::Greater => false,
-                std::cmp::Ordering::Equal => {
-                    let (a, b) = (rank(i), rank(winner.1));
-                    a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)).is_lt()
-                }
+                std::cmp::Ordering::Equal => ranks_before(rank(i), rank(winner.1)),
             };
             if better {
                 winner = (d, i);
@@ -463,6 +471,11 @@ impl Reach {
         }
         self.points[winner.1]
     }
+}
+
+/// Rank order of (score, grid index): the order of a stable sort by score.
+fn ranks_before(a: (f64, usize), b: (f64, usize)) -> bool {
+    a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)).is_lt()
 }
 
 /// "At least `limit` apart" as `a.distance(b) >= limit` decides it, on the squared distance

@@ -12,8 +12,8 @@
 use super::{Options, Planner, SpiceError, Systems, TrackPlacement};
 use crate::protocol::Lighting;
 use crate::rig::{Rig, RigLight, RigTrack};
-use std::collections::HashMap;
 use crate::scene::Scene;
+use std::collections::HashMap;
 
 /// Rig every analysis of `lighting` (a clip's track, or a single still at time 0).
 pub fn plan_track(
@@ -125,7 +125,9 @@ fn complete_light_names(keys: &mut [(f64, u32, Rig)]) {
                 continue;
             }
             let (all, by_segment) = &donors[j];
-            let pool = by_segment.get(segment).map_or(all.as_slice(), Vec::as_slice);
+            let pool = by_segment
+                .get(segment)
+                .map_or(all.as_slice(), Vec::as_slice);
             let Some(d) = nearest_in_time(&times, pool, *time) else {
                 continue;
             };
