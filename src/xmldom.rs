@@ -22,32 +22,45 @@ use std::borrow::Cow;
 #[derive(Debug, Clone)]
 pub(crate) struct Document<'a> {
     text: &'a str,
-    nodes: Vec<Node<'a>>,
-    attrs: Vec<(&'a str, Value<'a>)>,
+    nodes: Vec<Node>,
+    attrs: Vec<Attr>,
     /// Attribute values that normalisation changed.
     owned: Vec<String>,
     /// Byte offsets of the text's newlines, built on the first line asked.
     newlines: std::cell::OnceCell<Vec<usize>>,
 }
 
-/// An attribute value: a slice of the text, or one of the document's normalised values.
+/// A slice of the text: byte offset and length (documents are under 4 GiB).
 #[derive(Debug, Clone, Copy)]
-enum Value<'a> {
-    Text(&'a str),
-    Owned(usize),
+struct Span {
+    start: u32,
+    len: u32,
+}
+
+/// `Span::len` of a value that normalisation changed: `start` is then its index in
+/// `Document::owned`.
+const OWNED: u32 = u32::MAX;
+
+/// An attribute: its name and value, as slices of the text (or the value as a normalised
+/// copy).
+#[derive(Debug, Clone, Copy)]
+struct Attr {
+    key: Span,
+    value: Span,
 }
 
 /// Index meaning "none" in the links between nodes.
 const NONE: u32 = u32::MAX;
 
+/// An element, 28 bytes: documents of a million elements stay small.
 #[derive(Debug, Clone)]
-struct Node<'a> {
-    name: &'a str,
+struct Node {
+    name: Span,
     /// Byte offset of the tag's `<`.
-    pos: usize,
+    pos: u32,
     /// `attrs[first_attr..end_attr]` of the document.
-    first_attr: usize,
-    end_attr: usize,
+    first_attr: u32,
+    end_attr: u32,
     first_child: u32,
     next_sibling: u32,
 }
@@ -79,11 +92,27 @@ impl<'a> Document<'a> {
         }
     }
 
-    fn value(&self, v: Value<'a>) -> &str {
-        match v {
-            Value::Text(t) => t,
-            Value::Owned(i) => self.owned.get(i).map_or("", String::as_str),
+    fn slice(&self, span: Span) -> &'a str {
+        let start = span.start as usize;
+        self.text
+            .get(start..start + span.len as usize)
+            .unwrap_or_default()
+    }
+
+    fn value(&self, span: Span) -> &str {
+        if span.len == OWNED {
+            self.owned
+                .get(span.start as usize)
+                .map_or("", String::as_str)
+        } else {
+            self.slice(span)
         }
+    }
+
+    fn attrs_of(&self, node: &Node) -> &[Attr] {
+        self.attrs
+            .get(node.first_attr as usize..node.end_attr as usize)
+            .unwrap_or_default()
     }
 
     /// The 1-based line of byte offset `pos`.
@@ -122,6 +151,12 @@ fn count_newlines(bytes: &[u8]) -> usize {
     n + blocks.remainder().iter().filter(|&&b| b == b'\n').count()
 }
 
+/// Name equality, inline: names are short, and a call to `memcmp` per comparison costs
+/// more than the comparison.
+fn same(a: &str, b: &str) -> bool {
+    a.len() == b.len() && a.bytes().zip(b.bytes()).all(|(x, y)| x == y)
+}
+
 /// Attribute count from which duplicates are looked up in a hash set rather than by a scan of
 /// the attributes before (which is quadratic in the count).
 const SCAN_LIMIT: usize = 16;
@@ -138,10 +173,11 @@ struct Builder<'a> {
 
 impl<'a> Builder<'a> {
     /// Add the element of a start (or empty) tag under the innermost open element.
-    fn add(&mut self, start: &BytesStart<'_>, pos: usize) -> Result<u32, SyntaxError> {
+    fn add(&mut self, start: &BytesStart<'_>, pos: u32) -> Result<u32, SyntaxError> {
         let text = self.text;
+        let pos_ = pos as usize;
         let err = |message: String| SyntaxError {
-            line: line_of(text, pos),
+            line: line_of(text, pos_),
             message,
         };
         if self.top != NONE && self.open.is_empty() {
@@ -154,20 +190,26 @@ impl<'a> Builder<'a> {
         // The reader borrows every event from the text: find the tag's content (between `<`
         // and `>`) there, so that names and values borrow from the text, not the event.
         let content: &str = start;
-        let content = (content.as_ptr() as usize)
-            .checked_sub(self.text.as_ptr() as usize)
+        let base = (content.as_ptr() as usize).checked_sub(self.text.as_ptr() as usize);
+        let content = base
             .and_then(|off| self.text.get(off..off + content.len()))
             .ok_or_else(|| err("internal: a tag not borrowed from the document".into()))?;
+        let base = base.unwrap_or_default();
         let name_len = start.name().as_ref().len();
         let name = content.get(..name_len).unwrap_or(content);
         let first_attr = self.doc.attrs.len();
-        self.attributes(content, name_len)
+        self.attributes(content, base, name_len)
             .map_err(|cause| err(format!("bad attribute in <{name}>: {cause}")))?;
+        // Offsets fit: the text is under 4 GiB (checked by `parse`).
+        let offset = |n: usize| n as u32;
         self.doc.nodes.push(Node {
-            name,
+            name: Span {
+                start: offset(base),
+                len: offset(name_len),
+            },
             pos,
-            first_attr,
-            end_attr: self.doc.attrs.len(),
+            first_attr: offset(first_attr),
+            end_attr: offset(self.doc.attrs.len()),
             first_child: NONE,
             next_sibling: NONE,
         });
@@ -190,10 +232,22 @@ impl<'a> Builder<'a> {
     /// `name="value"` or `name='value'` separated by whitespace, and add them. Values are
     /// normalised as XML 1.0 says (entities resolved; tab, CR and LF to spaces) when they
     /// hold anything to normalise, else borrowed.
-    fn attributes(&mut self, content: &'a str, from: usize) -> Result<(), String> {
+    fn attributes(&mut self, content: &'a str, base: usize, from: usize) -> Result<(), String> {
         let bytes = content.as_bytes();
         let first = self.doc.attrs.len();
+        let text = self.text;
+        let span = |start: usize, len: usize| Span {
+            start: (base + start) as u32,
+            len: len as u32,
+        };
+        let key_of = |a: &Attr| {
+            let start = a.key.start as usize;
+            text.get(start..start + a.key.len as usize)
+                .unwrap_or_default()
+        };
         let mut seen: Option<std::collections::HashSet<&'a str>> = None;
+        // One bit per (length, first byte) seen: a key whose bit is clear is new.
+        let mut sketch = 0u64;
         let mut i = from;
         let skip_space = |mut i: usize| {
             while bytes.get(i).is_some_and(|b| b.is_ascii_whitespace()) {
@@ -215,6 +269,7 @@ impl<'a> Builder<'a> {
             }
             // `start` and `i` sit next to ASCII bytes (or the ends): char boundaries.
             let key = content.get(start..i).unwrap_or_default();
+            let i_key_end = i;
             i = skip_space(i);
             if bytes.get(i) != Some(&b'=') {
                 return Err(format!("'{key}' is not followed by '='"));
@@ -248,17 +303,25 @@ impl<'a> Builder<'a> {
                     .normalized_value(XmlVersion::Explicit1_0)
                     .map_err(|e| format!("the value of '{key}': {e}"))?;
                 self.doc.owned.push(v.into_owned());
-                Value::Owned(self.doc.owned.len() - 1)
+                Span {
+                    start: (self.doc.owned.len() - 1) as u32,
+                    len: OWNED,
+                }
             } else {
-                Value::Text(raw)
+                span(begin, end - begin)
             };
             let before = &self.doc.attrs[first..];
+            let first_byte = usize::from(bytes.get(start).copied().unwrap_or(0));
+            let bit = 1u64 << ((key.len() * 7 + first_byte) % 64);
+            let maybe_seen = sketch & bit != 0;
+            sketch |= bit;
             let duplicate = match &mut seen {
                 Some(set) => !set.insert(key),
+                None if !maybe_seen && before.len() < SCAN_LIMIT => false,
                 None => {
-                    let dup = before.iter().any(|(k, _)| *k == key);
+                    let dup = before.iter().any(|a| same(key_of(a), key));
                     if before.len() >= SCAN_LIMIT {
-                        seen = Some(before.iter().map(|(k, _)| *k).chain([key]).collect());
+                        seen = Some(before.iter().map(key_of).chain([key]).collect());
                     }
                     dup
                 }
@@ -266,13 +329,22 @@ impl<'a> Builder<'a> {
             if duplicate {
                 return Err(format!("duplicate attribute '{key}'"));
             }
-            self.doc.attrs.push((key, value));
+            self.doc.attrs.push(Attr {
+                key: span(start, i_key_end - start),
+                value,
+            });
         }
     }
 }
 
 /// Parse `text` into a document. Errors carry the line of the fault.
 pub(crate) fn parse(text: &str) -> Result<Document<'_>, SyntaxError> {
+    if u32::try_from(text.len()).is_err() {
+        return Err(SyntaxError {
+            line: 1,
+            message: "the document is larger than 4 GiB".into(),
+        });
+    }
     let mut reader = Reader::from_str(text);
     reader.config_mut().check_end_names = true;
     let err = |pos: usize, message: String| SyntaxError {
@@ -285,8 +357,8 @@ pub(crate) fn parse(text: &str) -> Result<Document<'_>, SyntaxError> {
         text,
         doc: Document {
             text,
-            nodes: Vec::with_capacity(text.len() / 48),
-            attrs: Vec::with_capacity(text.len() / 20),
+            nodes: Vec::with_capacity(text.len() / 64),
+            attrs: Vec::with_capacity(text.len() / 24),
             owned: Vec::new(),
             newlines: std::cell::OnceCell::new(),
         },
@@ -312,11 +384,11 @@ pub(crate) fn parse(text: &str) -> Result<Document<'_>, SyntaxError> {
         };
         match event {
             Event::Start(s) => {
-                let index = b.add(&s, tag_at())?;
+                let index = b.add(&s, tag_at() as u32)?;
                 b.open.push((index, NONE));
             }
             Event::Empty(s) => {
-                b.add(&s, tag_at())?;
+                b.add(&s, tag_at() as u32)?;
             }
             Event::End(_) => {
                 if b.open.pop().is_none() {
@@ -339,8 +411,8 @@ pub(crate) fn parse(text: &str) -> Result<Document<'_>, SyntaxError> {
             text.len(),
             format!(
                 "unexpected end of document: <{}> (line {}) is not closed",
-                open.name,
-                line_of(text, open.pos)
+                b.doc.slice(open.name),
+                line_of(text, open.pos as usize)
             ),
         ));
     }
@@ -369,34 +441,33 @@ impl From<SyntaxError> for AttrError {
 }
 
 impl<'d> Element<'d> {
-    fn node(&self) -> &'d Node<'d> {
+    fn node(&self) -> &'d Node {
         &self.doc.nodes[self.index as usize]
     }
 
     pub fn name(&self) -> &'d str {
-        self.node().name
+        self.doc.slice(self.node().name)
     }
 
     /// The 1-based line of the start tag.
     pub fn line(&self) -> usize {
-        self.doc.line_at(self.node().pos)
+        self.doc.line_at(self.node().pos as usize)
     }
 
     /// Attributes in document order: (name, unescaped value).
     pub fn attrs(&self) -> impl Iterator<Item = (&'d str, &'d str)> + 'd {
-        let n = self.node();
         let doc = self.doc;
-        doc.attrs[n.first_attr..n.end_attr]
+        doc.attrs_of(self.node())
             .iter()
-            .map(move |&(k, v)| (k, doc.value(v)))
+            .map(move |a| (doc.slice(a.key), doc.value(a.value)))
     }
 
     pub fn attr(&self, key: &str) -> Option<&'d str> {
-        let n = self.node();
-        self.doc.attrs[n.first_attr..n.end_attr]
+        let doc = self.doc;
+        doc.attrs_of(self.node())
             .iter()
-            .find(|(k, _)| *k == key)
-            .map(|&(_, v)| self.doc.value(v))
+            .find(|a| same(doc.slice(a.key), key))
+            .map(|a| doc.value(a.value))
     }
 
     /// The child elements in document order.
@@ -405,11 +476,6 @@ impl<'d> Element<'d> {
             doc: self.doc,
             next: self.node().first_child,
         }
-    }
-
-    /// The first child element named `name`.
-    pub fn child(&self, name: &str) -> Option<Element<'d>> {
-        self.children().find(|c| c.name() == name)
     }
 
     /// An error at this element's line.
@@ -422,7 +488,10 @@ impl<'d> Element<'d> {
 
     /// Fail on any attribute not in `allowed` (they are usually typos).
     pub fn check_attrs(&self, allowed: &[&str]) -> Result<(), SyntaxError> {
-        match self.attrs().find(|(k, _)| !allowed.contains(k)) {
+        match self
+            .attrs()
+            .find(|(k, _)| !allowed.iter().any(|a| same(a, k)))
+        {
             Some((k, _)) => Err(self.error(format!(
                 "unknown attribute '{k}' on <{}> (allowed: {})",
                 self.name(),

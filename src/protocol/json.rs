@@ -12,19 +12,40 @@ pub fn to_string(doc: &Lighting) -> String {
 }
 
 /// Read a light document from JSON, refusing versions newer than [`VERSION`].
+///
+/// One pass: the text is deserialised straight into the document (no intermediate
+/// `serde_json::Value`). Only when that fails is the text read again for its `version`, so
+/// that a newer document is refused as such rather than by the field it fails on.
 pub fn from_str(text: &str) -> Result<Lighting, ProtocolError> {
-    let value: serde_json::Value =
-        serde_json::from_str(text).map_err(|e| ProtocolError::Json(e.to_string()))?;
-    match value.get("version").and_then(|v| v.as_u64()) {
-        Some(v) if v >= 1 && v <= u64::from(VERSION) => {}
-        Some(v) => {
-            return Err(ProtocolError::UnsupportedVersion {
-                found: v.to_string(),
-            })
+    match serde_json::from_str::<Lighting>(text) {
+        Ok(doc) => {
+            check_version(Some(u64::from(doc.version)))?;
+            Ok(doc)
         }
-        None => return Err(ProtocolError::Json("missing numeric \"version\"".into())),
+        Err(e) => {
+            /// Only the version of a document, all else skipped.
+            #[derive(serde::Deserialize)]
+            struct Versioned {
+                version: Option<serde_json::Value>,
+            }
+            if let Ok(v) = serde_json::from_str::<Versioned>(text) {
+                check_version(v.version.as_ref().and_then(serde_json::Value::as_u64))?;
+            }
+            Err(ProtocolError::Json(e.to_string()))
+        }
     }
-    serde_json::from_value(value).map_err(|e| ProtocolError::Json(e.to_string()))
+}
+
+/// A version this reader understands (1 to [`VERSION`]); `None` when there is no numeric
+/// one.
+fn check_version(version: Option<u64>) -> Result<(), ProtocolError> {
+    match version {
+        Some(v) if v >= 1 && v <= u64::from(VERSION) => Ok(()),
+        Some(v) => Err(ProtocolError::UnsupportedVersion {
+            found: v.to_string(),
+        }),
+        None => Err(ProtocolError::Json("missing numeric \"version\"".into())),
+    }
 }
 
 /// Serde adapter: `Option<[u8; 3]>` as `"#rrggbb"` or `null`.
@@ -72,5 +93,44 @@ mod tests {
         );
         assert!(matches!(r, Err(ProtocolError::UnsupportedVersion { .. })));
         assert!(matches!(from_str("{"), Err(ProtocolError::Json(_))));
+    }
+
+    #[test]
+    fn a_newer_version_is_refused_even_when_its_fields_differ() {
+        // Version 2 might rename the fields: refused for its version, not for a field.
+        let r = from_str(r#"{"version": 2, "analyses_v2": []}"#);
+        assert!(
+            matches!(&r, Err(ProtocolError::UnsupportedVersion { found }) if found == "2"),
+            "{r:?}"
+        );
+        // A version too large for the document's integer type is still a version.
+        let r = from_str(r#"{"version": 9000000000, "generator": ""}"#);
+        assert!(
+            matches!(&r, Err(ProtocolError::UnsupportedVersion { found }) if found == "9000000000"),
+            "{r:?}"
+        );
+        for doc in [
+            r#"{"generator": "", "analyses": [], "cuts": [], "warnings": []}"#,
+            r#"{"version": "1", "generator": "", "analyses": [], "cuts": [], "warnings": []}"#,
+            r#"{"version": 1.5, "generator": "", "analyses": [], "cuts": [], "warnings": []}"#,
+        ] {
+            match from_str(doc) {
+                Err(ProtocolError::Json(m)) => assert!(m.contains("version"), "{m}"),
+                other => panic!("{doc}: {other:?}"),
+            }
+        }
+        match from_str(
+            r#"{"version": 0, "generator": "", "analyses": [], "cuts": [], "warnings": []}"#,
+        ) {
+            Err(ProtocolError::UnsupportedVersion { found }) => assert_eq!(found, "0"),
+            other => panic!("{other:?}"),
+        }
+        // A known version with a broken field names the field and its place.
+        match from_str(
+            r#"{"version": 1, "generator": 7, "analyses": [], "cuts": [], "warnings": []}"#,
+        ) {
+            Err(ProtocolError::Json(m)) => assert!(m.contains("line 1"), "{m}"),
+            other => panic!("{other:?}"),
+        }
     }
 }
