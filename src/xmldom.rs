@@ -619,4 +619,119 @@ mod tests {
         let doc = format!("<A v=\"{}\"/>", escape_attr(s));
         assert_eq!(parse(&doc).unwrap().root().attr("v"), Some(s));
     }
+
+    #[test]
+    fn lines_stay_right_deep_into_a_long_document() {
+        // 40,000 lines of elements, then a fault on line 40,002 (the root is on line 1).
+        let mut t = String::from("<Root>\n");
+        for i in 0..40_000 {
+            t.push_str(&format!("  <E i=\"{i}\"/>\n"));
+        }
+        let good = format!("{t}</Root>\n");
+        let doc = parse(&good).unwrap();
+        let last = doc.root().children().last().unwrap();
+        assert_eq!(last.attr("i"), Some("39999"));
+        assert_eq!(last.line(), 40_001);
+        assert_eq!(doc.root().children().nth(20_000).unwrap().line(), 20_002);
+        // Faults found by quick-xml, by the tree and by the attribute scanner.
+        for (tail, what) in [
+            ("  <E i=\"1\"></F>\n</Root>\n", "expected `</E>`"),
+            ("  <E i=\"1\" i=\"2\"/>\n</Root>\n", "duplicate"),
+            ("  <E i=1/>\n</Root>\n", "quotes"),
+        ] {
+            let e = parse(&format!("{t}{tail}")).unwrap_err();
+            assert_eq!(e.line, 40_002, "{what}: {e:?}");
+            assert!(e.message.contains(what), "{e:?}");
+        }
+        let e = parse(&format!("{t}</Root>\n<After/>\n")).unwrap_err();
+        assert_eq!(
+            (e.line, e.message.as_str()),
+            (40_003, "content after the root element")
+        );
+        let e = parse(&t).unwrap_err();
+        assert!(e.message.contains("<Root> (line 1) is not closed"), "{e:?}");
+        assert_eq!(e.line, 40_002);
+    }
+
+    #[test]
+    fn attributes_are_scanned_as_xml_says() {
+        let doc = parse(
+            "<A one='1' two = \"a 'b'\" tab=\"x\ty&#x41;\" lt=\"&lt;&amp;\" e=\"\"\n   last=\"z\"/>",
+        )
+        .unwrap();
+        let a = doc.root();
+        let attrs: Vec<(&str, &str)> = a.attrs().collect();
+        assert_eq!(
+            attrs,
+            [
+                ("one", "1"),
+                ("two", "a 'b'"),
+                ("tab", "x yA"),
+                ("lt", "<&"),
+                ("e", ""),
+                ("last", "z")
+            ]
+        );
+        assert_eq!(a.attr("missing"), None);
+        for (bad, cause) in [
+            ("<A x/>", "'x' is not followed by '='"),
+            ("<A x=1/>", "the value of 'x' is not in quotes"),
+            ("<A x=\"&bogus;\"/>", "the value of 'x'"),
+        ] {
+            let e = parse(bad).unwrap_err();
+            assert!(
+                e.message.starts_with("bad attribute in <A>: "),
+                "{bad}: {e:?}"
+            );
+            assert!(e.message.contains(cause), "{bad}: {e:?}");
+        }
+    }
+
+    #[test]
+    fn duplicates_are_found_among_few_and_many_attributes() {
+        // Keys of one length and first letter share a sketch bit and must still differ.
+        let ok = parse("<A ab=\"1\" ac=\"2\" ad=\"3\"/>").unwrap();
+        assert_eq!(ok.root().attr("ad"), Some("3"));
+        let e = parse("<A ab=\"1\" ac=\"2\" ab=\"3\"/>").unwrap_err();
+        assert!(e.message.contains("duplicate attribute 'ab'"), "{e:?}");
+        // Past the scan limit the keys go into a set: a repeat of an early and of a late one.
+        let many: String = (0..40).map(|i| format!(" k{i}=\"{i}\"")).collect();
+        let doc = format!("<A{many}/>");
+        assert_eq!(parse(&doc).unwrap().root().attrs().count(), 40);
+        for repeat in ["k3", "k39"] {
+            let e = parse(&format!("<A{many} {repeat}=\"x\"/>")).unwrap_err();
+            assert!(
+                e.message
+                    .contains(&format!("duplicate attribute '{repeat}'")),
+                "{e:?}"
+            );
+        }
+    }
+
+    #[test]
+    fn children_link_in_document_order() {
+        let doc = parse("<R><A><A1/><A2><X/></A2></A><B/><C><C1/></C></R>").unwrap();
+        fn names<'d>(e: Element<'d>) -> Vec<&'d str> {
+            e.children().map(|c| c.name()).collect()
+        }
+        let r = doc.root();
+        assert_eq!(names(r), ["A", "B", "C"]);
+        let kids: Vec<Element> = r.children().collect();
+        assert_eq!(names(kids[0]), ["A1", "A2"]);
+        assert!(names(kids[1]).is_empty());
+        assert_eq!(names(kids[2]), ["C1"]);
+        assert_eq!(names(kids[0].children().nth(1).unwrap()), ["X"]);
+    }
+
+    #[test]
+    fn line_of_counts_from_the_start() {
+        let t = "a\nb\n\nc";
+        assert_eq!(line_of(t, 0), 1);
+        assert_eq!(line_of(t, 2), 2);
+        assert_eq!(line_of(t, 5), 4);
+        assert_eq!(line_of(t, 99), 4);
+        let long = "x\n".repeat(1000);
+        assert_eq!(line_of(&long, long.len()), 1001);
+        assert_eq!(count_newlines(long.as_bytes()), 1000);
+    }
 }

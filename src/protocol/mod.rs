@@ -1,6 +1,7 @@
 //! The light XML protocol: what the analyser writes and the SPICE core and renderer read.
 //!
-//! The data model lives here; [`xml`] writes and reads it as XML, [`json`] as JSON.
+//! The data model lives here; [`xml`] writes and reads it as XML, [`json`] as JSON, and
+//! [`from_slice`] reads either from a file's bytes, telling them apart by content.
 //! `docs/protocol.md` is the specification (units, conventions, an annotated example).
 //!
 //! Conventions, in short:
@@ -16,6 +17,7 @@
 //! - times are seconds of presentation time.
 
 pub mod json;
+mod sniff;
 pub mod xml;
 
 use serde::{Deserialize, Serialize};
@@ -179,7 +181,8 @@ pub struct Warning {
     pub message: String,
 }
 
-/// Errors reading a light document.
+/// Errors reading a light document. The Display is the cause only (a caller puts the file
+/// name before it).
 #[derive(Debug, thiserror::Error)]
 pub enum ProtocolError {
     #[error("line {line}: malformed XML: {message}")]
@@ -190,4 +193,167 @@ pub enum ProtocolError {
     UnsupportedVersion { found: String },
     #[error("malformed JSON: {0}")]
     Json(String),
+    /// An image, a video or other binary data where a light document was expected.
+    /// `looks_like` names it: "a JPEG image", "an MP4 video", "a binary file", ...
+    #[error(
+        "is {looks_like}, not a light document (analyse it with --from, or run `elum analyze` first)"
+    )]
+    NotALightDocument { looks_like: &'static str },
+    /// Text that is neither light XML nor light JSON.
+    #[error(
+        "is neither light XML (which starts with '<') nor light JSON (which starts with '{{')"
+    )]
+    UnknownFormat,
+    #[error("is empty, not a light document")]
+    Empty,
+    #[error("is UTF-16 text: light documents are UTF-8")]
+    Utf16,
+}
+
+/// Read a light document from a file's bytes, light XML or light JSON, told apart by
+/// content (the file name is never looked at): after an optional UTF-8 byte-order mark and
+/// whitespace, `<` is XML ([`xml::from_str`]) and `{` JSON ([`json::from_str`]).
+///
+/// Anything else is refused with a typed error: images and clips by their magic bytes
+/// (JPEG, PNG, GIF, WebP, TIFF, BMP, MP4/MOV/HEIF/AVIF `ftyp`, Matroska/WebM, AVI, MPEG
+/// transport and program streams) and other binary data as
+/// [`ProtocolError::NotALightDocument`], other text as [`ProtocolError::UnknownFormat`],
+/// UTF-16 as [`ProtocolError::Utf16`], nothing as [`ProtocolError::Empty`]. A document that
+/// is not valid UTF-8 is malformed, at the line of the first bad byte.
+///
+/// Linear in the input, like the two readers.
+pub fn from_slice(bytes: &[u8]) -> Result<Lighting, ProtocolError> {
+    let kind = sniff::kind(bytes);
+    let body = bytes.strip_prefix(sniff::UTF8_BOM).unwrap_or(bytes);
+    let text = || {
+        std::str::from_utf8(body).map_err(|e| {
+            let valid = body.get(..e.valid_up_to()).unwrap_or_default();
+            let line = valid.iter().filter(|&&b| b == b'\n').count() + 1;
+            (line, format!("not valid UTF-8 (byte {})", e.valid_up_to()))
+        })
+    };
+    match kind {
+        sniff::Kind::Xml => {
+            let text = text().map_err(|(line, message)| ProtocolError::Xml { line, message })?;
+            xml::from_str(text)
+        }
+        sniff::Kind::Json => {
+            let text = text().map_err(|(line, message)| {
+                ProtocolError::Json(format!("line {line}: {message}"))
+            })?;
+            json::from_str(text)
+        }
+        sniff::Kind::Other(looks_like) => Err(ProtocolError::NotALightDocument { looks_like }),
+        sniff::Kind::Text => Err(ProtocolError::UnknownFormat),
+        sniff::Kind::Empty => Err(ProtocolError::Empty),
+        sniff::Kind::Utf16 => Err(ProtocolError::Utf16),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn sample() -> Lighting {
+        xml::from_str(include_str!("../../fixtures/lighting/sample.xml")).unwrap()
+    }
+
+    #[test]
+    fn xml_and_json_are_told_apart_by_content() {
+        let doc = sample();
+        let as_xml = xml::to_string(&doc);
+        let as_json = json::to_string(&doc);
+        assert_eq!(from_slice(as_xml.as_bytes()).unwrap(), doc);
+        assert_eq!(from_slice(as_json.as_bytes()).unwrap(), doc);
+        // A byte-order mark and leading whitespace change nothing.
+        for text in [&as_xml, &as_json] {
+            let dressed = format!("\u{feff}\n\t  {text}");
+            assert_eq!(from_slice(dressed.as_bytes()).unwrap(), doc);
+        }
+        // Each reader gets only its own format: JSON errors for a broken JSON document,
+        // XML errors (with a line) for a broken XML one.
+        assert!(matches!(
+            from_slice(b"{\"version\": 1,"),
+            Err(ProtocolError::Json(_))
+        ));
+        assert!(matches!(
+            from_slice(b"<Lighting version=\"1\">\n<Analysis>"),
+            Err(ProtocolError::Xml { line: 2, .. })
+        ));
+    }
+
+    #[test]
+    fn media_are_refused_by_what_they_are() {
+        let jpeg = include_bytes!("../../fixtures/stills/default-still.jpg");
+        let e = from_slice(jpeg).unwrap_err();
+        assert!(
+            matches!(
+                e,
+                ProtocolError::NotALightDocument {
+                    looks_like: "a JPEG image"
+                }
+            ),
+            "{e:?}"
+        );
+        assert_eq!(
+            e.to_string(),
+            "is a JPEG image, not a light document (analyse it with --from, or run `elum analyze` first)"
+        );
+        let mut mp4 = b"\0\0\0\x18ftypmp42\0\0\0\0mp42isom".to_vec();
+        mp4.resize(4096, 0x55);
+        assert!(matches!(
+            from_slice(&mp4),
+            Err(ProtocolError::NotALightDocument {
+                looks_like: "an MP4 video"
+            })
+        ));
+        assert!(matches!(
+            from_slice(&[0x00, 0x9F, 0x92, 0x96, 0xFF]),
+            Err(ProtocolError::NotALightDocument {
+                looks_like: "a binary file"
+            })
+        ));
+    }
+
+    #[test]
+    fn text_empty_and_utf16_have_their_own_errors() {
+        assert!(matches!(
+            from_slice(b"theta = 135\n"),
+            Err(ProtocolError::UnknownFormat)
+        ));
+        assert!(matches!(from_slice(b"  \n"), Err(ProtocolError::Empty)));
+        assert!(matches!(from_slice(b""), Err(ProtocolError::Empty)));
+        let utf16: Vec<u8> = "\u{feff}<Lighting/>"
+            .encode_utf16()
+            .flat_map(u16::to_le_bytes)
+            .collect();
+        assert!(matches!(from_slice(&utf16), Err(ProtocolError::Utf16)));
+    }
+
+    #[test]
+    fn invalid_utf8_in_a_document_names_its_line() {
+        let mut text = xml::to_string(&sample()).into_bytes();
+        // Break the byte after the third newline: the fault is on line 4.
+        let at = text
+            .iter()
+            .enumerate()
+            .filter(|(_, &b)| b == b'\n')
+            .nth(2)
+            .map(|(i, _)| i + 3)
+            .unwrap();
+        text[at] = 0xFF;
+        match from_slice(&text) {
+            Err(ProtocolError::Xml { line, message }) => {
+                assert_eq!(line, 4, "{message}");
+                assert!(message.contains("UTF-8"), "{message}");
+            }
+            other => panic!("{other:?}"),
+        }
+        let mut json = json::to_string(&sample()).into_bytes();
+        json[1] = 0xC3;
+        match from_slice(&json) {
+            Err(ProtocolError::Json(m)) => assert!(m.starts_with("line 1: not valid UTF-8"), "{m}"),
+            other => panic!("{other:?}"),
+        }
+    }
 }

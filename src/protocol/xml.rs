@@ -13,6 +13,7 @@ use super::{
 use crate::xmldom::{self, Element};
 use quick_xml::events::{BytesDecl, BytesStart, Event};
 use quick_xml::Writer;
+use std::collections::HashMap;
 use std::fmt::Write as _;
 
 /// Format a number for the document: at most six decimals, trailing zeros removed, never
@@ -74,15 +75,33 @@ fn write_document(w: &mut W, doc: &Lighting) -> std::io::Result<()> {
     }
     w.write_event(Event::Start(root))?;
 
-    // Cuts are written in time order among the analyses of their clip.
+    // Cuts are written in time order among the analyses of their clip: before the first
+    // analysis of the clip at or after them (in document order among those due together).
+    // Per clip, the cuts sorted by time are written as a growing prefix, so this is linear.
     let mut cut_written = vec![false; doc.cuts.len()];
+    let mut by_source: HashMap<&str, (Vec<usize>, usize)> = HashMap::new();
+    for (i, c) in doc.cuts.iter().enumerate() {
+        if !c.time.is_nan() {
+            by_source.entry(c.source.as_str()).or_default().0.push(i);
+        }
+    }
+    for (cuts, _) in by_source.values_mut() {
+        cuts.sort_by(|&a, &b| doc.cuts[a].time.total_cmp(&doc.cuts[b].time));
+    }
+    let mut due = Vec::new();
     for a in &doc.analyses {
-        if let Some(t) = &a.timing {
-            for (i, c) in doc.cuts.iter().enumerate() {
-                if !cut_written[i] && c.source == a.source && c.time <= t.time + 1e-9 {
-                    write_cut(w, c)?;
+        if let (Some(t), Some((cuts, written))) = (&a.timing, by_source.get_mut(a.source.as_str()))
+        {
+            let upto = cuts.partition_point(|&i| doc.cuts[i].time <= t.time + 1e-9);
+            if upto > *written {
+                due.clear();
+                due.extend_from_slice(&cuts[*written..upto]);
+                due.sort_unstable();
+                for &i in &due {
+                    write_cut(w, &doc.cuts[i])?;
                     cut_written[i] = true;
                 }
+                *written = upto;
             }
         }
         write_analysis(w, a)?;
@@ -607,6 +626,103 @@ mod tests {
         assert!((back.analyses[0].direction.theta - 123.456789).abs() < 1e-9);
         assert_eq!(back, doc);
         assert_eq!(to_string(&back), text);
+    }
+
+    /// The cuts' places as the first writer found them: every analysis scans every cut.
+    fn cut_order_by_scanning(doc: &Lighting) -> Vec<String> {
+        let mut out = Vec::new();
+        let mut written = vec![false; doc.cuts.len()];
+        for (k, a) in doc.analyses.iter().enumerate() {
+            if let Some(t) = &a.timing {
+                for (i, c) in doc.cuts.iter().enumerate() {
+                    if !written[i] && c.source == a.source && c.time <= t.time + 1e-9 {
+                        out.push(format!("cut {i}"));
+                        written[i] = true;
+                    }
+                }
+            }
+            out.push(format!("analysis {k}"));
+        }
+        for (i, w) in written.iter().enumerate() {
+            if !w {
+                out.push(format!("cut {i}"));
+            }
+        }
+        out
+    }
+
+    #[test]
+    fn cuts_go_where_a_scan_of_every_cut_puts_them() {
+        let base = sample().analyses[1].clone();
+        let mut analyses = Vec::new();
+        // Two clips interleaved, times going back once, and a still without timing.
+        for (k, (source, time)) in [
+            ("a.mp4", 0.0),
+            ("b.mp4", 0.0),
+            ("a.mp4", 1.0),
+            ("a.mp4", 0.5),
+            ("still.png", -1.0),
+            ("b.mp4", 2.0),
+            ("a.mp4", 3.0),
+        ]
+        .into_iter()
+        .enumerate()
+        {
+            let mut a = base.clone();
+            a.source = source.into();
+            a.timing = (time >= 0.0).then_some(Timing {
+                time,
+                delta_time: 0.5,
+                frame: k as u64,
+                interpolated: false,
+                segment: 0,
+            });
+            analyses.push(a);
+        }
+        let mut doc = Lighting::new(analyses);
+        // Frames number the cuts so the output shows their order.
+        for (frame, (source, time)) in [
+            ("a.mp4", 2.5),
+            ("a.mp4", 0.2),
+            ("b.mp4", 1.0),
+            ("a.mp4", 0.4),
+            ("a.mp4", 0.2),
+            ("c.mp4", 0.1),
+            ("a.mp4", f64::NAN),
+            ("a.mp4", 9.0),
+            ("b.mp4", 2.0 - 5e-10),
+        ]
+        .into_iter()
+        .enumerate()
+        {
+            doc.cuts.push(Cut {
+                source: source.into(),
+                time,
+                frame: frame as u64,
+            });
+        }
+        let text = to_string(&doc);
+        let order: Vec<String> = text
+            .lines()
+            .filter_map(|l| {
+                let l = l.trim_start();
+                let frame = l.split("frame=\"").nth(1)?.split('"').next()?;
+                if l.starts_with("<Cut") {
+                    Some(format!("cut {frame}"))
+                } else if l.starts_with("<Analysis") {
+                    Some(format!("analysis {frame}"))
+                } else {
+                    None
+                }
+            })
+            .collect();
+        // The still has no frame attribute: put it back where it is.
+        let mut want = cut_order_by_scanning(&doc);
+        want.retain(|e| e != "analysis 4");
+        assert_eq!(order, want);
+        assert!(
+            order.iter().position(|e| e == "cut 3") < order.iter().position(|e| e == "analysis 2")
+        );
     }
 
     #[test]
