@@ -26,6 +26,7 @@
 //! [`System`].
 
 use super::{Clause, Consequent, FuzzyError, Membership, Rule, System, Term, Variable};
+use std::collections::{HashMap, HashSet};
 use std::fmt::Write as _;
 
 #[derive(Debug, Clone, PartialEq)]
@@ -508,8 +509,21 @@ fn parse_rule(p: &mut Parser, line: usize) -> Result<RawRule, FuzzyError> {
     })
 }
 
-fn find<'a>(decls: &'a [Decl], name: &str) -> Option<(usize, &'a Decl)> {
-    decls.iter().enumerate().find(|(_, d)| d.name == name)
+/// Everything the blocks of a function block declare, before names are resolved. Names
+/// are looked up in hash maps, so reading is linear in the text.
+#[derive(Default)]
+struct Sections {
+    name: String,
+    in_decls: Vec<Decl>,
+    out_decls: Vec<Decl>,
+    /// Names declared so far in VAR_INPUT and VAR_OUTPUT.
+    in_names: HashSet<String>,
+    out_names: HashSet<String>,
+    /// FUZZIFY and DEFUZZIFY blocks by variable name.
+    fuzzify: HashMap<String, Block>,
+    defuzzify: HashMap<String, Block>,
+    rules: Vec<RawRule>,
+    ruleblock: Option<String>,
 }
 
 /// Parses FCL text into a [`System`]. Errors carry the 1-based line number.
@@ -521,25 +535,46 @@ pub fn parse(text: &str) -> Result<System, FuzzyError> {
         pos: 0,
         last_line,
     };
+    let mut sections = parse_function_block(&mut p)?;
+    let inputs = build_variables(
+        &sections.in_decls,
+        &mut sections.fuzzify,
+        VariableKind::Input,
+    )?;
+    let outputs = build_variables(
+        &sections.out_decls,
+        &mut sections.defuzzify,
+        VariableKind::Output,
+    )?;
+    let rules = resolve_rules(&sections.rules, &inputs, &outputs)?;
+    System::with_ruleblock(
+        sections.name,
+        sections.ruleblock.unwrap_or_else(|| "rules".into()),
+        inputs,
+        outputs,
+        rules,
+    )
+    .map_err(|e| err(last_line, e.to_string()))
+}
+
+/// `FUNCTION_BLOCK [name] ... END_FUNCTION_BLOCK`, and nothing after it.
+fn parse_function_block(p: &mut Parser) -> Result<Sections, FuzzyError> {
     p.keyword("FUNCTION_BLOCK")?;
-    let mut name = String::from("unnamed");
-    if let Some(Tok::Ident(s)) = p.peek() {
-        if !BLOCK_WORDS.contains(&s.to_ascii_uppercase().as_str()) {
-            name = s.clone();
+    let mut s = Sections {
+        name: String::from("unnamed"),
+        ..Default::default()
+    };
+    if let Some(Tok::Ident(n)) = p.peek() {
+        if !BLOCK_WORDS.contains(&n.to_ascii_uppercase().as_str()) {
+            s.name = n.clone();
             p.pos += 1;
         }
     }
-    let mut in_decls: Vec<Decl> = Vec::new();
-    let mut out_decls: Vec<Decl> = Vec::new();
-    let mut fuzzify: Vec<(String, Block)> = Vec::new();
-    let mut defuzzify: Vec<(String, Block)> = Vec::new();
-    let mut raw_rules: Vec<RawRule> = Vec::new();
-    let mut ruleblock: Option<String> = None;
     loop {
         let line = p.line();
         let Some(kw) = p.peek_kw() else {
             return match p.peek() {
-                None => Err(err(last_line, "missing END_FUNCTION_BLOCK (end of file)")),
+                None => Err(err(p.last_line, "missing END_FUNCTION_BLOCK (end of file)")),
                 Some(t) => Err(err(
                     line,
                     format!("expected a block keyword, found {}", t.describe()),
@@ -549,127 +584,21 @@ pub fn parse(text: &str) -> Result<System, FuzzyError> {
         p.next("a block")?;
         match kw.as_str() {
             "END_FUNCTION_BLOCK" => break,
-            "VAR_INPUT" => parse_var_block(&mut p, "END_VAR", line, &mut in_decls)?,
-            "VAR_OUTPUT" => parse_var_block(&mut p, "END_VAR", line, &mut out_decls)?,
-            "FUZZIFY" | "DEFUZZIFY" => {
-                let is_in = kw == "FUZZIFY";
-                let end = if is_in {
-                    "END_FUZZIFY"
-                } else {
-                    "END_DEFUZZIFY"
-                };
-                let (var, vl) = p.ident("a variable name")?;
-                let decls = if is_in { &in_decls } else { &out_decls };
-                if find(decls, &var).is_none() {
-                    let other = if is_in { &out_decls } else { &in_decls };
-                    let hint = if find(other, &var).is_some() {
-                        if is_in {
-                            " (it is an output: use DEFUZZIFY)"
-                        } else {
-                            " (it is an input: use FUZZIFY)"
-                        }
-                    } else {
-                        ""
-                    };
-                    let section = if is_in { "VAR_INPUT" } else { "VAR_OUTPUT" };
-                    return Err(err(
-                        vl,
-                        format!("undefined variable '{var}': not declared in {section}{hint}"),
-                    ));
-                }
-                let blocks = if is_in { &fuzzify } else { &defuzzify };
-                if blocks.iter().any(|(n, _)| *n == var) {
-                    return Err(err(vl, format!("{kw} {var} appears twice")));
-                }
-                let mut b = Block {
-                    line,
-                    range: None,
-                    terms: Vec::new(),
-                    default: None,
-                    method: false,
-                };
-                loop {
-                    p.check_not_block(end, line, &format!("{kw} {var}"))?;
-                    let il = p.line();
-                    let (item, _) = p.ident(&format!("TERM, RANGE or {end}"))?;
-                    let item_uc = item.to_ascii_uppercase();
-                    match item_uc.as_str() {
-                        e if e == end => break,
-                        "TERM" => {
-                            let t = parse_term(&mut p)?;
-                            if b.terms.iter().any(|u| u.name == t.name) {
-                                return Err(err(
-                                    il,
-                                    format!("term '{}' defined twice for '{var}'", t.name),
-                                ));
-                            }
-                            b.terms.push(t);
-                        }
-                        "RANGE" => b.range = Some(p.range()?),
-                        "METHOD" if !is_in => {
-                            let (m, ml) = p.method("METHOD")?;
-                            require_method(&m, "COG", "METHOD", ml)?;
-                            b.method = true;
-                        }
-                        "ACCU" if !is_in => {
-                            let (m, ml) = p.method("ACCU")?;
-                            require_method(&m, "MAX", "ACCU", ml)?;
-                        }
-                        "DEFAULT" if !is_in => {
-                            p.expect(Tok::Assign, "':=' after DEFAULT")?;
-                            match p.next("the default value")? {
-                                (Tok::Num(x), _) => b.default = Some(x),
-                                (Tok::Ident(s), l) if s.eq_ignore_ascii_case("NC") => {
-                                    return Err(err(l, "DEFAULT := NC (keep the previous value) is not supported by this stateless engine; give a number"))
-                                }
-                                (t, l) => return Err(err(l, format!("expected a default value, found {}", t.describe()))),
-                            }
-                            p.expect(Tok::Semi, "';' after DEFAULT")?;
-                        }
-                        _ => {
-                            return Err(err(il, format!("unexpected '{item}' in {kw} {var}")));
-                        }
-                    }
-                }
-                if is_in {
-                    fuzzify.push((var, b));
-                } else {
-                    defuzzify.push((var, b));
-                }
+            "VAR_INPUT" => {
+                let from = s.in_decls.len();
+                parse_var_block(p, "END_VAR", line, &mut s.in_decls)?;
+                s.in_names
+                    .extend(s.in_decls[from..].iter().map(|d| d.name.clone()));
             }
-            "RULEBLOCK" => {
-                let (rb, _) = p.ident("a rule block name")?;
-                if ruleblock.is_some() {
-                    return Err(err(line, "only one RULEBLOCK is supported"));
-                }
-                ruleblock = Some(rb.clone());
-                loop {
-                    p.check_not_block("END_RULEBLOCK", line, &format!("RULEBLOCK {rb}"))?;
-                    let il = p.line();
-                    let (item, _) = p.ident("RULE, AND, OR, ACT, ACCU or END_RULEBLOCK")?;
-                    match item.to_ascii_uppercase().as_str() {
-                        "END_RULEBLOCK" => break,
-                        "AND" => {
-                            let (m, ml) = p.method("AND")?;
-                            require_method(&m, "MIN", "AND", ml)?;
-                        }
-                        "OR" => {
-                            let (m, ml) = p.method("OR")?;
-                            require_method(&m, "MAX", "OR", ml)?;
-                        }
-                        "ACT" => {
-                            let (m, ml) = p.method("ACT")?;
-                            require_method(&m, "MIN", "ACT", ml)?;
-                        }
-                        "ACCU" => {
-                            let (m, ml) = p.method("ACCU")?;
-                            require_method(&m, "MAX", "ACCU", ml)?;
-                        }
-                        "RULE" => raw_rules.push(parse_rule(&mut p, il)?),
-                        _ => return Err(err(il, format!("unexpected '{item}' in RULEBLOCK {rb}"))),
-                    }
-                }
+            "VAR_OUTPUT" => {
+                let from = s.out_decls.len();
+                parse_var_block(p, "END_VAR", line, &mut s.out_decls)?;
+                s.out_names
+                    .extend(s.out_decls[from..].iter().map(|d| d.name.clone()));
             }
+            "FUZZIFY" => parse_fuzzify(p, line, VariableKind::Input, &mut s)?,
+            "DEFUZZIFY" => parse_fuzzify(p, line, VariableKind::Output, &mut s)?,
+            "RULEBLOCK" => parse_ruleblock(p, line, &mut s)?,
             other => return Err(err(line, format!("unexpected '{other}' at the top level"))),
         }
     }
@@ -679,79 +608,250 @@ pub fn parse(text: &str) -> Result<System, FuzzyError> {
             format!("unexpected {} after END_FUNCTION_BLOCK", t.describe()),
         ));
     }
+    Ok(s)
+}
 
-    let build = |decls: &[Decl],
-                 blocks: &mut Vec<(String, Block)>,
-                 kind: &str|
-     -> Result<Vec<Variable>, FuzzyError> {
-        let mut vars = Vec::new();
-        for (i, d) in decls.iter().enumerate() {
-            if decls[..i].iter().any(|e| e.name == d.name) {
-                return Err(err(d.line, format!("variable '{}' declared twice", d.name)));
-            }
-            let pos = blocks
-                .iter()
-                .position(|(n, _)| *n == d.name)
-                .ok_or_else(|| {
-                    err(
-                        d.line,
-                        format!(
-                            "{kind} '{}' has no {} block",
-                            d.name,
-                            if kind == "input" {
-                                "FUZZIFY"
-                            } else {
-                                "DEFUZZIFY"
-                            }
-                        ),
-                    )
-                })?;
-            let (_, b) = blocks.swap_remove(pos);
-            if b.terms.is_empty() {
-                return Err(err(b.line, format!("{kind} '{}' has no terms", d.name)));
-            }
-            if kind == "output" && !b.method {
-                return Err(err(
-                    b.line,
-                    format!("output '{}' has no METHOD; write METHOD : COG;", d.name),
-                ));
-            }
-            let range = match b.range.or(d.range) {
-                Some(r) => r,
-                None => {
-                    let xs = b
-                        .terms
-                        .iter()
-                        .flat_map(|t| t.membership.points().iter().map(|p| p.0));
-                    let lo = xs.clone().fold(f64::INFINITY, f64::min);
-                    let hi = xs.fold(f64::NEG_INFINITY, f64::max);
-                    if lo.partial_cmp(&hi) != Some(std::cmp::Ordering::Less) {
-                        return Err(err(
-                            b.line,
-                            format!(
-                                "{kind} '{}' has no RANGE and its terms span no interval",
-                                d.name
-                            ),
-                        ));
-                    }
-                    (lo, hi)
-                }
-            };
-            let mut v = Variable::new(d.name.clone(), range, b.terms);
-            v.default = b.default;
-            vars.push(v);
+/// Inputs (FUZZIFY blocks) or outputs (DEFUZZIFY blocks).
+#[derive(Clone, Copy, PartialEq, Eq)]
+enum VariableKind {
+    Input,
+    Output,
+}
+
+impl VariableKind {
+    fn name(self) -> &'static str {
+        match self {
+            VariableKind::Input => "input",
+            VariableKind::Output => "output",
         }
-        Ok(vars)
-    };
-    let inputs = build(&in_decls, &mut fuzzify, "input")?;
-    let outputs = build(&out_decls, &mut defuzzify, "output")?;
+    }
+    fn block(self) -> &'static str {
+        match self {
+            VariableKind::Input => "FUZZIFY",
+            VariableKind::Output => "DEFUZZIFY",
+        }
+    }
+}
 
-    let mut rules = Vec::with_capacity(raw_rules.len());
-    for r in &raw_rules {
+/// `FUZZIFY var ... END_FUZZIFY` or `DEFUZZIFY var ... END_DEFUZZIFY` (after the keyword,
+/// which is on line `line`).
+fn parse_fuzzify(
+    p: &mut Parser,
+    line: usize,
+    kind: VariableKind,
+    s: &mut Sections,
+) -> Result<(), FuzzyError> {
+    let is_in = kind == VariableKind::Input;
+    let kw = kind.block();
+    let end = if is_in {
+        "END_FUZZIFY"
+    } else {
+        "END_DEFUZZIFY"
+    };
+    let (var, vl) = p.ident("a variable name")?;
+    let (declared, other) = if is_in {
+        (&s.in_names, &s.out_names)
+    } else {
+        (&s.out_names, &s.in_names)
+    };
+    if !declared.contains(&var) {
+        let hint = match (other.contains(&var), is_in) {
+            (true, true) => " (it is an output: use DEFUZZIFY)",
+            (true, false) => " (it is an input: use FUZZIFY)",
+            (false, _) => "",
+        };
+        let section = if is_in { "VAR_INPUT" } else { "VAR_OUTPUT" };
+        return Err(err(
+            vl,
+            format!("undefined variable '{var}': not declared in {section}{hint}"),
+        ));
+    }
+    let blocks = if is_in { &s.fuzzify } else { &s.defuzzify };
+    if blocks.contains_key(&var) {
+        return Err(err(vl, format!("{kw} {var} appears twice")));
+    }
+    let mut b = Block {
+        line,
+        range: None,
+        terms: Vec::new(),
+        default: None,
+        method: false,
+    };
+    let mut term_names: HashSet<String> = HashSet::new();
+    loop {
+        p.check_not_block(end, line, &format!("{kw} {var}"))?;
+        let il = p.line();
+        let (item, _) = p.ident(&format!("TERM, RANGE or {end}"))?;
+        let item_uc = item.to_ascii_uppercase();
+        match item_uc.as_str() {
+            e if e == end => break,
+            "TERM" => {
+                let t = parse_term(p)?;
+                if !term_names.insert(t.name.clone()) {
+                    return Err(err(
+                        il,
+                        format!("term '{}' defined twice for '{var}'", t.name),
+                    ));
+                }
+                b.terms.push(t);
+            }
+            "RANGE" => b.range = Some(p.range()?),
+            "METHOD" if !is_in => {
+                let (m, ml) = p.method("METHOD")?;
+                require_method(&m, "COG", "METHOD", ml)?;
+                b.method = true;
+            }
+            "ACCU" if !is_in => {
+                let (m, ml) = p.method("ACCU")?;
+                require_method(&m, "MAX", "ACCU", ml)?;
+            }
+            "DEFAULT" if !is_in => b.default = Some(parse_default(p)?),
+            _ => {
+                return Err(err(il, format!("unexpected '{item}' in {kw} {var}")));
+            }
+        }
+    }
+    if is_in {
+        s.fuzzify.insert(var, b);
+    } else {
+        s.defuzzify.insert(var, b);
+    }
+    Ok(())
+}
+
+/// `:= value ;` after DEFAULT.
+fn parse_default(p: &mut Parser) -> Result<f64, FuzzyError> {
+    p.expect(Tok::Assign, "':=' after DEFAULT")?;
+    let value = match p.next("the default value")? {
+        (Tok::Num(x), _) => x,
+        (Tok::Ident(s), l) if s.eq_ignore_ascii_case("NC") => {
+            return Err(err(l, "DEFAULT := NC (keep the previous value) is not supported by this stateless engine; give a number"))
+        }
+        (t, l) => {
+            return Err(err(
+                l,
+                format!("expected a default value, found {}", t.describe()),
+            ))
+        }
+    };
+    p.expect(Tok::Semi, "';' after DEFAULT")?;
+    Ok(value)
+}
+
+/// `RULEBLOCK name [methods] RULE ...; END_RULEBLOCK` (after the keyword, on line `line`).
+fn parse_ruleblock(p: &mut Parser, line: usize, s: &mut Sections) -> Result<(), FuzzyError> {
+    let (rb, _) = p.ident("a rule block name")?;
+    if s.ruleblock.is_some() {
+        return Err(err(line, "only one RULEBLOCK is supported"));
+    }
+    s.ruleblock = Some(rb.clone());
+    loop {
+        p.check_not_block("END_RULEBLOCK", line, &format!("RULEBLOCK {rb}"))?;
+        let il = p.line();
+        let (item, _) = p.ident("RULE, AND, OR, ACT, ACCU or END_RULEBLOCK")?;
+        let item_uc = item.to_ascii_uppercase();
+        let (kw, want) = match item_uc.as_str() {
+            "END_RULEBLOCK" => return Ok(()),
+            "RULE" => {
+                s.rules.push(parse_rule(p, il)?);
+                continue;
+            }
+            "AND" => ("AND", "MIN"),
+            "OR" => ("OR", "MAX"),
+            "ACT" => ("ACT", "MIN"),
+            "ACCU" => ("ACCU", "MAX"),
+            _ => return Err(err(il, format!("unexpected '{item}' in RULEBLOCK {rb}"))),
+        };
+        let (m, ml) = p.method(kw)?;
+        require_method(&m, want, kw, ml)?;
+    }
+}
+
+/// The variables of the declarations, each with its FUZZIFY or DEFUZZIFY block (taken out
+/// of `blocks`), in declaration order.
+fn build_variables(
+    decls: &[Decl],
+    blocks: &mut HashMap<String, Block>,
+    kind: VariableKind,
+) -> Result<Vec<Variable>, FuzzyError> {
+    let what = kind.name();
+    let mut seen: HashSet<&str> = HashSet::new();
+    let mut vars = Vec::with_capacity(decls.len());
+    for d in decls {
+        if !seen.insert(d.name.as_str()) {
+            return Err(err(d.line, format!("variable '{}' declared twice", d.name)));
+        }
+        let b = blocks.remove(&d.name).ok_or_else(|| {
+            err(
+                d.line,
+                format!("{what} '{}' has no {} block", d.name, kind.block()),
+            )
+        })?;
+        if b.terms.is_empty() {
+            return Err(err(b.line, format!("{what} '{}' has no terms", d.name)));
+        }
+        if kind == VariableKind::Output && !b.method {
+            return Err(err(
+                b.line,
+                format!("output '{}' has no METHOD; write METHOD : COG;", d.name),
+            ));
+        }
+        let range = match b.range.or(d.range) {
+            Some(r) => r,
+            None => span_of_terms(&b.terms).ok_or_else(|| {
+                err(
+                    b.line,
+                    format!(
+                        "{what} '{}' has no RANGE and its terms span no interval",
+                        d.name
+                    ),
+                )
+            })?,
+        };
+        let mut v = Variable::new(d.name.clone(), range, b.terms);
+        v.default = b.default;
+        vars.push(v);
+    }
+    Ok(vars)
+}
+
+/// The span of the terms' points, when it is an interval.
+fn span_of_terms(terms: &[Term]) -> Option<(f64, f64)> {
+    let xs = terms
+        .iter()
+        .flat_map(|t| t.membership.points().iter().map(|p| p.0));
+    let lo = xs.clone().fold(f64::INFINITY, f64::min);
+    let hi = xs.fold(f64::NEG_INFINITY, f64::max);
+    (lo.partial_cmp(&hi) == Some(std::cmp::Ordering::Less)).then_some((lo, hi))
+}
+
+/// Variable and term names resolved to indices, once: (variable index, term index by name).
+fn name_index(vars: &[Variable]) -> HashMap<&str, (usize, HashMap<&str, usize>)> {
+    let mut index = HashMap::with_capacity(vars.len());
+    for (i, v) in vars.iter().enumerate() {
+        let mut terms = HashMap::with_capacity(v.terms.len());
+        for (k, t) in v.terms.iter().enumerate() {
+            terms.entry(t.name.as_str()).or_insert(k);
+        }
+        index.entry(v.name.as_str()).or_insert((i, terms));
+    }
+    index
+}
+
+/// The rules with their variable and term names resolved.
+fn resolve_rules(
+    raw: &[RawRule],
+    inputs: &[Variable],
+    outputs: &[Variable],
+) -> Result<Vec<Rule>, FuzzyError> {
+    let ins = name_index(inputs);
+    let outs = name_index(outputs);
+    let mut rules = Vec::with_capacity(raw.len());
+    for r in raw {
         let mut antecedent = Vec::with_capacity(r.antecedent.len());
         for c in &r.antecedent {
-            let Some(i) = inputs.iter().position(|v| v.name == c.var) else {
-                let msg = if outputs.iter().any(|v| v.name == c.var) {
+            let Some((i, terms)) = ins.get(c.var.as_str()) else {
+                let msg = if outs.contains_key(c.var.as_str()) {
                     format!(
                         "rule {}: '{}' is an output and cannot appear after IF",
                         r.number, c.var
@@ -761,7 +861,7 @@ pub fn parse(text: &str) -> Result<System, FuzzyError> {
                 };
                 return Err(err(r.line, msg));
             };
-            let term = inputs[i].term_index(&c.term).ok_or_else(|| {
+            let term = *terms.get(c.term.as_str()).ok_or_else(|| {
                 err(
                     r.line,
                     format!(
@@ -771,15 +871,15 @@ pub fn parse(text: &str) -> Result<System, FuzzyError> {
                 )
             })?;
             antecedent.push(Clause {
-                input: i,
+                input: *i,
                 term,
                 negated: c.negated,
             });
         }
         let mut consequent = Vec::with_capacity(r.consequent.len());
         for (var, term) in &r.consequent {
-            let Some(o) = outputs.iter().position(|v| v.name == *var) else {
-                let msg = if inputs.iter().any(|v| v.name == *var) {
+            let Some((o, terms)) = outs.get(var.as_str()) else {
+                let msg = if ins.contains_key(var.as_str()) {
                     format!(
                         "rule {}: '{var}' is an input and cannot appear after THEN",
                         r.number
@@ -789,7 +889,7 @@ pub fn parse(text: &str) -> Result<System, FuzzyError> {
                 };
                 return Err(err(r.line, msg));
             };
-            let t = outputs[o].term_index(term).ok_or_else(|| {
+            let t = *terms.get(term.as_str()).ok_or_else(|| {
                 err(
                     r.line,
                     format!(
@@ -798,7 +898,10 @@ pub fn parse(text: &str) -> Result<System, FuzzyError> {
                     ),
                 )
             })?;
-            consequent.push(Consequent { output: o, term: t });
+            consequent.push(Consequent {
+                output: *o,
+                term: t,
+            });
         }
         rules.push(Rule {
             number: r.number,
@@ -807,14 +910,7 @@ pub fn parse(text: &str) -> Result<System, FuzzyError> {
             weight: r.weight,
         });
     }
-    System::with_ruleblock(
-        name,
-        ruleblock.unwrap_or_else(|| "rules".into()),
-        inputs,
-        outputs,
-        rules,
-    )
-    .map_err(|e| err(last_line, e.to_string()))
+    Ok(rules)
 }
 
 fn write_terms(out: &mut String, v: &Variable) {
@@ -865,4 +961,90 @@ pub fn write(s: &System) -> String {
     }
     out.push_str("END_RULEBLOCK\n\nEND_FUNCTION_BLOCK\n");
     out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A function block of `n` inputs of `t` terms each, one output and one rule per input
+    /// and term; each statement on its own line.
+    fn large(n: usize, t: usize) -> String {
+        let mut s = String::from("FUNCTION_BLOCK large\nVAR_INPUT\n");
+        for i in 0..n {
+            let _ = writeln!(s, "  x{i} : REAL;");
+        }
+        s.push_str("END_VAR\nVAR_OUTPUT\n  y : REAL;\nEND_VAR\n");
+        for i in 0..n {
+            let _ = writeln!(s, "FUZZIFY x{i}\n  RANGE := (0 .. {t});");
+            for k in 0..t {
+                let _ = writeln!(s, "  TERM t{k} := trian {} {k} {};", k as f64 - 1.0, k + 1);
+            }
+            s.push_str("END_FUZZIFY\n");
+        }
+        s.push_str("DEFUZZIFY y\n  TERM lo := (0, 1) (1, 0);\n  TERM hi := (0, 0) (1, 1);\n");
+        s.push_str("  METHOD : COG;\nEND_DEFUZZIFY\nRULEBLOCK r\n");
+        let mut rule = 1;
+        for i in 0..n {
+            for k in 0..t {
+                let out = if k % 2 == 0 { "lo" } else { "hi" };
+                let _ = writeln!(s, "  RULE {rule} : IF x{i} IS t{k} THEN y IS {out};");
+                rule += 1;
+            }
+        }
+        s.push_str("END_RULEBLOCK\nEND_FUNCTION_BLOCK\n");
+        s
+    }
+
+    #[test]
+    fn a_large_block_reads_and_round_trips() {
+        let text = large(120, 30);
+        let sys = parse(&text).unwrap();
+        assert_eq!(sys.inputs().len(), 120);
+        assert_eq!(sys.rule_count(), 3600);
+        assert_eq!(sys.inputs()[119].term_index("t29"), Some(29));
+        let last = &sys.rules()[3599];
+        assert_eq!(
+            (last.antecedent[0].input, last.antecedent[0].term),
+            (119, 29)
+        );
+        assert_eq!(last.consequent[0].term, 1);
+        assert_eq!(parse(&write(&sys)).unwrap(), sys);
+    }
+
+    #[test]
+    fn faults_deep_in_a_large_block_name_their_line() {
+        let text = large(120, 30);
+        let line_of = |needle: &str| {
+            let at = text.find(needle).unwrap();
+            text[..at].matches('\n').count() + 1
+        };
+        // An unknown term in the last rule, an undefined variable in the first.
+        let bad = text.replace("IF x119 IS t29 THEN", "IF x119 IS t30 THEN");
+        let e = parse(&bad).unwrap_err().to_string();
+        let want = line_of("RULE 3600 :");
+        assert!(e.contains(&format!("line {want}")), "{e}");
+        assert!(e.contains("unknown term 't30' for variable 'x119'"), "{e}");
+        let bad = text.replace("IF x0 IS t0 THEN", "IF z IS t0 THEN");
+        let e = parse(&bad).unwrap_err().to_string();
+        assert!(e.contains(&format!("line {}", line_of("RULE 1 :"))), "{e}");
+        assert!(e.contains("undefined variable 'z'"), "{e}");
+        // A term defined twice in the last FUZZIFY block (its 30th term, after RANGE).
+        let at = text.rfind("  TERM t29").unwrap();
+        let bad = format!("{}  TERM t28{}", &text[..at], &text[at + 10..]);
+        let e = parse(&bad).unwrap_err().to_string();
+        assert!(
+            e.contains(&format!("line {}", line_of("FUZZIFY x119") + 31)),
+            "{e}"
+        );
+        assert!(e.contains("term 't28' defined twice for 'x119'"), "{e}");
+        // A variable declared twice, and one without its FUZZIFY block.
+        let bad = text.replace("  x7 : REAL;\n", "  x7 : REAL;\n  x3 : REAL;\n");
+        let e = parse(&bad).unwrap_err().to_string();
+        assert!(e.contains("variable 'x3' declared twice"), "{e}");
+        assert!(e.contains(&format!("line {}", line_of("  x7 : REAL;") + 1)), "{e}");
+        let bad = text.replace("FUZZIFY x57\n", "FUZZIFY x3\n");
+        let e = parse(&bad).unwrap_err().to_string();
+        assert!(e.contains("FUZZIFY x3 appears twice"), "{e}");
+    }
 }
