@@ -1042,7 +1042,10 @@ mod tests {
         let bad = text.replace("  x7 : REAL;\n", "  x7 : REAL;\n  x3 : REAL;\n");
         let e = parse(&bad).unwrap_err().to_string();
         assert!(e.contains("variable 'x3' declared twice"), "{e}");
-        assert!(e.contains(&format!("line {}", line_of("  x7 : REAL;") + 1)), "{e}");
+        assert!(
+            e.contains(&format!("line {}", line_of("  x7 : REAL;") + 1)),
+            "{e}"
+        );
         let bad = text.replace("FUZZIFY x57\n", "FUZZIFY x3\n");
         let e = parse(&bad).unwrap_err().to_string();
         assert!(e.contains("FUZZIFY x3 appears twice"), "{e}");

@@ -204,13 +204,38 @@ fn light_kind(el: &Element) -> Result<LightKind, SceneError> {
 pub fn from_xml_str(text: &str) -> Result<Scene, SceneError> {
     let doc = xmldom::parse(text)?;
     let root = doc.root();
+    check_root(&root)?;
+    let mut reading = Reading {
+        scene: Scene {
+            name: root.attr("name").unwrap_or_default().to_string(),
+            bodies: Vec::new(),
+            cameras: Vec::new(),
+            lights: Vec::new(),
+            storyboard: Storyboard::default(),
+            default_surface: Surface::default(),
+        },
+        seen_storyboard: false,
+        seen_surface: false,
+        camera_pov: Vec::new(),
+        any_active_attr: false,
+    };
+    for el in root.children() {
+        reading.element(&el)?;
+    }
+    let scene = reading.finish();
+    scene.validate()?;
+    Ok(scene)
+}
+
+/// `<Scene name= version="1" convention="unity">`: the root, its version and convention.
+fn check_root(root: &Element) -> Result<(), SceneError> {
     if root.name() != "Scene" {
         return Err(err(
             root.line(),
             format!("root element is <{}>, expected <Scene>", root.name()),
         ));
     }
-    check_attrs(&root, &["name", "version", "convention"])?;
+    check_attrs(root, &["name", "version", "convention"])?;
     if let Some(v) = root.attr("version") {
         if v.trim() != SCENE_XML_VERSION {
             return Err(err(
@@ -227,167 +252,37 @@ pub fn from_xml_str(text: &str) -> Result<Scene, SceneError> {
             ));
         }
     }
-    let mut scene = Scene {
-        name: root.attr("name").unwrap_or_default().to_string(),
-        bodies: Vec::new(),
-        cameras: Vec::new(),
-        lights: Vec::new(),
-        storyboard: Storyboard::default(),
-        default_surface: Surface::default(),
-    };
-    let mut seen_storyboard = false;
-    let mut seen_surface = false;
-    let mut camera_pov: Vec<(bool, f64)> = Vec::new();
-    let mut any_active_attr = false;
-    for el in root.children() {
-        let el = &el;
+    Ok(())
+}
+
+/// The scene as its children are read, and what the end needs to settle.
+struct Reading {
+    scene: Scene,
+    seen_storyboard: bool,
+    seen_surface: bool,
+    /// (active, pointOfView) of the cameras that give one.
+    camera_pov: Vec<(bool, f64)>,
+    /// Whether any camera states `active`.
+    any_active_attr: bool,
+}
+
+impl Reading {
+    /// One child of `<Scene>`.
+    fn element(&mut self, el: &Element) -> Result<(), SceneError> {
         match el.name() {
             "Storyboard" => {
-                if std::mem::replace(&mut seen_storyboard, true) {
+                if std::mem::replace(&mut self.seen_storyboard, true) {
                     return Err(err(el.line(), "second <Storyboard>"));
                 }
-                check_attrs(
-                    el,
-                    &[
-                        "situation",
-                        "pointOfView",
-                        "cameraDistance",
-                        "shotSize",
-                        "currentIntensity",
-                    ],
-                )?;
-                let mut distance = number(el, "cameraDistance")?;
-                if let Some(shot) = el.attr("shotSize") {
-                    if distance.is_some() {
-                        return Err(err(
-                            el.line(),
-                            "<Storyboard> has both cameraDistance and shotSize",
-                        ));
-                    }
-                    distance = Some(super::shot_size_value(shot).ok_or_else(|| {
-                        err(
-                            el.line(),
-                            format!(
-                                "unknown shotSize \"{shot}\" (one of: {})",
-                                super::SHOT_SIZES.map(|s| s.name).join(", ")
-                            ),
-                        )
-                    })?);
-                }
-                scene.storyboard = Storyboard {
-                    situation: number(el, "situation")?,
-                    point_of_view: number(el, "pointOfView")?,
-                    camera_distance: distance,
-                    current_intensity: number(el, "currentIntensity")?,
-                };
+                self.scene.storyboard = storyboard(el)?;
             }
             "DefaultSurface" => {
-                if std::mem::replace(&mut seen_surface, true) {
+                if std::mem::replace(&mut self.seen_surface, true) {
                     return Err(err(el.line(), "second <DefaultSurface>"));
                 }
-                scene.default_surface = surface(el)?;
+                self.scene.default_surface = surface(el)?;
             }
-            "Object" => {
-                let name = el
-                    .attr("name")
-                    .ok_or_else(|| err(el.line(), "<Object> has no name"))?
-                    .to_string();
-                let kind = match el.attr("tag") {
-                    Some(tag) => ObjectKind::from_tag(tag).ok_or_else(|| {
-                        err(
-                            el.line(),
-                            format!("'{name}': unknown tag \"{tag}\" (Character, Support, Camera, Light, Plane or UI)"),
-                        )
-                    })?,
-                    None => ObjectKind::from_name(&name).ok_or_else(|| {
-                        err(
-                            el.line(),
-                            format!("'{name}' has no Table 3 prefix (char_, supp_, cam_, lgt_, pln_, ui_) and no tag"),
-                        )
-                    })?,
-                };
-                let at = |e: SceneError| match e {
-                    SceneError::Xml { line, message } => SceneError::Xml {
-                        line,
-                        message: format!("'{name}': {message}"),
-                    },
-                    other => other,
-                };
-                match kind {
-                    ObjectKind::Ui => {
-                        // Interface objects take no part in lighting (Table 3): skipped.
-                    }
-                    ObjectKind::Character | ObjectKind::Support | ObjectKind::Plane => {
-                        let mut allowed = vec!["name", "tag"];
-                        if kind == ObjectKind::Character {
-                            allowed.push("emotion");
-                        }
-                        check_attrs(el, &allowed).map_err(at)?;
-                        let p = pose(el, &["Position", "Rotation", "Dimension", "Surface"])
-                            .map_err(at)?;
-                        let dimension = p.dimension.ok_or_else(|| {
-                            err(el.line(), format!("'{name}' has no <Dimension>"))
-                        })?;
-                        scene.bodies.push(Body {
-                            name,
-                            kind,
-                            position: p.position,
-                            rotation: p.rotation,
-                            dimension,
-                            surface: p.surface,
-                            emotion: number(el, "emotion")?,
-                        });
-                    }
-                    ObjectKind::Camera => {
-                        check_attrs(el, &["name", "tag", "active", "fieldOfView", "pointOfView"])
-                            .map_err(at)?;
-                        let p = pose(el, &["Position", "Rotation"]).map_err(at)?;
-                        let active = boolean(el, "active")?;
-                        any_active_attr |= active.is_some();
-                        let yfov = number(el, "fieldOfView")?.unwrap_or(DEFAULT_YFOV);
-                        let active = active.unwrap_or(false);
-                        if let Some(pov) = number(el, "pointOfView")? {
-                            camera_pov.push((active, pov));
-                        }
-                        scene.cameras.push(Camera {
-                            name,
-                            position: p.position,
-                            rotation: p.rotation,
-                            yfov,
-                            active,
-                        });
-                    }
-                    ObjectKind::Light => {
-                        check_attrs(
-                            el,
-                            &["name", "tag", "type", "intensity", "range", "spotAngle"],
-                        )
-                        .map_err(at)?;
-                        let p = pose(el, &["Position", "Rotation", "Colour"]).map_err(at)?;
-                        let lk = light_kind(el).map_err(at)?;
-                        let (range, spot_angle) = match lk {
-                            LightKind::Directional => (None, None),
-                            LightKind::Point => {
-                                (Some(number(el, "range")?.unwrap_or(DEFAULT_RANGE)), None)
-                            }
-                            LightKind::Spot => (
-                                Some(number(el, "range")?.unwrap_or(DEFAULT_RANGE)),
-                                Some(number(el, "spotAngle")?.unwrap_or(DEFAULT_SPOT_ANGLE)),
-                            ),
-                        };
-                        scene.lights.push(SceneLight {
-                            name,
-                            kind: lk,
-                            position: p.position,
-                            rotation: p.rotation,
-                            intensity: number(el, "intensity")?.unwrap_or(1.0),
-                            colour: p.colour.unwrap_or([1.0, 1.0, 1.0]),
-                            range,
-                            spot_angle,
-                        });
-                    }
-                }
-            }
+            "Object" => self.object(el)?,
             other => {
                 return Err(err(
                     el.line(),
@@ -397,22 +292,193 @@ pub fn from_xml_str(text: &str) -> Result<Scene, SceneError> {
                 ))
             }
         }
+        Ok(())
     }
-    // A lone camera with no active attribute is the active one.
-    if scene.cameras.len() == 1 && !any_active_attr {
-        if let Some(c) = scene.cameras.first_mut() {
-            c.active = true;
+
+    /// `<Object>`: a body, a camera or a light by its tag or Table 3 name prefix (UI objects
+    /// are skipped). Structure errors name the object.
+    fn object(&mut self, el: &Element) -> Result<(), SceneError> {
+        let name = el
+            .attr("name")
+            .ok_or_else(|| err(el.line(), "<Object> has no name"))?
+            .to_string();
+        let kind = object_kind(el, &name)?;
+        let at = |e: SceneError| match e {
+            SceneError::Xml { line, message } => SceneError::Xml {
+                line,
+                message: format!("'{name}': {message}"),
+            },
+            other => other,
+        };
+        match kind {
+            // Interface objects take no part in lighting (Table 3): skipped.
+            ObjectKind::Ui => {}
+            ObjectKind::Character | ObjectKind::Support | ObjectKind::Plane => {
+                let b = body(el, name.clone(), kind, at)?;
+                self.scene.bodies.push(b);
+            }
+            ObjectKind::Camera => {
+                check_attrs(el, &["name", "tag", "active", "fieldOfView", "pointOfView"])
+                    .map_err(at)?;
+                let p = pose(el, &["Position", "Rotation"]).map_err(at)?;
+                let active = boolean(el, "active")?;
+                self.any_active_attr |= active.is_some();
+                let yfov = number(el, "fieldOfView")?.unwrap_or(DEFAULT_YFOV);
+                let active = active.unwrap_or(false);
+                if let Some(pov) = number(el, "pointOfView")? {
+                    self.camera_pov.push((active, pov));
+                }
+                self.scene.cameras.push(Camera {
+                    name,
+                    position: p.position,
+                    rotation: p.rotation,
+                    yfov,
+                    active,
+                });
+            }
+            ObjectKind::Light => {
+                let l = light(el, name.clone(), at)?;
+                self.scene.lights.push(l);
+            }
         }
+        Ok(())
     }
-    // The active camera's pointOfView (Table 4) fills the storyboard when it has none.
-    if scene.storyboard.point_of_view.is_none() {
-        let only_one = scene.cameras.len() == 1;
-        if let Some((_, pov)) = camera_pov.iter().find(|(a, _)| *a || only_one) {
-            scene.storyboard.point_of_view = Some(*pov);
+
+    /// The scene with the camera defaults settled: a lone camera with no `active` attribute
+    /// is the active one, and the active camera's pointOfView (Table 4) fills a storyboard
+    /// that has none.
+    fn finish(self) -> Scene {
+        let mut scene = self.scene;
+        if scene.cameras.len() == 1 && !self.any_active_attr {
+            if let Some(c) = scene.cameras.first_mut() {
+                c.active = true;
+            }
         }
+        if scene.storyboard.point_of_view.is_none() {
+            let only_one = scene.cameras.len() == 1;
+            if let Some((_, pov)) = self.camera_pov.iter().find(|(a, _)| *a || only_one) {
+                scene.storyboard.point_of_view = Some(*pov);
+            }
+        }
+        scene
     }
-    scene.validate()?;
-    Ok(scene)
+}
+
+/// `<Storyboard situation= pointOfView= cameraDistance=|shotSize= currentIntensity=>`.
+fn storyboard(el: &Element) -> Result<Storyboard, SceneError> {
+    check_attrs(
+        el,
+        &[
+            "situation",
+            "pointOfView",
+            "cameraDistance",
+            "shotSize",
+            "currentIntensity",
+        ],
+    )?;
+    let mut distance = number(el, "cameraDistance")?;
+    if let Some(shot) = el.attr("shotSize") {
+        if distance.is_some() {
+            return Err(err(
+                el.line(),
+                "<Storyboard> has both cameraDistance and shotSize",
+            ));
+        }
+        distance = Some(super::shot_size_value(shot).ok_or_else(|| {
+            err(
+                el.line(),
+                format!(
+                    "unknown shotSize \"{shot}\" (one of: {})",
+                    super::SHOT_SIZES.map(|s| s.name).join(", ")
+                ),
+            )
+        })?);
+    }
+    Ok(Storyboard {
+        situation: number(el, "situation")?,
+        point_of_view: number(el, "pointOfView")?,
+        camera_distance: distance,
+        current_intensity: number(el, "currentIntensity")?,
+    })
+}
+
+/// An object's kind: its `tag`, else its name's Table 3 prefix.
+fn object_kind(el: &Element, name: &str) -> Result<ObjectKind, SceneError> {
+    match el.attr("tag") {
+        Some(tag) => ObjectKind::from_tag(tag).ok_or_else(|| {
+            err(
+                el.line(),
+                format!("'{name}': unknown tag \"{tag}\" (Character, Support, Camera, Light, Plane or UI)"),
+            )
+        }),
+        None => ObjectKind::from_name(name).ok_or_else(|| {
+            err(
+                el.line(),
+                format!("'{name}' has no Table 3 prefix (char_, supp_, cam_, lgt_, pln_, ui_) and no tag"),
+            )
+        }),
+    }
+}
+
+/// A character, support or plane object; `at` names the object in structure errors.
+fn body(
+    el: &Element,
+    name: String,
+    kind: ObjectKind,
+    at: impl Fn(SceneError) -> SceneError,
+) -> Result<Body, SceneError> {
+    let mut allowed = vec!["name", "tag"];
+    if kind == ObjectKind::Character {
+        allowed.push("emotion");
+    }
+    check_attrs(el, &allowed).map_err(&at)?;
+    let p = pose(el, &["Position", "Rotation", "Dimension", "Surface"]).map_err(&at)?;
+    let dimension = p
+        .dimension
+        .ok_or_else(|| err(el.line(), format!("'{name}' has no <Dimension>")))?;
+    Ok(Body {
+        name,
+        kind,
+        position: p.position,
+        rotation: p.rotation,
+        dimension,
+        surface: p.surface,
+        emotion: number(el, "emotion")?,
+    })
+}
+
+/// A light object, with Unity's defaults for what it does not state; `at` names the object
+/// in structure errors.
+fn light(
+    el: &Element,
+    name: String,
+    at: impl Fn(SceneError) -> SceneError,
+) -> Result<SceneLight, SceneError> {
+    check_attrs(
+        el,
+        &["name", "tag", "type", "intensity", "range", "spotAngle"],
+    )
+    .map_err(&at)?;
+    let p = pose(el, &["Position", "Rotation", "Colour"]).map_err(&at)?;
+    let kind = light_kind(el).map_err(&at)?;
+    let (range, spot_angle) = match kind {
+        LightKind::Directional => (None, None),
+        LightKind::Point => (Some(number(el, "range")?.unwrap_or(DEFAULT_RANGE)), None),
+        LightKind::Spot => (
+            Some(number(el, "range")?.unwrap_or(DEFAULT_RANGE)),
+            Some(number(el, "spotAngle")?.unwrap_or(DEFAULT_SPOT_ANGLE)),
+        ),
+    };
+    Ok(SceneLight {
+        name,
+        kind,
+        position: p.position,
+        rotation: p.rotation,
+        intensity: number(el, "intensity")?.unwrap_or(1.0),
+        colour: p.colour.unwrap_or([1.0, 1.0, 1.0]),
+        range,
+        spot_angle,
+    })
 }
 
 fn write_xyz(out: &mut String, indent: &str, tag: &str, v: Vec3) {
