@@ -13,6 +13,7 @@ use super::{
 use crate::xmldom::{self, Element};
 use quick_xml::events::{BytesDecl, BytesStart, Event};
 use quick_xml::Writer;
+use std::collections::HashMap;
 use std::fmt::Write as _;
 
 /// Format a number for the document: at most six decimals, trailing zeros removed, never
@@ -74,15 +75,33 @@ fn write_document(w: &mut W, doc: &Lighting) -> std::io::Result<()> {
     }
     w.write_event(Event::Start(root))?;
 
-    // Cuts are written in time order among the analyses of their clip.
+    // Cuts are written in time order among the analyses of their clip: before the first
+    // analysis of the clip at or after them (in document order among those due together).
+    // Per clip, the cuts sorted by time are written as a growing prefix, so this is linear.
     let mut cut_written = vec![false; doc.cuts.len()];
+    let mut by_source: HashMap<&str, (Vec<usize>, usize)> = HashMap::new();
+    for (i, c) in doc.cuts.iter().enumerate() {
+        if !c.time.is_nan() {
+            by_source.entry(c.source.as_str()).or_default().0.push(i);
+        }
+    }
+    for (cuts, _) in by_source.values_mut() {
+        cuts.sort_by(|&a, &b| doc.cuts[a].time.total_cmp(&doc.cuts[b].time));
+    }
+    let mut due = Vec::new();
     for a in &doc.analyses {
-        if let Some(t) = &a.timing {
-            for (i, c) in doc.cuts.iter().enumerate() {
-                if !cut_written[i] && c.source == a.source && c.time <= t.time + 1e-9 {
-                    write_cut(w, c)?;
+        if let (Some(t), Some((cuts, written))) = (&a.timing, by_source.get_mut(a.source.as_str()))
+        {
+            let upto = cuts.partition_point(|&i| doc.cuts[i].time <= t.time + 1e-9);
+            if upto > *written {
+                due.clear();
+                due.extend_from_slice(&cuts[*written..upto]);
+                due.sort_unstable();
+                for &i in &due {
+                    write_cut(w, &doc.cuts[i])?;
                     cut_written[i] = true;
                 }
+                *written = upto;
             }
         }
         write_analysis(w, a)?;
@@ -210,15 +229,19 @@ fn write_analysis(w: &mut W, a: &Analysis) -> std::io::Result<()> {
 }
 
 /// Read a light document from XML text.
+///
+/// Linear in the text: one pass of quick-xml's tokeniser builds a flat element tree that
+/// borrows from the text, then one pass over the tree builds the document.
 pub fn from_str(text: &str) -> Result<Lighting, ProtocolError> {
-    let root = xmldom::parse(text).map_err(|e| ProtocolError::Xml {
+    let doc = xmldom::parse(text).map_err(|e| ProtocolError::Xml {
         line: e.line,
         message: e.message,
     })?;
-    if root.name != "Lighting" {
+    let root = doc.root();
+    if root.name() != "Lighting" {
         return Err(invalid(
             &root,
-            format!("the root element is <{}>, expected <Lighting>", root.name),
+            format!("the root element is <{}>, expected <Lighting>", root.name()),
         ));
     }
     let version_text = req(&root, "version")?.to_string();
@@ -230,21 +253,23 @@ pub fn from_str(text: &str) -> Result<Lighting, ProtocolError> {
             })
         }
     };
-    let mut doc = Lighting {
+    let mut lighting = Lighting {
         version,
         generator: root.attr("generator").unwrap_or_default().to_string(),
+        analyses: Vec::with_capacity(root.children().count()),
         ..Default::default()
     };
     // Unknown elements are skipped, so later additions within a version do not break us.
-    for el in &root.children {
-        match el.name.as_str() {
-            "Analysis" => doc.analyses.push(analysis(el)?),
-            "Cut" => doc.cuts.push(Cut {
+    for el in root.children() {
+        let el = &el;
+        match el.name() {
+            "Analysis" => lighting.analyses.push(analysis(el)?),
+            "Cut" => lighting.cuts.push(Cut {
                 source: el.attr("source").unwrap_or_default().to_string(),
                 time: f64_attr(el, "time")?,
                 frame: int(el, "frame")?,
             }),
-            "Warning" => doc.warnings.push(Warning {
+            "Warning" => lighting.warnings.push(Warning {
                 source: el.attr("source").unwrap_or_default().to_string(),
                 time: opt_f64(el, "time")?,
                 message: el.attr("message").unwrap_or_default().to_string(),
@@ -252,60 +277,80 @@ pub fn from_str(text: &str) -> Result<Lighting, ProtocolError> {
             _ => {}
         }
     }
-    Ok(doc)
+    Ok(lighting)
 }
 
 fn invalid(el: &Element, message: impl Into<String>) -> ProtocolError {
     ProtocolError::Invalid {
-        line: el.line,
+        line: el.line(),
         message: message.into(),
     }
 }
 
-fn req<'a>(el: &'a Element, key: &str) -> Result<&'a str, ProtocolError> {
+fn req<'d>(el: &Element<'d>, key: &str) -> Result<&'d str, ProtocolError> {
     el.attr(key)
-        .ok_or_else(|| invalid(el, format!("<{}> lacks the attribute '{}'", el.name, key)))
+        .ok_or_else(|| invalid(el, format!("<{}> lacks the attribute '{}'", el.name(), key)))
 }
 
-fn f64_attr(el: &Element, key: &str) -> Result<f64, ProtocolError> {
-    let s = req(el, key)?;
-    match s.trim().parse::<f64>() {
+/// `s` without surrounding whitespace (checked on the end bytes first: values seldom have
+/// any).
+fn trimmed(s: &str) -> &str {
+    let b = s.as_bytes();
+    if b.first().is_some_and(u8::is_ascii_graphic) && b.last().is_some_and(u8::is_ascii_graphic) {
+        s
+    } else {
+        s.trim()
+    }
+}
+
+/// The value `s` of attribute `key` as a finite number.
+fn finite(el: &Element, key: &str, s: &str) -> Result<f64, ProtocolError> {
+    match trimmed(s).parse::<f64>() {
         Ok(v) if v.is_finite() => Ok(v),
         _ => Err(invalid(
             el,
             format!(
                 "<{}> attribute '{}' is not a finite number: '{}'",
-                el.name, key, s
+                el.name(),
+                key,
+                s
             ),
         )),
     }
 }
 
-fn opt_f64(el: &Element, key: &str) -> Result<Option<f64>, ProtocolError> {
-    match el.attr(key) {
-        None => Ok(None),
-        Some(_) => f64_attr(el, key).map(Some),
-    }
+fn f64_attr(el: &Element, key: &str) -> Result<f64, ProtocolError> {
+    finite(el, key, req(el, key)?)
 }
 
-fn int<T: std::str::FromStr>(el: &Element, key: &str) -> Result<T, ProtocolError> {
-    let s = req(el, key)?;
-    s.trim().parse::<T>().map_err(|_| {
+fn opt_f64(el: &Element, key: &str) -> Result<Option<f64>, ProtocolError> {
+    el.attr(key).map(|s| finite(el, key, s)).transpose()
+}
+
+/// The value `s` of attribute `key` as an integer.
+fn integer<T: std::str::FromStr>(el: &Element, key: &str, s: &str) -> Result<T, ProtocolError> {
+    trimmed(s).parse::<T>().map_err(|_| {
         invalid(
             el,
             format!(
                 "<{}> attribute '{}' is not a valid integer: '{}'",
-                el.name, key, s
+                el.name(),
+                key,
+                s
             ),
         )
     })
+}
+
+fn int<T: std::str::FromStr>(el: &Element, key: &str) -> Result<T, ProtocolError> {
+    integer(el, key, req(el, key)?)
 }
 
 /// An integer attribute with a default when absent.
 fn int_or<T: std::str::FromStr>(el: &Element, key: &str, default: T) -> Result<T, ProtocolError> {
     match el.attr(key) {
         None => Ok(default),
-        Some(_) => int(el, key),
+        Some(s) => integer(el, key, s),
     }
 }
 
@@ -318,7 +363,9 @@ fn bool_attr(el: &Element, key: &str, default: bool) -> Result<bool, ProtocolErr
             el,
             format!(
                 "<{}> attribute '{}' must be true or false, not '{}'",
-                el.name, key, s
+                el.name(),
+                key,
+                s
             ),
         )),
     }
@@ -332,48 +379,76 @@ fn ranged(el: &Element, key: &str, lo: f64, hi: f64) -> Result<f64, ProtocolErro
             el,
             format!(
                 "<{}> attribute '{}' = {} is outside [{}, {}]",
-                el.name, key, v, lo, hi
+                el.name(),
+                key,
+                v,
+                lo,
+                hi
             ),
         ));
     }
     Ok(v)
 }
 
-fn analysis(el: &Element) -> Result<Analysis, ProtocolError> {
-    if el.children.is_empty() {
-        return Err(invalid(el, "<Analysis> is empty"));
+/// The first child of each name an `<Analysis>` reads.
+#[derive(Default)]
+struct Parts<'d> {
+    direction: Option<Element<'d>>,
+    entropy: Option<Element<'d>>,
+    stencil: Option<Element<'d>>,
+    colour: Option<Element<'d>>,
+    setup: Option<Element<'d>>,
+    raw: Option<Element<'d>>,
+}
+
+impl<'d> Parts<'d> {
+    /// One pass over the children; others are ignored.
+    fn of(el: &Element<'d>) -> Self {
+        let mut parts = Parts::default();
+        for c in el.children() {
+            let slot = match c.name() {
+                "Direction" => &mut parts.direction,
+                "Entropy" => &mut parts.entropy,
+                "Stencil" => &mut parts.stencil,
+                "Colour" => &mut parts.colour,
+                "Setup" => &mut parts.setup,
+                "Raw" => &mut parts.raw,
+                _ => continue,
+            };
+            slot.get_or_insert(c);
+        }
+        parts
     }
-    let timing = match el.attr("time") {
-        None => None,
-        Some(_) => Some(Timing {
-            time: f64_attr(el, "time")?,
-            delta_time: opt_f64(el, "DeltaTime")?.unwrap_or(0.0),
-            frame: int_or(el, "frame", 0)?,
-            interpolated: bool_attr(el, "interpolated", false)?,
-            segment: int_or(el, "segment", 0)?,
-        }),
+}
+
+fn timing(el: &Element) -> Result<Option<Timing>, ProtocolError> {
+    let Some(time) = el.attr("time") else {
+        return Ok(None);
     };
-    if timing.is_some_and(|t| t.delta_time < 0.0) {
+    let t = Timing {
+        time: finite(el, "time", time)?,
+        delta_time: opt_f64(el, "DeltaTime")?.unwrap_or(0.0),
+        frame: int_or(el, "frame", 0)?,
+        interpolated: bool_attr(el, "interpolated", false)?,
+        segment: int_or(el, "segment", 0)?,
+    };
+    if t.delta_time < 0.0 {
         return Err(invalid(el, "DeltaTime must not be negative"));
     }
-    let child = |name: &str| el.children.iter().find(|c| c.name == name);
-    let missing = |what: &str| invalid(el, format!("<Analysis> lacks its <{what}> element"));
+    Ok(Some(t))
+}
 
-    let d = child("Direction").ok_or_else(|| missing("Direction"))?;
-    let direction = Direction {
+fn direction(d: &Element) -> Result<Direction, ProtocolError> {
+    Ok(Direction {
         theta: ranged(d, "theta", 0.0, 360.0)? % 360.0,
         beta: ranged(d, "beta", -1.0, 1.0)?,
         confidence: ranged(d, "confidence", 0.0, 1.0)?,
         dominant: bool_attr(d, "dominant", true)?,
-    };
-    let entropy = ranged(
-        child("Entropy").ok_or_else(|| missing("Entropy"))?,
-        "value",
-        0.0,
-        1.0,
-    )?;
-    let st = child("Stencil").ok_or_else(|| missing("Stencil"))?;
-    let stencil = StencilInfo {
+    })
+}
+
+fn stencil(st: &Element) -> Result<StencilInfo, ProtocolError> {
+    Ok(StencilInfo {
         threshold: int(st, "threshold")?,
         foreground: ranged(st, "foreground", 0.0, 1.0)?,
         method: match st.attr("method") {
@@ -386,12 +461,26 @@ fn analysis(el: &Element) -> Result<Analysis, ProtocolError> {
                 ))
             }
         },
+    })
+}
+
+fn analysis<'d>(el: &Element<'d>) -> Result<Analysis, ProtocolError> {
+    if el.children().next().is_none() {
+        return Err(invalid(el, "<Analysis> is empty"));
+    }
+    let timing = timing(el)?;
+    let parts = Parts::of(el);
+    let need = |part: Option<Element<'d>>, what: &str| {
+        part.ok_or_else(|| invalid(el, format!("<Analysis> lacks its <{what}> element")))
     };
-    let colour = colour(child("Colour").ok_or_else(|| missing("Colour"))?)?;
-    let setup = setup(child("Setup").ok_or_else(|| missing("Setup"))?)?;
-    let raw = match child("Raw") {
+    let direction = direction(&need(parts.direction, "Direction")?)?;
+    let entropy = ranged(&need(parts.entropy, "Entropy")?, "value", 0.0, 1.0)?;
+    let stencil = stencil(&need(parts.stencil, "Stencil")?)?;
+    let colour = colour(&need(parts.colour, "Colour")?)?;
+    let setup = setup(&need(parts.setup, "Setup")?)?;
+    let raw = match parts.raw {
         None => None,
-        Some(r) => Some(RawValues {
+        Some(ref r) => Some(RawValues {
             theta: f64_attr(r, "theta")?,
             beta: f64_attr(r, "beta")?,
             entropy: f64_attr(r, "entropy")?,
@@ -421,17 +510,13 @@ fn colour(c: &Element) -> Result<Colour, ProtocolError> {
                 invalid(c, format!("average colour '{avg}' is not #rrggbb or none"))
             })?)
         };
-    let hues = c
-        .children
-        .iter()
-        .filter(|h| h.name == "Hue")
-        .map(|h| {
-            Ok(Hue {
-                degrees: ranged(h, "degrees", 0.0, 360.0)? % 360.0,
-                weight: ranged(h, "weight", 0.0, 1.0)?,
-            })
-        })
-        .collect::<Result<Vec<_>, ProtocolError>>()?;
+    let mut hues = Vec::new();
+    for h in c.children().filter(|h| h.name() == "Hue") {
+        hues.push(Hue {
+            degrees: ranged(&h, "degrees", 0.0, 360.0)? % 360.0,
+            weight: ranged(&h, "weight", 0.0, 1.0)?,
+        });
+    }
     Ok(Colour {
         average,
         chromatic: match c.attr("chromatic") {
@@ -541,6 +626,103 @@ mod tests {
         assert!((back.analyses[0].direction.theta - 123.456789).abs() < 1e-9);
         assert_eq!(back, doc);
         assert_eq!(to_string(&back), text);
+    }
+
+    /// The cuts' places as the first writer found them: every analysis scans every cut.
+    fn cut_order_by_scanning(doc: &Lighting) -> Vec<String> {
+        let mut out = Vec::new();
+        let mut written = vec![false; doc.cuts.len()];
+        for (k, a) in doc.analyses.iter().enumerate() {
+            if let Some(t) = &a.timing {
+                for (i, c) in doc.cuts.iter().enumerate() {
+                    if !written[i] && c.source == a.source && c.time <= t.time + 1e-9 {
+                        out.push(format!("cut {i}"));
+                        written[i] = true;
+                    }
+                }
+            }
+            out.push(format!("analysis {k}"));
+        }
+        for (i, w) in written.iter().enumerate() {
+            if !w {
+                out.push(format!("cut {i}"));
+            }
+        }
+        out
+    }
+
+    #[test]
+    fn cuts_go_where_a_scan_of_every_cut_puts_them() {
+        let base = sample().analyses[1].clone();
+        let mut analyses = Vec::new();
+        // Two clips interleaved, times going back once, and a still without timing.
+        for (k, (source, time)) in [
+            ("a.mp4", 0.0),
+            ("b.mp4", 0.0),
+            ("a.mp4", 1.0),
+            ("a.mp4", 0.5),
+            ("still.png", -1.0),
+            ("b.mp4", 2.0),
+            ("a.mp4", 3.0),
+        ]
+        .into_iter()
+        .enumerate()
+        {
+            let mut a = base.clone();
+            a.source = source.into();
+            a.timing = (time >= 0.0).then_some(Timing {
+                time,
+                delta_time: 0.5,
+                frame: k as u64,
+                interpolated: false,
+                segment: 0,
+            });
+            analyses.push(a);
+        }
+        let mut doc = Lighting::new(analyses);
+        // Frames number the cuts so the output shows their order.
+        for (frame, (source, time)) in [
+            ("a.mp4", 2.5),
+            ("a.mp4", 0.2),
+            ("b.mp4", 1.0),
+            ("a.mp4", 0.4),
+            ("a.mp4", 0.2),
+            ("c.mp4", 0.1),
+            ("a.mp4", f64::NAN),
+            ("a.mp4", 9.0),
+            ("b.mp4", 2.0 - 5e-10),
+        ]
+        .into_iter()
+        .enumerate()
+        {
+            doc.cuts.push(Cut {
+                source: source.into(),
+                time,
+                frame: frame as u64,
+            });
+        }
+        let text = to_string(&doc);
+        let order: Vec<String> = text
+            .lines()
+            .filter_map(|l| {
+                let l = l.trim_start();
+                let frame = l.split("frame=\"").nth(1)?.split('"').next()?;
+                if l.starts_with("<Cut") {
+                    Some(format!("cut {frame}"))
+                } else if l.starts_with("<Analysis") {
+                    Some(format!("analysis {frame}"))
+                } else {
+                    None
+                }
+            })
+            .collect();
+        // The still has no frame attribute: put it back where it is.
+        let mut want = cut_order_by_scanning(&doc);
+        want.retain(|e| e != "analysis 4");
+        assert_eq!(order, want);
+        assert!(
+            order.iter().position(|e| e == "cut 3") < order.iter().position(|e| e == "analysis 2")
+        );
     }
 
     #[test]
