@@ -362,7 +362,7 @@ fn beta_raw_indexed(
 /// (orthographic, 3x3 supersampled, sRGB-encoded, ambient 0 and 0.05, Otsu stencil, default
 /// sigma, 480x360) lit from phi = 0, 10, ..., 90 degrees off the view axis, against sin phi.
 /// Measured once with the sphere renderer of `tests/analysis_support` (480x360, theta 30);
-/// `tests/analysis_direction.rs` renders other spheres (sizes, azimuths, albedos) and checks
+/// `tests/suite/analysis/direction.rs` renders other spheres (sizes, azimuths, albedos) and checks
 /// beta against sin phi. The offset grows almost linearly, about 0.13 per unit of sin phi.
 pub const BETA_CALIBRATION: [(f64, f64); 10] = [
     (0.0, 0.0),

@@ -57,7 +57,7 @@ pub const WORKING_SIDE: u32 = 512;
 /// Longest side of the working image for the frames of a clip (default of
 /// [`Params::for_clips`]): a fifth of the still's pixels, so that analysing every frame keeps
 /// pace with decoding. On the bench scene theta moves by 0.1 degree, beta by 0.01 and entropy
-/// by 0.0003 against [`WORKING_SIDE`]; `tests/video_clips.rs` holds rendered spheres to the
+/// by 0.0003 against [`WORKING_SIDE`]; `tests/suite/video/clips.rs` holds rendered spheres to the
 /// still analysis of the full frame. Below about 200 px beta drifts (0.92 against 0.86 at
 /// 192 px): its runs of at least [`direction::MIN_RUN`] pixels and its calibration assume a
 /// larger image. See docs/video.md.

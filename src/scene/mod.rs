@@ -342,7 +342,7 @@ pub fn from_bytes(
 
 /// The bundled default scene (the Cornell box), parsed from [`DEFAULT_SCENE_XML`].
 pub fn default_scene() -> Scene {
-    // The bundled XML is tested to parse and validate (tests/scene_fixtures.rs and the unit
+    // The bundled XML is tested to parse and validate (tests/suite/scene/fixtures.rs and the unit
     // test below), so failing here is a build defect, not a user error.
     match from_xml_str(DEFAULT_SCENE_XML) {
         Ok(s) => s,

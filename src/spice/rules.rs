@@ -306,7 +306,7 @@ pub fn decision_system() -> Result<System, fuzzy::FuzzyError> {
 }
 
 /// Parses a rule base embedded in the binary. The shipped files are generated and tested
-/// (`tests/fuzzy_rules.rs`), so a failure here is a build defect, not bad user input.
+/// (`tests/suite/fuzzy/rules.rs`), so a failure here is a build defect, not bad user input.
 pub(crate) fn parse_embedded(fcl: &str, file: &str) -> System {
     match fuzzy::fcl::parse(fcl) {
         Ok(s) => s,

@@ -23,7 +23,7 @@
 //! are the mean of the encoded values under them, where a still's are the mean in linear light
 //! (`analysis::resample`). On natural frames the two differ by a fraction of a code; at hard
 //! edges (a white/black boundary inside one output pixel) the encoded mean is darker. The
-//! clip-against-still test in `tests/video_clips.rs`
+//! clip-against-still test in `tests/suite/video/clips.rs`
 //! (`frames_reduced_while_converting_match_the_still_analysis_of_the_full_frame`) bounds the
 //! effect on θ, β and entropy.
 
