@@ -391,15 +391,13 @@ pub(crate) fn parse(text: &str) -> Result<Document<'_>, SyntaxError> {
                 b.add(&s, tag_at() as u32)?;
             }
             Event::End(_) => {
-                if b.open.pop().is_none() {
-                    return Err(err(tag_at(), "end tag without a start tag".into()));
-                }
+                b.open
+                    .pop()
+                    .ok_or_else(|| err(tag_at(), "end tag without a start tag".into()))?;
             }
-            Event::Text(t) => {
-                // Text inside elements is not part of either format: ignored.
-                if b.open.is_empty() && !t.chars().all(char::is_whitespace) {
-                    return Err(err(before, "text outside the root element".into()));
-                }
+            // Text inside elements is not part of either format: ignored.
+            Event::Text(t) if b.open.is_empty() && !t.chars().all(char::is_whitespace) => {
+                return Err(err(before, "text outside the root element".into()));
             }
             Event::Eof => break,
             _ => {}

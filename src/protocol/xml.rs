@@ -765,6 +765,44 @@ mod tests {
     }
 
     #[test]
+    fn errors_deep_in_a_long_track_name_their_line() {
+        let frame = sample().analyses[1].clone();
+        let analyses: Vec<Analysis> = (0..12_000)
+            .map(|k| {
+                let mut a = frame.clone();
+                a.timing = a.timing.map(|t| Timing {
+                    time: k as f64 * 0.001,
+                    frame: k,
+                    ..t
+                });
+                a
+            })
+            .collect();
+        let text = to_string(&Lighting::new(analyses));
+        assert_eq!(from_str(&text).unwrap().analyses.len(), 12_000);
+        // Break the Direction of analysis 10,000 (frame="9999"); find its line by hand.
+        let at = text.find("frame=\"9999\"").unwrap();
+        let dir = at + text[at..].find("theta=\"").unwrap();
+        let end = dir + 7 + text[dir + 7..].find('"').unwrap() + 1;
+        let line = text[..dir].bytes().filter(|&b| b == b'\n').count() + 1;
+        assert!(line > 79_000, "{line}");
+        let bad = format!("{}theta=\"-5\"{}", &text[..dir], &text[end..]);
+        match from_str(&bad) {
+            Err(ProtocolError::Invalid { line: l, message }) => {
+                assert_eq!(l, line, "{message}");
+                assert!(message.contains("outside [0, 360]"), "{message}");
+            }
+            other => panic!("{other:?}"),
+        }
+        // A syntax fault there: the same line.
+        let bad = format!("{}theta=-5 {}", &text[..dir], &text[end..]);
+        match from_str(&bad) {
+            Err(ProtocolError::Xml { line: l, message }) => assert_eq!(l, line, "{message}"),
+            other => panic!("{other:?}"),
+        }
+    }
+
+    #[test]
     fn out_of_range_values_are_refused() {
         let text = to_string(&sample()).replace("value=\"0.5\"", "value=\"1.5\"");
         assert!(matches!(

@@ -18,6 +18,7 @@
 
 use crate::geometry::{Aabb, Vec3};
 use crate::scene::{Body, Camera};
+use std::cmp::Ordering::{Equal, Less};
 
 /// Default grid spacing (metres), as in the paper.
 pub const DEFAULT_SPACING: f64 = 0.5;
@@ -384,7 +385,9 @@ impl Reach {
         // the score too. (A NaN is kept and scored.)
         let cos_limit = bound.map(|b| b.cos() - 1e-9);
         let scored: Vec<(f64, usize)> = (0..self.points.len())
-            .filter(|&i| cos_limit.is_none_or(|c| !(self.dirs[i].dot(ideal) < c)))
+            .filter(|&i| {
+                cos_limit.is_none_or(|c| self.dirs[i].dot(ideal).partial_cmp(&c) != Some(Less))
+            })
             .map(|i| (self.score(i, ideal), i))
             .collect();
         let apart = Apart::new(self.spacing * 0.999);
@@ -413,11 +416,11 @@ impl Reach {
             };
             let within = best_score + tolerance;
             // Every point scoring up to `within` must have been scored.
-            if bound.is_some_and(|b| !(within <= b)) {
+            if bound.is_some_and(|b| !matches!(within.partial_cmp(&b), Some(Less | Equal))) {
                 return None;
             }
             // A NaN score merges nothing, and ends the search as in `choose`.
-            if !(best_score <= within) {
+            if !matches!(best_score.partial_cmp(&within), Some(Less | Equal)) {
                 break;
             }
             let best: Vec<usize> = top

@@ -95,7 +95,7 @@ fn complete_light_names(keys: &mut [(f64, u32, Rig)]) {
     let mut names: Vec<&str> = Vec::new();
     let mut index: HashMap<&str, usize> = HashMap::new();
     // Per name: the keys holding it, all of them and by segment (in key order).
-    let mut donors: Vec<(Vec<usize>, HashMap<u32, Vec<usize>>)> = Vec::new();
+    let mut donors: Vec<Donors> = Vec::new();
     for (k, (_, segment, rig)) in keys.iter().enumerate() {
         for l in &rig.lights {
             let j = *index.entry(l.name.as_str()).or_insert_with(|| {
@@ -151,6 +151,9 @@ fn complete_light_names(keys: &mut [(f64, u32, Rig)]) {
             .sort_by_key(|l| order.get(&l.name).copied().unwrap_or(usize::MAX));
     }
 }
+
+/// The keys holding one light name: all of them, and by segment (indices in key order).
+type Donors = (Vec<usize>, HashMap<u32, Vec<usize>>);
 
 /// Of the keys `pool` (indices in key order, so their `times` do not decrease), the one
 /// nearest `time` as `|t - time|` computes it, the earliest on a tie; `None` when empty.
