@@ -151,6 +151,53 @@ fn count_newlines(bytes: &[u8]) -> usize {
     n + blocks.remainder().iter().filter(|&&b| b == b'\n').count()
 }
 
+/// `s.parse::<f64>()`, with a fast path for the plain decimals the writers produce
+/// (`[-]digits[.digits]`, at most 15 significant digits and 22 decimals): the digits as an
+/// integer, exact in an `f64`, divided by an exact power of ten, which IEEE division rounds
+/// correctly, so the result is the one `parse` gives (Clinger's fast path, which `parse`
+/// itself takes for these after checking the general syntax).
+pub(crate) fn parse_f64(s: &str) -> Option<f64> {
+    const POW10: [f64; 23] = [
+        1e0, 1e1, 1e2, 1e3, 1e4, 1e5, 1e6, 1e7, 1e8, 1e9, 1e10, 1e11, 1e12, 1e13, 1e14, 1e15, 1e16,
+        1e17, 1e18, 1e19, 1e20, 1e21, 1e22,
+    ];
+    let b = s.as_bytes();
+    let (negative, digits) = match b.first() {
+        Some(b'-') => (true, &b[1..]),
+        _ => (false, b),
+    };
+    let mut mantissa: u64 = 0;
+    let mut significant = 0usize;
+    let mut decimals = 0usize;
+    let mut seen_point = false;
+    let mut seen_digit = false;
+    for &c in digits {
+        match c {
+            b'0'..=b'9' => {
+                seen_digit = true;
+                if mantissa > 0 || c != b'0' {
+                    significant += 1;
+                }
+                mantissa = mantissa * 10 + u64::from(c - b'0');
+                if seen_point {
+                    decimals += 1;
+                }
+                if significant > 15 || decimals > 22 {
+                    return s.parse().ok();
+                }
+            }
+            b'.' if !seen_point => seen_point = true,
+            _ => return s.parse().ok(),
+        }
+    }
+    if !seen_digit {
+        return s.parse().ok();
+    }
+    // At most 15 significant digits: below 2^53, so exact.
+    let v = mantissa as f64 / POW10[decimals];
+    Some(if negative { -v } else { v })
+}
+
 /// Name equality, inline: names are short, and a call to `memcmp` per comparison costs
 /// more than the comparison.
 fn same(a: &str, b: &str) -> bool {
@@ -351,14 +398,15 @@ pub(crate) fn parse(text: &str) -> Result<Document<'_>, SyntaxError> {
         line: line_of(text, pos),
         message,
     };
-    // Room for the elements and attributes of a typical document (the three formats write
-    // 60-100 bytes per element and 20-30 per attribute), so the vectors seldom grow.
+    // Room for the elements and attributes of the three formats as written (about 60 bytes
+    // per element and 17-22 per attribute), so the vectors do not grow; room not used is
+    // never touched, so costs no memory.
     let mut b = Builder {
         text,
         doc: Document {
             text,
-            nodes: Vec::with_capacity(text.len() / 64),
-            attrs: Vec::with_capacity(text.len() / 24),
+            nodes: Vec::with_capacity(text.len() / 48),
+            attrs: Vec::with_capacity(text.len() / 16),
             owned: Vec::new(),
             newlines: std::cell::OnceCell::new(),
         },
@@ -462,9 +510,17 @@ impl<'d> Element<'d> {
 
     pub fn attr(&self, key: &str) -> Option<&'d str> {
         let doc = self.doc;
+        let text = doc.text.as_bytes();
+        // Lengths first: most keys differ in length, and need no slicing.
         doc.attrs_of(self.node())
             .iter()
-            .find(|a| same(doc.slice(a.key), key))
+            .find(|a| {
+                a.key.len as usize == key.len() && {
+                    let start = a.key.start as usize;
+                    text.get(start..start + key.len())
+                        .is_some_and(|k| k.iter().zip(key.as_bytes()).all(|(x, y)| x == y))
+                }
+            })
             .map(|a| doc.value(a.value))
     }
 
@@ -504,7 +560,7 @@ impl<'d> Element<'d> {
         let Some(raw) = self.attr(key) else {
             return Ok(None);
         };
-        let v: f64 = raw.trim().parse().map_err(|_| {
+        let v: f64 = parse_f64(raw.trim()).ok_or_else(|| {
             self.error(format!("<{}> {key}=\"{raw}\" is not a number", self.name()))
         })?;
         if !v.is_finite() {
@@ -731,5 +787,71 @@ mod tests {
         let long = "x\n".repeat(1000);
         assert_eq!(line_of(&long, long.len()), 1001);
         assert_eq!(count_newlines(long.as_bytes()), 1000);
+    }
+
+    #[test]
+    fn the_fast_number_path_gives_what_parse_gives() {
+        let mut state = 11u64;
+        let mut next = move |n: u64| {
+            state = state
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (state >> 33) % n
+        };
+        let mut cases: Vec<String> = [
+            "0",
+            "-0",
+            "5.",
+            ".5",
+            "-.5",
+            "007.250",
+            "123.456789",
+            "0.1",
+            "0.3",
+            "999999999999999",
+            "9999999999999999",
+            "0.0000000000000000000001",
+            "0.00000000000000000000001",
+            "1e3",
+            "+1",
+            "-",
+            ".",
+            "",
+            "1.2.3",
+            "1,5",
+            "inf",
+            "NaN",
+            "12a",
+            "-1.797693134862315",
+            "4503599627370497",
+            "0.000123456789012345",
+        ]
+        .iter()
+        .map(|s| s.to_string())
+        .collect();
+        for _ in 0..20_000 {
+            let int: String = (0..next(12))
+                .map(|_| char::from(b'0' + next(10) as u8))
+                .collect();
+            let frac: String = (0..next(25))
+                .map(|_| char::from(b'0' + next(10) as u8))
+                .collect();
+            let sign = if next(3) == 0 { "-" } else { "" };
+            let point = if frac.is_empty() && next(2) == 0 {
+                ""
+            } else {
+                "."
+            };
+            cases.push(format!("{sign}{int}{point}{frac}"));
+        }
+        for c in &cases {
+            let want = c.parse::<f64>().ok();
+            let got = parse_f64(c);
+            assert_eq!(
+                got.map(f64::to_bits),
+                want.map(f64::to_bits),
+                "{c:?}: {got:?} vs {want:?}"
+            );
+        }
     }
 }

@@ -305,8 +305,8 @@ fn trimmed(s: &str) -> &str {
 
 /// The value `s` of attribute `key` as a finite number.
 fn finite(el: &Element, key: &str, s: &str) -> Result<f64, ProtocolError> {
-    match trimmed(s).parse::<f64>() {
-        Ok(v) if v.is_finite() => Ok(v),
+    match xmldom::parse_f64(trimmed(s)) {
+        Some(v) if v.is_finite() => Ok(v),
         _ => Err(invalid(
             el,
             format!(
