@@ -5,7 +5,9 @@
 #     (for ffmpeg-next's bindings), the ffmpeg CLI (the video tests make their clips with it
 #     and read frame types with its ffprobe), Node.js and npm (for the Khronos glTF validator
 #     the tests run), Python 3 (for the tests' independent .fis evaluator, which uses only
-#     the standard library), DejaVu Sans (fonts-dejavu-core: the PNG figures' text).
+#     the standard library), DejaVu Sans (fonts-dejavu-core: the PNG figures' text),
+#     Blender 3.4 and numpy for its glTF add-on (blender, python3-numpy: the tests render
+#     rigged glTF files in Blender to check their exposure).
 #   - Python packages: numpy and scipy, pinned (the study statistics are checked against
 #     scipy.stats), installed with pip into the python3 on PATH.
 #   - npm packages from package-lock.json (gltf-validator), into ./node_modules.
@@ -16,7 +18,7 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 
 packages=(pkg-config clang libclang-dev libavcodec-dev libavformat-dev libavutil-dev
-          libswscale-dev ffmpeg make fonts-dejavu-core)
+          libswscale-dev ffmpeg make fonts-dejavu-core blender python3-numpy)
 command -v node >/dev/null 2>&1 || packages+=(nodejs)
 command -v npm >/dev/null 2>&1 || packages+=(npm)
 # Any working python3 on PATH will do (a pyenv shim, say); otherwise Debian's.
@@ -59,7 +61,7 @@ fi
 
 # The external tools the tests run: each must work now.
 missing_tools=()
-for t in ffmpeg ffprobe node; do
+for t in ffmpeg ffprobe node blender; do
   command -v "$t" >/dev/null 2>&1 || missing_tools+=("$t")
 done
 python3 -c 'import json, sys' >/dev/null 2>&1 || missing_tools+=(python3)

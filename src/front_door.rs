@@ -363,6 +363,9 @@ pub struct LoadedScene {
     /// The file path as given, or [`scene::DEFAULT_SCENE_NAME`].
     pub name: String,
     pub scene: Scene,
+    /// The user's glTF document, when the scene is one: [`write_rig`] writes the rig into
+    /// it rather than into a set of boxes.
+    pub gltf: Option<scene::gltf::GltfFile>,
 }
 
 /// Read and check a scene (native scene XML, glTF or GLB, by content); `None` gives the
@@ -372,6 +375,7 @@ pub fn load_scene(path: Option<&Path>) -> Result<LoadedScene> {
         return Ok(LoadedScene {
             name: scene::DEFAULT_SCENE_NAME.to_string(),
             scene: scene::default_scene(),
+            gltf: None,
         });
     };
     let name = path.display().to_string();
@@ -379,12 +383,12 @@ pub fn load_scene(path: Option<&Path>) -> Result<LoadedScene> {
         file: name.clone(),
         source,
     };
-    let scene = match scene::load(path) {
+    let (scene, gltf) = match scene::read(path) {
         Err(scene::SceneError::Io(e)) => return Err(Error::io(name, &e)),
         other => other.map_err(failed)?,
     };
     scene.validate().map_err(failed)?;
-    Ok(LoadedScene { name, scene })
+    Ok(LoadedScene { name, scene, gltf })
 }
 
 /// The part a fuzzy system plays in SPICE.
@@ -700,18 +704,44 @@ impl RigFormat {
     }
 }
 
-/// A rig document as the bytes of a file in `format`.
+/// A rig document as the bytes of a file in `format`. As glTF, a scene read from a glTF
+/// file is written back whole with the rig added (`docs/rig.md`, "Your scene, kept"); the
+/// scene XML and the bundled scenes are written as a set of boxes with the rig.
 pub fn write_rig(doc: &RigDocument, scene: &LoadedScene, format: RigFormat) -> Result<Vec<u8>> {
     let failed = |source| Error::Rig {
         file: scene.name.clone(),
         source,
     };
-    Ok(match format {
-        RigFormat::Xml => rig::xml::write(doc).into_bytes(),
-        RigFormat::Gltf => rig::gltf::write_gltf(&scene.scene, doc)
-            .map_err(failed)?
-            .into_bytes(),
-        RigFormat::Glb => rig::gltf::write_glb(&scene.scene, doc).map_err(failed)?,
+    let container = match format {
+        RigFormat::Xml => return Ok(rig::xml::write(doc).into_bytes()),
+        RigFormat::Gltf => rig::gltf::Container::Gltf,
+        RigFormat::Glb => rig::gltf::Container::Glb,
+    };
+    match &scene.gltf {
+        Some(file) => rig::merge::merge(file, doc, container),
+        None => rig::gltf::write(&scene.scene, doc, rig::gltf::Set::Boxes, container),
+    }
+    .map_err(failed)
+}
+
+/// The rig's lights and the scene's cameras alone, as a small glTF (`format` `Gltf` or
+/// `Glb`) to merge into another file; rig XML has no set to leave out, so `Xml` writes the
+/// rig XML.
+pub fn write_rig_lights(
+    doc: &RigDocument,
+    scene: &LoadedScene,
+    format: RigFormat,
+) -> Result<Vec<u8>> {
+    let container = match format {
+        RigFormat::Xml => return Ok(rig::xml::write(doc).into_bytes()),
+        RigFormat::Gltf => rig::gltf::Container::Gltf,
+        RigFormat::Glb => rig::gltf::Container::Glb,
+    };
+    rig::gltf::write(&scene.scene, doc, rig::gltf::Set::CamerasOnly, container).map_err(|source| {
+        Error::Rig {
+            file: scene.name.clone(),
+            source,
+        }
     })
 }
 

@@ -17,7 +17,7 @@ use std::process::ExitCode;
     after_help = "With no arguments, rigs the bundled Cornell box from the bundled default \
 still (analysed on the fly) and prints the rig XML. Warnings go to stderr as `elum: warning: \
 ...`; an error is one line `elum: FILE: cause` and exit status 1 (2 for a bad flag value). \
-Model and units: docs/placement.md.\n\nExamples:\n  elum rig\n  elum rig --scene set.gltf --from reference.jpg -o rig.glb --report\n  elum analyze clip.mp4 -o track.xml && elum rig --scene set.xml --lighting track.xml -o rig.gltf"
+Model and units: docs/placement.md.\n\nExamples:\n  elum rig\n  elum rig --scene set.glb --from reference.jpg -o lit.glb --report\n  elum rig --scene set.glb --from reference.jpg -o rig-lights.gltf --lights-only\n  elum analyze clip.mp4 -o track.xml && elum rig --scene set.xml --lighting track.xml -o rig.gltf"
 )]
 pub struct RigArgs {
     /// Scene to light: native scene XML (Unity convention) or glTF 2.0 (.gltf or .glb),
@@ -36,11 +36,21 @@ pub struct RigArgs {
     #[arg(long, value_name = "IMAGE_OR_VIDEO")]
     pub from: Option<PathBuf>,
 
-    /// Output file; the format follows the extension: .xml (rig XML), .gltf (glTF 2.0 JSON,
-    /// buffers embedded) or .glb (binary glTF). Default: rig XML on stdout. Never overwrites
-    /// an input.
+    /// Output file; the format follows the extension: .xml (rig XML), .gltf (glTF 2.0 JSON)
+    /// or .glb (binary glTF). With a glTF --scene, the glTF output is the user's own file,
+    /// kept whole, with the rig's lights added under the group node `elumination_rig`
+    /// (self-contained: external buffers and images are embedded). With a scene XML or the
+    /// bundled scene it is the set as boxes with the rig. Light intensities are physical
+    /// (candela, lux); `asset.extras.elumination.exposure` says which exposure each viewer
+    /// needs. Default: rig XML on stdout. Never overwrites an input.
     #[arg(short = 'o', long = "output", value_name = "FILE")]
     pub output: Option<PathBuf>,
+
+    /// With a .gltf or .glb output: write only the rig's lights and the scene's cameras, a
+    /// small file to merge into another (the scene's meshes, materials and own lights are
+    /// left out).
+    #[arg(long)]
+    pub lights_only: bool,
 
     /// Number of ranked, distinct alternative rigs to write (1-100; stills only). Any two
     /// differ by at least one light moved by a grid step or more.
@@ -101,6 +111,11 @@ fn execute(args: &RigArgs) -> Result<ExitCode, Stop> {
         Some(out) => RigFormat::from_path(out).map_err(|e| Stop::Usage(e.to_string()))?,
         None => RigFormat::Xml,
     };
+    if args.lights_only && format == RigFormat::Xml {
+        return Err(Stop::Usage(
+            "--lights-only: needs a .gltf or .glb output (-o)".into(),
+        ));
+    }
     let mut options = LightOptions::default();
     options.placement.grid_spacing = args.grid_spacing;
     options.placement.range = args.range;
@@ -121,7 +136,11 @@ fn execute(args: &RigArgs) -> Result<ExitCode, Stop> {
     if args.report {
         eprint!("{}", elumination::rig_report(&lit.document));
     }
-    let bytes = elumination::write_rig(&lit.document, &scene, format)?;
+    let bytes = if args.lights_only {
+        elumination::write_rig_lights(&lit.document, &scene, format)?
+    } else {
+        elumination::write_rig(&lit.document, &scene, format)?
+    };
     output::write(args.output.as_deref(), &bytes)?;
     Ok(ExitCode::SUCCESS)
 }

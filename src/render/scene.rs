@@ -207,7 +207,7 @@ impl RenderScene {
 
     /// Read a `.gltf` or `.glb` file; external resources resolve next to it.
     pub fn from_gltf_path(path: &Path) -> Result<Self, RenderError> {
-        let bytes = std::fs::read(path).map_err(|e| RenderError::Io(io_cause(&e)))?;
+        let bytes = std::fs::read(path).map_err(|e| RenderError::Io(crate::files::io_cause(&e)))?;
         let base = path.parent().unwrap_or_else(|| Path::new("."));
         Self::from_gltf_slice(&bytes, Some(base))
     }
@@ -457,50 +457,16 @@ fn parse(bytes: &[u8]) -> Result<(gltf::Document, Option<Vec<u8>>), RenderError>
     Ok((doc, blob))
 }
 
-/// gltf-json 1.4's validation indexes `accessors` with a primitive's attribute indices
-/// before checking them, and panics on one out of range: check them first.
+/// gltf-json 1.4's validation panics on an attribute index out of range: check them first.
 fn check_indices(root: &gltf::json::Root) -> Result<(), RenderError> {
-    for (mi, mesh) in root.meshes.iter().enumerate() {
-        for (pi, prim) in mesh.primitives.iter().enumerate() {
-            for (semantic, index) in &prim.attributes {
-                if index.value() >= root.accessors.len() {
-                    let name = match semantic {
-                        gltf::json::validation::Checked::Valid(s) => s.to_string(),
-                        gltf::json::validation::Checked::Invalid => "?".to_string(),
-                    };
-                    return Err(gerr(
-                        format!("meshes[{mi}].primitives[{pi}].attributes[\"{name}\"]"),
-                        format!(
-                            "accessor {} does not exist ({} accessors)",
-                            index.value(),
-                            root.accessors.len()
-                        ),
-                    ));
-                }
-            }
-        }
-    }
-    Ok(())
+    crate::scene::gltf::attribute_index_fault(root)
+        .map_or(Ok(()), |(path, message)| Err(gerr(path, message)))
 }
 
 fn extras_of(raw: &gltf::json::Extras) -> Option<Value> {
     raw.as_ref()
         .and_then(|r| serde_json::from_str::<Value>(r.get()).ok())
         .filter(Value::is_object)
-}
-
-fn io_cause(e: &std::io::Error) -> String {
-    match e.kind() {
-        std::io::ErrorKind::NotFound => "no such file".to_string(),
-        std::io::ErrorKind::PermissionDenied => "permission denied".to_string(),
-        _ => {
-            let s = e.to_string();
-            match s.find(" (os error") {
-                Some(i) => s[..i].to_string(),
-                None => s,
-            }
-        }
-    }
 }
 
 /// Check an accessor the reader will decode: its element type, a count of at least one,
@@ -623,8 +589,12 @@ fn image_bytes(
                     ));
                 };
                 let file = base.join(percent_decode(uri));
-                std::fs::read(&file)
-                    .map_err(|e| gerr(&path, format!("\"{}\": {}", file.display(), io_cause(&e))))
+                std::fs::read(&file).map_err(|e| {
+                    gerr(
+                        &path,
+                        format!("\"{}\": {}", file.display(), crate::files::io_cause(&e)),
+                    )
+                })
             }
         }
     }

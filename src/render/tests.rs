@@ -401,10 +401,10 @@ fn degenerate_triangles_are_skipped_and_counted() {
         ),
         Err(RenderError::NonFinite { .. })
     ));
-    // The box set's planes (zero thickness) have 8 zero-area side triangles each.
+    // The box set writes each plane (zero thickness) as one quad: nothing degenerate.
     let scene = RenderScene::from_scene(&crate::scene::default_scene()).unwrap();
-    assert_eq!(scene.degenerate_triangles(), 5 * 8);
-    assert_eq!(scene.triangle_count(), 6 * 12 - 40);
+    assert_eq!(scene.degenerate_triangles(), 0);
+    assert_eq!(scene.triangle_count(), 5 * 2 + 12);
 }
 
 // ---------------------------------------------------------------------------------------

@@ -8,9 +8,12 @@
 //!   down the node's -Z exactly at the target (`look_rotation` with +Y up: the roll of a
 //!   light is irrelevant to a round cone). Light nodes are named after the rig light
 //!   (`key`, `fill`, `back`, `cross_key_1`, ...).
-//! * Units: intensity × [`GLTF_PER_UNITY_INTENSITY`] (π) gives candela (point, spot) or lux
-//!   (directional); colours are linear RGB; spot `outerConeAngle` = spotAngle / 2 (clamped
-//!   to π/2), `innerConeAngle` = [`SPOT_INNER_FRACTION`] × outer.
+//! * Units are physical (`crate::units`): a rig light's candela = its illuminance at the
+//!   target × distance² (lux for a directional one); a scene light's intensity converts by
+//!   the one calibration `units::unity_to_physical`. Colours are linear RGB; spot
+//!   `outerConeAngle` = spotAngle / 2 (clamped to π/2), `innerConeAngle` =
+//!   [`SPOT_INNER_FRACTION`] × outer. `asset.extras.exposure` says which exposure each
+//!   viewer needs ([`exposure_hint`]).
 //! * Alternatives: one glTF scene per alternative, `scenes[0]` (the default) the best; the
 //!   set, cameras and scene lights are root nodes shared by every scene, each scene adds
 //!   its own group node `alternative_N` holding its lights.
@@ -23,8 +26,9 @@
 use super::{Rig, RigContent, RigDocument, RigError, RigLight};
 use crate::analysis::srgb::srgb_to_linear_f64;
 use crate::geometry::{Quat, Vec3};
-use crate::scene::gltf::{unity_to_gltf_intensity, GLTF_PER_UNITY_INTENSITY};
+use crate::scene::gltf::unity_to_gltf_intensity;
 use crate::scene::{LightKind, Scene, SceneLight, Surface};
+use crate::units;
 use serde_json::{json, Map, Value};
 
 /// Inner cone angle as a fraction of the outer one (Unity URP's default inner angle for its
@@ -42,14 +46,28 @@ const FLOAT: u32 = 5126;
 const UNSIGNED_SHORT: u32 = 5123;
 
 /// Binary buffer and the JSON arrays that describe it.
-struct Builder {
-    bin: Vec<u8>,
-    views: Vec<Value>,
-    accessors: Vec<Value>,
+pub(super) struct Builder {
+    /// Index of the glTF buffer the bytes go to.
+    pub(super) buffer: usize,
+    pub(super) bin: Vec<u8>,
+    pub(super) views: Vec<Value>,
+    pub(super) accessors: Vec<Value>,
+    /// Extras written on every view and accessor (how merged additions are marked).
+    pub(super) extras: Option<Value>,
 }
 
 impl Builder {
-    fn align(&mut self) {
+    pub(super) fn new(buffer: usize, extras: Option<Value>) -> Builder {
+        Builder {
+            buffer,
+            bin: Vec::new(),
+            views: Vec::new(),
+            accessors: Vec::new(),
+            extras,
+        }
+    }
+
+    pub(super) fn align(&mut self) {
         while !self.bin.len().is_multiple_of(4) {
             self.bin.push(0);
         }
@@ -57,9 +75,13 @@ impl Builder {
 
     fn view(&mut self, bytes: &[u8], target: Option<u32>) -> usize {
         self.align();
-        let mut v = json!({"buffer": 0, "byteOffset": self.bin.len(), "byteLength": bytes.len()});
+        let mut v =
+            json!({"buffer": self.buffer, "byteOffset": self.bin.len(), "byteLength": bytes.len()});
         if let Some(t) = target {
             v["target"] = json!(t);
+        }
+        if let Some(e) = &self.extras {
+            v["extras"] = e.clone();
         }
         self.bin.extend_from_slice(bytes);
         self.views.push(v);
@@ -67,7 +89,13 @@ impl Builder {
     }
 
     /// A float accessor of `ty` ("SCALAR", "VEC3", "VEC4") with min/max.
-    fn floats(&mut self, data: &[f32], ty: &str, comps: usize, target: Option<u32>) -> usize {
+    pub(super) fn floats(
+        &mut self,
+        data: &[f32],
+        ty: &str,
+        comps: usize,
+        target: Option<u32>,
+    ) -> usize {
         let bytes: Vec<u8> = data.iter().flat_map(|f| f.to_le_bytes()).collect();
         let view = self.view(&bytes, target);
         let mut min = vec![f32::INFINITY; comps];
@@ -78,10 +106,14 @@ impl Builder {
                 max[i] = max[i].max(*v);
             }
         }
-        self.accessors.push(json!({
+        let mut a = json!({
             "bufferView": view, "componentType": FLOAT, "count": data.len() / comps,
             "type": ty, "min": min, "max": max
-        }));
+        });
+        if let Some(e) = &self.extras {
+            a["extras"] = e.clone();
+        }
+        self.accessors.push(a);
         self.accessors.len() - 1
     }
 
@@ -125,6 +157,46 @@ fn unit_cube() -> (Vec<f32>, Vec<f32>, Vec<u16>) {
     (pos, nrm, idx)
 }
 
+/// A box of `dimension` centred on the origin (the unit cube's vertices scaled, so the node
+/// needs no scale: a plane's zero thickness would make its matrix singular, which Blender
+/// shades black). Faces of zero area are left out, and of a plane's two coincident faces
+/// only the one facing +axis is kept (the material is double-sided).
+fn box_mesh(dimension: Vec3) -> (Vec<f32>, Vec<f32>, Vec<u16>) {
+    let (pos, nrm, idx) = unit_cube();
+    let dim = [dimension.x as f32, dimension.y as f32, dimension.z as f32];
+    let (mut p, mut n, mut ix) = (Vec::new(), Vec::new(), Vec::new());
+    for face in 0..6 {
+        let normal = &nrm[face * 12..face * 12 + 3];
+        let axis = (0..3).find(|&k| normal[k] != 0.0).unwrap_or(0);
+        let spans_zero = (0..3).any(|k| k != axis && dim[k] == 0.0);
+        let second_of_plane = dim[axis] == 0.0 && normal[axis] < 0.0;
+        if spans_zero || second_of_plane {
+            continue;
+        }
+        let base = u16::try_from(p.len() / 3).unwrap_or(0);
+        for v in 0..4 {
+            let at = face * 12 + v * 3;
+            p.extend((0..3).map(|k| pos[at + k] * dim[k]));
+            n.extend_from_slice(&nrm[at..at + 3]);
+        }
+        ix.extend(
+            idx[face * 6..face * 6 + 6]
+                .iter()
+                .map(|&i| i - (face as u16) * 4 + base),
+        );
+    }
+    if ix.is_empty() {
+        // A line or a point: the degenerate box, so the body still reads back.
+        let p = pos
+            .iter()
+            .enumerate()
+            .map(|(i, v)| v * dim[i % 3])
+            .collect();
+        return (p, nrm, idx);
+    }
+    (p, n, ix)
+}
+
 fn f32s(v: &[f64]) -> Vec<f32> {
     // glTF stores single precision floats.
     v.iter().map(|&x| x as f32).collect()
@@ -156,18 +228,19 @@ fn surface_json(s: &Surface) -> Value {
     json!({"colour": s.colour, "gloss": s.gloss, "smoothness": s.smoothness})
 }
 
-/// One `KHR_lights_punctual` light definition.
+/// One `KHR_lights_punctual` light definition; `intensity` in glTF's unit (candela, or lux
+/// for a directional light).
 fn light_def(
     name: &str,
     kind: LightKind,
-    unity_intensity: f64,
+    intensity: f64,
     colour: [f64; 3],
     range: Option<f64>,
     spot_angle: Option<f64>,
 ) -> Result<Value, RigError> {
-    finite(name, "intensity", &[unity_intensity])?;
+    finite(name, "intensity", &[intensity])?;
     finite(name, "colour", &colour)?;
-    if unity_intensity < 0.0 || colour.iter().any(|c| *c < 0.0) {
+    if intensity < 0.0 || colour.iter().any(|c| *c < 0.0) {
         return Err(RigError::Gltf(format!(
             "light '{name}': intensity and colour must not be negative"
         )));
@@ -176,10 +249,7 @@ fn light_def(
     l.insert("name".into(), json!(name));
     l.insert("type".into(), json!(kind.as_str()));
     l.insert("color".into(), json!(f32s(&colour)));
-    l.insert(
-        "intensity".into(),
-        json!(unity_to_gltf_intensity(kind, unity_intensity) as f32),
-    );
+    l.insert("intensity".into(), json!(intensity as f32));
     if kind != LightKind::Directional {
         if let Some(r) = range {
             finite(name, "range", &[r])?;
@@ -200,6 +270,72 @@ fn light_def(
         );
     }
     Ok(Value::Object(l))
+}
+
+/// A rig light's glTF intensity: candela = its illuminance at the target × distance²
+/// (`units::candela_for`), lux for a directional light.
+pub fn rig_light_intensity(l: &RigLight) -> f64 {
+    match l.kind {
+        LightKind::Directional => l.illuminance,
+        LightKind::Point | LightKind::Spot => {
+            units::candela_for(l.illuminance, (l.position - l.target).length())
+        }
+    }
+}
+
+/// The `KHR_lights_punctual` definition of a rig light.
+pub(super) fn rig_light_def(l: &RigLight) -> Result<Value, RigError> {
+    finite(&l.name, "illuminance", &[l.illuminance])?;
+    light_def(
+        &l.name,
+        l.kind,
+        rig_light_intensity(l),
+        l.colour,
+        Some(l.range),
+        Some(l.spot_angle),
+    )
+}
+
+/// The node of a rig light whose definition is `light`: aimed at the target, with the rig's
+/// values in `extras` (merged with `more`).
+pub(super) fn rig_light_node(
+    l: &RigLight,
+    light: usize,
+    more: Option<(&str, Value)>,
+) -> Result<Value, RigError> {
+    finite(&l.name, "position", &l.position.to_array())?;
+    finite(&l.name, "target", &l.target.to_array())?;
+    finite(&l.name, "rotation", &l.rotation.to_array())?;
+    let mut extras = json!({
+        "tag": "Light", "role": l.role.as_str(),
+        "target": l.target.to_array(),
+        "unityIntensity": l.intensity, "spotAngle": l.spot_angle,
+        "illuminance": l.illuminance
+    });
+    if let Some((k, v)) = more {
+        extras[k] = v;
+    }
+    let (t, r) = trs(l.position, aim(l.position, l.target, l.rotation));
+    Ok(json!({
+        "name": l.name, "translation": t, "rotation": r,
+        "extensions": {"KHR_lights_punctual": {"light": light}},
+        "extras": extras
+    }))
+}
+
+/// The exposure hint written into `asset.extras.exposure`: which exposure shows these
+/// physical levels well in each viewer (`docs/rig.md`, "Physical levels").
+pub fn exposure_hint() -> Value {
+    json!({
+        "units": "KHR_lights_punctual: candela (point, spot), lux (directional), real-world levels",
+        "keyTargetLux": units::KEY_TARGET_LUX,
+        "blender": "exposure 0 (default view transform), importer lighting mode Standard (physical, 683 lm/W)",
+        "linearExposure": units::VIEWER_EXPOSURE,
+        "exposureEV": units::VIEWER_EXPOSURE.log2(),
+        "threejs": {"toneMappingExposure": units::VIEWER_EXPOSURE},
+        "khronosSampleViewer": {"exposure": units::VIEWER_EXPOSURE},
+        "elumRender": {"exposureEV": 0.0}
+    })
 }
 
 /// (inner, outer) cone angles in radians of a Unity full spot angle in degrees.
@@ -225,11 +361,7 @@ struct Doc {
 impl Doc {
     fn new() -> Doc {
         Doc {
-            b: Builder {
-                bin: Vec::new(),
-                views: Vec::new(),
-                accessors: Vec::new(),
-            },
+            b: Builder::new(0, None),
             nodes: Vec::new(),
             meshes: Vec::new(),
             materials: Vec::new(),
@@ -260,7 +392,7 @@ impl Doc {
                 "generator": concat!("elumination ", env!("CARGO_PKG_VERSION")),
                 "extras": {
                     "scene": doc.scene, "source": doc.source,
-                    "intensityConversion": format!("glTF intensity = {GLTF_PER_UNITY_INTENSITY} x Unity intensity (candela for point and spot, lux for directional)"),
+                    "exposure": exposure_hint(),
                     "spotInnerFraction": SPOT_INNER_FRACTION
                 }
             },
@@ -284,6 +416,20 @@ impl Doc {
             if used.is_empty() {
                 obj.remove("extensionsUsed");
             }
+            // The validator refuses empty arrays and buffers (a lights-only file of a
+            // still has no geometry and no animation).
+            for key in ["meshes", "materials", "accessors", "bufferViews"] {
+                if obj
+                    .get(key)
+                    .and_then(Value::as_array)
+                    .is_some_and(Vec::is_empty)
+                {
+                    obj.remove(key);
+                }
+            }
+            if self.b.bin.is_empty() {
+                obj.remove("buffers");
+            }
             if !self.cameras.is_empty() {
                 obj.insert("cameras".into(), Value::Array(self.cameras));
             }
@@ -300,17 +446,32 @@ impl Doc {
     }
 
     /// Set, cameras and the scene's own lights: the root nodes every glTF scene shares.
-    fn set(&mut self, scene: &Scene) -> Result<Vec<usize>, RigError> {
+    fn set(&mut self, scene: &Scene, set: Set) -> Result<Vec<usize>, RigError> {
         let mut roots = Vec::new();
-        let (pos, nrm, idx) = unit_cube();
-        let p = self.b.floats(&pos, "VEC3", 3, Some(ARRAY_BUFFER));
-        let n = self.b.floats(&nrm, "VEC3", 3, Some(ARRAY_BUFFER));
-        let i = self.b.indices(&idx);
+        if set == Set::Boxes && !scene.bodies.is_empty() {
+            roots = self.boxes(scene)?;
+        }
+        self.cameras_of(scene, &mut roots)?;
+        if set == Set::Boxes {
+            for l in &scene.lights {
+                roots.push(self.scene_light(l)?);
+            }
+        }
+        Ok(roots)
+    }
+
+    /// Every body as a unit cube scaled to its dimension.
+    fn boxes(&mut self, scene: &Scene) -> Result<Vec<usize>, RigError> {
+        let mut roots = Vec::new();
         for body in &scene.bodies {
             let at = body.name.as_str();
             finite(at, "position", &body.position.to_array())?;
             finite(at, "rotation", &body.rotation.to_array())?;
             finite(at, "dimension", &body.dimension.to_array())?;
+            let (pos, nrm, idx) = box_mesh(body.dimension);
+            let p = self.b.floats(&pos, "VEC3", 3, Some(ARRAY_BUFFER));
+            let n = self.b.floats(&nrm, "VEC3", 3, Some(ARRAY_BUFFER));
+            let i = self.b.indices(&idx);
             let surface = body.surface.unwrap_or(scene.default_surface);
             let grey = srgb_to_linear_f64((surface.colour / 255.0).clamp(0.0, 1.0)) as f32;
             self.materials.push(json!({
@@ -344,12 +505,16 @@ impl Doc {
             let node = json!({
                 "name": body.name, "mesh": self.meshes.len() - 1,
                 "translation": t, "rotation": r,
-                "scale": f32s(&body.dimension.to_array()),
                 "extras": extras
             });
             roots.push(self.node(node));
         }
-        // The active camera first: viewers that take `cameras[0]` show the right view.
+        Ok(roots)
+    }
+
+    /// Every camera, the active one first (viewers that take `cameras[0]` show the right
+    /// view).
+    fn cameras_of(&mut self, scene: &Scene, roots: &mut Vec<usize>) -> Result<(), RigError> {
         let mut cams: Vec<&crate::scene::Camera> = scene.cameras.iter().collect();
         cams.sort_by_key(|c| !c.active);
         for cam in cams {
@@ -368,10 +533,7 @@ impl Doc {
             });
             roots.push(self.node(node));
         }
-        for l in &scene.lights {
-            roots.push(self.scene_light(l)?);
-        }
-        Ok(roots)
+        Ok(())
     }
 
     fn scene_light(&mut self, l: &SceneLight) -> Result<usize, RigError> {
@@ -380,7 +542,7 @@ impl Doc {
         self.lights.push(light_def(
             &l.name,
             l.kind,
-            l.intensity,
+            unity_to_gltf_intensity(l.kind, l.intensity),
             l.colour,
             l.range,
             l.spot_angle,
@@ -400,24 +562,9 @@ impl Doc {
     }
 
     fn rig_light(&mut self, l: &RigLight) -> Result<usize, RigError> {
-        finite(&l.name, "position", &l.position.to_array())?;
-        finite(&l.name, "target", &l.target.to_array())?;
-        finite(&l.name, "rotation", &l.rotation.to_array())?;
-        self.lights.push(light_def(
-            &l.name,
-            l.kind,
-            l.intensity,
-            l.colour,
-            Some(l.range),
-            Some(l.spot_angle),
-        )?);
-        let extras = json!({
-            "tag": "Light", "role": l.role.as_str(),
-            "target": l.target.to_array(),
-            "unityIntensity": l.intensity, "spotAngle": l.spot_angle
-        });
-        let rotation = aim(l.position, l.target, l.rotation);
-        Ok(self.light_node(&l.name, l.position, rotation, extras))
+        self.lights.push(rig_light_def(l)?);
+        let node = rig_light_node(l, self.lights.len() - 1, None)?;
+        Ok(self.node(node))
     }
 
     fn rig_group(&mut self, name: &str, rig: &Rig) -> Result<(usize, Vec<usize>), RigError> {
@@ -458,7 +605,7 @@ fn setup_json(rig: &Rig) -> Value {
 }
 
 /// Sample times and the key each sample shows, with cut holds inserted.
-fn track_samples(keys: &[(f64, Rig)], cuts: &[f64]) -> Vec<(f32, usize)> {
+pub(super) fn track_samples(keys: &[(f64, Rig)], cuts: &[f64]) -> Vec<(f32, usize)> {
     let mut out: Vec<(f32, usize)> = Vec::new();
     let push = |out: &mut Vec<(f32, usize)>, t: f64, k: usize| {
         let t = t as f32;
@@ -483,11 +630,53 @@ fn track_samples(keys: &[(f64, Rig)], cuts: &[f64]) -> Vec<(f32, usize)> {
     out
 }
 
+/// What of the scene goes into a written glTF besides the rig.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Set {
+    /// The bodies as boxes, the cameras and the scene's own lights.
+    Boxes,
+    /// Only the cameras (`--lights-only`: the rig's lights and the cameras, to merge into
+    /// another file).
+    CamerasOnly,
+}
+
+/// The glTF container.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Container {
+    /// `.gltf` JSON, buffers embedded as `data:` URIs.
+    Gltf,
+    /// Binary `.glb`.
+    Glb,
+}
+
+/// A rig document as a new glTF file: the set as `set` says, the rig, in `container`.
+pub fn write(
+    scene: &Scene,
+    doc: &RigDocument,
+    set: Set,
+    container: Container,
+) -> Result<Vec<u8>, RigError> {
+    let (mut root, bin) = build_with(scene, doc, set)?;
+    let bin = (!bin.is_empty()).then_some(bin);
+    match container {
+        Container::Glb => glb(&root, bin),
+        Container::Gltf => {
+            if let Some(bin) = bin {
+                root["buffers"] = json!([{
+                    "byteLength": bin.len(),
+                    "uri": format!("data:application/octet-stream;base64,{}", base64(&bin))
+                }]);
+            }
+            serde_json::to_vec_pretty(&root).map_err(|e| RigError::Gltf(e.to_string()))
+        }
+    }
+}
+
 /// The glTF JSON and binary buffer of a rig document: the set (shared root nodes), then one
 /// glTF scene per alternative or one animated scene for a track, then the document root.
-fn build(scene: &Scene, doc: &RigDocument) -> Result<(Value, Vec<u8>), RigError> {
+fn build_with(scene: &Scene, doc: &RigDocument, set: Set) -> Result<(Value, Vec<u8>), RigError> {
     let mut d = Doc::new();
-    let roots = d.set(scene)?;
+    let roots = d.set(scene, set)?;
     let base_extras = storyboard_extras(scene);
     let (scenes, animation) = match &doc.content {
         RigContent::Alternatives(rigs) => (
@@ -540,7 +729,7 @@ fn alternative_scenes(
 
 /// Refuses a track whose keys do not all have the first key's lights (same names and types,
 /// same order), whose key times are not finite, or do not increase. Returns the first key.
-fn check_track(track: &super::RigTrack) -> Result<&Rig, RigError> {
+pub(super) fn check_track(track: &super::RigTrack) -> Result<&Rig, RigError> {
     let Some((_, first)) = track.keys.first() else {
         return Err(RigError::Empty);
     };
@@ -582,16 +771,28 @@ fn track_scene(
     let mut extras = base_extras.clone();
     extras.insert("cuts".into(), json!(track.cuts));
     let gltf_scene = json!({"name": scene.name, "nodes": nodes, "extras": extras});
+    let animation = track_animation(&mut d.b, track, &light_nodes, first_light)?;
+    Ok((gltf_scene, animation.into_json("light_track")))
+}
 
+/// The animation of a track whose first key's lights are on `light_nodes`, their
+/// definitions from `first_light` on: accessors go to `b`.
+pub(super) fn track_animation(
+    b: &mut Builder,
+    track: &super::RigTrack,
+    light_nodes: &[usize],
+    first_light: usize,
+) -> Result<Animation, RigError> {
+    let first = check_track(track)?;
     let samples = track_samples(&track.keys, &track.cuts);
     let times: Vec<f32> = samples.iter().map(|(t, _)| *t).collect();
-    let mut animation = Animation::new(d.b.floats(&times, "SCALAR", 1, None));
+    let mut animation = Animation::new(b.floats(&times, "SCALAR", 1, None));
     for (j, &node) in light_nodes.iter().enumerate() {
         let curves = LightCurves::sample(track, &samples, j)?;
         let spot = first.lights.get(j).map(|l| l.kind) == Some(LightKind::Spot);
-        animation.add_light(d, node, first_light + j, curves, spot);
+        animation.add_light(b, node, first_light + j, curves, spot);
     }
-    Ok((gltf_scene, animation.into_json()))
+    Ok(animation)
 }
 
 /// The values of one light at every sample time of a track, as glTF stores them.
@@ -626,7 +827,7 @@ impl LightCurves {
                 return Err(RigError::Track("key without this light".into()));
             };
             finite(&l.name, "position", &l.position.to_array())?;
-            finite(&l.name, "intensity", &[l.intensity])?;
+            finite(&l.name, "illuminance", &[l.illuminance])?;
             finite(&l.name, "colour", &l.colour)?;
             finite(&l.name, "spot angle", &[l.spot_angle])?;
             c.translation.extend(f32s(&l.position.to_array()));
@@ -643,8 +844,7 @@ impl LightCurves {
             }
             prev_q = Some(q);
             c.rotation.extend(f32s(&q.to_array()));
-            c.intensity
-                .push(unity_to_gltf_intensity(l.kind, l.intensity) as f32);
+            c.intensity.push(rig_light_intensity(l) as f32);
             c.colour.extend(f32s(&l.colour));
             let (i, o) = cone(l.spot_angle);
             c.inner.push(i as f32);
@@ -655,7 +855,7 @@ impl LightCurves {
 }
 
 /// A glTF animation under construction: LINEAR samplers sharing one time accessor.
-struct Animation {
+pub(super) struct Animation {
     input: usize,
     samplers: Vec<Value>,
     channels: Vec<Value>,
@@ -671,8 +871,8 @@ impl Animation {
     }
 
     /// A sampler over `data` (`ty`, `comps` floats per sample) and its channel to `target`.
-    fn add(&mut self, d: &mut Doc, data: &[f32], ty: &str, comps: usize, target: Value) {
-        let output = d.b.floats(data, ty, comps, None);
+    fn add(&mut self, b: &mut Builder, data: &[f32], ty: &str, comps: usize, target: Value) {
+        let output = b.floats(data, ty, comps, None);
         self.samplers
             .push(json!({"input": self.input, "output": output, "interpolation": "LINEAR"}));
         self.channels
@@ -681,16 +881,23 @@ impl Animation {
 
     /// The channels of one light: its node's translation and rotation, and through
     /// `KHR_animation_pointer` the light's intensity, colour and, for a spot, cone angles.
-    fn add_light(&mut self, d: &mut Doc, node: usize, light: usize, c: LightCurves, spot: bool) {
+    fn add_light(
+        &mut self,
+        b: &mut Builder,
+        node: usize,
+        light: usize,
+        c: LightCurves,
+        spot: bool,
+    ) {
         self.add(
-            d,
+            b,
             &c.translation,
             "VEC3",
             3,
             json!({"node": node, "path": "translation"}),
         );
         self.add(
-            d,
+            b,
             &c.rotation,
             "VEC4",
             4,
@@ -699,23 +906,23 @@ impl Animation {
         let pointer = |p: String| json!({"path": "pointer", "extensions": {"KHR_animation_pointer": {"pointer": p}}});
         let base = format!("/extensions/KHR_lights_punctual/lights/{light}");
         self.add(
-            d,
+            b,
             &c.intensity,
             "SCALAR",
             1,
             pointer(format!("{base}/intensity")),
         );
-        self.add(d, &c.colour, "VEC3", 3, pointer(format!("{base}/color")));
+        self.add(b, &c.colour, "VEC3", 3, pointer(format!("{base}/color")));
         if spot {
             self.add(
-                d,
+                b,
                 &c.outer,
                 "SCALAR",
                 1,
                 pointer(format!("{base}/spot/outerConeAngle")),
             );
             self.add(
-                d,
+                b,
                 &c.inner,
                 "SCALAR",
                 1,
@@ -724,12 +931,12 @@ impl Animation {
         }
     }
 
-    fn into_json(self) -> Value {
-        json!({"name": "light_track", "samplers": self.samplers, "channels": self.channels})
+    pub(super) fn into_json(self, name: &str) -> Value {
+        json!({"name": name, "samplers": self.samplers, "channels": self.channels})
     }
 }
 
-fn base64(data: &[u8]) -> String {
+pub(super) fn base64(data: &[u8]) -> String {
     const ALPHABET: &[u8; 64] = b"ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
     let mut out = String::with_capacity(data.len().div_ceil(3) * 4);
     for chunk in data.chunks(3) {
@@ -752,26 +959,28 @@ fn base64(data: &[u8]) -> String {
 
 /// The rig as `.gltf` JSON with its buffer embedded as a `data:` URI.
 pub fn write_gltf(scene: &Scene, doc: &RigDocument) -> Result<String, RigError> {
-    let (mut root, bin) = build(scene, doc)?;
-    root["buffers"] = json!([{
-        "byteLength": bin.len(),
-        "uri": format!("data:application/octet-stream;base64,{}", base64(&bin))
-    }]);
-    serde_json::to_string_pretty(&root).map_err(|e| RigError::Gltf(e.to_string()))
+    let bytes = write(scene, doc, Set::Boxes, Container::Gltf)?;
+    String::from_utf8(bytes).map_err(|e| RigError::Gltf(e.to_string()))
 }
 
 /// The rig as a binary `.glb` (JSON chunk and BIN chunk).
 pub fn write_glb(scene: &Scene, doc: &RigDocument) -> Result<Vec<u8>, RigError> {
-    let (root, bin) = build(scene, doc)?;
-    let mut json = serde_json::to_vec(&root).map_err(|e| RigError::Gltf(e.to_string()))?;
+    write(scene, doc, Set::Boxes, Container::Glb)
+}
+
+/// A GLB of a JSON root and its binary chunk (buffer 0 without a `uri`), if any.
+pub(super) fn glb(root: &Value, bin: Option<Vec<u8>>) -> Result<Vec<u8>, RigError> {
+    let mut json = serde_json::to_vec(root).map_err(|e| RigError::Gltf(e.to_string()))?;
     while !json.len().is_multiple_of(4) {
         json.push(b' ');
     }
     let mut bin = bin;
-    while !bin.len().is_multiple_of(4) {
-        bin.push(0);
+    if let Some(bin) = bin.as_mut() {
+        while !bin.len().is_multiple_of(4) {
+            bin.push(0);
+        }
     }
-    let total = 12 + 8 + json.len() + 8 + bin.len();
+    let total = 12 + 8 + json.len() + bin.as_ref().map_or(0, |b| 8 + b.len());
     let len32 = |n: usize| {
         u32::try_from(n).map_err(|_| RigError::Gltf("the GLB would exceed 4 GiB".into()))
     };
@@ -782,9 +991,11 @@ pub fn write_glb(scene: &Scene, doc: &RigDocument) -> Result<Vec<u8>, RigError> 
     out.extend_from_slice(&len32(json.len())?.to_le_bytes());
     out.extend_from_slice(b"JSON");
     out.extend_from_slice(&json);
-    out.extend_from_slice(&len32(bin.len())?.to_le_bytes());
-    out.extend_from_slice(b"BIN\0");
-    out.extend_from_slice(&bin);
+    if let Some(bin) = bin {
+        out.extend_from_slice(&len32(bin.len())?.to_le_bytes());
+        out.extend_from_slice(b"BIN\0");
+        out.extend_from_slice(&bin);
+    }
     Ok(out)
 }
 
@@ -835,6 +1046,25 @@ mod tests {
             assert!(n.dot(expect) > 0.0);
             assert!(((a + b + c) / 3.0).dot(expect) > 0.0);
         }
+    }
+
+    #[test]
+    fn box_meshes_are_baked_and_planes_are_one_quad() {
+        let (p, n, i) = box_mesh(Vec3::new(2.0, 3.0, 4.0));
+        assert_eq!((p.len(), n.len(), i.len()), (72, 72, 36));
+        let max = |k: usize| p.iter().skip(k).step_by(3).fold(f32::MIN, |a, &b| a.max(b));
+        assert_eq!((max(0), max(1), max(2)), (1.0, 1.5, 2.0));
+        // A floor: zero height, one upward quad.
+        let (p, n, i) = box_mesh(Vec3::new(4.0, 0.0, 4.0));
+        assert_eq!((p.len(), i.len()), (12, 6));
+        assert!(n.chunks(3).all(|v| v == [0.0, 1.0, 0.0]));
+        assert!(p.iter().skip(1).step_by(3).all(|&y| y == 0.0));
+        assert!(i.iter().all(|&k| k < 4));
+        // A wall facing Z.
+        let (_, n, _) = box_mesh(Vec3::new(4.0, 3.0, 0.0));
+        assert!(n.chunks(3).all(|v| v == [0.0, 0.0, 1.0]));
+        // A line keeps the degenerate box.
+        assert_eq!(box_mesh(Vec3::new(0.0, 0.0, 1.0)).2.len(), 36);
     }
 
     #[test]

@@ -28,6 +28,9 @@ pub struct RigLight {
     pub range: f64,
     /// Full cone angle in degrees (spot lights).
     pub spot_angle: f64,
+    /// The light's physical level: illuminance in lux it delivers at `target`
+    /// (`crate::units`; the glTF intensity is this × distance² in candela).
+    pub illuminance: f64,
     /// Linear RGB in [0, 1] (glTF's `color`).
     pub colour: [f64; 3],
     pub position: Vec3,
@@ -56,6 +59,7 @@ pub struct RigTrack {
 }
 
 pub mod gltf;
+pub mod merge;
 pub mod report;
 pub mod xml;
 
@@ -131,4 +135,7 @@ pub enum RigError {
     Track(String),
     #[error("glTF output: {0}")]
     Gltf(String),
+    /// An external buffer or image of the user's glTF that cannot be carried over.
+    #[error("{uri}: {message}")]
+    Resource { uri: String, message: String },
 }

@@ -6,7 +6,7 @@
 //! <Rig version="1" convention="unity" handedness="left" up="+Y" units="metres"
 //!      rotation="euler-zxy-degrees" scene="..." source="...">
 //!   <Alternative rank="1" setup="ThreePoint" keyFillRatio="2" score="0.1">
-//!     <Light name="key" role="key" type="spot" intensity="15.36" range="3" spotAngle="63.2">
+//!     <Light name="key" role="key" type="spot" intensity="15.36" range="3" spotAngle="63.2" illuminance="551.1">
 //!       <Position x= y= z=/> <Rotation x= y= z=/> <Target x= y= z=/> <Colour r= g= b=/>
 //!     </Light>
 //!   </Alternative>
@@ -69,13 +69,14 @@ fn write_lights(out: &mut String, lights: &[RigLight]) {
     for l in lights {
         let _ = writeln!(
             out,
-            "    <Light name=\"{}\" role=\"{}\" type=\"{}\" intensity=\"{}\" range=\"{}\" spotAngle=\"{}\">",
+            "    <Light name=\"{}\" role=\"{}\" type=\"{}\" intensity=\"{}\" range=\"{}\" spotAngle=\"{}\" illuminance=\"{}\">",
             xmldom::escape_attr(&l.name),
             l.role.as_str(),
             l.kind.as_str(),
             readable(l.intensity),
             readable(l.range),
-            readable(l.spot_angle)
+            readable(l.spot_angle),
+            readable(l.illuminance)
         );
         write_xyz(out, "Position", unity::position_to_unity(l.position));
         write_xyz(out, "Rotation", unity::rotation_to_unity_euler(l.rotation));
@@ -95,7 +96,7 @@ fn write_lights(out: &mut String, lights: &[RigLight]) {
 pub fn write(doc: &RigDocument) -> String {
     let mut out = String::new();
     out.push_str("<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n");
-    out.push_str("<!-- elumination rig XML: Unity convention (left-handed, +Y up, metres; rotations are Euler degrees applied Z, X, Y; lights shine down local +Z); intensities on Unity's scale; colours linear RGB -->\n");
+    out.push_str("<!-- elumination rig XML: Unity convention (left-handed, +Y up, metres; rotations are Euler degrees applied Z, X, Y; lights shine down local +Z); intensities on Unity's scale (the paper's), illuminance in lux at the target (the physical level); colours linear RGB -->\n");
     let _ = writeln!(
         out,
         "<Rig version=\"{RIG_XML_VERSION}\" convention=\"unity\" handedness=\"left\" up=\"+Y\" units=\"metres\" rotation=\"euler-zxy-degrees\" scene=\"{}\" source=\"{}\">",
@@ -184,7 +185,15 @@ fn setup(el: &Element) -> Result<Setup, RigError> {
 fn light(el: &Element) -> Result<RigLight, RigError> {
     check_attrs(
         el,
-        &["name", "role", "type", "intensity", "range", "spotAngle"],
+        &[
+            "name",
+            "role",
+            "type",
+            "intensity",
+            "range",
+            "spotAngle",
+            "illuminance",
+        ],
     )?;
     let name = el
         .attr("name")
@@ -237,9 +246,17 @@ fn light(el: &Element) -> Result<RigLight, RigError> {
     let rotation: Quat = unity::rotation_from_unity_euler(need(rotation, "Rotation")?);
     let target = unity::position_from_unity(need(target, "Target")?);
     let colour = colour.ok_or_else(|| err(el.line(), format!("light '{name}' has no <Colour>")))?;
+    let intensity = number(el, "intensity")?;
+    let range = number(el, "range")?;
+    // Written since the physical levels; older files get the plain calibration.
+    let illuminance = match el.number("illuminance")? {
+        Some(lux) => lux,
+        None => crate::units::lux(intensity / range.max(f64::MIN_POSITIVE)),
+    };
     Ok(RigLight {
-        intensity: number(el, "intensity")?,
-        range: number(el, "range")?,
+        intensity,
+        range,
+        illuminance,
         spot_angle: number(el, "spotAngle")?,
         name,
         role,

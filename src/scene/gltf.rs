@@ -12,7 +12,7 @@
 //!   the camera the scene's `extras.activeCamera` names, else the one whose node or camera
 //!   `extras` say `"active": true`, else the first.
 //! * Lights are `KHR_lights_punctual`; intensities go back to the Unity-like scale with
-//!   [`gltf_to_unity_intensity`] (the inverse of what the rig writer uses), spot angle =
+//!   [`gltf_to_unity_intensity`] (the physical calibration of `crate::units`), spot angle =
 //!   2 × outer cone angle.
 //! * Storyboard values: scene `extras` (`situation`, `pointOfView`, `cameraDistance` or
 //!   `shotSize`, `currentIntensity`, `defaultSurface`); node `extras` (`emotion`,
@@ -22,26 +22,17 @@ use super::{Body, Camera, LightKind, ObjectKind, Scene, SceneError, SceneLight, 
 use super::{Surface, DEFAULT_SCENE_NAME};
 use crate::geometry::{Quat, Vec3};
 use serde_json::Value;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
-/// glTF intensity (candela for point and spot lights, lux for directional ones) per unit of
-/// Unity-like intensity (the SPICE paper's scale), for every light type.
-///
-/// Rationale (`docs/rig.md`): Unity's URP shades a Lambert surface as
-/// `I · albedo · N·L / d²` (point, spot) or `I · albedo · N·L` (directional), with no 1/π in
-/// the diffuse term; glTF's reference viewers (Khronos sample viewer, three.js) use the
-/// physical `E · albedo / π`. Multiplying by π makes a rig look as bright in a glTF viewer
-/// as in Unity.
-pub const GLTF_PER_UNITY_INTENSITY: f64 = std::f64::consts::PI;
-
-/// Unity-like intensity to the `KHR_lights_punctual` unit of `kind`.
-pub fn unity_to_gltf_intensity(_kind: LightKind, unity: f64) -> f64 {
-    unity * GLTF_PER_UNITY_INTENSITY
+/// SPICE (Unity-like) intensity to the `KHR_lights_punctual` unit of `kind`: candela for
+/// point and spot lights, lux for directional ones ([`crate::units::unity_to_physical`]).
+pub fn unity_to_gltf_intensity(kind: LightKind, unity: f64) -> f64 {
+    crate::units::unity_to_physical(kind, unity)
 }
 
-/// `KHR_lights_punctual` intensity back to the Unity-like scale.
-pub fn gltf_to_unity_intensity(_kind: LightKind, gltf: f64) -> f64 {
-    gltf / GLTF_PER_UNITY_INTENSITY
+/// `KHR_lights_punctual` intensity back to SPICE's scale.
+pub fn gltf_to_unity_intensity(kind: LightKind, gltf: f64) -> f64 {
+    crate::units::physical_to_unity(kind, gltf)
 }
 
 type Mat4 = [[f64; 4]; 4]; // column-major: m[col][row]
@@ -532,48 +523,147 @@ fn map_gltf_error(e: gltf::Error) -> SceneError {
     }
 }
 
-/// Parse and validate the glTF document. Animations play no part in a scene, and the
-/// `gltf` crate (1.4) rejects `KHR_animation_pointer` channels (no target node), so a file
-/// with animations is read without them.
-fn parse_document(bytes: &[u8]) -> Result<(gltf::Document, Option<Vec<u8>>), SceneError> {
-    let (json_bytes, blob): (&[u8], Option<Vec<u8>>) = if bytes.starts_with(b"glTF") {
-        let glb = gltf::binary::Glb::from_slice(bytes).map_err(map_gltf_error)?;
-        let json = glb.json.into_owned();
-        let bin = glb.bin.map(std::borrow::Cow::into_owned);
-        let mut value: Value = serde_json::from_slice(&json).map_err(json_error)?;
-        if let Some(o) = value.as_object_mut() {
-            o.remove("animations");
+/// A glTF file as read: its JSON, the binary chunk of a `.glb`, and the folder that its
+/// relative URIs resolve against. The front door keeps it so that a rig can be written back
+/// into the user's own document (`rig::merge`).
+#[derive(Debug, Clone, PartialEq)]
+pub struct GltfFile {
+    /// The JSON document (an object), with the key order of the file.
+    pub json: Value,
+    /// The GLB `BIN` chunk (buffer 0 without a `uri`), when the file is a `.glb`.
+    pub bin: Option<Vec<u8>>,
+    /// Where relative `uri`s are resolved: the file's folder.
+    pub base: Option<PathBuf>,
+}
+
+impl GltfFile {
+    /// Split a `.glb` or parse `.gltf` JSON; nothing is validated yet beyond the JSON being
+    /// an object.
+    pub fn from_slice(bytes: &[u8], base: Option<&Path>) -> Result<GltfFile, SceneError> {
+        let (json, bin) = if bytes.starts_with(b"glTF") {
+            let glb = gltf::binary::Glb::from_slice(bytes).map_err(map_gltf_error)?;
+            let json: Value = serde_json::from_slice(&glb.json).map_err(json_error)?;
+            (json, glb.bin.map(std::borrow::Cow::into_owned))
+        } else {
+            let body = bytes.strip_prefix(b"\xEF\xBB\xBF").unwrap_or(bytes);
+            (serde_json::from_slice(body).map_err(json_error)?, None)
+        };
+        if !json.is_object() {
+            return Err(gerr("$", "the glTF JSON is not an object"));
         }
-        let text = serde_json::to_vec(&value).map_err(json_error)?;
-        let root: gltf::json::Root =
-            gltf::json::deserialize::from_slice(&text).map_err(json_error)?;
-        check_attribute_indices(&root)?;
-        let doc = gltf::Document::from_json(root).map_err(map_gltf_error)?;
-        return Ok((doc, bin));
-    } else {
-        (bytes, None)
-    };
-    let mut value: Value = serde_json::from_slice(json_bytes).map_err(json_error)?;
-    let has_animations = value.get("animations").is_some();
-    let text;
-    let source = if has_animations {
-        if let Some(o) = value.as_object_mut() {
-            o.remove("animations");
+        Ok(GltfFile {
+            json,
+            bin,
+            base: base.map(Path::to_path_buf),
+        })
+    }
+}
+
+/// Extensions the `gltf` crate (1.4, with our features) accepts in `extensionsRequired`.
+const PARSER_EXTENSIONS: [&str; 1] = ["KHR_lights_punctual"];
+
+/// Parse and validate the glTF document for reading a scene. What plays no part in a scene
+/// is left out of the parser's copy: animations (the `gltf` crate 1.4 rejects
+/// `KHR_animation_pointer` channels, which have no target node) and required extensions the
+/// parser does not know (a Draco-compressed mesh still has the POSITION accessor's min and
+/// max, which is all the scene needs; the mesh itself is never decoded).
+fn parse_document(file: &GltfFile) -> Result<gltf::Document, SceneError> {
+    let mut value = file.json.clone();
+    if let Some(o) = value.as_object_mut() {
+        o.remove("animations");
+        if let Some(Value::Array(required)) = o.get_mut("extensionsRequired") {
+            required.retain(|e| e.as_str().is_some_and(|e| PARSER_EXTENSIONS.contains(&e)));
         }
-        text = serde_json::to_vec(&value).map_err(json_error)?;
-        &text[..]
-    } else {
-        json_bytes
-    };
-    let root: gltf::json::Root = gltf::json::deserialize::from_slice(source).map_err(json_error)?;
+        give_compressed_accessors_a_view(o);
+    }
+    let root: gltf::json::Root = serde_json::from_value(value).map_err(json_error)?;
     check_attribute_indices(&root)?;
-    let doc = gltf::Document::from_json(root).map_err(map_gltf_error)?;
-    Ok((doc, blob))
+    gltf::Document::from_json(root).map_err(map_gltf_error)
+}
+
+/// An accessor whose data is compressed by an extension (Draco) has no buffer view, only
+/// its count, type and min/max; `gltf` 1.4 refuses it ("Missing data"). The parser's copy
+/// gets one zero-filled buffer holding a view for each: their values are never read (the
+/// scene needs only the bounds), and the user's document is not touched.
+fn give_compressed_accessors_a_view(o: &mut serde_json::Map<String, Value>) {
+    let size = |a: &Value| -> Option<usize> {
+        let comps = match a.get("type")?.as_str()? {
+            "SCALAR" => 1,
+            "VEC2" => 2,
+            "VEC3" => 3,
+            "VEC4" | "MAT2" => 4,
+            "MAT3" => 12, // column-padded for 1- and 2-byte components; the upper bound
+            "MAT4" => 16,
+            _ => return None,
+        };
+        let bytes = match a.get("componentType")?.as_u64()? {
+            5120 | 5121 => 1,
+            5122 | 5123 => 2,
+            _ => 4,
+        };
+        Some(a.get("count")?.as_u64()? as usize * comps * bytes)
+    };
+    let Some(accessors) = o.get("accessors").and_then(Value::as_array) else {
+        return;
+    };
+    let missing: Vec<(usize, usize)> = accessors
+        .iter()
+        .enumerate()
+        .filter(|(_, a)| a.get("bufferView").is_none() && a.get("sparse").is_none())
+        .filter_map(|(i, a)| size(a).map(|n| (i, n)))
+        .collect();
+    if missing.is_empty() {
+        return;
+    }
+    let buffer = o
+        .get("buffers")
+        .and_then(Value::as_array)
+        .map_or(0, Vec::len);
+    let mut views = Vec::new();
+    let mut total = 0usize;
+    for &(_, n) in &missing {
+        views.push(
+            serde_json::json!({"buffer": buffer, "byteOffset": total, "byteLength": n.max(1)}),
+        );
+        total += n.max(1).div_ceil(4) * 4;
+    }
+    let first_view = o
+        .get("bufferViews")
+        .and_then(Value::as_array)
+        .map_or(0, Vec::len);
+    if let Some(Value::Array(list)) = o.get_mut("accessors") {
+        for (k, &(i, _)) in missing.iter().enumerate() {
+            list[i]["bufferView"] = serde_json::json!(first_view + k);
+        }
+    }
+    let zeros = "A".repeat(total.div_ceil(3) * 4);
+    if let Value::Array(list) = o
+        .entry("bufferViews")
+        .or_insert_with(|| Value::Array(Vec::new()))
+    {
+        list.extend(views);
+    }
+    if let Value::Array(list) = o
+        .entry("buffers")
+        .or_insert_with(|| Value::Array(Vec::new()))
+    {
+        list.push(serde_json::json!({
+            "byteLength": total,
+            "uri": format!("data:application/octet-stream;base64,{zeros}")
+        }));
+    }
 }
 
 /// gltf-json 1.4's validation indexes `accessors` with a primitive's POSITION index
 /// before checking it, and panics when it is out of range: check every attribute first.
 fn check_attribute_indices(root: &gltf::json::Root) -> Result<(), SceneError> {
+    attribute_index_fault(root).map_or(Ok(()), |(path, message)| Err(gerr(path, message)))
+}
+
+/// The first primitive attribute whose accessor does not exist, as (JSON path, cause):
+/// checked before `gltf::Document::from_json`, which would panic on it. Shared by the scene
+/// reader and the renderer's.
+pub(crate) fn attribute_index_fault(root: &gltf::json::Root) -> Option<(String, String)> {
     for (mi, mesh) in root.meshes.iter().enumerate() {
         for (pi, prim) in mesh.primitives.iter().enumerate() {
             for (semantic, index) in &prim.attributes {
@@ -582,7 +672,7 @@ fn check_attribute_indices(root: &gltf::json::Root) -> Result<(), SceneError> {
                         gltf::json::validation::Checked::Valid(s) => s.to_string(),
                         gltf::json::validation::Checked::Invalid => "?".to_string(),
                     };
-                    return Err(gerr(
+                    return Some((
                         format!("meshes[{mi}].primitives[{pi}].attributes[\"{name}\"]"),
                         format!(
                             "accessor {} does not exist ({} accessors)",
@@ -594,10 +684,14 @@ fn check_attribute_indices(root: &gltf::json::Root) -> Result<(), SceneError> {
             }
         }
     }
-    Ok(())
+    None
 }
 
 fn json_error(e: serde_json::Error) -> SceneError {
+    if e.line() == 0 {
+        // From a parsed value (no position): the message names the field.
+        return gerr("$", e.to_string());
+    }
     gerr(
         format!("JSON line {} column {}", e.line(), e.column()),
         e.to_string(),
@@ -611,7 +705,14 @@ pub fn from_slice(
     base: Option<&Path>,
     fallback_name: &str,
 ) -> Result<Scene, SceneError> {
-    let (document, blob) = parse_document(bytes)?;
+    from_file(&GltfFile::from_slice(bytes, base)?, fallback_name)
+}
+
+/// Read the scene of a glTF file already split ([`GltfFile::from_slice`]).
+pub fn from_file(file: &GltfFile, fallback_name: &str) -> Result<Scene, SceneError> {
+    let document = parse_document(file)?;
+    let base = file.base.as_deref();
+    let blob = file.bin.clone();
     let gscene = document
         .default_scene()
         .or_else(|| document.scenes().next())

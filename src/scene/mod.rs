@@ -300,12 +300,18 @@ impl Default for Surface {
 /// XML (`<`), glTF JSON (`{`) or GLB (magic `glTF`). External glTF buffers are resolved
 /// relative to the file. The scene is validated ([`Scene::validate`]).
 pub fn load(path: &Path) -> Result<Scene, SceneError> {
+    read(path).map(|(scene, _)| scene)
+}
+
+/// [`load`], keeping the glTF file itself when the scene is one (for writing a rig back
+/// into it).
+pub fn read(path: &Path) -> Result<(Scene, Option<gltf::GltfFile>), SceneError> {
     let bytes = std::fs::read(path)?;
     let fallback_name = path
         .file_stem()
         .map(|s| s.to_string_lossy().into_owned())
         .unwrap_or_default();
-    from_bytes(&bytes, path.parent(), &fallback_name)
+    read_bytes(&bytes, path.parent(), &fallback_name)
 }
 
 /// Read a scene from bytes in any supported format. `base` resolves external glTF buffers;
@@ -315,10 +321,20 @@ pub fn from_bytes(
     base: Option<&Path>,
     fallback_name: &str,
 ) -> Result<Scene, SceneError> {
+    read_bytes(bytes, base, fallback_name).map(|(scene, _)| scene)
+}
+
+fn read_bytes(
+    bytes: &[u8],
+    base: Option<&Path>,
+    fallback_name: &str,
+) -> Result<(Scene, Option<gltf::GltfFile>), SceneError> {
     let body = bytes.strip_prefix(b"\xEF\xBB\xBF").unwrap_or(bytes);
     let first = body.iter().find(|b| !b.is_ascii_whitespace()).copied();
     if body.starts_with(b"glTF") || first == Some(b'{') {
-        gltf::from_slice(bytes, base, fallback_name)
+        let file = gltf::GltfFile::from_slice(bytes, base)?;
+        let scene = gltf::from_file(&file, fallback_name)?;
+        Ok((scene, Some(file)))
     } else if first == Some(b'<') {
         let text = std::str::from_utf8(body).map_err(|e| {
             let line = crate::xmldom::line_of(
@@ -334,7 +350,7 @@ pub fn from_bytes(
         if scene.name.is_empty() {
             scene.name = fallback_name.to_string();
         }
-        Ok(scene)
+        Ok((scene, None))
     } else {
         Err(SceneError::UnknownFormat)
     }

@@ -451,7 +451,14 @@ fn make_light(
     range: f64,
 ) -> RigLight {
     let needed = target.needed_intensity * ideal.weight;
+    // The physical level: FIS 2's needed intensity, raised so that the key dominates the
+    // light the scene already puts on the character (crate::units::KEY_OVER_EXISTING).
+    let level = target
+        .needed_intensity
+        .max(crate::units::KEY_OVER_EXISTING * target.surface.total())
+        * ideal.weight;
     RigLight {
+        illuminance: crate::units::lux(level),
         name: ideal.name.clone(),
         role: ideal.role,
         kind: LightKind::Spot,

@@ -134,6 +134,7 @@ fn complete_light_names(keys: &mut [(f64, u32, Rig)]) {
             if let Some(light) = keys[d].2.lights.iter().find(|l| l.name == *name) {
                 let mut light = light.clone();
                 light.intensity = 0.0;
+                light.illuminance = 0.0;
                 dark.push((k, light));
             }
         }
@@ -213,6 +214,7 @@ mod tests {
                 if let Some((_, _, light)) = donor {
                     let mut dark = light.clone();
                     dark.intensity = 0.0;
+                    dark.illuminance = 0.0;
                     rig.lights.push(dark);
                 }
             }
@@ -233,6 +235,7 @@ mod tests {
             intensity: 1.0 + x,
             range: 3.0,
             spot_angle: 40.0,
+            illuminance: 300.0 + x,
             colour: [1.0, 1.0, 1.0],
             position: Vec3::new(x, 1.0, 2.0),
             rotation: Quat::IDENTITY,

@@ -39,7 +39,10 @@ struct Case {
 fn bundled(dir: &str) -> Vec<String> {
     let mut names: Vec<String> = std::fs::read_dir(fixture(dir))
         .unwrap_or_else(|e| panic!("fixtures/{dir}: {e}"))
-        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .map(|e| e.unwrap())
+        // Folders (fixtures/scenes/blender: the Blender-exported rooms) have their own tests.
+        .filter(|e| e.file_type().is_ok_and(|t| t.is_file()))
+        .map(|e| e.file_name().to_string_lossy().into_owned())
         .filter(|n| !n.starts_with('.'))
         .collect();
     names.sort();

@@ -38,9 +38,12 @@ mod placement {
     mod rig;
 }
 
-/// Rig outputs: rig XML, glTF and GLB.
+/// Rig outputs: rig XML, glTF and GLB; the rig in the user's own glTF; its exposure in
+/// Blender.
 mod rig {
+    mod blender;
     mod formats;
+    mod user_scene;
 }
 
 /// Scene readers and writers: native XML, glTF, handedness, robustness.

@@ -19,6 +19,7 @@ fn light(name: &str, role: Role, kind: LightKind, position: Vec3, target: Vec3) 
         intensity: 15.36,
         range: 3.0,
         spot_angle: 63.20537,
+        illuminance: 551.1,
         colour: [1.0, 0.8, 0.6],
         position,
         rotation: Quat::look_rotation(target - position, Vec3::Y),
@@ -38,6 +39,7 @@ fn three_point(scene: &Scene, shift: f64) -> Rig {
         t,
     );
     fill.intensity = 7.5;
+    fill.illuminance = 269.1;
     fill.colour = [0.2, 0.4, 1.0];
     let mut back = light(
         "back",
@@ -47,6 +49,7 @@ fn three_point(scene: &Scene, shift: f64) -> Rig {
         t,
     );
     back.intensity = 1.25;
+    back.illuminance = 134.5;
     Rig {
         setup: Setup::ThreePoint {
             key_fill_ratio: 2.048,
@@ -79,6 +82,7 @@ fn track(scene: &Scene) -> RigTrack {
         .map(|i| {
             let mut r = three_point(scene, 0.1 * f64::from(i));
             r.lights[0].intensity = 10.0 + f64::from(i);
+            r.lights[0].illuminance = 100.0 * (10.0 + f64::from(i));
             r.lights[1].colour = [0.2, 0.4 + 0.1 * f64::from(i), 1.0];
             r.lights[0].spot_angle = 40.0 + 5.0 * f64::from(i);
             (0.5 * f64::from(i), r)
@@ -257,8 +261,17 @@ fn check_gltf_rig(bytes: &[u8], scene_index: usize, expected: &Rig) {
             aim.acos().to_degrees()
         );
         let gl = node.light().unwrap();
-        let back_intensity = f64::from(gl.intensity()) / PI;
-        assert!((back_intensity - l.intensity).abs() < 1e-4 * l.intensity.max(1.0));
+        // Physical: candela = lux at the target x distance squared; lux for a directional.
+        let want = match l.kind {
+            LightKind::Directional => l.illuminance,
+            _ => l.illuminance * (l.position - l.target).length().powi(2),
+        };
+        let got = f64::from(gl.intensity());
+        assert!(
+            (got - want).abs() < 1e-5 * want,
+            "{}: {got} for {want}",
+            l.name
+        );
         for (c, want) in gl.color().iter().zip(l.colour) {
             assert!((f64::from(*c) - want).abs() < 1e-6);
         }
@@ -364,7 +377,7 @@ fn accessor_floats(root: &Value, index: usize) -> Vec<f32> {
     let view = &root["bufferViews"][acc["bufferView"].as_u64().unwrap() as usize];
     let uri = root["buffers"][0]["uri"].as_str().unwrap();
     let b64 = uri.split_once("base64,").unwrap().1;
-    let bytes = decode_base64(b64);
+    let bytes = crate::support::decode_base64(b64);
     let off = view["byteOffset"].as_u64().unwrap_or(0) as usize
         + acc["byteOffset"].as_u64().unwrap_or(0) as usize;
     let comps = match acc["type"].as_str().unwrap() {
@@ -380,29 +393,6 @@ fn accessor_floats(root: &Value, index: usize) -> Vec<f32> {
             f32::from_le_bytes(bytes[p..p + 4].try_into().unwrap())
         })
         .collect()
-}
-
-fn decode_base64(s: &str) -> Vec<u8> {
-    let val = |c: u8| match c {
-        b'A'..=b'Z' => c - b'A',
-        b'a'..=b'z' => c - b'a' + 26,
-        b'0'..=b'9' => c - b'0' + 52,
-        b'+' => 62,
-        b'/' => 63,
-        _ => panic!("bad base64"),
-    };
-    let mut out = Vec::new();
-    let clean: Vec<u8> = s.bytes().filter(|&c| c != b'=').collect();
-    for chunk in clean.chunks(4) {
-        let mut n = 0u32;
-        for (i, &c) in chunk.iter().enumerate() {
-            n |= u32::from(val(c)) << (18 - 6 * i);
-        }
-        for i in 0..chunk.len() - 1 {
-            out.push((n >> (16 - 8 * i)) as u8);
-        }
-    }
-    out
 }
 
 #[test]
@@ -460,9 +450,16 @@ fn track_animates_lights_and_steps_at_cuts() {
         assert!((a - b).abs() < 1e-6, "{times:?}");
     }
     // Before the cut the key holds key 2's state; from the cut it has key 3's.
-    let unity_of = |i: usize| f64::from(intensity[i]) / PI;
-    assert!((unity_of(3) - 12.0).abs() < 1e-4 && (unity_of(2) - 12.0).abs() < 1e-4);
-    assert!((unity_of(4) - 13.0).abs() < 1e-4 && (unity_of(5) - 13.0).abs() < 1e-4);
+    // Each sample is the candela of its key's illuminance at its key's distance.
+    let candela = |k: usize| {
+        let l = &t.keys[k].1.lights[0];
+        l.illuminance * (l.position - l.target).length().powi(2)
+    };
+    let close =
+        |i: usize, k: usize| (f64::from(intensity[i]) - candela(k)).abs() < 1e-4 * candela(k);
+    assert!(close(2, 2) && close(3, 2), "{intensity:?}");
+    assert!(close(4, 3) && close(5, 3), "{intensity:?}");
+    assert!(candela(3) > candela(2));
     let key_x = |i: usize| f64::from(translation[3 * i]);
     assert!((key_x(3) - t.keys[2].1.lights[0].position.x).abs() < 1e-6);
     assert!((key_x(4) - t.keys[3].1.lights[0].position.x).abs() < 1e-6);

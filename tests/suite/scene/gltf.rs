@@ -211,12 +211,14 @@ fn check_handmade(s: &scene::Scene) {
     assert_eq!(s.active_camera().unwrap().name, "cam_b");
     assert!((s.active_camera().unwrap().yfov - 1f64.to_degrees()).abs() < 1e-4);
     assert_eq!(s.cameras.iter().filter(|c| c.active).count(), 1);
-    // Lights: 2 pi cd is Unity intensity 2; no range becomes 10; the unnamed node takes
+    // Lights: 2 pi cd is SPICE intensity 2 pi x 4 pi / (lux per unit) (Eq. 1 then reads the
+    // physical illuminance, docs/rig.md); no range becomes 10; the unnamed node takes
     // the light's name; spot angle is twice the outer cone.
     let bulb = &s.lights[0];
     assert_eq!(bulb.name, "lgt_bulb");
     assert_eq!(bulb.kind, LightKind::Point);
-    assert!((bulb.intensity - 2.0).abs() < 1e-6);
+    let spice = 2.0 * std::f64::consts::PI * 4.0 * std::f64::consts::PI / 107.639_104;
+    assert!((bulb.intensity - spice).abs() < 1e-6, "{}", bulb.intensity);
     assert_eq!(bulb.range, Some(10.0));
     assert_eq!(bulb.colour, [1.0, 0.5, 0.25]);
     let spot = &s.lights[1];

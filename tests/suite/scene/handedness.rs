@@ -146,6 +146,7 @@ fn left_stays_left_in_every_format() {
             intensity: 10.0,
             range: 3.0,
             spot_angle: 45.0,
+            illuminance: 358.8,
             colour: [1.0, 1.0, 1.0],
             position: p,
             rotation: Quat::look_rotation(ch - p, Vec3::Y),

@@ -90,6 +90,7 @@ fn corrupted_rig_xml_never_panics() {
         intensity: 12.0,
         range: 3.0,
         spot_angle: 50.0,
+        illuminance: 430.6,
         colour: [1.0, 0.9, 0.8],
         position: target + elumination::geometry::Vec3::new(-1.0, 1.0, 1.0),
         rotation: elumination::geometry::Quat::IDENTITY,

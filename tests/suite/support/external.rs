@@ -7,7 +7,9 @@
 //! - `python3` (Debian package `python3`; standard library only): the independent `.fis`
 //!   evaluator `tests/suite/support/fis_eval.py`;
 //! - `node` (Debian package `nodejs`) and the npm package `gltf-validator` (`npm ci`, from
-//!   `package-lock.json`): the Khronos glTF validator run by `scripts/validate-gltf.mjs`.
+//!   `package-lock.json`): the Khronos glTF validator run by `scripts/validate-gltf.mjs`;
+//! - `blender` (Debian packages `blender` and `python3-numpy`): renders rigged glTF files
+//!   as users see them (`scripts/blender_render.py`).
 
 use serde_json::Value;
 use std::path::Path;
@@ -21,6 +23,7 @@ fn install_hint(program: &str) -> &'static str {
         "ffmpeg" | "ffprobe" => "the ffmpeg CLI (Debian package `ffmpeg`)",
         "python3" => "Python 3 (Debian package `python3`; only its standard library is used)",
         "node" => "Node.js 18 or later (Debian package `nodejs`)",
+        "blender" => "Blender 3.4 with numpy (Debian packages `blender` and `python3-numpy`)",
         _ => "it",
     }
 }

@@ -71,3 +71,27 @@ pub fn unwrap_degrees(angles: &[f64]) -> Vec<f64> {
     }
     out
 }
+
+/// RFC 4648 base64 decoding (padding optional), the tests' own: `data:` URIs in glTF files.
+pub fn decode_base64(s: &str) -> Vec<u8> {
+    let val = |c: u8| match c {
+        b'A'..=b'Z' => c - b'A',
+        b'a'..=b'z' => c - b'a' + 26,
+        b'0'..=b'9' => c - b'0' + 52,
+        b'+' => 62,
+        b'/' => 63,
+        _ => panic!("bad base64 character {c}"),
+    };
+    let mut out = Vec::new();
+    let clean: Vec<u8> = s.bytes().filter(|&c| c != b'=').collect();
+    for chunk in clean.chunks(4) {
+        let mut n = 0u32;
+        for (i, &c) in chunk.iter().enumerate() {
+            n |= u32::from(val(c)) << (18 - 6 * i);
+        }
+        for i in 0..chunk.len() - 1 {
+            out.push((n >> (16 - 8 * i)) as u8);
+        }
+    }
+    out
+}

@@ -1,0 +1,640 @@
+//! The rig written back into the user's own glTF (`docs/rig.md`, "Your scene, kept").
+//!
+//! Nothing of the user's document is removed or altered; the rig is only added, and every
+//! addition is marked with an `extras` key `"elumination"`:
+//!
+//! * the rig's lights are appended to `KHR_lights_punctual.lights`, on new nodes under one
+//!   root group node per rig, [`GROUP`] (`elumination_rig`; alternatives 2, 3, ... are
+//!   `elumination_rig_2`, ...), added to the default scene's root nodes;
+//! * alternatives 2, 3, ... are new glTF scenes appended after the user's: the default
+//!   scene's root nodes plus that alternative's group;
+//! * a track's animation (`elumination_light_track`) is appended, with its accessors and
+//!   buffer views: in a `.gltf` on a new buffer (a `data:` URI) after the user's; in a
+//!   `.glb` at the end of the binary chunk (4-byte aligned, after the user's bytes, which
+//!   stay as they were), buffer 0's `byteLength` grown to hold them and the user's length
+//!   kept in `asset.extras.elumination.userBinByteLength`;
+//! * `KHR_lights_punctual` (and `KHR_animation_pointer` for a track) are added to
+//!   `extensionsUsed` when missing; `asset.extras.elumination` holds the exposure hint.
+//!
+//! **Resources.** The output is self-contained. A `.glb` input's binary chunk stays the
+//! binary chunk of a `.glb` output (byte for byte), or becomes buffer 0's `data:` URI in a
+//! `.gltf` output; a `.gltf` input's buffer 0 becomes the binary chunk of a `.glb` output
+//! (its `uri` removed). `data:` URIs are carried over as they are. External buffers and images
+//! (relative URIs, resolved against the input's folder and percent-decoded) are embedded as
+//! `data:` URIs of their exact bytes, so indices and every other field stay as they were.
+
+use super::gltf::{
+    base64, exposure_hint, glb, rig_light_def, rig_light_node, track_animation, Builder, Container,
+};
+use super::{Rig, RigContent, RigDocument, RigError};
+use crate::scene::gltf::GltfFile;
+use serde_json::{json, Map, Value};
+
+/// Name of the group node holding the (best) rig's lights.
+pub const GROUP: &str = "elumination_rig";
+
+/// The `extras` key that marks every addition.
+pub const MARK: &str = "elumination";
+
+/// The user's glTF with `doc`'s rig added, as a file in `container`.
+pub fn merge(
+    file: &GltfFile,
+    doc: &RigDocument,
+    container: Container,
+) -> Result<Vec<u8>, RigError> {
+    let mut root = file.json.clone();
+    let buffer0_length = || -> Option<u64> {
+        file.json
+            .get("buffers")?
+            .get(0)?
+            .get("byteLength")?
+            .as_u64()
+    };
+    let user_bin_length = buffer0_length();
+    let mut bin = embed_resources(&mut root, file, container)?;
+    let Some(obj) = root.as_object_mut() else {
+        return Err(RigError::Gltf("the glTF JSON is not an object".into()));
+    };
+    let default_scene = default_scene_index(obj)?;
+    let user_roots = scene_nodes(obj, default_scene)?.clone();
+    let mut added = Additions::default();
+    match &doc.content {
+        RigContent::Alternatives(rigs) => {
+            for (i, rig) in rigs.iter().enumerate() {
+                let name = group_name(i + 1);
+                let (group, _, _) = add_group(obj, &mut added, &name, rig, i + 1)?;
+                if i == 0 {
+                    scene_nodes(obj, default_scene)?.push(json!(group));
+                } else {
+                    add_alternative_scene(obj, default_scene, &user_roots, group, rig, i + 1)?;
+                }
+            }
+        }
+        RigContent::Track(track) => {
+            let first = super::gltf::check_track(track)?;
+            let (group, nodes, first_light) = add_group(obj, &mut added, GROUP, first, 1)?;
+            scene_nodes(obj, default_scene)?.push(json!(group));
+            // A .gltf gets a new buffer (a data: URI); a .glb the end of its binary chunk,
+            // the only buffer a GLB holds without a URI.
+            let buffer = match container {
+                Container::Gltf => array(obj, "buffers")?.len(),
+                Container::Glb => 0,
+            };
+            let mut b = Builder::new(buffer, Some(json!({MARK: "rig"})));
+            let animation = track_animation(&mut b, track, &nodes, first_light)?;
+            let mut animation = animation.into_json("elumination_light_track");
+            animation["extras"] = json!({MARK: {"cuts": track.cuts}});
+            b.align();
+            let view0 = array(obj, "bufferViews")?.len();
+            let accessor0 = array(obj, "accessors")?.len();
+            let base = match (container, bin.as_mut()) {
+                (Container::Glb, Some(chunk)) => {
+                    while !chunk.len().is_multiple_of(4) {
+                        chunk.push(0);
+                    }
+                    chunk.len()
+                }
+                _ => 0,
+            };
+            for v in &mut b.views {
+                if let Some(offset) = v["byteOffset"].as_u64() {
+                    v["byteOffset"] = json!(offset as usize + base);
+                }
+            }
+            // The builder numbers views and accessors from 0: shift them past the user's.
+            for v in &mut b.accessors {
+                if let Some(view) = v["bufferView"].as_u64() {
+                    v["bufferView"] = json!(view as usize + view0);
+                }
+            }
+            for s in animation["samplers"].as_array_mut().into_iter().flatten() {
+                for key in ["input", "output"] {
+                    if let Some(a) = s[key].as_u64() {
+                        s[key] = json!(a as usize + accessor0);
+                    }
+                }
+            }
+            array(obj, "bufferViews")?.extend(b.views);
+            array(obj, "accessors")?.extend(b.accessors);
+            match (container, bin.as_mut()) {
+                (Container::Glb, Some(chunk)) => {
+                    chunk.extend_from_slice(&b.bin);
+                    let length = chunk.len();
+                    array(obj, "buffers")?[0]["byteLength"] = json!(length);
+                }
+                (Container::Glb, None) => {
+                    // No binary chunk: the file has no buffer at all (a GLB output makes
+                    // buffer 0 its chunk); the rig's data becomes buffer 0.
+                    let buffers = array(obj, "buffers")?;
+                    if !buffers.is_empty() {
+                        return Err(gltf_err("a GLB output with buffers but no binary chunk"));
+                    }
+                    buffers.push(json!({"byteLength": b.bin.len(), "extras": {MARK: "rig"}}));
+                    bin = Some(b.bin);
+                }
+                (Container::Gltf, _) => {
+                    array(obj, "buffers")?.push(json!({
+                        "byteLength": b.bin.len(),
+                        "uri": format!("data:application/octet-stream;base64,{}", base64(&b.bin)),
+                        "extras": {MARK: "rig"}
+                    }));
+                }
+            }
+            array(obj, "animations")?.push(animation);
+            added.pointer = true;
+        }
+    }
+    extensions_used(obj, &added)?;
+    // Did the rig's data or the user's images join the user's bytes in the binary chunk?
+    let grown = container == Container::Glb
+        && obj
+            .get("buffers")
+            .and_then(|b| b.get(0))
+            .and_then(|b| b.get("byteLength"))
+            .and_then(Value::as_u64)
+            != user_bin_length;
+    asset_hint(obj, doc, user_bin_length.filter(|_| grown));
+    match container {
+        Container::Glb => glb(&root, bin),
+        Container::Gltf => {
+            serde_json::to_vec_pretty(&root).map_err(|e| RigError::Gltf(e.to_string()))
+        }
+    }
+}
+
+/// The group name of alternative `rank` (1 = best).
+pub fn group_name(rank: usize) -> String {
+    if rank <= 1 {
+        GROUP.to_string()
+    } else {
+        format!("{GROUP}_{rank}")
+    }
+}
+
+#[derive(Default)]
+struct Additions {
+    lights: bool,
+    pointer: bool,
+}
+
+fn gltf_err(message: impl Into<String>) -> RigError {
+    RigError::Gltf(message.into())
+}
+
+/// `obj[key]` as an array, created when missing.
+fn array<'a>(obj: &'a mut Map<String, Value>, key: &str) -> Result<&'a mut Vec<Value>, RigError> {
+    obj.entry(key.to_string())
+        .or_insert_with(|| Value::Array(Vec::new()))
+        .as_array_mut()
+        .ok_or_else(|| gltf_err(format!("`{key}` is not an array")))
+}
+
+fn default_scene_index(obj: &Map<String, Value>) -> Result<usize, RigError> {
+    let count = obj
+        .get("scenes")
+        .and_then(Value::as_array)
+        .map_or(0, Vec::len);
+    let index = obj.get("scene").and_then(Value::as_u64).unwrap_or(0) as usize;
+    if index >= count {
+        return Err(gltf_err("the file has no scene to add the rig to"));
+    }
+    Ok(index)
+}
+
+fn scene_nodes(obj: &mut Map<String, Value>, scene: usize) -> Result<&mut Vec<Value>, RigError> {
+    let scene = array(obj, "scenes")?
+        .get_mut(scene)
+        .and_then(Value::as_object_mut)
+        .ok_or_else(|| gltf_err("the default scene is not an object"))?;
+    array(scene, "nodes")
+}
+
+fn setup_extras(rig: &Rig, rank: usize) -> Value {
+    let mut e = json!({"rank": rank, "score": rig.score});
+    match rig.setup {
+        crate::protocol::Setup::ThreePoint { key_fill_ratio } => {
+            e["setup"] = json!("ThreePoint");
+            e["keyFillRatio"] = json!(key_fill_ratio);
+        }
+        crate::protocol::Setup::CrossKeys => e["setup"] = json!("CrossKeys"),
+    }
+    e
+}
+
+/// Append `rig`'s light definitions and nodes, and their group node. Returns the group's
+/// node index, the light nodes and the index of the first light definition.
+fn add_group(
+    obj: &mut Map<String, Value>,
+    added: &mut Additions,
+    name: &str,
+    rig: &Rig,
+    rank: usize,
+) -> Result<(usize, Vec<usize>, usize), RigError> {
+    let defs = rig
+        .lights
+        .iter()
+        .map(|l| {
+            let mut def = rig_light_def(l)?;
+            def["extras"] = json!({MARK: "rig"});
+            Ok(def)
+        })
+        .collect::<Result<Vec<_>, RigError>>()?;
+    let lights = {
+        let ext = obj
+            .entry("extensions")
+            .or_insert_with(|| json!({}))
+            .as_object_mut()
+            .ok_or_else(|| gltf_err("`extensions` is not an object"))?;
+        let khr = ext
+            .entry("KHR_lights_punctual")
+            .or_insert_with(|| json!({}))
+            .as_object_mut()
+            .ok_or_else(|| gltf_err("`extensions.KHR_lights_punctual` is not an object"))?;
+        array(khr, "lights")?
+    };
+    let first_light = lights.len();
+    lights.extend(defs);
+    added.lights = true;
+    let nodes = array(obj, "nodes")?;
+    let mut light_nodes = Vec::with_capacity(rig.lights.len());
+    for (j, l) in rig.lights.iter().enumerate() {
+        nodes.push(rig_light_node(
+            l,
+            first_light + j,
+            Some((MARK, json!("rig light"))),
+        )?);
+        light_nodes.push(nodes.len() - 1);
+    }
+    nodes.push(json!({
+        "name": name,
+        "children": light_nodes,
+        "extras": {MARK: setup_extras(rig, rank)}
+    }));
+    Ok((nodes.len() - 1, light_nodes, first_light))
+}
+
+/// A new scene for alternative `rank`: the default scene's root nodes (as the user wrote
+/// them) and the alternative's group.
+fn add_alternative_scene(
+    obj: &mut Map<String, Value>,
+    default_scene: usize,
+    user_roots: &[Value],
+    group: usize,
+    rig: &Rig,
+    rank: usize,
+) -> Result<(), RigError> {
+    let scenes = array(obj, "scenes")?;
+    let mut scene = scenes[default_scene].clone();
+    let Some(s) = scene.as_object_mut() else {
+        return Err(gltf_err("the default scene is not an object"));
+    };
+    let mut roots = user_roots.to_vec();
+    roots.push(json!(group));
+    s.insert("nodes".into(), Value::Array(roots));
+    let base = s
+        .get("name")
+        .and_then(Value::as_str)
+        .unwrap_or("Scene")
+        .to_string();
+    s.insert("name".into(), json!(format!("{base} (alternative {rank})")));
+    let mark = json!({"alternative": rank, "rig": setup_extras(rig, rank)});
+    match s.get_mut("extras") {
+        Some(Value::Object(e)) => {
+            e.insert(MARK.into(), mark);
+        }
+        _ => {
+            s.insert("extras".into(), json!({MARK: mark}));
+        }
+    }
+    scenes.push(scene);
+    Ok(())
+}
+
+fn extensions_used(obj: &mut Map<String, Value>, added: &Additions) -> Result<(), RigError> {
+    let mut wanted = Vec::new();
+    if added.lights {
+        wanted.push("KHR_lights_punctual");
+    }
+    if added.pointer {
+        wanted.push("KHR_animation_pointer");
+    }
+    if wanted.is_empty() {
+        return Ok(());
+    }
+    let used = array(obj, "extensionsUsed")?;
+    for w in wanted {
+        if !used.iter().any(|u| u.as_str() == Some(w)) {
+            used.push(json!(w));
+        }
+    }
+    Ok(())
+}
+
+/// `asset.extras.elumination`: the exposure hint, the scene and source of the rig, and the
+/// group names. Left out when the user's `asset.extras` is not an object.
+fn asset_hint(obj: &mut Map<String, Value>, doc: &RigDocument, user_bin_length: Option<u64>) {
+    let mut hint = json!({
+        "generator": concat!("elumination ", env!("CARGO_PKG_VERSION")),
+        "scene": doc.scene,
+        "source": doc.source,
+        "rigGroup": GROUP,
+        "exposure": exposure_hint(),
+    });
+    if let Some(n) = user_bin_length {
+        // The rig's data follows the user's bytes in the GLB binary chunk: buffer 0's
+        // byteLength before the rig was added.
+        hint["userBinByteLength"] = json!(n);
+    }
+    let Some(asset) = obj.get_mut("asset").and_then(Value::as_object_mut) else {
+        return;
+    };
+    match asset.get_mut("extras") {
+        Some(Value::Object(e)) => {
+            e.insert(MARK.into(), hint);
+        }
+        None => {
+            asset.insert("extras".into(), json!({MARK: hint}));
+        }
+        Some(_) => {}
+    }
+}
+
+/// Make every buffer and image self-contained (see the module docs). Returns the binary
+/// chunk of a `.glb` output.
+fn embed_resources(
+    root: &mut Value,
+    file: &GltfFile,
+    container: Container,
+) -> Result<Option<Vec<u8>>, RigError> {
+    let mut chunk = None;
+    let mut moved_images = Vec::new();
+    if let Some(buffers) = root.get_mut("buffers").and_then(Value::as_array_mut) {
+        for (i, buffer) in buffers.iter_mut().enumerate() {
+            let length = buffer
+                .get("byteLength")
+                .and_then(Value::as_u64)
+                .ok_or_else(|| gltf_err(format!("buffers[{i}] has no byteLength")))?
+                as usize;
+            match buffer.get("uri").and_then(Value::as_str) {
+                Some(uri) => {
+                    // A .gltf written as .glb: buffer 0 becomes the binary chunk.
+                    let to_chunk = i == 0 && container == Container::Glb && file.bin.is_none();
+                    let bytes = if let Some(data) = uri.strip_prefix("data:") {
+                        if !to_chunk {
+                            continue; // carried as it is
+                        }
+                        decode_data_uri(data)
+                            .ok_or_else(|| gltf_err(format!("buffers[{i}]: malformed data: URI")))?
+                    } else {
+                        read_resource(file, uri, &format!("buffers[{i}]"))?
+                    };
+                    if bytes.len() < length {
+                        return Err(RigError::Resource {
+                            uri: uri.to_string(),
+                            message: format!(
+                                "holds {} bytes, buffers[{i}] needs {length}",
+                                bytes.len()
+                            ),
+                        });
+                    }
+                    if to_chunk {
+                        if let Some(b) = buffer.as_object_mut() {
+                            b.remove("uri");
+                        }
+                        chunk = Some(bytes[..length].to_vec());
+                    } else {
+                        buffer["uri"] =
+                            json!(data_uri("application/octet-stream", &bytes[..length]));
+                    }
+                }
+                None => {
+                    let bin = file.bin.as_ref().filter(|_| i == 0).ok_or_else(|| {
+                        gltf_err(format!(
+                            "buffers[{i}] has no uri and is not the GLB binary chunk"
+                        ))
+                    })?;
+                    if bin.len() < length {
+                        return Err(gltf_err(format!(
+                            "the GLB binary chunk holds {} bytes, buffers[0] needs {length}",
+                            bin.len()
+                        )));
+                    }
+                    match container {
+                        Container::Glb => chunk = Some(bin.clone()),
+                        Container::Gltf => {
+                            buffer["uri"] =
+                                json!(data_uri("application/octet-stream", &bin[..length]));
+                        }
+                    }
+                }
+            }
+        }
+    }
+    if let Some(images) = root.get_mut("images").and_then(Value::as_array_mut) {
+        for (i, image) in images.iter_mut().enumerate() {
+            let Some(uri) = image.get("uri").and_then(Value::as_str) else {
+                continue; // in a buffer view: carried with its buffer
+            };
+            let bytes = if let Some(data) = uri.strip_prefix("data:") {
+                if container == Container::Gltf {
+                    continue;
+                }
+                decode_data_uri(data)
+                    .ok_or_else(|| gltf_err(format!("images[{i}]: malformed data: URI")))?
+            } else {
+                read_resource(file, uri, &format!("images[{i}]"))?
+            };
+            let mime = image
+                .get("mimeType")
+                .and_then(Value::as_str)
+                .map(str::to_string)
+                .unwrap_or_else(|| sniff_image(&bytes).to_string());
+            match container {
+                Container::Gltf => image["uri"] = json!(data_uri(&mime, &bytes)),
+                Container::Glb => moved_images.push((i, mime, bytes)),
+            }
+        }
+    }
+    if !moved_images.is_empty() {
+        // A GLB holds images in its binary chunk (the validator flags URIs in a GLB): each
+        // moves there, on a new buffer view, its `uri` replaced by `bufferView` and
+        // `mimeType`.
+        let mut bytes_of_chunk = chunk.take().unwrap_or_default();
+        let buffers = root
+            .as_object_mut()
+            .map(|o| array(o, "buffers"))
+            .transpose()?
+            .ok_or_else(|| gltf_err("the glTF JSON is not an object"))?;
+        if buffers.is_empty() {
+            buffers.push(json!({"byteLength": 0, "extras": {MARK: "images"}}));
+        }
+        let mut views = Vec::new();
+        let first_view = root
+            .get("bufferViews")
+            .and_then(Value::as_array)
+            .map_or(0, Vec::len);
+        for (k, (i, mime, bytes)) in moved_images.into_iter().enumerate() {
+            while !bytes_of_chunk.len().is_multiple_of(4) {
+                bytes_of_chunk.push(0);
+            }
+            views.push(json!({
+                "buffer": 0, "byteOffset": bytes_of_chunk.len(), "byteLength": bytes.len(),
+                "extras": {MARK: "image"}
+            }));
+            bytes_of_chunk.extend_from_slice(&bytes);
+            let image = &mut root["images"][i];
+            if let Some(o) = image.as_object_mut() {
+                o.remove("uri");
+                o.insert("bufferView".into(), json!(first_view + k));
+                o.insert("mimeType".into(), json!(mime));
+            }
+        }
+        if let Some(o) = root.as_object_mut() {
+            array(o, "bufferViews")?.extend(views);
+        }
+        root["buffers"][0]["byteLength"] = json!(bytes_of_chunk.len());
+        chunk = Some(bytes_of_chunk);
+    }
+    Ok(chunk)
+}
+
+/// The bytes of a `data:` URI's part after `data:` (`MIME;base64,DATA`, or percent-encoded
+/// `MIME,DATA`).
+fn decode_data_uri(rest: &str) -> Option<Vec<u8>> {
+    let (head, data) = rest.split_once(',')?;
+    if head.ends_with(";base64") {
+        base64_decode(data)
+    } else {
+        percent_decode(data).map(String::into_bytes)
+    }
+}
+
+/// RFC 4648 base64 (padding optional); `None` on a character outside the alphabet.
+fn base64_decode(text: &str) -> Option<Vec<u8>> {
+    let value = |c: u8| -> Option<u32> {
+        Some(u32::from(match c {
+            b'A'..=b'Z' => c - b'A',
+            b'a'..=b'z' => c - b'a' + 26,
+            b'0'..=b'9' => c - b'0' + 52,
+            b'+' => 62,
+            b'/' => 63,
+            _ => return None,
+        }))
+    };
+    let clean = text.trim_end_matches('=').as_bytes();
+    let mut out = Vec::with_capacity(clean.len() * 3 / 4);
+    for chunk in clean.chunks(4) {
+        if chunk.len() == 1 {
+            return None;
+        }
+        let mut n = 0u32;
+        for (i, &c) in chunk.iter().enumerate() {
+            n |= value(c)? << (18 - 6 * i);
+        }
+        out.extend_from_slice(&n.to_be_bytes()[1..chunk.len()]);
+    }
+    Some(out)
+}
+
+fn data_uri(mime: &str, bytes: &[u8]) -> String {
+    format!("data:{mime};base64,{}", base64(bytes))
+}
+
+/// The MIME type of an image by its magic bytes (glTF's two core types, else a generic
+/// one).
+fn sniff_image(bytes: &[u8]) -> &'static str {
+    if bytes.starts_with(b"\x89PNG\r\n\x1a\n") {
+        "image/png"
+    } else if bytes.starts_with(&[0xFF, 0xD8, 0xFF]) {
+        "image/jpeg"
+    } else if bytes.len() >= 12 && &bytes[0..4] == b"RIFF" && &bytes[8..12] == b"WEBP" {
+        "image/webp"
+    } else {
+        "application/octet-stream"
+    }
+}
+
+/// The bytes of a relative URI, resolved against the input's folder.
+fn read_resource(file: &GltfFile, uri: &str, what: &str) -> Result<Vec<u8>, RigError> {
+    let fail = |message: String| RigError::Resource {
+        uri: uri.to_string(),
+        message,
+    };
+    if uri.contains("://") || uri.starts_with('/') || uri.starts_with('\\') {
+        return Err(fail(format!(
+            "{what}: only relative URIs and data: URIs can be carried into the output"
+        )));
+    }
+    let relative = percent_decode(uri).ok_or_else(|| fail(format!("{what}: malformed URI")))?;
+    let path = match &file.base {
+        Some(base) => base.join(&relative),
+        None => std::path::PathBuf::from(&relative),
+    };
+    std::fs::read(&path).map_err(|e| fail(format!("{what}: {}", crate::files::io_cause(&e))))
+}
+
+/// RFC 3986 percent-decoding of a URI path; `None` when an escape is malformed or the
+/// result is not UTF-8.
+fn percent_decode(uri: &str) -> Option<String> {
+    let bytes = uri.as_bytes();
+    let mut out = Vec::with_capacity(bytes.len());
+    let mut i = 0;
+    while i < bytes.len() {
+        if bytes[i] == b'%' {
+            let hex = std::str::from_utf8(bytes.get(i + 1..i + 3)?).ok()?;
+            out.push(u8::from_str_radix(hex, 16).ok()?);
+            i += 3;
+        } else {
+            out.push(bytes[i]);
+            i += 1;
+        }
+    }
+    String::from_utf8(out).ok()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn percent_decoding() {
+        assert_eq!(percent_decode("a%20b.bin").as_deref(), Some("a b.bin"));
+        assert_eq!(percent_decode("t%C3%A9.png").as_deref(), Some("té.png"));
+        assert_eq!(percent_decode("plain.bin").as_deref(), Some("plain.bin"));
+        assert_eq!(percent_decode("bad%2"), None);
+        assert_eq!(percent_decode("bad%zz"), None);
+    }
+
+    #[test]
+    fn image_types_by_magic() {
+        assert_eq!(sniff_image(b"\x89PNG\r\n\x1a\n...."), "image/png");
+        assert_eq!(sniff_image(&[0xFF, 0xD8, 0xFF, 0xE0]), "image/jpeg");
+        assert_eq!(sniff_image(b"RIFF\0\0\0\0WEBPVP8 "), "image/webp");
+        assert_eq!(sniff_image(b"GIF89a"), "application/octet-stream");
+    }
+
+    #[test]
+    fn base64_round_trips_and_refuses_garbage() {
+        for n in 0..20 {
+            let data: Vec<u8> = (0..n).map(|i| (i * 37 + 11) as u8).collect();
+            assert_eq!(base64_decode(&base64(&data)).as_deref(), Some(&data[..]));
+        }
+        assert_eq!(base64_decode("Zm9vYg").as_deref(), Some(&b"foob"[..]));
+        assert_eq!(base64_decode("Zm9v!"), None);
+        assert_eq!(base64_decode("Z"), None);
+        assert_eq!(
+            decode_data_uri("application/octet-stream;base64,Zm9v").as_deref(),
+            Some(&b"foo"[..])
+        );
+        assert_eq!(
+            decode_data_uri("text/plain,a%20b").as_deref(),
+            Some(&b"a b"[..])
+        );
+    }
+
+    #[test]
+    fn group_names() {
+        assert_eq!(group_name(1), "elumination_rig");
+        assert_eq!(group_name(3), "elumination_rig_3");
+    }
+}
