@@ -4,6 +4,7 @@
 use crate::analysis::AnalysisError;
 use crate::fuzzy::FuzzyError;
 use crate::protocol::ProtocolError;
+use crate::render::RenderError;
 use crate::rig::RigError;
 use crate::scene::SceneError;
 use crate::spice::SpiceError;
@@ -77,6 +78,13 @@ pub enum Error {
     /// A file could not be read or written; `cause` is human ("no such file", ...).
     #[error("{file}: {cause}")]
     Io { file: String, cause: String },
+    /// A scene could not be rendered, or a picture written.
+    #[error("{file}: {source}")]
+    Render {
+        file: String,
+        #[source]
+        source: RenderError,
+    },
     /// An option value the library refuses. The message starts with the option's name,
     /// spelled as the command line's flag without its dashes (`sigma`, `grid-spacing`).
     #[error("{0}")]
@@ -101,6 +109,7 @@ impl Error {
             | Error::WrongSystem { file, .. }
             | Error::Placement { file, .. }
             | Error::Rig { file, .. }
+            | Error::Render { file, .. }
             | Error::Study { file, .. }
             | Error::Io { file, .. } => Some(file),
             Error::InvalidOption(_) => None,

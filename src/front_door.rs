@@ -10,6 +10,7 @@ use crate::analysis::{self, DecodeLimits, Params};
 use crate::error::{Error, Result};
 use crate::fuzzy::{self, System};
 use crate::protocol::{self, Lighting, Warning};
+use crate::render;
 use crate::rig::{self, RigContent, RigDocument};
 use crate::scene::{self, Scene};
 use crate::spice::{self, Systems};
@@ -743,6 +744,113 @@ pub fn write_rig_lights(
             source,
         }
     })
+}
+
+/// Read a rig XML document (written by [`write_rig`] as `.xml`).
+pub fn read_rig(path: &Path) -> Result<RigDocument> {
+    let name = path.display().to_string();
+    let bytes = std::fs::read(path).map_err(|e| Error::io(&name, &e))?;
+    let text = std::str::from_utf8(&bytes).map_err(|_| Error::Rig {
+        file: name.clone(),
+        source: rig::RigError::Xml {
+            line: 1,
+            message: "not a rig XML document (not UTF-8 text)".into(),
+        },
+    })?;
+    rig::xml::read(text).map_err(|source| Error::Rig { file: name, source })
+}
+
+/// The picture formats [`write_render`] writes.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum PictureFormat {
+    /// 8-bit sRGB PNG: exposed and tone-mapped (`docs/render.md`).
+    Png,
+    /// OpenEXR: the linear framebuffer in cd/m², not exposed, not tone-mapped.
+    Exr,
+}
+
+impl PictureFormat {
+    /// The format a path's extension names (`.png`, `.exr`, case-insensitive).
+    pub fn from_path(path: &Path) -> Result<PictureFormat> {
+        let ext = path
+            .extension()
+            .and_then(|e| e.to_str())
+            .map(str::to_ascii_lowercase);
+        match ext.as_deref() {
+            Some("png") => Ok(PictureFormat::Png),
+            Some("exr") => Ok(PictureFormat::Exr),
+            _ => Err(Error::InvalidOption(format!(
+                "output: {}: the picture format follows the extension: .png or .exr",
+                path.display()
+            ))),
+        }
+    }
+}
+
+/// Render `scene` (issue 12's renderer, `docs/render.md`): lit by `rig` when given (in the
+/// user's own glTF, beside its own lights, as `elum rig` writes it; the best alternative or
+/// a track's first key), else by the scene's own lights.
+pub fn render_scene(
+    scene: &LoadedScene,
+    rig: Option<&RigDocument>,
+    options: &render::RenderOptions,
+) -> Result<render::Frame> {
+    let failed = |source| Error::Render {
+        file: scene.name.clone(),
+        source,
+    };
+    options
+        .check()
+        .map_err(|e| Error::InvalidOption(format!("size: {e}")))?;
+    let prepared = match (&scene.gltf, rig) {
+        (Some(file), Some(doc)) => {
+            let bytes = rig::merge::merge(file, doc, rig::gltf::Container::Glb).map_err(|e| {
+                Error::Rig {
+                    file: scene.name.clone(),
+                    source: e,
+                }
+            })?;
+            render::RenderScene::from_gltf_slice(&bytes, None)
+        }
+        (Some(file), None) => {
+            let bytes = rig::gltf::glb(&file.json, file.bin.clone()).map_err(|e| Error::Rig {
+                file: scene.name.clone(),
+                source: e,
+            })?;
+            render::RenderScene::from_gltf_slice(&bytes, file.base.as_deref())
+        }
+        (None, Some(doc)) => render::RenderScene::from_rig(&scene.scene, doc),
+        (None, None) => render::RenderScene::from_scene(&scene.scene),
+    }
+    .map_err(failed)?;
+    render::render(&prepared, options).map_err(|e| match e {
+        e @ render::RenderError::UnknownCamera { .. } => {
+            Error::InvalidOption(format!("camera: {e}"))
+        }
+        e => failed(e),
+    })
+}
+
+/// A rendered frame as the bytes of a picture file; PNG is exposed by `exposure_ev` (0 =
+/// Blender's exposure 0 for the same glTF) and tone-mapped with the ACES fit.
+pub fn write_render(
+    frame: &render::Frame,
+    format: PictureFormat,
+    exposure_ev: f32,
+) -> Result<Vec<u8>> {
+    let failed = |source| Error::Render {
+        file: "the picture".into(),
+        source,
+    };
+    match format {
+        PictureFormat::Png => frame
+            .to_png_bytes(&render::ToneMapping {
+                exposure_ev,
+                ..render::ToneMapping::default()
+            })
+            .map_err(failed),
+        PictureFormat::Exr => frame.to_exr_bytes().map_err(failed),
+    }
 }
 
 /// SPICE Table 16-style text report of a rig document (each added light's position, spot

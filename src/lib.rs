@@ -79,9 +79,10 @@ pub use error::{Error, Result};
 pub use front_door::{
     analyse, analyse_batch, analyse_with_progress, compare_ratings, encode_png, evaluate_fis,
     light_scene, load_fis, load_scene, read_fis, read_lighting, read_lighting_bytes, read_ratings,
-    reference_kind, rig_report, write_figure, write_fis, write_lighting, write_rig,
-    write_rig_lights, AnalyseOptions, Analysed, FigureFormat, FisFormat, FisRole, LightFormat,
-    LightOptions, Lit, LoadedScene, Progress, Reference, ReferenceKind, RigFormat,
+    read_rig, reference_kind, render_scene, rig_report, write_figure, write_fis, write_lighting,
+    write_render, write_rig, write_rig_lights, AnalyseOptions, Analysed, FigureFormat, FisFormat,
+    FisRole, LightFormat, LightOptions, Lit, LoadedScene, PictureFormat, Progress, Reference,
+    ReferenceKind, RigFormat,
 };
 pub use protocol::Lighting;
 pub use rig::RigDocument;

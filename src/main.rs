@@ -21,6 +21,8 @@ enum Command {
     Analyze(cli::analyze::AnalyzeArgs),
     /// Build a light rig for a 3-D scene from a light XML or a reference image/clip.
     Rig(cli::rig::RigArgs),
+    /// Render a scene lit by a rig (PNG or linear EXR).
+    Render(cli::render::RenderArgs),
     /// Inspect, evaluate and export the SPICE fuzzy inference systems.
     Fis(cli::fis::FisArgs),
     /// Mood user studies: statistics (Mann-Whitney U, Wilcoxon) and the paper's Figure 4.
@@ -32,6 +34,7 @@ fn main() -> ExitCode {
     match cli.command {
         Command::Analyze(args) => cli::analyze::run(args),
         Command::Rig(args) => cli::rig::run(args),
+        Command::Render(args) => cli::render::run(args),
         Command::Fis(args) => cli::fis::run(args),
         Command::Study(args) => cli::study::run(args),
     }

@@ -11,6 +11,7 @@
 
 pub mod analyze;
 pub mod fis;
+pub mod render;
 pub mod rig;
 pub mod study;
 

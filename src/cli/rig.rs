@@ -122,7 +122,7 @@ fn execute(args: &RigArgs) -> Result<ExitCode, Stop> {
     options.placement.alternatives = args.alternatives;
 
     let scene = elumination::load_scene(args.scene.as_deref())?;
-    let (lighting, source) = lighting(args)?;
+    let (lighting, source) = lighting_of(args.lighting.as_deref(), args.from.as_deref())?;
     if let Some(path) = &args.fis_bounce {
         options.bounce = Some(elumination::load_fis(path, FisRole::Bounce)?);
     }
@@ -146,16 +146,19 @@ fn execute(args: &RigArgs) -> Result<ExitCode, Stop> {
 }
 
 /// The lighting to rig from, and the name of where it came from: a light document, or a
-/// reference analysed on the fly (the bundled still by default).
-fn lighting(args: &RigArgs) -> Result<(Lighting, String), Stop> {
-    if let Some(path) = &args.lighting {
+/// reference analysed on the fly (the bundled still by default). Shared by `elum render`.
+pub(super) fn lighting_of(
+    lighting: Option<&Path>,
+    from: Option<&Path>,
+) -> Result<(Lighting, String), Stop> {
+    if let Some(path) = lighting {
         return Ok((
             elumination::read_lighting(path)?,
             path.display().to_string(),
         ));
     }
-    let reference = match &args.from {
-        Some(path) => Reference::File(path.clone()),
+    let reference = match from {
+        Some(path) => Reference::File(path.to_path_buf()),
         None => Reference::Default,
     };
     let analysed = elumination::analyse(&reference, &AnalyseOptions::default())?;

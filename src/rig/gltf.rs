@@ -286,12 +286,16 @@ pub fn rig_light_intensity(l: &RigLight) -> f64 {
 /// The `KHR_lights_punctual` definition of a rig light.
 pub(super) fn rig_light_def(l: &RigLight) -> Result<Value, RigError> {
     finite(&l.name, "illuminance", &[l.illuminance])?;
+    finite(&l.name, "range", &[l.range])?;
+    // No `range`: the physical level already falls off by inverse square, and viewers
+    // disagree on one (Blender ignores it, three.js cuts the light off there). SPICE's
+    // Unity range stays in the rig XML and the node's extras.
     light_def(
         &l.name,
         l.kind,
         rig_light_intensity(l),
         l.colour,
-        Some(l.range),
+        None,
         Some(l.spot_angle),
     )
 }
@@ -309,7 +313,7 @@ pub(super) fn rig_light_node(
     let mut extras = json!({
         "tag": "Light", "role": l.role.as_str(),
         "target": l.target.to_array(),
-        "unityIntensity": l.intensity, "spotAngle": l.spot_angle,
+        "unityIntensity": l.intensity, "spotAngle": l.spot_angle, "range": l.range,
         "illuminance": l.illuminance
     });
     if let Some((k, v)) = more {
@@ -969,7 +973,7 @@ pub fn write_glb(scene: &Scene, doc: &RigDocument) -> Result<Vec<u8>, RigError> 
 }
 
 /// A GLB of a JSON root and its binary chunk (buffer 0 without a `uri`), if any.
-pub(super) fn glb(root: &Value, bin: Option<Vec<u8>>) -> Result<Vec<u8>, RigError> {
+pub(crate) fn glb(root: &Value, bin: Option<Vec<u8>>) -> Result<Vec<u8>, RigError> {
     let mut json = serde_json::to_vec(root).map_err(|e| RigError::Gltf(e.to_string()))?;
     while !json.len().is_multiple_of(4) {
         json.push(b' ');

@@ -291,10 +291,12 @@ fn check_gltf_rig(bytes: &[u8], scene_index: usize, expected: &Rig) {
                 );
                 assert!(inner_cone_angle < outer_cone_angle);
                 assert!(f64::from(outer_cone_angle) <= PI / 2.0);
-                assert!((f64::from(gl.range().unwrap()) - l.range).abs() < 1e-6);
+                // No range: the physical levels already fall off by inverse square, and
+                // viewers disagree on a range (Blender ignores it, three.js cuts at it).
+                assert!(gl.range().is_none());
             }
             (gltf::khr_lights_punctual::Kind::Point, LightKind::Point) => {
-                assert!((f64::from(gl.range().unwrap()) - l.range).abs() < 1e-6);
+                assert!(gl.range().is_none());
             }
             (gltf::khr_lights_punctual::Kind::Directional, LightKind::Directional) => {
                 assert!(gl.range().is_none());

@@ -1,0 +1,175 @@
+//! `elum render` end to end: what lights the scene, the picture formats, and bad input.
+//! Pictures are read back with the `image` crate.
+
+use crate::support::{elum, fixture};
+use std::path::Path;
+
+fn run(dir: &Path, args: &[&str], out: &str) -> std::path::PathBuf {
+    let path = dir.join(out);
+    elum()
+        .current_dir(dir)
+        .arg("render")
+        .args(args)
+        .args(["--size", "160x90", "-o"])
+        .arg(&path)
+        .assert()
+        .success();
+    path
+}
+
+fn exr(path: &Path) -> image::Rgb32FImage {
+    image::open(path).unwrap().to_rgb32f()
+}
+
+fn mean_luminance(img: &image::Rgb32FImage) -> f64 {
+    img.pixels()
+        .map(|p| 0.2126 * f64::from(p[0]) + 0.7152 * f64::from(p[1]) + 0.0722 * f64::from(p[2]))
+        .sum::<f64>()
+        / f64::from(img.width() * img.height())
+}
+
+#[test]
+fn no_arguments_render_the_bundled_scene_lit_from_the_bundled_still() {
+    let dir = tempfile::tempdir().unwrap();
+    let png = run(dir.path(), &[], "render.png");
+    let img = image::open(&png).unwrap().to_rgb8();
+    assert_eq!(img.dimensions(), (160, 90));
+    let mean = img.pixels().map(|p| f64::from(p[1])).sum::<f64>() / (160.0 * 90.0);
+    // Physical rig levels at EV 0: a visible picture, neither black nor blown out.
+    assert!((10.0..200.0).contains(&mean), "mean green {mean}");
+}
+
+#[test]
+fn exr_is_linear_and_ignores_the_exposure_png_follows_it() {
+    let dir = tempfile::tempdir().unwrap();
+    let a = run(dir.path(), &[], "a.exr");
+    let b = run(dir.path(), &["--exposure", "2"], "b.exr");
+    // The same pixels (the EXR encoder writes its tiles in the order they finish, so the
+    // bytes may differ).
+    assert_eq!(exr(&a).as_raw(), exr(&b).as_raw());
+    // Real levels: hundreds of lux on grey walls give radiances of tens of cd/m².
+    let lum = mean_luminance(&exr(&a));
+    assert!((0.5..500.0).contains(&lum), "{lum} cd/m²");
+    let dark = run(dir.path(), &[], "dark.png");
+    let bright = run(dir.path(), &["--exposure", "2"], "bright.png");
+    let sum = |p: &Path| -> u64 {
+        let img = image::open(p).unwrap().to_rgb8();
+        img.pixels().map(|p| u64::from(p[1])).sum()
+    };
+    assert!(sum(&bright) > sum(&dark) + sum(&dark) / 2);
+}
+
+#[test]
+fn a_rig_xml_renders_as_the_rig_made_on_the_fly() {
+    let dir = tempfile::tempdir().unwrap();
+    let rig = dir.path().join("rig.xml");
+    elum().args(["rig", "-o"]).arg(&rig).assert().success();
+    let from_rig = run(dir.path(), &["--rig", "rig.xml"], "rig.exr");
+    let on_the_fly = run(dir.path(), &[], "fly.exr");
+    let (a, b) = (exr(&from_rig), exr(&on_the_fly));
+    let worst = a
+        .pixels()
+        .zip(b.pixels())
+        .flat_map(|(p, q)| (0..3).map(move |c| (p[c] - q[c]).abs() / q[c].abs().max(1e-3)))
+        .fold(0.0f32, f32::max);
+    // The rig XML rounds positions to 1e-9 m: the frames agree to float precision.
+    assert!(worst < 1e-3, "largest relative difference {worst}");
+}
+
+#[test]
+fn a_rigged_gltf_renders_with_its_own_lights() {
+    let dir = tempfile::tempdir().unwrap();
+    let lit = dir.path().join("lit.glb");
+    elum()
+        .args(["rig", "--scene"])
+        .arg(fixture("scenes/blender/room.glb"))
+        .arg("-o")
+        .arg(&lit)
+        .assert()
+        .success();
+    // The rigged file with its own lights = the original rigged on the fly.
+    let own = run(dir.path(), &["--scene", "lit.glb"], "own.exr");
+    let room = fixture("scenes/blender/room.glb").display().to_string();
+    let fly = run(dir.path(), &["--scene", &room], "fly.exr");
+    let (a, b) = (exr(&own), exr(&fly));
+    assert_eq!(a.as_raw(), b.as_raw());
+    assert!(mean_luminance(&a) > 1.0);
+    // The unlit room alone (no lighting given, no lights in it) is rigged from the
+    // bundled still, so it is not black either; a lamp room rendered with its lamp only
+    // differs from the same room rigged.
+    let lamp = fixture("scenes/blender/room-lamp.glb")
+        .display()
+        .to_string();
+    let alone = run(dir.path(), &["--scene", &lamp], "alone.exr");
+    let rigged = run(
+        dir.path(),
+        &[
+            "--scene",
+            &lamp,
+            "--from",
+            &fixture("stills/default-still.jpg").display().to_string(),
+        ],
+        "rigged.exr",
+    );
+    assert!(mean_luminance(&exr(&rigged)) > 1.2 * mean_luminance(&exr(&alone)));
+}
+
+fn fails(args: &[&str], code: i32) -> String {
+    let out = elum().arg("render").args(args).assert().code(code);
+    let stderr = String::from_utf8(out.get_output().stderr.clone()).unwrap();
+    assert_eq!(stderr.lines().count(), 1, "one line: {stderr}");
+    assert!(stderr.starts_with("elum: "), "{stderr}");
+    assert!(
+        !stderr.contains("os error") && !stderr.contains("panicked"),
+        "{stderr}"
+    );
+    stderr
+}
+
+#[test]
+fn bad_input_is_one_line_and_a_status() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = |n: &str| dir.path().join(n).display().to_string();
+    // A pixel limit before anything is allocated.
+    let e = fails(&["--size", "100000x100000", "-o", &d("x.png")], 2);
+    assert!(e.contains("--size") && e.contains("limit"), "{e}");
+    // A size that does not parse is the argument parser's usage error.
+    let out = elum()
+        .args(["render", "--size", "12", "-o", &d("x.png")])
+        .assert()
+        .code(2);
+    assert!(String::from_utf8_lossy(&out.get_output().stderr).contains("WIDTHxHEIGHT"));
+    let e = fails(&["--camera", "nope", "-o", &d("x.png")], 2);
+    assert!(e.contains("nope") && e.contains("cam_main"), "{e}");
+    let e = fails(&["-o", &d("x.mp4")], 2);
+    assert!(e.contains(".png or .exr"), "{e}");
+    // Not a scene, not a glTF, a truncated GLB.
+    let e = fails(
+        &[
+            "--scene",
+            &fixture("stills/default-still.jpg").display().to_string(),
+            "-o",
+            &d("x.png"),
+        ],
+        1,
+    );
+    assert!(e.contains("default-still.jpg"), "{e}");
+    let glb = std::fs::read(fixture("scenes/blender/room.glb")).unwrap();
+    std::fs::write(dir.path().join("cut.glb"), &glb[..glb.len() / 2]).unwrap();
+    let e = fails(&["--scene", &d("cut.glb"), "-o", &d("x.png")], 1);
+    assert!(e.contains("cut.glb"), "{e}");
+    // A malformed rig XML names its file and line.
+    std::fs::write(
+        dir.path().join("bad.xml"),
+        "<Rig version=\"1\"><Alternative>",
+    )
+    .unwrap();
+    let e = fails(&["--rig", &d("bad.xml"), "-o", &d("x.png")], 1);
+    assert!(e.contains("bad.xml") && e.contains("line"), "{e}");
+    // An unwritable output, and an output naming an input.
+    let e = fails(&["-o", "/nonexistent/dir/x.png"], 1);
+    assert!(e.contains("/nonexistent/dir/x.png"), "{e}");
+    let scene = fixture("scenes/cornell-box.xml").display().to_string();
+    std::fs::copy(&scene, dir.path().join("scene.png")).unwrap();
+    fails(&["--scene", &d("scene.png"), "-o", &d("scene.png")], 2);
+}
