@@ -8,7 +8,10 @@
 #    "width": 320, "height": 180, "samples": 16,
 #    "png": "out.png",        # the picture: default view transform (Filmic), sRGB PNG
 #    "exr": "out.exr",        # the same render, scene-linear OpenEXR (no view transform)
-#    "mask": "mask.png"}      # alpha = where `character` (and its children) is visible
+#    "mask": "mask.png",      # alpha = where `character` (and its children) is visible
+#    "direct_only": false}    # true: direct light only (max_bounces 0) and hard shadows
+#                             # (every light's shadow_soft_size 0), for the renderer
+#                             # cross-check; "png" and "mask" may then be left out
 # Each job starts from an empty scene. Cycles on the CPU, default light paths and exposure
 # 0; Debian's Blender 3.4 has no OpenImageDenoise, so denoising is off. Used by the test
 # suite (tests/suite/rig/blender.rs) to check the rig's exposure in Blender.
@@ -50,18 +53,26 @@ for job in jobs:
     scene.render.resolution_y = job.get("height", 180)
     scene.render.resolution_percentage = 100
     scene.render.threads_mode = "AUTO"
+    if job.get("direct_only"):
+        scene.cycles.max_bounces = 0
+        for light in bpy.data.lights:
+            light.shadow_soft_size = 0.0
 
     # The picture, scene-linear.
     scene.render.image_settings.file_format = "OPEN_EXR"
     scene.render.image_settings.color_depth = "32"
     scene.render.filepath = job["exr"]
     bpy.ops.render.render(write_still=True)
+    if "png" not in job:
+        continue
     # The same render through the default view transform, as an 8-bit sRGB PNG.
     scene.render.image_settings.file_format = "PNG"
     scene.render.image_settings.color_mode = "RGB"
     scene.render.image_settings.color_depth = "8"
     bpy.data.images["Render Result"].save_render(job["png"], scene=scene)
 
+    if "mask" not in job:
+        continue
     # The mask: everything but the character held out, on a transparent film.
     character = job["character"]
     found = False

@@ -16,8 +16,8 @@ use super::RenderError;
 use std::path::Path;
 
 /// Luminous efficacy used to turn photometric values into Blender's radiometric scene
-/// values (lm/W, as Blender's glTF importer and the glTF specification).
-pub const LUMENS_PER_WATT: f32 = 683.0;
+/// values (lm/W, as Blender's glTF importer and the glTF specification; `crate::units`).
+pub const LUMENS_PER_WATT: f32 = crate::units::LUMENS_PER_WATT as f32;
 
 /// Scene-linear middle grey.
 pub const MIDDLE_GREY: f32 = 0.18;

@@ -22,6 +22,8 @@ pub mod decision;
 pub(crate) mod intensity;
 pub mod rules;
 pub(crate) mod shaping;
+/// The back light's level as a fraction of the key's.
+pub use shaping::BACK_WEIGHT;
 pub(crate) mod track;
 
 use crate::geometry::{Aabb, Quat, Vec3};

@@ -21,6 +21,11 @@ pub const MIN_KEY_YAW: f64 = 15.0;
 pub const DEFAULT_KEY_YAW: f64 = 45.0;
 /// ... and 30 degrees up.
 pub const DEFAULT_KEY_ELEVATION: f64 = 30.0;
+/// The back light's level as a fraction of the key's (Blender's Tri-Lighting add-on uses
+/// 50 %). Kept out of the frame, a back light often sits high above the character, where
+/// at the key's level it would light the top of the visible surface like a second key
+/// (docs/placement.md, "The back light").
+pub const BACK_WEIGHT: f64 = 0.5;
 /// Elevation of the back light above the target (degrees).
 pub const BACK_ELEVATION: f64 = 35.0;
 /// Cross keys: yaw of each key from the camera axis (front diagonal; the other is 180 degrees
@@ -169,7 +174,7 @@ pub fn ideal_lights(
                     name: "back".into(),
                     role: Role::Back,
                     direction: back,
-                    weight: 1.0,
+                    weight: BACK_WEIGHT,
                     colour: palette.back,
                 },
             ]

@@ -39,6 +39,11 @@ mod placement {
     mod rig;
 }
 
+/// The renderer end to end: the closed loop (render, analyse again).
+mod render {
+    mod blender;
+}
+
 /// Rig outputs: rig XML, glTF and GLB; the rig in the user's own glTF; its exposure in
 /// Blender.
 mod rig {

@@ -116,10 +116,10 @@ fn intensity_is_needed_times_range_with_the_shipped_fis() {
                         .iter()
                         .find(|t| t.aim == l.target)
                         .unwrap();
-                    let weight = if l.role == Role::Fill {
-                        1.0 / ratio
-                    } else {
-                        1.0
+                    let weight = match l.role {
+                        Role::Fill => 1.0 / ratio,
+                        Role::Back => elumination::spice::BACK_WEIGHT,
+                        _ => 1.0,
                     };
                     let want = t.needed_intensity * weight * range;
                     assert!(
