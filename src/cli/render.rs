@@ -66,9 +66,19 @@ pub struct RenderArgs {
     )]
     pub exposure: f32,
 
-    /// Turn the hard shadows off (one shadow ray per light and hit).
-    #[arg(long)]
+    /// Turn the shadows off.
+    #[arg(long, conflicts_with = "soft_shadows")]
     pub no_shadows: bool,
+
+    /// Soft shadows: each point and spot light casts shadows as a sphere of radius R
+    /// metres (16 shadow rays per light and hit). Default: hard shadows.
+    #[arg(long, value_name = "R", allow_negative_numbers = true)]
+    pub soft_shadows: Option<f32>,
+
+    /// Diffuse bounces of indirect light (0-8; default 0, direct light only): the bounce
+    /// light SPICE's bounce FIS estimates. Slower: 32 indirect rays per camera ray's hit.
+    #[arg(long, value_name = "N", default_value_t = 0)]
+    pub bounces: u32,
 
     /// Output picture: .png (sRGB, exposed, tone-mapped) or .exr (linear cd/m²). Never
     /// overwrites an input.
@@ -111,13 +121,20 @@ fn execute(args: &RenderArgs) -> Result<ExitCode, Stop> {
         height: args.size.1,
         samples: args.samples,
         shadows: !args.no_shadows,
+        soft_shadow_radius: args.soft_shadows.unwrap_or(0.0),
+        bounces: args.bounces,
         camera: args.camera.clone(),
         ..RenderOptions::default()
     };
-    // Refuse an absurd size before reading anything.
-    options
-        .check()
-        .map_err(|e| Stop::Usage(format!("--size: {e}")))?;
+    // Refuse an absurd size (or radius, or bounce count) before reading anything.
+    if let Err(e) = options.check() {
+        let flag = match e {
+            elumination::render::RenderError::Bounces { .. } => "--bounces",
+            elumination::render::RenderError::NonFinite { .. } => "--soft-shadows",
+            _ => "--size",
+        };
+        return Err(Stop::Usage(format!("{flag}: {e}")));
+    }
 
     let rig_doc: Option<RigDocument> = match &args.rig {
         Some(path) => Some(elumination::read_rig(path)?),

@@ -37,7 +37,7 @@ pub use lights::{distance_attenuation, spot_attenuation, Light, LightKind};
 pub use output::{srgb_oetf, Frame, ToneCurve, ToneMapping, LUMENS_PER_WATT, MIDDLE_GREY};
 pub use scene::{Material, RenderScene, SceneBuilder, Texture, Wrap, DEGENERATE_RATIO};
 pub use shade::MIN_ROUGHNESS;
-pub use trace::{ADAPTIVE_CONTRAST, SHADOW_OFFSET};
+pub use trace::{ADAPTIVE_CONTRAST, INDIRECT_RAYS, SHADOW_OFFSET, SOFT_SHADOW_RAYS};
 
 /// The largest picture rendered, in pixels (64 Mpixel), checked before anything is
 /// allocated.
@@ -45,6 +45,9 @@ pub const MAX_PIXELS: u64 = 64 * 1024 * 1024;
 
 /// The most samples per pixel.
 pub const MAX_SAMPLES: u32 = 4096;
+
+/// The most diffuse bounces.
+pub const MAX_BOUNCES: u32 = 8;
 
 /// Vertical field of view of the framing camera used when a scene has none (radians; 40°).
 pub const FRAMING_YFOV: f32 = 0.698_131_7;
@@ -70,6 +73,8 @@ pub enum RenderError {
     EmptySize { width: u32, height: u32 },
     #[error("samples per pixel must be 1 to {max}, not {samples}")]
     Samples { samples: u32, max: u32 },
+    #[error("bounces must be 0 to {max}, not {bounces}")]
+    Bounces { bounces: u32, max: u32 },
     #[error("no camera named \"{name}\" (the scene has: {available})")]
     UnknownCamera { name: String, available: String },
     #[error(transparent)]
@@ -91,8 +96,18 @@ pub struct RenderOptions {
     /// Adaptive antialiasing (default on): `samples` rays only where a pixel's 3 × 3
     /// neighbourhood shows an edge, the pixel centre elsewhere (see `docs/render.md`).
     pub adaptive: bool,
-    /// One hard-shadow ray per light and hit (default on).
+    /// Shadows (default on): one hard-shadow ray per light and hit, or soft ones with
+    /// `soft_shadow_radius`.
     pub shadows: bool,
+    /// Radius in metres of the sphere each point and spot light stands for when casting
+    /// shadows (0, the default: hard shadows). [`SOFT_SHADOW_RAYS`] stratified rays
+    /// per light and hit; the light's irradiance stays that of its centre. Directional
+    /// lights keep hard shadows.
+    pub soft_shadow_radius: f32,
+    /// Diffuse bounces of indirect light (default 0: direct light only; at most
+    /// [`MAX_BOUNCES`]). The first hit sends [`INDIRECT_RAYS`] cosine-weighted
+    /// rays, deeper hits one each.
+    pub bounces: u32,
     /// The camera to render by name; `None`: the scene's active camera, else a framing
     /// of the scene's bounds ([`Camera::framing`]).
     pub camera: Option<String>,
@@ -115,6 +130,8 @@ impl Default for RenderOptions {
             samples: 4,
             adaptive: true,
             shadows: true,
+            soft_shadow_radius: 0.0,
+            bounces: 0,
             camera: None,
             background: [0.0; 3],
             ambient: [0.0; 3],
@@ -137,6 +154,18 @@ impl RenderOptions {
                 width: self.width,
                 height: self.height,
                 limit: MAX_PIXELS,
+            });
+        }
+        if !(self.soft_shadow_radius.is_finite() && self.soft_shadow_radius >= 0.0) {
+            return Err(RenderError::NonFinite {
+                at: "render options".into(),
+                what: "the soft shadow radius (a finite radius of 0 or more)".into(),
+            });
+        }
+        if self.bounces > MAX_BOUNCES {
+            return Err(RenderError::Bounces {
+                bounces: self.bounces,
+                max: MAX_BOUNCES,
             });
         }
         if self.samples == 0 || self.samples > MAX_SAMPLES {
@@ -221,6 +250,8 @@ pub fn render_with_camera(
             .map(lights::PreparedLight::new)
             .collect(),
         shadows: options.shadows,
+        soft_shadow_radius: options.soft_shadow_radius,
+        bounces: options.bounces,
         background: math::V3::from_array(options.background),
         ambient: math::V3::from_array(options.ambient),
     };

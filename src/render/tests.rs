@@ -895,3 +895,147 @@ fn adaptive_antialiasing_matches_full_supersampling() {
         }
     }
 }
+
+/// Fraction of a disk of radius `r` on the far side of a chord at signed distance `c` from
+/// its centre (the part with coordinate > c).
+fn disk_fraction_beyond(c: f32, r: f32) -> f32 {
+    let c = c.clamp(-r, r);
+    (r * r * (c / r).acos() - c * (r * r - c * c).sqrt()) / (PI * r * r)
+}
+
+#[test]
+fn soft_shadows_have_an_umbra_and_a_penumbra_as_the_geometry_says() {
+    // A sphere light of radius 0.1 m at (0, 2, 0) over the 0.4 m blocker at height 1: the
+    // hard shadow's edge is at x = 0.4 on the floor; from a floor point at x the light's
+    // points u (across x) are hidden when the line crosses y = 1 inside the blocker, u <
+    // 0.4 − x: umbra for x < 0.3, penumbra to x = 0.5, and half lit at the hard edge.
+    let cam = Camera::look_at("c", [0.3, 3.0, 1.5], [0.3, 0.0, 0.0], [0.0, 1.0, 0.0], 1.0);
+    let shot = |soft: f32, shadows: bool| {
+        let mut b = floor(0.8);
+        blocker(&mut b, 0.0);
+        b.light(point("p", [0.0, 2.0, 0.0], 100.0, None));
+        b.camera(cam.clone());
+        render(
+            &b.build(),
+            &RenderOptions {
+                shadows,
+                soft_shadow_radius: soft,
+                ..opts()
+            },
+        )
+        .unwrap()
+    };
+    let (soft, hard, open) = (shot(0.1, true), shot(0.0, true), shot(0.0, false));
+    let mut checked = (0, 0, 0);
+    for x in 0..W {
+        let y = pixel_of(&cam, [0.0, 0.0, 0.0]).1;
+        let p = floor_point(&cam, x, y);
+        if p.z.abs() > 0.05 || p.x < 0.0 {
+            continue;
+        }
+        let unshadowed = px(&open, x, y);
+        let lit = px(&soft, x, y) / unshadowed;
+        let expect = disk_fraction_beyond(0.4 - p.x, 0.1);
+        assert!(
+            (lit - expect).abs() <= 0.1,
+            "x = {:.3}: {lit:.3} of the light seen, {expect:.3} expected",
+            p.x
+        );
+        if p.x < 0.28 {
+            assert_eq!(px(&soft, x, y), 0.0, "umbra at x = {}", p.x);
+            checked.0 += 1;
+        } else if p.x > 0.32 && p.x < 0.48 {
+            assert!(lit > 0.0 && lit < 1.0, "penumbra at x = {}: {lit}", p.x);
+            // The hard shadow is all or nothing there.
+            let h = px(&hard, x, y) / unshadowed;
+            assert!(h == 0.0 || (h - 1.0).abs() < 1e-6);
+            checked.1 += 1;
+        } else if p.x > 0.52 {
+            assert!((lit - 1.0).abs() < 1e-6, "lit at x = {}", p.x);
+            checked.2 += 1;
+        }
+    }
+    assert!(
+        checked.0 > 0 && checked.1 > 0 && checked.2 > 0,
+        "{checked:?}"
+    );
+}
+
+#[test]
+fn one_bounce_off_a_lit_floor_is_its_albedo_times_the_floors_irradiance() {
+    // A small patch 1 m over a wide Lambert floor (albedo 0.5) lit straight down by 100 lux,
+    // the patch facing the floor (no direct light): the floor's radiance 0.5 · 100 / π
+    // fills the patch's hemisphere, so one bounce gives the patch (albedo 0.8, Lambert)
+    // 0.8 · 0.5 · 100 / π cd/m²; without bounces it is black.
+    let shot = |bounces: u32| {
+        let mut b = floor(0.5);
+        let m = b.material(Material {
+            specular: 0.0,
+            ..Material::diffuse("patch", [0.8; 3])
+        });
+        // 1 cm: its own shadow on the floor is too small for any indirect ray to meet.
+        let s = 0.005;
+        b.triangle([[-s, 1.0, -s], [s, 1.0, s], [-s, 1.0, s]], None, None, m)
+            .unwrap();
+        b.triangle([[-s, 1.0, -s], [s, 1.0, -s], [s, 1.0, s]], None, None, m)
+            .unwrap();
+        b.light(Light {
+            name: "sun".into(),
+            kind: LightKind::Directional,
+            colour: [1.0; 3],
+            intensity: 100.0,
+            range: None,
+            position: [0.0, 10.0, 0.0],
+            direction: [0.0, -1.0, 0.0],
+        });
+        let c = b.camera(Camera::look_at(
+            "up",
+            [0.0, 0.9, 0.0],
+            [0.0, 1.0, 0.0],
+            [0.0, 0.0, -1.0],
+            0.05,
+        ));
+        b.activate(c);
+        render(
+            &b.build(),
+            &RenderOptions {
+                width: 8,
+                height: 8,
+                samples: 1,
+                bounces,
+                ..RenderOptions::default()
+            },
+        )
+        .unwrap()
+    };
+    let expect = 0.8 * 0.5 * 100.0 / PI;
+    let one = shot(1);
+    // Each pixel's 16 stratified rays; one may meet the patch's own 1 cm shadow on the
+    // floor straight below it (real, and left out of the analytic value): the mean is
+    // within 1 %, every pixel within one ray (1/16).
+    let mean = one.pixels().iter().map(|p| p[0]).sum::<f32>() / one.pixels().len() as f32;
+    assert!(rel(mean, expect) < 0.01, "{mean} vs {expect}");
+    for p in one.pixels() {
+        assert!(
+            p[0] >= expect * (1.0 - 1.0 / 16.0) - 1e-4 && p[0] <= expect * 1.001,
+            "{}",
+            p[0]
+        );
+    }
+    assert!(shot(0).pixels().iter().all(|p| p[0] == 0.0));
+    // The bounce is the same with two bounces (the patch sends back almost nothing).
+    let two = shot(2);
+    assert!(rel(two.pixels()[27][0], one.pixels()[27][0]) < 0.02);
+}
+
+#[test]
+fn bad_soft_shadow_radius_and_bounces_are_refused() {
+    for (r, n) in [(-0.1, 0), (f32::NAN, 0), (0.0, MAX_BOUNCES + 1)] {
+        let o = RenderOptions {
+            soft_shadow_radius: r,
+            bounces: n,
+            ..opts()
+        };
+        assert!(o.check().is_err(), "{r} {n}");
+    }
+}

@@ -107,13 +107,127 @@ pub(crate) struct Tracer<'a> {
     pub(crate) scene: &'a RenderScene,
     pub(crate) lights: Vec<PreparedLight>,
     pub(crate) shadows: bool,
+    /// Radius (metres) of the sphere each point and spot light is for its shadows; 0: hard.
+    pub(crate) soft_shadow_radius: f32,
+    /// Diffuse bounces of indirect light (0: direct light only).
+    pub(crate) bounces: u32,
     pub(crate) background: V3,
     pub(crate) ambient: V3,
+}
+
+/// Shadow rays per light and shading point for soft shadows (stratified over the light's
+/// disk as seen from the point).
+pub const SOFT_SHADOW_RAYS: u32 = 16;
+
+/// Soft-shadow rays traced first: when they all agree, the point is taken as wholly lit or
+/// wholly shadowed. They are spread over the disk (the stratification's first strata).
+const SOFT_SHADOW_PROBE: u32 = 4;
+
+/// Indirect rays from each camera ray's first hit when bounces are on (stratified,
+/// cosine-weighted); deeper bounces follow one ray each.
+pub const INDIRECT_RAYS: u32 = 16;
+
+/// A deterministic seed from a point (its bits), so that sampling needs no state and the
+/// picture is the same on any number of threads.
+fn point_seed(p: V3, salt: u32) -> u32 {
+    hash(p.x.to_bits() ^ hash(p.y.to_bits() ^ hash(p.z.to_bits() ^ salt)))
+}
+
+/// An orthonormal basis (t, b) around the unit vector `n`.
+fn basis(n: V3) -> (V3, V3) {
+    let a = if n.x.abs() > 0.9 {
+        V3::new(0.0, 1.0, 0.0)
+    } else {
+        V3::new(1.0, 0.0, 0.0)
+    };
+    let t = n.cross(a).normalized();
+    (t, n.cross(t))
+}
+
+/// Point `k` of `n` stratified points on the unit disk (a side × side grid of rings of
+/// equal area and angular sectors, jittered by `h`). The strata are visited along
+/// diagonals, so every run of `side` points covers every ring and every sector.
+fn disk_point(k: u32, n: u32, h: u32) -> (f32, f32) {
+    let side = (n as f32).sqrt().ceil().max(1.0) as u32;
+    let (i, j) = (k % side, (k / side + k % side) % side);
+    let u = (i as f32 + unit(h)) / side as f32;
+    let v = (j as f32 + unit(hash(h))) / side as f32;
+    let r = u.sqrt();
+    let phi = 2.0 * std::f32::consts::PI * v;
+    (r * phi.cos(), r * phi.sin())
 }
 
 impl Tracer<'_> {
     /// Radiance (cd/m²) arriving along `ray`, and the material seen ([`MISS`] for none).
     pub(crate) fn radiance(&self, ray: &Ray) -> (V3, u32) {
+        self.radiance_at_depth(ray, 0)
+    }
+
+    /// Fraction of the light `light` seen from `origin` (1 lit, 0 shadowed): one ray to a
+    /// point light, [`SOFT_SHADOW_RAYS`] to the disk of a sphere light.
+    fn visibility(
+        &self,
+        origin: V3,
+        light: &PreparedLight,
+        to_light: V3,
+        distance: f32,
+        eps: f32,
+    ) -> f32 {
+        let scene = self.scene;
+        let soft = self.soft_shadow_radius > 0.0 && distance.is_finite();
+        if !soft {
+            let shadow = Ray {
+                origin,
+                dir: to_light,
+                t_min: 0.0,
+                t_max: if distance.is_finite() {
+                    distance - 2.0 * eps
+                } else {
+                    f32::INFINITY
+                },
+            };
+            return if shadow.t_max > 0.0 && scene.bvh.occluded(&shadow) {
+                0.0
+            } else {
+                1.0
+            };
+        }
+        let (t, b) = basis(to_light);
+        let r = self.soft_shadow_radius;
+        let seed = point_seed(origin, light.position.x.to_bits());
+        let mut seen = 0u32;
+        for k in 0..SOFT_SHADOW_RAYS {
+            // The first rays, one per quarter of the disk, agree away from a penumbra: then
+            // they stand for all (most points are wholly lit or wholly shadowed).
+            if k == SOFT_SHADOW_PROBE && (seen == 0 || seen == SOFT_SHADOW_PROBE) {
+                return seen as f32 / SOFT_SHADOW_PROBE as f32;
+            }
+            let (dx, dy) = disk_point(
+                k,
+                SOFT_SHADOW_RAYS,
+                hash(seed ^ k.wrapping_mul(0x9e37_79b9)),
+            );
+            let target = light.position + t * (dx * r) + b * (dy * r);
+            let d = target - origin;
+            let len = d.length();
+            if len <= 2.0 * eps {
+                seen += 1;
+                continue;
+            }
+            let shadow = Ray {
+                origin,
+                dir: d * (1.0 / len),
+                t_min: 0.0,
+                t_max: len - 2.0 * eps,
+            };
+            if !scene.bvh.occluded(&shadow) {
+                seen += 1;
+            }
+        }
+        seen as f32 / SOFT_SHADOW_RAYS as f32
+    }
+
+    fn radiance_at_depth(&self, ray: &Ray, depth: u32) -> (V3, u32) {
         let scene = self.scene;
         let Some(hit) = scene.bvh.intersect(ray) else {
             return (self.background, MISS);
@@ -160,22 +274,42 @@ impl Tracer<'_> {
             if f.max_elem() <= 0.0 {
                 continue;
             }
-            if self.shadows {
-                let shadow = Ray {
-                    origin,
-                    dir: inc.to_light,
-                    t_min: 0.0,
-                    t_max: if inc.distance.is_finite() {
-                        inc.distance - 2.0 * eps
-                    } else {
-                        f32::INFINITY
-                    },
-                };
-                if shadow.t_max > 0.0 && scene.bvh.occluded(&shadow) {
-                    continue;
-                }
+            let seen = if self.shadows {
+                self.visibility(origin, light, inc.to_light, inc.distance, eps)
+            } else {
+                1.0
+            };
+            if seen <= 0.0 {
+                continue;
             }
-            out += f.mul_elem(inc.irradiance);
+            out += f.mul_elem(inc.irradiance) * seen;
+        }
+        if depth < self.bounces {
+            // Diffuse indirect light: cosine-weighted rays around the shading normal; the
+            // Lambert estimator is then the diffuse colour times the mean radiance.
+            let diffuse = surf.diffuse_colour();
+            if diffuse.max_elem() > 0.0 {
+                let n = if depth == 0 { INDIRECT_RAYS } else { 1 };
+                let (t, b) = basis(ns);
+                let seed = point_seed(p, depth.wrapping_add(0x51ed_270b));
+                let mut sum = V3::ZERO;
+                for k in 0..n {
+                    let (dx, dy) = disk_point(k, n, hash(seed ^ k.wrapping_mul(0x85eb_ca6b)));
+                    let dz = (1.0 - dx * dx - dy * dy).max(0.0).sqrt();
+                    let dir = (t * dx + b * dy + ns * dz).normalized();
+                    if dir.dot(ng) <= 0.0 {
+                        continue;
+                    }
+                    let bounce = Ray {
+                        origin,
+                        dir,
+                        t_min: 0.0,
+                        t_max: f32::INFINITY,
+                    };
+                    sum += self.radiance_at_depth(&bounce, depth + 1).0;
+                }
+                out += diffuse.mul_elem(sum * (1.0 / n as f32));
+            }
         }
         (out, tri.material)
     }
@@ -280,6 +414,29 @@ pub(crate) fn render_pixels(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn disk_points_cover_every_stratum_and_each_run_every_ring_and_sector() {
+        let side = 4u32;
+        let mut cells = std::collections::HashSet::new();
+        for k in 0..16 {
+            let (x, y) = disk_point(k, 16, hash(k));
+            let r2 = x * x + y * y;
+            assert!(r2 <= 1.0 + 1e-6);
+            let ring = ((r2 * side as f32) as u32).min(side - 1);
+            let phi = y.atan2(x).rem_euclid(2.0 * std::f32::consts::PI);
+            let sector = ((phi / (2.0 * std::f32::consts::PI) * side as f32) as u32).min(side - 1);
+            assert!(cells.insert((ring, sector)), "stratum visited twice at {k}");
+        }
+        assert_eq!(cells.len(), 16);
+        // The first four: four rings and four sectors.
+        let first: Vec<(f32, f32)> = (0..4).map(|k| disk_point(k, 16, hash(k))).collect();
+        let rings: std::collections::HashSet<u32> = first
+            .iter()
+            .map(|(x, y)| ((x * x + y * y) * 4.0) as u32)
+            .collect();
+        assert_eq!(rings.len(), 4);
+    }
 
     fn check_strata(n: u32) {
         let p = Pattern::new(n, 7);

@@ -60,6 +60,39 @@ fn exr_is_linear_and_ignores_the_exposure_png_follows_it() {
 }
 
 #[test]
+fn soft_shadows_and_bounces_only_add_light_where_the_physics_says() {
+    let dir = tempfile::tempdir().unwrap();
+    // One sample per pixel: the same camera rays (adaptive antialiasing would refine
+    // other pixels once the bounce's noise is in).
+    let hard = exr(&run(dir.path(), &["--samples", "1"], "hard.exr"));
+    let soft = exr(&run(
+        dir.path(),
+        &["--samples", "1", "--soft-shadows", "0.3"],
+        "soft.exr",
+    ));
+    let bounced = exr(&run(
+        dir.path(),
+        &["--samples", "1", "--bounces", "1"],
+        "bounce.exr",
+    ));
+    // Soft shadows move light from lit edges into shadows: the picture's mean stays
+    // within a few per cent; bounces only add light, everywhere.
+    let (h, s, b) = (
+        mean_luminance(&hard),
+        mean_luminance(&soft),
+        mean_luminance(&bounced),
+    );
+    assert!((s / h - 1.0).abs() < 0.05, "soft {s} vs hard {h}");
+    assert!(b > 1.05 * h, "bounced {b} vs direct {h}");
+    let darker = hard
+        .pixels()
+        .zip(bounced.pixels())
+        .filter(|(p, q)| q[1] + 1e-4 < p[1])
+        .count();
+    assert_eq!(darker, 0, "a bounce never darkens a pixel");
+}
+
+#[test]
 fn a_rig_xml_renders_as_the_rig_made_on_the_fly() {
     let dir = tempfile::tempdir().unwrap();
     let rig = dir.path().join("rig.xml");
@@ -141,6 +174,10 @@ fn bad_input_is_one_line_and_a_status() {
     assert!(String::from_utf8_lossy(&out.get_output().stderr).contains("WIDTHxHEIGHT"));
     let e = fails(&["--camera", "nope", "-o", &d("x.png")], 2);
     assert!(e.contains("nope") && e.contains("cam_main"), "{e}");
+    let e = fails(&["--bounces", "9", "-o", &d("x.png")], 2);
+    assert!(e.contains("--bounces") && e.contains("0 to 8"), "{e}");
+    let e = fails(&["--soft-shadows", "-0.5", "-o", &d("x.png")], 2);
+    assert!(e.contains("--soft-shadows"), "{e}");
     let e = fails(&["-o", &d("x.mp4")], 2);
     assert!(e.contains(".png or .exr"), "{e}");
     // Not a scene, not a glTF, a truncated GLB.
