@@ -61,6 +61,7 @@ pub struct RigTrack {
 pub mod gltf;
 pub mod merge;
 pub mod report;
+pub mod timeline;
 pub mod xml;
 
 impl Role {
