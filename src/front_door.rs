@@ -156,6 +156,9 @@ pub struct Analysed {
     pub kind: ReferenceKind,
     /// The stencil preview (the stencil blended over the still), when asked for.
     pub stencil_preview: Option<image::RgbImage>,
+    /// The still itself as the analyser decoded it (8-bit sRGB, EXIF orientation applied),
+    /// when the stencil preview is asked for (the contact sheet shows both).
+    pub picture: Option<image::RgbImage>,
 }
 
 /// Progress of [`analyse`] and [`analyse_batch`], for a progress bar.
@@ -272,10 +275,14 @@ fn analyse_still(reference: &Reference, options: &AnalyseOptions) -> Result<Anal
     }
     .map_err(failed)?;
     let report = analysis::analyse(&decoded, &name, &options.still).map_err(failed)?;
-    let stencil_preview = if options.stencil_preview {
-        Some(analysis::stencil_preview(&decoded, &report).map_err(failed)?)
+    let (stencil_preview, picture) = if options.stencil_preview {
+        let preview = analysis::stencil_preview(&decoded, &report).map_err(failed)?;
+        let samples = decoded.pixels.len();
+        let bytes = (0..samples).map(|i| decoded.pixels.srgb8(i)).collect();
+        let picture = image::RgbImage::from_raw(decoded.width, decoded.height, bytes);
+        (Some(preview), picture)
     } else {
-        None
+        (None, None)
     };
     let mut lighting = Lighting::new(vec![report.analysis]);
     lighting.warnings = report
@@ -291,6 +298,7 @@ fn analyse_still(reference: &Reference, options: &AnalyseOptions) -> Result<Anal
         lighting,
         kind: ReferenceKind::Still,
         stencil_preview,
+        picture,
     })
 }
 
@@ -315,6 +323,7 @@ fn analyse_clip(
         lighting: outcome.lighting,
         kind: ReferenceKind::Clip,
         stencil_preview: None,
+        picture: None,
     })
 }
 
@@ -802,7 +811,25 @@ pub fn render_scene(
     options
         .check()
         .map_err(|e| Error::InvalidOption(format!("size: {e}")))?;
-    let prepared = match (&scene.gltf, rig) {
+    let prepared = prepare_render_scene(scene, rig)?;
+    render::render(&prepared, options).map_err(|e| match e {
+        e @ render::RenderError::UnknownCamera { .. } => {
+            Error::InvalidOption(format!("camera: {e}"))
+        }
+        e => failed(e),
+    })
+}
+
+/// The render scene of `scene` lit by `rig` (as [`render_scene`] renders it).
+fn prepare_render_scene(
+    scene: &LoadedScene,
+    rig: Option<&RigDocument>,
+) -> Result<render::RenderScene> {
+    let failed = |source| Error::Render {
+        file: scene.name.clone(),
+        source,
+    };
+    match (&scene.gltf, rig) {
         (Some(file), Some(doc)) => {
             let bytes = rig::merge::merge(file, doc, rig::gltf::Container::Glb).map_err(|e| {
                 Error::Rig {
@@ -822,13 +849,65 @@ pub fn render_scene(
         (None, Some(doc)) => render::RenderScene::from_rig(&scene.scene, doc),
         (None, None) => render::RenderScene::from_scene(&scene.scene),
     }
-    .map_err(failed)?;
-    render::render(&prepared, options).map_err(|e| match e {
-        e @ render::RenderError::UnknownCamera { .. } => {
-            Error::InvalidOption(format!("camera: {e}"))
+    .map_err(failed)
+}
+
+/// Render a movie of `rig`'s light track on `scene` to `output` (`.mp4`, `.mkv`, ...;
+/// `docs/render.md`, "Movies"): one frame per output frame, the lights interpolated within
+/// shots and switched at cuts ([`crate::rig::RigTrack::at`]). `reference` is the clip the
+/// track was read from: its frame rate and length, and with `options.beside` its frames
+/// next to the render. A rig of alternatives gives a still movie of its best rig.
+/// `progress(done, total)` after every frame.
+pub fn render_movie(
+    scene: &LoadedScene,
+    rig: &RigDocument,
+    reference: Option<&Path>,
+    output: &Path,
+    options: &crate::movie::MovieOptions,
+    progress: &mut dyn FnMut(u64, u64),
+) -> Result<crate::movie::MovieReport> {
+    use crate::movie::MovieError;
+    options
+        .render
+        .check()
+        .map_err(|e| Error::InvalidOption(format!("size: {e}")))?;
+    let track = match &rig.content {
+        RigContent::Track(t) => t.clone(),
+        RigContent::Alternatives(v) => rig::RigTrack {
+            keys: v.first().map(|r| (0.0, r.clone())).into_iter().collect(),
+            cuts: Vec::new(),
+        },
+    };
+    let prepared = prepare_render_scene(scene, Some(rig))?;
+    let video_error = |file: &Path, source: VideoError| match source {
+        VideoError::InvalidOption { name, message } => {
+            Error::InvalidOption(format!("{name}: {message}"))
         }
-        e => failed(e),
-    })
+        source => Error::Video {
+            file: file.display().to_string(),
+            source,
+        },
+    };
+    crate::movie::render_movie(&prepared, &track, reference, output, options, progress).map_err(
+        |e| match e {
+            MovieError::Reference(source) => {
+                video_error(reference.unwrap_or(Path::new("reference")), source)
+            }
+            MovieError::Output(source) => video_error(output, source),
+            MovieError::Render(e @ render::RenderError::UnknownCamera { .. }) => {
+                Error::InvalidOption(format!("camera: {e}"))
+            }
+            MovieError::Render(source) => Error::Render {
+                file: scene.name.clone(),
+                source,
+            },
+            MovieError::EmptyTrack => Error::Rig {
+                file: rig.source.clone(),
+                source: rig::RigError::Empty,
+            },
+            MovieError::Option(message) => Error::InvalidOption(message),
+        },
+    )
 }
 
 /// A rendered frame as the bytes of a picture file; PNG is exposed by `exposure_ev` (0 =
@@ -939,6 +1018,21 @@ pub fn write_figure(
             encode_png(&study::figure::to_image(&figure, &fonts))
         }
     }
+}
+
+/// The contact sheet of a render as PNG bytes (`docs/render.md`, "The contact sheet"):
+/// the reference, the render and the stencil preview side by side, annotated with the
+/// analysis and the rig. Needs DejaVu Sans (Debian's `fonts-dejavu-core`).
+pub fn contact_sheet(input: &crate::sheet::SheetInput) -> Result<Vec<u8>> {
+    let fonts = study::figure::Fonts::system().map_err(|cause| Error::Io {
+        file: "font".into(),
+        cause,
+    })?;
+    let image = crate::sheet::draw(input, &fonts).map_err(|e| Error::Io {
+        file: "sheet".into(),
+        cause: e.to_string(),
+    })?;
+    encode_png(&image)
 }
 
 /// An image as PNG bytes (for stencil previews).

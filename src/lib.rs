@@ -61,10 +61,12 @@ pub mod analysis;
 pub mod files;
 pub mod fuzzy;
 pub mod geometry;
+pub mod movie;
 pub mod protocol;
 pub mod render;
 pub mod rig;
 pub mod scene;
+pub mod sheet;
 pub(crate) mod simd;
 pub(crate) use simd::wide_fn;
 pub mod spice;
@@ -77,12 +79,12 @@ pub(crate) mod xmldom;
 
 pub use error::{Error, Result};
 pub use front_door::{
-    analyse, analyse_batch, analyse_with_progress, compare_ratings, encode_png, evaluate_fis,
-    light_scene, load_fis, load_scene, read_fis, read_lighting, read_lighting_bytes, read_ratings,
-    read_rig, reference_kind, render_scene, rig_report, write_figure, write_fis, write_lighting,
-    write_render, write_rig, write_rig_lights, AnalyseOptions, Analysed, FigureFormat, FisFormat,
-    FisRole, LightFormat, LightOptions, Lit, LoadedScene, PictureFormat, Progress, Reference,
-    ReferenceKind, RigFormat,
+    analyse, analyse_batch, analyse_with_progress, compare_ratings, contact_sheet, encode_png,
+    evaluate_fis, light_scene, load_fis, load_scene, read_fis, read_lighting, read_lighting_bytes,
+    read_ratings, read_rig, reference_kind, render_movie, render_scene, rig_report, write_figure,
+    write_fis, write_lighting, write_render, write_rig, write_rig_lights, AnalyseOptions, Analysed,
+    FigureFormat, FisFormat, FisRole, LightFormat, LightOptions, Lit, LoadedScene, PictureFormat,
+    Progress, Reference, ReferenceKind, RigFormat,
 };
 pub use protocol::Lighting;
 pub use rig::RigDocument;

@@ -1,8 +1,12 @@
 //! `elum render`: render a scene lit by a rig (issue 12's renderer, docs/render.md).
 
-use super::{output, rig::lighting_of, warn, Stop};
-use elumination::render::{RenderOptions, MAX_SAMPLES};
-use elumination::{LightOptions, PictureFormat, RigDocument};
+use super::{output, progress, rig::lighting_of, warn, Stop};
+use elumination::movie::MovieOptions;
+use elumination::render::{RenderOptions, ToneMapping, MAX_SAMPLES};
+use elumination::sheet::SheetInput;
+use elumination::{
+    AnalyseOptions, LightOptions, Lighting, PictureFormat, Reference, ReferenceKind, RigDocument,
+};
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
@@ -52,9 +56,9 @@ pub struct RenderArgs {
     pub size: (u32, u32),
 
     /// Camera rays per pixel, 1-4096 (a jittered grid; with adaptive antialiasing only
-    /// where a pixel's neighbourhood shows an edge).
-    #[arg(long, value_name = "N", default_value_t = RenderOptions::default().samples)]
-    pub samples: u32,
+    /// where a pixel's neighbourhood shows an edge). Default: 4 for pictures, 1 for movies.
+    #[arg(long, value_name = "N")]
+    pub samples: Option<u32>,
 
     /// Exposure of the PNG in EV stops (0 = Blender's exposure 0 for the same glTF; +1
     /// doubles the brightness). Ignored for EXR.
@@ -70,10 +74,35 @@ pub struct RenderArgs {
     #[arg(long)]
     pub no_shadows: bool,
 
-    /// Output picture: .png (sRGB, exposed, tone-mapped) or .exr (linear cd/m²). Never
-    /// overwrites an input.
+    /// Also draw a contact sheet (PNG): the reference, the render and the stencil preview
+    /// side by side, annotated with θ, β, the entropy, the setup, the hues and the key/fill
+    /// ratio. Pictures only.
+    #[arg(long, value_name = "SHEET_PNG")]
+    pub sheet: Option<PathBuf>,
+
+    /// Movies: frames per second (default: the reference clip's rate, else the track's key
+    /// rate).
+    #[arg(long, value_name = "F")]
+    pub fps: Option<f64>,
+
+    /// Movies: put the reference clip (left) next to the render (right), frame-synchronised;
+    /// the movie is twice as wide as --size.
+    #[arg(long)]
+    pub beside: bool,
+
+    /// Output picture: .png (sRGB, exposed, tone-mapped) or .exr (linear cd/m²), or a movie
+    /// of a light track: .mp4, .mkv or .mov (H.264, else MPEG-4 Part 2; yuv420p, so an even
+    /// --size). Never overwrites an input.
     #[arg(short = 'o', long = "output", value_name = "FILE")]
     pub output: PathBuf,
+}
+
+/// Whether the output names a movie (by its extension).
+fn is_movie(path: &Path) -> bool {
+    path.extension()
+        .and_then(|e| e.to_str())
+        .map(str::to_ascii_lowercase)
+        .is_some_and(|e| matches!(e.as_str(), "mp4" | "mkv" | "mov"))
 }
 
 fn parse_size(text: &str) -> Result<(u32, u32), String> {
@@ -99,17 +128,39 @@ fn execute(args: &RenderArgs) -> Result<ExitCode, Stop> {
         .map(PathBuf::as_path)
         .collect();
     output::refuse_inputs(Some(&args.output), &inputs)?;
-    let format = PictureFormat::from_path(&args.output).map_err(|e| Stop::Usage(e.to_string()))?;
-    if args.samples > MAX_SAMPLES {
+    if let Some(sheet) = &args.sheet {
+        output::refuse_inputs(Some(sheet), &inputs)?;
+    }
+    let movie = is_movie(&args.output);
+    let format = if movie {
+        None
+    } else {
+        Some(PictureFormat::from_path(&args.output).map_err(|e| Stop::Usage(e.to_string()))?)
+    };
+    if movie && args.sheet.is_some() {
+        return Err(Stop::Usage(
+            "--sheet: the contact sheet is drawn for pictures (.png, .exr), not movies".into(),
+        ));
+    }
+    if !movie && (args.beside || args.fps.is_some()) {
+        return Err(Stop::Usage(
+            "--beside and --fps are for movies (-o OUT.mp4, .mkv or .mov)".into(),
+        ));
+    }
+    let samples = args.samples.unwrap_or(if movie {
+        MovieOptions::default().render.samples
+    } else {
+        RenderOptions::default().samples
+    });
+    if samples > MAX_SAMPLES {
         return Err(Stop::Usage(format!(
-            "--samples: {} is more than {MAX_SAMPLES}",
-            args.samples
+            "--samples: {samples} is more than {MAX_SAMPLES}"
         )));
     }
     let options = RenderOptions {
         width: args.size.0,
         height: args.size.1,
-        samples: args.samples,
+        samples,
         shadows: !args.no_shadows,
         camera: args.camera.clone(),
         ..RenderOptions::default()
@@ -132,21 +183,163 @@ fn execute(args: &RenderArgs) -> Result<ExitCode, Stop> {
     let scene = elumination::load_scene(scene_path.as_deref())?;
     // A glTF that holds lights (the output of `elum rig`, a lit set) renders with them.
     let own_lights = scene.gltf.is_some() && !scene.scene.lights.is_empty();
+    // What the sheet shows of the reference (a still's picture and stencil preview).
+    let mut reference = SheetReference::default();
     let rig_doc = match rig_doc {
         Some(doc) => Some(doc),
         None if args.lighting.is_none() && args.from.is_none() && own_lights => None,
         None => {
-            let (lighting, source) = lighting_of(args.lighting.as_deref(), args.from.as_deref())?;
+            let (lighting, source) = if args.sheet.is_some() && args.lighting.is_none() {
+                reference_for_sheet(args.from.as_deref(), &mut reference)?
+            } else {
+                lighting_of(args.lighting.as_deref(), args.from.as_deref())?
+            };
             let lit =
                 elumination::light_scene(&scene, &lighting, &source, &LightOptions::default())?;
             for w in &lit.warnings {
                 warn(None, None, w);
             }
+            reference.lighting = Some(lighting);
             Some(lit.document)
         }
+    };
+    let Some(format) = format else {
+        return render_movie(args, &scene, rig_doc, reference.lighting.as_ref(), options);
     };
     let frame = elumination::render_scene(&scene, rig_doc.as_ref(), &options)?;
     let bytes = elumination::write_render(&frame, format, args.exposure)?;
     output::write(Some(&args.output), &bytes)?;
+    if let Some(sheet) = &args.sheet {
+        let render = frame.to_rgb8(&ToneMapping {
+            exposure_ev: args.exposure,
+            ..ToneMapping::default()
+        });
+        let note = match (&reference.picture, &args.rig, &args.lighting, &args.from) {
+            (Some(_), ..) => None,
+            (None, Some(rig), ..) => Some(format!(
+                "no reference image: rendered from the rig {} (the sheet shows the render and \
+                 the rig)",
+                rig.display()
+            )),
+            (None, None, Some(light), _) => Some(format!(
+                "no reference image: rigged from the light document {}",
+                light.display()
+            )),
+            (None, None, None, Some(from)) => Some(format!(
+                "no reference image: {} is a clip; the render shows its track's first key",
+                from.display()
+            )),
+            (None, None, None, None) => {
+                Some("no reference image: rendered with the scene's own lights".to_string())
+            }
+        };
+        let source = reference.name.clone().unwrap_or_else(|| "-".into());
+        let title = format!("{source}  →  {}", scene.name);
+        let input = SheetInput {
+            reference: reference.picture.as_ref(),
+            render: &render,
+            stencil: reference.stencil.as_ref(),
+            analysis: reference.lighting.as_ref().and_then(|l| l.analyses.first()),
+            rig: rig_doc.as_ref().and_then(|d| d.best()),
+            note: note.as_deref(),
+            title: &title,
+        };
+        let bytes = elumination::contact_sheet(&input)?;
+        output::write(Some(sheet), &bytes)?;
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+/// The reference as the contact sheet shows it.
+#[derive(Default)]
+struct SheetReference {
+    name: Option<String>,
+    picture: Option<image::RgbImage>,
+    stencil: Option<image::RgbImage>,
+    lighting: Option<Lighting>,
+}
+
+/// The lighting of `--from` (or the bundled still), analysed with the stencil preview that
+/// the sheet shows; a clip has none.
+fn reference_for_sheet(
+    from: Option<&Path>,
+    sheet: &mut SheetReference,
+) -> Result<(Lighting, String), Stop> {
+    let reference = match from {
+        Some(path) => Reference::File(path.to_path_buf()),
+        None => Reference::Default,
+    };
+    let options = AnalyseOptions {
+        stencil_preview: true,
+        ..AnalyseOptions::default()
+    };
+    let analysed = elumination::analyse(&reference, &options)?;
+    for w in &analysed.lighting.warnings {
+        warn(Some(&w.source), w.time, &w.message);
+    }
+    sheet.name = Some(reference.name());
+    sheet.picture = analysed.picture;
+    sheet.stencil = analysed.stencil_preview;
+    Ok((analysed.lighting, reference.name()))
+}
+
+/// The clip a movie's track was read from: `--from`, else the rig's source, else the light
+/// document's first analysis's source, when that file is there and is a clip.
+fn reference_clip(
+    args: &RenderArgs,
+    rig: &RigDocument,
+    lighting: Option<&Lighting>,
+) -> Option<PathBuf> {
+    let analysed = lighting
+        .and_then(|l| l.analyses.first())
+        .map(|a| PathBuf::from(&a.source));
+    [
+        args.from.clone(),
+        Some(PathBuf::from(&rig.source)),
+        analysed,
+    ]
+    .into_iter()
+    .flatten()
+    .find(|p| matches!(elumination::reference_kind(p), Ok(ReferenceKind::Clip)))
+}
+
+fn render_movie(
+    args: &RenderArgs,
+    scene: &elumination::LoadedScene,
+    rig: Option<RigDocument>,
+    lighting: Option<&Lighting>,
+    options: RenderOptions,
+) -> Result<ExitCode, Stop> {
+    let Some(rig) = rig else {
+        return Err(Stop::Usage(
+            "a movie renders a light track: give --from CLIP, --lighting TRACK.xml or --rig \
+             TRACK.xml"
+                .into(),
+        ));
+    };
+    let reference = reference_clip(args, &rig, lighting);
+    let movie = MovieOptions {
+        render: options,
+        exposure_ev: args.exposure,
+        fps: args.fps,
+        beside: args.beside,
+    };
+    let bar = progress::bar(0, "rendering", true);
+    let mut on_frame = |done: u64, total: u64| {
+        if bar.length() != Some(total) {
+            bar.set_length(total);
+        }
+        bar.set_position(done);
+    };
+    let result = elumination::render_movie(
+        scene,
+        &rig,
+        reference.as_deref(),
+        &args.output,
+        &movie,
+        &mut on_frame,
+    );
+    bar.finish_and_clear();
+    result?;
     Ok(ExitCode::SUCCESS)
 }

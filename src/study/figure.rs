@@ -375,6 +375,16 @@ impl Fonts {
         }
         Err("no DejaVu Sans font found for the PNG: install Debian's fonts-dejavu-core".into())
     }
+
+    /// DejaVu Sans (also used by the render's contact sheet, [`crate::sheet`]).
+    pub fn regular(&self) -> &ab_glyph::FontVec {
+        &self.regular
+    }
+
+    /// DejaVu Sans Bold.
+    pub fn bold(&self) -> &ab_glyph::FontVec {
+        &self.bold
+    }
 }
 
 /// Draw the figure to an RGB image.

@@ -22,6 +22,8 @@
 pub(crate) mod convert;
 pub(crate) mod cuts;
 pub(crate) mod decode;
+pub(crate) mod encode;
+pub(crate) mod frames;
 pub(crate) mod pipeline;
 pub(crate) mod probe;
 pub(crate) mod sampler;
@@ -33,6 +35,8 @@ use std::path::Path;
 use crate::protocol::{Analysis, Lighting};
 
 pub use cuts::DEFAULT_CUT_THRESHOLD;
+pub use encode::{available_codec, MovieWriter, VideoCodec};
+pub use frames::ClipFrames;
 pub use pipeline::analyse_clip_with;
 pub use probe::{probe, MediaKind, VideoInfo};
 

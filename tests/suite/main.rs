@@ -20,6 +20,7 @@ mod analysis {
 mod cli {
     mod analyze;
     mod fis;
+    mod movie;
     mod render;
     mod rig;
     mod video;
