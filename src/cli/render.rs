@@ -147,6 +147,12 @@ fn execute(args: &RenderArgs) -> Result<ExitCode, Stop> {
             "--beside and --fps are for movies (-o OUT.mp4, .mkv or .mov)".into(),
         ));
     }
+    if movie && (args.size.0 % 2 == 1 || args.size.1 % 2 == 1) {
+        return Err(Stop::Usage(format!(
+            "--size: a movie (yuv420p) needs an even width and height, not {}x{}",
+            args.size.0, args.size.1
+        )));
+    }
     let samples = args.samples.unwrap_or(if movie {
         MovieOptions::default().render.samples
     } else {

@@ -225,7 +225,6 @@ fn bad_movie_input_is_one_line_and_a_failure() {
         let out = elum()
             .current_dir(dir.path())
             .arg("render")
-            .args(["--size", "160x90"])
             .args(&args)
             .output()
             .unwrap();
