@@ -135,8 +135,7 @@ impl ClipFrames {
         if self.current.is_none() {
             self.current = self.next();
         }
-        loop {
-            let Some(next) = self.next() else { break };
+        while let Some(next) = self.next() {
             if next.0 <= t + 1e-9 {
                 self.current = Some(next);
             } else {
