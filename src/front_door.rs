@@ -789,7 +789,7 @@ impl PictureFormat {
             Some("png") => Ok(PictureFormat::Png),
             Some("exr") => Ok(PictureFormat::Exr),
             _ => Err(Error::InvalidOption(format!(
-                "output: {}: the picture format follows the extension: .png or .exr",
+                "output: {}: the format follows the extension: .png or .exr (or a movie: .mp4, .mkv, .mov)",
                 path.display()
             ))),
         }

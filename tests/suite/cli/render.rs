@@ -141,8 +141,8 @@ fn bad_input_is_one_line_and_a_status() {
     assert!(String::from_utf8_lossy(&out.get_output().stderr).contains("WIDTHxHEIGHT"));
     let e = fails(&["--camera", "nope", "-o", &d("x.png")], 2);
     assert!(e.contains("nope") && e.contains("cam_main"), "{e}");
-    let e = fails(&["-o", &d("x.mp4")], 2);
-    assert!(e.contains(".png or .exr"), "{e}");
+    let e = fails(&["-o", &d("x.gif")], 2);
+    assert!(e.contains(".png or .exr") && e.contains(".mp4"), "{e}");
     // Not a scene, not a glTF, a truncated GLB.
     let e = fails(
         &[
