@@ -178,8 +178,8 @@ fn bad_input_is_one_line_and_a_status() {
     assert!(e.contains("--bounces") && e.contains("0 to 8"), "{e}");
     let e = fails(&["--soft-shadows", "-0.5", "-o", &d("x.png")], 2);
     assert!(e.contains("--soft-shadows"), "{e}");
-    let e = fails(&["-o", &d("x.mp4")], 2);
-    assert!(e.contains(".png or .exr"), "{e}");
+    let e = fails(&["-o", &d("x.gif")], 2);
+    assert!(e.contains(".png or .exr") && e.contains(".mp4"), "{e}");
     // Not a scene, not a glTF, a truncated GLB.
     let e = fails(
         &[

@@ -307,6 +307,8 @@ fn custom_decision_fis_grid_spacing_and_range() {
                 .find(|n| n.has_tag_name("Alternative"))
                 .unwrap();
             1.0 / attr(&alt, "keyFillRatio").max(1.0)
+        } else if l.attribute("role") == Some("back") {
+            elumination::spice::BACK_WEIGHT
         } else {
             1.0
         };
