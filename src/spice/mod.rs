@@ -19,6 +19,7 @@
 pub mod bounce;
 pub(crate) mod candidates;
 pub mod decision;
+pub(crate) mod follow;
 pub(crate) mod intensity;
 pub mod rules;
 pub(crate) mod shaping;
@@ -206,6 +207,8 @@ pub struct Planner {
     targets: Vec<Target>,
     /// Per target: the grid points within range, prepared for the candidate search.
     reach: Vec<candidates::Reach>,
+    /// The valid space in continuous coordinates (for the keys of a shot).
+    space: follow::Space,
     options: Options,
     warnings: Vec<String>,
 }
@@ -304,10 +307,12 @@ impl Planner {
             .iter()
             .map(|t| candidates::Reach::new(t.aim, options.range, &grid, &[]))
             .collect();
+        let space = follow::Space::new(room, &camera, &scene.bodies, options.clearance);
         Ok(Planner {
             camera,
             room,
             grid,
+            space,
             targets,
             reach,
             options,
@@ -439,6 +444,101 @@ impl Planner {
             ));
         }
         Ok(Placement { rigs, warnings })
+    }
+}
+
+impl Planner {
+    /// The rig for one key of a shot, placed in continuous space (see [`follow`]).
+    /// `previous` holds each light's direction from its target at the key before, in the same
+    /// shot; `limit` is the turn allowed since then (radians), `None` at a shot's first key.
+    /// Returns the rig and each light's direction, for the next key.
+    pub(crate) fn follow(
+        &self,
+        analysis: &Analysis,
+        previous: &std::collections::HashMap<String, Vec3>,
+        limit: Option<f64>,
+        warnings: &mut Vec<String>,
+    ) -> Result<(Rig, Vec<(String, Vec3)>), SpiceError> {
+        let range = self.options.range;
+        let mut lights = Vec::new();
+        let mut directions = Vec::new();
+        let mut score = 0.0;
+        for (ideal, ti) in self.wanted(analysis) {
+            let (Some(target), Some(reach)) = (self.targets.get(ti), self.reach.get(ti)) else {
+                continue;
+            };
+            let goal = candidates::Goal {
+                target: target.aim,
+                direction: ideal.direction,
+                range,
+            };
+            let held = match (previous.get(&ideal.name), limit) {
+                (Some(&prev), Some(limit)) => self.space.place_following(&goal, prev, limit),
+                _ => None,
+            };
+            // A following light never jumps inside its shot unless nothing in its turn
+            // limit is valid (then it takes the best free place).
+            let placed = match held {
+                Some(h) => Some(h),
+                None => self.place_free(&goal, reach),
+            };
+            let Some(placed) = placed else {
+                let w = format!(
+                    "no valid candidate point within {range} m of {} for the {} light; \
+                     it is left out",
+                    target.name, ideal.name
+                );
+                if !warnings.contains(&w) {
+                    warnings.push(w);
+                }
+                continue;
+            };
+            score += placed.score;
+            directions.push((ideal.name.clone(), placed.direction));
+            lights.push(make_light(&ideal, target, placed.position, range));
+        }
+        if lights.is_empty() {
+            let target = self
+                .targets
+                .first()
+                .map(|t| t.name.clone())
+                .unwrap_or_default();
+            return Err(SpiceError::NoValidPosition { target, range });
+        }
+        Ok((
+            Rig {
+                setup: analysis.setup,
+                lights,
+                score,
+            },
+            directions,
+        ))
+    }
+
+    /// The best place for a goal with no history: the continuous search round its ideal
+    /// direction, or the best grid choice when that scores better (or finds nothing).
+    fn place_free(
+        &self,
+        goal: &candidates::Goal,
+        reach: &candidates::Reach,
+    ) -> Option<follow::Placed> {
+        let continuous = self.space.place_free(goal);
+        if continuous.is_some_and(|c| c.score <= 1e-3) {
+            return continuous;
+        }
+        let grid = reach.choose(goal.direction, 1).first().and_then(|c| {
+            let score = goal.score(c.position)?;
+            Some(follow::Placed {
+                position: c.position,
+                direction: (c.position - goal.target).normalized(),
+                score,
+            })
+        });
+        match (continuous, grid) {
+            (Some(c), Some(g)) if g.score < c.score => Some(g),
+            (Some(c), _) => Some(c),
+            (None, g) => g,
+        }
     }
 }
 

@@ -2,15 +2,20 @@
 //!
 //! One key per analysis, at the analysis's presentation time (so consecutive keys are
 //! DeltaTime apart, as the analyser wrote them). The scene is prepared once (grid, FIS), and
-//! every analysis is shaped and placed with the best rig. Cuts pass through unchanged: the
-//! rig writers step there instead of blending. When the setup changes along the track
+//! every analysis is shaped; its lights are placed in continuous space ([`super::follow`]):
+//! the first key of a shot at the best place for each light, every later key of the shot
+//! from the key before, each light turning by at most theta's step plus
+//! [`super::follow::TURN_MARGIN`] degrees, so the lights move continuously inside a shot and
+//! jump only at its cuts. A shot ends where the analyses' segment changes or a cut falls.
+//! Cuts pass through unchanged: the rig writers step there instead of blending. When the setup changes along the track
 //! (three-point ↔ cross keys), every key still carries every light name of the track: a
 //! light a key does not use is present with intensity 0 at its position from the nearest key
 //! (in time, same segment first) that uses it, so players never interpolate a light into
 //! existence from nowhere.
 
 use super::{Options, Planner, SpiceError, Systems, TrackPlacement};
-use crate::protocol::Lighting;
+use crate::geometry::Vec3;
+use crate::protocol::{Analysis, Lighting};
 use crate::rig::{Rig, RigLight, RigTrack};
 use crate::scene::Scene;
 use std::collections::HashMap;
@@ -36,6 +41,16 @@ pub fn plan_track(
     let single = lighting.analyses.len() == 1;
     let mut keys: Vec<(f64, u32, Rig)> = Vec::with_capacity(lighting.analyses.len());
     let mut last_time = f64::NEG_INFINITY;
+    let mut cut_times: Vec<f64> = lighting
+        .cuts
+        .iter()
+        .map(|c| c.time)
+        .filter(|t| t.is_finite())
+        .collect();
+    cut_times.sort_by(f64::total_cmp);
+    // Each light's direction at the key before, in the current shot.
+    let mut previous: HashMap<String, Vec3> = HashMap::new();
+    let mut before: Option<(&Analysis, u32)> = None;
     for (index, a) in lighting.analyses.iter().enumerate() {
         let (time, segment) = match a.timing {
             Some(t) => (t.time, t.segment),
@@ -53,36 +68,42 @@ pub fn plan_track(
                 message: format!("time {time} is not after the previous time {last_time}"),
             });
         }
-        last_time = time;
-        let mut placed = planner.rigs(a)?;
-        for w in placed.warnings.drain(..) {
-            if !warnings.contains(&w) {
-                warnings.push(w);
-            }
+        // Same shot: same segment and no cut after the key before, up to this one.
+        let limit = before.and_then(|(b, s)| {
+            let cut = cut_times.iter().any(|&c| c > last_time && c <= time);
+            (s == segment && !cut).then(|| turn_limit(b, a))
+        });
+        if limit.is_none() {
+            previous.clear();
         }
-        let Some(rig) = placed.rigs.into_iter().next() else {
-            return Err(SpiceError::InvalidTrack {
-                index,
-                message: "no rig could be placed".into(),
-            });
-        };
+        last_time = time;
+        let (rig, directions) = planner.follow(a, &previous, limit, &mut warnings)?;
+        previous.clear();
+        previous.extend(directions);
+        before = Some((a, segment));
         keys.push((time, segment, rig));
     }
     complete_light_names(&mut keys);
-    let mut cuts: Vec<f64> = lighting
-        .cuts
-        .iter()
-        .map(|c| c.time)
-        .filter(|t| t.is_finite())
-        .collect();
-    cuts.sort_by(f64::total_cmp);
     Ok(TrackPlacement {
         track: RigTrack {
             keys: keys.into_iter().map(|(t, _, r)| (t, r)).collect(),
-            cuts,
+            cuts: cut_times,
         },
         warnings,
     })
+}
+
+/// The turn (radians) a light may make from analysis `a` to the next, `b`, in one shot:
+/// theta's step (the short way round; 0 when either has no dominant direction) plus
+/// [`super::follow::TURN_MARGIN`] degrees.
+fn turn_limit(a: &Analysis, b: &Analysis) -> f64 {
+    let step = if a.direction.dominant && b.direction.dominant {
+        crate::geometry::angular_distance_deg(b.direction.theta, a.direction.theta)
+    } else {
+        0.0
+    };
+    let step = if step.is_finite() { step } else { 0.0 };
+    (step + super::follow::TURN_MARGIN).to_radians()
 }
 
 /// Give every key every light name of the track (absent ones dark; see the module docs).
@@ -180,7 +201,7 @@ fn nearest_in_time(times: &[f64], pool: &[usize], time: f64) -> Option<usize> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::geometry::{Quat, Vec3};
+    use crate::geometry::Quat;
     use crate::protocol::Setup;
     use crate::rig::Role;
     use crate::scene::LightKind;

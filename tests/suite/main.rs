@@ -36,6 +36,7 @@ mod fuzzy {
 mod placement {
     mod fixtures;
     mod rig;
+    mod track;
 }
 
 /// Rig outputs: rig XML, glTF and GLB.

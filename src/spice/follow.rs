@@ -1,0 +1,399 @@
+//! Continuous light placement for the keys of a shot (`docs/placement.md`, "Video tracks").
+//!
+//! The grid search snaps every light to a 0.5 m lattice, so a track placed key by key makes
+//! the lights hop between lattice points. Inside a shot the lights are instead placed in
+//! continuous space, each key from the one before:
+//!
+//! - **Goal direction.** The light's ideal direction (from the setup shaping), turned from
+//!   the light's previous direction by at most the shot's turn limit: theta's step plus
+//!   [`TURN_MARGIN`] degrees. The first key of a shot has no limit.
+//! - **Distance.** Along the goal direction the light goes as far from the target as the
+//!   range allows while the point stays valid as the grid's points are: inside the room,
+//!   not within the clearance of any object's oriented box, not behind the rearmost object
+//!   (computed exactly, ray against boxes). Walls and the room are convex, so this distance
+//!   moves continuously with the direction.
+//! - **Blocked.** When that point scores badly (the light would stand close to its target),
+//!   directions round the goal are searched (rings of [`RING_STEP`] degrees) for the best
+//!   score, inside the turn limit for a key that follows a previous one.
+//! - **Hold.** A following light keeps its place when moving would gain less than
+//!   [`HOLD_TOLERANCE`] (so a light whose goal stands still does not drift round the rings),
+//!   and never jumps inside its shot unless nothing within its turn limit is valid.
+//!
+//! The score is the grid's (`candidates::Goal::score`): `|ln(E/N)| + angle to the ideal`.
+
+use super::candidates::{camera_depth, inside_body, rearmost_depth, Goal};
+use crate::geometry::{Aabb, Vec3};
+use crate::scene::{Body, Camera};
+
+/// Degrees a light may turn per key on top of theta's own step.
+pub const TURN_MARGIN: f64 = 4.0;
+/// Angular step (degrees) of the search rings round a blocked direction.
+pub const RING_STEP: f64 = 1.5;
+/// Widest ring (degrees) of a free search.
+pub const FREE_SEARCH: f64 = 90.0;
+/// Score (radians) a light keeps its place by, against a better place the search finds.
+pub const HOLD_TOLERANCE: f64 = 0.02;
+/// A place scoring at most this (radians) is not searched round.
+const GOOD_ENOUGH: f64 = 1e-3;
+/// Nearest a light may stand to its target (metres).
+const MIN_DISTANCE: f64 = 0.05;
+
+/// One object's box grown by the clearance, in its own frame.
+#[derive(Debug, Clone)]
+struct Grown {
+    body: Body,
+    half: Vec3,
+}
+
+/// The valid space of a scene, as the candidate grid defines it.
+#[derive(Debug, Clone)]
+pub struct Space {
+    room: Aabb,
+    camera: Camera,
+    rear: f64,
+    clearance: f64,
+    boxes: Vec<Grown>,
+}
+
+/// A light placed in continuous space.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Placed {
+    pub position: Vec3,
+    /// Unit direction from the target.
+    pub direction: Vec3,
+    pub score: f64,
+}
+
+impl Space {
+    pub fn new(room: Aabb, camera: &Camera, bodies: &[Body], clearance: f64) -> Space {
+        Space {
+            room,
+            camera: camera.clone(),
+            rear: rearmost_depth(camera, bodies),
+            clearance,
+            boxes: bodies
+                .iter()
+                .map(|b| Grown {
+                    body: b.clone(),
+                    half: Vec3::new(
+                        b.dimension.x.abs() * 0.5 + clearance,
+                        b.dimension.y.abs() * 0.5 + clearance,
+                        b.dimension.z.abs() * 0.5 + clearance,
+                    ),
+                })
+                .collect(),
+        }
+    }
+
+    /// Whether a light may stand at `p`: the grid's own tests.
+    pub fn valid(&self, p: Vec3) -> bool {
+        p.is_finite()
+            && self.room.contains(p)
+            && camera_depth(&self.camera, p) <= self.rear
+            && !self
+                .boxes
+                .iter()
+                .any(|g| inside_body(&g.body, p, self.clearance))
+    }
+
+    /// The largest distance `s` in `(MIN_DISTANCE, max]` at which `target + dir s` is valid,
+    /// walking inwards past every grown box the point falls in.
+    pub fn free_distance(&self, target: Vec3, dir: Vec3, max: f64) -> Option<f64> {
+        if !dir.is_finite() || dir == Vec3::ZERO || !max.is_finite() {
+            return None;
+        }
+        let (t, d) = (target.to_array(), dir.to_array());
+        let (lo, hi) = (self.room.min.to_array(), self.room.max.to_array());
+        let mut s = max;
+        let mut enter = 0.0f64;
+        for a in 0..3 {
+            if d[a].abs() < 1e-15 {
+                if t[a] < lo[a] || t[a] > hi[a] {
+                    return None;
+                }
+                continue;
+            }
+            let (u, v) = ((lo[a] - t[a]) / d[a], (hi[a] - t[a]) / d[a]);
+            s = s.min(u.max(v));
+            enter = enter.max(u.min(v));
+        }
+        let along = dir.dot(self.camera.rotation.forward());
+        if along > 0.0 {
+            s = s.min((self.rear - camera_depth(&self.camera, target)) / along);
+        }
+        // Intervals of s inside each grown box (slab test in the box's frame).
+        let intervals: Vec<(f64, f64)> = self
+            .boxes
+            .iter()
+            .filter_map(|g| {
+                let inv = g.body.rotation.conjugate();
+                let o = inv.rotate(target - g.body.position).to_array();
+                let r = inv.rotate(dir).to_array();
+                let h = g.half.to_array();
+                let (mut a, mut b) = (f64::NEG_INFINITY, f64::INFINITY);
+                for k in 0..3 {
+                    if r[k].abs() < 1e-15 {
+                        if o[k].abs() > h[k] {
+                            return None;
+                        }
+                        continue;
+                    }
+                    let (u, v) = ((-h[k] - o[k]) / r[k], (h[k] - o[k]) / r[k]);
+                    a = a.max(u.min(v));
+                    b = b.min(u.max(v));
+                }
+                (a <= b).then_some((a, b))
+            })
+            .collect();
+        // Step inwards out of every box the point is in; each step leaves one box for good.
+        for _ in 0..=intervals.len() {
+            match intervals.iter().find(|(a, b)| *a <= s && s <= *b) {
+                Some(&(a, _)) => s = a - 1e-9 * (1.0 + a.abs()),
+                None => break,
+            }
+        }
+        let floor = enter.max(MIN_DISTANCE);
+        // Rounding at a face: nudge inwards until the exact tests agree.
+        for _ in 0..8 {
+            if s.is_nan() || s <= floor {
+                return None;
+            }
+            if self.valid(target + dir * s) {
+                return Some(s);
+            }
+            s -= 1e-7 * (1.0 + s);
+        }
+        None
+    }
+
+    /// The light at its farthest valid place along `dir`, scored against `goal`.
+    fn along(&self, goal: &Goal, dir: Vec3) -> Option<Placed> {
+        // Just inside the range: at the range itself rounding can put the point past it.
+        let s = self.free_distance(goal.target, dir, goal.range * (1.0 - 1e-12))?;
+        let position = goal.target + dir * s;
+        let score = goal.score(position)?;
+        Some(Placed {
+            position,
+            direction: dir,
+            score,
+        })
+    }
+
+    /// The best place for `goal` among directions round `centre` up to `widest` degrees,
+    /// keeping only directions within `limit` (unit direction, radians) when given.
+    fn search(
+        &self,
+        goal: &Goal,
+        centre: Vec3,
+        widest: f64,
+        limit: Option<(Vec3, f64)>,
+    ) -> Option<Placed> {
+        let allowed = |d: Vec3| limit.is_none_or(|(prev, l)| angle(prev, d) <= l + 1e-12);
+        let mut best = self.along(goal, centre).filter(|p| allowed(p.direction));
+        if best.is_some_and(|b| b.score <= GOOD_ENOUGH) {
+            return best;
+        }
+        let (e1, e2) = perpendiculars(centre);
+        let rings = (widest / RING_STEP).ceil() as usize;
+        for ring in 1..=rings {
+            let a = (ring as f64 * RING_STEP).min(widest).to_radians();
+            let (sa, ca) = a.sin_cos();
+            // An even count: the rings of a mirrored direction are the mirrored rings.
+            let count = ((std::f64::consts::TAU * sa / RING_STEP.to_radians() / 2.0).ceil()
+                as usize)
+                .clamp(4, 120)
+                * 2;
+            for j in 0..count {
+                let phi = std::f64::consts::TAU * j as f64 / count as f64;
+                let d = (centre * ca + (e1 * phi.cos() + e2 * phi.sin()) * sa).normalized();
+                if !allowed(d) {
+                    continue;
+                }
+                if let Some(p) = self.along(goal, d) {
+                    if best.is_none_or(|b| p.score < b.score) {
+                        best = Some(p);
+                    }
+                }
+            }
+        }
+        best
+    }
+
+    /// The best free place for `goal`: its ideal direction, else the best of the rings round
+    /// it.
+    pub fn place_free(&self, goal: &Goal) -> Option<Placed> {
+        self.search(goal, goal.direction, FREE_SEARCH, None)
+    }
+
+    /// The place of a light that was at direction `previous` one key ago and may turn by at
+    /// most `limit` radians: along its ideal direction turned from `previous` by at most the
+    /// limit, else the best of the rings round that within the limit. `None` when nothing in
+    /// the limit is valid.
+    pub fn place_following(&self, goal: &Goal, previous: Vec3, limit: f64) -> Option<Placed> {
+        let centre = turn_towards(previous, goal.direction, limit);
+        let moved = self.search(
+            goal,
+            centre,
+            limit.to_degrees() * 2.0,
+            Some((previous, limit)),
+        );
+        // Stay where it was unless moving scores better: a light whose goal does not move
+        // does not drift round the search's rings.
+        match (self.along(goal, previous), moved) {
+            (Some(stay), Some(m)) if stay.score <= m.score + HOLD_TOLERANCE => Some(stay),
+            (stay, None) => stay,
+            (_, m) => m,
+        }
+    }
+}
+
+/// Angle (radians) between unit vectors.
+pub fn angle(a: Vec3, b: Vec3) -> f64 {
+    a.dot(b).clamp(-1.0, 1.0).acos()
+}
+
+/// `from` turned towards `to` (unit vectors) by at most `limit` radians.
+pub fn turn_towards(from: Vec3, to: Vec3, limit: f64) -> Vec3 {
+    let a = angle(from, to);
+    if a <= limit {
+        return to;
+    }
+    let mut w = to - from * from.dot(to);
+    if w.length() < 1e-9 {
+        w = perpendiculars(from).0;
+    }
+    let w = w.normalized();
+    let (s, c) = limit.sin_cos();
+    (from * c + w * s).normalized()
+}
+
+/// Two unit vectors perpendicular to `d` and to each other.
+fn perpendiculars(d: Vec3) -> (Vec3, Vec3) {
+    let helper = if d.y.abs() < 0.9 { Vec3::Y } else { Vec3::X };
+    let e1 = helper.cross(d).normalized();
+    let e2 = d.cross(e1).normalized();
+    (e1, e2)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::geometry::Quat;
+    use crate::scene::ObjectKind;
+
+    fn space(bodies: Vec<Body>) -> Space {
+        let camera = Camera {
+            name: "cam".into(),
+            position: Vec3::new(0.0, 1.0, 4.0),
+            rotation: Quat::look_rotation(Vec3::new(0.0, 0.0, -1.0), Vec3::Y),
+            yfov: 50.0,
+            active: true,
+        };
+        let room = Aabb {
+            min: Vec3::new(-2.0, 0.0, -3.0),
+            max: Vec3::new(2.0, 3.0, 5.0),
+        };
+        Space::new(room, &camera, &bodies, 0.25)
+    }
+
+    fn cube(name: &str, pos: [f64; 3], size: f64, turn: f64) -> Body {
+        Body {
+            name: name.into(),
+            kind: ObjectKind::Support,
+            position: Vec3::from_array(pos),
+            rotation: Quat::from_axis_angle(Vec3::Y, turn.to_radians()),
+            dimension: Vec3::new(size, size, size),
+            surface: None,
+            emotion: None,
+        }
+    }
+
+    #[test]
+    fn free_distance_stops_at_walls_boxes_and_the_rearmost_depth() {
+        let s = space(vec![cube("supp_a", [0.0, 1.0, 0.0], 0.4, 30.0)]);
+        let t = Vec3::new(0.0, 1.0, 0.0);
+        // Towards +x the wall at 2 ends it; the target's own grown box (0.45 half) is left.
+        let d = s.free_distance(t, Vec3::X, 3.0).unwrap();
+        assert!((d - 2.0).abs() < 1e-6, "{d}");
+        // Up: the ceiling at 3 (2 m above).
+        let d = s.free_distance(t, Vec3::Y, 3.0).unwrap();
+        assert!((d - 2.0).abs() < 1e-6, "{d}");
+        // Towards the camera: the range.
+        assert!((s.free_distance(t, Vec3::Z, 3.0).unwrap() - 3.0).abs() < 1e-9);
+        // Away from the camera: the rearmost corner (the box's turned corner, deeper than the
+        // target by its half diagonal only).
+        let d = s.free_distance(t, -Vec3::Z, 3.0);
+        assert!(d.is_none(), "{d:?}");
+        // A box in the way at x = 1.5: the light stops in front of its grown box.
+        let s = space(vec![cube("supp_b", [1.5, 1.0, 0.0], 0.5, 0.0)]);
+        let d = s.free_distance(t, Vec3::X, 3.0).unwrap();
+        assert!((d - 1.0).abs() < 1e-6, "{d}");
+        assert!(s.valid(t + Vec3::X * d));
+        assert!(!s.valid(t + Vec3::X * (d + 1e-3)));
+    }
+
+    #[test]
+    fn free_distance_agrees_with_the_point_tests() {
+        let s = space(vec![
+            cube("supp_a", [0.8, 1.2, 0.6], 0.5, 20.0),
+            cube("supp_b", [-0.9, 0.5, 1.0], 0.7, 50.0),
+        ]);
+        let t = Vec3::new(0.0, 1.0, 0.5);
+        for i in 0..400 {
+            let a = i as f64 * 0.7;
+            let dir = Vec3::new(a.cos(), (a * 0.37).sin(), (a * 1.3).sin()).normalized();
+            match s.free_distance(t, dir, 3.0) {
+                Some(d) => {
+                    assert!(d <= 3.0 && s.valid(t + dir * d), "{dir:?} {d}");
+                    // Farther points along the ray up to the range are invalid.
+                    for k in 1..20 {
+                        let e = d + (3.0 - d) * k as f64 / 20.0;
+                        if e - d > 1e-4 {
+                            assert!(!s.valid(t + dir * e), "{dir:?}: {e} valid past {d}");
+                        }
+                    }
+                }
+                None => {
+                    for k in 1..40 {
+                        let e = 3.0 * k as f64 / 40.0;
+                        assert!(e <= MIN_DISTANCE || !s.valid(t + dir * e), "{dir:?} {e}");
+                    }
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn turning_is_limited_and_exact() {
+        let a = Vec3::X;
+        let b = Vec3::Z;
+        let c = turn_towards(a, b, 10f64.to_radians());
+        assert!((angle(a, c).to_degrees() - 10.0).abs() < 1e-9);
+        assert!((angle(c, b).to_degrees() - 80.0).abs() < 1e-9);
+        assert_eq!(turn_towards(a, b, 2.0), b);
+        // Opposite directions still turn by the limit.
+        let c = turn_towards(a, -a, 0.1);
+        assert!((angle(a, c) - 0.1).abs() < 1e-9);
+    }
+
+    #[test]
+    fn a_following_light_stays_within_its_limit() {
+        let s = space(vec![cube("supp_b", [1.5, 1.0, 0.0], 0.5, 0.0)]);
+        let t = Vec3::new(0.0, 1.0, 0.0);
+        let goal = Goal {
+            target: t,
+            direction: Vec3::X,
+            range: 3.0,
+        };
+        let previous = Vec3::new(1.0, 0.0, 1.0).normalized();
+        let limit = 5f64.to_radians();
+        let p = s.place_following(&goal, previous, limit).unwrap();
+        assert!(angle(previous, p.direction) <= limit + 1e-9);
+        assert!(s.valid(p.position));
+        // Free, it gets round the box: a better score than straight at it.
+        let free = s.place_free(&goal).unwrap();
+        let straight = s.along(&goal, Vec3::X).unwrap();
+        assert!(free.score < straight.score, "{free:?} {straight:?}");
+        assert!(s.valid(free.position));
+    }
+}
