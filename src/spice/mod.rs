@@ -369,25 +369,61 @@ impl Planner {
         out
     }
 
-    /// Ranked rigs (up to `options.alternatives`) for one analysis.
+    /// Ranked rigs (up to `options.alternatives`) for one analysis: the best rig, and for
+    /// more than one the designer alternatives (`docs/placement.md`, Alternatives).
     pub fn rigs(&self, analysis: &Analysis) -> Result<Placement, SpiceError> {
         let n = self.options.alternatives;
-        let range = self.options.range;
+        if n > 1 {
+            return self.designer_rigs(analysis, n);
+        }
         let mut warnings = Vec::new();
+        let rigs = self.grid_rigs(
+            self.wanted(analysis),
+            analysis.setup,
+            n,
+            None,
+            &mut warnings,
+        )?;
+        Ok(Placement { rigs, warnings })
+    }
+
+    /// The `n` best rigs of one set of wanted lights on the grid: each light's ranked
+    /// choices (`n + 2`; with `apart`, only choices at least that many degrees apart seen
+    /// from the target), combined by lowest score sum, no two lights on one point.
+    fn grid_rigs(
+        &self,
+        wanted: Vec<(shaping::IdealLight, usize)>,
+        setup: crate::protocol::Setup,
+        n: usize,
+        apart: Option<f64>,
+        warnings: &mut Vec<String>,
+    ) -> Result<Vec<Rig>, SpiceError> {
+        let range = self.options.range;
         let mut lights: Vec<(shaping::IdealLight, &Target, Vec<candidates::Choice>)> = Vec::new();
-        for (ideal, ti) in self.wanted(analysis) {
+        for (ideal, ti) in wanted {
             let (Some(target), Some(reach)) = (self.targets.get(ti), self.reach.get(ti)) else {
                 continue;
             };
             // `candidates::choose` for the goal (target.aim, ideal.direction, range), on the
             // points prepared once per target.
-            let choices = reach.choose(ideal.direction, n + 2);
+            let choices = match apart {
+                None => reach.choose(ideal.direction, n + 2),
+                Some(degrees) => clusters(
+                    reach.choose(ideal.direction, 4 * n + 8),
+                    target.aim,
+                    degrees,
+                    n + 2,
+                ),
+            };
             if choices.is_empty() {
-                warnings.push(format!(
+                let w = format!(
                     "no valid candidate point within {range} m of {} for the {} light; \
                      it is left out",
                     target.name, ideal.name
-                ));
+                );
+                if !warnings.contains(&w) {
+                    warnings.push(w);
+                }
                 continue;
             }
             lights.push((ideal, target, choices));
@@ -420,7 +456,6 @@ impl Planner {
             }
             true
         });
-        let setup = analysis.setup;
         let rigs = combos
             .into_iter()
             .map(|(score, idx)| Rig {
@@ -436,15 +471,40 @@ impl Planner {
                     .collect(),
             })
             .collect::<Vec<_>>();
-        if rigs.len() < n {
+        if rigs.len() < n && apart.is_none() {
             warnings.push(format!(
                 "only {} distinct rigs fit this scene ({} asked)",
                 rigs.len(),
                 n
             ));
         }
-        Ok(Placement { rigs, warnings })
+        Ok(rigs)
     }
+}
+
+/// Of ranked choices, the first and each later one at least `degrees` (seen from `target`)
+/// from every one kept before it; at most `n`.
+fn clusters(
+    choices: Vec<candidates::Choice>,
+    target: Vec3,
+    degrees: f64,
+    n: usize,
+) -> Vec<candidates::Choice> {
+    let dir = |c: &candidates::Choice| (c.position - target).normalized();
+    let mut kept: Vec<candidates::Choice> = Vec::new();
+    for c in choices {
+        if kept.len() >= n {
+            break;
+        }
+        let d = dir(&c);
+        if kept
+            .iter()
+            .all(|k| follow::angle(dir(k), d).to_degrees() >= degrees)
+        {
+            kept.push(c);
+        }
+    }
+    kept
 }
 
 impl Planner {
@@ -540,6 +600,236 @@ impl Planner {
             (None, g) => g,
         }
     }
+}
+
+/// Two rigs a designer would tell apart: different setups, or some light both have (same
+/// name, same target) at least this many degrees apart, seen from its target.
+pub const DISTINCT_DEGREES: f64 = 15.0;
+/// Degrees a height-band alternative raises (or, from high up, lowers) its keys.
+pub const HEIGHT_BAND_DEGREES: f64 = 25.0;
+/// Highest key elevation (degrees) a height-band alternative raises to; above it lowers.
+pub const HIGHEST_KEY: f64 = 70.0;
+/// The other setup is offered when the entropy is within this of the selector's band
+/// (0.6, 0.65].
+pub const NEAR_BAND: f64 = 0.1;
+/// Score added to a rig of the other setup: this, plus [`OTHER_SETUP_PER_ENTROPY`] times
+/// the entropy's distance outside the selector's band [0.6, 0.65] (0 inside it).
+pub const OTHER_SETUP_PENALTY: f64 = 0.25;
+pub const OTHER_SETUP_PER_ENTROPY: f64 = 5.0;
+
+/// The ways an alternative varies the analysed setup (`docs/placement.md`, Alternatives).
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Variant {
+    mirrored: bool,
+    height: bool,
+    other_setup: bool,
+}
+
+impl Planner {
+    /// The wanted lights of a variant of the analysis.
+    fn variant_lights(&self, analysis: &Analysis, v: Variant) -> Vec<(shaping::IdealLight, usize)> {
+        let mut lights = self.wanted(analysis);
+        for (ideal, ti) in &mut lights {
+            let Some(t) = self.targets.get(*ti) else {
+                continue;
+            };
+            if v.mirrored {
+                let r = shaping::CameraFrame::new(&self.camera, t.aim).right;
+                ideal.direction =
+                    (ideal.direction - r * (2.0 * ideal.direction.dot(r))).normalized();
+            }
+            if v.height
+                && matches!(
+                    ideal.role,
+                    crate::rig::Role::Key | crate::rig::Role::CrossKey
+                )
+            {
+                ideal.direction = other_height_band(ideal.direction);
+            }
+        }
+        lights
+    }
+
+    /// Designer alternatives (`n` > 1): the analysed setup's best rigs over distinct
+    /// candidate clusters, the key mirrored to the other side of the camera axis, the keys
+    /// in another height band, and the other setup when the entropy is near the selector's
+    /// band; ranked by score, each at least [`DISTINCT_DEGREES`] from every better one.
+    fn designer_rigs(&self, analysis: &Analysis, n: usize) -> Result<Placement, SpiceError> {
+        let mut warnings = Vec::new();
+        let base = self.wanted(analysis);
+        let goals: std::collections::HashMap<String, candidates::Goal> = base
+            .iter()
+            .filter_map(|(ideal, ti)| {
+                let t = self.targets.get(*ti)?;
+                Some((
+                    ideal.name.clone(),
+                    candidates::Goal {
+                        target: t.aim,
+                        direction: ideal.direction,
+                        range: self.options.range,
+                    },
+                ))
+            })
+            .collect();
+        let other = other_setup(analysis);
+        // Per variant, in the order a designer would look at them: the analysed setup's
+        // rigs (rank 1 first, then other candidate clusters), the other setup, the key
+        // mirrored, the keys in another height band, then their combinations.
+        let variants = [
+            (false, false, false),
+            (false, false, true),
+            (true, false, false),
+            (false, true, false),
+            (true, true, false),
+            (true, false, true),
+            (false, true, true),
+            (true, true, true),
+        ];
+        let mut groups: Vec<Vec<Rig>> = Vec::with_capacity(variants.len());
+        // The other setup's rigs score from the analysed setup's best: their own placement
+        // score and the penalty on top.
+        let mut best_score = 0.0;
+        for (mirrored, height, other_setup) in variants {
+            let Some(alt) = (if other_setup {
+                other.as_ref()
+            } else {
+                Some(analysis)
+            }) else {
+                continue;
+            };
+            let v = Variant {
+                mirrored,
+                height,
+                other_setup,
+            };
+            let lights = self.variant_lights(alt, v);
+            let mut rigs =
+                self.grid_rigs(lights, alt.setup, n, Some(DISTINCT_DEGREES), &mut warnings)?;
+            for rig in &mut rigs {
+                if other_setup {
+                    rig.score += best_score
+                        + OTHER_SETUP_PENALTY
+                        + OTHER_SETUP_PER_ENTROPY * outside_band(analysis.entropy);
+                } else if mirrored || height {
+                    // Scored by the analysed setup's own goals.
+                    rig.score = rig
+                        .lights
+                        .iter()
+                        .map(|l| {
+                            goals
+                                .get(&l.name)
+                                .and_then(|g| g.score(l.position))
+                                .unwrap_or(std::f64::consts::PI)
+                        })
+                        .sum();
+                }
+            }
+            if groups.is_empty() {
+                best_score = rigs.first().map_or(0.0, |r| r.score);
+            }
+            rigs.sort_by(|a, b| a.score.total_cmp(&b.score));
+            groups.push(rigs);
+        }
+        // Round by round, each variant's best rig not too close to one already picked; then
+        // ranked by score.
+        let mut picked: Vec<Rig> = Vec::with_capacity(n);
+        let mut next = vec![0usize; groups.len()];
+        while picked.len() < n {
+            let mut any = false;
+            for (g, rigs) in groups.iter().enumerate() {
+                if picked.len() >= n {
+                    break;
+                }
+                while let Some(rig) = rigs.get(next[g]) {
+                    next[g] += 1;
+                    if picked.iter().all(|r| distinct(r, rig)) {
+                        picked.push(rig.clone());
+                        any = true;
+                        break;
+                    }
+                }
+            }
+            if !any {
+                break;
+            }
+        }
+        // Stable: rank 1 stays first on a tie.
+        picked.sort_by(|a, b| a.score.total_cmp(&b.score));
+        let rigs = picked;
+        if rigs.len() < n {
+            warnings.push(format!(
+                "only {} distinct rigs fit this scene ({} asked)",
+                rigs.len(),
+                n
+            ));
+        }
+        Ok(Placement { rigs, warnings })
+    }
+}
+
+/// The analysis with the other setup, when its entropy is within [`NEAR_BAND`] of the
+/// selector's band.
+fn other_setup(analysis: &Analysis) -> Option<Analysis> {
+    use crate::analysis::setup::{key_fill_ratio, CROSS_KEYS_ABOVE, THREE_POINT_AT_OR_BELOW};
+    let e = analysis.entropy;
+    let near = THREE_POINT_AT_OR_BELOW - NEAR_BAND..=CROSS_KEYS_ABOVE + NEAR_BAND;
+    if !near.contains(&e) {
+        return None;
+    }
+    let setup = match analysis.setup {
+        crate::protocol::Setup::ThreePoint { .. } => crate::protocol::Setup::CrossKeys,
+        crate::protocol::Setup::CrossKeys => crate::protocol::Setup::ThreePoint {
+            key_fill_ratio: key_fill_ratio(e),
+        },
+    };
+    Some(Analysis {
+        setup,
+        ..analysis.clone()
+    })
+}
+
+/// How far `entropy` lies outside the selector's band [0.6, 0.65] (0 inside).
+fn outside_band(entropy: f64) -> f64 {
+    use crate::analysis::setup::{CROSS_KEYS_ABOVE, THREE_POINT_AT_OR_BELOW};
+    (THREE_POINT_AT_OR_BELOW - entropy)
+        .max(entropy - CROSS_KEYS_ABOVE)
+        .max(0.0)
+}
+
+/// A direction raised by [`HEIGHT_BAND_DEGREES`], or lowered by as much when that would
+/// take it above [`HIGHEST_KEY`]; its compass bearing kept.
+fn other_height_band(d: Vec3) -> Vec3 {
+    let elevation = d.y.clamp(-1.0, 1.0).asin().to_degrees();
+    let to = if elevation + HEIGHT_BAND_DEGREES <= HIGHEST_KEY {
+        elevation + HEIGHT_BAND_DEGREES
+    } else {
+        elevation - HEIGHT_BAND_DEGREES
+    };
+    let h = Vec3::new(d.x, 0.0, d.z).normalized();
+    if h == Vec3::ZERO {
+        return d;
+    }
+    let (s, c) = to.to_radians().sin_cos();
+    (h * c + Vec3::Y * s).normalized()
+}
+
+/// Whether two rigs differ by setup or by [`DISTINCT_DEGREES`] in some light both have.
+pub fn distinct(a: &Rig, b: &Rig) -> bool {
+    if std::mem::discriminant(&a.setup) != std::mem::discriminant(&b.setup) {
+        return true;
+    }
+    a.lights.iter().any(|l| {
+        b.lights
+            .iter()
+            .find(|m| m.name == l.name && m.target == l.target)
+            .is_some_and(|m| {
+                let (x, y) = (
+                    (l.position - l.target).normalized(),
+                    (m.position - m.target).normalized(),
+                );
+                x.dot(y).clamp(-1.0, 1.0).acos().to_degrees() >= DISTINCT_DEGREES
+            })
+    })
 }
 
 /// The added light: needed intensity x range (the paper's rule), FIS 2's spot angle, aimed

@@ -354,3 +354,116 @@ fn a_mirrored_theta_track_mirrors_the_key() {
     assert!(sides > 40, "{sides}");
     assert_smooth("mirrored", &mirrored(&lighting), &mirror.track, 5.0);
 }
+
+#[test]
+fn alternatives_differ_as_a_designer_would_and_rank_by_score() {
+    let options = Options {
+        alternatives: 3,
+        ..Options::default()
+    };
+    for (name, s) in scenes() {
+        let planner = spice::Planner::new(&s, shipped(), options).unwrap();
+        let single = spice::Planner::new(&s, shipped(), Options::default()).unwrap();
+        for a in still_analyses() {
+            let p = planner.rigs(&a).unwrap();
+            let what = format!("{name}, theta {}, entropy {}", a.direction.theta, a.entropy);
+            assert_eq!(p.rigs.len(), 3, "{what}: {:?}", p.warnings);
+            assert_eq!(p.rigs[0], single.rigs(&a).unwrap().rigs[0], "{what}");
+            for w in p.rigs.windows(2) {
+                assert!(
+                    w[0].score <= w[1].score,
+                    "{what}: scores {} {}",
+                    w[0].score,
+                    w[1].score
+                );
+            }
+            for (i, x) in p.rigs.iter().enumerate() {
+                assert_rig_invariants(&s, &planner, x);
+                for (j, y) in p.rigs.iter().enumerate().skip(i + 1) {
+                    let (other, angle) = distance(x, y);
+                    assert!(
+                        other || angle >= 15.0,
+                        "{what}: #{} and #{} differ by {angle:.1} deg",
+                        i + 1,
+                        j + 1
+                    );
+                }
+            }
+            // The other setup is offered only near the selector's band.
+            let other_setup = p
+                .rigs
+                .iter()
+                .any(|r| std::mem::discriminant(&r.setup) != std::mem::discriminant(&a.setup));
+            if (a.entropy - 0.62).abs() > 0.2 {
+                assert!(!other_setup, "{what}");
+            }
+            if (a.entropy - 0.62).abs() < 1e-9 {
+                assert!(other_setup, "{what}");
+            }
+            // The report names what differs from rank 1, for every alternative.
+            let doc = elumination::rig::RigDocument {
+                scene: name.clone(),
+                source: "test".into(),
+                content: elumination::rig::RigContent::Alternatives(p.rigs.clone()),
+            };
+            let report = elumination::rig::report::table16(&doc);
+            let lines: Vec<&str> = report
+                .lines()
+                .filter(|l| l.contains("differs from #1:"))
+                .collect();
+            assert_eq!(lines.len(), 2, "{report}");
+            for (line, rig) in lines.iter().zip(&p.rigs[1..]) {
+                let named = [
+                    "instead of",
+                    "(mirrored)",
+                    "higher",
+                    "lower",
+                    "round its target",
+                ]
+                .iter()
+                .any(|w| line.contains(w));
+                assert!(named, "{what}: {line}");
+                if std::mem::discriminant(&rig.setup) != std::mem::discriminant(&a.setup) {
+                    assert!(line.contains("instead of"), "{line}");
+                }
+            }
+        }
+    }
+}
+
+#[test]
+fn the_mirrored_and_higher_alternatives_are_there_and_named() {
+    let options = Options {
+        alternatives: 4,
+        ..Options::default()
+    };
+    let s = symmetric_cornell();
+    let planner = spice::Planner::new(&s, fixed(), options).unwrap();
+    let p = planner
+        .rigs(&analysis(20.0, 0.6, three_point(3.0)))
+        .unwrap();
+    let doc = elumination::rig::RigDocument {
+        scene: "cornell".into(),
+        source: "test".into(),
+        content: elumination::rig::RigContent::Alternatives(p.rigs.clone()),
+    };
+    let report = elumination::rig::report::table16(&doc);
+    // Theta 20 puts the key on the camera's right; its mirror is on the left.
+    assert!(
+        report.contains("key on the camera's left (mirrored)"),
+        "{report}"
+    );
+    assert!(
+        report
+            .lines()
+            .any(|l| l.contains("differs from #1: key ") && l.contains("\u{b0} higher")),
+        "{report}"
+    );
+    let cam = s.cameras[0].clone();
+    let side = |r: &Rig| {
+        let k = light(r, "key").unwrap();
+        image_offset(&cam, k.target, k.position).0
+    };
+    assert!(side(&p.rigs[0]) > 0.1);
+    assert!(p.rigs.iter().any(|r| side(r) < -0.1));
+}
