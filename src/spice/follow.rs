@@ -15,6 +15,9 @@
 //! - **Blocked.** When that point scores badly (the light would stand close to its target),
 //!   directions round the goal are searched (rings of [`RING_STEP`] degrees) for the best
 //!   score, inside the turn limit for a key that follows a previous one.
+//! - **Not searched again** while a following light's ideal stays within
+//!   [`RESEARCH_DEGREES`] of the ideal it was last searched for (a track sampled every
+//!   millisecond): it takes the better of its previous place and its goal direction.
 //! - **Hold.** A following light keeps its place when moving would gain less than
 //!   [`HOLD_TOLERANCE`] (so a light whose goal stands still does not drift round the rings),
 //!   and never jumps inside its shot unless nothing within its turn limit is valid.
@@ -27,6 +30,9 @@ use crate::scene::{Body, Camera};
 
 /// Degrees a light may turn per key on top of theta's own step.
 pub const TURN_MARGIN: f64 = 4.0;
+/// A following light whose ideal moved less than this (degrees) since its place was last
+/// searched for is not searched for again.
+pub const RESEARCH_DEGREES: f64 = 0.5;
 /// Angular step (degrees) of the search rings round a blocked direction.
 pub const RING_STEP: f64 = 1.5;
 /// Widest ring (degrees) of a free search.
@@ -42,7 +48,31 @@ const MIN_DISTANCE: f64 = 0.05;
 #[derive(Debug, Clone)]
 struct Grown {
     body: Body,
+    /// The body's rotation inverted: world to box frame.
+    inverse: crate::geometry::Quat,
     half: Vec3,
+}
+
+impl Grown {
+    /// The distances `s` at which `target + dir s` is inside the box, `None` when never.
+    fn interval(&self, target: Vec3, dir: Vec3) -> Option<(f64, f64)> {
+        let o = self.inverse.rotate(target - self.body.position).to_array();
+        let r = self.inverse.rotate(dir).to_array();
+        let h = self.half.to_array();
+        let (mut a, mut b) = (f64::NEG_INFINITY, f64::INFINITY);
+        for k in 0..3 {
+            if r[k].abs() < 1e-15 {
+                if o[k].abs() > h[k] {
+                    return None;
+                }
+                continue;
+            }
+            let (u, v) = ((-h[k] - o[k]) / r[k], (h[k] - o[k]) / r[k]);
+            a = a.max(u.min(v));
+            b = b.min(u.max(v));
+        }
+        (a <= b).then_some((a, b))
+    }
 }
 
 /// The valid space of a scene, as the candidate grid defines it.
@@ -75,6 +105,7 @@ impl Space {
                 .iter()
                 .map(|b| Grown {
                     body: b.clone(),
+                    inverse: b.rotation.conjugate(),
                     half: Vec3::new(
                         b.dimension.x.abs() * 0.5 + clearance,
                         b.dimension.y.abs() * 0.5 + clearance,
@@ -121,34 +152,16 @@ impl Space {
         if along > 0.0 {
             s = s.min((self.rear - camera_depth(&self.camera, target)) / along);
         }
-        // Intervals of s inside each grown box (slab test in the box's frame).
-        let intervals: Vec<(f64, f64)> = self
-            .boxes
-            .iter()
-            .filter_map(|g| {
-                let inv = g.body.rotation.conjugate();
-                let o = inv.rotate(target - g.body.position).to_array();
-                let r = inv.rotate(dir).to_array();
-                let h = g.half.to_array();
-                let (mut a, mut b) = (f64::NEG_INFINITY, f64::INFINITY);
-                for k in 0..3 {
-                    if r[k].abs() < 1e-15 {
-                        if o[k].abs() > h[k] {
-                            return None;
-                        }
-                        continue;
-                    }
-                    let (u, v) = ((-h[k] - o[k]) / r[k], (h[k] - o[k]) / r[k]);
-                    a = a.max(u.min(v));
-                    b = b.min(u.max(v));
-                }
-                (a <= b).then_some((a, b))
-            })
-            .collect();
-        // Step inwards out of every box the point is in; each step leaves one box for good.
-        for _ in 0..=intervals.len() {
-            match intervals.iter().find(|(a, b)| *a <= s && s <= *b) {
-                Some(&(a, _)) => s = a - 1e-9 * (1.0 + a.abs()),
+        // Step inwards out of every grown box the point is in (slab test in the box's
+        // frame); each step leaves one box for good, so boxes + 1 rounds settle it.
+        for _ in 0..=self.boxes.len() {
+            let inside = self
+                .boxes
+                .iter()
+                .filter_map(|g| g.interval(target, dir))
+                .find(|&(a, b)| a <= s && s <= b);
+            match inside {
+                Some((a, _)) => s = a - 1e-9 * (1.0 + a.abs()),
                 None => break,
             }
         }
@@ -179,36 +192,29 @@ impl Space {
         })
     }
 
-    /// The best place for `goal` among directions round `centre` up to `widest` degrees,
-    /// keeping only directions within `limit` (unit direction, radians) when given.
-    fn search(
-        &self,
-        goal: &Goal,
-        centre: Vec3,
-        widest: f64,
-        limit: Option<(Vec3, f64)>,
-    ) -> Option<Placed> {
-        let allowed = |d: Vec3| limit.is_none_or(|(prev, l)| angle(prev, d) <= l + 1e-12);
-        let mut best = self.along(goal, centre).filter(|p| allowed(p.direction));
+    /// The best place for `goal`: along `first`, else the best of it and the directions on
+    /// rings round `centre` up to `widest` degrees.
+    fn search(&self, goal: &Goal, first: Vec3, centre: Vec3, widest: f64) -> Option<Placed> {
+        let mut best = self.along(goal, first);
         if best.is_some_and(|b| b.score <= GOOD_ENOUGH) {
             return best;
         }
         let (e1, e2) = perpendiculars(centre);
-        let rings = (widest / RING_STEP).ceil() as usize;
-        for ring in 1..=rings {
+        let rings = (widest / RING_STEP - 1e-9).ceil().max(1.0) as usize;
+        for ring in 0..=rings {
             let a = (ring as f64 * RING_STEP).min(widest).to_radians();
             let (sa, ca) = a.sin_cos();
             // An even count: the rings of a mirrored direction are the mirrored rings.
-            let count = ((std::f64::consts::TAU * sa / RING_STEP.to_radians() / 2.0).ceil()
-                as usize)
-                .clamp(4, 120)
-                * 2;
+            let count = if ring == 0 {
+                1
+            } else {
+                ((std::f64::consts::TAU * sa / RING_STEP.to_radians() / 2.0).ceil() as usize)
+                    .clamp(4, 120)
+                    * 2
+            };
             for j in 0..count {
                 let phi = std::f64::consts::TAU * j as f64 / count as f64;
                 let d = (centre * ca + (e1 * phi.cos() + e2 * phi.sin()) * sa).normalized();
-                if !allowed(d) {
-                    continue;
-                }
                 if let Some(p) = self.along(goal, d) {
                     if best.is_none_or(|b| p.score < b.score) {
                         best = Some(p);
@@ -222,29 +228,54 @@ impl Space {
     /// The best free place for `goal`: its ideal direction, else the best of the rings round
     /// it.
     pub fn place_free(&self, goal: &Goal) -> Option<Placed> {
-        self.search(goal, goal.direction, FREE_SEARCH, None)
+        self.search(goal, goal.direction, goal.direction, FREE_SEARCH)
     }
 
-    /// The place of a light that was at direction `previous` one key ago and may turn by at
-    /// most `limit` radians: along its ideal direction turned from `previous` by at most the
-    /// limit, else the best of the rings round that within the limit. `None` when nothing in
-    /// the limit is valid.
-    pub fn place_following(&self, goal: &Goal, previous: Vec3, limit: f64) -> Option<Placed> {
+    /// The place of a light that followed `trail` to the key before and may turn by at most
+    /// `limit` radians: along its ideal direction turned from its previous direction by at
+    /// most the limit when that is exact; else, while its ideal stays within
+    /// [`RESEARCH_DEGREES`] of the ideal it was last searched for, the better of that and
+    /// its previous place; else the best of the rings within the limit round its previous
+    /// direction, held by [`HOLD_TOLERANCE`]. With the ideal direction it was searched for;
+    /// `None` when nothing in the limit is valid.
+    pub fn place_following(
+        &self,
+        goal: &Goal,
+        trail: &Trail,
+        limit: f64,
+    ) -> Option<(Placed, Vec3)> {
+        let previous = trail.direction;
         let centre = turn_towards(previous, goal.direction, limit);
-        let moved = self.search(
-            goal,
-            centre,
-            limit.to_degrees() * 2.0,
-            Some((previous, limit)),
-        );
+        let towards = self.along(goal, centre);
+        if let Some(t) = towards.filter(|t| t.score <= GOOD_ENOUGH) {
+            return Some((t, goal.direction));
+        }
+        let stay = self.along(goal, previous);
+        let better = |a: Option<Placed>, b: Option<Placed>| match (a, b) {
+            (Some(a), Some(b)) if a.score <= b.score + HOLD_TOLERANCE => Some(a),
+            (a, None) => a,
+            (_, b) => b,
+        };
+        if angle(trail.searched, goal.direction) < RESEARCH_DEGREES.to_radians() {
+            if let Some(p) = better(stay, towards) {
+                return Some((p, trail.searched));
+            }
+        }
+        // The rings round `previous` up to the limit: every direction within it.
+        let moved = self.search(goal, centre, previous, limit.to_degrees());
         // Stay where it was unless moving scores better: a light whose goal does not move
         // does not drift round the search's rings.
-        match (self.along(goal, previous), moved) {
-            (Some(stay), Some(m)) if stay.score <= m.score + HOLD_TOLERANCE => Some(stay),
-            (stay, None) => stay,
-            (_, m) => m,
-        }
+        better(stay, moved).map(|p| (p, goal.direction))
     }
+}
+
+/// Where a light stood at the key before, for the next key of its shot.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Trail {
+    /// Unit direction from its target.
+    pub direction: Vec3,
+    /// The ideal direction its place was last searched for.
+    pub searched: Vec3,
 }
 
 /// Angle (radians) between unit vectors.
@@ -387,7 +418,12 @@ mod tests {
         };
         let previous = Vec3::new(1.0, 0.0, 1.0).normalized();
         let limit = 5f64.to_radians();
-        let p = s.place_following(&goal, previous, limit).unwrap();
+        let trail = Trail {
+            direction: previous,
+            searched: previous,
+        };
+        let (p, searched) = s.place_following(&goal, &trail, limit).unwrap();
+        assert_eq!(searched, goal.direction);
         assert!(angle(previous, p.direction) <= limit + 1e-9);
         assert!(s.valid(p.position));
         // Free, it gets round the box: a better score than straight at it.

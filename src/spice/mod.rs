@@ -509,16 +509,16 @@ fn clusters(
 
 impl Planner {
     /// The rig for one key of a shot, placed in continuous space (see [`follow`]).
-    /// `previous` holds each light's direction from its target at the key before, in the same
-    /// shot; `limit` is the turn allowed since then (radians), `None` at a shot's first key.
-    /// Returns the rig and each light's direction, for the next key.
+    /// `previous` holds each light's trail (its direction from its target at the key before,
+    /// in the same shot); `limit` is the turn allowed since then (radians), `None` at a
+    /// shot's first key. Returns the rig and each light's trail, for the next key.
     pub(crate) fn follow(
         &self,
         analysis: &Analysis,
-        previous: &std::collections::HashMap<String, Vec3>,
+        previous: &std::collections::HashMap<String, follow::Trail>,
         limit: Option<f64>,
         warnings: &mut Vec<String>,
-    ) -> Result<(Rig, Vec<(String, Vec3)>), SpiceError> {
+    ) -> Result<(Rig, Vec<(String, follow::Trail)>), SpiceError> {
         let range = self.options.range;
         let mut lights = Vec::new();
         let mut directions = Vec::new();
@@ -533,16 +533,16 @@ impl Planner {
                 range,
             };
             let held = match (previous.get(&ideal.name), limit) {
-                (Some(&prev), Some(limit)) => self.space.place_following(&goal, prev, limit),
+                (Some(trail), Some(limit)) => self.space.place_following(&goal, trail, limit),
                 _ => None,
             };
             // A following light never jumps inside its shot unless nothing in its turn
             // limit is valid (then it takes the best free place).
             let placed = match held {
                 Some(h) => Some(h),
-                None => self.place_free(&goal, reach),
+                None => self.place_free(&goal, reach).map(|p| (p, goal.direction)),
             };
-            let Some(placed) = placed else {
+            let Some((placed, searched)) = placed else {
                 let w = format!(
                     "no valid candidate point within {range} m of {} for the {} light; \
                      it is left out",
@@ -554,7 +554,13 @@ impl Planner {
                 continue;
             };
             score += placed.score;
-            directions.push((ideal.name.clone(), placed.direction));
+            directions.push((
+                ideal.name.clone(),
+                follow::Trail {
+                    direction: placed.direction,
+                    searched,
+                },
+            ));
             lights.push(make_light(&ideal, target, placed.position, range));
         }
         if lights.is_empty() {

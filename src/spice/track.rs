@@ -14,7 +14,6 @@
 //! existence from nowhere.
 
 use super::{Options, Planner, SpiceError, Systems, TrackPlacement};
-use crate::geometry::Vec3;
 use crate::protocol::{Analysis, Lighting};
 use crate::rig::{Rig, RigLight, RigTrack};
 use crate::scene::Scene;
@@ -48,8 +47,8 @@ pub fn plan_track(
         .filter(|t| t.is_finite())
         .collect();
     cut_times.sort_by(f64::total_cmp);
-    // Each light's direction at the key before, in the current shot.
-    let mut previous: HashMap<String, Vec3> = HashMap::new();
+    // Each light's trail at the key before, in the current shot.
+    let mut previous: HashMap<String, super::follow::Trail> = HashMap::new();
     let mut before: Option<(&Analysis, u32)> = None;
     for (index, a) in lighting.analyses.iter().enumerate() {
         let (time, segment) = match a.timing {
@@ -201,7 +200,7 @@ fn nearest_in_time(times: &[f64], pool: &[usize], time: f64) -> Option<usize> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::geometry::Quat;
+    use crate::geometry::{Quat, Vec3};
     use crate::protocol::Setup;
     use crate::rig::Role;
     use crate::scene::LightKind;
