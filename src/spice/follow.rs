@@ -24,7 +24,7 @@
 //!
 //! The score is the grid's (`candidates::Goal::score`): `|ln(E/N)| + angle to the ideal`.
 
-use super::candidates::{camera_depth, inside_body, rearmost_depth, Goal};
+use super::candidates::{camera_depth, rearmost_depth, Goal};
 use crate::geometry::{Aabb, Vec3};
 use crate::scene::{Body, Camera};
 
@@ -47,16 +47,24 @@ const MIN_DISTANCE: f64 = 0.05;
 /// One object's box grown by the clearance, in its own frame.
 #[derive(Debug, Clone)]
 struct Grown {
-    body: Body,
+    position: Vec3,
     /// The body's rotation inverted: world to box frame.
     inverse: crate::geometry::Quat,
     half: Vec3,
 }
 
 impl Grown {
+    /// [`super::candidates::inside_body`] with the clearance, on the prepared box (the same
+    /// arithmetic).
+    fn contains(&self, p: Vec3) -> bool {
+        let local = self.inverse.rotate(p - self.position);
+        let h = self.half;
+        local.x.abs() <= h.x && local.y.abs() <= h.y && local.z.abs() <= h.z
+    }
+
     /// The distances `s` at which `target + dir s` is inside the box, `None` when never.
     fn interval(&self, target: Vec3, dir: Vec3) -> Option<(f64, f64)> {
-        let o = self.inverse.rotate(target - self.body.position).to_array();
+        let o = self.inverse.rotate(target - self.position).to_array();
         let r = self.inverse.rotate(dir).to_array();
         let h = self.half.to_array();
         let (mut a, mut b) = (f64::NEG_INFINITY, f64::INFINITY);
@@ -81,7 +89,6 @@ pub struct Space {
     room: Aabb,
     camera: Camera,
     rear: f64,
-    clearance: f64,
     boxes: Vec<Grown>,
 }
 
@@ -100,11 +107,10 @@ impl Space {
             room,
             camera: camera.clone(),
             rear: rearmost_depth(camera, bodies),
-            clearance,
             boxes: bodies
                 .iter()
                 .map(|b| Grown {
-                    body: b.clone(),
+                    position: b.position,
                     inverse: b.rotation.conjugate(),
                     half: Vec3::new(
                         b.dimension.x.abs() * 0.5 + clearance,
@@ -121,10 +127,7 @@ impl Space {
         p.is_finite()
             && self.room.contains(p)
             && camera_depth(&self.camera, p) <= self.rear
-            && !self
-                .boxes
-                .iter()
-                .any(|g| inside_body(&g.body, p, self.clearance))
+            && !self.boxes.iter().any(|g| g.contains(p))
     }
 
     /// The largest distance `s` in `(MIN_DISTANCE, max]` at which `target + dir s` is valid,
@@ -391,6 +394,30 @@ mod tests {
                     }
                 }
             }
+        }
+    }
+
+    #[test]
+    fn valid_is_the_grids_test() {
+        let bodies = vec![
+            cube("supp_a", [0.8, 1.2, 0.6], 0.5, 20.0),
+            cube("supp_b", [-0.9, 0.5, 1.0], 0.7, 50.0),
+        ];
+        let s = space(bodies.clone());
+        let rear = rearmost_depth(&s.camera, &bodies);
+        for i in 0..4000 {
+            let a = i as f64 * 0.37;
+            let p = Vec3::new(
+                2.3 * a.sin(),
+                1.6 + 1.7 * (a * 0.71).cos(),
+                1.0 + 4.5 * (a * 1.3).sin(),
+            );
+            let grid = s.room.contains(p)
+                && camera_depth(&s.camera, p) <= rear
+                && !bodies
+                    .iter()
+                    .any(|b| super::super::candidates::inside_body(b, p, 0.25));
+            assert_eq!(s.valid(p), grid, "{p:?}");
         }
     }
 
