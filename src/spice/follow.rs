@@ -17,7 +17,7 @@
 //!   score, inside the turn limit for a key that follows a previous one.
 //! - **Not searched again** while a following light's ideal stays within
 //!   [`RESEARCH_DEGREES`] of the ideal it was last searched for (a track sampled every
-//!   millisecond): it takes the better of its previous place and its goal direction.
+//!   millisecond): it keeps its previous place (unless its goal direction is exact).
 //! - **Hold.** A following light keeps its place when moving would gain less than
 //!   [`HOLD_TOLERANCE`] (so a light whose goal stands still does not drift round the rings),
 //!   and never jumps inside its shot unless nothing within its turn limit is valid.
@@ -38,7 +38,7 @@ pub const RING_STEP: f64 = 1.5;
 /// Widest ring (degrees) of a free search.
 pub const FREE_SEARCH: f64 = 90.0;
 /// Score (radians) a light keeps its place by, against a better place the search finds.
-pub const HOLD_TOLERANCE: f64 = 0.02;
+pub const HOLD_TOLERANCE: f64 = 0.002;
 /// A place scoring at most this (radians) is not searched round.
 const GOOD_ENOUGH: f64 = 1e-3;
 /// Nearest a light may stand to its target (metres).
@@ -198,26 +198,60 @@ impl Space {
     /// The best place for `goal`: along `first`, else the best of it and the directions on
     /// rings round `centre` up to `widest` degrees.
     fn search(&self, goal: &Goal, first: Vec3, centre: Vec3, widest: f64) -> Option<Placed> {
-        let mut best = self.along(goal, first);
+        let best = self.along(goal, first);
         if best.is_some_and(|b| b.score <= GOOD_ENOUGH) {
             return best;
         }
+        let mut best = self.rings(goal, best, centre, widest, RING_STEP, None);
+        // Refined round the best ring direction, in finer rings that stay within `widest`
+        // of `centre`: the place then moves with the goal by less than a ring step.
+        for step in [RING_STEP / 3.0, RING_STEP / 9.0] {
+            if let Some(b) = best {
+                best = self.rings(
+                    goal,
+                    best,
+                    b.direction,
+                    step * 3.0,
+                    step,
+                    Some((centre, widest)),
+                );
+            }
+        }
+        best
+    }
+
+    /// `best`, or a better place along the directions on rings `step` degrees apart round
+    /// `centre` up to `widest` degrees; with `within`, only directions at most that many
+    /// degrees from that direction.
+    fn rings(
+        &self,
+        goal: &Goal,
+        mut best: Option<Placed>,
+        centre: Vec3,
+        widest: f64,
+        step: f64,
+        within: Option<(Vec3, f64)>,
+    ) -> Option<Placed> {
+        let cos_within = within.map(|(d, w)| (d, (w.to_radians()).cos() - 1e-12));
         let (e1, e2) = perpendiculars(centre);
-        let rings = (widest / RING_STEP - 1e-9).ceil().max(1.0) as usize;
+        let rings = (widest / step - 1e-9).ceil().max(1.0) as usize;
         for ring in 0..=rings {
-            let a = (ring as f64 * RING_STEP).min(widest).to_radians();
+            let a = (ring as f64 * step).min(widest).to_radians();
             let (sa, ca) = a.sin_cos();
             // An even count: the rings of a mirrored direction are the mirrored rings.
             let count = if ring == 0 {
                 1
             } else {
-                ((std::f64::consts::TAU * sa / RING_STEP.to_radians() / 2.0).ceil() as usize)
+                ((std::f64::consts::TAU * sa / step.to_radians() / 2.0).ceil() as usize)
                     .clamp(4, 120)
                     * 2
             };
             for j in 0..count {
                 let phi = std::f64::consts::TAU * j as f64 / count as f64;
                 let d = (centre * ca + (e1 * phi.cos() + e2 * phi.sin()) * sa).normalized();
+                if cos_within.is_some_and(|(w, c)| w.dot(d) < c) {
+                    continue;
+                }
                 if let Some(p) = self.along(goal, d) {
                     if best.is_none_or(|b| p.score < b.score) {
                         best = Some(p);
@@ -237,8 +271,7 @@ impl Space {
     /// The place of a light that followed `trail` to the key before and may turn by at most
     /// `limit` radians: along its ideal direction turned from its previous direction by at
     /// most the limit when that is exact; else, while its ideal stays within
-    /// [`RESEARCH_DEGREES`] of the ideal it was last searched for, the better of that and
-    /// its previous place; else the best of the rings within the limit round its previous
+    /// [`RESEARCH_DEGREES`] of the ideal it was last searched for, its previous place; else the best of the rings within the limit round its previous
     /// direction, held by [`HOLD_TOLERANCE`]. With the ideal direction it was searched for;
     /// `None` when nothing in the limit is valid.
     pub fn place_following(
@@ -260,7 +293,7 @@ impl Space {
             (_, b) => b,
         };
         if angle(trail.searched, goal.direction) < RESEARCH_DEGREES.to_radians() {
-            if let Some(p) = better(stay, towards) {
+            if let Some(p) = stay {
                 return Some((p, trail.searched));
             }
         }
