@@ -38,6 +38,7 @@ mod fuzzy {
 mod placement {
     mod fixtures;
     mod rig;
+    mod track;
 }
 
 /// The renderer end to end: the closed loop (render, analyse again).
