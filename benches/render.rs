@@ -5,6 +5,11 @@
 //! 4 samples in every pixel (adaptive off), and its bare primary visibility (1 sample per
 //! pixel, no shadow rays).
 //!
+//! Whole process against whole process (issue 12's speed target, elum ≤ 0.15× Blender):
+//! `elum render` of the same rig glTF (the release binary, PNG out) against Blender 3.4
+//! Cycles rendering it at the same size with 16 samples, direct light only
+//! (`scripts/blender_render.py` with `direct_only`, EXR out), each started fresh.
+//!
 //! Also writes `target/render-check.png` (exposed so the frame's log-average luminance is
 //! middle grey) and `target/render-check-ev0.png` (the default exposure) to look at.
 //! Run once with `cargo bench --bench render -- --warm-up-time 1 --measurement-time 5`.
@@ -88,6 +93,78 @@ fn bench(c: &mut Criterion) {
         "baseline: 960x540 primary rays only (1 spp, no shadows)",
         |b| b.iter(|| black_box(render::render(black_box(&rs), &bare).unwrap())),
     );
+    g.finish();
+
+    // Whole processes on the same rig glTF.
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+    let work = dir.join("bench-render");
+    let _ = std::fs::create_dir_all(&work);
+    let loaded = elumination::load_scene(None).expect("the bundled scene");
+    let lighting = elumination::analyse(
+        &elumination::Reference::Default,
+        &elumination::AnalyseOptions::default(),
+    )
+    .expect("the bundled still")
+    .lighting;
+    let lit = elumination::light_scene(
+        &loaded,
+        &lighting,
+        "builtin",
+        &elumination::LightOptions::default(),
+    )
+    .expect("rigs");
+    let glb = work.join("rig.glb");
+    std::fs::write(
+        &glb,
+        elumination::write_rig(&lit.document, &loaded, elumination::RigFormat::Glb)
+            .expect("writes"),
+    )
+    .expect("writes the rig");
+    let jobs = work.join("jobs.json");
+    std::fs::write(
+        &jobs,
+        format!(
+            r#"[{{"input": "{}", "camera": "cam_main", "width": 960, "height": 540,
+                 "samples": 16, "exr": "{}", "direct_only": true}}]"#,
+            glb.display(),
+            work.join("blender.exr").display()
+        ),
+    )
+    .expect("writes the job");
+    let run = |cmd: &mut std::process::Command| {
+        let out = cmd.output().expect("starts");
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+    };
+    let mut g = c.benchmark_group("whole process, 960x540");
+    g.sample_size(10);
+    g.bench_function("elum render (preview settings)", |b| {
+        b.iter(|| {
+            run(std::process::Command::new(env!("CARGO_BIN_EXE_elum"))
+                .args(["render", "--scene"])
+                .arg(&glb)
+                .arg("-o")
+                .arg(work.join("elum.png")))
+        })
+    });
+    g.bench_function("baseline: Blender Cycles, 16 samples, direct light", |b| {
+        b.iter(|| {
+            run(std::process::Command::new("blender")
+                .args([
+                    "-b",
+                    "--factory-startup",
+                    "--python-exit-code",
+                    "1",
+                    "--python",
+                ])
+                .arg(root.join("scripts/blender_render.py"))
+                .arg("--")
+                .arg(&jobs))
+        })
+    });
     g.finish();
 }
 

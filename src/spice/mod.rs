@@ -379,14 +379,37 @@ impl Planner {
             return self.designer_rigs(analysis, n);
         }
         let mut warnings = Vec::new();
-        let rigs = self.grid_rigs(
-            self.wanted(analysis),
-            analysis.setup,
-            n,
-            None,
-            &mut warnings,
-        )?;
-        Ok(Placement { rigs, warnings })
+        let rig = self.best_rig(analysis, &mut warnings)?;
+        Ok(Placement {
+            rigs: rig.into_iter().collect(),
+            warnings,
+        })
+    }
+
+    /// The best rig for a still: the continuous placement (each light along its ideal
+    /// direction as far as the range allows, searched round when blocked; [`follow`]) or the
+    /// grid's best, whichever scores lower. The continuous one puts the key on θ's own
+    /// direction instead of the nearest grid point's (the closed loop of
+    /// `tests/suite/render/closed_loop.rs` reads θ back within 15° this way, not on the
+    /// grid).
+    fn best_rig(
+        &self,
+        analysis: &Analysis,
+        warnings: &mut Vec<String>,
+    ) -> Result<Option<Rig>, SpiceError> {
+        let grid = self
+            .grid_rigs(self.wanted(analysis), analysis.setup, 1, None, warnings)?
+            .into_iter()
+            .next();
+        let continuous = self
+            .follow(analysis, &std::collections::HashMap::new(), None, warnings)
+            .ok()
+            .map(|(rig, _)| rig)
+            .filter(|r| !r.lights.is_empty());
+        Ok(match (grid, continuous) {
+            (Some(g), Some(c)) => Some(if c.score <= g.score { c } else { g }),
+            (g, c) => g.or(c),
+        })
     }
 
     /// The `n` best rigs of one set of wanted lights on the grid: each light's ranked
@@ -733,6 +756,14 @@ impl Planner {
                 }
             }
             if groups.is_empty() {
+                // Rank 1 is the single best rig (continuous or grid, `best_rig`).
+                if let Some(best) = self.best_rig(analysis, &mut warnings)? {
+                    if rigs.is_empty() {
+                        rigs.push(best);
+                    } else {
+                        rigs[0] = best;
+                    }
+                }
                 best_score = rigs.first().map_or(0.0, |r| r.score);
             }
             rigs.sort_by(|a, b| a.score.total_cmp(&b.score));

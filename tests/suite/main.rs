@@ -44,6 +44,8 @@ mod placement {
 /// The renderer end to end: the closed loop (render, analyse again).
 mod render {
     mod blender;
+    mod bounce;
+    mod closed_loop;
 }
 
 /// Rig outputs: rig XML, glTF and GLB; the rig in the user's own glTF; its exposure in
