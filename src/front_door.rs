@@ -812,6 +812,15 @@ pub fn render_scene(
         .check()
         .map_err(|e| Error::InvalidOption(format!("size: {e}")))?;
     let prepared = prepare_render_scene(scene, rig)?;
+    if prepared.triangle_count() == 0 && prepared.degenerate_triangles() > 0 {
+        return Err(failed(render::RenderError::Gltf {
+            path: "meshes".into(),
+            message: format!(
+                "all {} triangles are degenerate (zero area): nothing to render",
+                prepared.degenerate_triangles()
+            ),
+        }));
+    }
     render::render(&prepared, options).map_err(|e| match e {
         e @ render::RenderError::UnknownCamera { .. } => {
             Error::InvalidOption(format!("camera: {e}"))

@@ -230,6 +230,9 @@ fn execute(args: &RenderArgs) -> Result<ExitCode, Stop> {
         return render_movie(args, &scene, rig_doc, reference.lighting.as_ref(), options);
     };
     let frame = elumination::render_scene(&scene, rig_doc.as_ref(), &options)?;
+    for w in frame.warnings() {
+        warn(Some(&scene.name), None, w);
+    }
     let bytes = elumination::write_render(&frame, format, args.exposure)?;
     output::write(Some(&args.output), &bytes)?;
     if let Some(sheet) = &args.sheet {

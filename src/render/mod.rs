@@ -257,6 +257,7 @@ pub fn render_with_camera(
     };
     let pixels = trace::render_pixels(&tracer, camera, options);
     Ok(Frame {
+        warnings: scene.warnings.clone(),
         width: options.width,
         height: options.height,
         pixels,

@@ -92,9 +92,16 @@ pub struct Frame {
     pub(crate) width: u32,
     pub(crate) height: u32,
     pub(crate) pixels: Vec<[f32; 3]>,
+    /// What the scene's reading skipped (degenerate triangles, ...), one sentence each.
+    pub(crate) warnings: Vec<String>,
 }
 
 impl Frame {
+    /// Remarks on the scene rendered (skipped degenerate triangles, ...).
+    pub fn warnings(&self) -> &[String] {
+        &self.warnings
+    }
+
     pub fn width(&self) -> u32 {
         self.width
     }
@@ -208,6 +215,7 @@ mod tests {
 
     fn frame(pixels: Vec<[f32; 3]>, w: u32, h: u32) -> Frame {
         Frame {
+            warnings: Vec::new(),
             width: w,
             height: h,
             pixels,

@@ -210,3 +210,83 @@ fn bad_input_is_one_line_and_a_status() {
     std::fs::copy(&scene, dir.path().join("scene.png")).unwrap();
     fails(&["--scene", &d("scene.png"), "-o", &d("scene.png")], 2);
 }
+
+/// A glTF of one mesh (`char_tri`) from raw positions (no indices), with a camera.
+fn triangles_gltf(dir: &Path, name: &str, positions: &[[f32; 3]]) -> String {
+    let bin: Vec<u8> = positions
+        .iter()
+        .flatten()
+        .flat_map(|f| f.to_le_bytes())
+        .collect();
+    let (mut lo, mut hi) = ([f32::MAX; 3], [f32::MIN; 3]);
+    for p in positions {
+        for k in 0..3 {
+            lo[k] = lo[k].min(p[k]);
+            hi[k] = hi[k].max(p[k]);
+        }
+    }
+    let b64 = {
+        const A: &[u8; 64] = b"ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
+        let mut s = String::new();
+        for c in bin.chunks(3) {
+            let b = [c[0], *c.get(1).unwrap_or(&0), *c.get(2).unwrap_or(&0)];
+            let n = (u32::from(b[0]) << 16) | (u32::from(b[1]) << 8) | u32::from(b[2]);
+            for i in 0..4 {
+                s.push(if i <= c.len() {
+                    A[(n >> (18 - 6 * i) & 63) as usize] as char
+                } else {
+                    '='
+                });
+            }
+        }
+        s
+    };
+    let doc = serde_json::json!({
+        "asset": {"version": "2.0"}, "scene": 0,
+        "scenes": [{"nodes": [0, 1]}],
+        "nodes": [{"name": "char_tri", "mesh": 0},
+                  {"name": "cam_main", "camera": 0, "translation": [0.0, 0.5, 3.0]}],
+        "cameras": [{"type": "perspective", "perspective": {"yfov": 0.8, "znear": 0.05}}],
+        "meshes": [{"primitives": [{"attributes": {"POSITION": 0}}]}],
+        "accessors": [{"bufferView": 0, "componentType": 5126, "count": positions.len(),
+                       "type": "VEC3", "min": lo, "max": hi}],
+        "bufferViews": [{"buffer": 0, "byteLength": bin.len()}],
+        "buffers": [{"byteLength": bin.len(),
+                     "uri": format!("data:application/octet-stream;base64,{b64}")}]
+    });
+    let path = dir.join(name);
+    std::fs::write(&path, serde_json::to_vec(&doc).unwrap()).unwrap();
+    path.display().to_string()
+}
+
+#[test]
+fn degenerate_triangles_are_skipped_with_a_warning_and_a_scene_of_only_them_fails() {
+    let dir = tempfile::tempdir().unwrap();
+    let good = [[-0.5, 0.0, 0.0], [0.5, 0.0, 0.0], [0.0, 1.0, 0.0]];
+    let flat = [[0.0, 0.0, 0.0], [1.0, 1.0, 0.0], [2.0, 2.0, 0.0]];
+    let mixed: Vec<[f32; 3]> = good.iter().chain(&flat).copied().collect();
+    let some = triangles_gltf(dir.path(), "some.gltf", &mixed);
+    let out = elum()
+        .args(["render", "--size", "64x48", "--scene", &some, "-o"])
+        .arg(dir.path().join("some.png"))
+        .assert()
+        .success();
+    let stderr = String::from_utf8(out.get_output().stderr.clone()).unwrap();
+    assert!(
+        stderr.contains("warning") && stderr.contains("degenerate") && stderr.contains("some.gltf"),
+        "{stderr}"
+    );
+    let only = triangles_gltf(dir.path(), "only.gltf", &flat);
+    let e = fails(
+        &[
+            "--size",
+            "64x48",
+            "--scene",
+            &only,
+            "-o",
+            &dir.path().join("x.png").display().to_string(),
+        ],
+        1,
+    );
+    assert!(e.contains("only.gltf") && e.contains("degenerate"), "{e}");
+}
