@@ -225,22 +225,7 @@ fn triangles_gltf(dir: &Path, name: &str, positions: &[[f32; 3]]) -> String {
             hi[k] = hi[k].max(p[k]);
         }
     }
-    let b64 = {
-        const A: &[u8; 64] = b"ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
-        let mut s = String::new();
-        for c in bin.chunks(3) {
-            let b = [c[0], *c.get(1).unwrap_or(&0), *c.get(2).unwrap_or(&0)];
-            let n = (u32::from(b[0]) << 16) | (u32::from(b[1]) << 8) | u32::from(b[2]);
-            for i in 0..4 {
-                s.push(if i <= c.len() {
-                    A[(n >> (18 - 6 * i) & 63) as usize] as char
-                } else {
-                    '='
-                });
-            }
-        }
-        s
-    };
+    let b64 = crate::support::encode_base64(&bin);
     let doc = serde_json::json!({
         "asset": {"version": "2.0"}, "scene": 0,
         "scenes": [{"nodes": [0, 1]}],

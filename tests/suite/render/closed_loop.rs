@@ -37,23 +37,6 @@ fn uv_sphere(r: f32, rings: u32, segments: u32) -> (Vec<f32>, Vec<f32>, Vec<u16>
     (p, n, idx)
 }
 
-fn base64(data: &[u8]) -> String {
-    const A: &[u8; 64] = b"ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
-    let mut s = String::new();
-    for c in data.chunks(3) {
-        let b = [c[0], *c.get(1).unwrap_or(&0), *c.get(2).unwrap_or(&0)];
-        let n = (u32::from(b[0]) << 16) | (u32::from(b[1]) << 8) | u32::from(b[2]);
-        for i in 0..4 {
-            s.push(if i <= c.len() {
-                A[(n >> (18 - 6 * i) & 63) as usize] as char
-            } else {
-                '='
-            });
-        }
-    }
-    s
-}
-
 /// A glTF scene: the grey sphere `char_sphere` (radius 0.5, centre 1 m up) and the camera
 /// `cam_main` 4 m in front of it looking down -Z; no lights, nothing else.
 fn sphere_scene(dir: &std::path::Path) -> std::path::PathBuf {
@@ -89,7 +72,7 @@ fn sphere_scene(dir: &std::path::Path) -> std::path::PathBuf {
             {"buffer": 0, "byteOffset": idx_at, "byteLength": idx.len() * 2}
         ],
         "buffers": [{"byteLength": bin.len(),
-                     "uri": format!("data:application/octet-stream;base64,{}", base64(&bin))}]
+                     "uri": format!("data:application/octet-stream;base64,{}", crate::support::encode_base64(&bin))}]
     });
     let path = dir.join("sphere.gltf");
     std::fs::write(&path, serde_json::to_vec(&doc).unwrap()).unwrap();
