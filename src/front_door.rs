@@ -941,6 +941,25 @@ pub fn write_render(
     }
 }
 
+/// Run the studio's servers (`docs/studio.md`): the live link on `config.tcp` and the HTTP
+/// API on `config.http`, until the process ends. `on_start` is told the bound addresses;
+/// `log` gets one line per refused document. Fails only when a port cannot be bound.
+pub fn run_studio(
+    config: &crate::studio::Config,
+    on_start: impl FnOnce(crate::studio::Listening),
+    log: std::sync::Arc<dyn Fn(String) + Send + Sync>,
+) -> Result<()> {
+    crate::studio::run(config, crate::studio::Studio::new(), on_start, log)
+        .map_err(|(address, e)| Error::io(address, &e))
+}
+
+/// Send a light document to a running studio's live link at `address` (`HOST:PORT`) and
+/// return its answer line (`ok: ...` or `error: ...`).
+pub fn send_to_studio(address: &str, document: &[u8]) -> Result<String> {
+    crate::studio::link::send(address, document, std::time::Duration::from_secs(30))
+        .map_err(|e| Error::io(address, &e))
+}
+
 /// SPICE Table 16-style text report of a rig document (each added light's position, spot
 /// angle and intensity).
 pub fn rig_report(doc: &RigDocument) -> String {

@@ -25,6 +25,8 @@ enum Command {
     Render(cli::render::RenderArgs),
     /// Inspect, evaluate and export the SPICE fuzzy inference systems.
     Fis(cli::fis::FisArgs),
+    /// The studio's servers: the live link from the analyser and the HTTP API.
+    Studio(cli::studio_cmd::StudioArgs),
     /// Mood user studies: statistics (Mann-Whitney U, Wilcoxon) and the paper's Figure 4.
     Study(cli::study::StudyArgs),
 }
@@ -36,6 +38,7 @@ fn main() -> ExitCode {
         Command::Rig(args) => cli::rig::run(args),
         Command::Render(args) => cli::render::run(args),
         Command::Fis(args) => cli::fis::run(args),
+        Command::Studio(args) => cli::studio_cmd::run(args),
         Command::Study(args) => cli::study::run(args),
     }
 }

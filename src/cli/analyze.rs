@@ -93,6 +93,12 @@ pub struct AnalyzeArgs {
     #[arg(long, value_name = "N", default_value_t = DecodeLimits::default().max_pixels)]
     pub max_pixels: u64,
 
+    /// Send the document to a running `elum studio`'s live link at HOST:PORT (instead of
+    /// standard output; with -o, as well as to the file). The exit status says whether the
+    /// studio accepted it; its answer line is printed on stderr.
+    #[arg(long, value_name = "HOST:PORT")]
+    pub send: Option<String>,
+
     /// Do not print warnings (they are still written into the document).
     #[arg(short, long)]
     pub quiet: bool,
@@ -292,7 +298,16 @@ fn execute(args: &AnalyzeArgs) -> Result<ExitCode, Stop> {
         return Ok(ExitCode::FAILURE);
     }
     let text = elumination::write_lighting(&doc, args.format.into());
-    output::write(args.output.as_deref(), text.as_bytes())?;
+    if args.send.is_none() || args.output.is_some() {
+        output::write(args.output.as_deref(), text.as_bytes())?;
+    }
+    if let Some(address) = &args.send {
+        let answer = elumination::send_to_studio(address, text.as_bytes())?;
+        eprintln!("elum: studio {address}: {answer}");
+        if !answer.starts_with("ok") {
+            return Ok(ExitCode::FAILURE);
+        }
+    }
     Ok(super::status(failed))
 }
 

@@ -13,6 +13,7 @@ pub mod analyze;
 pub mod fis;
 pub mod render;
 pub mod rig;
+pub mod studio_cmd;
 pub mod study;
 
 mod output;

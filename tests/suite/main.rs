@@ -56,6 +56,11 @@ mod rig {
     mod user_scene;
 }
 
+/// The studio's servers: the live link and the HTTP API.
+mod studio {
+    mod link;
+}
+
 /// Scene readers and writers: native XML, glTF, handedness, robustness.
 mod scene {
     mod fixtures;

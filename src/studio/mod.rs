@@ -1,0 +1,173 @@
+//! The studio's servers (issue 13, `docs/studio.md`): the paper's live link from the
+//! analyser, and the HTTP API of the browser studio.
+//!
+//! - [`link`]: the TCP port takes one light document per connection, read to end of file
+//!   (XML or JSON, told apart by content), and answers one line: `ok: SUMMARY` or
+//!   `error: CAUSE`. Sizes, times and connections are bounded ([`Limits`]).
+//! - [`http`]: `GET /api/lighting` returns the last accepted document as the JSON that
+//!   `elum analyze --format json` writes (404 before any has arrived).
+//!
+//! Both read and write through the crate's front door (`read_lighting_bytes`,
+//! `write_lighting`); the state they share is the last accepted document ([`Studio`]).
+
+pub mod http;
+pub mod link;
+
+use crate::protocol::Lighting;
+use std::sync::{Arc, RwLock};
+use std::time::Duration;
+
+/// What bounds a sender (defaults: 16 MiB, 5 s idle, 30 s in all, 64 connections).
+#[derive(Debug, Clone, Copy)]
+pub struct Limits {
+    /// Largest document, in bytes; past it the connection gets `error` and is closed.
+    pub max_document: usize,
+    /// Longest wait for the next bytes of a document.
+    pub idle_timeout: Duration,
+    /// Longest time one connection may take to send its whole document.
+    pub total_timeout: Duration,
+    /// Connections handled at once; one more is answered `error` and closed at once.
+    pub max_connections: usize,
+}
+
+impl Default for Limits {
+    fn default() -> Self {
+        Limits {
+            max_document: 16 * 1024 * 1024,
+            idle_timeout: Duration::from_secs(5),
+            total_timeout: Duration::from_secs(30),
+            max_connections: 64,
+        }
+    }
+}
+
+/// An accepted light document, with its JSON form (what `GET /api/lighting` serves).
+#[derive(Debug, Clone)]
+pub struct Accepted {
+    pub lighting: Lighting,
+    pub json: String,
+    /// Accepted documents so far, this one included.
+    pub sequence: u64,
+}
+
+/// The studio's shared state: the last accepted document.
+#[derive(Debug, Default)]
+pub struct Studio {
+    last: RwLock<Option<Arc<Accepted>>>,
+    count: std::sync::atomic::AtomicU64,
+}
+
+impl Studio {
+    pub fn new() -> Arc<Studio> {
+        Arc::new(Studio::default())
+    }
+
+    /// The last accepted document.
+    pub fn last(&self) -> Option<Arc<Accepted>> {
+        self.last.read().map_or(None, |g| g.clone())
+    }
+
+    /// Accept `lighting` as the current document.
+    pub fn accept(&self, lighting: Lighting) -> Arc<Accepted> {
+        let sequence = self.count.fetch_add(1, std::sync::atomic::Ordering::SeqCst) + 1;
+        let json = crate::write_lighting(&lighting, crate::LightFormat::Json);
+        let accepted = Arc::new(Accepted {
+            lighting,
+            json,
+            sequence,
+        });
+        if let Ok(mut g) = self.last.write() {
+            *g = Some(accepted.clone());
+        }
+        accepted
+    }
+}
+
+/// One line describing a document: analyses, cuts, the first analysis's θ and setup.
+pub fn summary(lighting: &Lighting) -> String {
+    let n = lighting.analyses.len();
+    let first = lighting.analyses.first().map(|a| {
+        let setup = match a.setup {
+            crate::protocol::Setup::ThreePoint { key_fill_ratio } => {
+                format!("three-point {key_fill_ratio:.2}:1")
+            }
+            crate::protocol::Setup::CrossKeys => "cross keys".to_string(),
+        };
+        format!(", first: theta {:.1}, {setup}", a.direction.theta)
+    });
+    format!(
+        "{n} {}{}{}",
+        if n == 1 { "analysis" } else { "analyses" },
+        if lighting.cuts.is_empty() {
+            String::new()
+        } else {
+            format!(", {} cuts", lighting.cuts.len())
+        },
+        first.unwrap_or_default()
+    )
+}
+
+/// Where the studio listens, and its limits.
+#[derive(Debug, Clone)]
+pub struct Config {
+    /// The live link (default `127.0.0.1:7878`).
+    pub tcp: std::net::SocketAddr,
+    /// The HTTP API (default `127.0.0.1:8080`).
+    pub http: std::net::SocketAddr,
+    pub limits: Limits,
+}
+
+impl Default for Config {
+    fn default() -> Self {
+        Config {
+            tcp: std::net::SocketAddr::from(([127, 0, 0, 1], 7878)),
+            http: std::net::SocketAddr::from(([127, 0, 0, 1], 8080)),
+            limits: Limits::default(),
+        }
+    }
+}
+
+/// The addresses the studio listens on (the ports chosen when port 0 was asked for).
+#[derive(Debug, Clone, Copy)]
+pub struct Listening {
+    pub tcp: std::net::SocketAddr,
+    pub http: std::net::SocketAddr,
+}
+
+/// Bind both ports and serve until the process ends. `on_start` is told the addresses once
+/// both are bound; `log` receives one line per refused document. A port that cannot be
+/// bound is an error (`address`, cause).
+pub fn run(
+    config: &Config,
+    studio: Arc<Studio>,
+    on_start: impl FnOnce(Listening),
+    log: Arc<dyn Fn(String) + Send + Sync>,
+) -> Result<(), (String, std::io::Error)> {
+    let runtime = tokio::runtime::Builder::new_multi_thread()
+        .worker_threads(2)
+        .enable_io()
+        .enable_time()
+        .build()
+        .map_err(|e| ("the studio's runtime".to_string(), e))?;
+    runtime.block_on(async move {
+        let bind = |a: std::net::SocketAddr| async move {
+            tokio::net::TcpListener::bind(a)
+                .await
+                .map_err(|e| (a.to_string(), e))
+        };
+        let tcp = bind(config.tcp).await?;
+        let http = bind(config.http).await?;
+        let listening = Listening {
+            tcp: tcp.local_addr().map_err(|e| (config.tcp.to_string(), e))?,
+            http: http
+                .local_addr()
+                .map_err(|e| (config.http.to_string(), e))?,
+        };
+        on_start(listening);
+        let link = tokio::spawn(link::serve(tcp, studio.clone(), config.limits, log));
+        let api = axum::serve(http, http::router(studio));
+        let served = api.await.map_err(|e| (listening.http.to_string(), e));
+        link.abort();
+        served
+    })
+}
