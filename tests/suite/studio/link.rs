@@ -235,3 +235,31 @@ fn elum_analyze_send_reports_the_studios_answer_in_its_status() {
     let stderr = String::from_utf8(out.get_output().stderr.clone()).unwrap();
     assert!(stderr.contains("--public"), "{stderr}");
 }
+
+/// Forged HTTP: malformed requests get 4xx answers, and the API keeps serving.
+#[test]
+fn forged_http_requests_are_refused_and_the_api_keeps_serving() {
+    let at = start(Limits::default());
+    let raw = |bytes: &[u8]| -> String {
+        let mut s = TcpStream::connect(at.http).unwrap();
+        s.set_read_timeout(Some(Duration::from_secs(10))).unwrap();
+        s.write_all(bytes).unwrap();
+        let mut out = vec![0u8; 512];
+        let n = s.read(&mut out).unwrap_or(0);
+        String::from_utf8_lossy(&out[..n]).into_owned()
+    };
+    let long = format!("GET /{} HTTP/1.1\r\nHost: x\r\n\r\n", "a".repeat(100_000));
+    let forged: [&[u8]; 4] = [
+        b"GARBAGE\r\n\r\n",
+        b"GET /api/lighting HTTP/1.1\r\nHost: x\r\nContent-Length: -5\r\n\r\n",
+        long.as_bytes(),
+        b"POST /api/lighting HTTP/1.1\r\nHost: x\r\nContent-Length: 3\r\n\r\nabc",
+    ];
+    for request in forged {
+        let answer = raw(request);
+        let status: u16 = answer.get(9..12).and_then(|s| s.parse().ok()).unwrap_or(0);
+        assert!((400..500).contains(&status), "{answer}");
+    }
+    assert!(send(at.tcp, still_xml().as_bytes()).starts_with("ok: "));
+    assert_eq!(get(at.http, "/api/lighting").0, 200);
+}
