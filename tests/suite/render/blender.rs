@@ -6,15 +6,14 @@
 //! its mean, must correlate at 0.95 or more; the ratio of the means must be Blender's
 //! 683 lm/W within 10 % (our EXR is cd/m²; Blender's is its watts-based scene-linear value).
 
-use crate::support::external::output;
-use crate::support::{fixture, root};
+use crate::support::external::blender_render;
+use crate::support::fixture;
 use elumination::render::{RenderOptions, LUMENS_PER_WATT};
 use elumination::{
     analyse, light_scene, load_scene, render_scene, write_rig, AnalyseOptions, LightOptions,
     Reference, RigFormat,
 };
 use serde_json::json;
-use std::process::Command;
 
 const W: u32 = 240;
 const H: u32 = 135;
@@ -90,26 +89,7 @@ fn elum_render_matches_blender_cycles_direct_light() {
         "input": glb, "camera": "cam_main", "width": W, "height": H, "samples": 32,
         "exr": exr, "direct_only": true
     }]);
-    let jobs_file = dir.path().join("jobs.json");
-    std::fs::write(&jobs_file, serde_json::to_vec(&jobs).unwrap()).unwrap();
-    let out = output(
-        Command::new("blender")
-            .args([
-                "-b",
-                "--factory-startup",
-                "--python-exit-code",
-                "1",
-                "--python",
-            ])
-            .arg(root().join("scripts/blender_render.py"))
-            .arg("--")
-            .arg(&jobs_file),
-    );
-    assert!(
-        out.status.success(),
-        "blender failed: {}",
-        String::from_utf8_lossy(&out.stdout)
-    );
+    blender_render(dir.path(), &jobs);
     let theirs = image::open(&exr).unwrap().to_rgb32f();
     assert_eq!(theirs.dimensions(), (W, H));
 

@@ -10,8 +10,8 @@
 //! in the two rooms the key side of the character is brighter than the fill side (measured
 //! on the scene-linear EXR, and printed beside the key/fill ratio asked for).
 
-use crate::support::external::output;
-use crate::support::{fixture, root};
+use crate::support::external::blender_render;
+use crate::support::fixture;
 use elumination::geometry::Vec3;
 use elumination::rig::Role;
 use elumination::{
@@ -19,7 +19,6 @@ use elumination::{
 };
 use serde_json::json;
 use std::path::{Path, PathBuf};
-use std::process::Command;
 
 struct Case {
     name: &'static str,
@@ -149,31 +148,7 @@ fn rigs_render_well_exposed_in_blender_at_its_defaults() {
             })
         })
         .collect();
-    let jobs_file = d.join("jobs.json");
-    std::fs::write(&jobs_file, serde_json::to_vec(&jobs).unwrap()).unwrap();
-    let out = output(
-        Command::new("blender")
-            .args([
-                "-b",
-                "--factory-startup",
-                "--python-exit-code",
-                "1",
-                "--python",
-            ])
-            .arg(root().join("scripts/blender_render.py"))
-            .arg("--")
-            .arg(&jobs_file),
-    );
-    assert!(
-        out.status.success(),
-        "blender failed: {}",
-        String::from_utf8_lossy(&out.stdout)
-            .lines()
-            .rev()
-            .take(20)
-            .collect::<Vec<_>>()
-            .join("\n")
-    );
+    blender_render(d, &serde_json::Value::Array(jobs));
     let m: Vec<Measure> = cases.iter().map(|c| measure(d, c)).collect();
     for (c, m) in cases.iter().zip(&m) {
         eprintln!(

@@ -110,3 +110,26 @@ pub fn ffmpeg(args: &[&str]) {
     );
     assert!(ok.success(), "ffmpeg {args:?} failed");
 }
+
+/// Runs `scripts/blender_render.py` on a list of jobs (its file documents them) in one
+/// headless Blender; fails the test with Blender's last lines when it fails.
+pub fn blender_render(dir: &Path, jobs: &Value) {
+    let jobs_file = dir.join("jobs.json");
+    std::fs::write(&jobs_file, serde_json::to_vec(jobs).expect("JSON")).expect("writes the jobs");
+    let out = output(
+        Command::new("blender")
+            .args([
+                "-b",
+                "--factory-startup",
+                "--python-exit-code",
+                "1",
+                "--python",
+            ])
+            .arg(root().join("scripts/blender_render.py"))
+            .arg("--")
+            .arg(&jobs_file),
+    );
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    let tail: Vec<&str> = stdout.lines().rev().take(20).collect();
+    assert!(out.status.success(), "blender failed: {}", tail.join("\n"));
+}
