@@ -414,17 +414,10 @@ fn json_error(e: serde_json::Error) -> RenderError {
 
 fn map_gltf_error(e: gltf::Error) -> RenderError {
     match e {
-        gltf::Error::Validation(errs) => match errs.first() {
-            Some((path, err)) => gerr(
-                path.to_string(),
-                if errs.len() > 1 {
-                    format!("{err} (and {} more errors)", errs.len() - 1)
-                } else {
-                    err.to_string()
-                },
-            ),
-            None => gerr("$", "invalid glTF"),
-        },
+        gltf::Error::Validation(errs) => {
+            let (path, cause) = crate::scene::gltf::validation_fault(&errs);
+            gerr(path, cause)
+        }
         gltf::Error::Deserialize(e) => json_error(e),
         gltf::Error::Binary(e) => RenderError::NotGltf(format!("GLB: {e}")),
         other => gerr("$", other.to_string()),

@@ -504,19 +504,30 @@ impl Walk {
     }
 }
 
+/// The first of the `gltf` crate's validation errors as (JSON path, cause, with the count
+/// of the others). Shared by the scene reader and the renderer's.
+pub(crate) fn validation_fault(
+    errs: &[(gltf::json::Path, gltf::json::validation::Error)],
+) -> (String, String) {
+    match errs.first() {
+        Some((path, err)) => (
+            path.to_string(),
+            if errs.len() > 1 {
+                format!("{err} (and {} more errors)", errs.len() - 1)
+            } else {
+                err.to_string()
+            },
+        ),
+        None => ("$".into(), "invalid glTF".into()),
+    }
+}
+
 fn map_gltf_error(e: gltf::Error) -> SceneError {
     match e {
-        gltf::Error::Validation(errs) => match errs.first() {
-            Some((path, err)) => gerr(
-                path.to_string(),
-                if errs.len() > 1 {
-                    format!("{err} (and {} more errors)", errs.len() - 1)
-                } else {
-                    err.to_string()
-                },
-            ),
-            None => gerr("$", "invalid glTF"),
-        },
+        gltf::Error::Validation(errs) => {
+            let (path, cause) = validation_fault(&errs);
+            gerr(path, cause)
+        }
         gltf::Error::Deserialize(e) => json_error(e),
         gltf::Error::Binary(e) => gerr("GLB", e.to_string()),
         other => gerr("$", other.to_string()),

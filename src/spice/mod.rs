@@ -441,14 +441,7 @@ impl Planner {
                 ),
             };
             if choices.is_empty() {
-                let w = format!(
-                    "no valid candidate point within {range} m of {} for the {} light; \
-                     it is left out",
-                    target.name, ideal.name
-                );
-                if !warnings.contains(&w) {
-                    warnings.push(w);
-                }
+                left_out(warnings, range, &target.name, &ideal.name);
                 continue;
             }
             lights.push((ideal, target, choices));
@@ -568,14 +561,7 @@ impl Planner {
                 None => self.place_free(&goal, reach).map(|p| (p, goal.direction)),
             };
             let Some((placed, searched)) = placed else {
-                let w = format!(
-                    "no valid candidate point within {range} m of {} for the {} light; \
-                     it is left out",
-                    target.name, ideal.name
-                );
-                if !warnings.contains(&w) {
-                    warnings.push(w);
-                }
+                left_out(warnings, range, &target.name, &ideal.name);
                 continue;
             };
             score += placed.score;
@@ -898,6 +884,17 @@ fn make_light(
         position,
         rotation: aim(position, target.aim),
         target: target.aim,
+    }
+}
+
+/// The warning for a light no valid point within `range` of its target could take (once).
+fn left_out(warnings: &mut Vec<String>, range: f64, target: &str, light: &str) {
+    let w = format!(
+        "no valid candidate point within {range} m of {target} for the {light} light; it is \
+         left out"
+    );
+    if !warnings.contains(&w) {
+        warnings.push(w);
     }
 }
 
