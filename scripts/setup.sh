@@ -7,10 +7,13 @@
 #     the tests run), Python 3 (for the tests' independent .fis evaluator, which uses only
 #     the standard library), DejaVu Sans (fonts-dejavu-core: the PNG figures' text),
 #     Blender 3.4 and numpy for its glTF add-on (blender, python3-numpy: the tests render
-#     rigged glTF files in Blender to check their exposure).
+#     rigged glTF files in Blender to check their exposure), chromium (the studio's and the
+#     study's pages are tested in a real browser, headless, with software WebGL).
 #   - Python packages: numpy and scipy, pinned (the study statistics are checked against
 #     scipy.stats), installed with pip into the python3 on PATH.
-#   - npm packages from package-lock.json (gltf-validator), into ./node_modules.
+#   - npm packages from package-lock.json, into ./node_modules: gltf-validator, three (the
+#     studio page embeds it at build time, so `cargo build` needs it) and playwright-core
+#     (drives chromium in the browser tests).
 #   - Rust: the machine's rustup toolchain is used as it is.
 # The tests never skip a check whose tool is missing: they fail and name it
 # (tests/suite/support/external.rs). This script is how to get every tool.
@@ -18,7 +21,8 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 
 packages=(pkg-config clang libclang-dev libavcodec-dev libavformat-dev libavutil-dev
-          libswscale-dev ffmpeg make fonts-dejavu-core blender python3-numpy)
+          libswscale-dev ffmpeg make fonts-dejavu-core blender python3-numpy
+          chromium)
 command -v node >/dev/null 2>&1 || packages+=(nodejs)
 command -v npm >/dev/null 2>&1 || packages+=(npm)
 # Any working python3 on PATH will do (a pyenv shim, say); otherwise Debian's.
@@ -42,8 +46,10 @@ if ! command -v cargo >/dev/null 2>&1; then
 fi
 command -v cargo >/dev/null 2>&1 || { echo "setup: cargo not found: install Rust with rustup (https://rustup.rs)" >&2; exit 1; }
 
-if [ -f package-lock.json ] && [ ! -d node_modules/gltf-validator ]; then
-  echo "setup: installing npm packages (gltf-validator)" >&2
+if [ -f package-lock.json ] && { [ ! -d node_modules/gltf-validator ] \
+     || [ ! -d node_modules/three ] || [ ! -d node_modules/playwright-core ] \
+     || [ package-lock.json -nt node_modules/.package-lock.json ]; }; then
+  echo "setup: installing npm packages (gltf-validator, three, playwright-core)" >&2
   npm ci --no-audit --no-fund --loglevel=error >&2
 fi
 
@@ -61,7 +67,7 @@ fi
 
 # The external tools the tests run: each must work now.
 missing_tools=()
-for t in ffmpeg ffprobe node blender; do
+for t in ffmpeg ffprobe node blender chromium; do
   command -v "$t" >/dev/null 2>&1 || missing_tools+=("$t")
 done
 python3 -c 'import json, sys' >/dev/null 2>&1 || missing_tools+=(python3)

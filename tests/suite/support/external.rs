@@ -9,7 +9,9 @@
 //! - `node` (Debian package `nodejs`) and the npm package `gltf-validator` (`npm ci`, from
 //!   `package-lock.json`): the Khronos glTF validator run by `scripts/validate-gltf.mjs`;
 //! - `blender` (Debian packages `blender` and `python3-numpy`): renders rigged glTF files
-//!   as users see them (`scripts/blender_render.py`).
+//!   as users see them (`scripts/blender_render.py`);
+//! - `chromium` (Debian package `chromium`) and the npm package `playwright-core`: the
+//!   browser tests, Node scripts in `tests/browser/` run by [`browser_script`].
 
 use serde_json::Value;
 use std::path::Path;
@@ -24,6 +26,7 @@ fn install_hint(program: &str) -> &'static str {
         "python3" => "Python 3 (Debian package `python3`; only its standard library is used)",
         "node" => "Node.js 18 or later (Debian package `nodejs`)",
         "blender" => "Blender 3.4 with numpy (Debian packages `blender` and `python3-numpy`)",
+        "chromium" => "Debian's chromium (Debian package `chromium`)",
         _ => "it",
     }
 }
@@ -132,4 +135,29 @@ pub fn blender_render(dir: &Path, jobs: &Value) {
     let stdout = String::from_utf8_lossy(&out.stdout);
     let tail: Vec<&str> = stdout.lines().rev().take(20).collect();
     assert!(out.status.success(), "blender failed: {}", tail.join("\n"));
+}
+
+/// Runs the browser test `tests/browser/NAME` (a Node script driving Debian's chromium with
+/// playwright-core, through `tests/browser/browser.mjs`) with `args`, and returns its
+/// output. Fails with an install hint when chromium or the npm package is missing; the
+/// caller asserts on the exit status and on what the script printed.
+pub fn browser_script(name: &str, args: &[&str]) -> Output {
+    let module = root().join("node_modules/playwright-core");
+    assert!(
+        module.is_dir(),
+        "{} is missing: the browser tests need the npm package playwright-core; run scripts/setup.sh",
+        module.display()
+    );
+    let chromium = std::env::var("CHROMIUM").unwrap_or_else(|_| "/usr/bin/chromium".into());
+    assert!(
+        Path::new(&chromium).exists(),
+        "{chromium} is missing: the browser tests need {}; run scripts/setup.sh",
+        install_hint("chromium")
+    );
+    output(
+        Command::new("node")
+            .arg(root().join("tests/browser").join(name))
+            .args(args)
+            .current_dir(root()),
+    )
 }
