@@ -941,16 +941,104 @@ pub fn write_render(
     }
 }
 
-/// Run the studio's servers (`docs/studio.md`): the live link on `config.tcp` and the HTTP
-/// API on `config.http`, until the process ends. `on_start` is told the bound addresses;
-/// `log` gets one line per refused document. Fails only when a port cannot be bound.
+/// `lighting` with `tweaks` applied to every analysis (setup, key/fill ratio, θ, β:
+/// [`crate::tweak`]), ready for [`light_scene`]. A tweak out of range is a usage error.
+pub fn apply_tweaks(lighting: &Lighting, tweaks: &crate::tweak::Tweaks) -> Result<Lighting> {
+    tweaks
+        .apply_to_lighting(lighting)
+        .map_err(|e| Error::InvalidOption(e.to_string()))
+}
+
+/// Recolour `doc`'s lights with `tweaks`' key, fill and back colours (sRGB in, linear RGB
+/// written).
+pub fn recolour_rig(doc: &mut RigDocument, tweaks: &crate::tweak::Tweaks) {
+    tweaks.apply_to_rig(doc);
+}
+
+/// One rig of `doc` as a document of its own: alternative `alternative` (0 the best) of a
+/// still's rig, or a track's rig at `time` seconds (its first key when `None`), the lights
+/// interpolated within a shot and switched at cuts as `elum render` does
+/// ([`crate::rig::RigTrack::at`]). An alternative the document lacks is a usage error.
+pub fn rig_moment(doc: &RigDocument, alternative: usize, time: Option<f64>) -> Result<RigDocument> {
+    let rig = match &doc.content {
+        RigContent::Alternatives(rigs) => rigs.get(alternative).cloned().ok_or_else(|| {
+            Error::InvalidOption(format!(
+                "alternative: {alternative} is not below the rig's {} alternatives",
+                rigs.len()
+            ))
+        })?,
+        RigContent::Track(track) => {
+            let t = time.unwrap_or_else(|| track.keys.first().map_or(0.0, |(t, _)| *t));
+            track.at(t).ok_or_else(|| Error::Rig {
+                file: doc.source.clone(),
+                source: rig::RigError::Empty,
+            })?
+        }
+    };
+    Ok(RigDocument {
+        scene: doc.scene.clone(),
+        source: doc.source.clone(),
+        content: RigContent::Alternatives(vec![rig]),
+    })
+}
+
+/// The scene alone as GLB, with no rig: a glTF scene as the user wrote it (its own lights
+/// kept), a scene XML or a bundled scene as its set of boxes.
+pub fn write_scene_alone(scene: &LoadedScene) -> Result<Vec<u8>> {
+    let failed = |source| Error::Rig {
+        file: scene.name.clone(),
+        source,
+    };
+    match &scene.gltf {
+        Some(file) => rig::gltf::glb(&file.json, file.bin.clone()).map_err(failed),
+        None => {
+            let empty = RigDocument {
+                scene: scene.name.clone(),
+                source: String::new(),
+                content: RigContent::Alternatives(vec![rig::Rig {
+                    setup: crate::protocol::Setup::CrossKeys,
+                    lights: Vec::new(),
+                    score: 0.0,
+                }]),
+            };
+            rig::gltf::write(
+                &scene.scene,
+                &empty,
+                rig::gltf::Set::Boxes,
+                rig::gltf::Container::Glb,
+            )
+            .map_err(failed)
+        }
+    }
+}
+
+/// Open a clip to read its frames by time ([`clip_frame`]).
+pub fn open_clip(path: &Path) -> Result<crate::ClipFrames> {
+    crate::ClipFrames::open(path).map_err(|source| Error::Video {
+        file: path.display().to_string(),
+        source,
+    })
+}
+
+/// The frame `clip` shows at `t` seconds (times must not go backwards between calls).
+pub fn clip_frame(clip: &mut crate::ClipFrames, path: &Path, t: f64) -> Result<image::RgbImage> {
+    clip.at(t).cloned().map_err(|source| Error::Video {
+        file: path.display().to_string(),
+        source,
+    })
+}
+
+/// Run the studio (`docs/studio.md`) on `scene` (from [`load_scene`]): the live link on `config.tcp`, the page and its API on
+/// `config.http`, until the process ends. `on_start` is told the bound addresses; `log`
+/// gets one line per refused document. Fails when a port cannot be bound.
 pub fn run_studio(
     config: &crate::studio::Config,
+    scene: LoadedScene,
     on_start: impl FnOnce(crate::studio::Listening),
     log: std::sync::Arc<dyn Fn(String) + Send + Sync>,
 ) -> Result<()> {
-    crate::studio::run(config, crate::studio::Studio::new(), on_start, log)
-        .map_err(|(address, e)| Error::io(address, &e))
+    let studio = crate::studio::Studio::new(scene)?;
+    crate::studio::run(config, studio, on_start, log).map_err(|(address, e)| Error::io(address, &e))
 }
 
 /// Send a light document to a running studio's live link at `address` (`HOST:PORT`) and
@@ -1061,6 +1149,18 @@ pub fn contact_sheet(input: &crate::sheet::SheetInput) -> Result<Vec<u8>> {
         cause: e.to_string(),
     })?;
     encode_png(&image)
+}
+
+/// An image as JPEG bytes at `quality` (1-100).
+pub fn encode_jpeg(image: &image::RgbImage, quality: u8) -> Result<Vec<u8>> {
+    let mut bytes = Vec::new();
+    image::codecs::jpeg::JpegEncoder::new_with_quality(&mut bytes, quality.clamp(1, 100))
+        .encode_image(image)
+        .map_err(|e| Error::Io {
+            file: "JPEG".into(),
+            cause: e.to_string(),
+        })?;
+    Ok(bytes)
 }
 
 /// An image as PNG bytes (for stencil previews).

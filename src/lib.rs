@@ -74,22 +74,26 @@ pub mod studio;
 pub mod study;
 #[cfg(test)]
 mod testing;
+pub mod tweak;
 pub mod units;
 pub mod video;
 pub(crate) mod xmldom;
 
 pub use error::{Error, Result};
 pub use front_door::{
-    analyse, analyse_batch, analyse_with_progress, compare_ratings, contact_sheet, encode_png,
-    evaluate_fis, light_scene, load_fis, load_scene, read_fis, read_lighting, read_lighting_bytes,
-    read_ratings, read_rig, reference_kind, render_movie, render_scene, rig_report, run_studio,
-    send_to_studio, write_figure, write_fis, write_lighting, write_render, write_rig,
-    write_rig_lights, AnalyseOptions, Analysed, FigureFormat, FisFormat, FisRole, LightFormat,
+    analyse, analyse_batch, analyse_with_progress, apply_tweaks, clip_frame, compare_ratings,
+    contact_sheet, encode_jpeg, encode_png, evaluate_fis, light_scene, load_fis, load_scene,
+    open_clip, read_fis, read_lighting, read_lighting_bytes, read_ratings, read_rig, recolour_rig,
+    reference_kind, render_movie, render_scene, rig_moment, rig_report, run_studio, send_to_studio,
+    write_figure, write_fis, write_lighting, write_render, write_rig, write_rig_lights,
+    write_scene_alone, AnalyseOptions, Analysed, FigureFormat, FisFormat, FisRole, LightFormat,
     LightOptions, Lit, LoadedScene, PictureFormat, Progress, Reference, ReferenceKind, RigFormat,
 };
 pub use protocol::Lighting;
 pub use rig::RigDocument;
 pub use scene::Scene;
+pub use tweak::Tweaks;
+pub use video::frames::ClipFrames;
 
 /// Not part of the API: the stage internals that the criterion benches in `benches/` time
 /// one by one. Hidden from the documentation; no stability promise.

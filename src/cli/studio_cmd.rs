@@ -1,27 +1,42 @@
-//! `elum studio`: the studio's servers (docs/studio.md). So far the live link and the HTTP
-//! API; the browser page is to come (issue 13).
+//! `elum studio`: the paper's Renderer as a local web studio (docs/studio.md): the live
+//! link the analyser sends to, and the page with its HTTP API.
 
 use super::Stop;
 use std::net::SocketAddr;
 use std::process::ExitCode;
 use std::sync::Arc;
 
-/// Run the studio: the live link that `elum analyze --send` talks to, and the HTTP API.
+/// Run the studio: the page (open the HTTP address in a browser), and the live link that
+/// `elum analyze --send` talks to.
 #[derive(clap::Args, Debug)]
 #[command(
-    after_help = "The live link takes one light document (XML or JSON) per TCP connection, \
-read to end of file, and answers one line: `ok: SUMMARY` or `error: CAUSE`. GET \
-/api/lighting returns the last accepted document as JSON (404 before any). There is no \
-authentication: both bind to loopback unless --public is given. docs/studio.md.\n\n\
-Examples:\n  elum studio\n  elum analyze photo.jpg --send 127.0.0.1:7878\n  \
-curl http://127.0.0.1:8080/api/lighting"
+    after_help = "The page shows the scene with the rig in three.js (embedded: it works \
+offline). A document that arrives over the live link is shown with a summary and applied \
+when you click Apply; tweaks (setup, key/fill ratio, theta, beta, colours, alternatives) \
+re-rig on the server. A track plays with its timing, beside its clip when the studio can \
+read it (the path the analyser wrote, from the studio's working directory). Drop a still \
+on the page to analyse it. Export the rig as glTF or rig XML, or a rendered snapshot.\n\n\
+The live link takes one light document (XML or JSON) per TCP connection, read to end of \
+file, and answers one line: `ok: SUMMARY` or `error: CAUSE`. GET /api/lighting returns the \
+last accepted document as JSON (404 before any). There is no authentication: both bind \
+to loopback unless --public is given. docs/studio.md.\n\n\
+Examples:\n  elum studio --open\n  elum studio --scene set.glb\n  \
+elum analyze photo.jpg --send 127.0.0.1:7878\n  curl http://127.0.0.1:8080/api/lighting"
 )]
 pub struct StudioArgs {
+    /// The scene to light: glTF, GLB or scene XML (default: the bundled Cornell box).
+    #[arg(long, value_name = "FILE")]
+    pub scene: Option<std::path::PathBuf>,
+
+    /// Open the page in the default browser (xdg-open) once the studio listens.
+    #[arg(long)]
+    pub open: bool,
+
     /// Address of the live link (TCP).
     #[arg(long, value_name = "ADDR", default_value = "127.0.0.1:7878")]
     pub tcp: SocketAddr,
 
-    /// Address of the HTTP API.
+    /// Address of the page and its HTTP API.
     #[arg(long, value_name = "ADDR", default_value = "127.0.0.1:8080")]
     pub http: SocketAddr,
 
@@ -69,16 +84,41 @@ fn execute(args: &StudioArgs) -> Result<ExitCode, Stop> {
             ..elumination::studio::Limits::default()
         },
     };
+    let scene = elumination::load_scene(args.scene.as_deref())?;
     let log: Arc<dyn Fn(String) + Send + Sync> =
         Arc::new(|line| super::warn(Some("studio"), None, &line));
+    let open = args.open;
     elumination::run_studio(
         &config,
+        scene,
         |at| {
             // The addresses, machine-readable, on stdout; people read them too.
+            println!("elum studio: page on http://{}/", at.http);
             println!("elum studio: live link on tcp://{}", at.tcp);
-            println!("elum studio: HTTP API on http://{}/api/lighting", at.http);
+            use std::io::Write;
+            let _ = std::io::stdout().flush();
+            if open {
+                open_browser(&format!("http://{}/", at.http));
+            }
         },
         log,
     )?;
     Ok(ExitCode::SUCCESS)
+}
+
+/// Open `url` in the default browser; a failure is a warning (the page is still served).
+fn open_browser(url: &str) {
+    let opened = std::process::Command::new("xdg-open")
+        .arg(url)
+        .stdin(std::process::Stdio::null())
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::null())
+        .spawn();
+    if let Err(e) = opened {
+        super::warn(
+            None,
+            None,
+            &format!("--open: cannot start xdg-open ({e}); open {url} yourself"),
+        );
+    }
 }

@@ -577,7 +577,12 @@ impl Doc {
             .iter()
             .map(|l| self.rig_light(l))
             .collect::<Result<Vec<_>, _>>()?;
-        let group = self.node(json!({"name": name, "children": lights}));
+        // glTF forbids an empty `children` array (a rig of no lights: the scene alone).
+        let group = if lights.is_empty() {
+            self.node(json!({ "name": name }))
+        } else {
+            self.node(json!({"name": name, "children": lights}))
+        };
         Ok((group, lights))
     }
 }
@@ -940,7 +945,7 @@ impl Animation {
     }
 }
 
-pub(super) fn base64(data: &[u8]) -> String {
+pub(crate) fn base64(data: &[u8]) -> String {
     const ALPHABET: &[u8; 64] = b"ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
     let mut out = String::with_capacity(data.len().div_ceil(3) * 4);
     for chunk in data.chunks(3) {

@@ -10,8 +10,10 @@
 //! Both read and write through the crate's front door (`read_lighting_bytes`,
 //! `write_lighting`); the state they share is the last accepted document ([`Studio`]).
 
+pub mod assets;
 pub mod http;
 pub mod link;
+pub mod session;
 
 use crate::protocol::Lighting;
 use std::sync::{Arc, RwLock};
@@ -41,45 +43,133 @@ impl Default for Limits {
     }
 }
 
+/// Where a document came from.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum Origin {
+    /// The analysis of the bundled still: what the studio shows before anything arrives.
+    Bundled,
+    /// The live link (`elum analyze --send`).
+    Link,
+    /// A still dropped onto the page ([`Studio::add_still`]), analysed at a threshold.
+    Still { still: u64 },
+}
+
 /// An accepted light document, with its JSON form (what `GET /api/lighting` serves).
 #[derive(Debug, Clone)]
 pub struct Accepted {
     pub lighting: Lighting,
     pub json: String,
-    /// Accepted documents so far, this one included.
+    /// Documents registered so far, this one included (0: the bundled still's analysis).
     pub sequence: u64,
+    pub origin: Origin,
 }
 
-/// The studio's shared state: the last accepted document.
-#[derive(Debug, Default)]
+/// How many documents the studio keeps for the page to refer to (the oldest go first;
+/// the bundled one always stays).
+pub const KEPT_DOCUMENTS: usize = 32;
+/// How many dropped stills it keeps, and the largest one.
+pub const KEPT_STILLS: usize = 4;
+pub const MAX_STILL_BYTES: usize = 64 * 1024 * 1024;
+
+/// The studio's shared state: the scene, the documents it has received (the last one from
+/// the live link is the current one), the stills dropped onto the page, and the rigs it
+/// has planned (a small cache: re-planning on every frame of a track would be wasted).
 pub struct Studio {
+    pub(crate) scene: crate::LoadedScene,
     last: RwLock<Option<Arc<Accepted>>>,
+    documents: RwLock<std::collections::VecDeque<Arc<Accepted>>>,
     count: std::sync::atomic::AtomicU64,
+    arrivals: tokio::sync::watch::Sender<u64>,
+    pub(crate) stills: std::sync::Mutex<std::collections::VecDeque<session::Still>>,
+    pub(crate) rigs: std::sync::Mutex<session::RigCache>,
+    pub(crate) clips: std::sync::Mutex<Option<session::OpenClip>>,
+}
+
+impl std::fmt::Debug for Studio {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Studio")
+            .field("scene", &self.scene.name)
+            .field("documents", &self.count)
+            .finish_non_exhaustive()
+    }
 }
 
 impl Studio {
-    pub fn new() -> Arc<Studio> {
-        Arc::new(Studio::default())
+    /// A studio showing `scene`, with the bundled still's analysis as document 0.
+    pub fn new(scene: crate::LoadedScene) -> crate::Result<Arc<Studio>> {
+        let bundled = crate::analyse(
+            &crate::Reference::Default,
+            &crate::AnalyseOptions::default(),
+        )?;
+        let json = crate::write_lighting(&bundled.lighting, crate::LightFormat::Json);
+        let first = Arc::new(Accepted {
+            lighting: bundled.lighting,
+            json,
+            sequence: 0,
+            origin: Origin::Bundled,
+        });
+        Ok(Arc::new(Studio {
+            scene,
+            last: RwLock::new(None),
+            documents: RwLock::new(std::iter::once(first).collect()),
+            count: std::sync::atomic::AtomicU64::new(0),
+            arrivals: tokio::sync::watch::Sender::new(0),
+            stills: Default::default(),
+            rigs: Default::default(),
+            clips: Default::default(),
+        }))
     }
 
-    /// The last accepted document.
+    /// The last document accepted over the live link.
     pub fn last(&self) -> Option<Arc<Accepted>> {
         self.last.read().map_or(None, |g| g.clone())
     }
 
-    /// Accept `lighting` as the current document.
+    /// Document `sequence`, while it is kept.
+    pub fn document(&self, sequence: u64) -> Option<Arc<Accepted>> {
+        let docs = self.documents.read().ok()?;
+        docs.iter().find(|d| d.sequence == sequence).cloned()
+    }
+
+    /// Accept `lighting` from the live link as the current document.
     pub fn accept(&self, lighting: Lighting) -> Arc<Accepted> {
+        let accepted = self.register(lighting, Origin::Link);
+        if let Ok(mut g) = self.last.write() {
+            *g = Some(accepted.clone());
+        }
+        self.arrivals.send_replace(accepted.sequence);
+        accepted
+    }
+
+    /// Keep `lighting` under the next sequence number (not the current document).
+    pub fn register(&self, lighting: Lighting, origin: Origin) -> Arc<Accepted> {
         let sequence = self.count.fetch_add(1, std::sync::atomic::Ordering::SeqCst) + 1;
         let json = crate::write_lighting(&lighting, crate::LightFormat::Json);
         let accepted = Arc::new(Accepted {
             lighting,
             json,
             sequence,
+            origin,
         });
-        if let Ok(mut g) = self.last.write() {
-            *g = Some(accepted.clone());
+        if let Ok(mut docs) = self.documents.write() {
+            docs.push_back(accepted.clone());
+            while docs.len() > KEPT_DOCUMENTS {
+                // Index 0 is the bundled document: drop the oldest after it.
+                docs.remove(1);
+            }
         }
         accepted
+    }
+
+    /// Wait until a document newer than `after` arrives over the live link, or `wait`
+    /// passes; the newest one's sequence, if newer.
+    pub async fn next_arrival(&self, after: u64, wait: Duration) -> Option<u64> {
+        let mut rx = self.arrivals.subscribe();
+        let newer = tokio::time::timeout(wait, rx.wait_for(|&s| s > after)).await;
+        match newer {
+            Ok(Ok(s)) => Some(*s),
+            _ => None,
+        }
     }
 }
 

@@ -56,9 +56,12 @@ mod rig {
     mod user_scene;
 }
 
-/// The studio's servers: the live link and the HTTP API.
+/// The studio: the live link, the page's HTTP API, and the page in a real browser.
 mod studio {
+    mod api;
+    mod client;
     mod link;
+    mod page;
 }
 
 /// Scene readers and writers: native XML, glTF, handedness, robustness.

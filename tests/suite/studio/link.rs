@@ -2,52 +2,12 @@
 //! this process on free ports: the protocol, the limits, the API, and a load test
 //! (garbage, an oversized blob and idle connections do not stop a valid document).
 
-use elumination::studio::{self, Config, Limits, Listening, Studio};
+use elumination::studio::Limits;
 use std::io::{Read, Write};
-use std::net::{Shutdown, SocketAddr, TcpStream};
-use std::sync::Arc;
+use std::net::{Shutdown, TcpStream};
 use std::time::{Duration, Instant};
 
-fn start(limits: Limits) -> Listening {
-    let (tx, rx) = std::sync::mpsc::channel();
-    std::thread::spawn(move || {
-        let config = Config {
-            tcp: SocketAddr::from(([127, 0, 0, 1], 0)),
-            http: SocketAddr::from(([127, 0, 0, 1], 0)),
-            limits,
-        };
-        let _ = studio::run(
-            &config,
-            Studio::new(),
-            |at| tx.send(at).unwrap(),
-            Arc::new(|_| {}),
-        );
-    });
-    rx.recv_timeout(Duration::from_secs(10))
-        .expect("the studio starts")
-}
-
-fn send(at: SocketAddr, doc: &[u8]) -> String {
-    elumination::studio::link::send(&at.to_string(), doc, Duration::from_secs(20)).unwrap()
-}
-
-/// `GET path` over plain HTTP/1.1: (status, body).
-fn get(at: SocketAddr, path: &str) -> (u16, String) {
-    let mut s = TcpStream::connect(at).unwrap();
-    write!(
-        s,
-        "GET {path} HTTP/1.1\r\nHost: studio\r\nConnection: close\r\n\r\n"
-    )
-    .unwrap();
-    let mut text = String::new();
-    s.read_to_string(&mut text).unwrap();
-    let status = text[9..12].parse().unwrap();
-    let body = text
-        .split_once("\r\n\r\n")
-        .map_or("", |(_, b)| b)
-        .to_string();
-    (status, body)
-}
+use super::client::{get, send, start};
 
 fn still_xml() -> String {
     let lighting = elumination::analyse(

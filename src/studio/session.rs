@@ -1,0 +1,543 @@
+//! What the page asks of the studio (`docs/studio.md`, "The page's API"): rigs planned
+//! through the front door with the user's tweaks, the scene, exports, dropped stills
+//! analysed at a threshold, and the frames of a track's source clip.
+//!
+//! Every rig comes from [`crate::light_scene`] on the tweaked document
+//! ([`crate::apply_tweaks`]), then [`crate::rig_moment`] picks the alternative or the
+//! track's moment (the lights interpolated as `elum render` interpolates them, never across
+//! a cut) and [`crate::write_rig_lights`] writes it as the small glTF the page loads with
+//! three.js's GLTFLoader. Planned rigs are cached by document and analysis tweaks, so
+//! colour changes and a track's playback do not re-plan.
+
+use super::{Accepted, Origin, Studio, KEPT_DOCUMENTS, KEPT_STILLS, MAX_STILL_BYTES};
+use crate::tweak::{TweakError, Tweaks};
+use crate::RigDocument;
+use serde::Deserialize;
+use serde_json::{json, Value};
+use std::collections::VecDeque;
+use std::sync::Arc;
+use std::time::Instant;
+
+/// The page's request for a rig: which document, which alternative or moment, and the
+/// tweaks.
+#[derive(Debug, Clone, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RigRequest {
+    /// A document's sequence number (0: the bundled still's analysis).
+    pub document: u64,
+    /// The alternative of a still's rig, 0 the best.
+    #[serde(default)]
+    pub alternative: usize,
+    /// The moment of a track, seconds (its first key when absent).
+    #[serde(default)]
+    pub time: Option<f64>,
+    #[serde(default)]
+    pub tweaks: Tweaks,
+}
+
+/// Why a request of the page failed.
+#[derive(Debug, thiserror::Error)]
+pub enum SessionError {
+    #[error("document {0} is not kept (the studio keeps the last {KEPT_DOCUMENTS})")]
+    UnknownDocument(u64),
+    #[error("still {0} is not kept (the studio keeps the last {KEPT_STILLS})")]
+    UnknownStill(u64),
+    #[error("alternative {asked}: the rig has {count}")]
+    UnknownAlternative { asked: usize, count: usize },
+    #[error("time: {0} is not a finite number of seconds")]
+    Time(f64),
+    #[error("the still is larger than {} MiB", MAX_STILL_BYTES / (1024 * 1024))]
+    StillTooLarge,
+    #[error("document {0} is not a track read from a clip")]
+    NoClip(u64),
+    #[error("tweak {0}")]
+    Tweak(#[from] TweakError),
+    /// The front door's error: a file, a placement, a render.
+    #[error("{0}")]
+    Library(#[from] crate::Error),
+}
+
+impl SessionError {
+    /// Whether the request was at fault (a 4xx), rather than the studio (a 5xx).
+    pub fn is_client_error(&self) -> bool {
+        match self {
+            SessionError::Library(e) => {
+                e.is_usage()
+                    || matches!(
+                        e,
+                        crate::Error::Analysis { .. }
+                            | crate::Error::Lighting { .. }
+                            | crate::Error::Video { .. }
+                    )
+            }
+            _ => true,
+        }
+    }
+
+    /// Whether the thing asked for does not exist (a 404).
+    pub fn is_not_found(&self) -> bool {
+        matches!(
+            self,
+            SessionError::UnknownDocument(_)
+                | SessionError::UnknownStill(_)
+                | SessionError::NoClip(_)
+        )
+    }
+}
+
+/// A rig planned for a document and its analysis tweaks.
+#[derive(Debug)]
+pub struct Planned {
+    pub document: RigDocument,
+    pub warnings: Vec<String>,
+}
+
+/// The last few planned rigs, newest last.
+#[derive(Debug, Default)]
+pub struct RigCache {
+    entries: VecDeque<(String, Arc<Planned>)>,
+}
+
+const CACHED_RIGS: usize = 8;
+
+/// A dropped still, kept for re-analysis at other thresholds.
+#[derive(Debug, Clone)]
+pub struct Still {
+    pub id: u64,
+    pub name: String,
+    pub bytes: Arc<Vec<u8>>,
+}
+
+/// The clip whose frames the page shows beside a track, kept open (frames are read
+/// forward; a step back reopens it).
+pub struct OpenClip {
+    document: u64,
+    path: std::path::PathBuf,
+    frames: crate::ClipFrames,
+    last_time: f64,
+}
+
+/// What the page may export.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Export {
+    /// The scene with the rig, as `elum rig --scene … -o rig.gltf` writes it.
+    Gltf,
+    Glb,
+    /// The rig XML.
+    Xml,
+    /// A still rendered by `elum render`'s renderer (PNG).
+    Snapshot,
+}
+
+impl Export {
+    /// The export a file name asks for: `rig.gltf`, `rig.glb`, `rig.xml`, `snapshot.png`.
+    pub fn from_name(name: &str) -> Option<Export> {
+        Some(match name {
+            "rig.gltf" => Export::Gltf,
+            "rig.glb" => Export::Glb,
+            "rig.xml" => Export::Xml,
+            "snapshot.png" => Export::Snapshot,
+            _ => return None,
+        })
+    }
+
+    pub fn content_type(self) -> &'static str {
+        match self {
+            Export::Gltf => "model/gltf+json",
+            Export::Glb => "model/gltf-binary",
+            Export::Xml => "application/xml",
+            Export::Snapshot => "image/png",
+        }
+    }
+}
+
+/// The snapshot's size and samples: quick enough to wait for, large enough to look at.
+pub const SNAPSHOT_SIZE: (u32, u32) = (960, 540);
+pub const SNAPSHOT_SAMPLES: u32 = 8;
+
+impl Studio {
+    fn find(&self, sequence: u64) -> Result<Arc<Accepted>, SessionError> {
+        self.document(sequence)
+            .ok_or(SessionError::UnknownDocument(sequence))
+    }
+
+    /// The rig of `request`'s document with its analysis tweaks, planned or from the cache.
+    pub fn plan(&self, request: &RigRequest) -> Result<Arc<Planned>, SessionError> {
+        let doc = self.find(request.document)?;
+        let analysis_tweaks = Tweaks {
+            key_colour: None,
+            fill_colour: None,
+            back_colour: None,
+            ..request.tweaks.clone()
+        };
+        let key = format!(
+            "{}:{}",
+            doc.sequence,
+            serde_json::to_string(&analysis_tweaks).unwrap_or_default()
+        );
+        if let Ok(cache) = self.rigs.lock() {
+            if let Some((_, p)) = cache.entries.iter().find(|(k, _)| *k == key) {
+                return Ok(p.clone());
+            }
+        }
+        let lighting = crate::apply_tweaks(&doc.lighting, &analysis_tweaks)?;
+        let options = crate::LightOptions {
+            placement: crate::spice::Options {
+                alternatives: 4,
+                ..crate::spice::Options::default()
+            },
+            ..crate::LightOptions::default()
+        };
+        let lit = crate::light_scene(&self.scene, &lighting, &source_name(&doc), &options)?;
+        let planned = Arc::new(Planned {
+            document: lit.document,
+            warnings: lit.warnings,
+        });
+        if let Ok(mut cache) = self.rigs.lock() {
+            cache.entries.push_back((key, planned.clone()));
+            while cache.entries.len() > CACHED_RIGS {
+                cache.entries.pop_front();
+            }
+        }
+        Ok(planned)
+    }
+
+    /// The rig the page shows: one alternative or one moment, recoloured.
+    fn moment(&self, request: &RigRequest) -> Result<(Arc<Planned>, RigDocument), SessionError> {
+        if let Some(t) = request.time.filter(|t| !t.is_finite()) {
+            return Err(SessionError::Time(t));
+        }
+        let planned = self.plan(request)?;
+        let mut one = crate::rig_moment(&planned.document, request.alternative, request.time)
+            .map_err(|e| match e {
+                crate::Error::InvalidOption(_) => SessionError::UnknownAlternative {
+                    asked: request.alternative,
+                    count: alternatives(&planned.document),
+                },
+                e => SessionError::Library(e),
+            })?;
+        crate::recolour_rig(&mut one, &request.tweaks);
+        Ok((planned, one))
+    }
+
+    /// `POST /api/rig`: the rig's lights as glTF (for GLTFLoader) with what the page shows
+    /// of them.
+    pub fn rig(&self, request: &RigRequest) -> Result<Value, SessionError> {
+        let started = Instant::now();
+        let (planned, one) = self.moment(request)?;
+        let bytes = crate::write_rig_lights(&one, &self.scene, crate::RigFormat::Gltf)?;
+        let gltf: Value = serde_json::from_slice(&bytes).unwrap_or(Value::Null);
+        let rig = one.best();
+        let timed = matches!(planned.document.content, crate::rig::RigContent::Track(_));
+        let options: Vec<Value> = match &planned.document.content {
+            crate::rig::RigContent::Alternatives(rigs) => rigs
+                .iter()
+                .enumerate()
+                .map(|(i, r)| {
+                    json!({
+                        "rank": i + 1,
+                        "score": r.score,
+                        "setup": setup_text(&r.setup),
+                        "key": key_direction(r),
+                    })
+                })
+                .collect(),
+            crate::rig::RigContent::Track(_) => Vec::new(),
+        };
+        let lights: Vec<Value> = rig
+            .map(|r| {
+                r.lights
+                    .iter()
+                    .map(|l| {
+                        let [red, green, blue] = crate::tweak::linear_to_srgb(l.colour);
+                        json!({
+                            "name": l.name,
+                            "role": l.role,
+                            "colour": format!("#{red:02x}{green:02x}{blue:02x}"),
+                            "illuminance": l.illuminance,
+                            "position": [l.position.x, l.position.y, l.position.z],
+                            "target": [l.target.x, l.target.y, l.target.z],
+                        })
+                    })
+                    .collect()
+            })
+            .unwrap_or_default();
+        Ok(json!({
+            "document": request.document,
+            "timed": timed,
+            "time": request.time,
+            "alternative": request.alternative,
+            "alternatives": options,
+            "setup": rig.map(|r| setup_text(&r.setup)),
+            "lights": lights,
+            "gltf": gltf,
+            "warnings": planned.warnings,
+            "ms": started.elapsed().as_secs_f64() * 1000.0,
+        }))
+    }
+
+    /// `POST /api/export/NAME`: the bytes of an export of what the page shows (a still's
+    /// chosen alternative; a track whole), and a file name.
+    pub fn export(
+        &self,
+        request: &RigRequest,
+        what: Export,
+    ) -> Result<(Vec<u8>, String), SessionError> {
+        let (planned, one) = self.moment(request)?;
+        let whole = match &planned.document.content {
+            crate::rig::RigContent::Track(_) => {
+                let mut doc = planned.document.clone();
+                crate::recolour_rig(&mut doc, &request.tweaks);
+                doc
+            }
+            crate::rig::RigContent::Alternatives(_) => one.clone(),
+        };
+        let stem = stem(&self.scene.name);
+        Ok(match what {
+            Export::Gltf => (
+                crate::write_rig(&whole, &self.scene, crate::RigFormat::Gltf)?,
+                format!("{stem}-rig.gltf"),
+            ),
+            Export::Glb => (
+                crate::write_rig(&whole, &self.scene, crate::RigFormat::Glb)?,
+                format!("{stem}-rig.glb"),
+            ),
+            Export::Xml => (
+                crate::write_rig(&whole, &self.scene, crate::RigFormat::Xml)?,
+                format!("{stem}-rig.xml"),
+            ),
+            Export::Snapshot => {
+                let options = crate::render::RenderOptions {
+                    width: SNAPSHOT_SIZE.0,
+                    height: SNAPSHOT_SIZE.1,
+                    samples: SNAPSHOT_SAMPLES,
+                    ..crate::render::RenderOptions::default()
+                };
+                let frame = crate::render_scene(&self.scene, Some(&one), &options)?;
+                (
+                    crate::write_render(&frame, crate::PictureFormat::Png, 0.0)?,
+                    format!("{stem}-snapshot.png"),
+                )
+            }
+        })
+    }
+
+    /// `GET /api/scene.glb`: the scene alone (its own lights, no rig), for GLTFLoader.
+    pub fn scene_glb(&self) -> Result<Vec<u8>, SessionError> {
+        Ok(crate::write_scene_alone(&self.scene)?)
+    }
+
+    /// `POST /api/stills`: keep a dropped still (its bytes are checked when analysed).
+    pub fn add_still(&self, name: &str, bytes: Vec<u8>) -> Result<u64, SessionError> {
+        if bytes.len() > MAX_STILL_BYTES {
+            return Err(SessionError::StillTooLarge);
+        }
+        let mut stills = self
+            .stills
+            .lock()
+            .map_err(|_| SessionError::UnknownStill(0))?;
+        let id = stills.back().map_or(1, |s| s.id + 1);
+        stills.push_back(Still {
+            id,
+            name: clean_name(name),
+            bytes: Arc::new(bytes),
+        });
+        while stills.len() > KEPT_STILLS {
+            stills.pop_front();
+        }
+        Ok(id)
+    }
+
+    /// `GET /api/stills/ID?threshold=T`: analyse a dropped still at a threshold (`auto`
+    /// or 0–255); the analysis becomes a document the page can apply, and the answer
+    /// carries its stencil as a PNG data URL.
+    pub fn analyse_still(
+        &self,
+        id: u64,
+        threshold: crate::analysis::Threshold,
+    ) -> Result<Value, SessionError> {
+        let started = Instant::now();
+        let still = self
+            .stills
+            .lock()
+            .ok()
+            .and_then(|s| s.iter().find(|s| s.id == id).cloned())
+            .ok_or(SessionError::UnknownStill(id))?;
+        let mut options = crate::AnalyseOptions {
+            stencil_preview: true,
+            ..crate::AnalyseOptions::default()
+        };
+        options.still.threshold = threshold;
+        let reference = crate::Reference::StillBytes {
+            name: still.name.clone(),
+            bytes: still.bytes.as_ref().clone(),
+        };
+        let analysed = crate::analyse(&reference, &options)?;
+        let stencil = analysed
+            .stencil_preview
+            .as_ref()
+            .map(crate::encode_png)
+            .transpose()?
+            .map(|png| format!("data:image/png;base64,{}", crate::rig::gltf::base64(&png)));
+        let doc = self.register(analysed.lighting, Origin::Still { still: id });
+        let mut described = describe(&doc);
+        described["stencil"] = json!(stencil);
+        described["ms"] = json!(started.elapsed().as_secs_f64() * 1000.0);
+        Ok(described)
+    }
+
+    /// `GET /api/documents/N/frame?t=T`: the source clip's frame at `t` as JPEG.
+    pub fn clip_frame(&self, sequence: u64, t: f64) -> Result<Vec<u8>, SessionError> {
+        if !t.is_finite() {
+            return Err(SessionError::Time(t));
+        }
+        let doc = self.find(sequence)?;
+        let path = clip_path(&doc).ok_or(SessionError::NoClip(sequence))?;
+        let mut guard = self
+            .clips
+            .lock()
+            .map_err(|_| SessionError::NoClip(sequence))?;
+        let reuse = guard
+            .as_ref()
+            .is_some_and(|c| c.document == sequence && c.path == path && t >= c.last_time);
+        if !reuse {
+            *guard = None;
+            let frames = crate::open_clip(&path)?;
+            *guard = Some(OpenClip {
+                document: sequence,
+                path: path.clone(),
+                frames,
+                last_time: f64::NEG_INFINITY,
+            });
+        }
+        let Some(clip) = guard.as_mut() else {
+            return Err(SessionError::NoClip(sequence));
+        };
+        clip.last_time = t;
+        let image = crate::clip_frame(&mut clip.frames, &path, t)?;
+        Ok(crate::encode_jpeg(&image, 80)?)
+    }
+}
+
+/// What the page shows of a document: its summary, θ, β, setup, hues, and for a track its
+/// length, cuts and whether its clip can be shown.
+pub fn describe(doc: &Accepted) -> Value {
+    let l = &doc.lighting;
+    let first = l.analyses.first();
+    let timed = l.analyses.iter().any(|a| a.timing.is_some());
+    let times: Vec<f64> = l
+        .analyses
+        .iter()
+        .filter_map(|a| a.timing.map(|t| t.time))
+        .collect();
+    json!({
+        "sequence": doc.sequence,
+        "origin": match doc.origin {
+            Origin::Bundled => "bundled".to_string(),
+            Origin::Link => "link".to_string(),
+            Origin::Still { still } => format!("still {still}"),
+        },
+        "summary": super::summary(l),
+        "source": first.map(|a| a.source.clone()),
+        "analyses": l.analyses.len(),
+        "timed": timed,
+        "start": times.first(),
+        "end": times.last(),
+        "cuts": l.cuts.iter().map(|c| c.time).collect::<Vec<_>>(),
+        "clip": timed && clip_path(doc).is_some(),
+        "first": first.map(|a| json!({
+            "theta": a.direction.theta,
+            "beta": a.direction.beta,
+            "dominant": a.direction.dominant,
+            "confidence": a.direction.confidence,
+            "entropy": a.entropy,
+            "setup": a.setup,
+            "setupText": setup_text(&a.setup),
+            "threshold": a.stencil.threshold,
+            "foreground": a.stencil.foreground,
+            "average": a.colour.average.map(|[r, g, b]| format!("#{r:02x}{g:02x}{b:02x}")),
+            "hues": a.colour.hues.iter().map(|h| json!({
+                "degrees": h.degrees, "weight": h.weight
+            })).collect::<Vec<_>>(),
+        })),
+    })
+}
+
+/// The readable clip a track was analysed from, when the studio can open it (a path as
+/// the analyser wrote it, resolved from the studio's working directory).
+fn clip_path(doc: &Accepted) -> Option<std::path::PathBuf> {
+    let first = doc.lighting.analyses.first()?;
+    first.timing?;
+    let path = std::path::PathBuf::from(&first.source);
+    path.is_file().then_some(path)
+}
+
+fn source_name(doc: &Accepted) -> String {
+    match doc.origin {
+        Origin::Bundled => crate::analysis::DEFAULT_STILL_NAME.to_string(),
+        _ => doc.lighting.analyses.first().map_or_else(
+            || format!("document {}", doc.sequence),
+            |a| a.source.clone(),
+        ),
+    }
+}
+
+fn alternatives(doc: &RigDocument) -> usize {
+    match &doc.content {
+        crate::rig::RigContent::Alternatives(r) => r.len(),
+        crate::rig::RigContent::Track(_) => 1,
+    }
+}
+
+fn setup_text(setup: &crate::protocol::Setup) -> String {
+    match setup {
+        crate::protocol::Setup::ThreePoint { key_fill_ratio } => {
+            format!("three-point {key_fill_ratio:.2}:1")
+        }
+        crate::protocol::Setup::CrossKeys => "cross keys".into(),
+    }
+}
+
+/// The key's direction seen from the character, in the scene's frame: azimuth (degrees,
+/// from +X towards -Z, i.e. counter-clockwise seen from above) and elevation.
+fn key_direction(rig: &crate::rig::Rig) -> Value {
+    let key = rig
+        .lights
+        .iter()
+        .find(|l| matches!(l.role, crate::rig::Role::Key | crate::rig::Role::CrossKey));
+    match key {
+        Some(l) => {
+            let d = l.position - l.target;
+            let flat = (d.x * d.x + d.z * d.z).sqrt();
+            json!({
+                "azimuth": (-d.z).atan2(d.x).to_degrees().rem_euclid(360.0),
+                "elevation": d.y.atan2(flat).to_degrees(),
+            })
+        }
+        None => Value::Null,
+    }
+}
+
+fn stem(name: &str) -> String {
+    let base = std::path::Path::new(name)
+        .file_stem()
+        .and_then(|s| s.to_str())
+        .unwrap_or("scene");
+    let base = base.rsplit(':').next().unwrap_or(base);
+    clean_name(base)
+}
+
+/// A file name safe to report and to offer as a download: printable, no path, ≤ 100 chars.
+fn clean_name(name: &str) -> String {
+    let base = name.rsplit(['/', '\\']).next().unwrap_or(name);
+    let cleaned: String = base
+        .chars()
+        .filter(|c| !c.is_control() && *c != '"')
+        .take(100)
+        .collect();
+    if cleaned.is_empty() {
+        "still".into()
+    } else {
+        cleaned
+    }
+}

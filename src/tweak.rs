@@ -1,0 +1,397 @@
+//! A user's adjustments to a reading of the light, as the studio's controls make them
+//! (`docs/studio.md`, "Tweaks"): the setup, the key/fill ratio, θ, β before the placement,
+//! and the lights' colours after it.
+//!
+//! Tweaks to the analysis are applied before SPICE places the lights, so the placement
+//! honours them exactly as it honours an analysed value: the rig is re-planned, never
+//! nudged. For a timed track the direction tweaks are *shifts* (θ turned by `theta`
+//! degrees, β moved by `beta`, then clamped to [-1, 1]) applied to every analysis, so the
+//! track keeps its motion; for a still they are the values themselves.
+//!
+//! Colours are sRGB (`#rrggbb`, as a colour picker gives them) and are written into the
+//! rig in linear RGB, glTF's `color` ([`srgb_to_linear`]).
+
+use crate::protocol::{Lighting, Setup};
+use crate::rig::{RigContent, RigDocument, RigLight, Role};
+use serde::{Deserialize, Serialize};
+
+/// The setup a tweak asks for.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum SetupChoice {
+    ThreePoint,
+    CrossKeys,
+}
+
+/// Adjustments to a light document and its rig; `None` keeps the analysed value.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Tweaks {
+    /// Three-point or cross keys.
+    #[serde(default)]
+    pub setup: Option<SetupChoice>,
+    /// Key/fill ratio of a three-point setup, [0.5, 16] (the analyser's mapping gives
+    /// [0.5, 5]). Setting it alone also asks for three-point.
+    #[serde(default)]
+    pub key_fill_ratio: Option<f64>,
+    /// Still: θ in degrees, counter-clockwise from the image's right. Track: a shift in
+    /// degrees added to every analysis's θ.
+    #[serde(default)]
+    pub theta: Option<f64>,
+    /// Still: β in [-1, 1] (0 frontal, 1 from the side θ names). Track: a shift added to
+    /// every analysis's β, in [-2, 2], the result clamped to [-1, 1].
+    #[serde(default)]
+    pub beta: Option<f64>,
+    /// The key light's colour (both keys of a cross-key setup), sRGB.
+    #[serde(default, with = "hex_colour")]
+    pub key_colour: Option<[u8; 3]>,
+    /// The fill light's colour, sRGB.
+    #[serde(default, with = "hex_colour")]
+    pub fill_colour: Option<[u8; 3]>,
+    /// The back light's colour, sRGB.
+    #[serde(default, with = "hex_colour")]
+    pub back_colour: Option<[u8; 3]>,
+}
+
+/// A tweak out of its range: the field and why.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("{field}: {message}")]
+pub struct TweakError {
+    pub field: &'static str,
+    pub message: String,
+}
+
+/// The key/fill ratios a tweak may ask for: the analyser's own mapping spans [0.5, 5];
+/// 16 leaves room for a harder look without a fill of nothing.
+pub const KEY_FILL_RATIO_RANGE: (f64, f64) = (0.5, 16.0);
+
+impl Tweaks {
+    /// Whether any of the values is out of range.
+    pub fn check(&self, timed: bool) -> Result<(), TweakError> {
+        let bad = |field, message: String| Err(TweakError { field, message });
+        if let Some(r) = self.key_fill_ratio {
+            let (lo, hi) = KEY_FILL_RATIO_RANGE;
+            if !(r.is_finite() && (lo..=hi).contains(&r)) {
+                return bad("key_fill_ratio", format!("{r} is not from {lo} to {hi}"));
+            }
+            if self.setup == Some(SetupChoice::CrossKeys) {
+                return bad(
+                    "key_fill_ratio",
+                    "cross keys have no key/fill ratio: ask for three-point".into(),
+                );
+            }
+        }
+        if let Some(t) = self.theta {
+            if !(t.is_finite() && t.abs() <= 720.0) {
+                return bad("theta", format!("{t} is not a finite angle within ±720°"));
+            }
+        }
+        if let Some(b) = self.beta {
+            let limit = if timed { 2.0 } else { 1.0 };
+            if !(b.is_finite() && b.abs() <= limit) {
+                return bad("beta", format!("{b} is not from -{limit} to {limit}"));
+            }
+        }
+        Ok(())
+    }
+
+    /// Whether the tweaks change the placement's input (not only colours).
+    pub fn changes_analysis(&self) -> bool {
+        self.setup.is_some()
+            || self.key_fill_ratio.is_some()
+            || self.theta.is_some()
+            || self.beta.is_some()
+    }
+
+    /// `lighting` with the setup, ratio, θ and β tweaks applied to every analysis.
+    pub fn apply_to_lighting(&self, lighting: &Lighting) -> Result<Lighting, TweakError> {
+        let timed = lighting.analyses.iter().any(|a| a.timing.is_some());
+        self.check(timed)?;
+        let mut out = lighting.clone();
+        for a in &mut out.analyses {
+            let setup = match (self.setup, self.key_fill_ratio) {
+                (Some(SetupChoice::CrossKeys), _) => Some(Setup::CrossKeys),
+                (_, Some(r)) => Some(Setup::ThreePoint { key_fill_ratio: r }),
+                (Some(SetupChoice::ThreePoint), None) => match a.setup {
+                    Setup::ThreePoint { .. } => None,
+                    // The analysis chose cross keys: the three-point it would have used
+                    // is its entropy's ratio (the analyser's mapping).
+                    Setup::CrossKeys => Some(Setup::ThreePoint {
+                        key_fill_ratio: crate::analysis::setup::key_fill_ratio(a.entropy),
+                    }),
+                },
+                (None, None) => None,
+            };
+            if let Some(setup) = setup {
+                a.setup = setup;
+            }
+            if let Some(t) = self.theta {
+                let base = if timed { a.direction.theta + t } else { t };
+                a.direction.theta = base.rem_euclid(360.0);
+                // A θ someone chose is a direction, whatever the picture said.
+                a.direction.dominant = true;
+            }
+            if let Some(b) = self.beta {
+                let base = if timed { a.direction.beta + b } else { b };
+                a.direction.beta = base.clamp(-1.0, 1.0);
+            }
+        }
+        Ok(out)
+    }
+
+    /// Recolour the rig's lights (every alternative, every key of a track).
+    pub fn apply_to_rig(&self, doc: &mut RigDocument) {
+        let recolour = |lights: &mut [RigLight]| {
+            for l in lights {
+                let wanted = match l.role {
+                    Role::Key | Role::CrossKey => self.key_colour,
+                    Role::Fill => self.fill_colour,
+                    Role::Back => self.back_colour,
+                    Role::Additional => None,
+                };
+                if let Some(c) = wanted {
+                    l.colour = srgb_to_linear(c);
+                }
+            }
+        };
+        match &mut doc.content {
+            RigContent::Alternatives(rigs) => {
+                for r in rigs {
+                    recolour(&mut r.lights);
+                }
+            }
+            RigContent::Track(track) => {
+                for (_, r) in &mut track.keys {
+                    recolour(&mut r.lights);
+                }
+            }
+        }
+    }
+}
+
+/// An 8-bit sRGB colour in linear RGB (the IEC 61966-2-1 transfer function).
+pub fn srgb_to_linear(c: [u8; 3]) -> [f64; 3] {
+    c.map(|v| {
+        let s = f64::from(v) / 255.0;
+        if s <= 0.04045 {
+            s / 12.92
+        } else {
+            ((s + 0.055) / 1.055).powf(2.4)
+        }
+    })
+}
+
+/// A linear RGB colour as 8-bit sRGB (rounded; values outside [0, 1] clamped).
+pub fn linear_to_srgb(c: [f64; 3]) -> [u8; 3] {
+    c.map(|v| {
+        let v = v.clamp(0.0, 1.0);
+        let s = if v <= 0.0031308 {
+            v * 12.92
+        } else {
+            1.055 * v.powf(1.0 / 2.4) - 0.055
+        };
+        (s * 255.0).round() as u8
+    })
+}
+
+/// `"#rrggbb"` ⇄ `Option<[u8; 3]>`.
+mod hex_colour {
+    use serde::{Deserialize, Deserializer, Serializer};
+
+    pub fn serialize<S: Serializer>(c: &Option<[u8; 3]>, s: S) -> Result<S::Ok, S::Error> {
+        match c {
+            Some([r, g, b]) => s.serialize_str(&format!("#{r:02x}{g:02x}{b:02x}")),
+            None => s.serialize_none(),
+        }
+    }
+
+    pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<Option<[u8; 3]>, D::Error> {
+        let Some(text) = Option::<String>::deserialize(d)? else {
+            return Ok(None);
+        };
+        parse(&text).map(Some).ok_or_else(|| {
+            serde::de::Error::custom(format!("'{text}' is not a colour of the form #rrggbb"))
+        })
+    }
+
+    pub fn parse(text: &str) -> Option<[u8; 3]> {
+        let hex = text.strip_prefix('#')?;
+        if hex.len() != 6 || !hex.bytes().all(|b| b.is_ascii_hexdigit()) {
+            return None;
+        }
+        let at = |i: usize| u8::from_str_radix(&hex[i..i + 2], 16).ok();
+        Some([at(0)?, at(2)?, at(4)?])
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::protocol::{Analysis, Timing};
+
+    fn still() -> Lighting {
+        crate::analyse(
+            &crate::Reference::Default,
+            &crate::AnalyseOptions::default(),
+        )
+        .unwrap()
+        .lighting
+    }
+
+    fn timed(thetas: &[f64]) -> Lighting {
+        let mut l = still();
+        let a: Analysis = l.analyses[0].clone();
+        l.analyses = thetas
+            .iter()
+            .enumerate()
+            .map(|(i, &t)| {
+                let mut a = a.clone();
+                a.direction.theta = t;
+                a.direction.beta = 0.8;
+                a.timing = Some(Timing {
+                    time: i as f64 * 0.5,
+                    delta_time: 0.5,
+                    frame: i as u64,
+                    interpolated: false,
+                    segment: 0,
+                });
+                a
+            })
+            .collect();
+        l
+    }
+
+    #[test]
+    fn a_still_takes_the_values_and_a_track_takes_shifts() {
+        let t = Tweaks {
+            theta: Some(30.0),
+            beta: Some(-0.5),
+            ..Tweaks::default()
+        };
+        let s = t.apply_to_lighting(&still()).unwrap();
+        assert_eq!(s.analyses[0].direction.theta, 30.0);
+        assert_eq!(s.analyses[0].direction.beta, -0.5);
+        let k = t.apply_to_lighting(&timed(&[350.0, 10.0, 100.0])).unwrap();
+        let thetas: Vec<f64> = k.analyses.iter().map(|a| a.direction.theta).collect();
+        // 350 + 30 wraps to 20; the shifts keep the track's motion.
+        assert_eq!(thetas, vec![20.0, 40.0, 130.0]);
+        assert!(k
+            .analyses
+            .iter()
+            .all(|a| (a.direction.beta - 0.3).abs() < 1e-12));
+        // β shifts clamp.
+        let up = Tweaks {
+            beta: Some(1.5),
+            ..Tweaks::default()
+        };
+        let k = up.apply_to_lighting(&timed(&[0.0])).unwrap();
+        assert_eq!(k.analyses[0].direction.beta, 1.0);
+    }
+
+    #[test]
+    fn setup_and_ratio() {
+        let cross = Tweaks {
+            setup: Some(SetupChoice::CrossKeys),
+            ..Tweaks::default()
+        };
+        let c = cross.apply_to_lighting(&still()).unwrap();
+        assert_eq!(c.analyses[0].setup, Setup::CrossKeys);
+        // Back to three-point without a ratio: the entropy's own ratio.
+        let back = Tweaks {
+            setup: Some(SetupChoice::ThreePoint),
+            ..Tweaks::default()
+        };
+        let b = back.apply_to_lighting(&c).unwrap();
+        let want = crate::analysis::setup::key_fill_ratio(c.analyses[0].entropy);
+        assert_eq!(
+            b.analyses[0].setup,
+            Setup::ThreePoint {
+                key_fill_ratio: want
+            }
+        );
+        let ratio = Tweaks {
+            key_fill_ratio: Some(6.0),
+            ..Tweaks::default()
+        };
+        let r = ratio.apply_to_lighting(&c).unwrap();
+        assert_eq!(
+            r.analyses[0].setup,
+            Setup::ThreePoint {
+                key_fill_ratio: 6.0
+            }
+        );
+    }
+
+    #[test]
+    fn out_of_range_tweaks_are_refused_by_name() {
+        let cases = [
+            (
+                Tweaks {
+                    key_fill_ratio: Some(0.25),
+                    ..Tweaks::default()
+                },
+                "key_fill_ratio",
+            ),
+            (
+                Tweaks {
+                    key_fill_ratio: Some(3.0),
+                    setup: Some(SetupChoice::CrossKeys),
+                    ..Tweaks::default()
+                },
+                "key_fill_ratio",
+            ),
+            (
+                Tweaks {
+                    theta: Some(f64::NAN),
+                    ..Tweaks::default()
+                },
+                "theta",
+            ),
+            (
+                Tweaks {
+                    beta: Some(1.5),
+                    ..Tweaks::default()
+                },
+                "beta",
+            ),
+        ];
+        for (t, field) in cases {
+            assert_eq!(t.apply_to_lighting(&still()).unwrap_err().field, field);
+        }
+    }
+
+    #[test]
+    fn srgb_round_trips_and_is_asymmetric() {
+        // Known points of the transfer function: 0.5 linear is 188 sRGB; 128 sRGB is 0.2158.
+        assert_eq!(linear_to_srgb([0.5, 0.0, 1.0]), [188, 0, 255]);
+        let l = srgb_to_linear([128, 10, 255]);
+        assert!((l[0] - 0.215_861).abs() < 1e-5, "{l:?}");
+        assert!((l[1] - 10.0 / 255.0 / 12.92).abs() < 1e-12);
+        assert_eq!(l[2], 1.0);
+        for v in 0..=255u8 {
+            let c = [v, 255 - v, v / 3];
+            assert_eq!(linear_to_srgb(srgb_to_linear(c)), c);
+        }
+    }
+
+    #[test]
+    fn colours_parse_from_json_and_go_on_the_right_roles() {
+        let t: Tweaks =
+            serde_json::from_str(r##"{"key_colour":"#ff8000","fill_colour":"#0000FF"}"##).unwrap();
+        assert_eq!(t.key_colour, Some([255, 128, 0]));
+        assert!(serde_json::from_str::<Tweaks>(r##"{"key_colour":"#ff80"}"##).is_err());
+        assert!(serde_json::from_str::<Tweaks>(r##"{"nonsense":1}"##).is_err());
+        let scene = crate::load_scene(None).unwrap();
+        let lit =
+            crate::light_scene(&scene, &still(), "still", &crate::LightOptions::default()).unwrap();
+        let mut doc = lit.document;
+        t.apply_to_rig(&mut doc);
+        let rig = doc.best().unwrap();
+        let key = rig.lights.iter().find(|l| l.role == Role::Key).unwrap();
+        let fill = rig.lights.iter().find(|l| l.role == Role::Fill).unwrap();
+        let back = rig.lights.iter().find(|l| l.role == Role::Back).unwrap();
+        assert_eq!(key.colour, srgb_to_linear([255, 128, 0]));
+        assert_eq!(fill.colour, [0.0, 0.0, 1.0]);
+        assert_ne!(back.colour, key.colour);
+    }
+}

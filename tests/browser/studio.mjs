@@ -1,0 +1,238 @@
+// The studio page in a real browser (issue 13, part 4), run by tests/suite/studio/page.rs:
+//   node tests/browser/studio.mjs PAGE_URL TCP_ADDR STILL_JSON TRACK_JSON STILL_PNG OUT_DIR
+// STILL_JSON is the bundled still's light document (JSON), TRACK_JSON a clip's track whose
+// clip the studio can read, STILL_PNG a still to drop, OUT_DIR where screenshots and the
+// downloaded export go. Every check throws on failure (exit 1); a page error or console
+// error fails the run too. The last line printed is a JSON report for the Rust side.
+import assert from 'node:assert/strict';
+import fs from 'node:fs';
+import net from 'node:net';
+import path from 'node:path';
+import { launch, failOnPageErrors } from './browser.mjs';
+
+const [url, tcp, stillJson, trackJson, stillPng, outDir] = process.argv.slice(2);
+const report = {};
+
+// Sends one document over the live link; resolves with the studio's answer line.
+function send(doc) {
+  const [host, port] = [tcp.slice(0, tcp.lastIndexOf(':')), Number(tcp.slice(tcp.lastIndexOf(':') + 1))];
+  return new Promise((resolve, reject) => {
+    const socket = net.createConnection({ host, port }, () => socket.end(doc));
+    let answer = '';
+    socket.on('data', (d) => { answer += d; });
+    socket.on('end', () => resolve(answer.trim()));
+    socket.on('error', reject);
+  });
+}
+
+// Mean luminance of the canvas, of its character box's left and right halves, and the
+// whole-canvas standard deviation; computed in the page from the drawing buffer.
+async function measure(page) {
+  return page.evaluate(() => {
+    const s = window.studio;
+    const gl = s.renderer.getContext();
+    const w = gl.drawingBufferWidth, h = gl.drawingBufferHeight;
+    const px = new Uint8Array(w * h * 4);
+    gl.readPixels(0, 0, w, h, gl.RGBA, gl.UNSIGNED_BYTE, px);
+    const lum = (i) => 0.2126 * px[i] + 0.7152 * px[i + 1] + 0.0722 * px[i + 2];
+    let sum = 0, sq = 0;
+    for (let i = 0; i < px.length; i += 4) { const l = lum(i); sum += l; sq += l * l; }
+    const n = w * h;
+    const box = s.characterBox();
+    const half = (x0, x1) => {
+      let t = 0, c = 0;
+      for (let y = box.y0; y < box.y1; y++) for (let x = x0; x < x1; x++) {
+        // readPixels rows run bottom-up.
+        t += lum(((h - 1 - y) * w + x) * 4); c += 1;
+      }
+      return c ? t / c : 0;
+    };
+    const mid = Math.round((box.x0 + box.x1) / 2);
+    return {
+      mean: sum / n, sd: Math.sqrt(Math.max(0, sq / n - (sum / n) ** 2)),
+      left: half(box.x0, mid), right: half(mid, box.x1), box,
+      // A coarse thumbnail to compare frames: 16 x 16 cell means.
+      cells: Array.from({ length: 256 }, (_, k) => {
+        const cx = k % 16, cy = Math.floor(k / 16);
+        let t = 0, c = 0;
+        for (let y = Math.floor(cy * h / 16); y < Math.floor((cy + 1) * h / 16); y += 2)
+          for (let x = Math.floor(cx * w / 16); x < Math.floor((cx + 1) * w / 16); x += 2) { t += lum((y * w + x) * 4); c++; }
+        return t / c;
+      }),
+    };
+  });
+}
+
+const change = (a, b) => a.cells.reduce((t, v, i) => t + Math.abs(v - b.cells[i]), 0) / a.cells.length;
+
+async function idle(page) {
+  await page.evaluate(() => window.studio.waitIdle());
+}
+
+async function applyArrival(page, doc) {
+  const before = await page.evaluate(() => window.studio.pending?.sequence ?? -1);
+  const answer = await send(doc);
+  assert.match(answer, /^ok: /, `the live link answers ok: ${answer}`);
+  await page.waitForFunction((b) => (window.studio.pending?.sequence ?? -1) > b, before, { timeout: 30000 });
+  assert.equal(await page.locator('#arrival').isVisible(), true, 'the page says a document arrived');
+  await page.getByRole('button', { name: 'Apply', exact: true }).click();
+  await page.waitForFunction(() => window.studio.pending === null);
+  await idle(page);
+}
+
+const browser = await launch();
+try {
+  const page = await browser.newPage({ viewport: { width: 1280, height: 720 }, acceptDownloads: true });
+  const errors = failOnPageErrors(page);
+  const t0 = Date.now();
+  await page.goto(url);
+  await page.waitForFunction(() => window.studio && window.studio.rig, null, { timeout: 60000 });
+  await idle(page);
+  report.firstViewMs = Date.now() - t0;
+
+  // 1. The view is drawn: not blank, with light on the character.
+  const first = await measure(page);
+  assert.ok(first.sd > 8, `the view has structure (sd ${first.sd})`);
+  assert.ok(first.mean > 10 && first.mean < 245, `the view is neither black nor white (mean ${first.mean})`);
+  assert.ok(first.box.x1 - first.box.x0 > 20, 'the character is on screen');
+  await page.screenshot({ path: path.join(outDir, 'studio-bundled.png') });
+
+  // 2. θ 0 over the live link, Apply: the view changes. Then θ 180.
+  const base = JSON.parse(fs.readFileSync(stillJson, 'utf8'));
+  const at = (theta) => {
+    const d = structuredClone(base);
+    for (const a of d.analyses) { a.direction.theta = theta; a.direction.beta = 0.8; a.direction.dominant = true; }
+    return JSON.stringify(d);
+  };
+  await applyArrival(page, at(0));
+  const right = await measure(page);
+  report.applyChange = change(first, right);
+  assert.ok(report.applyChange > 1, `Apply changes the view (mean cell change ${report.applyChange})`);
+  assert.equal(await page.locator('#sum-theta').textContent(), '0.0°');
+  await page.screenshot({ path: path.join(outDir, 'studio-theta0-three-point.png') });
+  await applyArrival(page, at(180));
+  const left = await measure(page);
+  report.theta0 = { left: right.left, right: right.right };
+  report.theta180 = { left: left.left, right: left.right };
+  // Light from the right leaves the character's right (on screen) brighter than light
+  // from the left does, and the other way round.
+  assert.ok(right.right - right.left > left.right - left.left + 5,
+    `θ 0 lights the right side more than θ 180: ${JSON.stringify(report.theta0)} vs ${JSON.stringify(report.theta180)}`);
+  assert.ok(right.right > left.right, 'the right half is brighter under θ 0');
+  assert.ok(left.left > right.left, 'the left half is brighter under θ 180');
+
+  // 3. Sliders: the view follows each move, within the budget.
+  const moves = [];
+  let previous = left;
+  for (const v of ['40', '80', '120', '160', '200', '240', '280', '320']) {
+    await page.locator('#theta').fill(v);
+    await idle(page);
+    const now = await measure(page);
+    moves.push({ theta: v, change: change(previous, now), ms: await page.evaluate(() => window.studio.lastUpdateMs), server: await page.evaluate(() => window.studio.lastServerMs) });
+    previous = now;
+  }
+  for (const m of moves) assert.ok(m.change > 0.2, `the view follows θ ${m.theta} (change ${m.change})`);
+  await page.locator('#ratio').fill('6');
+  await idle(page);
+  const hard = await measure(page);
+  assert.ok(change(previous, hard) > 0.2, 'the view follows the ratio');
+  const rig = await page.evaluate(() => window.studio.rig);
+  assert.equal(rig.setup, 'three-point 6.00:1');
+  const ms = moves.map((m) => m.ms).sort((a, b) => a - b);
+  report.sliderMs = { median: ms[Math.floor(ms.length / 2)], max: ms[ms.length - 1], server: moves.map((m) => m.server) };
+
+  // 4. Both setups, for the eye.
+  await page.locator('#setup-three').check();
+  await idle(page);
+  await page.screenshot({ path: path.join(outDir, 'studio-three-point.png') });
+  await page.locator('#setup-cross').check();
+  await idle(page);
+  const cross = await page.evaluate(() => window.studio.rig);
+  assert.equal(cross.setup, 'cross keys');
+  assert.ok(cross.lights.filter((l) => l.role === 'cross_key').length >= 2, 'cross keys have two keys');
+  assert.equal(await page.locator('#ratio').isDisabled(), true, 'no ratio for cross keys');
+  await page.screenshot({ path: path.join(outDir, 'studio-cross-keys.png') });
+
+  // 5. Colours and alternatives re-rig too.
+  await page.locator('#setup-three').check();
+  await idle(page);
+  const beforeColour = await measure(page);
+  await page.locator('#key-colour').fill('#ff2000');
+  await idle(page);
+  const red = await page.evaluate(() => window.studio.rig.lights.find((l) => l.role === 'key').colour);
+  assert.equal(red, '#ff2000');
+  assert.ok(change(beforeColour, await measure(page)) > 0.2, 'the view follows the key colour');
+  const options = await page.locator('#alternative option').count();
+  assert.ok(options >= 2, `a still offers alternatives (${options})`);
+  await page.locator('#alternative').selectOption('1');
+  await idle(page);
+  assert.equal(await page.evaluate(() => window.studio.rig.alternative), 1);
+
+  // 6. Camera: orbit, then reset to the scene's camera.
+  const home = await page.evaluate(() => window.studio.camera.position.toArray());
+  const box = await page.locator('#view').boundingBox();
+  await page.mouse.move(box.x + box.width / 2, box.y + box.height / 2);
+  await page.mouse.down();
+  await page.mouse.move(box.x + box.width / 2 + 150, box.y + box.height / 2, { steps: 5 });
+  await page.mouse.up();
+  const moved = await page.evaluate(() => window.studio.camera.position.toArray());
+  assert.ok(Math.hypot(...moved.map((v, i) => v - home[i])) > 0.1, 'dragging orbits the camera');
+  await page.getByRole('button', { name: 'Reset camera' }).click();
+  const back = await page.evaluate(() => window.studio.camera.position.toArray());
+  assert.ok(Math.hypot(...back.map((v, i) => v - home[i])) < 1e-6, 'Reset camera returns to the scene camera');
+
+  // 7. Exports: the rig as glTF, downloaded.
+  const download = page.waitForEvent('download');
+  await page.getByRole('button', { name: 'glTF', exact: true }).click();
+  const file = path.join(outDir, 'studio-export.gltf');
+  await (await download).saveAs(file);
+  const exported = JSON.parse(fs.readFileSync(file, 'utf8'));
+  assert.equal(exported.asset.version, '2.0');
+  report.exported = file;
+
+  // 8. A track: Apply, play, pause, scrub; the clip's frame beside the view.
+  await applyArrival(page, fs.readFileSync(trackJson));
+  assert.equal(await page.locator('#track').isVisible(), true, 'the track controls show');
+  assert.equal(await page.locator('#clip-panel').isVisible(), true, 'the clip shows beside the view');
+  const track = await page.evaluate(() => window.studio.applied);
+  await page.getByRole('button', { name: 'Play' }).click();
+  const startFrame = await measure(page);
+  await page.waitForFunction((end) => window.studio.request.time >= end - 1e-6, track.end, { timeout: 30000 });
+  await idle(page);
+  assert.equal(await page.locator('#play').textContent(), 'Play', 'playback stops at the end');
+  const endFrame = await measure(page);
+  report.trackChange = change(startFrame, endFrame);
+  assert.ok(report.trackChange > 0.2, `the lights move along the track (${report.trackChange})`);
+  await page.waitForFunction(() => document.getElementById('clip').naturalWidth > 0);
+  const clipAtEnd = await page.evaluate(() => document.getElementById('clip').src);
+  await page.locator('#scrub').fill(String(track.start));
+  await idle(page);
+  assert.ok(Math.abs(await page.evaluate(() => window.studio.request.time) - track.start) < 1e-6, 'scrubbing sets the time');
+  await page.waitForFunction((s) => document.getElementById('clip').src !== s && document.getElementById('clip').complete, clipAtEnd);
+  const scrubbed = await measure(page);
+  assert.ok(change(endFrame, scrubbed) > 0.2, 'scrubbing back moves the lights back');
+  await page.screenshot({ path: path.join(outDir, 'studio-track.png') });
+
+  // 9. A still dropped in (the file input is the keyboard's way to the same code): the
+  // stencil shows, the threshold slider re-analyses, Apply lights the scene from it.
+  await page.locator('#still-file').setInputFiles(stillPng);
+  await page.waitForFunction(() => window.studio.pending && window.studio.pending.origin.startsWith('still'), null, { timeout: 30000 });
+  const stencil1 = await page.locator('#stencil').getAttribute('src');
+  assert.ok(stencil1.startsWith('data:image/png;base64,'), 'the stencil shows');
+  const auto = await page.evaluate(() => window.studio.pending.first.threshold);
+  const raised = String(Math.min(250, auto + 60));
+  const pendingBefore = await page.evaluate(() => window.studio.pending.sequence);
+  await page.locator('#threshold').fill(raised);
+  await page.waitForFunction((b) => window.studio.pending.sequence > b && window.studio.pending.first.threshold === Number(document.getElementById('threshold').value), pendingBefore);
+  const stencil2 = await page.locator('#stencil').getAttribute('src');
+  assert.notEqual(stencil2, stencil1, 'a new threshold gives a new stencil');
+  await page.screenshot({ path: path.join(outDir, 'studio-still.png') });
+  await page.getByRole('button', { name: 'Apply', exact: true }).click();
+  await idle(page);
+  assert.equal(await page.evaluate(() => window.studio.applied.first.threshold), Number(raised));
+
+  errors.check();
+  console.log(JSON.stringify(report));
+} finally {
+  await browser.close();
+}

@@ -1,0 +1,538 @@
+//! The page's HTTP API (issue 13, part 3), through a studio in this process: rigs follow
+//! the tweaks by the analytic geometry of θ and the ratio; exports are read back by
+//! independent readers (the Khronos validator, roxmltree, the image crate); dropped stills
+//! are analysed with a monotone stencil; a track's clip frames follow its time; forged
+//! requests get a 4xx and the server keeps serving.
+
+use super::client::{get, post_json, request, send, start, Answer};
+use elumination::studio::Limits;
+use serde_json::{json, Value};
+
+fn rig(at: std::net::SocketAddr, body: Value) -> Value {
+    let a = post_json(at, "/api/rig", &body);
+    assert_eq!(a.status, 200, "{}", a.text());
+    a.json()
+}
+
+fn light<'a>(rig: &'a Value, role: &str) -> &'a Value {
+    rig["lights"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|l| l["role"] == role)
+        .unwrap_or_else(|| panic!("no {role} light in {rig}"))
+}
+
+#[test]
+fn theta_ratio_and_colours_reach_the_rig() {
+    let at = start(Limits::default());
+    let status: Value = serde_json::from_str(&get(at.http, "/api/status").1).unwrap();
+    let min = status["character"]["min"][0].as_f64().unwrap();
+    let max = status["character"]["max"][0].as_f64().unwrap();
+    let centre = (min + max) / 2.0;
+    // The bundled scene's camera looks down -Z: the image's right is +X. θ 0 is light from
+    // the right, θ 180 from the left; the key follows.
+    let right = rig(
+        at.http,
+        json!({"document": 0, "tweaks": {"theta": 0, "beta": 0.8}}),
+    );
+    let left = rig(
+        at.http,
+        json!({"document": 0, "tweaks": {"theta": 180, "beta": 0.8}}),
+    );
+    let kx = |r: &Value| light(r, "key")["position"][0].as_f64().unwrap();
+    assert!(kx(&right) > centre + 0.3, "θ 0: key at x {}", kx(&right));
+    assert!(kx(&left) < centre - 0.3, "θ 180: key at x {}", kx(&left));
+    // The fill is the key divided by the ratio asked for (docs/rig.md, "Physical levels").
+    for ratio in [1.5, 6.0] {
+        let r = rig(
+            at.http,
+            json!({"document": 0, "tweaks": {"key_fill_ratio": ratio}}),
+        );
+        let key = light(&r, "key")["illuminance"].as_f64().unwrap();
+        let fill = light(&r, "fill")["illuminance"].as_f64().unwrap();
+        assert!(
+            (key / fill - ratio).abs() < 1e-6 * ratio,
+            "ratio {ratio}: {key} / {fill}"
+        );
+        assert_eq!(r["setup"], format!("three-point {ratio:.2}:1"));
+    }
+    let cross = rig(
+        at.http,
+        json!({"document": 0, "tweaks": {"setup": "cross-keys"}}),
+    );
+    assert_eq!(cross["setup"], "cross keys");
+    let keys = cross["lights"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter(|l| l["role"] == "cross_key")
+        .count();
+    assert_eq!(keys, 2, "{cross}");
+    // Colours: sRGB in, linear RGB in the glTF (0x80 is 0.2159 linear).
+    let red = rig(
+        at.http,
+        json!({"document": 0, "tweaks": {"key_colour": "#ff8000", "fill_colour": "#0000ff"}}),
+    );
+    assert_eq!(light(&red, "key")["colour"], "#ff8000");
+    assert_eq!(light(&red, "fill")["colour"], "#0000ff");
+    let lights = red["gltf"]["extensions"]["KHR_lights_punctual"]["lights"]
+        .as_array()
+        .unwrap();
+    let key = lights.iter().find(|l| l["name"] == "key").unwrap();
+    let c: Vec<f64> = key["color"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|v| v.as_f64().unwrap())
+        .collect();
+    assert!((c[0] - 1.0).abs() < 1e-6 && (c[1] - 0.2158605).abs() < 1e-5 && c[2] == 0.0);
+    // A colour alone does not re-plan: the same positions as the untweaked rig.
+    let plain = rig(at.http, json!({"document": 0}));
+    assert_eq!(
+        light(&plain, "key")["position"],
+        light(&red, "key")["position"]
+    );
+    // Alternatives: each a different rig, chosen by index.
+    let n = plain["alternatives"].as_array().unwrap().len();
+    assert!(n >= 2, "{plain}");
+    let second = rig(at.http, json!({"document": 0, "alternative": 1}));
+    assert_ne!(
+        light(&second, "key")["position"],
+        light(&plain, "key")["position"]
+    );
+}
+
+#[test]
+fn exports_are_read_back_by_independent_readers() {
+    let at = start(Limits::default());
+    let dir = tempfile::tempdir().unwrap();
+    let body = json!({"document": 0, "alternative": 1, "tweaks": {"key_colour": "#ff2000"}});
+    let gltf = post_json(at.http, "/api/export/rig.gltf", &body);
+    assert_eq!(gltf.status, 200, "{}", gltf.text());
+    assert!(gltf
+        .header("content-disposition")
+        .is_some_and(|d| d.contains("rig.gltf")));
+    let path = dir.path().join("studio.gltf");
+    std::fs::write(&path, &gltf.body).unwrap();
+    crate::support::external::khronos_validate(&path);
+    let glb = post_json(at.http, "/api/export/rig.glb", &body);
+    assert_eq!(&glb.body[..4], b"glTF");
+    let path = dir.path().join("studio.glb");
+    std::fs::write(&path, &glb.body).unwrap();
+    crate::support::external::khronos_validate(&path);
+    // The rig XML is the chosen alternative alone, with the tweaked colour.
+    let xml = post_json(at.http, "/api/export/rig.xml", &body);
+    let text = xml.text();
+    let doc = roxmltree::Document::parse(&text).unwrap();
+    let rigs: Vec<_> = doc
+        .descendants()
+        .filter(|n| n.has_tag_name("Rig"))
+        .collect();
+    assert_eq!(rigs.len(), 1, "{text}");
+    assert!(doc
+        .descendants()
+        .any(|n| n.attribute("name") == Some("key")));
+    // The XML is in Unity's left-handed frame: x as in the scene, z mirrored.
+    let shown = rig(at.http, body.clone());
+    let key = &light(&shown, "key")["position"];
+    let xml_key = doc
+        .descendants()
+        .find(|n| n.attribute("name") == Some("key"))
+        .and_then(|n| n.children().find(|c| c.has_tag_name("Position")))
+        .unwrap();
+    let coord = |a: &str| xml_key.attribute(a).unwrap().parse::<f64>().unwrap();
+    assert!(
+        (coord("x") - key[0].as_f64().unwrap()).abs() < 1e-6,
+        "{key} in {text}"
+    );
+    assert!(
+        (coord("z") + key[2].as_f64().unwrap()).abs() < 1e-6,
+        "{key} in {text}"
+    );
+    // The snapshot is a PNG of the snapshot size, not blank.
+    let png = post_json(at.http, "/api/export/snapshot.png", &body);
+    assert_eq!(png.header("content-type"), Some("image/png"));
+    let img = image::load_from_memory(&png.body).unwrap().to_luma8();
+    assert_eq!(
+        img.dimensions(),
+        elumination::studio::session::SNAPSHOT_SIZE
+    );
+    let (lo, hi) = img
+        .pixels()
+        .fold((255u8, 0u8), |(lo, hi), p| (lo.min(p[0]), hi.max(p[0])));
+    assert!(hi - lo > 60, "a lit picture: levels {lo}..{hi}");
+    let unknown = post_json(at.http, "/api/export/rig.obj", &body);
+    assert_eq!(unknown.status, 404);
+}
+
+#[test]
+fn the_scene_alone_is_valid_and_carries_no_rig() {
+    let at = start(Limits::default());
+    let a = request(at.http, "GET", "/api/scene.glb", "", b"");
+    assert_eq!(a.status, 200);
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("scene.glb");
+    std::fs::write(&path, &a.body).unwrap();
+    crate::support::external::khronos_validate(&path);
+    let (doc, _, _) = gltf::import(&path).unwrap();
+    assert!(doc.meshes().count() > 3);
+    // The scene's own lights only: none of the rig's.
+    let own = elumination::load_scene(None).unwrap().scene.lights.len();
+    assert_eq!(doc.lights().map_or(0, |l| l.count()), own);
+    assert!(doc
+        .nodes()
+        .all(|n| !matches!(n.name(), Some("key" | "fill" | "back"))));
+    assert!(doc.cameras().count() >= 1);
+    // The page and its scripts are served from the binary; nothing else is.
+    let (status, page) = get(at.http, "/");
+    assert_eq!(status, 200);
+    assert!(page.contains("<canvas id=\"view\""));
+    for path in [
+        "/studio.js",
+        "/vendor/three/build/three.module.js",
+        "/vendor/three/examples/jsm/loaders/GLTFLoader.js",
+    ] {
+        assert_eq!(get(at.http, path).0, 200, "{path}");
+    }
+    for path in [
+        "/vendor/three/../../Cargo.toml",
+        "/vendor/three/package.json",
+        "/../Cargo.toml",
+        "/%2e%2e/Cargo.toml",
+    ] {
+        assert_eq!(get(at.http, path).0, 404, "{path}");
+    }
+}
+
+fn sphere_png(theta: f64) -> Vec<u8> {
+    let img = crate::support::images::sphere(
+        160,
+        120,
+        crate::support::images::light_dir(theta, 60.0),
+        [0.9, 0.7, 0.5],
+        0.05,
+        0.1,
+    );
+    let mut bytes = std::io::Cursor::new(Vec::new());
+    img.write_to(&mut bytes, image::ImageFormat::Png).unwrap();
+    bytes.into_inner()
+}
+
+fn add_still(at: std::net::SocketAddr, name: &str, bytes: &[u8]) -> Answer {
+    request(
+        at,
+        "POST",
+        "/api/stills",
+        &format!("X-File-Name: {name}\r\nContent-Type: application/octet-stream\r\n"),
+        bytes,
+    )
+}
+
+#[test]
+fn a_dropped_still_is_analysed_at_each_threshold() {
+    let at = start(Limits::default());
+    let a = add_still(at.http, "sphere.png", &sphere_png(30.0));
+    assert_eq!(a.status, 201, "{}", a.text());
+    let id = a.json()["id"].as_u64().unwrap();
+    let auto = get(at.http, &format!("/api/stills/{id}"));
+    assert_eq!(auto.0, 200, "{}", auto.1);
+    let auto: Value = serde_json::from_str(&auto.1).unwrap();
+    assert_eq!(auto["source"], "sphere.png");
+    let theta = auto["first"]["theta"].as_f64().unwrap();
+    assert!(
+        crate::support::angle_diff(theta, 30.0) < 20.0,
+        "θ {theta} for a sphere lit from 30°"
+    );
+    assert!(auto["stencil"]
+        .as_str()
+        .unwrap()
+        .starts_with("data:image/png;base64,"));
+    // A higher threshold keeps fewer foreground pixels (the stencil is Y > threshold).
+    let mut last = f64::INFINITY;
+    for t in [20, 80, 140, 200] {
+        let (status, body) = get(at.http, &format!("/api/stills/{id}?threshold={t}"));
+        assert_eq!(status, 200, "{body}");
+        let v: Value = serde_json::from_str(&body).unwrap();
+        assert_eq!(v["first"]["threshold"], t);
+        let doc = get(at.http, &format!("/api/documents/{}", v["sequence"]));
+        assert_eq!(doc.0, 200);
+        let fg = v["first"]["foreground"].as_f64().unwrap_or_else(|| {
+            let lighting = get(at.http, "/api/status").1;
+            panic!("no foreground in {v} ({lighting})")
+        });
+        assert!(fg <= last, "threshold {t}: foreground {fg} after {last}");
+        last = fg;
+    }
+    // The analysis is a document the page can rig.
+    let seq = serde_json::from_str::<Value>(&get(at.http, &format!("/api/stills/{id}")).1).unwrap()
+        ["sequence"]
+        .clone();
+    let r = rig(at.http, json!({"document": seq}));
+    assert!(r["lights"].as_array().unwrap().len() >= 2);
+    // Not an image: one clear line naming the still; bad thresholds and ids: 4xx.
+    let junk = add_still(at.http, "notes.png", b"these are not pixels");
+    let jid = junk.json()["id"].as_u64().unwrap();
+    let (status, body) = get(at.http, &format!("/api/stills/{jid}"));
+    assert_eq!(status, 422, "{body}");
+    assert!(body.contains("notes.png"), "{body}");
+    assert_eq!(
+        get(at.http, &format!("/api/stills/{id}?threshold=999")).0,
+        400
+    );
+    assert_eq!(
+        get(at.http, &format!("/api/stills/{id}?threshold=-1")).0,
+        400
+    );
+    assert_eq!(get(at.http, "/api/stills/77777").0, 404);
+    assert_eq!(add_still(at.http, "empty.png", b"").status, 400);
+    // A name is reported without its path.
+    let named = add_still(at.http, "../../etc/evil\".png", &sphere_png(0.0));
+    let nid = named.json()["id"].as_u64().unwrap();
+    let v: Value = serde_json::from_str(&get(at.http, &format!("/api/stills/{nid}")).1).unwrap();
+    assert_eq!(v["source"], "evil.png");
+}
+
+#[test]
+fn a_tracks_clip_frames_follow_its_time() {
+    let dir = tempfile::tempdir().unwrap();
+    // The light sweeps from the left (θ 180) to the right (θ 0) over 20 frames at 10 fps.
+    let clip = crate::support::clips::sweep(
+        dir.path(),
+        "sweep",
+        crate::support::clips::H264_MP4,
+        20,
+        10,
+        180.0,
+        -9.0,
+    );
+    let out = crate::support::elum()
+        .args(["analyze", "--format", "json", "--step-ms", "200"])
+        .arg(&clip)
+        .output()
+        .unwrap();
+    assert!(out.status.success());
+    let at = start(Limits::default());
+    assert!(send(at.tcp, &out.stdout).starts_with("ok: "));
+    let doc: Value = serde_json::from_str(&get(at.http, "/api/status").1).unwrap();
+    let seq = doc["current"]["sequence"].as_u64().unwrap();
+    assert_eq!(doc["current"]["timed"], true);
+    assert_eq!(doc["current"]["clip"], true, "{doc}");
+    // The bright side of the frame moves from the left to the right.
+    let mut last = f64::NEG_INFINITY;
+    for t in [0.0, 0.9, 1.8] {
+        let a = request(
+            at.http,
+            "GET",
+            &format!("/api/documents/{seq}/frame?t={t}"),
+            "",
+            b"",
+        );
+        assert_eq!(a.status, 200, "{}", a.text());
+        assert_eq!(a.header("content-type"), Some("image/jpeg"));
+        let img = image::load_from_memory(&a.body).unwrap().to_luma8();
+        let (mut sum, mut wsum) = (0.0, 0.0);
+        for (x, _, p) in img.enumerate_pixels() {
+            let w = f64::from(p[0]).powi(2);
+            sum += w * f64::from(x);
+            wsum += w;
+        }
+        let cx = sum / wsum;
+        assert!(
+            cx > last,
+            "t {t}: the bright centroid moves right ({cx} after {last})"
+        );
+        last = cx;
+    }
+    // Back in time reopens the clip; the rig follows the time too.
+    let back = request(
+        at.http,
+        "GET",
+        &format!("/api/documents/{seq}/frame?t=0.1"),
+        "",
+        b"",
+    );
+    assert_eq!(back.status, 200);
+    let early = rig(at.http, json!({"document": seq, "time": 0.0}));
+    let late = rig(at.http, json!({"document": seq, "time": 1.8}));
+    let kx = |r: &Value| light(r, "key")["position"][0].as_f64().unwrap();
+    assert!(
+        kx(&early) < kx(&late),
+        "the key moves from the left to the right"
+    );
+    assert_eq!(early["timed"], true);
+    // Bad times and documents without a clip are refused.
+    assert_eq!(
+        get(at.http, &format!("/api/documents/{seq}/frame?t=abc")).0,
+        400
+    );
+    assert_eq!(get(at.http, "/api/documents/0/frame?t=0").0, 404);
+    assert_eq!(
+        request(
+            at.http,
+            "POST",
+            "/api/rig",
+            "Content-Type: application/json\r\n",
+            format!("{{\"document\": {seq}, \"time\": 1e400}}").as_bytes()
+        )
+        .status,
+        400,
+        "a time past f64 is malformed JSON"
+    );
+}
+
+#[test]
+fn forged_requests_get_a_4xx_and_the_api_keeps_serving() {
+    let at = start(Limits::default());
+    let cases: Vec<(Answer, u16, &str)> = vec![
+        (
+            request(
+                at.http,
+                "POST",
+                "/api/rig",
+                "Content-Type: application/json\r\n",
+                b"{",
+            ),
+            400,
+            "truncated JSON",
+        ),
+        (
+            request(at.http, "POST", "/api/rig", "", br#"{"document":0}"#),
+            415,
+            "no content type",
+        ),
+        (
+            post_json(at.http, "/api/rig", &json!({"document": 0, "evil": 1})),
+            422,
+            "unknown field",
+        ),
+        (
+            post_json(at.http, "/api/rig", &json!({"document": "zero"})),
+            422,
+            "wrong type",
+        ),
+        (
+            post_json(at.http, "/api/rig", &json!({"document": 999})),
+            404,
+            "unknown document",
+        ),
+        (
+            post_json(
+                at.http,
+                "/api/rig",
+                &json!({"document": 0, "alternative": 99}),
+            ),
+            422,
+            "unknown alternative",
+        ),
+        (
+            post_json(
+                at.http,
+                "/api/rig",
+                &json!({"document": 0, "tweaks": {"key_fill_ratio": 0.1}}),
+            ),
+            422,
+            "ratio out of range",
+        ),
+        (
+            post_json(
+                at.http,
+                "/api/rig",
+                &json!({"document": 0, "tweaks": {"key_colour": "red"}}),
+            ),
+            422,
+            "not a colour",
+        ),
+        (
+            post_json(
+                at.http,
+                "/api/rig",
+                &json!({"document": 0, "tweaks": {"setup": "cross-keys", "key_fill_ratio": 3}}),
+            ),
+            422,
+            "a ratio for cross keys",
+        ),
+        (
+            request(at.http, "GET", "/api/rig", "", b""),
+            405,
+            "wrong method",
+        ),
+        (
+            request(
+                at.http,
+                "POST",
+                "/api/rig",
+                "Content-Type: application/json\r\n",
+                &vec![b' '; 200 * 1024],
+            ),
+            413,
+            "oversized body",
+        ),
+        (
+            request(at.http, "GET", "/api/wait?after=-3", "", b""),
+            400,
+            "bad long-poll cursor",
+        ),
+        (
+            request(at.http, "GET", "/api/documents/x", "", b""),
+            400,
+            "bad document number",
+        ),
+    ];
+    for (answer, status, what) in cases {
+        assert_eq!(answer.status, status, "{what}: {}", answer.text());
+        if answer.status != 405 && answer.status != 415 && answer.status != 413 {
+            let v = answer.json();
+            assert!(
+                v["error"].as_str().is_some_and(|e| !e.is_empty()),
+                "{what}: {v}"
+            );
+        }
+    }
+    // A request line of garbage and a lying Content-Length do not stop the server.
+    let garbage = std::net::TcpStream::connect(at.http).and_then(|mut s| {
+        use std::io::Write;
+        s.write_all(b"\x00\x01garbage\r\n\r\n")
+    });
+    assert!(garbage.is_ok());
+    let _ = std::net::TcpStream::connect(at.http).and_then(|mut s| {
+        use std::io::Write;
+        s.write_all(b"POST /api/rig HTTP/1.1\r\nHost: x\r\nContent-Type: application/json\r\nContent-Length: 50\r\n\r\n{\"doc")
+    });
+    let ok = post_json(at.http, "/api/rig", &json!({"document": 0}));
+    assert_eq!(ok.status, 200, "{}", ok.text());
+}
+
+#[test]
+fn the_page_hears_of_an_arrival_by_long_poll() {
+    let at = start(Limits::default());
+    let tcp = at.tcp;
+    let doc = elumination::write_lighting(
+        &elumination::analyse(
+            &elumination::Reference::Default,
+            &elumination::AnalyseOptions::default(),
+        )
+        .unwrap()
+        .lighting,
+        elumination::LightFormat::Xml,
+    );
+    let sender = std::thread::spawn(move || {
+        std::thread::sleep(std::time::Duration::from_millis(300));
+        send(tcp, doc.as_bytes())
+    });
+    let started = std::time::Instant::now();
+    let (status, body) = get(at.http, "/api/wait?after=0");
+    let waited = started.elapsed();
+    assert!(sender.join().unwrap().starts_with("ok: "));
+    assert_eq!(status, 200, "{body}");
+    let v: Value = serde_json::from_str(&body).unwrap();
+    assert_eq!(v["sequence"], 1);
+    assert_eq!(v["origin"], "link");
+    assert!(
+        waited >= std::time::Duration::from_millis(250),
+        "answered on the arrival, not before ({waited:?})"
+    );
+    // Already newer: answered at once.
+    let (status, _) = get(at.http, "/api/wait?after=0");
+    assert_eq!(status, 200);
+}

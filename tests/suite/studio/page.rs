@@ -1,0 +1,102 @@
+//! The studio page in a real browser (issue 13, part 4): Debian's chromium, headless with
+//! software WebGL, driven by playwright-core through `tests/browser/studio.mjs`. The real
+//! `elum studio` binary serves it, in a directory holding a clip it analysed, so the
+//! track's clip shows beside the view. The script checks the view, Apply, θ 0 against θ
+//! 180, sliders, both setups, colours, alternatives, the camera, an export, a track and a
+//! dropped still; here the export is validated and its timing figures checked.
+
+use crate::support::{self, external};
+use serde_json::Value;
+use std::io::{BufRead, BufReader};
+use std::process::{Child, Command, Stdio};
+
+/// The studio process, killed when the test ends however it ends.
+struct Running(Child);
+
+impl Drop for Running {
+    fn drop(&mut self) {
+        let _ = self.0.kill();
+        let _ = self.0.wait();
+    }
+}
+
+#[test]
+fn the_page_draws_applies_follows_and_plays_in_a_real_browser() {
+    let dir = tempfile::tempdir().unwrap();
+    let clip = support::clips::sweep(
+        dir.path(),
+        "sweep",
+        support::clips::H264_MP4,
+        20,
+        10,
+        180.0,
+        -9.0,
+    );
+    let name = clip.file_name().unwrap().to_str().unwrap().to_string();
+    // The track names its clip as the analyser was given it: relative to the directory
+    // the studio runs in.
+    let track = support::elum()
+        .current_dir(dir.path())
+        .args(["analyze", "--format", "json", "--step-ms", "200", &name])
+        .output()
+        .unwrap();
+    assert!(track.status.success());
+    std::fs::write(dir.path().join("track.json"), &track.stdout).unwrap();
+    let still = support::elum()
+        .args(["analyze", "--format", "json"])
+        .output()
+        .unwrap();
+    assert!(still.status.success());
+    std::fs::write(dir.path().join("still.json"), &still.stdout).unwrap();
+
+    let mut child = external::spawn(
+        Command::new(assert_cmd::cargo::cargo_bin("elum"))
+            .args(["studio", "--tcp", "127.0.0.1:0", "--http", "127.0.0.1:0"])
+            .current_dir(dir.path())
+            .stdout(Stdio::piped())
+            .stderr(Stdio::null()),
+    );
+    let stdout = child.stdout.take().unwrap();
+    let _running = Running(child);
+    let mut lines = BufReader::new(stdout).lines();
+    let mut page = None;
+    let mut tcp = None;
+    while page.is_none() || tcp.is_none() {
+        let line = lines
+            .next()
+            .expect("the studio prints its addresses")
+            .unwrap();
+        if let Some(url) = line.strip_prefix("elum studio: page on ") {
+            page = Some(url.to_string());
+        }
+        if let Some(addr) = line.strip_prefix("elum studio: live link on tcp://") {
+            tcp = Some(addr.to_string());
+        }
+    }
+    let shots = support::root().join("target/studio-screenshots");
+    std::fs::create_dir_all(&shots).unwrap();
+    let still_png = support::root().join("fixtures/stills/default-still.jpg");
+    let args = [
+        page.unwrap(),
+        tcp.unwrap(),
+        dir.path().join("still.json").display().to_string(),
+        dir.path().join("track.json").display().to_string(),
+        still_png.display().to_string(),
+        shots.display().to_string(),
+    ];
+    let args: Vec<&str> = args.iter().map(String::as_str).collect();
+    let out = external::browser_script("studio.mjs", &args);
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "the browser test failed:\n{stdout}\n{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let report: Value = serde_json::from_str(stdout.lines().last().unwrap_or("")).unwrap();
+    eprintln!("studio page: {report}");
+    // The issue's budget: a change shows within 100 ms (the median over eight θ moves, a
+    // software-rendered WebGL view and a placement on the server included).
+    let median = report["sliderMs"]["median"].as_f64().unwrap();
+    assert!(median < 100.0, "a slider move takes {median} ms to show");
+    external::khronos_validate(std::path::Path::new(report["exported"].as_str().unwrap()));
+}
