@@ -536,3 +536,29 @@ fn the_page_hears_of_an_arrival_by_long_poll() {
     let (status, _) = get(at.http, "/api/wait?after=0");
     assert_eq!(status, 200);
 }
+
+#[test]
+fn the_binary_names_a_scene_it_cannot_read_and_refuses_open_addresses() {
+    let out = crate::support::elum()
+        .args([
+            "studio",
+            "--scene",
+            "no/such/set.glb",
+            "--http",
+            "127.0.0.1:0",
+            "--tcp",
+            "127.0.0.1:0",
+        ])
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(1));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(err.lines().count(), 1, "{err}");
+    assert!(err.starts_with("elum: no/such/set.glb: "), "{err}");
+    let out = crate::support::elum()
+        .args(["studio", "--http", "0.0.0.0:0"])
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("--public"));
+}
