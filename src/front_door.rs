@@ -401,6 +401,50 @@ pub fn load_scene(path: Option<&Path>) -> Result<LoadedScene> {
     Ok(LoadedScene { name, scene, gltf })
 }
 
+/// `scene` without the rig `elum rig` wrote into it (`rig::merge::strip`), for lighting
+/// it again: the new rig replaces the old one instead of joining it (and the old lights
+/// do not count as the scene's own). A remark says what was done; a scene with no rig
+/// comes back as it was, with none.
+pub fn without_rig(scene: LoadedScene) -> Result<(LoadedScene, Option<String>)> {
+    let Some(file) = &scene.gltf else {
+        return Ok((scene, None));
+    };
+    match rig::merge::strip(file) {
+        rig::merge::Stripped::NoRig => Ok((scene, None)),
+        rig::merge::Stripped::Tangled(reason) => {
+            let remark = format!(
+                "{}: {reason}: its elumination rig stays, and counts as the scene's own lights",
+                scene.name
+            );
+            Ok((scene, Some(remark)))
+        }
+        rig::merge::Stripped::Removed { file, lights } => {
+            let failed = |source| Error::Scene {
+                file: scene.name.clone(),
+                source,
+            };
+            let fallback = Path::new(&scene.name)
+                .file_stem()
+                .map(|s| s.to_string_lossy().into_owned())
+                .unwrap_or_default();
+            let stripped = scene::gltf::from_file(&file, &fallback).map_err(failed)?;
+            stripped.validate().map_err(failed)?;
+            let remark = format!(
+                "{}: carries a rig elumination wrote ({lights} lights); the new rig replaces it",
+                scene.name
+            );
+            Ok((
+                LoadedScene {
+                    name: scene.name.clone(),
+                    scene: stripped,
+                    gltf: Some(file),
+                },
+                Some(remark),
+            ))
+        }
+    }
+}
+
 /// The part a fuzzy system plays in SPICE.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum FisRole {
@@ -1028,8 +1072,8 @@ pub fn clip_frame(clip: &mut crate::ClipFrames, path: &Path, t: f64) -> Result<i
     })
 }
 
-/// Run the studio (`docs/studio.md`) on `scene` (from [`load_scene`]): the live link on `config.tcp`, the page and its API on
-/// `config.http`, until the process ends. `on_start` is told the bound addresses; `log`
+/// Run the studio (`docs/studio.md`) on `scene` (from [`load_scene`]): the live link on
+/// `config.tcp`, the page and its API on `config.http`, until the process ends. `on_start` is told the bound addresses; `log`
 /// gets one line per refused document. Fails when a port cannot be bound.
 pub fn run_studio(
     config: &crate::studio::Config,

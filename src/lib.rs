@@ -85,9 +85,10 @@ pub use front_door::{
     contact_sheet, encode_jpeg, encode_png, evaluate_fis, light_scene, load_fis, load_scene,
     open_clip, read_fis, read_lighting, read_lighting_bytes, read_ratings, read_rig, recolour_rig,
     reference_kind, render_movie, render_scene, rig_moment, rig_report, run_studio, send_to_studio,
-    write_figure, write_fis, write_lighting, write_render, write_rig, write_rig_lights,
-    write_scene_alone, AnalyseOptions, Analysed, FigureFormat, FisFormat, FisRole, LightFormat,
-    LightOptions, Lit, LoadedScene, PictureFormat, Progress, Reference, ReferenceKind, RigFormat,
+    without_rig, write_figure, write_fis, write_lighting, write_render, write_rig,
+    write_rig_lights, write_scene_alone, AnalyseOptions, Analysed, FigureFormat, FisFormat,
+    FisRole, LightFormat, LightOptions, Lit, LoadedScene, PictureFormat, Progress, Reference,
+    ReferenceKind, RigFormat,
 };
 pub use protocol::Lighting;
 pub use rig::RigDocument;

@@ -208,9 +208,21 @@ fn execute(args: &RenderArgs) -> Result<ExitCode, Stop> {
     let own_lights = scene.gltf.is_some() && !scene.scene.lights.is_empty();
     // What the sheet shows of the reference (a still's picture and stencil preview).
     let mut reference = SheetReference::default();
+    let renders_own_lights =
+        rig_doc.is_none() && args.lighting.is_none() && args.from.is_none() && own_lights;
+    // A new rig replaces one `elum rig` wrote into the file (rather than joining it).
+    let scene = if renders_own_lights {
+        scene
+    } else {
+        let (scene, remark) = elumination::without_rig(scene)?;
+        if let Some(r) = remark {
+            warn(None, None, &r);
+        }
+        scene
+    };
     let rig_doc = match rig_doc {
         Some(doc) => Some(doc),
-        None if args.lighting.is_none() && args.from.is_none() && own_lights => None,
+        None if renders_own_lights => None,
         None => {
             let (lighting, source) = if args.sheet.is_some() && args.lighting.is_none() {
                 reference_for_sheet(args.from.as_deref(), &mut reference)?

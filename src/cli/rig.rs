@@ -121,7 +121,12 @@ fn execute(args: &RigArgs) -> Result<ExitCode, Stop> {
     options.placement.range = args.range;
     options.placement.alternatives = args.alternatives;
 
-    let scene = elumination::load_scene(args.scene.as_deref())?;
+    // A rig `elum rig` wrote into the file before is replaced, not joined.
+    let (scene, remark) =
+        elumination::without_rig(elumination::load_scene(args.scene.as_deref())?)?;
+    if let Some(r) = remark {
+        warn(None, None, &r);
+    }
     let (lighting, source) = lighting_of(args.lighting.as_deref(), args.from.as_deref())?;
     if let Some(path) = &args.fis_bounce {
         options.bounce = Some(elumination::load_fis(path, FisRole::Bounce)?);

@@ -84,7 +84,12 @@ fn execute(args: &StudioArgs) -> Result<ExitCode, Stop> {
             ..elumination::studio::Limits::default()
         },
     };
-    let scene = elumination::load_scene(args.scene.as_deref())?;
+    // The studio places its own rig: one `elum rig` wrote into the file goes.
+    let (scene, remark) =
+        elumination::without_rig(elumination::load_scene(args.scene.as_deref())?)?;
+    if let Some(r) = remark {
+        super::warn(None, None, &r);
+    }
     let log: Arc<dyn Fn(String) + Send + Sync> =
         Arc::new(|line| super::warn(Some("studio"), None, &line));
     let open = args.open;

@@ -592,6 +592,171 @@ fn percent_decode(uri: &str) -> Option<String> {
     String::from_utf8(out).ok()
 }
 
+/// What [`strip`] found in a glTF.
+#[derive(Debug, Clone)]
+pub enum Stripped {
+    /// No elumination rig: the file as it is.
+    NoRig,
+    /// The file as it was before `elum rig` added to it, and how many rig lights went.
+    Removed { file: GltfFile, lights: usize },
+    /// Marked additions that are not where `elum rig` put them (after the user's items):
+    /// the file was edited since, and the rig is left in place.
+    Tangled(String),
+}
+
+/// The user's glTF without the rig `elum rig` added to it (the reverse of [`merge`], by
+/// the documented markers: every addition is marked `extras.elumination` and follows the
+/// user's items), so that re-rigging a rigged file replaces its rig rather than lighting
+/// the scene a second time. Resources `merge` embedded stay embedded (the same bytes).
+pub fn strip(file: &GltfFile) -> Stripped {
+    let marked = |v: &Value| v.get("extras").and_then(|e| e.get(MARK)).is_some();
+    let Some(obj) = file.json.as_object() else {
+        return Stripped::NoRig;
+    };
+    let any_marked = |list: Option<&Value>| {
+        list.and_then(Value::as_array)
+            .is_some_and(|l| l.iter().any(marked))
+    };
+    let lights_of = |o: &Map<String, Value>| {
+        o.get("extensions")
+            .and_then(|e| e.get("KHR_lights_punctual"))
+            .and_then(|k| k.get("lights"))
+            .cloned()
+    };
+    let keys = [
+        "nodes",
+        "scenes",
+        "animations",
+        "accessors",
+        "bufferViews",
+        "buffers",
+    ];
+    let rigged = obj
+        .get("asset")
+        .and_then(|a| a.get("extras"))
+        .and_then(|e| e.get(MARK))
+        .is_some()
+        || keys.iter().any(|k| any_marked(obj.get(*k)))
+        || any_marked(lights_of(obj).as_ref());
+    if !rigged {
+        return Stripped::NoRig;
+    }
+    let mut root = file.json.clone();
+    let Some(obj) = root.as_object_mut() else {
+        return Stripped::NoRig;
+    };
+    // Keep the unmarked prefix of a list; `Err` when a marked item precedes a user's.
+    let cut = |list: &mut Vec<Value>, key: &str| -> Result<usize, String> {
+        let keep = list.iter().take_while(|v| !marked(v)).count();
+        if !list[keep..].iter().all(marked) {
+            return Err(format!(
+                "its {key} mix elumination's additions with others (edited since it was rigged?)"
+            ));
+        }
+        let removed = list.len() - keep;
+        list.truncate(keep);
+        Ok(removed)
+    };
+    let mut lights = 0;
+    let mut kept_nodes = usize::MAX;
+    for key in keys {
+        if let Some(list) = obj.get_mut(key).and_then(Value::as_array_mut) {
+            if let Err(e) = cut(list, key) {
+                return Stripped::Tangled(e);
+            }
+            if key == "nodes" {
+                kept_nodes = list.len();
+            }
+            if list.is_empty() {
+                obj.shift_remove(key);
+            }
+        }
+    }
+    // The rig's group left the default scene's roots; no user node refers to a rig node.
+    for scene in obj
+        .get_mut("scenes")
+        .and_then(Value::as_array_mut)
+        .into_iter()
+        .flatten()
+    {
+        if let Some(roots) = scene.get_mut("nodes").and_then(Value::as_array_mut) {
+            roots.retain(|i| i.as_u64().is_some_and(|i| (i as usize) < kept_nodes));
+        }
+    }
+    let mut lights_left = 0;
+    if let Some(ext) = obj.get_mut("extensions").and_then(Value::as_object_mut) {
+        if let Some(khr) = ext
+            .get_mut("KHR_lights_punctual")
+            .and_then(Value::as_object_mut)
+        {
+            if let Some(list) = khr.get_mut("lights").and_then(Value::as_array_mut) {
+                let before = list.len();
+                if let Err(e) = cut(list, "lights") {
+                    return Stripped::Tangled(e);
+                }
+                lights = before - list.len();
+                lights_left = list.len();
+                if list.is_empty() {
+                    khr.shift_remove("lights");
+                }
+            }
+            if khr.is_empty() {
+                ext.shift_remove("KHR_lights_punctual");
+            }
+        }
+        if ext.is_empty() {
+            obj.shift_remove("extensions");
+        }
+    }
+    let pointer_left = obj
+        .get("animations")
+        .is_some_and(|a| a.to_string().contains("KHR_animation_pointer"));
+    if let Some(used) = obj.get_mut("extensionsUsed").and_then(Value::as_array_mut) {
+        used.retain(|u| {
+            (u != "KHR_lights_punctual" || lights_left > 0)
+                && (u != "KHR_animation_pointer" || pointer_left)
+        });
+        if used.is_empty() {
+            obj.shift_remove("extensionsUsed");
+        }
+    }
+    let user_bin = obj
+        .get("asset")
+        .and_then(|a| a.get("extras"))
+        .and_then(|e| e.get(MARK))
+        .and_then(|m| m.get("userBinByteLength"))
+        .and_then(Value::as_u64);
+    let mut bin = file.bin.clone();
+    if let Some(n) = user_bin {
+        if let Some(b) = obj
+            .get_mut("buffers")
+            .and_then(Value::as_array_mut)
+            .and_then(|b| b.get_mut(0))
+        {
+            b["byteLength"] = json!(n);
+        }
+        if let Some(chunk) = bin.as_mut() {
+            chunk.truncate(n as usize);
+        }
+    }
+    if let Some(asset) = obj.get_mut("asset").and_then(Value::as_object_mut) {
+        if let Some(extras) = asset.get_mut("extras").and_then(Value::as_object_mut) {
+            extras.shift_remove(MARK);
+            if extras.is_empty() {
+                asset.shift_remove("extras");
+            }
+        }
+    }
+    Stripped::Removed {
+        file: GltfFile {
+            json: root,
+            bin,
+            base: file.base.clone(),
+        },
+        lights,
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

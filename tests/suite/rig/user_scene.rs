@@ -523,3 +523,122 @@ fn a_gltf_with_external_files_becomes_a_proper_glb() {
     doc["images"][0] = original["images"][0].clone();
     assert_eq!(strip_rig(doc), original);
 }
+
+/// Re-rigging a file `elum rig` wrote replaces its rig: the rigged file, stripped by the
+/// library, is the user's file again (JSON and binary chunk), so rigging it gives exactly
+/// what rigging the original gives, for alternatives and for a track, in both containers.
+#[test]
+fn rigging_a_rigged_file_replaces_its_rig() {
+    let input = fixture("scenes/blender/room-lamp.glb");
+    let original = load_scene(Some(&input)).unwrap();
+    let still = analyse(&Reference::Default, &AnalyseOptions::default())
+        .unwrap()
+        .lighting;
+    let mut three = LightOptions::default();
+    three.placement.alternatives = 3;
+    let dir = tempfile::tempdir().unwrap();
+    for (lighting, options, format, name) in [
+        (&still, &three, RigFormat::Glb, "alternatives.glb"),
+        (
+            &short_track(),
+            &LightOptions::default(),
+            RigFormat::Glb,
+            "track.glb",
+        ),
+        (
+            &short_track(),
+            &LightOptions::default(),
+            RigFormat::Gltf,
+            "track.gltf",
+        ),
+    ] {
+        let once = light_scene(&original, lighting, "ref", options).unwrap();
+        let bytes = write_rig(&once.document, &original, format).unwrap();
+        let path = dir.path().join(name);
+        std::fs::write(&path, &bytes).unwrap();
+        let rigged = load_scene(Some(&path)).unwrap();
+        assert!(rigged.scene.lights.len() > original.scene.lights.len());
+        let (stripped, remark) = elumination::without_rig(rigged).unwrap();
+        let remark = remark.expect("a remark says the rig goes");
+        assert!(remark.contains("the new rig replaces it"), "{remark}");
+        // A GLB comes back as the user's file exactly; a .gltf output of a GLB carries the
+        // user's chunk as buffer 0's data: URI (docs/rig.md), so it is checked by the
+        // re-rig below.
+        if format == RigFormat::Glb {
+            let (got, want) = (
+                stripped.gltf.as_ref().unwrap(),
+                original.gltf.as_ref().unwrap(),
+            );
+            assert!(got.json == want.json, "{name}: not the user's JSON again");
+            assert!(
+                got.bin == want.bin,
+                "{name}: not the user's binary chunk again"
+            );
+        }
+        assert_eq!(stripped.scene.lights.len(), original.scene.lights.len());
+        // Rigging the rigged file gives the same file but for the scene's name (its path).
+        let twice = light_scene(&stripped, lighting, "ref", options).unwrap();
+        let again = write_rig(&twice.document, &stripped, format).unwrap();
+        let parts = |b: &[u8]| {
+            let (mut json, bin) = match format {
+                RigFormat::Glb => glb_parts(b),
+                _ => (serde_json::from_slice(b).unwrap(), None),
+            };
+            json["asset"]["extras"]["elumination"]["scene"] = Value::Null;
+            (json, bin)
+        };
+        let (a, b) = (parts(&again), parts(&bytes));
+        assert!(a == b, "{name}: rigging the rigged file gives another file");
+    }
+    // A node the user added after the rig (an edit since): the rig cannot be told apart
+    // safely, so it stays, with a remark.
+    let once = light_scene(&original, &still, "ref", &three).unwrap();
+    let mut json: Value =
+        serde_json::from_slice(&write_rig(&once.document, &original, RigFormat::Gltf).unwrap())
+            .unwrap();
+    json["nodes"]
+        .as_array_mut()
+        .unwrap()
+        .push(json!({"name": "added_later"}));
+    let edited = dir.path().join("edited.gltf");
+    std::fs::write(&edited, serde_json::to_vec(&json).unwrap()).unwrap();
+    let loaded = load_scene(Some(&edited)).unwrap();
+    let lights = loaded.scene.lights.len();
+    let (kept, remark) = elumination::without_rig(loaded).unwrap();
+    let remark = remark.expect("a remark");
+    assert!(remark.contains("edited since"), "{remark}");
+    assert_eq!(kept.scene.lights.len(), lights);
+    // A file with no rig comes back untouched, with no remark.
+    let (same, remark) = elumination::without_rig(original.clone()).unwrap();
+    assert!(remark.is_none());
+    assert_eq!(same.gltf, original.gltf);
+    // Through the command line: one warning, and one rig in the output.
+    let lit = dir.path().join("lit.glb");
+    elum()
+        .args(["rig", "--scene"])
+        .arg(&input)
+        .arg("-o")
+        .arg(&lit)
+        .assert()
+        .success();
+    let again = dir.path().join("again.glb");
+    let out = elum()
+        .args(["rig", "--scene"])
+        .arg(&lit)
+        .arg("-o")
+        .arg(&again)
+        .output()
+        .unwrap();
+    assert!(out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("carries a rig elumination wrote"), "{err}");
+    let (doc, _) = glb_parts(&std::fs::read(&again).unwrap());
+    validate(&std::fs::read(&again).unwrap(), "again.glb");
+    let groups = doc["nodes"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter(|n| n["name"] == "elumination_rig")
+        .count();
+    assert_eq!(groups, 1);
+}
