@@ -562,3 +562,42 @@ fn the_binary_names_a_scene_it_cannot_read_and_refuses_open_addresses() {
     assert_eq!(out.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&out.stderr).contains("--public"));
 }
+
+/// `--open` without a browser opener still serves the page, with a warning saying so.
+#[test]
+fn open_without_a_browser_warns_and_serves() {
+    use std::io::{BufRead, BufReader, Read};
+    let mut child = std::process::Command::new(assert_cmd::cargo::cargo_bin("elum"))
+        .args([
+            "studio",
+            "--open",
+            "--tcp",
+            "127.0.0.1:0",
+            "--http",
+            "127.0.0.1:0",
+        ])
+        .env("PATH", "/nonexistent")
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut lines = BufReader::new(child.stdout.take().unwrap()).lines();
+    let page = lines.next().unwrap().unwrap();
+    let url = page
+        .strip_prefix("elum studio: page on http://")
+        .unwrap_or_else(|| panic!("{page}"));
+    let at: std::net::SocketAddr = url.trim_end_matches('/').parse().unwrap();
+    let (status, body) = get(at, "/");
+    assert_eq!(status, 200);
+    assert!(body.contains("elumination studio"));
+    child.kill().unwrap();
+    child.wait().unwrap();
+    let mut err = String::new();
+    child
+        .stderr
+        .take()
+        .unwrap()
+        .read_to_string(&mut err)
+        .unwrap();
+    assert!(err.contains("--open: cannot start xdg-open"), "{err}");
+}
