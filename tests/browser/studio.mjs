@@ -75,6 +75,11 @@ async function applyArrival(page, doc) {
   assert.match(answer, /^ok: /, `the live link answers ok: ${answer}`);
   await page.waitForFunction((b) => (window.studio.pending?.sequence ?? -1) > b, before, { timeout: 30000 });
   assert.equal(await page.locator('#arrival').isVisible(), true, 'the page says a document arrived');
+  // Its summary shows before Apply: θ (as text and as the arrow's turn), the setup.
+  const pending = await page.evaluate(() => window.studio.pending.first);
+  assert.equal(await page.locator('#arr-theta').textContent(), `${pending.theta.toFixed(1)}°`);
+  assert.equal(await page.locator('#arr-setup').textContent(), pending.setupText);
+  assert.equal(await page.locator('#arr-arrow').getAttribute('transform'), `rotate(${-pending.theta})`);
   await page.getByRole('button', { name: 'Apply', exact: true }).click();
   await page.waitForFunction(() => window.studio.pending === null);
   await idle(page);
@@ -90,21 +95,28 @@ try {
   await idle(page);
   report.firstViewMs = Date.now() - t0;
 
+  const base = JSON.parse(fs.readFileSync(stillJson, 'utf8'));
+  const at0 = () => at(0);
+  function at(theta) {
+    const d = structuredClone(base);
+    for (const a of d.analyses) { a.direction.theta = theta; a.direction.beta = 0.8; a.direction.dominant = true; }
+    return JSON.stringify(d);
+  }
   // 1. The view is drawn: not blank, with light on the character.
   const first = await measure(page);
   assert.ok(first.sd > 8, `the view has structure (sd ${first.sd})`);
   assert.ok(first.mean > 10 && first.mean < 245, `the view is neither black nor white (mean ${first.mean})`);
   assert.ok(first.box.x1 - first.box.x0 > 20, 'the character is on screen');
   await page.screenshot({ path: path.join(outDir, 'studio-bundled.png') });
+  // Before Apply, an arrival is only announced: the view stays as it was.
+  const before = await measure(page);
+  await send(at0());
+  await page.waitForFunction(() => window.studio.pending !== null, null, { timeout: 30000 });
+  await page.screenshot({ path: path.join(outDir, 'studio-arrival.png') });
+  assert.ok(change(before, await measure(page)) < 0.05, 'an arrival is not applied before Apply');
 
   // 2. θ 0 over the live link, Apply: the view changes. Then θ 180.
-  const base = JSON.parse(fs.readFileSync(stillJson, 'utf8'));
-  const at = (theta) => {
-    const d = structuredClone(base);
-    for (const a of d.analyses) { a.direction.theta = theta; a.direction.beta = 0.8; a.direction.dominant = true; }
-    return JSON.stringify(d);
-  };
-  await applyArrival(page, at(0));
+  await applyArrival(page, at0());
   const right = await measure(page);
   report.applyChange = change(first, right);
   assert.ok(report.applyChange > 1, `Apply changes the view (mean cell change ${report.applyChange})`);

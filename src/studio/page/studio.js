@@ -90,8 +90,8 @@ function enableShadows(root) {
     if (o.isLight && o.shadow) {
       o.castShadow = true;
       o.shadow.mapSize.set(1024, 1024);
-      o.shadow.bias = -0.001;
-      o.shadow.normalBias = 0.04;
+      o.shadow.bias = -0.004;
+      o.shadow.normalBias = 0.06;
       if (o.shadow.camera) {
         o.shadow.camera.near = 0.05;
         o.shadow.camera.far = 60;
@@ -243,13 +243,17 @@ async function sendRig() {
 // Documents: the applied one, the pending one, Apply
 // ---------------------------------------------------------------------------------------
 
-function showSummary(doc) {
+// A document's summary into the elements named PREFIX-…: θ as an arrow on a dial (the
+// light comes from the arrow's tail; θ counter-clockwise from the image's right), β, the
+// setup and the hues.
+function showSummary(doc, prefix = 'sum') {
   const f = doc.first || {};
-  $('sum-source').textContent = `${doc.source ?? ''}${doc.timed ? ` (track, ${doc.analyses} analyses)` : ''}`;
-  $('sum-theta').textContent = f.dominant === false ? `${f.theta?.toFixed(1)}° (no dominant light)` : `${f.theta?.toFixed(1)}°`;
-  $('sum-beta').textContent = f.beta?.toFixed(2) ?? '';
-  $('sum-setup').textContent = f.setupText ?? '';
-  const hues = $('sum-hues');
+  const set = (id, text) => { const e = $(`${prefix}-${id}`); if (e) e.textContent = text; };
+  set('source', `${doc.source ?? ''}${doc.timed ? ` (track, ${doc.analyses} analyses)` : ''}`);
+  set('theta', f.dominant === false ? `${f.theta?.toFixed(1)}° (no dominant light)` : `${f.theta?.toFixed(1)}°`);
+  set('beta', f.beta?.toFixed(2) ?? '');
+  set('setup', f.setupText ?? '');
+  const hues = $(`${prefix}-hues`);
   hues.replaceChildren();
   for (const h of f.hues || []) {
     const s = document.createElement('span');
@@ -259,8 +263,12 @@ function showSummary(doc) {
     hues.append(s);
   }
   if (!(f.hues || []).length) hues.textContent = 'none';
-  $('arrow').setAttribute('transform', `rotate(${-(f.theta ?? 0)})`);
-  $('theta-arrow').setAttribute('aria-label', `light from θ ${f.theta?.toFixed(0)}°`);
+  pointArrow(prefix, f.theta ?? 0);
+}
+
+function pointArrow(prefix, theta) {
+  $(`${prefix}-arrow`).setAttribute('transform', `rotate(${-theta})`);
+  $(`${prefix}-dial`).setAttribute('aria-label', `light from θ ${Number(theta).toFixed(0)}°`);
 }
 
 function showPending(doc) {
@@ -268,6 +276,7 @@ function showPending(doc) {
   $('arrival').hidden = false;
   $('arrival-title').textContent = doc.origin === 'link' ? 'New lighting arrived' : 'Analysed still';
   $('arrival-summary').textContent = `#${doc.sequence} ${doc.source ?? ''}: ${doc.summary}`;
+  showSummary(doc, 'arr');
 }
 
 function applyDocument(doc) {
@@ -402,7 +411,7 @@ $('ratio').addEventListener('input', (e) => tweak((t) => {
 $('theta').addEventListener('input', (e) => tweak((t) => {
   t.theta = Number(e.target.value);
   $('theta-out').textContent = `${t.theta}°`;
-  if (!studio.applied?.timed) $('arrow').setAttribute('transform', `rotate(${-t.theta})`);
+  if (!studio.applied?.timed) pointArrow('sum', t.theta);
 }));
 $('beta').addEventListener('input', (e) => tweak((t) => {
   t.beta = Number(e.target.value);
