@@ -10,7 +10,7 @@
 //! colour changes and a track's playback do not re-plan.
 
 use super::{Accepted, Origin, Studio, KEPT_DOCUMENTS, KEPT_STILLS, MAX_STILL_BYTES};
-use crate::tweak::{TweakError, Tweaks};
+use crate::tweak::Tweaks;
 use crate::RigDocument;
 use serde::Deserialize;
 use serde_json::{json, Value};
@@ -50,8 +50,6 @@ pub enum SessionError {
     StillTooLarge,
     #[error("document {0} is not a track read from a clip")]
     NoClip(u64),
-    #[error("tweak {0}")]
-    Tweak(#[from] TweakError),
     /// The front door's error: a file, a placement, a render.
     #[error("{0}")]
     Library(#[from] crate::Error),
