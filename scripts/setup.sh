@@ -8,7 +8,8 @@
 #     the standard library), DejaVu Sans (fonts-dejavu-core: the PNG figures' text),
 #     Blender 3.4 and numpy for its glTF add-on (blender, python3-numpy: the tests render
 #     rigged glTF files in Blender to check their exposure), chromium (the studio's and the
-#     study's pages are tested in a real browser, headless, with software WebGL).
+#     study's pages are tested in a real browser, headless, with software WebGL),
+#     libsqlite3-dev (the study server's answers database, through rusqlite).
 #   - Python packages: numpy and scipy, pinned (the study statistics are checked against
 #     scipy.stats), installed with pip into the python3 on PATH.
 #   - npm packages from package-lock.json, into ./node_modules: gltf-validator, three (the
@@ -22,7 +23,7 @@ cd "$(dirname "$0")/.."
 
 packages=(pkg-config clang libclang-dev libavcodec-dev libavformat-dev libavutil-dev
           libswscale-dev ffmpeg make fonts-dejavu-core blender python3-numpy
-          chromium)
+          chromium libsqlite3-dev)
 command -v node >/dev/null 2>&1 || packages+=(nodejs)
 command -v npm >/dev/null 2>&1 || packages+=(npm)
 # Any working python3 on PATH will do (a pyenv shim, say); otherwise Debian's.

@@ -1002,6 +1002,178 @@ pub fn compare_ratings(
     })
 }
 
+/// How `elum study make --render` makes a set's result: the input analysed, the scene lit
+/// from it ([`light_scene`]) and rendered ([`render_scene`]) as PNG at exposure 0.
+#[derive(Debug, Clone, Default)]
+pub struct StudyRender {
+    /// The scene (`None`: the bundled Cornell box).
+    pub scene: Option<PathBuf>,
+    pub options: render::RenderOptions,
+}
+
+/// What [`make_study`] builds.
+#[derive(Debug, Clone)]
+pub struct StudyRequest {
+    /// (input, result) per set; a set without a result needs `render`.
+    pub sets: Vec<(PathBuf, Option<PathBuf>)>,
+    /// Images rated but in no set.
+    pub fillers: Vec<PathBuf>,
+    /// How many queries (orderings).
+    pub queries: usize,
+    /// The seed of the orderings (`None`: drawn from the operating system, and recorded).
+    pub seed: Option<u64>,
+    pub render: Option<StudyRender>,
+    /// Replace a study already in the directory (never one that has answers).
+    pub replace: bool,
+    pub title: String,
+}
+
+/// Build a study's directory (`docs/study.md`): the images copied in (results rendered
+/// where asked), and `study.json` with the sets, the paper's categories and Likert labels,
+/// and the seeded queries. `progress` hears about each render.
+pub fn make_study(
+    dir: &Path,
+    request: &StudyRequest,
+    progress: &mut dyn FnMut(&str),
+) -> Result<study::make::Summary> {
+    use study::make::{self, ImageFile};
+    if request.sets.is_empty() {
+        return Err(Error::InvalidOption(
+            "set: give at least one --set INPUT:RESULT".into(),
+        ));
+    }
+    if request.queries == 0 {
+        return Err(Error::InvalidOption("queries: must be at least 1".into()));
+    }
+    for (input, result) in &request.sets {
+        if result.is_none() && request.render.is_none() {
+            return Err(Error::InvalidOption(format!(
+                "set: {}: no RESULT; give INPUT:RESULT, or --render to render it",
+                input.display()
+            )));
+        }
+    }
+    make::check_target(dir, request.replace)?;
+    let read = |path: &Path| -> Result<ImageFile> {
+        let bytes = crate::files::read(path)?;
+        let ext = make::browser_format(&bytes).map_err(|source| Error::Study {
+            file: path.display().to_string(),
+            source,
+        })?;
+        Ok(ImageFile {
+            bytes,
+            ext,
+            source: path.display().to_string(),
+        })
+    };
+    let scene = match &request.render {
+        Some(r) if request.sets.iter().any(|s| s.1.is_none()) => {
+            Some(load_scene(r.scene.as_deref())?)
+        }
+        _ => None,
+    };
+    let mut sets = Vec::new();
+    let mut rendered = Vec::new();
+    for (k, (input, result)) in request.sets.iter().enumerate() {
+        let input_file = read(input)?;
+        let result_file = match (result, &scene, &request.render) {
+            (Some(r), ..) => read(r)?,
+            (None, Some(scene), Some(how)) => {
+                let name = format!("set{}", k + 1);
+                progress(&format!(
+                    "{name}: rendering the result of {}",
+                    input.display()
+                ));
+                let reference = Reference::File(input.clone());
+                let lighting = analyse(&reference, &AnalyseOptions::default())?.lighting;
+                let lit = light_scene(
+                    scene,
+                    &lighting,
+                    &reference.name(),
+                    &LightOptions::default(),
+                )?;
+                let frame = render_scene(scene, Some(&lit.document), &how.options)?;
+                rendered.push(name);
+                ImageFile {
+                    bytes: write_render(&frame, PictureFormat::Png, 0.0)?,
+                    ext: "png",
+                    source: format!(
+                        "rendered by elum from {} on {}",
+                        input.display(),
+                        scene.name
+                    ),
+                }
+            }
+            _ => unreachable!("checked above: a set without a result has a render"),
+        };
+        sets.push((input_file, result_file));
+    }
+    let fillers = request
+        .fillers
+        .iter()
+        .map(|f| read(f))
+        .collect::<Result<Vec<_>>>()?;
+    let seed = match request.seed {
+        Some(s) => s,
+        None => {
+            let mut b = [0u8; 8];
+            getrandom::fill(&mut b).map_err(|e| Error::Io {
+                file: "the seed".into(),
+                cause: format!("no random numbers from the operating system: {e}"),
+            })?;
+            u64::from_le_bytes(b)
+        }
+    };
+    let plan = make::Plan {
+        sets,
+        fillers,
+        queries: request.queries,
+        seed,
+        title: request.title.clone(),
+    };
+    make::write(dir, &plan, request.replace, rendered)
+}
+
+/// Serve the study in `dir` (`docs/study.md`, "Serving"): its pages on `config.http` until
+/// the process ends, the answers in `dir`'s database. `on_start` is told the bound address
+/// and the admin token. Fails when the study, its images or its database cannot be read,
+/// or the port cannot be bound.
+pub fn serve_study(
+    dir: &Path,
+    config: &study::serve::Config,
+    on_start: impl FnOnce(study::serve::Listening),
+) -> Result<()> {
+    use study::serve::{self, StartError};
+    let started = serve::open(dir, config).and_then(|served| serve::run(served, config, on_start));
+    started.map_err(|e| match e {
+        StartError::Study { file, source } => Error::Study { file, source },
+        StartError::Io { file, source } => Error::io(file, &source),
+        StartError::Random(cause) => Error::Io {
+            file: "the admin token".into(),
+            cause,
+        },
+    })
+}
+
+/// The answers of the study in `dir` as CSV (`docs/study.md`, "Exporting"): the long format
+/// `elum study stats` reads, or one row per participant; finished participants only unless
+/// `include_partial`. Works while the study is being served.
+pub fn export_study(
+    dir: &Path,
+    format: study::export::Format,
+    include_partial: bool,
+) -> Result<Vec<u8>> {
+    let study = study::make::read_study(dir)?;
+    let path = dir.join(study::store::FILE_NAME);
+    let failed = |source| Error::Study {
+        file: path.display().to_string(),
+        source,
+    };
+    let store = study::store::Store::open_existing(&path, &study).map_err(failed)?;
+    let records = store.records(include_partial).map_err(failed)?;
+    study::export::to_csv(&study, &records, format).map_err(failed)
+}
+
 /// The files Figure 4 is written as.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum FigureFormat {

@@ -81,11 +81,12 @@ pub(crate) mod xmldom;
 pub use error::{Error, Result};
 pub use front_door::{
     analyse, analyse_batch, analyse_with_progress, compare_ratings, contact_sheet, encode_png,
-    evaluate_fis, light_scene, load_fis, load_scene, read_fis, read_lighting, read_lighting_bytes,
-    read_ratings, read_rig, reference_kind, render_movie, render_scene, rig_report, run_studio,
-    send_to_studio, write_figure, write_fis, write_lighting, write_render, write_rig,
-    write_rig_lights, AnalyseOptions, Analysed, FigureFormat, FisFormat, FisRole, LightFormat,
-    LightOptions, Lit, LoadedScene, PictureFormat, Progress, Reference, ReferenceKind, RigFormat,
+    evaluate_fis, export_study, light_scene, load_fis, load_scene, make_study, read_fis,
+    read_lighting, read_lighting_bytes, read_ratings, read_rig, reference_kind, render_movie,
+    render_scene, rig_report, run_studio, send_to_studio, serve_study, write_figure, write_fis,
+    write_lighting, write_render, write_rig, write_rig_lights, AnalyseOptions, Analysed,
+    FigureFormat, FisFormat, FisRole, LightFormat, LightOptions, Lit, LoadedScene, PictureFormat,
+    Progress, Reference, ReferenceKind, RigFormat, StudyRender, StudyRequest,
 };
 pub use protocol::Lighting;
 pub use rig::RigDocument;

@@ -80,6 +80,31 @@ pub fn warn(source: Option<&str>, time: Option<f64>, message: &str) {
     eprintln!("{line}");
 }
 
+/// Refuse a server address beyond this machine unless `public` was given (status 2); warn
+/// when serving there. `risk` says what anyone who can reach it could do.
+pub fn check_reach(
+    flag: &str,
+    address: std::net::SocketAddr,
+    public: bool,
+    risk: &str,
+) -> Result<(), Stop> {
+    if address.ip().is_loopback() {
+        return Ok(());
+    }
+    if !public {
+        return Err(Stop::Usage(format!(
+            "{flag}: {address} is not a loopback address; {risk}, so pass --public to serve it \
+             there"
+        )));
+    }
+    warn(
+        None,
+        None,
+        &format!("{flag} {address}: serving beyond this machine ({risk})"),
+    );
+    Ok(())
+}
+
 /// A failed batch item counts towards exit status 1; the rest still went out.
 pub fn status(failed: usize) -> ExitCode {
     if failed > 0 {

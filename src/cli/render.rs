@@ -115,7 +115,7 @@ fn is_movie(path: &Path) -> bool {
         .is_some_and(|e| matches!(e.as_str(), "mp4" | "mkv" | "mov"))
 }
 
-fn parse_size(text: &str) -> Result<(u32, u32), String> {
+pub(super) fn parse_size(text: &str) -> Result<(u32, u32), String> {
     let (w, h) = text
         .split_once(['x', 'X'])
         .ok_or_else(|| format!("\"{text}\" is not WIDTHxHEIGHT (for example 960x540)"))?;

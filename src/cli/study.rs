@@ -1,10 +1,14 @@
-//! `elum study`: the statistics and Figure 4 of a mood user study (E-Lumination §4).
+//! `elum study`: mood user studies (E-Lumination §4): building one, serving it, exporting
+//! its answers, their statistics and Figure 4.
 
 use super::{output, Stop};
+use elumination::study::export::Format as ExportFormat;
 use elumination::study::stats::Method;
-use elumination::FigureFormat;
+use elumination::{FigureFormat, StudyRender, StudyRequest};
+use std::net::SocketAddr;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
+use std::time::Duration;
 
 /// Mood user studies: compare how input images and the renders of their lit scenes are
 /// rated (docs/study.md).
@@ -16,6 +20,18 @@ pub struct StudyArgs {
 
 #[derive(clap::Subcommand)]
 enum StudyCommand {
+    /// Build a study: copy the images into DIR and write DIR/study.json with the sets, the
+    /// paper's six mood categories and five Likert labels, and N seeded queries (orderings).
+    #[command(after_help = MAKE_HELP)]
+    Make(MakeArgs),
+    /// Serve a study's questionnaire over HTTP: a consent page, one page per image, a
+    /// thank-you page; answers committed to DIR/answers.sqlite page by page.
+    #[command(after_help = SERVE_HELP)]
+    Serve(ServeArgs),
+    /// Export a study's answers as CSV: the long format `elum study stats` reads, or one
+    /// row per participant.
+    #[command(after_help = EXPORT_HELP)]
+    Export(ExportArgs),
     /// Test, for every image set and mood category, whether the input's and the result's
     /// ratings differ: two-sided Mann-Whitney U (the paper's test), the paired Wilcoxon
     /// signed-rank test, the rank-biserial correlation, Holm- and BH-adjusted p.
@@ -37,6 +53,133 @@ elum study stats ratings.csv --method exact -o stats.json"
 elum study figure ratings.csv -o fig.png --alpha 0.01"
     )]
     Figure(FigureArgs),
+}
+
+const MAKE_HELP: &str = "Each set is an input image (a photograph, a film frame) and the \
+render of its automatically lit scene. Images are copied into DIR/images/ as set1-input.jpg, \
+set1-result.png, filler1.jpg, ...; participants never see these names. Browsers must show them: \
+PNG, JPEG, GIF, WebP or BMP.\n\nOrderings: every query shows every image once, in a seeded \
+random order; no image stands at the same position in two queries (when N is at most the \
+number of images) and no input next to its own result (whenever possible). study.json may be \
+edited before serving: the title, the consent text, the question, the adjectives and the \
+Likert labels' wording.\n\nA DIR that holds answers is never replaced; another study only \
+with --replace; anything else is refused. Prints a JSON summary: dir, study, sets, fillers, \
+images, queries, seed, construction, max_same_position, adjacent_partners, rendered. \
+docs/study.md.\n\nExamples:\n  elum study make --set photo1.jpg:render1.png --set \
+frame2.png:render2.png --filler extra.jpg -o study\n  elum study make --set photo1.jpg --set \
+photo2.jpg --render --scene set.glb --queries 5 --seed 7 -o study";
+
+const SERVE_HELP: &str = "Participants open http://ADDR/. Each gets a random id in a cookie \
+(nothing else about them is stored: no IP address, no browser, no time) and the query with \
+the fewest completed responses, counting those in progress (seen within --abandon-after). \
+Every page's answers are committed before the next page is sent; a reload or a return with \
+the same browser continues where the participant was.\n\nAt start it prints two lines on \
+stdout: `elum study: participants: URL` and `elum study: admin: URL?token=TOKEN`. The token \
+(new at every start) guards /admin (completed responses per query), /admin/status.json and \
+/admin/export.csv (?format=csv|csv-wide, &partial=1). Binds to loopback unless --public is \
+given; for a public study put it behind an HTTPS reverse proxy. docs/study.md.\n\n\
+Examples:\n  elum study serve study\n  elum study serve study --http 0.0.0.0:8090 --public";
+
+const EXPORT_HELP: &str = "csv (long): one row per rating of a set's image, columns \
+participant,query,image_set,category,group,rating (query 1-based, group input or result, \
+rating 1-5): what `elum study stats` and `elum study figure` read. Fillers are in no set and \
+appear only in csv-wide. csv-wide: one row per participant: participant,query,completed, then \
+SET/input/CATEGORY, SET/result/CATEGORY and filler/IMAGE/CATEGORY columns (empty where \
+unanswered). Participants are ordered by their random id. Safe while the study is being \
+served. docs/study.md.\n\nExamples:\n  elum study export study -o ratings.csv\n  \
+elum study export study --format csv-wide --include-partial -o wide.csv";
+
+/// `INPUT:RESULT`, or `INPUT` alone (for --render).
+fn parse_set(text: &str) -> Result<(PathBuf, Option<PathBuf>), String> {
+    match text.rsplit_once(':') {
+        Some((i, r)) if !i.is_empty() && !r.is_empty() => {
+            Ok((PathBuf::from(i), Some(PathBuf::from(r))))
+        }
+        Some(_) => Err(format!(
+            "\"{text}\" is not INPUT:RESULT (or INPUT with --render)"
+        )),
+        None if text.is_empty() => Err("an empty set".into()),
+        None => Ok((PathBuf::from(text), None)),
+    }
+}
+
+#[derive(clap::Args)]
+struct MakeArgs {
+    /// An image set: the input image and its result render, INPUT:RESULT; with --render,
+    /// INPUT alone to render the result. Repeat for each set (named set1, set2, ... in
+    /// this order). Paths with ':' in them cannot be given.
+    #[arg(long = "set", value_name = "INPUT:RESULT", required = true, value_parser = parse_set)]
+    sets: Vec<(PathBuf, Option<PathBuf>)>,
+    /// An image rated but in no set (the paper's extra images). Repeatable.
+    #[arg(long = "filler", value_name = "IMAGE")]
+    fillers: Vec<PathBuf>,
+    /// How many queries (orderings of the images); participants answer one each.
+    #[arg(long, value_name = "N", default_value_t = 5)]
+    queries: usize,
+    /// Seed of the orderings (default: drawn at random; study.json records it).
+    #[arg(long, value_name = "S")]
+    seed: Option<u64>,
+    /// Render the result of each set given as INPUT alone: analyse the input, light the
+    /// scene from it (as `elum rig`) and render it (as `elum render`) to PNG.
+    #[arg(long)]
+    render: bool,
+    /// With --render: the scene to light and render (scene XML, glTF or GLB; default: the
+    /// bundled Cornell box).
+    #[arg(long, value_name = "FILE", requires = "render")]
+    scene: Option<PathBuf>,
+    /// With --render: the render's size in pixels, WIDTHxHEIGHT.
+    #[arg(long, value_name = "WxH", default_value = "960x540", value_parser = super::render::parse_size)]
+    size: (u32, u32),
+    /// The study's title, shown on its pages.
+    #[arg(long, value_name = "TEXT", default_value = "")]
+    title: String,
+    /// Replace a study already in DIR (never one that has answers).
+    #[arg(long)]
+    replace: bool,
+    /// The study directory to create.
+    #[arg(short, long = "output", value_name = "DIR", required = true)]
+    output: PathBuf,
+}
+
+#[derive(clap::Args)]
+struct ServeArgs {
+    /// The study directory (made by `elum study make`).
+    #[arg(value_name = "DIR")]
+    dir: PathBuf,
+    /// Address to listen on.
+    #[arg(long, value_name = "ADDR", default_value = "127.0.0.1:8090")]
+    http: SocketAddr,
+    /// Allow an address other than loopback (anyone who can reach it can take part).
+    #[arg(long)]
+    public: bool,
+    /// Minutes after which a participant not seen again no longer counts as in progress
+    /// when queries are assigned (their answers are kept; they can still come back).
+    #[arg(long, value_name = "MINUTES", default_value_t = 30)]
+    abandon_after: u64,
+}
+
+#[derive(Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+enum ExportFormatArg {
+    /// Long: one row per rating (what `elum study stats` reads).
+    Csv,
+    /// Wide: one row per participant.
+    CsvWide,
+}
+
+#[derive(clap::Args)]
+struct ExportArgs {
+    /// The study directory.
+    #[arg(value_name = "DIR")]
+    dir: PathBuf,
+    /// Output layout.
+    #[arg(long, value_enum, default_value = "csv")]
+    format: ExportFormatArg,
+    /// Also export participants who have not finished (default: completed ones only).
+    #[arg(long)]
+    include_partial: bool,
+    /// Write to FILE instead of standard output (replaced only once complete).
+    #[arg(short, long, value_name = "FILE")]
+    output: Option<PathBuf>,
 }
 
 /// How p is computed for the Mann-Whitney U test.
@@ -106,6 +249,9 @@ struct FigureArgs {
 
 pub fn run(args: StudyArgs) -> ExitCode {
     super::finish(match args.command {
+        StudyCommand::Make(a) => make(&a),
+        StudyCommand::Serve(a) => serve(&a),
+        StudyCommand::Export(a) => export(&a),
         StudyCommand::Stats(a) => stats(&a),
         StudyCommand::Figure(a) => figure(&a),
     })
@@ -145,5 +291,84 @@ fn figure(a: &FigureArgs) -> Result<ExitCode, Stop> {
     let rows = compare(&a.common)?;
     let bytes = elumination::write_figure(&rows, a.common.alpha, format)?;
     output::write(Some(&a.output), &bytes)?;
+    Ok(ExitCode::SUCCESS)
+}
+
+fn make(a: &MakeArgs) -> Result<ExitCode, Stop> {
+    let render = a.render.then(|| StudyRender {
+        scene: a.scene.clone(),
+        options: elumination::render::RenderOptions {
+            width: a.size.0,
+            height: a.size.1,
+            ..Default::default()
+        },
+    });
+    let request = StudyRequest {
+        sets: a.sets.clone(),
+        fillers: a.fillers.clone(),
+        queries: a.queries,
+        seed: a.seed,
+        render,
+        replace: a.replace,
+        title: a.title.clone(),
+    };
+    let summary = elumination::make_study(&a.output, &request, &mut |m| {
+        super::warn(None, None, m);
+    })?;
+    if summary.adjacent_partners > 0 {
+        super::warn(
+            None,
+            None,
+            &format!(
+                "{} places where an input stands next to its own result: with so few images \
+                 it cannot be avoided",
+                summary.adjacent_partners
+            ),
+        );
+    }
+    let mut text = serde_json::to_string_pretty(&summary)
+        .map_err(|e| Stop::Usage(format!("cannot write the summary: {e}")))?;
+    text.push('\n');
+    output::stdout(text.as_bytes())?;
+    Ok(ExitCode::SUCCESS)
+}
+
+fn serve(a: &ServeArgs) -> Result<ExitCode, Stop> {
+    super::check_reach(
+        "--http",
+        a.http,
+        a.public,
+        "anyone who can reach it can take part in the study",
+    )?;
+    if a.abandon_after == 0 {
+        return Err(Stop::Usage(
+            "--abandon-after: must be at least 1 minute".into(),
+        ));
+    }
+    let config = elumination::study::serve::Config {
+        http: a.http,
+        abandon_after: Duration::from_secs(a.abandon_after.saturating_mul(60)),
+        ..Default::default()
+    };
+    elumination::serve_study(&a.dir, &config, |at| {
+        println!("elum study: participants: http://{}/", at.http);
+        println!(
+            "elum study: admin: http://{}/admin?token={}",
+            at.http, at.token
+        );
+    })?;
+    Ok(ExitCode::SUCCESS)
+}
+
+fn export(a: &ExportArgs) -> Result<ExitCode, Stop> {
+    let db = a.dir.join(elumination::study::store::FILE_NAME);
+    let study = a.dir.join("study.json");
+    output::refuse_inputs(a.output.as_deref(), &[db.as_path(), study.as_path()])?;
+    let format = match a.format {
+        ExportFormatArg::Csv => ExportFormat::Long,
+        ExportFormatArg::CsvWide => ExportFormat::Wide,
+    };
+    let bytes = elumination::export_study(&a.dir, format, a.include_partial)?;
+    output::write(a.output.as_deref(), &bytes)?;
     Ok(ExitCode::SUCCESS)
 }

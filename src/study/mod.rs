@@ -10,9 +10,14 @@
 //! [`compare`] runs the tests of a whole study: one [`Comparison`] per image set and
 //! category.
 
+pub mod design;
+pub mod export;
 pub mod figure;
+pub mod make;
 pub mod ratings;
+pub mod serve;
 pub mod stats;
+pub mod store;
 
 #[cfg(test)]
 mod scipy_check;
@@ -32,6 +37,36 @@ pub enum StudyError {
     NoRatings,
     #[error("alpha must be in (0, 1), got {0}")]
     InvalidAlpha(f64),
+    /// `study.json` is malformed or inconsistent.
+    #[error("{message}")]
+    Design { message: String },
+    /// The answers database failed (SQLite's message).
+    #[error("the answers database: {0}")]
+    Database(String),
+    /// `study.json` changed since answers were stored under it.
+    #[error(
+        "the study's images, categories or queries changed after {participants} participants \
+         answered; restore study.json, or make a new study directory"
+    )]
+    Changed { participants: u64 },
+    /// No answers database yet.
+    #[error("no answers yet (the study has not been served)")]
+    NoAnswers,
+    /// `elum study make` would replace a study that has answers.
+    #[error(
+        "holds the answers of {participants} participants; refusing to replace it (choose \
+         another directory)"
+    )]
+    HasAnswers { participants: u64 },
+    /// `elum study make` would write into a directory that is not a study.
+    #[error("exists and is not an elum study (no study.json); choose a new or empty directory")]
+    NotAStudy,
+    /// A study directory exists; `--replace` is needed.
+    #[error("already holds a study (without answers); pass --replace to replace it")]
+    Exists,
+    /// An image a study cannot show.
+    #[error("{0}")]
+    Image(String),
 }
 
 /// The Wilcoxon signed-rank test of one image set and category, over the participants who
