@@ -294,6 +294,14 @@ impl Study {
 pub struct SplitMix64(pub u64);
 
 impl SplitMix64 {
+    /// The generator for a user's `seed`, scrambled first: SplitMix64 steps its state by a
+    /// fixed increment, so seeds in the same progression (0, γ, 2γ, …) would otherwise give
+    /// streams that are shifted copies of each other.
+    pub fn seeded(seed: u64) -> SplitMix64 {
+        let mut scramble = SplitMix64(seed ^ 0x5851_F42D_4C95_7F2D);
+        SplitMix64(scramble.next_u64())
+    }
+
     pub fn next_u64(&mut self) -> u64 {
         self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
         let mut z = self.0;
@@ -388,7 +396,7 @@ pub struct Orderings {
 /// is everyone's neighbour) the block is cyclic shifts of a random circle, (1) still holds,
 /// and the block is marked [`Construction::Unavoidable`].
 pub fn orderings(n: usize, partner: &[Option<usize>], count: usize, seed: u64) -> Orderings {
-    let mut rng = SplitMix64(seed);
+    let mut rng = SplitMix64::seeded(seed);
     let mut queries = Vec::with_capacity(count);
     let mut construction = Vec::new();
     if n == 0 {

@@ -61,6 +61,14 @@ mod studio {
     mod link;
 }
 
+/// Mood user studies (issue 14): making one, serving it (the real binary over loopback, a
+/// load test, a real browser) and exporting its answers.
+mod study {
+    mod load;
+    mod make;
+    mod serve;
+}
+
 /// Scene readers and writers: native XML, glTF, handedness, robustness.
 mod scene {
     mod fixtures;

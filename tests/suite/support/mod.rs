@@ -12,7 +12,9 @@
 //!   every rig must satisfy;
 //! - `external`: the external checkers (the `ffmpeg`/`ffprobe` CLI, python3, the Khronos
 //!   glTF validator under Node.js) and the one policy when one is missing: the test fails,
-//!   naming what to install. `scripts/setup.sh` installs all of them.
+//!   naming what to install. `scripts/setup.sh` installs all of them;
+//! - `study`: study directories, the real `elum study serve` as a child process, and a small
+//!   HTTP/1.1 client with a participant's cookie.
 //!
 //! The benches include this module too (`#[path = "../tests/suite/support/mod.rs"]`), so it
 //! uses only the library's public API and the dev-dependencies.
@@ -23,6 +25,7 @@ pub mod external;
 pub mod images;
 pub mod rng;
 pub mod scenes;
+pub mod study;
 
 pub use rng::Rng;
 
