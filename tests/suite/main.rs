@@ -64,6 +64,7 @@ mod studio {
 /// Mood user studies (issue 14): making one, serving it (the real binary over loopback, a
 /// load test, a real browser) and exporting its answers.
 mod study {
+    mod browser;
     mod load;
     mod make;
     mod serve;

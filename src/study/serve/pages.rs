@@ -86,7 +86,7 @@ pub fn rating(study: &Study, s: &PageState<'_>) -> String {
     });
     let _ = writeln!(
         b,
-        "<figure><img src=\"/page/{}/image\" alt=\"{heading}\"{size}></figure>",
+        "<div class=\"layout\">\n<figure><img src=\"/page/{}/image\" alt=\"{heading}\"{size}></figure>",
         s.position
     );
     let _ = writeln!(b, "<form method=\"post\" action=\"/page/{}\">", s.position);
@@ -148,7 +148,7 @@ pub fn rating(study: &Study, s: &PageState<'_>) -> String {
     }
     let _ = write!(
         b,
-        "<p><button type=\"submit\">{}</button></p>\n</form>\n",
+        "<p><button type=\"submit\">{}</button></p>\n</form>\n</div>\n",
         if s.position == s.total {
             "Finish"
         } else {
@@ -232,10 +232,15 @@ pub const STYLE: &str = r#":root { color-scheme: light; --ink: #1d1d1f; --muted:
 * { box-sizing: border-box; }
 body { margin: 0; font: 17px/1.5 system-ui, "DejaVu Sans", sans-serif; color: var(--ink); background: #f6f6f4; }
 main { max-width: 60rem; margin: 0 auto; padding: 1.5rem 1rem 3rem; }
+main:has(.layout) { max-width: 90rem; }
+.layout { display: grid; grid-template-columns: minmax(0, 1fr); gap: 0 1.5rem; align-items: start; }
 h1 { font-size: 1.5rem; margin: 0 0 .75rem; }
 .progress { display: flex; align-items: center; gap: 1rem; margin-bottom: 1rem; }
 .progress h1 { font-size: 1.1rem; margin: 0; white-space: nowrap; }
-progress { flex: 1; height: .8rem; accent-color: var(--accent); }
+progress { flex: 1; height: .8rem; appearance: none; border: 1px solid #8a8a86; border-radius: 4px; background: #e4e4e0; overflow: hidden; }
+progress::-webkit-progress-bar { background: #e4e4e0; }
+progress::-webkit-progress-value { background: var(--accent); }
+progress::-moz-progress-bar { background: var(--accent); }
 figure { margin: 0 0 1rem; text-align: center; background: #222; border-radius: 6px; padding: .5rem; }
 figure img { max-width: 100%; max-height: 60vh; width: auto; height: auto; display: inline-block; }
 .question { font-weight: 600; margin: .5rem 0; }
@@ -257,6 +262,11 @@ fieldset.missing { border: 2px solid var(--error); }
 table { border-collapse: collapse; background: #fff; }
 caption { text-align: left; font-weight: 600; padding: .3rem 0; }
 th, td { border: 1px solid #c8c8c4; padding: .3rem .8rem; text-align: right; }
+@media (min-width: 64rem) {
+  .layout { grid-template-columns: minmax(0, 1fr) minmax(0, 1fr); }
+  .layout figure { position: sticky; top: 1rem; }
+  figure img { width: 100%; max-height: calc(100vh - 6rem); object-fit: contain; }
+}
 @media (max-width: 36rem) { .scale { grid-template-columns: 1fr; } .scale label { flex-direction: row; text-align: left; } }
 "#;
 

@@ -142,6 +142,22 @@ pub fn blender_render(dir: &Path, jobs: &Value) {
 /// output. Fails with an install hint when chromium or the npm package is missing; the
 /// caller asserts on the exit status and on what the script printed.
 pub fn browser_script(name: &str, args: &[&str]) -> Output {
+    output(&mut browser_command(name, args))
+}
+
+/// [`browser_script`] started with standard input and output piped (standard error is the
+/// test's), for a test that talks with the script while it runs.
+pub fn browser_child(name: &str, args: &[&str]) -> Child {
+    spawn(
+        browser_command(name, args)
+            .stdin(std::process::Stdio::piped())
+            .stdout(std::process::Stdio::piped()),
+    )
+}
+
+/// The `node` command of a browser test, after checking that chromium and playwright-core
+/// are there.
+fn browser_command(name: &str, args: &[&str]) -> Command {
     let module = root().join("node_modules/playwright-core");
     assert!(
         module.is_dir(),
@@ -154,10 +170,9 @@ pub fn browser_script(name: &str, args: &[&str]) -> Output {
         "{chromium} is missing: the browser tests need {}; run scripts/setup.sh",
         install_hint("chromium")
     );
-    output(
-        Command::new("node")
-            .arg(root().join("tests/browser").join(name))
-            .args(args)
-            .current_dir(root()),
-    )
+    let mut cmd = Command::new("node");
+    cmd.arg(root().join("tests/browser").join(name))
+        .args(args)
+        .current_dir(root());
+    cmd
 }

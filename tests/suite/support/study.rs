@@ -77,7 +77,17 @@ pub fn make(
     queries: usize,
     seed: u64,
 ) -> (PathBuf, serde_json::Value) {
-    let pics = images(parent, 2 * sets + fillers, 48, 32);
+    make_sized(parent, (sets, fillers, queries, seed), (48, 32))
+}
+
+/// [`make`] with images of `size` pixels; `shape` is (sets, fillers, queries, seed).
+pub fn make_sized(
+    parent: &Path,
+    shape: (usize, usize, usize, u64),
+    size: (u32, u32),
+) -> (PathBuf, serde_json::Value) {
+    let (sets, fillers, queries, seed) = shape;
+    let pics = images(parent, 2 * sets + fillers, size.0, size.1);
     let dir = parent.join("study");
     let mut cmd = super::elum();
     cmd.args(["study", "make", "--queries", &queries.to_string()])

@@ -1,0 +1,256 @@
+// The study's pages in a real browser (issue 14, part 6), driven by the Rust test
+// tests/suite/study/browser.rs, which runs `elum study serve` and kills it on request.
+//
+//   node tests/browser/study.mjs BASE_URL SHOTS_DIR [PARTICIPANTS]
+//
+// Thirty participants (each its own browser context, so its own cookie) go through the
+// consent page and every rating page, three at a time. Participant 3 abandons halfway;
+// participant 5 reloads in the middle and comes back in a new tab; participant 1 answers
+// its first pages with the keyboard only, participants 0 and 2 (a phone-sized window)
+// with Playwright's clicks; the others click in the page. When participant 12 is on its
+// third page, the script prints `kill` and waits for `killed` on stdin (the Rust side
+// SIGKILLs the server), submits that page into the void, prints `restart` and waits for
+// `restarted` (the server is started again on the same port); the participant then
+// reloads the study and carries on. The others go on meanwhile; any page of theirs that
+// fails in the outage is tried again from `/`, as a participant would reload. Screenshots
+// of the consent page and of a rating page (wide and narrow) go to SHOTS_DIR.
+//
+// The last line printed is `result JSON`: every participant's cookie id, whether it
+// finished, and its ratings by page number, for the Rust side to check against the export.
+import { launch, failOnPageErrors } from './browser.mjs';
+import { createInterface } from 'node:readline';
+
+const [base, shots, count = '30'] = process.argv.slice(2);
+const PARTICIPANTS = Number(count);
+const WORKERS = 3;
+const ABANDONER = 3;
+const RELOADER = 5;
+const KEYBOARD = 1;
+const MOUSE = [0, 2];
+const VICTIM = 12;
+const SLOW_PAGES = 3;
+const sleep = (ms) => new Promise((r) => setTimeout(r, ms));
+
+// The same ratings the Rust support code computes (support::study::ratings_of).
+const ratingsOf = (who, n, categories) =>
+  Array.from({ length: categories }, (_, c) => ((who * 7 + n * 3 + c * 5) % 5) + 1);
+
+const stdin = createInterface({ input: process.stdin });
+const lines = [];
+let waiting = null;
+stdin.on('line', (l) => (waiting ? (waiting(l), (waiting = null)) : lines.push(l)));
+const nextLine = () => (lines.length ? Promise.resolve(lines.shift()) : new Promise((r) => (waiting = r)));
+
+let finished = 0;
+let killedAfter = null;
+let outageErrors = 0;
+let recoveries = 0;
+
+async function expect(line) {
+  const answer = await nextLine();
+  if (answer !== line) throw new Error(`expected '${line}', got '${answer}'`);
+}
+
+// The outage, with `page` mid-study: the server is SIGKILLed, the page's answers are
+// submitted into the void (the browser shows its error page), the server is started
+// again, and the participant reloads the study, which sends them back to the same page.
+async function outage(page, press) {
+  killedAfter = finished;
+  process.stdout.write('kill\n');
+  await expect('killed');
+  await submit(page, press);
+  if (await where(page)) throw new Error('a page was answered while the server was down');
+  process.stdout.write('restart\n');
+  await expect('restarted');
+  recoveries++;
+  await recover(page);
+}
+
+// Where the page is: the page number, the total and the number of categories, or
+// 'thanks', or null (an error page). One round trip to the page.
+async function where(page) {
+  const path = new URL(page.url()).pathname;
+  if (path === '/thanks') return 'thanks';
+  if (!path.startsWith('/page/')) return null;
+  const [heading, categories] = await page
+    .evaluate(() => [
+      document.querySelector('h1#where')?.textContent,
+      document.querySelectorAll('fieldset').length,
+    ])
+    .catch(() => []);
+  const m = heading && heading.match(/^Image (\d+) of (\d+)$/);
+  return m ? { n: Number(m[1]), total: Number(m[2]), categories } : null;
+}
+
+// After a failed request (the server was down): go to `/` until the study answers again;
+// it sends the participant on to where they are.
+async function recover(page) {
+  for (let i = 0; i < 150; i++) {
+    try {
+      await page.goto(`${base}/`, { timeout: 5000 });
+      if (await where(page)) return;
+    } catch {
+      // still down
+    }
+    outageErrors++;
+    await sleep(100);
+  }
+  throw new Error('the study did not come back');
+}
+
+async function submit(page, press = () => page.click('button[type=submit]')) {
+  try {
+    await Promise.all([page.waitForNavigation({ timeout: 10000 }), press()]);
+  } catch {
+    // The server was down: handled by the caller, which finds no page here.
+  }
+}
+
+async function byKeyboard(page, ratings) {
+  // Focus order: the first category's radio group comes first, then the next, then the
+  // button. Space checks the focused radio; arrows move the choice within a group.
+  for (const r of ratings) {
+    await page.keyboard.press('Tab');
+    await page.keyboard.press('Space');
+    for (let k = 1; k < r; k++) await page.keyboard.press('ArrowRight');
+  }
+  await page.keyboard.press('Tab');
+  const focused = await page.evaluate(() => document.activeElement?.getAttribute('type'));
+  if (focused !== 'submit') throw new Error(`after the categories, focus is on ${focused}`);
+  await Promise.all([page.waitForNavigation({ timeout: 10000 }), page.keyboard.press('Enter')]);
+}
+
+// The participants with a window of their own; the others share one per worker, its
+// cookies cleared before each (a new participant, as in a new browser).
+const OWN_WINDOW = [0, KEYBOARD, 2, ABANDONER, RELOADER];
+
+async function participant(browser, who, shared) {
+  const narrow = who === 2;
+  const own = OWN_WINDOW.includes(who);
+  const context = own
+    ? await browser.newContext({
+        viewport: narrow
+          ? { width: 390, height: 844 }
+          : who === 0
+            ? { width: 1280, height: 860 }
+            : { width: 720, height: 540 },
+      })
+    : shared.context;
+  let page = own ? await context.newPage() : shared.page;
+  if (!own) await context.clearCookies();
+  const errors = own ? failOnPageErrors(page) : shared.errors;
+  const answers = {};
+  await page.goto(`${base}/`);
+  if (who === 0) await page.screenshot({ path: `${shots}/study-consent.png`, fullPage: true });
+  if (own) {
+    await page.check('input[name=consent]');
+    await submit(page);
+  } else {
+    await submit(page, () =>
+      page.evaluate(() => {
+        document.querySelector('input[name=consent]').click();
+        document.querySelector('button[type=submit]').click();
+      }),
+    );
+  }
+  let reloaded = false;
+  let shot = false;
+  for (;;) {
+    const at = await where(page);
+    if (at === 'thanks') break;
+    if (!at) {
+      recoveries++;
+      await recover(page);
+      continue;
+    }
+    const { n, total, categories } = at;
+    if (who === ABANDONER && n > total / 2) {
+      const cookie = (await context.cookies()).find((c) => c.name === 'elum_participant');
+      await context.close();
+      return { who, id: cookie?.value ?? null, finished: false, answers, abandonedAt: n, errors: [] };
+    }
+    if (who === RELOADER && n === 5 && !reloaded) {
+      reloaded = true;
+      await page.reload();
+      const again = await where(page);
+      if (!again || again.n !== 5) throw new Error(`a reload on page 5 showed ${JSON.stringify(again)}`);
+      // Come back later in a new tab of the same browser: the study continues there.
+      await page.close();
+      page = await context.newPage();
+      await page.goto(`${base}/`);
+      const back = await where(page);
+      if (!back || back.n !== 5) throw new Error(`a return showed ${JSON.stringify(back)}`);
+      continue;
+    }
+    const ratings = ratingsOf(who, n, categories);
+    if (who === 0 && n === 1 && !shot) {
+      shot = true;
+      await page.screenshot({ path: `${shots}/study-rating.png`, fullPage: true });
+    }
+    if (narrow && n === 1) {
+      await page.screenshot({ path: `${shots}/study-rating-narrow.png`, fullPage: true });
+    }
+    answers[n] = ratings;
+    if (who === KEYBOARD && n <= SLOW_PAGES) {
+      await byKeyboard(page, ratings);
+      continue;
+    }
+    const inPage = () =>
+      page.evaluate((rs) => {
+        rs.forEach((r, c) => document.querySelector(`input[name="c${c}"][value="${r}"]`).click());
+        document.querySelector('button[type=submit]').click();
+      }, ratings);
+    if (who === VICTIM && n === 3 && killedAfter === null) {
+      await outage(page, inPage);
+      continue;
+    }
+    if (MOUSE.includes(who) && n <= SLOW_PAGES) {
+      // Playwright's own clicks, with its checks that each radio is visible and enabled.
+      for (let c = 0; c < categories; c++) {
+        await page.check(`input[name="c${c}"][value="${ratings[c]}"]`);
+      }
+      await submit(page);
+    } else {
+      // The same clicks, on the radios and the button, dispatched in the page: the form is
+      // validated and submitted by the browser as for a click (twice as fast on two cores).
+      await submit(page, inPage);
+    }
+  }
+  const text = await page.locator('main').textContent();
+  if (!text.includes('Your answers are saved')) throw new Error('no thank-you page');
+  const cookie = (await context.cookies()).find((c) => c.name === 'elum_participant');
+  if (own) await context.close();
+  finished++;
+  // Requests refused while the server was down are the outage, not a fault of the pages.
+  const real = errors.errors.filter((e) => !/ERR_CONNECTION|Failed to load resource/.test(e));
+  errors.errors.length = 0;
+  return { who, id: cookie?.value ?? null, finished: true, answers, errors: real };
+}
+
+const started = Date.now();
+const browser = await launch();
+const results = [];
+let next = 0;
+try {
+  await Promise.all(
+    Array.from({ length: WORKERS }, async () => {
+      const context = await browser.newContext({ viewport: { width: 720, height: 540 } });
+      const page = await context.newPage();
+      const shared = { context, page, errors: failOnPageErrors(page) };
+      while (next < PARTICIPANTS) {
+        const who = next++;
+        results.push(await participant(browser, who, shared));
+      }
+      await context.close();
+    }),
+  );
+} finally {
+  await browser.close();
+  stdin.close();
+}
+const faults = results.flatMap((r) => r.errors.map((e) => `participant ${r.who}: ${e}`));
+if (faults.length) throw new Error(faults.join('\n'));
+results.sort((a, b) => a.who - b.who);
+process.stdout.write(
+  `result ${JSON.stringify({ ms: Date.now() - started, killedAfter, outageRetries: outageErrors, recoveries, participants: results })}\n`,
+);
