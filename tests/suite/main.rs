@@ -64,6 +64,15 @@ mod studio {
     mod page;
 }
 
+/// Mood user studies (issue 14): making one, serving it (the real binary over loopback, a
+/// load test, a real browser) and exporting its answers.
+mod study {
+    mod browser;
+    mod load;
+    mod make;
+    mod serve;
+}
+
 /// Scene readers and writers: native XML, glTF, handedness, robustness.
 mod scene {
     mod fixtures;
