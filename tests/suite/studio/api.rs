@@ -169,7 +169,7 @@ fn exports_are_read_back_by_independent_readers() {
 #[test]
 fn the_scene_alone_is_valid_and_carries_no_rig() {
     let at = start(Limits::default());
-    let a = request(at.http, "GET", "/api/scene.glb", "", b"");
+    let a = request(at.http, "GET", "/api/scene.glb", &[], b"");
     assert_eq!(a.status, 200);
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("scene.glb");
@@ -224,7 +224,10 @@ fn add_still(at: std::net::SocketAddr, name: &str, bytes: &[u8]) -> Answer {
         at,
         "POST",
         "/api/stills",
-        &format!("X-File-Name: {name}\r\nContent-Type: application/octet-stream\r\n"),
+        &[
+            ("X-File-Name", name),
+            ("Content-Type", "application/octet-stream"),
+        ],
         bytes,
     )
 }
@@ -325,7 +328,7 @@ fn a_tracks_clip_frames_follow_its_time() {
             at.http,
             "GET",
             &format!("/api/documents/{seq}/frame?t={t}"),
-            "",
+            &[],
             b"",
         );
         assert_eq!(a.status, 200, "{}", a.text());
@@ -349,7 +352,7 @@ fn a_tracks_clip_frames_follow_its_time() {
         at.http,
         "GET",
         &format!("/api/documents/{seq}/frame?t=0.1"),
-        "",
+        &[],
         b"",
     );
     assert_eq!(back.status, 200);
@@ -372,7 +375,7 @@ fn a_tracks_clip_frames_follow_its_time() {
             at.http,
             "POST",
             "/api/rig",
-            "Content-Type: application/json\r\n",
+            &[("Content-Type", "application/json")],
             format!("{{\"document\": {seq}, \"time\": 1e400}}").as_bytes()
         )
         .status,
@@ -390,14 +393,14 @@ fn forged_requests_get_a_4xx_and_the_api_keeps_serving() {
                 at.http,
                 "POST",
                 "/api/rig",
-                "Content-Type: application/json\r\n",
+                &[("Content-Type", "application/json")],
                 b"{",
             ),
             400,
             "truncated JSON",
         ),
         (
-            request(at.http, "POST", "/api/rig", "", br#"{"document":0}"#),
+            request(at.http, "POST", "/api/rig", &[], br#"{"document":0}"#),
             415,
             "no content type",
         ),
@@ -453,7 +456,7 @@ fn forged_requests_get_a_4xx_and_the_api_keeps_serving() {
             "a ratio for cross keys",
         ),
         (
-            request(at.http, "GET", "/api/rig", "", b""),
+            request(at.http, "GET", "/api/rig", &[], b""),
             405,
             "wrong method",
         ),
@@ -462,19 +465,19 @@ fn forged_requests_get_a_4xx_and_the_api_keeps_serving() {
                 at.http,
                 "POST",
                 "/api/rig",
-                "Content-Type: application/json\r\n",
+                &[("Content-Type", "application/json")],
                 &vec![b' '; 200 * 1024],
             ),
             413,
             "oversized body",
         ),
         (
-            request(at.http, "GET", "/api/wait?after=-3", "", b""),
+            request(at.http, "GET", "/api/wait?after=-3", &[], b""),
             400,
             "bad long-poll cursor",
         ),
         (
-            request(at.http, "GET", "/api/documents/x", "", b""),
+            request(at.http, "GET", "/api/documents/x", &[], b""),
             400,
             "bad document number",
         ),

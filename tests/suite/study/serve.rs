@@ -224,7 +224,7 @@ fn bad_and_forged_requests_are_refused_and_the_server_keeps_serving() {
     assert_eq!(r.status, 200);
     assert!(r.text().contains("Responses per query"));
     // Not HTTP at all, a wrong method, a huge header.
-    let garbage = s::raw(addr, b"\x16\x03\x01\x02\x00 not http\r\n\r\n");
+    let garbage = crate::support::http::raw(addr, b"\x16\x03\x01\x02\x00 not http\r\n\r\n");
     assert!(garbage.map_or(true, |r| r.status == 400));
     assert_eq!(
         s::request(addr, "DELETE", "/page/1", &[], b"")

@@ -22,6 +22,7 @@
 
 pub mod clips;
 pub mod external;
+pub mod http;
 pub mod images;
 pub mod rng;
 pub mod scenes;
