@@ -56,19 +56,12 @@ pub fn run(args: StudioArgs) -> ExitCode {
 
 fn execute(args: &StudioArgs) -> Result<ExitCode, Stop> {
     for (flag, a) in [("--tcp", args.tcp), ("--http", args.http)] {
-        if !a.ip().is_loopback() {
-            if !args.public {
-                return Err(Stop::Usage(format!(
-                    "{flag}: {a} is not a loopback address; the studio has no authentication, \
-                     so pass --public to serve it there"
-                )));
-            }
-            super::warn(
-                None,
-                None,
-                &format!("{flag} {a}: serving beyond this machine, with no authentication"),
-            );
-        }
+        super::check_reach(
+            flag,
+            a,
+            args.public,
+            "the studio has no authentication: anyone who reaches it can send documents",
+        )?;
     }
     if !(1..=1024).contains(&args.max_document_mib) {
         return Err(Stop::Usage(format!(
