@@ -66,6 +66,7 @@ pub mod protocol;
 pub mod render;
 pub mod rig;
 pub mod scene;
+pub mod serving;
 pub mod sheet;
 pub(crate) mod simd;
 pub(crate) use simd::wide_fn;

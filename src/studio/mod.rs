@@ -255,7 +255,11 @@ pub fn run(
         };
         on_start(listening);
         let link = tokio::spawn(link::serve(tcp, studio.clone(), config.limits, log));
-        let api = axum::serve(http, http::router(studio));
+        let bounds = crate::serving::HttpLimits {
+            header_timeout: config.limits.idle_timeout,
+            ..crate::serving::HttpLimits::default()
+        };
+        let api = crate::serving::serve(http, http::router(studio), bounds);
         let served = api.await.map_err(|e| (listening.http.to_string(), e));
         link.abort();
         served

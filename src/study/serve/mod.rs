@@ -247,12 +247,16 @@ pub fn run(
             http: bound,
             token: served.token.clone(),
         });
-        axum::serve(listener, router(served, max_body))
-            .await
-            .map_err(|source| StartError::Io {
-                file: bound.to_string(),
-                source,
-            })
+        crate::serving::serve(
+            listener,
+            router(served, max_body),
+            crate::serving::HttpLimits::default(),
+        )
+        .await
+        .map_err(|source| StartError::Io {
+            file: bound.to_string(),
+            source,
+        })
     })
 }
 

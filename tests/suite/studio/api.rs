@@ -604,3 +604,48 @@ fn open_without_a_browser_warns_and_serves() {
         .unwrap();
     assert!(err.contains("--open: cannot start xdg-open"), "{err}");
 }
+
+/// Slow HTTP senders (slowloris): half a request is closed after the header timeout (the
+/// live link's idle timeout), while other requests are served meanwhile.
+#[test]
+fn half_requests_are_closed_and_do_not_hold_the_api() {
+    use std::io::{Read, Write};
+    let at = super::client::start(Limits {
+        idle_timeout: std::time::Duration::from_secs(1),
+        ..Limits::default()
+    });
+    let mut slow: Vec<std::net::TcpStream> = (0..30)
+        .map(|_| {
+            let mut s = std::net::TcpStream::connect(at.http).unwrap();
+            s.write_all(b"GET /api/status HTTP/1.1\r\nHost: x\r\n")
+                .unwrap();
+            s
+        })
+        .collect();
+    let started = std::time::Instant::now();
+    let (status, _) = get(at.http, "/api/status");
+    assert_eq!(status, 200);
+    assert!(started.elapsed() < std::time::Duration::from_millis(900));
+    for s in &mut slow {
+        s.set_read_timeout(Some(std::time::Duration::from_secs(5)))
+            .unwrap();
+        let mut rest = Vec::new();
+        // The server ends the connection: end of file (or a reset), never a read timeout.
+        match s.read_to_end(&mut rest) {
+            Ok(_) => {}
+            Err(e) => assert!(
+                !matches!(
+                    e.kind(),
+                    std::io::ErrorKind::WouldBlock | std::io::ErrorKind::TimedOut
+                ),
+                "still open: {e}"
+            ),
+        }
+    }
+    let closed_after = started.elapsed();
+    assert!(
+        closed_after < std::time::Duration::from_secs(4),
+        "closed after {closed_after:?}"
+    );
+    assert_eq!(get(at.http, "/api/status").0, 200);
+}
