@@ -88,11 +88,17 @@ fn mann_whitney_and_wilcoxon_agree_with_scipy() {
     let reference = scipy(&cases);
     assert_eq!(reference.len(), inputs.len());
     let mut checked_exact = 0;
+    // The largest relative differences seen, (exact, asymptotic), for the record.
+    let mut worst = [0.0f64; 2];
+    let relative = |a: f64, b: f64| (a - b).abs() / b.abs().max(f64::MIN_POSITIVE);
     for ((x, y, method), r) in inputs.iter().zip(&reference) {
         let ours = mann_whitney_u(x, y, *method).expect("valid samples");
         let (u1, p) = (r["u1"].as_f64().unwrap(), r["p"].as_f64().unwrap());
         assert_eq!(ours.u1, u1, "U1 of {x:?} vs {y:?}");
-        let tolerance = if ours.method == Method::Exact {
+        let exact = ours.method == Method::Exact;
+        let slot = &mut worst[usize::from(!exact)];
+        *slot = slot.max(relative(ours.p, p));
+        let tolerance = if exact {
             checked_exact += 1;
             1e-9
         } else {
@@ -126,4 +132,11 @@ fn mann_whitney_and_wilcoxon_agree_with_scipy() {
         }
     }
     assert!(checked_exact >= 10, "only {checked_exact} exact cases");
+    eprintln!(
+        "scipy agreement: {} cases ({checked_exact} exact), U equal in all; largest relative p \
+         difference {:.1e} exact, {:.1e} asymptotic",
+        inputs.len(),
+        worst[0],
+        worst[1]
+    );
 }
