@@ -80,6 +80,15 @@ async function applyArrival(page, doc) {
   assert.equal(await page.locator('#arr-theta').textContent(), `${pending.theta.toFixed(1)}°`);
   assert.equal(await page.locator('#arr-setup').textContent(), pending.setupText);
   assert.equal(await page.locator('#arr-arrow').getAttribute('transform'), `rotate(${-pending.theta})`);
+  // The arrow is drawn, its tail on the side the light comes from (θ from the right, y up).
+  const dial = await page.locator('#arr-dial').boundingBox();
+  const arrow = await page.locator('#arr-arrow').boundingBox();
+  assert.ok(arrow && arrow.width * arrow.height > 4, 'the arrow is drawn');
+  const dx = arrow.x + arrow.width / 2 - (dial.x + dial.width / 2);
+  const dy = (dial.y + dial.height / 2) - (arrow.y + arrow.height / 2);
+  const rad = (pending.theta * Math.PI) / 180;
+  assert.ok(dx * Math.cos(rad) + dy * Math.sin(rad) > dial.width / 8,
+    `the arrow's tail lies towards θ ${pending.theta} (${dx}, ${dy})`);
   await page.getByRole('button', { name: 'Apply', exact: true }).click();
   await page.waitForFunction(() => window.studio.pending === null);
   await idle(page);

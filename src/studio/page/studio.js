@@ -266,6 +266,14 @@ function showSummary(doc, prefix = 'sum') {
   pointArrow(prefix, f.theta ?? 0);
 }
 
+// Both dials from the one drawing in <template id="dial"> (inside an <svg> there, so that
+// it is parsed as SVG: self-closed elements stay siblings).
+for (const svg of document.querySelectorAll('svg.theta-dial')) {
+  svg.setAttribute('viewBox', '-50 -50 100 100');
+  svg.replaceChildren(...$('dial').content.firstElementChild.cloneNode(true).childNodes);
+  svg.querySelector('.arrow').id = svg.id.replace('-dial', '-arrow');
+}
+
 function pointArrow(prefix, theta) {
   $(`${prefix}-arrow`).setAttribute('transform', `rotate(${-theta})`);
   $(`${prefix}-dial`).setAttribute('aria-label', `light from θ ${Number(theta).toFixed(0)}°`);
