@@ -194,6 +194,11 @@ pub fn linear_to_srgb(c: [f64; 3]) -> [u8; 3] {
     })
 }
 
+/// A colour written `#rrggbb` (hex digits in either case), as 8-bit sRGB.
+pub fn parse_colour(text: &str) -> Option<[u8; 3]> {
+    hex_colour::parse(text)
+}
+
 /// `"#rrggbb"` ⇄ `Option<[u8; 3]>`.
 mod hex_colour {
     use serde::{Deserialize, Deserializer, Serializer};

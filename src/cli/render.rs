@@ -105,6 +105,10 @@ pub struct RenderArgs {
     /// --size). Never overwrites an input.
     #[arg(short = 'o', long = "output", value_name = "FILE")]
     pub output: PathBuf,
+
+    /// Tweaks of the rig placed from --from or --lighting (as `elum rig` takes them).
+    #[command(flatten)]
+    pub tweaks: super::rig::TweakArgs,
 }
 
 /// Whether the output names a movie (by its extension).
@@ -210,6 +214,16 @@ fn execute(args: &RenderArgs) -> Result<ExitCode, Stop> {
     let mut reference = SheetReference::default();
     let renders_own_lights =
         rig_doc.is_none() && args.lighting.is_none() && args.from.is_none() && own_lights;
+    if args.tweaks.tweaks() != elumination::Tweaks::default()
+        && (rig_doc.is_some() || renders_own_lights)
+    {
+        return Err(Stop::Usage(
+            "--setup, --key-fill-ratio, --theta, --beta and the colours tweak a rig placed \
+             from --from or --lighting; this render places none (it uses the rig or the \
+             scene's own lights)"
+                .into(),
+        ));
+    }
     // A new rig replaces one `elum rig` wrote into the file (rather than joining it).
     let scene = if renders_own_lights {
         scene
@@ -229,8 +243,13 @@ fn execute(args: &RenderArgs) -> Result<ExitCode, Stop> {
             } else {
                 lighting_of(args.lighting.as_deref(), args.from.as_deref())?
             };
-            let lit =
-                elumination::light_scene(&scene, &lighting, &source, &LightOptions::default())?;
+            let lit = super::rig::light_tweaked(
+                &scene,
+                &lighting,
+                &source,
+                &LightOptions::default(),
+                &args.tweaks.tweaks(),
+            )?;
             for w in &lit.warnings {
                 warn(None, None, w);
             }

@@ -87,6 +87,99 @@ pub struct RigArgs {
         allow_negative_numbers = true
     )]
     pub range: f64,
+
+    #[command(flatten)]
+    pub tweaks: TweakArgs,
+}
+
+/// The studio's tweaks on the command line (docs/studio.md, "Tweaks"): applied to the
+/// lighting before the placement, and to the rig's colours after it.
+#[derive(clap::Args, Debug, Default, Clone)]
+pub struct TweakArgs {
+    /// Override the analysed setup.
+    #[arg(long, value_enum, value_name = "SETUP")]
+    pub setup: Option<SetupArg>,
+
+    /// Key/fill ratio of a three-point setup (0.5-16; asks for three-point); the fill's
+    /// illuminance is the key's divided by it.
+    #[arg(long, value_name = "R")]
+    pub key_fill_ratio: Option<f64>,
+
+    /// Light direction θ in degrees, counter-clockwise from the image's right (a still's
+    /// analysis); for a clip's track, a shift added to every analysis's θ.
+    #[arg(long, value_name = "DEG", allow_negative_numbers = true)]
+    pub theta: Option<f64>,
+
+    /// β in [-1, 1] (0 frontal, 1 from the side θ names); for a track, a shift in [-2, 2]
+    /// added to every analysis's β (then clamped).
+    #[arg(long, value_name = "B", allow_negative_numbers = true)]
+    pub beta: Option<f64>,
+
+    /// The key light's colour, sRGB `#rrggbb` (both keys of a cross-key setup).
+    #[arg(long, value_name = "#RRGGBB", value_parser = colour)]
+    pub key_colour: Option<[u8; 3]>,
+
+    /// The fill light's colour, sRGB `#rrggbb`.
+    #[arg(long, value_name = "#RRGGBB", value_parser = colour)]
+    pub fill_colour: Option<[u8; 3]>,
+
+    /// The back light's colour, sRGB `#rrggbb`.
+    #[arg(long, value_name = "#RRGGBB", value_parser = colour)]
+    pub back_colour: Option<[u8; 3]>,
+}
+
+/// `--setup`'s values.
+#[derive(clap::ValueEnum, Debug, Clone, Copy)]
+pub enum SetupArg {
+    ThreePoint,
+    CrossKeys,
+}
+
+fn colour(text: &str) -> Result<[u8; 3], String> {
+    elumination::tweak::parse_colour(text)
+        .ok_or_else(|| format!("'{text}' is not a colour of the form #rrggbb"))
+}
+
+impl TweakArgs {
+    pub fn tweaks(&self) -> elumination::Tweaks {
+        use elumination::tweak::SetupChoice;
+        elumination::Tweaks {
+            setup: self.setup.map(|s| match s {
+                SetupArg::ThreePoint => SetupChoice::ThreePoint,
+                SetupArg::CrossKeys => SetupChoice::CrossKeys,
+            }),
+            key_fill_ratio: self.key_fill_ratio,
+            theta: self.theta,
+            beta: self.beta,
+            key_colour: self.key_colour,
+            fill_colour: self.fill_colour,
+            back_colour: self.back_colour,
+        }
+    }
+}
+
+/// Place the lights of `scene` from `lighting` with `tweaks` applied (before the placement
+/// and, for the colours, after it). Shared by `elum render`.
+pub(super) fn light_tweaked(
+    scene: &elumination::LoadedScene,
+    lighting: &Lighting,
+    source: &str,
+    options: &LightOptions,
+    tweaks: &elumination::Tweaks,
+) -> Result<elumination::Lit, Stop> {
+    // The library names a tweak by its field (`key_fill_ratio`); here it is a flag.
+    let lighting = elumination::apply_tweaks(lighting, tweaks).map_err(|e| match e {
+        elumination::Error::InvalidOption(m) => match m.split_once(": ") {
+            Some((field, rest)) => {
+                elumination::Error::InvalidOption(format!("{}: {rest}", field.replace('_', "-")))
+            }
+            None => elumination::Error::InvalidOption(m),
+        },
+        e => e,
+    })?;
+    let mut lit = elumination::light_scene(scene, &lighting, source, options)?;
+    elumination::recolour_rig(&mut lit.document, tweaks);
+    Ok(lit)
 }
 
 pub fn run(args: RigArgs) -> ExitCode {
@@ -134,7 +227,7 @@ fn execute(args: &RigArgs) -> Result<ExitCode, Stop> {
     if let Some(path) = &args.fis_decision {
         options.decision = Some(elumination::load_fis(path, FisRole::Decision)?);
     }
-    let lit = elumination::light_scene(&scene, &lighting, &source, &options)?;
+    let lit = light_tweaked(&scene, &lighting, &source, &options, &args.tweaks.tweaks())?;
     for w in &lit.warnings {
         warn(None, None, w);
     }

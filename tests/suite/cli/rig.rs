@@ -172,6 +172,13 @@ fn help_explains_every_flag() {
         "--report",
         "--grid-spacing",
         "--range",
+        "--setup",
+        "--key-fill-ratio",
+        "--theta",
+        "--beta",
+        "--key-colour",
+        "--fill-colour",
+        "--back-colour",
     ] {
         assert!(help.contains(flag), "--help lacks {flag}:\n{help}");
     }
@@ -752,4 +759,81 @@ fn gltf_lights_match_the_rig_xml_and_aim_at_their_targets() {
         found += 1;
     }
     assert_eq!(found, rig.lights.len());
+}
+
+/// The studio's tweaks on the command line: θ moves the key to the side it names (the
+/// bundled scene's camera looks down -Z, so the image's right is +X, in the rig XML's
+/// Unity frame too), the ratio sets fill = key ÷ ratio, colours arrive in linear RGB, the
+/// setup switches; out-of-range values are usage errors naming the flag.
+#[test]
+fn tweaks_on_the_command_line_reach_the_rig() {
+    let key = |xml: &str, name: &str| {
+        let l = lights(xml);
+        let n = l
+            .iter()
+            .find(|n| n.attribute("name") == Some(name))
+            .unwrap_or_else(|| panic!("no {name} in {xml}"));
+        let p = n.children().find(|c| c.has_tag_name("Position")).unwrap();
+        let c = n.children().find(|c| c.has_tag_name("Colour")).unwrap();
+        (
+            attr(&p, "x"),
+            attr(n, "illuminance"),
+            [attr(&c, "r"), attr(&c, "g"), attr(&c, "b")],
+        )
+    };
+    let right = stdout_of(elum().args(["rig", "--theta", "0", "--beta", "0.8"]));
+    let left = stdout_of(elum().args(["rig", "--theta", "180", "--beta", "0.8"]));
+    assert!(key(&right, "key").0 > 0.3, "{right}");
+    assert!(key(&left, "key").0 < -0.3, "{left}");
+    let tweaked = stdout_of(elum().args([
+        "rig",
+        "--key-fill-ratio",
+        "6",
+        "--key-colour",
+        "#FF8000",
+        "--back-colour",
+        "#0000ff",
+    ]));
+    let (_, k, kc) = key(&tweaked, "key");
+    let (_, f, _) = key(&tweaked, "fill");
+    assert!((k / f - 6.0).abs() < 1e-6, "{k} / {f}");
+    assert_eq!(kc[0], 1.0);
+    assert!((kc[1] - 0.215861).abs() < 1e-5, "{kc:?}");
+    assert_eq!(key(&tweaked, "back").2, [0.0, 0.0, 1.0]);
+    let cross = stdout_of(elum().args(["rig", "--setup", "cross-keys"]));
+    assert!(cross.contains("setup=\"CrossKeys\""), "{cross}");
+    for (args, says) in [
+        (
+            vec!["--key-fill-ratio", "50"],
+            "--key-fill-ratio: 50 is not from 0.5 to 16",
+        ),
+        (vec!["--beta", "-3"], "--beta: -3 is not from -1 to 1"),
+        (
+            vec!["--setup", "cross-keys", "--key-fill-ratio", "3"],
+            "--key-fill-ratio: cross keys have no key/fill ratio",
+        ),
+    ] {
+        let err = stderr_of_usage(elum().arg("rig").args(&args));
+        assert!(err.contains(says), "{args:?}: {err}");
+    }
+    let out = elum()
+        .args(["rig", "--key-colour", "red"])
+        .assert()
+        .failure()
+        .code(2)
+        .get_output()
+        .clone();
+    assert!(String::from_utf8_lossy(&out.stderr).contains("#rrggbb"));
+    // A render that places no rig refuses tweaks rather than ignoring them.
+    let dir = tempfile::tempdir().unwrap();
+    let rig = dir.path().join("r.xml");
+    elum().args(["rig", "-o"]).arg(&rig).assert().success();
+    let err = stderr_of_usage(
+        elum()
+            .args(["render", "--theta", "3", "--rig"])
+            .arg(&rig)
+            .arg("-o")
+            .arg(dir.path().join("x.png")),
+    );
+    assert!(err.contains("places none"), "{err}");
 }
