@@ -649,3 +649,40 @@ fn half_requests_are_closed_and_do_not_hold_the_api() {
     );
     assert_eq!(get(at.http, "/api/status").0, 200);
 }
+
+/// A user's own glTF in the studio: the page gets the file as the user wrote it (its lamp
+/// included), the rig joins it in the exports, and a file `elum rig` already rigged is
+/// shown without its old rig.
+#[test]
+fn a_users_gltf_is_served_as_written_and_rigged_in_place() {
+    let room = crate::support::fixture("scenes/blender/room-lamp.glb");
+    let at = super::client::start_with(Limits::default(), Some(&room));
+    let served = request(at.http, "GET", "/api/scene.glb", &[], b"");
+    assert_eq!(served.status, 200);
+    let original = std::fs::read(&room).unwrap();
+    assert!(served.body == original, "the user's GLB, byte for byte");
+    let r = rig(at.http, json!({"document": 0}));
+    assert!(light(&r, "key")["illuminance"].as_f64().unwrap() > 1076.0);
+    let glb = post_json(at.http, "/api/export/rig.glb", &json!({"document": 0}));
+    let dir = tempfile::tempdir().unwrap();
+    let lit = dir.path().join("lit.glb");
+    std::fs::write(&lit, &glb.body).unwrap();
+    crate::support::external::khronos_validate(&lit);
+    let (doc, _, _) = gltf::import(&lit).unwrap();
+    let names: Vec<_> = doc
+        .lights()
+        .unwrap()
+        .map(|l| l.name().unwrap_or("").to_string())
+        .collect();
+    assert!(
+        names.iter().any(|n| n == "lgt_lamp") && names.iter().any(|n| n == "key"),
+        "{names:?}"
+    );
+    // The rigged export opened in a studio again: its old rig is gone from the scene.
+    let (again, remark) =
+        elumination::without_rig(elumination::load_scene(Some(&lit)).unwrap()).unwrap();
+    assert!(remark.is_some());
+    let studio = elumination::studio::Studio::new(again).unwrap();
+    let glb = studio.scene_glb().unwrap();
+    assert!(glb == original, "the stripped file is the user's again");
+}
