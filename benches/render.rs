@@ -15,6 +15,9 @@
 //! Run once with `cargo bench --bench render -- --warm-up-time 1 --measurement-time 5`.
 
 use criterion::{criterion_group, criterion_main, Criterion};
+
+#[path = "../tests/suite/support/mod.rs"]
+mod support;
 use elumination::render::{self, RenderOptions, RenderScene, ToneMapping};
 use elumination::rig::{RigContent, RigDocument};
 use elumination::{analysis, scene, spice};
@@ -96,7 +99,6 @@ fn bench(c: &mut Criterion) {
     g.finish();
 
     // Whole processes on the same rig glTF.
-    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
     let work = dir.join("bench-render");
     let _ = std::fs::create_dir_all(&work);
     let loaded = elumination::load_scene(None).expect("the bundled scene");
@@ -151,19 +153,7 @@ fn bench(c: &mut Criterion) {
         })
     });
     g.bench_function("baseline: Blender Cycles, 16 samples, direct light", |b| {
-        b.iter(|| {
-            run(std::process::Command::new("blender")
-                .args([
-                    "-b",
-                    "--factory-startup",
-                    "--python-exit-code",
-                    "1",
-                    "--python",
-                ])
-                .arg(root.join("scripts/blender_render.py"))
-                .arg("--")
-                .arg(&jobs))
-        })
+        b.iter(|| run(&mut support::external::blender_command(&jobs)))
     });
     g.finish();
 }

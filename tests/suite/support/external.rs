@@ -119,22 +119,28 @@ pub fn ffmpeg(args: &[&str]) {
 pub fn blender_render(dir: &Path, jobs: &Value) {
     let jobs_file = dir.join("jobs.json");
     std::fs::write(&jobs_file, serde_json::to_vec(jobs).expect("JSON")).expect("writes the jobs");
-    let out = output(
-        Command::new("blender")
-            .args([
-                "-b",
-                "--factory-startup",
-                "--python-exit-code",
-                "1",
-                "--python",
-            ])
-            .arg(root().join("scripts/blender_render.py"))
-            .arg("--")
-            .arg(&jobs_file),
-    );
+    let out = output(&mut blender_command(&jobs_file));
     let stdout = String::from_utf8_lossy(&out.stdout);
     let tail: Vec<&str> = stdout.lines().rev().take(20).collect();
     assert!(out.status.success(), "blender failed: {}", tail.join("\n"));
+}
+
+/// Headless Blender (factory settings, Python errors as its exit status) running
+/// `scripts/blender_render.py` on the jobs in `jobs_file`. The Blender tests and the render
+/// bench's baseline both start it this way.
+pub fn blender_command(jobs_file: &Path) -> Command {
+    let mut cmd = Command::new("blender");
+    cmd.args([
+        "-b",
+        "--factory-startup",
+        "--python-exit-code",
+        "1",
+        "--python",
+    ])
+    .arg(root().join("scripts/blender_render.py"))
+    .arg("--")
+    .arg(jobs_file);
+    cmd
 }
 
 /// Runs the browser test `tests/browser/NAME` (a Node script driving Debian's chromium with
