@@ -94,6 +94,7 @@ fn no_analysis(frame: &RgbFrame, source: &str) -> Result<Analysis, String> {
         },
         setup: Setup::CrossKeys,
         raw: None,
+        light: None,
     })
 }
 

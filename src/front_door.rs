@@ -102,6 +102,46 @@ pub fn reference_kind(path: &Path) -> Result<ReferenceKind> {
     }
 }
 
+/// A subject mask from an image file (`--subject-mask`): a pixel belongs to the subject when
+/// it is opaque and its linear luminance is above one half (white on black, or any mask
+/// with transparency). Its size must be the reference's (checked when analysing).
+pub fn read_subject_mask(path: &Path) -> Result<analysis::SubjectSpec> {
+    let file = path.display().to_string();
+    let decoded = analysis::decode_file(path, &DecodeLimits::default()).map_err(|source| {
+        Error::Analysis {
+            file: file.clone(),
+            source,
+        }
+    })?;
+    let luma = |i: usize| -> f32 {
+        match &decoded.pixels {
+            analysis::Pixels::Srgb8(c) => {
+                0.2126 * analysis::srgb8_to_linear(c[3 * i])
+                    + 0.7152 * analysis::srgb8_to_linear(c[3 * i + 1])
+                    + 0.0722 * analysis::srgb8_to_linear(c[3 * i + 2])
+            }
+            analysis::Pixels::Linear(v) => {
+                0.2126 * v[3 * i] + 0.7152 * v[3 * i + 1] + 0.0722 * v[3 * i + 2]
+            }
+        }
+    };
+    let n = decoded.width as usize * decoded.height as usize;
+    let pixels: Vec<bool> = (0..n)
+        .map(|i| decoded.transparent.as_ref().is_none_or(|t| !t[i]) && luma(i) > 0.5)
+        .collect();
+    let spec = analysis::SubjectSpec::Mask {
+        width: decoded.width,
+        height: decoded.height,
+        pixels: std::sync::Arc::new(pixels),
+    };
+    spec.check(decoded.width, decoded.height)
+        .map_err(|e| Error::Analysis {
+            file,
+            source: e.into(),
+        })?;
+    Ok(spec)
+}
+
 /// How references are analysed.
 #[derive(Debug, Clone, PartialEq)]
 pub struct AnalyseOptions {

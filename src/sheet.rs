@@ -404,6 +404,7 @@ mod tests {
                 key_fill_ratio: 2.5,
             },
             raw: None,
+            light: None,
         }
     }
 

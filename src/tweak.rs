@@ -135,8 +135,43 @@ impl Tweaks {
                 let base = if timed { a.direction.beta + b } else { b };
                 a.direction.beta = base.clamp(-1.0, 1.0);
             }
+            if let Some(l) = a.light.as_mut() {
+                self.apply_to_light(l, timed);
+                if self.theta.is_some() || self.beta.is_some() {
+                    // The tweak is the user's direction: no longer the paper's fallback.
+                    l.fallback = false;
+                }
+            }
         }
         Ok(out)
+    }
+
+    /// The direction and ratio tweaks on the light read on the subject, so that the rig (and
+    /// the fit) aim at what the user asked: θ sets the direction's image-plane angle (turns
+    /// it, for a track), keeping how far round the subject it is; β sets that angle off the
+    /// camera axis to `asin(β)` (0 frontal, 1 from the side) and, negative, puts the key
+    /// behind the subject's plane at `180° − asin(−β)` (−1 from the side, towards 0 a rim
+    /// light from straight behind); for a track β shifts the light's own β-equivalent. The
+    /// ratio tweak sets the light's key/fill ratio with full confidence.
+    fn apply_to_light(&self, l: &mut crate::protocol::SubjectLight, timed: bool) {
+        let [x, y, z] = l.direction;
+        let mut tilt = y.atan2(x).to_degrees();
+        let mut off_axis = (x * x + y * y).sqrt().atan2(z).to_degrees();
+        if let Some(t) = self.theta {
+            tilt = if timed { tilt + t } else { t };
+        }
+        if let Some(b) = self.beta {
+            let own = beta_of_off_axis(off_axis);
+            let b = if timed { own + b } else { b }.clamp(-1.0, 1.0);
+            off_axis = off_axis_of_beta(b);
+        }
+        let (st, ct) = tilt.to_radians().sin_cos();
+        let (so, co) = off_axis.to_radians().sin_cos();
+        l.direction = [so * ct, so * st, co];
+        if let Some(r) = self.key_fill_ratio {
+            l.key_fill_ratio = r;
+            l.confidence.key_fill_ratio = 1.0;
+        }
     }
 
     /// Recolour the rig's lights (every alternative, every key of a track).
@@ -170,6 +205,28 @@ impl Tweaks {
 }
 
 /// An 8-bit sRGB colour in linear RGB (the IEC 61966-2-1 transfer function).
+/// The angle of a key off the camera axis (degrees, 0 frontal, 90 from the side, 180 from
+/// behind) for a β: `asin(β)` for β ≥ 0, `180° − asin(−β)` for β < 0 (behind the subject's
+/// plane). β = 0 is frontal; just below 0 is a rim light from behind.
+pub fn off_axis_of_beta(beta: f64) -> f64 {
+    let b = beta.clamp(-1.0, 1.0);
+    if b >= 0.0 {
+        b.asin().to_degrees()
+    } else {
+        180.0 - (-b).asin().to_degrees()
+    }
+}
+
+/// The inverse of [`off_axis_of_beta`].
+pub fn beta_of_off_axis(off_axis: f64) -> f64 {
+    let a = off_axis.clamp(0.0, 180.0);
+    if a <= 90.0 {
+        a.to_radians().sin()
+    } else {
+        -(a.to_radians().sin())
+    }
+}
+
 pub fn srgb_to_linear(c: [u8; 3]) -> [f64; 3] {
     c.map(|v| {
         let s = f64::from(v) / 255.0;

@@ -21,6 +21,15 @@
 //! 8. [`hues`]: up to five dominant hues from a circular hue histogram.
 //! 9. [`setup`]: three-point (with key/fill ratio) or cross keys.
 //!
+//! Beside the paper's metrics, which stay exactly as they are, the light is read on the
+//! subject (`docs/analysis.md`, "The light on the subject"):
+//!
+//! 10. [`subject`]: the subject, found (saliency, a centre prior, the lit region) or given.
+//! 11. [`illuminant`]: the light's colour by grey-edge colour constancy, as linear RGB,
+//!     kelvin and tint.
+//! 12. [`shading`]: the key's direction in camera coordinates from the subject's inflated
+//!     silhouette, the key/fill ratio, the key and frame levels in EV, the hardness.
+//!
 //! [`Params::validate`] holds the limits of the parameters ([`SIGMA_MIN`]..[`SIGMA_MAX`],
 //! [`WORKING_SIDE_MIN`]..[`WORKING_SIDE_MAX`]); [`analyse`] refuses what it refuses.
 //! `docs/analysis.md` documents every unit, convention and cut-off.
@@ -31,16 +40,24 @@ pub(crate) mod decode;
 pub(crate) mod direction;
 pub(crate) mod entropy;
 pub(crate) mod hues;
+pub mod illuminant;
 pub(crate) mod luminance;
 pub(crate) mod resample;
 pub(crate) mod setup;
+pub mod shading;
 pub(crate) mod srgb;
 pub(crate) mod stencil;
+pub mod subject;
 
-use crate::protocol::{Analysis, Direction, StencilInfo, ThresholdMethod};
+use crate::protocol::{
+    Analysis, Direction, LightConfidence, StencilInfo, SubjectBox, SubjectBoxSource, SubjectLight,
+    ThresholdMethod,
+};
+pub use subject::{SubjectError, SubjectSpec};
 
 pub use decode::{decode_bytes, decode_file, from_rgb8, DecodeLimits, Decoded, Pixels};
 pub use direction::DirectionDetails;
+pub use srgb::srgb8_to_linear;
 pub use stencil::{stencil_preview, write_stencil_preview, Stencil};
 
 /// The bundled reference still (made by `generators/make_default_still.rs`, see
@@ -77,6 +94,10 @@ pub(crate) const MIN_PIXELS_PER_TASK: usize = 1 << 14;
 
 /// Below this direction confidence the image is reported as having no dominant light direction.
 pub const MIN_CONFIDENCE: f64 = 0.05;
+
+/// Below this confidence the direction read on the subject is replaced by the paper's theta
+/// and beta (with a warning).
+pub const MIN_LIGHT_CONFIDENCE: f64 = 0.15;
 
 /// How the stencil threshold is chosen.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -173,6 +194,8 @@ pub struct Params {
     /// [`WORKING_SIDE_MAX`] (default [`WORKING_SIDE`]); `None` analyses at the input's own
     /// resolution (the 3x3 windows then see a resolution-dependent scale).
     pub working_side: Option<u32>,
+    /// Where the subject is (stage 10): found automatically unless the user says.
+    pub subject: SubjectSpec,
 }
 
 impl Default for Params {
@@ -181,6 +204,7 @@ impl Default for Params {
             sigma: None,
             threshold: Threshold::Auto,
             working_side: Some(WORKING_SIDE),
+            subject: SubjectSpec::Auto,
         }
     }
 }
@@ -283,6 +307,8 @@ pub enum AnalysisError {
     BufferSize { width: u32, height: u32 },
     #[error("cannot write stencil preview: {0}")]
     Write(String),
+    #[error("{0}")]
+    Subject(#[from] SubjectError),
 }
 
 /// Analyse a decoded still: stages 2-9. `source` is the name written into the analysis.
@@ -299,6 +325,7 @@ pub fn analyse(
             height: decoded.height,
         });
     }
+    params.subject.check(decoded.width, decoded.height)?;
     let longest = decoded.width.max(decoded.height) as f64;
     let sigma_input = params.sigma.unwrap_or(DEFAULT_SIGMA_FRACTION * longest);
     if decoded.clipped_fraction > 0.01 {
@@ -422,6 +449,30 @@ pub fn analyse(
     // Stage 9: setup.
     let setup = setup::select(entropy, None);
 
+    // Stages 10-12: the light on the subject.
+    let light = {
+        let lut = srgb::srgb8_lut();
+        let from_codes: Vec<f32>;
+        let lin: &[f32] = match direct {
+            Some(codes) => {
+                from_codes = codes.iter().map(|&c| lut[c as usize]).collect();
+                &from_codes
+            }
+            None => &working.rgb,
+        };
+        let opaque = working.opaque.as_deref();
+        read_light(
+            lin,
+            working.width,
+            working.height,
+            opaque,
+            &params.subject,
+            scale,
+            &details,
+            &mut warnings,
+        )
+    };
+
     let analysis = Analysis {
         source: source.to_string(),
         width: decoded.width,
@@ -442,6 +493,7 @@ pub fn analyse(
         colour,
         setup,
         raw: None,
+        light: Some(light),
     };
     Ok(StillReport {
         analysis,
@@ -456,6 +508,82 @@ pub fn analyse(
         },
         direction: details,
     })
+}
+
+/// Stages 10-12 on the linear working image: the subject, the illuminant, the key.
+#[allow(clippy::too_many_arguments)]
+fn read_light(
+    lin: &[f32],
+    w: usize,
+    h: usize,
+    opaque: Option<&[bool]>,
+    spec: &SubjectSpec,
+    scale: f64,
+    paper: &DirectionDetails,
+    warnings: &mut Vec<String>,
+) -> SubjectLight {
+    let y = luminance::y_plane(lin);
+    let usable = |i: usize| opaque.is_none_or(|o| o[i]);
+    let (mut sum, mut n) = (0.0f64, 0usize);
+    for (i, v) in y.iter().enumerate() {
+        if usable(i) {
+            sum += *v as f64;
+            n += 1;
+        }
+    }
+    let frame_mean = sum / n.max(1) as f64;
+    let ((subject, key), illuminant) = rayon::join(
+        || {
+            let subject = subject::find(lin, w, h, opaque, spec, scale);
+            let key = shading::read(&y, w, h, &subject, frame_mean);
+            (subject, key)
+        },
+        || illuminant::estimate(lin, w, h, opaque),
+    );
+    let mut direction = key.direction;
+    let mut confidence = key.direction_confidence;
+    let fallback = confidence < MIN_LIGHT_CONFIDENCE;
+    if fallback {
+        let b = paper.beta.clamp(0.0, 1.0);
+        let t = paper.theta.to_radians();
+        direction = [b * t.cos(), b * t.sin(), (1.0 - b * b).sqrt()];
+        confidence = confidence.min(paper.confidence * 0.5);
+        warnings.push(format!(
+            "the subject's shading says little about the key (confidence {:.2} < {MIN_LIGHT_CONFIDENCE}): its direction falls back to the paper's theta and beta",
+            key.direction_confidence
+        ));
+    }
+    let [x0, y0, x1, y1] = subject.bbox;
+    SubjectLight {
+        direction,
+        key_fill_ratio: key.key_fill_ratio,
+        key_level_ev: key.key_level_ev,
+        frame_level_ev: key.frame_level_ev,
+        hardness: key.hardness,
+        rgb: illuminant.rgb,
+        kelvin: illuminant.kelvin,
+        tint: illuminant.tint,
+        confidence: LightConfidence {
+            direction: confidence,
+            key_fill_ratio: key.ratio_confidence,
+            key_level: key.level_confidence,
+            hardness: key.hardness_confidence,
+            colour: illuminant.confidence,
+            subject: subject.confidence,
+        },
+        subject: SubjectBox {
+            x: x0 as f64 * scale,
+            y: y0 as f64 * scale,
+            w: (x1 - x0) as f64 * scale,
+            h: (y1 - y0) as f64 * scale,
+            source: match subject.source {
+                subject::SubjectSource::Auto => SubjectBoxSource::Auto,
+                subject::SubjectSource::Box => SubjectBoxSource::Box,
+                subject::SubjectSource::Mask => SubjectBoxSource::Mask,
+            },
+        },
+        fallback,
+    }
 }
 
 #[cfg(test)]

@@ -88,6 +88,19 @@ pub struct AnalyzeArgs {
     #[arg(long, value_name = "FILE")]
     pub stencil: Option<PathBuf>,
 
+    /// Read the light on this subject instead of finding it: a box in pixels of the input
+    /// (after EXIF orientation), X,Y its top-left corner (y down), W,H its size. The light
+    /// is read on the most salient region inside the box (or the whole box). A box outside
+    /// the image is refused.
+    #[arg(long, value_name = "X,Y,W,H", value_parser = parse_box, conflicts_with = "subject_mask")]
+    pub subject: Option<[u32; 4]>,
+
+    /// Read the light on the subject this mask marks: an image the size of the input, the
+    /// subject white (linear luminance above one half) or opaque on transparent. A mask of
+    /// another size, or an empty one, is refused.
+    #[arg(long, value_name = "MASK")]
+    pub subject_mask: Option<PathBuf>,
+
     /// Refuse images with more pixels than this (checked from the header, before any
     /// allocation).
     #[arg(long, value_name = "N", default_value_t = DecodeLimits::default().max_pixels)]
@@ -146,6 +159,27 @@ pub struct AnalyzeArgs {
     pub decode_every_frame: bool,
 }
 
+fn parse_box(s: &str) -> Result<[u32; 4], String> {
+    let parts: Vec<&str> = s.split(',').map(str::trim).collect();
+    let mut out = [0u32; 4];
+    if parts.len() != 4 {
+        return Err(format!(
+            "'{s}' is not X,Y,W,H (four whole numbers of pixels)"
+        ));
+    }
+    for (v, p) in out.iter_mut().zip(&parts) {
+        *v = p
+            .parse::<u32>()
+            .map_err(|_| format!("'{s}' is not X,Y,W,H (four whole numbers of pixels)"))?;
+    }
+    if out[2] == 0 || out[3] == 0 {
+        return Err(format!(
+            "'{s}': the box's width and height must be at least 1"
+        ));
+    }
+    Ok(out)
+}
+
 fn parse_number(s: &str) -> Result<f64, String> {
     match s.parse::<f64>() {
         Ok(v) if v.is_finite() => Ok(v),
@@ -154,14 +188,25 @@ fn parse_number(s: &str) -> Result<f64, String> {
 }
 
 impl AnalyzeArgs {
-    fn options(&self) -> AnalyseOptions {
+    fn options(&self) -> Result<AnalyseOptions, Stop> {
         let defaults = AnalyseOptions::default();
+        let subject = match (&self.subject, &self.subject_mask) {
+            (Some([x, y, w, h]), _) => analysis::SubjectSpec::Box {
+                x: *x,
+                y: *y,
+                w: *w,
+                h: *h,
+            },
+            (None, Some(path)) => elumination::read_subject_mask(path)?,
+            (None, None) => analysis::SubjectSpec::Auto,
+        };
         let params = |p: analysis::Params| analysis::Params {
             sigma: self.sigma,
             threshold: self.threshold,
             working_side: self.working_side.or(p.working_side),
+            subject: subject.clone(),
         };
-        AnalyseOptions {
+        Ok(AnalyseOptions {
             still: params(defaults.still),
             clip: params(defaults.clip),
             limits: DecodeLimits {
@@ -169,7 +214,7 @@ impl AnalyzeArgs {
             },
             video: self.video_options(),
             stencil_preview: self.stencil.is_some(),
-        }
+        })
     }
 
     fn video_options(&self) -> VideoOptions {
@@ -228,7 +273,7 @@ fn execute(args: &AnalyzeArgs) -> Result<ExitCode, Stop> {
         .collect();
     output::refuse_inputs(args.output.as_deref(), &input_paths)?;
     let stencil_target = stencil_target(args, &references, &input_paths)?;
-    let options = args.options();
+    let options = args.options()?;
     options.validate()?;
     if stdin_count == 1 {
         let mut bytes = Vec::new();

@@ -72,6 +72,103 @@ pub struct Analysis {
     /// Video only: the per-frame values before temporal smoothing, when smoothing changed them.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub raw: Option<RawValues>,
+    /// The key light read on the subject (not in the paper; `docs/analysis.md`). Absent in
+    /// documents written before it existed.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub light: Option<SubjectLight>,
+}
+
+/// `<Light>`: the key light as read on the subject's shading, beside the paper's metrics.
+///
+/// Camera coordinates: x to the right of the frame, y up, z towards the camera
+/// (right-handed); `direction` points from the subject **towards** the light, so its
+/// image-plane angle `atan2(y, x)` is read like theta. Levels are exposure values against
+/// middle grey (linear 0.18). Colours are linear sRGB (Rec. 709 primaries, D65 white).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct SubjectLight {
+    /// Unit vector towards the key, camera coordinates.
+    pub direction: [f64; 3],
+    /// Lit side over shadow side of the subject, >= 1.
+    pub key_fill_ratio: f64,
+    /// log2 of the subject's lit side's linear luminance over 0.18.
+    pub key_level_ev: f64,
+    /// log2 of the whole frame's mean linear luminance over 0.18.
+    pub frame_level_ev: f64,
+    /// [0, 1]: 1 a hard, point-like key; 0 a very soft one.
+    pub hardness: f64,
+    /// The light's colour, linear sRGB with its largest channel 1.
+    pub rgb: [f64; 3],
+    /// Correlated colour temperature of `rgb`.
+    pub kelvin: f64,
+    /// Duv of `rgb` from the Planckian locus: + green, − magenta.
+    pub tint: f64,
+    pub confidence: LightConfidence,
+    pub subject: SubjectBox,
+    /// True when the subject's shading said too little and `direction` was made from the
+    /// paper's theta and beta instead.
+    #[serde(default)]
+    pub fallback: bool,
+}
+
+impl SubjectLight {
+    /// The image-plane angle of `direction`, degrees in [0, 360), read like theta.
+    pub fn theta(&self) -> f64 {
+        self.direction[1]
+            .atan2(self.direction[0])
+            .to_degrees()
+            .rem_euclid(360.0)
+    }
+
+    /// The angle between `direction` and the view axis, degrees: 0 frontal, 90 from the
+    /// side, over 90 from behind.
+    pub fn off_axis(&self) -> f64 {
+        self.direction[2].clamp(-1.0, 1.0).acos().to_degrees()
+    }
+}
+
+/// `<Confidence>` of a [`SubjectLight`]: each in [0, 1].
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct LightConfidence {
+    pub direction: f64,
+    pub key_fill_ratio: f64,
+    pub key_level: f64,
+    pub hardness: f64,
+    pub colour: f64,
+    pub subject: f64,
+}
+
+/// `<Subject x y w h source>`: the subject's box in input pixels (after EXIF orientation),
+/// x to the right and y down from the top-left corner.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct SubjectBox {
+    pub x: f64,
+    pub y: f64,
+    pub w: f64,
+    pub h: f64,
+    pub source: SubjectBoxSource,
+}
+
+/// Who found the subject.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum SubjectBoxSource {
+    /// Found automatically.
+    Auto,
+    /// The user's `--subject` box.
+    Box,
+    /// The user's `--subject-mask`.
+    Mask,
+}
+
+impl SubjectBoxSource {
+    /// The name the documents use.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            SubjectBoxSource::Auto => "auto",
+            SubjectBoxSource::Box => "box",
+            SubjectBoxSource::Mask => "mask",
+        }
+    }
 }
 
 /// Timing of a video analysis.

@@ -7,8 +7,9 @@
 //! and reports problems with the line they are on.
 
 use super::{
-    Analysis, Colour, Cut, Direction, Hue, Lighting, ProtocolError, RawValues, Setup, StencilInfo,
-    ThresholdMethod, Timing, Warning, VERSION,
+    Analysis, Colour, Cut, Direction, Hue, LightConfidence, Lighting, ProtocolError, RawValues,
+    Setup, StencilInfo, SubjectBox, SubjectBoxSource, SubjectLight, ThresholdMethod, Timing,
+    Warning, VERSION,
 };
 use crate::xmldom::{self, Element};
 use quick_xml::events::{BytesDecl, BytesStart, Event};
@@ -214,6 +215,9 @@ fn write_analysis(w: &mut W, a: &Analysis) -> std::io::Result<()> {
         )?,
         Setup::CrossKeys => empty(w, "Setup", &[("type", "CrossKeys".into())])?,
     }
+    if let Some(l) = &a.light {
+        write_light(w, l)?;
+    }
     if let Some(r) = &a.raw {
         empty(
             w,
@@ -226,6 +230,55 @@ fn write_analysis(w: &mut W, a: &Analysis) -> std::io::Result<()> {
         )?;
     }
     w.write_event(Event::End(quick_xml::events::BytesEnd::new("Analysis")))
+}
+
+/// Three numbers separated by spaces.
+fn triple(v: [f64; 3]) -> String {
+    format!("{} {} {}", num(v[0]), num(v[1]), num(v[2]))
+}
+
+fn write_light(w: &mut W, l: &SubjectLight) -> std::io::Result<()> {
+    let mut e = BytesStart::new("Light");
+    for (k, v) in [
+        ("direction", triple(l.direction)),
+        ("keyFillRatio", num(l.key_fill_ratio)),
+        ("keyLevelEv", num(l.key_level_ev)),
+        ("frameLevelEv", num(l.frame_level_ev)),
+        ("hardness", num(l.hardness)),
+        ("rgb", triple(l.rgb)),
+        ("kelvin", num(l.kelvin)),
+        ("tint", num(l.tint)),
+        ("fallback", l.fallback.to_string()),
+    ] {
+        e.push_attribute((k, v.as_str()));
+    }
+    w.write_event(Event::Start(e))?;
+    let c = &l.confidence;
+    empty(
+        w,
+        "Confidence",
+        &[
+            ("direction", num(c.direction)),
+            ("keyFillRatio", num(c.key_fill_ratio)),
+            ("keyLevel", num(c.key_level)),
+            ("hardness", num(c.hardness)),
+            ("colour", num(c.colour)),
+            ("subject", num(c.subject)),
+        ],
+    )?;
+    let b = &l.subject;
+    empty(
+        w,
+        "Subject",
+        &[
+            ("x", num(b.x)),
+            ("y", num(b.y)),
+            ("w", num(b.w)),
+            ("h", num(b.h)),
+            ("source", b.source.as_str().into()),
+        ],
+    )?;
+    w.write_event(Event::End(quick_xml::events::BytesEnd::new("Light")))
 }
 
 /// Read a light document from XML text.
@@ -399,6 +452,7 @@ struct Parts<'d> {
     colour: Option<Element<'d>>,
     setup: Option<Element<'d>>,
     raw: Option<Element<'d>>,
+    light: Option<Element<'d>>,
 }
 
 impl<'d> Parts<'d> {
@@ -413,6 +467,7 @@ impl<'d> Parts<'d> {
                 "Colour" => &mut parts.colour,
                 "Setup" => &mut parts.setup,
                 "Raw" => &mut parts.raw,
+                "Light" => &mut parts.light,
                 _ => continue,
             };
             slot.get_or_insert(c);
@@ -486,6 +541,7 @@ fn analysis<'d>(el: &Element<'d>) -> Result<Analysis, ProtocolError> {
             entropy: f64_attr(r, "entropy")?,
         }),
     };
+    let light = parts.light.as_ref().map(light).transpose()?;
     Ok(Analysis {
         source: el.attr("source").unwrap_or_default().to_string(),
         width: int(el, "width")?,
@@ -497,6 +553,86 @@ fn analysis<'d>(el: &Element<'d>) -> Result<Analysis, ProtocolError> {
         colour,
         setup,
         raw,
+        light,
+    })
+}
+
+/// An attribute of three finite numbers separated by whitespace.
+fn triple_attr(el: &Element, key: &str) -> Result<[f64; 3], ProtocolError> {
+    let s = req(el, key)?;
+    let mut out = [0.0; 3];
+    let mut parts = s.split_whitespace();
+    for v in &mut out {
+        *v = finite(el, key, parts.next().unwrap_or(""))?;
+    }
+    if parts.next().is_some() {
+        return Err(invalid(
+            el,
+            format!(
+                "<{}> attribute '{key}' must be three numbers: '{s}'",
+                el.name()
+            ),
+        ));
+    }
+    Ok(out)
+}
+
+fn light(l: &Element) -> Result<SubjectLight, ProtocolError> {
+    let child = |name: &str| {
+        l.children()
+            .find(|c| c.name() == name)
+            .ok_or_else(|| invalid(l, format!("<Light> lacks its <{name}> element")))
+    };
+    let c = child("Confidence")?;
+    let s = child("Subject")?;
+    let direction = triple_attr(l, "direction")?;
+    let len = (direction.iter().map(|v| v * v).sum::<f64>()).sqrt();
+    if (len - 1.0).abs() > 1e-3 {
+        return Err(invalid(
+            l,
+            format!("<Light> direction is not a unit vector (length {len})"),
+        ));
+    }
+    let rgb = triple_attr(l, "rgb")?;
+    if rgb.iter().any(|&v| v < 0.0) {
+        return Err(invalid(l, "<Light> rgb must not be negative"));
+    }
+    let unit = |el: &Element, key: &str| ranged(el, key, 0.0, 1.0);
+    Ok(SubjectLight {
+        direction,
+        key_fill_ratio: ranged(l, "keyFillRatio", 1.0, f64::MAX)?,
+        key_level_ev: f64_attr(l, "keyLevelEv")?,
+        frame_level_ev: f64_attr(l, "frameLevelEv")?,
+        hardness: unit(l, "hardness")?,
+        rgb,
+        kelvin: ranged(l, "kelvin", 1.0, f64::MAX)?,
+        tint: f64_attr(l, "tint")?,
+        fallback: bool_attr(l, "fallback", false)?,
+        confidence: LightConfidence {
+            direction: unit(&c, "direction")?,
+            key_fill_ratio: unit(&c, "keyFillRatio")?,
+            key_level: unit(&c, "keyLevel")?,
+            hardness: unit(&c, "hardness")?,
+            colour: unit(&c, "colour")?,
+            subject: unit(&c, "subject")?,
+        },
+        subject: SubjectBox {
+            x: f64_attr(&s, "x")?,
+            y: f64_attr(&s, "y")?,
+            w: f64_attr(&s, "w")?,
+            h: f64_attr(&s, "h")?,
+            source: match s.attr("source") {
+                None | Some("auto") => SubjectBoxSource::Auto,
+                Some("box") => SubjectBoxSource::Box,
+                Some("mask") => SubjectBoxSource::Mask,
+                Some(o) => {
+                    return Err(invalid(
+                        &s,
+                        format!("unknown subject source '{o}' (auto, box or mask)"),
+                    ))
+                }
+            },
+        },
     })
 }
 
@@ -584,6 +720,7 @@ mod tests {
                 key_fill_ratio: 2.75,
             },
             raw: None,
+            light: None,
         };
         let mut frame = base.clone();
         frame.source = "clip.mp4".into();

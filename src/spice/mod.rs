@@ -352,6 +352,7 @@ impl Planner {
                 &analysis.setup,
                 &analysis.direction,
                 &analysis.colour,
+                analysis.light.as_ref(),
                 &frame,
             );
             if i == 0 {

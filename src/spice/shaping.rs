@@ -9,7 +9,7 @@
 //! `phi` sits along `cos(phi) c + sin(phi) (cos(theta) r + sin(theta) u)`.
 
 use crate::geometry::Vec3;
-use crate::protocol::{Colour, Direction, Setup};
+use crate::protocol::{Colour, Direction, Setup, SubjectLight};
 use crate::rig::Role;
 use crate::scene::Camera;
 use palette::{FromColor, Hsv, Srgb};
@@ -125,6 +125,24 @@ pub fn key_direction(frame: &CameraFrame, direction: &Direction) -> Vec3 {
     }
 }
 
+/// Below this ratio confidence the light's key/fill ratio gives way to the setup's.
+pub const MIN_RATIO_CONFIDENCE: f64 = 0.2;
+
+/// The key's direction from the light read on the subject: its camera coordinates (x right,
+/// y up, z towards the camera) on the camera frame at the target, turned away from the
+/// camera axis to at least [`MIN_KEY_YAW`] so that the key does not stand before the lens.
+pub fn key_from_light(frame: &CameraFrame, light: &SubjectLight) -> Vec3 {
+    let [x, y, z] = light.direction;
+    let image = (x * x + y * y).sqrt();
+    let off_axis = image.atan2(z).to_degrees();
+    let theta = if image > 1e-9 {
+        y.atan2(x).to_degrees()
+    } else {
+        90.0
+    };
+    frame.image_direction(theta, off_axis.max(MIN_KEY_YAW))
+}
+
 /// 45 degrees round to camera-left, 30 degrees up.
 pub fn default_key_direction(frame: &CameraFrame) -> Vec3 {
     let (sy, cy) = DEFAULT_KEY_YAW.to_radians().sin_cos();
@@ -134,21 +152,38 @@ pub fn default_key_direction(frame: &CameraFrame) -> Vec3 {
 
 /// The lights a setup asks for. `ratio` of a three-point setup below 1 is raised to 1 (the
 /// fill is never brighter than the key).
+///
+/// With the light read on the subject (`light`), the key's direction is the light's, the
+/// key/fill ratio the light's when its confidence is at least [`MIN_RATIO_CONFIDENCE`], and the
+/// key's colour the light's illuminant; the setup (three-point or cross keys) stays the
+/// paper's choice.
 pub fn ideal_lights(
     setup: &Setup,
     direction: &Direction,
     colour: &Colour,
+    light: Option<&SubjectLight>,
     frame: &CameraFrame,
 ) -> Vec<IdealLight> {
-    let palette = Palette::from_analysis(colour);
+    let mut palette = Palette::from_analysis(colour);
+    if let Some(l) = light {
+        palette.key = normalise(l.rgb);
+    }
+    let key_dir = |frame: &CameraFrame| match light {
+        Some(l) => key_from_light(frame, l),
+        None => key_direction(frame, direction),
+    };
     match *setup {
         Setup::ThreePoint { key_fill_ratio } => {
+            let key_fill_ratio = match light {
+                Some(l) if l.confidence.key_fill_ratio >= MIN_RATIO_CONFIDENCE => l.key_fill_ratio,
+                _ => key_fill_ratio,
+            };
             let ratio = if key_fill_ratio.is_finite() {
                 key_fill_ratio.max(1.0)
             } else {
                 1.0
             };
-            let key = key_direction(frame, direction);
+            let key = key_dir(frame);
             // The fill mirrors the key through the camera axis: the other side.
             let c = frame.towards_camera;
             let along = c * key.dot(c);
@@ -181,7 +216,13 @@ pub fn ideal_lights(
         }
         Setup::CrossKeys => {
             // The first key's side follows theta (right when cos theta >= 0); default left.
-            let side = if direction.dominant && direction.theta.is_finite() {
+            let side = if let Some(l) = light {
+                if l.direction[0] >= 0.0 {
+                    1.0
+                } else {
+                    -1.0
+                }
+            } else if direction.dominant && direction.theta.is_finite() {
                 if direction.theta.to_radians().cos() >= 0.0 {
                     1.0
                 } else {
@@ -352,6 +393,7 @@ mod tests {
             },
             &dir(30.0, 0.8),
             &colour,
+            None,
             &f,
         );
         let (key, fill, back) = (&lights[0], &lights[1], &lights[2]);
@@ -372,7 +414,7 @@ mod tests {
                 weight: 1.0,
             }],
         };
-        let l = ideal_lights(&Setup::CrossKeys, &dir(0.0, 0.5), &colour, &f);
+        let l = ideal_lights(&Setup::CrossKeys, &dir(0.0, 0.5), &colour, None, &f);
         assert_eq!(l.len(), 2);
         let (a, b) = (l[0].direction, l[1].direction);
         assert!(a.x > 0.0 && a.z > 0.0, "first key front-right: {a:?}");

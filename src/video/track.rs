@@ -32,7 +32,7 @@ use splines::{Interpolation, Key as SplineKey, Spline};
 use super::sampler::TIME_EPSILON;
 use super::VideoOptions;
 use crate::geometry::{angle_difference_deg, wrap_degrees};
-use crate::protocol::{Analysis, RawValues, Setup, Timing};
+use crate::protocol::{Analysis, RawValues, Setup, SubjectLight, Timing};
 
 /// Re-exported for the callers that unwrap a track's theta (see [`crate::geometry`]).
 pub use crate::geometry::unwrap_degrees;
@@ -222,6 +222,85 @@ pub fn smooth(segment: &mut [Analysis], sigma: f64) {
             a.raw = Some(r);
         }
     }
+    smooth_light(segment, sigma);
+}
+
+/// The smoothed and interpolated quantities of a [`SubjectLight`]: the direction's three
+/// components, log2 of the ratio, both levels, the hardness and the colour's three channels.
+fn light_features(l: &SubjectLight) -> [f64; 10] {
+    [
+        l.direction[0],
+        l.direction[1],
+        l.direction[2],
+        l.key_fill_ratio.max(1.0).log2(),
+        l.key_level_ev,
+        l.frame_level_ev,
+        l.hardness,
+        l.rgb[0],
+        l.rgb[1],
+        l.rgb[2],
+    ]
+}
+
+/// `base` with the features `f` put back: the direction renormalised, the colour scaled to a
+/// largest channel of 1 and its kelvin and tint recomputed.
+fn with_light_features(base: &SubjectLight, f: [f64; 10]) -> SubjectLight {
+    let mut l = *base;
+    let len = (f[0] * f[0] + f[1] * f[1] + f[2] * f[2]).sqrt();
+    if len > 1e-9 {
+        l.direction = [f[0] / len, f[1] / len, f[2] / len];
+    }
+    l.key_fill_ratio = f[3].exp2().max(1.0);
+    l.key_level_ev = f[4];
+    l.frame_level_ev = f[5];
+    l.hardness = f[6].clamp(0.0, 1.0);
+    let rgb = [f[7].max(0.0), f[8].max(0.0), f[9].max(0.0)];
+    let m = rgb.iter().cloned().fold(0.0, f64::max);
+    if m > 1e-12 {
+        l.rgb = rgb.map(|c| c / m);
+        if let Some((k, t)) = crate::kelvin::rgb_to_cct(l.rgb) {
+            l.kelvin = k;
+            l.tint = t;
+        }
+    }
+    l
+}
+
+/// Temporal smoothing of the light read on the subject within one segment, as [`smooth`]
+/// does theta: a local linear fit per feature, Gaussian weights in time, weighted also by each
+/// frame's direction confidence. Frames without a reading are left alone.
+fn smooth_light(segment: &mut [Analysis], sigma: f64) {
+    let keys: Vec<(f64, [f64; 10], f64)> = segment
+        .iter()
+        .filter_map(|a| {
+            a.light
+                .as_ref()
+                .map(|l| (time_of(a), light_features(l), l.confidence.direction))
+        })
+        .collect();
+    if keys.len() < 2 {
+        return;
+    }
+    let reach = 3.0 * sigma;
+    for a in segment.iter_mut() {
+        let Some(base) = a.light else { continue };
+        let t = time_of(a);
+        let mut fits: [LocalFit; 10] = Default::default();
+        for (tj, fj, confidence) in keys.iter().filter(|k| (k.0 - t).abs() <= reach) {
+            let x = tj - t;
+            let w = (-0.5 * (x / sigma).powi(2)).exp() * confidence.clamp(1e-3, 1.0);
+            for (fit, v) in fits.iter_mut().zip(fj) {
+                fit.add(w, x, *v);
+            }
+        }
+        let mut f = light_features(&base);
+        for (v, fit) in f.iter_mut().zip(&fits) {
+            if let Some(s) = fit.value_at_zero() {
+                *v = s;
+            }
+        }
+        a.light = Some(with_light_features(&base, f));
+    }
 }
 
 /// A Catmull-Rom curve through `(t, v)` keys with mirrored phantom end keys.
@@ -316,6 +395,16 @@ pub fn resample(segment: &[Analysis], fps: f64, end: f64) -> Vec<Analysis> {
         &times,
         &segment.iter().map(|a| a.entropy).collect::<Vec<_>>(),
     );
+    // The light's features, when every key of the segment has a reading.
+    let light_curves: Option<Vec<Curve>> = segment
+        .iter()
+        .map(|a| a.light.as_ref().map(light_features))
+        .collect::<Option<Vec<_>>>()
+        .map(|features| {
+            (0..10)
+                .map(|k| Curve::new(&times, &features.iter().map(|f| f[k]).collect::<Vec<_>>()))
+                .collect()
+        });
     let start = time_of(first);
     let mut grid = vec![start];
     let mut k = (start * fps - TIME_EPSILON).floor() as i64 + 1;
@@ -343,6 +432,13 @@ pub fn resample(segment: &[Analysis], fps: f64, end: f64) -> Vec<Analysis> {
         a.direction.theta = wrap_degrees(theta.at(t));
         a.direction.beta = beta.at(t).clamp(-1.0, 1.0);
         a.entropy = entropy.at(t).clamp(0.0, 1.0);
+        if let (Some(curves), Some(l)) = (&light_curves, a.light) {
+            let mut f = [0.0; 10];
+            for (v, c) in f.iter_mut().zip(curves) {
+                *v = c.at(t);
+            }
+            a.light = Some(with_light_features(&l, f));
+        }
         a.raw = None;
         if let Some(timing) = a.timing.as_mut() {
             timing.time = t;
@@ -391,6 +487,7 @@ mod tests {
                 key_fill_ratio: 2.5,
             },
             raw: None,
+            light: None,
         }
     }
 

@@ -13,6 +13,7 @@ mod analysis {
     mod bad_input;
     mod direction;
     mod formats;
+    mod light_bench;
     mod pipeline;
 }
 

@@ -43,6 +43,7 @@ fn analysis(theta: f64, setup: Setup) -> Analysis {
         },
         setup,
         raw: None,
+        light: None,
     }
 }
 

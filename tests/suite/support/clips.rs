@@ -265,6 +265,7 @@ pub fn centroid_analyser(frame: &RgbFrame, source: &str) -> Result<Analysis, Str
         },
         setup,
         raw: None,
+        light: None,
     })
 }
 

@@ -142,6 +142,7 @@ pub fn analysis(theta: f64, beta: f64, setup: Setup) -> Analysis {
         },
         setup,
         raw: None,
+        light: None,
     }
 }
 

@@ -1,0 +1,327 @@
+//! Stage 12: the key light read on the subject: direction, key/fill ratio, level, hardness.
+//!
+//! **The key's direction** is SAIL's own reading (stage 5: theta from 3x3 centres of mass,
+//! beta from intensity runs along theta's axis, Pentland 1982's tilt in another form) taken on
+//! the **subject alone** instead of the whole frame's threshold stencil, on the blurred linear
+//! Y with clipped pixels left out. On realistic frames the whole-frame stencil holds the floor,
+//! walls and props, so theta follows where the frame is bright; on the subject it follows the
+//! shading. The unit vector in camera coordinates (x right, y up, z towards the camera) is
+//! `(sin a cos theta, sin a sin theta, cos a)` with `a = asin(beta)` the angle off the camera
+//! axis (beta's calibration makes a diffuse sphere lit at `a` give `beta = sin a`). Its
+//! confidence is SAIL's (the mean window vector's length), scaled down for small subjects and
+//! by the subject's own confidence. (A robust Lambertian fit on normals inflated from the
+//! silhouette, after Johnson & Farid 2005 and Lopez-Moreno et al. 2010, was tried: exact on
+//! spheres, it read 20-40° worse than this on the benchmark's found subjects, whose
+//! silhouettes are too rough to give normals. `docs/analysis.md` has the figures.)
+//!
+//! **The key/fill ratio** is the lit side against the shadow side: along theta's image axis,
+//! the brighter half of the subject's quarter nearest the light over the median of its
+//! quarter farthest from it: the contrast a gaffer meters across a face.
+//!
+//! **The level**, in exposure values against middle grey (0.18 linear): `key_level_ev` of the
+//! subject's lit side, `frame_level_ev` of the whole frame's mean linear Y. A low-key frame
+//! is a negative number.
+//!
+//! **Hardness** is read from the width of the edges around the subject (its own shading and
+//! the shadows it casts nearby): on `log Y`, a sharp step's largest gradient grows as the
+//! derivative scale shrinks, a soft transition's does not. At the edge peaks (non-maximum
+//! suppression), the strongest fifth's gradient at [`FINE_SIGMA`] over that at
+//! [`COARSE_SIGMA`] maps to [0, 1]: 1 a point-like source, 0 a very large soft one.
+
+use super::blur;
+use super::subject::Subject;
+
+/// Linear Y at or above this is clipped and left out.
+pub const CLIPPED_Y: f32 = 0.95;
+/// Derivative scales for the hardness, working pixels.
+pub const FINE_SIGMA: f64 = 1.0;
+/// See [`FINE_SIGMA`].
+pub const COARSE_SIGMA: f64 = 3.0;
+/// Middle grey, linear: 0 EV.
+pub const MIDDLE_GREY: f64 = 0.18;
+
+/// What the subject's shading says about the key.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct KeyReading {
+    /// Unit vector towards the key, camera coordinates (x right, y up, z towards camera).
+    pub direction: [f64; 3],
+    pub direction_confidence: f64,
+    /// Lit side over shadow side, >= 1.
+    pub key_fill_ratio: f64,
+    pub ratio_confidence: f64,
+    /// log2(lit side's linear Y / 0.18).
+    pub key_level_ev: f64,
+    /// log2(frame's mean linear Y / 0.18).
+    pub frame_level_ev: f64,
+    pub level_confidence: f64,
+    /// [0, 1]: 1 hard (point-like source), 0 very soft.
+    pub hardness: f64,
+    pub hardness_confidence: f64,
+}
+
+fn median(v: &mut [f64]) -> f64 {
+    if v.is_empty() {
+        return 0.0;
+    }
+    let mid = v.len() / 2;
+    let (_, m, _) = v.select_nth_unstable_by(mid, f64::total_cmp);
+    *m
+}
+
+/// The gradient energy of `log Y` at two scales over a window; the hardness in [0, 1] and a
+/// confidence.
+fn hardness(y: &[f32], w: usize, h: usize, window: [usize; 4]) -> (f64, f64) {
+    let logy: Vec<f32> = y.iter().map(|&v| (v.max(0.0) + 0.01).ln()).collect();
+    let fine = blur::gaussian_blur(&logy, w, h, 1, FINE_SIGMA);
+    let coarse = blur::gaussian_blur(&logy, w, h, 1, COARSE_SIGMA);
+    let [x0, y0, x1, y1] = window;
+    let grad = |p: &[f32], r: usize, c: usize| -> f64 {
+        let dx = (p[r * w + c + 1] - p[r * w + c - 1]) as f64 / 2.0;
+        let dy = (p[(r + 1) * w + c] - p[(r - 1) * w + c]) as f64 / 2.0;
+        (dx * dx + dy * dy).sqrt()
+    };
+    // Edge peaks: pixels whose fine-scale gradient is a maximum across the edge (non-maximum
+    // suppression along the gradient, quantised to 4 directions).
+    let mut peaks = Vec::new();
+    for r in y0.max(2)..y1.min(h.saturating_sub(2)) {
+        for c in x0.max(2)..x1.min(w.saturating_sub(2)) {
+            let g = grad(&fine, r, c);
+            if g < 1e-4 {
+                continue;
+            }
+            let dx = (fine[r * w + c + 1] - fine[r * w + c - 1]) as f64;
+            let dy = (fine[(r + 1) * w + c] - fine[(r - 1) * w + c]) as f64;
+            let a = dy.atan2(dx).to_degrees().rem_euclid(180.0);
+            let (or, oc): (isize, isize) = if !(22.5..157.5).contains(&a) {
+                (0, 1)
+            } else if a < 67.5 {
+                (1, 1)
+            } else if a < 112.5 {
+                (1, 0)
+            } else {
+                (1, -1)
+            };
+            let at = |dr: isize, dc: isize| {
+                grad(
+                    &fine,
+                    (r as isize + dr) as usize,
+                    (c as isize + dc) as usize,
+                )
+            };
+            if g >= at(or, oc) && g >= at(-or, -oc) {
+                peaks.push((g, grad(&coarse, r, c)));
+            }
+        }
+    }
+    if peaks.len() < 10 {
+        return (0.5, 0.0);
+    }
+    // The strongest fifth of the edge peaks.
+    peaks.sort_by(|a, b| b.0.total_cmp(&a.0));
+    let top = &peaks[..(peaks.len() / 5).max(10)];
+    let f: f64 = top.iter().map(|p| p.0).sum();
+    let c: f64 = top.iter().map(|p| p.1).sum();
+    if c <= 1e-9 {
+        return (0.5, 0.0);
+    }
+    // A step gives COARSE/FINE (3), a wide ramp 1.
+    let ratio = f / c;
+    let top_ratio = COARSE_SIGMA / FINE_SIGMA;
+    let hard = ((ratio - 1.0) / (top_ratio - 1.0)).clamp(0.0, 1.0);
+    // Edges weaker than a 10 % step say little.
+    let strength = (top.iter().map(|p| p.0).sum::<f64>() / top.len() as f64 / 0.05).min(1.0);
+    (hard, strength)
+}
+
+/// Reads the key on `subject` in a working image's linear Y plane (`w` x `h`).
+/// `frame_mean_y` is the whole frame's mean linear Y.
+pub fn read(y: &[f32], w: usize, h: usize, subject: &Subject, frame_mean_y: f64) -> KeyReading {
+    let smooth = blur::gaussian_blur(y, w, h, 1, 1.0);
+    // The paper's stencil within the subject: Otsu's threshold on the subject's own
+    // histogram keeps its lit part, as beta's calibration assumes.
+    let y8 = super::luminance::quantise_plane(&smooth);
+    let threshold = super::stencil::otsu(&super::stencil::histogram(&y8, Some(&subject.mask)));
+    let fg: Vec<bool> = (0..w * h)
+        .map(|i| subject.mask[i] && y[i] < CLIPPED_Y && y8[i] > threshold)
+        .collect();
+    let frame_level_ev = (frame_mean_y.max(1e-6) / MIDDLE_GREY).log2();
+    let [x0, y0, x1, y1] = subject.bbox;
+    let (mw, mh) = ((x1 - x0) / 4, (y1 - y0) / 4);
+    let window = [
+        x0.saturating_sub(mw),
+        y0.saturating_sub(mh),
+        (x1 + mw).min(w),
+        (y1 + mh).min(h),
+    ];
+    let (hard, hard_conf) = hardness(y, w, h, window);
+    // SAIL's theta and beta on the subject alone.
+    let d = super::direction::analyse(&smooth, &fg, w, h);
+    let off_axis = d.beta.clamp(0.0, 1.0).asin();
+    let t = d.theta.to_radians();
+    let direction = [
+        off_axis.sin() * t.cos(),
+        off_axis.sin() * t.sin(),
+        off_axis.cos(),
+    ];
+    let size = (d.windows as f64 / 300.0).min(1.0);
+    let direction_confidence = (d.confidence * size * subject.confidence.max(0.0)).clamp(0.0, 1.0);
+    // The lit side and the shadow side: the quarters of the subject nearest to and farthest
+    // from the light along its image-plane axis.
+    let (ct, st) = (t.cos(), t.sin());
+    let mut along: Vec<(f64, f64)> = Vec::new();
+    for r in 0..h {
+        for c in 0..w {
+            let i = r * w + c;
+            if subject.mask[i] && y[i] < CLIPPED_Y && y[i] > 0.0 {
+                along.push((c as f64 * ct - r as f64 * st, smooth[i] as f64));
+            }
+        }
+    }
+    if along.len() < 20 {
+        let mean = along.iter().map(|p| p.1).sum::<f64>() / along.len().max(1) as f64;
+        return KeyReading {
+            direction: [0.0, 0.0, 1.0],
+            direction_confidence: 0.0,
+            key_fill_ratio: 1.0,
+            ratio_confidence: 0.0,
+            key_level_ev: (mean.max(1e-6) / MIDDLE_GREY).log2(),
+            frame_level_ev,
+            level_confidence: 0.0,
+            hardness: hard,
+            hardness_confidence: hard_conf * 0.5,
+        };
+    }
+    along.sort_by(|a, b| b.0.total_cmp(&a.0));
+    let q = along.len() / 4;
+    let mut lit: Vec<f64> = along[..q].iter().map(|p| p.1).collect();
+    let mut shadow: Vec<f64> = along[along.len() - q..].iter().map(|p| p.1).collect();
+    // The lit side's bright half: the part the key reaches squarely.
+    lit.sort_by(|a, b| b.total_cmp(a));
+    let lit_y = lit[..lit.len().div_ceil(2)].iter().sum::<f64>() / lit.len().div_ceil(2) as f64;
+    let shadow_y = median(&mut shadow).max(1e-4);
+    KeyReading {
+        direction,
+        direction_confidence,
+        key_fill_ratio: (lit_y / shadow_y).clamp(1.0, 256.0),
+        ratio_confidence: direction_confidence,
+        key_level_ev: (lit_y.max(1e-6) / MIDDLE_GREY).log2(),
+        frame_level_ev,
+        level_confidence: ((along.len() as f64) / 500.0).min(1.0) * subject.confidence.max(0.2),
+        hardness: hard,
+        hardness_confidence: hard_conf,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::super::subject::SubjectSource;
+    use super::*;
+
+    /// A Lambertian sphere (albedo 0.7) of radius `rad` at the centre of `w` x `h`, lit by
+    /// a distant light `l` (camera coordinates) of irradiance `e` plus ambient `amb`.
+    fn sphere(w: usize, h: usize, rad: f64, l: [f64; 3], e: f64, amb: f64) -> (Vec<f32>, Subject) {
+        let (cx, cy) = (w as f64 / 2.0, h as f64 / 2.0);
+        let mut y = vec![0.02f32; w * h];
+        let mut mask = vec![false; w * h];
+        for r in 0..h {
+            for c in 0..w {
+                let (dx, dy) = ((c as f64 + 0.5 - cx) / rad, -(r as f64 + 0.5 - cy) / rad);
+                let q = dx * dx + dy * dy;
+                if q < 1.0 {
+                    let n = [dx, dy, (1.0 - q).sqrt()];
+                    let d = (n[0] * l[0] + n[1] * l[1] + n[2] * l[2]).max(0.0);
+                    y[r * w + c] = (0.7 * (e * d + amb)) as f32;
+                    mask[r * w + c] = true;
+                }
+            }
+        }
+        let s = Subject {
+            mask,
+            bbox: [0, 0, w, h],
+            source: SubjectSource::Mask,
+            confidence: 1.0,
+        };
+        (y, s)
+    }
+
+    fn unit(phi_deg: f64, alpha_deg: f64) -> [f64; 3] {
+        let (p, a) = (phi_deg.to_radians(), alpha_deg.to_radians());
+        [a.sin() * p.cos(), a.sin() * p.sin(), a.cos()]
+    }
+
+    fn angle(a: [f64; 3], b: [f64; 3]) -> f64 {
+        (a[0] * b[0] + a[1] * b[1] + a[2] * b[2])
+            .clamp(-1.0, 1.0)
+            .acos()
+            .to_degrees()
+    }
+
+    #[test]
+    fn a_sphere_gives_its_light_in_three_dimensions() {
+        for phi in (0..360).step_by(30) {
+            for alpha in [30.0, 60.0, 80.0] {
+                let l = unit(phi as f64, alpha);
+                let (y, s) = sphere(160, 120, 50.0, l, 0.8, 0.05);
+                let k = read(&y, 160, 120, &s, 0.1);
+                let tilt = k.direction[1].atan2(k.direction[0]).to_degrees();
+                let dt = ((tilt - phi as f64 + 540.0) % 360.0 - 180.0).abs();
+                assert!(dt < 4.0, "phi {phi} alpha {alpha}: tilt {tilt}");
+                assert!(
+                    angle(k.direction, l) < 20.0,
+                    "phi {phi} alpha {alpha}: {:?}",
+                    k.direction
+                );
+                assert!(k.direction_confidence > 0.3, "{}", k.direction_confidence);
+            }
+        }
+    }
+
+    #[test]
+    fn the_ratio_follows_the_fill_and_the_level_follows_the_light() {
+        let l = unit(0.0, 70.0);
+        let (y2, s) = sphere(160, 120, 50.0, l, 0.8, 0.4);
+        let (y8, _) = sphere(160, 120, 50.0, l, 0.8, 0.1);
+        let r2 = read(&y2, 160, 120, &s, 0.1).key_fill_ratio;
+        let r8 = read(&y8, 160, 120, &s, 0.1).key_fill_ratio;
+        // Lit side (0.8 n·l + amb, n·l > 0.75) over the unlit side (amb).
+        assert!(r2 > 2.0 && r2 < 3.5, "{r2}");
+        assert!(r8 > 6.5 && r8 < 10.0, "{r8}");
+        let (dim, _) = sphere(160, 120, 50.0, l, 0.2, 0.025);
+        let a = read(&y8, 160, 120, &s, 0.1).key_level_ev;
+        let b = read(&dim, 160, 120, &s, 0.1).key_level_ev;
+        assert!((a - b - 2.0).abs() < 0.1, "{a} {b}");
+    }
+
+    #[test]
+    fn a_mirrored_image_mirrors_the_light() {
+        let l = unit(40.0, 60.0);
+        let (y, s) = sphere(160, 120, 50.0, l, 0.8, 0.05);
+        let mirrored: Vec<f32> = (0..120 * 160)
+            .map(|i| y[(i / 160) * 160 + 159 - i % 160])
+            .collect();
+        let a = read(&y, 160, 120, &s, 0.1).direction;
+        let b = read(&mirrored, 160, 120, &s, 0.1).direction;
+        assert!(
+            (a[0] + b[0]).abs() < 0.02 && (a[1] - b[1]).abs() < 0.02,
+            "{a:?} {b:?}"
+        );
+    }
+
+    #[test]
+    fn a_sharp_shadow_is_harder_than_a_soft_one() {
+        let (w, h) = (120, 90);
+        let edge = |width: f64| -> Vec<f32> {
+            (0..w * h)
+                .map(|i| {
+                    let c = (i % w) as f64 - 60.0;
+                    // A logistic penumbra `width` pixels wide.
+                    let t = 1.0 / (1.0 + (-4.0 * c / width.max(1e-9)).exp());
+                    (0.05 + 0.5 * t) as f32
+                })
+                .collect()
+        };
+        let (sharp, _) = hardness(&edge(0.5), w, h, [0, 0, w, h]);
+        let (soft, _) = hardness(&edge(20.0), w, h, [0, 0, w, h]);
+        assert!(sharp > 0.7 && soft < 0.2, "{sharp} {soft}");
+    }
+}
