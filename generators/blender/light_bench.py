@@ -10,7 +10,8 @@
 # thread scheduling, which does not change the sampling pattern).
 #
 # Builds three sets (modelled here, procedural textures) and renders 24 frames of each with
-# known lights, 512x384, 64 samples, denoising off, 4 bounces:
+# known lights, 512x384, 64 samples (brick) or 16 (wallpaper, plaster; see SAMPLES), denoising
+# off, 4 bounces:
 #   brick      V-shaped room corner of red brick, LIGHT wooden plank floor, a wooden shelf with
 #              boxes and books, a table with boxes, a saturated blue poster; skin-toned
 #              character (albedo 0.80, 0.60, 0.50), head turned 15 degrees to its left.
@@ -19,9 +20,10 @@
 #              head turned the other way and tilted.
 #   plaster    warm plaster with noise and bump, DARK slate tiles, a plinth with a red vase,
 #              boxes, a shelf; darker skin (0.45, 0.30, 0.22), head slightly raised.
-# Each character: `char_<scene>_head` (a UV sphere of 96 x 64 segments, 12,096 triangles,
-# sculpted here with Gaussian displacements: nose bridge and tip, brow ridge, eye sockets with
-# eyeballs, cheekbones, lips, chin, narrowed jaw, ears), `char_<scene>_neck`,
+# Each character: `char_<scene>_head` (generators/blender/head_model.py: a UV sphere of
+# 96 x 64 segments, 12,096 triangles, sculpted with Gaussian displacements: nose bridge and
+# tip, brow ridge, eye sockets with eyeballs, cheekbones, lips, chin, narrowed jaw, ears),
+# `char_<scene>_neck`,
 # `char_<scene>_torso` (shoulders, chest, arms) and `char_<scene>_legs`; the camera `cam_main`
 # (50 mm lens, 36 mm sensor width) looks at it from about 2.05 m at head height, pitched
 # about 3.5 degrees down (aimed 0.12 m below the head centre).
@@ -77,18 +79,24 @@ import numpy
 numpy.bool = bool  # Debian's numpy removed np.bool, which the bundled glTF add-on uses
 
 import bpy  # noqa: E402
-import bmesh  # noqa: E402
 import json  # noqa: E402
 import math  # noqa: E402
 import os  # noqa: E402
 import random  # noqa: E402
 import time  # noqa: E402
 from bpy_extras.object_utils import world_to_camera_view  # noqa: E402
-from mathutils import Matrix, Vector  # noqa: E402
+from mathutils import Vector  # noqa: E402
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from head_model import make_head  # noqa: E402  (the shared head, also in the default set)
 
 SEED = 1800
 WIDTH, HEIGHT = 512, 384
-SAMPLES = 64
+# Cycles samples per pixel per scene. The brick scene was rendered at 64; the machine's load
+# that afternoon (2 shared cores, renders under nice, 2-3 minutes a frame at 64) made 64 too
+# slow to finish the other two in the session, so they are at 16. `--samples N` overrides all
+# three; truth.json records the count each frame was rendered with (`samples`).
+SAMPLES = {"brick": 64, "wallpaper": 16, "plaster": 16}
 PHIS = [30 * i for i in range(12)]
 ALPHAS = [45, 75]
 HARD_SIZE, SOFT_SIZE = 0.05, 1.2
@@ -183,7 +191,8 @@ if "-" in frames_arg:
     RENDER_FRAMES = list(range(int(lo), int(hi) + 1))
 else:
     RENDER_FRAMES = [int(f) for f in frames_arg.split(",")]
-SAMPLES = int(arg("--samples", SAMPLES))
+if "--samples" in argv:
+    SAMPLES = {k: int(arg("--samples", 0)) for k in SAMPLES}
 NO_RENDER = "--no-render" in argv
 os.makedirs(OUT, exist_ok=True)
 
@@ -509,56 +518,6 @@ def shelf(prefix, x, y, rot_z, width, height, depth, wood_mat, box_mats, rng):
     return frame
 
 
-# The head: a UV sphere sculpted by Gaussian displacements. Local frame: face towards -Y, up +Z,
-# origin at the head centre, metres.
-HEAD_AXES = (0.076, 0.096, 0.118)
-FEATURES = [
-    # (centre x, y, z), (sigma x, y, z), amplitude (m, along the radial direction)
-    ((0.0, -0.096, 0.006), (0.008, 0.03, 0.020), 0.013),     # nose bridge
-    ((0.0, -0.096, -0.024), (0.012, 0.03, 0.015), 0.032),    # nose tip
-    ((0.014, -0.09, -0.030), (0.007, 0.03, 0.006), 0.007),   # nostril wings
-    ((-0.014, -0.09, -0.030), (0.007, 0.03, 0.006), 0.007),
-    ((0.0, -0.096, 0.036), (0.045, 0.03, 0.009), 0.012),     # brow ridge
-    ((0.031, -0.088, 0.014), (0.014, 0.03, 0.012), -0.020),  # eye sockets
-    ((-0.031, -0.088, 0.014), (0.014, 0.03, 0.012), -0.020),
-    ((0.031, -0.088, 0.010), (0.008, 0.03, 0.007), 0.008),   # eyeballs / lids in the sockets
-    ((-0.031, -0.088, 0.010), (0.008, 0.03, 0.007), 0.008),
-    ((0.046, -0.070, -0.012), (0.016, 0.03, 0.014), 0.006),  # cheekbones
-    ((-0.046, -0.070, -0.012), (0.016, 0.03, 0.014), 0.006),
-    ((0.0, -0.094, -0.050), (0.020, 0.03, 0.006), 0.006),    # upper lip
-    ((0.0, -0.092, -0.058), (0.018, 0.03, 0.003), -0.004),   # mouth line
-    ((0.0, -0.090, -0.066), (0.017, 0.03, 0.006), 0.005),    # lower lip
-    ((0.0, -0.085, -0.094), (0.020, 0.03, 0.014), 0.015),    # chin
-    ((0.074, 0.004, 0.002), (0.012, 0.013, 0.030), 0.020),   # ears
-    ((-0.074, 0.004, 0.002), (0.012, 0.013, 0.030), 0.020),
-]
-
-
-def make_head(name, mat):
-    bpy.ops.mesh.primitive_uv_sphere_add(segments=96, ring_count=64, radius=1.0)
-    o = bpy.context.object
-    o.name = o.data.name = name
-    ax, ay, az = HEAD_AXES
-    for v in o.data.vertices:
-        ux, uy, uz = v.co
-        # jaw: the lower face narrows; the back of the skull is a little fuller and higher
-        jaw = 1.0 - 0.22 * max(0.0, -uz - 0.1) / 0.9
-        x, y, z = ux * ax * jaw, uy * ay * (1.0 if uy < 0 else 1.06), uz * az
-        if uz < -0.2 and uy < 0:  # flatten the front under the chin into the neck
-            y *= 1.0 - 0.15 * (-uz - 0.2)
-        r = math.sqrt(x * x + y * y + z * z)
-        disp = 0.0
-        for (cx, cy, cz), (sx, sy, sz), amp in FEATURES:
-            q = ((x - cx) / sx) ** 2 + ((y - cy) / sy) ** 2 + ((z - cz) / sz) ** 2
-            if q < 30:
-                disp += amp * math.exp(-0.5 * q)
-        k = (r + disp) / r
-        v.co = (x * k, y * k, z * k)
-    bpy.ops.object.shade_smooth()
-    o.data.materials.append(mat)
-    return o
-
-
 def make_character(prefix, head_centre, skin_mat, shirt_mat, trousers_mat, head_rot):
     hx, hy, hz = head_centre
     head = make_head(f"{prefix}_head", skin_mat)
@@ -713,7 +672,7 @@ BUILDERS = {"brick": build_brick, "wallpaper": build_wallpaper, "plaster": build
 def setup_render(scene):
     scene.render.engine = "CYCLES"
     scene.cycles.device = "CPU"
-    scene.cycles.samples = SAMPLES
+    scene.cycles.samples = 64
     scene.cycles.use_adaptive_sampling = False
     scene.cycles.use_denoising = False
     scene.cycles.seed = 18
@@ -851,6 +810,7 @@ def run_scene(index, name):
     setup_render(scene)
     rng = random.Random(SEED + 100 + index)
     spec = BUILDERS[name](rng)
+    scene.cycles.samples = SAMPLES[name]
     hc = Vector(spec["head_centre"])
     skin_mat = skin(f"skin_{name}", spec["skin"])
     head, neck, torso, legs = make_character(
@@ -933,7 +893,7 @@ def run_scene(index, name):
             "head_centre_camera": [r6(v) for v in head_cam],
             "head_centre_world": [r6(v) for v in hc],
             "subject_box": subject_box, "head_box": head_box,
-            "mask": f"{name}_mask.png",
+            "mask": f"{name}_mask.png", "samples": SAMPLES[name],
             "_render": (size, rgb, power, key_pos, fill_obj),
         })
 
