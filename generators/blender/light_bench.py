@@ -61,10 +61,16 @@
 # facing the key renders linear E_W / pi (`white_linear_key`). EV100 (incident, C = 250) =
 # log2(lux / 2.5).
 #
-# The floor casts no shadows (Cycles `visible_shadow` off): keys from below (phi 210..330)
-# sit under the floor at 2-3 m and still reach the subject, like footlights in a pit. Walls
+# The floor casts no shadows (Cycles `visible_shadow` off): the lowest keys (phi 270 at alpha
+# 45, phi 240..300 at alpha 75) and fills sit under the floor at 2-3 m and still reach the
+# subject, like footlights in a pit. Walls
 # and props are behind the character, never between a light and the head. Lights are
 # invisible to the camera (they are out of the frame anyway; `key_in_view` says so).
+#
+# `key_unoccluded_fraction` says how much of the key's disk the head's surface point facing it
+# sees (ray casts): keys from low below (phi 240-300, alpha 75) are partly hidden by the
+# character's own chest and shoulders, so the head gets less than `key_lux_at_subject`, which
+# is the unoccluded illuminance.
 #
 # Output (in --out): <scene>_<nn>.png (8-bit sRGB PNG, view transform Standard, look None,
 # exposure 0), <scene>_mask.png (white = the character's objects, flat emission, one sample
@@ -737,6 +743,42 @@ def area_light(name, size, colour, power, location, target):
     return o
 
 
+def key_unoccluded_fraction(scene, head, hc, key_pos, size):
+    """The fraction of the key's disk visible from the head's surface point facing it (where
+    the ray from the head centre towards the key's centre leaves the head): 1 point for the
+    hard key, 61 (the centre and rings of 6, 12, 18, 24) for the soft one. The floor, which
+    casts no shadows, is skipped."""
+    depsgraph = bpy.context.evaluated_depsgraph_get()
+    to_key = (key_pos - hc).normalized()
+    inv = head.matrix_world.inverted()
+    origin_local = inv @ (hc + 0.5 * to_key)
+    dir_local = (inv.to_3x3() @ -to_key).normalized()
+    ok, loc, _, _ = head.ray_cast(origin_local, dir_local)
+    surface = head.matrix_world @ loc if ok else hc
+    u = to_key.orthogonal().normalized()
+    v = to_key.cross(u).normalized()
+    points = [key_pos]
+    if size > HARD_SIZE:
+        for ring, n in ((1, 6), (2, 12), (3, 18), (4, 24)):
+            r = size / 2 * ring / 4.0
+            for k in range(n):
+                t = 2 * math.pi * (k + 0.5 * (ring % 2)) / n
+                points.append(key_pos + r * (math.cos(t) * u + math.sin(t) * v))
+    free = 0
+    for p in points:
+        start = surface + 0.002 * (p - surface).normalized()
+        while True:
+            d = (p - start).length
+            hit, loc, _, _, obj, _ = scene.ray_cast(depsgraph, start, (p - start).normalized(),
+                                                     distance=d)
+            if hit and obj is not None and obj.name == "set_floor":
+                start = loc + 0.001 * (p - start).normalized()
+                continue
+            break
+        free += 0 if hit else 1
+    return free / len(points)
+
+
 def r6(v):
     return round(float(v), 6)
 
@@ -852,6 +894,7 @@ def run_scene(index, name):
         power = power_for_lux(fr["lux"], size, d, rgb)
         e_w = disk_irradiance_w(power, size, d)
         lux = LUMENS_PER_WATT * e_w * luminance(rgb)
+        unoccluded = key_unoccluded_fraction(scene, head, hc, key_pos, size)
         kc = world_to_camera_view(scene, cam, key_pos)
         in_view = bool(kc.z > 0 and 0 <= kc.x <= 1 and 0 <= kc.y <= 1)
         fill = None
@@ -887,6 +930,7 @@ def run_scene(index, name):
             "hardness": fr["hardness"],
             "key_distance_m": r6(d), "key_power_w": r6(power),
             "key_position_world": [r6(v) for v in key_pos], "key_in_view": in_view,
+            "key_unoccluded_fraction": r6(unoccluded),
             "key_lux_at_subject": r6(lux), "total_lux_at_subject": r6(total_lux),
             "ev100_key": r6(math.log2(lux / 2.5)), "ev100_total": r6(math.log2(total_lux / 2.5)),
             "white_linear_key": r6(e_w * luminance(rgb) / math.pi),
