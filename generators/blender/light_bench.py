@@ -74,7 +74,8 @@
 #
 # Output (in --out): <scene>_<nn>.png (8-bit sRGB PNG, view transform Standard, look None,
 # exposure 0), <scene>_mask.png (white = the character's objects, flat emission, one sample
-# position per pixel), truth.json (all 72 frames; written even with --no-render). The
+# position per pixel: a 0.01-pixel filter; about 10 edge pixels are grey), truth.json (all
+# 72 frames; written even with --no-render). The
 # subject box is the projected bounding box (pixels, top-left origin, clipped to the frame)
 # of the head, neck and the torso's vertices above 0.40 m below the head centre (shoulders
 # and upper chest); the head box is the head's alone.
