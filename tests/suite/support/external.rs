@@ -6,8 +6,11 @@
 //! - `ffmpeg` and `ffprobe` (Debian package `ffmpeg`): make the test clips, read frame types;
 //! - `python3` (Debian package `python3`; standard library only): the independent `.fis`
 //!   evaluator `tests/suite/support/fis_eval.py`;
-//! - `node` (Debian package `nodejs`) and the npm package `gltf-validator` (`npm ci`, from
-//!   `package-lock.json`): the Khronos glTF validator run by `scripts/validate-gltf.mjs`;
+//! - Node.js, always started through `scripts/node` ([`node_command`]): the node on PATH
+//!   (Debian package `nodejs`) when playwright-core accepts it, else the Node.js 22 that
+//!   `scripts/setup.sh` installs in `.tools/node` (Debian 12's Node 18 is too old for
+//!   playwright-core); with the npm package `gltf-validator` (`npm ci`, from
+//!   `package-lock.json`), it runs the Khronos glTF validator, `scripts/validate-gltf.mjs`;
 //! - `blender` (Debian packages `blender` and `python3-numpy`): renders rigged glTF files
 //!   as users see them (`scripts/blender_render.py`);
 //! - `chromium` (Debian package `chromium`) and the npm package `playwright-core`: the
@@ -24,7 +27,10 @@ fn install_hint(program: &str) -> &'static str {
     match program {
         "ffmpeg" | "ffprobe" => "the ffmpeg CLI (Debian package `ffmpeg`)",
         "python3" => "Python 3 (Debian package `python3`; only its standard library is used)",
-        "node" => "Node.js 18 or later (Debian package `nodejs`)",
+        "node" => {
+            "Node.js 20 or later, as playwright-core wants (Debian package `nodejs` when it is \
+             new enough, else the Node.js 22 that scripts/setup.sh puts in .tools/node)"
+        }
         "blender" => "Blender 3.4 with numpy (Debian packages `blender` and `python3-numpy`)",
         "chromium" => "Debian's chromium (Debian package `chromium`)",
         _ => "it",
@@ -34,9 +40,13 @@ fn install_hint(program: &str) -> &'static str {
 /// Fails the test: `program` could not be started.
 fn missing(cmd: &Command, e: std::io::Error) -> ! {
     let program = cmd.get_program().to_string_lossy().into_owned();
+    // `scripts/node` is started by its path; its hint is Node's.
+    let name = Path::new(&program)
+        .file_name()
+        .map_or(program.clone(), |n| n.to_string_lossy().into_owned());
     panic!(
         "cannot run `{program}` ({e}): the tests need {}; run scripts/setup.sh to install it",
-        install_hint(&program)
+        install_hint(&name)
     )
 }
 
@@ -67,7 +77,7 @@ pub fn khronos_report(file: &Path) -> (ExitStatus, Value) {
         root().display()
     );
     let out = output(
-        Command::new("node")
+        node_command()
             .arg(root().join("scripts/validate-gltf.mjs"))
             .arg(file),
     );
@@ -161,7 +171,14 @@ pub fn browser_child(name: &str, args: &[&str]) -> Child {
     )
 }
 
-/// The `node` command of a browser test, after checking that chromium and playwright-core
+/// The Node.js the tests run: `scripts/node`, which picks the project-local Node.js in
+/// `.tools/node` when `scripts/setup.sh` installed one (the node on PATH being too old for
+/// playwright-core), else the node on PATH.
+fn node_command() -> Command {
+    Command::new(root().join("scripts/node"))
+}
+
+/// The Node.js command of a browser test, after checking that chromium and playwright-core
 /// are there.
 fn browser_command(name: &str, args: &[&str]) -> Command {
     let module = root().join("node_modules/playwright-core");
@@ -176,7 +193,7 @@ fn browser_command(name: &str, args: &[&str]) -> Command {
         "{chromium} is missing: the browser tests need {}; run scripts/setup.sh",
         install_hint("chromium")
     );
-    let mut cmd = Command::new("node");
+    let mut cmd = node_command();
     cmd.arg(root().join("tests/browser").join(name))
         .args(args)
         .current_dir(root());
