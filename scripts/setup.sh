@@ -4,7 +4,7 @@
 #   - Debian packages: the FFmpeg 5.1 development libraries, clang/libclang and pkg-config
 #     (for ffmpeg-next's bindings), the ffmpeg CLI (the video tests make their clips with it
 #     and read frame types with its ffprobe), Node.js and npm (for the Khronos glTF validator
-#     the tests run), Python 3 (for the tests' independent .fis evaluator, which uses only
+#     and the browser tests), Python 3 (for the tests' independent .fis evaluator, which uses only
 #     the standard library), DejaVu Sans (fonts-dejavu-core: the PNG figures' text),
 #     Blender 3.4 and numpy for its glTF add-on (blender, python3-numpy: the tests render
 #     rigged glTF files in Blender to check their exposure), chromium (the studio's and the
@@ -15,11 +15,91 @@
 #   - npm packages from package-lock.json, into ./node_modules: gltf-validator, three (the
 #     studio page embeds it at build time, so `cargo build` needs it) and playwright-core
 #     (drives chromium in the browser tests).
+#   - Node.js 22 (the npm package node-linux-<arch>, the official binary, pinned) into
+#     ./.tools/node, only when the node on PATH is older than playwright-core's
+#     `engines.node` accepts (Debian 12's nodejs is 18; playwright-core 1.65 wants >=20).
+#     The tests start Node through scripts/node, which picks .tools/node when it is there.
 #   - Rust: the machine's rustup toolchain is used as it is.
 # The tests never skip a check whose tool is missing: they fail and name it
 # (tests/suite/support/external.rs). This script is how to get every tool.
 set -euo pipefail
 cd "$(dirname "$0")/.."
+
+# The Node.js scripts/node starts when the node on PATH is too old for playwright-core.
+node_pin=22.24.0
+
+# Exit status 0 when Node.js version $1 (20.20.2) is in the npm semver range $2 (">=20",
+# "^18.19 || >=20.5"), 1 when it is not or $1 is empty, 2 (with a message) for a range
+# this does not read.
+node_fits() {
+  python3 - "$1" "$2" <<'PY'
+import re, sys
+
+def fail(why):
+    print(f"setup: cannot read the Node.js range {sys.argv[2]!r}: {why}", file=sys.stderr)
+    sys.exit(2)
+
+def partial(text):  # "20" -> [20], "20.5.x" -> [20, 5], "*" -> []
+    nums = []
+    for part in text.lstrip("v=").split("."):
+        if part in ("x", "X", "*", ""):
+            break
+        if not part.isdigit():
+            fail(f"{text!r} is not a version")
+        nums.append(int(part))
+    return nums[:3]
+
+def pad(nums):
+    return tuple(nums + [0] * (3 - len(nums)))
+
+def bump(nums):  # the first version past every one that starts with nums
+    return pad(nums[:-1] + [nums[-1] + 1])
+
+def comparators(text):  # one comparator as (op, version) pairs, all of which must hold
+    op, rest = re.match(r"(<=|>=|<|>|=|\^|~>?|)(.*)", text).groups()
+    nums = partial(rest)
+    if not nums:
+        return [] if op in ("", "=", ">=", "^", "~", "~>") else fail(f"{text!r}")
+    if op in ("", "="):
+        return [("==", pad(nums))] if len(nums) == 3 else [(">=", pad(nums)), ("<", bump(nums))]
+    if op in (">=", "<"):
+        return [(op, pad(nums))]
+    if op == ">":
+        return [(">", pad(nums))] if len(nums) == 3 else [(">=", bump(nums))]
+    if op == "<=":
+        return [("<=", pad(nums))] if len(nums) == 3 else [("<", bump(nums))]
+    if op.startswith("~"):
+        return [(">=", pad(nums)), ("<", bump(nums[:2]))]
+    first = next((i for i, n in enumerate(nums) if n), len(nums) - 1)  # "^"
+    return [(">=", pad(nums)), ("<", bump(nums[: first + 1]))]
+
+def holds(version, op, bound):
+    return {"==": version == bound, ">=": version >= bound, ">": version > bound,
+            "<=": version <= bound, "<": version < bound}[op]
+
+if not re.fullmatch(r"v?\d+\.\d+\.\d+", sys.argv[1]):
+    sys.exit(1)
+version = pad(partial(sys.argv[1]))
+for alternative in sys.argv[2].split("||"):
+    alternative = re.sub(r"(<=|>=|<|>|=|\^|~>?)\s+", r"\1", alternative.strip())
+    hyphen = re.fullmatch(r"(\S+)\s+-\s+(\S+)", alternative)
+    if hyphen:
+        low, high = partial(hyphen[1]), partial(hyphen[2])
+        pairs = [(">=", pad(low))] + ([("<=", pad(high))] if len(high) == 3
+                                      else [("<", bump(high))] if high else [])
+    else:
+        pairs = [p for c in alternative.split() for p in comparators(c)]
+    if all(holds(version, op, bound) for op, bound in pairs):
+        sys.exit(0)
+sys.exit(1)
+PY
+}
+
+# playwright-core's `engines.node` (empty when it is not installed or names none).
+playwright_node_range() {
+  python3 -c 'import json, sys; print(json.load(open(sys.argv[1])).get("engines", {}).get("node", ""))' \
+    node_modules/playwright-core/package.json 2>/dev/null || true
+}
 
 packages=(pkg-config clang libclang-dev libavcodec-dev libavformat-dev libavutil-dev
           libswscale-dev ffmpeg make fonts-dejavu-core blender python3-numpy
@@ -54,6 +134,34 @@ if [ -f package-lock.json ] && { [ ! -d node_modules/gltf-validator ] \
   npm ci --no-audit --no-fund --loglevel=error >&2
 fi
 
+# playwright-core refuses to start on a Node.js older than its `engines.node` (1.65 wants
+# >=20; Debian 12's nodejs is 18). Then the official binary of a pinned Node.js LTS, from the
+# npm registry's node-linux-<arch> package, goes into .tools/node (a global install with that
+# prefix: .tools/node/bin/node), and scripts/node, which the tests start, runs it. When the
+# node on PATH is good enough, it is used and .tools/node is not needed.
+node_range="$(playwright_node_range)"
+if [ -n "$node_range" ]; then
+  system_node="$(node -p process.versions.node 2>/dev/null || true)"
+  if node_fits "$system_node" "$node_range"; then
+    if [ -e .tools/node ]; then
+      echo "setup: node $system_node on PATH satisfies playwright-core ($node_range): removing .tools/node" >&2
+      rm -rf .tools/node
+    fi
+  elif [ "$(.tools/node/bin/node -p process.versions.node 2>/dev/null || true)" != "$node_pin" ]; then
+    case "$(uname -m)" in
+      x86_64 | amd64) node_arch=x64 ;;
+      aarch64 | arm64) node_arch=arm64 ;;
+      *) echo "setup: no npm package of Node.js $node_pin for $(uname -m): install a Node.js that satisfies $node_range" >&2
+         exit 1 ;;
+    esac
+    echo "setup: node ${system_node:-(none)} on PATH is too old for playwright-core ($node_range):" \
+         "installing Node.js $node_pin (npm package node-linux-$node_arch) into .tools/node" >&2
+    rm -rf .tools/node
+    npm install --global --prefix .tools/node --no-audit --no-fund --loglevel=error \
+      "node-linux-$node_arch@$node_pin" >&2
+  fi
+fi
+
 # scipy is the independent reference of the study statistics; its rules changed between
 # releases (wilcoxon's method='auto'), so the version is pinned.
 if ! python3 -c 'import numpy, scipy, sys; sys.exit(scipy.__version__ != "1.17.1")' >/dev/null 2>&1; then
@@ -68,9 +176,10 @@ fi
 
 # The external tools the tests run: each must work now.
 missing_tools=()
-for t in ffmpeg ffprobe node blender chromium; do
+for t in ffmpeg ffprobe blender chromium; do
   command -v "$t" >/dev/null 2>&1 || missing_tools+=("$t")
 done
+scripts/node --version >/dev/null 2>&1 || missing_tools+=(node)
 python3 -c 'import json, sys' >/dev/null 2>&1 || missing_tools+=(python3)
 python3 -c 'import numpy, scipy' >/dev/null 2>&1 || missing_tools+=("python3's numpy and scipy")
 [ -f /usr/share/fonts/truetype/dejavu/DejaVuSans-Bold.ttf ] || missing_tools+=(fonts-dejavu-core)
@@ -78,3 +187,12 @@ if [ ${#missing_tools[@]} -gt 0 ]; then
   echo "setup: the tests need ${missing_tools[*]}, which still do not run after installing" >&2
   exit 1
 fi
+# The browser tests' Node.js (scripts/node) must be one that playwright-core accepts.
+node_range="$(playwright_node_range)"
+[ -n "$node_range" ] || { echo "setup: node_modules/playwright-core/package.json names no engines.node: run npm ci" >&2; exit 1; }
+test_node="$(scripts/node -p process.versions.node)"
+node_fits "$test_node" "$node_range" || {
+  echo "setup: the browser tests' Node.js ($test_node, scripts/node) does not satisfy" \
+       "playwright-core's engines.node ($node_range): raise node_pin in scripts/setup.sh" >&2
+  exit 1
+}
