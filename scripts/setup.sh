@@ -3,13 +3,13 @@
 # already there. Safe to run again: each step checks first.
 #   - Debian packages: the FFmpeg 5.1 development libraries, clang/libclang and pkg-config
 #     (for ffmpeg-next's bindings), the ffmpeg CLI (the video tests make their clips with it
-#     and read frame types with its ffprobe), Node.js and npm (for the Khronos glTF validator
-#     and the browser tests), Python 3 (for the tests' independent .fis evaluator, which uses only
-#     the standard library), DejaVu Sans (fonts-dejavu-core: the PNG figures' text),
-#     Blender 3.4 and numpy for its glTF add-on (blender, python3-numpy: the tests render
-#     rigged glTF files in Blender to check their exposure), chromium (the studio's and the
-#     study's pages are tested in a real browser, headless, with software WebGL),
-#     libsqlite3-dev (the study server's answers database, through rusqlite).
+#     and read frame types with its ffprobe), Node.js and npm (for the Khronos glTF
+#     validator and the browser tests), Python 3 (for the tests' independent .fis
+#     evaluator, which uses only the standard library), DejaVu Sans (fonts-dejavu-core: the
+#     PNG figures' text), Blender 3.4 and numpy for its glTF add-on (blender, python3-numpy:
+#     the tests render rigged glTF files in Blender to check their exposure), chromium (the
+#     studio's and the study's pages are tested in a real browser, headless, with software
+#     WebGL), libsqlite3-dev (the study server's answers database, through rusqlite).
 #   - Python packages: numpy and scipy, pinned (the study statistics are checked against
 #     scipy.stats), installed with pip into the python3 on PATH.
 #   - npm packages from package-lock.json, into ./node_modules: gltf-validator, three (the
@@ -61,7 +61,9 @@ def comparators(text):  # one comparator as (op, version) pairs, all of which mu
     if not nums:
         return [] if op in ("", "=", ">=", "^", "~", "~>") else fail(f"{text!r}")
     if op in ("", "="):
-        return [("==", pad(nums))] if len(nums) == 3 else [(">=", pad(nums)), ("<", bump(nums))]
+        if len(nums) == 3:
+            return [("==", pad(nums))]
+        return [(">=", pad(nums)), ("<", bump(nums))]
     if op in (">=", "<"):
         return [(op, pad(nums))]
     if op == ">":
@@ -144,14 +146,16 @@ if [ -n "$node_range" ]; then
   system_node="$(node -p process.versions.node 2>/dev/null || true)"
   if node_fits "$system_node" "$node_range"; then
     if [ -e .tools/node ]; then
-      echo "setup: node $system_node on PATH satisfies playwright-core ($node_range): removing .tools/node" >&2
+      echo "setup: node $system_node on PATH satisfies playwright-core ($node_range):" \
+           "removing .tools/node" >&2
       rm -rf .tools/node
     fi
   elif [ "$(.tools/node/bin/node -p process.versions.node 2>/dev/null || true)" != "$node_pin" ]; then
     case "$(uname -m)" in
       x86_64 | amd64) node_arch=x64 ;;
       aarch64 | arm64) node_arch=arm64 ;;
-      *) echo "setup: no npm package of Node.js $node_pin for $(uname -m): install a Node.js that satisfies $node_range" >&2
+      *) echo "setup: no npm package of Node.js $node_pin for $(uname -m):" \
+              "install a Node.js that satisfies $node_range" >&2
          exit 1 ;;
     esac
     echo "setup: node ${system_node:-(none)} on PATH is too old for playwright-core ($node_range):" \
@@ -189,7 +193,10 @@ if [ ${#missing_tools[@]} -gt 0 ]; then
 fi
 # The browser tests' Node.js (scripts/node) must be one that playwright-core accepts.
 node_range="$(playwright_node_range)"
-[ -n "$node_range" ] || { echo "setup: node_modules/playwright-core/package.json names no engines.node: run npm ci" >&2; exit 1; }
+[ -n "$node_range" ] || {
+  echo "setup: node_modules/playwright-core/package.json names no engines.node: run npm ci" >&2
+  exit 1
+}
 test_node="$(scripts/node -p process.versions.node)"
 node_fits "$test_node" "$node_range" || {
   echo "setup: the browser tests' Node.js ($test_node, scripts/node) does not satisfy" \
