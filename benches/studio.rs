@@ -27,6 +27,7 @@ fn start(scene: LoadedScene) -> SocketAddr {
             tcp: SocketAddr::from(([127, 0, 0, 1], 0)),
             http: SocketAddr::from(([127, 0, 0, 1], 0)),
             limits: Limits::default(),
+            ..Config::default()
         };
         let studio = Studio::new(scene).expect("the studio starts");
         let _ = studio::run(&config, studio, |at| tx.send(at).unwrap(), Arc::new(|_| {}));
@@ -38,7 +39,7 @@ fn post(at: SocketAddr, body: &str) -> usize {
     let mut s = TcpStream::connect(at).unwrap();
     write!(
         s,
-        "POST /api/rig HTTP/1.1\r\nHost: b\r\nConnection: close\r\nContent-Type: application/json\r\nContent-Length: {}\r\n\r\n{body}",
+        "POST /api/rig HTTP/1.1\r\nHost: {at}\r\nConnection: close\r\nContent-Type: application/json\r\nContent-Length: {}\r\n\r\n{body}",
         body.len()
     )
     .unwrap();

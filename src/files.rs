@@ -159,3 +159,134 @@ mod tests {
         let _ = std::fs::remove_dir_all(&d);
     }
 }
+
+/// Why a path a document names is not read ([`confine`]).
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+pub enum Confined {
+    /// Resolved (`..` and symbolic links followed), it is not under the directory.
+    #[error("'{0}' is outside the directory files are read from")]
+    Outside(String),
+    /// `C:\…`, `\\server\…` or any backslash: not a path of this system's kind.
+    #[error("'{0}' is a Windows-style path (drive letter or backslash); paths use '/'")]
+    Windows(String),
+    /// `%2e%2e%2f…` or `file://…`: paths are read as written, never decoded.
+    #[error("'{0}' is URL-encoded or a URL; paths are read as written, never decoded")]
+    Encoded(String),
+    #[error("'{0}' holds a control character")]
+    Control(String),
+    /// Under the directory, but no such file.
+    #[error("'{0}' does not exist")]
+    Missing(String),
+}
+
+impl Confined {
+    /// Whether the path was refused (rather than merely missing).
+    pub fn is_refusal(&self) -> bool {
+        !matches!(self, Confined::Missing(_))
+    }
+}
+
+/// The file `path` names, when it lies under `root` (a canonical directory): a relative
+/// `path` is taken from `root`; `..` and symbolic links are resolved before the check, so
+/// neither leads out. Windows-style paths, URL-encoded paths and URLs, and control
+/// characters are refused as they are, and a path that does not exist is
+/// [`Confined::Missing`] only when it would lie under `root` (an outside path is
+/// [`Confined::Outside`] whether or not it exists: the answer tells nothing about files
+/// outside).
+pub fn confine(root: &Path, path: &str) -> std::result::Result<PathBuf, Confined> {
+    let owned = || path.to_string();
+    if path.chars().any(char::is_control) {
+        return Err(Confined::Control(owned()));
+    }
+    let bytes = path.as_bytes();
+    let drive = bytes.len() >= 2 && bytes[0].is_ascii_alphabetic() && bytes[1] == b':';
+    if drive || path.contains('\\') {
+        return Err(Confined::Windows(owned()));
+    }
+    let escaped = bytes
+        .windows(3)
+        .any(|w| w[0] == b'%' && w[1].is_ascii_hexdigit() && w[2].is_ascii_hexdigit());
+    if escaped || path.contains("://") || path.starts_with("file:") {
+        return Err(Confined::Encoded(owned()));
+    }
+    if path.is_empty() {
+        return Err(Confined::Missing(owned()));
+    }
+    let joined = root.join(path);
+    match joined.canonicalize() {
+        Ok(real) if real.starts_with(root) => Ok(real),
+        Ok(_) => Err(Confined::Outside(owned())),
+        Err(_) => {
+            // Not there (or not readable): say so only for a path that stays inside.
+            let mut lexical = PathBuf::new();
+            for part in joined.components() {
+                match part {
+                    std::path::Component::ParentDir => {
+                        lexical.pop();
+                    }
+                    std::path::Component::CurDir => {}
+                    other => lexical.push(other),
+                }
+            }
+            if lexical.starts_with(root) {
+                Err(Confined::Missing(owned()))
+            } else {
+                Err(Confined::Outside(owned()))
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod confine_tests {
+    use super::*;
+
+    #[test]
+    fn paths_stay_under_the_root() {
+        let dir = tempfile::tempdir().unwrap();
+        let root = dir.path().canonicalize().unwrap();
+        std::fs::create_dir(root.join("sub")).unwrap();
+        std::fs::write(root.join("sub/clip.mp4"), b"x").unwrap();
+        let outside = tempfile::NamedTempFile::new().unwrap();
+        let inside = root.join("sub/clip.mp4");
+        assert_eq!(confine(&root, "sub/clip.mp4").unwrap(), inside);
+        assert_eq!(confine(&root, "./sub/../sub/clip.mp4").unwrap(), inside);
+        assert_eq!(confine(&root, inside.to_str().unwrap()).unwrap(), inside);
+        let out = outside.path().to_str().unwrap();
+        assert!(matches!(confine(&root, out), Err(Confined::Outside(_))));
+        assert!(matches!(
+            confine(&root, "../../../../../../etc/passwd"),
+            Err(Confined::Outside(_))
+        ));
+        assert!(matches!(
+            confine(&root, "../../../../nowhere/at/all"),
+            Err(Confined::Outside(_))
+        ));
+        assert!(matches!(
+            confine(&root, "sub/none.mp4"),
+            Err(Confined::Missing(_))
+        ));
+        #[cfg(unix)]
+        {
+            std::os::unix::fs::symlink(outside.path(), root.join("link.mp4")).unwrap();
+            assert!(matches!(
+                confine(&root, "link.mp4"),
+                Err(Confined::Outside(_))
+            ));
+        }
+        for (p, windows) in [
+            ("C:\\Windows\\win.ini", true),
+            ("..\\..\\etc\\passwd", true),
+            ("\\\\server\\share\\a.mp4", true),
+            ("c:/x.mp4", true),
+            ("%2e%2e%2fetc%2fpasswd", false),
+            ("sub%2Fclip.mp4", false),
+            ("file:///etc/passwd", false),
+        ] {
+            let e = confine(&root, p).unwrap_err();
+            assert!(e.is_refusal(), "{p}");
+            assert_eq!(matches!(e, Confined::Windows(_)), windows, "{p}");
+        }
+        assert!(matches!(confine(&root, "a\nb"), Err(Confined::Control(_))));
+    }
+}

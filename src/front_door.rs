@@ -1086,10 +1086,26 @@ pub fn run_studio(
 }
 
 /// Send a light document to a running studio's live link at `address` (`HOST:PORT`) and
-/// return its answer line (`ok: ...` or `error: ...`).
-pub fn send_to_studio(address: &str, document: &[u8]) -> Result<String> {
-    crate::studio::link::send(address, document, std::time::Duration::from_secs(30))
+/// return its answer line (`ok: ...` or `error: ...`). With `token`, the document goes
+/// after a first line `token: TOKEN` (what a studio with a token needs).
+pub fn send_to_studio(address: &str, token: Option<&str>, document: &[u8]) -> Result<String> {
+    let mut bytes = Vec::with_capacity(document.len() + 80);
+    if let Some(t) = token {
+        crate::studio::check_token(t).map_err(|e| Error::InvalidOption(format!("token: {e}")))?;
+        bytes.extend_from_slice(format!("token: {t}\n").as_bytes());
+    }
+    bytes.extend_from_slice(document);
+    crate::studio::link::send(address, &bytes, std::time::Duration::from_secs(30))
         .map_err(|e| Error::io(address, &e))
+}
+
+/// A new random token (128 bits from the operating system, 32 hex digits), as the studio
+/// makes for `--public` and the study server for its admin page.
+pub fn random_token() -> Result<String> {
+    crate::serving::random_token().map_err(|e| Error::Io {
+        file: "the token".into(),
+        cause: format!("no random numbers from the operating system: {e}"),
+    })
 }
 
 /// SPICE Table 16-style text report of a rig document (each added light's position, spot
@@ -1284,6 +1300,7 @@ pub fn serve_study(
             file: "the admin token".into(),
             cause,
         },
+        StartError::Host(e) => Error::InvalidOption(format!("allowed-host: {e}")),
     })
 }
 

@@ -99,6 +99,11 @@ pub struct AnalyzeArgs {
     #[arg(long, value_name = "HOST:PORT")]
     pub send: Option<String>,
 
+    /// With --send: the studio's token (the one `elum studio --public` printed, or its
+    /// --token), sent as the first line `token: TOKEN`.
+    #[arg(long, value_name = "TOKEN", requires = "send")]
+    pub token: Option<String>,
+
     /// Do not print warnings (they are still written into the document).
     #[arg(short, long)]
     pub quiet: bool,
@@ -302,7 +307,7 @@ fn execute(args: &AnalyzeArgs) -> Result<ExitCode, Stop> {
         output::write(args.output.as_deref(), text.as_bytes())?;
     }
     if let Some(address) = &args.send {
-        let answer = elumination::send_to_studio(address, text.as_bytes())?;
+        let answer = elumination::send_to_studio(address, args.token.as_deref(), text.as_bytes())?;
         eprintln!("elum: studio {address}: {answer}");
         if !answer.starts_with("ok") {
             return Ok(ExitCode::FAILURE);

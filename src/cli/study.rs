@@ -77,8 +77,12 @@ the same browser continues where the participant was.\n\nAt start it prints two 
 stdout: `elum study: participants: URL` and `elum study: admin: URL?token=TOKEN`. The token \
 (new at every start) guards /admin (completed responses per query), /admin/status.json and \
 /admin/export.csv (?format=csv|csv-wide, &partial=1). Binds to loopback unless --public is \
-given; for a public study put it behind an HTTPS reverse proxy. docs/study.md.\n\n\
-Examples:\n  elum study serve study\n  elum study serve study --http 0.0.0.0:8090 --public";
+given; for a public study put it behind an HTTPS reverse proxy.\n\nIt answers only to the \
+loopback names (localhost, 127.0.0.1, [::1]), its bound address and --allowed-host names (a \
+foreign Host gets 421: DNS rebinding), and refuses form posts from another site's pages \
+(403). docs/study.md.\n\n\
+Examples:\n  elum study serve study\n  elum study serve study --http 0.0.0.0:8090 --public\n  \
+elum study serve study --allowed-host study.example.org   # behind a reverse proxy";
 
 const EXPORT_HELP: &str = "csv (long): one row per rating of a set's image, columns \
 participant,query,image_set,category,group,rating (query 1-based, group input or result, \
@@ -152,6 +156,11 @@ struct ServeArgs {
     /// Allow an address other than loopback (anyone who can reach it can take part).
     #[arg(long)]
     public: bool,
+    /// Also answer to this host name (repeatable): a reverse proxy's or the machine's name.
+    /// The loopback names and the bound address are always allowed; any other Host gets
+    /// 421.
+    #[arg(long = "allowed-host", value_name = "NAME")]
+    allowed_hosts: Vec<String>,
     /// Minutes after which a participant not seen again no longer counts as in progress
     /// when queries are assigned (their answers are kept; they can still come back).
     #[arg(long, value_name = "MINUTES", default_value_t = 30)]
@@ -345,9 +354,12 @@ fn serve(a: &ServeArgs) -> Result<ExitCode, Stop> {
             "--abandon-after: must be at least 1 minute".into(),
         ));
     }
+    elumination::serving::Hosts::new(&a.allowed_hosts)
+        .map_err(|e| Stop::Usage(format!("--allowed-host: {e}")))?;
     let config = elumination::study::serve::Config {
         http: a.http,
         abandon_after: Duration::from_secs(a.abandon_after.saturating_mul(60)),
+        allowed_hosts: a.allowed_hosts.clone(),
         ..Default::default()
     };
     elumination::serve_study(&a.dir, &config, |at| {

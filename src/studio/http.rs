@@ -4,12 +4,13 @@
 //! turn the result into a status and a body. Every failure is a JSON `{"error": …}` with a
 //! 4xx when the request was at fault, so a forged request never takes the server down.
 
-use super::session::{describe, Export, RigRequest, SessionError};
+use super::session::{Export, RigRequest, SessionError};
 use super::{assets, Studio, MAX_STILL_BYTES};
 use axum::body::Bytes;
 use axum::extract::rejection::{JsonRejection, PathRejection, QueryRejection};
-use axum::extract::{DefaultBodyLimit, Path, Query, State};
+use axum::extract::{DefaultBodyLimit, Path, Query, Request, State};
 use axum::http::{header, HeaderMap, StatusCode, Uri};
+use axum::middleware::Next;
 use axum::response::{IntoResponse, Response};
 use axum::routing::{get, post};
 use axum::{Json, Router};
@@ -22,8 +23,15 @@ pub const LONG_POLL: Duration = Duration::from_secs(20);
 /// The largest JSON request body (a rig request is a few hundred bytes).
 const MAX_JSON_BYTES: usize = 64 * 1024;
 
-/// The page, its scripts and the API over `studio`.
-pub fn router(studio: Arc<Studio>) -> Router {
+/// The page, its scripts and the API over `studio`; with a `token`, every `/api/…`
+/// request must present it (`Authorization: Bearer …` or `?token=…`), or gets 401. The
+/// page and its scripts are served to anyone (they hold nothing of the user's).
+pub fn router(studio: Arc<Studio>, token: Option<String>) -> Router {
+    let token: Option<Arc<str>> = token.map(Arc::from);
+    let guard = axum::middleware::from_fn(move |req: Request, next: Next| {
+        let token = token.clone();
+        async move { needs_token(token.as_deref(), req, next).await }
+    });
     Router::new()
         .route("/api/lighting", get(lighting))
         .route("/api/status", get(status))
@@ -45,7 +53,38 @@ pub fn router(studio: Arc<Studio>) -> Router {
         )
         .route("/api/stills/{id}", get(analyse_still))
         .fallback(static_file)
+        .layer(guard)
         .with_state(studio)
+}
+
+/// The token check of the API; the `token` parameter is taken off the URL either way
+/// (the handlers refuse parameters they do not know).
+async fn needs_token(token: Option<&str>, mut req: Request, next: Next) -> Response {
+    let path = req.uri().path();
+    if path == "/api" || path.starts_with("/api/") {
+        if let Some(want) = token {
+            if !crate::serving::presents(req.uri(), req.headers(), want) {
+                let mut r = error(
+                    StatusCode::UNAUTHORIZED,
+                    "unauthorised: this studio needs the token it printed at start \
+                     (Authorization: Bearer TOKEN, or ?token=TOKEN)",
+                );
+                r.headers_mut().insert(
+                    header::WWW_AUTHENTICATE,
+                    header::HeaderValue::from_static("Bearer realm=\"elum studio\""),
+                );
+                return r;
+            }
+        }
+        *req.uri_mut() = crate::serving::without_token(req.uri());
+    }
+    next.run(req).await
+}
+
+/// A request refused before it reaches the studio (a foreign `Host` or `Origin`): JSON,
+/// as every failure of the API.
+pub fn refuse(status: StatusCode, reason: &str) -> Response {
+    error(status, reason)
 }
 
 /// The last accepted light document, as the JSON `elum analyze --format json` writes; 404
@@ -82,7 +121,7 @@ async fn status(State(studio): State<Arc<Studio>>) -> Response {
     Json(serde_json::json!({
         "scene": studio.scene.name,
         "character": character,
-        "current": current.as_deref().map(describe),
+        "current": current.as_deref().map(|d| studio.describe(d)),
         "version": env!("CARGO_PKG_VERSION"),
     }))
     .into_response()
@@ -106,7 +145,7 @@ async fn wait(
     };
     match studio.next_arrival(after, LONG_POLL).await {
         Some(seq) => match studio.document(seq) {
-            Some(doc) => Json(describe(&doc)).into_response(),
+            Some(doc) => Json(studio.describe(&doc)).into_response(),
             None => StatusCode::NO_CONTENT.into_response(),
         },
         None => StatusCode::NO_CONTENT.into_response(),
@@ -121,7 +160,7 @@ async fn document(
         return error(StatusCode::BAD_REQUEST, "expected a document number");
     };
     match studio.document(sequence) {
-        Some(doc) => Json(describe(&doc)).into_response(),
+        Some(doc) => Json(studio.describe(&doc)).into_response(),
         None => failure(&SessionError::UnknownDocument(sequence)),
     }
 }
@@ -280,7 +319,9 @@ async fn blocking<T: Send + 'static>(
 }
 
 fn failure(e: &SessionError) -> Response {
-    let status = if e.is_not_found() {
+    let status = if e.is_forbidden() {
+        StatusCode::FORBIDDEN
+    } else if e.is_not_found() {
         StatusCode::NOT_FOUND
     } else if e.is_client_error() {
         StatusCode::UNPROCESSABLE_ENTITY

@@ -9,6 +9,10 @@
 //!   cannot hold a connection), or too many connections at once
 //!   ([`Limits::max_connections`]).
 //!
+//! When the studio has a token, a document's first line must be `token: TOKEN`; without
+//! it, or with another one, the answer is `error: unauthorised …` at once, before the rest
+//! is read, and nothing is stored. A studio without a token ignores such a line.
+//!
 //! A sender ends its document by closing its side of the connection (a half-close:
 //! `shutdown(Write)`), then reads the answer. Every connection runs on its own task: a slow
 //! or hostile sender never blocks another.
@@ -26,8 +30,10 @@ pub async fn serve(
     listener: TcpListener,
     studio: Arc<Studio>,
     limits: Limits,
+    token: Option<String>,
     log: Arc<dyn Fn(String) + Send + Sync>,
 ) {
+    let token: Option<Arc<str>> = token.map(Arc::from);
     let permits = Arc::new(Semaphore::new(limits.max_connections.max(1)));
     loop {
         let Ok((mut stream, peer)) = listener.accept().await else {
@@ -48,8 +54,9 @@ pub async fn serve(
         };
         let studio = studio.clone();
         let log = log.clone();
+        let token = token.clone();
         tokio::spawn(async move {
-            let answer = handle(&mut stream, &studio, &limits).await;
+            let answer = handle(&mut stream, &studio, &limits, token.as_deref()).await;
             if let Err(cause) = &answer {
                 log(format!("{peer}: {cause}"));
             }
@@ -64,15 +71,47 @@ pub async fn serve(
     }
 }
 
+/// The longest first line a token may come on.
+const MAX_TOKEN_LINE: usize = 1024;
+
+/// The refusal of a document without the studio's token.
+pub const UNAUTHORISED: &str =
+    "unauthorised (the first line must be `token: TOKEN`: elum analyze --send ADDR --token TOKEN)";
+
+/// The token of a first line `token: TOKEN` (`line` without its newline).
+fn token_of(line: &[u8]) -> Option<&str> {
+    let line = line.strip_suffix(b"\r").unwrap_or(line);
+    std::str::from_utf8(line.strip_prefix(b"token:")?)
+        .ok()
+        .map(str::trim)
+}
+
+/// The document without a leading `token: …` line.
+fn without_token_line(doc: &[u8]) -> &[u8] {
+    match doc.iter().position(|&b| b == b'\n') {
+        Some(nl) if token_of(&doc[..nl]).is_some() => &doc[nl + 1..],
+        // The token line alone: no document.
+        None if token_of(doc).is_some() => &[],
+        _ => doc,
+    }
+}
+
 /// Read one document and accept it; the summary, or the cause of the refusal.
 async fn handle(
     stream: &mut TcpStream,
     studio: &Studio,
     limits: &Limits,
+    token: Option<&str>,
 ) -> Result<String, String> {
     let deadline = Instant::now() + limits.total_timeout;
     let mut doc = Vec::new();
     let mut buf = vec![0u8; 64 * 1024];
+    // The token is checked on the first line, before the rest is read.
+    let check = |line: &[u8]| match (token, token_of(line)) {
+        (Some(want), Some(got)) if crate::serving::same_secret(want, got) => Ok(()),
+        _ => Err(UNAUTHORISED.to_string()),
+    };
+    let mut verified = token.is_none();
     loop {
         let idle = Instant::now() + limits.idle_timeout;
         let read = timeout_at(idle.min(deadline), stream.read(&mut buf)).await;
@@ -102,11 +141,25 @@ async fn handle(
             ));
         }
         doc.extend_from_slice(&buf[..n]);
+        if !verified {
+            match doc.iter().position(|&b| b == b'\n') {
+                Some(nl) => {
+                    check(&doc[..nl])?;
+                    verified = true;
+                }
+                None if doc.len() > MAX_TOKEN_LINE => check(b"")?,
+                None => {}
+            }
+        }
     }
+    if !verified {
+        check(&doc)?;
+    }
+    let doc = without_token_line(&doc);
     if doc.is_empty() {
         return Err("empty document".into());
     }
-    match crate::read_lighting_bytes("document", &doc) {
+    match crate::read_lighting_bytes("document", doc) {
         Ok(lighting) => {
             let line = summary(&lighting);
             studio.accept(lighting);

@@ -9,6 +9,11 @@
 //!
 //! Both read and write through the crate's front door (`read_lighting_bytes`,
 //! `write_lighting`); the state they share is the last accepted document ([`Studio`]).
+//!
+//! What a sender cannot do (`docs/studio.md`, "Access"): make the studio read a file
+//! outside its media directory ([`Config::media`], checked by [`crate::files::confine`]),
+//! reach either port without the token when there is one ([`Config::token`]), or drive the
+//! API from another site ([`crate::serving::Hosts`]).
 
 pub mod assets;
 pub mod http;
@@ -83,7 +88,15 @@ pub struct Studio {
     pub(crate) stills: std::sync::Mutex<std::collections::VecDeque<session::Still>>,
     pub(crate) rigs: std::sync::Mutex<session::RigCache>,
     pub(crate) clips: std::sync::Mutex<Option<session::OpenClip>>,
+    /// The only directory clips are read from (canonical), set by [`run`]; the working
+    /// directory when unset.
+    media: std::sync::OnceLock<Option<std::path::PathBuf>>,
+    /// Where refusals are logged, set by [`run`].
+    log: std::sync::OnceLock<Log>,
 }
+
+/// One line per refusal (a document, a path), printed by the studio.
+pub type Log = Arc<dyn Fn(String) + Send + Sync>;
 
 impl std::fmt::Debug for Studio {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
@@ -117,7 +130,24 @@ impl Studio {
             stills: Default::default(),
             rigs: Default::default(),
             clips: Default::default(),
+            media: Default::default(),
+            log: Default::default(),
         }))
+    }
+
+    /// The media directory (canonical): clips are read only under it. `None` when the
+    /// working directory cannot be resolved, and then nothing is read.
+    pub fn media(&self) -> Option<&std::path::Path> {
+        self.media
+            .get_or_init(|| std::env::current_dir().and_then(|d| d.canonicalize()).ok())
+            .as_deref()
+    }
+
+    /// Log one line (a refused document or path).
+    pub(crate) fn log(&self, line: String) {
+        if let Some(log) = self.log.get() {
+            log(line);
+        }
     }
 
     /// The last document accepted over the live link.
@@ -197,7 +227,7 @@ pub fn summary(lighting: &Lighting) -> String {
     )
 }
 
-/// Where the studio listens, and its limits.
+/// Where the studio listens, its limits, and who may use it.
 #[derive(Debug, Clone)]
 pub struct Config {
     /// The live link (default `127.0.0.1:7878`).
@@ -205,6 +235,15 @@ pub struct Config {
     /// The HTTP API (default `127.0.0.1:8080`).
     pub http: std::net::SocketAddr,
     pub limits: Limits,
+    /// The only directory clips are read from (`None`: the working directory). A document's
+    /// relative `source` is taken from it.
+    pub media: Option<std::path::PathBuf>,
+    /// When set, the API (`/api/…`) needs it (`Authorization: Bearer …` or `?token=…`) and
+    /// so does the live link (a first line `token: …`).
+    pub token: Option<String>,
+    /// Host names the page answers to besides the loopback names and the bound address
+    /// ([`crate::serving::Hosts`]).
+    pub allowed_hosts: Vec<String>,
 }
 
 impl Default for Config {
@@ -213,6 +252,9 @@ impl Default for Config {
             tcp: std::net::SocketAddr::from(([127, 0, 0, 1], 7878)),
             http: std::net::SocketAddr::from(([127, 0, 0, 1], 8080)),
             limits: Limits::default(),
+            media: None,
+            token: None,
+            allowed_hosts: Vec::new(),
         }
     }
 }
@@ -224,15 +266,60 @@ pub struct Listening {
     pub http: std::net::SocketAddr,
 }
 
+/// The page's address, with the token when there is one (what to open).
+pub fn page_url(http: std::net::SocketAddr, token: Option<&str>) -> String {
+    match token {
+        Some(t) => format!("http://{http}/?token={t}"),
+        None => format!("http://{http}/"),
+    }
+}
+
+/// A token a person can type and put in a URL: 1 to 256 of `A-Z a-z 0-9 - . _ ~`.
+pub fn check_token(token: &str) -> Result<(), String> {
+    let ok = (1..=256).contains(&token.len())
+        && token
+            .bytes()
+            .all(|b| b.is_ascii_alphanumeric() || matches!(b, b'-' | b'.' | b'_' | b'~'));
+    if ok {
+        Ok(())
+    } else {
+        Err("a token is 1 to 256 letters, digits, '-', '.', '_' or '~'".into())
+    }
+}
+
 /// Bind both ports and serve until the process ends. `on_start` is told the addresses once
-/// both are bound; `log` receives one line per refused document. A port that cannot be
-/// bound is an error (`address`, cause).
+/// both are bound; `log` receives one line per refused document or path. A port that
+/// cannot be bound, a media directory that is not one, a malformed token or host name is
+/// an error (the address or value, cause).
 pub fn run(
     config: &Config,
     studio: Arc<Studio>,
     on_start: impl FnOnce(Listening),
-    log: Arc<dyn Fn(String) + Send + Sync>,
+    log: Log,
 ) -> Result<(), (String, std::io::Error)> {
+    let invalid = |what: String, cause: String| {
+        (
+            what,
+            std::io::Error::new(std::io::ErrorKind::InvalidInput, cause),
+        )
+    };
+    if let Some(t) = &config.token {
+        check_token(t).map_err(|cause| invalid("--token".into(), cause))?;
+    }
+    let hosts = crate::serving::Hosts::new(&config.allowed_hosts)
+        .map_err(|e| invalid("--allowed-host".into(), e.to_string()))?;
+    let media = match &config.media {
+        Some(dir) => dir.clone(),
+        None => std::env::current_dir().map_err(|e| ("the working directory".into(), e))?,
+    };
+    let named = media.display().to_string();
+    let media = media.canonicalize().map_err(|e| (named.clone(), e))?;
+    if !media.is_dir() {
+        return Err(invalid(named, "is not a directory".into()));
+    }
+    // A studio is run once; a second run keeps the first one's settings.
+    let _ = studio.media.set(Some(media));
+    let _ = studio.log.set(log.clone());
     let runtime = tokio::runtime::Builder::new_multi_thread()
         .worker_threads(2)
         .enable_io()
@@ -254,12 +341,19 @@ pub fn run(
                 .map_err(|e| (config.http.to_string(), e))?,
         };
         on_start(listening);
-        let link = tokio::spawn(link::serve(tcp, studio.clone(), config.limits, log));
+        let link = tokio::spawn(link::serve(
+            tcp,
+            studio.clone(),
+            config.limits,
+            config.token.clone(),
+            log,
+        ));
         let bounds = crate::serving::HttpLimits {
             header_timeout: config.limits.idle_timeout,
             ..crate::serving::HttpLimits::default()
         };
-        let api = crate::serving::serve(http, http::router(studio), bounds);
+        let router = http::router(studio, config.token.clone());
+        let api = crate::serving::serve(http, router, bounds, &hosts, http::refuse);
         let served = api.await.map_err(|e| (listening.http.to_string(), e));
         link.abort();
         served

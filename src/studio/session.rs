@@ -50,6 +50,12 @@ pub enum SessionError {
     StillTooLarge,
     #[error("document {0} is not a track read from a clip")]
     NoClip(u64),
+    /// The clip a document names is outside the media directory (or not a plain path).
+    #[error("document {document}: {cause}; the studio reads clips only under its media directory (--media)")]
+    Refused {
+        document: u64,
+        cause: crate::files::Confined,
+    },
     /// The front door's error: a file, a placement, a render.
     #[error("{0}")]
     Library(#[from] crate::Error),
@@ -70,6 +76,11 @@ impl SessionError {
             }
             _ => true,
         }
+    }
+
+    /// Whether the request names a file it may not read (a 403).
+    pub fn is_forbidden(&self) -> bool {
+        matches!(self, SessionError::Refused { .. })
     }
 
     /// Whether the thing asked for does not exist (a 404).
@@ -378,7 +389,7 @@ impl Studio {
             .transpose()?
             .map(|png| format!("data:image/png;base64,{}", crate::rig::gltf::base64(&png)));
         let doc = self.register(analysed.lighting, Origin::Still { still: id });
-        let mut described = describe(&doc);
+        let mut described = self.describe(&doc);
         described["stencil"] = json!(stencil);
         described["ms"] = json!(started.elapsed().as_secs_f64() * 1000.0);
         Ok(described)
@@ -390,7 +401,22 @@ impl Studio {
             return Err(SessionError::Time(t));
         }
         let doc = self.find(sequence)?;
-        let path = clip_path(&doc).ok_or(SessionError::NoClip(sequence))?;
+        let path = match self.clip_path(&doc) {
+            Some(Ok(path)) if path.is_file() => path,
+            Some(Err(cause)) if cause.is_refusal() => {
+                let refused = SessionError::Refused {
+                    document: sequence,
+                    cause,
+                };
+                let root = self.media().map(|m| m.display().to_string());
+                self.log(format!(
+                    "{refused} (media directory: {})",
+                    root.as_deref().unwrap_or("none")
+                ));
+                return Err(refused);
+            }
+            _ => return Err(SessionError::NoClip(sequence)),
+        };
         let mut guard = self
             .clips
             .lock()
@@ -417,9 +443,31 @@ impl Studio {
     }
 }
 
-/// What the page shows of a document: its summary, θ, β, setup, hues, and for a track its
-/// length, cuts and whether its clip can be shown.
-pub fn describe(doc: &Accepted) -> Value {
+impl Studio {
+    /// What the page shows of a document: its summary, θ, β, setup, hues, and for a track
+    /// its length, cuts and whether its clip can be shown (a readable file under the
+    /// media directory).
+    pub fn describe(&self, doc: &Accepted) -> Value {
+        let clip = matches!(self.clip_path(doc), Some(Ok(p)) if p.is_file());
+        describe(doc, clip)
+    }
+
+    /// The clip a track names, confined to the media directory (`None` for a still or a
+    /// document without analyses).
+    fn clip_path(
+        &self,
+        doc: &Accepted,
+    ) -> Option<Result<std::path::PathBuf, crate::files::Confined>> {
+        let first = doc.lighting.analyses.first()?;
+        first.timing?;
+        Some(match self.media() {
+            Some(root) => crate::files::confine(root, &first.source),
+            None => Err(crate::files::Confined::Outside(first.source.clone())),
+        })
+    }
+}
+
+fn describe(doc: &Accepted, clip: bool) -> Value {
     let l = &doc.lighting;
     let first = l.analyses.first();
     let timed = l.analyses.iter().any(|a| a.timing.is_some());
@@ -442,7 +490,7 @@ pub fn describe(doc: &Accepted) -> Value {
         "start": times.first(),
         "end": times.last(),
         "cuts": l.cuts.iter().map(|c| c.time).collect::<Vec<_>>(),
-        "clip": timed && clip_path(doc).is_some(),
+        "clip": timed && clip,
         "first": first.map(|a| json!({
             "theta": a.direction.theta,
             "beta": a.direction.beta,
@@ -459,15 +507,6 @@ pub fn describe(doc: &Accepted) -> Value {
             })).collect::<Vec<_>>(),
         })),
     })
-}
-
-/// The readable clip a track was analysed from, when the studio can open it (a path as
-/// the analyser wrote it, resolved from the studio's working directory).
-fn clip_path(doc: &Accepted) -> Option<std::path::PathBuf> {
-    let first = doc.lighting.analyses.first()?;
-    first.timing?;
-    let path = std::path::PathBuf::from(&first.source);
-    path.is_file().then_some(path)
 }
 
 fn source_name(doc: &Accepted) -> String {

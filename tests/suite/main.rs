@@ -58,16 +58,20 @@ mod rig {
 
 /// The studio: the live link, the page's HTTP API, and the page in a real browser.
 mod studio {
+    mod access;
     mod api;
     mod client;
+    mod confine;
     mod link;
     mod page;
+    mod page_token;
 }
 
 /// Mood user studies (issue 14): making one, serving it (the real binary over loopback, a
 /// load test, a real browser) and exporting its answers.
 mod study {
     mod browser;
+    mod hosts;
     mod load;
     mod make;
     mod serve;

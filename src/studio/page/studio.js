@@ -11,6 +11,12 @@ import { GLTFLoader } from '/vendor/three/examples/jsm/loaders/GLTFLoader.js';
 import { OrbitControls } from '/vendor/three/examples/jsm/controls/OrbitControls.js';
 
 const $ = (id) => document.getElementById(id);
+
+// A studio started with a token (--public, --token) prints the page's URL with
+// ?token=…; every API request carries it on (as ?token=, which works for <img> and
+// GLTFLoader too).
+const token = new URLSearchParams(window.location.search).get('token');
+const api = (path) => (token ? `${path}${path.includes('?') ? '&' : '?'}token=${encodeURIComponent(token)}` : path);
 const canvas = $('view');
 const loader = new GLTFLoader();
 
@@ -132,10 +138,10 @@ function resetCamera() {
 }
 
 async function loadScene() {
-  const status = await getJson('/api/status');
+  const status = await getJson(api('/api/status'));
   character = status.character;
   $('scene-name').textContent = status.scene;
-  const gltf = await loader.loadAsync('/api/scene.glb');
+  const gltf = await loader.loadAsync(api('/api/scene.glb'));
   scene.add(gltf.scene);
   enableShadows(gltf.scene);
   gltf.scene.updateMatrixWorld(true);
@@ -208,7 +214,7 @@ async function sendRig() {
   const body = JSON.stringify(studio.request);
   let answer;
   try {
-    answer = await getJson('/api/rig', { method: 'POST', headers: { 'content-type': 'application/json' }, body });
+    answer = await getJson(api('/api/rig'), { method: 'POST', headers: { 'content-type': 'application/json' }, body });
   } catch (e) {
     say(`rig: ${e.message}`, true);
     return;
@@ -376,7 +382,7 @@ $('apply').addEventListener('click', () => {
 async function watchArrivals(after) {
   for (;;) {
     try {
-      const r = await fetch(`/api/wait?after=${after}`);
+      const r = await fetch(api(`/api/wait?after=${after}`));
       if (r.status === 200) {
         const doc = await r.json();
         after = doc.sequence;
@@ -465,7 +471,7 @@ function showClipFrame(sequence, t) {
   };
   img.onload = done;
   img.onerror = done;
-  img.src = `/api/documents/${s}/frame?t=${at.toFixed(3)}`;
+  img.src = api(`/api/documents/${s}/frame?t=${at.toFixed(3)}`);
 }
 
 function stopPlaying() {
@@ -513,7 +519,7 @@ let thresholdBusy = false, thresholdWanted = null;
 async function takeStill(file) {
   say(`analysing ${file.name}…`);
   try {
-    const { id } = await getJson('/api/stills', { method: 'POST', headers: { 'x-file-name': file.name }, body: file });
+    const { id } = await getJson(api('/api/stills'), { method: 'POST', headers: { 'x-file-name': file.name }, body: file });
     stillId = id;
     const doc = await analyseStill('auto');
     $('still-panel').hidden = false;
@@ -525,7 +531,7 @@ async function takeStill(file) {
 }
 
 async function analyseStill(threshold) {
-  const doc = await getJson(`/api/stills/${stillId}?threshold=${threshold}`);
+  const doc = await getJson(api(`/api/stills/${stillId}?threshold=${threshold}`));
   $('stencil').src = doc.stencil;
   showPending(doc);
   say(`${doc.source}: θ ${doc.first.theta.toFixed(1)}°, ${doc.first.setupText} (${doc.ms.toFixed(0)} ms): click Apply`);
@@ -569,7 +575,7 @@ for (const button of document.querySelectorAll('[data-export]')) {
     say(`exporting ${name}…`);
     button.disabled = true;
     try {
-      const r = await fetch(`/api/export/${name}`, {
+      const r = await fetch(api(`/api/export/${name}`), {
         method: 'POST', headers: { 'content-type': 'application/json' }, body: JSON.stringify(studio.request),
       });
       if (!r.ok) throw new Error((await r.json()).error);

@@ -64,6 +64,9 @@ pub struct Config {
     pub max_body: usize,
     /// Blocking threads for the database (its writes are serialised anyway).
     pub database_threads: usize,
+    /// Host names the server answers to besides the loopback names and the bound address
+    /// (a reverse proxy's name; [`crate::serving::Hosts`]).
+    pub allowed_hosts: Vec<String>,
 }
 
 impl Default for Config {
@@ -73,6 +76,7 @@ impl Default for Config {
             abandon_after: Duration::from_secs(30 * 60),
             max_body: 16 * 1024,
             database_threads: 8,
+            allowed_hosts: Vec::new(),
         }
     }
 }
@@ -96,6 +100,8 @@ pub enum StartError {
         source: std::io::Error,
     },
     Random(String),
+    /// A `--allowed-host` value that is not a host name.
+    Host(crate::serving::BadHostName),
 }
 
 /// An image as served.
@@ -159,9 +165,26 @@ pub fn open(dir: &Path, config: &Config) -> Result<Arc<Served>, StartError> {
         },
     })?;
     let mut pictures = HashMap::new();
+    let images = dir.join("images");
+    let root = images.canonicalize().map_err(|source| StartError::Io {
+        file: images.display().to_string(),
+        source,
+    })?;
     for name in study.images() {
-        let path = dir.join("images").join(name);
+        let path = images.join(name);
         let file = path.display().to_string();
+        // A symbolic link out of DIR/images is not followed (nor is anything but a plain
+        // name, which `Study::from_json` already checked).
+        if let Err(e) = crate::files::confine(&root, name) {
+            if e.is_refusal() {
+                return Err(StartError::Io {
+                    file,
+                    source: std::io::Error::other(format!(
+                        "{e}: a study serves only the files in its images directory"
+                    )),
+                });
+            }
+        }
         let bytes = std::fs::read(&path).map_err(|source| StartError::Io {
             file: file.clone(),
             source,
@@ -234,6 +257,7 @@ pub fn run(
         })?;
     let address = config.http;
     let max_body = config.max_body;
+    let hosts = crate::serving::Hosts::new(&config.allowed_hosts).map_err(StartError::Host)?;
     runtime.block_on(async move {
         let failed = |source| StartError::Io {
             file: address.to_string(),
@@ -251,6 +275,8 @@ pub fn run(
             listener,
             router(served, max_body),
             crate::serving::HttpLimits::default(),
+            &hosts,
+            refused_early,
         )
         .await
         .map_err(|source| StartError::Io {
@@ -313,6 +339,11 @@ fn html(status: StatusCode, body: String) -> Response {
 
 fn refused(status: StatusCode, heading: &str, message: &str) -> Response {
     html(status, pages::refused(heading, message))
+}
+
+/// A request refused before it reaches the study (a foreign `Host` or `Origin`).
+fn refused_early(status: StatusCode, reason: &str) -> Response {
+    refused(status, "Refused", reason)
 }
 
 fn redirect(to: &str) -> Response {
@@ -769,20 +800,7 @@ fn query_pairs(uri: &Uri) -> Vec<(String, String)> {
 }
 
 fn authorised(served: &Served, uri: &Uri, headers: &HeaderMap) -> bool {
-    let bearer = headers
-        .get(header::AUTHORIZATION)
-        .and_then(|v| v.to_str().ok())
-        .and_then(|v| v.strip_prefix("Bearer "))
-        .map(str::trim)
-        .map(str::to_string);
-    let query = query_pairs(uri)
-        .into_iter()
-        .find(|(k, _)| k == "token")
-        .map(|(_, v)| v);
-    [bearer, query]
-        .iter()
-        .flatten()
-        .any(|t| form::same_secret(t, &served.token))
+    crate::serving::presents(uri, headers, &served.token)
 }
 
 fn unauthorised() -> Response {

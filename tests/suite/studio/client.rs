@@ -15,6 +15,9 @@ pub fn start_with(limits: Limits, scene: Option<&std::path::Path>) -> Listening 
             tcp: SocketAddr::from(([127, 0, 0, 1], 0)),
             http: SocketAddr::from(([127, 0, 0, 1], 0)),
             limits,
+            // The tests make their clips in temporary directories: read media there.
+            media: Some(std::env::temp_dir()),
+            ..Config::default()
         };
         let studio = Studio::new(scene).expect("the studio starts");
         let _ = studio::run(&config, studio, |at| tx.send(at).unwrap(), Arc::new(|_| {}));

@@ -56,6 +56,26 @@ pub fn request(
     raw(addr, &bytes)
 }
 
+/// One request with exactly these header lines (`"Host: …"` among them, or none; a
+/// Content-Length is added), for the tests of which hosts and origins a server answers.
+pub fn exact(
+    addr: SocketAddr,
+    method: &str,
+    path: &str,
+    header_lines: &[&str],
+    body: &[u8],
+) -> std::io::Result<Reply> {
+    let mut head = format!("{method} {path} HTTP/1.1\r\nConnection: close\r\n");
+    for h in header_lines {
+        head.push_str(h);
+        head.push_str("\r\n");
+    }
+    head.push_str(&format!("Content-Length: {}\r\n\r\n", body.len()));
+    let mut bytes = head.into_bytes();
+    bytes.extend_from_slice(body);
+    raw(addr, &bytes)
+}
+
 /// Send `bytes` as they are and read the response to the end of the connection.
 pub fn raw(addr: SocketAddr, bytes: &[u8]) -> std::io::Result<Reply> {
     let mut s = TcpStream::connect_timeout(&addr, Duration::from_secs(10))?;
