@@ -232,16 +232,17 @@ fn map_image_error(
         }
         ImageError::IoError(e) => AnalysisError::Corrupt {
             format: name,
-            message: e.to_string(),
+            message: one_line(&e.to_string()),
         },
         ImageError::Decoding(e) => {
-            let message = e.to_string();
+            let message = one_line(&e.to_string());
             let lower = message.to_ascii_lowercase();
             if lower.contains("eof")
                 || lower.contains("end of file")
                 || lower.contains("truncat")
                 || lower.contains("unexpected end")
                 || lower.contains("not enough data")
+                || lower.contains("not enough bytes")
                 || lower.contains("no more data")
                 || lower.contains("insufficient")
             {
@@ -259,13 +260,24 @@ fn map_image_error(
         )),
         ImageError::Unsupported(e) => AnalysisError::Unsupported {
             format: name,
-            message: e.to_string(),
+            message: one_line(&e.to_string()),
         },
         other => AnalysisError::Corrupt {
             format: name,
-            message: other.to_string(),
+            message: one_line(&other.to_string()),
         },
     }
+}
+
+/// A decoder's message as one line (some end theirs with a newline or span several): an
+/// error is one line, `elum: FILE: cause`.
+fn one_line(message: &str) -> String {
+    let lines: Vec<&str> = message
+        .lines()
+        .map(str::trim)
+        .filter(|l| !l.is_empty())
+        .collect();
+    lines.join("; ")
 }
 
 /// Formats that have no signature, so content sniffing cannot find them: only these are
@@ -320,6 +332,12 @@ fn decode_with_hint(
             })
         }
     };
+    if format == ImageFormat::Bmp {
+        // The BMP decoder refuses a zero width or height as a size "too large" to decode.
+        if let Some((width, height)) = bmp_dimensions(bytes).filter(|&(w, h)| w == 0 || h == 0) {
+            return Err(AnalysisError::ZeroSized { width, height });
+        }
+    }
     let mut reader = ImageReader::with_format(Cursor::new(bytes), format);
     let mut decoder_limits = Limits::no_limits();
     // Bound the decoders' own allocations too: 16 bytes per pixel (RGBA f32) plus slack.
@@ -350,6 +368,18 @@ fn decode_with_hint(
     let mut decoded = from_dynamic(image)?;
     decoded.format = fmt;
     Ok(decoded)
+}
+
+/// The width and height a BMP file's header states (an OS/2 core header or a Windows info
+/// header; a negative height is a top-down image), or `None` when the header is cut short.
+fn bmp_dimensions(bytes: &[u8]) -> Option<(u32, u32)> {
+    let u16_at = |i: usize| Some(u16::from_le_bytes(bytes.get(i..i + 2)?.try_into().ok()?));
+    let i32_at = |i: usize| Some(i32::from_le_bytes(bytes.get(i..i + 4)?.try_into().ok()?));
+    if i32_at(14)? == 12 {
+        Some((u32::from(u16_at(18)?), u32::from(u16_at(20)?)))
+    } else {
+        Some((i32_at(18)?.unsigned_abs(), i32_at(22)?.unsigned_abs()))
+    }
 }
 
 /// Whether a JPEG stream has an end-of-image marker after its last start-of-scan marker.

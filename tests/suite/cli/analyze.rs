@@ -138,17 +138,18 @@ fn batch_keeps_order_and_goes_on_past_bad_files() {
     );
 }
 
-/// Runs `elum analyze FILE` and expects one error line naming FILE and containing `cause`.
+/// Runs `elum analyze FILE`, expects exit status 1 (an input failed) and one error line
+/// naming FILE and containing `cause`.
 fn expect_error(path: &Path, extra: &[&str], cause: &str) {
+    assert!(!cause.is_empty(), "an empty cause matches any message");
     let out = elum()
         .arg("analyze")
         .args(extra)
         .arg(path)
         .assert()
-        .failure()
+        .code(1)
         .get_output()
         .clone();
-    assert_ne!(out.status.code(), Some(101), "panicked");
     assert!(
         out.stdout.is_empty(),
         "nothing is written when nothing was analysed"
@@ -185,18 +186,13 @@ fn bad_inputs_get_one_clear_line() {
     let bytes = std::fs::read(&good).unwrap();
     let truncated = d.join("truncated.png");
     std::fs::write(&truncated, &bytes[..bytes.len() / 2]).unwrap();
-    expect_error(&truncated, &[], "");
+    expect_error(&truncated, &[], "truncated PNG data");
 
     let jpeg = write_sphere(d, "good.jpg");
     let jbytes = std::fs::read(&jpeg).unwrap();
     let tjpeg = d.join("truncated.jpg");
     std::fs::write(&tjpeg, &jbytes[..jbytes.len() / 3]).unwrap();
-    let out = elum().arg("analyze").arg(&tjpeg).output().unwrap();
-    assert_ne!(
-        out.status.code(),
-        Some(101),
-        "a truncated JPEG must not panic"
-    );
+    expect_error(&tjpeg, &[], "truncated JPEG data");
 
     let huge = d.join("huge.png");
     std::fs::write(&huge, png_header_only(100_000, 100_000)).unwrap();
@@ -222,9 +218,7 @@ fn bad_inputs_get_one_clear_line() {
     bmp.extend_from_slice(&24u16.to_le_bytes());
     bmp.extend_from_slice(&[0u8; 24]);
     std::fs::write(&zero, bmp).unwrap();
-    let out = elum().arg("analyze").arg(&zero).output().unwrap();
-    assert!(!out.status.success());
-    assert_ne!(out.status.code(), Some(101));
+    expect_error(&zero, &[], "image has zero width or height (0x10)");
 }
 
 #[test]
@@ -356,17 +350,51 @@ fn threshold_and_sigma_flags() {
             .assert()
             .code(2);
     }
-    elum()
-        .args(["analyze", "--sigma", "2.5"])
-        .arg(&p)
-        .assert()
-        .success();
-    // 0 turns the blur off (the library's rule, docs/analysis.md).
-    elum()
-        .args(["analyze", "--sigma", "0"])
-        .arg(&p)
-        .assert()
-        .success();
+    // --sigma reaches the analysis: on noise the blur narrows the Y histogram, so the
+    // entropy falls as sigma grows (0 turns the blur off: the library's rule,
+    // docs/analysis.md), and each run is the library's analysis at that sigma.
+    let noisy = dir.path().join("noise.png");
+    let mut rng = crate::support::Rng(7);
+    RgbImage::from_fn(96, 96, |_, _| {
+        let b = rng.bytes(3);
+        Rgb([b[0], b[1], b[2]])
+    })
+    .save(&noisy)
+    .unwrap();
+    let decoded =
+        elumination::analysis::decode_file(&noisy, &elumination::analysis::DecodeLimits::default())
+            .unwrap();
+    let entropy_at = |sigma: &str| {
+        let out = elum()
+            .args(["analyze", "--sigma", sigma])
+            .arg(&noisy)
+            .assert()
+            .success();
+        let doc =
+            elumination::protocol::xml::from_str(&stdout_xml(&out.get_output().stdout)).unwrap();
+        let params = elumination::analysis::Params {
+            sigma: Some(sigma.parse().unwrap()),
+            ..Default::default()
+        };
+        let library = elumination::analysis::analyse(&decoded, "x", &params)
+            .unwrap()
+            .analysis
+            .entropy;
+        let cli = doc.analyses[0].entropy;
+        assert!(
+            (cli - library).abs() < 1e-6,
+            "--sigma {sigma}: {cli} vs {library}"
+        );
+        cli
+    };
+    let entropies: Vec<f64> = ["0", "1", "2.5", "8"]
+        .iter()
+        .map(|s| entropy_at(s))
+        .collect();
+    assert!(
+        entropies.windows(2).all(|w| w[1] < w[0] - 0.02),
+        "entropy at sigma 0, 1, 2.5, 8: {entropies:?}"
+    );
     for bad in ["-3", "nan", "x", "1001"] {
         elum()
             .args(["analyze", "--sigma", bad])
@@ -441,7 +469,8 @@ fn stencil_preview_is_written_at_input_size() {
     assert!(out_dir.join("s.stencil.png").is_file());
     assert!(out_dir.join("t.stencil.png").is_file());
 
-    // A preview never replaces an input.
+    // A preview never replaces an input: refused, and the input's bytes are untouched.
+    let before = std::fs::read(&p).unwrap();
     elum()
         .arg("analyze")
         .arg(&p)
@@ -449,7 +478,10 @@ fn stencil_preview_is_written_at_input_size() {
         .arg(&p)
         .assert()
         .code(2);
-    assert!(image::open(&p).is_ok());
+    assert!(
+        std::fs::read(&p).unwrap() == before,
+        "the input was overwritten"
+    );
 }
 
 #[test]
