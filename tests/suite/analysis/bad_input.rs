@@ -279,6 +279,7 @@ fn random_garbage_never_panics() {
     let mut rng = Rng(99);
     let png = good_png();
     let jpeg = jpeg_bytes(&realistic(96, 64, 10.0, 50.0, 3), 80);
+    let (mut decoded, mut refused) = (0, 0);
     for round in 0..150 {
         let src = if round % 2 == 0 { &png } else { &jpeg };
         let mut b = src.clone();
@@ -288,10 +289,56 @@ fn random_garbage_never_panics() {
             b[i] = (rng.unit() * 256.0) as u8;
         }
         let cut = (rng.unit() * b.len() as f64) as usize;
-        for bytes in [&b[..], &b[..cut.max(1)]] {
-            if let Ok(d) = decode_bytes(bytes, &limits()) {
-                let _ = analyse(&d, "fuzz", &Params::default());
+        for (bytes, is_cut) in [(&b[..], false), (&b[..cut.max(1)], true)] {
+            match decode_bytes(bytes, &limits()) {
+                // Whatever decodes is a picture the analysis takes whole.
+                Ok(d) => {
+                    assert!(!is_cut, "round {round}: {cut} of {} bytes decoded", b.len());
+                    decoded += 1;
+                    match analyse(&d, "fuzz", &Params::default()) {
+                        Ok(r) => {
+                            let a = r.analysis;
+                            assert!((0.0..360.0).contains(&a.direction.theta), "{round}");
+                            assert!((-1.0..=1.0).contains(&a.direction.beta), "{round}");
+                            assert!((0.0..=1.0).contains(&a.entropy), "{round}");
+                            assert_eq!((a.width, a.height), (d.width, d.height), "{round}");
+                        }
+                        Err(e) => assert!(
+                            matches!(e, AnalysisError::TooSmall { .. })
+                                && d.width.min(d.height) < 3,
+                            "round {round}: a decoded {}x{} still: {e:?}",
+                            d.width,
+                            d.height
+                        ),
+                    }
+                }
+                // The rest is refused as damaged data, with a cause on one line.
+                Err(e) => {
+                    refused += 1;
+                    assert!(
+                        matches!(
+                            e,
+                            AnalysisError::Truncated { .. }
+                                | AnalysisError::Corrupt { .. }
+                                | AnalysisError::UnrecognisedFormat { .. }
+                                | AnalysisError::Unsupported { .. }
+                                | AnalysisError::ZeroSized { .. }
+                                | AnalysisError::TooSmall { .. }
+                                | AnalysisError::TooLarge { .. }
+                                | AnalysisError::MemoryLimit(_)
+                        ),
+                        "round {round}: {e:?}"
+                    );
+                    let message = e.to_string();
+                    assert!(
+                        !message.is_empty() && !message.contains('\n'),
+                        "{message:?}"
+                    );
+                }
             }
         }
     }
+    // Every cut-off file was refused (above); flipped bytes are not all fatal.
+    assert_eq!(decoded + refused, 300);
+    assert!(refused >= 150, "{refused} refused");
 }
