@@ -110,11 +110,27 @@ fn corrupted_rig_xml_never_panics() {
         }),
     };
     let text = rig::xml::write(&doc).into_bytes();
+    assert!(rig::xml::read(std::str::from_utf8(&text).unwrap()).is_ok());
     let mut rng = Rng(42);
+    let (mut tried, mut errors) = (0, 0);
     for _ in 0..2000 {
         let bad = mutate(&mut rng, &text);
         if let Ok(s) = std::str::from_utf8(&bad) {
-            let _ = rig::xml::read(s);
+            tried += 1;
+            if let Err(e) = rig::xml::read(s) {
+                errors += 1;
+                let message = e.to_string();
+                assert!(
+                    !message.is_empty() && !message.contains('\n'),
+                    "one error line: {message:?}"
+                );
+            }
         }
     }
+    // Most corruptions are caught (the rest are harmless edits such as a changed digit).
+    assert!(tried > 1500, "only {tried} of 2000 mutants are UTF-8");
+    assert!(
+        errors * 2 > tried,
+        "only {errors} of {tried} corrupted rig files were rejected"
+    );
 }
