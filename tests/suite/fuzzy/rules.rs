@@ -197,34 +197,163 @@ fn published_table_2_rules_are_in_the_decision_rule_base() {
     }
 }
 
+/// SPICE Tables 1 and 2 as printed (Andreas et al.; the italics of Table 2 dropped).
+const PAPER_TABLE_1: [&str; 6] = [
+    "IF c is Very Dark AND g is Very Dull AND s is Very Rough THEN Bouncing Percentage is Very Low",
+    "IF c is Very Dark AND g is Very Dull AND s is Rather Rough THEN Bouncing Percentage is Very Low",
+    "IF c is Dark AND g is Dull AND s is Rough THEN Bouncing Percentage is Low",
+    "IF c is Light AND g is Normal AND s is Normal THEN Bouncing Percentage is Quite High",
+    "IF c is Bright AND g is Normal AND s is Quite Smooth THEN Bouncing Percentage is High",
+    "IF c is Very Bright AND g is Quite Glossy AND s is Very Smooth THEN Bouncing Percentage is Very High",
+];
+const PAPER_TABLE_2: [&str; 5] = [
+    "IF s is Very Quiet AND p is High Angle AND i is Very Dark AND c is Medium Long Shot AND e is Very Sad THEN Needed Intensity is Very Dark AND Spot Angle is Quite Narrow",
+    "IF s is Neutral AND p is Eye Level AND i is Neutral AND c is Close Up AND e is Sad THEN Needed Intensity is Dark AND Spot Angle is Neutral",
+    "IF s is Crowded AND p is Eye Level AND i is Bright AND c is Medium Shot AND e is Neutral THEN Needed Intensity is Bright AND Spot Angle is Very Wide",
+    "IF s is Quiet AND p is Bird View AND i is Very Bright AND c is Extreme Long Shot AND e is Neutral THEN Needed Intensity is Bright AND Spot Angle is Very Wide",
+    "IF s is Very Quiet AND p is Eye Level AND i is Neutral AND c is Big Close Up AND e is Very Angry THEN Needed Intensity is Bright AND Spot Angle is Very Narrow",
+];
+
+/// A printed rule as (antecedent, consequent) term names, through the label map of
+/// docs/rules.md ("Published rules and how their labels map"); other labels are the term
+/// names in lower case with underscores.
+fn paper_rule(text: &str) -> (Vec<String>, Vec<String>) {
+    let name = |clause: &str| {
+        let label = clause.split(" is ").nth(1).expect("'X is Label'");
+        match label {
+            "Light" | "Normal" => "neutral".to_string(),
+            "Rather Rough" => "rough".to_string(),
+            "Quite Smooth" => "smooth".to_string(),
+            "Quite Glossy" => "glossy".to_string(),
+            "Quite High" => "medium".to_string(),
+            "Quite Narrow" => "narrow".to_string(),
+            "Very Angry" => "very_sad".to_string(),
+            other => other.to_lowercase().replace(' ', "_"),
+        }
+    };
+    let (ifs, thens) = text
+        .strip_prefix("IF ")
+        .and_then(|t| t.split_once(" THEN "))
+        .expect("IF ... THEN ...");
+    (
+        ifs.split(" AND ").map(name).collect(),
+        thens.split(" AND ").map(name).collect(),
+    )
+}
+
+/// Every rule of `s` by term names: (antecedent, consequent).
+fn rules_by_name(s: &System) -> Vec<(Vec<String>, Vec<String>)> {
+    s.rules()
+        .iter()
+        .enumerate()
+        .map(|(k, r)| {
+            let ifs = r.antecedent.iter();
+            let ifs = ifs.map(|c| s.inputs()[c.input].terms[c.term].name.clone());
+            let thens =
+                (0..s.outputs().len()).map(|o| s.outputs()[o].terms[term_of(s, k, o)].name.clone());
+            (ifs.collect(), thens.collect())
+        })
+        .collect()
+}
+
+/// Position of a term in its variable's term list as docs/rules.md's table gives it.
+fn rank(terms: &[&str], name: &str) -> i64 {
+    terms
+        .iter()
+        .position(|t| *t == name)
+        .unwrap_or_else(|| panic!("{name}")) as i64
+}
+
+/// The rule bases derived a second time, by name, from the formulas docs/rules.md states
+/// ("How the generator scores a rule"), in integer arithmetic where the formula allows,
+/// with the paper's printed rules (not the crate's tables of them) where they override.
+/// Independent of `src/spice/rules.rs`: only the shipped systems are read.
 #[test]
-fn published_rules_override_the_scoring_only_where_they_disagree() {
-    // The rule base equals the scoring functions everywhere except at published antecedents.
-    let s = decision::system();
-    let mut overridden = 0;
-    for (k, r) in s.rules().iter().enumerate() {
-        let t: Vec<usize> = r.antecedent.iter().map(|c| c.term).collect();
-        let scored = [
-            rules::needed_intensity_score(t[0], t[1], t[2], t[3], t[4]),
-            rules::spot_angle_score(t[0], t[1], t[2], t[3], t[4]),
-        ];
-        let got = [term_of(s, k, 0), term_of(s, k, 1)];
-        if got != scored {
-            overridden += 1;
-            assert!(
-                rules::TABLE_2.iter().any(|p| p.antecedent == t.as_slice()),
-                "rule {k}"
-            );
+fn the_rule_bases_are_the_documented_formulas_and_the_papers_rules() {
+    const FIVE: [&str; 5] = ["very_dark", "dark", "neutral", "bright", "very_bright"];
+    const BOUNCE: [&str; 5] = ["very_low", "low", "medium", "high", "very_high"];
+    const GLOSS: [&str; 5] = ["very_dull", "dull", "neutral", "glossy", "very_glossy"];
+    const SMOOTH: [&str; 5] = ["very_rough", "rough", "neutral", "smooth", "very_smooth"];
+    const SITUATION: [&str; 5] = ["very_quiet", "quiet", "neutral", "crowded", "very_crowded"];
+    const VIEW: [&str; 5] = [
+        "bird_view",
+        "high_angle",
+        "eye_level",
+        "low_angle",
+        "worm_view",
+    ];
+    const DISTANCE: [&str; 7] = [
+        "extreme_long_shot",
+        "long_shot",
+        "medium_long_shot",
+        "medium_shot",
+        "close_up",
+        "big_close_up",
+        "extreme_close_up",
+    ];
+    const EMOTION: [&str; 5] = ["very_sad", "sad", "neutral", "happy", "very_happy"];
+    const SPOT: [&str; 5] = ["very_narrow", "narrow", "neutral", "wide", "very_wide"];
+    // Rounded to the nearest term, halves up, clamped to 0..4: `quarters` is 4 x score.
+    let level = |quarters: i64| (quarters + 2).div_euclid(4).clamp(0, 4) as usize;
+    // The linear albedo of the grey at the colour term's peak (IEC 61966-2-1 decoding).
+    let albedo = |c: i64| {
+        let v = c as f64 / 4.0;
+        if v <= 0.04045 {
+            v / 12.92
+        } else {
+            ((v + 0.055) / 1.055).powf(2.4)
         }
-    }
-    assert!(overridden <= rules::TABLE_2.len());
-    let b = bounce::system();
-    for (k, r) in b.rules().iter().enumerate() {
-        let t: Vec<usize> = r.antecedent.iter().map(|c| c.term).collect();
-        if term_of(b, k, 0) != rules::bounce_score(t[0], t[1], t[2]) {
-            assert!(rules::TABLE_1.iter().any(|p| p.antecedent == t.as_slice()));
+    };
+
+    let check = |s: &System, paper: &[&str], derive: &dyn Fn(&[String]) -> Vec<String>| {
+        let printed: Vec<_> = paper.iter().map(|t| paper_rule(t)).collect();
+        let mut overridden = 0;
+        let mut found = 0;
+        for (ifs, thens) in rules_by_name(s) {
+            let want = match printed.iter().find(|(p, _)| *p == ifs) {
+                Some((_, published)) => {
+                    found += 1;
+                    if *published != derive(&ifs) {
+                        overridden += 1;
+                    }
+                    published.clone()
+                }
+                None => derive(&ifs),
+            };
+            assert_eq!(thens, want, "IF {ifs:?}");
         }
-    }
+        assert_eq!(found, paper.len(), "every printed rule is in the rule base");
+        overridden
+    };
+
+    let bounce = |t: &[String]| {
+        let (c, g, sm) = (
+            rank(&FIVE, &t[0]),
+            rank(&GLOSS, &t[1]),
+            rank(&SMOOTH, &t[2]),
+        );
+        let score = 4.0 * albedo(c) + (g + sm) as f64 / 6.0;
+        vec![BOUNCE[(score + 0.5).floor().clamp(0.0, 4.0) as usize].to_string()]
+    };
+    // docs/rules.md: the formula reproduces all six Table 1 rules.
+    assert_eq!(check(bounce::system(), &PAPER_TABLE_1, &bounce), 0);
+
+    let decision = |t: &[String]| {
+        let (s, p, i) = (
+            rank(&SITUATION, &t[0]),
+            rank(&VIEW, &t[1]),
+            rank(&FIVE, &t[2]),
+        );
+        let (c, e) = (rank(&DISTANCE, &t[3]), rank(&EMOTION, &t[4]));
+        // 2 + 0.5 (i - 2) + 0.5 (e - 2) + 0.25 (s - 2) - 0.25 max(p - 2, 0), times 4.
+        let need = 8 + 2 * (i - 2) + 2 * (e - 2) + (s - 2) - (p - 2).max(0);
+        // 2 + 0.5 (3 - c) + 0.5 (s - 2) + 0.25 (e - 2) + 0.25 (2 - p), times 4.
+        let spot = 8 + 2 * (3 - c) + 2 * (s - 2) + (e - 2) + (2 - p);
+        vec![FIVE[level(need)].to_string(), SPOT[level(spot)].to_string()]
+    };
+    // docs/rules.md's table: T2.2, T2.3 and T2.5 disagree with the scoring (T2.1 and T2.4
+    // do not).
+    assert_eq!(check(decision::system(), &PAPER_TABLE_2, &decision), 3);
 }
 
 #[test]
@@ -309,15 +438,76 @@ fn decision_outputs_follow_the_documented_tendencies() {
     assert!(crowded > quiet + 40.0, "{quiet} {crowded}");
 }
 
+/// The rules that fire at `x` and their strengths, worked out by hand from the term peaks
+/// of docs/rules.md (uniform triangles crossing at 0.5: a term's degree is
+/// `1 - |x - peak| / spacing`), against the engine's explanation, and each output term's
+/// clip level (the strongest fired rule concluding it).
+fn fires_as_the_partitions_say(s: &System, x: &[f64]) {
+    let degrees: Vec<Vec<(usize, f64)>> = s
+        .inputs()
+        .iter()
+        .zip(x)
+        .map(|(v, &x)| {
+            let (lo, hi) = v.range;
+            let spacing = (hi - lo) / (v.terms.len() - 1) as f64;
+            (0..v.terms.len())
+                .map(|k| (k, 1.0 - (x - (lo + spacing * k as f64)).abs() / spacing))
+                .filter(|&(_, d)| d > 1e-12)
+                .collect()
+        })
+        .collect();
+    // Every combination of active terms is a rule that fires, with the least degree.
+    let mut want: Vec<(usize, f64)> = vec![(0, 1.0)];
+    let mut stride = 1;
+    for (i, active) in degrees.iter().enumerate().rev() {
+        want = want
+            .iter()
+            .flat_map(|&(cell, strength)| {
+                active
+                    .iter()
+                    .map(move |&(k, d)| (cell + k * stride, strength.min(d)))
+            })
+            .collect();
+        stride *= s.inputs()[i].terms.len();
+    }
+    let e = s.explain(x).unwrap();
+    assert_eq!(e.evaluation.fired_rules, want.len(), "{x:?}");
+    assert!(e.evaluation.warnings.is_empty() && e.evaluation.clamped.is_empty());
+    // Rule k of the shipped (complete, ordered) bases is antecedent cell k.
+    let mut got: Vec<(usize, f64)> = e.fired.iter().map(|f| (f.index, f.strength)).collect();
+    got.sort_by_key(|g| g.0);
+    want.sort_by_key(|w| w.0);
+    for (g, w) in got.iter().zip(&want) {
+        assert_eq!(g.0, w.0, "{x:?}: fired {got:?}, want {want:?}");
+        assert!(
+            (g.1 - w.1).abs() < 1e-9,
+            "{x:?}: rule {} strength {} vs {}",
+            g.0,
+            g.1,
+            w.1
+        );
+    }
+    for (o, clips) in e.activations.iter().enumerate() {
+        for (term, &clip) in clips.iter().enumerate() {
+            let strongest = want
+                .iter()
+                .filter(|&&(k, _)| term_of(s, k, o) == term)
+                .map(|w| w.1)
+                .fold(0.0, f64::max);
+            assert!((clip - strongest).abs() < 1e-9, "output {o} term {term}");
+        }
+    }
+}
+
 #[test]
-fn papers_scene_2_gives_defined_outputs_in_range() {
-    // Table 11 (char_rabbit, emotion 75) and Table 6; the paper's own numbers (5.12,
-    // 15.6973) come from membership functions it does not publish (docs/rules.md).
-    let d = decision::evaluate(50.0, 40.0, 30.0, 45.0, 75.0).unwrap();
-    assert!(d.warnings.is_empty() && d.clamped.is_empty());
-    assert!(d.fired_rules >= 1 && d.fired_rules <= 32);
-    assert!((0.0..=20.0).contains(&d.outputs[0]));
-    assert!((0.0..=180.0).contains(&d.outputs[1]));
+fn papers_scene_2_fires_the_rules_the_partitions_give() {
+    // Table 11 (char_rabbit, emotion 75) and Table 6. The paper's own numbers (5.12,
+    // 15.6973) come from membership functions it does not publish, so they cannot be
+    // matched (docs/rules.md); what the shipped partitions give is checked by hand instead:
+    // situation 50 and emotion 75 sit on a peak, the other three between two, so 8 rules
+    // fire in each system.
+    fires_as_the_partitions_say(decision::system(), &[50.0, 40.0, 30.0, 45.0, 75.0]);
+    fires_as_the_partitions_say(bounce::system(), &[82.473, 65.0, 60.0]);
     let b = bounce::evaluate(82.473, 65.0, 60.0).unwrap();
     assert_eq!(b.fired_rules, 8);
     // A dark grey reflects little however glossy and smooth: mostly "low" (centroid 25 %),
