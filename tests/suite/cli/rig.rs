@@ -410,7 +410,35 @@ fn from_a_still_image() {
         doc.root_element().attribute("source"),
         Some(png.display().to_string().as_str())
     );
-    assert!(!lights(&xml).is_empty());
+    // The key sits on the camera's right of the character, as in the still; the fill on
+    // the other side.
+    let rig = elumination::rig::xml::read(&xml).unwrap();
+    let elumination::rig::RigContent::Alternatives(alternatives) = &rig.content else {
+        panic!("a still gives alternatives: {xml}")
+    };
+    let scene = elumination::scene::default_scene();
+    let systems = elumination::spice::Systems {
+        bounce: elumination::spice::bounce::system(),
+        decision: elumination::spice::decision::system(),
+    };
+    let planner =
+        elumination::spice::Planner::new(&scene, systems, elumination::spice::Options::default())
+            .unwrap();
+    let side = |role: elumination::rig::Role| {
+        let l = alternatives[0]
+            .lights
+            .iter()
+            .find(|l| l.role == role)
+            .unwrap_or_else(|| panic!("no {role:?} light in {xml}"));
+        crate::support::scenes::image_offset(planner.camera(), l.target, l.position)
+    };
+    let (key_right, key_up) = side(elumination::rig::Role::Key);
+    assert!(
+        key_right > 0.1 && key_right > key_up.abs(),
+        "the key is at ({key_right}, {key_up}) in the camera's (right, up)"
+    );
+    let (fill_right, _) = side(elumination::rig::Role::Fill);
+    assert!(fill_right < 0.0, "the fill is {fill_right} to the right");
     // A file that is not an image.
     let junk = dir.path().join("junk.png");
     std::fs::write(&junk, b"not a png").unwrap();
