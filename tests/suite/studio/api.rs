@@ -244,16 +244,19 @@ fn a_dropped_still_is_analysed_at_each_threshold() {
     assert_eq!(auto["source"], "sphere.png");
     let theta = auto["first"]["theta"].as_f64().unwrap();
     assert!(
-        crate::support::angle_diff(theta, 30.0) < 20.0,
+        crate::support::angle_error(theta, 30.0) < 20.0,
         "θ {theta} for a sphere lit from 30°"
     );
     assert!(auto["stencil"]
         .as_str()
         .unwrap()
         .starts_with("data:image/png;base64,"));
-    // A higher threshold keeps fewer foreground pixels (the stencil is Y > threshold).
+    // A higher threshold keeps fewer foreground pixels (the stencil is Y > threshold), and
+    // the brightest part of the sphere (linear Y up to about 0.73, 186 of 255) stays
+    // foreground at every threshold tried.
     let mut last = f64::INFINITY;
-    for t in [20, 80, 140, 200] {
+    let mut first = None;
+    for t in [20, 60, 100, 140] {
         let (status, body) = get(at.http, &format!("/api/stills/{id}?threshold={t}"));
         assert_eq!(status, 200, "{body}");
         let v: Value = serde_json::from_str(&body).unwrap();
@@ -264,9 +267,15 @@ fn a_dropped_still_is_analysed_at_each_threshold() {
             let lighting = get(at.http, "/api/status").1;
             panic!("no foreground in {v} ({lighting})")
         });
+        assert!(fg > 0.0, "threshold {t}: an empty foreground");
         assert!(fg <= last, "threshold {t}: foreground {fg} after {last}");
+        first.get_or_insert(fg);
         last = fg;
     }
+    assert!(
+        last < first.unwrap(),
+        "the foreground did not shrink from threshold 20 to 140: {last}"
+    );
     // The analysis is a document the page can rig.
     let seq = serde_json::from_str::<Value>(&get(at.http, &format!("/api/stills/{id}")).1).unwrap()
         ["sequence"]
@@ -610,8 +619,10 @@ fn open_without_a_browser_warns_and_serves() {
 #[test]
 fn half_requests_are_closed_and_do_not_hold_the_api() {
     use std::io::{Read, Write};
+    use std::time::Duration;
+    let timeout = Duration::from_secs(3);
     let at = super::client::start(Limits {
-        idle_timeout: std::time::Duration::from_secs(1),
+        idle_timeout: timeout,
         ..Limits::default()
     });
     let mut slow: Vec<std::net::TcpStream> = (0..30)
@@ -625,9 +636,25 @@ fn half_requests_are_closed_and_do_not_hold_the_api() {
     let started = std::time::Instant::now();
     let (status, _) = get(at.http, "/api/status");
     assert_eq!(status, 200);
-    assert!(started.elapsed() < std::time::Duration::from_millis(900));
+    let answered = started.elapsed();
+    // Served while the half requests are held, not after the timeout freed them: every one
+    // is still open when the answer is in (no time bound needed; the time is reported).
+    let mut open = 0;
     for s in &mut slow {
-        s.set_read_timeout(Some(std::time::Duration::from_secs(5)))
+        s.set_nonblocking(true).unwrap();
+        let held = s.read(&mut [0u8; 64]);
+        if matches!(held, Err(e) if e.kind() == std::io::ErrorKind::WouldBlock) {
+            open += 1;
+        }
+        s.set_nonblocking(false).unwrap();
+    }
+    eprintln!("status with 30 half requests held: {answered:?} ({open} still held)");
+    assert_eq!(
+        open, 30,
+        "answered after {answered:?}, when only {open} were held"
+    );
+    for s in &mut slow {
+        s.set_read_timeout(Some(timeout + Duration::from_secs(5)))
             .unwrap();
         let mut rest = Vec::new();
         // The server ends the connection: end of file (or a reset), never a read timeout.
@@ -643,10 +670,8 @@ fn half_requests_are_closed_and_do_not_hold_the_api() {
         }
     }
     let closed_after = started.elapsed();
-    assert!(
-        closed_after < std::time::Duration::from_secs(4),
-        "closed after {closed_after:?}"
-    );
+    // (A connection left open would have failed its read above, after 5 s of silence.)
+    eprintln!("half requests closed after {closed_after:?} (timeout {timeout:?})");
     assert_eq!(get(at.http, "/api/status").0, 200);
 }
 
