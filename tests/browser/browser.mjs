@@ -18,15 +18,21 @@ export async function launch() {
   });
 }
 
-// Collects the page's uncaught errors and console errors; call `check()` at the end.
-export function failOnPageErrors(page) {
+// Collects the page's uncaught errors and console errors; call `check()` at the end. An
+// error for which `excused(text)` is true when it arrives goes to `excused` instead.
+export function failOnPageErrors(page, excused = () => false) {
   const errors = [];
-  page.on('pageerror', (error) => errors.push(`page error: ${error.message}`));
+  const kept = [];
+  const push = (text) => (excused(text) ? kept : errors).push(text);
+  page.on('pageerror', (error) => push(`page error: ${error.message}`));
   page.on('console', (message) => {
-    if (message.type() === 'error') errors.push(`console error: ${message.text()}`);
+    if (message.type() !== 'error') return;
+    const at = message.location()?.url;
+    push(`console error: ${message.text()}${at ? ` (${at})` : ''}`);
   });
   return {
     errors,
+    excused: kept,
     check() {
       if (errors.length > 0) throw new Error(errors.join('\n'));
     },

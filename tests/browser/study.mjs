@@ -43,6 +43,15 @@ const nextLine = () => (lines.length ? Promise.resolve(lines.shift()) : new Prom
 
 let finished = 0;
 let killedAfter = null;
+// True from the `kill` until the victim is back on its page after the restart: the planned
+// outage. Only then is a failed request expected (and excused).
+let down = false;
+let excusedErrors = 0;
+// Also excused: chromium's own request for /favicon.ico, which the study does not serve
+// (a 404 no page asks for).
+const expectedFailure = (text) =>
+  (down && /Failed to load resource: net::ERR_|ERR_CONNECTION/.test(text)) ||
+  /^console error: Failed to load resource: the server responded with a status of 404 \(Not Found\) \(http:\/\/[^/]+\/favicon\.ico\)$/.test(text);
 let outageErrors = 0;
 let recoveries = 0;
 
@@ -56,6 +65,7 @@ async function expect(line) {
 // again, and the participant reloads the study, which sends them back to the same page.
 async function outage(page, press) {
   killedAfter = finished;
+  down = true;
   process.stdout.write('kill\n');
   await expect('killed');
   await submit(page, press);
@@ -64,6 +74,7 @@ async function outage(page, press) {
   await expect('restarted');
   recoveries++;
   await recover(page);
+  down = false;
 }
 
 // Where the page is: the page number, the total and the number of categories, or
@@ -138,7 +149,7 @@ async function participant(browser, who, shared) {
     : shared.context;
   let page = own ? await context.newPage() : shared.page;
   if (!own) await context.clearCookies();
-  const errors = own ? failOnPageErrors(page) : shared.errors;
+  const errors = own ? failOnPageErrors(page, expectedFailure) : shared.errors;
   const answers = {};
   await page.goto(`${base}/`);
   if (who === 0) await page.screenshot({ path: `${shots}/study-consent.png`, fullPage: true });
@@ -167,7 +178,7 @@ async function participant(browser, who, shared) {
     if (who === ABANDONER && n > total / 2) {
       const cookie = (await context.cookies()).find((c) => c.name === 'elum_participant');
       await context.close();
-      return { who, id: cookie?.value ?? null, finished: false, answers, abandonedAt: n, errors: [] };
+      return { who, id: cookie?.value ?? null, finished: false, answers, abandonedAt: n, errors: taken(errors) };
     }
     if (who === RELOADER && n === 5 && !reloaded) {
       reloaded = true;
@@ -221,10 +232,16 @@ async function participant(browser, who, shared) {
   const cookie = (await context.cookies()).find((c) => c.name === 'elum_participant');
   if (own) await context.close();
   finished++;
-  // Requests refused while the server was down are the outage, not a fault of the pages.
-  const real = errors.errors.filter((e) => !/ERR_CONNECTION|Failed to load resource/.test(e));
-  errors.errors.length = 0;
-  return { who, id: cookie?.value ?? null, finished: true, answers, errors: real };
+  return { who, id: cookie?.value ?? null, finished: true, answers, errors: taken(errors) };
+}
+
+// The page errors collected so far, the collector emptied for the next participant. Requests
+// refused during the outage, and the favicon nobody serves, were set aside as they came
+// (`expectedFailure`); every other error, a failed load included, is a fault.
+function taken(errors) {
+  const real = errors.errors.splice(0);
+  excusedErrors += errors.excused.splice(0).length;
+  return real;
 }
 
 const started = Date.now();
@@ -236,7 +253,7 @@ try {
     Array.from({ length: WORKERS }, async () => {
       const context = await browser.newContext({ viewport: { width: 720, height: 540 } });
       const page = await context.newPage();
-      const shared = { context, page, errors: failOnPageErrors(page) };
+      const shared = { context, page, errors: failOnPageErrors(page, expectedFailure) };
       while (next < PARTICIPANTS) {
         const who = next++;
         results.push(await participant(browser, who, shared));
@@ -252,5 +269,5 @@ const faults = results.flatMap((r) => r.errors.map((e) => `participant ${r.who}:
 if (faults.length) throw new Error(faults.join('\n'));
 results.sort((a, b) => a.who - b.who);
 process.stdout.write(
-  `result ${JSON.stringify({ ms: Date.now() - started, killedAfter, outageRetries: outageErrors, recoveries, participants: results })}\n`,
+  `result ${JSON.stringify({ ms: Date.now() - started, killedAfter, outageRetries: outageErrors, excusedErrors, recoveries, participants: results })}\n`,
 );

@@ -19,7 +19,8 @@ fn thirty_participants_in_chromium_survive_a_kill_and_are_exported_exactly() {
     let study = s::study_json(&dir);
     let mut server = Some(Server::start(&dir, "127.0.0.1:0"));
     let url = format!("http://{}", server.as_ref().unwrap().addr);
-    let shots = crate::support::root().join("target");
+    // Emptied first, so every screenshot checked below is this run's.
+    let shots = crate::support::fresh_target_dir("study-screenshots");
     let mut child = browser_child("study.mjs", &[&url, shots.to_str().unwrap(), "30"]);
     let mut to_script = child.stdin.take().unwrap();
     let mut result = None;
@@ -124,16 +125,18 @@ fn thirty_participants_in_chromium_survive_a_kill_and_are_exported_exactly() {
         "study-rating.png",
         "study-rating-narrow.png",
     ] {
-        assert!(shots.join(shot).is_file(), "{shot}");
+        let picture = image::open(shots.join(shot)).unwrap_or_else(|e| panic!("{shot}: {e}"));
+        assert!(picture.width() >= 390 && picture.height() > 0, "{shot}");
     }
     eprintln!(
         "study browser: 30 participants ({} finished), 1 kill after {} finished, {} pages \
-         lost to the outage and recovered ({} retries), completed per query {per_query:?}; \
-         script {:.1} s, test {:.1} s",
+         lost to the outage and recovered ({} retries; {} failed loads excused: the outage's and /favicon.ico), \
+         completed per query {per_query:?}; script {:.1} s, test {:.1} s",
         finished.len(),
         result["killedAfter"],
         result["recoveries"],
         result["outageRetries"],
+        result["excusedErrors"],
         result["ms"].as_f64().unwrap() / 1e3,
         started.elapsed().as_secs_f64()
     );

@@ -1,6 +1,6 @@
 //! What the tests share, written once each:
 //!
-//! - [`root`], [`fixture`]: paths in the repository;
+//! - [`root`], [`fixture`], [`fresh_target_dir`]: paths in the repository;
 //! - [`elum`]: the `elum` binary as a command;
 //! - [`Rng`] (`rng.rs`): the one random generator (also used by the library's unit tests,
 //!   which include `rng.rs` from `src/testing.rs`);
@@ -40,6 +40,18 @@ pub fn root() -> PathBuf {
 /// A committed fixture: `fixture("scenes/studio.xml")` is `fixtures/scenes/studio.xml`.
 pub fn fixture(path: &str) -> PathBuf {
     root().join("fixtures").join(path)
+}
+
+/// `target/NAME`, emptied: a directory for a test's pictures to look at afterwards, in which
+/// nothing comes from an earlier run.
+pub fn fresh_target_dir(name: &str) -> PathBuf {
+    let dir = root().join("target").join(name);
+    match std::fs::remove_dir_all(&dir) {
+        Err(e) if e.kind() != std::io::ErrorKind::NotFound => panic!("{}: {e}", dir.display()),
+        _ => {}
+    }
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
 }
 
 /// The `elum` binary cargo built for the tests, as a command with no arguments yet.
