@@ -1,10 +1,18 @@
 //! SPICE placement on the bundled default scene (the Cornell box) with the shipped fuzzy
-//! systems: the full rig (grid, both FIS, bounce, shaping, search, merge) and the candidate
-//! search alone (one light's ranked choices on the prepared grid). Run once with e.g.
-//! `cargo bench --bench placement -- --warm-up-time 1 --measurement-time 3`.
+//! systems:
+//! - the full rig: a planner made (grid, targets), then its rigs for one analysis (both
+//!   FIS, bounce, shaping, search, merge);
+//! - the rigs on a prepared planner, one analysis (what each key of a track costs);
+//! - the candidate search for one light, `candidates::choose`: the target's reach prepared
+//!   (the points in range and the direction-free part of their score,
+//!   `candidates::Reach::new`), then searched;
+//! - the bare search on a reach prepared beforehand (`Reach::choose`), which is what the
+//!   planner repeats per light once a target's reach exists.
+//!
+//! Run once with e.g. `cargo bench --bench placement -- --warm-up-time 1 --measurement-time 3`.
 
 use criterion::{criterion_group, criterion_main, Criterion};
-use elumination::__bench::candidates::{self, Goal};
+use elumination::__bench::candidates::{self, Goal, Reach};
 use elumination::geometry::Vec3;
 use elumination::scene;
 use elumination::spice::{self, Options, Planner, Systems};
@@ -35,8 +43,13 @@ fn bench(c: &mut Criterion) {
         direction: Vec3::new(0.5, 0.3, 0.8).normalized(),
         range: 3.0,
     };
-    c.bench_function("candidate search alone (one light)", |b| {
-        b.iter(|| black_box(candidates::choose(black_box(&goal), planner.grid(), 1, &[])))
+    c.bench_function(
+        "candidate search with its reach prepared (one light)",
+        |b| b.iter(|| black_box(candidates::choose(black_box(&goal), planner.grid(), 1, &[]))),
+    );
+    let reach = Reach::new(goal.target, goal.range, planner.grid(), &[]);
+    c.bench_function("candidate search on a prepared reach (one light)", |b| {
+        b.iter(|| black_box(reach.choose(black_box(goal.direction), 1)))
     });
 }
 

@@ -123,7 +123,7 @@ pub mod __bench {
         pub use crate::analysis::colour::analyse;
     }
     pub mod candidates {
-        pub use crate::spice::candidates::{choose, Goal};
+        pub use crate::spice::candidates::{choose, Goal, Reach};
     }
     pub mod yuv {
         pub use crate::video::yuv::{Chroma, Matrix, Plane, Reducer, YuvImage, YuvToRgb};
