@@ -2,7 +2,10 @@
 //! track (15,000 analyses: 15 s of clip at `--fps 1000`, three shots):
 //! - `light_xml`: `protocol::xml::from_str` against quick-xml's raw event loop
 //!   (`Reader::from_str`, `read_event` to `Eof`, nothing else);
-//! - `light_json`: `protocol::json::from_str` against `serde_json::from_str::<Value>`;
+//! - `light_json`: `protocol::json::from_str` against serde_json's bare tokeniser
+//!   (`from_str::<IgnoredAny>`: every token read and checked, nothing built);
+//! - `light_json_dom`: the same reader against a DOM builder, `serde_json::Value` (every
+//!   object and array built as a tree), a second reference, not a tokeniser;
 //! - `rig_xml`: `rig::xml::read` of the rig XML SPICE makes from that track (default scene),
 //!   against the raw event loop over it.
 //!
@@ -13,7 +16,7 @@
 //!
 //! `ELUM_READERS_WRITE_TRACK=DIR` writes the track as `DIR/track.xml` and `DIR/track.json`
 //! and exits (for timing `elum rig --lighting` end to end). `ELUM_READERS_PROFILE=GROUP`
-//! (`light_xml`, `light_json` or `rig_xml`) runs only that reader, 50 times, for a profiler.
+//! (`light_xml`, `light_json`, `light_json_dom` or `rig_xml`) runs only that reader, 50 times, for a profiler.
 
 use criterion::Criterion;
 use elumination::protocol::{
@@ -158,6 +161,16 @@ fn inputs() -> Inputs {
 
 type Run<'a> = (&'a str, Box<dyn Fn() + 'a>);
 
+/// The light JSON reader, compared with two baselines.
+fn json_reader(i: &Inputs) -> Run<'_> {
+    (
+        "protocol::json::from_str",
+        Box::new(|| {
+            black_box(protocol::json::from_str(black_box(&i.light_json)).expect("reads"));
+        }),
+    )
+}
+
 /// The pairs compared: (group, reader, baseline).
 fn pairs(i: &Inputs) -> Vec<(&'static str, Run<'_>, Run<'_>)> {
     vec![
@@ -178,14 +191,22 @@ fn pairs(i: &Inputs) -> Vec<(&'static str, Run<'_>, Run<'_>)> {
         ),
         (
             "light_json",
+            json_reader(i),
             (
-                "protocol::json::from_str",
+                "serde_json IgnoredAny",
                 Box::new(|| {
-                    black_box(protocol::json::from_str(black_box(&i.light_json)).expect("reads"));
+                    black_box(
+                        serde_json::from_str::<serde::de::IgnoredAny>(black_box(&i.light_json))
+                            .expect("tokenises"),
+                    );
                 }),
             ),
+        ),
+        (
+            "light_json_dom",
+            json_reader(i),
             (
-                "serde_json::Value",
+                "serde_json::Value (DOM)",
                 Box::new(|| {
                     black_box(
                         serde_json::from_str::<serde_json::Value>(black_box(&i.light_json))
@@ -250,7 +271,7 @@ fn interleaved(inputs: &Inputs) {
         }
         let (r, b) = (median(&mut r), median(&mut b));
         println!(
-            "  {group:10} {reader_name:26} {r:8.2} ms  {base_name:22} {b:8.2} ms  ratio {:.2}x",
+            "  {group:14} {reader_name:26} {r:8.2} ms  {base_name:24} {b:8.2} ms  ratio {:.2}x",
             r / b
         );
     }
