@@ -6,8 +6,9 @@ same pixels (the JPEGs the criterion bench writes to target/analysis-bench/), wr
 OpenCV user would write it (vectorised OpenCV/numpy, no Python loops over pixels):
 
   decode JPEG | sRGB -> linear float32 (LUT) | INTER_AREA resize so the longest side is 512 |
-  GaussianBlur (sigma = 0.003 x longest input side, in working pixels; ksize 2*ceil(3 sigma)+1,
-  replicated border) | Y = 0.2126 R + 0.7152 G + 0.0722 B, quantised to 8 bits | 256-bin
+  Y = 0.2126 R + 0.7152 G + 0.0722 B | GaussianBlur of that one plane (sigma = 0.003 x longest
+  input side, in working pixels; ksize 2*ceil(3 sigma)+1, replicated border), quantised to 8
+  bits | 256-bin
   histogram + Otsu + stencil | theta (3x3 bright-minus-dark centres of mass via filter2D, 3x3
   erosion of the stencil, normalised, averaged) | beta (warpAffine to the light axis, runs of
   >= 9 foreground samples, centre-of-mass offsets) | entropy | HSV, chromatic mask, linear mean
@@ -60,10 +61,18 @@ def blur(img, sigma):
     return cv2.GaussianBlur(img, (k, k), sigma, borderType=cv2.BORDER_REPLICATE)
 
 
+def y_plane(rgb):
+    return rgb[:, :, 0] * 0.2126 + rgb[:, :, 1] * 0.7152 + rgb[:, :, 2] * 0.0722
+
+
+def quantise(y):
+    return np.clip(y * 255.0 + 0.5, 0, 255).astype(np.uint8)
+
+
 def luminance(rgb):
-    y = rgb[:, :, 0] * 0.2126 + rgb[:, :, 1] * 0.7152 + rgb[:, :, 2] * 0.0722
-    y8 = np.clip(y * 255.0 + 0.5, 0, 255).astype(np.uint8)
-    return y, y8
+    # Stage 3 as the Rust bench times it: Y of the working image, quantised.
+    y = y_plane(rgb)
+    return y, quantise(y)
 
 
 def stencil(y8):
@@ -172,8 +181,10 @@ def analyse(bgr8):
     h, w = bgr8.shape[:2]
     lin = linearise(bgr8)
     work, scale = to_working(lin)
-    b = blur(work, SIGMA_FRACTION * max(w, h) / scale)
-    y, y8 = luminance(b)
+    # As the Rust pipeline: Y first, then the blur of that one plane (the blur is linear, so
+    # this is the blurred image's Y, at a third of the work of blurring R, G and B).
+    y = blur(y_plane(work), SIGMA_FRACTION * max(w, h) / scale)
+    y8 = quantise(y)
     hist, t, fg = stencil(y8)
     th, conf, _ = theta(y, fg)
     br, _ = beta_raw(y, fg, th)
@@ -212,15 +223,16 @@ def main():
             lin = linearise(bgr8)
             work, scale = to_working(lin)
             sigma = SIGMA_FRACTION * max(w, h) / scale
-            b = blur(work, sigma)
-            y, y8 = luminance(b)
+            unblurred = y_plane(work)
+            y = blur(unblurred, sigma)
+            y8 = quantise(y)
             hist, t, fg = stencil(y8)
             th, _, _ = theta(y, fg)
             rows += [
                 ("1_linearise_rgb8", lambda: linearise(bgr8)),
                 ("2a_area_downscale", lambda: to_working(lin)),
-                ("2b_blur_working", lambda: blur(work, sigma)),
-                ("3_luminance_quantise", lambda: luminance(b)),
+                ("2b_blur_working", lambda: blur(unblurred, sigma)),
+                ("3_luminance_quantise", lambda: luminance(work)),
                 ("4_histogram_otsu_stencil", lambda: stencil(y8)),
                 ("5a_theta", lambda: theta(y, fg)),
                 ("5b_beta", lambda: beta_raw(y, fg, th)),

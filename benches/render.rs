@@ -2,13 +2,19 @@
 //! default still (as `elum rig` does it: analyse, `spice::plan`, the rig's glTF), read back
 //! as a render scene, rendered at 960 × 540 with the default preview settings (4 samples,
 //! hard shadows, adaptive antialiasing). Baselines in the same run: the same picture with
-//! 4 samples in every pixel (adaptive off), and its bare primary visibility (1 sample per
-//! pixel, no shadow rays).
+//! 4 samples in every pixel (adaptive off), with 16 in every pixel (adaptive off: the
+//! camera rays per pixel of the Blender baseline below), and its bare primary visibility
+//! (1 sample per pixel, no shadow rays).
 //!
 //! Whole process against whole process (issue 12's speed target, elum ≤ 0.15× Blender):
-//! `elum render` of the same rig glTF (the release binary, PNG out) against Blender 3.4
-//! Cycles rendering it at the same size with 16 samples, direct light only
-//! (`scripts/blender_render.py` with `direct_only`, EXR out), each started fresh.
+//! `elum render` of the same rig glTF (the release binary, PNG out) at its preview
+//! settings (4 samples, adaptive) and with `--samples 16` (adaptive: 16 rays where a
+//! pixel's neighbourhood shows an edge, one elsewhere), against Blender 3.4 Cycles
+//! rendering it at the same size with 16 samples in every pixel (adaptive sampling off),
+//! direct light only (`scripts/blender_render.py` with `direct_only`, EXR out), each
+//! started fresh, so Blender's times include its start-up and the glTF import. Blender's
+//! start-up alone (the same command with an empty job list: Blender, its Python and the
+//! script, no import, no render) is timed too, so the render's share can be read off.
 //!
 //! Also writes `target/render-check.png` (exposed so the frame's log-average luminance is
 //! middle grey) and `target/render-check-ev0.png` (the default exposure) to look at.
@@ -87,6 +93,14 @@ fn bench(c: &mut Criterion) {
     g.bench_function("960x540 4 spp in every pixel (adaptive off)", |b| {
         b.iter(|| black_box(render::render(black_box(&rs), &everywhere).unwrap()))
     });
+    let as_cycles = RenderOptions {
+        samples: 16,
+        adaptive: false,
+        ..RenderOptions::default()
+    };
+    g.bench_function("960x540 16 spp in every pixel (adaptive off)", |b| {
+        b.iter(|| black_box(render::render(black_box(&rs), &as_cycles).unwrap()))
+    });
     let bare = RenderOptions {
         samples: 1,
         shadows: false,
@@ -133,6 +147,8 @@ fn bench(c: &mut Criterion) {
         ),
     )
     .expect("writes the job");
+    let no_jobs = work.join("no-jobs.json");
+    std::fs::write(&no_jobs, "[]").expect("writes the empty job list");
     let run = |cmd: &mut std::process::Command| {
         let out = cmd.output().expect("starts");
         assert!(
@@ -143,17 +159,26 @@ fn bench(c: &mut Criterion) {
     };
     let mut g = c.benchmark_group("whole process, 960x540");
     g.sample_size(10);
-    g.bench_function("elum render (preview settings)", |b| {
-        b.iter(|| {
-            run(std::process::Command::new(env!("CARGO_BIN_EXE_elum"))
-                .args(["render", "--scene"])
-                .arg(&glb)
-                .arg("-o")
-                .arg(work.join("elum.png")))
-        })
-    });
-    g.bench_function("baseline: Blender Cycles, 16 samples, direct light", |b| {
-        b.iter(|| run(&mut support::external::blender_command(&jobs)))
+    for (name, samples) in [
+        ("elum render (preview settings: 4 spp, adaptive)", "4"),
+        ("elum render --samples 16 (adaptive)", "16"),
+    ] {
+        g.bench_function(name, |b| {
+            b.iter(|| {
+                run(std::process::Command::new(env!("CARGO_BIN_EXE_elum"))
+                    .args(["render", "--samples", samples, "--scene"])
+                    .arg(&glb)
+                    .arg("-o")
+                    .arg(work.join("elum.png")))
+            })
+        });
+    }
+    g.bench_function(
+        "baseline: Blender Cycles, 16 spp in every pixel, direct light (start-up and import included)",
+        |b| b.iter(|| run(&mut support::external::blender_command(&jobs))),
+    );
+    g.bench_function("Blender start-up alone (an empty job list)", |b| {
+        b.iter(|| run(&mut support::external::blender_command(&no_jobs)))
     });
     g.finish();
 }
