@@ -28,7 +28,7 @@ pub use shaping::BACK_WEIGHT;
 pub(crate) mod track;
 
 use crate::geometry::{Aabb, Quat, Vec3};
-use crate::protocol::Analysis;
+use crate::protocol::{Analysis, Setup};
 use crate::rig::{Rig, RigLight, RigTrack};
 use crate::scene::{Body, Camera, LightKind, ObjectKind, Scene};
 
@@ -375,6 +375,7 @@ impl Planner {
     /// Ranked rigs (up to `options.alternatives`) for one analysis: the best rig, and for
     /// more than one the designer alternatives (`docs/placement.md`, Alternatives).
     pub fn rigs(&self, analysis: &Analysis) -> Result<Placement, SpiceError> {
+        let analysis = &*effective(analysis);
         let n = self.options.alternatives;
         if n > 1 {
             return self.designer_rigs(analysis, n);
@@ -538,6 +539,7 @@ impl Planner {
         limit: Option<f64>,
         warnings: &mut Vec<String>,
     ) -> Result<(Rig, Vec<(String, follow::Trail)>), SpiceError> {
+        let analysis = &*effective(analysis);
         let range = self.options.range;
         let mut lights = Vec::new();
         let mut directions = Vec::new();
@@ -957,6 +959,25 @@ fn k_best(
         }
     }
     out
+}
+
+/// The analysis as the planner reads it: a three-point setup's key/fill ratio is the one
+/// read on the subject when that is confident enough ([`shaping::MIN_RATIO_CONFIDENCE`]),
+/// so that the rig's lights and its reported ratio agree.
+fn effective(analysis: &Analysis) -> std::borrow::Cow<'_, Analysis> {
+    match (&analysis.setup, &analysis.light) {
+        (Setup::ThreePoint { .. }, Some(l))
+            if l.confidence.key_fill_ratio >= shaping::MIN_RATIO_CONFIDENCE
+                && l.key_fill_ratio.is_finite() =>
+        {
+            let mut a = analysis.clone();
+            a.setup = Setup::ThreePoint {
+                key_fill_ratio: l.key_fill_ratio.max(1.0),
+            };
+            std::borrow::Cow::Owned(a)
+        }
+        _ => std::borrow::Cow::Borrowed(analysis),
+    }
 }
 
 /// One analysis → ranked alternatives.

@@ -108,7 +108,8 @@ try {
   const at0 = () => at(0);
   function at(theta) {
     const d = structuredClone(base);
-    for (const a of d.analyses) { a.direction.theta = theta; a.direction.beta = 0.8; a.direction.dominant = true; }
+    // The paper's θ drives the rig only where no light was read on the subject: drop it.
+    for (const a of d.analyses) { a.direction.theta = theta; a.direction.beta = 0.8; a.direction.dominant = true; delete a.light; }
     return JSON.stringify(d);
   }
   // 1. The view is drawn: not blank, with light on the character.

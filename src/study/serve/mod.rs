@@ -315,9 +315,12 @@ fn with_headers(mut r: Response, content_type: &'static str, cache: &'static str
         header::X_CONTENT_TYPE_OPTIONS,
         HeaderValue::from_static("nosniff"),
     );
+    // `same-origin`, not `no-referrer`: other sites still learn nothing, and the browser's
+    // own form posts keep their real `Origin` (under `no-referrer` it sends `Origin: null`,
+    // which the cross-site check in `serving` refuses).
     h.insert(
         header::REFERRER_POLICY,
-        HeaderValue::from_static("no-referrer"),
+        HeaderValue::from_static("same-origin"),
     );
     h.insert(
         header::CONTENT_SECURITY_POLICY,
