@@ -100,6 +100,7 @@ pub fn long_track(n: usize) -> Lighting {
                 beta: beta - 0.02,
                 entropy: entropy + 0.01,
             }),
+            light: None,
         });
     }
     let mut doc = Lighting::new(analyses);

@@ -62,6 +62,9 @@ struct Job {
     picture: VideoFrame,
 }
 
+/// A frame's key and remarks, or its time and why it failed.
+type Analysed = Result<(Key, Vec<String>), (f64, String)>;
+
 enum Event {
     Decoded {
         frames: u64,
@@ -69,7 +72,9 @@ enum Event {
     },
     Analysed {
         seq: u64,
-        key: Result<(Key, Vec<String>), (f64, String)>,
+        /// Boxed: an analysis (with its light on the subject) is far larger than the other
+        /// events.
+        key: Box<Analysed>,
     },
     Cut(Cut),
     Warning(Warning),
@@ -235,7 +240,10 @@ pub fn analyse_clip_with(
                             })
                             .map_err(|e| (job.time, e));
                         // The receiver lives until every sender is gone.
-                        let _ = events.send(Event::Analysed { seq: job.seq, key });
+                        let _ = events.send(Event::Analysed {
+                            seq: job.seq,
+                            key: Box::new(key),
+                        });
                     });
             });
         });
@@ -249,7 +257,7 @@ pub fn analyse_clip_with(
                 }
                 Event::Analysed { seq, key } => {
                     done.frames_analysed += 1;
-                    match key {
+                    match *key {
                         Ok((key, frame_remarks)) => {
                             for remark in frame_remarks {
                                 note_remark(&mut remarks, remark, key.time);
