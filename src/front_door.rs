@@ -114,16 +114,13 @@ pub fn read_subject_mask(path: &Path) -> Result<analysis::SubjectSpec> {
         }
     })?;
     let luma = |i: usize| -> f32 {
-        match &decoded.pixels {
+        let rgb = match &decoded.pixels {
             analysis::Pixels::Srgb8(c) => {
-                0.2126 * analysis::srgb8_to_linear(c[3 * i])
-                    + 0.7152 * analysis::srgb8_to_linear(c[3 * i + 1])
-                    + 0.0722 * analysis::srgb8_to_linear(c[3 * i + 2])
+                [c[3 * i], c[3 * i + 1], c[3 * i + 2]].map(analysis::srgb8_to_linear)
             }
-            analysis::Pixels::Linear(v) => {
-                0.2126 * v[3 * i] + 0.7152 * v[3 * i + 1] + 0.0722 * v[3 * i + 2]
-            }
-        }
+            analysis::Pixels::Linear(v) => [v[3 * i], v[3 * i + 1], v[3 * i + 2]],
+        };
+        analysis::luminance::luminance(rgb)
     };
     let n = decoded.width as usize * decoded.height as usize;
     let pixels: Vec<bool> = (0..n)
