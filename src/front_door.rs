@@ -671,7 +671,7 @@ pub fn evaluate_fis(
 }
 
 /// How [`light_scene`] places lights.
-#[derive(Debug, Clone, Default)]
+#[derive(Debug, Clone)]
 pub struct LightOptions {
     /// Candidate grid, light range, alternatives (SPICE's settings).
     pub placement: spice::Options,
@@ -679,6 +679,75 @@ pub struct LightOptions {
     pub bounce: Option<System>,
     /// A replacement decision FIS.
     pub decision: Option<System>,
+    /// The fit to the reference after the placement ([`crate::fit`]; on by default);
+    /// `None`: the paper's placement alone (`--no-fit`).
+    pub fit: Option<crate::fit::FitOptions>,
+}
+
+impl Default for LightOptions {
+    fn default() -> Self {
+        LightOptions {
+            placement: spice::Options::default(),
+            bounce: None,
+            decision: None,
+            fit: Some(crate::fit::FitOptions::default()),
+        }
+    }
+}
+
+/// The fit's previews of `scene` (its own lights, no rig), read on its main character;
+/// `None` (with a remark) when the character is not in the camera's view.
+fn fit_preview(
+    scene: &LoadedScene,
+    options: &crate::fit::FitOptions,
+    warnings: &mut Vec<String>,
+) -> Result<Option<crate::fit::Preview>> {
+    let Some(character) = scene.scene.main_character() else {
+        return Ok(None);
+    };
+    let b = character.bounds();
+    let bounds = (
+        [b.min.x as f32, b.min.y as f32, b.min.z as f32],
+        [b.max.x as f32, b.max.y as f32, b.max.z as f32],
+    );
+    // A scene the renderer cannot draw (an extension it lacks, nothing but degenerate
+    // triangles) is placed, not fitted: the placement never needed the renderer.
+    let prepared = match prepare_render_scene(scene, None) {
+        Ok(p) if p.triangle_count() > 0 => p,
+        Ok(_) => return Ok(None),
+        Err(e) => {
+            warnings.push(format!(
+                "the scene cannot be previewed ({e}): the rig is placed, not fitted to the reference"
+            ));
+            return Ok(None);
+        }
+    };
+    let preview =
+        crate::fit::Preview::new(&prepared, bounds, options).map_err(|e| fit_error(scene, e))?;
+    if preview.is_none() {
+        warnings.push(format!(
+            "{} is hardly in the camera's view: the rig is placed, not fitted to the reference",
+            character.name
+        ));
+    }
+    Ok(preview)
+}
+
+fn fit_error(scene: &LoadedScene, e: crate::fit::FitError) -> Error {
+    match e {
+        crate::fit::FitError::Render(source) => Error::Render {
+            file: scene.name.clone(),
+            source,
+        },
+        crate::fit::FitError::Placement(source) => Error::Placement {
+            file: scene.name.clone(),
+            source,
+        },
+        crate::fit::FitError::Analysis(source) => Error::Analysis {
+            file: scene.name.clone(),
+            source,
+        },
+    }
 }
 
 /// A lit scene: the rig document and the placement's remarks.
@@ -732,13 +801,34 @@ pub fn light_scene(
         return Err(at(source)(spice::SpiceError::NoAnalysis));
     };
     let timed = lighting.analyses.iter().any(|a| a.timing.is_some());
-    let (content, warnings) = if timed {
-        let placed = spice::plan_track(&scene.scene, lighting, systems, options.placement)
+    let mut fit_warnings = Vec::new();
+    let preview = match &options.fit {
+        Some(f) => fit_preview(scene, f, &mut fit_warnings)?,
+        None => None,
+    };
+    let (content, mut warnings) = if timed {
+        let mut placed = spice::plan_track(&scene.scene, lighting, systems, options.placement)
             .map_err(at(source))?;
+        if let (Some(preview), Some(f)) = (&preview, &options.fit) {
+            let place = |l: &Lighting| {
+                spice::plan_track(&scene.scene, l, systems, options.placement).map(|p| p.track)
+            };
+            placed.track = crate::fit::track::fit_track(preview, lighting, &place, f)
+                .map_err(|e| fit_error(scene, e))?;
+        }
         (RigContent::Track(placed.track), placed.warnings)
     } else {
         let mut placed = spice::plan(&scene.scene, first, systems, options.placement)
             .map_err(at(&scene.name))?;
+        if let (Some(preview), Some(f)) = (&preview, &options.fit) {
+            let planner = spice::Planner::new(&scene.scene, systems, options.placement)
+                .map_err(at(&scene.name))?;
+            let place = |a: &crate::protocol::Analysis| planner.rigs(a).map(|p| p.rigs);
+            let fitted = crate::fit::fit_still(preview, first, &place, f)
+                .map_err(|e| fit_error(scene, e))?;
+            placed.rigs = fitted.rigs;
+            placed.warnings.extend(fitted.warnings);
+        }
         if lighting.analyses.len() > 1 {
             placed.warnings.insert(
                 0,
@@ -751,6 +841,7 @@ pub fn light_scene(
         }
         (RigContent::Alternatives(placed.rigs), placed.warnings)
     };
+    warnings.append(&mut fit_warnings);
     Ok(Lit {
         document: RigDocument {
             scene: scene.name.clone(),
@@ -810,9 +901,29 @@ pub fn write_rig(doc: &RigDocument, scene: &LoadedScene, format: RigFormat) -> R
     };
     match &scene.gltf {
         Some(file) => rig::merge::merge(file, doc, container),
-        None => rig::gltf::write(&scene.scene, doc, rig::gltf::Set::Boxes, container),
+        None => rig::gltf::write(
+            &scaled_lights(&scene.scene, doc),
+            doc,
+            rig::gltf::Set::Boxes,
+            container,
+        ),
     }
     .map_err(failed)
+}
+
+/// A set of boxes (scene XML or bundled) with its own lights at the fit's shared factor
+/// (the user's glTF keeps its levels in extras instead: `rig::merge`).
+fn scaled_lights(scene: &crate::Scene, doc: &RigDocument) -> crate::Scene {
+    let mut s = scene.clone();
+    if let Some(f) = doc
+        .scene_light_factor()
+        .filter(|f| f.is_finite() && *f >= 0.0)
+    {
+        for l in &mut s.lights {
+            l.intensity *= f;
+        }
+    }
+    s
 }
 
 /// The rig's lights and the scene's cameras alone, as a small glTF (`format` `Gltf` or
@@ -936,7 +1047,7 @@ fn prepare_render_scene(
             })?;
             render::RenderScene::from_gltf_slice(&bytes, file.base.as_deref())
         }
-        (None, Some(doc)) => render::RenderScene::from_rig(&scene.scene, doc),
+        (None, Some(doc)) => render::RenderScene::from_rig(&scaled_lights(&scene.scene, doc), doc),
         (None, None) => render::RenderScene::from_scene(&scene.scene),
     }
     .map_err(failed)
@@ -1080,6 +1191,7 @@ pub fn write_scene_alone(scene: &LoadedScene) -> Result<Vec<u8>> {
                     setup: crate::protocol::Setup::CrossKeys,
                     lights: Vec::new(),
                     score: 0.0,
+                    fit: None,
                 }]),
             };
             rig::gltf::write(

@@ -59,6 +59,7 @@ mod front_door;
 
 pub mod analysis;
 pub mod files;
+pub mod fit;
 pub mod fuzzy;
 pub mod geometry;
 pub mod kelvin;

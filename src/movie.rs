@@ -271,6 +271,7 @@ mod tests {
             setup: crate::protocol::Setup::CrossKeys,
             lights: vec![],
             score: 0.0,
+            fit: None,
         };
         let keys = [0.0, 0.04, 0.08, 0.12, 1.0]
             .into_iter()

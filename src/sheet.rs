@@ -45,6 +45,8 @@ pub const BACKGROUND: [u8; 3] = [24, 24, 28];
 pub const ARROW: [u8; 3] = [255, 176, 0];
 const TEXT: [u8; 3] = [235, 235, 235];
 const DIM: [u8; 3] = [150, 150, 160];
+/// The outline of the subject the light was read on.
+const SUBJECT: [u8; 3] = [255, 200, 40];
 
 /// What a sheet shows. Images are 8-bit sRGB.
 #[derive(Debug, Clone, Copy)]
@@ -233,6 +235,30 @@ pub fn draw(input: &SheetInput, fonts: &Fonts) -> Result<RgbImage, SheetError> {
             text(&mut img, x, y - LABEL + 4, 17.0, TEXT, name);
         }
     }
+    // The subject the light was read on, outlined on the reference (its box is in the
+    // reference's pixels; the tile is the reference scaled to the tile's height).
+    if let (Some((x, y, w, th)), Some(reference), Some(light)) = (
+        l.reference,
+        input.reference,
+        input.analysis.and_then(|a| a.light.as_ref()),
+    ) {
+        let s = f64::from(th) / f64::from(reference.height().max(1));
+        let b = &light.subject;
+        let bx = (b.x * s).round().max(0.0) as u32;
+        let by = (b.y * s).round().max(0.0) as u32;
+        let bw = ((b.w * s).round() as u32).clamp(1, w.saturating_sub(bx).max(1));
+        let bh = ((b.h * s).round() as u32).clamp(1, th.saturating_sub(by).max(1));
+        for inset in 0..2u32 {
+            if bw > 2 * inset && bh > 2 * inset {
+                imageproc::drawing::draw_hollow_rect_mut(
+                    &mut img,
+                    Rect::at((x + bx + inset) as i32, (y + by + inset) as i32)
+                        .of_size(bw - 2 * inset, bh - 2 * inset),
+                    Rgb(SUBJECT),
+                );
+            }
+        }
+    }
 
     // The panel.
     let (cx, cy) = (l.dial.0 as i32, l.dial.1 as i32);
@@ -318,18 +344,43 @@ pub fn draw(input: &SheetInput, fonts: &Fonts) -> Result<RgbImage, SheetError> {
         }
         None => lines.push("no analysis of a reference".into()),
     }
+    if let Some(light) = input.analysis.and_then(|a| a.light.as_ref()) {
+        lines.push(format!(
+            "on the subject: θ {:.0}°, {:.0}° off axis, ratio {:.1}, {:.0} K",
+            light.theta(),
+            light.off_axis(),
+            light.key_fill_ratio,
+            light.kelvin
+        ));
+    }
     if let Some(rig) = input.rig {
         let ratio = rig_key_fill(rig).map_or_else(
             || "no fill".to_string(),
             |k| format!("key/fill {k:.2}:1 at the target"),
         );
         lines.push(format!("rig: {} lights, {}", rig.lights.len(), ratio));
+        if let Some(f) = &rig.fit {
+            let mut parts = Vec::new();
+            if let Some(d) = f.direction {
+                parts.push(format!("Δθ {d:.0}°"));
+            }
+            if let Some(r) = f.ratio {
+                parts.push(format!("ratio ×{r:.2}"));
+            }
+            if let Some(e) = f.ev {
+                parts.push(format!("{e:+.2} EV"));
+            }
+            if let Some(c) = f.colour {
+                parts.push(format!("colour {c:.1}°"));
+            }
+            lines.push(format!("fit, render vs reference: {}", parts.join(", ")));
+        }
     }
     for (i, line) in lines.iter().enumerate() {
         text(
             &mut img,
             l.text_x,
-            l.panel_y + 16 + 28 * i as u32,
+            l.panel_y + 16 + 24 * i as u32,
             18.0,
             TEXT,
             line,

@@ -510,6 +510,33 @@ pub fn analyse(
     })
 }
 
+/// Stages 10-12 alone, on a linear-light picture (`lin`: `w × h` RGB triples, the values an
+/// 8-bit image decodes to, in [0, 1]), read as [`analyse`] reads them: the light on the
+/// subject `spec` names. The fit reads its preview renders with it. It never falls back to
+/// the paper's θ and β (`fallback` is false; a low `confidence.direction` says how little
+/// the shading said).
+pub fn light_on_linear(
+    lin: &[f32],
+    w: u32,
+    h: u32,
+    spec: &SubjectSpec,
+) -> Result<SubjectLight, AnalysisError> {
+    if w < 3 || h < 3 {
+        return Err(AnalysisError::TooSmall {
+            width: w,
+            height: h,
+        });
+    }
+    if lin.len() != w as usize * h as usize * 3 {
+        return Err(AnalysisError::BufferSize {
+            width: w,
+            height: h,
+        });
+    }
+    spec.check(w, h)?;
+    Ok(light_reading(lin, w as usize, h as usize, None, spec, 1.0).0)
+}
+
 /// Stages 10-12 on the linear working image: the subject, the illuminant, the key.
 #[allow(clippy::too_many_arguments)]
 fn read_light(
@@ -522,6 +549,30 @@ fn read_light(
     paper: &DirectionDetails,
     warnings: &mut Vec<String>,
 ) -> SubjectLight {
+    let (mut light, key_confidence) = light_reading(lin, w, h, opaque, spec, scale);
+    if key_confidence < MIN_LIGHT_CONFIDENCE {
+        let b = paper.beta.clamp(0.0, 1.0);
+        let t = paper.theta.to_radians();
+        light.direction = [b * t.cos(), b * t.sin(), (1.0 - b * b).sqrt()];
+        light.confidence.direction = key_confidence.min(paper.confidence * 0.5);
+        light.fallback = true;
+        warnings.push(format!(
+            "the subject's shading says little about the key (confidence {key_confidence:.2} < {MIN_LIGHT_CONFIDENCE}): its direction falls back to the paper's theta and beta"
+        ));
+    }
+    light
+}
+
+/// The light on the subject as the shading reads it (no fallback), and the direction's
+/// confidence.
+fn light_reading(
+    lin: &[f32],
+    w: usize,
+    h: usize,
+    opaque: Option<&[bool]>,
+    spec: &SubjectSpec,
+    scale: f64,
+) -> (SubjectLight, f64) {
     let y = luminance::y_plane(lin);
     let usable = |i: usize| opaque.is_none_or(|o| o[i]);
     let (mut sum, mut n) = (0.0f64, 0usize);
@@ -540,22 +591,9 @@ fn read_light(
         },
         || illuminant::estimate(lin, w, h, opaque),
     );
-    let mut direction = key.direction;
-    let mut confidence = key.direction_confidence;
-    let fallback = confidence < MIN_LIGHT_CONFIDENCE;
-    if fallback {
-        let b = paper.beta.clamp(0.0, 1.0);
-        let t = paper.theta.to_radians();
-        direction = [b * t.cos(), b * t.sin(), (1.0 - b * b).sqrt()];
-        confidence = confidence.min(paper.confidence * 0.5);
-        warnings.push(format!(
-            "the subject's shading says little about the key (confidence {:.2} < {MIN_LIGHT_CONFIDENCE}): its direction falls back to the paper's theta and beta",
-            key.direction_confidence
-        ));
-    }
     let [x0, y0, x1, y1] = subject.bbox;
-    SubjectLight {
-        direction,
+    let light = SubjectLight {
+        direction: key.direction,
         key_fill_ratio: key.key_fill_ratio,
         key_level_ev: key.key_level_ev,
         frame_level_ev: key.frame_level_ev,
@@ -564,7 +602,7 @@ fn read_light(
         kelvin: illuminant.kelvin,
         tint: illuminant.tint,
         confidence: LightConfidence {
-            direction: confidence,
+            direction: key.direction_confidence,
             key_fill_ratio: key.ratio_confidence,
             key_level: key.level_confidence,
             hardness: key.hardness_confidence,
@@ -582,8 +620,9 @@ fn read_light(
                 subject::SubjectSource::Mask => SubjectBoxSource::Mask,
             },
         },
-        fallback,
-    }
+        fallback: false,
+    };
+    (light, key.direction_confidence)
 }
 
 #[cfg(test)]

@@ -109,6 +109,10 @@ pub struct RenderArgs {
     /// Tweaks of the rig placed from --from or --lighting (as `elum rig` takes them).
     #[command(flatten)]
     pub tweaks: super::rig::TweakArgs,
+
+    /// The fit of the placed rig to the reference (as `elum rig` takes it).
+    #[command(flatten)]
+    pub fit: super::rig::FitArgs,
 }
 
 /// Whether the output names a movie (by its extension).
@@ -243,12 +247,13 @@ fn execute(args: &RenderArgs) -> Result<ExitCode, Stop> {
             } else {
                 lighting_of(args.lighting.as_deref(), args.from.as_deref())?
             };
+            let tweaks = args.tweaks.tweaks();
             let lit = super::rig::light_tweaked(
                 &scene,
                 &lighting,
                 &source,
-                &LightOptions::default(),
-                &args.tweaks.tweaks(),
+                &args.fit.apply(LightOptions::default(), &tweaks),
+                &tweaks,
             )?;
             for w in &lit.warnings {
                 warn(None, None, w);

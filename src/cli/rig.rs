@@ -90,6 +90,57 @@ pub struct RigArgs {
 
     #[command(flatten)]
     pub tweaks: TweakArgs,
+
+    #[command(flatten)]
+    pub fit: FitArgs,
+}
+
+/// The fit to the reference (docs/placement.md, "The fit"), shared by `elum render`.
+#[derive(clap::Args, Debug, Default, Clone)]
+pub struct FitArgs {
+    /// The paper's placement alone: no fit of the rig to the reference. By default the rig
+    /// is refined until a preview render of the scene, read by the analyser, reads like the
+    /// reference (direction, key/fill ratio, frame brightness, light colour); the residuals
+    /// are in the rig XML's <Fit> and in --report.
+    #[arg(long)]
+    pub no_fit: bool,
+
+    /// What the fit does with the scene's own lights: fit (default) scales them by one
+    /// shared factor with the rig and lowers them when they outshine it on the character;
+    /// keep leaves them; off turns them off. The factor is reported (<Fit sceneLights>),
+    /// and the user's levels are kept in the glTF's extras.
+    #[arg(long, value_enum, value_name = "MODE", default_value = "fit")]
+    pub scene_lights: SceneLightsArg,
+}
+
+/// `--scene-lights`' values.
+#[derive(clap::ValueEnum, Debug, Clone, Copy, Default)]
+pub enum SceneLightsArg {
+    #[default]
+    Fit,
+    Keep,
+    Off,
+}
+
+impl FitArgs {
+    /// The light options with the fit as these flags and `tweaks` say.
+    pub fn apply(&self, mut options: LightOptions, tweaks: &elumination::Tweaks) -> LightOptions {
+        use elumination::fit::{FixedColours, SceneLights};
+        options.fit = (!self.no_fit).then(|| elumination::fit::FitOptions {
+            scene_lights: match self.scene_lights {
+                SceneLightsArg::Fit => SceneLights::Fit,
+                SceneLightsArg::Keep => SceneLights::Keep,
+                SceneLightsArg::Off => SceneLights::Off,
+            },
+            fixed: FixedColours {
+                key: tweaks.key_colour.map(elumination::tweak::srgb_to_linear),
+                fill: tweaks.fill_colour.map(elumination::tweak::srgb_to_linear),
+                back: tweaks.back_colour.map(elumination::tweak::srgb_to_linear),
+            },
+            ..elumination::fit::FitOptions::default()
+        });
+        options
+    }
 }
 
 /// The studio's tweaks on the command line (docs/studio.md, "Tweaks"): applied to the
@@ -227,18 +278,22 @@ fn execute(args: &RigArgs) -> Result<ExitCode, Stop> {
     if let Some(path) = &args.fis_decision {
         options.decision = Some(elumination::load_fis(path, FisRole::Decision)?);
     }
-    let lit = light_tweaked(&scene, &lighting, &source, &options, &args.tweaks.tweaks())?;
+    let tweaks = args.tweaks.tweaks();
+    let options = args.fit.apply(options, &tweaks);
+    let lit = light_tweaked(&scene, &lighting, &source, &options, &tweaks)?;
+    let bytes = if args.lights_only {
+        elumination::write_rig_lights(&lit.document, &scene, format)?
+    } else {
+        elumination::write_rig(&lit.document, &scene, format)?
+    };
+    // The placement's remarks once the rig could be written: a file that cannot be
+    // written is one error line, not remarks about a rig that never was.
     for w in &lit.warnings {
         warn(None, None, w);
     }
     if args.report {
         eprint!("{}", elumination::rig_report(&lit.document));
     }
-    let bytes = if args.lights_only {
-        elumination::write_rig_lights(&lit.document, &scene, format)?
-    } else {
-        elumination::write_rig(&lit.document, &scene, format)?
-    };
     output::write(args.output.as_deref(), &bytes)?;
     Ok(ExitCode::SUCCESS)
 }

@@ -264,5 +264,23 @@ pub fn render_with_camera(
     })
 }
 
+/// The world point (metres) each pixel's centre ray through `camera` meets first, row by
+/// row from the top-left; `None` where it meets nothing. With a box it masks what an
+/// object covers in the picture.
+pub fn hit_points(
+    scene: &RenderScene,
+    camera: &Camera,
+    width: u32,
+    height: u32,
+) -> Result<Vec<Option<[f32; 3]>>, RenderError> {
+    RenderOptions {
+        width,
+        height,
+        ..RenderOptions::default()
+    }
+    .check()?;
+    Ok(trace::hit_points(scene, camera, width, height))
+}
+
 #[cfg(test)]
 mod tests;

@@ -330,6 +330,30 @@ pub const ADAPTIVE_CONTRAST: f32 = 0.04;
 /// whose 3 × 3 neighbourhood sees another material (or nothing) or has a second
 /// difference above [`ADAPTIVE_CONTRAST`] then averages n stratified samples, and the
 /// others keep their centre sample (the midpoint rule: exact for a linear gradient).
+/// The world point each pixel's centre ray meets first (`None` where it meets nothing), in
+/// row order: what a pixel shows, for masks of objects by their bounds.
+pub(crate) fn hit_points(
+    scene: &RenderScene,
+    camera: &Camera,
+    width: u32,
+    height: u32,
+) -> Vec<Option<[f32; 3]>> {
+    let gen = RayGen::new(camera, width, height);
+    let mut out = vec![None; width as usize * height as usize];
+    out.par_chunks_mut(width as usize)
+        .enumerate()
+        .for_each(|(y, row)| {
+            for (x, p) in row.iter_mut().enumerate() {
+                let ray = gen.ray(x as f32 + 0.5, y as f32 + 0.5);
+                *p = scene
+                    .bvh
+                    .intersect(&ray)
+                    .map(|h| (ray.origin + ray.dir * h.t).to_array());
+            }
+        });
+    out
+}
+
 pub(crate) fn render_pixels(
     tracer: &Tracer,
     camera: &Camera,

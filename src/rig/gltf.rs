@@ -390,15 +390,24 @@ impl Doc {
         if animation.is_some() {
             used.push("KHR_animation_pointer");
         }
+        let mut asset_extras = json!({
+            "scene": doc.scene, "source": doc.source,
+            "exposure": exposure_hint(),
+            "spotInnerFraction": SPOT_INNER_FRACTION
+        });
+        if let Some(f) = doc.scene_light_factor() {
+            // The fit's shared factor on the scene's own lights (docs/placement.md, "The
+            // fit"), for a file merged into the scene elsewhere (--lights-only).
+            asset_extras["sceneLights"] = json!({"factor": f});
+        }
+        if let Some(fit) = doc.best().and_then(|r| r.fit) {
+            asset_extras["fit"] = json!(fit);
+        }
         let mut root = json!({
             "asset": {
                 "version": "2.0",
                 "generator": concat!("elumination ", env!("CARGO_PKG_VERSION")),
-                "extras": {
-                    "scene": doc.scene, "source": doc.source,
-                    "exposure": exposure_hint(),
-                    "spotInnerFraction": SPOT_INNER_FRACTION
-                }
+                "extras": asset_extras
             },
             "extensionsUsed": used,
             "scene": 0,
@@ -1090,6 +1099,7 @@ mod tests {
             setup: crate::protocol::Setup::CrossKeys,
             lights: Vec::new(),
             score: 0.0,
+            fit: None,
         };
         let keys: Vec<(f64, Rig)> = [0.0, 1.0, 2.0, 3.0]
             .into_iter()

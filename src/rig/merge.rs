@@ -57,6 +57,7 @@ pub fn merge(
     };
     let default_scene = default_scene_index(obj)?;
     let user_roots = scene_nodes(obj, default_scene)?.clone();
+    let user_levels = scale_user_lights(obj, doc.scene_light_factor());
     let mut added = Additions::default();
     match &doc.content {
         RigContent::Alternatives(rigs) => {
@@ -154,6 +155,15 @@ pub fn merge(
             .and_then(Value::as_u64)
             != user_bin_length;
     asset_hint(obj, doc, user_bin_length.filter(|_| grown));
+    if let Some(levels) = user_levels {
+        if let Some(hint) = obj
+            .get_mut("asset")
+            .and_then(|a| a.get_mut("extras"))
+            .and_then(|e| e.get_mut(MARK))
+        {
+            hint["userLightIntensities"] = Value::Array(levels);
+        }
+    }
     match container {
         Container::Glb => glb(&root, bin),
         Container::Gltf => {
@@ -217,6 +227,9 @@ fn setup_extras(rig: &Rig, rank: usize) -> Value {
             e["keyFillRatio"] = json!(key_fill_ratio);
         }
         crate::protocol::Setup::CrossKeys => e["setup"] = json!("CrossKeys"),
+    }
+    if let Some(f) = &rig.fit {
+        e["fit"] = json!(f);
     }
     e
 }
@@ -330,6 +343,72 @@ fn extensions_used(obj: &mut Map<String, Value>, added: &Additions) -> Result<()
     Ok(())
 }
 
+/// The user's own lights scaled by the fit's shared factor (`None` or 1: left as they
+/// are). Returns each one's intensity as it was (`null` where the user wrote none, glTF's
+/// default 1), for `asset.extras.elumination.userLightIntensities`, from which
+/// [`strip`] restores them; `None` when nothing was scaled (no factor, no lights, or an
+/// `asset.extras` that is not an object and could not keep them).
+fn scale_user_lights(obj: &mut Map<String, Value>, factor: Option<f64>) -> Option<Vec<Value>> {
+    let factor = factor.filter(|f| f.is_finite() && *f >= 0.0 && (*f - 1.0).abs() > 1e-9)?;
+    let extras_ok = match obj.get("asset").and_then(|a| a.get("extras")) {
+        None | Some(Value::Object(_)) => obj.get("asset").is_some_and(Value::is_object),
+        Some(_) => false,
+    };
+    if !extras_ok {
+        return None;
+    }
+    let lights = obj
+        .get_mut("extensions")
+        .and_then(|e| e.get_mut("KHR_lights_punctual"))
+        .and_then(|k| k.get_mut("lights"))
+        .and_then(Value::as_array_mut)?;
+    if lights.is_empty() {
+        return None;
+    }
+    let mut before = Vec::with_capacity(lights.len());
+    for l in lights.iter_mut() {
+        let old = l.get("intensity").cloned().unwrap_or(Value::Null);
+        let level = old.as_f64().unwrap_or(1.0);
+        if let Some(o) = l.as_object_mut() {
+            o.insert("intensity".into(), json!(level * factor));
+        }
+        before.push(old);
+    }
+    Some(before)
+}
+
+/// Put the user's light levels back as `asset.extras.elumination.userLightIntensities`
+/// keeps them.
+fn restore_user_lights(obj: &mut Map<String, Value>) {
+    let Some(levels) = obj
+        .get("asset")
+        .and_then(|a| a.get("extras"))
+        .and_then(|e| e.get(MARK))
+        .and_then(|m| m.get("userLightIntensities"))
+        .and_then(Value::as_array)
+        .cloned()
+    else {
+        return;
+    };
+    let Some(lights) = obj
+        .get_mut("extensions")
+        .and_then(|e| e.get_mut("KHR_lights_punctual"))
+        .and_then(|k| k.get_mut("lights"))
+        .and_then(Value::as_array_mut)
+    else {
+        return;
+    };
+    for (l, old) in lights.iter_mut().zip(levels) {
+        if let Some(o) = l.as_object_mut() {
+            if old.is_null() {
+                o.shift_remove("intensity");
+            } else {
+                o.insert("intensity".into(), old);
+            }
+        }
+    }
+}
+
 /// `asset.extras.elumination`: the exposure hint, the scene and source of the rig, and the
 /// group names. Left out when the user's `asset.extras` is not an object.
 fn asset_hint(obj: &mut Map<String, Value>, doc: &RigDocument, user_bin_length: Option<u64>) {
@@ -340,6 +419,9 @@ fn asset_hint(obj: &mut Map<String, Value>, doc: &RigDocument, user_bin_length: 
         "rigGroup": GROUP,
         "exposure": exposure_hint(),
     });
+    if let Some(f) = doc.scene_light_factor() {
+        hint["sceneLights"] = json!({"factor": f});
+    }
     if let Some(n) = user_bin_length {
         // The rig's data follows the user's bytes in the GLB binary chunk: buffer 0's
         // byteLength before the rig was added.
@@ -657,6 +739,7 @@ pub fn strip(file: &GltfFile) -> Stripped {
         list.truncate(keep);
         Ok(removed)
     };
+    restore_user_lights(obj);
     let mut lights = 0;
     let mut kept_nodes = usize::MAX;
     for key in keys {

@@ -47,6 +47,38 @@ pub struct Rig {
     pub lights: Vec<RigLight>,
     /// Lower is better; used to rank alternatives.
     pub score: f64,
+    /// How well the rig's preview render reads like the reference, when it was fitted
+    /// ([`crate::fit`]).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub fit: Option<RigFit>,
+}
+
+/// What the fit left (`docs/placement.md`, "The fit"): the residuals of the preview
+/// render's reading against the reference's, and the factors it set. A residual is `None`
+/// where the reference gave nothing to aim at.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "camelCase")]
+pub struct RigFit {
+    /// Placements tried.
+    pub steps: u32,
+    /// Image-plane direction residual, degrees (unsigned).
+    pub direction: Option<f64>,
+    /// Off-axis residual, degrees (unsigned).
+    pub off_axis: Option<f64>,
+    /// Key/fill ratio read on the render over the goal's.
+    pub ratio: Option<f64>,
+    /// Frame EV of the render minus the reference's.
+    pub ev: Option<f64>,
+    /// Angle between the render's light colour and the reference's, degrees.
+    pub colour: Option<f64>,
+    /// Factor on every placed rig light's level.
+    pub exposure: f64,
+    /// Factor on the scene's own lights (`None`: the scene has none).
+    pub scene_lights: Option<f64>,
+    /// Wall time of the fit, milliseconds (in `--report` and the studio; not written into
+    /// files, which stay the same from run to run).
+    #[serde(skip)]
+    pub millis: f64,
 }
 
 /// A rig keyed over time, from a video light track.
@@ -109,6 +141,25 @@ pub struct RigDocument {
 }
 
 impl RigDocument {
+    /// The factor the fit set on the scene's own lights: the best rig's, or for a track the
+    /// median key's (`None` when not fitted or the scene has no lights).
+    pub fn scene_light_factor(&self) -> Option<f64> {
+        match &self.content {
+            RigContent::Alternatives(v) => {
+                v.first().and_then(|r| r.fit).and_then(|f| f.scene_lights)
+            }
+            RigContent::Track(t) => {
+                let mut f: Vec<f64> = t
+                    .keys
+                    .iter()
+                    .filter_map(|(_, r)| r.fit.and_then(|f| f.scene_lights))
+                    .collect();
+                f.sort_by(f64::total_cmp);
+                f.get(f.len() / 2).copied()
+            }
+        }
+    }
+
     /// The best rig: the first alternative, or the first key of a track.
     pub fn best(&self) -> Option<&Rig> {
         match &self.content {

@@ -33,6 +33,32 @@ fn rig_rows(out: &mut String, label: &str, rig: &Rig) {
     }
 }
 
+/// The fit's residuals in words: what the preview render reads against the reference.
+pub fn fit_line(f: &super::RigFit) -> String {
+    let mut parts = Vec::new();
+    if let Some(d) = f.direction {
+        parts.push(format!("direction {d:.1} deg"));
+    }
+    if let Some(a) = f.off_axis {
+        parts.push(format!("off axis {a:.1} deg"));
+    }
+    if let Some(r) = f.ratio {
+        parts.push(format!("ratio x{r:.2}"));
+    }
+    if let Some(e) = f.ev {
+        parts.push(format!("{e:+.2} EV"));
+    }
+    if let Some(c) = f.colour {
+        parts.push(format!("colour {c:.1} deg"));
+    }
+    parts.push(format!("exposure x{:.3}", f.exposure));
+    if let Some(s) = f.scene_lights {
+        parts.push(format!("scene lights x{s:.3}"));
+    }
+    parts.push(format!("{} steps, {:.0} ms", f.steps, f.millis));
+    parts.join(", ")
+}
+
 /// A plain-text table in the style of SPICE Table 16: one row per added light.
 pub fn table16(doc: &RigDocument) -> String {
     let mut out = String::new();
@@ -46,6 +72,9 @@ pub fn table16(doc: &RigDocument) -> String {
         RigContent::Alternatives(rigs) => {
             for (i, rig) in rigs.iter().enumerate() {
                 rig_rows(&mut out, &format!("#{}", i + 1), rig);
+                if let Some(f) = &rig.fit {
+                    let _ = writeln!(out, "{:<10} fit: {}", "", fit_line(f));
+                }
                 if rigs.len() > 1 {
                     let _ = writeln!(out, "{:<10} score {:.3}", "", rig.score);
                 }
@@ -62,6 +91,9 @@ pub fn table16(doc: &RigDocument) -> String {
         RigContent::Track(track) => {
             for (t, rig) in &track.keys {
                 rig_rows(&mut out, &format!("t={t:.3}s"), rig);
+                if let Some(f) = &rig.fit {
+                    let _ = writeln!(out, "{:<10} fit: {}", "", fit_line(f));
+                }
             }
             if !track.cuts.is_empty() {
                 let cuts: Vec<String> = track.cuts.iter().map(|c| format!("{c:.3}")).collect();

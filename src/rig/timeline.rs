@@ -136,6 +136,7 @@ fn lerp_rig(a: &Rig, b: &Rig, s: f64) -> Rig {
         setup,
         lights,
         score: lerp(a.score, b.score, s),
+        fit: if s < 0.5 { a.fit } else { b.fit },
     }
 }
 
@@ -169,6 +170,7 @@ mod tests {
             },
             lights: vec![light(x, lux, colour)],
             score: 0.0,
+            fit: None,
         }
     }
 

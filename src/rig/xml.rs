@@ -92,6 +92,64 @@ fn write_lights(out: &mut String, lights: &[RigLight]) {
     }
 }
 
+/// `<Fit>`: what the fit to the reference left (residuals; `docs/rig.md`). Attributes
+/// without a value are left out.
+fn write_fit(out: &mut String, fit: Option<&super::RigFit>) {
+    let Some(f) = fit else { return };
+    let mut attrs = format!("steps=\"{}\"", f.steps);
+    for (name, v) in [
+        ("direction", f.direction),
+        ("offAxis", f.off_axis),
+        ("ratio", f.ratio),
+        ("ev", f.ev),
+        ("colour", f.colour),
+        ("exposure", Some(f.exposure)),
+        ("sceneLights", f.scene_lights),
+    ] {
+        if let Some(v) = v.filter(|v| v.is_finite()) {
+            let _ = write!(attrs, " {name}=\"{}\"", readable(v));
+        }
+    }
+    let _ = writeln!(out, "    <Fit {attrs}/>");
+}
+
+fn read_fit(el: &Element) -> Result<Option<super::RigFit>, RigError> {
+    let Some(f) = el.children().find(|c| c.name() == "Fit") else {
+        return Ok(None);
+    };
+    check_attrs(
+        &f,
+        &[
+            "steps",
+            "direction",
+            "offAxis",
+            "ratio",
+            "ev",
+            "colour",
+            "exposure",
+            "sceneLights",
+        ],
+    )?;
+    let steps = number(&f, "steps")?;
+    if !(0.0..=1e6).contains(&steps) || steps.fract() != 0.0 {
+        return Err(err(
+            f.line(),
+            format!("<Fit> steps=\"{steps}\" is not a count"),
+        ));
+    }
+    Ok(Some(super::RigFit {
+        steps: steps as u32,
+        direction: f.number("direction")?,
+        off_axis: f.number("offAxis")?,
+        ratio: f.number("ratio")?,
+        ev: f.number("ev")?,
+        colour: f.number("colour")?,
+        exposure: number(&f, "exposure")?,
+        scene_lights: f.number("sceneLights")?,
+        millis: 0.0,
+    }))
+}
+
 /// Write a rig document as rig XML (with XML declaration).
 pub fn write(doc: &RigDocument) -> String {
     let mut out = String::new();
@@ -114,6 +172,7 @@ pub fn write(doc: &RigDocument) -> String {
                     readable(rig.score)
                 );
                 write_lights(&mut out, &rig.lights);
+                write_fit(&mut out, rig.fit.as_ref());
                 out.push_str("  </Alternative>\n");
             }
         }
@@ -130,6 +189,7 @@ pub fn write(doc: &RigDocument) -> String {
                     readable(rig.score)
                 );
                 write_lights(&mut out, &rig.lights);
+                write_fit(&mut out, rig.fit.as_ref());
                 out.push_str("  </Key>\n");
             }
             out.push_str("  </Track>\n");
@@ -276,7 +336,9 @@ fn rig(el: &Element, extra: &[&str]) -> Result<Rig, RigError> {
         .children()
         .map(|c| {
             if c.name() == "Light" {
-                light(&c)
+                light(&c).map(Some)
+            } else if c.name() == "Fit" {
+                Ok(None)
             } else {
                 Err(err(
                     c.line(),
@@ -284,11 +346,15 @@ fn rig(el: &Element, extra: &[&str]) -> Result<Rig, RigError> {
                 ))
             }
         })
-        .collect::<Result<Vec<_>, _>>()?;
+        .collect::<Result<Vec<_>, _>>()?
+        .into_iter()
+        .flatten()
+        .collect();
     Ok(Rig {
         setup: setup(el)?,
         lights,
         score: number(el, "score")?,
+        fit: read_fit(el)?,
     })
 }
 

@@ -333,7 +333,8 @@ fn read_bytes(
     let first = body.iter().find(|b| !b.is_ascii_whitespace()).copied();
     if body.starts_with(b"glTF") || first == Some(b'{') {
         let file = gltf::GltfFile::from_slice(bytes, base)?;
-        let scene = gltf::from_file(&file, fallback_name)?;
+        let mut scene = gltf::from_file(&file, fallback_name)?;
+        join_character_parts(&mut scene);
         Ok((scene, Some(file)))
     } else if first == Some(b'<') {
         let text = std::str::from_utf8(body).map_err(|e| {
@@ -350,9 +351,51 @@ fn read_bytes(
         if scene.name.is_empty() {
             scene.name = fallback_name.to_string();
         }
+        join_character_parts(&mut scene);
         Ok((scene, None))
     } else {
         Err(SceneError::UnknownFormat)
+    }
+}
+
+/// Characters by name (`docs/scene.md`, "Characters"): a character whose name extends
+/// another character's name by `_` and more (`char_hero_body` beside `char_hero`) is part
+/// of that character, not a second one; its box joins the owner's (the world-axis box
+/// around both). The owner is the longest such name, so `char_hero_body_arm` joins
+/// `char_hero_body`, which joins `char_hero`. (A glTF node's children are part of it
+/// already: a prefixed node takes in its whole subtree.)
+pub fn join_character_parts(scene: &mut Scene) {
+    loop {
+        let chars: Vec<(usize, String)> = scene
+            .bodies
+            .iter()
+            .enumerate()
+            .filter(|(_, b)| b.kind == ObjectKind::Character)
+            .map(|(i, b)| (i, b.name.clone()))
+            .collect();
+        // The longest part name with an owner first, and its longest owner.
+        let part = chars
+            .iter()
+            .filter_map(|(i, name)| {
+                chars
+                    .iter()
+                    .filter(|(j, owner)| {
+                        j != i
+                            && name.len() > owner.len() + 1
+                            && name.starts_with(owner.as_str())
+                            && name.as_bytes()[owner.len()] == b'_'
+                    })
+                    .max_by_key(|(_, owner)| owner.len())
+                    .map(|(j, _)| (*i, *j, name.len()))
+            })
+            .max_by_key(|&(_, _, len)| len);
+        let Some((i, j, _)) = part else { return };
+        let joined = scene.bodies[j].bounds().union(&scene.bodies[i].bounds());
+        let owner = &mut scene.bodies[j];
+        owner.position = (joined.min + joined.max) * 0.5;
+        owner.dimension = joined.max - joined.min;
+        owner.rotation = Quat::IDENTITY;
+        scene.bodies.remove(i);
     }
 }
 
@@ -573,6 +616,51 @@ impl Scene {
 
 #[cfg(test)]
 mod tests {
+    fn char_body(name: &str, at: Vec3, size: f64) -> Body {
+        Body {
+            name: name.into(),
+            kind: ObjectKind::Character,
+            position: at,
+            rotation: Quat::IDENTITY,
+            dimension: Vec3::new(size, size, size),
+            surface: None,
+            emotion: None,
+        }
+    }
+
+    #[test]
+    fn a_name_that_extends_a_characters_is_part_of_it() {
+        let mut s = default_scene();
+        s.bodies.retain(|b| b.kind != ObjectKind::Character);
+        s.bodies
+            .push(char_body("char_hero", Vec3::new(0.0, 1.5, 0.0), 0.2));
+        s.bodies
+            .push(char_body("char_hero_body", Vec3::new(0.0, 0.5, 0.0), 1.0));
+        s.bodies.push(char_body(
+            "char_hero_body_arm",
+            Vec3::new(0.8, 0.6, 0.0),
+            0.2,
+        ));
+        s.bodies
+            .push(char_body("char_heroine", Vec3::new(2.0, 1.0, 0.0), 0.4));
+        s.bodies
+            .push(char_body("char_hero_", Vec3::new(-2.0, 1.0, 0.0), 0.4));
+        join_character_parts(&mut s);
+        let names: Vec<&str> = s.characters().map(|b| b.name.as_str()).collect();
+        // char_heroine does not extend char_hero; "char_hero_" has nothing after the "_".
+        assert_eq!(names, ["char_hero", "char_heroine", "char_hero_"]);
+        let hero = s.characters().next().unwrap().bounds();
+        // The arm (x up to 0.9), the body (y from 0) and the head (y up to 1.6), joined.
+        assert!(
+            (hero.min.y - 0.0).abs() < 1e-12 && (hero.max.y - 1.6).abs() < 1e-12,
+            "{hero:?}"
+        );
+        assert!(
+            (hero.max.x - 0.9).abs() < 1e-12 && (hero.min.x + 0.5).abs() < 1e-12,
+            "{hero:?}"
+        );
+    }
+
     use super::*;
 
     #[test]

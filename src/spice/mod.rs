@@ -481,6 +481,7 @@ impl Planner {
             .map(|(score, idx)| Rig {
                 setup,
                 score,
+                fit: None,
                 lights: lights
                     .iter()
                     .zip(&idx)
@@ -590,6 +591,7 @@ impl Planner {
                 setup: analysis.setup,
                 lights,
                 score,
+                fit: None,
             },
             directions,
         ))
@@ -1089,11 +1091,32 @@ pub fn room_bounds(scene: &Scene, range: f64) -> Aabb {
             lo[a] = all_lo[a] - range;
         }
     }
+    // A wall (a plane thin across an axis) beyond the characters closes the room on that
+    // side, even where another plane (a floor larger than the room) reaches further: a
+    // light behind it could not reach the character (found by the fit: a key placed
+    // behind the default set's right wall, over its wider floor).
+    for p in scene.bodies.iter().filter(|b| b.kind == ObjectKind::Plane) {
+        let b = p.bounds();
+        let (b_lo, b_hi) = (b.min.to_array(), b.max.to_array());
+        for a in 0..3 {
+            if b_hi[a] - b_lo[a] > WALL_THICKNESS {
+                continue;
+            }
+            if b_lo[a] >= c_hi[a] {
+                hi[a] = hi[a].min(b_lo[a]);
+            } else if b_hi[a] <= c_lo[a] {
+                lo[a] = lo[a].max(b_hi[a]);
+            }
+        }
+    }
     Aabb {
         min: Vec3::from_array(lo),
         max: Vec3::from_array(hi),
     }
 }
+
+/// A plane at most this thick across an axis (metres) is a wall across that axis.
+pub const WALL_THICKNESS: f64 = 0.05;
 
 /// Situation (0-100) when the storyboard gives none: crowding from the number of characters
 /// (1: quiet 25, 2: neutral 50, 3-4: crowded 75, 5+: very crowded 100).

@@ -297,6 +297,7 @@ mod tests {
                         setup: Setup::CrossKeys,
                         lights,
                         score: 0.0,
+                        fit: None,
                     },
                 )
             })
@@ -320,6 +321,7 @@ mod tests {
             setup: Setup::CrossKeys,
             lights: names.iter().map(|n| light(n, x)).collect(),
             score: 0.0,
+            fit: None,
         };
         let mut k = vec![
             (0.0, 0, rig(&["key"], 0.0)),

@@ -278,6 +278,9 @@ impl Studio {
             "alternative": request.alternative,
             "alternatives": options,
             "setup": rig.map(|r| setup_text(&r.setup)),
+            // The fit's residuals (docs/placement.md, "The fit"); null when not fitted.
+            "fit": rig.and_then(|r| r.fit),
+            "fitText": rig.and_then(|r| r.fit.as_ref().map(crate::rig::report::fit_line)),
             "lights": lights,
             "gltf": gltf,
             "warnings": planned.warnings,
@@ -505,6 +508,16 @@ fn describe(doc: &Accepted, clip: bool) -> Value {
             "hues": a.colour.hues.iter().map(|h| json!({
                 "degrees": h.degrees, "weight": h.weight
             })).collect::<Vec<_>>(),
+            "width": a.width,
+            "height": a.height,
+            // The light read on the subject (docs/analysis.md): its box in input pixels.
+            "light": a.light.as_ref().map(|l| json!({
+                "theta": l.theta(),
+                "offAxis": l.off_axis(),
+                "keyFillRatio": l.key_fill_ratio,
+                "kelvin": l.kelvin,
+                "subject": {"x": l.subject.x, "y": l.subject.y, "w": l.subject.w, "h": l.subject.h},
+            })),
         })),
     })
 }

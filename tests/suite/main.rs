@@ -47,6 +47,7 @@ mod render {
     mod blender;
     mod bounce;
     mod closed_loop;
+    mod fit;
 }
 
 /// Rig outputs: rig XML, glTF and GLB; the rig in the user's own glTF; its exposure in

@@ -372,6 +372,8 @@ function showRig(answer) {
     .map((l) => `${l.name}: ${Math.round(l.illuminance)} lx`)
     .join(' · ') + (answer.warnings.length ? ` · ${answer.warnings.length} remarks` : '');
   $('rig-info').title = answer.warnings.join('\n');
+  // What the fit to the reference left: the preview render's residuals.
+  $('fit-info').textContent = answer.fitText ? `fit: ${answer.fitText}` : 'not fitted';
 }
 
 $('apply').addEventListener('click', () => {
@@ -530,9 +532,31 @@ async function takeStill(file) {
   }
 }
 
+// The subject the light was read on, outlined over the stencil (its box is in the
+// still's pixels; the picture is scaled, so the box is placed in percent).
+function showSubject(first) {
+  const box = $('subject-box');
+  const light = first && first.light;
+  if (!light || !first.width || !first.height) {
+    box.hidden = true;
+    $('subject-info').textContent = '';
+    return;
+  }
+  const s = light.subject;
+  box.style.left = `${(100 * s.x) / first.width}%`;
+  box.style.top = `${(100 * s.y) / first.height}%`;
+  box.style.width = `${(100 * s.w) / first.width}%`;
+  box.style.height = `${(100 * s.h) / first.height}%`;
+  box.hidden = false;
+  $('subject-info').textContent =
+    `on the subject: θ ${light.theta.toFixed(0)}°, ${light.offAxis.toFixed(0)}° off axis, ` +
+    `ratio ${light.keyFillRatio.toFixed(1)}, ${light.kelvin.toFixed(0)} K`;
+}
+
 async function analyseStill(threshold) {
   const doc = await getJson(api(`/api/stills/${stillId}?threshold=${threshold}`));
   $('stencil').src = doc.stencil;
+  showSubject(doc.first);
   showPending(doc);
   say(`${doc.source}: θ ${doc.first.theta.toFixed(1)}°, ${doc.first.setupText} (${doc.ms.toFixed(0)} ms): click Apply`);
   return doc;

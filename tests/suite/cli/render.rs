@@ -137,6 +137,7 @@ fn a_rigged_gltf_renders_with_its_own_lights() {
     let rigged = run(
         dir.path(),
         &[
+            "--no-fit",
             "--scene",
             &lamp,
             "--from",

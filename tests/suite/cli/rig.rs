@@ -299,12 +299,12 @@ fn custom_decision_fis_grid_spacing_and_range() {
     let dir = tempfile::tempdir().unwrap();
     let fcl = dir.path().join("constant.fcl");
     std::fs::write(&fcl, CONSTANT_DECISION).unwrap();
-    let xml = stdout_of(elum().args(["rig", "--fis-decision"]).arg(&fcl).args([
-        "--range",
-        "2.5",
-        "--grid-spacing",
-        "0.25",
-    ]));
+    let xml = stdout_of(
+        elum()
+            .args(["rig", "--no-fit", "--fis-decision"])
+            .arg(&fcl)
+            .args(["--range", "2.5", "--grid-spacing", "0.25"]),
+    );
     for l in lights(&xml) {
         assert_eq!(attr(&l, "range"), 2.5);
         assert!((attr(&l, "spotAngle") - 40.0).abs() < 1e-9);
@@ -814,8 +814,41 @@ fn tweaks_on_the_command_line_reach_the_rig() {
     let left = stdout_of(elum().args(["rig", "--theta", "180", "--beta", "0.8"]));
     assert!(key(&right, "key").0 > 0.3, "{right}");
     assert!(key(&left, "key").0 < -0.3, "{left}");
-    let tweaked = stdout_of(elum().args([
+    let tweaked = stdout_of(
+        elum().args([
+            "rig",
+            "--scene",
+            &crate::support::fixture("scenes/default-set/default-set-lamp.glb")
+                .display()
+                .to_string(),
+            "--key-fill-ratio",
+            "6",
+            "--key-colour",
+            "#FF8000",
+            "--back-colour",
+            "#0000ff",
+        ]),
+    );
+    // Fitted (the default), the ratio is a goal read on the character: the fill moves
+    // until the preview render reads it, and <Fit ratio> says how near it came. The tweak
+    // is never undone: the fill is well below the key.
+    let (_, k, kc) = key(&tweaked, "key");
+    let (_, f, _) = key(&tweaked, "fill");
+    assert!(k / f > 2.0, "{k} / {f}");
+    let doc = roxmltree::Document::parse(&tweaked).unwrap();
+    let fit = doc
+        .descendants()
+        .find(|n| n.has_tag_name("Fit"))
+        .expect("a <Fit> element");
+    let ratio = attr(&fit, "ratio");
+    assert!(
+        (0.7..=1.4).contains(&ratio),
+        "the render's ratio / 6 = {ratio}"
+    );
+    // The paper's placement alone (--no-fit) sets fill = key ÷ ratio exactly.
+    let placed = stdout_of(elum().args([
         "rig",
+        "--no-fit",
         "--key-fill-ratio",
         "6",
         "--key-colour",
@@ -823,8 +856,9 @@ fn tweaks_on_the_command_line_reach_the_rig() {
         "--back-colour",
         "#0000ff",
     ]));
-    let (_, k, kc) = key(&tweaked, "key");
-    let (_, f, _) = key(&tweaked, "fill");
+    assert!(!placed.contains("<Fit"), "{placed}");
+    let (_, k, _) = key(&placed, "key");
+    let (_, f, _) = key(&placed, "fill");
     assert!((k / f - 6.0).abs() < 1e-6, "{k} / {f}");
     assert_eq!(kc[0], 1.0);
     assert!((kc[1] - 0.215861).abs() < 1e-5, "{kc:?}");

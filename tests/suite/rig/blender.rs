@@ -6,7 +6,8 @@
 //! also alone, unrigged) at 320 × 180 with 16 samples, and a mask of the character in each.
 //!
 //! Checked on the character's pixels: the mean sRGB value is in [0.2, 0.85] with at most 5%
-//! clipped; in the lamp room the rig raises the mean by at least 1.2× over the lamp alone;
+//! clipped; in the lamp room the rig (fitted, the default) leads the character's shading:
+//! its key side over its fill side is at least 2× what the lamp alone gives there;
 //! in the two rooms the key side of the character is brighter than the fill side (measured
 //! on the scene-linear EXR, and printed beside the key/fill ratio asked for).
 
@@ -169,10 +170,13 @@ fn rigs_render_well_exposed_in_blender_at_its_defaults() {
         );
         assert!(m.clipped <= 0.05, "{}: {} clipped", c.name, m.clipped);
     }
-    let raise = m[2].mean_srgb / m[3].mean_srgb;
+    // The fit matches the reference's brightness (it may lower the lamp), so the rig
+    // need not raise the room; it must lead the character's shading: the key side over
+    // the fill side at least twice what the lamp alone gives on the same sides.
+    let lead = m[2].key_over_fill / m[3].key_over_fill;
     assert!(
-        raise >= 1.2,
-        "the rig raises the lamp room only {raise:.2}x"
+        lead >= 2.0,
+        "the rig turns the lamp room's shading only {lead:.2}x"
     );
     for (c, m) in cases.iter().zip(&m).skip(1).take(2) {
         assert!(

@@ -66,6 +66,18 @@ fn three_point(scene: &Scene, shift: f64) -> Rig {
             back,
         ],
         score: 0.125 + shift,
+        // The fit's residuals, asymmetric, one of them absent: written and read back.
+        fit: Some(rig::RigFit {
+            steps: 3,
+            direction: Some(12.5 + shift),
+            off_axis: Some(4.25),
+            ratio: None,
+            ev: Some(-0.375),
+            colour: Some(2.5),
+            exposure: 0.0625,
+            scene_lights: Some(0.5),
+            millis: 312.5,
+        }),
     }
 }
 
@@ -145,6 +157,9 @@ fn rig_xml_round_trips_alternatives_and_tracks() {
                         y.score
                     );
                     assert_lights_equal(&x.lights, &y.lights, 1e-9);
+                    // (The wall time stays out of files: the same input, the same file.)
+                    let timeless = x.fit.map(|f| rig::RigFit { millis: 0.0, ..f });
+                    assert_eq!(timeless, y.fit, "the <Fit> residuals read back as written");
                 }
             }
             (RigContent::Track(a), RigContent::Track(b)) => {
@@ -484,7 +499,13 @@ fn table16_lists_each_added_light() {
     let d = doc(RigContent::Alternatives(vec![three_point(&s, 0.0)]));
     let t = rig::report::table16(&d);
     let lines: Vec<&str> = t.lines().collect();
-    assert_eq!(lines.len(), 2 + 3, "{t}");
+    // Two header lines, three lights, then the fit's residuals in words.
+    assert_eq!(lines.len(), 2 + 3 + 1, "{t}");
+    assert!(
+        lines[5].contains("fit: direction 12.5 deg, off axis 4.2 deg, -0.38 EV, colour 2.5 deg")
+            && lines[5].contains("scene lights x0.500"),
+        "{t}"
+    );
     assert!(lines[1].contains("Spot Angle") && lines[1].contains("Intensity"));
     // Key at internal (-1.2, 1.9, 0.4): Unity (-1.200, 1.900, -0.400).
     assert!(

@@ -60,6 +60,7 @@ fn drop_marked(obj: &mut serde_json::Map<String, Value>, key: &str) -> usize {
 
 /// The document with the rig removed, by the documented markers.
 fn strip_rig(mut doc: Value) -> Value {
+    restore_user_levels(&mut doc);
     let obj = doc.as_object_mut().unwrap();
     let nodes = drop_marked(obj, "nodes");
     drop_marked(obj, "scenes");
@@ -118,6 +119,29 @@ fn strip_rig(mut doc: Value) -> Value {
     doc
 }
 
+/// The user's light levels as `asset.extras.elumination.userLightIntensities` keeps them
+/// (the fit scales the user's lights by one shared factor; docs/rig.md), put back: a
+/// `null` was no `intensity` at all (glTF's default 1).
+fn restore_user_levels(doc: &mut Value) {
+    let Some(levels) = doc["asset"]["extras"]["elumination"]["userLightIntensities"]
+        .as_array()
+        .cloned()
+    else {
+        return;
+    };
+    let lights = doc["extensions"]["KHR_lights_punctual"]["lights"]
+        .as_array_mut()
+        .expect("levels kept for lights that exist");
+    for (l, old) in lights.iter_mut().zip(levels) {
+        let o = l.as_object_mut().unwrap();
+        if old.is_null() {
+            o.remove("intensity");
+        } else {
+            o.insert("intensity".into(), old);
+        }
+    }
+}
+
 fn lit(scene: &Path, alternatives: usize, format: RigFormat) -> Vec<u8> {
     let loaded = load_scene(Some(scene)).unwrap();
     let lighting = analyse(&Reference::Default, &AnalyseOptions::default())
@@ -170,11 +194,32 @@ fn a_blender_glb_comes_back_whole_and_equals_the_input_without_the_rig() {
         .map(|l| l["extras"]["role"].as_str().unwrap())
         .collect();
     assert_eq!(roles, ["key", "fill", "back"]);
-    // The user's lamp is still light 0, and the meshes, textures and materials are all
-    // there with their indices.
+    // The user's lamp is still light 0, at the fit's shared factor of its level (which
+    // the rig reports; its own level is kept in the extras), and the meshes, textures and
+    // materials are all there with their indices.
+    let lamp = &doc["extensions"]["KHR_lights_punctual"]["lights"][0];
+    let own = &original["extensions"]["KHR_lights_punctual"]["lights"][0];
+    assert_eq!(lamp["name"], own["name"]);
+    let kept = doc["asset"]["extras"]["elumination"]["userLightIntensities"][0].clone();
+    assert_eq!(kept, own["intensity"], "the lamp's own level is kept");
+    let factor = doc["nodes"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|n| n["name"] == "elumination_rig")
+        .map(|n| n["extras"]["elumination"]["fit"]["sceneLights"].as_f64())
+        .expect("the rig group");
+    let factor = factor.expect("the fit reports its factor on the scene's lights");
+    let scaled = lamp["intensity"].as_f64().unwrap();
+    assert!(
+        (scaled - factor * own["intensity"].as_f64().unwrap()).abs() <= 1e-9 * scaled.abs(),
+        "{scaled} = {factor} x the lamp's own level"
+    );
+    let mut restored = doc.clone();
+    restore_user_levels(&mut restored);
     assert_eq!(
-        doc["extensions"]["KHR_lights_punctual"]["lights"][0],
-        original["extensions"]["KHR_lights_punctual"]["lights"][0]
+        restored["extensions"]["KHR_lights_punctual"]["lights"][0],
+        *own
     );
     for key in [
         "meshes",
@@ -331,7 +376,19 @@ fn a_track_animates_the_rig_inside_the_users_file() {
 
 #[test]
 fn rig_lights_are_physical_candela_for_their_illuminance() {
-    let out = lit(&fixture("scenes/blender/room.glb"), 1, RigFormat::Glb);
+    // The paper's placement alone: the fill delivers the key's lux ÷ the ratio exactly
+    // (the fit would move it to a ratio read on the character).
+    let scene = fixture("scenes/blender/room.glb");
+    let loaded = load_scene(Some(&scene)).unwrap();
+    let lighting = analyse(&Reference::Default, &AnalyseOptions::default())
+        .unwrap()
+        .lighting;
+    let options = LightOptions {
+        fit: None,
+        ..LightOptions::default()
+    };
+    let placed = light_scene(&loaded, &lighting, "builtin:default-still", &options).unwrap();
+    let out = write_rig(&placed.document, &loaded, RigFormat::Glb).unwrap();
     let (doc, _) = glb_parts(&out);
     let defs = doc["extensions"]["KHR_lights_punctual"]["lights"]
         .as_array()

@@ -165,6 +165,7 @@ fn left_stays_left_in_every_format() {
                 mk("fill", Role::Fill, "lgt_right"),
             ],
             score: 0.0,
+            fit: None,
         }]),
     };
     let rig_xml = rig::xml::write(&d);

@@ -100,6 +100,7 @@ fn corrupted_rig_xml_never_panics() {
         setup: elumination::protocol::Setup::CrossKeys,
         lights: vec![light],
         score: 0.5,
+        fit: None,
     };
     let doc = rig::RigDocument {
         scene: "s".into(),

@@ -1,0 +1,842 @@
+//! Stage "fit" (issue 19): SAIL's runtime adaptation, with our own renderer. After SPICE
+//! places a rig, preview renders of the user's scene from its camera are read by the
+//! analyser's own light reading (stages 10-12, [`crate::analysis::light_on_linear`]) on the
+//! character, and the rig is moved until the render reads like the reference
+//! (`docs/placement.md`, "The fit").
+//!
+//! What is fitted, and how (each against the reference's reading, the **goal**, which the
+//! tweaks have already changed: a tweak is a goal, never a parameter the fit then undoes):
+//!
+//! * **Direction.** The key's direction is the planner's input: the fit re-plans the rig
+//!   from a *control* direction (so SPICE's rules hold at every step: lights out of frame,
+//!   outside geometry, aimed at the character) and turns the control by the residual
+//!   between the goal's image-plane angle and off-axis angle and the render's.
+//! * **Levels and colours** need no new render: light adds linearly, so each rig light is
+//!   rendered once alone, in white, and every try is a weighted sum of those frames, tone
+//!   mapped as `elum render` maps them (EV 0, ACES) and read again.
+//!   * the exposure: one gain on every rig light so that the frame's mean linear
+//!     luminance is the reference's (solved by bisection);
+//!   * the key/fill ratio: the fill's level, then, when the fill is already out and the
+//!     render is still too flat, the back light's and (with [`SceneLights::Fit`]) the
+//!     scene's own lights';
+//!   * the colours: one correction on the rig's colours (all but those a tweak fixed) so
+//!     that the render's light colour (grey-edge, as read on the reference) is the goal's.
+//!
+//! Units: directions in the analyser's camera coordinates (x right, y up, z towards the
+//! viewer); angles in degrees; levels as factors on the placed rig's lux; EV as log2.
+
+use std::time::Instant;
+
+use crate::analysis::{self, SubjectSpec};
+use crate::protocol::{Analysis, Setup, SubjectLight};
+use crate::render::{self, Camera, Light, RenderOptions, RenderScene, ToneMapping};
+use crate::rig::{Rig, RigFit, Role};
+
+pub mod track;
+
+/// What the fit does with the scene's own lights.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum SceneLights {
+    /// Scale them by one shared factor with the rig (the exposure), and lower them when
+    /// they alone keep the character flatter than the reference.
+    #[default]
+    Fit,
+    /// Leave them as they are.
+    Keep,
+    /// Turn them off (factor 0).
+    Off,
+}
+
+impl SceneLights {
+    /// `fit`, `keep` or `off`.
+    pub fn parse(s: &str) -> Option<SceneLights> {
+        match s {
+            "fit" => Some(SceneLights::Fit),
+            "keep" => Some(SceneLights::Keep),
+            "off" => Some(SceneLights::Off),
+            _ => None,
+        }
+    }
+}
+
+/// Colours a tweak fixed (linear RGB): the fit keeps them.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct FixedColours {
+    pub key: Option<[f64; 3]>,
+    pub fill: Option<[f64; 3]>,
+    pub back: Option<[f64; 3]>,
+}
+
+impl FixedColours {
+    fn of(&self, role: Role) -> Option<[f64; 3]> {
+        match role {
+            Role::Key | Role::CrossKey => self.key,
+            Role::Fill => self.fill,
+            Role::Back => self.back,
+            Role::Additional => None,
+        }
+    }
+}
+
+/// How the fit runs.
+#[derive(Debug, Clone, PartialEq)]
+pub struct FitOptions {
+    /// Preview size in pixels (the scene camera's view; default 192 × 108).
+    pub width: u32,
+    pub height: u32,
+    /// The most direction steps (re-placements) for a still (default 4). A count, not a
+    /// clock: the same input gives the same rig on any machine.
+    pub iterations: u32,
+    pub scene_lights: SceneLights,
+    pub fixed: FixedColours,
+}
+
+impl Default for FitOptions {
+    fn default() -> Self {
+        FitOptions {
+            width: 192,
+            height: 108,
+            iterations: 4,
+            scene_lights: SceneLights::Fit,
+            fixed: FixedColours::default(),
+        }
+    }
+}
+
+/// What went wrong; the caller names the scene.
+#[derive(Debug, thiserror::Error)]
+pub enum FitError {
+    #[error("{0}")]
+    Render(#[from] render::RenderError),
+    #[error("{0}")]
+    Placement(#[from] crate::spice::SpiceError),
+    #[error("{0}")]
+    Analysis(#[from] analysis::AnalysisError),
+}
+
+/// The reference's light as the fit aims at it; `None` where the reading is too unsure to
+/// aim at (the placement's own rule stays).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Goal {
+    /// Unit vector towards the key, camera coordinates.
+    pub direction: Option<[f64; 3]>,
+    /// Lit side over shadow side on the subject (three-point only).
+    pub ratio: Option<f64>,
+    /// log2 of the frame's mean linear luminance over 0.18.
+    pub frame_ev: Option<f64>,
+    /// The light's colour, linear RGB.
+    pub rgb: Option<[f64; 3]>,
+}
+
+/// Below this colour confidence the reference's light colour is not aimed at.
+pub const MIN_COLOUR_CONFIDENCE: f64 = 0.1;
+
+impl Goal {
+    /// The goal an analysis (tweaks applied) sets.
+    pub fn of(analysis: &Analysis) -> Goal {
+        let Some(l) = &analysis.light else {
+            return Goal {
+                direction: None,
+                ratio: None,
+                frame_ev: None,
+                rgb: None,
+            };
+        };
+        let finite3 = |v: [f64; 3]| v.iter().all(|c| c.is_finite());
+        let direction = ((!l.fallback || analysis.direction.dominant) && finite3(l.direction))
+            .then_some(l.direction);
+        let ratio = match analysis.setup {
+            Setup::ThreePoint { .. }
+                if l.confidence.key_fill_ratio >= crate::spice::shaping::MIN_RATIO_CONFIDENCE
+                    && l.key_fill_ratio.is_finite() =>
+            {
+                Some(l.key_fill_ratio.max(1.0))
+            }
+            _ => None,
+        };
+        Goal {
+            direction,
+            ratio,
+            frame_ev: l.frame_level_ev.is_finite().then_some(l.frame_level_ev),
+            rgb: (finite3(l.rgb) && l.confidence.colour >= MIN_COLOUR_CONFIDENCE).then_some(l.rgb),
+        }
+    }
+}
+
+/// The levels and colours the fit sets on a placed rig: factors on SPICE's levels.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Levels {
+    /// On every rig light (the exposure).
+    pub gain: f64,
+    /// On the fill, beside the gain.
+    pub fill: f64,
+    /// On the back light, beside the gain.
+    pub back: f64,
+    /// On the scene's own lights (beside the gain with [`SceneLights::Fit`]).
+    pub scene: f64,
+    /// On the rig's colours (each channel; the largest channel of each light stays 1).
+    pub colour: [f64; 3],
+}
+
+impl Default for Levels {
+    fn default() -> Self {
+        Levels {
+            gain: 1.0,
+            fill: 1.0,
+            back: 1.0,
+            scene: 1.0,
+            colour: [1.0; 3],
+        }
+    }
+}
+
+/// The fitted rig's lights with `levels` applied.
+pub fn apply(rig: &Rig, levels: &Levels, fixed: &FixedColours) -> Rig {
+    let mut out = rig.clone();
+    for l in &mut out.lights {
+        let g = levels.gain * role_factor(l.role, levels);
+        l.illuminance *= g;
+        l.intensity *= g;
+        l.colour = match fixed.of(l.role) {
+            Some(c) => c,
+            None => normalise([
+                l.colour[0] * levels.colour[0],
+                l.colour[1] * levels.colour[1],
+                l.colour[2] * levels.colour[2],
+            ]),
+        };
+    }
+    out
+}
+
+fn role_factor(role: Role, levels: &Levels) -> f64 {
+    match role {
+        Role::Fill => levels.fill,
+        Role::Back => levels.back,
+        _ => 1.0,
+    }
+}
+
+fn normalise(c: [f64; 3]) -> [f64; 3] {
+    crate::spice::shaping::normalise(c)
+}
+
+/// The scene, camera and character mask the previews share: made once per scene.
+#[derive(Debug, Clone)]
+pub struct Preview {
+    scene: RenderScene,
+    camera: Camera,
+    options: RenderOptions,
+    /// The character's pixels (the subject the render is read on).
+    subject: SubjectSpec,
+    /// Index of each subject pixel, for level sums.
+    subject_pixels: Vec<usize>,
+    /// The scene's own lights alone, in linear cd/m² (`None` without lights).
+    scene_frame: Option<Vec<[f32; 3]>>,
+    tone: ToneMapping,
+}
+
+impl Preview {
+    /// Prepare previews of `scene` (its own lights in place, no rig) through its active
+    /// camera, read on the pixels whose first hit lies inside `character` (world bounds,
+    /// metres). `None` when the character covers fewer than 12 preview pixels.
+    pub fn new(
+        scene: &RenderScene,
+        character: ([f32; 3], [f32; 3]),
+        options: &FitOptions,
+    ) -> Result<Option<Preview>, FitError> {
+        let render_options = RenderOptions {
+            width: options.width,
+            height: options.height,
+            samples: 1,
+            adaptive: false,
+            shadows: true,
+            soft_shadow_radius: 0.0,
+            bounces: 0,
+            ..RenderOptions::default()
+        };
+        let camera = render::choose_camera(scene, &render_options)?;
+        let hits = render::hit_points(scene, &camera, options.width, options.height)?;
+        let (lo, hi) = character;
+        let pad: Vec<f32> = (0..3)
+            .map(|i| 0.02 * (hi[i] - lo[i]).abs() + 1e-3)
+            .collect();
+        let mask: Vec<bool> = hits
+            .iter()
+            .map(|h| {
+                h.is_some_and(|p| (0..3).all(|i| p[i] >= lo[i] - pad[i] && p[i] <= hi[i] + pad[i]))
+            })
+            .collect();
+        let subject_pixels: Vec<usize> = (0..mask.len()).filter(|&i| mask[i]).collect();
+        if subject_pixels.len() < 12 {
+            return Ok(None);
+        }
+        let mut unlit = scene.clone();
+        let own = std::mem::take(&mut unlit.lights);
+        let scene_frame = if own.is_empty() {
+            None
+        } else {
+            let mut s = unlit.clone();
+            s.lights = own;
+            Some(
+                render::render_with_camera(&s, &camera, &render_options)?
+                    .pixels()
+                    .to_vec(),
+            )
+        };
+        Ok(Some(Preview {
+            scene: unlit,
+            camera,
+            options: render_options,
+            subject: SubjectSpec::Mask {
+                width: options.width,
+                height: options.height,
+                pixels: std::sync::Arc::new(mask),
+            },
+            subject_pixels,
+            scene_frame,
+            tone: ToneMapping::default(),
+        }))
+    }
+
+    /// Whether the scene has lights of its own.
+    pub fn has_scene_lights(&self) -> bool {
+        self.scene_frame.is_some()
+    }
+
+    /// Each light of `rig` rendered alone, in white (linear cd/m²).
+    fn basis(&self, rig: &Rig) -> Result<Vec<Basis>, FitError> {
+        let lights = crate::movie::lights_for(&[], rig);
+        let mut out = Vec::with_capacity(lights.len());
+        for (light, rl) in lights.into_iter().zip(&rig.lights) {
+            let mut s = self.scene.clone();
+            s.lights = vec![Light {
+                colour: [1.0; 3],
+                ..light
+            }];
+            let frame = render::render_with_camera(&s, &self.camera, &self.options)?;
+            out.push(Basis {
+                role: rl.role,
+                colour: rl.colour,
+                pixels: frame.pixels().to_vec(),
+            });
+        }
+        Ok(out)
+    }
+}
+
+/// One rig light's frame, in white, and its placed colour.
+#[derive(Debug, Clone)]
+struct Basis {
+    role: Role,
+    colour: [f64; 3],
+    pixels: Vec<[f32; 3]>,
+}
+
+/// The linear frame (cd/m²) of `basis` under `levels`: the rig part and the scene part.
+fn compose(
+    preview: &Preview,
+    basis: &[Basis],
+    levels: &Levels,
+    fixed: &FixedColours,
+    mode: SceneLights,
+) -> (Vec<[f32; 3]>, Vec<[f32; 3]>) {
+    let n = preview.options.width as usize * preview.options.height as usize;
+    let mut rig = vec![[0.0f32; 3]; n];
+    for b in basis {
+        let g = levels.gain * role_factor(b.role, levels);
+        let c = match fixed.of(b.role) {
+            Some(c) => c,
+            None => normalise([
+                b.colour[0] * levels.colour[0],
+                b.colour[1] * levels.colour[1],
+                b.colour[2] * levels.colour[2],
+            ]),
+        };
+        let w = c.map(|v| (v * g) as f32);
+        for (o, p) in rig.iter_mut().zip(&b.pixels) {
+            for k in 0..3 {
+                o[k] += w[k] * p[k];
+            }
+        }
+    }
+    let scene_factor = scene_factor(levels, mode) as f32;
+    let scene = match &preview.scene_frame {
+        Some(f) if scene_factor > 0.0 => f.iter().map(|p| p.map(|v| v * scene_factor)).collect(),
+        _ => vec![[0.0f32; 3]; n],
+    };
+    (rig, scene)
+}
+
+/// The factor on the scene's own lights that `levels` set in `mode`.
+pub fn scene_factor(levels: &Levels, mode: SceneLights) -> f64 {
+    match mode {
+        SceneLights::Fit => levels.gain * levels.scene,
+        SceneLights::Keep => 1.0,
+        SceneLights::Off => 0.0,
+    }
+}
+
+/// Rig + scene, exposed and tone mapped as `elum render` writes a PNG, in display-linear
+/// values (what the PNG decodes to).
+fn picture(preview: &Preview, rig: &[[f32; 3]], scene: &[[f32; 3]]) -> Vec<f32> {
+    let s = preview.tone.scale();
+    let curve = preview.tone.curve;
+    let mut out = Vec::with_capacity(rig.len() * 3);
+    for (a, b) in rig.iter().zip(scene) {
+        for k in 0..3 {
+            out.push(curve.apply((a[k] + b[k]) * s));
+        }
+    }
+    out
+}
+
+fn mean_luminance(picture: &[f32]) -> f64 {
+    let n = picture.len() / 3;
+    let sum: f64 = picture
+        .chunks_exact(3)
+        .map(|p| 0.2126 * p[0] as f64 + 0.7152 * p[1] as f64 + 0.0722 * p[2] as f64)
+        .sum();
+    sum / n.max(1) as f64
+}
+
+/// The frame's EV as the analyser states it: log2(mean linear luminance / 0.18).
+fn frame_ev(picture: &[f32]) -> f64 {
+    (mean_luminance(picture).max(1e-9) / 0.18).log2()
+}
+
+/// Solve the gain for the goal's frame EV (bisection on log2 of the gain; the picture's
+/// luminance only grows with it). Without a goal the gain stays.
+fn solve_gain(
+    preview: &Preview,
+    basis: &[Basis],
+    levels: &mut Levels,
+    fixed: &FixedColours,
+    mode: SceneLights,
+    goal_ev: Option<f64>,
+) {
+    let Some(goal) = goal_ev else { return };
+    let ev_at = |gain: f64| {
+        let l = Levels { gain, ..*levels };
+        let (r, s) = compose(preview, basis, &l, fixed, mode);
+        frame_ev(&picture(preview, &r, &s))
+    };
+    let (mut lo, mut hi) = (-16.0f64, 16.0f64);
+    if ev_at(hi.exp2()) < goal {
+        levels.gain = hi.exp2();
+        return;
+    }
+    if ev_at(lo.exp2()) > goal {
+        levels.gain = lo.exp2();
+        return;
+    }
+    for _ in 0..24 {
+        let mid = 0.5 * (lo + hi);
+        if ev_at(mid.exp2()) < goal {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    levels.gain = (0.5 * (lo + hi)).exp2();
+}
+
+/// What one render reads.
+#[derive(Debug, Clone)]
+pub struct Reading {
+    pub light: SubjectLight,
+    pub frame_ev: f64,
+    /// Mean linear luminance on the character: the rig's part and the scene lights' part
+    /// (cd/m², before exposure).
+    pub rig_on_subject: f64,
+    pub scene_on_subject: f64,
+}
+
+fn read(
+    preview: &Preview,
+    basis: &[Basis],
+    levels: &Levels,
+    fixed: &FixedColours,
+    mode: SceneLights,
+) -> Result<Reading, FitError> {
+    let (r, s) = compose(preview, basis, levels, fixed, mode);
+    let pic = picture(preview, &r, &s);
+    let light = analysis::light_on_linear(
+        &pic,
+        preview.options.width,
+        preview.options.height,
+        &preview.subject,
+    )?;
+    let y = |p: &[f32; 3]| 0.2126 * p[0] as f64 + 0.7152 * p[1] as f64 + 0.0722 * p[2] as f64;
+    let n = preview.subject_pixels.len().max(1) as f64;
+    let rig_on_subject = preview
+        .subject_pixels
+        .iter()
+        .map(|&i| y(&r[i]))
+        .sum::<f64>()
+        / n;
+    let scene_on_subject = preview
+        .subject_pixels
+        .iter()
+        .map(|&i| y(&s[i]))
+        .sum::<f64>()
+        / n;
+    Ok(Reading {
+        light,
+        frame_ev: frame_ev(&pic),
+        rig_on_subject,
+        scene_on_subject,
+    })
+}
+
+/// Below this direction confidence a render's reading does not steer the key.
+pub const MIN_READ_CONFIDENCE: f64 = 0.2;
+
+/// Bounds of the level factors.
+/// The fill moves at most 8 times either way: beyond that the back light and the scene's
+/// lights take over (a ratio read on a flat face says little past it).
+const FILL_RANGE: (f64, f64) = (0.125, 8.0);
+const BACK_MIN: f64 = 0.05;
+const SCENE_MIN: f64 = 0.02;
+/// Level steps per placement.
+const LEVEL_STEPS: usize = 12;
+
+/// Fit the levels and colours of one placed rig (no new render after its basis).
+fn fit_levels(
+    preview: &Preview,
+    basis: &[Basis],
+    goal: &Goal,
+    start: Levels,
+    options: &FitOptions,
+    steps: usize,
+) -> Result<(Levels, Reading), FitError> {
+    let fixed = &options.fixed;
+    let mode = options.scene_lights;
+    let has_fill = basis.iter().any(|b| b.role == Role::Fill);
+    let mut levels = start;
+    solve_gain(preview, basis, &mut levels, fixed, mode, goal.frame_ev);
+    let mut reading = read(preview, basis, &levels, fixed, mode)?;
+    let first_ratio = Some(reading.light.key_fill_ratio).filter(|r| r.is_finite());
+    // SPICE's rule, measured: the scene's own lights put at most 1 / KEY_OVER_EXISTING of
+    // the rig's light on the character, so the key leads its side (fit mode only).
+    let most = reading.rig_on_subject / crate::units::KEY_OVER_EXISTING;
+    if mode == SceneLights::Fit && reading.scene_on_subject > most * 1.05 {
+        levels.scene *= (most / reading.scene_on_subject).max(SCENE_MIN);
+        solve_gain(preview, basis, &mut levels, fixed, mode, goal.frame_ev);
+        reading = read(preview, basis, &levels, fixed, mode)?;
+    }
+    let base = levels;
+    let has_fill = has_fill && goal.ratio.is_some();
+    level_steps(
+        preview,
+        basis,
+        goal,
+        &mut levels,
+        &mut reading,
+        options,
+        steps,
+        has_fill,
+    )?;
+    // A ratio the character's shading does not follow (flat faces: both quarters on one
+    // face) is not chased: when the levels brought the reading less than a quarter of the
+    // way to the goal, they go back to where they started (the colours are fitted again)
+    // and the residual says so.
+    if let (Some(goal_ratio), Some(first)) = (goal.ratio, first_ratio) {
+        let got = reading.light.key_fill_ratio;
+        let before = (first / goal_ratio).ln().abs();
+        let after = (got / goal_ratio).ln().abs();
+        let moved = (levels.fill, levels.back, levels.scene) != (base.fill, base.back, base.scene);
+        if moved && got.is_finite() && before > 0.05 && after > 0.75 * before {
+            levels.fill = base.fill;
+            levels.back = base.back;
+            levels.scene = base.scene;
+            solve_gain(preview, basis, &mut levels, fixed, mode, goal.frame_ev);
+            reading = read(preview, basis, &levels, fixed, mode)?;
+            level_steps(
+                preview,
+                basis,
+                goal,
+                &mut levels,
+                &mut reading,
+                options,
+                steps,
+                false,
+            )?;
+        }
+    }
+    Ok((levels, reading))
+}
+
+/// Colour (and, with `ratio`, key/fill ratio) steps, each followed by the exposure.
+#[allow(clippy::too_many_arguments)]
+fn level_steps(
+    preview: &Preview,
+    basis: &[Basis],
+    goal: &Goal,
+    levels: &mut Levels,
+    reading: &mut Reading,
+    options: &FitOptions,
+    steps: usize,
+    ratio: bool,
+) -> Result<(), FitError> {
+    let (fixed, mode) = (&options.fixed, options.scene_lights);
+    for _ in 0..steps {
+        let mut changed = false;
+        if let Some(goal_rgb) = goal.rgb {
+            let got = reading.light.rgb;
+            if got.iter().all(|c| *c > 1e-6) {
+                let before = levels.colour;
+                let mut c = [0.0; 3];
+                for k in 0..3 {
+                    c[k] = before[k] * (goal_rgb[k] / got[k]).clamp(0.5, 2.0);
+                }
+                levels.colour = normalise(c);
+                changed |= crate::kelvin::recovery_angle(goal_rgb, got) > 0.5;
+            }
+        }
+        if let (Some(goal_ratio), true) = (goal.ratio, ratio) {
+            let got = reading.light.key_fill_ratio;
+            if got.is_finite() && got >= 1.0 {
+                let q = (got / goal_ratio).clamp(0.25, 4.0);
+                if q.ln().abs() > 0.05 {
+                    changed = true;
+                    step_ratio(levels, q * q, mode, preview.has_scene_lights());
+                }
+            }
+        }
+        if !changed {
+            break;
+        }
+        solve_gain(preview, basis, levels, fixed, mode, goal.frame_ev);
+        *reading = read(preview, basis, levels, fixed, mode)?;
+    }
+    Ok(())
+}
+
+/// One ratio step: `q` is read / goal. Too flat (q < 1): less fill, then (the fill nearly
+/// out) less back light, then fewer scene lights (fit mode). Too hard: the reverse order.
+fn step_ratio(levels: &mut Levels, q: f64, mode: SceneLights, scene_lights: bool) {
+    let scene_free = mode == SceneLights::Fit && scene_lights;
+    if q < 1.0 {
+        if levels.fill > FILL_RANGE.0 * 1.01 {
+            levels.fill = (levels.fill * q).max(FILL_RANGE.0);
+        } else if levels.back > BACK_MIN * 1.01 {
+            levels.back = (levels.back * q).max(BACK_MIN);
+        } else if scene_free {
+            levels.scene = (levels.scene * q).max(SCENE_MIN);
+        }
+    } else if scene_free && levels.scene < 1.0 {
+        levels.scene = (levels.scene * q).min(1.0);
+    } else if levels.back < 1.0 {
+        levels.back = (levels.back * q).min(1.0);
+    } else {
+        levels.fill = (levels.fill * q).min(FILL_RANGE.1);
+    }
+}
+
+/// The image-plane angle (degrees) and the angle off the view axis of a direction.
+fn angles(d: [f64; 3]) -> (f64, f64) {
+    let image = (d[0] * d[0] + d[1] * d[1]).sqrt();
+    (
+        d[1].atan2(d[0]).to_degrees(),
+        image.atan2(d[2]).to_degrees(),
+    )
+}
+
+fn from_angles(theta: f64, off_axis: f64) -> [f64; 3] {
+    let (st, ct) = theta.to_radians().sin_cos();
+    let (so, co) = off_axis.to_radians().sin_cos();
+    [so * ct, so * st, co]
+}
+
+/// The signed difference `a − b` of two angles, in (−180, 180].
+pub fn wrap(a: f64) -> f64 {
+    let r = a.rem_euclid(360.0);
+    if r > 180.0 {
+        r - 360.0
+    } else {
+        r
+    }
+}
+
+/// Smallest and largest control off-axis angles (degrees): the placement keeps the key at
+/// least [`crate::spice::shaping::MIN_KEY_YAW`] off the lens axis anyway.
+const OFF_AXIS_RANGE: (f64, f64) = (crate::spice::shaping::MIN_KEY_YAW, 170.0);
+
+/// The next control direction from the goal and the render's reading.
+fn steer(control: [f64; 3], goal: [f64; 3], got: [f64; 3], confidence: f64) -> [f64; 3] {
+    let (ct, ca) = angles(control);
+    let (gt, ga) = angles(goal);
+    let (rt, ra) = angles(got);
+    // θ says little of a near-frontal reading: turn by it in proportion to how far round.
+    let weight = (ra.to_radians().sin() / 0.5).clamp(0.0, 1.0) * confidence.clamp(0.3, 1.0);
+    let t = ct + weight * wrap(gt - rt);
+    let a = (ca + 0.8 * (ga - ra)).clamp(OFF_AXIS_RANGE.0, OFF_AXIS_RANGE.1);
+    from_angles(t, a)
+}
+
+/// The residuals of a reading against the goal (`None` where the goal has no value).
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Residuals {
+    direction: Option<f64>,
+    off_axis: Option<f64>,
+    ratio: Option<f64>,
+    ev: Option<f64>,
+    colour: Option<f64>,
+}
+
+fn residuals(goal: &Goal, reading: &Reading) -> Residuals {
+    let (rt, ra) = angles(reading.light.direction);
+    let dir = goal.direction.map(|g| {
+        let (gt, ga) = angles(g);
+        (wrap(gt - rt).abs(), (ga - ra).abs())
+    });
+    Residuals {
+        direction: dir.map(|d| d.0),
+        off_axis: dir.map(|d| d.1),
+        ratio: goal.ratio.map(|g| reading.light.key_fill_ratio / g),
+        ev: goal.frame_ev.map(|g| reading.frame_ev - g),
+        colour: goal
+            .rgb
+            .map(|g| crate::kelvin::recovery_angle(g, reading.light.rgb)),
+    }
+}
+
+/// A placement function: the ranked rigs for an analysis.
+pub type Place<'a> = dyn Fn(&Analysis) -> Result<Vec<Rig>, crate::spice::SpiceError> + 'a;
+
+/// The analysis the planner is given for a control direction.
+pub fn controlled(analysis: &Analysis, direction: [f64; 3]) -> Analysis {
+    let mut a = analysis.clone();
+    if let Some(l) = a.light.as_mut() {
+        l.direction = direction;
+        l.confidence.direction = l.confidence.direction.max(1.0);
+        l.fallback = false;
+    }
+    a
+}
+
+/// A fitted still: the ranked rigs (each with its [`RigFit`]) and remarks.
+#[derive(Debug, Clone)]
+pub struct Fitted {
+    pub rigs: Vec<Rig>,
+    pub warnings: Vec<String>,
+}
+
+/// Fit a still's rigs: the best one by re-placement (direction) and levels, the other
+/// alternatives placed from the same control with the same levels, each read once.
+pub fn fit_still(
+    preview: &Preview,
+    analysis: &Analysis,
+    place: &Place<'_>,
+    options: &FitOptions,
+) -> Result<Fitted, FitError> {
+    let started = Instant::now();
+    let goal = Goal::of(analysis);
+    let mut control = goal.direction;
+    let mut levels = Levels::default();
+    // The placement with the smallest direction cost so far: (cost, rigs, levels, reading).
+    let mut best: Option<(f64, Vec<Rig>, Levels, Reading)> = None;
+    let mut steps = 0u32;
+    loop {
+        let planned = match control {
+            Some(c) => place(&controlled(analysis, c))?,
+            None => place(analysis)?,
+        };
+        let Some(first) = planned.first() else { break };
+        let basis = preview.basis(first)?;
+        let (l, reading) = fit_levels(preview, &basis, &goal, levels, options, LEVEL_STEPS)?;
+        levels = l;
+        steps += 1;
+        let r = residuals(&goal, &reading);
+        let (dir_res, off_res) = (r.direction, r.off_axis);
+        let cost = dir_res.unwrap_or(0.0) + 0.5 * off_res.unwrap_or(0.0);
+        if best.as_ref().is_none_or(|b| cost < b.0) {
+            best = Some((cost, planned.clone(), levels, reading.clone()));
+        }
+        let (Some(goal_dir), Some(c)) = (goal.direction, control) else {
+            break;
+        };
+        if steps >= options.iterations
+            || reading.light.confidence.direction < MIN_READ_CONFIDENCE
+            || dir_res.unwrap_or(0.0) < 4.0 && off_res.unwrap_or(0.0) < 8.0
+        {
+            break;
+        }
+        control = Some(steer(
+            c,
+            goal_dir,
+            reading.light.direction,
+            reading.light.confidence.direction,
+        ));
+    }
+    let Some((_, planned, levels, reading)) = best else {
+        return Ok(Fitted {
+            rigs: place(analysis)?,
+            warnings: Vec::new(),
+        });
+    };
+    let mut warnings = Vec::new();
+    let mut rigs = Vec::with_capacity(planned.len());
+    for (i, rig) in planned.iter().enumerate() {
+        let reading = if i == 0 {
+            reading.clone()
+        } else {
+            let basis = preview.basis(rig)?;
+            read(
+                preview,
+                &basis,
+                &levels,
+                &options.fixed,
+                options.scene_lights,
+            )?
+        };
+        let mut fitted = apply(rig, &levels, &options.fixed);
+        fitted.fit = Some(report(
+            &goal, &reading, &levels, options, preview, steps, started,
+        ));
+        rigs.push(fitted);
+    }
+    outshine_warning(&reading, options, &mut warnings);
+    Ok(Fitted { rigs, warnings })
+}
+
+/// The warning when the scene's own lights put more light on the character than the rig.
+fn outshine_warning(reading: &Reading, options: &FitOptions, warnings: &mut Vec<String>) {
+    if reading.scene_on_subject > reading.rig_on_subject && reading.scene_on_subject > 0.0 {
+        let times = reading.scene_on_subject / reading.rig_on_subject.max(1e-9);
+        let advice = match options.scene_lights {
+            SceneLights::Keep => "; --scene-lights fit lets the fit lower them, off turns them off",
+            SceneLights::Fit => " even after the fit; --scene-lights off turns them off",
+            SceneLights::Off => "",
+        };
+        warnings.push(format!(
+            "the scene's own lights put {times:.1}x the rig's light on the character{advice}"
+        ));
+    }
+}
+
+fn report(
+    goal: &Goal,
+    reading: &Reading,
+    levels: &Levels,
+    options: &FitOptions,
+    preview: &Preview,
+    steps: u32,
+    started: Instant,
+) -> RigFit {
+    let r = residuals(goal, reading);
+    RigFit {
+        steps,
+        direction: r.direction,
+        off_axis: r.off_axis,
+        ratio: r.ratio,
+        ev: r.ev,
+        colour: r.colour,
+        exposure: levels.gain,
+        scene_lights: preview
+            .has_scene_lights()
+            .then(|| scene_factor(levels, options.scene_lights)),
+        millis: started.elapsed().as_secs_f64() * 1e3,
+    }
+}
