@@ -120,6 +120,16 @@ def reference_kind(path):
     return "still"
 
 
+def is_track(path):
+    """Whether a light document is a clip's timed track (elum makes no alternatives for one)."""
+    try:
+        with open(path, "rb") as f:
+            data = f.read(1 << 20)
+    except OSError:
+        return False
+    return b"DeltaTime" in data or b'"delta_time"' in data or b'"time"' in data
+
+
 class Step:
     """One elum process of a run."""
 
@@ -149,7 +159,7 @@ def rig_steps(elum, scene_glb, reference, kind, rig_out, work_dir, tweak_flags, 
     else:
         rig += ["--from", reference]
     rig += ["-o", rig_out, "--lights-only"]
-    if kind == "still" and alternatives > 1:
+    if alternatives > 1 and (kind == "still" or (kind == "lighting" and not is_track(reference))):
         rig += ["--alternatives", str(alternatives)]
     rig += list(tweak_flags) + list(extra_flags)
     steps.append(Step("placing the lights" if kind != "still" else "reading the reference and placing the lights", rig))

@@ -177,6 +177,14 @@ class ELUM_OT_use_alternative(bpy.types.Operator):
 
     rank: IntProperty(name="Rank", min=1, default=1)
 
+    @classmethod
+    def description(cls, context, properties):
+        for a in context.scene.elumination.alternative_list:
+            if a.rank == properties.rank:
+                return (f"Use alternative {a.rank} (score {a.score:.3f}; lower is better) of "
+                        "the last run, without running elum again")
+        return cls.__doc__
+
     def execute(self, context):
         scene = context.scene
         s = scene.elumination

@@ -81,7 +81,7 @@ class ElumSettings(bpy.types.PropertyGroup):
         name="Alternatives", default=1, min=1, max=10,
         description="How many ranked rigs elum makes for a still (--alternatives)")
     fit_scene_lights: BoolProperty(
-        name="Scale my lights by the fit", default=False,
+        name="Fit my lights", default=False,
         description="Ask elum to fit the scene's own lights (--scene-lights fit, when this elum "
                     "has it) and scale them by the one factor it reports; Clear rig puts them back")
 

@@ -286,7 +286,7 @@ def _animate(rig, animation, made, by_light, worlds, cuts, frame_start, fps):
         times = next(iter(paths.values()))[0]
         keep = [k for k, t in enumerate(times) if not is_hold(t)]
         kt = [times[k] for k in keep]
-        frames = [frame_start + t * fps for t in kt]
+        frames = [_frame(frame_start + t * fps) for t in kt]
         all_frames += frames
         constant = [any(kt[j] < c <= kt[j + 1] + 1e-6 for c in cuts) if j + 1 < len(kt) else False
                     for j in range(len(kt))]
@@ -340,10 +340,14 @@ def _animate(rig, animation, made, by_light, worlds, cuts, frame_start, fps):
         return None
     return {"keys": len(set(round(f, 4) for f in all_frames)), "first_frame": min(all_frames),
             "last_frame": max(all_frames),
-            "cut_frames": [frame_start + c * fps for c in cuts]}
+            "cut_frames": [_frame(frame_start + c * fps) for c in cuts]}
 
 
-INTERPOLATION = {"CONSTANT": 0, "LINEAR": 1}
+def _frame(f):
+    """A key's frame; on the frame when the track's time (a 32-bit float) is within 0.001
+    frame of it (a clip analysed at the scene's rate: `elum analyze --fps`)."""
+    r = round(f)
+    return float(r) if abs(f - r) < 1e-3 else f
 
 
 def _curve(action, path, index, frames, values, constant, group):

@@ -195,6 +195,9 @@ class Run:
         elif self.fit_note:
             notes.append(self.fit_note)
         msg = describe(summary, os.path.basename(self.reference), time.monotonic() - self.started)
+        if summary["collection"] != rig_build.RIG_NAME:
+            notes.append(f"a collection of yours is named {rig_build.RIG_NAME}: the rig is in "
+                         f"{summary['collection']}")
         if self.job.warnings:
             notes.append(f"{len(self.job.warnings)} warning(s) from elum, the first: "
                          f"{self.job.warnings[0]}")
@@ -208,7 +211,7 @@ def apply_rig(scene, rig, alternative_index, frame_start, fps, source):
 
 
 def describe(summary, name, seconds):
-    msg = f"{summary['lights']} lights in '{summary['collection']}' from {name}"
+    msg = f"{summary['lights']} lights from {name}"
     track = summary.get("track")
     if track:
         msg += (f", keyed over frames {track['first_frame']:g}-{track['last_frame']:g}"

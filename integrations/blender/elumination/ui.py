@@ -79,8 +79,7 @@ class VIEW3D_PT_elumination_alternatives(ElumPanel, bpy.types.Panel):
         for i, a in enumerate(s.alternative_list):
             setup = "three-point" if a.setup == "ThreePoint" else "cross keys" if a.setup == "CrossKeys" else a.setup
             ratio = f" {a.key_fill_ratio:.2f}:1" if a.setup == "ThreePoint" and a.key_fill_ratio else ""
-            op = col.operator("elumination.use_alternative",
-                              text=f"#{a.rank}  {setup}{ratio}  score {a.score:.3f}",
+            op = col.operator("elumination.use_alternative", text=f"#{a.rank} {setup}{ratio}",
                               depress=i == s.alternative_index,
                               icon="RADIOBUT_ON" if i == s.alternative_index else "RADIOBUT_OFF")
             op.rank = a.rank
