@@ -35,6 +35,9 @@ mod fuzzy {
     mod rules;
 }
 
+/// Other programs elum works inside: the Blender add-on (`integrations/blender/`).
+mod integrations;
+
 /// SPICE placement: rigs on scenes built in code and on the scene fixtures.
 mod placement {
     mod fixtures;

@@ -44,7 +44,9 @@ def _redraw():
     for w in wm.windows:
         for area in w.screen.areas:
             if area.type == "VIEW_3D":
-                area.tag_redraw()
+                for region in area.regions:
+                    if region.type == "UI":  # the sidebar only, not the viewport
+                        region.tag_redraw()
 
 
 def _finished(op, context, r):
@@ -93,7 +95,7 @@ class ELUM_OT_light_from_reference(bpy.types.Operator):
             return _fail(self, context, str(e))
         _busy = self._run
         wm = context.window_manager
-        self._timer = wm.event_timer_add(0.1, window=context.window)
+        self._timer = wm.event_timer_add(0.2, window=context.window)
         wm.modal_handler_add(self)
         wm.progress_begin(0, len(self._run.job.steps))
         self._tick(context)
@@ -105,7 +107,7 @@ class ELUM_OT_light_from_reference(bpy.types.Operator):
         text = (f"Elumination: {r.job.label()} ({os.path.basename(r.reference)}), "
                 f"{time.monotonic() - r.started:.0f} s, step {r.job.index + 1} of "
                 f"{len(r.job.steps)}. Esc cancels")
-        context.scene.elumination.status = text
+        context.scene.elumination.status = f"{r.job.label()}, {time.monotonic() - r.started:.0f} s"
         _status(context, text)
         _redraw()
 
@@ -305,7 +307,12 @@ class ELUM_OT_live_link(bpy.types.Operator):
         _clear_live_status()
         s.live_applied = f"{a.summary} (from {a.peer})"
         if ui:
-            return bpy.ops.elumination.light_from_reference("INVOKE_DEFAULT", lighting=path)
+            # The run goes on as its own modal operator; this one is done.
+            try:
+                result = bpy.ops.elumination.light_from_reference("INVOKE_DEFAULT", lighting=path)
+            except RuntimeError:  # already reported by the run
+                return {"CANCELLED"}
+            return {"FINISHED"} if result & {"RUNNING_MODAL", "FINISHED"} else {"CANCELLED"}
         try:
             r = run.Run(context, lighting=path)
             r.run_blocking()

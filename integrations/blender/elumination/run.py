@@ -184,7 +184,7 @@ class Run:
         if previous and previous != self.work:
             forget_work_dir(previous)
         s.alternative_list.clear()
-        for rank, score, setup, ratio in rig_build.alternatives(rig.doc):
+        for rank, score, setup, ratio in ([] if summary.get("track") else rig_build.alternatives(rig.doc)):
             a = s.alternative_list.add()
             a.rank, a.score, a.setup, a.key_fill_ratio = rank, score, setup, ratio
         s.alternative_index = 0

@@ -465,6 +465,7 @@ def test_a_clip_gives_keyframes_over_its_span():
     sc = bpy.context.scene
     fps = sc.render.fps / sc.render.fps_base
     lights = light_from(make_clip())
+    assert len(settings().alternative_list) == 0, "a track listed as alternatives"
     doc, _ = last_rig()
     data = decode_buffer(doc)
     anim = doc["animations"][0]

@@ -12,7 +12,8 @@
 //!   playwright-core); with the npm package `gltf-validator` (`npm ci`, from
 //!   `package-lock.json`), it runs the Khronos glTF validator, `scripts/validate-gltf.mjs`;
 //! - `blender` (Debian packages `blender` and `python3-numpy`): renders rigged glTF files
-//!   as users see them (`scripts/blender_render.py`);
+//!   as users see them (`scripts/blender_render.py`), and runs the Blender add-on's tests
+//!   (`integrations/blender/tests/test_addon.py`, which also makes a clip with `ffmpeg`);
 //! - `chromium` (Debian package `chromium`) and the npm package `playwright-core`: the
 //!   browser tests, Node scripts in `tests/browser/` run by [`browser_script`].
 
