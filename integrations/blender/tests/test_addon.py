@@ -673,6 +673,32 @@ def test_alternatives_are_listed_and_switch_without_a_new_run():
     assert s.alternative_index == 1
     expect_error(lambda: bpy.ops.elumination.use_alternative(rank=7), "3 alternative")
 
+def test_fit_my_lights_scales_them_only_by_a_reported_factor():
+    """`--scene-lights fit` comes from another change to elum rig: with an elum that lacks
+    it, the option keeps the artist's lights (and says so); a factor the rig reports
+    scales them, and Clear rig puts them back."""
+    open_room()
+    from elumination import rig_build, run
+    lamp = bpy.data.objects["lgt_lamp"].data
+    settings().fit_scene_lights = True
+    has_flag = "--scene-lights" in subprocess.run([ELUM, "rig", "--help"], capture_output=True,
+                                                  text=True).stdout
+    light_from(STILL)
+    if not has_flag:
+        assert lamp.energy == 400.0, f"the lamp changed to {lamp.energy} W with no fit reported"
+    assert rig_build.scene_light_factor({"asset": {"extras": {"sceneLights": {"factor": 0.5}}}}) == 0.5
+    assert rig_build.scene_light_factor({"asset": {"extras": {"elumination": {"sceneLightScale": 2}}}}) == 2.0
+    assert rig_build.scene_light_factor({"asset": {"extras": {"sceneLights": {"factor": -1}}}}) is None
+    assert rig_build.scene_light_factor({"asset": {}}) is None
+    energy = lamp.energy
+    rig = {o.name: o.data.energy for o in rig_lights()}
+    run.scale_scene_lights(bpy.context.scene, 0.5)
+    assert abs(lamp.energy - energy * 0.5) < 1e-6, lamp.energy
+    assert {o.name: o.data.energy for o in rig_lights()} == rig, "the fit scaled the rig's lights"
+    assert bpy.ops.elumination.clear_rig() == {"FINISHED"}
+    assert lamp.energy == energy, f"Clear rig left the lamp at {lamp.energy} W"
+
+
 # ---------------------------------------------------------------- runner
 
 

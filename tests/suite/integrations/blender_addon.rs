@@ -9,7 +9,7 @@
 //! Clear rig removing exactly what was added, a clip keyed over its span with CONSTANT keys
 //! at its cuts, a document sent over TCP applied only on APPLY (with the studio's limits and
 //! token), a missing `elum` reported with the fix, bad input as one line, the energies
-//! Blender's glTF importer gives, and the alternatives. The script prints one line per test
+//! Blender's glTF importer gives, the alternatives, and Fit my lights. The script prints one line per test
 //! and its measurements; this test fails when Blender's exit status says one failed.
 
 use crate::support::{external, root};
@@ -51,7 +51,7 @@ fn the_addon_lights_a_blender_scene_and_takes_the_live_link() {
                 || l.starts_with("FAIL ")
                 || l.starts_with("  ")
                 || l.starts_with("Traceback")
-                || l.contains("Error:") && !l.starts_with("Error:")
+                || (l.contains("Error:") && !l.starts_with("Error:"))
                 || l.contains("passed,")
         })
         .collect();
@@ -82,5 +82,5 @@ fn the_addon_lights_a_blender_scene_and_takes_the_live_link() {
         done.status.success() && summary.contains(" 0 failed"),
         "the Blender add-on's tests failed: {summary}"
     );
-    assert!(passed >= 12, "only {passed} add-on tests ran: {summary}");
+    assert!(passed >= 13, "only {passed} add-on tests ran: {summary}");
 }
