@@ -99,6 +99,8 @@ def scene_light_factor(doc):
     """The one factor `elum rig --scene-lights fit` scaled the scene's own lights by, when
     the rig reports one (asset.extras: `sceneLights.factor` or `.scale`, or a flat
     `sceneLightFactor` / `sceneLightScale`, also under `elumination`); else None."""
+    # elum writes `asset.extras.sceneLights.factor` (a --lights-only file) or
+    # `asset.extras.elumination.sceneLights.factor` (the user's file with the rig).
     extras = doc.get("asset", {}).get("extras", {}) or {}
     places = [extras, extras.get("elumination", {}) or {}]
     for p in places:

@@ -145,6 +145,10 @@ class Run:
                     extra += ["--scene-lights", "fit"]
                 else:
                     self.fit_note = "this elum has no --scene-lights: your lights are kept as they are"
+            elif "--scene-lights" in flags:
+                # The artist's lights stay as they are, so the fit must count them at
+                # their own level (elum's default, fit, would lower them).
+                extra += ["--scene-lights", "keep"]
             self.fps = scene_fps(self.scene)
             self.frame_start = self.scene.frame_start
             steps = elum_cli.rig_steps(self.elum, self.scene_glb, self.reference, self.kind,
