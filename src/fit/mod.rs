@@ -422,23 +422,46 @@ fn solve_gain(
         frame_ev(&picture(preview, &r, &s))
     };
     let (mut lo, mut hi) = (-16.0f64, 16.0f64);
-    if ev_at(hi.exp2()) < goal {
-        levels.gain = hi.exp2();
-        return;
-    }
-    if ev_at(lo.exp2()) > goal {
-        levels.gain = lo.exp2();
-        return;
-    }
-    for _ in 0..24 {
-        let mid = 0.5 * (lo + hi);
-        if ev_at(mid.exp2()) < goal {
-            lo = mid;
-        } else {
-            hi = mid;
+    levels.gain = if ev_at(hi.exp2()) < goal {
+        hi.exp2()
+    } else if ev_at(lo.exp2()) > goal {
+        lo.exp2()
+    } else {
+        for _ in 0..24 {
+            let mid = 0.5 * (lo + hi);
+            if ev_at(mid.exp2()) < goal {
+                lo = mid;
+            } else {
+                hi = mid;
+            }
         }
+        (0.5 * (lo + hi)).exp2()
+    };
+    keep_the_lead(preview, basis, levels, fixed, mode);
+}
+
+/// With the scene's lights kept as they are, the exposure may not dim the rig below
+/// SPICE's rule: the rig puts at least `KEY_OVER_EXISTING` times the scene's light on the
+/// character (a bright lamp then leaves the frame brighter than the reference, and the EV
+/// residual says so). In fit mode the scene's factor gives way instead.
+fn keep_the_lead(
+    preview: &Preview,
+    basis: &[Basis],
+    levels: &mut Levels,
+    fixed: &FixedColours,
+    mode: SceneLights,
+) {
+    if mode != SceneLights::Keep || !preview.has_scene_lights() {
+        return;
     }
-    levels.gain = (0.5 * (lo + hi)).exp2();
+    let (r, s) = compose(preview, basis, levels, fixed, mode);
+    let y = |p: &[f32; 3]| 0.2126 * p[0] as f64 + 0.7152 * p[1] as f64 + 0.0722 * p[2] as f64;
+    let rig: f64 = preview.subject_pixels.iter().map(|&i| y(&r[i])).sum();
+    let scene: f64 = preview.subject_pixels.iter().map(|&i| y(&s[i])).sum();
+    let wanted = crate::units::KEY_OVER_EXISTING * scene;
+    if rig > 0.0 && rig < wanted {
+        levels.gain *= wanted / rig;
+    }
 }
 
 /// What one render reads.

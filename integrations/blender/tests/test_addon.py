@@ -443,8 +443,9 @@ def test_cycles_matches_elum_render_of_the_same_rig():
     light_from(STILL)
     scene_glb = os.path.join(settings().last_run_dir, "scene.glb")
     ours_exr = os.path.join(OUT, "elum.exr")
-    done = elum("render", "--scene", scene_glb, "--from", STILL, "--size", f"{w}x{h}",
-                "--samples", "16", "-o", ours_exr)
+    # The same rig as the add-on's: the artist's lamp kept as it is (the add-on's default).
+    done = elum("render", "--scene", scene_glb, "--from", STILL, "--scene-lights", "keep",
+                "--size", f"{w}x{h}", "--samples", "16", "-o", ours_exr)
     assert done.returncode == 0, done.stderr
     for l in bpy.data.lights:
         l.shadow_soft_size = 0.0
