@@ -189,6 +189,12 @@ try {
   await page.locator('#alternative').selectOption('1');
   await idle(page);
   assert.equal(await page.evaluate(() => window.studio.rig.alternative), 1);
+  // The setup control follows the alternative shown, and the fit's residuals are shown.
+  const shownSetup = await page.evaluate(() => window.studio.rig.setup);
+  assert.equal(await page.locator('#setup-cross').isChecked(), shownSetup.startsWith('cross'),
+    `the setup control follows alternative 1 (${shownSetup})`);
+  const fitText = await page.locator('#fit-info').textContent();
+  assert.ok(/^fit: .*EV/.test(fitText), `the fit's residuals are shown: ${fitText}`);
 
   // 6. Camera: orbit, then reset to the scene's camera.
   const home = await page.evaluate(() => window.studio.camera.position.toArray());

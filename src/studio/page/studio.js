@@ -360,6 +360,14 @@ function showRig(answer) {
     select.append(o);
   });
   if (n > 0) select.value = String(answer.alternative);
+  // The setup control follows the rig shown: an alternative may be the other setup.
+  if (typeof answer.setup === 'string') {
+    const cross = answer.setup.startsWith('cross');
+    $('setup-three').checked = !cross;
+    $('setup-cross').checked = cross;
+    $('ratio').disabled = cross;
+    if (cross) $('ratio-out').textContent = '–';
+  }
   const t = studio.request.tweaks;
   for (const role of ['key', 'fill', 'back']) {
     const input = $(`${role}-colour`);
