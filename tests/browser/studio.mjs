@@ -194,7 +194,7 @@ try {
   assert.equal(await page.locator('#setup-cross').isChecked(), shownSetup.startsWith('cross'),
     `the setup control follows alternative 1 (${shownSetup})`);
   const fitText = await page.locator('#fit-info').textContent();
-  assert.ok(/^fit: .*EV/.test(fitText), `the fit's residuals are shown: ${fitText}`);
+  assert.ok(/^fit: .*exposure x/.test(fitText), `the fit's line is shown: ${fitText}`);
 
   // 6. Camera: orbit, then reset to the scene's camera.
   const home = await page.evaluate(() => window.studio.camera.position.toArray());
