@@ -818,11 +818,15 @@ pub fn light_scene(
         }
         (RigContent::Track(placed.track), placed.warnings)
     } else {
-        let mut placed = spice::plan(&scene.scene, first, systems, options.placement)
+        // One planner (grid, FIS) for the placement and every placement the fit tries
+        // (what `spice::plan` does, kept for the fit).
+        let planner = spice::Planner::new(&scene.scene, systems, options.placement)
             .map_err(at(&scene.name))?;
+        let mut placed = planner.rigs(first).map_err(at(&scene.name))?;
+        let mut remarks = planner.warnings().to_vec();
+        remarks.append(&mut placed.warnings);
+        placed.warnings = remarks;
         if let (Some(preview), Some(f)) = (&preview, &options.fit) {
-            let planner = spice::Planner::new(&scene.scene, systems, options.placement)
-                .map_err(at(&scene.name))?;
             let place = |a: &crate::protocol::Analysis| planner.rigs(a).map(|p| p.rigs);
             let fitted = crate::fit::fit_still(preview, first, &place, f)
                 .map_err(|e| fit_error(scene, e))?;
