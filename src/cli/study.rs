@@ -287,7 +287,7 @@ fn stats(a: &StatsArgs) -> Result<ExitCode, Stop> {
             t.push('\n');
             t
         }
-        StatsFormat::Table => elumination::study::table(&rows),
+        StatsFormat::Table => elumination::study::table(&rows, a.common.alpha),
     };
     output::write(a.output.as_deref(), text.as_bytes())?;
     Ok(ExitCode::SUCCESS)

@@ -204,8 +204,26 @@ fn paired(input: &[(String, f64)], result: &[(String, f64)]) -> Option<stats::Wi
     stats::wilcoxon(&x, &y)
 }
 
-/// The table of [`compare`] as aligned text.
-pub fn table(rows: &[Comparison]) -> String {
+/// A p-value as people read one (issue 21): plain decimals with three significant digits
+/// (`0.388`, `0.0312`, `0.00123`), scientific notation only below 0.0001 (`4.00e-5`).
+pub fn p_plain(p: f64) -> String {
+    if !p.is_finite() {
+        return "-".into();
+    }
+    if p != 0.0 && p < 1e-4 {
+        return format!("{p:.2e}");
+    }
+    let decimals = if p >= 0.1 || p == 0.0 {
+        3
+    } else {
+        // Three significant digits: 0.0312 has 4 decimals, 0.00123 has 5.
+        (2.0 - p.log10().floor()) as usize
+    };
+    format!("{p:.decimals$}")
+}
+
+/// The table of [`compare`] as aligned text, with a legend for `*` (raw p ≤ `alpha`).
+pub fn table(rows: &[Comparison], alpha: f64) -> String {
     let mut out = format!(
         "{:<16} {:<12} {:>4} {:>4} {:>8} {:>8} {:>10} {:>10} {:>6} {:>10} {:>10}\n",
         "image_set",
@@ -222,27 +240,49 @@ pub fn table(rows: &[Comparison]) -> String {
     );
     for r in rows {
         out.push_str(&format!(
-            "{:<16} {:<12} {:>4} {:>4} {:>8} {:>8} {:>10.4e} {:>10} {:>6.3} {:>10.4e} {:>10}{}\n",
+            "{:<16} {:<12} {:>4} {:>4} {:>8} {:>8} {:>10} {:>10} {:>6.3} {:>10} {:>10}{}\n",
             r.image_set,
             r.category,
             r.n1,
             r.n2,
             r.u1,
             r.u,
-            r.p,
+            p_plain(r.p),
             r.method,
             r.rank_biserial,
-            r.p_holm,
-            r.wilcoxon
-                .map_or("-".to_string(), |w| format!("{:.4e}", w.p)),
+            p_plain(r.p_holm),
+            r.wilcoxon.map_or("-".to_string(), |w| p_plain(w.p)),
             if r.significant { "  *" } else { "" }
         ));
     }
+    out.push_str(&format!(
+        "\n*  p <= {} (Mann-Whitney U, uncorrected; p_holm is the Holm-adjusted p across the \
+         table, wilcoxon_p the paired test where participants rated both images)\n",
+        p_plain(alpha)
+    ));
     out
 }
 
 #[cfg(test)]
 mod tests {
+
+    #[test]
+    fn p_values_print_as_plain_decimals_and_scientific_only_below_a_ten_thousandth() {
+        for (p, text) in [
+            (0.38798, "0.388"),
+            (0.03123, "0.0312"),
+            (0.001234, "0.00123"),
+            (0.0001234, "0.000123"),
+            (0.00004, "4.00e-5"),
+            (1.0, "1.000"),
+            (0.05, "0.0500"),
+            (0.0, "0.000"),
+        ] {
+            assert_eq!(p_plain(p), text, "{p}");
+        }
+        assert_eq!(p_plain(f64::NAN), "-");
+    }
+
     use super::*;
 
     fn rating(p: &str, set: &str, cat: &str, group: Group, v: u8) -> Rating {

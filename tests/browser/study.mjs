@@ -47,11 +47,10 @@ let killedAfter = null;
 // outage. Only then is a failed request expected (and excused).
 let down = false;
 let excusedErrors = 0;
-// Also excused: chromium's own request for /favicon.ico, which the study does not serve
-// (a 404 no page asks for).
+// (The pages name their icon, /favicon.svg, so chromium asks for no /favicon.ico: a 404
+// is a fault.)
 const expectedFailure = (text) =>
-  (down && /Failed to load resource: net::ERR_|ERR_CONNECTION/.test(text)) ||
-  /^console error: Failed to load resource: the server responded with a status of 404 \(Not Found\) \(http:\/\/[^/]+\/favicon\.ico\)$/.test(text);
+  down && /Failed to load resource: net::ERR_|ERR_CONNECTION/.test(text);
 let outageErrors = 0;
 let recoveries = 0;
 
@@ -236,7 +235,7 @@ async function participant(browser, who, shared) {
 }
 
 // The page errors collected so far, the collector emptied for the next participant. Requests
-// refused during the outage, and the favicon nobody serves, were set aside as they came
+// refused during the outage were set aside as they came
 // (`expectedFailure`); every other error, a failed load included, is a fault.
 function taken(errors) {
   const real = errors.errors.splice(0);

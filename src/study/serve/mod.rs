@@ -295,6 +295,7 @@ pub fn router(served: Arc<Served>, max_body: usize) -> Router {
         .route("/page/{n}/image", get(picture))
         .route("/thanks", get(thanks))
         .route("/style.css", get(style))
+        .route("/favicon.svg", get(icon))
         .route("/admin", get(admin))
         .route("/admin/status.json", get(status_json))
         .route("/admin/export.csv", get(export_csv))
@@ -373,6 +374,15 @@ async fn not_found() -> Response {
         StatusCode::NOT_FOUND,
         "Not found",
         "There is no such page in this study.",
+    )
+}
+
+/// The pages' icon (so that browsers ask for no `/favicon.ico`, which would be a 404).
+async fn icon() -> Response {
+    with_headers(
+        pages::ICON.into_response(),
+        "image/svg+xml",
+        "public, max-age=86400",
     )
 }
 

@@ -16,11 +16,17 @@ pub fn escape(s: &str) -> String {
     crate::xmldom::escape_attr(s)
 }
 
+/// The pages' icon: a warm key light's disc on dark, as SVG.
+pub const ICON: &str = "<svg xmlns=\"http://www.w3.org/2000/svg\" viewBox=\"0 0 16 16\">\
+<rect width=\"16\" height=\"16\" rx=\"3\" fill=\"#1b1b22\"/>\
+<circle cx=\"8\" cy=\"8\" r=\"4.5\" fill=\"#ffb347\"/></svg>\n";
+
 fn document(title: &str, body: &str) -> String {
     format!(
         "<!doctype html>\n<html lang=\"en\">\n<head>\n<meta charset=\"utf-8\">\n\
          <meta name=\"viewport\" content=\"width=device-width, initial-scale=1\">\n\
-         <title>{}</title>\n<link rel=\"stylesheet\" href=\"/style.css\">\n</head>\n\
+         <title>{}</title>\n<link rel=\"icon\" href=\"/favicon.svg\">\n\
+         <link rel=\"stylesheet\" href=\"/style.css\">\n</head>\n\
          <body>\n<main>\n{body}</main>\n</body>\n</html>\n",
         escape(title)
     )

@@ -98,6 +98,25 @@ fn participants_go_through_and_the_export_reads_back_in_stats() {
     assert!(stats
         .iter()
         .all(|r| r["wilcoxon"].is_null() || r["wilcoxon"]["pairs"] == 3));
+    // The table prints p as plain decimals (scientific only below 0.0001), the same values
+    // as the JSON, and explains `*` in a legend.
+    let table = s::succeed(
+        crate::support::elum()
+            .args(["study", "stats", "--format", "table"])
+            .arg(&csv),
+    );
+    let table = String::from_utf8(table).unwrap();
+    let first = table.lines().nth(1).expect("a row");
+    let p_text = first.split_whitespace().nth(6).expect("the p column");
+    let p = stats[0]["p"].as_f64().unwrap();
+    assert_eq!(p_text, elumination::study::p_plain(p), "{table}");
+    if p >= 1e-4 {
+        assert!(!p_text.contains('e'), "{p_text} in {table}");
+    }
+    assert!(
+        table.contains("*  p <= 0.0500 (Mann-Whitney U, uncorrected"),
+        "{table}"
+    );
 
     // The wide export: one row per participant, the filler's ratings too.
     let wide = s::succeed(
