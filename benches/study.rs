@@ -69,9 +69,9 @@ fn bench(c: &mut Criterion) {
         let ratings = read_long(text).expect("the export reads");
         let rows = elumination::compare_ratings("bench.csv", &ratings, Method::Auto, 0.05)
             .expect("the study compares");
-        elumination::study::table(&rows)
+        elumination::study::table(&rows, 0.05)
     };
-    assert_eq!(table(&csv).lines().count(), 1 + 36, "a header and 36 rows");
+    assert_eq!(table(&csv).lines().count(), 1 + 36 + 2, "a header, 36 rows, a blank line and the legend");
     let mut g = c.benchmark_group("whole_study");
     g.bench_function("table, 30 participants x 6 sets x 6 categories", |b| {
         b.iter(|| table(black_box(&csv)))
