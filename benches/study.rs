@@ -71,7 +71,11 @@ fn bench(c: &mut Criterion) {
             .expect("the study compares");
         elumination::study::table(&rows, 0.05)
     };
-    assert_eq!(table(&csv).lines().count(), 1 + 36 + 2, "a header, 36 rows, a blank line and the legend");
+    assert_eq!(
+        table(&csv).lines().count(),
+        1 + 36 + 2,
+        "a header, 36 rows, a blank line and the legend"
+    );
     let mut g = c.benchmark_group("whole_study");
     g.bench_function("table, 30 participants x 6 sets x 6 categories", |b| {
         b.iter(|| table(black_box(&csv)))
