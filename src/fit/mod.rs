@@ -299,6 +299,16 @@ impl Preview {
         }))
     }
 
+    /// The mean luminance of `frame` (linear, row order) on the character's pixels.
+    fn on_subject(&self, frame: &[[f32; 3]]) -> f64 {
+        let sum: f64 = self
+            .subject_pixels
+            .iter()
+            .map(|&i| luminance(frame[i]))
+            .sum();
+        sum / self.subject_pixels.len().max(1) as f64
+    }
+
     /// Whether the scene has lights of its own.
     pub fn has_scene_lights(&self) -> bool {
         self.scene_frame.is_some()
@@ -391,11 +401,17 @@ fn picture(preview: &Preview, rig: &[[f32; 3]], scene: &[[f32; 3]]) -> Vec<f32> 
     out
 }
 
+/// Rec. 709 luminance, as `render::Frame::luminance_of`, summed in f64 (means over many
+/// pixels keep their last digits).
+fn luminance(p: [f32; 3]) -> f64 {
+    0.2126 * f64::from(p[0]) + 0.7152 * f64::from(p[1]) + 0.0722 * f64::from(p[2])
+}
+
 fn mean_luminance(picture: &[f32]) -> f64 {
     let n = picture.len() / 3;
     let sum: f64 = picture
         .chunks_exact(3)
-        .map(|p| 0.2126 * p[0] as f64 + 0.7152 * p[1] as f64 + 0.0722 * p[2] as f64)
+        .map(|p| luminance([p[0], p[1], p[2]]))
         .sum();
     sum / n.max(1) as f64
 }
@@ -455,9 +471,7 @@ fn keep_the_lead(
         return;
     }
     let (r, s) = compose(preview, basis, levels, fixed, mode);
-    let y = |p: &[f32; 3]| 0.2126 * p[0] as f64 + 0.7152 * p[1] as f64 + 0.0722 * p[2] as f64;
-    let rig: f64 = preview.subject_pixels.iter().map(|&i| y(&r[i])).sum();
-    let scene: f64 = preview.subject_pixels.iter().map(|&i| y(&s[i])).sum();
+    let (rig, scene) = (preview.on_subject(&r), preview.on_subject(&s));
     let wanted = crate::units::KEY_OVER_EXISTING * scene;
     if rig > 0.0 && rig < wanted {
         levels.gain *= wanted / rig;
@@ -490,25 +504,11 @@ fn read(
         preview.options.height,
         &preview.subject,
     )?;
-    let y = |p: &[f32; 3]| 0.2126 * p[0] as f64 + 0.7152 * p[1] as f64 + 0.0722 * p[2] as f64;
-    let n = preview.subject_pixels.len().max(1) as f64;
-    let rig_on_subject = preview
-        .subject_pixels
-        .iter()
-        .map(|&i| y(&r[i]))
-        .sum::<f64>()
-        / n;
-    let scene_on_subject = preview
-        .subject_pixels
-        .iter()
-        .map(|&i| y(&s[i]))
-        .sum::<f64>()
-        / n;
     Ok(Reading {
         light,
         frame_ev: frame_ev(&pic),
-        rig_on_subject,
-        scene_on_subject,
+        rig_on_subject: preview.on_subject(&r),
+        scene_on_subject: preview.on_subject(&s),
     })
 }
 

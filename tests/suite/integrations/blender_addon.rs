@@ -13,7 +13,6 @@
 //! and its measurements; this test fails when Blender's exit status says one failed.
 
 use crate::support::{external, root};
-use std::process::Command;
 
 #[test]
 fn the_addon_lights_a_blender_scene_and_takes_the_live_link() {
@@ -24,23 +23,15 @@ fn the_addon_lights_a_blender_scene_and_takes_the_live_link() {
     for d in [&scripts, &config, &out] {
         std::fs::create_dir_all(d).unwrap();
     }
-    let mut cmd = Command::new("blender");
-    cmd.args([
-        "-b",
-        "--factory-startup",
-        "--python-exit-code",
-        "1",
-        "--python",
-    ])
-    .arg(root().join("integrations/blender/tests/test_addon.py"))
-    .arg("--")
-    .arg("--elum")
-    .arg(env!("CARGO_BIN_EXE_elum"))
-    .arg("--out")
-    .arg(&out)
-    // The add-on is installed here, and nothing reaches the user's own Blender settings.
-    .env("BLENDER_USER_SCRIPTS", &scripts)
-    .env("BLENDER_USER_CONFIG", &config);
+    let mut cmd =
+        external::blender_python(&root().join("integrations/blender/tests/test_addon.py"));
+    cmd.arg("--elum")
+        .arg(env!("CARGO_BIN_EXE_elum"))
+        .arg("--out")
+        .arg(&out)
+        // The add-on is installed here, and nothing reaches the user's own Blender settings.
+        .env("BLENDER_USER_SCRIPTS", &scripts)
+        .env("BLENDER_USER_CONFIG", &config);
     let started = std::time::Instant::now();
     let done = external::output(&mut cmd);
     let stdout = String::from_utf8_lossy(&done.stdout);

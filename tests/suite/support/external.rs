@@ -140,6 +140,14 @@ pub fn blender_render(dir: &Path, jobs: &Value) {
 /// `scripts/blender_render.py` on the jobs in `jobs_file`. The Blender tests and the render
 /// bench's baseline both start it this way.
 pub fn blender_command(jobs_file: &Path) -> Command {
+    let mut cmd = blender_python(&root().join("scripts/blender_render.py"));
+    cmd.arg(jobs_file);
+    cmd
+}
+
+/// Headless Blender (factory settings, Python errors as its exit status) running the
+/// Python `script`; the script's own arguments follow (after the `--` given here).
+pub fn blender_python(script: &Path) -> Command {
     let mut cmd = Command::new("blender");
     cmd.args([
         "-b",
@@ -148,9 +156,8 @@ pub fn blender_command(jobs_file: &Path) -> Command {
         "1",
         "--python",
     ])
-    .arg(root().join("scripts/blender_render.py"))
-    .arg("--")
-    .arg(jobs_file);
+    .arg(script)
+    .arg("--");
     cmd
 }
 
