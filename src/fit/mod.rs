@@ -8,9 +8,12 @@
 //! tweaks have already changed: a tweak is a goal, never a parameter the fit then undoes):
 //!
 //! * **Direction.** The key's direction is the planner's input: the fit re-plans the rig
-//!   from a *control* direction (so SPICE's rules hold at every step: lights out of frame,
-//!   outside geometry, aimed at the character) and turns the control by the residual
-//!   between the goal's image-plane angle and off-axis angle and the render's.
+//!   from *control* directions (so SPICE's rules hold at every try: lights out of frame,
+//!   outside geometry, aimed at the character), reads each preview as a new reference is
+//!   read (the whole analyser, subject found automatically), and keeps the control whose
+//!   render reads closest to the goal's image-plane angle: a ring of controls round the
+//!   view axis, then halving steps round the best ([`fit_still`]). A clip's keys are turned
+//!   by their residuals instead ([`track`]).
 //! * **Levels and colours** need no new render: light adds linearly, so each rig light is
 //!   rendered once alone, in white, and every try is a weighted sum of those frames, tone
 //!   mapped as `elum render` maps them (EV 0, ACES) and read again.
@@ -84,8 +87,9 @@ pub struct FitOptions {
     /// Preview size in pixels (the scene camera's view; default 192 × 108).
     pub width: u32,
     pub height: u32,
-    /// The most direction steps (re-placements) for a still (default 4). A count, not a
-    /// clock: the same input gives the same rig on any machine.
+    /// The direction search's refinement rounds for a still (default 4: steps of 15°,
+    /// 7.5°, 3.75° and 1.9° round the best control). A count, not a clock: the same input
+    /// gives the same rig on any machine.
     pub iterations: u32,
     pub scene_lights: SceneLights,
     pub fixed: FixedColours,
@@ -120,8 +124,16 @@ pub enum FitError {
 pub struct Goal {
     /// Unit vector towards the key, camera coordinates.
     pub direction: Option<[f64; 3]>,
+    /// The reference's image-plane angle of the light (degrees, as
+    /// [`SubjectLight::theta`]), read on the subject or, where its shading said too little,
+    /// the paper's θ: what a render of the rig, read again, should show. `None` only
+    /// without a light reading.
+    pub theta: Option<f64>,
     /// Lit side over shadow side on the subject (three-point only).
     pub ratio: Option<f64>,
+    /// The ratio was asked for (a tweak: confidence 1), not only read: the fit keeps it
+    /// even where it turns the direction the render reads.
+    pub ratio_asked: bool,
     /// log2 of the frame's mean linear luminance over 0.18.
     pub frame_ev: Option<f64>,
     /// The light's colour, linear RGB.
@@ -137,7 +149,9 @@ impl Goal {
         let Some(l) = &analysis.light else {
             return Goal {
                 direction: None,
+                theta: None,
                 ratio: None,
+                ratio_asked: false,
                 frame_ev: None,
                 rgb: None,
             };
@@ -156,7 +170,9 @@ impl Goal {
         };
         Goal {
             direction,
+            theta: finite3(l.direction).then(|| l.theta()),
             ratio,
+            ratio_asked: ratio.is_some() && l.confidence.key_fill_ratio >= 1.0,
             frame_ev: l.frame_level_ev.is_finite().then_some(l.frame_level_ev),
             rgb: (finite3(l.rgb) && l.confidence.colour >= MIN_COLOUR_CONFIDENCE).then_some(l.rgb),
         }
@@ -487,6 +503,10 @@ pub struct Reading {
     /// (cd/m², before exposure).
     pub rig_on_subject: f64,
     pub scene_on_subject: f64,
+    /// The render read as a new reference is read (subject found automatically, the
+    /// paper's θ and β where the shading says too little): the direction the fit is judged
+    /// by. `None` where it was not read.
+    pub seen: Option<SubjectLight>,
 }
 
 fn read(
@@ -509,7 +529,45 @@ fn read(
         frame_ev: frame_ev(&pic),
         rig_on_subject: preview.on_subject(&r),
         scene_on_subject: preview.on_subject(&s),
+        seen: None,
     })
+}
+
+/// The analyser's whole reading of a preview picture (display-linear), as `elum analyze`
+/// reads a still: what a user sees when the render is analysed again.
+fn seen(preview: &Preview, picture: Vec<f32>) -> Result<Option<SubjectLight>, FitError> {
+    let decoded = analysis::Decoded::from_linear(
+        preview.options.width,
+        preview.options.height,
+        picture,
+        None,
+    )?;
+    let report = analysis::analyse(&decoded, "preview", &analysis::Params::default())?;
+    Ok(report.analysis.light)
+}
+
+/// The preview under `levels`, read as a new reference.
+fn seen_with(
+    preview: &Preview,
+    basis: &[Basis],
+    levels: &Levels,
+    options: &FitOptions,
+) -> Result<Option<SubjectLight>, FitError> {
+    let (r, s) = compose(preview, basis, levels, &options.fixed, options.scene_lights);
+    seen(preview, picture(preview, &r, &s))
+}
+
+/// How far a reading's direction is from the goal's: the image-plane angle, plus half the
+/// off-axis difference where both the goal and the reading come from shading.
+fn direction_cost(goal: &Goal, seen: Option<&SubjectLight>) -> f64 {
+    let (Some(gt), Some(l)) = (goal.theta, seen) else {
+        return f64::INFINITY;
+    };
+    let mut cost = wrap(gt - l.theta()).abs();
+    if let (Some(g), false) = (goal.direction, l.fallback) {
+        cost += 0.5 * (angles(g).1 - l.off_axis()).abs();
+    }
+    cost
 }
 
 /// Below this direction confidence a render's reading does not steer the key.
@@ -520,6 +578,8 @@ pub const MIN_READ_CONFIDENCE: f64 = 0.2;
 /// lights take over (a ratio read on a flat face says little past it).
 const FILL_RANGE: (f64, f64) = (0.125, 8.0);
 const BACK_MIN: f64 = 0.05;
+/// The smallest factor on a channel of the rig's colours (the largest is 1).
+const COLOUR_MIN: f64 = 0.4;
 const SCENE_MIN: f64 = 0.02;
 /// Level steps per placement.
 const LEVEL_STEPS: usize = 12;
@@ -613,7 +673,10 @@ fn level_steps(
                 for k in 0..3 {
                     c[k] = before[k] * (goal_rgb[k] / got[k]).clamp(0.5, 2.0);
                 }
-                levels.colour = normalise(c);
+                // Bounded: the fit tints the placed colours, it does not replace them (a
+                // white scene light kept at its level could otherwise drive the rig's
+                // colours to a deep saturated hue to move the mix's reading).
+                levels.colour = normalise(c).map(|v| v.max(COLOUR_MIN));
                 changed |= crate::kelvin::recovery_angle(goal_rgb, got) > 0.5;
             }
         }
@@ -709,14 +772,26 @@ struct Residuals {
 }
 
 fn residuals(goal: &Goal, reading: &Reading) -> Residuals {
-    let (rt, ra) = angles(reading.light.direction);
-    let dir = goal.direction.map(|g| {
-        let (gt, ga) = angles(g);
-        (wrap(gt - rt).abs(), (ga - ra).abs())
-    });
+    let (direction, off_axis) = match &reading.seen {
+        // Judged as a user judges it: the render read again as a reference.
+        Some(l) => (
+            goal.theta.map(|gt| wrap(gt - l.theta()).abs()),
+            goal.direction
+                .filter(|_| !l.fallback)
+                .map(|g| (angles(g).1 - l.off_axis()).abs()),
+        ),
+        None => {
+            let (rt, ra) = angles(reading.light.direction);
+            let dir = goal.direction.map(|g| {
+                let (gt, ga) = angles(g);
+                (wrap(gt - rt).abs(), (ga - ra).abs())
+            });
+            (dir.map(|d| d.0), dir.map(|d| d.1))
+        }
+    };
     Residuals {
-        direction: dir.map(|d| d.0),
-        off_axis: dir.map(|d| d.1),
+        direction,
+        off_axis,
         ratio: goal.ratio.map(|g| reading.light.key_fill_ratio / g),
         ev: goal.frame_ev.map(|g| reading.frame_ev - g),
         colour: goal
@@ -746,8 +821,55 @@ pub struct Fitted {
     pub warnings: Vec<String>,
 }
 
-/// Fit a still's rigs: the best one by re-placement (direction) and levels, the other
-/// alternatives placed from the same control with the same levels, each read once.
+/// A placement's ranked rigs and the first one's frames.
+type Placed = (Vec<Rig>, Vec<Basis>);
+
+/// One placement the direction search tried.
+struct Tried {
+    cost: f64,
+    control: Option<[f64; 3]>,
+    rigs: Vec<Rig>,
+    basis: Vec<Basis>,
+    levels: Levels,
+}
+
+/// Off-axis angles (degrees) of the search's control directions beside the reference's
+/// own (where its shading gave one): a key well round the character, and one nearly from
+/// the side (a near-frontal key shades too little to be read).
+const SEARCH_OFF_AXIS: [f64; 2] = [45.0, 80.0];
+/// The ring's step in image-plane angle (degrees), and the refinement's first step.
+const SEARCH_STEP: f64 = 30.0;
+/// How far (degrees, image plane) a control may turn from the goal's angle. The search
+/// corrects how the render's reading departs from the key's direction; it never moves the
+/// key to another side of the character because a reading there happens to agree.
+const SEARCH_SPAN: f64 = 60.0;
+/// A ratio the user asked for is met when read within this factor; how many degrees of
+/// direction a factor e of the ratio weighs when the search's placement and SPICE's are
+/// compared.
+const RATIO_TOLERANCE: f64 = 1.4;
+const RATIO_WEIGHT: f64 = 30.0;
+/// Below this direction cost (degrees) the placement is kept without a search.
+const GOOD_ENOUGH: f64 = 5.0;
+/// Below this cost (degrees) the ring stops early: the refinement takes it from there.
+const RING_GOOD_ENOUGH: f64 = 10.0;
+/// The factor on the scene's own lights in the search's second pass (fit mode), and the
+/// gain in direction cost (degrees) that dimming them must bring to be kept.
+const SEARCH_SCENE_DIM: f64 = 0.125;
+const SEARCH_DIM_GAIN: f64 = 10.0;
+
+/// Fit a still's rigs (SAIL's adaptation, on our renderer):
+///
+/// 1. SPICE places the rig from the reference's reading, and its levels are fitted.
+/// 2. **Direction search.** Unless that render already reads within [`GOOD_ENOUGH`] of the
+///    goal's image-plane angle, the rig is placed again from control directions on a ring
+///    round the view axis (every [`SEARCH_STEP`] degrees, at the goal's off-axis angle or
+///    at [`SEARCH_OFF_AXIS`]), each render exposed and read again as a new reference is
+///    read; the best is refined by halving steps round its control (`iterations` halvings).
+///    Every try is a placement, so SPICE's rules hold for each.
+/// 3. The levels and colours of the best placement are fitted.
+///
+/// The other alternatives are placed from the same control with the same levels, and each
+/// is read once for its own residuals. Deterministic: a count of tries, not a clock.
 pub fn fit_still(
     preview: &Preview,
     analysis: &Analysis,
@@ -756,63 +878,217 @@ pub fn fit_still(
 ) -> Result<Fitted, FitError> {
     let started = Instant::now();
     let goal = Goal::of(analysis);
-    let mut control = goal.direction;
-    let mut levels = Levels::default();
-    // The placement with the smallest direction cost so far: (cost, rigs, levels, reading).
-    let mut best: Option<(f64, Vec<Rig>, Levels, Reading)> = None;
-    let mut steps = 0u32;
-    loop {
-        let planned = match control {
-            Some(c) => place(&controlled(analysis, c))?,
-            None => place(analysis)?,
-        };
-        let Some(first) = planned.first() else { break };
-        let basis = preview.basis(first)?;
-        let (l, reading) = fit_levels(preview, &basis, &goal, levels, options, LEVEL_STEPS)?;
-        levels = l;
-        steps += 1;
-        let r = residuals(&goal, &reading);
-        let (dir_res, off_res) = (r.direction, r.off_axis);
-        let cost = dir_res.unwrap_or(0.0) + 0.5 * off_res.unwrap_or(0.0);
-        if best.as_ref().is_none_or(|b| cost < b.0) {
-            best = Some((cost, planned.clone(), levels, reading.clone()));
-        }
-        let (Some(goal_dir), Some(c)) = (goal.direction, control) else {
-            break;
-        };
-        if steps >= options.iterations
-            || reading.light.confidence.direction < MIN_READ_CONFIDENCE
-            || dir_res.unwrap_or(0.0) < 4.0 && off_res.unwrap_or(0.0) < 8.0
-        {
-            break;
-        }
-        control = Some(steer(
-            c,
-            goal_dir,
-            reading.light.direction,
-            reading.light.confidence.direction,
-        ));
-    }
-    let Some((_, planned, levels, reading)) = best else {
+    let place_from = |control: Option<[f64; 3]>| match control {
+        Some(c) => place(&controlled(analysis, c)),
+        None => place(analysis),
+    };
+    let rigs = place_from(goal.direction)?;
+    let Some(first) = rigs.first() else {
         return Ok(Fitted {
-            rigs: place(analysis)?,
+            rigs,
             warnings: Vec::new(),
         });
     };
+    let basis = preview.basis(first)?;
+    let (levels, _) = fit_levels(
+        preview,
+        &basis,
+        &goal,
+        Levels::default(),
+        options,
+        LEVEL_STEPS,
+    )?;
+    let mut steps = 1u32;
+    let mut best = Tried {
+        cost: direction_cost(
+            &goal,
+            seen_with(preview, &basis, &levels, options)?.as_ref(),
+        ),
+        control: goal.direction,
+        rigs,
+        basis,
+        levels,
+    };
+    // SPICE's own placement, kept where a ratio was asked for (see the end).
+    let spice = goal.ratio_asked.then(|| Tried {
+        cost: best.cost,
+        control: best.control,
+        rigs: best.rigs.clone(),
+        basis: best.basis.clone(),
+        levels: best.levels,
+    });
+    if let (Some(goal_theta), true) = (goal.theta, best.cost > GOOD_ENOUGH) {
+        // The goal's own off-axis angle first, where its shading gave one.
+        let mut offs: Vec<f64> = goal
+            .direction
+            .map(|d| angles(d).1.clamp(OFF_AXIS_RANGE.0, 89.0))
+            .into_iter()
+            .collect();
+        for off in SEARCH_OFF_AXIS {
+            if offs.iter().all(|o| (o - off).abs() > SEARCH_STEP / 2.0) {
+                offs.push(off);
+            }
+        }
+        // The scene's own lights at their fitted level, then (fit mode only, where they
+        // keep the render from reading the reference's direction) dimmed.
+        let mut scene_levels = vec![best.levels.scene];
+        if options.scene_lights == SceneLights::Fit && preview.has_scene_lights() {
+            scene_levels.push((best.levels.scene * SEARCH_SCENE_DIM).max(SCENE_MIN));
+        }
+        // Every control's placement is rendered once; each scene level only re-weights it.
+        let mut placed: Vec<([f64; 3], Vec<Rig>, Vec<Basis>)> = Vec::new();
+        let place_control = |control: [f64; 3]| -> Result<Option<Placed>, FitError> {
+            let rigs = place_from(Some(control))?;
+            let Some(first) = rigs.first() else {
+                return Ok(None);
+            };
+            let basis = preview.basis(first)?;
+            Ok(Some((rigs, basis)))
+        };
+        let judge =
+            |basis: &[Basis], scene: f64, start: &Levels| -> Result<(f64, Levels), FitError> {
+                let mut levels = Levels { scene, ..*start };
+                solve_gain(
+                    preview,
+                    basis,
+                    &mut levels,
+                    &options.fixed,
+                    options.scene_lights,
+                    goal.frame_ev,
+                );
+                let cost =
+                    direction_cost(&goal, seen_with(preview, basis, &levels, options)?.as_ref());
+                Ok((cost, levels))
+            };
+        // Controls nearest the goal first: 0, +step, -step, +2 steps, ... within the span.
+        let reach = (SEARCH_SPAN / SEARCH_STEP).floor() as i32;
+        let turns: Vec<f64> = (0..=reach)
+            .flat_map(|k| if k == 0 { vec![0] } else { vec![k, -k] })
+            .map(|k| SEARCH_STEP * f64::from(k))
+            .collect();
+        let start = best.levels;
+        // (cost, index into `placed`, levels) of the best try.
+        let mut winner: Option<(f64, usize, Levels)> = None;
+        for (pass, &scene) in scene_levels.iter().enumerate() {
+            // Dimming the user's lights must be worth it: a clear gain over the best so far.
+            let margin = if pass == 0 { 0.0 } else { SEARCH_DIM_GAIN };
+            let bar = winner.map_or(best.cost, |w| w.0.min(best.cost)) - margin;
+            let mut pass_best: Option<(f64, usize, Levels)> = None;
+            'ring: for &off in &offs {
+                for &turn in &turns {
+                    let control = from_angles(goal_theta + turn, off);
+                    let i = match placed.iter().position(|p| p.0 == control) {
+                        Some(i) => i,
+                        None => match place_control(control)? {
+                            Some((rigs, basis)) => {
+                                placed.push((control, rigs, basis));
+                                placed.len() - 1
+                            }
+                            None => continue,
+                        },
+                    };
+                    steps += 1;
+                    let (cost, levels) = judge(&placed[i].2, scene, &start)?;
+                    if pass_best.is_none_or(|b| cost < b.0) {
+                        pass_best = Some((cost, i, levels));
+                    }
+                    if cost <= RING_GOOD_ENOUGH {
+                        break 'ring;
+                    }
+                }
+            }
+            if let Some(b) = pass_best.filter(|b| b.0 < bar) {
+                winner = Some(b);
+            }
+            if winner.is_some_and(|w| w.0 <= GOOD_ENOUGH) {
+                break;
+            }
+        }
+        if let Some((cost, i, levels)) = winner {
+            let (control, rigs, basis) = placed.swap_remove(i);
+            best = Tried {
+                cost,
+                control: Some(control),
+                rigs,
+                basis,
+                levels,
+            };
+            // Refine round the winner by halving steps, at its scene level.
+            let mut step = SEARCH_STEP / 2.0;
+            for _ in 0..options.iterations {
+                if best.cost <= GOOD_ENOUGH {
+                    break;
+                }
+                let Some(c) = best.control else { break };
+                let (t, off) = angles(c);
+                let hi = OFF_AXIS_RANGE.1.min(100.0);
+                let within = |x: f64| wrap(x - goal_theta).abs() <= SEARCH_SPAN;
+                for (t, off) in [
+                    (t - step, off),
+                    (t + step, off),
+                    (t, (off - step).max(OFF_AXIS_RANGE.0)),
+                    (t, (off + step).min(hi)),
+                ]
+                .into_iter()
+                .filter(|(t, _)| within(*t))
+                {
+                    let control = from_angles(t, off);
+                    let Some((rigs, basis)) = place_control(control)? else {
+                        continue;
+                    };
+                    steps += 1;
+                    let (cost, levels) = judge(&basis, best.levels.scene, &best.levels)?;
+                    if cost < best.cost {
+                        best = Tried {
+                            cost,
+                            control: Some(control),
+                            rigs,
+                            basis,
+                            levels,
+                        };
+                    }
+                }
+                step /= 2.0;
+            }
+        }
+    }
+    let (mut levels, mut reading) = finish(preview, &goal, &best, options)?;
+    // A ratio the user asked for the search's placement cannot show: SPICE's own
+    // placement, when it shows it clearly better (a factor of the ratio counts as much as
+    // `RATIO_WEIGHT` degrees of direction).
+    if let Some(spice) = spice.filter(|s| s.control != best.control) {
+        let judged = |r: &Reading| {
+            let res = residuals(&goal, r);
+            res.direction.unwrap_or(0.0) + RATIO_WEIGHT * res.ratio.map_or(0.0, |q| q.ln().abs())
+        };
+        if residuals(&goal, &reading)
+            .ratio
+            .is_some_and(|q| q.ln().abs() > RATIO_TOLERANCE.ln())
+        {
+            let (l, r) = finish(preview, &goal, &spice, options)?;
+            if judged(&r) < judged(&reading) {
+                levels = l;
+                reading = r;
+                best = spice;
+            }
+        }
+    }
     let mut warnings = Vec::new();
-    let mut rigs = Vec::with_capacity(planned.len());
-    for (i, rig) in planned.iter().enumerate() {
+    let mut rigs = Vec::with_capacity(best.rigs.len());
+    for (i, rig) in best.rigs.iter().enumerate() {
         let reading = if i == 0 {
             reading.clone()
         } else {
             let basis = preview.basis(rig)?;
-            read(
+            let mut r = read(
                 preview,
                 &basis,
                 &levels,
                 &options.fixed,
                 options.scene_lights,
-            )?
+            )?;
+            r.seen = seen_with(preview, &basis, &levels, options)?;
+            r
         };
         let mut fitted = apply(rig, &levels, &options.fixed);
         fitted.fit = Some(report(
@@ -822,6 +1098,49 @@ pub fn fit_still(
     }
     outshine_warning(&reading, options, &mut warnings);
     Ok(Fitted { rigs, warnings })
+}
+
+/// The levels and colours of a placement the search chose, and its reading (read again
+/// as a reference too). Where the ratio's steps turn the reading away from the direction
+/// found, the search's levels stay and only the exposure and the colours are fitted (a
+/// ratio the user asked for stays).
+fn finish(
+    preview: &Preview,
+    goal: &Goal,
+    best: &Tried,
+    options: &FitOptions,
+) -> Result<(Levels, Reading), FitError> {
+    let (mut levels, mut reading) = fit_levels(
+        preview,
+        &best.basis,
+        goal,
+        best.levels,
+        options,
+        LEVEL_STEPS,
+    )?;
+    reading.seen = seen_with(preview, &best.basis, &levels, options)?;
+    let after = direction_cost(goal, reading.seen.as_ref());
+    if after > best.cost + SEARCH_DIM_GAIN && !goal.ratio_asked {
+        let mut l = best.levels;
+        let (fixed, mode) = (&options.fixed, options.scene_lights);
+        let mut r = read(preview, &best.basis, &l, fixed, mode)?;
+        level_steps(
+            preview,
+            &best.basis,
+            goal,
+            &mut l,
+            &mut r,
+            options,
+            LEVEL_STEPS,
+            false,
+        )?;
+        r.seen = seen_with(preview, &best.basis, &l, options)?;
+        if direction_cost(goal, r.seen.as_ref()) < after {
+            levels = l;
+            reading = r;
+        }
+    }
+    Ok((levels, reading))
 }
 
 /// The warning when the scene's own lights put more light on the character than the rig.

@@ -215,27 +215,28 @@ pub fn ideal_lights(
             ]
         }
         Setup::CrossKeys => {
-            // The first key's side follows theta (right when cos theta >= 0); default left.
-            let side = if let Some(l) = light {
-                if l.direction[0] >= 0.0 {
-                    1.0
-                } else {
-                    -1.0
+            // With the light read on the subject, the first key comes from the light's
+            // direction (as a three-point key does); without it, from the front diagonal on
+            // theta's side (right when cos theta >= 0; default left).
+            let first = match light {
+                Some(l) => key_from_light(frame, l),
+                None => {
+                    let side = if direction.dominant && direction.theta.is_finite() {
+                        if direction.theta.to_radians().cos() >= 0.0 {
+                            1.0
+                        } else {
+                            -1.0
+                        }
+                    } else {
+                        -1.0
+                    };
+                    let h = frame.horizontal_towards_camera();
+                    let right_h = Vec3::Y.cross(h).normalized();
+                    let (sy, cy) = CROSS_YAW.to_radians().sin_cos();
+                    let (se, ce) = CROSS_ELEVATION.to_radians().sin_cos();
+                    ((h * cy + right_h * (side * sy)) * ce + Vec3::Y * se).normalized()
                 }
-            } else if direction.dominant && direction.theta.is_finite() {
-                if direction.theta.to_radians().cos() >= 0.0 {
-                    1.0
-                } else {
-                    -1.0
-                }
-            } else {
-                -1.0
             };
-            let h = frame.horizontal_towards_camera();
-            let right_h = Vec3::Y.cross(h).normalized();
-            let (sy, cy) = CROSS_YAW.to_radians().sin_cos();
-            let (se, ce) = CROSS_ELEVATION.to_radians().sin_cos();
-            let first = ((h * cy + right_h * (side * sy)) * ce + Vec3::Y * se).normalized();
             // Opposite diagonal: the horizontal part reflected through the subject.
             let second = Vec3::new(-first.x, first.y, -first.z);
             vec![

@@ -340,10 +340,14 @@ def test_adds_a_rig_of_lights_and_leaves_the_artists_alone():
 
 def test_a_second_run_replaces_the_rig():
     open_room()
-    first = {o.name: tuple(o.location) for o in light_from(STILL)}
     s = settings()
-    s.use_theta, s.theta = True, 20.0
+    # Light from opposite sides (θ 200, then θ 20): the fit turns a key at most 60° from
+    # the asked angle, so a re-made rig has its key on the other side.
+    s.use_theta, s.theta = True, 200.0
+    first = {o.name: tuple(o.location) for o in light_from(STILL)}
+    s.theta = 20.0
     second = light_from(STILL)
+    s.use_theta = False
     names = sorted(o.name for o in second)
     assert names == sorted(first), f"names {names} after a second run, {sorted(first)} before"
     assert not any("." in n for n in names), names
@@ -353,7 +357,7 @@ def test_a_second_run_replaces_the_rig():
     assert len([c for c in bpy.data.collections if c.get("elumination_rig")]) == 1
     key = bpy.data.objects["key"]
     moved = (Vector(key.location) - Vector(first["key"])).length
-    assert moved > 0.2, f"θ 20 moved the key by only {moved:.3f} m: the rig was not re-made"
+    assert moved > 0.2, f"θ 200 → 20 moved the key by only {moved:.3f} m: the rig was not re-made"
 
 
 def test_clear_rig_removes_exactly_what_was_added():
@@ -554,7 +558,9 @@ def test_live_link_applies_only_on_apply():
         assert bpy.ops.elumination.live_link(action="APPLY") == {"FINISHED"}
         scene_glb = os.path.join(settings().last_run_dir, "scene.glb")
         want_path = os.path.join(OUT, "want.gltf")
-        done = elum("rig", "--scene", scene_glb, "--lighting", doc_path, "-o", want_path, "--lights-only")
+        # With the flags the add-on passes: the artist's lights kept at their own level.
+        done = elum("rig", "--scene", scene_glb, "--lighting", doc_path, "-o", want_path, "--lights-only",
+                    "--scene-lights", "keep")
         assert done.returncode == 0, done.stderr
         with open(want_path) as f:
             want = {n["name"]: n for n in json.load(f)["nodes"] if "extensions" in n}

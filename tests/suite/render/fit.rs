@@ -146,16 +146,18 @@ fn scene_lights_keep_off_and_fit() {
     assert!(stderr.contains("--scene-lights"), "{stderr}");
 }
 
-/// A θ tweak is the fit's goal: light from the right (θ 0) and from the left (θ 180) put
-/// the key on opposite sides, and the preview reads each within 60° of what was asked.
+/// A θ tweak is the fit's goal: round the clock, the preview render, read again as a new
+/// reference is read, shows the asked direction within 30° (the direction search;
+/// `docs/placement.md`, "The fit"), and the key stays on the asked side of the character
+/// (the search never flips it to where a reading happens to agree).
 #[test]
 fn a_theta_tweak_is_the_direction_the_render_reads() {
     let scene = load_scene(Some(&lamp_room())).unwrap();
     let lighting = analyse(&Reference::Default, &AnalyseOptions::default())
         .unwrap()
         .lighting;
-    let mut sides = Vec::new();
-    for theta in [0.0, 180.0] {
+    let mut seen = Vec::new();
+    for theta in [0.0f64, 45.0, 135.0, 180.0, 225.0, 315.0] {
         let tweaks = elumination::Tweaks {
             theta: Some(theta),
             beta: Some(0.8),
@@ -165,13 +167,18 @@ fn a_theta_tweak_is_the_direction_the_render_reads() {
         let lit = light_scene(&scene, &tweaked, "still", &LightOptions::default()).unwrap();
         let rig = lit.document.best().unwrap();
         let fit = rig.fit.expect("fitted");
-        // The render's reading of this bust is the fit's weak part (docs/placement.md):
-        // bounded, not matched.
-        assert!(fit.direction.unwrap() < 60.0, "θ {theta}: {fit:?}");
+        let residual = fit.direction.expect("a direction residual");
+        seen.push((theta, residual));
+        assert!(residual <= 30.0, "θ {theta}: {fit:?}");
         let key = rig.lights.iter().find(|l| l.name == "key").unwrap();
-        sides.push(key.position.x - key.target.x);
+        let side = key.position.x - key.target.x;
+        let asked = theta.to_radians().cos();
+        assert!(
+            side * asked > 0.0,
+            "θ {theta}: the key is at x {side:+.2} from the character"
+        );
     }
-    assert!(sides[0] > 0.2 && sides[1] < -0.2, "{sides:?}");
+    eprintln!("θ asked, residual read on the preview: {seen:?}");
     // The same input gives the same rig (the fit counts steps; it has no clock).
     let again = light_scene(&scene, &lighting, "still", &LightOptions::default()).unwrap();
     let once = light_scene(&scene, &lighting, "still", &LightOptions::default()).unwrap();

@@ -166,14 +166,17 @@ fn exports_are_read_back_by_independent_readers() {
     // The snapshot is a PNG of the snapshot size, not blank.
     let png = post_json(at.http, "/api/export/snapshot.png", &body);
     assert_eq!(png.header("content-type"), Some("image/png"));
-    let img = image::load_from_memory(&png.body).unwrap().to_luma8();
+    // Not blank, by its brightest channel: the key is asked red (#ff2000), and a red-lit
+    // picture's luma stays low however well it is lit.
+    let img = image::load_from_memory(&png.body).unwrap().to_rgb8();
     assert_eq!(
         img.dimensions(),
         elumination::studio::session::SNAPSHOT_SIZE
     );
-    let (lo, hi) = img
-        .pixels()
-        .fold((255u8, 0u8), |(lo, hi), p| (lo.min(p[0]), hi.max(p[0])));
+    let (lo, hi) = img.pixels().fold((255u8, 0u8), |(lo, hi), p| {
+        let v = p.0.iter().copied().max().unwrap_or(0);
+        (lo.min(v), hi.max(v))
+    });
     assert!(hi - lo > 60, "a lit picture: levels {lo}..{hi}");
     let unknown = post_json(at.http, "/api/export/rig.obj", &body);
     assert_eq!(unknown.status, 404);
