@@ -2,9 +2,11 @@
 //! participants through the real pages of `elum study serve` in headless chromium, some at
 //! once, one abandoning halfway, one reloading and returning, one using the keyboard;
 //! this side SIGKILLs the server mid-study when the script asks (a participant then submits
-//! a page into the void) and restarts it on the same port when it asks again. Then the export must hold exactly the finished participants' answers, 72 set
-//! ratings each (6 sets × 6 categories × input and result), and the completed responses
-//! per query differ by at most one.
+//! a page into the void) and restarts it on the same port when it asks again. Then the
+//! export must hold exactly the finished participants' answers, 72 set ratings each (6 sets
+//! × 6 categories × input and result), and the completed responses per query differ by at
+//! most one. A failed load is a fault except during the planned outage, and the screenshots
+//! are this run's (their directory is emptied first).
 
 use crate::support::external::browser_child;
 use crate::support::study::{self as s, Server};
@@ -130,7 +132,7 @@ fn thirty_participants_in_chromium_survive_a_kill_and_are_exported_exactly() {
     }
     eprintln!(
         "study browser: 30 participants ({} finished), 1 kill after {} finished, {} pages \
-         lost to the outage and recovered ({} retries; {} failed loads excused: the outage's and /favicon.ico), \
+         lost to the outage and recovered ({} retries; {} failed loads excused, all in the outage), \
          completed per query {per_query:?}; script {:.1} s, test {:.1} s",
         finished.len(),
         result["killedAfter"],
