@@ -1,8 +1,12 @@
 //! SPICE placement on the bundled default scene (the Cornell box) with the shipped fuzzy
 //! systems:
 //! - the full rig: a planner made (grid, targets), then its rigs for one analysis (both
-//!   FIS, bounce, shaping, search, merge);
-//! - the rigs on a prepared planner, one analysis (what each key of a track costs);
+//!   FIS, bounce, shaping, the grid search, the continuous placement along each light's
+//!   ideal direction with its rings when blocked (`spice::follow`), the better of the two
+//!   kept, merge). The continuous placement is most of the time (about three quarters in
+//!   `perf`, in `Space::along`);
+//! - the rigs on a prepared planner, one analysis (a still's rig; a track's keys inside a
+//!   shot mostly skip the grid and the ring search, so a key costs less);
 //! - the candidate search for one light, `candidates::choose`: the target's reach prepared
 //!   (the points in range and the direction-free part of their score,
 //!   `candidates::Reach::new`), then searched;
