@@ -412,11 +412,9 @@ fn from_a_still_image() {
         Some(png.display().to_string().as_str())
     );
     // The key sits on the camera's right of the character, as in the still; the fill on
-    // the other side.
-    let rig = elumination::rig::xml::read(&xml).unwrap();
-    let elumination::rig::RigContent::Alternatives(alternatives) = &rig.content else {
-        panic!("a still gives alternatives: {xml}")
-    };
+    // the other side. So with the fit (the default: renders of the rig read like the still)
+    // and with the paper's placement alone (`--no-fit`), where a side mistaken in the
+    // placement is not corrected by the fit's renders.
     let scene = elumination::scene::default_scene();
     let systems = elumination::spice::Systems {
         bounce: elumination::spice::bounce::system(),
@@ -425,21 +423,31 @@ fn from_a_still_image() {
     let planner =
         elumination::spice::Planner::new(&scene, systems, elumination::spice::Options::default())
             .unwrap();
-    let side = |role: elumination::rig::Role| {
-        let l = alternatives[0]
-            .lights
-            .iter()
-            .find(|l| l.role == role)
-            .unwrap_or_else(|| panic!("no {role:?} light in {xml}"));
-        crate::support::scenes::image_offset(planner.camera(), l.target, l.position)
-    };
-    let (key_right, key_up) = side(elumination::rig::Role::Key);
-    assert!(
-        key_right > 0.1 && key_right > key_up.abs(),
-        "the key is at ({key_right}, {key_up}) in the camera's (right, up)"
-    );
-    let (fill_right, _) = side(elumination::rig::Role::Fill);
-    assert!(fill_right < 0.0, "the fill is {fill_right} to the right");
+    let no_fit = stdout_of(elum().args(["rig", "--no-fit", "--from"]).arg(&png));
+    for (how, xml) in [("fitted", &xml), ("--no-fit", &no_fit)] {
+        let rig = elumination::rig::xml::read(xml).unwrap();
+        let elumination::rig::RigContent::Alternatives(alternatives) = &rig.content else {
+            panic!("a still gives alternatives: {xml}")
+        };
+        let side = |role: elumination::rig::Role| {
+            let l = alternatives[0]
+                .lights
+                .iter()
+                .find(|l| l.role == role)
+                .unwrap_or_else(|| panic!("{how}: no {role:?} light in {xml}"));
+            crate::support::scenes::image_offset(planner.camera(), l.target, l.position)
+        };
+        let (key_right, key_up) = side(elumination::rig::Role::Key);
+        assert!(
+            key_right > 0.1 && key_right > key_up.abs(),
+            "{how}: the key is at ({key_right}, {key_up}) in the camera's (right, up)"
+        );
+        let (fill_right, _) = side(elumination::rig::Role::Fill);
+        assert!(
+            fill_right < 0.0,
+            "{how}: the fill is {fill_right} to the right"
+        );
+    }
     // A file that is not an image.
     let junk = dir.path().join("junk.png");
     std::fs::write(&junk, b"not a png").unwrap();
