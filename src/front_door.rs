@@ -1271,16 +1271,26 @@ pub fn rig_report(doc: &RigDocument) -> String {
 // Mood studies
 // ---------------------------------------------------------------------------------------
 
-/// Read a study's ratings in the long format (`participant,query,image_set,category,group,
-/// rating`; other columns ignored).
-pub fn read_ratings(path: &Path) -> Result<Vec<study::ratings::Rating>> {
+/// Read a study's ratings in the long format (`participant,image_set,category,group,rating`,
+/// optionally `query`; other columns ignored), the columns found by `columns` (our own
+/// names: [`study::ratings::Columns::default`]). Comma, semicolon and tab separators, a
+/// UTF-8 byte-order mark and CRLF line ends are accepted
+/// ([`study::ratings::read_long_with`]).
+pub fn read_ratings(
+    path: &Path,
+    columns: &study::ratings::Columns,
+) -> Result<Vec<study::ratings::Rating>> {
     let file = path.display().to_string();
     let bytes = crate::files::read(path)?;
     let text = std::str::from_utf8(&bytes).map_err(|_| Error::Io {
         file: file.clone(),
-        cause: "is not UTF-8 text (a CSV file of ratings expected)".into(),
+        cause: if bytes.starts_with(&[0xff, 0xfe]) || bytes.starts_with(&[0xfe, 0xff]) {
+            "is UTF-16 text; save it as UTF-8 (\"CSV UTF-8\")".into()
+        } else {
+            "is not UTF-8 text (a CSV file of ratings expected)".into()
+        },
     })?;
-    study::ratings::read_long(text).map_err(|source| Error::Study { file, source })
+    study::ratings::read_long_with(text, columns).map_err(|source| Error::Study { file, source })
 }
 
 /// Compare the input and result ratings of every image set and category: Mann-Whitney U

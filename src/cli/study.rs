@@ -3,6 +3,7 @@
 
 use super::{output, Stop};
 use elumination::study::export::Format as ExportFormat;
+use elumination::study::ratings::Columns;
 use elumination::study::stats::Method;
 use elumination::{FigureFormat, StudyRender, StudyRequest};
 use std::net::SocketAddr;
@@ -37,13 +38,18 @@ enum StudyCommand {
     /// signed-rank test, the rank-biserial correlation, Holm- and BH-adjusted p.
     #[command(
         after_help = "RATINGS is the long format: one row per rating with the columns \
-participant,query,image_set,category,group,rating (group: input or result; rating: 1-5); \
-other columns are ignored.\n\nJSON output: an array with one object per image set and \
+participant,image_set,category,group,rating and optionally query (group: input or result; \
+rating: 1-5); other columns are ignored. Names are matched in any case and order; the \
+separator (comma, semicolon or tab) is found from the header; a UTF-8 byte-order mark and \
+CRLF line ends are fine. Another survey tool's names map to ours with --columns \
+OURS=THEIRS,... (ours: participant, query, image_set, category, group, rating).\n\nJSON output: an array with one object per image set and \
 category: image_set, category, n1, n2, u1 (scipy's mannwhitneyu(input, result).statistic), u \
 (min(U1, n1*n2 - U1), the paper's Figure 4), u_max (n1*n2/2), p, method, rank_biserial, \
 p_holm, p_bh, significant (p <= alpha), wilcoxon {pairs, statistic, p, method}.\n\n\
 Examples:\n  elum study stats ratings.csv\n  elum study stats ratings.csv --format table --alpha 0.01\n  \
-elum study stats ratings.csv --method exact -o stats.json"
+elum study stats ratings.csv --method exact -o stats.json\n  \
+elum study stats survey.csv --columns participant=resp_id,image_set=stimulus,category=mood,\
+group=condition,rating=score"
     )]
     Stats(StatsArgs),
     /// Draw the paper's Figure 4: U and p per image set (rows) and category (columns), red
@@ -232,6 +238,16 @@ struct Common {
     /// Significance level, in (0, 1).
     #[arg(long, value_name = "A", default_value_t = 0.05)]
     alpha: f64,
+    /// Read the long format's columns from another tool's names: OURS=THEIRS pairs,
+    /// comma-separated, e.g. participant=resp_id,image_set=stimulus. Ours are participant,
+    /// query, image_set, category, group and rating; those not named keep their own name.
+    #[arg(long, value_name = "OURS=THEIRS,...", value_parser = parse_columns)]
+    columns: Option<Columns>,
+}
+
+/// `--columns`, checked by the library: an unknown key is named with the valid ones.
+fn parse_columns(text: &str) -> Result<Columns, String> {
+    Columns::parse(text).map_err(|e| e.to_string())
 }
 
 #[derive(clap::Args)]
@@ -267,7 +283,7 @@ pub fn run(args: StudyArgs) -> ExitCode {
 }
 
 fn compare(c: &Common) -> Result<Vec<elumination::study::Comparison>, Stop> {
-    let ratings = elumination::read_ratings(&c.ratings)?;
+    let ratings = elumination::read_ratings(&c.ratings, &c.columns.clone().unwrap_or_default())?;
     let name = c.ratings.display().to_string();
     Ok(elumination::compare_ratings(
         &name,

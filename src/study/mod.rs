@@ -35,6 +35,25 @@ pub enum StudyError {
     Ratings { line: usize, message: String },
     #[error("no ratings to compare")]
     NoRatings,
+    /// A `--columns` key that is not a column of the long format.
+    #[error(
+        "'{key}' is not a column of the long format (those are participant, query, \
+         image_set, category, group, rating)"
+    )]
+    UnknownColumn { key: String },
+    /// A `--columns` item that is not `OURS=THEIRS`.
+    #[error("'{item}' is not OURS=THEIRS (e.g. participant=resp_id)")]
+    ColumnMapping { item: String },
+    /// A column of ours mapped twice.
+    #[error("'{key}' is mapped twice")]
+    ColumnMappedTwice { key: String },
+    /// Two columns of ours would be read from one of the file's.
+    #[error("'{first}' and '{second}' would both be read from the column '{theirs}'")]
+    ColumnShared {
+        first: String,
+        second: String,
+        theirs: String,
+    },
     #[error("alpha must be in (0, 1), got {0}")]
     InvalidAlpha(f64),
     /// `study.json` is malformed or inconsistent.
@@ -288,7 +307,7 @@ mod tests {
     fn rating(p: &str, set: &str, cat: &str, group: Group, v: u8) -> Rating {
         Rating {
             participant: p.into(),
-            query: "q1".into(),
+            query: Some("q1".into()),
             image_set: set.into(),
             category: cat.into(),
             group,

@@ -73,13 +73,14 @@ mod studio {
 }
 
 /// Mood user studies (issue 14): making one, serving it (the real binary over loopback, a
-/// load test, a real browser) and exporting its answers.
+/// load test, a real browser), exporting its answers and reading other tools' ratings.
 mod study {
     mod browser;
     mod hosts;
     mod load;
     mod make;
     mod serve;
+    mod stats;
 }
 
 /// Scene readers and writers: native XML, glTF, handedness, robustness.
