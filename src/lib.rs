@@ -64,6 +64,7 @@ pub mod fuzzy;
 pub mod geometry;
 pub mod kelvin;
 pub mod movie;
+pub mod progress;
 pub mod protocol;
 pub mod render;
 pub mod rig;

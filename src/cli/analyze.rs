@@ -3,10 +3,9 @@
 use super::{output, progress, warn, Stop};
 use elumination::analysis::{self, DecodeLimits, Threshold};
 use elumination::video::{self, VideoOptions};
-use elumination::{AnalyseOptions, LightFormat, Lighting, Progress, Reference};
+use elumination::{AnalyseOptions, LightFormat, Lighting, Reference};
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
-use std::sync::Mutex;
 
 /// Document format for `--format`.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
@@ -45,6 +44,10 @@ impl From<Format> for LightFormat {
     Clips are recognised by their content (any container and codec FFmpeg decodes) and give \
     one <Analysis> per sampled frame (with time, DeltaTime, frame, segment), <Cut> elements \
     at hard cuts and <Warning>s for damaged data; see docs/video.md.\n\n\
+    Progress goes to stderr: a bar on a terminal; otherwise a line such as \
+    `elum: progress: clip.mp4: 25/250 frames (10 %), 1.2 s so far, about 11 s left` at every \
+    tenth of a clip's frames (and of a batch's inputs) and at least every 10 s while it \
+    advances. --no-progress or --quiet turns it off.\n\n\
     The light XML is specified in docs/protocol.md."
 )]
 pub struct AnalyzeArgs {
@@ -117,9 +120,14 @@ pub struct AnalyzeArgs {
     #[arg(long, value_name = "TOKEN", requires = "send")]
     pub token: Option<String>,
 
-    /// Do not print warnings (they are still written into the document).
+    /// Do not print warnings (they are still written into the document) or progress.
     #[arg(short, long)]
     pub quiet: bool,
+
+    /// Show no progress: no bar on a terminal, no `elum: progress:` lines otherwise (by
+    /// default a line at every tenth of a clip's frames, and at least every 10 s).
+    #[arg(long)]
+    pub no_progress: bool,
 
     /// Clips: analyse one frame every MS milliseconds of presentation time (the paper's time
     /// step). Default: every frame.
@@ -291,9 +299,10 @@ fn execute(args: &AnalyzeArgs) -> Result<ExitCode, Stop> {
         }
     }
 
-    let bars = Bars::default();
-    let results = elumination::analyse_batch(&references, &options, &|p| bars.show(p))?;
-    bars.clear();
+    let shown = progress::Analysis::new(!args.quiet && !args.no_progress);
+    let results = elumination::analyse_batch(&references, &options, &|p| shown.show(p));
+    shown.finish();
+    let results = results?;
 
     let mut doc = Lighting::new(Vec::new());
     let mut failed = 0usize;
@@ -359,54 +368,6 @@ fn execute(args: &AnalyzeArgs) -> Result<ExitCode, Stop> {
         }
     }
     Ok(super::status(failed))
-}
-
-/// The progress bars of a batch: one for the stills (when there are several), one for the
-/// frames of the clip being analysed. Shown only on a terminal.
-#[derive(Default)]
-struct Bars {
-    stills: Mutex<Option<indicatif::ProgressBar>>,
-    clip: Mutex<Option<indicatif::ProgressBar>>,
-}
-
-impl Bars {
-    fn show(&self, p: Progress<'_>) {
-        match p {
-            Progress::Stills { done, total } => {
-                if let Ok(mut bar) = self.stills.lock() {
-                    let bar = bar
-                        .get_or_insert_with(|| progress::bar(total as u64, "analysing", total > 1));
-                    bar.set_position(done as u64);
-                }
-            }
-            Progress::Clip {
-                reference,
-                progress: p,
-            } => {
-                if let Ok(mut bar) = self.clip.lock() {
-                    let bar = bar.get_or_insert_with(|| {
-                        progress::bar(p.total_frames.unwrap_or(0), reference, true)
-                    });
-                    bar.set_position(p.frames_decoded + p.frames_skipped);
-                }
-            }
-            Progress::ClipDone { .. } => {
-                if let Ok(mut bar) = self.clip.lock() {
-                    if let Some(bar) = bar.take() {
-                        bar.finish_and_clear();
-                    }
-                }
-            }
-        }
-    }
-
-    fn clear(&self) {
-        if let Ok(mut bar) = self.stills.lock() {
-            if let Some(bar) = bar.take() {
-                bar.finish_and_clear();
-            }
-        }
-    }
 }
 
 /// Where stencil previews go: one file, or one per input inside a directory.

@@ -1,6 +1,7 @@
 //! `elum render`: render a scene lit by a rig (issue 12's renderer, docs/render.md).
 
-use super::{output, progress, rig::lighting_of, warn, Stop};
+use super::progress::Progress;
+use super::{output, rig::lighting_of, warn, Stop};
 use elumination::movie::MovieOptions;
 use elumination::render::{RenderOptions, ToneMapping, MAX_SAMPLES};
 use elumination::sheet::SheetInput;
@@ -20,7 +21,10 @@ rig made from the bundled default still. A clip's track renders its first key. W
 scene, the bundled Cornell box.\n\nPNG: the render exposed by --exposure (EV 0 = Blender's \
 exposure 0 for the same glTF) and tone-mapped (ACES fit), sRGB. EXR: the linear \
 framebuffer in cd/m² (32-bit float RGB), neither exposed nor tone-mapped. Errors are one \
-line, `elum: FILE: cause`; status 1 (2 for a bad flag value). docs/render.md.\n\nExamples:\n  \
+line, `elum: FILE: cause`; status 1 (2 for a bad flag value). docs/render.md.\n\nMovies \
+show their progress on stderr: a bar on a terminal; otherwise a line such as `elum: \
+progress: rendering: 27/270 frames (10 %), 7.7 s so far, about 69 s left` at every tenth \
+of the frames and at least every 10 s (--no-progress: none).\n\nExamples:\n  \
 elum render -o render.png\n  elum render --scene set.glb --from photo.jpg -o render.png\n  \
 elum rig --scene set.glb -o lit.glb && elum render --scene lit.glb -o lit.exr\n  \
 elum render --rig rig.xml --size 1920x1080 --samples 16 -o final.png"
@@ -99,6 +103,12 @@ pub struct RenderArgs {
     /// the movie is twice as wide as --size.
     #[arg(long)]
     pub beside: bool,
+
+    /// Show no progress (of a movie's frames, of a --from clip's analysis): no bar on a
+    /// terminal, no `elum: progress:` lines otherwise (by default a line at every tenth of
+    /// the frames, and at least every 10 s).
+    #[arg(long)]
+    pub no_progress: bool,
 
     /// Output picture: .png (sRGB, exposed, tone-mapped) or .exr (linear cd/m²), or a movie
     /// of a light track: .mp4, .mkv or .mov (H.264, else MPEG-4 Part 2; yuv420p, so an even
@@ -245,7 +255,11 @@ fn execute(args: &RenderArgs) -> Result<ExitCode, Stop> {
             let (lighting, source) = if args.sheet.is_some() && args.lighting.is_none() {
                 reference_for_sheet(args.from.as_deref(), &mut reference)?
             } else {
-                lighting_of(args.lighting.as_deref(), args.from.as_deref())?
+                lighting_of(
+                    args.lighting.as_deref(),
+                    args.from.as_deref(),
+                    !args.no_progress,
+                )?
             };
             let tweaks = args.tweaks.tweaks();
             let lit = super::rig::light_tweaked(
@@ -386,12 +400,12 @@ fn render_movie(
         fps: args.fps,
         beside: args.beside,
     };
-    let bar = progress::bar(0, "rendering", true);
+    // Made at the first frame, when the number of frames is known.
+    let mut shown: Option<Progress> = None;
     let mut on_frame = |done: u64, total: u64| {
-        if bar.length() != Some(total) {
-            bar.set_length(total);
-        }
-        bar.set_position(done);
+        shown
+            .get_or_insert_with(|| Progress::new(total, "rendering", "frames", !args.no_progress))
+            .set(done);
     };
     let result = elumination::render_movie(
         scene,
@@ -401,7 +415,9 @@ fn render_movie(
         &movie,
         &mut on_frame,
     );
-    bar.finish_and_clear();
+    if let Some(p) = &shown {
+        p.finish();
+    }
     result?;
     Ok(ExitCode::SUCCESS)
 }

@@ -72,6 +72,12 @@ pub struct RigArgs {
     #[arg(long)]
     pub report: bool,
 
+    /// Show no progress of a --from clip's analysis: no bar on a terminal, no `elum:
+    /// progress:` lines otherwise (by default a line at every tenth of the frames, and at
+    /// least every 10 s).
+    #[arg(long)]
+    pub no_progress: bool,
+
     /// Candidate grid spacing in metres (the paper's 0.5; at least 0.01). Coarsened, with a
     /// warning, when the room would exceed the point budget.
     #[arg(long, value_name = "S", default_value_t = spice::Options::default().grid_spacing,
@@ -271,7 +277,11 @@ fn execute(args: &RigArgs) -> Result<ExitCode, Stop> {
     if let Some(r) = remark {
         warn(None, None, &r);
     }
-    let (lighting, source) = lighting_of(args.lighting.as_deref(), args.from.as_deref())?;
+    let (lighting, source) = lighting_of(
+        args.lighting.as_deref(),
+        args.from.as_deref(),
+        !args.no_progress,
+    )?;
     if let Some(path) = &args.fis_bounce {
         options.bounce = Some(elumination::load_fis(path, FisRole::Bounce)?);
     }
@@ -300,9 +310,12 @@ fn execute(args: &RigArgs) -> Result<ExitCode, Stop> {
 
 /// The lighting to rig from, and the name of where it came from: a light document, or a
 /// reference analysed on the fly (the bundled still by default). Shared by `elum render`.
+/// The lighting of `--lighting`, else of `--from` (or the bundled still) analysed, a clip's
+/// progress `shown` on stderr.
 pub(super) fn lighting_of(
     lighting: Option<&Path>,
     from: Option<&Path>,
+    shown: bool,
 ) -> Result<(Lighting, String), Stop> {
     if let Some(path) = lighting {
         return Ok((
@@ -314,7 +327,13 @@ pub(super) fn lighting_of(
         Some(path) => Reference::File(path.to_path_buf()),
         None => Reference::Default,
     };
-    let analysed = elumination::analyse(&reference, &AnalyseOptions::default())?;
+    let progress = super::progress::Analysis::new(shown);
+    let analysed =
+        elumination::analyse_with_progress(&reference, &AnalyseOptions::default(), &|p| {
+            progress.show(p)
+        });
+    progress.finish();
+    let analysed = analysed?;
     for w in &analysed.lighting.warnings {
         warn(Some(&w.source), w.time, &w.message);
     }

@@ -130,7 +130,20 @@ fn batch_keeps_order_and_goes_on_past_bad_files() {
         ]
     );
     let err = String::from_utf8(out.stderr).unwrap();
-    let lines: Vec<_> = err.lines().filter(|l| !l.contains("warning")).collect();
+    // Stderr is not a terminal: the batch's progress comes as lines, at every tenth.
+    let progress: Vec<_> = err
+        .lines()
+        .filter_map(|l| l.strip_prefix("elum: progress: analysing: "))
+        .collect();
+    assert_eq!(progress.len(), 4, "{err}");
+    assert!(
+        progress[3].starts_with("4/4 inputs (100 %), done in "),
+        "{err}"
+    );
+    let lines: Vec<_> = err
+        .lines()
+        .filter(|l| !l.contains("warning") && !l.starts_with("elum: progress: "))
+        .collect();
     assert_eq!(lines.len(), 1, "{err}");
     assert!(
         lines[0].starts_with(&format!("elum: {}: ", bad.display())),

@@ -144,6 +144,75 @@ fn a_clip_renders_to_a_movie_whose_light_switches_at_the_cut() {
     );
 }
 
+/// The `elum: progress: WHAT: ` lines of `stderr` as (done, total, percent).
+fn progress_lines(stderr: &str, what: &str) -> Vec<(u32, u32, u32)> {
+    let prefix = format!("elum: progress: {what}: ");
+    stderr
+        .lines()
+        .filter_map(|l| l.strip_prefix(&prefix))
+        .map(|rest| {
+            let parse = || -> Option<(u32, u32, u32)> {
+                let (count, rest) = rest.split_once(" frames (")?;
+                let (done, total) = count.split_once('/')?;
+                let (percent, _) = rest.split_once(" %)")?;
+                Some((
+                    done.parse().ok()?,
+                    total.parse().ok()?,
+                    percent.parse().ok()?,
+                ))
+            };
+            parse().unwrap_or_else(|| panic!("not a progress line: {rest}"))
+        })
+        .collect()
+}
+
+#[test]
+fn a_movie_render_with_stderr_piped_prints_progress_lines() {
+    let dir = tempfile::tempdir().unwrap();
+    let clip = cut_clip(dir.path());
+    let out = dir.path().join("out.mp4");
+    let run = |extra: &[&str]| {
+        let o = elum()
+            .args(["render", "--from"])
+            .arg(&clip)
+            .args(["--size", "160x90", "-o"])
+            .arg(&out)
+            .args(extra)
+            .output()
+            .unwrap();
+        let stderr = String::from_utf8(o.stderr).unwrap();
+        assert!(o.status.success(), "{stderr}");
+        stderr
+    };
+    let stderr = run(&[]);
+    // Every tenth of the 12 frames once (a short job: no 10-second lines in between), the
+    // last at 100 %.
+    let frames = progress_lines(&stderr, "rendering");
+    let tenths: Vec<u32> = frames.iter().map(|(_, _, p)| p / 10).collect();
+    assert_eq!(tenths, (1..=10).collect::<Vec<_>>(), "{stderr}");
+    assert!(frames.iter().all(|&(_, total, _)| total == 2 * SHOT));
+    assert!(frames.windows(2).all(|w| w[0].0 < w[1].0), "{stderr}");
+    assert!(
+        stderr.contains("elum: progress: rendering: 12/12 frames (100 %), done in "),
+        "{stderr}"
+    );
+    // The analysis of the --from clip says how far it is too, before the render.
+    let analysis = progress_lines(&stderr, &clip.display().to_string());
+    assert_eq!(analysis.last().map(|a| a.2), Some(100), "{stderr}");
+    let first_render = stderr.find("rendering: ").unwrap();
+    assert!(stderr[..first_render].contains(&clip.display().to_string()));
+    // Nothing else but warnings.
+    assert!(
+        stderr
+            .lines()
+            .all(|l| l.starts_with("elum: progress: ") || l.starts_with("elum: warning: ")),
+        "{stderr}"
+    );
+    let quiet = run(&["--no-progress"]);
+    assert!(!quiet.contains("elum: progress: "), "{quiet}");
+    assert_eq!(probe(&out).frames, 2 * SHOT);
+}
+
 #[test]
 fn beside_doubles_the_width_and_shows_the_clip_in_sync() {
     let dir = tempfile::tempdir().unwrap();
@@ -229,9 +298,15 @@ fn bad_movie_input_is_one_line_and_a_failure() {
             .args(&args)
             .output()
             .unwrap();
-        let err = String::from_utf8_lossy(&out.stderr);
+        let stderr = String::from_utf8_lossy(&out.stderr);
         assert!(!out.status.success(), "{args:?} succeeded");
-        assert_eq!(err.lines().count(), 1, "{args:?}: {err}");
+        // One error line; the --from clip's progress lines may come before it.
+        let errors: Vec<&str> = stderr
+            .lines()
+            .filter(|l| !l.starts_with("elum: progress: "))
+            .collect();
+        assert_eq!(errors.len(), 1, "{args:?}: {stderr}");
+        let err = errors[0];
         assert!(
             err.starts_with("elum: ") && err.contains(says),
             "{args:?}: {err}"

@@ -689,7 +689,17 @@ fn from_a_clip_gives_an_animated_rig() {
         "mpeg4",
         clip.to_str().unwrap(),
     ]);
-    let xml = stdout_of(elum().args(["rig", "--from"]).arg(&clip));
+    let (xml, stderr) = succeed(elum().args(["rig", "--from"]).arg(&clip));
+    // The clip's analysis says how far it is (stderr is a pipe: lines, not a bar).
+    assert!(
+        stderr.contains(&format!(
+            "elum: progress: {}: 16/16 frames (100 %), done in ",
+            clip.display()
+        )),
+        "{stderr}"
+    );
+    let (_, quiet) = succeed(elum().args(["rig", "--no-progress", "--from"]).arg(&clip));
+    assert!(!quiet.contains("elum: progress: "), "{quiet}");
     let parsed = roxmltree::Document::parse(&xml).unwrap();
     assert_eq!(
         parsed.root_element().attribute("source"),

@@ -91,11 +91,25 @@ fn a_clip_gives_a_light_track_on_stdout() {
     let clip = sweep_clip(dir.path());
     let r = analyze(&[], &[&clip]);
     assert_eq!(r.code, Some(0), "{}", r.stderr);
+    // Not a terminal: no bar, but plain progress lines, the last at 100 %.
+    let progress = format!("elum: progress: {}: ", clip.display());
     assert!(
-        r.stderr.is_empty(),
-        "no bar or noise when stderr is not a terminal: {}",
+        r.stderr.lines().all(|l| l.starts_with(&progress)),
+        "only progress lines: {}",
         r.stderr
     );
+    assert!(
+        r.stderr
+            .lines()
+            .last()
+            .is_some_and(|l| l.contains("50/50 frames (100 %), done in")),
+        "{}",
+        r.stderr
+    );
+    let quiet = analyze(&["--no-progress"], &[&clip]);
+    assert_eq!(quiet.code, Some(0), "{}", quiet.stderr);
+    assert!(quiet.stderr.is_empty(), "{}", quiet.stderr);
+    assert_eq!(quiet.stdout, r.stdout);
     let (rows, cuts, _) = rows(&r.stdout);
     assert_eq!(rows.len(), 50);
     assert_eq!(cuts, 0);
@@ -349,7 +363,9 @@ fn damaged_clips_still_give_a_track_with_timed_warnings() {
     assert!(rows_.len() >= 60 && rows_.len() < 100, "{}", rows_.len());
     assert!(warnings >= 1);
     assert!(
-        r.stderr.lines().all(|l| l.starts_with("elum: warning: ")),
+        r.stderr
+            .lines()
+            .all(|l| l.starts_with("elum: warning: ") || l.starts_with("elum: progress: ")),
         "{}",
         r.stderr
     );
@@ -390,7 +406,7 @@ fn stills_and_clips_mix_in_one_document_in_the_order_given() {
     let errors: Vec<&str> = r
         .stderr
         .lines()
-        .filter(|l| !l.starts_with("elum: warning: "))
+        .filter(|l| !l.starts_with("elum: warning: ") && !l.starts_with("elum: progress: "))
         .collect();
     assert_eq!(errors, [format!("elum: {}: not a still image, and not a video FFmpeg can read (Invalid data found when processing input)", bad.display())]);
     let json: serde_json::Value =
