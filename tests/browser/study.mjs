@@ -13,7 +13,14 @@
 // `restarted` (the server is started again on the same port); the participant then
 // reloads the study and carries on. The others go on meanwhile; any page of theirs that
 // fails in the outage is tried again from `/`, as a participant would reload. Screenshots
-// of the consent page and of a rating page (wide and narrow) go to SHOTS_DIR.
+// of the consent page and of a rating page (wide and narrow, the whole page and the view
+// while the last group is clicked) go to SHOTS_DIR.
+//
+// The image stays in sight while rating (issue 21): whenever participants 0 (1280×860) and
+// 2 (a phone, 390×844) click a group, the image's box must lie inside the view, the radio
+// clicked must not be covered, and nothing may scroll sideways (scrollWidth ≤ the view's
+// width); the keyboard participant (720×540, one column) goes back through the groups with
+// Shift+Tab, and each focused answer must be clear of the sticky image.
 //
 // The last line printed is `result JSON`: every participant's cookie id, whether it
 // finished, and its ratings by page number, for the Rust side to check against the export.
@@ -53,6 +60,36 @@ const expectedFailure = (text) =>
   down && /Failed to load resource: net::ERR_|ERR_CONNECTION/.test(text);
 let outageErrors = 0;
 let recoveries = 0;
+// How often the image was checked in view as a group was clicked, and a focused answer
+// checked clear of it, by viewport: the Rust side asserts they happened.
+const inView = {};
+let focusChecks = 0;
+
+// The image in view, the element `selector` (a radio) not covered at its centre, and no
+// sideways scrolling; throws with the boxes otherwise.
+async function imageInView(page, selector, what) {
+  const g = await page.evaluate((sel) => {
+    const img = document.querySelector('figure img').getBoundingClientRect();
+    const el = sel ? document.querySelector(sel) : document.activeElement;
+    const r = el.getBoundingClientRect();
+    const hit = document.elementFromPoint(r.left + r.width / 2, r.top + r.height / 2);
+    return {
+      img: [img.left, img.top, img.right, img.bottom].map(Math.round),
+      target: [r.left, r.top, r.right, r.bottom].map(Math.round),
+      covered: !(hit === el || (hit && el.closest('label')?.contains(hit))),
+      view: [innerWidth, innerHeight],
+      scrollWidth: document.documentElement.scrollWidth,
+    };
+  }, selector);
+  const [w, h] = g.view;
+  const [l, t, r, b] = g.img;
+  const problems = [];
+  if (!(r - l > 0 && b - t > 0 && l >= 0 && t >= 0 && r <= w && b <= h)) problems.push('the image is not (wholly) in view');
+  if (g.covered) problems.push('the answer is covered');
+  if (g.scrollWidth > w) problems.push('the page scrolls sideways');
+  if (problems.length) throw new Error(`${what}: ${problems.join(', ')}: ${JSON.stringify(g)}`);
+  return g;
+}
 
 async function expect(line) {
   const answer = await nextLine();
@@ -124,6 +161,14 @@ async function byKeyboard(page, ratings) {
     await page.keyboard.press('Space');
     for (let k = 1; k < r; k++) await page.keyboard.press('ArrowRight');
   }
+  // Back up through the groups (the page scrolls up): each focused answer clear of the
+  // image stuck at the top of the one-column layout; then forward again to the button.
+  for (let c = ratings.length - 2; c >= 0; c--) {
+    await page.keyboard.press('Shift+Tab');
+    await imageInView(page, null, `Shift+Tab to group ${c + 1}`);
+    focusChecks++;
+  }
+  for (let c = 1; c < ratings.length; c++) await page.keyboard.press('Tab');
   await page.keyboard.press('Tab');
   const focused = await page.evaluate(() => document.activeElement?.getAttribute('type'));
   if (focused !== 'submit') throw new Error(`after the categories, focus is on ${focused}`);
@@ -215,9 +260,18 @@ async function participant(browser, who, shared) {
       continue;
     }
     if (MOUSE.includes(who) && n <= SLOW_PAGES) {
-      // Playwright's own clicks, with its checks that each radio is visible and enabled.
+      // Playwright's own clicks, with its checks that each radio is visible and enabled;
+      // the image stays in view as each group is clicked, the last one included.
+      const size = narrow ? 'phone' : 'desktop';
       for (let c = 0; c < categories; c++) {
-        await page.check(`input[name="c${c}"][value="${ratings[c]}"]`);
+        const radio = `input[name="c${c}"][value="${ratings[c]}"]`;
+        await page.check(radio);
+        await imageInView(page, radio, `${size}, page ${n}, group ${c + 1}`);
+        inView[size] = (inView[size] ?? 0) + 1;
+      }
+      if (n === 1) {
+        const name = narrow ? 'study-rating-narrow-last-group.png' : 'study-rating-last-group.png';
+        await page.screenshot({ path: `${shots}/${name}` });
       }
       await submit(page);
     } else {
@@ -268,5 +322,5 @@ const faults = results.flatMap((r) => r.errors.map((e) => `participant ${r.who}:
 if (faults.length) throw new Error(faults.join('\n'));
 results.sort((a, b) => a.who - b.who);
 process.stdout.write(
-  `result ${JSON.stringify({ ms: Date.now() - started, killedAfter, outageRetries: outageErrors, excusedErrors, recoveries, participants: results })}\n`,
+  `result ${JSON.stringify({ ms: Date.now() - started, killedAfter, outageRetries: outageErrors, excusedErrors, recoveries, inView, focusChecks, participants: results })}\n`,
 );

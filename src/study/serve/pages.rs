@@ -6,6 +6,12 @@
 //! the focus ring is always visible; a page shown again for a missing answer says so at
 //! the top (`role="alert"`), marks each unanswered category, and puts the focus on the
 //! first of them (`autofocus`).
+//!
+//! Layout: on wide screens the image and the groups side by side, the image sticky; in one
+//! column (below 64rem: phones, narrow windows) the image sticks to the top of the view at
+//! most 35 % of its height, so it stays in sight while the last group is rated, and the
+//! page scrolls focused answers clear of it (`scroll-padding-top`); on phones the groups
+//! are compacted (issue 21). `tests/browser/study.mjs` checks both at 390×844 and 1280×860.
 
 use crate::study::design::Study;
 use std::collections::HashMap;
@@ -273,7 +279,21 @@ th, td { border: 1px solid #c8c8c4; padding: .3rem .8rem; text-align: right; }
   .layout figure { position: sticky; top: 1rem; }
   figure img { width: 100%; max-height: calc(100vh - 6rem); object-fit: contain; }
 }
-@media (max-width: 36rem) { .scale { grid-template-columns: 1fr; } .scale label { flex-direction: row; text-align: left; } }
+/* One column (phones, narrow windows): the image stays at the top, its height capped, while
+   the groups scroll beneath it; a focused answer is scrolled clear of it. */
+@media (max-width: 63.99rem) {
+  html { scroll-padding-top: calc(35vh + 2.5rem); }
+  .layout figure { position: sticky; top: 0; z-index: 1; margin-bottom: .75rem; box-shadow: 0 3px 8px rgba(0, 0, 0, .35); }
+  figure img { max-height: 35vh; }
+}
+@media (max-width: 36rem) {
+  main { padding: .75rem .75rem 2rem; }
+  .progress { margin-bottom: .6rem; }
+  fieldset { padding: .3rem .6rem .5rem; margin-bottom: .6rem; }
+  legend { font-size: .95rem; line-height: 1.3; }
+  .scale { grid-template-columns: 1fr; gap: .1rem; }
+  .scale label { flex-direction: row; text-align: left; gap: .6rem; padding: .25rem .4rem; }
+}
 "#;
 
 #[cfg(test)]

@@ -4,7 +4,10 @@
 //! this side SIGKILLs the server mid-study when the script asks (a participant then submits
 //! a page into the void) and restarts it on the same port when it asks again. Then the export must hold exactly the finished participants' answers, 72 set
 //! ratings each (6 sets × 6 categories × input and result), and the completed responses
-//! per query differ by at most one.
+//! per query differ by at most one. On the way, the script checks that the image stays in
+//! view while each group is clicked, on a phone (390×844) and a desktop (1280×860), that
+//! nothing scrolls sideways, and that keyboard focus never hides under the image (issue
+//! 21); screenshots of both sizes go to target/study-screenshots/.
 
 use crate::support::external::browser_child;
 use crate::support::study::{self as s, Server};
@@ -120,17 +123,35 @@ fn thirty_participants_in_chromium_survive_a_kill_and_are_exported_exactly() {
     );
     assert!(hi - lo <= 1, "completed per query: {per_query:?}");
     assert_eq!(per_query.iter().sum::<u64>(), 29);
+    // The image stayed in view as every group was clicked (the last included) on the
+    // phone and the desktop, nothing scrolled sideways, and focused answers were clear of
+    // the sticky image (issue 21): the script throws otherwise; here, that it checked.
+    let checks = |size: &str| result["inView"][size].as_u64().unwrap_or(0);
+    assert_eq!(
+        (checks("phone"), checks("desktop")),
+        (18, 18),
+        "6 groups on each of 3 pages"
+    );
+    assert_eq!(
+        result["focusChecks"], 15,
+        "5 groups backed up through on 3 pages"
+    );
     for shot in [
         "study-consent.png",
         "study-rating.png",
         "study-rating-narrow.png",
+        "study-rating-last-group.png",
+        "study-rating-narrow-last-group.png",
     ] {
         let picture = image::open(shots.join(shot)).unwrap_or_else(|e| panic!("{shot}: {e}"));
         assert!(picture.width() >= 390 && picture.height() > 0, "{shot}");
     }
+    let view = |shot: &str| image::image_dimensions(shots.join(shot)).unwrap();
+    assert_eq!(view("study-rating-narrow-last-group.png"), (390, 844));
+    assert_eq!(view("study-rating-last-group.png"), (1280, 860));
     eprintln!(
         "study browser: 30 participants ({} finished), 1 kill after {} finished, {} pages \
-         lost to the outage and recovered ({} retries; {} failed loads excused: the outage's and /favicon.ico), \
+         lost to the outage and recovered ({} retries; {} failed loads excused: the outage's), \
          completed per query {per_query:?}; script {:.1} s, test {:.1} s",
         finished.len(),
         result["killedAfter"],
