@@ -48,8 +48,7 @@ category: image_set, category, n1, n2, u1 (scipy's mannwhitneyu(input, result).s
 p_holm, p_bh, significant (p <= alpha), wilcoxon {pairs, statistic, p, method}.\n\n\
 Examples:\n  elum study stats ratings.csv\n  elum study stats ratings.csv --format table --alpha 0.01\n  \
 elum study stats ratings.csv --method exact -o stats.json\n  \
-elum study stats survey.csv --columns participant=resp_id,image_set=stimulus,category=mood,\
-group=condition,rating=score"
+elum study stats survey.csv --columns participant=resp_id,image_set=stimulus"
     )]
     Stats(StatsArgs),
     /// Draw the paper's Figure 4: U and p per image set (rows) and category (columns), red
