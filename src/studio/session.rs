@@ -40,7 +40,7 @@ pub struct RigRequest {
 pub enum SessionError {
     #[error("document {0} is not kept (the studio keeps the last {KEPT_DOCUMENTS})")]
     UnknownDocument(u64),
-    #[error("still {0} is not kept (the studio keeps the last {KEPT_STILLS})")]
+    #[error("still {0} is not kept (the studio keeps the last {KEPT_STILLS} stills): drop the image on the page again to analyse it")]
     UnknownStill(u64),
     #[error("alternative {asked}: the rig has {count}")]
     UnknownAlternative { asked: usize, count: usize },
@@ -281,6 +281,9 @@ impl Studio {
             // The fit's residuals (docs/placement.md, "The fit"); null when not fitted.
             "fit": rig.and_then(|r| r.fit),
             "fitText": rig.and_then(|r| r.fit.as_ref().map(crate::rig::report::fit_line)),
+            // Each light's `illuminance` is the lux it delivers at the character; this is the
+            // level the key aims at for a mid-scale need (docs/rig.md, "The key target").
+            "keyTargetLux": crate::units::KEY_TARGET_LUX,
             "lights": lights,
             "gltf": gltf,
             "warnings": planned.warnings,
@@ -499,6 +502,9 @@ fn describe(doc: &Accepted, clip: bool) -> Value {
             "beta": a.direction.beta,
             "dominant": a.direction.dominant,
             "confidence": a.direction.confidence,
+            // The analyser's cut-off for a dominant direction, the one the contact sheet
+            // marks by (below it θ is not meaningful).
+            "minConfidence": crate::analysis::MIN_CONFIDENCE,
             "entropy": a.entropy,
             "setup": a.setup,
             "setupText": setup_text(&a.setup),

@@ -69,6 +69,18 @@ async function idle(page) {
   await page.evaluate(() => window.studio.waitIdle());
 }
 
+// Issue 21, item 7: the rig's remarks show inline, counted with the plural right.
+async function checkRemarks(page) {
+  const warnings = await page.evaluate(() => window.studio.rig.warnings);
+  assert.equal(await page.locator('#remarks').isVisible(), warnings.length > 0);
+  if (warnings.length) {
+    assert.equal(await page.locator('#remarks-title').textContent(),
+      `${warnings.length} ${warnings.length === 1 ? 'remark' : 'remarks'}`);
+    assert.deepEqual(await page.locator('#remarks-list li').allTextContents(), warnings);
+  }
+  return warnings;
+}
+
 async function applyArrival(page, doc) {
   const before = await page.evaluate(() => window.studio.pending?.sequence ?? -1);
   const answer = await send(doc);
@@ -77,7 +89,8 @@ async function applyArrival(page, doc) {
   assert.equal(await page.locator('#arrival').isVisible(), true, 'the page says a document arrived');
   // Its summary shows before Apply: θ (as text and as the arrow's turn), the setup.
   const pending = await page.evaluate(() => window.studio.pending.first);
-  assert.equal(await page.locator('#arr-theta').textContent(), `${pending.theta.toFixed(1)}°`);
+  assert.equal(await page.locator('#arr-theta').textContent(),
+    `${pending.theta.toFixed(1)}° (confidence ${pending.confidence.toFixed(2)})`);
   assert.equal(await page.locator('#arr-setup').textContent(), pending.setupText);
   assert.equal(await page.locator('#arr-arrow').getAttribute('transform'), `rotate(${-pending.theta})`);
   // The arrow is drawn, its tail on the side the light comes from (θ from the right, y up).
@@ -130,7 +143,7 @@ try {
   const right = await measure(page);
   report.applyChange = change(first, right);
   assert.ok(report.applyChange > 1, `Apply changes the view (mean cell change ${report.applyChange})`);
-  assert.equal(await page.locator('#sum-theta').textContent(), '0.0°');
+  assert.match(await page.locator('#sum-theta').textContent(), /^0\.0° \(confidence \d\.\d\d\)$/);
   await page.screenshot({ path: path.join(outDir, 'studio-theta0-three-point.png') });
   await applyArrival(page, at(180));
   const left = await measure(page);
@@ -240,6 +253,11 @@ try {
   const scrubbed = await measure(page);
   assert.ok(change(endFrame, scrubbed) > 0.2, 'scrubbing back moves the lights back');
   await page.screenshot({ path: path.join(outDir, 'studio-track.png') });
+  // A track's rig has a remark (no alternatives for a track): it shows inline.
+  report.trackRemarks = await checkRemarks(page);
+  assert.ok(report.trackRemarks.length > 0, 'a track\'s rig has a remark to show');
+  await page.locator('#remarks').scrollIntoViewIfNeeded();
+  await page.screenshot({ path: path.join(outDir, 'studio-remarks.png') });
 
   // 9. A still dropped in (the file input is the keyboard's way to the same code): the
   // stencil shows, the threshold slider re-analyses, Apply lights the scene from it.
@@ -258,6 +276,48 @@ try {
   await page.getByRole('button', { name: 'Apply', exact: true }).click();
   await idle(page);
   assert.equal(await page.evaluate(() => window.studio.applied.first.threshold), Number(raised));
+
+  // 10. Issue 21, item 7: the panel says what its numbers mean.
+  const cut = await page.evaluate(() => window.studio.applied.first.minConfidence);
+  assert.equal(typeof cut, 'number', 'the document carries the analyser\'s confidence cut-off');
+  function confident(confidence) {
+    const d = structuredClone(base);
+    // The sender claims a dominant direction: the page judges by the cut-off itself.
+    for (const a of d.analyses) { a.direction.theta = 30; a.direction.confidence = confidence; a.direction.dominant = true; delete a.light; }
+    return JSON.stringify(d);
+  }
+  async function arrive(doc) {
+    const b = await page.evaluate(() => window.studio.pending?.sequence ?? -1);
+    assert.match(await send(doc), /^ok: /);
+    await page.waitForFunction((x) => (window.studio.pending?.sequence ?? -1) > x, b, { timeout: 30000 });
+  }
+  // Above the cut-off: the direction with its confidence, as the contact sheet prints it.
+  const fair = Number((cut * 1.6).toFixed(2));
+  await arrive(confident(fair));
+  assert.equal(await page.locator('#arr-theta').textContent(), `30.0° (confidence ${fair.toFixed(2)})`);
+  assert.equal(await page.locator('#arr-dial').getAttribute('class'), 'theta-dial');
+  // Below it: marked uncertain in words, the arrow dimmed; after Apply too.
+  const weak = Number((cut / 2).toFixed(3));
+  await arrive(confident(weak));
+  assert.equal(await page.locator('#arr-theta').textContent(),
+    `30.0° uncertain: no dominant light (confidence ${weak.toFixed(2)}, under ${cut})`);
+  assert.match(await page.locator('#arr-dial').getAttribute('class'), /\buncertain\b/);
+  await page.getByRole('button', { name: 'Apply', exact: true }).click();
+  await page.waitForFunction(() => window.studio.pending === null);
+  await idle(page);
+  assert.match(await page.locator('#sum-theta').textContent(), /uncertain: no dominant light/);
+  assert.match(await page.locator('#sum-dial').getAttribute('class'), /\buncertain\b/);
+  await checkRemarks(page);
+  // One unit for levels, each figure labelled: what arrives at the character, the target.
+  const info = await page.locator('#rig-info').textContent();
+  const target = await page.evaluate(() => window.studio.rig.keyTargetLux);
+  assert.match(info, /^at the character: /, info);
+  assert.ok(info.endsWith(`; key target ${Math.round(target).toLocaleString('en-US')} lx (100 fc)`), info);
+  assert.ok(!/lux/.test(await page.locator('#panel').textContent()), 'levels are written one way (lx)');
+  await page.locator('#rig-info').scrollIntoViewIfNeeded();
+  await page.screenshot({ path: path.join(outDir, 'studio-numbers.png') });
+  await page.locator('#panel').evaluate((e) => { e.scrollTop = 0; });
+  await page.screenshot({ path: path.join(outDir, 'studio-numbers-top.png') });
 
   errors.check();
   console.log(JSON.stringify(report));

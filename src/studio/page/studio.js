@@ -256,7 +256,16 @@ function showSummary(doc, prefix = 'sum') {
   const f = doc.first || {};
   const set = (id, text) => { const e = $(`${prefix}-${id}`); if (e) e.textContent = text; };
   set('source', `${doc.source ?? ''}${doc.timed ? ` (track, ${doc.analyses} analyses)` : ''}`);
-  set('theta', f.dominant === false ? `${f.theta?.toFixed(1)}° (no dominant light)` : `${f.theta?.toFixed(1)}°`);
+  // θ with its confidence, as the contact sheet prints it; below the analyser's cut-off
+  // (the answer's minConfidence, the sheet's) it is marked uncertain and the arrow dimmed.
+  const c = f.confidence;
+  const uncertain = f.dominant === false || (Number.isFinite(c) && Number.isFinite(f.minConfidence) && c < f.minConfidence);
+  const confidence = Number.isFinite(c) ? `confidence ${c.toFixed(2)}` : '';
+  const under = uncertain && Number.isFinite(f.minConfidence) ? `, under ${f.minConfidence}` : '';
+  set('theta', `${f.theta?.toFixed(1)}°${uncertain ? ' uncertain: no dominant light' : ''}` +
+    (confidence || under ? ` (${confidence}${under})` : ''));
+  $(`${prefix}-theta`)?.classList.toggle('uncertain', uncertain);
+  $(`${prefix}-dial`)?.classList.toggle('uncertain', uncertain);
   set('beta', f.beta?.toFixed(2) ?? '');
   set('setup', f.setupText ?? '');
   const hues = $(`${prefix}-hues`);
@@ -376,12 +385,30 @@ function showRig(answer) {
     if (light && (colourFromRig || !t[`${role}_colour`])) input.value = light.colour;
   }
   colourFromRig = false;
-  $('rig-info').textContent = answer.lights
-    .map((l) => `${l.name}: ${Math.round(l.illuminance)} lx`)
-    .join(' · ') + (answer.warnings.length ? ` · ${answer.warnings.length} remarks` : '');
-  $('rig-info').title = answer.warnings.join('\n');
+  // One unit, one way of writing it: what each light delivers at the character, and the
+  // level the key aims at for a mid-scale need (docs/rig.md, "The key target").
+  $('rig-info').textContent = `at the character: ${answer.lights
+    .map((l) => `${l.name} ${lux(l.illuminance)}`)
+    .join(' · ')}` + (Number.isFinite(answer.keyTargetLux) ? `; key target ${lux(answer.keyTargetLux)} (100 fc)` : '');
+  showRemarks(answer.warnings);
   // What the fit to the reference left: the preview render's residuals.
   $('fit-info').textContent = answer.fitText ? `fit: ${answer.fitText}` : 'not fitted';
+}
+
+function lux(v) {
+  return `${Math.round(v).toLocaleString('en-US')} lx`;
+}
+
+// The rig's remarks, inline under a count with its plural right.
+function showRemarks(warnings) {
+  const n = warnings.length;
+  $('remarks').hidden = n === 0;
+  $('remarks-title').textContent = `${n} ${n === 1 ? 'remark' : 'remarks'}`;
+  $('remarks-list').replaceChildren(...warnings.map((w) => {
+    const li = document.createElement('li');
+    li.textContent = w;
+    return li;
+  }));
 }
 
 $('apply').addEventListener('click', () => {

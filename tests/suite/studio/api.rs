@@ -116,6 +116,28 @@ fn theta_ratio_and_colours_reach_the_rig() {
     );
 }
 
+/// Issue 21, item 7: the answers carry what the page needs to say what the numbers mean:
+/// the analyser's confidence cut-off (the contact sheet's) beside θ's confidence, and the
+/// key's target level beside the lux each light delivers at the character.
+#[test]
+fn the_answers_say_what_the_numbers_mean() {
+    let at = start(Limits::default());
+    let (status, body) = get(at.http, "/api/documents/0");
+    assert_eq!(status, 200, "{body}");
+    let doc: Value = serde_json::from_str(&body).unwrap();
+    assert_eq!(
+        doc["first"]["minConfidence"].as_f64(),
+        Some(elumination::analysis::MIN_CONFIDENCE)
+    );
+    assert!(doc["first"]["confidence"].as_f64().is_some(), "{doc}");
+    let r = rig(at.http, json!({"document": 0}));
+    assert_eq!(
+        r["keyTargetLux"].as_f64(),
+        Some(elumination::units::KEY_TARGET_LUX)
+    );
+    assert!(light(&r, "key")["illuminance"].as_f64().unwrap() > 0.0);
+}
+
 #[test]
 fn exports_are_read_back_by_independent_readers() {
     let at = start(Limits::default());
@@ -309,7 +331,13 @@ fn a_dropped_still_is_analysed_at_each_threshold() {
         get(at.http, &format!("/api/stills/{id}?threshold=-1")).0,
         400
     );
-    assert_eq!(get(at.http, "/api/stills/77777").0, 404);
+    // A still no longer kept says what to do about it.
+    let (status, body) = get(at.http, "/api/stills/77777");
+    assert_eq!(status, 404);
+    assert!(
+        body.contains("is not kept") && body.contains("drop the image on the page again"),
+        "{body}"
+    );
     assert_eq!(add_still(at.http, "empty.png", b"").status, 400);
     // A name is reported without its path.
     let named = add_still(at.http, "../../etc/evil\".png", &sphere_png(0.0));
