@@ -221,6 +221,28 @@ try {
   await page.getByRole('button', { name: 'Reset camera' }).click();
   const back = await page.evaluate(() => window.studio.camera.position.toArray());
   assert.ok(Math.hypot(...back.map((v, i) => v - home[i])) < 1e-6, 'Reset camera returns to the scene camera');
+  // Issue 21, item 4: an orbit of about 84° (OrbitControls turns 2π per view height) and
+  // a zoom out keep the camera inside the scene, and the page says so and offers Reset.
+  const inside = () => page.evaluate(() => window.studio.bounds()?.containsPoint(window.studio.camera.position));
+  assert.equal(await inside(), true, 'the scene camera is inside the bounds');
+  report.orbit = [];
+  for (const turn of [84, 84, 84]) {
+    await page.mouse.move(box.x + box.width / 2 - 100, box.y + box.height / 2);
+    await page.mouse.down();
+    await page.mouse.move(box.x + box.width / 2 - 100 + (turn / 360) * box.height, box.y + box.height / 2, { steps: 8 });
+    await page.mouse.up();
+    await page.mouse.wheel(0, 600);
+    await idle(page);
+    const m = await measure(page);
+    report.orbit.push({ position: await page.evaluate(() => window.studio.camera.position.toArray()), mean: m.mean });
+    assert.equal(await inside(), true, `the orbit stays inside the scene: ${JSON.stringify(report.orbit)}`);
+  }
+  assert.equal(await page.locator('#bounds-hint').isVisible(), true, 'the page says the view stopped at the walls');
+  await page.screenshot({ path: path.join(outDir, 'studio-orbit-bounds.png') });
+  await page.getByRole('button', { name: 'Reset view' }).click();
+  const reset = await page.evaluate(() => window.studio.camera.position.toArray());
+  assert.ok(Math.hypot(...reset.map((v, i) => v - home[i])) < 1e-6, 'Reset view returns to the scene camera');
+  assert.equal(await page.locator('#bounds-hint').isVisible(), false, 'the hint goes with Reset');
 
   // 7. Exports: the rig as glTF, downloaded.
   const download = page.waitForEvent('download');

@@ -39,11 +39,17 @@ const camera = new THREE.PerspectiveCamera(45, 1, 0.05, 200);
 const controls = new OrbitControls(camera, canvas);
 controls.enableDamping = false;
 controls.screenSpacePanning = true;
-controls.addEventListener('change', () => requestRender());
+controls.addEventListener('change', () => {
+  keepInside();
+  requestRender();
+});
 
 let sceneCamera = null; // { position, quaternion, fov, target } from the scene's glTF
 let character = null; // { min, max } in scene coordinates, from /api/status
 let rigGroup = null;
+// Where the orbit may take the camera: the scene's meshes' box, a little inside (the
+// room's walls), grown to hold the scene camera. Outside it the view would go black.
+let bounds = null;
 
 const studio = {
   renderer, scene, camera, controls,
@@ -57,6 +63,7 @@ const studio = {
   errors: [],
   characterBox,
   waitIdle,
+  bounds: () => bounds,
 };
 window.studio = studio;
 
@@ -122,7 +129,23 @@ function characterBox() {
   return { x0: clamp(minX, w), y0: clamp(minY, h), x1: clamp(maxX, w), y1: clamp(maxY, h), width: w, height: h };
 }
 
+// Keeps the camera (and the point it orbits) inside `bounds`; when it had to, says so
+// over the view and offers Reset view.
+let keeping = false;
+function keepInside() {
+  if (!bounds || keeping) return;
+  const outside = !bounds.containsPoint(camera.position) || !bounds.containsPoint(controls.target);
+  if (!outside) return;
+  bounds.clampPoint(camera.position, camera.position);
+  bounds.clampPoint(controls.target, controls.target);
+  keeping = true;
+  controls.update();
+  keeping = false;
+  $('bounds-hint').hidden = false;
+}
+
 function resetCamera() {
+  $('bounds-hint').hidden = true;
   if (sceneCamera) {
     camera.position.copy(sceneCamera.position);
     camera.quaternion.copy(sceneCamera.quaternion);
@@ -159,6 +182,13 @@ async function loadScene() {
       position, quaternion, fov: cam.isPerspectiveCamera ? cam.fov : 45,
       target: position.clone().addScaledVector(forward, distance),
     };
+  }
+  const box = new THREE.Box3().setFromObject(gltf.scene);
+  if (!box.isEmpty()) {
+    const size = box.getSize(new THREE.Vector3());
+    box.expandByScalar(-Math.min(0.15, Math.min(size.x, size.y, size.z) / 10));
+    if (sceneCamera) box.expandByPoint(sceneCamera.position).expandByPoint(sceneCamera.target);
+    bounds = box;
   }
   resetCamera();
   return status;
@@ -479,6 +509,7 @@ $('reset-tweaks').addEventListener('click', () => {
   if (studio.applied) applyDocument(studio.applied);
 });
 $('reset-camera').addEventListener('click', resetCamera);
+$('reset-view').addEventListener('click', resetCamera);
 
 // ---------------------------------------------------------------------------------------
 // Tracks: play, pause, scrub; the source clip beside the view, in step
