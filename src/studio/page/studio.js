@@ -39,11 +39,17 @@ const camera = new THREE.PerspectiveCamera(45, 1, 0.05, 200);
 const controls = new OrbitControls(camera, canvas);
 controls.enableDamping = false;
 controls.screenSpacePanning = true;
-controls.addEventListener('change', () => requestRender());
+controls.addEventListener('change', () => {
+  keepInside();
+  requestRender();
+});
 
 let sceneCamera = null; // { position, quaternion, fov, target } from the scene's glTF
 let character = null; // { min, max } in scene coordinates, from /api/status
 let rigGroup = null;
+// Where the orbit may take the camera: the scene's meshes' box, a little inside (the
+// room's walls), grown to hold the scene camera. Outside it the view would go black.
+let bounds = null;
 
 const studio = {
   renderer, scene, camera, controls,
@@ -57,6 +63,7 @@ const studio = {
   errors: [],
   characterBox,
   waitIdle,
+  bounds: () => bounds,
 };
 window.studio = studio;
 
@@ -122,7 +129,23 @@ function characterBox() {
   return { x0: clamp(minX, w), y0: clamp(minY, h), x1: clamp(maxX, w), y1: clamp(maxY, h), width: w, height: h };
 }
 
+// Keeps the camera (and the point it orbits) inside `bounds`; when it had to, says so
+// over the view and offers Reset view.
+let keeping = false;
+function keepInside() {
+  if (!bounds || keeping) return;
+  const outside = !bounds.containsPoint(camera.position) || !bounds.containsPoint(controls.target);
+  if (!outside) return;
+  bounds.clampPoint(camera.position, camera.position);
+  bounds.clampPoint(controls.target, controls.target);
+  keeping = true;
+  controls.update();
+  keeping = false;
+  $('bounds-hint').hidden = false;
+}
+
 function resetCamera() {
+  $('bounds-hint').hidden = true;
   if (sceneCamera) {
     camera.position.copy(sceneCamera.position);
     camera.quaternion.copy(sceneCamera.quaternion);
@@ -159,6 +182,13 @@ async function loadScene() {
       position, quaternion, fov: cam.isPerspectiveCamera ? cam.fov : 45,
       target: position.clone().addScaledVector(forward, distance),
     };
+  }
+  const box = new THREE.Box3().setFromObject(gltf.scene);
+  if (!box.isEmpty()) {
+    const size = box.getSize(new THREE.Vector3());
+    box.expandByScalar(-Math.min(0.15, Math.min(size.x, size.y, size.z) / 10));
+    if (sceneCamera) box.expandByPoint(sceneCamera.position).expandByPoint(sceneCamera.target);
+    bounds = box;
   }
   resetCamera();
   return status;
@@ -256,7 +286,16 @@ function showSummary(doc, prefix = 'sum') {
   const f = doc.first || {};
   const set = (id, text) => { const e = $(`${prefix}-${id}`); if (e) e.textContent = text; };
   set('source', `${doc.source ?? ''}${doc.timed ? ` (track, ${doc.analyses} analyses)` : ''}`);
-  set('theta', f.dominant === false ? `${f.theta?.toFixed(1)}° (no dominant light)` : `${f.theta?.toFixed(1)}°`);
+  // θ with its confidence, as the contact sheet prints it; below the analyser's cut-off
+  // (the answer's minConfidence, the sheet's) it is marked uncertain and the arrow dimmed.
+  const c = f.confidence;
+  const uncertain = f.dominant === false || (Number.isFinite(c) && Number.isFinite(f.minConfidence) && c < f.minConfidence);
+  const confidence = Number.isFinite(c) ? `confidence ${c.toFixed(2)}` : '';
+  const under = uncertain && Number.isFinite(f.minConfidence) ? `, under ${f.minConfidence}` : '';
+  set('theta', `${f.theta?.toFixed(1)}°${uncertain ? ' uncertain: no dominant light' : ''}` +
+    (confidence || under ? ` (${confidence}${under})` : ''));
+  $(`${prefix}-theta`)?.classList.toggle('uncertain', uncertain);
+  $(`${prefix}-dial`)?.classList.toggle('uncertain', uncertain);
   set('beta', f.beta?.toFixed(2) ?? '');
   set('setup', f.setupText ?? '');
   const hues = $(`${prefix}-hues`);
@@ -376,12 +415,30 @@ function showRig(answer) {
     if (light && (colourFromRig || !t[`${role}_colour`])) input.value = light.colour;
   }
   colourFromRig = false;
-  $('rig-info').textContent = answer.lights
-    .map((l) => `${l.name}: ${Math.round(l.illuminance)} lx`)
-    .join(' · ') + (answer.warnings.length ? ` · ${answer.warnings.length} remarks` : '');
-  $('rig-info').title = answer.warnings.join('\n');
+  // One unit, one way of writing it: what each light delivers at the character, and the
+  // level the key aims at for a mid-scale need (docs/rig.md, "The key target").
+  $('rig-info').textContent = `at the character: ${answer.lights
+    .map((l) => `${l.name} ${lux(l.illuminance)}`)
+    .join(' · ')}` + (Number.isFinite(answer.keyTargetLux) ? `; key target ${lux(answer.keyTargetLux)} (100 fc)` : '');
+  showRemarks(answer.warnings);
   // What the fit to the reference left: the preview render's residuals.
   $('fit-info').textContent = answer.fitText ? `fit: ${answer.fitText}` : 'not fitted';
+}
+
+function lux(v) {
+  return `${Math.round(v).toLocaleString('en-US')} lx`;
+}
+
+// The rig's remarks, inline under a count with its plural right.
+function showRemarks(warnings) {
+  const n = warnings.length;
+  $('remarks').hidden = n === 0;
+  $('remarks-title').textContent = `${n} ${n === 1 ? 'remark' : 'remarks'}`;
+  $('remarks-list').replaceChildren(...warnings.map((w) => {
+    const li = document.createElement('li');
+    li.textContent = w;
+    return li;
+  }));
 }
 
 $('apply').addEventListener('click', () => {
@@ -452,6 +509,7 @@ $('reset-tweaks').addEventListener('click', () => {
   if (studio.applied) applyDocument(studio.applied);
 });
 $('reset-camera').addEventListener('click', resetCamera);
+$('reset-view').addEventListener('click', resetCamera);
 
 // ---------------------------------------------------------------------------------------
 // Tracks: play, pause, scrub; the source clip beside the view, in step
