@@ -837,6 +837,9 @@ struct Tried {
 /// own (where its shading gave one): a key well round the character, and one nearly from
 /// the side (a near-frontal key shades too little to be read).
 const SEARCH_OFF_AXIS: [f64; 2] = [45.0, 80.0];
+/// The largest off-axis angle (degrees) the refinement turns a control to, unless the goal's
+/// key is further round: a key at most this far round still lights the character's front.
+const FRONT_OFF_AXIS: f64 = 85.0;
 /// The ring's step in image-plane angle (degrees), and the refinement's first step.
 const SEARCH_STEP: f64 = 30.0;
 /// How far (degrees, image plane) a control may turn from the goal's angle. The search
@@ -1021,7 +1024,12 @@ pub fn fit_still(
                 }
                 let Some(c) = best.control else { break };
                 let (t, off) = angles(c);
-                let hi = OFF_AXIS_RANGE.1.min(100.0);
+                // In front of the character's plane, unless the goal's own key is behind
+                // it: a key the search turns behind the character leaves its front dark.
+                let hi = goal
+                    .direction
+                    .map_or(FRONT_OFF_AXIS, |d| angles(d).1.max(FRONT_OFF_AXIS))
+                    .min(OFF_AXIS_RANGE.1);
                 let within = |x: f64| wrap(x - goal_theta).abs() <= SEARCH_SPAN;
                 for (t, off) in [
                     (t - step, off),

@@ -187,3 +187,38 @@ fn a_theta_tweak_is_the_direction_the_render_reads() {
         elumination::write_rig(&once.document, &scene, RigFormat::Xml).unwrap()
     );
 }
+
+/// The direction search keeps the key in front of the character's plane where the goal's
+/// key is not behind it. A Blender frame of the light bench (a key in front, plaster set)
+/// once came out with its key turned behind the bust by the refinement, the bust in
+/// silhouette (docs/placement.md, "The fit", step 4).
+#[test]
+fn the_search_keeps_the_key_in_front_of_the_character() {
+    let scene = load_scene(Some(&lamp_room())).unwrap();
+    let camera = scene
+        .scene
+        .active_camera()
+        .expect("the room has a camera")
+        .position;
+    for frame in ["plaster_08.png", "brick_17.png"] {
+        let reference = Reference::File(fixture(&format!("bench/light/{frame}")));
+        let lighting = analyse(&reference, &AnalyseOptions::default())
+            .unwrap()
+            .lighting;
+        let lit = light_scene(&scene, &lighting, frame, &LightOptions::default()).unwrap();
+        let rig = lit.document.best().unwrap();
+        let key = rig
+            .lights
+            .iter()
+            .find(|l| l.name == "key" || l.name == "cross_key_1")
+            .unwrap();
+        let towards_key = key.position - key.target;
+        let towards_camera = camera - key.target;
+        assert!(
+            towards_key.dot(towards_camera) > 0.0,
+            "{frame}: the key at {:?} is behind the character (target {:?}, camera {camera:?})",
+            key.position,
+            key.target
+        );
+    }
+}
