@@ -38,7 +38,7 @@ pub struct RigRequest {
 /// Why a request of the page failed.
 #[derive(Debug, thiserror::Error)]
 pub enum SessionError {
-    #[error("document {0} is not kept (the studio keeps the last {KEPT_DOCUMENTS})")]
+    #[error("document {0} is not kept (the studio keeps the last {KEPT_DOCUMENTS}): send it again (elum analyze FILE --send ADDRESS) or drop its image on the page")]
     UnknownDocument(u64),
     #[error("still {0} is not kept (the studio keeps the last {KEPT_STILLS} stills): drop the image on the page again to analyse it")]
     UnknownStill(u64),

@@ -537,6 +537,10 @@ fn forged_requests_get_a_4xx_and_the_api_keeps_serving() {
     ];
     for (answer, status, what) in cases {
         assert_eq!(answer.status, status, "{what}: {}", answer.text());
+        if what == "unknown document" {
+            // It says what to do, not only what went wrong.
+            assert!(answer.text().contains("send it again"), "{}", answer.text());
+        }
         if answer.status != 405 && answer.status != 415 && answer.status != 413 {
             let v = answer.json();
             assert!(
