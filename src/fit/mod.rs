@@ -921,144 +921,15 @@ pub fn fit_still(
         levels: best.levels,
     });
     if let (Some(goal_theta), true) = (goal.theta, best.cost > GOOD_ENOUGH) {
-        // The goal's own off-axis angle first, where its shading gave one.
-        let mut offs: Vec<f64> = goal
-            .direction
-            .map(|d| angles(d).1.clamp(OFF_AXIS_RANGE.0, 89.0))
-            .into_iter()
-            .collect();
-        for off in SEARCH_OFF_AXIS {
-            if offs.iter().all(|o| (o - off).abs() > SEARCH_STEP / 2.0) {
-                offs.push(off);
-            }
-        }
-        // The scene's own lights at their fitted level, then (fit mode only, where they
-        // keep the render from reading the reference's direction) dimmed.
-        let mut scene_levels = vec![best.levels.scene];
-        if options.scene_lights == SceneLights::Fit && preview.has_scene_lights() {
-            scene_levels.push((best.levels.scene * SEARCH_SCENE_DIM).max(SCENE_MIN));
-        }
-        // Every control's placement is rendered once; each scene level only re-weights it.
-        let mut placed: Vec<([f64; 3], Vec<Rig>, Vec<Basis>)> = Vec::new();
-        let place_control = |control: [f64; 3]| -> Result<Option<Placed>, FitError> {
-            let rigs = place_from(Some(control))?;
-            let Some(first) = rigs.first() else {
-                return Ok(None);
-            };
-            let basis = preview.basis(first)?;
-            Ok(Some((rigs, basis)))
-        };
-        let judge =
-            |basis: &[Basis], scene: f64, start: &Levels| -> Result<(f64, Levels), FitError> {
-                let mut levels = Levels { scene, ..*start };
-                solve_gain(
-                    preview,
-                    basis,
-                    &mut levels,
-                    &options.fixed,
-                    options.scene_lights,
-                    goal.frame_ev,
-                );
-                let cost =
-                    direction_cost(&goal, seen_with(preview, basis, &levels, options)?.as_ref());
-                Ok((cost, levels))
-            };
-        // Controls nearest the goal first: 0, +step, -step, +2 steps, ... within the span.
-        let reach = (SEARCH_SPAN / SEARCH_STEP).floor() as i32;
-        let turns: Vec<f64> = (0..=reach)
-            .flat_map(|k| if k == 0 { vec![0] } else { vec![k, -k] })
-            .map(|k| SEARCH_STEP * f64::from(k))
-            .collect();
-        let start = best.levels;
-        // (cost, index into `placed`, levels) of the best try.
-        let mut winner: Option<(f64, usize, Levels)> = None;
-        for (pass, &scene) in scene_levels.iter().enumerate() {
-            // Dimming the user's lights must be worth it: a clear gain over the best so far.
-            let margin = if pass == 0 { 0.0 } else { SEARCH_DIM_GAIN };
-            let bar = winner.map_or(best.cost, |w| w.0.min(best.cost)) - margin;
-            let mut pass_best: Option<(f64, usize, Levels)> = None;
-            'ring: for &off in &offs {
-                for &turn in &turns {
-                    let control = from_angles(goal_theta + turn, off);
-                    let i = match placed.iter().position(|p| p.0 == control) {
-                        Some(i) => i,
-                        None => match place_control(control)? {
-                            Some((rigs, basis)) => {
-                                placed.push((control, rigs, basis));
-                                placed.len() - 1
-                            }
-                            None => continue,
-                        },
-                    };
-                    steps += 1;
-                    let (cost, levels) = judge(&placed[i].2, scene, &start)?;
-                    if pass_best.is_none_or(|b| cost < b.0) {
-                        pass_best = Some((cost, i, levels));
-                    }
-                    if cost <= RING_GOOD_ENOUGH {
-                        break 'ring;
-                    }
-                }
-            }
-            if let Some(b) = pass_best.filter(|b| b.0 < bar) {
-                winner = Some(b);
-            }
-            if winner.is_some_and(|w| w.0 <= GOOD_ENOUGH) {
-                break;
-            }
-        }
-        if let Some((cost, i, levels)) = winner {
-            let (control, rigs, basis) = placed.swap_remove(i);
-            best = Tried {
-                cost,
-                control: Some(control),
-                rigs,
-                basis,
-                levels,
-            };
-            // Refine round the winner by halving steps, at its scene level.
-            let mut step = SEARCH_STEP / 2.0;
-            for _ in 0..options.iterations {
-                if best.cost <= GOOD_ENOUGH {
-                    break;
-                }
-                let Some(c) = best.control else { break };
-                let (t, off) = angles(c);
-                // In front of the character's plane, unless the goal's own key is behind
-                // it: a key the search turns behind the character leaves its front dark.
-                let hi = goal
-                    .direction
-                    .map_or(FRONT_OFF_AXIS, |d| angles(d).1.max(FRONT_OFF_AXIS))
-                    .min(OFF_AXIS_RANGE.1);
-                let within = |x: f64| wrap(x - goal_theta).abs() <= SEARCH_SPAN;
-                for (t, off) in [
-                    (t - step, off),
-                    (t + step, off),
-                    (t, (off - step).max(OFF_AXIS_RANGE.0)),
-                    (t, (off + step).min(hi)),
-                ]
-                .into_iter()
-                .filter(|(t, _)| within(*t))
-                {
-                    let control = from_angles(t, off);
-                    let Some((rigs, basis)) = place_control(control)? else {
-                        continue;
-                    };
-                    steps += 1;
-                    let (cost, levels) = judge(&basis, best.levels.scene, &best.levels)?;
-                    if cost < best.cost {
-                        best = Tried {
-                            cost,
-                            control: Some(control),
-                            rigs,
-                            basis,
-                            levels,
-                        };
-                    }
-                }
-                step /= 2.0;
-            }
-        }
+        search(
+            preview,
+            &goal,
+            goal_theta,
+            options,
+            &place_from,
+            &mut best,
+            &mut steps,
+        )?;
     }
     let (mut levels, mut reading) = finish(preview, &goal, &best, options)?;
     // A ratio the user asked for the search's placement cannot show: SPICE's own
@@ -1106,6 +977,157 @@ pub fn fit_still(
     }
     outshine_warning(&reading, options, &mut warnings);
     Ok(Fitted { rigs, warnings })
+}
+
+/// The direction search round the goal's image-plane angle (`goal_theta`, degrees), from
+/// `best` (SPICE's placement, read): the ring, the pass with the scene's lights dimmed, the
+/// refinement (see [`fit_still`]). `best` becomes the closest try; `steps` counts the tries.
+fn search(
+    preview: &Preview,
+    goal: &Goal,
+    goal_theta: f64,
+    options: &FitOptions,
+    place_from: &dyn Fn(Option<[f64; 3]>) -> Result<Vec<Rig>, crate::spice::SpiceError>,
+    best: &mut Tried,
+    steps: &mut u32,
+) -> Result<(), FitError> {
+    // The goal's own off-axis angle first, where its shading gave one.
+    let mut offs: Vec<f64> = goal
+        .direction
+        .map(|d| angles(d).1.clamp(OFF_AXIS_RANGE.0, 89.0))
+        .into_iter()
+        .collect();
+    for off in SEARCH_OFF_AXIS {
+        if offs.iter().all(|o| (o - off).abs() > SEARCH_STEP / 2.0) {
+            offs.push(off);
+        }
+    }
+    // The scene's own lights at their fitted level, then (fit mode only, where they
+    // keep the render from reading the reference's direction) dimmed.
+    let mut scene_levels = vec![best.levels.scene];
+    if options.scene_lights == SceneLights::Fit && preview.has_scene_lights() {
+        scene_levels.push((best.levels.scene * SEARCH_SCENE_DIM).max(SCENE_MIN));
+    }
+    // Every control's placement is rendered once; each scene level only re-weights it.
+    let mut placed: Vec<([f64; 3], Vec<Rig>, Vec<Basis>)> = Vec::new();
+    let place_control = |control: [f64; 3]| -> Result<Option<Placed>, FitError> {
+        let rigs = place_from(Some(control))?;
+        let Some(first) = rigs.first() else {
+            return Ok(None);
+        };
+        let basis = preview.basis(first)?;
+        Ok(Some((rigs, basis)))
+    };
+    let judge = |basis: &[Basis], scene: f64, start: &Levels| -> Result<(f64, Levels), FitError> {
+        let mut levels = Levels { scene, ..*start };
+        solve_gain(
+            preview,
+            basis,
+            &mut levels,
+            &options.fixed,
+            options.scene_lights,
+            goal.frame_ev,
+        );
+        let cost = direction_cost(goal, seen_with(preview, basis, &levels, options)?.as_ref());
+        Ok((cost, levels))
+    };
+    // Controls nearest the goal first: 0, +step, -step, +2 steps, ... within the span.
+    let reach = (SEARCH_SPAN / SEARCH_STEP).floor() as i32;
+    let turns: Vec<f64> = (0..=reach)
+        .flat_map(|k| if k == 0 { vec![0] } else { vec![k, -k] })
+        .map(|k| SEARCH_STEP * f64::from(k))
+        .collect();
+    let start = best.levels;
+    // (cost, index into `placed`, levels) of the best try.
+    let mut winner: Option<(f64, usize, Levels)> = None;
+    for (pass, &scene) in scene_levels.iter().enumerate() {
+        // Dimming the user's lights must be worth it: a clear gain over the best so far.
+        let margin = if pass == 0 { 0.0 } else { SEARCH_DIM_GAIN };
+        let bar = winner.map_or(best.cost, |w| w.0.min(best.cost)) - margin;
+        let mut pass_best: Option<(f64, usize, Levels)> = None;
+        'ring: for &off in &offs {
+            for &turn in &turns {
+                let control = from_angles(goal_theta + turn, off);
+                let i = match placed.iter().position(|p| p.0 == control) {
+                    Some(i) => i,
+                    None => match place_control(control)? {
+                        Some((rigs, basis)) => {
+                            placed.push((control, rigs, basis));
+                            placed.len() - 1
+                        }
+                        None => continue,
+                    },
+                };
+                *steps += 1;
+                let (cost, levels) = judge(&placed[i].2, scene, &start)?;
+                if pass_best.is_none_or(|b| cost < b.0) {
+                    pass_best = Some((cost, i, levels));
+                }
+                if cost <= RING_GOOD_ENOUGH {
+                    break 'ring;
+                }
+            }
+        }
+        if let Some(b) = pass_best.filter(|b| b.0 < bar) {
+            winner = Some(b);
+        }
+        if winner.is_some_and(|w| w.0 <= GOOD_ENOUGH) {
+            break;
+        }
+    }
+    if let Some((cost, i, levels)) = winner {
+        let (control, rigs, basis) = placed.swap_remove(i);
+        *best = Tried {
+            cost,
+            control: Some(control),
+            rigs,
+            basis,
+            levels,
+        };
+        // Refine round the winner by halving steps, at its scene level.
+        let mut step = SEARCH_STEP / 2.0;
+        for _ in 0..options.iterations {
+            if best.cost <= GOOD_ENOUGH {
+                break;
+            }
+            let Some(c) = best.control else { break };
+            let (t, off) = angles(c);
+            // In front of the character's plane, unless the goal's own key is behind
+            // it: a key the search turns behind the character leaves its front dark.
+            let hi = goal
+                .direction
+                .map_or(FRONT_OFF_AXIS, |d| angles(d).1.max(FRONT_OFF_AXIS))
+                .min(OFF_AXIS_RANGE.1);
+            let within = |x: f64| wrap(x - goal_theta).abs() <= SEARCH_SPAN;
+            for (t, off) in [
+                (t - step, off),
+                (t + step, off),
+                (t, (off - step).max(OFF_AXIS_RANGE.0)),
+                (t, (off + step).min(hi)),
+            ]
+            .into_iter()
+            .filter(|(t, _)| within(*t))
+            {
+                let control = from_angles(t, off);
+                let Some((rigs, basis)) = place_control(control)? else {
+                    continue;
+                };
+                *steps += 1;
+                let (cost, levels) = judge(&basis, best.levels.scene, &best.levels)?;
+                if cost < best.cost {
+                    *best = Tried {
+                        cost,
+                        control: Some(control),
+                        rigs,
+                        basis,
+                        levels,
+                    };
+                }
+            }
+            step /= 2.0;
+        }
+    }
+    Ok(())
 }
 
 /// The levels and colours of a placement the search chose, and its reading (read again
