@@ -145,6 +145,42 @@ async function recover(page) {
   throw new Error('the study did not come back');
 }
 
+// The consent page: opened and agreed to. A participant who arrives during the planned
+// outage (or whose consent is sent into it) tries again, as a person would reload; outside
+// the outage the first failure is a fault.
+async function consent(page, own, shoot) {
+  for (let i = 0; ; i++) {
+    const wasDown = down;
+    let opened = false;
+    try {
+      await page.goto(`${base}/`);
+      opened = (await page.locator('input[name=consent]').count()) === 1;
+    } catch (e) {
+      if (!(wasDown || down) || i >= 150) throw e;
+    }
+    // A consent sent just before the outage, its answer lost: the study already goes on.
+    if (!opened && (await where(page))) return;
+    if (opened) {
+      if (shoot) await page.screenshot({ path: `${shots}/study-consent.png`, fullPage: true });
+      if (own) {
+        await page.check('input[name=consent]');
+        await submit(page);
+      } else {
+        await submit(page, () =>
+          page.evaluate(() => {
+            document.querySelector('input[name=consent]').click();
+            document.querySelector('button[type=submit]').click();
+          }),
+        );
+      }
+      if (await where(page)) return;
+      if (!(wasDown || down) || i >= 150) throw new Error('the consent led to no rating page');
+    }
+    outageErrors++;
+    await sleep(100);
+  }
+}
+
 async function submit(page, press = () => page.click('button[type=submit]')) {
   try {
     await Promise.all([page.waitForNavigation({ timeout: 10000 }), press()]);
@@ -195,19 +231,7 @@ async function participant(browser, who, shared) {
   if (!own) await context.clearCookies();
   const errors = own ? failOnPageErrors(page, expectedFailure) : shared.errors;
   const answers = {};
-  await page.goto(`${base}/`);
-  if (who === 0) await page.screenshot({ path: `${shots}/study-consent.png`, fullPage: true });
-  if (own) {
-    await page.check('input[name=consent]');
-    await submit(page);
-  } else {
-    await submit(page, () =>
-      page.evaluate(() => {
-        document.querySelector('input[name=consent]').click();
-        document.querySelector('button[type=submit]').click();
-      }),
-    );
-  }
+  await consent(page, own, who === 0);
   let reloaded = false;
   let shot = false;
   for (;;) {
