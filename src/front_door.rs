@@ -1000,6 +1000,20 @@ pub fn render_scene(
     rig: Option<&RigDocument>,
     options: &render::RenderOptions,
 ) -> Result<render::Frame> {
+    render_scene_from(scene, rig, None, options)
+}
+
+/// [`render_scene`] through `camera` when given, in place of the camera `options` name or
+/// the scene's own (the studio's snapshot of the page's view). The camera is in the
+/// scene's frame (metres, glTF's right-handed Y up), e.g. [`render::Camera::look_at`]
+/// with a vertical field of view in radians; the picture's aspect is `options`' width
+/// over height, as for every camera.
+pub fn render_scene_from(
+    scene: &LoadedScene,
+    rig: Option<&RigDocument>,
+    camera: Option<&render::Camera>,
+    options: &render::RenderOptions,
+) -> Result<render::Frame> {
     let failed = |source| Error::Render {
         file: scene.name.clone(),
         source,
@@ -1017,7 +1031,11 @@ pub fn render_scene(
             ),
         }));
     }
-    render::render(&prepared, options).map_err(|e| match e {
+    let rendered = match camera {
+        Some(camera) => render::render_with_camera(&prepared, camera, options),
+        None => render::render(&prepared, options),
+    };
+    rendered.map_err(|e| match e {
         e @ render::RenderError::UnknownCamera { .. } => {
             Error::InvalidOption(format!("camera: {e}"))
         }

@@ -89,11 +89,11 @@ pub use front_door::{
     contact_sheet, encode_jpeg, encode_png, evaluate_fis, export_study, light_scene, load_fis,
     load_scene, make_study, open_clip, random_token, read_fis, read_lighting, read_lighting_bytes,
     read_ratings, read_rig, read_subject_mask, recolour_rig, reference_kind, render_movie,
-    render_scene, rig_moment, rig_report, run_studio, send_to_studio, serve_study, without_rig,
-    write_figure, write_fis, write_lighting, write_render, write_rig, write_rig_lights,
-    write_scene_alone, AnalyseOptions, Analysed, FigureFormat, FisFormat, FisRole, LightFormat,
-    LightOptions, Lit, LoadedScene, PictureFormat, Progress, Reference, ReferenceKind, RigFormat,
-    StudyRender, StudyRequest,
+    render_scene, render_scene_from, rig_moment, rig_report, run_studio, send_to_studio,
+    serve_study, without_rig, write_figure, write_fis, write_lighting, write_render, write_rig,
+    write_rig_lights, write_scene_alone, AnalyseOptions, Analysed, FigureFormat, FisFormat,
+    FisRole, LightFormat, LightOptions, Lit, LoadedScene, PictureFormat, Progress, Reference,
+    ReferenceKind, RigFormat, StudyRender, StudyRequest,
 };
 pub use protocol::Lighting;
 pub use rig::RigDocument;

@@ -217,7 +217,7 @@ async fn export(
     let Some(what) = Export::from_name(&name) else {
         return error(
             StatusCode::NOT_FOUND,
-            "exports: rig.gltf, rig.glb, rig.xml, snapshot.png",
+            "exports: rig.gltf, rig.glb, rig.xml, snapshot.png, view.png",
         );
     };
     let request = match body {
@@ -319,7 +319,9 @@ async fn blocking<T: Send + 'static>(
 }
 
 fn failure(e: &SessionError) -> Response {
-    let status = if e.is_forbidden() {
+    let status = if e.is_bad_request() {
+        StatusCode::BAD_REQUEST
+    } else if e.is_forbidden() {
         StatusCode::FORBIDDEN
     } else if e.is_not_found() {
         StatusCode::NOT_FOUND

@@ -33,6 +33,158 @@ pub struct RigRequest {
     pub time: Option<f64>,
     #[serde(default)]
     pub tweaks: Tweaks,
+    /// The page's view, for a snapshot of it (`POST /api/export/view.png`; the other
+    /// requests ignore it). Read by [`View::from_request`], so that a malformed view is a
+    /// [`ViewError`] (a 400) with its own message.
+    #[serde(default)]
+    pub view: Option<Value>,
+}
+
+/// The page's view, for a snapshot of it: the browser's orbit camera in the scene's frame
+/// (metres, glTF's right-handed, Y up: the frame of `GET /api/scene.glb`, which the page
+/// shows as it is), the view's aspect and the picture's long side. A `null` number (what
+/// `JSON.stringify` makes of NaN and ∞) reads as NaN and is refused as not finite.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct View {
+    /// The camera's position, metres.
+    #[serde(deserialize_with = "nullable_point")]
+    pub eye: [f64; 3],
+    /// The point it looks at (the orbit's centre), metres.
+    #[serde(deserialize_with = "nullable_point")]
+    pub target: [f64; 3],
+    /// The picture's up direction (any length but zero; three.js's `camera.up`, +Y by
+    /// default).
+    #[serde(default = "y_up", deserialize_with = "nullable_point")]
+    pub up: [f64; 3],
+    /// Vertical field of view, degrees (three.js's `PerspectiveCamera.fov`).
+    #[serde(deserialize_with = "nullable_number")]
+    pub fov: f64,
+    /// The view's width over its height (three.js's `camera.aspect`).
+    #[serde(deserialize_with = "nullable_number")]
+    pub aspect: f64,
+    /// The picture's long side, pixels ([`VIEW_SIZES`] on the page).
+    #[serde(default = "default_view_size")]
+    pub size: u32,
+}
+
+/// The long sides the page offers for a snapshot of the view, pixels.
+pub const VIEW_SIZES: [u32; 3] = [960, 1920, 3840];
+/// The long side a snapshot of the view may have, pixels.
+pub const VIEW_SIZE_RANGE: std::ops::RangeInclusive<u32> = 16..=4096;
+/// The vertical field of view a view may have, degrees.
+pub const VIEW_FOV_RANGE: std::ops::RangeInclusive<f64> = 1.0..=170.0;
+/// The aspect (width over height) a view may have.
+pub const VIEW_ASPECT_RANGE: std::ops::RangeInclusive<f64> = 0.1..=10.0;
+/// The closest the eye may be to the target, metres.
+pub const VIEW_MIN_DISTANCE: f64 = 1e-6;
+
+/// Why a view cannot be rendered (each a 400: the request is malformed).
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum ViewError {
+    #[error("a snapshot of the view needs the view: {{\"view\": {{\"eye\": [x, y, z], \"target\": [x, y, z], \"up\": [x, y, z], \"fov\": degrees, \"aspect\": width/height, \"size\": pixels}}}}")]
+    Missing,
+    /// Not the view's shape: a missing field, a wrong type, an unknown field.
+    #[error("view: {0}")]
+    Malformed(String),
+    #[error("view: {0} is not a finite number")]
+    NotFinite(&'static str),
+    #[error("view: {what} is beyond {} m of the origin", crate::scene::MAX_EXTENT)]
+    TooFar { what: &'static str },
+    #[error("view: the eye and the target are the same point (they must be at least {VIEW_MIN_DISTANCE} m apart)")]
+    EyeAtTarget,
+    #[error("view: the up direction is zero")]
+    NoUp,
+    #[error("view: fov {0} degrees is outside {lo}-{hi} (vertical, degrees)", lo = VIEW_FOV_RANGE.start(), hi = VIEW_FOV_RANGE.end())]
+    Fov(f64),
+    #[error("view: aspect {0} is outside {lo}-{hi} (width over height)", lo = VIEW_ASPECT_RANGE.start(), hi = VIEW_ASPECT_RANGE.end())]
+    Aspect(f64),
+    #[error("view: size {0} px is outside {lo}-{hi} px (the picture's long side)", lo = VIEW_SIZE_RANGE.start(), hi = VIEW_SIZE_RANGE.end())]
+    Size(u32),
+}
+
+fn y_up() -> [f64; 3] {
+    [0.0, 1.0, 0.0]
+}
+
+fn default_view_size() -> u32 {
+    VIEW_SIZES[0]
+}
+
+fn nullable_number<'de, D: serde::Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
+    Ok(Option::<f64>::deserialize(d)?.unwrap_or(f64::NAN))
+}
+
+fn nullable_point<'de, D: serde::Deserializer<'de>>(d: D) -> Result<[f64; 3], D::Error> {
+    Ok(<[Option<f64>; 3]>::deserialize(d)?.map(|v| v.unwrap_or(f64::NAN)))
+}
+
+impl View {
+    /// The view a request carries, checked.
+    pub fn from_request(request: &RigRequest) -> Result<View, ViewError> {
+        let value = request.view.as_ref().ok_or(ViewError::Missing)?;
+        let view = View::deserialize(value).map_err(|e| ViewError::Malformed(e.to_string()))?;
+        view.check()?;
+        Ok(view)
+    }
+
+    /// Finite numbers, the eye off the target, an up direction, the field of view, aspect
+    /// and size in their ranges.
+    pub fn check(&self) -> Result<(), ViewError> {
+        for (what, p) in [("eye", self.eye), ("target", self.target), ("up", self.up)] {
+            if p.iter().any(|v| !v.is_finite()) {
+                return Err(ViewError::NotFinite(what));
+            }
+            if what != "up" && p.iter().any(|v| v.abs() > crate::scene::MAX_EXTENT) {
+                return Err(ViewError::TooFar { what });
+            }
+        }
+        for (what, v) in [("fov", self.fov), ("aspect", self.aspect)] {
+            if !v.is_finite() {
+                return Err(ViewError::NotFinite(what));
+            }
+        }
+        let length = |p: [f64; 3]| p.iter().map(|v| v * v).sum::<f64>().sqrt();
+        let apart = [0, 1, 2].map(|i| self.target[i] - self.eye[i]);
+        if length(apart) < VIEW_MIN_DISTANCE {
+            return Err(ViewError::EyeAtTarget);
+        }
+        if length(self.up) == 0.0 {
+            return Err(ViewError::NoUp);
+        }
+        if !VIEW_FOV_RANGE.contains(&self.fov) {
+            return Err(ViewError::Fov(self.fov));
+        }
+        if !VIEW_ASPECT_RANGE.contains(&self.aspect) {
+            return Err(ViewError::Aspect(self.aspect));
+        }
+        if !VIEW_SIZE_RANGE.contains(&self.size) {
+            return Err(ViewError::Size(self.size));
+        }
+        Ok(())
+    }
+
+    /// The picture's width and height: `size` on the long side, the other by the aspect.
+    pub fn picture_size(&self) -> (u32, u32) {
+        let long = f64::from(self.size);
+        if self.aspect >= 1.0 {
+            (self.size, ((long / self.aspect).round() as u32).max(1))
+        } else {
+            (((long * self.aspect).round() as u32).max(1), self.size)
+        }
+    }
+
+    /// The renderer's camera for this view (its vertical field of view in radians).
+    pub fn camera(&self) -> crate::render::Camera {
+        let f = |p: [f64; 3]| p.map(|v| v as f32);
+        crate::render::Camera::look_at(
+            "the page's view",
+            f(self.eye),
+            f(self.target),
+            f(self.up),
+            self.fov.to_radians() as f32,
+        )
+    }
 }
 
 /// Why a request of the page failed.
@@ -56,6 +208,9 @@ pub enum SessionError {
         document: u64,
         cause: crate::files::Confined,
     },
+    /// A snapshot of the view asked with a view that cannot be rendered.
+    #[error(transparent)]
+    View(#[from] ViewError),
     /// The front door's error: a file, a placement, a render.
     #[error("{0}")]
     Library(#[from] crate::Error),
@@ -76,6 +231,11 @@ impl SessionError {
             }
             _ => true,
         }
+    }
+
+    /// Whether the request is malformed (a 400): a view that cannot be rendered.
+    pub fn is_bad_request(&self) -> bool {
+        matches!(self, SessionError::View(_))
     }
 
     /// Whether the request names a file it may not read (a 403).
@@ -134,18 +294,24 @@ pub enum Export {
     Glb,
     /// The rig XML.
     Xml,
-    /// A still rendered by `elum render`'s renderer (PNG).
+    /// A still rendered by `elum render`'s renderer through the scene's camera (PNG,
+    /// [`SNAPSHOT_SIZE`]).
     Snapshot,
+    /// A still rendered by the same renderer through the page's view ([`View`]): its
+    /// camera, its aspect, the long side asked (PNG).
+    ViewSnapshot,
 }
 
 impl Export {
-    /// The export a file name asks for: `rig.gltf`, `rig.glb`, `rig.xml`, `snapshot.png`.
+    /// The export a file name asks for: `rig.gltf`, `rig.glb`, `rig.xml`, `snapshot.png`,
+    /// `view.png`.
     pub fn from_name(name: &str) -> Option<Export> {
         Some(match name {
             "rig.gltf" => Export::Gltf,
             "rig.glb" => Export::Glb,
             "rig.xml" => Export::Xml,
             "snapshot.png" => Export::Snapshot,
+            "view.png" => Export::ViewSnapshot,
             _ => return None,
         })
     }
@@ -155,7 +321,7 @@ impl Export {
             Export::Gltf => "model/gltf+json",
             Export::Glb => "model/gltf-binary",
             Export::Xml => "application/xml",
-            Export::Snapshot => "image/png",
+            Export::Snapshot | Export::ViewSnapshot => "image/png",
         }
     }
 }
@@ -163,6 +329,9 @@ impl Export {
 /// The snapshot's size and samples: quick enough to wait for, large enough to look at.
 pub const SNAPSHOT_SIZE: (u32, u32) = (960, 540);
 pub const SNAPSHOT_SAMPLES: u32 = 8;
+/// The samples of a snapshot of the view larger than [`SNAPSHOT_SIZE`]'s long side: the
+/// edges of a larger picture need fewer (adaptive antialiasing samples only at edges).
+pub const LARGE_SNAPSHOT_SAMPLES: u32 = 4;
 
 impl Studio {
     fn find(&self, sequence: u64) -> Result<Arc<Accepted>, SessionError> {
@@ -298,6 +467,11 @@ impl Studio {
         request: &RigRequest,
         what: Export,
     ) -> Result<(Vec<u8>, String), SessionError> {
+        // The view is checked before anything is planned or rendered.
+        let view = match what {
+            Export::ViewSnapshot => Some(View::from_request(request)?),
+            _ => None,
+        };
         let (planned, one) = self.moment(request)?;
         let whole = match &planned.document.content {
             crate::rig::RigContent::Track(_) => {
@@ -321,20 +495,41 @@ impl Studio {
                 crate::write_rig(&whole, &self.scene, crate::RigFormat::Xml)?,
                 format!("{stem}-rig.xml"),
             ),
-            Export::Snapshot => {
-                let options = crate::render::RenderOptions {
-                    width: SNAPSHOT_SIZE.0,
-                    height: SNAPSHOT_SIZE.1,
-                    samples: SNAPSHOT_SAMPLES,
-                    ..crate::render::RenderOptions::default()
-                };
-                let frame = crate::render_scene(&self.scene, Some(&one), &options)?;
+            Export::Snapshot => (
+                self.snapshot(&one, None, SNAPSHOT_SIZE)?,
+                format!("{stem}-snapshot.png"),
+            ),
+            Export::ViewSnapshot => {
+                let view = view.ok_or(ViewError::Missing)?;
+                let (width, height) = view.picture_size();
                 (
-                    crate::write_render(&frame, crate::PictureFormat::Png, 0.0)?,
-                    format!("{stem}-snapshot.png"),
+                    self.snapshot(&one, Some(&view.camera()), (width, height))?,
+                    format!("{stem}-view-{width}x{height}.png"),
                 )
             }
         })
+    }
+
+    /// A PNG of `rig` rendered by `elum render`'s renderer at EV 0, through `camera` or the
+    /// scene's.
+    fn snapshot(
+        &self,
+        rig: &RigDocument,
+        camera: Option<&crate::render::Camera>,
+        (width, height): (u32, u32),
+    ) -> Result<Vec<u8>, SessionError> {
+        let options = crate::render::RenderOptions {
+            width,
+            height,
+            samples: if width.max(height) > SNAPSHOT_SIZE.0 {
+                LARGE_SNAPSHOT_SAMPLES
+            } else {
+                SNAPSHOT_SAMPLES
+            },
+            ..crate::render::RenderOptions::default()
+        };
+        let frame = crate::render_scene_from(&self.scene, Some(rig), camera, &options)?;
+        Ok(crate::write_render(&frame, crate::PictureFormat::Png, 0.0)?)
     }
 
     /// `GET /api/scene.glb`: the scene alone (its own lights, no rig), for GLTFLoader.
@@ -595,5 +790,213 @@ fn clean_name(name: &str) -> String {
         "still".into()
     } else {
         cleaned
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::geometry::Vec3;
+
+    fn view(eye: [f64; 3], target: [f64; 3]) -> View {
+        View {
+            eye,
+            target,
+            up: y_up(),
+            fov: 40.0,
+            aspect: 4.0 / 3.0,
+            size: 64,
+        }
+    }
+
+    #[test]
+    fn a_views_camera_puts_its_target_in_the_middle_and_mirrors_with_its_eye() {
+        let v = view([2.0, 1.5, 4.0], [0.0, 1.0, 0.0]);
+        let (w, h) = v.picture_size();
+        assert_eq!((w, h), (64, 48));
+        let cam = v.camera();
+        let near = |(x, y): (f32, f32), (ex, ey): (f32, f32)| {
+            assert!(
+                (x - ex).abs() < 1e-3 && (y - ey).abs() < 1e-3,
+                "({x}, {y}), expected ({ex}, {ey})"
+            );
+        };
+        near(cam.project([0.0, 1.0, 0.0], w, h).unwrap(), (32.0, 24.0));
+        // Upright: the picture's right is level, its up towards +Y.
+        assert!(cam.right[1].abs() < 1e-6 && cam.up[1] > 0.0, "{cam:?}");
+        // The field of view is vertical, in degrees: half of it above the target reaches
+        // the top edge; the aspect's width of it reaches the right edge.
+        let d = (4.0f32 + 0.25 + 16.0).sqrt() * (20.0f32).to_radians().tan();
+        let at = |dir: [f32; 3], k: f32| [0.0 + dir[0] * k, 1.0 + dir[1] * k, dir[2] * k];
+        near(cam.project(at(cam.up, d), w, h).unwrap(), (32.0, 0.0));
+        near(
+            cam.project(at(cam.right, d * 4.0 / 3.0), w, h).unwrap(),
+            (64.0, 24.0),
+        );
+        // The eye mirrored in x = 0 mirrors the picture: a point and its mirror image land
+        // on mirrored pixels.
+        let mirrored = view([-2.0, 1.5, 4.0], [0.0, 1.0, 0.0]).camera();
+        for p in [[0.3f32, 1.2, -0.5], [-0.7, 0.4, 0.9], [0.1, 2.0, 0.2]] {
+            let (x, y) = cam.project(p, w, h).unwrap();
+            let (mx, my) = mirrored.project([-p[0], p[1], p[2]], w, h).unwrap();
+            near((mx, my), (w as f32 - x, y));
+        }
+    }
+
+    #[test]
+    fn the_view_camera_renders_where_it_is_placed() {
+        let scene = crate::load_scene(None).unwrap();
+        let cam = scene.scene.active_camera().unwrap();
+        let forward = cam.rotation.rotate(Vec3::new(0.0, 0.0, -1.0));
+        let up = cam.rotation.rotate(Vec3::new(0.0, 1.0, 0.0));
+        let target = cam.position + forward * 3.0;
+        let arr = |v: Vec3| [v.x, v.y, v.z];
+        let at_scene_camera = View {
+            eye: arr(cam.position),
+            target: arr(target),
+            up: arr(up),
+            fov: cam.yfov,
+            aspect: 16.0 / 9.0,
+            size: 96,
+        };
+        at_scene_camera.check().unwrap();
+        let options = crate::render::RenderOptions {
+            width: 96,
+            height: 54,
+            samples: 1,
+            adaptive: false,
+            ambient: [1.0; 3],
+            ..crate::render::RenderOptions::default()
+        };
+        let render = |camera: Option<&crate::render::Camera>| {
+            crate::render_scene_from(&scene, None, camera, &options)
+                .unwrap()
+                .pixels
+        };
+        let scene_camera = render(None);
+        // The mean difference relative to the mean level.
+        let difference = |a: &[[f32; 3]], b: &[[f32; 3]]| {
+            let level: f32 = a.iter().flatten().sum();
+            let diff: f32 = a
+                .iter()
+                .flatten()
+                .zip(b.iter().flatten())
+                .map(|(x, y)| (x - y).abs())
+                .sum();
+            diff / level.max(1e-9)
+        };
+        assert!(
+            scene_camera.iter().flatten().sum::<f32>() > 0.0,
+            "the scene is lit"
+        );
+        // Placed at the scene camera, the view sees what the scene camera sees...
+        let same = difference(&scene_camera, &render(Some(&at_scene_camera.camera())));
+        assert!(
+            same < 0.01,
+            "the view at the scene camera differs by {same}"
+        );
+        // ... and from the other side of the target, something else.
+        let behind = View {
+            eye: arr(target * 2.0 - cam.position),
+            ..at_scene_camera.clone()
+        };
+        let other = difference(&scene_camera, &render(Some(&behind.camera())));
+        assert!(
+            other > 0.2,
+            "the view from the other side differs by only {other}"
+        );
+    }
+
+    #[test]
+    fn a_forged_view_is_refused_with_its_cause() {
+        let ok = view([0.0, 1.0, 3.0], [0.0, 1.0, 0.0]);
+        ok.check().unwrap();
+        let cases = [
+            (
+                View {
+                    eye: [f64::NAN, 1.0, 3.0],
+                    ..ok.clone()
+                },
+                ViewError::NotFinite("eye"),
+            ),
+            (
+                View {
+                    target: ok.eye,
+                    ..ok.clone()
+                },
+                ViewError::EyeAtTarget,
+            ),
+            (
+                View {
+                    up: [0.0; 3],
+                    ..ok.clone()
+                },
+                ViewError::NoUp,
+            ),
+            (
+                View {
+                    fov: 0.0,
+                    ..ok.clone()
+                },
+                ViewError::Fov(0.0),
+            ),
+            (
+                View {
+                    fov: f64::INFINITY,
+                    ..ok.clone()
+                },
+                ViewError::NotFinite("fov"),
+            ),
+            (
+                View {
+                    aspect: 100.0,
+                    ..ok.clone()
+                },
+                ViewError::Aspect(100.0),
+            ),
+            (
+                View {
+                    size: 100_000,
+                    ..ok.clone()
+                },
+                ViewError::Size(100_000),
+            ),
+            (
+                View {
+                    eye: [1e9, 0.0, 0.0],
+                    ..ok.clone()
+                },
+                ViewError::TooFar { what: "eye" },
+            ),
+        ];
+        for (v, cause) in cases {
+            assert_eq!(v.check(), Err(cause));
+        }
+        // A null (JSON's NaN) is read as not finite, a missing view and a wrong shape each
+        // say so.
+        let request = |view: Value| RigRequest {
+            view: Some(view),
+            ..RigRequest::default()
+        };
+        let null = json!({"eye": [0, null, 3], "target": [0, 1, 0], "fov": 40, "aspect": 1.5});
+        assert_eq!(
+            View::from_request(&request(null)),
+            Err(ViewError::NotFinite("eye"))
+        );
+        assert_eq!(
+            View::from_request(&RigRequest::default()),
+            Err(ViewError::Missing)
+        );
+        let shape = json!({"eye": [0, 1], "target": [0, 1, 0], "fov": 40, "aspect": 1.5});
+        assert!(matches!(
+            View::from_request(&request(shape)),
+            Err(ViewError::Malformed(_))
+        ));
+        let portrait = View {
+            aspect: 0.5,
+            size: 1920,
+            ..ok
+        };
+        assert_eq!(portrait.picture_size(), (960, 1920));
     }
 }

@@ -762,3 +762,141 @@ fn a_users_gltf_is_served_as_written_and_rigged_in_place() {
     let glb = studio.scene_glb().unwrap();
     assert!(glb == original, "the stripped file is the user's again");
 }
+
+/// The mean absolute difference of two pictures of one size, 8-bit levels.
+fn mean_difference(a: &image::RgbImage, b: &image::RgbImage) -> f64 {
+    assert_eq!(a.dimensions(), b.dimensions());
+    let sum: f64 = a
+        .as_raw()
+        .iter()
+        .zip(b.as_raw())
+        .map(|(x, y)| (f64::from(*x) - f64::from(*y)).abs())
+        .sum();
+    sum / a.as_raw().len() as f64
+}
+
+/// Issue 21, item 5: a snapshot of the page's view is rendered from its camera at its
+/// aspect and the size asked; a forged view is a 400 and the server keeps serving.
+#[test]
+fn a_snapshot_of_the_view_takes_its_camera_aspect_and_size() {
+    let at = start(Limits::default());
+    // The bundled scene's camera, as the page starts at it (metres, the glTF frame).
+    let scene = elumination::load_scene(None).unwrap();
+    let cam = scene.scene.active_camera().unwrap();
+    let p = cam.position;
+    let f = cam
+        .rotation
+        .rotate(elumination::geometry::Vec3::new(0.0, 0.0, -1.0));
+    let status: Value = serde_json::from_str(&get(at.http, "/api/status").1).unwrap();
+    let (min, max) = (&status["character"]["min"], &status["character"]["max"]);
+    let centre: Vec<f64> = (0..3)
+        .map(|i| (min[i].as_f64().unwrap() + max[i].as_f64().unwrap()) / 2.0)
+        .collect();
+    let snap = |view: Value| {
+        post_json(
+            at.http,
+            "/api/export/view.png",
+            &json!({"document": 0, "view": view}),
+        )
+    };
+    let png = |a: &Answer| {
+        assert_eq!(a.status, 200, "{}", a.text());
+        assert_eq!(a.header("content-type"), Some("image/png"));
+        image::load_from_memory(&a.body).unwrap().to_rgb8()
+    };
+    let scene_camera = png(&post_json(
+        at.http,
+        "/api/export/snapshot.png",
+        &json!({"document": 0}),
+    ));
+
+    // The view at the scene camera, 16:9 at 960: the scene camera's picture.
+    let here = json!({
+        "eye": [p.x, p.y, p.z],
+        "target": [p.x + 3.0 * f.x, p.y + 3.0 * f.y, p.z + 3.0 * f.z],
+        "up": [0, 1, 0],
+        "fov": cam.yfov,
+        "aspect": 16.0 / 9.0,
+        "size": 960,
+    });
+    let same = png(&snap(here.clone()));
+    assert_eq!(same.dimensions(), (960, 540));
+    let d_same = mean_difference(&scene_camera, &same);
+    assert!(
+        d_same < 2.0,
+        "the view at the scene camera differs by {d_same} levels"
+    );
+    // From the other side of the character, looking back at it: another picture.
+    let mut behind = here.clone();
+    behind["eye"] = json!((0..3)
+        .map(|i| centre[i] - 0.5 * ([p.x, p.y, p.z][i] - centre[i]))
+        .collect::<Vec<_>>());
+    behind["target"] = json!(centre);
+    let other = snap(behind.clone());
+    assert!(other
+        .header("content-disposition")
+        .is_some_and(|d| d.contains("-view-960x540.png")));
+    let d_other = mean_difference(&scene_camera, &png(&other));
+    eprintln!(
+        "view snapshot: {d_same} levels off the scene camera's at its pose, {d_other} from behind"
+    );
+    assert!(
+        d_other > 10.0 * d_same.max(0.5),
+        "the view from behind the character differs by only {d_other} levels (the scene camera's by {d_same})"
+    );
+    // The view's aspect and the size asked: 4:3 at 640, and a portrait 9:16 at 320.
+    let mut four_three = behind.clone();
+    four_three["aspect"] = json!(4.0 / 3.0);
+    four_three["size"] = json!(640);
+    assert_eq!(png(&snap(four_three)).dimensions(), (640, 480));
+    let mut portrait = behind.clone();
+    portrait["aspect"] = json!(9.0 / 16.0);
+    portrait["size"] = json!(320);
+    assert_eq!(png(&snap(portrait)).dimensions(), (180, 320));
+
+    // Forged views: 400 with one line saying what is wrong, and the server keeps serving.
+    let with = |field: &str, value: Value| {
+        let mut v = here.clone();
+        v[field] = value;
+        v
+    };
+    let raw_nan = br#"{"document": 0, "view": {"eye": [NaN, 1, 2], "target": [0, 1, 0], "fov": 40, "aspect": 1.5}}"#;
+    let cases: Vec<(Answer, &str)> = vec![
+        (
+            request(
+                at.http,
+                "POST",
+                "/api/export/view.png",
+                &[("Content-Type", "application/json")],
+                raw_nan,
+            ),
+            "JSON",
+        ),
+        (
+            snap(with("eye", json!([null, 1, 2]))),
+            "eye is not a finite number",
+        ),
+        (snap(with("eye", here["target"].clone())), "same point"),
+        (snap(with("size", json!(100_000))), "size 100000 px"),
+        (snap(with("size", json!(-5))), "view: invalid value"),
+        (snap(with("fov", json!(0))), "fov 0"),
+        (snap(with("aspect", json!(1000))), "aspect 1000"),
+        (snap(with("up", json!([0, 0, 0]))), "up direction is zero"),
+        (snap(with("eye", json!([0, 1]))), "view: invalid length"),
+        (snap(with("roll", json!(3))), "unknown field"),
+        (
+            post_json(at.http, "/api/export/view.png", &json!({"document": 0})),
+            "needs the view",
+        ),
+    ];
+    for (answer, says) in cases {
+        let text = answer.text();
+        assert_eq!(answer.status, 400, "{says}: {text}");
+        let error = answer.json()["error"].as_str().unwrap_or("").to_string();
+        assert!(error.contains(says), "{says}: {error}");
+        assert!(!error.contains('\n'), "one line: {error}");
+    }
+    let ok = post_json(at.http, "/api/rig", &json!({"document": 0}));
+    assert_eq!(ok.status, 200, "{}", ok.text());
+    assert_eq!(png(&snap(here)).dimensions(), (960, 540));
+}
