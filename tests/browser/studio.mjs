@@ -2,7 +2,7 @@
 //   node tests/browser/studio.mjs PAGE_URL TCP_ADDR STILL_JSON TRACK_JSON STILL_PNG OUT_DIR
 // STILL_JSON is the bundled still's light document (JSON), TRACK_JSON a clip's track whose
 // clip the studio can read, STILL_PNG a still to drop, OUT_DIR where screenshots and the
-// downloaded export go. Every check throws on failure (exit 1); a page error or console
+// downloaded exports go. Every check throws on failure (exit 1); a page error or console
 // error fails the run too. The last line printed is a JSON report for the Rust side.
 import assert from 'node:assert/strict';
 import fs from 'node:fs';
@@ -105,6 +105,34 @@ async function applyArrival(page, doc) {
   await page.getByRole('button', { name: 'Apply', exact: true }).click();
   await page.waitForFunction(() => window.studio.pending === null);
   await idle(page);
+}
+
+// Issue 21, item 5: "snapshot of this view" at the long side `size`: the request carries
+// the orbit camera as it is, and the download is a PNG at the view's aspect with that long
+// side (the other side rounded).
+async function viewSnapshot(page, size, name) {
+  await page.locator('#snapshot-size').selectOption(size);
+  const shown = await page.evaluate(() => {
+    const c = document.getElementById('view');
+    return { eye: window.studio.camera.position.toArray(), target: window.studio.controls.target.toArray(), w: c.clientWidth, h: c.clientHeight };
+  });
+  const sent = page.waitForRequest((r) => r.url().includes('/api/export/view.png'));
+  const download = page.waitForEvent('download', { timeout: 120000 });
+  await page.getByRole('button', { name: 'snapshot of this view' }).click();
+  const body = JSON.parse((await sent).postData());
+  assert.deepEqual([body.view.eye, body.view.target], [shown.eye, shown.target], 'the snapshot asks for the view\'s camera');
+  assert.equal(body.view.size, Number(size));
+  assert.ok(Math.abs(body.view.aspect - shown.w / shown.h) < 1e-9, `the view's aspect: ${body.view.aspect} for ${shown.w}x${shown.h}`);
+  const file = path.join(outDir, name);
+  await (await download).saveAs(file);
+  const png = fs.readFileSync(file);
+  assert.equal(png.subarray(1, 4).toString('latin1'), 'PNG', 'the download is a PNG');
+  const width = png.readUInt32BE(16), height = png.readUInt32BE(20);
+  const long = Number(size);
+  const want = shown.w >= shown.h ? [long, Math.round((long * shown.h) / shown.w)] : [Math.round((long * shown.w) / shown.h), long];
+  assert.ok(Math.max(width, height) === long && Math.abs(width - want[0]) <= 1 && Math.abs(height - want[1]) <= 1,
+    `a ${width}x${height} snapshot of a ${shown.w}x${shown.h} view at ${size} px (expected ${want.join('x')})`);
+  return { file, width, height, view: [shown.w, shown.h], eye: shown.eye };
 }
 
 const browser = await launch();
@@ -252,6 +280,18 @@ try {
   const exported = JSON.parse(fs.readFileSync(file, 'utf8'));
   assert.equal(exported.asset.version, '2.0');
   report.exported = file;
+
+  // 7b. Issue 21, item 5: after an orbit, a snapshot of this view at 1920 px.
+  await page.mouse.move(box.x + box.width / 2, box.y + box.height / 2);
+  await page.mouse.down();
+  await page.mouse.move(box.x + box.width / 2 + 120, box.y + box.height / 2 + 20, { steps: 5 });
+  await page.mouse.up();
+  await idle(page);
+  const orbited = await page.evaluate(() => window.studio.camera.position.toArray());
+  assert.ok(Math.hypot(...orbited.map((v, i) => v - home[i])) > 0.1, 'the view is orbited away from the scene camera');
+  report.viewSnapshot = await viewSnapshot(page, '1920', 'studio-view-1920.png');
+  await page.screenshot({ path: path.join(outDir, 'studio-view-orbited.png') });
+  await page.getByRole('button', { name: 'Reset camera' }).click();
 
   // 8. A track: Apply, play, pause, scrub; the clip's frame beside the view.
   await applyArrival(page, fs.readFileSync(trackJson));

@@ -63,6 +63,7 @@ const studio = {
   errors: [],
   characterBox,
   waitIdle,
+  view: currentView,
   bounds: () => bounds,
 };
 window.studio = studio;
@@ -93,6 +94,22 @@ function resize() {
   }
 }
 window.addEventListener('resize', () => requestRender());
+
+// The view as a snapshot of it asks for it (docs/studio.md, "Export"): the orbit camera in
+// the scene's frame (metres, glTF's right-handed Y up, which the page shows as it is), its
+// vertical field of view in degrees, the view's aspect, and the long side chosen.
+function currentView() {
+  resize();
+  const w = canvas.clientWidth, h = canvas.clientHeight;
+  return {
+    eye: camera.position.toArray(),
+    target: controls.target.toArray(),
+    up: camera.up.toArray(),
+    fov: camera.fov,
+    aspect: w > 0 && h > 0 ? w / h : camera.aspect,
+    size: Number($('snapshot-size').value),
+  };
+}
 
 function enableShadows(root) {
   root.traverse((o) => {
@@ -665,8 +682,9 @@ for (const button of document.querySelectorAll('[data-export]')) {
     say(`exporting ${name}…`);
     button.disabled = true;
     try {
+      const body = name === 'view.png' ? { ...studio.request, view: currentView() } : studio.request;
       const r = await fetch(api(`/api/export/${name}`), {
-        method: 'POST', headers: { 'content-type': 'application/json' }, body: JSON.stringify(studio.request),
+        method: 'POST', headers: { 'content-type': 'application/json' }, body: JSON.stringify(body),
       });
       if (!r.ok) throw new Error((await r.json()).error);
       const file = /filename="([^"]+)"/.exec(r.headers.get('content-disposition') || '')?.[1] || name;

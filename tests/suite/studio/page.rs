@@ -3,7 +3,8 @@
 //! `elum studio` binary serves it, in a directory holding a clip it analysed, so the
 //! track's clip shows beside the view. The script checks the view, Apply, θ 0 against θ
 //! 180, sliders, both setups, colours, alternatives, the camera, an export, a track and a
-//! dropped still; here the export is validated and its timing figures checked.
+//! dropped still and a snapshot of the orbited view; here the exports are validated and
+//! its timing figures checked.
 
 use crate::support::{self, external};
 use serde_json::Value;
@@ -101,4 +102,30 @@ fn the_page_draws_applies_follows_and_plays_in_a_real_browser() {
     eprintln!("studio page: a slider move shows in {median} ms (median; budget 100 ms)");
     assert!(median < 1000.0, "a slider move takes {median} ms to show");
     external::khronos_validate(std::path::Path::new(report["exported"].as_str().unwrap()));
+    // Issue 21, item 5: the snapshot of the view (1280 wide at 1920 px) reads back as a lit
+    // PNG of the size the script expected.
+    lit_png_of(&report["viewSnapshot"]);
+    eprintln!(
+        "studio page: a snapshot of the view {}x{} (view {})",
+        report["viewSnapshot"]["width"],
+        report["viewSnapshot"]["height"],
+        report["viewSnapshot"]["view"],
+    );
+}
+
+/// A snapshot the script downloaded: a PNG of the size it expected, lit.
+fn lit_png_of(shot: &Value) {
+    let img = image::open(shot["file"].as_str().unwrap())
+        .unwrap()
+        .to_rgb8();
+    let want = (
+        shot["width"].as_u64().unwrap() as u32,
+        shot["height"].as_u64().unwrap() as u32,
+    );
+    assert_eq!(img.dimensions(), want, "{shot}");
+    let (lo, hi) = img.pixels().fold((255u8, 0u8), |(lo, hi), p| {
+        let v = p.0.iter().copied().max().unwrap_or(0);
+        (lo.min(v), hi.max(v))
+    });
+    assert!(hi - lo > 60, "a lit picture, levels {lo}..{hi}: {shot}");
 }
