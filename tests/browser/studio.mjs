@@ -381,6 +381,42 @@ try {
   await page.locator('#panel').evaluate((e) => { e.scrollTop = 0; });
   await page.screenshot({ path: path.join(outDir, 'studio-numbers-top.png') });
 
+  // 11. Issue 21, item 6: the layout at 1280, 800 and 390 wide. On narrow screens the view
+  // spans the page at a usable height, the controls lie below it, and nothing scrolls
+  // sideways; the view is drawn at each size, and a snapshot of it at 390 wide has the
+  // narrow view's aspect.
+  await page.getByRole('button', { name: 'Reset camera' }).click();
+  report.layout = {};
+  for (const [width, height] of [[1280, 720], [800, 900], [390, 844]]) {
+    await page.setViewportSize({ width, height });
+    await page.evaluate(() => new Promise((r) => requestAnimationFrame(() => requestAnimationFrame(r))));
+    await page.evaluate(() => { window.scrollTo(0, 0); document.getElementById('panel').scrollTop = 0; });
+    const m = await page.evaluate(() => {
+      const v = document.getElementById('view').getBoundingClientRect();
+      const p = document.getElementById('panel').getBoundingClientRect();
+      return {
+        innerWidth: window.innerWidth, scrollWidth: document.documentElement.scrollWidth,
+        view: { left: v.left, top: v.top, width: v.width, height: v.height, bottom: v.bottom },
+        panel: { left: p.left, top: p.top, width: p.width },
+      };
+    });
+    const drawn = await measure(page);
+    m.sd = drawn.sd;
+    report.layout[width] = m;
+    await page.screenshot({ path: path.join(outDir, `studio-layout-${width}.png`), fullPage: width < 1000 });
+    const at = `at ${width}x${height}: ${JSON.stringify(m)}`;
+    assert.ok(m.scrollWidth <= m.innerWidth, `no sideways scrolling ${at}`);
+    assert.ok(drawn.sd > 8, `the view is drawn ${at}`);
+    if (width < 1000) {
+      assert.ok(m.view.width >= 0.9 * m.innerWidth, `the view spans the page ${at}`);
+      assert.ok(m.view.height >= 200, `the view has a usable height ${at}`);
+      assert.ok(m.panel.top >= m.view.bottom - 1, `the controls lie below the view ${at}`);
+    } else {
+      assert.ok(m.panel.left >= m.view.left + m.view.width - 1, `the controls lie beside the view ${at}`);
+    }
+  }
+  report.narrowSnapshot = await viewSnapshot(page, '960', 'studio-view-390.png');
+
   errors.check();
   console.log(JSON.stringify(report));
 } finally {

@@ -3,8 +3,8 @@
 //! `elum studio` binary serves it, in a directory holding a clip it analysed, so the
 //! track's clip shows beside the view. The script checks the view, Apply, θ 0 against θ
 //! 180, sliders, both setups, colours, alternatives, the camera, an export, a track and a
-//! dropped still and a snapshot of the orbited view; here the exports are validated and
-//! its timing figures checked.
+//! dropped still, a snapshot of the orbited view, and the layout at 1280, 800 and 390
+//! wide; here the exports are validated and its timing figures checked.
 
 use crate::support::{self, external};
 use serde_json::Value;
@@ -102,14 +102,19 @@ fn the_page_draws_applies_follows_and_plays_in_a_real_browser() {
     eprintln!("studio page: a slider move shows in {median} ms (median; budget 100 ms)");
     assert!(median < 1000.0, "a slider move takes {median} ms to show");
     external::khronos_validate(std::path::Path::new(report["exported"].as_str().unwrap()));
-    // Issue 21, item 5: the snapshot of the view (1280 wide at 1920 px) reads back as a lit
-    // PNG of the size the script expected.
+    // Issue 21, item 5: the snapshots of the view (1280 wide at 1920 px, then 390 wide at
+    // 960 px) read back as lit PNGs of the size the script expected.
     lit_png_of(&report["viewSnapshot"]);
+    lit_png_of(&report["narrowSnapshot"]);
     eprintln!(
-        "studio page: a snapshot of the view {}x{} (view {})",
+        "studio page: snapshots of the view {}x{} (view {}) and {}x{} (view {}); layout {}",
         report["viewSnapshot"]["width"],
         report["viewSnapshot"]["height"],
         report["viewSnapshot"]["view"],
+        report["narrowSnapshot"]["width"],
+        report["narrowSnapshot"]["height"],
+        report["narrowSnapshot"]["view"],
+        report["layout"]
     );
 }
 
