@@ -813,7 +813,11 @@ pub fn light_scene(
             let place = |l: &Lighting| {
                 spice::plan_track(&scene.scene, l, systems, options.placement).map(|p| p.track)
             };
-            placed.track = crate::fit::track::fit_track(preview, lighting, &place, f)
+            // One key alone, as a still: the direction search on each shot's middle key.
+            let planner = spice::Planner::new(&scene.scene, systems, options.placement)
+                .map_err(at(&scene.name))?;
+            let place_key = |a: &crate::protocol::Analysis| planner.rigs(a).map(|p| p.rigs);
+            placed.track = crate::fit::track::fit_track(preview, lighting, &place, &place_key, f)
                 .map_err(|e| fit_error(scene, e))?;
         }
         (RigContent::Track(placed.track), placed.warnings)

@@ -543,8 +543,18 @@ fn seen(preview: &Preview, picture: Vec<f32>) -> Result<Option<SubjectLight>, Fi
         None,
     )?;
     let report = analysis::analyse(&decoded, "preview", &analysis::Params::default())?;
-    Ok(report.analysis.light)
+    // A render whose subject says too little and whose frame has no dominant direction,
+    // or that reads a key straight from the lens, has no image-plane direction (its theta
+    // of 0 means nothing): never a match.
+    Ok(report.analysis.light.filter(|l| {
+        (!l.fallback || report.analysis.direction.dominant)
+            && l.direction[0].hypot(l.direction[1]) >= MIN_IMAGE_PLANE
+    }))
 }
+
+/// The smallest image-plane part of a reading's unit direction (sin of 3 degrees off the
+/// view axis) for its theta to mean something.
+const MIN_IMAGE_PLANE: f64 = 0.05;
 
 /// The preview under `levels`, read as a new reference.
 fn seen_with(
@@ -569,9 +579,6 @@ fn direction_cost(goal: &Goal, seen: Option<&SubjectLight>) -> f64 {
     }
     cost
 }
-
-/// Below this direction confidence a render's reading does not steer the key.
-pub const MIN_READ_CONFIDENCE: f64 = 0.2;
 
 /// Bounds of the level factors.
 /// The fill moves at most 8 times either way: beyond that the back light and the scene's
@@ -748,18 +755,6 @@ pub fn wrap(a: f64) -> f64 {
 /// Smallest and largest control off-axis angles (degrees): the placement keeps the key at
 /// least [`crate::spice::shaping::MIN_KEY_YAW`] off the lens axis anyway.
 const OFF_AXIS_RANGE: (f64, f64) = (crate::spice::shaping::MIN_KEY_YAW, 170.0);
-
-/// The next control direction from the goal and the render's reading.
-fn steer(control: [f64; 3], goal: [f64; 3], got: [f64; 3], confidence: f64) -> [f64; 3] {
-    let (ct, ca) = angles(control);
-    let (gt, ga) = angles(goal);
-    let (rt, ra) = angles(got);
-    // θ says little of a near-frontal reading: turn by it in proportion to how far round.
-    let weight = (ra.to_radians().sin() / 0.5).clamp(0.0, 1.0) * confidence.clamp(0.3, 1.0);
-    let t = ct + weight * wrap(gt - rt);
-    let a = (ca + 0.8 * (ga - ra)).clamp(OFF_AXIS_RANGE.0, OFF_AXIS_RANGE.1);
-    from_angles(t, a)
-}
 
 /// The residuals of a reading against the goal (`None` where the goal has no value).
 #[derive(Debug, Clone, Copy, PartialEq)]
