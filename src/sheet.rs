@@ -183,6 +183,19 @@ pub fn rig_key_fill(rig: &Rig) -> Option<f64> {
     }
 }
 
+/// θ with its confidence; below the analyser's cut-off "no dominant light", below
+/// [`crate::analysis::WEAK_CONFIDENCE`] "uncertain: weak".
+fn theta_line(d: &crate::protocol::Direction) -> String {
+    let mark = if !d.dominant {
+        ", no dominant light"
+    } else if d.confidence < crate::analysis::WEAK_CONFIDENCE {
+        ", uncertain: weak"
+    } else {
+        ""
+    };
+    format!("θ {:.1}°{mark} (confidence {:.2})", d.theta, d.confidence)
+}
+
 fn setup_text(setup: Setup) -> String {
     match setup {
         Setup::ThreePoint { key_fill_ratio } => {
@@ -290,16 +303,7 @@ pub fn draw(input: &SheetInput, fonts: &Fonts) -> Result<RgbImage, SheetError> {
                 DIM,
                 "θ: light comes from",
             );
-            lines.push(format!(
-                "θ {:.1}°{} (confidence {:.2})",
-                a.direction.theta,
-                if a.direction.dominant {
-                    ""
-                } else {
-                    ", no dominant light"
-                },
-                a.direction.confidence
-            ));
+            lines.push(theta_line(&a.direction));
             lines.push(format!(
                 "β {:+.2} (0 frontal, +1 from θ's side)",
                 a.direction.beta
@@ -538,6 +542,22 @@ mod tests {
         assert_eq!(hue_colour(240.0), [0, 0, 255]);
         assert_eq!(hue_colour(60.0), [255, 255, 0]);
         assert_eq!(hue_colour(360.0), [255, 0, 0]);
+    }
+
+    #[test]
+    fn a_weak_theta_is_marked_uncertain_and_none_says_so() {
+        let at = |confidence: f64| {
+            theta_line(&crate::protocol::Direction {
+                theta: 30.0,
+                beta: 0.5,
+                confidence,
+                dominant: confidence >= crate::analysis::MIN_CONFIDENCE,
+            })
+        };
+        assert_eq!(at(0.5), "θ 30.0° (confidence 0.50)");
+        // The example: 0.08 is a direction, but a weak one.
+        assert_eq!(at(0.08), "θ 30.0°, uncertain: weak (confidence 0.08)");
+        assert_eq!(at(0.03), "θ 30.0°, no dominant light (confidence 0.03)");
     }
 
     #[test]

@@ -95,6 +95,10 @@ pub(crate) const MIN_PIXELS_PER_TASK: usize = 1 << 14;
 /// Below this direction confidence the image is reported as having no dominant light direction.
 pub const MIN_CONFIDENCE: f64 = 0.05;
 
+/// Below this direction confidence (and above [`MIN_CONFIDENCE`]) theta is shown as a weak,
+/// uncertain direction: the contact sheet and the studio say so beside the figure.
+pub const WEAK_CONFIDENCE: f64 = 0.1;
+
 /// Below this confidence the direction read on the subject is replaced by the paper's theta
 /// and beta (with a warning).
 pub const MIN_LIGHT_CONFIDENCE: f64 = 0.15;

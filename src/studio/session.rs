@@ -700,6 +700,8 @@ fn describe(doc: &Accepted, clip: bool) -> Value {
             // The analyser's cut-off for a dominant direction, the one the contact sheet
             // marks by (below it θ is not meaningful).
             "minConfidence": crate::analysis::MIN_CONFIDENCE,
+            // Below this (above the cut-off) θ is a weak direction, marked uncertain too.
+            "weakConfidence": crate::analysis::WEAK_CONFIDENCE,
             "entropy": a.entropy,
             "setup": a.setup,
             "setupText": setup_text(&a.setup),

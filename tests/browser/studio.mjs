@@ -353,11 +353,19 @@ try {
     assert.match(await send(doc), /^ok: /);
     await page.waitForFunction((x) => (window.studio.pending?.sequence ?? -1) > x, b, { timeout: 30000 });
   }
-  // Above the cut-off: the direction with its confidence, as the contact sheet prints it.
-  const fair = Number((cut * 1.6).toFixed(2));
+  // Above the weak bar: the direction with its confidence, as the contact sheet prints it.
+  const bar = await page.evaluate(() => window.studio.applied.first.weakConfidence);
+  assert.ok(bar > cut, `the weak bar ${bar} lies above the cut-off ${cut}`);
+  const fair = Number((bar * 1.6).toFixed(2));
   await arrive(confident(fair));
   assert.equal(await page.locator('#arr-theta').textContent(), `30.0° (confidence ${fair.toFixed(2)})`);
   assert.equal(await page.locator('#arr-dial').getAttribute('class'), 'theta-dial');
+  // Between the cut-off and the bar (0.08, the issue's example): a weak direction, uncertain.
+  const faint = Number(((cut + bar) / 2).toFixed(3));
+  await arrive(confident(faint));
+  assert.equal(await page.locator('#arr-theta').textContent(),
+    `30.0° uncertain: a weak direction (confidence ${faint.toFixed(2)}, under ${bar})`);
+  assert.match(await page.locator('#arr-dial').getAttribute('class'), /\buncertain\b/);
   // Below it: marked uncertain in words, the arrow dimmed; after Apply too.
   const weak = Number((cut / 2).toFixed(3));
   await arrive(confident(weak));

@@ -305,12 +305,16 @@ function showSummary(doc, prefix = 'sum') {
   set('source', `${doc.source ?? ''}${doc.timed ? ` (track, ${doc.analyses} analyses)` : ''}`);
   // θ with its confidence, as the contact sheet prints it; below the analyser's cut-off
   // (the answer's minConfidence, the sheet's) it is marked uncertain and the arrow dimmed.
+  // Between the cut-off and the answer's weakConfidence it is a weak direction, uncertain too.
   const c = f.confidence;
-  const uncertain = f.dominant === false || (Number.isFinite(c) && Number.isFinite(f.minConfidence) && c < f.minConfidence);
+  const none = f.dominant === false || (Number.isFinite(c) && Number.isFinite(f.minConfidence) && c < f.minConfidence);
+  const weak = !none && Number.isFinite(c) && Number.isFinite(f.weakConfidence) && c < f.weakConfidence;
+  const uncertain = none || weak;
   const confidence = Number.isFinite(c) ? `confidence ${c.toFixed(2)}` : '';
-  const under = uncertain && Number.isFinite(f.minConfidence) ? `, under ${f.minConfidence}` : '';
-  set('theta', `${f.theta?.toFixed(1)}°${uncertain ? ' uncertain: no dominant light' : ''}` +
-    (confidence || under ? ` (${confidence}${under})` : ''));
+  const bar = none ? f.minConfidence : f.weakConfidence;
+  const under = uncertain && Number.isFinite(bar) ? `, under ${bar}` : '';
+  const what = none ? ' uncertain: no dominant light' : weak ? ' uncertain: a weak direction' : '';
+  set('theta', `${f.theta?.toFixed(1)}°${what}` + (confidence || under ? ` (${confidence}${under})` : ''));
   $(`${prefix}-theta`)?.classList.toggle('uncertain', uncertain);
   $(`${prefix}-dial`)?.classList.toggle('uncertain', uncertain);
   set('beta', f.beta?.toFixed(2) ?? '');
