@@ -498,7 +498,11 @@ mod tests {
         let all = between(fitted, &l, &shot);
         // Halfway in time between gains 1 and 4: 2 (the geometric mean), red 0.5.
         assert!((all[1].0.gain - 2.0).abs() < 1e-9, "{}", all[1].0.gain);
-        assert!((all[1].0.colour[0] - 0.5).abs() < 1e-9, "{:?}", all[1].0.colour);
+        assert!(
+            (all[1].0.colour[0] - 0.5).abs() < 1e-9,
+            "{:?}",
+            all[1].0.colour
+        );
         // After the shot's last fitted key: its levels and reading.
         assert!((all[4].0.gain - 100.0).abs() < 1e-9);
         assert_eq!(all[4].1.frame_ev, 5.0);
