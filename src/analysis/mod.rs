@@ -590,7 +590,7 @@ fn light_reading(
     let ((subject, key), illuminant) = rayon::join(
         || {
             let subject = subject::find(lin, w, h, opaque, spec, scale);
-            let key = shading::read(&y, w, h, &subject, frame_mean);
+            let key = shading::read_with_colour(&y, Some(lin), w, h, &subject, frame_mean);
             (subject, key)
         },
         || illuminant::estimate(lin, w, h, opaque),

@@ -6,8 +6,11 @@
 //! Y with clipped pixels left out. On realistic frames the whole-frame stencil holds the floor,
 //! walls and props, so theta follows where the frame is bright; on the subject it follows the
 //! shading. The unit vector in camera coordinates (x right, y up, z towards the camera) is
-//! `(sin a cos theta, sin a sin theta, cos a)` with `a = asin(beta)` the angle off the camera
-//! axis (beta's calibration makes a diffuse sphere lit at `a` give `beta = sin a`). Its
+//! `(sin a cos theta, sin a sin theta, cos a)` with `a` the angle off the camera axis, read
+//! from where the subject's shading turns along theta's axis on a diffuse sphere's scale
+//! ([`lit_extent`]; `asin(beta)` where the profile is too flat: beta's calibration makes a
+//! diffuse sphere lit at `a` give `beta = sin a`, but on a figure its runs stop at the first
+//! shadow and read keys well round as nearly frontal). Its
 //! confidence is SAIL's (the mean window vector's length), scaled down for small subjects and
 //! by the subject's own confidence. (A robust Lambertian fit on normals inflated from the
 //! silhouette, after Johnson & Farid 2005 and Lopez-Moreno et al. 2010, was tried: exact on
@@ -133,9 +136,187 @@ fn hardness(y: &[f32], w: usize, h: usize, window: [usize; 4]) -> (f64, f64) {
     (hard, strength)
 }
 
+/// Bins of the shading profile along theta's axis.
+const PROFILE_BINS: usize = 24;
+/// Subject pixels a profile bin needs to count.
+const PROFILE_MIN_PIXELS: usize = 4;
+/// The lit end of a profile must be at least this many times its dark end.
+const PROFILE_MIN_CONTRAST: f64 = 1.3;
+
+/// The lit share of the subject's extent along the light's image axis (`theta`, radians):
+/// the subject's pixels projected on the axis (2nd to 98th percentile, in
+/// [`PROFILE_BINS`] bins), each bin's median Y, and the share of bins brighter than halfway
+/// between the darkest and the brightest. On a diffuse sphere lit from `a` off the view
+/// axis the shading turns at `-cos a` of the radius, so the share falls from about 0.85
+/// (frontal) to 0.25 (from the side) and below (from behind). `None` for a profile too flat
+/// or too short to say.
+fn lit_extent(y: &[f32], w: usize, h: usize, mask: &[bool], theta: f64) -> Option<f64> {
+    let (ct, st) = (theta.cos(), theta.sin());
+    let mut along: Vec<(f64, f32)> = Vec::new();
+    for r in 0..h {
+        for c in 0..w {
+            let i = r * w + c;
+            if mask[i] {
+                along.push((c as f64 * ct - r as f64 * st, y[i]));
+            }
+        }
+    }
+    if along.len() < PROFILE_BINS * PROFILE_MIN_PIXELS * 2 {
+        return None;
+    }
+    along.sort_by(|a, b| a.0.total_cmp(&b.0));
+    let n = along.len();
+    let (lo, hi) = (along[n / 50].0, along[n - 1 - n / 50].0);
+    if hi - lo < PROFILE_BINS as f64 / 2.0 {
+        return None;
+    }
+    let mut bins: Vec<Vec<f64>> = vec![Vec::new(); PROFILE_BINS];
+    for &(u, v) in &along {
+        if (lo..=hi).contains(&u) {
+            let b = (((u - lo) / (hi - lo)) * PROFILE_BINS as f64) as usize;
+            bins[b.min(PROFILE_BINS - 1)].push(f64::from(v));
+        }
+    }
+    let profile: Vec<f64> = bins
+        .iter_mut()
+        .filter(|b| b.len() >= PROFILE_MIN_PIXELS)
+        .map(|b| median(b))
+        .collect();
+    if profile.len() < PROFILE_BINS / 2 {
+        return None;
+    }
+    let top = profile.iter().cloned().fold(f64::MIN, f64::max);
+    let bottom = profile.iter().cloned().fold(f64::MAX, f64::min);
+    if top < PROFILE_MIN_CONTRAST * bottom.max(1e-6) {
+        return None;
+    }
+    // Each bin counts as lit by how far it lies between a quarter and three quarters of
+    // the way from the darkest to the brightest: a count above halfway, made continuous.
+    let lit = |v: f64| (((v - bottom) / (top - bottom) - 0.25) / 0.5).clamp(0.0, 1.0);
+    Some(profile.iter().map(|&v| lit(v)).sum::<f64>() / profile.len() as f64)
+}
+
+/// The off-axis angle (degrees) of a key whose lit share ([`lit_extent`]) is `share`, on
+/// the scale of a diffuse sphere: the share of spheres lit from 0 to 150 degrees off the
+/// axis, computed once by the same reading, inverted by linear interpolation.
+fn off_axis_of_extent(share: f64) -> f64 {
+    static TABLE: std::sync::OnceLock<Vec<(f64, f64)>> = std::sync::OnceLock::new();
+    let table = TABLE.get_or_init(|| {
+        let (w, h, rad) = (120usize, 120usize, 50.0);
+        let mut out: Vec<(f64, f64)> = Vec::new();
+        for step in 0..=30 {
+            let a = f64::from(step) * 5.0;
+            let l = [a.to_radians().sin(), 0.0, a.to_radians().cos()];
+            let mut y = vec![0.0f32; w * h];
+            let mut mask = vec![false; w * h];
+            for r in 0..h {
+                for c in 0..w {
+                    let dx = (c as f64 + 0.5 - w as f64 / 2.0) / rad;
+                    let dy = -(r as f64 + 0.5 - h as f64 / 2.0) / rad;
+                    let q = dx * dx + dy * dy;
+                    if q < 1.0 {
+                        let d = dx * l[0] + dy * l[1] + (1.0 - q).sqrt() * l[2];
+                        y[r * w + c] = (0.8 * d.max(0.0) + 0.05) as f32;
+                        mask[r * w + c] = true;
+                    }
+                }
+            }
+            if let Some(share) = lit_extent(&y, w, h, &mask, 0.0) {
+                out.push((a, share));
+            }
+        }
+        // From the angle of the largest share on (near-frontal keys shade both limbs alike),
+        // kept non-increasing so that the inverse is a function.
+        let top = (0..out.len())
+            .max_by(|&i, &j| out[i].1.total_cmp(&out[j].1))
+            .unwrap_or(0);
+        let mut lowest = f64::MAX;
+        out.split_off(top)
+            .into_iter()
+            .map(|(a, share)| {
+                lowest = lowest.min(share);
+                (a, lowest)
+            })
+            .collect()
+    });
+    let Some(&(first_a, first_s)) = table.first() else {
+        return 45.0;
+    };
+    if share >= first_s {
+        return first_a;
+    }
+    for pair in table.windows(2) {
+        let ((a0, s0), (a1, s1)) = (pair[0], pair[1]);
+        if share <= s0 && share >= s1 {
+            return if s0 - s1 > 1e-9 {
+                a0 + (a1 - a0) * (s0 - share) / (s0 - s1)
+            } else {
+                a0
+            };
+        }
+    }
+    table.last().map_or(90.0, |&(a, _)| a)
+}
+
 /// Reads the key on `subject` in a working image's linear Y plane (`w` x `h`).
 /// `frame_mean_y` is the whole frame's mean linear Y.
 pub fn read(y: &[f32], w: usize, h: usize, subject: &Subject, frame_mean_y: f64) -> KeyReading {
+    read_with_colour(y, None, w, h, subject, frame_mean_y)
+}
+
+/// How far (in r and g chromaticity) a subject pixel may lie from the brightest pixels'
+/// chromaticity and still count as their material in the profile of [`lit_extent`].
+const SAME_MATERIAL: f32 = 0.06;
+
+/// The subject's pixels of the material its brightest part is made of (chromaticity within
+/// [`SAME_MATERIAL`] of the brightest tenth's median), so that a darker material beside it
+/// (a blue coat under a face) does not read as shadow. The whole mask where that leaves
+/// too few pixels, or without colour.
+fn lit_material(y: &[f32], rgb: Option<&[f32]>, mask: &[bool]) -> Vec<bool> {
+    let Some(rgb) = rgb else {
+        return mask.to_vec();
+    };
+    let chroma = |i: usize| {
+        let (r, g, b) = (rgb[3 * i], rgb[3 * i + 1], rgb[3 * i + 2]);
+        let s = (r + g + b).max(1e-6);
+        [r / s, g / s]
+    };
+    let mut lit: Vec<(f32, usize)> = (0..mask.len())
+        .filter(|&i| mask[i] && y[i] < CLIPPED_Y && y[i] > 0.0)
+        .map(|i| (y[i], i))
+        .collect();
+    if lit.len() < 100 {
+        return mask.to_vec();
+    }
+    lit.sort_by(|a, b| b.0.total_cmp(&a.0));
+    let top = &lit[..lit.len() / 10];
+    let mut rs: Vec<f64> = top.iter().map(|&(_, i)| f64::from(chroma(i)[0])).collect();
+    let mut gs: Vec<f64> = top.iter().map(|&(_, i)| f64::from(chroma(i)[1])).collect();
+    let c0 = [median(&mut rs) as f32, median(&mut gs) as f32];
+    let out: Vec<bool> = (0..mask.len())
+        .map(|i| {
+            mask[i] && {
+                let c = chroma(i);
+                (c[0] - c0[0]).abs() <= SAME_MATERIAL && (c[1] - c0[1]).abs() <= SAME_MATERIAL
+            }
+        })
+        .collect();
+    if out.iter().filter(|&&b| b).count() * 4 < lit.len() {
+        return mask.to_vec();
+    }
+    out
+}
+
+/// [`read`], with the working image's linear RGB (interleaved) where there is one: the
+/// key's angle off the axis is then read on the subject's lit material alone.
+pub fn read_with_colour(
+    y: &[f32],
+    rgb: Option<&[f32]>,
+    w: usize,
+    h: usize,
+    subject: &Subject,
+    frame_mean_y: f64,
+) -> KeyReading {
     let smooth = blur::gaussian_blur(y, w, h, 1, 1.0);
     // The paper's stencil within the subject: Otsu's threshold on the subject's own
     // histogram keeps its lit part, as beta's calibration assumes.
@@ -156,8 +337,14 @@ pub fn read(y: &[f32], w: usize, h: usize, subject: &Subject, frame_mean_y: f64)
     let (hard, hard_conf) = hardness(y, w, h, window);
     // SAIL's theta and beta on the subject alone.
     let d = super::direction::analyse(&smooth, &fg, w, h);
-    let off_axis = d.beta.clamp(0.0, 1.0).asin();
     let t = d.theta.to_radians();
+    // How far round the key is: from where the shading turns along theta's axis, read on
+    // a diffuse sphere's scale; beta's own (asin beta) where the profile is too flat.
+    let material = lit_material(&smooth, rgb, &subject.mask);
+    let off_axis = lit_extent(&smooth, w, h, &material, t)
+        .map(off_axis_of_extent)
+        .unwrap_or_else(|| d.beta.clamp(0.0, 1.0).asin().to_degrees())
+        .to_radians();
     let direction = [
         off_axis.sin() * t.cos(),
         off_axis.sin() * t.sin(),
@@ -274,6 +461,30 @@ mod tests {
                 );
                 assert!(k.direction_confidence > 0.2, "{}", k.direction_confidence);
             }
+        }
+    }
+
+    #[test]
+    fn how_far_round_the_key_is_follows_the_terminator_at_any_level_size_and_fill() {
+        // Another radius, frame, ambient level and exposure than the table's spheres.
+        for alpha in [30.0, 45.0, 60.0, 75.0, 90.0, 110.0] {
+            for (e, amb, rad) in [(0.8, 0.05, 40.0), (0.2, 0.01, 55.0), (0.6, 0.15, 45.0)] {
+                let l = unit(135.0, alpha);
+                let (y, s) = sphere(150, 130, rad, l, e, amb);
+                let k = read(&y, 150, 130, &s, 0.1);
+                let off = k.direction[2].clamp(-1.0, 1.0).acos().to_degrees();
+                assert!(
+                    (off - alpha).abs() < 8.0,
+                    "alpha {alpha}, light {e}, ambient {amb}, radius {rad}: read {off:.1}"
+                );
+            }
+        }
+        // The table is a function: a larger lit share is a more frontal key.
+        let mut last = f64::MIN;
+        for share in (1..=20).rev().map(|i| f64::from(i) / 20.0) {
+            let a = off_axis_of_extent(share);
+            assert!(a >= last, "share {share}: {a} after {last}");
+            last = a;
         }
     }
 

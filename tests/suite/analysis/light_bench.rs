@@ -244,7 +244,7 @@ fn the_light_read_on_the_subject_beats_the_papers_reading_on_the_benchmark() {
     // the table and what is missing). What is held here is what the method does today, so
     // that a change that reads the light worse fails: it must beat the paper's whole-frame
     // theta and the average colour on the same frames, and stay within a margin of its
-    // measured figures (tilt median 9.9°, p90 29.9°, 3-D median 37.7°, colour median 4.1°,
+    // measured figures (tilt median 9.9°, p90 29.9°, 3-D median 27.9°, colour median 4.1°,
     // worst 11.9°).
     let paper_tilt: Vec<f64> = readings.iter().map(|r| r.paper_tilt_err).collect();
     let average: Vec<f64> = readings.iter().map(|r| r.average_err).collect();
@@ -261,6 +261,7 @@ fn the_light_read_on_the_subject_beats_the_papers_reading_on_the_benchmark() {
         t.tilt_median
     );
     assert!(t.tilt_p90 <= 33.0, "image-plane p90 {:.1}°", t.tilt_p90);
+    assert!(t.dir_median <= 32.0, "3-D median {:.1}°", t.dir_median);
     assert!(
         t.dir_median < percentile(&paper_dir, 0.5),
         "3-D median {:.1}° is not below theta and beta's {:.1}°",
@@ -297,5 +298,12 @@ fn the_light_read_on_the_subject_beats_the_papers_reading_on_the_benchmark() {
         m.tilt_median <= t.tilt_median + 2.0,
         "a true mask reads worse: {:.1}°",
         m.tilt_median
+    );
+    // On the true masks the 3-D target is met (15.4° measured): how far round the key is,
+    // read from where the shading turns, on a diffuse sphere's scale.
+    assert!(
+        m.dir_median <= 20.0,
+        "3-D median on the masks {:.1}°",
+        m.dir_median
     );
 }
