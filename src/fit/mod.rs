@@ -344,6 +344,7 @@ impl Preview {
             out.push(Basis {
                 role: rl.role,
                 colour: rl.colour,
+                illuminance: rl.illuminance,
                 pixels: frame.pixels().to_vec(),
             });
         }
@@ -356,7 +357,24 @@ impl Preview {
 struct Basis {
     role: Role,
     colour: [f64; 3],
+    /// The illuminance SPICE placed it for at the character (lux).
+    illuminance: f64,
     pixels: Vec<[f32; 3]>,
+}
+
+/// The largest factor on the fill: the key keeps its lead, so the fit undoes at most half of
+/// SPICE's placed key/fill ratio `R` in stops (the factor is at most `sqrt(R)`, and the key
+/// still puts `sqrt(R)` times the fill's light on the character), and at most
+/// [`FILL_RANGE`]'s top. Without the bound a flat reference drove the fill to 4 times the
+/// key, and the render then read the light from the fill's side.
+fn fill_max(basis: &[Basis]) -> f64 {
+    let of = |role: Role| basis.iter().find(|b| b.role == role).map(|b| b.illuminance);
+    match (of(Role::Key), of(Role::Fill)) {
+        (Some(k), Some(f)) if f > 0.0 && k.is_finite() && f.is_finite() => {
+            (k / f).max(1.0).sqrt().min(FILL_RANGE.1)
+        }
+        _ => FILL_RANGE.1,
+    }
 }
 
 /// The linear frame (cd/m²) of `basis` under `levels`: the rig part and the scene part.
@@ -693,7 +711,13 @@ fn level_steps(
                 let q = (got / goal_ratio).clamp(0.25, 4.0);
                 if q.ln().abs() > 0.05 {
                     changed = true;
-                    step_ratio(levels, q * q, mode, preview.has_scene_lights());
+                    step_ratio(
+                        levels,
+                        q * q,
+                        mode,
+                        preview.has_scene_lights(),
+                        fill_max(basis),
+                    );
                 }
             }
         }
@@ -707,8 +731,9 @@ fn level_steps(
 }
 
 /// One ratio step: `q` is read / goal. Too flat (q < 1): less fill, then (the fill nearly
-/// out) less back light, then fewer scene lights (fit mode). Too hard: the reverse order.
-fn step_ratio(levels: &mut Levels, q: f64, mode: SceneLights, scene_lights: bool) {
+/// out) less back light, then fewer scene lights (fit mode). Too hard: the reverse order, the
+/// fill at most `fill_max` (see [`fill_max`]).
+fn step_ratio(levels: &mut Levels, q: f64, mode: SceneLights, scene_lights: bool, fill_max: f64) {
     let scene_free = mode == SceneLights::Fit && scene_lights;
     if q < 1.0 {
         if levels.fill > FILL_RANGE.0 * 1.01 {
@@ -723,7 +748,7 @@ fn step_ratio(levels: &mut Levels, q: f64, mode: SceneLights, scene_lights: bool
     } else if levels.back < 1.0 {
         levels.back = (levels.back * q).min(1.0);
     } else {
-        levels.fill = (levels.fill * q).min(FILL_RANGE.1);
+        levels.fill = (levels.fill * q).min(fill_max);
     }
 }
 

@@ -848,19 +848,23 @@ fn tweaks_on_the_command_line_reach_the_rig() {
         ]),
     );
     // Fitted (the default), the ratio is a goal read on the character: the fill moves
-    // until the preview render reads it, and <Fit ratio> says how near it came. The tweak
-    // is never undone: the fill is well below the key.
+    // towards what the preview render reads, and <Fit ratio> says how near it came. The
+    // tweak is never more than half undone (in stops): the key keeps sqrt(6) times the
+    // fill's light (the Cornell box's flat-faced character reads harder than it is lit, so
+    // the bound holds the fill here).
     let (_, k, kc) = key(&tweaked, "key");
     let (_, f, _) = key(&tweaked, "fill");
-    assert!(k / f > 2.0, "{k} / {f}");
+    assert!(k / f >= 6f64.sqrt() - 1e-6, "{k} / {f}");
     let doc = roxmltree::Document::parse(&tweaked).unwrap();
     let fit = doc
         .descendants()
         .find(|n| n.has_tag_name("Fit"))
         .expect("a <Fit> element");
     let ratio = attr(&fit, "ratio");
+    // Within a factor of 2: the box's flat faces read the ratio across one face or two,
+    // so the reading follows the fill only in part (docs/placement.md, "The fit").
     assert!(
-        (0.7..=1.4).contains(&ratio),
+        (0.5..=2.0).contains(&ratio),
         "the render's ratio / 6 = {ratio}"
     );
     // The paper's placement alone (--no-fit) sets fill = key ÷ ratio exactly.

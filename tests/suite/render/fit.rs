@@ -222,3 +222,46 @@ fn the_search_keeps_the_key_in_front_of_the_character() {
         );
     }
 }
+
+/// The key leads: whatever ratio the reference reads, the fitted fill never puts more light
+/// on the character than the key (a flat reference once drove the fill to 4x the key, and
+/// the render then read the light from the fill's side). Benchmark frames with and without
+/// a fill, in the room with its lamp.
+#[test]
+fn the_fitted_fill_never_outshines_the_key() {
+    use elumination::rig::Role;
+    let scene = load_scene(Some(&lamp_room())).unwrap();
+    let mut with_fill = 0;
+    for frame in [
+        "plaster_03",
+        "brick_13",
+        "wallpaper_17",
+        "plaster_21",
+        "brick_14",
+        "plaster_12",
+    ] {
+        let path = fixture(&format!("bench/light/{frame}.png"));
+        let lighting = analyse(&Reference::File(path), &AnalyseOptions::default())
+            .unwrap()
+            .lighting;
+        let lit = light_scene(&scene, &lighting, frame, &LightOptions::default()).unwrap();
+        let rig = lit.document.best().expect("a rig");
+        let most = |roles: &[Role]| {
+            rig.lights
+                .iter()
+                .filter(|l| roles.contains(&l.role))
+                .map(|l| l.illuminance)
+                .fold(0.0, f64::max)
+        };
+        let (key, fill) = (most(&[Role::Key, Role::CrossKey]), most(&[Role::Fill]));
+        assert!(key > 0.0, "{frame}: no key");
+        if fill > 0.0 {
+            with_fill += 1;
+        }
+        assert!(
+            fill <= key * 1.000_001,
+            "{frame}: the fill delivers {fill:.1} lx, the key {key:.1} lx"
+        );
+    }
+    assert!(with_fill >= 2, "only {with_fill} of the rigs have a fill");
+}
