@@ -4,33 +4,11 @@
 
 use super::stats::{mann_whitney_u, wilcoxon, Method};
 use crate::testing::Rng;
-use serde_json::{json, Value};
-use std::io::Write;
-use std::process::{Command, Stdio};
+use serde_json::json;
 
-fn scipy(cases: &[Value]) -> Vec<Value> {
-    let script = concat!(env!("CARGO_MANIFEST_DIR"), "/scripts/scipy_study_check.py");
-    let mut child = Command::new("python3")
-        .arg(script)
-        .stdin(Stdio::piped())
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .expect("python3 is needed for the scipy check: run ./scripts/setup.sh");
-    child
-        .stdin
-        .take()
-        .expect("stdin")
-        .write_all(Value::Array(cases.to_vec()).to_string().as_bytes())
-        .expect("write cases");
-    let out = child.wait_with_output().expect("python3 ran");
-    assert!(
-        out.status.success(),
-        "the scipy check failed (install numpy and scipy: ./scripts/setup.sh): {}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    serde_json::from_slice::<Vec<Value>>(&out.stdout).expect("JSON from scipy")
-}
+#[path = "../../tests/suite/support/scipy.rs"]
+mod runner;
+use runner::scipy;
 
 /// Likert ratings 1-5 (many ties), or distinct reals (no ties).
 fn sample(rng: &mut Rng, n: usize, ties: bool, shift: f64) -> Vec<f64> {

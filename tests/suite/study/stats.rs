@@ -7,9 +7,7 @@
 use crate::support::elum;
 use crate::support::study::{self as s, Client, Server};
 use std::collections::BTreeMap;
-use std::io::Write;
 use std::path::Path;
-use std::process::{Command, Stdio};
 
 const CATEGORIES: usize = 6;
 const MAPPING: &str = "participant=resp_id,image_set=Stimulus,category=mood,group=condition,\
@@ -157,7 +155,7 @@ fn another_tools_file_gives_exactly_the_results_of_our_export_and_agrees_with_sc
             serde_json::json!({"x": x, "y": y, "method": "auto"})
         })
         .collect();
-    let scipy = scipy(&cases);
+    let scipy = crate::support::scipy::scipy(&cases);
     assert_eq!(scipy.len(), stats.len());
     let mut paired = 0;
     for (ours, theirs) in stats.iter().zip(&scipy) {
@@ -178,35 +176,6 @@ fn another_tools_file_gives_exactly_the_results_of_our_export_and_agrees_with_sc
         }
     }
     assert!(paired > 0, "no cell had a paired test to check");
-}
-
-/// scipy's Mann-Whitney U and Wilcoxon of each case (scripts/scipy_study_check.py).
-fn scipy(cases: &[serde_json::Value]) -> Vec<serde_json::Value> {
-    let script = crate::support::root().join("scripts/scipy_study_check.py");
-    let mut child = Command::new("python3")
-        .arg(script)
-        .stdin(Stdio::piped())
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .expect("python3 is needed for the scipy check: run ./scripts/setup.sh");
-    child
-        .stdin
-        .take()
-        .unwrap()
-        .write_all(
-            serde_json::Value::Array(cases.to_vec())
-                .to_string()
-                .as_bytes(),
-        )
-        .unwrap();
-    let out = child.wait_with_output().unwrap();
-    assert!(
-        out.status.success(),
-        "the scipy check failed (install numpy and scipy: ./scripts/setup.sh): {}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    serde_json::from_slice(&out.stdout).unwrap()
 }
 
 /// One line on stderr, naming the file, with each of `needles`; the exit status `code`.

@@ -26,6 +26,7 @@ pub mod http;
 pub mod images;
 pub mod rng;
 pub mod scenes;
+pub mod scipy;
 pub mod study;
 
 pub use rng::Rng;
