@@ -905,33 +905,13 @@ pub fn fit_still(
         Some(c) => place(&controlled(analysis, c)),
         None => place(analysis),
     };
-    let rigs = place_from(goal.direction)?;
-    let Some(first) = rigs.first() else {
+    let Some(mut best) = spice_start(preview, &goal, &place_from, options)? else {
         return Ok(Fitted {
-            rigs,
+            rigs: Vec::new(),
             warnings: Vec::new(),
         });
     };
-    let basis = preview.basis(first)?;
-    let (levels, _) = fit_levels(
-        preview,
-        &basis,
-        &goal,
-        Levels::default(),
-        options,
-        LEVEL_STEPS,
-    )?;
     let mut steps = 1u32;
-    let mut best = Tried {
-        cost: direction_cost(
-            &goal,
-            seen_with(preview, &basis, &levels, options)?.as_ref(),
-        ),
-        control: goal.direction,
-        rigs,
-        basis,
-        levels,
-    };
     // SPICE's own placement, kept where a ratio was asked for (see the end).
     let spice = goal.ratio_asked.then(|| Tried {
         cost: best.cost,
@@ -997,6 +977,36 @@ pub fn fit_still(
     }
     outshine_warning(&reading, options, &mut warnings);
     Ok(Fitted { rigs, warnings })
+}
+
+/// Where the direction search starts: SPICE's placement from the goal's own direction, its
+/// levels fitted and its preview read as a new reference. `None` when nothing is placed.
+fn spice_start(
+    preview: &Preview,
+    goal: &Goal,
+    place_from: &dyn Fn(Option<[f64; 3]>) -> Result<Vec<Rig>, crate::spice::SpiceError>,
+    options: &FitOptions,
+) -> Result<Option<Tried>, FitError> {
+    let rigs = place_from(goal.direction)?;
+    let Some(first) = rigs.first() else {
+        return Ok(None);
+    };
+    let basis = preview.basis(first)?;
+    let (levels, _) = fit_levels(
+        preview,
+        &basis,
+        goal,
+        Levels::default(),
+        options,
+        LEVEL_STEPS,
+    )?;
+    Ok(Some(Tried {
+        cost: direction_cost(goal, seen_with(preview, &basis, &levels, options)?.as_ref()),
+        control: goal.direction,
+        rigs,
+        basis,
+        levels,
+    }))
 }
 
 /// The direction search round the goal's image-plane angle (`goal_theta`, degrees), from

@@ -18,8 +18,8 @@
 use std::time::Instant;
 
 use super::{
-    angles, apply, controlled, direction_cost, fit_levels, from_angles, report, residuals, search,
-    seen_with, wrap, FitError, FitOptions, Goal, Levels, Place, Preview, Reading, Tried,
+    angles, apply, controlled, fit_levels, from_angles, report, residuals, search, seen_with, wrap,
+    FitError, FitOptions, Goal, Levels, Place, Preview, Reading,
 };
 use crate::protocol::Lighting;
 use crate::rig::RigTrack;
@@ -266,28 +266,11 @@ fn corrections(
             Some(c) => place_key(&controlled(analysis, c)),
             None => place_key(analysis),
         };
-        let rigs = place_from(goal.direction)?;
-        let Some(first) = rigs.first() else {
+        let Some(mut best) = super::spice_start(preview, goal, &place_from, options)? else {
             out.push(None);
             continue;
         };
-        let basis = preview.basis(first)?;
-        let (levels, _) = fit_levels(
-            preview,
-            &basis,
-            goal,
-            Levels::default(),
-            options,
-            super::LEVEL_STEPS,
-        )?;
         *steps += 1;
-        let mut best = Tried {
-            cost: direction_cost(goal, seen_with(preview, &basis, &levels, options)?.as_ref()),
-            control: goal.direction,
-            rigs,
-            basis,
-            levels,
-        };
         if best.cost > super::GOOD_ENOUGH {
             search(
                 preview,
