@@ -1,4 +1,4 @@
-//! SPICE placement on the bundled default scene (the Cornell box) with the shipped fuzzy
+//! SPICE placement on the bundled Cornell box (`scene::cornell_box()`) with the shipped fuzzy
 //! systems:
 //! - the full rig: a planner made (grid, targets), then its rigs for one analysis (both
 //!   FIS, bounce, shaping, the grid search, the continuous placement along each light's
@@ -26,7 +26,7 @@ use std::hint::black_box;
 mod support;
 
 fn bench(c: &mut Criterion) {
-    let scene = scene::default_scene();
+    let scene = scene::cornell_box();
     let systems = Systems {
         bounce: spice::bounce::system(),
         decision: spice::decision::system(),

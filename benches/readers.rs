@@ -141,7 +141,7 @@ struct Inputs {
 
 fn inputs() -> Inputs {
     let track = long_track(ANALYSES);
-    let scene = scene::default_scene();
+    let scene = scene::cornell_box();
     let systems = spice::Systems {
         bounce: spice::bounce::system(),
         decision: spice::decision::system(),

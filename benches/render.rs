@@ -1,4 +1,4 @@
-//! The renderer on the bundled default scene: the Cornell box rigged from the bundled
+//! The renderer on the bundled Cornell box (`scene::cornell_box()`): the box rigged from the bundled
 //! default still (as `elum rig` does it: analyse, `spice::plan`, the rig's glTF), read back
 //! as a render scene, rendered at 960 × 540 with the default preview settings (4 samples,
 //! hard shadows, adaptive antialiasing). Baselines in the same run: the same picture with
@@ -29,8 +29,8 @@ use elumination::rig::{RigContent, RigDocument};
 use elumination::{analysis, scene, spice};
 use std::hint::black_box;
 
-fn rigged_default_scene() -> RenderScene {
-    let scene = scene::default_scene();
+fn rigged_cornell_box() -> RenderScene {
+    let scene = scene::cornell_box();
     let decoded =
         analysis::decode_bytes(analysis::DEFAULT_STILL, &analysis::DecodeLimits::default())
             .expect("the bundled still decodes");
@@ -55,7 +55,7 @@ fn rigged_default_scene() -> RenderScene {
 }
 
 fn bench(c: &mut Criterion) {
-    let rs = rigged_default_scene();
+    let rs = rigged_cornell_box();
     let preview = RenderOptions::default();
     // The pictures to look at.
     let frame = render::render(&rs, &preview).expect("renders");

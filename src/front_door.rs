@@ -416,13 +416,13 @@ pub struct LoadedScene {
 }
 
 /// Read and check a scene (native scene XML, glTF or GLB, by content); `None` gives the
-/// bundled Cornell box.
+/// bundled default set (a room with a bust).
 pub fn load_scene(path: Option<&Path>) -> Result<LoadedScene> {
     let Some(path) = path else {
         return Ok(LoadedScene {
             name: scene::DEFAULT_SCENE_NAME.to_string(),
             scene: scene::default_scene(),
-            gltf: None,
+            gltf: Some(scene::default_gltf()),
         });
     };
     let name = path.display().to_string();
@@ -766,7 +766,7 @@ pub struct Lit {
 /// use elumination::{analyse, light_scene, load_scene, AnalyseOptions, LightOptions, Reference};
 ///
 /// let lighting = analyse(&Reference::Default, &AnalyseOptions::default())?.lighting;
-/// let scene = load_scene(None)?; // the bundled Cornell box
+/// let scene = load_scene(None)?; // the bundled room with a bust
 /// let lit = light_scene(&scene, &lighting, "builtin:default-still", &LightOptions::default())?;
 /// let rig = lit.document.best().expect("one rig");
 /// assert!(rig.lights.iter().any(|l| l.name == "key"));
@@ -1339,7 +1339,7 @@ pub fn compare_ratings(
 /// from it ([`light_scene`]) and rendered ([`render_scene`]) as PNG at exposure 0.
 #[derive(Debug, Clone, Default)]
 pub struct StudyRender {
-    /// The scene (`None`: the bundled Cornell box).
+    /// The scene (`None`: the bundled room with a bust).
     pub scene: Option<PathBuf>,
     pub options: render::RenderOptions,
 }

@@ -18,7 +18,7 @@ use std::process::ExitCode;
     after_help = "What lights the scene: --rig, else a rig made from --lighting or --from, \
 else the lights of a glTF --scene that has some (such as the output of `elum rig`), else a \
 rig made from the bundled default still. A clip's track renders its first key. With no \
-scene, the bundled Cornell box.\n\nPNG: the render exposed by --exposure (EV 0 = Blender's \
+scene, the bundled room with a bust.\n\nPNG: the render exposed by --exposure (EV 0 = Blender's \
 exposure 0 for the same glTF) and tone-mapped (ACES fit), sRGB. EXR: the linear \
 framebuffer in cd/m² (32-bit float RGB), neither exposed nor tone-mapped. Errors are one \
 line, `elum: FILE: cause`; status 1 (2 for a bad flag value). docs/render.md.\n\nMovies \
@@ -31,7 +31,7 @@ elum render --rig rig.xml --size 1920x1080 --samples 16 -o final.png"
 )]
 pub struct RenderArgs {
     /// Scene to render: scene XML (as boxes) or glTF 2.0 (.gltf or .glb, its own meshes,
-    /// materials and lights). Default: the bundled Cornell box, or the scene a --rig names.
+    /// materials and lights). Default: the bundled room with a bust, or the scene a --rig names.
     #[arg(long, value_name = "FILE")]
     pub scene: Option<PathBuf>,
 

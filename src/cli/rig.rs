@@ -10,18 +10,18 @@ use std::process::ExitCode;
 /// reference's light analysis, intensities and spot angles from the two fuzzy systems,
 /// positions from the candidate-point search.
 ///
-/// With no arguments, rigs the bundled Cornell box from the bundled default still and prints
+/// With no arguments, rigs the bundled room with a bust from the bundled default still and prints
 /// the rig XML. See docs/placement.md.
 #[derive(clap::Args, Debug)]
 #[command(
-    after_help = "With no arguments, rigs the bundled Cornell box from the bundled default \
+    after_help = "With no arguments, rigs the bundled room with a bust from the bundled default \
 still (analysed on the fly) and prints the rig XML. Warnings go to stderr as `elum: warning: \
 ...`; an error is one line `elum: FILE: cause` and exit status 1 (2 for a bad flag value). \
 Model and units: docs/placement.md.\n\nExamples:\n  elum rig\n  elum rig --scene set.glb --from reference.jpg -o lit.glb --report\n  elum rig --scene set.glb --from reference.jpg -o rig-lights.gltf --lights-only\n  elum analyze clip.mp4 -o track.xml && elum rig --scene set.xml --lighting track.xml -o rig.gltf"
 )]
 pub struct RigArgs {
     /// Scene to light: native scene XML (Unity convention) or glTF 2.0 (.gltf or .glb),
-    /// detected by content. Default: the bundled Cornell box.
+    /// detected by content. Default: the bundled room with a bust (a glTF set; the rig is written into it).
     #[arg(long, value_name = "FILE")]
     pub scene: Option<PathBuf>,
 

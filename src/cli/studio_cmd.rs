@@ -32,7 +32,7 @@ elum studio --public --http 0.0.0.0:8080 --tcp 0.0.0.0:7878 --allowed-host studi
 elum analyze clip.mp4 --send studio.lan:7878 --token TOKEN"
 )]
 pub struct StudioArgs {
-    /// The scene to light: glTF, GLB or scene XML (default: the bundled Cornell box).
+    /// The scene to light: glTF, GLB or scene XML (default: the bundled room with a bust).
     #[arg(long, value_name = "FILE")]
     pub scene: Option<std::path::PathBuf>,
 

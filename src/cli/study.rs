@@ -133,7 +133,7 @@ struct MakeArgs {
     #[arg(long)]
     render: bool,
     /// With --render: the scene to light and render (scene XML, glTF or GLB; default: the
-    /// bundled Cornell box).
+    /// bundled room with a bust).
     #[arg(long, value_name = "FILE", requires = "render")]
     scene: Option<PathBuf>,
     /// With --render: the render's size in pixels, WIDTHxHEIGHT.

@@ -402,7 +402,7 @@ fn degenerate_triangles_are_skipped_and_counted() {
         Err(RenderError::NonFinite { .. })
     ));
     // The box set writes each plane (zero thickness) as one quad: nothing degenerate.
-    let scene = RenderScene::from_scene(&crate::scene::default_scene()).unwrap();
+    let scene = RenderScene::from_scene(&crate::scene::cornell_box()).unwrap();
     assert_eq!(scene.degenerate_triangles(), 0);
     assert_eq!(scene.triangle_count(), 5 * 2 + 12);
 }
@@ -756,7 +756,7 @@ fn antialiasing_averages_an_edge() {
 
 #[test]
 fn the_bundled_scene_rigged_from_the_default_still_renders_lit() {
-    let scene = crate::scene::default_scene();
+    let scene = crate::scene::cornell_box();
     let decoded = crate::analysis::decode_bytes(
         crate::analysis::DEFAULT_STILL,
         &crate::analysis::DecodeLimits::default(),

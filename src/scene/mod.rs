@@ -162,10 +162,15 @@ pub use xml::{from_xml_str, to_xml_string};
 
 use std::path::Path;
 
-/// The bundled default scene (the Cornell box of `fixtures/scenes/cornell-box.xml`).
-pub const DEFAULT_SCENE_XML: &str = include_str!("../../fixtures/scenes/cornell-box.xml");
+/// The bundled default scene: the room with a bust of `fixtures/scenes/default-set/`
+/// (`default-set.glb`, no lights of its own; made by `make_default_set.py` there).
+pub const DEFAULT_SCENE_GLB: &[u8] =
+    include_bytes!("../../fixtures/scenes/default-set/default-set.glb");
 /// The name under which the bundled default scene is reported.
-pub const DEFAULT_SCENE_NAME: &str = "builtin:cornell-box";
+pub const DEFAULT_SCENE_NAME: &str = "builtin:default-set";
+/// The bundled Cornell box (`fixtures/scenes/cornell-box.xml`), a fixture of boxes with a
+/// box for a character: the scene SPICE's paper places its lights in.
+pub const CORNELL_BOX_XML: &str = include_str!("../../fixtures/scenes/cornell-box.xml");
 
 /// Everything that can go wrong reading or checking a scene. The Display is the cause only;
 /// the CLI prefixes the file name.
@@ -399,13 +404,30 @@ pub fn join_character_parts(scene: &mut Scene) {
     }
 }
 
-/// The bundled default scene (the Cornell box), parsed from [`DEFAULT_SCENE_XML`].
+/// The bundled default scene's glTF document ([`DEFAULT_SCENE_GLB`]), which `elum rig`
+/// writes the rig into when no scene is given.
+pub fn default_gltf() -> gltf::GltfFile {
+    // The bundled file is tested to parse and validate (tests/suite/scene/fixtures.rs and the
+    // unit test below), so failing here is a build defect, not a user error.
+    match gltf::GltfFile::from_slice(DEFAULT_SCENE_GLB, None) {
+        Ok(f) => f,
+        Err(e) => unreachable!("bundled default scene is invalid: {e}"),
+    }
+}
+
+/// The bundled default scene ([`DEFAULT_SCENE_GLB`]): a room with a bust, `char_bust`.
 pub fn default_scene() -> Scene {
-    // The bundled XML is tested to parse and validate (tests/suite/scene/fixtures.rs and the unit
-    // test below), so failing here is a build defect, not a user error.
-    match from_xml_str(DEFAULT_SCENE_XML) {
+    match gltf::from_file(&default_gltf(), DEFAULT_SCENE_NAME) {
         Ok(s) => s,
         Err(e) => unreachable!("bundled default scene is invalid: {e}"),
+    }
+}
+
+/// The bundled Cornell box, parsed from [`CORNELL_BOX_XML`].
+pub fn cornell_box() -> Scene {
+    match from_xml_str(CORNELL_BOX_XML) {
+        Ok(s) => s,
+        Err(e) => unreachable!("bundled Cornell box is invalid: {e}"),
     }
 }
 
@@ -630,7 +652,7 @@ mod tests {
 
     #[test]
     fn a_name_that_extends_a_characters_is_part_of_it() {
-        let mut s = default_scene();
+        let mut s = cornell_box();
         s.bodies.retain(|b| b.kind != ObjectKind::Character);
         s.bodies
             .push(char_body("char_hero", Vec3::new(0.0, 1.5, 0.0), 0.2));
@@ -665,7 +687,7 @@ mod tests {
 
     #[test]
     fn default_scene_parses_and_validates() {
-        let s = default_scene();
+        let s = cornell_box();
         s.validate().unwrap();
         assert_eq!(
             s.bodies

@@ -14,7 +14,7 @@ fn shipped() -> Systems<'static> {
 
 #[test]
 fn default_scene_without_storyboard_values_derives_them() {
-    let s = scene::default_scene();
+    let s = scene::cornell_box();
     assert!(s.storyboard.current_intensity.is_none());
     let planner = Planner::new(&s, shipped(), Options::default()).unwrap();
     let t = &planner.targets()[0];

@@ -264,6 +264,8 @@ try {
     const m = await measure(page);
     report.orbit.push({ position: await page.evaluate(() => window.studio.camera.position.toArray()), mean: m.mean });
     assert.equal(await inside(), true, `the orbit stays inside the scene: ${JSON.stringify(report.orbit)}`);
+    // Inside the room, the view is never black (behind a wall it would be).
+    assert.ok(m.mean > 0.5, `the orbit's view is not black: ${JSON.stringify(report.orbit)}`);
   }
   assert.equal(await page.locator('#bounds-hint').isVisible(), true, 'the page says the view stopped at the walls');
   await page.screenshot({ path: path.join(outDir, 'studio-orbit-bounds.png') });

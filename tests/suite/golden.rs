@@ -5,7 +5,7 @@
 //!   `fixtures/stills/`, and `builtin-default-still.light.xml`: `elum analyze` (the embedded
 //!   default still);
 //! - `<scene>.rig.xml`: `elum rig --scene fixtures/scenes/<scene>` for every file in
-//!   `fixtures/scenes/` (lit from the default still), and `builtin-cornell-box.rig.xml`:
+//!   `fixtures/scenes/` (lit from the default still), and `builtin-default-set.rig.xml`:
 //!   `elum rig` (the bundled scene).
 //!
 //! Both documents are parsed with roxmltree and compared node by node. The structure is
@@ -79,7 +79,7 @@ fn scene_cases() -> Vec<Case> {
         .collect();
     cases.push(Case {
         args: vec!["rig".into()],
-        golden: "builtin-cornell-box.rig.xml".into(),
+        golden: "builtin-default-set.rig.xml".into(),
     });
     cases
 }

@@ -153,8 +153,11 @@ function keepInside() {
   if (!bounds || keeping) return;
   const outside = !bounds.containsPoint(camera.position) || !bounds.containsPoint(controls.target);
   if (!outside) return;
-  bounds.clampPoint(camera.position, camera.position);
-  bounds.clampPoint(controls.target, controls.target);
+  // Clamped 1 mm inside, so that the controls' update (which rebuilds the position from
+  // the target and an offset) cannot round it back out.
+  const inner = bounds.clone().expandByScalar(-1e-3);
+  inner.clampPoint(camera.position, camera.position);
+  inner.clampPoint(controls.target, controls.target);
   keeping = true;
   controls.update();
   keeping = false;

@@ -137,7 +137,7 @@ fn no_arguments_rigs_the_default_scene_from_the_default_still() {
     let doc = roxmltree::Document::parse(&xml).unwrap();
     let rig = doc.root_element();
     assert_eq!(rig.tag_name().name(), "Rig");
-    assert_eq!(rig.attribute("scene"), Some("builtin:cornell-box"));
+    assert_eq!(rig.attribute("scene"), Some("builtin:default-set"));
     assert_eq!(rig.attribute("source"), Some("builtin:default-still"));
     assert_eq!(
         rig.children()
@@ -415,7 +415,7 @@ fn from_a_still_image() {
     // the other side. So with the fit (the default: renders of the rig read like the still)
     // and with the paper's placement alone (`--no-fit`), where a side mistaken in the
     // placement is not corrected by the fit's renders.
-    let scene = elumination::scene::default_scene();
+    let scene = elumination::scene::cornell_box();
     let systems = elumination::spice::Systems {
         bounce: elumination::spice::bounce::system(),
         decision: elumination::spice::decision::system(),

@@ -173,7 +173,7 @@ fn scene2_feeds_table_11_to_the_decision_fis() {
 
 #[test]
 fn fis_remarks_become_warnings() {
-    let mut s = scene::default_scene();
+    let mut s = scene::cornell_box();
     for b in &mut s.bodies {
         if b.name.starts_with("char_") {
             b.emotion = Some(150.0);

@@ -155,7 +155,7 @@ fn figures(steps: &[Step]) -> (f64, f64, f64, f64, f64) {
 /// The scenes the figures and the alternative tests use: the bundled Cornell box and every
 /// scene fixture.
 fn scenes() -> Vec<(String, Scene)> {
-    let mut out = vec![("bundled Cornell box".to_string(), scene::default_scene())];
+    let mut out = vec![("bundled Cornell box".to_string(), scene::cornell_box())];
     let mut paths: Vec<_> = std::fs::read_dir(fixture("scenes"))
         .unwrap()
         .map(|e| e.unwrap().path())
@@ -284,7 +284,7 @@ fn assert_smooth(name: &str, lighting: &Lighting, track: &RigTrack, limit_over_t
 fn lights_follow_theta_smoothly_inside_a_shot() {
     for (name, s, systems) in [
         ("cornell", cornell(), fixed()),
-        ("bundled", scene::default_scene(), shipped()),
+        ("bundled", scene::cornell_box(), shipped()),
     ] {
         for seed in [1, 2, 3] {
             let lighting = drifting_track(seed, [30, 25], 10.0 + seed as f64 * 7.0, 250.0);

@@ -9,6 +9,7 @@ use elumination::{
     analyse, light_scene, load_scene, render_scene, AnalyseOptions, LightOptions, Reference,
     RigFormat,
 };
+use palette::FromColor;
 use serde_json::Value;
 
 fn lamp_room() -> std::path::PathBuf {
@@ -264,4 +265,104 @@ fn the_fitted_fill_never_outshines_the_key() {
         );
     }
     assert!(with_fill >= 2, "only {with_fill} of the rigs have a fill");
+}
+
+/// Issue 19, item 4: two lights of different colours stay two colours on the character.
+/// An orange key and a blue fill at 1:1 on the bundled bust, against the same rig in white
+/// (the back light white in both): per half of the bust, the coloured render over the
+/// white one is the light's colour there, free of the skin's and the shirt's. The key's
+/// half reads orange and the fill's half blue, not one blend.
+#[test]
+fn two_colours_stay_two_colours_on_the_character() {
+    use elumination::render::{self, RenderScene};
+    let dir = tempfile::tempdir().unwrap();
+    let (w, h) = (320u32, 180u32);
+    let render = |key: &str, fill: &str| {
+        let exr = dir.path().join(format!("{}-{}.exr", &key[1..], &fill[1..]));
+        elum()
+            .args(["render", "--key-colour", key, "--fill-colour", fill])
+            .args(["--back-colour", "#ffffff", "--key-fill-ratio", "1"])
+            .args(["--size", "320x180", "--samples", "4", "-o"])
+            .arg(&exr)
+            .assert()
+            .success();
+        let picture = image::open(&exr).unwrap().to_rgb32f();
+        assert_eq!(picture.dimensions(), (w, h));
+        picture
+    };
+    let coloured = render("#ff8000", "#0060ff");
+    let white = render("#ffffff", "#ffffff");
+    // The bust's pixels: the first hits inside its bounds (the scene's Unity frame has z
+    // mirrored against the render's glTF frame).
+    let scene = load_scene(None).unwrap();
+    let b = scene.scene.main_character().unwrap().bounds();
+    let (lo, hi) = (
+        [b.min.x, b.min.y, -b.max.z].map(|v| v as f32),
+        [b.max.x, b.max.y, -b.min.z].map(|v| v as f32),
+    );
+    let rs = RenderScene::from_gltf_slice(elumination::scene::DEFAULT_SCENE_GLB, None).unwrap();
+    let options = RenderOptions {
+        width: w,
+        height: h,
+        ..RenderOptions::default()
+    };
+    let camera = render::choose_camera(&rs, &options).unwrap();
+    let hits = render::hit_points(&rs, &camera, w, h).unwrap();
+    let inside = |p: [f32; 3]| (0..3).all(|i| p[i] >= lo[i] - 0.01 && p[i] <= hi[i] + 0.01);
+    let pixels: Vec<(u32, u32)> = (0..w * h)
+        .filter(|&i| hits[i as usize].is_some_and(inside))
+        .map(|i| (i % w, i / w))
+        .collect();
+    assert!(
+        pixels.len() > 2000,
+        "the bust covers {} pixels",
+        pixels.len()
+    );
+    // Per half (left, right of the bust's centre column): the sums of both renders.
+    let centre = pixels.iter().map(|p| f64::from(p.0)).sum::<f64>() / pixels.len() as f64;
+    let mut sums = [[[0.0f64; 3]; 2]; 2];
+    for &(x, y) in &pixels {
+        let side = usize::from(f64::from(x) > centre);
+        for (k, picture) in [&coloured, &white].into_iter().enumerate() {
+            for (c, v) in sums[side][k].iter_mut().zip(picture.get_pixel(x, y).0) {
+                *c += f64::from(v);
+            }
+        }
+    }
+    let light = |side: usize| -> [f64; 3] {
+        let [c, w] = sums[side];
+        [c[0] / w[0], c[1] / w[1], c[2] / w[2]]
+    };
+    // Which half is the key's: the rig's key is on the camera's left or right.
+    let lighting = analyse(&Reference::Default, &AnalyseOptions::default())
+        .unwrap()
+        .lighting;
+    let lit = light_scene(&scene, &lighting, "still", &LightOptions::default()).unwrap();
+    let key = lit.document.best().unwrap().lights[0].position.x;
+    let (key_half, fill_half) = if key < 0.0 {
+        (light(0), light(1))
+    } else {
+        (light(1), light(0))
+    };
+    let hue = |c: [f64; 3]| {
+        palette::Hsv::from_color(palette::LinSrgb::new(c[0], c[1], c[2]))
+            .hue
+            .into_positive_degrees()
+    };
+    let (kh, fh) = (hue(key_half), hue(fill_half));
+    eprintln!(
+        "two colours: the light on the key half {key_half:.3?} (hue {kh:.0}°), on the fill half {fill_half:.3?} (hue {fh:.0}°)"
+    );
+    // #ff8000 is 30° (orange), #0060ff 217° (blue). At 1:1 each half has some of the other
+    // light (the key half turns pinker), but one blend would give both halves one hue
+    // between them: each half's hue stays within 60° of its light's, and apart.
+    let apart = |a: f64, b: f64| crate::support::angle_diff(a, b).abs();
+    assert!(key_half[0] > 2.0 * key_half[2], "key half {key_half:?}");
+    assert!(fill_half[2] > 2.0 * fill_half[0], "fill half {fill_half:?}");
+    assert!(apart(kh, 30.0) < 60.0, "key half {kh:.0}°");
+    assert!(apart(fh, 217.0) < 60.0, "fill half {fh:.0}°");
+    assert!(
+        apart(kh, fh) > 90.0,
+        "key half {kh:.0}°, fill half {fh:.0}°"
+    );
 }

@@ -1,6 +1,6 @@
 //! The rig's exposure, checked where users open it: Blender 3.4 (Debian's `blender`),
 //! headless Cycles, the glTF importer's default settings, the default view transform
-//! (`scripts/blender_render.py`). Three scenes: the bundled Cornell box, a Blender-exported
+//! (`scripts/blender_render.py`). Three scenes: the bundled room with a bust, a Blender-exported
 //! room without lights and the same room with a 400 W practical lamp
 //! (fixtures/scenes/blender/). One Blender run renders all four pictures (the lamp room
 //! also alone, unrigged) at 320 × 180 with 16 samples, and a mask of the character in each.
@@ -8,7 +8,7 @@
 //! Checked on the character's pixels: the mean sRGB value is in [0.2, 0.85] with at most 5%
 //! clipped; in the lamp room the rig (fitted, the default) leads the character's shading:
 //! its key side over its fill side is at least 2× what the lamp alone gives there;
-//! in the two rooms the key side of the character is brighter than the fill side (measured
+//! in the three rigged scenes the key side of the character is brighter than the fill side (measured
 //! on the scene-linear EXR, and printed beside the key/fill ratio asked for).
 
 use crate::support::external::blender_render;
@@ -31,7 +31,7 @@ struct Case {
     ratio_asked: Option<f64>,
 }
 
-/// Rig `scene` (None: the bundled Cornell box) from the bundled still into `dir`.
+/// Rig `scene` (None: the bundled room with a bust) from the bundled still into `dir`.
 fn rigged(scene: Option<&Path>, dir: &Path, name: &'static str, character: &'static str) -> Case {
     let loaded = load_scene(scene).unwrap();
     let lighting = analyse(&Reference::Default, &AnalyseOptions::default())
@@ -126,7 +126,7 @@ fn rigs_render_well_exposed_in_blender_at_its_defaults() {
     let room = fixture("scenes/blender/room.glb");
     let lamp_room = fixture("scenes/blender/room-lamp.glb");
     let cases = [
-        rigged(None, d, "cornell", "char_figure"),
+        rigged(None, d, "default-set", "char_bust"),
         rigged(Some(&room), d, "room", "char_monkey"),
         rigged(Some(&lamp_room), d, "lamp-room", "char_monkey"),
         Case {
@@ -178,7 +178,7 @@ fn rigs_render_well_exposed_in_blender_at_its_defaults() {
         lead >= 2.0,
         "the rig turns the lamp room's shading only {lead:.2}x"
     );
-    for (c, m) in cases.iter().zip(&m).skip(1).take(2) {
+    for (c, m) in cases.iter().zip(&m).take(3) {
         assert!(
             m.key_over_fill > 1.0,
             "{}: key side / fill side {}",

@@ -132,7 +132,7 @@ fn assert_lights_equal(a: &[RigLight], b: &[RigLight], tol: f64) {
 
 #[test]
 fn rig_xml_round_trips_alternatives_and_tracks() {
-    let s = scene::default_scene();
+    let s = scene::cornell_box();
     for d in [
         doc(RigContent::Alternatives(vec![
             three_point(&s, 0.0),
@@ -177,7 +177,7 @@ fn rig_xml_round_trips_alternatives_and_tracks() {
 
 #[test]
 fn rig_xml_reads_with_roxmltree_in_unity_convention() {
-    let s = scene::default_scene();
+    let s = scene::cornell_box();
     let rig0 = three_point(&s, 0.0);
     let d = doc(RigContent::Alternatives(vec![rig0.clone()]));
     let text = rig::xml::write(&d);
@@ -218,7 +218,7 @@ fn rig_xml_reads_with_roxmltree_in_unity_convention() {
 #[test]
 fn rig_xml_bad_input_is_reported_with_lines() {
     let good = rig::xml::write(&doc(RigContent::Alternatives(vec![three_point(
-        &scene::default_scene(),
+        &scene::cornell_box(),
         0.0,
     )])));
     let cases: Vec<(String, &str)> = vec![
@@ -323,7 +323,7 @@ fn check_gltf_rig(bytes: &[u8], scene_index: usize, expected: &Rig) {
 
 #[test]
 fn static_rig_gltf_and_glb_validate_and_read_back() {
-    let s = scene::default_scene();
+    let s = scene::cornell_box();
     let r = three_point(&s, 0.0);
     let d = doc(RigContent::Alternatives(vec![r.clone()]));
     let dir = tempfile::tempdir().unwrap();
@@ -363,7 +363,7 @@ fn static_rig_gltf_and_glb_validate_and_read_back() {
 
 #[test]
 fn alternatives_become_scenes_best_first() {
-    let s = scene::default_scene();
+    let s = scene::cornell_box();
     let rigs = vec![
         three_point(&s, 0.0),
         three_point(&s, 0.25),
@@ -414,7 +414,7 @@ fn accessor_floats(root: &Value, index: usize) -> Vec<f32> {
 
 #[test]
 fn track_animates_lights_and_steps_at_cuts() {
-    let s = scene::default_scene();
+    let s = scene::cornell_box();
     let t = track(&s);
     let d = doc(RigContent::Track(t.clone()));
     let dir = tempfile::tempdir().unwrap();
@@ -495,7 +495,7 @@ fn track_animates_lights_and_steps_at_cuts() {
 
 #[test]
 fn table16_lists_each_added_light() {
-    let s = scene::default_scene();
+    let s = scene::cornell_box();
     let d = doc(RigContent::Alternatives(vec![three_point(&s, 0.0)]));
     let t = rig::report::table16(&d);
     let lines: Vec<&str> = t.lines().collect();
@@ -523,7 +523,7 @@ fn validator_script_fails_on_a_broken_file() {
     // The same rig with its light's spot cone made invalid (outer > pi/2) and a node
     // pointing at a missing mesh: the script must exit non-zero and report errors, so the
     // passes above mean something.
-    let s = scene::default_scene();
+    let s = scene::cornell_box();
     let d = doc(RigContent::Alternatives(vec![three_point(&s, 0.0)]));
     let mut root: Value = serde_json::from_str(&rig::gltf::write_gltf(&s, &d).unwrap()).unwrap();
     root["extensions"]["KHR_lights_punctual"]["lights"][1]["spot"]["outerConeAngle"] =

@@ -10,12 +10,34 @@ fn close(a: Vec3, b: Vec3) -> bool {
 }
 
 #[test]
-fn cornell_box_is_the_bundled_default() {
+fn the_bundled_default_is_the_room_with_a_bust() {
+    let bytes = std::fs::read(fixture("scenes/default-set/default-set.glb")).unwrap();
+    assert_eq!(scene::DEFAULT_SCENE_GLB, &bytes[..]);
+    let s = scene::default_scene();
+    s.validate().unwrap();
+    let (from_file, _) = scene::read(&fixture("scenes/default-set/default-set.glb")).unwrap();
+    assert_eq!(s.bodies, from_file.bodies);
+    assert_eq!(s.cameras, from_file.cameras);
+    // One character, the bust, in front of the camera; no lights of its own.
+    let names: Vec<&str> = s.characters().map(|b| b.name.as_str()).collect();
+    assert_eq!(names, ["char_bust"]);
+    assert!(s.lights.is_empty(), "{:?}", s.lights);
+    assert_eq!(s.cameras.len(), 1);
+    let bust = s.main_character().unwrap().bounds();
+    // The head's top is about 1.8 m up (the head's centre at 1.58 m in make_default_set.py).
+    assert!((1.6..2.0).contains(&bust.max.y), "{bust:?}");
+    // The bust has a face: at least 500 triangles in the render's mesh.
+    let rs =
+        elumination::render::RenderScene::from_gltf_slice(scene::DEFAULT_SCENE_GLB, None).unwrap();
+    assert!(rs.triangle_count() > 10_000, "{}", rs.triangle_count());
+}
+
+#[test]
+fn the_cornell_box_fixture_is_bundled() {
     let s = scene::load(&fixture("scenes/cornell-box.xml")).unwrap();
-    assert_eq!(s, scene::default_scene());
-    assert_eq!(scene::DEFAULT_SCENE_NAME, "builtin:cornell-box");
+    assert_eq!(s, scene::cornell_box());
     assert_eq!(
-        scene::DEFAULT_SCENE_XML,
+        scene::CORNELL_BOX_XML,
         std::fs::read_to_string(fixture("scenes/cornell-box.xml")).unwrap()
     );
     let planes = s
@@ -84,7 +106,7 @@ fn spice_scene2_holds_the_papers_values() {
 
 #[test]
 fn cornell_box_storyboard_is_derived() {
-    let s = scene::default_scene();
+    let s = scene::cornell_box();
     assert_eq!(s.storyboard.point_of_view, None);
     assert_eq!(s.storyboard.camera_distance, None);
     let d = s.derived_storyboard();
@@ -100,7 +122,7 @@ fn cornell_box_storyboard_is_derived() {
 
 #[test]
 fn camera_distance_is_derived_per_character() {
-    let mut s = scene::default_scene();
+    let mut s = scene::cornell_box();
     let mut far = s.main_character().unwrap().clone();
     far.name = "char_far".into();
     far.position.z -= 1.0; // deeper into the room, away from the camera

@@ -81,7 +81,7 @@ fn corrupted_scenes_never_panic() {
 
 #[test]
 fn corrupted_rig_xml_never_panics() {
-    let s = scene::default_scene();
+    let s = scene::cornell_box();
     let target = s.main_character().unwrap().position;
     let light = rig::RigLight {
         name: "key".into(),

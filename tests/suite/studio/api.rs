@@ -109,10 +109,11 @@ fn theta_ratio_and_colours_reach_the_rig() {
     // Alternatives: each a different rig, chosen by index.
     let n = plain["alternatives"].as_array().unwrap().len();
     assert!(n >= 2, "{plain}");
+    // (The second alternative may be the other setup: compare the first light's place.)
     let second = rig(at.http, json!({"document": 0, "alternative": 1}));
     assert_ne!(
-        light(&second, "key")["position"],
-        light(&plain, "key")["position"]
+        second["lights"][0]["position"], plain["lights"][0]["position"],
+        "{second}"
     );
 }
 
@@ -165,15 +166,16 @@ fn exports_are_read_back_by_independent_readers() {
         .filter(|n| n.has_tag_name("Rig"))
         .collect();
     assert_eq!(rigs.len(), 1, "{text}");
-    assert!(doc
-        .descendants()
-        .any(|n| n.attribute("name") == Some("key")));
-    // The XML is in Unity's left-handed frame: x as in the scene, z mirrored.
+    // The XML is in Unity's left-handed frame: x as in the scene, z mirrored. (The
+    // alternative may be three-point or cross keys: its first light, by name.)
     let shown = rig(at.http, body.clone());
-    let key = &light(&shown, "key")["position"];
+    let first = &shown["lights"][0];
+    let key = &first["position"];
+    let name = first["name"].as_str().unwrap();
+    assert!(name == "key" || name.starts_with("cross_key"), "{shown}");
     let xml_key = doc
         .descendants()
-        .find(|n| n.attribute("name") == Some("key"))
+        .find(|n| n.attribute("name") == Some(name))
         .and_then(|n| n.children().find(|c| c.has_tag_name("Position")))
         .unwrap();
     let coord = |a: &str| xml_key.attribute(a).unwrap().parse::<f64>().unwrap();
