@@ -193,7 +193,11 @@ fn bad_inputs_get_one_clear_line() {
 
     let text = d.join("notes.png");
     std::fs::write(&text, "hello, I am text\n").unwrap();
-    expect_error(&text, &[], "not");
+    expect_error(
+        &text,
+        &[],
+        "not a recognised image format (the name says PNG, the content is not)",
+    );
 
     let good = write_sphere(d, "good.png");
     let bytes = std::fs::read(&good).unwrap();
