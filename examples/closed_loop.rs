@@ -54,6 +54,8 @@ struct Row {
     before: (f64, f64, f64),
     after: (f64, f64, f64),
     fit_ms: f64,
+    /// The fit's own direction residual on its preview (degrees), when it read one.
+    preview: Option<f64>,
 }
 
 fn run() -> Result<(), String> {
@@ -120,6 +122,7 @@ fn run() -> Result<(), String> {
         let mut pictures = Vec::new();
         let mut reads = Vec::new();
         let mut fit_ms = 0.0;
+        let mut preview = None;
         for fit in [false, true] {
             let lo = LightOptions {
                 fit: fit.then(elumination::fit::FitOptions::default),
@@ -129,6 +132,7 @@ fn run() -> Result<(), String> {
                 .map_err(|e| e.to_string())?;
             if let Some(f) = lit.document.best().and_then(|r| r.fit) {
                 fit_ms = f.millis;
+                preview = f.direction;
             }
             let frame = elumination::render_scene(&scene, Some(&lit.document), &options)
                 .map_err(|e| e.to_string())?;
@@ -148,6 +152,7 @@ fn run() -> Result<(), String> {
             before: m(&reads[0]),
             after: m(&reads[1]),
             fit_ms,
+            preview,
         });
         // The sheet: reference | placed | fitted, each letterboxed to the render's size.
         let ref_img = image::open(file)
@@ -171,12 +176,20 @@ fn run() -> Result<(), String> {
             .map_err(|e| format!("{}: {e}", path.display()))?;
         eprintln!("{name}: done");
     }
-    println!("| reference | direction before / after (deg) | EV before / after | colour before / after (deg) | fit ms |");
-    println!("|---|---|---|---|---|");
+    println!("| reference | direction before / after (deg) | EV before / after | colour before / after (deg) | fit ms | the fit's preview residual (deg) |");
+    println!("|---|---|---|---|---|---|");
     for r in &rows {
         println!(
-            "| {} | {:.0} / {:.0} | {:+.2} / {:+.2} | {:.1} / {:.1} | {:.0} |",
-            r.name, r.before.0, r.after.0, r.before.1, r.after.1, r.before.2, r.after.2, r.fit_ms
+            "| {} | {:.0} / {:.0} | {:+.2} / {:+.2} | {:.1} / {:.1} | {:.0} | {} |",
+            r.name,
+            r.before.0,
+            r.after.0,
+            r.before.1,
+            r.after.1,
+            r.before.2,
+            r.after.2,
+            r.fit_ms,
+            r.preview.map_or("-".to_string(), |d| format!("{d:.0}"))
         );
     }
     let n = rows.len().max(1) as f64;

@@ -62,6 +62,30 @@ pub fn refuse_overwriting_inputs(out: &Path, inputs: &[&Path]) -> Result<()> {
     Ok(())
 }
 
+/// Refuse, before any work, an output path whose folder does not exist (or is a file), or
+/// that is itself a folder: the write at the end would fail after the work was done.
+pub fn refuse_unwritable(out: &Path) -> Result<()> {
+    let refuse = |cause: String| {
+        Err(Error::Io {
+            file: out.display().to_string(),
+            cause,
+        })
+    };
+    if out.is_dir() {
+        return refuse("is a directory".into());
+    }
+    match out.parent() {
+        Some(d) if !d.as_os_str().is_empty() && !d.is_dir() => {
+            if d.exists() {
+                refuse(format!("{} is not a folder", d.display()))
+            } else {
+                refuse(format!("no such folder: {}", d.display()))
+            }
+        }
+        _ => Ok(()),
+    }
+}
+
 static TEMP_COUNTER: AtomicU64 = AtomicU64::new(0);
 
 /// Write `bytes` to `path` through a temporary file in the same directory and a rename: an

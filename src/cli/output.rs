@@ -24,11 +24,14 @@ pub fn write(path: Option<&Path>, bytes: &[u8]) -> Result<(), Stop> {
     }
 }
 
-/// Refuse, before any work, an output path that names one of the inputs (status 2).
+/// Refuse, before any work, an output path that names one of the inputs (status 2), or
+/// that cannot be written: no such folder, or a folder itself (status 1).
 pub fn refuse_inputs(out: Option<&Path>, inputs: &[&Path]) -> Result<(), Stop> {
     match out {
         Some(out) => {
-            files::refuse_overwriting_inputs(out, inputs).map_err(|e| Stop::Usage(e.to_string()))
+            files::refuse_overwriting_inputs(out, inputs)
+                .map_err(|e| Stop::Usage(e.to_string()))?;
+            files::refuse_unwritable(out).map_err(Stop::Failed)
         }
         None => Ok(()),
     }

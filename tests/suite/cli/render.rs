@@ -276,3 +276,37 @@ fn degenerate_triangles_are_skipped_with_a_warning_and_a_scene_of_only_them_fail
     );
     assert!(e.contains("only.gltf") && e.contains("degenerate"), "{e}");
 }
+
+/// An output in a folder that does not exist (or under a file) is refused before any work,
+/// with the folder named: the reference is not analysed, rigged and rendered first only to
+/// fail at the write (the message was then the system's "no such file or directory").
+#[test]
+fn an_output_folder_that_does_not_exist_is_refused_first() {
+    let dir = tempfile::tempdir().unwrap();
+    let missing = dir.path().join("no/such");
+    let out = missing.join("out.png");
+    let e = fails(&["-o", &out.display().to_string()], 1);
+    assert_eq!(
+        e.trim_end(),
+        format!(
+            "elum: {}: no such folder: {}",
+            out.display(),
+            missing.display()
+        )
+    );
+    // A file where the folder should be.
+    let file = dir.path().join("plain");
+    std::fs::write(&file, b"x").unwrap();
+    let under = file.join("out.png");
+    let e = fails(&["-o", &under.display().to_string()], 1);
+    assert!(e.contains("is not a folder"), "{e}");
+    // A folder as the output.
+    let e = fails(&["-o", &dir.path().display().to_string()], 1);
+    assert!(
+        e.contains("is a directory") || e.contains("not a picture"),
+        "{e}"
+    );
+    // Nothing was written anywhere.
+    assert!(!missing.exists());
+    assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 1);
+}
