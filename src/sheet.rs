@@ -16,8 +16,8 @@ use crate::rig::{Rig, Role};
 use crate::study::figure::Fonts;
 use image::{Rgb, RgbImage};
 use imageproc::drawing::{
-    draw_filled_circle_mut, draw_filled_rect_mut, draw_hollow_circle_mut, draw_line_segment_mut,
-    draw_polygon_mut, draw_text_mut,
+    draw_filled_rect_mut, draw_hollow_circle_mut, draw_line_segment_mut, draw_polygon_mut,
+    draw_text_mut,
 };
 use imageproc::point::Point;
 use imageproc::rect::Rect;
@@ -43,6 +43,11 @@ pub const SWATCH: u32 = 40;
 pub const BACKGROUND: [u8; 3] = [24, 24, 28];
 /// The colour of θ's arrow.
 pub const ARROW: [u8; 3] = [255, 176, 0];
+/// How far from the dial's centre θ's arrow ends (its head's tip), pixels: the light
+/// arrives at the subject.
+pub const ARROW_TIP: f32 = 6.0;
+/// The length of θ's arrowhead, pixels.
+pub const ARROW_HEAD: f32 = 16.0;
 const TEXT: [u8; 3] = [235, 235, 235];
 const DIM: [u8; 3] = [150, 150, 160];
 /// The outline of the subject the light was read on.
@@ -301,7 +306,7 @@ pub fn draw(input: &SheetInput, fonts: &Fonts) -> Result<RgbImage, SheetError> {
                 l.dial.1 + DIAL_RADIUS + 4,
                 14.0,
                 DIM,
-                "θ: light comes from",
+                "θ: light from the tail",
             );
             lines.push(theta_line(&a.direction));
             lines.push(format!(
@@ -393,22 +398,25 @@ pub fn draw(input: &SheetInput, fonts: &Fonts) -> Result<RgbImage, SheetError> {
     Ok(img)
 }
 
-/// θ's arrow from `centre`, `length` long, pointing at `theta` degrees counter-clockwise
-/// from the image's right (y up): a shaft 5 pixels wide and a head.
+/// θ's arrow on the dial, the way the light travels (the studio's dial draws the same):
+/// its tail on the rim at `theta` degrees counter-clockwise from the image's right (y up),
+/// `length` from `centre`, its head's tip [`ARROW_TIP`] from the centre. A shaft 5 pixels
+/// wide and a head [`ARROW_HEAD`] long.
 fn arrow(img: &mut RgbImage, centre: (f32, f32), length: f32, theta: f64) {
     let (s, c) = (theta.to_radians() as f32).sin_cos();
     let (dx, dy) = (c, -s); // image y points down
     let (nx, ny) = (-dy, dx);
-    let head = 16.0;
-    let tip = (centre.0 + dx * length, centre.1 + dy * length);
-    let base = (tip.0 - dx * head, tip.1 - dy * head);
+    let at = |d: f32| (centre.0 + dx * d, centre.1 + dy * d);
+    let tail = at(length);
+    let tip = at(ARROW_TIP);
+    let base = at(ARROW_TIP + ARROW_HEAD);
     let p = |x: f32, y: f32| Point::new(x.round() as i32, y.round() as i32);
     let half = 2.5;
     let shaft = [
-        p(centre.0 + nx * half, centre.1 + ny * half),
+        p(tail.0 + nx * half, tail.1 + ny * half),
         p(base.0 + nx * half, base.1 + ny * half),
         p(base.0 - nx * half, base.1 - ny * half),
-        p(centre.0 - nx * half, centre.1 - ny * half),
+        p(tail.0 - nx * half, tail.1 - ny * half),
     ];
     draw_polygon_mut(img, &shaft, Rgb(ARROW));
     let w = 9.0;
@@ -418,7 +426,6 @@ fn arrow(img: &mut RgbImage, centre: (f32, f32), length: f32, theta: f64) {
         p(base.0 - nx * w, base.1 - ny * w),
     ];
     draw_polygon_mut(img, &tri, Rgb(ARROW));
-    draw_filled_circle_mut(img, (centre.0 as i32, centre.1 as i32), 4, Rgb(ARROW));
 }
 
 #[cfg(test)]
@@ -511,20 +518,8 @@ mod tests {
 
     #[test]
     fn swatches_are_the_analysis_hues() {
-        let fonts = Fonts::system().expect("fonts-dejavu-core");
-        let (_, render, _) = images();
         let a = analysis(30.0);
-        let input = SheetInput {
-            reference: None,
-            render: &render,
-            stencil: None,
-            analysis: Some(&a),
-            rig: None,
-            note: Some("no reference image"),
-            title: "t",
-        };
-        let l = layout(&input);
-        let sheet = draw(&input, &fonts).unwrap();
+        let (l, sheet) = analysis_sheet(30.0, Some("no reference image"));
         assert_eq!(l.swatches.len(), 5);
         for (&(x, y), hue) in l.swatches.iter().zip(&a.colour.hues) {
             let want = hue_colour(hue.degrees);
@@ -560,24 +555,73 @@ mod tests {
         assert_eq!(at(0.03), "θ 30.0°, no dominant light (confidence 0.03)");
     }
 
-    #[test]
-    fn the_arrow_points_along_theta() {
+    /// A sheet of the test's render with an analysis at `theta` (and `note`), and its
+    /// layout.
+    fn analysis_sheet(theta: f64, note: Option<&str>) -> (Layout, RgbImage) {
         let fonts = Fonts::system().expect("fonts-dejavu-core");
         let (_, render, _) = images();
+        let a = analysis(theta);
+        let input = SheetInput {
+            reference: None,
+            render: &render,
+            stencil: None,
+            analysis: Some(&a),
+            rig: None,
+            note,
+            title: "t",
+        };
+        (layout(&input), draw(&input, &fonts).unwrap())
+    }
+
+    #[test]
+    fn the_arrow_runs_from_the_light_on_the_rim_to_the_centre() {
+        // θ 0 (light from the right) and θ 90 (from above): the tail on the rim on θ's
+        // side, the head (the wide part) near the centre, as the studio's dial draws it.
+        for theta in [0.0, 90.0] {
+            let (l, sheet) = analysis_sheet(theta, None);
+            let (s, c) = f64::to_radians(theta).sin_cos();
+            // The pixel `along` from the centre towards θ and `across` to its left.
+            let at = |along: f64, across: f64| {
+                let x = f64::from(l.dial.0) + c * along - s * across;
+                let y = f64::from(l.dial.1) - s * along - c * across;
+                sheet.get_pixel(x.round() as u32, y.round() as u32).0
+            };
+            let r = f64::from(DIAL_RADIUS);
+            let head = f64::from(ARROW_TIP + ARROW_HEAD * 0.75);
+            let tail = r - 8.0;
+            // The tail: on θ's side, near the rim, only the shaft's width.
+            assert_eq!(at(tail, 0.0), ARROW, "θ {theta}: the tail at the rim");
+            for across in [-5.0, 5.0] {
+                assert_ne!(at(tail, across), ARROW, "θ {theta}: the tail is narrow");
+                // The head: near the centre, wider than the shaft.
+                assert_eq!(
+                    at(head, across),
+                    ARROW,
+                    "θ {theta}: the head near the centre"
+                );
+            }
+            // Nothing on the other side: the tail is not on the rim opposite θ.
+            for d in [tail, head, r / 2.0] {
+                assert_ne!(at(-d, 0.0), ARROW, "θ {theta}: opposite θ, at {d}");
+            }
+            // The tip stops short of the centre, and nothing lies past the rim.
+            assert_ne!(at(0.0, 0.0), ARROW, "θ {theta}: the centre is left clear");
+            assert_ne!(at(r + 3.0, 0.0), ARROW, "θ {theta}: past the rim");
+            if theta == 0.0 {
+                // In the image's own pixels: the tail is on the dial's right, not its left.
+                let (x, y) = (l.dial.0, l.dial.1);
+                let right = sheet.get_pixel(x + DIAL_RADIUS - 8, y).0;
+                let left = sheet.get_pixel(x - DIAL_RADIUS + 8, y).0;
+                assert_eq!((right == ARROW, left == ARROW), (true, false));
+            }
+        }
+    }
+
+    #[test]
+    fn the_arrow_points_along_theta() {
         // Asymmetric angles: none is a mirror of another about either axis.
         for theta in [30.0, 110.0, 200.0, 290.0] {
-            let a = analysis(theta);
-            let input = SheetInput {
-                reference: None,
-                render: &render,
-                stencil: None,
-                analysis: Some(&a),
-                rig: None,
-                note: None,
-                title: "t",
-            };
-            let l = layout(&input);
-            let sheet = draw(&input, &fonts).unwrap();
+            let (l, sheet) = analysis_sheet(theta, None);
             let (s, c) = f64::to_radians(theta).sin_cos();
             let at = |d: f64| {
                 let x = f64::from(l.dial.0) + c * d;
