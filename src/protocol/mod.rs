@@ -50,6 +50,26 @@ impl Lighting {
             warnings: Vec::new(),
         }
     }
+
+    /// The analysis that holds at `t` seconds: the last timed analysis at or before `t`
+    /// (analyses are in time order), the first timed one when `t` precedes them all; a
+    /// document without timed analyses (a still) answers its first analysis whatever `t`.
+    /// What the studio's summary shows while a track plays (`docs/studio.md`).
+    pub fn analysis_at(&self, t: f64) -> Option<&Analysis> {
+        let mut timed = self
+            .analyses
+            .iter()
+            .filter_map(|a| a.timing.map(|timing| (timing.time, a)));
+        let Some((_, first)) = timed.next() else {
+            return self.analyses.first();
+        };
+        Some(
+            timed
+                .take_while(|(time, _)| *time <= t)
+                .last()
+                .map_or(first, |(_, a)| a),
+        )
+    }
 }
 
 /// `<Analysis>`: the lighting read from one image or one frame.
@@ -353,6 +373,39 @@ mod tests {
 
     fn sample() -> Lighting {
         xml::from_str(include_str!("../../fixtures/lighting/sample.xml")).unwrap()
+    }
+
+    #[test]
+    fn the_analysis_at_a_time_is_the_last_at_or_before_it() {
+        let mut doc = sample();
+        let still = doc.analyses[0].clone();
+        // A still answers its analysis at any time.
+        let one = Lighting::new(vec![still.clone()]);
+        assert_eq!(one.analysis_at(7.0), Some(&still));
+        assert_eq!(Lighting::new(Vec::new()).analysis_at(0.0), None);
+        // A track of four analyses 0.5 s apart from 1 s, each with its own θ.
+        doc.analyses = (0..4u32)
+            .map(|i| {
+                let mut a = still.clone();
+                a.direction.theta = 10.0 + 30.0 * f64::from(i);
+                a.timing = Some(Timing {
+                    time: 1.0 + 0.5 * f64::from(i),
+                    delta_time: 0.5,
+                    frame: u64::from(i),
+                    interpolated: false,
+                    segment: 0,
+                });
+                a
+            })
+            .collect();
+        let theta = |t: f64| doc.analysis_at(t).unwrap().direction.theta;
+        assert_eq!(theta(0.0), 10.0, "before the first: the first");
+        assert_eq!(theta(1.0), 10.0);
+        assert_eq!(theta(1.49), 10.0);
+        assert_eq!(theta(1.5), 40.0, "at an analysis: that one");
+        assert_eq!(theta(2.2), 70.0);
+        assert_eq!(theta(2.5), 100.0);
+        assert_eq!(theta(60.0), 100.0, "after the last: the last");
     }
 
     #[test]

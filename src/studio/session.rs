@@ -403,6 +403,13 @@ impl Studio {
     pub fn rig(&self, request: &RigRequest) -> Result<Value, SessionError> {
         let started = Instant::now();
         let (planned, one) = self.moment(request)?;
+        // The analysis at the moment shown (a track's, at or before its time; a still's
+        // one), for the page's summary as it plays.
+        let analysis = self
+            .find(request.document)?
+            .lighting
+            .analysis_at(request.time.unwrap_or(f64::NEG_INFINITY))
+            .map(describe_analysis);
         let bytes = crate::write_rig_lights(&one, &self.scene, crate::RigFormat::Gltf)?;
         let gltf: Value = serde_json::from_slice(&bytes).unwrap_or(Value::Null);
         let rig = one.best();
@@ -447,6 +454,12 @@ impl Studio {
             "alternative": request.alternative,
             "alternatives": options,
             "setup": rig.map(|r| setup_text(&r.setup)),
+            // The shown rig's key/fill ratio (null for cross keys), for the ratio control.
+            "keyFillRatio": rig.and_then(|r| match r.setup {
+                crate::protocol::Setup::ThreePoint { key_fill_ratio } => Some(key_fill_ratio),
+                crate::protocol::Setup::CrossKeys => None,
+            }),
+            "analysis": analysis,
             // The fit's residuals (docs/placement.md, "The fit"); null when not fitted.
             "fit": rig.and_then(|r| r.fit),
             "fitText": rig.and_then(|r| r.fit.as_ref().map(crate::rig::report::fit_line)),
@@ -692,35 +705,43 @@ fn describe(doc: &Accepted, clip: bool) -> Value {
         "end": times.last(),
         "cuts": l.cuts.iter().map(|c| c.time).collect::<Vec<_>>(),
         "clip": timed && clip,
-        "first": first.map(|a| json!({
-            "theta": a.direction.theta,
-            "beta": a.direction.beta,
-            "dominant": a.direction.dominant,
-            "confidence": a.direction.confidence,
-            // The analyser's cut-off for a dominant direction, the one the contact sheet
-            // marks by (below it θ is not meaningful).
-            "minConfidence": crate::analysis::MIN_CONFIDENCE,
-            // Below this (above the cut-off) θ is a weak direction, marked uncertain too.
-            "weakConfidence": crate::analysis::WEAK_CONFIDENCE,
-            "entropy": a.entropy,
-            "setup": a.setup,
-            "setupText": setup_text(&a.setup),
-            "threshold": a.stencil.threshold,
-            "foreground": a.stencil.foreground,
-            "average": a.colour.average.map(|[r, g, b]| format!("#{r:02x}{g:02x}{b:02x}")),
-            "hues": a.colour.hues.iter().map(|h| json!({
-                "degrees": h.degrees, "weight": h.weight
-            })).collect::<Vec<_>>(),
-            "width": a.width,
-            "height": a.height,
-            // The light read on the subject (docs/analysis.md): its box in input pixels.
-            "light": a.light.as_ref().map(|l| json!({
-                "theta": l.theta(),
-                "offAxis": l.off_axis(),
-                "keyFillRatio": l.key_fill_ratio,
-                "kelvin": l.kelvin,
-                "subject": {"x": l.subject.x, "y": l.subject.y, "w": l.subject.w, "h": l.subject.h},
-            })),
+        "first": first.map(describe_analysis),
+    })
+}
+
+/// What the page shows of one analysis (a description's `first`, a rig answer's
+/// `analysis`): θ with its confidence and the analyser's bars, β, the setup, the stencil,
+/// the colour, the light read on the subject, and a track's time.
+fn describe_analysis(a: &crate::protocol::Analysis) -> Value {
+    json!({
+        "time": a.timing.map(|t| t.time),
+        "theta": a.direction.theta,
+        "beta": a.direction.beta,
+        "dominant": a.direction.dominant,
+        "confidence": a.direction.confidence,
+        // The analyser's cut-off for a dominant direction, the one the contact sheet
+        // marks by (below it θ is not meaningful).
+        "minConfidence": crate::analysis::MIN_CONFIDENCE,
+        // Below this (above the cut-off) θ is a weak direction, marked uncertain too.
+        "weakConfidence": crate::analysis::WEAK_CONFIDENCE,
+        "entropy": a.entropy,
+        "setup": a.setup,
+        "setupText": setup_text(&a.setup),
+        "threshold": a.stencil.threshold,
+        "foreground": a.stencil.foreground,
+        "average": a.colour.average.map(|[r, g, b]| format!("#{r:02x}{g:02x}{b:02x}")),
+        "hues": a.colour.hues.iter().map(|h| json!({
+            "degrees": h.degrees, "weight": h.weight
+        })).collect::<Vec<_>>(),
+        "width": a.width,
+        "height": a.height,
+        // The light read on the subject (docs/analysis.md): its box in input pixels.
+        "light": a.light.as_ref().map(|l| json!({
+            "theta": l.theta(),
+            "offAxis": l.off_axis(),
+            "keyFillRatio": l.key_fill_ratio,
+            "kelvin": l.kelvin,
+            "subject": {"x": l.subject.x, "y": l.subject.y, "w": l.subject.w, "h": l.subject.h},
         })),
     })
 }

@@ -81,6 +81,27 @@ async function checkRemarks(page) {
   return warnings;
 }
 
+// The dial PREFIX-dial shows θ (issue 19, item 4: one convention with the contact sheet):
+// the arrow is turned by -θ, and runs from the light to the subject, its shaft's far end
+// (the tail) towards θ (from the right, y up) near the rim, its head near the centre.
+async function checkDial(page, prefix, theta) {
+  assert.equal(await page.locator(`#${prefix}-arrow`).getAttribute('transform'), `rotate(${-theta})`,
+    `the ${prefix} arrow turned to θ ${theta}`);
+  const dial = await page.locator(`#${prefix}-dial`).boundingBox();
+  const shaft = await page.locator(`#${prefix}-arrow line`).boundingBox();
+  const head = await page.locator(`#${prefix}-arrow path`).boundingBox();
+  assert.ok(shaft && head && shaft.width * shaft.height > 4, 'the arrow is drawn');
+  const rad = (theta * Math.PI) / 180;
+  // How far along θ a box's centre lies from the dial's centre, in dial radii.
+  const along = (b) => ((b.x + b.width / 2 - (dial.x + dial.width / 2)) * Math.cos(rad)
+    + ((dial.y + dial.height / 2) - (b.y + b.height / 2)) * Math.sin(rad)) / (dial.width / 2);
+  const at = { shaft: along(shaft), head: along(head) };
+  assert.ok(at.shaft > 0.3, `the arrow's tail lies towards θ ${theta}: ${JSON.stringify(at)}`);
+  assert.ok(at.head > 0 && at.head < 0.3 && at.head < at.shaft,
+    `the arrow's head lies near the centre, on θ ${theta}'s side: ${JSON.stringify(at)}`);
+  return at;
+}
+
 async function applyArrival(page, doc) {
   const before = await page.evaluate(() => window.studio.pending?.sequence ?? -1);
   const answer = await send(doc);
@@ -92,16 +113,7 @@ async function applyArrival(page, doc) {
   assert.equal(await page.locator('#arr-theta').textContent(),
     `${pending.theta.toFixed(1)}° (confidence ${pending.confidence.toFixed(2)})`);
   assert.equal(await page.locator('#arr-setup').textContent(), pending.setupText);
-  assert.equal(await page.locator('#arr-arrow').getAttribute('transform'), `rotate(${-pending.theta})`);
-  // The arrow is drawn, its tail on the side the light comes from (θ from the right, y up).
-  const dial = await page.locator('#arr-dial').boundingBox();
-  const arrow = await page.locator('#arr-arrow').boundingBox();
-  assert.ok(arrow && arrow.width * arrow.height > 4, 'the arrow is drawn');
-  const dx = arrow.x + arrow.width / 2 - (dial.x + dial.width / 2);
-  const dy = (dial.y + dial.height / 2) - (arrow.y + arrow.height / 2);
-  const rad = (pending.theta * Math.PI) / 180;
-  assert.ok(dx * Math.cos(rad) + dy * Math.sin(rad) > dial.width / 8,
-    `the arrow's tail lies towards θ ${pending.theta} (${dx}, ${dy})`);
+  await checkDial(page, 'arr', pending.theta);
   await page.getByRole('button', { name: 'Apply', exact: true }).click();
   await page.waitForFunction(() => window.studio.pending === null);
   await idle(page);
@@ -237,6 +249,35 @@ try {
   const fitText = await page.locator('#fit-info').textContent();
   assert.ok(/^fit: .*exposure x/.test(fitText), `the fit's line is shown: ${fitText}`);
 
+  // 5b. Issue 19, item 4: an analysis whose entropy lies in the setup selector's band gets
+  // alternatives of both setups; picking one of the other setup sets the setup control
+  // (and a three-point one's ratio the ratio control), and picking back sets it back.
+  const near = structuredClone(base);
+  for (const a of near.analyses) { a.direction.theta = 40; a.direction.dominant = true; a.entropy = 0.62; delete a.light; }
+  await applyArrival(page, JSON.stringify(near));
+  const offered = await page.evaluate(() => window.studio.rig.alternatives.map((a) => a.setup));
+  const setupOf = async () => ({
+    cross: await page.locator('#setup-cross').isChecked(),
+    three: await page.locator('#setup-three').isChecked(),
+    ratio: await page.locator('#ratio-out').textContent(),
+  });
+  const shows = (setup) => setup.startsWith('cross')
+    ? { cross: true, three: false, ratio: '–' }
+    : { cross: false, three: true, ratio: setup.replace('three-point ', '') };
+  const firstSetup = offered[0];
+  const other = offered.findIndex((x) => x.startsWith('cross') !== firstSetup.startsWith('cross'));
+  assert.ok(other > 0, `the alternatives offer both setups: ${offered}`);
+  assert.deepEqual(await setupOf(), shows(firstSetup), `the setup control shows alternative 1 (${firstSetup})`);
+  await page.locator('#alternative').selectOption(String(other));
+  await idle(page);
+  assert.equal(await page.evaluate(() => window.studio.rig.setup), offered[other]);
+  assert.deepEqual(await setupOf(), shows(offered[other]), `picking alternative ${other + 1} (${offered[other]}) sets the setup control`);
+  await page.screenshot({ path: path.join(outDir, 'studio-alternative-other-setup.png') });
+  await page.locator('#alternative').selectOption('0');
+  await idle(page);
+  assert.deepEqual(await setupOf(), shows(firstSetup), `picking alternative 1 (${firstSetup}) sets it back`);
+  report.alternativeSetups = offered;
+
   // 6. Camera: orbit, then reset to the scene's camera.
   const home = await page.evaluate(() => window.studio.camera.position.toArray());
   const box = await page.locator('#view').boundingBox();
@@ -304,6 +345,19 @@ try {
   await idle(page);
   assert.equal(await page.locator('#play').textContent(), 'Play', 'playback stops at the end');
   const endFrame = await measure(page);
+  // Issue 19, item 4: the summary follows the time shown, here the track's end.
+  const analyses = JSON.parse(fs.readFileSync(trackJson, 'utf8')).analyses.filter((a) => a.timing);
+  const holding = (t) => analyses.filter((a) => a.timing.time <= t + 1e-9).pop() ?? analyses[0];
+  async function checkSummaryAt(t) {
+    const a = holding(t);
+    const text = await page.locator('#sum-theta').textContent();
+    assert.ok(text.startsWith(`${a.direction.theta.toFixed(1)}°`) && text.includes(`confidence ${a.direction.confidence.toFixed(2)}`),
+      `the summary at ${t} s shows the analysis at ${a.timing.time} s (θ ${a.direction.theta}): ${text}`);
+    assert.ok((await page.locator('#sum-source').textContent()).endsWith(`this one at ${a.timing.time.toFixed(2)} s)`));
+    assert.equal(await page.locator('#sum-beta').textContent(), a.direction.beta.toFixed(2));
+    return { t, at: a.timing.time, theta: a.direction.theta, text, dial: await checkDial(page, 'sum', a.direction.theta) };
+  }
+  report.summaryAt = [await checkSummaryAt(track.end)];
   report.trackChange = change(startFrame, endFrame);
   assert.ok(report.trackChange > 0.2, `the lights move along the track (${report.trackChange})`);
   await page.waitForFunction(() => document.getElementById('clip').naturalWidth > 0);
@@ -320,6 +374,20 @@ try {
   assert.ok(report.trackRemarks.length > 0, 'a track\'s rig has a remark to show');
   await page.locator('#remarks').scrollIntoViewIfNeeded();
   await page.screenshot({ path: path.join(outDir, 'studio-remarks.png') });
+  // Scrubbed to two times between analyses: the summary and its dial show the analysis
+  // before each (not the first one, and not each other's).
+  for (const k of [Math.floor(analyses.length / 3), analyses.length - 2]) {
+    await page.locator('#scrub').fill(String((analyses[k].timing.time + analyses[k + 1].timing.time) / 2));
+    await idle(page);
+    report.summaryAt.push(await checkSummaryAt(await page.evaluate(() => window.studio.request.time)));
+  }
+  const thetas = report.summaryAt.slice(1).map((r) => r.theta);
+  for (const theta of thetas) {
+    assert.ok(Math.abs(theta - analyses[0].direction.theta) > 10, `a time whose θ is not the first's: ${thetas}`);
+  }
+  assert.ok(Math.abs(thetas[0] - thetas[1]) > 10, `two times with different θ: ${thetas}`);
+  await page.locator('#summary').scrollIntoViewIfNeeded();
+  await page.screenshot({ path: path.join(outDir, 'studio-track-summary.png') });
 
   // 9. A still dropped in (the file input is the keyboard's way to the same code): the
   // stencil shows, the threshold slider re-analyses, Apply lights the scene from it.

@@ -287,6 +287,9 @@ async function sendRig() {
   studio.rig = answer;
   studio.lastServerMs = answer.ms;
   showRig(answer);
+  // A track's summary follows the time shown: the analysis at or before it.
+  const doc = studio.applied;
+  if (doc?.timed && answer.document === doc.sequence && answer.analysis) showSummary(doc, 'sum', answer.analysis);
   renderNow();
   studio.lastUpdateMs = performance.now() - started;
   say(`rig: ${answer.setup ?? ''} · ${answer.lights.length} lights · ${studio.lastUpdateMs.toFixed(0)} ms`);
@@ -297,12 +300,14 @@ async function sendRig() {
 // ---------------------------------------------------------------------------------------
 
 // A document's summary into the elements named PREFIX-…: θ as an arrow on a dial (the
-// light comes from the arrow's tail; θ counter-clockwise from the image's right), β, the
-// setup and the hues.
-function showSummary(doc, prefix = 'sum') {
-  const f = doc.first || {};
+// arrow runs from the light to the subject: its tail on the rim at θ, its head at the
+// centre; θ counter-clockwise from the image's right), β, the setup and the hues. `f` is
+// the analysis shown: the document's first, or a track's at the time shown (the rig
+// answer's `analysis`).
+function showSummary(doc, prefix = 'sum', f = doc.first || {}) {
   const set = (id, text) => { const e = $(`${prefix}-${id}`); if (e) e.textContent = text; };
-  set('source', `${doc.source ?? ''}${doc.timed ? ` (track, ${doc.analyses} analyses)` : ''}`);
+  const at = doc.timed && Number.isFinite(f.time) ? `; this one at ${f.time.toFixed(2)} s` : '';
+  set('source', `${doc.source ?? ''}${doc.timed ? ` (track, ${doc.analyses} analyses${at})` : ''}`);
   // θ with its confidence, as the contact sheet prints it; below the analyser's cut-off
   // (the answer's minConfidence, the sheet's) it is marked uncertain and the arrow dimmed.
   // Between the cut-off and the answer's weakConfidence it is a weak direction, uncertain too.
@@ -420,15 +425,18 @@ function showRig(answer) {
     select.append(o);
   });
   if (n > 0) select.value = String(answer.alternative);
-  // The setup control follows the rig shown: an alternative may be the other setup.
+  // The setup control follows the rig shown: an alternative may be the other setup, and
+  // a three-point one has its own ratio (unless the user set the ratio).
+  const t = studio.request.tweaks;
   if (typeof answer.setup === 'string') {
     const cross = answer.setup.startsWith('cross');
     $('setup-three').checked = !cross;
     $('setup-cross').checked = cross;
     $('ratio').disabled = cross;
-    if (cross) $('ratio-out').textContent = '–';
+    const ratio = t.key_fill_ratio ?? answer.keyFillRatio;
+    if (!cross && Number.isFinite(answer.keyFillRatio) && t.key_fill_ratio === undefined) $('ratio').value = ratio;
+    $('ratio-out').textContent = cross || !Number.isFinite(ratio) ? '–' : `${ratio.toFixed(2)}:1`;
   }
-  const t = studio.request.tweaks;
   for (const role of ['key', 'fill', 'back']) {
     const input = $(`${role}-colour`);
     const light = answer.lights.find((l) => l.role === role || (role === 'key' && l.role === 'cross_key'));

@@ -2,9 +2,11 @@
 //! software WebGL, driven by playwright-core through `tests/browser/studio.mjs`. The real
 //! `elum studio` binary serves it, in a directory holding a clip it analysed, so the
 //! track's clip shows beside the view. The script checks the view, Apply, θ 0 against θ
-//! 180, sliders, both setups, colours, alternatives, the camera, an export, a track and a
-//! dropped still, a snapshot of the orbited view, and the layout at 1280, 800 and 390
-//! wide; here the exports are validated and its timing figures checked.
+//! 180, sliders, both setups, colours, alternatives (one of the other setup sets the setup
+//! control), the dials (their arrows from θ on the rim to the centre), the camera, an
+//! export, a track (its summary following the time) and a dropped still, a snapshot of the
+//! orbited view, and the layout at 1280, 800 and 390 wide; here the exports are validated
+//! and its timing figures checked.
 
 use crate::support::{self, external};
 use serde_json::Value;
