@@ -9,10 +9,22 @@
 //! - `http_cached`: the same request with a new key colour only (the placement is cached:
 //!   what a colour picker or a track's playback costs).
 //!
-//! Run with `cargo bench --bench studio -- --warm-up-time 1 --measurement-time 5`.
+//! And the re-fit of a tweak (issue 19: the studio re-fits a tweak within 300 ms), on the
+//! same two scenes, `studio_refit/{scene}`:
+//!
+//! - `placement alone (baseline)`: the same front-door calls with the fit off (`--no-fit`,
+//!   the paper's placement alone), a new θ each time;
+//! - `session re-rig + fit`: what the studio does when a θ tweak arrives on an applied
+//!   still, in this process without HTTP: `Studio::rig` (the session's `apply_tweaks`,
+//!   `light_scene` with the fit, as the studio plans, `rig_moment`, `write_rig_lights`),
+//!   a new θ each time so that nothing comes from its cache.
+//!
+//! Run with `cargo bench --bench studio -- --warm-up-time 1 --measurement-time 5`; the
+//! re-fit as `docs/performance.md` gives it with `-- --warm-up-time 1 --measurement-time 10
+//! studio_refit`.
 
 use criterion::{criterion_group, criterion_main, Criterion};
-use elumination::studio::{self, Config, Limits, Studio};
+use elumination::studio::{self, session::RigRequest, Config, Limits, Studio};
 use elumination::{LightOptions, LoadedScene, Reference, RigFormat, Tweaks};
 use std::hint::black_box;
 use std::io::{Read, Write};
@@ -108,5 +120,67 @@ fn bench(c: &mut Criterion) {
     }
 }
 
-criterion_group!(benches, bench);
+/// A new θ each call, never one of the last 8 (the session's cache of planned rigs).
+fn next_theta(theta: &mut f64) -> f64 {
+    *theta = (*theta + 7.0) % 360.0;
+    *theta
+}
+
+fn refit(c: &mut Criterion) {
+    let lighting = elumination::analyse(&Reference::Default, &Default::default())
+        .expect("the bundled still")
+        .lighting;
+    let lamp_room =
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("fixtures/scenes/blender/room-lamp.glb");
+    for (name, path) in [("default", None), ("room", Some(lamp_room.as_path()))] {
+        let scene = elumination::load_scene(path).expect("the scene loads");
+        let mut group = c.benchmark_group(format!("studio_refit/{name}"));
+        group.sample_size(10);
+        let placed_only = LightOptions {
+            placement: elumination::spice::Options {
+                alternatives: 4,
+                ..Default::default()
+            },
+            fit: None,
+            ..Default::default()
+        };
+        let mut theta = 0.25;
+        group.bench_function("placement alone (baseline)", |b| {
+            b.iter(|| {
+                let tweaks = Tweaks {
+                    theta: Some(next_theta(&mut theta)),
+                    ..Tweaks::default()
+                };
+                let l = elumination::apply_tweaks(&lighting, &tweaks).unwrap();
+                let lit = elumination::light_scene(&scene, &l, "bench", &placed_only).unwrap();
+                let one = elumination::rig_moment(&lit.document, 0, None).unwrap();
+                black_box(elumination::write_rig_lights(&one, &scene, RigFormat::Gltf).unwrap())
+            })
+        });
+        let studio = Studio::new(scene).expect("the studio starts");
+        let mut theta = 0.75;
+        group.bench_function("session re-rig + fit", |b| {
+            b.iter(|| {
+                let request = RigRequest {
+                    document: 0,
+                    tweaks: Tweaks {
+                        theta: Some(next_theta(&mut theta)),
+                        ..Tweaks::default()
+                    },
+                    ..RigRequest::default()
+                };
+                let answer = studio.rig(&request).expect("the studio re-rigs");
+                assert!(
+                    answer["fit"].is_object(),
+                    "the rig is fitted: {}",
+                    answer["fit"]
+                );
+                black_box(answer)
+            })
+        });
+        group.finish();
+    }
+}
+
+criterion_group!(benches, bench, refit);
 criterion_main!(benches);
