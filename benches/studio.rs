@@ -1,5 +1,5 @@
 //! The studio's re-rig, what every slider move costs (issue 13: a change shows within
-//! 100 ms). On the bundled Cornell box and on the Blender room with its lamp
+//! 100 ms). On the bundled room with a bust and on the Blender room with its lamp
 //! (`fixtures/scenes/blender/room-lamp.glb`):
 //!
 //! - `front_door`: the baseline, the library's calls alone: `apply_tweaks` (θ set),
@@ -70,7 +70,7 @@ fn bench(c: &mut Criterion) {
         .expect("the bundled still")
         .lighting;
     let room = Path::new(env!("CARGO_MANIFEST_DIR")).join("fixtures/scenes/blender/room-lamp.glb");
-    for (name, path) in [("cornell", None), ("room", Some(room.as_path()))] {
+    for (name, path) in [("default-set", None), ("room", Some(room.as_path()))] {
         let scene = elumination::load_scene(path).expect("the scene loads");
         let mut group = c.benchmark_group(format!("studio_rig/{name}"));
         let options = LightOptions {

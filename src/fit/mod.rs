@@ -335,12 +335,11 @@ impl Preview {
         let lights = crate::movie::lights_for(&[], rig);
         let mut out = Vec::with_capacity(lights.len());
         for (light, rl) in lights.into_iter().zip(&rig.lights) {
-            let mut s = self.scene.clone();
-            s.lights = vec![Light {
+            let white = [Light {
                 colour: [1.0; 3],
                 ..light
             }];
-            let frame = render::render_with_camera(&s, &self.camera, &self.options)?;
+            let frame = render::render_lit(&self.scene, &white, &self.camera, &self.options)?;
             out.push(Basis {
                 role: rl.role,
                 colour: rl.colour,
@@ -466,10 +465,25 @@ fn solve_gain(
     goal_ev: Option<f64>,
 ) {
     let Some(goal) = goal_ev else { return };
+    // The frame is linear in the gain before the tone curve: the rig's part always, the
+    // scene's part where the fit scales it. Composed once at gain 1, each step of the
+    // bisection only tone maps and sums.
+    let unit = Levels {
+        gain: 1.0,
+        ..*levels
+    };
+    let (rig, scene) = compose(preview, basis, &unit, fixed, mode);
+    let scene_follows = mode == SceneLights::Fit;
+    let (scale, curve) = (preview.tone.scale(), preview.tone.curve);
     let ev_at = |gain: f64| {
-        let l = Levels { gain, ..*levels };
-        let (r, s) = compose(preview, basis, &l, fixed, mode);
-        frame_ev(&picture(preview, &r, &s))
+        let g = gain as f32;
+        let gs = if scene_follows { g } else { 1.0 };
+        let sum: f64 = rig
+            .iter()
+            .zip(&scene)
+            .map(|(a, b)| luminance([0, 1, 2].map(|k| curve.apply((a[k] * g + b[k] * gs) * scale))))
+            .sum();
+        ((sum / rig.len().max(1) as f64).max(1e-9) / 0.18).log2()
     };
     let (mut lo, mut hi) = (-16.0f64, 16.0f64);
     levels.gain = if ev_at(hi.exp2()) < goal {

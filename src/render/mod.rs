@@ -234,6 +234,17 @@ pub fn render_with_camera(
     camera: &Camera,
     options: &RenderOptions,
 ) -> Result<Frame, RenderError> {
+    render_lit(scene, &scene.lights, camera, options)
+}
+
+/// Render `scene`'s geometry lit by `lights` in place of its own, through `camera`: the
+/// fit's previews of one light at a time, without a copy of the scene for each.
+pub(crate) fn render_lit(
+    scene: &RenderScene,
+    lights: &[Light],
+    camera: &Camera,
+    options: &RenderOptions,
+) -> Result<Frame, RenderError> {
     options.check()?;
     let finite = |a: &[f32; 3]| a.iter().all(|v| v.is_finite());
     if !finite(&camera.position) || !finite(&camera.forward) {
@@ -244,11 +255,7 @@ pub fn render_with_camera(
     }
     let tracer = trace::Tracer {
         scene,
-        lights: scene
-            .lights
-            .iter()
-            .map(lights::PreparedLight::new)
-            .collect(),
+        lights: lights.iter().map(lights::PreparedLight::new).collect(),
         shadows: options.shadows,
         soft_shadow_radius: options.soft_shadow_radius,
         bounces: options.bounces,
