@@ -419,10 +419,11 @@ pub struct LoadedScene {
 /// bundled default set (a room with a bust).
 pub fn load_scene(path: Option<&Path>) -> Result<LoadedScene> {
     let Some(path) = path else {
+        let (scene, file) = scene::default_scene_file();
         return Ok(LoadedScene {
             name: scene::DEFAULT_SCENE_NAME.to_string(),
-            scene: scene::default_scene(),
-            gltf: Some(scene::default_gltf()),
+            scene,
+            gltf: Some(file),
         });
     };
     let name = path.display().to_string();

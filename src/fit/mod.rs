@@ -451,7 +451,12 @@ fn mean_luminance(picture: &[f32]) -> f64 {
 
 /// The frame's EV as the analyser states it: log2(mean linear luminance / 0.18).
 fn frame_ev(picture: &[f32]) -> f64 {
-    (mean_luminance(picture).max(1e-9) / 0.18).log2()
+    ev_of_mean(mean_luminance(picture))
+}
+
+/// log2(mean / 0.18), the mean floored at 1e-9.
+fn ev_of_mean(mean: f64) -> f64 {
+    (mean.max(1e-9) / 0.18).log2()
 }
 
 /// Solve the gain for the goal's frame EV (bisection on log2 of the gain; the picture's
@@ -483,7 +488,7 @@ fn solve_gain(
             .zip(&scene)
             .map(|(a, b)| luminance([0, 1, 2].map(|k| curve.apply((a[k] * g + b[k] * gs) * scale))))
             .sum();
-        ((sum / rig.len().max(1) as f64).max(1e-9) / 0.18).log2()
+        ev_of_mean(sum / rig.len().max(1) as f64)
     };
     let (mut lo, mut hi) = (-16.0f64, 16.0f64);
     levels.gain = if ev_at(hi.exp2()) < goal {

@@ -404,23 +404,22 @@ pub fn join_character_parts(scene: &mut Scene) {
     }
 }
 
-/// The bundled default scene's glTF document ([`DEFAULT_SCENE_GLB`]), which `elum rig`
-/// writes the rig into when no scene is given.
-pub fn default_gltf() -> gltf::GltfFile {
+/// The bundled default scene ([`DEFAULT_SCENE_GLB`]) and its glTF document, which
+/// `elum rig` writes the rig into when no scene is given.
+pub fn default_scene_file() -> (Scene, gltf::GltfFile) {
     // The bundled file is tested to parse and validate (tests/suite/scene/fixtures.rs and the
     // unit test below), so failing here is a build defect, not a user error.
-    match gltf::GltfFile::from_slice(DEFAULT_SCENE_GLB, None) {
-        Ok(f) => f,
+    let read = gltf::GltfFile::from_slice(DEFAULT_SCENE_GLB, None)
+        .and_then(|f| Ok((gltf::from_file(&f, DEFAULT_SCENE_NAME)?, f)));
+    match read {
+        Ok(both) => both,
         Err(e) => unreachable!("bundled default scene is invalid: {e}"),
     }
 }
 
 /// The bundled default scene ([`DEFAULT_SCENE_GLB`]): a room with a bust, `char_bust`.
 pub fn default_scene() -> Scene {
-    match gltf::from_file(&default_gltf(), DEFAULT_SCENE_NAME) {
-        Ok(s) => s,
-        Err(e) => unreachable!("bundled default scene is invalid: {e}"),
-    }
+    default_scene_file().0
 }
 
 /// The bundled Cornell box, parsed from [`CORNELL_BOX_XML`].
@@ -687,6 +686,17 @@ mod tests {
 
     #[test]
     fn default_scene_parses_and_validates() {
+        let (s, file) = default_scene_file();
+        s.validate().unwrap();
+        assert_eq!(
+            s.main_character().map(|b| b.name.as_str()),
+            Some("char_bust")
+        );
+        assert!(file.bin.is_some(), "a GLB with its binary chunk");
+    }
+
+    #[test]
+    fn cornell_box_parses_and_validates() {
         let s = cornell_box();
         s.validate().unwrap();
         assert_eq!(
