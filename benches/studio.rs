@@ -2,8 +2,8 @@
 //! 100 ms). On the bundled room with a bust and on the Blender room with its lamp
 //! (`fixtures/scenes/blender/room-lamp.glb`):
 //!
-//! - `front_door`: the baseline, the library's calls alone: `apply_tweaks` (θ set),
-//!   `light_scene` (four alternatives), `rig_moment`, `write_rig_lights`;
+//! - `front_door`: the baseline, the library's calls alone: `light_scene` (θ set in its
+//!   options' tweaks, four alternatives), `rig_moment`, `write_rig_lights`;
 //! - `http_replan`: `POST /api/rig` over loopback to a studio in this process, with a new
 //!   θ each time (so the placement runs: what a θ or ratio slider costs);
 //! - `http_cached`: the same request with a new key colour only (the placement is cached:
@@ -15,8 +15,8 @@
 //! - `placement alone (baseline)`: the same front-door calls with the fit off (`--no-fit`,
 //!   the paper's placement alone), a new θ each time;
 //! - `session re-rig + fit`: what the studio does when a θ tweak arrives on an applied
-//!   still, in this process without HTTP: `Studio::rig` (the session's `apply_tweaks`,
-//!   `light_scene` with the fit, as the studio plans, `rig_moment`, `write_rig_lights`),
+//!   still, in this process without HTTP: `Studio::rig` (the session's
+//!   `light_scene` with the tweaks and the fit, as the studio plans, `rig_moment`, `write_rig_lights`),
 //!   a new θ each time so that nothing comes from its cache.
 //!
 //! Run with `cargo bench --bench studio -- --warm-up-time 1 --measurement-time 5`; the
@@ -88,8 +88,11 @@ fn bench(c: &mut Criterion) {
                     theta: Some(theta),
                     ..Tweaks::default()
                 };
-                let l = elumination::apply_tweaks(&lighting, &tweaks).unwrap();
-                let lit = elumination::light_scene(&scene, &l, "bench", &options).unwrap();
+                let options = LightOptions {
+                    tweaks,
+                    ..options.clone()
+                };
+                let lit = elumination::light_scene(&scene, &lighting, "bench", &options).unwrap();
                 let one = elumination::rig_moment(&lit.document, 0, None).unwrap();
                 black_box(elumination::write_rig_lights(&one, &scene, RigFormat::Gltf).unwrap())
             })
@@ -151,8 +154,11 @@ fn refit(c: &mut Criterion) {
                     theta: Some(next_theta(&mut theta)),
                     ..Tweaks::default()
                 };
-                let l = elumination::apply_tweaks(&lighting, &tweaks).unwrap();
-                let lit = elumination::light_scene(&scene, &l, "bench", &placed_only).unwrap();
+                let options = LightOptions {
+                    tweaks,
+                    ..placed_only.clone()
+                };
+                let lit = elumination::light_scene(&scene, &lighting, "bench", &options).unwrap();
                 let one = elumination::rig_moment(&lit.document, 0, None).unwrap();
                 black_box(elumination::write_rig_lights(&one, &scene, RigFormat::Gltf).unwrap())
             })

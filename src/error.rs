@@ -85,17 +85,23 @@ pub enum Error {
         #[source]
         source: RenderError,
     },
-    /// An option value the library refuses. The message starts with the option's name,
-    /// spelled as the command line's flag without its dashes (`sigma`, `grid-spacing`).
-    #[error("{0}")]
-    InvalidOption(String),
+    /// An option value the library refuses: `option` is its name, spelled as the command
+    /// line's flag without its dashes (`sigma`, `grid-spacing`, `key-fill-ratio`).
+    #[error("{option}: {message}")]
+    InvalidOption { option: String, message: String },
+    /// A picture could not be encoded (`format`: PNG, JPEG, ...).
+    #[error("cannot encode {format}: {cause}")]
+    Encode { format: String, cause: String },
+    /// A figure or contact sheet could not be drawn (`what`: the font, the sheet, ...).
+    #[error("{what}: {cause}")]
+    Draw { what: String, cause: String },
 }
 
 impl Error {
     /// True for errors in what the caller asked for (an option value), as opposed to a
     /// failure of an input or output: the command line exits with status 2 for these.
     pub fn is_usage(&self) -> bool {
-        matches!(self, Error::InvalidOption(_))
+        matches!(self, Error::InvalidOption { .. })
     }
 
     /// The file the error concerns, if any.
@@ -112,7 +118,23 @@ impl Error {
             | Error::Render { file, .. }
             | Error::Study { file, .. }
             | Error::Io { file, .. } => Some(file),
-            Error::InvalidOption(_) => None,
+            Error::InvalidOption { .. } | Error::Encode { .. } | Error::Draw { .. } => None,
+        }
+    }
+
+    /// `option` refused, for `message` (one line, without the option's name).
+    pub fn invalid_option(option: impl Into<String>, message: impl std::fmt::Display) -> Self {
+        Error::InvalidOption {
+            option: option.into(),
+            message: message.to_string(),
+        }
+    }
+
+    /// The option an [`Error::InvalidOption`] refuses.
+    pub fn option(&self) -> Option<&str> {
+        match self {
+            Error::InvalidOption { option, .. } => Some(option),
+            _ => None,
         }
     }
 
@@ -141,9 +163,10 @@ mod tests {
         assert_eq!(e.to_string(), "shots/a.png: no such file or directory");
         assert_eq!(e.file(), Some("shots/a.png"));
         assert!(!e.is_usage());
-        let o = Error::InvalidOption("range: must be > 0".into());
+        let o = Error::invalid_option("range", "must be > 0");
         assert_eq!(o.to_string(), "range: must be > 0");
         assert!(o.is_usage());
         assert_eq!(o.file(), None);
+        assert_eq!(o.option(), Some("range"));
     }
 }

@@ -76,6 +76,7 @@ pub(crate) use simd::wide_fn;
 pub mod spice;
 pub mod studio;
 pub mod study;
+pub mod study_server;
 #[cfg(test)]
 mod testing;
 pub mod tweak;
@@ -85,15 +86,14 @@ pub(crate) mod xmldom;
 
 pub use error::{Error, Result};
 pub use front_door::{
-    analyse, analyse_batch, analyse_with_progress, apply_tweaks, clip_frame, compare_ratings,
-    contact_sheet, encode_jpeg, encode_png, evaluate_fis, export_study, light_scene, load_fis,
-    load_scene, make_study, open_clip, random_token, read_fis, read_lighting, read_lighting_bytes,
-    read_ratings, read_rig, read_subject_mask, recolour_rig, reference_kind, render_movie,
-    render_scene, render_scene_from, rig_moment, rig_report, run_studio, send_to_studio,
-    serve_study, without_rig, write_figure, write_fis, write_lighting, write_render, write_rig,
-    write_rig_lights, write_scene_alone, AnalyseOptions, Analysed, FigureFormat, FisFormat,
-    FisRole, LightFormat, LightOptions, Lit, LoadedScene, PictureFormat, Progress, Reference,
-    ReferenceKind, RigFormat, StudyRender, StudyRequest,
+    analyse, analyse_batch, analyse_with_progress, clip_frame, compare_ratings, contact_sheet,
+    encode_jpeg, encode_png, evaluate_fis, export_study, light_scene, load_fis, load_scene,
+    make_study, open_clip, read_fis, read_lighting, read_lighting_bytes, read_ratings, read_rig,
+    read_subject_mask, recolour_rig, reference_kind, render_movie, render_scene, render_scene_from,
+    rig_moment, rig_report, without_rig, write_figure, write_fis, write_lighting, write_render,
+    write_rig, write_rig_lights, write_scene_alone, AnalyseOptions, Analysed, FigureFormat,
+    FisFormat, FisRole, LightFormat, LightOptions, Lit, LoadedScene, PictureFormat, Progress,
+    Reference, ReferenceKind, RigFormat, StudyRender, StudyRequest,
 };
 pub use protocol::Lighting;
 pub use rig::RigDocument;

@@ -64,8 +64,8 @@ pub enum MovieError {
     Render(#[from] render::RenderError),
     #[error("the track holds no key")]
     EmptyTrack,
-    #[error("{0}")]
-    Option(String),
+    #[error("{name}: {message}")]
+    Option { name: &'static str, message: String },
 }
 
 /// The frame rate a track's keys imply: 1 / the median spacing of successive keys (an
@@ -178,11 +178,12 @@ pub fn render_movie(
         return Err(MovieError::EmptyTrack);
     }
     if options.beside && reference.is_none() {
-        return Err(MovieError::Option(
-            "beside: there is no reference clip to show (render --from a clip, or a rig \
-             whose source is one)"
+        return Err(MovieError::Option {
+            name: "beside",
+            message: "there is no reference clip to show (render --from a clip, or a rig \
+                      whose source is one)"
                 .into(),
-        ));
+        });
     }
     let mut clip = match reference {
         Some(p) => Some(ClipFrames::open(p).map_err(MovieError::Reference)?),
@@ -195,9 +196,10 @@ pub fn render_movie(
         .or_else(|| track_rate(track))
         .unwrap_or(25.0);
     if !(fps.is_finite() && fps > 0.0) {
-        return Err(MovieError::Option(format!(
-            "fps: {fps} is not a frame rate"
-        )));
+        return Err(MovieError::Option {
+            name: "fps",
+            message: format!("{fps} is not a frame rate"),
+        });
     }
     let last_key = track.keys.last().map_or(0.0, |(t, _)| *t);
     let frames = match &info {

@@ -361,7 +361,7 @@ fn execute(args: &AnalyzeArgs) -> Result<ExitCode, Stop> {
         output::write(args.output.as_deref(), text.as_bytes())?;
     }
     if let Some(address) = &args.send {
-        let answer = elumination::send_to_studio(address, args.token.as_deref(), text.as_bytes())?;
+        let answer = elumination::studio::send(address, args.token.as_deref(), text.as_bytes())?;
         eprintln!("elum: studio {address}: {answer}");
         if !answer.starts_with("ok") {
             return Ok(ExitCode::FAILURE);

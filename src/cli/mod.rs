@@ -48,9 +48,9 @@ pub fn finish(result: Result<ExitCode, Stop>) -> ExitCode {
             eprintln!("elum: {message}");
             ExitCode::from(2)
         }
-        Err(Stop::Failed(e)) if e.is_usage() => {
+        Err(Stop::Failed(Error::InvalidOption { option, message })) => {
             // The library names the option as its flag without the dashes.
-            eprintln!("elum: --{e}");
+            eprintln!("elum: --{option}: {message}");
             ExitCode::from(2)
         }
         Err(Stop::Failed(e)) => {

@@ -261,14 +261,11 @@ fn execute(args: &RenderArgs) -> Result<ExitCode, Stop> {
                     !args.no_progress,
                 )?
             };
-            let tweaks = args.tweaks.tweaks();
-            let lit = super::rig::light_tweaked(
-                &scene,
-                &lighting,
-                &source,
-                &args.fit.apply(LightOptions::default(), &tweaks),
-                &tweaks,
-            )?;
+            let options = LightOptions {
+                tweaks: args.tweaks.tweaks(),
+                ..args.fit.apply(LightOptions::default())
+            };
+            let lit = elumination::light_scene(&scene, &lighting, &source, &options)?;
             for w in &lit.warnings {
                 warn(None, None, w);
             }

@@ -129,19 +129,14 @@ pub enum SceneLightsArg {
 }
 
 impl FitArgs {
-    /// The light options with the fit as these flags and `tweaks` say.
-    pub fn apply(&self, mut options: LightOptions, tweaks: &elumination::Tweaks) -> LightOptions {
-        use elumination::fit::{FixedColours, SceneLights};
+    /// The light options with the fit as these flags say.
+    pub fn apply(&self, mut options: LightOptions) -> LightOptions {
+        use elumination::fit::SceneLights;
         options.fit = (!self.no_fit).then(|| elumination::fit::FitOptions {
             scene_lights: match self.scene_lights {
                 SceneLightsArg::Fit => SceneLights::Fit,
                 SceneLightsArg::Keep => SceneLights::Keep,
                 SceneLightsArg::Off => SceneLights::Off,
-            },
-            fixed: FixedColours {
-                key: tweaks.key_colour.map(elumination::tweak::srgb_to_linear),
-                fill: tweaks.fill_colour.map(elumination::tweak::srgb_to_linear),
-                back: tweaks.back_colour.map(elumination::tweak::srgb_to_linear),
             },
             ..elumination::fit::FitOptions::default()
         });
@@ -149,8 +144,9 @@ impl FitArgs {
     }
 }
 
-/// The studio's tweaks on the command line (docs/studio.md, "Tweaks"): applied to the
-/// lighting before the placement, and to the rig's colours after it.
+/// The studio's tweaks on the command line (docs/studio.md, "Tweaks"), carried by the
+/// light options: the library applies them to the lighting before the placement, and to
+/// the rig's colours after it.
 #[derive(clap::Args, Debug, Default, Clone)]
 pub struct TweakArgs {
     /// Override the analysed setup.
@@ -215,30 +211,6 @@ impl TweakArgs {
     }
 }
 
-/// Place the lights of `scene` from `lighting` with `tweaks` applied (before the placement
-/// and, for the colours, after it). Shared by `elum render`.
-pub(super) fn light_tweaked(
-    scene: &elumination::LoadedScene,
-    lighting: &Lighting,
-    source: &str,
-    options: &LightOptions,
-    tweaks: &elumination::Tweaks,
-) -> Result<elumination::Lit, Stop> {
-    // The library names a tweak by its field (`key_fill_ratio`); here it is a flag.
-    let lighting = elumination::apply_tweaks(lighting, tweaks).map_err(|e| match e {
-        elumination::Error::InvalidOption(m) => match m.split_once(": ") {
-            Some((field, rest)) => {
-                elumination::Error::InvalidOption(format!("{}: {rest}", field.replace('_', "-")))
-            }
-            None => elumination::Error::InvalidOption(m),
-        },
-        e => e,
-    })?;
-    let mut lit = elumination::light_scene(scene, &lighting, source, options)?;
-    elumination::recolour_rig(&mut lit.document, tweaks);
-    Ok(lit)
-}
-
 pub fn run(args: RigArgs) -> ExitCode {
     super::finish(execute(&args))
 }
@@ -288,9 +260,9 @@ fn execute(args: &RigArgs) -> Result<ExitCode, Stop> {
     if let Some(path) = &args.fis_decision {
         options.decision = Some(elumination::load_fis(path, FisRole::Decision)?);
     }
-    let tweaks = args.tweaks.tweaks();
-    let options = args.fit.apply(options, &tweaks);
-    let lit = light_tweaked(&scene, &lighting, &source, &options, &tweaks)?;
+    options.tweaks = args.tweaks.tweaks();
+    let options = args.fit.apply(options);
+    let lit = elumination::light_scene(&scene, &lighting, &source, &options)?;
     let bytes = if args.lights_only {
         elumination::write_rig_lights(&lit.document, &scene, format)?
     } else {

@@ -94,7 +94,7 @@ fn execute(args: &StudioArgs) -> Result<ExitCode, Stop> {
         .map_err(|e| Stop::Usage(format!("--allowed-host: {e}")))?;
     let token = match (&args.token, args.public) {
         (Some(t), _) => Some(t.clone()),
-        (None, true) => Some(elumination::random_token()?),
+        (None, true) => Some(elumination::studio::new_token()?),
         (None, false) => None,
     };
     if !(1..=1024).contains(&args.max_document_mib) {
@@ -125,7 +125,7 @@ fn execute(args: &StudioArgs) -> Result<ExitCode, Stop> {
     let open = args.open;
     let media = std::fs::canonicalize(&args.media).unwrap_or_else(|_| args.media.clone());
     let shown = token.clone();
-    elumination::run_studio(
+    elumination::studio::serve(
         &config,
         scene,
         |at| {

@@ -371,13 +371,13 @@ fn serve(a: &ServeArgs) -> Result<ExitCode, Stop> {
     }
     elumination::serving::Hosts::new(&a.allowed_hosts)
         .map_err(|e| Stop::Usage(format!("--allowed-host: {e}")))?;
-    let config = elumination::study::serve::Config {
+    let config = elumination::study_server::Config {
         http: a.http,
         abandon_after: Duration::from_secs(a.abandon_after.saturating_mul(60)),
         allowed_hosts: a.allowed_hosts.clone(),
         ..Default::default()
     };
-    elumination::serve_study(&a.dir, &config, |at| {
+    elumination::study_server::serve(&a.dir, &config, |at| {
         println!("elum study: participants: http://{}/", at.http);
         println!(
             "elum study: admin: http://{}/admin?token={}",

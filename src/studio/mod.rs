@@ -359,3 +359,39 @@ pub fn run(
         served
     })
 }
+
+/// Run the studio (`docs/studio.md`) on `scene` (from [`crate::load_scene`]): the live link on
+/// `config.tcp`, the page and its API on `config.http`, until the process ends. `on_start`
+/// is told the bound addresses; `log` gets one line per refused document. Fails when a port cannot be bound.
+pub fn serve(
+    config: &Config,
+    scene: crate::LoadedScene,
+    on_start: impl FnOnce(Listening),
+    log: std::sync::Arc<dyn Fn(String) + Send + Sync>,
+) -> crate::Result<()> {
+    let studio = Studio::new(scene)?;
+    run(config, studio, on_start, log).map_err(|(address, e)| crate::Error::io(address, &e))
+}
+
+/// Send a light document to a running studio's live link at `address` (`HOST:PORT`) and
+/// return its answer line (`ok: ...` or `error: ...`). With `token`, the document goes
+/// after a first line `token: TOKEN` (what a studio with a token needs).
+pub fn send(address: &str, token: Option<&str>, document: &[u8]) -> crate::Result<String> {
+    let mut bytes = Vec::with_capacity(document.len() + 80);
+    if let Some(t) = token {
+        check_token(t).map_err(|e| crate::Error::invalid_option("token", e))?;
+        bytes.extend_from_slice(format!("token: {t}\n").as_bytes());
+    }
+    bytes.extend_from_slice(document);
+    link::send(address, &bytes, std::time::Duration::from_secs(30))
+        .map_err(|e| crate::Error::io(address, &e))
+}
+
+/// A new random token (128 bits from the operating system, 32 hex digits), as the studio
+/// makes for `--public` and the study server for its admin page.
+pub fn new_token() -> crate::Result<String> {
+    crate::serving::random_token().map_err(|e| crate::Error::Io {
+        file: "the token".into(),
+        cause: format!("no random numbers from the operating system: {e}"),
+    })
+}

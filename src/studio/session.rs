@@ -2,12 +2,12 @@
 //! through the front door with the user's tweaks, the scene, exports, dropped stills
 //! analysed at a threshold, and the frames of a track's source clip.
 //!
-//! Every rig comes from [`crate::light_scene`] on the tweaked document
-//! ([`crate::apply_tweaks`]), then [`crate::rig_moment`] picks the alternative or the
+//! Every rig comes from [`crate::light_scene`] with the analysis tweaks in its options
+//! ([`crate::LightOptions::tweaks`]), then [`crate::rig_moment`] picks the alternative or the
 //! track's moment (the lights interpolated as `elum render` interpolates them, never across
 //! a cut) and [`crate::write_rig_lights`] writes it as the small glTF the page loads with
 //! three.js's GLTFLoader. Planned rigs are cached by document and analysis tweaks, so
-//! colour changes and a track's playback do not re-plan.
+//! colour changes ([`crate::recolour_rig`]) and a track's playback do not re-plan.
 
 use super::{Accepted, Origin, Studio, KEPT_DOCUMENTS, KEPT_STILLS, MAX_STILL_BYTES};
 use crate::tweak::Tweaks;
@@ -358,15 +358,15 @@ impl Studio {
                 return Ok(p.clone());
             }
         }
-        let lighting = crate::apply_tweaks(&doc.lighting, &analysis_tweaks)?;
         let options = crate::LightOptions {
             placement: crate::spice::Options {
                 alternatives: 4,
                 ..crate::spice::Options::default()
             },
+            tweaks: analysis_tweaks,
             ..crate::LightOptions::default()
         };
-        let lit = crate::light_scene(&self.scene, &lighting, &source_name(&doc), &options)?;
+        let lit = crate::light_scene(&self.scene, &doc.lighting, &source_name(&doc), &options)?;
         let planned = Arc::new(Planned {
             document: lit.document,
             warnings: lit.warnings,
@@ -388,7 +388,7 @@ impl Studio {
         let planned = self.plan(request)?;
         let mut one = crate::rig_moment(&planned.document, request.alternative, request.time)
             .map_err(|e| match e {
-                crate::Error::InvalidOption(_) => SessionError::UnknownAlternative {
+                crate::Error::InvalidOption { .. } => SessionError::UnknownAlternative {
                     asked: request.alternative,
                     count: alternatives(&planned.document),
                 },

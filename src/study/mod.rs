@@ -15,7 +15,6 @@ pub mod export;
 pub mod figure;
 pub mod make;
 pub mod ratings;
-pub mod serve;
 pub mod stats;
 pub mod store;
 

@@ -164,8 +164,11 @@ fn a_theta_tweak_is_the_direction_the_render_reads() {
             beta: Some(0.8),
             ..Default::default()
         };
-        let tweaked = elumination::apply_tweaks(&lighting, &tweaks).unwrap();
-        let lit = light_scene(&scene, &tweaked, "still", &LightOptions::default()).unwrap();
+        let options = LightOptions {
+            tweaks,
+            ..LightOptions::default()
+        };
+        let lit = light_scene(&scene, &lighting, "still", &options).unwrap();
         let rig = lit.document.best().unwrap();
         let fit = rig.fit.expect("fitted");
         let residual = fit.direction.expect("a direction residual");

@@ -78,13 +78,13 @@ fn allowed_host_names_are_answered() {
     let dir = tempfile::tempdir().unwrap();
     let (study, _) = s::make(dir.path(), 1, 0, 1, 7);
     let (tx, rx) = std::sync::mpsc::channel();
-    let config = elumination::study::serve::Config {
+    let config = elumination::study_server::Config {
         http: SocketAddr::from(([127, 0, 0, 1], 0)),
         allowed_hosts: vec!["study.example.org".into()],
         ..Default::default()
     };
     std::thread::spawn(move || {
-        let _ = elumination::serve_study(&study, &config, |at| tx.send(at.http).unwrap());
+        let _ = elumination::study_server::serve(&study, &config, |at| tx.send(at.http).unwrap());
     });
     let at = rx.recv_timeout(Duration::from_secs(20)).unwrap();
     let proxy = "Host: study.example.org";

@@ -1,5 +1,5 @@
 //! `elum study serve`: the questionnaire over HTTP (axum), the answers in SQLite
-//! ([`super::store`]).
+//! ([`crate::study::store`]).
 //!
 //! # The participant's way through
 //!
@@ -31,10 +31,10 @@
 pub mod form;
 pub mod pages;
 
-use super::design::Study;
-use super::export::{self, Format};
-use super::store::{Participant, Saved, Store};
-use super::StudyError;
+use crate::study::design::Study;
+use crate::study::export::{self, Format};
+use crate::study::store::{Participant, Saved, Store};
+use crate::study::StudyError;
 use axum::body::Bytes;
 use axum::extract::{DefaultBodyLimit, Path as UrlPath, State};
 use axum::http::{header, HeaderMap, HeaderValue, StatusCode, Uri};
@@ -157,7 +157,7 @@ pub fn assign(
 /// Read the study in `dir` (its `study.json`, its images, its answers database) for
 /// serving. Participants in progress count as just seen.
 pub fn open(dir: &Path, config: &Config) -> Result<Arc<Served>, StartError> {
-    let study = super::make::read_study(dir).map_err(|e| match e {
+    let study = crate::study::make::read_study(dir).map_err(|e| match e {
         crate::Error::Study { file, source } => StartError::Study { file, source },
         other => StartError::Io {
             file: other.file().unwrap_or("study.json").to_string(),
@@ -189,7 +189,7 @@ pub fn open(dir: &Path, config: &Config) -> Result<Arc<Served>, StartError> {
             file: file.clone(),
             source,
         })?;
-        let ext = super::make::browser_format(&bytes)
+        let ext = crate::study::make::browser_format(&bytes)
             .map_err(|source| StartError::Study { file, source })?;
         let content_type = match ext {
             "png" => "image/png",
@@ -211,7 +211,7 @@ pub fn open(dir: &Path, config: &Config) -> Result<Arc<Served>, StartError> {
             },
         );
     }
-    let db_path = dir.join(super::store::FILE_NAME);
+    let db_path = dir.join(crate::study::store::FILE_NAME);
     let db_file = db_path.display().to_string();
     let in_db = |source| StartError::Study {
         file: db_file.clone(),
@@ -933,6 +933,24 @@ async fn export_csv(State(served): State<Arc<Served>>, uri: Uri, headers: Header
         HeaderValue::from_static("attachment; filename=\"answers.csv\""),
     );
     r
+}
+
+/// Serve the study in `dir` (`docs/study.md`, "Serving"): its pages on `config.http` until
+/// the process ends, the answers in `dir`'s database. `on_start` is told the bound address
+/// and the admin token. Fails when the study, its images or its database cannot be read,
+/// or the port cannot be bound.
+pub fn serve(dir: &Path, config: &Config, on_start: impl FnOnce(Listening)) -> crate::Result<()> {
+    use crate::Error;
+    let started = open(dir, config).and_then(|served| run(served, config, on_start));
+    started.map_err(|e| match e {
+        StartError::Study { file, source } => Error::Study { file, source },
+        StartError::Io { file, source } => Error::io(file, &source),
+        StartError::Random(cause) => Error::Io {
+            file: "the admin token".into(),
+            cause,
+        },
+        StartError::Host(e) => Error::invalid_option("allowed-host", e),
+    })
 }
 
 #[cfg(test)]

@@ -1,0 +1,39 @@
+//! The front door: the few calls that take a user from a reference still or clip to a lit
+//! scene, re-exported at the crate root. The `elum` binary and the servers (the studio, the
+//! study server) call these; nothing here calls the servers.
+//!
+//! ```text
+//! Reference ──analyse──▶ Lighting ──light_scene(LoadedScene)──▶ Lit ──write_rig──▶ bytes
+//!                          │ write_lighting / read_lighting (light XML or JSON)
+//! ```
+//!
+//! By concern:
+//! - `analyse.rs`: references (stills, clips, the bundled still), their analysis and the
+//!   light documents;
+//! - `place.rs`: scenes, the fuzzy systems, the placement with its fit and the tweaks;
+//! - `output.rs`: rig files, renders, movies, pictures and the contact sheet;
+//! - `study.rs`: mood studies (ratings, statistics, making a study, Figure 4).
+
+mod analyse;
+mod output;
+mod place;
+mod study;
+
+pub use analyse::{
+    analyse, analyse_batch, analyse_with_progress, clip_frame, open_clip, read_lighting,
+    read_lighting_bytes, read_subject_mask, reference_kind, write_lighting, AnalyseOptions,
+    Analysed, LightFormat, Progress, Reference, ReferenceKind,
+};
+pub use output::{
+    contact_sheet, encode_jpeg, encode_png, read_rig, render_movie, render_scene,
+    render_scene_from, rig_report, write_render, write_rig, write_rig_lights, write_scene_alone,
+    PictureFormat, RigFormat,
+};
+pub use place::{
+    evaluate_fis, light_scene, load_fis, load_scene, read_fis, recolour_rig, rig_moment,
+    without_rig, write_fis, FisFormat, FisRole, LightOptions, Lit, LoadedScene,
+};
+pub use study::{
+    compare_ratings, export_study, make_study, read_ratings, write_figure, FigureFormat,
+    StudyRender, StudyRequest,
+};

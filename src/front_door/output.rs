@@ -1,0 +1,403 @@
+//! What a rig becomes: rig XML, glTF and GLB files, renders and movies, pictures, the
+//! contact sheet.
+
+use super::place::LoadedScene;
+use crate::error::{Error, Result};
+use crate::render;
+use crate::rig::{self, RigContent, RigDocument};
+use crate::study;
+use crate::video::VideoError;
+use std::path::Path;
+
+/// The files a rig is written as.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum RigFormat {
+    /// The rig XML (docs/rig.md).
+    Xml,
+    /// glTF 2.0 JSON with embedded buffers and KHR_lights_punctual.
+    Gltf,
+    /// Binary glTF.
+    Glb,
+}
+
+impl RigFormat {
+    /// The format a file name asks for: `.xml`, `.gltf` or `.glb` (any case).
+    pub fn from_path(path: &Path) -> Result<RigFormat> {
+        let ext = path
+            .extension()
+            .and_then(|e| e.to_str())
+            .map(str::to_ascii_lowercase);
+        match ext.as_deref() {
+            Some("xml") => Ok(RigFormat::Xml),
+            Some("gltf") => Ok(RigFormat::Gltf),
+            Some("glb") => Ok(RigFormat::Glb),
+            _ => Err(Error::Io {
+                file: path.display().to_string(),
+                cause: "unknown output format: use a .xml, .gltf or .glb file name".into(),
+            }),
+        }
+    }
+}
+
+/// A rig document as the bytes of a file in `format`. As glTF, a scene read from a glTF
+/// file is written back whole with the rig added (`docs/rig.md`, "Your scene, kept"); the
+/// scene XML and the bundled scenes are written as a set of boxes with the rig.
+pub fn write_rig(doc: &RigDocument, scene: &LoadedScene, format: RigFormat) -> Result<Vec<u8>> {
+    let failed = |source| Error::Rig {
+        file: scene.name.clone(),
+        source,
+    };
+    let container = match format {
+        RigFormat::Xml => return Ok(rig::xml::write(doc).into_bytes()),
+        RigFormat::Gltf => rig::gltf::Container::Gltf,
+        RigFormat::Glb => rig::gltf::Container::Glb,
+    };
+    match &scene.gltf {
+        Some(file) => rig::merge::merge(file, doc, container),
+        None => rig::gltf::write(
+            &scaled_lights(&scene.scene, doc),
+            doc,
+            rig::gltf::Set::Boxes,
+            container,
+        ),
+    }
+    .map_err(failed)
+}
+
+/// A set of boxes (scene XML or bundled) with its own lights at the fit's shared factor
+/// (the user's glTF keeps its levels in extras instead: `rig::merge`).
+fn scaled_lights(scene: &crate::Scene, doc: &RigDocument) -> crate::Scene {
+    let mut s = scene.clone();
+    if let Some(f) = doc
+        .scene_light_factor()
+        .filter(|f| f.is_finite() && *f >= 0.0)
+    {
+        for l in &mut s.lights {
+            l.intensity *= f;
+        }
+    }
+    s
+}
+
+/// The rig's lights and the scene's cameras alone, as a small glTF (`format` `Gltf` or
+/// `Glb`) to merge into another file; rig XML has no set to leave out, so `Xml` writes the
+/// rig XML.
+pub fn write_rig_lights(
+    doc: &RigDocument,
+    scene: &LoadedScene,
+    format: RigFormat,
+) -> Result<Vec<u8>> {
+    let container = match format {
+        RigFormat::Xml => return Ok(rig::xml::write(doc).into_bytes()),
+        RigFormat::Gltf => rig::gltf::Container::Gltf,
+        RigFormat::Glb => rig::gltf::Container::Glb,
+    };
+    rig::gltf::write(&scene.scene, doc, rig::gltf::Set::CamerasOnly, container).map_err(|source| {
+        Error::Rig {
+            file: scene.name.clone(),
+            source,
+        }
+    })
+}
+
+/// Read a rig XML document (written by [`write_rig`] as `.xml`).
+pub fn read_rig(path: &Path) -> Result<RigDocument> {
+    let name = path.display().to_string();
+    let bytes = std::fs::read(path).map_err(|e| Error::io(&name, &e))?;
+    let text = std::str::from_utf8(&bytes).map_err(|_| Error::Rig {
+        file: name.clone(),
+        source: rig::RigError::Xml {
+            line: 1,
+            message: "not a rig XML document (not UTF-8 text)".into(),
+        },
+    })?;
+    rig::xml::read(text).map_err(|source| Error::Rig { file: name, source })
+}
+
+/// The picture formats [`write_render`] writes.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum PictureFormat {
+    /// 8-bit sRGB PNG: exposed and tone-mapped (`docs/render.md`).
+    Png,
+    /// OpenEXR: the linear framebuffer in cd/m², not exposed, not tone-mapped.
+    Exr,
+}
+
+impl PictureFormat {
+    /// The format a path's extension names (`.png`, `.exr`, case-insensitive).
+    pub fn from_path(path: &Path) -> Result<PictureFormat> {
+        let ext = path
+            .extension()
+            .and_then(|e| e.to_str())
+            .map(str::to_ascii_lowercase);
+        match ext.as_deref() {
+            Some("png") => Ok(PictureFormat::Png),
+            Some("exr") => Ok(PictureFormat::Exr),
+            _ => Err(Error::invalid_option(
+                "output",
+                format!(
+                    "{}: the format follows the extension: .png or .exr (or a movie: .mp4, .mkv, .mov)",
+                    path.display()
+                ),
+            )),
+        }
+    }
+}
+
+/// Render `scene` (issue 12's renderer, `docs/render.md`): lit by `rig` when given (in the
+/// user's own glTF, beside its own lights, as `elum rig` writes it; the best alternative or
+/// a track's first key), else by the scene's own lights.
+pub fn render_scene(
+    scene: &LoadedScene,
+    rig: Option<&RigDocument>,
+    options: &render::RenderOptions,
+) -> Result<render::Frame> {
+    render_scene_from(scene, rig, None, options)
+}
+
+/// [`render_scene`] through `camera` when given, in place of the camera `options` name or
+/// the scene's own (the studio's snapshot of the page's view). The camera is in the
+/// scene's frame (metres, glTF's right-handed Y up), e.g. [`render::Camera::look_at`]
+/// with a vertical field of view in radians; the picture's aspect is `options`' width
+/// over height, as for every camera.
+pub fn render_scene_from(
+    scene: &LoadedScene,
+    rig: Option<&RigDocument>,
+    camera: Option<&render::Camera>,
+    options: &render::RenderOptions,
+) -> Result<render::Frame> {
+    let failed = |source| Error::Render {
+        file: scene.name.clone(),
+        source,
+    };
+    options
+        .check()
+        .map_err(|e| Error::invalid_option("size", e))?;
+    let prepared = prepare_render_scene(scene, rig)?;
+    if prepared.triangle_count() == 0 && prepared.degenerate_triangles() > 0 {
+        return Err(failed(render::RenderError::Gltf {
+            path: "meshes".into(),
+            message: format!(
+                "all {} triangles are degenerate (zero area): nothing to render",
+                prepared.degenerate_triangles()
+            ),
+        }));
+    }
+    let rendered = match camera {
+        Some(camera) => render::render_with_camera(&prepared, camera, options),
+        None => render::render(&prepared, options),
+    };
+    rendered.map_err(|e| match e {
+        e @ render::RenderError::UnknownCamera { .. } => Error::invalid_option("camera", e),
+        e => failed(e),
+    })
+}
+
+/// The render scene of `scene` lit by `rig` (as [`render_scene`] renders it).
+pub(super) fn prepare_render_scene(
+    scene: &LoadedScene,
+    rig: Option<&RigDocument>,
+) -> Result<render::RenderScene> {
+    let failed = |source| Error::Render {
+        file: scene.name.clone(),
+        source,
+    };
+    match (&scene.gltf, rig) {
+        (Some(file), Some(doc)) => {
+            let bytes = rig::merge::merge(file, doc, rig::gltf::Container::Glb).map_err(|e| {
+                Error::Rig {
+                    file: scene.name.clone(),
+                    source: e,
+                }
+            })?;
+            render::RenderScene::from_gltf_slice(&bytes, None)
+        }
+        (Some(file), None) => {
+            let bytes = rig::gltf::glb(&file.json, file.bin.clone()).map_err(|e| Error::Rig {
+                file: scene.name.clone(),
+                source: e,
+            })?;
+            render::RenderScene::from_gltf_slice(&bytes, file.base.as_deref())
+        }
+        (None, Some(doc)) => render::RenderScene::from_rig(&scaled_lights(&scene.scene, doc), doc),
+        (None, None) => render::RenderScene::from_scene(&scene.scene),
+    }
+    .map_err(failed)
+}
+
+/// Render a movie of `rig`'s light track on `scene` to `output` (`.mp4`, `.mkv`, ...;
+/// `docs/render.md`, "Movies"): one frame per output frame, the lights interpolated within
+/// shots and switched at cuts ([`crate::rig::RigTrack::at`]). `reference` is the clip the
+/// track was read from: its frame rate and length, and with `options.beside` its frames
+/// next to the render. A rig of alternatives gives a still movie of its best rig.
+/// `progress(done, total)` after every frame.
+pub fn render_movie(
+    scene: &LoadedScene,
+    rig: &RigDocument,
+    reference: Option<&Path>,
+    output: &Path,
+    options: &crate::movie::MovieOptions,
+    progress: &mut dyn FnMut(u64, u64),
+) -> Result<crate::movie::MovieReport> {
+    use crate::movie::MovieError;
+    options
+        .render
+        .check()
+        .map_err(|e| Error::invalid_option("size", e))?;
+    let track = match &rig.content {
+        RigContent::Track(t) => t.clone(),
+        RigContent::Alternatives(v) => rig::RigTrack {
+            keys: v.first().map(|r| (0.0, r.clone())).into_iter().collect(),
+            cuts: Vec::new(),
+        },
+    };
+    let prepared = prepare_render_scene(scene, Some(rig))?;
+    let video_error = |file: &Path, source: VideoError| match source {
+        VideoError::InvalidOption { name, message } => Error::invalid_option(name, message),
+        source => Error::Video {
+            file: file.display().to_string(),
+            source,
+        },
+    };
+    crate::movie::render_movie(&prepared, &track, reference, output, options, progress).map_err(
+        |e| match e {
+            MovieError::Reference(source) => {
+                video_error(reference.unwrap_or(Path::new("reference")), source)
+            }
+            MovieError::Output(source) => video_error(output, source),
+            MovieError::Render(e @ render::RenderError::UnknownCamera { .. }) => {
+                Error::invalid_option("camera", e)
+            }
+            MovieError::Render(source) => Error::Render {
+                file: scene.name.clone(),
+                source,
+            },
+            MovieError::EmptyTrack => Error::Rig {
+                file: rig.source.clone(),
+                source: rig::RigError::Empty,
+            },
+            MovieError::Option { name, message } => Error::invalid_option(name, message),
+        },
+    )
+}
+
+/// A rendered frame as the bytes of a picture file; PNG is exposed by `exposure_ev` (0 =
+/// Blender's exposure 0 for the same glTF) and tone-mapped with the ACES fit.
+pub fn write_render(
+    frame: &render::Frame,
+    format: PictureFormat,
+    exposure_ev: f32,
+) -> Result<Vec<u8>> {
+    let failed = |source| Error::Render {
+        file: "the picture".into(),
+        source,
+    };
+    match format {
+        PictureFormat::Png => frame
+            .to_png_bytes(&render::ToneMapping {
+                exposure_ev,
+                ..render::ToneMapping::default()
+            })
+            .map_err(failed),
+        PictureFormat::Exr => frame.to_exr_bytes().map_err(failed),
+    }
+}
+
+/// The scene alone as GLB, with no rig: a glTF scene as the user wrote it (its own lights
+/// kept), a scene XML or a bundled scene as its set of boxes.
+pub fn write_scene_alone(scene: &LoadedScene) -> Result<Vec<u8>> {
+    let failed = |source| Error::Rig {
+        file: scene.name.clone(),
+        source,
+    };
+    match &scene.gltf {
+        Some(file) => rig::gltf::glb(&file.json, file.bin.clone()).map_err(failed),
+        None => {
+            let empty = RigDocument {
+                scene: scene.name.clone(),
+                source: String::new(),
+                content: RigContent::Alternatives(vec![rig::Rig {
+                    setup: crate::protocol::Setup::CrossKeys,
+                    lights: Vec::new(),
+                    score: 0.0,
+                    fit: None,
+                }]),
+            };
+            rig::gltf::write(
+                &scene.scene,
+                &empty,
+                rig::gltf::Set::Boxes,
+                rig::gltf::Container::Glb,
+            )
+            .map_err(failed)
+        }
+    }
+}
+
+/// SPICE Table 16-style text report of a rig document (each added light's position, spot
+/// angle and intensity).
+pub fn rig_report(doc: &RigDocument) -> String {
+    rig::report::table16(doc)
+}
+
+/// The contact sheet of a render as PNG bytes (`docs/render.md`, "The contact sheet"):
+/// the reference, the render and the stencil preview side by side, annotated with the
+/// analysis and the rig. Needs DejaVu Sans (Debian's `fonts-dejavu-core`).
+pub fn contact_sheet(input: &crate::sheet::SheetInput) -> Result<Vec<u8>> {
+    let fonts = study::figure::Fonts::system().map_err(|cause| Error::Draw {
+        what: "font".into(),
+        cause,
+    })?;
+    let image = crate::sheet::draw(input, &fonts).map_err(|e| Error::Draw {
+        what: "contact sheet".into(),
+        cause: e.to_string(),
+    })?;
+    encode_png(&image)
+}
+
+/// An image as JPEG bytes at `quality` (1-100).
+pub fn encode_jpeg(image: &image::RgbImage, quality: u8) -> Result<Vec<u8>> {
+    let mut bytes = Vec::new();
+    image::codecs::jpeg::JpegEncoder::new_with_quality(&mut bytes, quality.clamp(1, 100))
+        .encode_image(image)
+        .map_err(|e| Error::Encode {
+            format: "JPEG".into(),
+            cause: e.to_string(),
+        })?;
+    Ok(bytes)
+}
+
+/// An image as PNG bytes (for stencil previews).
+pub fn encode_png(image: &image::RgbImage) -> Result<Vec<u8>> {
+    let mut bytes = std::io::Cursor::new(Vec::new());
+    image
+        .write_to(&mut bytes, image::ImageFormat::Png)
+        .map_err(|e| Error::Encode {
+            format: "PNG".into(),
+            cause: e.to_string(),
+        })?;
+    Ok(bytes.into_inner())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn rig_formats_follow_the_extension_in_any_case() {
+        assert_eq!(
+            RigFormat::from_path(Path::new("a/b.XML")).ok(),
+            Some(RigFormat::Xml)
+        );
+        assert_eq!(
+            RigFormat::from_path(Path::new("r.gltf")).ok(),
+            Some(RigFormat::Gltf)
+        );
+        assert_eq!(
+            RigFormat::from_path(Path::new("r.Glb")).ok(),
+            Some(RigFormat::Glb)
+        );
+        assert!(RigFormat::from_path(Path::new("r.txt")).is_err());
+        assert!(RigFormat::from_path(Path::new("rig")).is_err());
+    }
+}

@@ -1,0 +1,569 @@
+//! Scenes, the fuzzy systems, and the placement: SPICE's rig with its fit to the reference,
+//! the designer's tweaks, one moment of a rig.
+
+use super::output;
+use crate::error::{Error, Result};
+use crate::fuzzy::{self, System};
+use crate::protocol::Lighting;
+use crate::rig::{self, RigContent, RigDocument};
+use crate::scene::{self, Scene};
+use crate::spice::{self, Systems};
+use crate::tweak::Tweaks;
+use std::path::Path;
+
+/// A scene with the name it is reported under.
+#[derive(Debug, Clone)]
+pub struct LoadedScene {
+    /// The file path as given, or [`scene::DEFAULT_SCENE_NAME`].
+    pub name: String,
+    pub scene: Scene,
+    /// The user's glTF document, when the scene is one: [`write_rig`] writes the rig into
+    /// it rather than into a set of boxes.
+    pub gltf: Option<scene::gltf::GltfFile>,
+}
+
+/// Read and check a scene (native scene XML, glTF or GLB, by content); `None` gives the
+/// bundled default set (a room with a bust).
+pub fn load_scene(path: Option<&Path>) -> Result<LoadedScene> {
+    let Some(path) = path else {
+        let (scene, file) = scene::default_scene_file();
+        return Ok(LoadedScene {
+            name: scene::DEFAULT_SCENE_NAME.to_string(),
+            scene,
+            gltf: Some(file),
+        });
+    };
+    let name = path.display().to_string();
+    let failed = |source| Error::Scene {
+        file: name.clone(),
+        source,
+    };
+    let (scene, gltf) = match scene::read(path) {
+        Err(scene::SceneError::Io(e)) => return Err(Error::io(name, &e)),
+        other => other.map_err(failed)?,
+    };
+    scene.validate().map_err(failed)?;
+    Ok(LoadedScene { name, scene, gltf })
+}
+
+/// `scene` without the rig `elum rig` wrote into it (`rig::merge::strip`), for lighting
+/// it again: the new rig replaces the old one instead of joining it (and the old lights
+/// do not count as the scene's own). A remark says what was done; a scene with no rig
+/// comes back as it was, with none.
+pub fn without_rig(scene: LoadedScene) -> Result<(LoadedScene, Option<String>)> {
+    let Some(file) = &scene.gltf else {
+        return Ok((scene, None));
+    };
+    match rig::merge::strip(file) {
+        rig::merge::Stripped::NoRig => Ok((scene, None)),
+        rig::merge::Stripped::Tangled(reason) => {
+            let remark = format!(
+                "{}: {reason}: its elumination rig stays, and counts as the scene's own lights",
+                scene.name
+            );
+            Ok((scene, Some(remark)))
+        }
+        rig::merge::Stripped::Removed { file, lights } => {
+            let failed = |source| Error::Scene {
+                file: scene.name.clone(),
+                source,
+            };
+            let fallback = Path::new(&scene.name)
+                .file_stem()
+                .map(|s| s.to_string_lossy().into_owned())
+                .unwrap_or_default();
+            let stripped = scene::gltf::from_file(&file, &fallback).map_err(failed)?;
+            stripped.validate().map_err(failed)?;
+            let remark = format!(
+                "{}: carries a rig elumination wrote ({lights} lights); the new rig replaces it",
+                scene.name
+            );
+            Ok((
+                LoadedScene {
+                    name: scene.name.clone(),
+                    scene: stripped,
+                    gltf: Some(file),
+                },
+                Some(remark),
+            ))
+        }
+    }
+}
+
+/// The part a fuzzy system plays in SPICE.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum FisRole {
+    /// FIS 1: colour, gloss, smoothness → bounce percentage.
+    Bounce,
+    /// FIS 2: situation, point of view, current intensity, camera distance, emotion →
+    /// needed intensity, spot angle.
+    Decision,
+}
+
+impl FisRole {
+    /// (inputs, outputs) a system in this role must have.
+    pub fn shape(self) -> (usize, usize) {
+        match self {
+            FisRole::Bounce => (3, 1),
+            FisRole::Decision => (5, 2),
+        }
+    }
+
+    fn name(self) -> &'static str {
+        match self {
+            FisRole::Bounce => "bounce",
+            FisRole::Decision => "decision",
+        }
+    }
+
+    /// The shipped system (`rules/bounce.fcl`, `rules/decision.fcl`).
+    pub fn builtin(self) -> &'static System {
+        match self {
+            FisRole::Bounce => spice::bounce::system(),
+            FisRole::Decision => spice::decision::system(),
+        }
+    }
+}
+
+/// The text forms of a fuzzy system.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum FisFormat {
+    /// FCL (IEC 61131-7).
+    Fcl,
+    /// MATLAB Fuzzy Logic Toolbox `.fis`.
+    Fis,
+}
+
+impl FisFormat {
+    /// The form of `text`: `.fis` when its first meaningful line is an INI section
+    /// (`[System]`), FCL otherwise.
+    pub fn detect(text: &str) -> FisFormat {
+        let first = text
+            .lines()
+            .map(str::trim)
+            .find(|l| !l.is_empty() && !l.starts_with('%') && !l.starts_with("//"));
+        match first {
+            Some(l) if l.starts_with('[') => FisFormat::Fis,
+            _ => FisFormat::Fcl,
+        }
+    }
+}
+
+/// Read a fuzzy system from a file in the given form (`None`: detected from the content).
+pub fn read_fis(path: &Path, format: Option<FisFormat>) -> Result<System> {
+    let file = path.display().to_string();
+    let bytes = crate::files::read(path)?;
+    let text = std::str::from_utf8(&bytes).map_err(|_| Error::Io {
+        file: file.clone(),
+        cause: "is not a text file (FCL or .fis expected)".into(),
+    })?;
+    let parsed = match format.unwrap_or_else(|| FisFormat::detect(text)) {
+        FisFormat::Fcl => fuzzy::fcl::parse(text),
+        FisFormat::Fis => fuzzy::fis::parse(text),
+    };
+    parsed.map_err(|source| Error::Fuzzy { file, source })
+}
+
+/// Read a user's fuzzy system for `role`, checking its numbers of inputs and outputs.
+pub fn load_fis(path: &Path, role: FisRole) -> Result<System> {
+    let system = read_fis(path, None)?;
+    let (inputs, outputs) = role.shape();
+    let (i, o) = (system.input_names().len(), system.output_names().len());
+    if (i, o) != (inputs, outputs) {
+        return Err(Error::WrongSystem {
+            file: path.display().to_string(),
+            message: format!(
+                "a {} FIS needs {inputs} inputs and {outputs} outputs; this one has {i} and {o}",
+                role.name()
+            ),
+        });
+    }
+    Ok(system)
+}
+
+/// A fuzzy system as text; the second value lists remarks about terms the form cannot
+/// express exactly (`.fis` has no exact shape for some FCL terms).
+pub fn write_fis(system: &System, format: FisFormat) -> (String, Vec<String>) {
+    match format {
+        FisFormat::Fcl => (fuzzy::fcl::write(system), Vec::new()),
+        FisFormat::Fis => {
+            let (text, inexact) = fuzzy::fis::write_checked(system);
+            let remarks = inexact
+                .into_iter()
+                .map(|t| {
+                    format!(
+                        "term {t} has no exact .fis shape; written as the trapezoid through its support and core"
+                    )
+                })
+                .collect();
+            (text, remarks)
+        }
+    }
+}
+
+/// Evaluate `system` at the named inputs (every input once; values outside a variable's
+/// range are clamped and reported). The report is the JSON `elum fis eval` prints: the
+/// inputs used, the outputs, the fired-rule count, clamps and warnings, and with `explain`
+/// the fired rules (strongest first) and each output term's activation. `file` names the
+/// system in errors.
+pub fn evaluate_fis(
+    file: &str,
+    system: &System,
+    inputs: &[(String, f64)],
+    explain: bool,
+) -> Result<serde_json::Value> {
+    use serde_json::{json, Map, Value};
+    let failed = |source| Error::Fuzzy {
+        file: file.to_string(),
+        source,
+    };
+    let named: Vec<(&str, f64)> = inputs.iter().map(|(n, x)| (n.as_str(), *x)).collect();
+    let xs = system.order_inputs(&named).map_err(|e| match e {
+        fuzzy::FuzzyError::UnknownInput(_) | fuzzy::FuzzyError::MissingInput(_) => {
+            Error::WrongSystem {
+                file: file.to_string(),
+                message: format!(
+                    "{e} (system '{}' has inputs: {})",
+                    system.name(),
+                    system.input_names().join(", ")
+                ),
+            }
+        }
+        e => failed(e),
+    })?;
+    let (evaluation, explanation) = if explain {
+        let e = system.explain(&xs).map_err(failed)?;
+        (e.evaluation.clone(), Some(e))
+    } else {
+        (system.evaluate(&xs).map_err(failed)?, None)
+    };
+    let mut used = Map::new();
+    for (v, x) in system.inputs().iter().zip(&xs) {
+        let value = evaluation
+            .clamped
+            .iter()
+            .find(|c| c.input == v.name)
+            .map_or(*x, |c| c.used);
+        used.insert(v.name.clone(), json!(value));
+    }
+    let mut outputs = Map::new();
+    for (v, z) in system.outputs().iter().zip(&evaluation.outputs) {
+        outputs.insert(v.name.clone(), json!(z));
+    }
+    let mut doc = json!({
+        "system": system.name(),
+        "inputs": used,
+        "outputs": outputs,
+        "fired_rules": evaluation.fired_rules,
+        "clamped": evaluation.clamped,
+        "warnings": evaluation.warnings,
+    });
+    if let (Some(e), Some(obj)) = (explanation, doc.as_object_mut()) {
+        let rules: Vec<Value> = e
+            .fired
+            .iter()
+            .map(|r| json!({"number": r.number, "rule": r.text, "strength": r.strength}))
+            .collect();
+        let mut activations = Map::new();
+        for (v, levels) in system.outputs().iter().zip(&e.activations) {
+            let mut m = Map::new();
+            for (t, a) in v.terms.iter().zip(levels) {
+                m.insert(t.name.clone(), json!(a));
+            }
+            activations.insert(v.name.clone(), Value::Object(m));
+        }
+        obj.insert("rules".into(), Value::Array(rules));
+        obj.insert("activations".into(), Value::Object(activations));
+    }
+    Ok(doc)
+}
+
+/// How [`light_scene`] places lights.
+#[derive(Debug, Clone)]
+pub struct LightOptions {
+    /// Candidate grid, light range, alternatives (SPICE's settings).
+    pub placement: spice::Options,
+    /// A replacement bounce FIS ([`load_fis`] with [`FisRole::Bounce`]).
+    pub bounce: Option<System>,
+    /// A replacement decision FIS.
+    pub decision: Option<System>,
+    /// The fit to the reference after the placement ([`crate::fit`]; on by default);
+    /// `None`: the paper's placement alone (`--no-fit`). The colours [`Self::tweaks`] sets
+    /// are added to its fixed colours.
+    pub fit: Option<crate::fit::FitOptions>,
+    /// The designer's tweaks ([`crate::tweak`]): the setup, the key/fill ratio, θ and β
+    /// change what the placement and the fit aim at; the colours recolour the rig's lights.
+    /// Out of range, a usage error naming the flag (`key-fill-ratio`).
+    pub tweaks: Tweaks,
+}
+
+impl Default for LightOptions {
+    fn default() -> Self {
+        LightOptions {
+            placement: spice::Options::default(),
+            bounce: None,
+            decision: None,
+            fit: Some(crate::fit::FitOptions::default()),
+            tweaks: Tweaks::default(),
+        }
+    }
+}
+
+/// The fit's previews of `scene` (its own lights, no rig), read on its main character;
+/// `None` (with a remark) when the character is not in the camera's view.
+fn fit_preview(
+    scene: &LoadedScene,
+    options: &crate::fit::FitOptions,
+    warnings: &mut Vec<String>,
+) -> Result<Option<crate::fit::Preview>> {
+    let Some(character) = scene.scene.main_character() else {
+        return Ok(None);
+    };
+    let b = character.bounds();
+    let bounds = (
+        [b.min.x as f32, b.min.y as f32, b.min.z as f32],
+        [b.max.x as f32, b.max.y as f32, b.max.z as f32],
+    );
+    // A scene the renderer cannot draw (an extension it lacks, nothing but degenerate
+    // triangles) is placed, not fitted: the placement never needed the renderer.
+    let prepared = match output::prepare_render_scene(scene, None) {
+        Ok(p) if p.triangle_count() > 0 => p,
+        Ok(_) => return Ok(None),
+        Err(e) => {
+            warnings.push(format!(
+                "the scene cannot be previewed ({e}): the rig is placed, not fitted to the reference"
+            ));
+            return Ok(None);
+        }
+    };
+    let preview =
+        crate::fit::Preview::new(&prepared, bounds, options).map_err(|e| fit_error(scene, e))?;
+    if preview.is_none() {
+        warnings.push(format!(
+            "{} is hardly in the camera's view: the rig is placed, not fitted to the reference",
+            character.name
+        ));
+    }
+    Ok(preview)
+}
+
+fn fit_error(scene: &LoadedScene, e: crate::fit::FitError) -> Error {
+    match e {
+        crate::fit::FitError::Render(source) => Error::Render {
+            file: scene.name.clone(),
+            source,
+        },
+        crate::fit::FitError::Placement(source) => Error::Placement {
+            file: scene.name.clone(),
+            source,
+        },
+        crate::fit::FitError::Analysis(source) => Error::Analysis {
+            file: scene.name.clone(),
+            source,
+        },
+    }
+}
+
+/// A lit scene: the rig document and the placement's remarks.
+#[derive(Debug, Clone)]
+pub struct Lit {
+    pub document: RigDocument,
+    /// Remarks (coarsened grid, clamped FIS inputs, ...), each a sentence.
+    pub warnings: Vec<String>,
+}
+
+/// Light `scene` from `lighting` (SPICE): a timed track gives an animated rig, one key per
+/// analysis; a still's analysis gives ranked alternatives. `source` names where the
+/// lighting came from (written into the rig document).
+///
+/// ```
+/// use elumination::{analyse, light_scene, load_scene, AnalyseOptions, LightOptions, Reference};
+///
+/// let lighting = analyse(&Reference::Default, &AnalyseOptions::default())?.lighting;
+/// let scene = load_scene(None)?; // the bundled room with a bust
+/// let lit = light_scene(&scene, &lighting, "builtin:default-still", &LightOptions::default())?;
+/// let rig = lit.document.best().expect("one rig");
+/// assert!(rig.lights.iter().any(|l| l.name == "key"));
+/// # Ok::<(), elumination::Error>(())
+/// ```
+pub fn light_scene(
+    scene: &LoadedScene,
+    lighting: &Lighting,
+    source: &str,
+    options: &LightOptions,
+) -> Result<Lit> {
+    options.placement.validate().map_err(|e| match e {
+        spice::SpiceError::InvalidOption { name, message } => Error::invalid_option(name, message),
+        e => Error::invalid_option("placement", e),
+    })?;
+    let tweaked = options
+        .tweaks
+        .apply_to_lighting(lighting)
+        .map_err(|e| Error::invalid_option(e.field.replace('_', "-"), e.message))?;
+    let lighting = &tweaked;
+    // The colours a tweak fixes are the fit's too: it keeps them and fits the levels.
+    let fit = options.fit.clone().map(|mut f| {
+        let tweak = &options.tweaks;
+        let linear = |c: Option<[u8; 3]>| c.map(crate::tweak::srgb_to_linear);
+        f.fixed.key = linear(tweak.key_colour).or(f.fixed.key);
+        f.fixed.fill = linear(tweak.fill_colour).or(f.fixed.fill);
+        f.fixed.back = linear(tweak.back_colour).or(f.fixed.back);
+        f
+    });
+    let bounce = options
+        .bounce
+        .as_ref()
+        .unwrap_or_else(|| FisRole::Bounce.builtin());
+    let decision = options
+        .decision
+        .as_ref()
+        .unwrap_or_else(|| FisRole::Decision.builtin());
+    let systems = Systems { bounce, decision };
+    let at = |file: &str| {
+        let file = file.to_string();
+        move |source| Error::Placement { file, source }
+    };
+    let Some(first) = lighting.analyses.first() else {
+        return Err(at(source)(spice::SpiceError::NoAnalysis));
+    };
+    let timed = lighting.analyses.iter().any(|a| a.timing.is_some());
+    let mut fit_warnings = Vec::new();
+    let preview = match &fit {
+        Some(f) => fit_preview(scene, f, &mut fit_warnings)?,
+        None => None,
+    };
+    let (content, mut warnings) = if timed {
+        let mut placed = spice::plan_track(&scene.scene, lighting, systems, options.placement)
+            .map_err(at(source))?;
+        if let (Some(preview), Some(f)) = (&preview, &fit) {
+            let place = |l: &Lighting| {
+                spice::plan_track(&scene.scene, l, systems, options.placement).map(|p| p.track)
+            };
+            // One key alone, as a still: the direction search on each shot's middle key.
+            let planner = spice::Planner::new(&scene.scene, systems, options.placement)
+                .map_err(at(&scene.name))?;
+            let place_key = |a: &crate::protocol::Analysis| planner.rigs(a).map(|p| p.rigs);
+            placed.track = crate::fit::track::fit_track(preview, lighting, &place, &place_key, f)
+                .map_err(|e| fit_error(scene, e))?;
+        }
+        (RigContent::Track(placed.track), placed.warnings)
+    } else {
+        // One planner (grid, FIS) for the placement and every placement the fit tries
+        // (what `spice::plan` does, kept for the fit).
+        let planner = spice::Planner::new(&scene.scene, systems, options.placement)
+            .map_err(at(&scene.name))?;
+        let mut placed = planner.rigs(first).map_err(at(&scene.name))?;
+        let mut remarks = planner.warnings().to_vec();
+        remarks.append(&mut placed.warnings);
+        placed.warnings = remarks;
+        if let (Some(preview), Some(f)) = (&preview, &fit) {
+            let place = |a: &crate::protocol::Analysis| planner.rigs(a).map(|p| p.rigs);
+            let fitted = crate::fit::fit_still(preview, first, &place, f)
+                .map_err(|e| fit_error(scene, e))?;
+            placed.rigs = fitted.rigs;
+            placed.warnings.extend(fitted.warnings);
+        }
+        if lighting.analyses.len() > 1 {
+            placed.warnings.insert(
+                0,
+                format!(
+                    "{source}: {} untimed analyses; rigging the first ({})",
+                    lighting.analyses.len(),
+                    first.source
+                ),
+            );
+        }
+        (RigContent::Alternatives(placed.rigs), placed.warnings)
+    };
+    warnings.append(&mut fit_warnings);
+    let mut document = RigDocument {
+        scene: scene.name.clone(),
+        source: source.to_string(),
+        content,
+    };
+    options.tweaks.apply_to_rig(&mut document);
+    Ok(Lit { document, warnings })
+}
+
+/// Recolour `doc`'s lights with `tweaks`' key, fill and back colours (sRGB in, linear RGB
+/// written), as [`light_scene`] does with [`LightOptions::tweaks`]: for a caller that keeps
+/// one placement and changes only the colours (the studio).
+pub fn recolour_rig(doc: &mut RigDocument, tweaks: &Tweaks) {
+    tweaks.apply_to_rig(doc);
+}
+
+/// One rig of `doc` as a document of its own: alternative `alternative` (0 the best) of a
+/// still's rig, or a track's rig at `time` seconds (its first key when `None`), the lights
+/// interpolated within a shot and switched at cuts as `elum render` does
+/// ([`crate::rig::RigTrack::at`]). An alternative the document lacks is a usage error.
+pub fn rig_moment(doc: &RigDocument, alternative: usize, time: Option<f64>) -> Result<RigDocument> {
+    let rig = match &doc.content {
+        RigContent::Alternatives(rigs) => rigs.get(alternative).cloned().ok_or_else(|| {
+            Error::invalid_option(
+                "alternative",
+                format!(
+                    "{alternative} is not below the rig's {} alternatives",
+                    rigs.len()
+                ),
+            )
+        })?,
+        RigContent::Track(track) => {
+            let t = time.unwrap_or_else(|| track.keys.first().map_or(0.0, |(t, _)| *t));
+            track.at(t).ok_or_else(|| Error::Rig {
+                file: doc.source.clone(),
+                source: rig::RigError::Empty,
+            })?
+        }
+    };
+    Ok(RigDocument {
+        scene: doc.scene.clone(),
+        source: doc.source.clone(),
+        content: RigContent::Alternatives(vec![rig]),
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::{analyse, AnalyseOptions, Reference};
+
+    #[test]
+    fn fis_format_is_detected_from_the_first_meaningful_line() {
+        assert_eq!(
+            FisFormat::detect("% comment\n\n[System]\nName='x'"),
+            FisFormat::Fis
+        );
+        assert_eq!(
+            FisFormat::detect("// c\nFUNCTION_BLOCK x\nEND_FUNCTION_BLOCK"),
+            FisFormat::Fcl
+        );
+        assert_eq!(FisFormat::detect(""), FisFormat::Fcl);
+    }
+
+    #[test]
+    fn builtin_systems_have_their_roles_shape() {
+        for role in [FisRole::Bounce, FisRole::Decision] {
+            let s = role.builtin();
+            assert_eq!(
+                (s.input_names().len(), s.output_names().len()),
+                role.shape()
+            );
+        }
+    }
+
+    #[test]
+    fn a_bad_option_is_a_usage_error_before_any_work() {
+        let mut options = AnalyseOptions::default();
+        options.video.step_ms = Some(-1.0);
+        let e = analyse(&Reference::File("does-not-exist.png".into()), &options).unwrap_err();
+        assert!(e.is_usage(), "{e}");
+        assert!(e.to_string().starts_with("step-ms"), "{e}");
+        let scene = load_scene(None).unwrap();
+        let lighting = Lighting::new(Vec::new());
+        let mut lo = LightOptions::default();
+        lo.placement.range = 0.0;
+        let e = light_scene(&scene, &lighting, "x", &lo).unwrap_err();
+        assert!(e.is_usage(), "{e}");
+        assert!(e.to_string().starts_with("range: "), "{e}");
+    }
+}
