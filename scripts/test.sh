@@ -7,9 +7,12 @@
 # keeps both cores busy across all of them; the second builds the examples (as plain
 # binaries, which `--all-targets` would build a second time as tests) and runs the tests.
 # A check whose external tool is missing fails rather than skips (scripts/setup.sh
-# installs them all).
+# installs them all). The `bench` feature builds the stage internals three benches time;
+# last, the library is built with no optional part at all (stills, light XML, SPICE, rig
+# XML and glTF), as a library user with `default-features = false` builds it.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 ./scripts/setup.sh
-cargo test --tests --benches --no-run --quiet
-cargo test --no-fail-fast
+cargo test --features bench --tests --benches --no-run --quiet
+cargo test --features bench --no-fail-fast
+cargo build --lib --no-default-features --quiet

@@ -4,11 +4,14 @@
 use crate::analysis::AnalysisError;
 use crate::fuzzy::FuzzyError;
 use crate::protocol::ProtocolError;
+#[cfg(feature = "render")]
 use crate::render::RenderError;
 use crate::rig::RigError;
 use crate::scene::SceneError;
 use crate::spice::SpiceError;
+#[cfg(feature = "study")]
 use crate::study::StudyError;
+#[cfg(feature = "video")]
 use crate::video::VideoError;
 
 /// Everything the front door can fail with. The Display is one line, `FILE: cause` (or
@@ -23,6 +26,7 @@ pub enum Error {
         source: AnalysisError,
     },
     /// A clip could not be read, decoded or analysed.
+    #[cfg(feature = "video")]
     #[error("{file}: {source}")]
     Video {
         file: String,
@@ -69,6 +73,7 @@ pub enum Error {
         source: RigError,
     },
     /// A study's ratings are malformed, or cannot be compared.
+    #[cfg(feature = "study")]
     #[error("{file}: {source}")]
     Study {
         file: String,
@@ -79,6 +84,7 @@ pub enum Error {
     #[error("{file}: {cause}")]
     Io { file: String, cause: String },
     /// A scene could not be rendered, or a picture written.
+    #[cfg(feature = "render")]
     #[error("{file}: {source}")]
     Render {
         file: String,
@@ -108,16 +114,19 @@ impl Error {
     pub fn file(&self) -> Option<&str> {
         match self {
             Error::Analysis { file, .. }
-            | Error::Video { file, .. }
             | Error::Lighting { file, .. }
             | Error::Scene { file, .. }
             | Error::Fuzzy { file, .. }
             | Error::WrongSystem { file, .. }
             | Error::Placement { file, .. }
             | Error::Rig { file, .. }
-            | Error::Render { file, .. }
-            | Error::Study { file, .. }
             | Error::Io { file, .. } => Some(file),
+            #[cfg(feature = "video")]
+            Error::Video { file, .. } => Some(file),
+            #[cfg(feature = "render")]
+            Error::Render { file, .. } => Some(file),
+            #[cfg(feature = "study")]
+            Error::Study { file, .. } => Some(file),
             Error::InvalidOption { .. } | Error::Encode { .. } | Error::Draw { .. } => None,
         }
     }

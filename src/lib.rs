@@ -59,50 +59,52 @@ mod front_door;
 
 pub mod analysis;
 pub mod files;
+#[cfg(feature = "render")]
 pub mod fit;
 pub mod fuzzy;
 pub mod geometry;
 pub mod kelvin;
+#[cfg(all(feature = "render", feature = "video"))]
 pub mod movie;
 pub mod progress;
 pub mod protocol;
+#[cfg(feature = "render")]
 pub mod render;
 pub mod rig;
 pub mod scene;
+#[cfg(feature = "serving")]
 pub mod serving;
+#[cfg(feature = "figures")]
 pub mod sheet;
 pub(crate) mod simd;
 pub(crate) use simd::wide_fn;
 pub mod spice;
+#[cfg(feature = "studio")]
 pub mod studio;
+#[cfg(feature = "study")]
 pub mod study;
+#[cfg(feature = "study")]
 pub mod study_server;
 #[cfg(test)]
 mod testing;
 pub mod tweak;
 pub mod units;
+#[cfg(feature = "video")]
 pub mod video;
 pub(crate) mod xmldom;
 
 pub use error::{Error, Result};
-pub use front_door::{
-    analyse, analyse_batch, analyse_with_progress, clip_frame, compare_ratings, contact_sheet,
-    encode_jpeg, encode_png, evaluate_fis, export_study, light_scene, load_fis, load_scene,
-    make_study, open_clip, read_fis, read_lighting, read_lighting_bytes, read_ratings, read_rig,
-    read_subject_mask, recolour_rig, reference_kind, render_movie, render_scene, render_scene_from,
-    rig_moment, rig_report, without_rig, write_figure, write_fis, write_lighting, write_render,
-    write_rig, write_rig_lights, write_scene_alone, AnalyseOptions, Analysed, FigureFormat,
-    FisFormat, FisRole, LightFormat, LightOptions, Lit, LoadedScene, PictureFormat, Progress,
-    Reference, ReferenceKind, RigFormat, StudyRender, StudyRequest,
-};
+pub use front_door::*;
 pub use protocol::Lighting;
 pub use rig::RigDocument;
 pub use scene::Scene;
 pub use tweak::Tweaks;
+#[cfg(feature = "video")]
 pub use video::frames::ClipFrames;
 
 /// Not part of the API: the stage internals that the criterion benches in `benches/` time
 /// one by one. Hidden from the documentation; no stability promise.
+#[cfg(feature = "bench")]
 #[doc(hidden)]
 pub mod __bench {
     pub mod resample {
@@ -129,6 +131,7 @@ pub mod __bench {
     pub mod candidates {
         pub use crate::spice::candidates::{choose, Goal, Reach};
     }
+    #[cfg(feature = "video")]
     pub mod yuv {
         pub use crate::video::yuv::{Chroma, Matrix, Plane, Reducer, YuvImage, YuvToRgb};
     }

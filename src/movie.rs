@@ -9,8 +9,8 @@
 
 use std::path::Path;
 
-use crate::render::{self, Light, LightKind, RenderOptions, RenderScene, ToneMapping};
-use crate::rig::{gltf, Rig, RigTrack};
+use crate::render::{self, RenderOptions, RenderScene, ToneMapping};
+use crate::rig::RigTrack;
 use crate::video::{ClipFrames, MovieWriter, VideoCodec, VideoError};
 
 /// How a movie is made.
@@ -89,48 +89,6 @@ pub fn track_rate(track: &RigTrack) -> Option<f64> {
     } else {
         rate
     })
-}
-
-/// The scene's lights with the rig's lights (matched by name) set to `rig`'s state: the
-/// light glTF of the rig writer would give (position, aim at the target, candela, colour,
-/// cones; no range). Lights of the scene that are not in the rig are kept; rig lights the
-/// scene lacks are added.
-pub fn lights_for(base: &[Light], rig: &Rig) -> Vec<Light> {
-    let mut lights = base.to_vec();
-    for l in &rig.lights {
-        let position = l.position;
-        let d = l.target - position;
-        let direction = if d.length() > 1e-9 {
-            d.normalized()
-        } else {
-            l.rotation.forward()
-        };
-        let kind = match l.kind {
-            crate::scene::LightKind::Directional => LightKind::Directional,
-            crate::scene::LightKind::Point => LightKind::Point,
-            crate::scene::LightKind::Spot => {
-                let (inner, outer) = gltf::cone(l.spot_angle);
-                LightKind::Spot {
-                    inner_cone_angle: inner as f32,
-                    outer_cone_angle: outer as f32,
-                }
-            }
-        };
-        let light = Light {
-            name: l.name.clone(),
-            kind,
-            colour: l.colour.map(|c| c as f32),
-            intensity: gltf::rig_light_intensity(l) as f32,
-            range: None,
-            position: position.to_array().map(|c| c as f32),
-            direction: direction.to_array().map(|c| c as f32),
-        };
-        match lights.iter_mut().find(|x| x.name == l.name) {
-            Some(slot) => *slot = light,
-            None => lights.push(light),
-        }
-    }
-    lights
 }
 
 /// The largest `w' × h'` with the aspect of `(sw, sh)` inside `(w, h)`.
@@ -226,7 +184,7 @@ pub fn render_movie(
     for i in 0..frames {
         let t = i as f64 / fps;
         let rig = track.at(t).ok_or(MovieError::EmptyTrack)?;
-        lit.lights = lights_for(&scene.lights, &rig);
+        lit.lights = render::lights_for(&scene.lights, &rig);
         let frame = render::render_with_camera(&lit, &camera, &options.render)?;
         let picture = frame.to_rgb8(&tone);
         let picture = match (&mut clip, options.beside) {
@@ -256,6 +214,7 @@ pub fn render_movie(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::rig::Rig;
 
     #[test]
     fn letterbox_keeps_the_aspect_and_centres() {

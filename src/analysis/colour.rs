@@ -230,6 +230,8 @@ fn accumulate(pixels: Option<&[f32]>, codes: Option<&[u8]>, opaque: Option<&[boo
 }
 }
 
+// The whole-buffer entry the tests and the benches (`__bench`) call.
+#[cfg_attr(not(any(test, feature = "bench")), allow(dead_code))]
 /// Average colour, chromatic fraction and dominant hues of linear RGB pixels.
 pub fn analyse(rgb: &[f32], opaque: Option<&[bool]>) -> Colour {
     analyse_with_codes(rgb, None, opaque)

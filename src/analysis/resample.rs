@@ -71,6 +71,8 @@ pub(crate) struct FixedTaps {
     weights: Vec<f32>,
 }
 
+// The accessors the video's YUV reducer reads the taps with.
+#[cfg_attr(not(feature = "video"), allow(dead_code))]
 impl FixedTaps {
     /// Taps per output.
     pub(crate) fn taps(&self) -> usize {

@@ -332,7 +332,7 @@ impl Preview {
 
     /// Each light of `rig` rendered alone, in white (linear cd/m²).
     fn basis(&self, rig: &Rig) -> Result<Vec<Basis>, FitError> {
-        let lights = crate::movie::lights_for(&[], rig);
+        let lights = render::lights_for(&[], rig);
         let mut out = Vec::with_capacity(lights.len());
         for (light, rl) in lights.into_iter().zip(&rig.lights) {
             let white = [Light {

@@ -4,6 +4,7 @@
 use crate::analysis::{self, DecodeLimits, Params};
 use crate::error::{Error, Result};
 use crate::protocol::{self, Lighting, Warning};
+#[cfg(feature = "video")]
 use crate::video::{self, MediaKind, VideoError, VideoOptions};
 use rayon::prelude::*;
 use std::path::{Path, PathBuf};
@@ -43,13 +44,22 @@ pub enum ReferenceKind {
 /// What probing a file found, before any decoding.
 enum Probe {
     Still,
+    // Without the `video` feature every file is probed as a still.
+    #[cfg_attr(not(feature = "video"), allow(dead_code))]
     Clip,
     /// Neither the image crate nor FFmpeg recognised it; the still decoder then gives the
     /// precise cause (missing, empty, a directory, ...), or FFmpeg's reason when it only
     /// says "not an image".
+    #[cfg(feature = "video")]
     Unknown(VideoError),
 }
 
+#[cfg(not(feature = "video"))]
+fn probe(_path: &Path) -> Probe {
+    Probe::Still
+}
+
+#[cfg(feature = "video")]
 fn probe(path: &Path) -> Probe {
     if !path.is_file() {
         return Probe::Still;
@@ -83,6 +93,7 @@ pub fn reference_kind(path: &Path) -> Result<ReferenceKind> {
             Ok(_) => Ok(ReferenceKind::Still),
             Err(e) => Err(Error::io(file, &e)),
         },
+        #[cfg(feature = "video")]
         Probe::Unknown(source) => Err(Error::Video { file, source }),
     }
 }
@@ -134,6 +145,7 @@ pub struct AnalyseOptions {
     /// Limits checked from an image's header before anything is allocated.
     pub limits: DecodeLimits,
     /// How clips are sampled, cut and smoothed.
+    #[cfg(feature = "video")]
     pub video: VideoOptions,
     /// Also make the stencil preview of each still ([`Analysed::stencil_preview`]).
     pub stencil_preview: bool,
@@ -145,6 +157,7 @@ impl Default for AnalyseOptions {
             still: Params::default(),
             clip: Params::for_clips(),
             limits: DecodeLimits::default(),
+            #[cfg(feature = "video")]
             video: VideoOptions::default(),
             stencil_preview: false,
         }
@@ -160,11 +173,13 @@ impl AnalyseOptions {
         if self.limits.max_pixels == 0 {
             return Err(Error::invalid_option("max-pixels", "must be at least 1"));
         }
+        #[cfg(feature = "video")]
         self.video.validate().map_err(|e| match e {
             VideoError::InvalidOption { name, message } => Error::invalid_option(name, message),
             VideoError::InvalidParams(e) => param_error(e),
             e => Error::invalid_option("video", e),
-        })
+        })?;
+        Ok(())
     }
 }
 
@@ -197,6 +212,7 @@ pub enum Progress<'a> {
     /// `done` of the batch's `total` stills are analysed.
     Stills { done: usize, total: usize },
     /// Frames of one clip (named as its reference).
+    #[cfg(feature = "video")]
     Clip {
         reference: &'a str,
         progress: video::Progress,
@@ -240,6 +256,7 @@ fn analyse_checked(
         Reference::File(path) => match probe(path) {
             Probe::Clip => analyse_clip(path, options, progress),
             Probe::Still => analyse_still(reference, options),
+            #[cfg(feature = "video")]
             Probe::Unknown(video_error) => match analyse_still(reference, options) {
                 // Not an image: say that it is no video either, with FFmpeg's reason.
                 Err(Error::Analysis {
@@ -332,6 +349,20 @@ fn analyse_still(reference: &Reference, options: &AnalyseOptions) -> Result<Anal
     })
 }
 
+/// Without the `video` feature nothing is probed as a clip; this is never reached.
+#[cfg(not(feature = "video"))]
+fn analyse_clip(
+    path: &Path,
+    _options: &AnalyseOptions,
+    _progress: &(dyn Fn(Progress<'_>) + Sync),
+) -> Result<Analysed> {
+    Err(Error::Io {
+        file: path.display().to_string(),
+        cause: "is a clip, and this build reads stills only (the `video` feature is off)".into(),
+    })
+}
+
+#[cfg(feature = "video")]
 fn analyse_clip(
     path: &Path,
     options: &AnalyseOptions,
@@ -390,6 +421,7 @@ pub fn read_lighting(path: &Path) -> Result<Lighting> {
 }
 
 /// Open a clip to read its frames by time ([`clip_frame`]).
+#[cfg(feature = "video")]
 pub fn open_clip(path: &Path) -> Result<crate::ClipFrames> {
     crate::ClipFrames::open(path).map_err(|source| Error::Video {
         file: path.display().to_string(),
@@ -398,6 +430,7 @@ pub fn open_clip(path: &Path) -> Result<crate::ClipFrames> {
 }
 
 /// The frame `clip` shows at `t` seconds (times must not go backwards between calls).
+#[cfg(feature = "video")]
 pub fn clip_frame(clip: &mut crate::ClipFrames, path: &Path, t: f64) -> Result<image::RgbImage> {
     clip.at(t).cloned().map_err(|source| Error::Video {
         file: path.display().to_string(),

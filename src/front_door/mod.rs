@@ -17,22 +17,31 @@
 mod analyse;
 mod output;
 mod place;
+#[cfg(feature = "study")]
 mod study;
 
 pub use analyse::{
-    analyse, analyse_batch, analyse_with_progress, clip_frame, open_clip, read_lighting,
-    read_lighting_bytes, read_subject_mask, reference_kind, write_lighting, AnalyseOptions,
-    Analysed, LightFormat, Progress, Reference, ReferenceKind,
+    analyse, analyse_batch, analyse_with_progress, read_lighting, read_lighting_bytes,
+    read_subject_mask, reference_kind, write_lighting, AnalyseOptions, Analysed, LightFormat,
+    Progress, Reference, ReferenceKind,
 };
+#[cfg(feature = "video")]
+pub use analyse::{clip_frame, open_clip};
+#[cfg(feature = "figures")]
+pub use output::contact_sheet;
+#[cfg(all(feature = "render", feature = "video"))]
+pub use output::render_movie;
 pub use output::{
-    contact_sheet, encode_jpeg, encode_png, read_rig, render_movie, render_scene,
-    render_scene_from, rig_report, write_render, write_rig, write_rig_lights, write_scene_alone,
-    PictureFormat, RigFormat,
+    encode_jpeg, encode_png, read_rig, rig_report, write_rig, write_rig_lights, write_scene_alone,
+    RigFormat,
 };
+#[cfg(feature = "render")]
+pub use output::{render_scene, render_scene_from, write_render, PictureFormat};
 pub use place::{
     evaluate_fis, light_scene, load_fis, load_scene, read_fis, recolour_rig, rig_moment,
     without_rig, write_fis, FisFormat, FisRole, LightOptions, Lit, LoadedScene,
 };
+#[cfg(feature = "study")]
 pub use study::{
     compare_ratings, export_study, make_study, read_ratings, write_figure, FigureFormat,
     StudyRender, StudyRequest,

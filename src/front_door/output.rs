@@ -3,9 +3,12 @@
 
 use super::place::LoadedScene;
 use crate::error::{Error, Result};
+#[cfg(feature = "render")]
 use crate::render;
 use crate::rig::{self, RigContent, RigDocument};
+#[cfg(feature = "figures")]
 use crate::study;
+#[cfg(all(feature = "render", feature = "video"))]
 use crate::video::VideoError;
 use std::path::Path;
 
@@ -114,6 +117,7 @@ pub fn read_rig(path: &Path) -> Result<RigDocument> {
     rig::xml::read(text).map_err(|source| Error::Rig { file: name, source })
 }
 
+#[cfg(feature = "render")]
 /// The picture formats [`write_render`] writes.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum PictureFormat {
@@ -123,6 +127,7 @@ pub enum PictureFormat {
     Exr,
 }
 
+#[cfg(feature = "render")]
 impl PictureFormat {
     /// The format a path's extension names (`.png`, `.exr`, case-insensitive).
     pub fn from_path(path: &Path) -> Result<PictureFormat> {
@@ -144,6 +149,7 @@ impl PictureFormat {
     }
 }
 
+#[cfg(feature = "render")]
 /// Render `scene` (issue 12's renderer, `docs/render.md`): lit by `rig` when given (in the
 /// user's own glTF, beside its own lights, as `elum rig` writes it; the best alternative or
 /// a track's first key), else by the scene's own lights.
@@ -155,6 +161,7 @@ pub fn render_scene(
     render_scene_from(scene, rig, None, options)
 }
 
+#[cfg(feature = "render")]
 /// [`render_scene`] through `camera` when given, in place of the camera `options` name or
 /// the scene's own (the studio's snapshot of the page's view). The camera is in the
 /// scene's frame (metres, glTF's right-handed Y up), e.g. [`render::Camera::look_at`]
@@ -193,6 +200,7 @@ pub fn render_scene_from(
     })
 }
 
+#[cfg(feature = "render")]
 /// The render scene of `scene` lit by `rig` (as [`render_scene`] renders it).
 pub(super) fn prepare_render_scene(
     scene: &LoadedScene,
@@ -225,6 +233,7 @@ pub(super) fn prepare_render_scene(
     .map_err(failed)
 }
 
+#[cfg(all(feature = "render", feature = "video"))]
 /// Render a movie of `rig`'s light track on `scene` to `output` (`.mp4`, `.mkv`, ...;
 /// `docs/render.md`, "Movies"): one frame per output frame, the lights interpolated within
 /// shots and switched at cuts ([`crate::rig::RigTrack::at`]). `reference` is the clip the
@@ -281,6 +290,7 @@ pub fn render_movie(
     )
 }
 
+#[cfg(feature = "render")]
 /// A rendered frame as the bytes of a picture file; PNG is exposed by `exposure_ev` (0 =
 /// Blender's exposure 0 for the same glTF) and tone-mapped with the ACES fit.
 pub fn write_render(
@@ -340,6 +350,7 @@ pub fn rig_report(doc: &RigDocument) -> String {
     rig::report::table16(doc)
 }
 
+#[cfg(feature = "figures")]
 /// The contact sheet of a render as PNG bytes (`docs/render.md`, "The contact sheet"):
 /// the reference, the render and the stencil preview side by side, annotated with the
 /// analysis and the rig. Needs DejaVu Sans (Debian's `fonts-dejavu-core`).

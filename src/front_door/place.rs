@@ -1,6 +1,7 @@
 //! Scenes, the fuzzy systems, and the placement: SPICE's rig with its fit to the reference,
 //! the designer's tweaks, one moment of a rig.
 
+#[cfg(feature = "render")]
 use super::output;
 use crate::error::{Error, Result};
 use crate::fuzzy::{self, System};
@@ -289,7 +290,8 @@ pub struct LightOptions {
     pub decision: Option<System>,
     /// The fit to the reference after the placement ([`crate::fit`]; on by default);
     /// `None`: the paper's placement alone (`--no-fit`). The colours [`Self::tweaks`] sets
-    /// are added to its fixed colours.
+    /// are added to its fixed colours. (With the `render` feature.)
+    #[cfg(feature = "render")]
     pub fit: Option<crate::fit::FitOptions>,
     /// The designer's tweaks ([`crate::tweak`]): the setup, the key/fill ratio, θ and β
     /// change what the placement and the fit aim at; the colours recolour the rig's lights.
@@ -297,18 +299,36 @@ pub struct LightOptions {
     pub tweaks: Tweaks,
 }
 
+// Derivable only without the `render` feature, whose fit is on by default.
+#[allow(clippy::derivable_impls)]
 impl Default for LightOptions {
     fn default() -> Self {
         LightOptions {
             placement: spice::Options::default(),
             bounce: None,
             decision: None,
+            #[cfg(feature = "render")]
             fit: Some(crate::fit::FitOptions::default()),
             tweaks: Tweaks::default(),
         }
     }
 }
 
+/// The fit's options with the colours the tweaks fix: the fit keeps them and fits the
+/// levels. `None` when the fit is off.
+#[cfg(feature = "render")]
+fn fit_options(options: &LightOptions) -> Option<crate::fit::FitOptions> {
+    options.fit.clone().map(|mut f| {
+        let tweak = &options.tweaks;
+        let linear = |c: Option<[u8; 3]>| c.map(crate::tweak::srgb_to_linear);
+        f.fixed.key = linear(tweak.key_colour).or(f.fixed.key);
+        f.fixed.fill = linear(tweak.fill_colour).or(f.fixed.fill);
+        f.fixed.back = linear(tweak.back_colour).or(f.fixed.back);
+        f
+    })
+}
+
+#[cfg(feature = "render")]
 /// The fit's previews of `scene` (its own lights, no rig), read on its main character;
 /// `None` (with a remark) when the character is not in the camera's view.
 fn fit_preview(
@@ -347,6 +367,7 @@ fn fit_preview(
     Ok(preview)
 }
 
+#[cfg(feature = "render")]
 fn fit_error(scene: &LoadedScene, e: crate::fit::FitError) -> Error {
     match e {
         crate::fit::FitError::Render(source) => Error::Render {
@@ -401,15 +422,6 @@ pub fn light_scene(
         .apply_to_lighting(lighting)
         .map_err(|e| Error::invalid_option(e.field.replace('_', "-"), e.message))?;
     let lighting = &tweaked;
-    // The colours a tweak fixes are the fit's too: it keeps them and fits the levels.
-    let fit = options.fit.clone().map(|mut f| {
-        let tweak = &options.tweaks;
-        let linear = |c: Option<[u8; 3]>| c.map(crate::tweak::srgb_to_linear);
-        f.fixed.key = linear(tweak.key_colour).or(f.fixed.key);
-        f.fixed.fill = linear(tweak.fill_colour).or(f.fixed.fill);
-        f.fixed.back = linear(tweak.back_colour).or(f.fixed.back);
-        f
-    });
     let bounce = options
         .bounce
         .as_ref()
@@ -427,15 +439,19 @@ pub fn light_scene(
         return Err(at(source)(spice::SpiceError::NoAnalysis));
     };
     let timed = lighting.analyses.iter().any(|a| a.timing.is_some());
+    #[cfg_attr(not(feature = "render"), allow(unused_mut))]
     let mut fit_warnings = Vec::new();
-    let preview = match &fit {
-        Some(f) => fit_preview(scene, f, &mut fit_warnings)?,
+    #[cfg(feature = "render")]
+    let fitting = match fit_options(options) {
+        Some(f) => fit_preview(scene, &f, &mut fit_warnings)?.map(|p| (p, f)),
         None => None,
     };
     let (content, mut warnings) = if timed {
+        #[cfg_attr(not(feature = "render"), allow(unused_mut))]
         let mut placed = spice::plan_track(&scene.scene, lighting, systems, options.placement)
             .map_err(at(source))?;
-        if let (Some(preview), Some(f)) = (&preview, &fit) {
+        #[cfg(feature = "render")]
+        if let Some((preview, f)) = &fitting {
             let place = |l: &Lighting| {
                 spice::plan_track(&scene.scene, l, systems, options.placement).map(|p| p.track)
             };
@@ -456,7 +472,8 @@ pub fn light_scene(
         let mut remarks = planner.warnings().to_vec();
         remarks.append(&mut placed.warnings);
         placed.warnings = remarks;
-        if let (Some(preview), Some(f)) = (&preview, &fit) {
+        #[cfg(feature = "render")]
+        if let Some((preview, f)) = &fitting {
             let place = |a: &crate::protocol::Analysis| planner.rigs(a).map(|p| p.rigs);
             let fitted = crate::fit::fit_still(preview, first, &place, f)
                 .map_err(|e| fit_error(scene, e))?;

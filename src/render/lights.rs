@@ -16,6 +16,8 @@
 //! A light shines down its node's local −Z; node scale does not change it.
 
 use super::math::V3;
+use crate::rig::{gltf, Rig};
+use crate::scene::LightKind as SceneLightKind;
 
 /// The type of a punctual light and, for spots, its cone angles (radians from the axis).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -156,6 +158,48 @@ impl PreparedLight {
             irradiance: self.power * att,
         })
     }
+}
+
+/// The scene's lights with the rig's lights (matched by name) set to `rig`'s state: the
+/// light glTF of the rig writer would give (position, aim at the target, candela, colour,
+/// cones; no range). Lights of the scene that are not in the rig are kept; rig lights the
+/// scene lacks are added.
+pub fn lights_for(base: &[Light], rig: &Rig) -> Vec<Light> {
+    let mut lights = base.to_vec();
+    for l in &rig.lights {
+        let position = l.position;
+        let d = l.target - position;
+        let direction = if d.length() > 1e-9 {
+            d.normalized()
+        } else {
+            l.rotation.forward()
+        };
+        let kind = match l.kind {
+            SceneLightKind::Directional => LightKind::Directional,
+            SceneLightKind::Point => LightKind::Point,
+            SceneLightKind::Spot => {
+                let (inner, outer) = gltf::cone(l.spot_angle);
+                LightKind::Spot {
+                    inner_cone_angle: inner as f32,
+                    outer_cone_angle: outer as f32,
+                }
+            }
+        };
+        let light = Light {
+            name: l.name.clone(),
+            kind,
+            colour: l.colour.map(|c| c as f32),
+            intensity: gltf::rig_light_intensity(l) as f32,
+            range: None,
+            position: position.to_array().map(|c| c as f32),
+            direction: direction.to_array().map(|c| c as f32),
+        };
+        match lights.iter_mut().find(|x| x.name == l.name) {
+            Some(slot) => *slot = light,
+            None => lights.push(light),
+        }
+    }
+    lights
 }
 
 #[cfg(test)]

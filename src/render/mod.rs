@@ -33,7 +33,7 @@ mod shade;
 mod trace;
 
 pub use camera::{Camera, Projection};
-pub use lights::{distance_attenuation, spot_attenuation, Light, LightKind};
+pub use lights::{distance_attenuation, lights_for, spot_attenuation, Light, LightKind};
 pub use output::{srgb_oetf, Frame, ToneCurve, ToneMapping, LUMENS_PER_WATT, MIDDLE_GREY};
 pub use scene::{Material, RenderScene, SceneBuilder, Texture, Wrap, DEGENERATE_RATIO};
 pub use shade::MIN_ROUGHNESS;

@@ -277,6 +277,8 @@ pub fn merge(best: &[Vec3], valid: &[Vec3]) -> Option<Vec3> {
 /// Up to `n` distinct choices for one light, best first. Each is the merge of the best
 /// remaining points; points within one grid step of an earlier choice are excluded, so the
 /// choices differ by at least a grid step. `taken` positions (other lights) are excluded too.
+// The tests and the benches (`__bench`) call it; the planner uses [`Reach::choose`].
+#[cfg_attr(not(any(test, feature = "bench")), allow(dead_code))]
 pub fn choose(goal: &Goal, grid: &Grid, n: usize, taken: &[Vec3]) -> Vec<Choice> {
     Reach::new(goal.target, goal.range, grid, taken).choose(goal.direction, n)
 }
