@@ -58,6 +58,7 @@ mod error;
 mod front_door;
 
 pub mod analysis;
+pub mod colour;
 pub mod files;
 pub mod fit;
 pub mod fuzzy;

@@ -72,7 +72,7 @@ mod tests {
     //! The AVX2 and baseline copies of every hot loop give identical results. (On a machine
     //! without AVX2 both runs take the baseline copy and the comparison is trivially true.)
 
-    use crate::analysis::{blur, colour, direction, luminance, resample, srgb};
+    use crate::analysis::{blur, colour, direction, luminance, resample};
     use crate::video::yuv;
 
     fn noise(n: usize, seed: u64) -> Vec<f32> {
@@ -106,7 +106,10 @@ mod tests {
             .iter()
             .map(|&v| (v * 255.0) as u8)
             .collect();
-        let coded: Vec<f32> = codes.iter().map(|&c| srgb::srgb8_to_linear(c)).collect();
+        let coded: Vec<f32> = codes
+            .iter()
+            .map(|&c| crate::colour::srgb8_to_linear(c))
+            .collect();
         // A 4:2:0 frame of noise (odd sizes: chroma rounds up), reduced by 4.2 and 3.9.
         let (fw, fh) = (941usize, 487usize);
         let (cw, ch) = (fw.div_ceil(2), fh.div_ceil(2));

@@ -227,29 +227,11 @@ pub fn beta_of_off_axis(off_axis: f64) -> f64 {
     }
 }
 
-pub fn srgb_to_linear(c: [u8; 3]) -> [f64; 3] {
-    c.map(|v| {
-        let s = f64::from(v) / 255.0;
-        if s <= 0.04045 {
-            s / 12.92
-        } else {
-            ((s + 0.055) / 1.055).powf(2.4)
-        }
-    })
-}
+/// An 8-bit sRGB colour as the linear RGB a rig's light carries ([`crate::colour`]).
+pub use crate::colour::rgb8_to_linear as srgb_to_linear;
 
-/// A linear RGB colour as 8-bit sRGB (rounded; values outside [0, 1] clamped).
-pub fn linear_to_srgb(c: [f64; 3]) -> [u8; 3] {
-    c.map(|v| {
-        let v = v.clamp(0.0, 1.0);
-        let s = if v <= 0.0031308 {
-            v * 12.92
-        } else {
-            1.055 * v.powf(1.0 / 2.4) - 0.055
-        };
-        (s * 255.0).round() as u8
-    })
-}
+/// A linear RGB colour as 8-bit sRGB ([`crate::colour`]).
+pub use crate::colour::linear_to_rgb8 as linear_to_srgb;
 
 /// A colour written `#rrggbb` (hex digits in either case), as 8-bit sRGB.
 pub fn parse_colour(text: &str) -> Option<[u8; 3]> {
@@ -262,7 +244,7 @@ mod hex_colour {
 
     pub fn serialize<S: Serializer>(c: &Option<[u8; 3]>, s: S) -> Result<S::Ok, S::Error> {
         match c {
-            Some([r, g, b]) => s.serialize_str(&format!("#{r:02x}{g:02x}{b:02x}")),
+            Some(c) => s.serialize_str(&crate::colour::format_hex(*c)),
             None => s.serialize_none(),
         }
     }
@@ -276,13 +258,10 @@ mod hex_colour {
         })
     }
 
+    /// `#rrggbb`; unlike the light documents, the `#` is required.
     pub fn parse(text: &str) -> Option<[u8; 3]> {
-        let hex = text.strip_prefix('#')?;
-        if hex.len() != 6 || !hex.bytes().all(|b| b.is_ascii_hexdigit()) {
-            return None;
-        }
-        let at = |i: usize| u8::from_str_radix(&hex[i..i + 2], 16).ok();
-        Some([at(0)?, at(2)?, at(4)?])
+        text.strip_prefix('#')
+            .and_then(crate::colour::parse_hex_digits)
     }
 }
 

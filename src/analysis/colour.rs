@@ -15,7 +15,8 @@ use rayon::prelude::*;
 use super::hues::{self, HUE_BINS};
 #[cfg(test)]
 use super::srgb::linear_to_srgb_fast;
-use super::srgb::{encode_lut, encode_with, linear_to_srgb8, srgb8_lut, EncodeLut};
+use super::srgb::{encode_lut, encode_with, srgb8_lut, EncodeLut};
+use crate::colour::linear_to_srgb8;
 use crate::protocol::Colour;
 
 /// Saturation cut-off: S must exceed it for a pixel to count as chromatic.
@@ -297,7 +298,7 @@ fn summarise(n: usize, chunk: impl Fn(std::ops::Range<usize>) -> Acc + Sync) -> 
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::analysis::srgb::srgb8_to_linear;
+    use crate::colour::srgb8_to_linear;
 
     fn lin(c: [u8; 3]) -> [f32; 3] {
         [

@@ -20,8 +20,9 @@ use std::path::Path;
 use image::{DynamicImage, ImageDecoder, ImageError, ImageFormat, ImageReader, Limits};
 use rayon::prelude::*;
 
-use super::srgb::{self, srgb16_lut, srgb8_lut};
+use super::srgb::{srgb16_lut, srgb8_lut};
 use super::AnalysisError;
+use crate::colour;
 
 /// Decoding limits.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -59,7 +60,7 @@ pub struct Decoded {
 /// Pixel storage of a [`Decoded`] still.
 #[derive(Debug, Clone, PartialEq)]
 pub enum Pixels {
-    /// 8-bit sRGB code values (exact; linear light is `srgb::srgb8_to_linear(code)`).
+    /// 8-bit sRGB code values (exact; linear light is `colour::srgb8_to_linear(code)`).
     Srgb8(Vec<u8>),
     /// Linear-light `f32`.
     Linear(Vec<f32>),
@@ -100,7 +101,7 @@ impl Pixels {
     pub fn srgb8(&self, i: usize) -> u8 {
         match self {
             Pixels::Srgb8(v) => v[i],
-            Pixels::Linear(v) => srgb::linear_to_srgb8(v[i]),
+            Pixels::Linear(v) => colour::linear_to_srgb8(v[i]),
         }
     }
 
@@ -607,7 +608,7 @@ pub fn from_dynamic(image: DynamicImage) -> Result<Decoded, AnalysisError> {
                 4,
                 false,
                 true,
-                |v: f32| srgb::srgb_to_linear(v.clamp(0.0, 1.0)),
+                |v: f32| colour::srgb_to_linear(v.clamp(0.0, 1.0)),
                 af,
             );
             (Pixels::Linear(r), t, false)
@@ -648,7 +649,7 @@ mod tests {
         genuine.get_pixel_mut(2, 1).0[1] = 1000;
         let d = from_dynamic(DynamicImage::ImageRgb16(genuine)).expect("decodes");
         assert!(matches!(d.pixels, Pixels::Linear(_)));
-        assert!((d.pixels.linear(3 * (5 + 2) + 1) - srgb::srgb16_to_linear(1000)).abs() < 1e-7);
+        assert!((d.pixels.linear(3 * (5 + 2) + 1) - colour::srgb16_to_linear(1000)).abs() < 1e-7);
     }
 
     #[test]

@@ -114,7 +114,7 @@ fn quantise_run(y: &[f32], y8: &mut [u8]) -> () {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::analysis::srgb::srgb8_to_linear;
+    use crate::colour::srgb8_to_linear;
 
     #[test]
     fn y_of_codes_is_y_of_their_linear_light() {

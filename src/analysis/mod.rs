@@ -55,9 +55,9 @@ use crate::protocol::{
 };
 pub use subject::{SubjectError, SubjectSpec};
 
+pub use crate::colour::srgb8_to_linear;
 pub use decode::{decode_bytes, decode_file, from_rgb8, DecodeLimits, Decoded, Pixels};
 pub use direction::DirectionDetails;
-pub use srgb::srgb8_to_linear;
 pub use stencil::{stencil_preview, write_stencil_preview, Stencil};
 
 /// The bundled reference still (made by `generators/make_default_still.rs`, see

@@ -54,7 +54,7 @@ pub mod hex_option {
 
     pub fn serialize<S: Serializer>(v: &Option<[u8; 3]>, s: S) -> Result<S::Ok, S::Error> {
         match v {
-            Some(c) => s.serialize_str(&crate::protocol::xml::hex_colour(*c)),
+            Some(c) => s.serialize_str(&crate::colour::format_hex(*c)),
             None => s.serialize_none(),
         }
     }
@@ -63,7 +63,7 @@ pub mod hex_option {
         let v: Option<String> = Option::deserialize(d)?;
         match v {
             None => Ok(None),
-            Some(s) => crate::protocol::xml::parse_hex_colour(&s)
+            Some(s) => crate::colour::parse_hex(&s)
                 .map(Some)
                 .ok_or_else(|| serde::de::Error::custom(format!("'{s}' is not #rrggbb"))),
         }

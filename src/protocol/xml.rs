@@ -15,7 +15,6 @@ use crate::xmldom::{self, Element};
 use quick_xml::events::{BytesDecl, BytesStart, Event};
 use quick_xml::Writer;
 use std::collections::HashMap;
-use std::fmt::Write as _;
 
 /// Format a number for the document: at most six decimals, trailing zeros removed, never
 /// `-0`.
@@ -33,26 +32,6 @@ pub fn num(v: f64) -> String {
         s = "0".into();
     }
     s
-}
-
-/// `#rrggbb` for an 8-bit sRGB colour.
-pub fn hex_colour(c: [u8; 3]) -> String {
-    let mut s = String::with_capacity(7);
-    s.push('#');
-    for b in c {
-        let _ = write!(s, "{b:02x}");
-    }
-    s
-}
-
-/// Parse `#rrggbb` (or `rrggbb`).
-pub fn parse_hex_colour(s: &str) -> Option<[u8; 3]> {
-    let h = s.strip_prefix('#').unwrap_or(s);
-    if h.len() != 6 || !h.is_ascii() {
-        return None;
-    }
-    let byte = |i: usize| u8::from_str_radix(&h[i..i + 2], 16).ok();
-    Some([byte(0)?, byte(2)?, byte(4)?])
 }
 
 /// Write a light document as XML.
@@ -187,7 +166,7 @@ fn write_analysis(w: &mut W, a: &Analysis) -> std::io::Result<()> {
     let avg = a
         .colour
         .average
-        .map(hex_colour)
+        .map(crate::colour::format_hex)
         .unwrap_or_else(|| "none".into());
     c.push_attribute(("average", avg.as_str()));
     c.push_attribute(("chromatic", num(a.colour.chromatic).as_str()));
@@ -642,7 +621,7 @@ fn colour(c: &Element) -> Result<Colour, ProtocolError> {
         if avg == "none" {
             None
         } else {
-            Some(parse_hex_colour(avg).ok_or_else(|| {
+            Some(crate::colour::parse_hex(avg).ok_or_else(|| {
                 invalid(c, format!("average colour '{avg}' is not #rrggbb or none"))
             })?)
         };
@@ -953,8 +932,8 @@ mod tests {
         assert_eq!(num(2.0), "2");
         assert_eq!(num(-0.0000001), "0");
         assert_eq!(num(0.1 + 0.2), "0.3");
-        assert_eq!(hex_colour([255, 0, 16]), "#ff0010");
-        assert_eq!(parse_hex_colour("#FF0010"), Some([255, 0, 16]));
-        assert_eq!(parse_hex_colour("#FF001"), None);
+        assert_eq!(crate::colour::format_hex([255, 0, 16]), "#ff0010");
+        assert_eq!(crate::colour::parse_hex("#FF0010"), Some([255, 0, 16]));
+        assert_eq!(crate::colour::parse_hex("#FF001"), None);
     }
 }

@@ -32,9 +32,10 @@ mod scene;
 mod shade;
 mod trace;
 
+pub use crate::colour::srgb_oetf;
 pub use camera::{Camera, Projection};
 pub use lights::{distance_attenuation, spot_attenuation, Light, LightKind};
-pub use output::{srgb_oetf, Frame, ToneCurve, ToneMapping, LUMENS_PER_WATT, MIDDLE_GREY};
+pub use output::{Frame, ToneCurve, ToneMapping, LUMENS_PER_WATT, MIDDLE_GREY};
 pub use scene::{Material, RenderScene, SceneBuilder, Texture, Wrap, DEGENERATE_RATIO};
 pub use shade::MIN_ROUGHNESS;
 pub use trace::{ADAPTIVE_CONTRAST, INDIRECT_RAYS, SHADOW_OFFSET, SOFT_SHADOW_RAYS};

@@ -13,6 +13,7 @@
 //!   tone-mapped. Blender's EXR of the same glTF is this divided by 683.
 
 use super::RenderError;
+use crate::colour::srgb_oetf;
 use std::path::Path;
 
 /// Luminous efficacy used to turn photometric values into Blender's radiometric scene
@@ -73,16 +74,6 @@ impl ToneMapping {
     /// One channel, framebuffer value to display-encoded [0, 1].
     pub fn encode(&self, value: f32) -> f32 {
         srgb_oetf(self.curve.apply(value * self.scale()))
-    }
-}
-
-/// The sRGB transfer function (linear [0, 1] to encoded).
-pub fn srgb_oetf(c: f32) -> f32 {
-    let c = c.clamp(0.0, 1.0);
-    if c <= 0.003_130_8 {
-        12.92 * c
-    } else {
-        1.055 * c.powf(1.0 / 2.4) - 0.055
     }
 }
 

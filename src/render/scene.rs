@@ -593,14 +593,6 @@ fn image_bytes(
     }
 }
 
-fn srgb_to_linear(c: f32) -> f32 {
-    if c <= 0.040_45 {
-        c / 12.92
-    } else {
-        ((c + 0.055) / 1.055).powf(2.4)
-    }
-}
-
 fn wrap_mode(m: gltf::texture::WrappingMode) -> Wrap {
     match m {
         gltf::texture::WrappingMode::ClampToEdge => Wrap::Clamp,
@@ -634,7 +626,9 @@ impl Loader<'_> {
         let (w, h) = rgb.dimensions();
         let texels = rgb
             .pixels()
-            .map(|p| p.0.map(|c| srgb_to_linear(c.clamp(0.0, 1.0))))
+            .map(|p| {
+                p.0.map(|c| crate::colour::srgb_to_linear(c.clamp(0.0, 1.0)))
+            })
             .collect();
         let sampler = tex.sampler();
         let t = self.b.texture(Texture {

@@ -24,7 +24,7 @@
 //!   before the cut and the incoming state starts at the cut, so nothing blends across it.
 
 use super::{Rig, RigContent, RigDocument, RigError, RigLight};
-use crate::analysis::srgb::srgb_to_linear_f64;
+use crate::colour::srgb_to_linear_f64;
 use crate::geometry::{Quat, Vec3};
 use crate::scene::gltf::unity_to_gltf_intensity;
 use crate::scene::{LightKind, Scene, SceneLight, Surface};

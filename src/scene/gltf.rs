@@ -147,7 +147,7 @@ fn surface_from_material(mesh: &gltf::Mesh) -> Option<Surface> {
     }
     let [r, g, b, _] = pbr.base_color_factor();
     let y = 0.2126 * f64::from(r) + 0.7152 * f64::from(g) + 0.0722 * f64::from(b);
-    let encoded = crate::analysis::srgb::linear_to_srgb_f64(y);
+    let encoded = crate::colour::linear_to_srgb_f64(y);
     let smoothness = (1.0 - f64::from(pbr.roughness_factor())).clamp(0.0, 1.0) * 100.0;
     let metallic = f64::from(pbr.metallic_factor()).clamp(0.0, 1.0);
     Some(Surface {

@@ -95,35 +95,16 @@ fn surface(el: &Element) -> Result<Surface, SceneError> {
     })
 }
 
-/// sRGB transfer function, encoded 0-1 to linear 0-1.
-pub(crate) fn srgb_to_linear(c: f64) -> f64 {
-    if c <= 0.04045 {
-        c / 12.92
-    } else {
-        ((c + 0.055) / 1.055).powf(2.4)
-    }
-}
-
 fn colour(el: &Element) -> Result<[f64; 3], SceneError> {
     check_attrs(el, &["r", "g", "b", "hex"])?;
     if let Some(hex) = el.attr("hex") {
         if el.attr("r").is_some() || el.attr("g").is_some() || el.attr("b").is_some() {
             return Err(err(el.line(), "<Colour> has both hex and r/g/b"));
         }
-        let h = hex.trim().trim_start_matches('#');
-        let bad = || err(el.line(), format!("<Colour hex=\"{hex}\"> is not #RRGGBB"));
-        if h.len() != 6 || !h.is_ascii() {
-            return Err(bad());
-        }
-        let mut out = [0.0; 3];
-        for (i, o) in out.iter_mut().enumerate() {
-            let byte = h
-                .get(2 * i..2 * i + 2)
-                .and_then(|s| u8::from_str_radix(s, 16).ok())
-                .ok_or_else(bad)?;
-            *o = srgb_to_linear(f64::from(byte) / 255.0);
-        }
-        return Ok(out);
+        let digits = hex.trim().trim_start_matches('#');
+        return crate::colour::parse_hex_digits(digits)
+            .map(crate::colour::rgb8_to_linear)
+            .ok_or_else(|| err(el.line(), format!("<Colour hex=\"{hex}\"> is not #RRGGBB")));
     }
     Ok([required(el, "r")?, required(el, "g")?, required(el, "b")?])
 }

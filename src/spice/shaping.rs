@@ -274,7 +274,7 @@ impl Palette {
     pub fn from_analysis(colour: &Colour) -> Palette {
         let key = colour
             .average
-            .map(srgb8_to_linear)
+            .map(crate::colour::rgb8_to_linear)
             .map(normalise)
             .unwrap_or([1.0; 3]);
         let fill = colour
@@ -289,11 +289,6 @@ impl Palette {
             .unwrap_or(key);
         Palette { key, fill, back }
     }
-}
-
-/// 8-bit sRGB (gamma-encoded) to linear RGB in [0, 1] (the sRGB transfer function).
-pub fn srgb8_to_linear(rgb: [u8; 3]) -> [f64; 3] {
-    rgb.map(|c| crate::analysis::srgb::srgb_to_linear_f64(f64::from(c) / 255.0))
 }
 
 /// Scale so the brightest channel is 1 (black becomes white: a light's brightness is its
@@ -312,9 +307,7 @@ pub fn normalise(c: [f64; 3]) -> [f64; 3] {
 pub fn hue_light(hue: f64, saturation: f64) -> [f64; 3] {
     let hsv: Hsv<palette::encoding::Srgb, f64> = Hsv::new(hue, saturation.clamp(0.0, 1.0), 1.0);
     let encoded: Srgb<f64> = Srgb::from_color(hsv);
-    normalise(
-        [encoded.red, encoded.green, encoded.blue].map(crate::analysis::srgb::srgb_to_linear_f64),
-    )
+    normalise([encoded.red, encoded.green, encoded.blue].map(crate::colour::srgb_to_linear_f64))
 }
 
 #[cfg(test)]
@@ -426,12 +419,12 @@ mod tests {
     #[test]
     fn srgb_to_linear_is_the_transfer_function() {
         // Asymmetric: each channel differs. 0.5 encoded → 0.21404; 10/255 is in the linear toe.
-        let c = srgb8_to_linear([255, 128, 10]);
+        let c = crate::colour::rgb8_to_linear([255, 128, 10]);
         assert!((c[0] - 1.0).abs() < 1e-9);
         let expect_g = ((128.0 / 255.0 + 0.055) / 1.055f64).powf(2.4);
         assert!((c[1] - expect_g).abs() < 1e-6, "{}", c[1]);
         assert!((c[2] - 10.0 / 255.0 / 12.92).abs() < 1e-6, "{}", c[2]);
-        assert_eq!(srgb8_to_linear([0, 0, 0]), [0.0, 0.0, 0.0]);
+        assert_eq!(crate::colour::rgb8_to_linear([0, 0, 0]), [0.0, 0.0, 0.0]);
     }
 
     #[test]

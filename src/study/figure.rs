@@ -273,10 +273,6 @@ pub fn p_text(p: f64) -> String {
     }
 }
 
-fn hex(c: [u8; 3]) -> String {
-    format!("#{:02x}{:02x}{:02x}", c[0], c[1], c[2])
-}
-
 fn escape(s: &str) -> String {
     s.replace('&', "&amp;")
         .replace('<', "&lt;")
@@ -304,12 +300,15 @@ pub fn to_svg(figure: &Figure) -> String {
                 stroke,
             } => {
                 let stroke = stroke.map_or(String::new(), |s| {
-                    format!(r#" stroke="{}" stroke-width="1""#, hex(s))
+                    format!(
+                        r#" stroke="{}" stroke-width="1""#,
+                        crate::colour::format_hex(s)
+                    )
                 });
                 let _ = writeln!(
                     out,
                     r#"  <rect x="{x}" y="{y}" width="{w}" height="{h}" fill="{}"{stroke}/>"#,
-                    hex(*fill)
+                    crate::colour::format_hex(*fill)
                 );
             }
             Item::Text {
@@ -330,7 +329,7 @@ pub fn to_svg(figure: &Figure) -> String {
                 let _ = writeln!(
                     out,
                     r#"  <text x="{x}" y="{y}" font-size="{size}" text-anchor="{anchor}" fill="{}"{weight}>{}</text>"#,
-                    hex(*colour),
+                    crate::colour::format_hex(*colour),
                     escape(text)
                 );
             }
