@@ -61,6 +61,7 @@ pub mod analysis;
 pub mod colour;
 pub mod files;
 pub mod fit;
+pub mod fonts;
 pub mod fuzzy;
 pub mod geometry;
 pub mod kelvin;

@@ -3,10 +3,12 @@
 //! where U falls in [0, n1·n2/2] (a full bar: the two groups were rated alike).
 //!
 //! One layout ([`Figure`]: rectangles and text in pixels) is written as SVG by hand and
-//! drawn to PNG with `imageproc` and a real font (DejaVu Sans, Debian's
-//! `fonts-dejavu-core`), so the two files show the same picture.
+//! drawn to PNG with `imageproc` and a real font (DejaVu Sans, [`crate::fonts`]), so the two
+//! files show the same picture.
 
 use super::Comparison;
+/// The fonts [`to_image`] draws with (moved to [`crate::fonts`]; this name stays for callers).
+pub use crate::fonts::Fonts;
 use std::fmt::Write as _;
 
 /// Where a text's x coordinate is.
@@ -339,53 +341,6 @@ pub fn to_svg(figure: &Figure) -> String {
     out
 }
 
-/// Where the PNG writer looks for DejaVu Sans (Debian's `fonts-dejavu-core`).
-pub const FONT_PATHS: [(&str, &str); 2] = [
-    (
-        "/usr/share/fonts/truetype/dejavu/DejaVuSans.ttf",
-        "/usr/share/fonts/truetype/dejavu/DejaVuSans-Bold.ttf",
-    ),
-    (
-        "/usr/share/fonts/dejavu/DejaVuSans.ttf",
-        "/usr/share/fonts/dejavu/DejaVuSans-Bold.ttf",
-    ),
-];
-
-/// The regular and bold fonts for PNG text.
-pub struct Fonts {
-    regular: ab_glyph::FontVec,
-    bold: ab_glyph::FontVec,
-}
-
-impl Fonts {
-    /// DejaVu Sans from the system, or a message saying what to install.
-    pub fn system() -> Result<Fonts, String> {
-        for (regular, bold) in FONT_PATHS {
-            if let (Ok(r), Ok(b)) = (std::fs::read(regular), std::fs::read(bold)) {
-                let load = |bytes, path: &str| {
-                    ab_glyph::FontVec::try_from_vec(bytes)
-                        .map_err(|e| format!("{path}: not a usable font: {e}"))
-                };
-                return Ok(Fonts {
-                    regular: load(r, regular)?,
-                    bold: load(b, bold)?,
-                });
-            }
-        }
-        Err("no DejaVu Sans font found for the PNG: install Debian's fonts-dejavu-core".into())
-    }
-
-    /// DejaVu Sans (also used by the render's contact sheet, [`crate::sheet`]).
-    pub fn regular(&self) -> &ab_glyph::FontVec {
-        &self.regular
-    }
-
-    /// DejaVu Sans Bold.
-    pub fn bold(&self) -> &ab_glyph::FontVec {
-        &self.bold
-    }
-}
-
 /// Draw the figure to an RGB image.
 pub fn to_image(figure: &Figure, fonts: &Fonts) -> image::RgbImage {
     use imageproc::drawing::{
@@ -422,7 +377,7 @@ pub fn to_image(figure: &Figure, fonts: &Fonts) -> image::RgbImage {
                 colour,
                 text,
             } => {
-                let font = if *bold { &fonts.bold } else { &fonts.regular };
+                let font = if *bold { fonts.bold() } else { fonts.regular() };
                 let scale = ab_glyph::PxScale::from(*size * 1.0);
                 let (tw, _) = text_size(scale, font, text);
                 let left = match anchor {
