@@ -120,7 +120,7 @@ impl Error {
     pub fn io(file: impl Into<String>, e: &std::io::Error) -> Self {
         Error::Io {
             file: file.into(),
-            cause: crate::files::io_cause(e),
+            cause: crate::io_cause::io_cause(e),
         }
     }
 }

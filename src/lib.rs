@@ -56,6 +56,7 @@
 
 mod error;
 mod front_door;
+mod io_cause;
 
 pub mod analysis;
 pub mod colour;

@@ -207,7 +207,8 @@ impl RenderScene {
 
     /// Read a `.gltf` or `.glb` file; external resources resolve next to it.
     pub fn from_gltf_path(path: &Path) -> Result<Self, RenderError> {
-        let bytes = std::fs::read(path).map_err(|e| RenderError::Io(crate::files::io_cause(&e)))?;
+        let bytes =
+            std::fs::read(path).map_err(|e| RenderError::Io(crate::io_cause::io_cause(&e)))?;
         let base = path.parent().unwrap_or_else(|| Path::new("."));
         Self::from_gltf_slice(&bytes, Some(base))
     }
@@ -585,7 +586,7 @@ fn image_bytes(
                 std::fs::read(&file).map_err(|e| {
                     gerr(
                         &path,
-                        format!("\"{}\": {}", file.display(), crate::files::io_cause(&e)),
+                        format!("\"{}\": {}", file.display(), crate::io_cause::io_cause(&e)),
                     )
                 })
             }

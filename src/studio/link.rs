@@ -128,7 +128,7 @@ async fn handle(
                     limits.idle_timeout.as_secs_f64()
                 ))
             }
-            Ok(Err(e)) => return Err(format!("cannot read: {}", crate::files::io_cause(&e))),
+            Ok(Err(e)) => return Err(format!("cannot read: {}", crate::io_cause::io_cause(&e))),
             Ok(Ok(n)) => n,
         };
         if n == 0 {
