@@ -66,6 +66,7 @@ pub mod fonts;
 pub mod fuzzy;
 pub mod geometry;
 pub mod kelvin;
+pub mod light_kind;
 pub mod movie;
 pub mod progress;
 pub mod protocol;

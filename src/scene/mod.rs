@@ -73,14 +73,6 @@ impl Body {
     }
 }
 
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "lowercase")]
-pub enum LightKind {
-    Directional,
-    Point,
-    Spot,
-}
-
 /// A light already in the scene (`lgt_`), or one the rig adds.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct SceneLight {
@@ -154,6 +146,7 @@ pub mod gltf;
 pub mod unity;
 pub mod xml;
 
+pub use crate::light_kind::LightKind;
 pub use derive::{
     camera_distance_from_geometry, camera_distance_from_ratio, point_of_view_from_pitch,
     shot_size_name, shot_size_value, ShotSize, SHOT_SIZES,
@@ -256,24 +249,6 @@ impl ObjectKind {
         ObjectKind::ALL
             .into_iter()
             .find(|k| k.tag().eq_ignore_ascii_case(tag))
-    }
-}
-
-impl LightKind {
-    /// Lower-case name used in every file format (`directional`, `point`, `spot`).
-    pub fn as_str(self) -> &'static str {
-        match self {
-            LightKind::Directional => "directional",
-            LightKind::Point => "point",
-            LightKind::Spot => "spot",
-        }
-    }
-
-    /// Parse a light type name (case-insensitive).
-    pub fn parse(s: &str) -> Option<LightKind> {
-        [LightKind::Directional, LightKind::Point, LightKind::Spot]
-            .into_iter()
-            .find(|k| k.as_str().eq_ignore_ascii_case(s.trim()))
     }
 }
 
