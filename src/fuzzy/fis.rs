@@ -127,11 +127,194 @@ fn numbers(v: &str, line: usize) -> Result<Vec<f64>, super::FuzzyError> {
         .collect()
 }
 
+/// One `[InputN]` or `[OutputN]` section as read: its keys, before they are checked.
 struct VarSection {
     line: usize,
     name: Option<String>,
     range: Option<(f64, f64)>,
     mfs: Vec<(usize, usize, super::Term)>,
+}
+
+impl VarSection {
+    fn new(line: usize) -> VarSection {
+        VarSection {
+            line,
+            name: None,
+            range: None,
+            mfs: Vec::new(),
+        }
+    }
+
+    /// One `Key=Value` line of the section (`Name`, `Range`, `MFn`; others are ignored).
+    fn read_key(&mut self, key: &str, value: &str, line: usize) -> Result<(), super::FuzzyError> {
+        match key {
+            "Name" => self.name = Some(unquote(value).to_string()),
+            "Range" => match numbers(value, line)?.as_slice() {
+                [lo, hi] if lo < hi => self.range = Some((*lo, *hi)),
+                _ => {
+                    return Err(fis_err(
+                        line,
+                        format!("Range {value} must be [lo hi] with lo < hi"),
+                    ))
+                }
+            },
+            "NumMFs" => {}
+            k if k.starts_with("MF") => {
+                let idx: usize = k[2..]
+                    .parse()
+                    .map_err(|_| fis_err(line, format!("bad key '{k}'")))?;
+                // 'name':'kind',[params]
+                let (name, rest) = value
+                    .split_once(':')
+                    .ok_or_else(|| fis_err(line, "expected 'name':'type',[params]"))?;
+                let (kind, params) = rest
+                    .split_once(',')
+                    .ok_or_else(|| fis_err(line, "expected 'name':'type',[params]"))?;
+                let name = unquote(name).to_string();
+                let m = mf_from(unquote(kind), &numbers(params, line)?, line, &name)?;
+                self.mfs.push((idx, line, super::Term::new(name, m)));
+            }
+            _ => {}
+        }
+        Ok(())
+    }
+
+    /// The variable the section describes, once it has a name, a range and terms `MF1`,
+    /// `MF2`, ... without gaps; `kind` is `input` or `output`, for the messages.
+    fn into_variable(mut self, kind: &str) -> Result<super::Variable, super::FuzzyError> {
+        let n = self
+            .name
+            .clone()
+            .ok_or_else(|| fis_err(self.line, format!("{kind} without Name")))?;
+        let range = self
+            .range
+            .ok_or_else(|| fis_err(self.line, format!("{kind} '{n}' without Range")))?;
+        self.mfs.sort_by_key(|m| m.0);
+        for (k, m) in self.mfs.iter().enumerate() {
+            if m.0 != k + 1 {
+                return Err(fis_err(m.1, format!("{kind} '{n}': expected MF{}", k + 1)));
+            }
+        }
+        Ok(super::Variable::new(
+            n,
+            range,
+            self.mfs.into_iter().map(|m| m.2).collect(),
+        ))
+    }
+}
+
+/// The file's lines sorted into their sections, before anything is checked across them.
+struct Sections {
+    /// `[System]`'s keys: key, unquoted value, line.
+    system: Vec<(String, String, usize)>,
+    inputs: Vec<VarSection>,
+    outputs: Vec<VarSection>,
+    /// `[Rules]`' lines with their numbers.
+    rule_lines: Vec<(usize, String)>,
+    /// The number of the file's last line, for errors about the whole system.
+    last: usize,
+}
+
+impl Sections {
+    /// Sort the lines of `text` (comments and blank lines skipped) into their sections.
+    fn read(text: &str) -> Result<Sections, super::FuzzyError> {
+        let mut sections = Sections {
+            system: Vec::new(),
+            inputs: Vec::new(),
+            outputs: Vec::new(),
+            rule_lines: Vec::new(),
+            last: 1,
+        };
+        let mut section = String::new();
+        for (i, raw) in text.lines().enumerate() {
+            let line = i + 1;
+            sections.last = line;
+            let l = raw.trim();
+            if l.is_empty() || l.starts_with('%') || l.starts_with('#') {
+                continue;
+            }
+            if let Some(name) = l.strip_prefix('[').and_then(|r| r.strip_suffix(']')) {
+                section = name.to_string();
+                sections.open(&section, line)?;
+                continue;
+            }
+            if section == "Rules" {
+                sections.rule_lines.push((line, l.to_string()));
+                continue;
+            }
+            let (key, value) = l
+                .split_once('=')
+                .ok_or_else(|| fis_err(line, format!("expected Key=Value, found '{l}'")))?;
+            let (key, value) = (key.trim(), value.trim());
+            let var = match section.as_str() {
+                "System" => {
+                    sections
+                        .system
+                        .push((key.to_string(), unquote(value).to_string(), line));
+                    continue;
+                }
+                s if s.starts_with("Input") => sections.inputs.last_mut(),
+                s if s.starts_with("Output") => sections.outputs.last_mut(),
+                _ => return Err(fis_err(line, "a key outside any section")),
+            }
+            .ok_or_else(|| fis_err(line, "a key outside any section"))?;
+            var.read_key(key, value, line)?;
+        }
+        Ok(sections)
+    }
+
+    /// A `[section]` header at `line`: inputs and outputs must come numbered 1, 2, ...
+    fn open(&mut self, section: &str, line: usize) -> Result<(), super::FuzzyError> {
+        if let Some(k) = section.strip_prefix("Input") {
+            if k.parse::<usize>().ok() != Some(self.inputs.len() + 1) {
+                return Err(fis_err(
+                    line,
+                    format!("expected [Input{}]", self.inputs.len() + 1),
+                ));
+            }
+            self.inputs.push(VarSection::new(line));
+        } else if let Some(k) = section.strip_prefix("Output") {
+            if k.parse::<usize>().ok() != Some(self.outputs.len() + 1) {
+                return Err(fis_err(
+                    line,
+                    format!("expected [Output{}]", self.outputs.len() + 1),
+                ));
+            }
+            self.outputs.push(VarSection::new(line));
+        } else if section != "System" && section != "Rules" {
+            return Err(fis_err(line, format!("unknown section [{section}]")));
+        }
+        Ok(())
+    }
+
+    /// The `[System]` entry of `key`.
+    fn system_key(&self, key: &str) -> Option<&(String, String, usize)> {
+        self.system.iter().find(|(k, _, _)| k == key)
+    }
+
+    /// Refuse `[System]` methods other than the ones this engine implements.
+    fn check_methods(&self) -> Result<(), super::FuzzyError> {
+        for (key, want) in [
+            ("Type", "mamdani"),
+            ("AndMethod", "min"),
+            ("OrMethod", "max"),
+            ("ImpMethod", "min"),
+            ("AggMethod", "max"),
+            ("DefuzzMethod", "centroid"),
+        ] {
+            if let Some((_, v, line)) = self.system_key(key) {
+                if !v.eq_ignore_ascii_case(want) {
+                    return Err(fis_err(
+                        *line,
+                        format!(
+                            "{key}='{v}' is not supported; this engine implements {key}='{want}'"
+                        ),
+                    ));
+                }
+            }
+        }
+        Ok(())
+    }
 }
 
 fn mf_from(
@@ -182,211 +365,125 @@ fn mf_from(
 /// terms, AND rules). Errors carry the 1-based line. A `trapmf` with equal feet and
 /// shoulder (`[lo lo a b]`) reads as a shoulder, so the SPICE systems round-trip exactly.
 pub fn parse(text: &str) -> Result<System, super::FuzzyError> {
-    use super::{Clause, Consequent, Rule, Variable};
-    let mut section = String::new();
-    let mut system: Vec<(String, String, usize)> = Vec::new();
-    let mut inputs: Vec<VarSection> = Vec::new();
-    let mut outputs: Vec<VarSection> = Vec::new();
-    let mut rule_lines: Vec<(usize, String)> = Vec::new();
-    let mut last = 1;
-    for (i, raw) in text.lines().enumerate() {
-        let line = i + 1;
-        last = line;
-        let l = raw.trim();
-        if l.is_empty() || l.starts_with('%') || l.starts_with('#') {
-            continue;
-        }
-        if let Some(name) = l.strip_prefix('[').and_then(|r| r.strip_suffix(']')) {
-            section = name.to_string();
-            let new = || VarSection {
-                line,
-                name: None,
-                range: None,
-                mfs: Vec::new(),
-            };
-            if let Some(k) = section.strip_prefix("Input") {
-                if k.parse::<usize>().ok() != Some(inputs.len() + 1) {
-                    return Err(fis_err(
-                        line,
-                        format!("expected [Input{}]", inputs.len() + 1),
-                    ));
-                }
-                inputs.push(new());
-            } else if let Some(k) = section.strip_prefix("Output") {
-                if k.parse::<usize>().ok() != Some(outputs.len() + 1) {
-                    return Err(fis_err(
-                        line,
-                        format!("expected [Output{}]", outputs.len() + 1),
-                    ));
-                }
-                outputs.push(new());
-            } else if section != "System" && section != "Rules" {
-                return Err(fis_err(line, format!("unknown section [{section}]")));
-            }
-            continue;
-        }
-        if section == "Rules" {
-            rule_lines.push((line, l.to_string()));
-            continue;
-        }
-        let (key, value) = l
-            .split_once('=')
-            .ok_or_else(|| fis_err(line, format!("expected Key=Value, found '{l}'")))?;
-        let (key, value) = (key.trim(), value.trim());
-        let var = match section.as_str() {
-            "System" => {
-                system.push((key.to_string(), unquote(value).to_string(), line));
-                continue;
-            }
-            s if s.starts_with("Input") => inputs.last_mut(),
-            s if s.starts_with("Output") => outputs.last_mut(),
-            _ => return Err(fis_err(line, "a key outside any section")),
-        }
-        .ok_or_else(|| fis_err(line, "a key outside any section"))?;
-        match key {
-            "Name" => var.name = Some(unquote(value).to_string()),
-            "Range" => match numbers(value, line)?.as_slice() {
-                [lo, hi] if lo < hi => var.range = Some((*lo, *hi)),
-                _ => {
-                    return Err(fis_err(
-                        line,
-                        format!("Range {value} must be [lo hi] with lo < hi"),
-                    ))
-                }
-            },
-            "NumMFs" => {}
-            k if k.starts_with("MF") => {
-                let idx: usize = k[2..]
-                    .parse()
-                    .map_err(|_| fis_err(line, format!("bad key '{k}'")))?;
-                // 'name':'kind',[params]
-                let (name, rest) = value
-                    .split_once(':')
-                    .ok_or_else(|| fis_err(line, "expected 'name':'type',[params]"))?;
-                let (kind, params) = rest
-                    .split_once(',')
-                    .ok_or_else(|| fis_err(line, "expected 'name':'type',[params]"))?;
-                let name = unquote(name).to_string();
-                let m = mf_from(unquote(kind), &numbers(params, line)?, line, &name)?;
-                var.mfs.push((idx, line, super::Term::new(name, m)));
-            }
-            _ => {}
-        }
+    let sections = Sections::read(text)?;
+    sections.check_methods()?;
+    let name = sections
+        .system_key("Name")
+        .map_or("unnamed".to_string(), |(_, v, _)| v.clone());
+    let Sections {
+        inputs,
+        outputs,
+        rule_lines,
+        last,
+        ..
+    } = sections;
+    let inputs = inputs
+        .into_iter()
+        .map(|s| s.into_variable("input"))
+        .collect::<Result<Vec<_>, _>>()?;
+    let outputs = outputs
+        .into_iter()
+        .map(|s| s.into_variable("output"))
+        .collect::<Result<Vec<_>, _>>()?;
+    let rules = rule_lines
+        .iter()
+        .enumerate()
+        .map(|(k, (line, l))| parse_rule(k + 1, *line, l, &inputs, &outputs))
+        .collect::<Result<Vec<_>, _>>()?;
+    System::new(name, inputs, outputs, rules).map_err(|e| fis_err(last, e.to_string()))
+}
+
+/// Rule `number`, the `[Rules]` line `l` at `line`:
+/// `input term indices, output term indices (weight) : connection`.
+fn parse_rule(
+    number: usize,
+    line: usize,
+    l: &str,
+    inputs: &[super::Variable],
+    outputs: &[super::Variable],
+) -> Result<super::Rule, super::FuzzyError> {
+    let (n_in, n_out) = (inputs.len(), outputs.len());
+    let (body, conn) = l.split_once(':').ok_or_else(|| {
+        fis_err(
+            line,
+            "expected 'antecedent, consequent (weight) : connection'",
+        )
+    })?;
+    let (terms, weight) = body
+        .split_once('(')
+        .ok_or_else(|| fis_err(line, "missing '(weight)'"))?;
+    let weight = numbers(weight.trim_end().trim_end_matches(')'), line)?;
+    let [weight] = weight.as_slice() else {
+        return Err(fis_err(line, "expected one weight"));
+    };
+    let all = numbers(&terms.replace(',', " "), line)?;
+    if all.len() != n_in + n_out || all.iter().any(|x| x.fract() != 0.0) {
+        return Err(fis_err(
+            line,
+            format!("expected {n_in} input and {n_out} output term indices"),
+        ));
     }
-    let get = |k: &str| system.iter().find(|(key, _, _)| key == k);
-    for (key, want) in [
-        ("Type", "mamdani"),
-        ("AndMethod", "min"),
-        ("OrMethod", "max"),
-        ("ImpMethod", "min"),
-        ("AggMethod", "max"),
-        ("DefuzzMethod", "centroid"),
-    ] {
-        if let Some((_, v, line)) = get(key) {
-            if !v.eq_ignore_ascii_case(want) {
+    let clauses = rule_antecedent(&all[..n_in], inputs, line)?;
+    if conn.trim() == "2" && clauses.len() > 1 {
+        return Err(fis_err(line, "OR rules (connection 2) are not supported"));
+    }
+    let consequent = rule_consequent(&all[n_in..], outputs, line)?;
+    Ok(super::Rule {
+        number,
+        antecedent: clauses,
+        consequent,
+        weight: *weight,
+    })
+}
+
+/// A rule's input term indices (0: the input is not used; negative: NOT) as clauses.
+fn rule_antecedent(
+    indices: &[f64],
+    inputs: &[super::Variable],
+    line: usize,
+) -> Result<Vec<super::Clause>, super::FuzzyError> {
+    indices
+        .iter()
+        .enumerate()
+        .filter(|(_, t)| **t != 0.0)
+        .map(|(i, t)| {
+            let term = t.abs() as usize - 1;
+            if term >= inputs[i].terms.len() {
                 return Err(fis_err(
-                    *line,
-                    format!("{key}='{v}' is not supported; this engine implements {key}='{want}'"),
+                    line,
+                    format!("input {} has no term {}", inputs[i].name, term + 1),
                 ));
             }
-        }
-    }
-    let name = get("Name").map_or("unnamed".to_string(), |(_, v, _)| v.clone());
-    let build = |secs: Vec<VarSection>, kind: &str| -> Result<Vec<Variable>, super::FuzzyError> {
-        secs.into_iter()
-            .map(|mut s| {
-                let n = s
-                    .name
-                    .clone()
-                    .ok_or_else(|| fis_err(s.line, format!("{kind} without Name")))?;
-                let range = s
-                    .range
-                    .ok_or_else(|| fis_err(s.line, format!("{kind} '{n}' without Range")))?;
-                s.mfs.sort_by_key(|m| m.0);
-                for (k, m) in s.mfs.iter().enumerate() {
-                    if m.0 != k + 1 {
-                        return Err(fis_err(m.1, format!("{kind} '{n}': expected MF{}", k + 1)));
-                    }
-                }
-                Ok(Variable::new(
-                    n,
-                    range,
-                    s.mfs.into_iter().map(|m| m.2).collect(),
-                ))
+            Ok(super::Clause {
+                input: i,
+                term,
+                negated: *t < 0.0,
             })
-            .collect()
-    };
-    let inputs = build(inputs, "input")?;
-    let outputs = build(outputs, "output")?;
-    let (n_in, n_out) = (inputs.len(), outputs.len());
-    let mut rules = Vec::with_capacity(rule_lines.len());
-    for (k, (line, l)) in rule_lines.iter().enumerate() {
-        let line = *line;
-        let (body, conn) = l.split_once(':').ok_or_else(|| {
-            fis_err(
-                line,
-                "expected 'antecedent, consequent (weight) : connection'",
-            )
-        })?;
-        let (terms, weight) = body
-            .split_once('(')
-            .ok_or_else(|| fis_err(line, "missing '(weight)'"))?;
-        let weight = numbers(weight.trim_end().trim_end_matches(')'), line)?;
-        let [weight] = weight.as_slice() else {
-            return Err(fis_err(line, "expected one weight"));
-        };
-        let all = numbers(&terms.replace(',', " "), line)?;
-        if all.len() != n_in + n_out || all.iter().any(|x| x.fract() != 0.0) {
-            return Err(fis_err(
-                line,
-                format!("expected {n_in} input and {n_out} output term indices"),
-            ));
-        }
-        let clauses: Vec<Clause> = all[..n_in]
-            .iter()
-            .enumerate()
-            .filter(|(_, t)| **t != 0.0)
-            .map(|(i, t)| {
-                let term = t.abs() as usize - 1;
-                if term >= inputs[i].terms.len() {
-                    return Err(fis_err(
-                        line,
-                        format!("input {} has no term {}", inputs[i].name, term + 1),
-                    ));
-                }
-                Ok(Clause {
-                    input: i,
-                    term,
-                    negated: *t < 0.0,
-                })
+        })
+        .collect()
+}
+
+/// A rule's output term indices (0: the output is not set) as its consequent.
+fn rule_consequent(
+    indices: &[f64],
+    outputs: &[super::Variable],
+    line: usize,
+) -> Result<Vec<super::Consequent>, super::FuzzyError> {
+    indices
+        .iter()
+        .enumerate()
+        .filter(|(_, t)| **t != 0.0)
+        .map(|(o, t)| {
+            if *t < 0.0 || *t as usize > outputs[o].terms.len() {
+                return Err(fis_err(
+                    line,
+                    format!("output {} has no term {t}", outputs[o].name),
+                ));
+            }
+            Ok(super::Consequent {
+                output: o,
+                term: *t as usize - 1,
             })
-            .collect::<Result<_, _>>()?;
-        if conn.trim() == "2" && clauses.len() > 1 {
-            return Err(fis_err(line, "OR rules (connection 2) are not supported"));
-        }
-        let consequent: Vec<Consequent> = all[n_in..]
-            .iter()
-            .enumerate()
-            .filter(|(_, t)| **t != 0.0)
-            .map(|(o, t)| {
-                if *t < 0.0 || *t as usize > outputs[o].terms.len() {
-                    return Err(fis_err(
-                        line,
-                        format!("output {} has no term {t}", outputs[o].name),
-                    ));
-                }
-                Ok(Consequent {
-                    output: o,
-                    term: *t as usize - 1,
-                })
-            })
-            .collect::<Result<_, _>>()?;
-        rules.push(Rule {
-            number: k + 1,
-            antecedent: clauses,
-            consequent,
-            weight: *weight,
-        });
-    }
-    System::new(name, inputs, outputs, rules).map_err(|e| fis_err(last, e.to_string()))
+        })
+        .collect()
 }
