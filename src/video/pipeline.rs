@@ -174,33 +174,13 @@ pub fn analyse_clip_with(
     let mut clip = Clip::open(path, opts.decoder_threads)?;
     let info = clip.info.clone();
     let source = source_name(path);
-    // Frames in the requested range, when the container's numbers tell.
-    let total_frames = match (opts.start, opts.end, info.duration, info.frame_rate) {
-        (None, None, _, _) => info.frames,
-        (start, end, Some(duration), Some(rate)) => {
-            let span = end.unwrap_or(duration).min(duration) - start.unwrap_or(0.0);
-            Some((span * rate).ceil().max(0.0) as u64)
-        }
-        _ => None,
-    };
-
-    // A pool of its own: the calling thread blocks on the event channel below, which
-    // would starve the global pool when this is called from one of its workers.
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(workers())
-        .thread_name(|i| format!("elum-video-{i}"))
-        .build()
-        .map_err(|e| VideoError::Internal(format!("cannot start analysis threads: {e}")))?;
+    let pool = analysis_pool()?;
     let (job_tx, job_rx) = mpsc::sync_channel::<Job>(queue_capacity());
     let (ev_tx, ev_rx) = mpsc::channel::<Event>();
 
-    let mut keys: BTreeMap<u64, Key> = BTreeMap::new();
-    let mut cuts: Vec<Cut> = Vec::new();
-    let mut warnings: Vec<Warning> = Vec::new();
-    let mut first_failure: Option<String> = None;
-    let mut remarks: Vec<Remark> = Vec::new();
+    let mut gathered = Gathered::default();
     let mut done = Progress {
-        total_frames,
+        total_frames: frames_in_range(opts, &info),
         ..Progress::default()
     };
 
@@ -213,70 +193,11 @@ pub fn analyse_clip_with(
 
         let worker_events = ev_tx.clone();
         let worker_source = source.clone();
-        scope.spawn(move || {
-            pool.install(|| {
-                job_rx
-                    .into_iter()
-                    .par_bridge()
-                    .for_each_with(worker_events, |events, job| {
-                        let original = (job.picture.width(), job.picture.height());
-                        let size = analyser.frame_size(original.0, original.1);
-                        let key = WORKER_CONVERTER
-                            .with(|c| c.borrow_mut().rgb(&job.picture, size))
-                            .map_err(|e| e.to_string())
-                            .and_then(|image| {
-                                drop(job.picture);
-                                analyser.analyse_scaled(&image, &worker_source, original)
-                            })
-                            .map(|mut report| {
-                                (report.analysis.width, report.analysis.height) = original;
-                                let key = Key {
-                                    time: job.time,
-                                    frame: job.frame,
-                                    segment: job.segment,
-                                    analysis: report.analysis,
-                                };
-                                (key, report.remarks)
-                            })
-                            .map_err(|e| (job.time, e));
-                        // The receiver lives until every sender is gone.
-                        let _ = events.send(Event::Analysed {
-                            seq: job.seq,
-                            key: Box::new(key),
-                        });
-                    });
-            });
-        });
+        scope.spawn(move || analyse_jobs(&pool, job_rx, worker_events, analyser, &worker_source));
         drop(ev_tx);
 
         for event in ev_rx {
-            match event {
-                Event::Decoded { frames, skipped } => {
-                    done.frames_decoded = frames;
-                    done.frames_skipped = skipped;
-                }
-                Event::Analysed { seq, key } => {
-                    done.frames_analysed += 1;
-                    match *key {
-                        Ok((key, frame_remarks)) => {
-                            for remark in frame_remarks {
-                                note_remark(&mut remarks, remark, key.time);
-                            }
-                            keys.insert(seq, key);
-                        }
-                        Err((time, message)) => {
-                            first_failure.get_or_insert_with(|| message.clone());
-                            warnings.push(Warning {
-                                source: source.clone(),
-                                time: Some(time),
-                                message: format!("frame not analysed: {message}"),
-                            });
-                        }
-                    }
-                }
-                Event::Cut(cut) => cuts.push(cut),
-                Event::Warning(w) => warnings.push(w),
-            }
+            gathered.receive(event, &mut done, &source);
             progress(done);
         }
         let summary = decoder
@@ -288,50 +209,28 @@ pub fn analyse_clip_with(
         Ok(summary)
     })?;
 
+    let Gathered {
+        keys,
+        cuts,
+        mut warnings,
+        first_failure,
+        remarks,
+    } = gathered;
     if summary.frames_in_range == 0 {
-        return Err(
-            match (summary.frames_seen, summary.first_seen, summary.last_seen) {
-                (n, Some(first), Some(last)) if n > 0 => VideoError::NothingInRange { first, last },
-                _ if summary.decode_errors > 0 => VideoError::Corrupt {
-                    errors: summary.decode_errors,
-                },
-                _ => VideoError::Empty,
-            },
-        );
+        return Err(nothing_in_range(&summary));
     }
     if keys.is_empty() {
         return Err(VideoError::NothingAnalysed(
             first_failure.unwrap_or_else(|| "no frame was sampled".into()),
         ));
     }
-
-    // The analysed span ends where the next frame would start, or at `end`.
-    let range_end = match (
-        summary.stopped_at,
-        summary.last_in_range,
-        summary.last_interval,
-    ) {
-        (Some(stop), _, _) => opts.end.map_or(stop, |e| e.min(stop)),
-        (None, Some(last), Some(dt)) => last + dt,
-        (None, Some(last), None) => last + info.frame_rate.map_or(0.0, |r| 1.0 / r),
-        (None, None, _) => 0.0,
-    };
+    let range_end = analysed_span_end(&summary, opts, &info);
     if let Some(warning) = early_end(&info, &summary, opts, &source) {
         warnings.push(warning);
     }
-
     let frames_analysed = keys.len() as u64;
-    remarks.sort_by(|a, b| a.first.total_cmp(&b.first));
-    for r in remarks {
-        warnings.push(Warning {
-            source: source.clone(),
-            time: Some(r.first),
-            message: format!(
-                "{} ({} of {frames_analysed} analysed frames, the first at {:.3} s)",
-                r.message, r.count, r.first
-            ),
-        });
-    }
+    push_remarks(&mut warnings, remarks, frames_analysed, &source);
+
     let keys: Vec<Key> = keys.into_values().collect();
     let analyses = track::build(keys, opts, range_end);
     let mut lighting = Lighting::new(analyses);
@@ -345,6 +244,166 @@ pub fn analyse_clip_with(
         frames_analysed,
         info,
     })
+}
+
+/// Frames in the requested range, when the container's numbers tell.
+fn frames_in_range(opts: &VideoOptions, info: &super::VideoInfo) -> Option<u64> {
+    match (opts.start, opts.end, info.duration, info.frame_rate) {
+        (None, None, _, _) => info.frames,
+        (start, end, Some(duration), Some(rate)) => {
+            let span = end.unwrap_or(duration).min(duration) - start.unwrap_or(0.0);
+            Some((span * rate).ceil().max(0.0) as u64)
+        }
+        _ => None,
+    }
+}
+
+/// The clip's analysis threads: a pool of its own, since the calling thread blocks on the
+/// event channel, which would starve the global pool when it is one of its workers.
+fn analysis_pool() -> Result<rayon::ThreadPool, VideoError> {
+    rayon::ThreadPoolBuilder::new()
+        .num_threads(workers())
+        .thread_name(|i| format!("elum-video-{i}"))
+        .build()
+        .map_err(|e| VideoError::Internal(format!("cannot start analysis threads: {e}")))
+}
+
+/// The workers: each job as it comes, on `pool`, its result sent as an event.
+fn analyse_jobs(
+    pool: &rayon::ThreadPool,
+    jobs: mpsc::Receiver<Job>,
+    events: mpsc::Sender<Event>,
+    analyser: &dyn FrameAnalyser,
+    source: &str,
+) {
+    pool.install(|| {
+        jobs.into_iter()
+            .par_bridge()
+            .for_each_with(events, |events, job| {
+                let seq = job.seq;
+                let key = analyse_job(job, analyser, source);
+                // The receiver lives until every sender is gone.
+                let _ = events.send(Event::Analysed {
+                    seq,
+                    key: Box::new(key),
+                });
+            });
+    });
+}
+
+/// One sampled frame: converted at the analyser's working size with this worker's
+/// converter (the picture is released as soon as it is converted), then analysed.
+fn analyse_job(job: Job, analyser: &dyn FrameAnalyser, source: &str) -> Analysed {
+    let original = (job.picture.width(), job.picture.height());
+    let size = analyser.frame_size(original.0, original.1);
+    WORKER_CONVERTER
+        .with(|c| c.borrow_mut().rgb(&job.picture, size))
+        .map_err(|e| e.to_string())
+        .and_then(|image| {
+            drop(job.picture);
+            analyser.analyse_scaled(&image, source, original)
+        })
+        .map(|mut report| {
+            (report.analysis.width, report.analysis.height) = original;
+            let key = Key {
+                time: job.time,
+                frame: job.frame,
+                segment: job.segment,
+                analysis: report.analysis,
+            };
+            (key, report.remarks)
+        })
+        .map_err(|e| (job.time, e))
+}
+
+/// What the calling thread gathers from the events: the analyses by sequence number (so in
+/// time order), the cuts, the warnings and the still analyser's remarks.
+#[derive(Default)]
+struct Gathered {
+    keys: BTreeMap<u64, Key>,
+    cuts: Vec<Cut>,
+    warnings: Vec<Warning>,
+    first_failure: Option<String>,
+    remarks: Vec<Remark>,
+}
+
+impl Gathered {
+    /// One event, counted into `done`.
+    fn receive(&mut self, event: Event, done: &mut Progress, source: &str) {
+        match event {
+            Event::Decoded { frames, skipped } => {
+                done.frames_decoded = frames;
+                done.frames_skipped = skipped;
+            }
+            Event::Analysed { seq, key } => {
+                done.frames_analysed += 1;
+                match *key {
+                    Ok((key, frame_remarks)) => {
+                        for remark in frame_remarks {
+                            note_remark(&mut self.remarks, remark, key.time);
+                        }
+                        self.keys.insert(seq, key);
+                    }
+                    Err((time, message)) => {
+                        self.first_failure.get_or_insert_with(|| message.clone());
+                        self.warnings.push(Warning {
+                            source: source.to_string(),
+                            time: Some(time),
+                            message: format!("frame not analysed: {message}"),
+                        });
+                    }
+                }
+            }
+            Event::Cut(cut) => self.cuts.push(cut),
+            Event::Warning(w) => self.warnings.push(w),
+        }
+    }
+}
+
+/// Why a run that decoded no frame inside the range has no track.
+fn nothing_in_range(summary: &Summary) -> VideoError {
+    match (summary.frames_seen, summary.first_seen, summary.last_seen) {
+        (n, Some(first), Some(last)) if n > 0 => VideoError::NothingInRange { first, last },
+        _ if summary.decode_errors > 0 => VideoError::Corrupt {
+            errors: summary.decode_errors,
+        },
+        _ => VideoError::Empty,
+    }
+}
+
+/// Where the analysed span ends: where the next frame would start, or at `end`.
+fn analysed_span_end(summary: &Summary, opts: &VideoOptions, info: &super::VideoInfo) -> f64 {
+    match (
+        summary.stopped_at,
+        summary.last_in_range,
+        summary.last_interval,
+    ) {
+        (Some(stop), _, _) => opts.end.map_or(stop, |e| e.min(stop)),
+        (None, Some(last), Some(dt)) => last + dt,
+        (None, Some(last), None) => last + info.frame_rate.map_or(0.0, |r| 1.0 / r),
+        (None, None, _) => 0.0,
+    }
+}
+
+/// The still analyser's remarks as warnings, in the order they first came up, each with its
+/// count.
+fn push_remarks(
+    warnings: &mut Vec<Warning>,
+    mut remarks: Vec<Remark>,
+    frames_analysed: u64,
+    source: &str,
+) {
+    remarks.sort_by(|a, b| a.first.total_cmp(&b.first));
+    for r in remarks {
+        warnings.push(Warning {
+            source: source.to_string(),
+            time: Some(r.first),
+            message: format!(
+                "{} ({} of {frames_analysed} analysed frames, the first at {:.3} s)",
+                r.message, r.count, r.first
+            ),
+        });
+    }
 }
 
 /// A warning when the stream stops well before the container's duration or frame count.
