@@ -1,7 +1,8 @@
-//! The rig written back into the user's own glTF (`docs/rig.md`, "Your scene, kept").
+//! The rig written back into the user's own glTF (`docs/rig.md`, "Your scene, kept"), and
+//! taken out again.
 //!
-//! Nothing of the user's document is removed or altered; the rig is only added, and every
-//! addition is marked with an `extras` key `"elumination"`:
+//! **Adding** ([`merge`]). The rig is added, and every addition is marked with an `extras`
+//! key `"elumination"`:
 //!
 //! * the rig's lights are appended to `KHR_lights_punctual.lights`, on new nodes under one
 //!   root group node per rig, [`GROUP`] (`elumination_rig`; alternatives 2, 3, ... are
@@ -16,17 +17,28 @@
 //! * `KHR_lights_punctual` (and `KHR_animation_pointer` for a track) are added to
 //!   `extensionsUsed` when missing; `asset.extras.elumination` holds the exposure hint.
 //!
+//! The one change to the user's own items: when the fit set a factor on the scene's lights,
+//! their `intensity` is scaled by it, and the levels as they were are kept in
+//! `asset.extras.elumination.userLightIntensities`.
+//!
 //! **Resources.** The output is self-contained. A `.glb` input's binary chunk stays the
 //! binary chunk of a `.glb` output (byte for byte), or becomes buffer 0's `data:` URI in a
 //! `.gltf` output; a `.gltf` input's buffer 0 becomes the binary chunk of a `.glb` output
-//! (its `uri` removed). `data:` URIs are carried over as they are. External buffers and images
-//! (relative URIs, resolved against the input's folder and percent-decoded) are embedded as
-//! `data:` URIs of their exact bytes, so indices and every other field stay as they were.
+//! (its `uri` removed). External buffers (relative URIs, resolved against the input's folder
+//! and percent-decoded) are embedded as `data:` URIs of their exact bytes; other `data:`
+//! buffers are carried over as they are. Images with a URI become `data:` URIs in a
+//! `.gltf` output; in a `.glb` output they move into the binary chunk, each on a new buffer
+//! view (their `uri` replaced by `bufferView` and `mimeType`). Indices and every other field
+//! stay as they were.
+//!
+//! **Taking out** ([`strip`]). The marked additions, which follow the user's items in every
+//! list, are cut; the user's light levels and buffer 0's length are restored. A file whose
+//! marked items are mixed with the user's is left as it is ([`Stripped::Tangled`]).
 
 use super::gltf::{
     base64, exposure_hint, glb, rig_light_def, rig_light_node, track_animation, Builder, Container,
 };
-use super::{Rig, RigContent, RigDocument, RigError};
+use super::{Rig, RigContent, RigDocument, RigError, RigTrack};
 use crate::scene::gltf::GltfFile;
 use serde_json::{json, Map, Value};
 
@@ -43,14 +55,7 @@ pub fn merge(
     container: Container,
 ) -> Result<Vec<u8>, RigError> {
     let mut root = file.json.clone();
-    let buffer0_length = || -> Option<u64> {
-        file.json
-            .get("buffers")?
-            .get(0)?
-            .get("byteLength")?
-            .as_u64()
-    };
-    let user_bin_length = buffer0_length();
+    let user_bin_length = buffer0_length(file.json.get("buffers"));
     let mut bin = embed_resources(&mut root, file, container)?;
     let Some(obj) = root.as_object_mut() else {
         return Err(RigError::Gltf("the glTF JSON is not an object".into()));
@@ -61,114 +66,170 @@ pub fn merge(
     let mut added = Additions::default();
     match &doc.content {
         RigContent::Alternatives(rigs) => {
-            for (i, rig) in rigs.iter().enumerate() {
-                let name = group_name(i + 1);
-                let (group, _, _) = add_group(obj, &mut added, &name, rig, i + 1)?;
-                if i == 0 {
-                    scene_nodes(obj, default_scene)?.push(json!(group));
-                } else {
-                    add_alternative_scene(obj, default_scene, &user_roots, group, rig, i + 1)?;
-                }
-            }
+            add_alternatives(obj, &mut added, default_scene, &user_roots, rigs)?;
         }
         RigContent::Track(track) => {
-            let first = super::gltf::check_track(track)?;
-            let (group, nodes, first_light) = add_group(obj, &mut added, GROUP, first, 1)?;
-            scene_nodes(obj, default_scene)?.push(json!(group));
-            // A .gltf gets a new buffer (a data: URI); a .glb the end of its binary chunk,
-            // the only buffer a GLB holds without a URI.
-            let buffer = match container {
-                Container::Gltf => array(obj, "buffers")?.len(),
-                Container::Glb => 0,
-            };
-            let mut b = Builder::new(buffer, Some(json!({MARK: "rig"})));
-            let animation = track_animation(&mut b, track, &nodes, first_light)?;
-            let mut animation = animation.into_json("elumination_light_track");
-            animation["extras"] = json!({MARK: {"cuts": track.cuts}});
-            b.align();
-            let view0 = array(obj, "bufferViews")?.len();
-            let accessor0 = array(obj, "accessors")?.len();
-            let base = match (container, bin.as_mut()) {
-                (Container::Glb, Some(chunk)) => {
-                    while !chunk.len().is_multiple_of(4) {
-                        chunk.push(0);
-                    }
-                    chunk.len()
-                }
-                _ => 0,
-            };
-            for v in &mut b.views {
-                if let Some(offset) = v["byteOffset"].as_u64() {
-                    v["byteOffset"] = json!(offset as usize + base);
-                }
-            }
-            // The builder numbers views and accessors from 0: shift them past the user's.
-            for v in &mut b.accessors {
-                if let Some(view) = v["bufferView"].as_u64() {
-                    v["bufferView"] = json!(view as usize + view0);
-                }
-            }
-            for s in animation["samplers"].as_array_mut().into_iter().flatten() {
-                for key in ["input", "output"] {
-                    if let Some(a) = s[key].as_u64() {
-                        s[key] = json!(a as usize + accessor0);
-                    }
-                }
-            }
-            array(obj, "bufferViews")?.extend(b.views);
-            array(obj, "accessors")?.extend(b.accessors);
-            match (container, bin.as_mut()) {
-                (Container::Glb, Some(chunk)) => {
-                    chunk.extend_from_slice(&b.bin);
-                    let length = chunk.len();
-                    array(obj, "buffers")?[0]["byteLength"] = json!(length);
-                }
-                (Container::Glb, None) => {
-                    // No binary chunk: the file has no buffer at all (a GLB output makes
-                    // buffer 0 its chunk); the rig's data becomes buffer 0.
-                    let buffers = array(obj, "buffers")?;
-                    if !buffers.is_empty() {
-                        return Err(gltf_err("a GLB output with buffers but no binary chunk"));
-                    }
-                    buffers.push(json!({"byteLength": b.bin.len(), "extras": {MARK: "rig"}}));
-                    bin = Some(b.bin);
-                }
-                (Container::Gltf, _) => {
-                    array(obj, "buffers")?.push(json!({
-                        "byteLength": b.bin.len(),
-                        "uri": format!("data:application/octet-stream;base64,{}", base64(&b.bin)),
-                        "extras": {MARK: "rig"}
-                    }));
-                }
-            }
-            array(obj, "animations")?.push(animation);
-            added.pointer = true;
+            add_track(obj, &mut added, default_scene, track, container, &mut bin)?;
         }
     }
     extensions_used(obj, &added)?;
     // Did the rig's data or the user's images join the user's bytes in the binary chunk?
-    let grown = container == Container::Glb
-        && obj
-            .get("buffers")
-            .and_then(|b| b.get(0))
-            .and_then(|b| b.get("byteLength"))
-            .and_then(Value::as_u64)
-            != user_bin_length;
+    let grown =
+        container == Container::Glb && buffer0_length(obj.get("buffers")) != user_bin_length;
     asset_hint(obj, doc, user_bin_length.filter(|_| grown));
     if let Some(levels) = user_levels {
-        if let Some(hint) = obj
-            .get_mut("asset")
-            .and_then(|a| a.get_mut("extras"))
-            .and_then(|e| e.get_mut(MARK))
-        {
-            hint["userLightIntensities"] = Value::Array(levels);
-        }
+        keep_user_levels(obj, levels);
     }
     match container {
         Container::Glb => glb(&root, bin),
         Container::Gltf => {
             serde_json::to_vec_pretty(&root).map_err(|e| RigError::Gltf(e.to_string()))
         }
+    }
+}
+
+/// Buffer 0's `byteLength` in a `buffers` array.
+fn buffer0_length(buffers: Option<&Value>) -> Option<u64> {
+    buffers?.get(0)?.get("byteLength")?.as_u64()
+}
+
+/// Each alternative's group: the best one under the default scene's roots, the others in
+/// scenes of their own.
+fn add_alternatives(
+    obj: &mut Map<String, Value>,
+    added: &mut Additions,
+    default_scene: usize,
+    user_roots: &[Value],
+    rigs: &[Rig],
+) -> Result<(), RigError> {
+    for (i, rig) in rigs.iter().enumerate() {
+        let name = group_name(i + 1);
+        let (group, _, _) = add_group(obj, added, &name, rig, i + 1)?;
+        if i == 0 {
+            scene_nodes(obj, default_scene)?.push(json!(group));
+        } else {
+            add_alternative_scene(obj, default_scene, user_roots, group, rig, i + 1)?;
+        }
+    }
+    Ok(())
+}
+
+/// A track: its first rig's group under the default scene's roots, and its animation with
+/// the views, accessors and bytes it needs.
+fn add_track(
+    obj: &mut Map<String, Value>,
+    added: &mut Additions,
+    default_scene: usize,
+    track: &RigTrack,
+    container: Container,
+    bin: &mut Option<Vec<u8>>,
+) -> Result<(), RigError> {
+    let first = super::gltf::check_track(track)?;
+    let (group, nodes, first_light) = add_group(obj, added, GROUP, first, 1)?;
+    scene_nodes(obj, default_scene)?.push(json!(group));
+    // A .gltf gets a new buffer (a data: URI); a .glb the end of its binary chunk,
+    // the only buffer a GLB holds without a URI.
+    let buffer = match container {
+        Container::Gltf => array(obj, "buffers")?.len(),
+        Container::Glb => 0,
+    };
+    let mut b = Builder::new(buffer, Some(json!({MARK: "rig"})));
+    let animation = track_animation(&mut b, track, &nodes, first_light)?;
+    let mut animation = animation.into_json("elumination_light_track");
+    animation["extras"] = json!({MARK: {"cuts": track.cuts}});
+    b.align();
+    let view0 = array(obj, "bufferViews")?.len();
+    let accessor0 = array(obj, "accessors")?.len();
+    let base = match (container, bin.as_mut()) {
+        (Container::Glb, Some(chunk)) => {
+            while !chunk.len().is_multiple_of(4) {
+                chunk.push(0);
+            }
+            chunk.len()
+        }
+        _ => 0,
+    };
+    shift_track_indices(&mut b, &mut animation, base, view0, accessor0);
+    array(obj, "bufferViews")?.extend(b.views);
+    array(obj, "accessors")?.extend(b.accessors);
+    store_track_bytes(obj, container, bin, b.bin)?;
+    array(obj, "animations")?.push(animation);
+    added.pointer = true;
+    Ok(())
+}
+
+/// The builder numbers bytes, views and accessors from 0: shift them past the user's (the
+/// bytes to `base` in the binary chunk, the views to `view0`, the accessors to `accessor0`).
+fn shift_track_indices(
+    b: &mut Builder,
+    animation: &mut Value,
+    base: usize,
+    view0: usize,
+    accessor0: usize,
+) {
+    for v in &mut b.views {
+        if let Some(offset) = v["byteOffset"].as_u64() {
+            v["byteOffset"] = json!(offset as usize + base);
+        }
+    }
+    for v in &mut b.accessors {
+        if let Some(view) = v["bufferView"].as_u64() {
+            v["bufferView"] = json!(view as usize + view0);
+        }
+    }
+    for s in animation["samplers"].as_array_mut().into_iter().flatten() {
+        for key in ["input", "output"] {
+            if let Some(a) = s[key].as_u64() {
+                s[key] = json!(a as usize + accessor0);
+            }
+        }
+    }
+}
+
+/// The track's bytes: at the end of a `.glb`'s binary chunk (or as the chunk, when the file
+/// has no buffer), or on a new `data:` buffer of a `.gltf`.
+fn store_track_bytes(
+    obj: &mut Map<String, Value>,
+    container: Container,
+    bin: &mut Option<Vec<u8>>,
+    bytes: Vec<u8>,
+) -> Result<(), RigError> {
+    match (container, bin.as_mut()) {
+        (Container::Glb, Some(chunk)) => {
+            chunk.extend_from_slice(&bytes);
+            let length = chunk.len();
+            array(obj, "buffers")?[0]["byteLength"] = json!(length);
+        }
+        (Container::Glb, None) => {
+            // No binary chunk: the file has no buffer at all (a GLB output makes
+            // buffer 0 its chunk); the rig's data becomes buffer 0.
+            let buffers = array(obj, "buffers")?;
+            if !buffers.is_empty() {
+                return Err(gltf_err("a GLB output with buffers but no binary chunk"));
+            }
+            buffers.push(json!({"byteLength": bytes.len(), "extras": {MARK: "rig"}}));
+            *bin = Some(bytes);
+        }
+        (Container::Gltf, _) => {
+            array(obj, "buffers")?.push(json!({
+                "byteLength": bytes.len(),
+                "uri": format!("data:application/octet-stream;base64,{}", base64(&bytes)),
+                "extras": {MARK: "rig"}
+            }));
+        }
+    }
+    Ok(())
+}
+
+/// The user's light levels before the scaling, in `asset.extras.elumination` (where
+/// [`strip`] finds them).
+fn keep_user_levels(obj: &mut Map<String, Value>, levels: Vec<Value>) {
+    if let Some(hint) = obj
+        .get_mut("asset")
+        .and_then(|a| a.get_mut("extras"))
+        .and_then(|e| e.get_mut(MARK))
+    {
+        hint["userLightIntensities"] = Value::Array(levels);
     }
 }
 
@@ -449,135 +510,168 @@ fn embed_resources(
     container: Container,
 ) -> Result<Option<Vec<u8>>, RigError> {
     let mut chunk = None;
-    let mut moved_images = Vec::new();
     if let Some(buffers) = root.get_mut("buffers").and_then(Value::as_array_mut) {
         for (i, buffer) in buffers.iter_mut().enumerate() {
-            let length = buffer
-                .get("byteLength")
-                .and_then(Value::as_u64)
-                .ok_or_else(|| gltf_err(format!("buffers[{i}] has no byteLength")))?
-                as usize;
-            match buffer.get("uri").and_then(Value::as_str) {
-                Some(uri) => {
-                    // A .gltf written as .glb: buffer 0 becomes the binary chunk.
-                    let to_chunk = i == 0 && container == Container::Glb && file.bin.is_none();
-                    let bytes = if let Some(data) = uri.strip_prefix("data:") {
-                        if !to_chunk {
-                            continue; // carried as it is
-                        }
-                        decode_data_uri(data)
-                            .ok_or_else(|| gltf_err(format!("buffers[{i}]: malformed data: URI")))?
-                    } else {
-                        read_resource(file, uri, &format!("buffers[{i}]"))?
-                    };
-                    if bytes.len() < length {
-                        return Err(RigError::Resource {
-                            uri: uri.to_string(),
-                            message: format!(
-                                "holds {} bytes, buffers[{i}] needs {length}",
-                                bytes.len()
-                            ),
-                        });
-                    }
-                    if to_chunk {
-                        if let Some(b) = buffer.as_object_mut() {
-                            b.remove("uri");
-                        }
-                        chunk = Some(bytes[..length].to_vec());
-                    } else {
-                        buffer["uri"] =
-                            json!(data_uri("application/octet-stream", &bytes[..length]));
-                    }
-                }
-                None => {
-                    let bin = file.bin.as_ref().filter(|_| i == 0).ok_or_else(|| {
-                        gltf_err(format!(
-                            "buffers[{i}] has no uri and is not the GLB binary chunk"
-                        ))
-                    })?;
-                    if bin.len() < length {
-                        return Err(gltf_err(format!(
-                            "the GLB binary chunk holds {} bytes, buffers[0] needs {length}",
-                            bin.len()
-                        )));
-                    }
-                    match container {
-                        Container::Glb => chunk = Some(bin.clone()),
-                        Container::Gltf => {
-                            buffer["uri"] =
-                                json!(data_uri("application/octet-stream", &bin[..length]));
-                        }
-                    }
-                }
+            if let Some(bytes) = embed_buffer(i, buffer, file, container)? {
+                chunk = Some(bytes);
             }
         }
     }
-    if let Some(images) = root.get_mut("images").and_then(Value::as_array_mut) {
-        for (i, image) in images.iter_mut().enumerate() {
-            let Some(uri) = image.get("uri").and_then(Value::as_str) else {
-                continue; // in a buffer view: carried with its buffer
-            };
-            let bytes = if let Some(data) = uri.strip_prefix("data:") {
-                if container == Container::Gltf {
-                    continue;
-                }
-                decode_data_uri(data)
-                    .ok_or_else(|| gltf_err(format!("images[{i}]: malformed data: URI")))?
-            } else {
-                read_resource(file, uri, &format!("images[{i}]"))?
-            };
-            let mime = image
-                .get("mimeType")
-                .and_then(Value::as_str)
-                .map(str::to_string)
-                .unwrap_or_else(|| sniff_image(&bytes).to_string());
-            match container {
-                Container::Gltf => image["uri"] = json!(data_uri(&mime, &bytes)),
-                Container::Glb => moved_images.push((i, mime, bytes)),
-            }
-        }
-    }
+    let moved_images = embed_images(root, file, container)?;
     if !moved_images.is_empty() {
-        // A GLB holds images in its binary chunk (the validator flags URIs in a GLB): each
-        // moves there, on a new buffer view, its `uri` replaced by `bufferView` and
-        // `mimeType`.
-        let mut bytes_of_chunk = chunk.take().unwrap_or_default();
-        let buffers = root
-            .as_object_mut()
-            .map(|o| array(o, "buffers"))
-            .transpose()?
-            .ok_or_else(|| gltf_err("the glTF JSON is not an object"))?;
-        if buffers.is_empty() {
-            buffers.push(json!({"byteLength": 0, "extras": {MARK: "images"}}));
-        }
-        let mut views = Vec::new();
-        let first_view = root
-            .get("bufferViews")
-            .and_then(Value::as_array)
-            .map_or(0, Vec::len);
-        for (k, (i, mime, bytes)) in moved_images.into_iter().enumerate() {
-            while !bytes_of_chunk.len().is_multiple_of(4) {
-                bytes_of_chunk.push(0);
-            }
-            views.push(json!({
-                "buffer": 0, "byteOffset": bytes_of_chunk.len(), "byteLength": bytes.len(),
-                "extras": {MARK: "image"}
-            }));
-            bytes_of_chunk.extend_from_slice(&bytes);
-            let image = &mut root["images"][i];
-            if let Some(o) = image.as_object_mut() {
-                o.remove("uri");
-                o.insert("bufferView".into(), json!(first_view + k));
-                o.insert("mimeType".into(), json!(mime));
-            }
-        }
-        if let Some(o) = root.as_object_mut() {
-            array(o, "bufferViews")?.extend(views);
-        }
-        root["buffers"][0]["byteLength"] = json!(bytes_of_chunk.len());
-        chunk = Some(bytes_of_chunk);
+        let bytes_of_chunk = chunk.take().unwrap_or_default();
+        chunk = Some(move_images_to_chunk(root, bytes_of_chunk, moved_images)?);
     }
     Ok(chunk)
+}
+
+/// Buffer `i` made self-contained: an external one embedded as a `data:` URI, or, when it
+/// becomes the binary chunk of a `.glb` output, its bytes returned (and its `uri` removed).
+fn embed_buffer(
+    i: usize,
+    buffer: &mut Value,
+    file: &GltfFile,
+    container: Container,
+) -> Result<Option<Vec<u8>>, RigError> {
+    let length = buffer
+        .get("byteLength")
+        .and_then(Value::as_u64)
+        .ok_or_else(|| gltf_err(format!("buffers[{i}] has no byteLength")))?
+        as usize;
+    match buffer.get("uri").and_then(Value::as_str) {
+        Some(uri) => {
+            // A .gltf written as .glb: buffer 0 becomes the binary chunk.
+            let to_chunk = i == 0 && container == Container::Glb && file.bin.is_none();
+            let bytes = if let Some(data) = uri.strip_prefix("data:") {
+                if !to_chunk {
+                    return Ok(None); // carried as it is
+                }
+                decode_data_uri(data)
+                    .ok_or_else(|| gltf_err(format!("buffers[{i}]: malformed data: URI")))?
+            } else {
+                read_resource(file, uri, &format!("buffers[{i}]"))?
+            };
+            if bytes.len() < length {
+                return Err(RigError::Resource {
+                    uri: uri.to_string(),
+                    message: format!("holds {} bytes, buffers[{i}] needs {length}", bytes.len()),
+                });
+            }
+            if to_chunk {
+                if let Some(b) = buffer.as_object_mut() {
+                    b.remove("uri");
+                }
+                return Ok(Some(bytes[..length].to_vec()));
+            }
+            buffer["uri"] = json!(data_uri("application/octet-stream", &bytes[..length]));
+            Ok(None)
+        }
+        None => {
+            let bin = file.bin.as_ref().filter(|_| i == 0).ok_or_else(|| {
+                gltf_err(format!(
+                    "buffers[{i}] has no uri and is not the GLB binary chunk"
+                ))
+            })?;
+            if bin.len() < length {
+                return Err(gltf_err(format!(
+                    "the GLB binary chunk holds {} bytes, buffers[0] needs {length}",
+                    bin.len()
+                )));
+            }
+            match container {
+                Container::Glb => Ok(Some(bin.clone())),
+                Container::Gltf => {
+                    buffer["uri"] = json!(data_uri("application/octet-stream", &bin[..length]));
+                    Ok(None)
+                }
+            }
+        }
+    }
+}
+
+/// An image with a URI, to move into a `.glb`'s binary chunk: its index, MIME type and
+/// bytes.
+type MovedImage = (usize, String, Vec<u8>);
+
+/// The images with URIs made self-contained: in a `.gltf` as `data:` URIs; for a `.glb`
+/// returned, to move into the binary chunk.
+fn embed_images(
+    root: &mut Value,
+    file: &GltfFile,
+    container: Container,
+) -> Result<Vec<MovedImage>, RigError> {
+    let mut moved_images = Vec::new();
+    let Some(images) = root.get_mut("images").and_then(Value::as_array_mut) else {
+        return Ok(moved_images);
+    };
+    for (i, image) in images.iter_mut().enumerate() {
+        let Some(uri) = image.get("uri").and_then(Value::as_str) else {
+            continue; // in a buffer view: carried with its buffer
+        };
+        let bytes = if let Some(data) = uri.strip_prefix("data:") {
+            if container == Container::Gltf {
+                continue;
+            }
+            decode_data_uri(data)
+                .ok_or_else(|| gltf_err(format!("images[{i}]: malformed data: URI")))?
+        } else {
+            read_resource(file, uri, &format!("images[{i}]"))?
+        };
+        let mime = image
+            .get("mimeType")
+            .and_then(Value::as_str)
+            .map(str::to_string)
+            .unwrap_or_else(|| sniff_image(&bytes).to_string());
+        match container {
+            Container::Gltf => image["uri"] = json!(data_uri(&mime, &bytes)),
+            Container::Glb => moved_images.push((i, mime, bytes)),
+        }
+    }
+    Ok(moved_images)
+}
+
+/// A GLB holds images in its binary chunk (the validator flags URIs in a GLB): each moves
+/// there, after `bytes_of_chunk`, on a new buffer view, its `uri` replaced by `bufferView`
+/// and `mimeType`. Returns the grown chunk.
+fn move_images_to_chunk(
+    root: &mut Value,
+    mut bytes_of_chunk: Vec<u8>,
+    moved_images: Vec<MovedImage>,
+) -> Result<Vec<u8>, RigError> {
+    let buffers = root
+        .as_object_mut()
+        .map(|o| array(o, "buffers"))
+        .transpose()?
+        .ok_or_else(|| gltf_err("the glTF JSON is not an object"))?;
+    if buffers.is_empty() {
+        buffers.push(json!({"byteLength": 0, "extras": {MARK: "images"}}));
+    }
+    let mut views = Vec::new();
+    let first_view = root
+        .get("bufferViews")
+        .and_then(Value::as_array)
+        .map_or(0, Vec::len);
+    for (k, (i, mime, bytes)) in moved_images.into_iter().enumerate() {
+        while !bytes_of_chunk.len().is_multiple_of(4) {
+            bytes_of_chunk.push(0);
+        }
+        views.push(json!({
+            "buffer": 0, "byteOffset": bytes_of_chunk.len(), "byteLength": bytes.len(),
+            "extras": {MARK: "image"}
+        }));
+        bytes_of_chunk.extend_from_slice(&bytes);
+        let image = &mut root["images"][i];
+        if let Some(o) = image.as_object_mut() {
+            o.remove("uri");
+            o.insert("bufferView".into(), json!(first_view + k));
+            o.insert("mimeType".into(), json!(mime));
+        }
+    }
+    if let Some(o) = root.as_object_mut() {
+        array(o, "bufferViews")?.extend(views);
+    }
+    root["buffers"][0]["byteLength"] = json!(bytes_of_chunk.len());
+    Ok(bytes_of_chunk)
 }
 
 /// The bytes of a `data:` URI's part after `data:` (`MIME;base64,DATA`, or percent-encoded
@@ -691,137 +785,28 @@ pub enum Stripped {
 /// user's items), so that re-rigging a rigged file replaces its rig rather than lighting
 /// the scene a second time. Resources `merge` embedded stay embedded (the same bytes).
 pub fn strip(file: &GltfFile) -> Stripped {
-    let marked = |v: &Value| v.get("extras").and_then(|e| e.get(MARK)).is_some();
     let Some(obj) = file.json.as_object() else {
         return Stripped::NoRig;
     };
-    let any_marked = |list: Option<&Value>| {
-        list.and_then(Value::as_array)
-            .is_some_and(|l| l.iter().any(marked))
-    };
-    let lights_of = |o: &Map<String, Value>| {
-        o.get("extensions")
-            .and_then(|e| e.get("KHR_lights_punctual"))
-            .and_then(|k| k.get("lights"))
-            .cloned()
-    };
-    let keys = [
-        "nodes",
-        "scenes",
-        "animations",
-        "accessors",
-        "bufferViews",
-        "buffers",
-    ];
-    let rigged = obj
-        .get("asset")
-        .and_then(|a| a.get("extras"))
-        .and_then(|e| e.get(MARK))
-        .is_some()
-        || keys.iter().any(|k| any_marked(obj.get(*k)))
-        || any_marked(lights_of(obj).as_ref());
-    if !rigged {
+    if !is_rigged(obj) {
         return Stripped::NoRig;
     }
     let mut root = file.json.clone();
     let Some(obj) = root.as_object_mut() else {
         return Stripped::NoRig;
     };
-    // Keep the unmarked prefix of a list; `Err` when a marked item precedes a user's.
-    let cut = |list: &mut Vec<Value>, key: &str| -> Result<usize, String> {
-        let keep = list.iter().take_while(|v| !marked(v)).count();
-        if !list[keep..].iter().all(marked) {
-            return Err(format!(
-                "its {key} mix elumination's additions with others (edited since it was rigged?)"
-            ));
-        }
-        let removed = list.len() - keep;
-        list.truncate(keep);
-        Ok(removed)
-    };
     restore_user_lights(obj);
-    let mut lights = 0;
-    let mut kept_nodes = usize::MAX;
-    for key in keys {
-        if let Some(list) = obj.get_mut(key).and_then(Value::as_array_mut) {
-            if let Err(e) = cut(list, key) {
-                return Stripped::Tangled(e);
-            }
-            if key == "nodes" {
-                kept_nodes = list.len();
-            }
-            if list.is_empty() {
-                obj.shift_remove(key);
-            }
-        }
-    }
-    // The rig's group left the default scene's roots; no user node refers to a rig node.
-    for scene in obj
-        .get_mut("scenes")
-        .and_then(Value::as_array_mut)
-        .into_iter()
-        .flatten()
-    {
-        if let Some(roots) = scene.get_mut("nodes").and_then(Value::as_array_mut) {
-            roots.retain(|i| i.as_u64().is_some_and(|i| (i as usize) < kept_nodes));
-        }
-    }
-    let mut lights_left = 0;
-    if let Some(ext) = obj.get_mut("extensions").and_then(Value::as_object_mut) {
-        if let Some(khr) = ext
-            .get_mut("KHR_lights_punctual")
-            .and_then(Value::as_object_mut)
-        {
-            if let Some(list) = khr.get_mut("lights").and_then(Value::as_array_mut) {
-                let before = list.len();
-                if let Err(e) = cut(list, "lights") {
-                    return Stripped::Tangled(e);
-                }
-                lights = before - list.len();
-                lights_left = list.len();
-                if list.is_empty() {
-                    khr.shift_remove("lights");
-                }
-            }
-            if khr.is_empty() {
-                ext.shift_remove("KHR_lights_punctual");
-            }
-        }
-        if ext.is_empty() {
-            obj.shift_remove("extensions");
-        }
-    }
-    let pointer_left = obj
-        .get("animations")
-        .is_some_and(|a| a.to_string().contains("KHR_animation_pointer"));
-    if let Some(used) = obj.get_mut("extensionsUsed").and_then(Value::as_array_mut) {
-        used.retain(|u| {
-            (u != "KHR_lights_punctual" || lights_left > 0)
-                && (u != "KHR_animation_pointer" || pointer_left)
-        });
-        if used.is_empty() {
-            obj.shift_remove("extensionsUsed");
-        }
-    }
-    let user_bin = obj
-        .get("asset")
-        .and_then(|a| a.get("extras"))
-        .and_then(|e| e.get(MARK))
-        .and_then(|m| m.get("userBinByteLength"))
-        .and_then(Value::as_u64);
-    let mut bin = file.bin.clone();
-    if let Some(n) = user_bin {
-        if let Some(b) = obj
-            .get_mut("buffers")
-            .and_then(Value::as_array_mut)
-            .and_then(|b| b.get_mut(0))
-        {
-            b["byteLength"] = json!(n);
-        }
-        if let Some(chunk) = bin.as_mut() {
-            chunk.truncate(n as usize);
-        }
-    }
+    let kept_nodes = match cut_rig_lists(obj) {
+        Ok(n) => n,
+        Err(e) => return Stripped::Tangled(e),
+    };
+    drop_rig_roots(obj, kept_nodes);
+    let (lights, lights_left) = match cut_rig_lights(obj) {
+        Ok(counts) => counts,
+        Err(e) => return Stripped::Tangled(e),
+    };
+    drop_unused_extensions(obj, lights_left);
+    let bin = restore_user_bin(obj, file.bin.clone());
     if let Some(asset) = obj.get_mut("asset").and_then(Value::as_object_mut) {
         if let Some(extras) = asset.get_mut("extras").and_then(Value::as_object_mut) {
             extras.shift_remove(MARK);
@@ -838,6 +823,156 @@ pub fn strip(file: &GltfFile) -> Stripped {
         },
         lights,
     }
+}
+
+/// The top-level lists `merge` appends its marked additions to.
+const RIG_LISTS: [&str; 6] = [
+    "nodes",
+    "scenes",
+    "animations",
+    "accessors",
+    "bufferViews",
+    "buffers",
+];
+
+/// Whether an item is one of `merge`'s additions (marked `extras.elumination`).
+fn marked(v: &Value) -> bool {
+    v.get("extras").and_then(|e| e.get(MARK)).is_some()
+}
+
+/// Whether `merge` added to the document: the asset's mark, or a marked item in one of the
+/// lists or among the lights.
+fn is_rigged(obj: &Map<String, Value>) -> bool {
+    let any_marked = |list: Option<&Value>| {
+        list.and_then(Value::as_array)
+            .is_some_and(|l| l.iter().any(marked))
+    };
+    let lights = obj
+        .get("extensions")
+        .and_then(|e| e.get("KHR_lights_punctual"))
+        .and_then(|k| k.get("lights"))
+        .cloned();
+    obj.get("asset")
+        .and_then(|a| a.get("extras"))
+        .and_then(|e| e.get(MARK))
+        .is_some()
+        || RIG_LISTS.iter().any(|k| any_marked(obj.get(*k)))
+        || any_marked(lights.as_ref())
+}
+
+/// Keep the unmarked prefix of a list, returning how many items went; `Err` when a marked
+/// item precedes a user's.
+fn cut_marked(list: &mut Vec<Value>, key: &str) -> Result<usize, String> {
+    let keep = list.iter().take_while(|v| !marked(v)).count();
+    if !list[keep..].iter().all(marked) {
+        return Err(format!(
+            "its {key} mix elumination's additions with others (edited since it was rigged?)"
+        ));
+    }
+    let removed = list.len() - keep;
+    list.truncate(keep);
+    Ok(removed)
+}
+
+/// The additions cut from each of [`RIG_LISTS`] (a list left empty goes). Returns how many
+/// nodes are the user's (`usize::MAX` without a node list).
+fn cut_rig_lists(obj: &mut Map<String, Value>) -> Result<usize, String> {
+    let mut kept_nodes = usize::MAX;
+    for key in RIG_LISTS {
+        if let Some(list) = obj.get_mut(key).and_then(Value::as_array_mut) {
+            cut_marked(list, key)?;
+            if key == "nodes" {
+                kept_nodes = list.len();
+            }
+            if list.is_empty() {
+                obj.shift_remove(key);
+            }
+        }
+    }
+    Ok(kept_nodes)
+}
+
+/// The rig's group left the default scene's roots; no user node refers to a rig node.
+fn drop_rig_roots(obj: &mut Map<String, Value>, kept_nodes: usize) {
+    for scene in obj
+        .get_mut("scenes")
+        .and_then(Value::as_array_mut)
+        .into_iter()
+        .flatten()
+    {
+        if let Some(roots) = scene.get_mut("nodes").and_then(Value::as_array_mut) {
+            roots.retain(|i| i.as_u64().is_some_and(|i| (i as usize) < kept_nodes));
+        }
+    }
+}
+
+/// The rig's lights cut from `KHR_lights_punctual` (the extension going when nothing is
+/// left). Returns how many went and how many are left.
+fn cut_rig_lights(obj: &mut Map<String, Value>) -> Result<(usize, usize), String> {
+    let mut lights = 0;
+    let mut lights_left = 0;
+    if let Some(ext) = obj.get_mut("extensions").and_then(Value::as_object_mut) {
+        if let Some(khr) = ext
+            .get_mut("KHR_lights_punctual")
+            .and_then(Value::as_object_mut)
+        {
+            if let Some(list) = khr.get_mut("lights").and_then(Value::as_array_mut) {
+                let before = list.len();
+                cut_marked(list, "lights")?;
+                lights = before - list.len();
+                lights_left = list.len();
+                if list.is_empty() {
+                    khr.shift_remove("lights");
+                }
+            }
+            if khr.is_empty() {
+                ext.shift_remove("KHR_lights_punctual");
+            }
+        }
+        if ext.is_empty() {
+            obj.shift_remove("extensions");
+        }
+    }
+    Ok((lights, lights_left))
+}
+
+/// `extensionsUsed` without the extensions only the rig used.
+fn drop_unused_extensions(obj: &mut Map<String, Value>, lights_left: usize) {
+    let pointer_left = obj
+        .get("animations")
+        .is_some_and(|a| a.to_string().contains("KHR_animation_pointer"));
+    if let Some(used) = obj.get_mut("extensionsUsed").and_then(Value::as_array_mut) {
+        used.retain(|u| {
+            (u != "KHR_lights_punctual" || lights_left > 0)
+                && (u != "KHR_animation_pointer" || pointer_left)
+        });
+        if used.is_empty() {
+            obj.shift_remove("extensionsUsed");
+        }
+    }
+}
+
+/// The binary chunk and buffer 0 cut back to the user's length, when `merge` grew them.
+fn restore_user_bin(obj: &mut Map<String, Value>, mut bin: Option<Vec<u8>>) -> Option<Vec<u8>> {
+    let user_bin = obj
+        .get("asset")
+        .and_then(|a| a.get("extras"))
+        .and_then(|e| e.get(MARK))
+        .and_then(|m| m.get("userBinByteLength"))
+        .and_then(Value::as_u64);
+    if let Some(n) = user_bin {
+        if let Some(b) = obj
+            .get_mut("buffers")
+            .and_then(Value::as_array_mut)
+            .and_then(|b| b.get_mut(0))
+        {
+            b["byteLength"] = json!(n);
+        }
+        if let Some(chunk) = bin.as_mut() {
+            chunk.truncate(n as usize);
+        }
+    }
+    bin
 }
 
 #[cfg(test)]
