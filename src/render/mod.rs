@@ -1,4 +1,4 @@
-//! The offline renderer (issue 12): a CPU ray tracer for what the rig writes.
+//! The offline renderer: a CPU ray tracer for what the rig writes.
 //!
 //! Stages, one private module each (their public items are re-exported here):
 //! 1. `scene`: a [`RenderScene`] from glTF 2.0 (meshes, the node hierarchy, cameras,
