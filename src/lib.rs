@@ -56,14 +56,19 @@
 
 mod error;
 mod front_door;
+mod io_cause;
 
 pub mod analysis;
+pub mod colour;
 pub mod files;
 #[cfg(feature = "render")]
 pub mod fit;
+#[cfg(feature = "figures")]
+pub mod fonts;
 pub mod fuzzy;
 pub mod geometry;
 pub mod kelvin;
+pub mod light_kind;
 #[cfg(all(feature = "render", feature = "video"))]
 pub mod movie;
 pub mod progress;

@@ -9,8 +9,9 @@
 //! track keeps its motion; for a still they are the values themselves.
 //!
 //! Colours are sRGB (`#rrggbb`, as a colour picker gives them) and are written into the
-//! rig in linear RGB, glTF's `color` ([`srgb_to_linear`]).
+//! rig in linear RGB, glTF's `color` ([`rgb8_to_linear`]).
 
+use crate::colour::rgb8_to_linear;
 use crate::protocol::{Lighting, Setup};
 use crate::rig::{RigContent, RigDocument, RigLight, Role};
 use serde::{Deserialize, Serialize};
@@ -185,7 +186,7 @@ impl Tweaks {
                     Role::Additional => None,
                 };
                 if let Some(c) = wanted {
-                    l.colour = srgb_to_linear(c);
+                    l.colour = rgb8_to_linear(c);
                 }
             }
         };
@@ -227,30 +228,6 @@ pub fn beta_of_off_axis(off_axis: f64) -> f64 {
     }
 }
 
-pub fn srgb_to_linear(c: [u8; 3]) -> [f64; 3] {
-    c.map(|v| {
-        let s = f64::from(v) / 255.0;
-        if s <= 0.04045 {
-            s / 12.92
-        } else {
-            ((s + 0.055) / 1.055).powf(2.4)
-        }
-    })
-}
-
-/// A linear RGB colour as 8-bit sRGB (rounded; values outside [0, 1] clamped).
-pub fn linear_to_srgb(c: [f64; 3]) -> [u8; 3] {
-    c.map(|v| {
-        let v = v.clamp(0.0, 1.0);
-        let s = if v <= 0.0031308 {
-            v * 12.92
-        } else {
-            1.055 * v.powf(1.0 / 2.4) - 0.055
-        };
-        (s * 255.0).round() as u8
-    })
-}
-
 /// A colour written `#rrggbb` (hex digits in either case), as 8-bit sRGB.
 pub fn parse_colour(text: &str) -> Option<[u8; 3]> {
     hex_colour::parse(text)
@@ -262,7 +239,7 @@ mod hex_colour {
 
     pub fn serialize<S: Serializer>(c: &Option<[u8; 3]>, s: S) -> Result<S::Ok, S::Error> {
         match c {
-            Some([r, g, b]) => s.serialize_str(&format!("#{r:02x}{g:02x}{b:02x}")),
+            Some(c) => s.serialize_str(&crate::colour::format_hex(*c)),
             None => s.serialize_none(),
         }
     }
@@ -276,19 +253,17 @@ mod hex_colour {
         })
     }
 
+    /// `#rrggbb`; unlike the light documents, the `#` is required.
     pub fn parse(text: &str) -> Option<[u8; 3]> {
-        let hex = text.strip_prefix('#')?;
-        if hex.len() != 6 || !hex.bytes().all(|b| b.is_ascii_hexdigit()) {
-            return None;
-        }
-        let at = |i: usize| u8::from_str_radix(&hex[i..i + 2], 16).ok();
-        Some([at(0)?, at(2)?, at(4)?])
+        text.strip_prefix('#')
+            .and_then(crate::colour::parse_hex_digits)
     }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::colour::linear_to_rgb8;
     use crate::protocol::{Analysis, Timing};
 
     fn still() -> Lighting {
@@ -425,14 +400,14 @@ mod tests {
     #[test]
     fn srgb_round_trips_and_is_asymmetric() {
         // Known points of the transfer function: 0.5 linear is 188 sRGB; 128 sRGB is 0.2158.
-        assert_eq!(linear_to_srgb([0.5, 0.0, 1.0]), [188, 0, 255]);
-        let l = srgb_to_linear([128, 10, 255]);
+        assert_eq!(linear_to_rgb8([0.5, 0.0, 1.0]), [188, 0, 255]);
+        let l = rgb8_to_linear([128, 10, 255]);
         assert!((l[0] - 0.215_861).abs() < 1e-5, "{l:?}");
         assert!((l[1] - 10.0 / 255.0 / 12.92).abs() < 1e-12);
         assert_eq!(l[2], 1.0);
         for v in 0..=255u8 {
             let c = [v, 255 - v, v / 3];
-            assert_eq!(linear_to_srgb(srgb_to_linear(c)), c);
+            assert_eq!(linear_to_rgb8(rgb8_to_linear(c)), c);
         }
     }
 
@@ -452,7 +427,7 @@ mod tests {
         let key = rig.lights.iter().find(|l| l.role == Role::Key).unwrap();
         let fill = rig.lights.iter().find(|l| l.role == Role::Fill).unwrap();
         let back = rig.lights.iter().find(|l| l.role == Role::Back).unwrap();
-        assert_eq!(key.colour, srgb_to_linear([255, 128, 0]));
+        assert_eq!(key.colour, rgb8_to_linear([255, 128, 0]));
         assert_eq!(fill.colour, [0.0, 0.0, 1.0]);
         assert_ne!(back.colour, key.colour);
     }

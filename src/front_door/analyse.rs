@@ -112,7 +112,7 @@ pub fn read_subject_mask(path: &Path) -> Result<analysis::SubjectSpec> {
     let luma = |i: usize| -> f32 {
         let rgb = match &decoded.pixels {
             analysis::Pixels::Srgb8(c) => {
-                [c[3 * i], c[3 * i + 1], c[3 * i + 2]].map(analysis::srgb8_to_linear)
+                [c[3 * i], c[3 * i + 1], c[3 * i + 2]].map(crate::colour::srgb8_to_linear)
             }
             analysis::Pixels::Linear(v) => [v[3 * i], v[3 * i + 1], v[3 * i + 2]],
         };

@@ -6,8 +6,6 @@ use crate::error::{Error, Result};
 #[cfg(feature = "render")]
 use crate::render;
 use crate::rig::{self, RigContent, RigDocument};
-#[cfg(feature = "figures")]
-use crate::study;
 #[cfg(all(feature = "render", feature = "video"))]
 use crate::video::VideoError;
 use std::path::Path;
@@ -355,7 +353,7 @@ pub fn rig_report(doc: &RigDocument) -> String {
 /// the reference, the render and the stencil preview side by side, annotated with the
 /// analysis and the rig. Needs DejaVu Sans (Debian's `fonts-dejavu-core`).
 pub fn contact_sheet(input: &crate::sheet::SheetInput) -> Result<Vec<u8>> {
-    let fonts = study::figure::Fonts::system().map_err(|cause| Error::Draw {
+    let fonts = crate::fonts::Fonts::system().map_err(|cause| Error::Draw {
         what: "font".into(),
         cause,
     })?;

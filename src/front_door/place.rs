@@ -320,7 +320,7 @@ impl Default for LightOptions {
 fn fit_options(options: &LightOptions) -> Option<crate::fit::FitOptions> {
     options.fit.clone().map(|mut f| {
         let tweak = &options.tweaks;
-        let linear = |c: Option<[u8; 3]>| c.map(crate::tweak::srgb_to_linear);
+        let linear = |c: Option<[u8; 3]>| c.map(crate::colour::rgb8_to_linear);
         f.fixed.key = linear(tweak.key_colour).or(f.fixed.key);
         f.fixed.fill = linear(tweak.fill_colour).or(f.fixed.fill);
         f.fixed.back = linear(tweak.back_colour).or(f.fixed.back);

@@ -2,7 +2,9 @@
 //! answers, Figure 4.
 
 use super::analyse::{analyse, AnalyseOptions, Reference};
-use super::output::{encode_png, render_scene, write_render, PictureFormat};
+#[cfg(feature = "figures")]
+use super::output::encode_png;
+use super::output::{render_scene, write_render, PictureFormat};
 use super::place::{light_scene, load_scene, LightOptions};
 use crate::error::{Error, Result};
 use crate::render;
@@ -243,12 +245,18 @@ pub fn write_figure(
     let figure = study::figure::layout(rows, alpha);
     match format {
         FigureFormat::Svg => Ok(study::figure::to_svg(&figure).into_bytes()),
+        #[cfg(feature = "figures")]
         FigureFormat::Png => {
-            let fonts = study::figure::Fonts::system().map_err(|cause| Error::Draw {
+            let fonts = crate::fonts::Fonts::system().map_err(|cause| Error::Draw {
                 what: "font".into(),
                 cause,
             })?;
             encode_png(&study::figure::to_image(&figure, &fonts))
         }
+        #[cfg(not(feature = "figures"))]
+        FigureFormat::Png => Err(Error::Draw {
+            what: "Figure 4 as PNG".into(),
+            cause: "this build draws no pictures (the `figures` feature is off); write .svg".into(),
+        }),
     }
 }

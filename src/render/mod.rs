@@ -1,4 +1,4 @@
-//! The offline renderer (issue 12): a CPU ray tracer for what the rig writes.
+//! The offline renderer: a CPU ray tracer for what the rig writes.
 //!
 //! Stages, one private module each (their public items are re-exported here):
 //! 1. `scene`: a [`RenderScene`] from glTF 2.0 (meshes, the node hierarchy, cameras,
@@ -34,7 +34,7 @@ mod trace;
 
 pub use camera::{Camera, Projection};
 pub use lights::{distance_attenuation, lights_for, spot_attenuation, Light, LightKind};
-pub use output::{srgb_oetf, Frame, ToneCurve, ToneMapping, LUMENS_PER_WATT, MIDDLE_GREY};
+pub use output::{Frame, ToneCurve, ToneMapping, LUMENS_PER_WATT, MIDDLE_GREY};
 pub use scene::{Material, RenderScene, SceneBuilder, Texture, Wrap, DEGENERATE_RATIO};
 pub use shade::MIN_ROUGHNESS;
 pub use trace::{ADAPTIVE_CONTRAST, INDIRECT_RAYS, SHADOW_OFFSET, SOFT_SHADOW_RAYS};

@@ -207,7 +207,8 @@ impl RenderScene {
 
     /// Read a `.gltf` or `.glb` file; external resources resolve next to it.
     pub fn from_gltf_path(path: &Path) -> Result<Self, RenderError> {
-        let bytes = std::fs::read(path).map_err(|e| RenderError::Io(crate::files::io_cause(&e)))?;
+        let bytes =
+            std::fs::read(path).map_err(|e| RenderError::Io(crate::io_cause::io_cause(&e)))?;
         let base = path.parent().unwrap_or_else(|| Path::new("."));
         Self::from_gltf_slice(&bytes, Some(base))
     }
@@ -585,19 +586,11 @@ fn image_bytes(
                 std::fs::read(&file).map_err(|e| {
                     gerr(
                         &path,
-                        format!("\"{}\": {}", file.display(), crate::files::io_cause(&e)),
+                        format!("\"{}\": {}", file.display(), crate::io_cause::io_cause(&e)),
                     )
                 })
             }
         }
-    }
-}
-
-fn srgb_to_linear(c: f32) -> f32 {
-    if c <= 0.040_45 {
-        c / 12.92
-    } else {
-        ((c + 0.055) / 1.055).powf(2.4)
     }
 }
 
@@ -634,7 +627,9 @@ impl Loader<'_> {
         let (w, h) = rgb.dimensions();
         let texels = rgb
             .pixels()
-            .map(|p| p.0.map(|c| srgb_to_linear(c.clamp(0.0, 1.0))))
+            .map(|p| {
+                p.0.map(|c| crate::colour::srgb_to_linear(c.clamp(0.0, 1.0)))
+            })
             .collect();
         let sampler = tex.sampler();
         let t = self.b.texture(Texture {

@@ -434,11 +434,11 @@ impl Studio {
                 r.lights
                     .iter()
                     .map(|l| {
-                        let [red, green, blue] = crate::tweak::linear_to_srgb(l.colour);
+                        let [red, green, blue] = crate::colour::linear_to_rgb8(l.colour);
                         json!({
                             "name": l.name,
                             "role": l.role,
-                            "colour": format!("#{red:02x}{green:02x}{blue:02x}"),
+                            "colour": crate::colour::format_hex([red, green, blue]),
                             "illuminance": l.illuminance,
                             "position": [l.position.x, l.position.y, l.position.z],
                             "target": [l.target.x, l.target.y, l.target.z],
@@ -729,7 +729,7 @@ fn describe_analysis(a: &crate::protocol::Analysis) -> Value {
         "setupText": setup_text(&a.setup),
         "threshold": a.stencil.threshold,
         "foreground": a.stencil.foreground,
-        "average": a.colour.average.map(|[r, g, b]| format!("#{r:02x}{g:02x}{b:02x}")),
+        "average": a.colour.average.map(crate::colour::format_hex),
         "hues": a.colour.hues.iter().map(|h| json!({
             "degrees": h.degrees, "weight": h.weight
         })).collect::<Vec<_>>(),

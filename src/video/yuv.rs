@@ -391,6 +391,8 @@ impl Reducer {
 
     /// The picture at the output size as interleaved 8-bit R′G′B′ (`3 w h` bytes), or `None`
     /// when a plane is smaller than it claims or does not fit this reducer.
+    // `&mut self`: the reducer reuses its scratch rows; the name says what comes out.
+    #[allow(clippy::wrong_self_convention)]
     pub fn to_rgb(&mut self, image: &YuvImage, matrix: &YuvToRgb) -> Option<Vec<u8>> {
         if !self.fits(image, self.output) || !image.luma.is_complete(1) {
             return None;

@@ -107,7 +107,7 @@ fn read(f: &Frame, spec: &SubjectSpec) -> Reading {
     let average = a
         .colour
         .average
-        .map(|c| c.map(|v| analysis::srgb8_to_linear(v) as f64))
+        .map(|c| c.map(|v| elumination::colour::srgb8_to_linear(v) as f64))
         .unwrap_or([1.0; 3]);
     Reading {
         tilt_err: circular(l.theta(), f.phi).abs(),
