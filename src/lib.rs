@@ -1,3 +1,4 @@
+#![warn(unreachable_pub)]
 //! # elumination
 //!
 //! Light 3-D scenes by example: read the lighting of a reference still or clip
@@ -41,62 +42,91 @@
 //!
 //! 1. [`analysis`]: the E-Lumination input analyser for stills (decode, Gaussian blur,
 //!    Y luminance, threshold stencil, SAIL theta/beta direction, entropy, average colour,
-//!    dominant hues, setup selector).
-//! 2. [`video`]: the video processor: decodes clips with FFmpeg, samples frames, runs the
-//!    still pipeline on each, detects cuts and builds a spline-interpolated light track.
+//!    dominant hues, setup selector), and the light read on the subject (its box, the key's
+//!    direction, the key/fill ratio, the key level, hardness, the illuminant).
+//! 2. [`video`] (feature `video`): clips decoded with FFmpeg, sampled frames analysed as
+//!    stills, cuts, and a spline-interpolated light track.
 //! 3. [`protocol`]: the light XML (and JSON) that carries analyses between the stages.
 //! 4. [`scene`]: 3-D scenes (native scene XML and glTF 2.0) in the SPICE data model.
 //! 5. [`fuzzy`]: a general Mamdani fuzzy inference engine with FCL and MATLAB .fis I/O.
-//! 6. [`spice`]: the SPICE placement core: bounce FIS, decision FIS, direct and bounced light,
-//!    candidate-point search, rig shaping from the analysis.
+//! 6. [`spice`]: the SPICE placement core: bounce FIS, decision FIS, direct and bounced
+//!    light, the candidate-point search, the rig shaped by the analysis; [`tweak`]: the
+//!    designer's tweaks to what it aims at.
 //! 7. [`rig`]: the resulting light rig and its writers (rig XML, glTF with
-//!    KHR_lights_punctual).
+//!    KHR_lights_punctual, the rig kept inside the user's own glTF).
+//! 8. [`render`] and [`fit`] (feature `render`): a CPU ray tracer for the rigged scene, and
+//!    the fit of the rig until its render reads like the reference; [`movie`] (with
+//!    `video`) renders a track; [`sheet`] (feature `figures`) draws the contact sheet.
+//! 9. [`study`] (feature `study`): mood studies, from the questionnaire to Figure 4.
 //!
-//! [`geometry`] holds the small vector types they share and [`files`] the atomic writes.
+//! ## The applications
+//!
+//! Above the front door, calling it: [`studio`] (feature `studio`: the live link, the page
+//! and its API), [`study_server`] (feature `study`: the questionnaire over HTTP), and the
+//! `elum` binary (feature `cli`, `src/cli/`).
+//!
+//! ## The shared leaves
+//!
+//! Used by all of the above and using none of them (`src/common/`): [`colour`] (sRGB and
+//! `#rrggbb`), [`files`] (atomic writes, never over an input), [`geometry`] (the small
+//! vector types), [`units`] (SPICE's light scale, lux and candela), [`kelvin`] (colour
+//! temperature), [`progress`], and with their features `fonts` and `serving`.
+//!
+//! ## Features
+//!
+//! `default` has them all. With `default-features = false` the crate reads stills, writes
+//! light XML, places rigs and writes rig XML and glTF; add `video` (clips, FFmpeg),
+//! `render` (the renderer and the fit), `figures` (PNG figures and the contact sheet),
+//! `study`, `studio` or `cli` as needed (`docs/library.md`, "Features").
 
-mod error;
-mod front_door;
-mod io_cause;
-
+// The stages (the crate doc above gives the order the data flows through them).
 pub mod analysis;
-pub mod colour;
-pub mod files;
 #[cfg(feature = "render")]
 pub mod fit;
-#[cfg(feature = "figures")]
-pub mod fonts;
 pub mod fuzzy;
-pub mod geometry;
-pub mod kelvin;
-pub mod light_kind;
 #[cfg(all(feature = "render", feature = "video"))]
 pub mod movie;
-pub mod progress;
 pub mod protocol;
 #[cfg(feature = "render")]
 pub mod render;
 pub mod rig;
 pub mod scene;
-#[cfg(feature = "serving")]
-pub mod serving;
 #[cfg(feature = "figures")]
 pub mod sheet;
-pub(crate) mod simd;
-pub(crate) use simd::wide_fn;
 pub mod spice;
+#[cfg(feature = "study")]
+pub mod study;
+pub mod tweak;
+#[cfg(feature = "video")]
+pub mod video;
+
+// The front door and its one error.
+mod error;
+mod front_door;
+
+// The applications above the door (the `elum` binary is the third, in src/cli/).
 #[cfg(feature = "studio")]
 pub mod studio;
 #[cfg(feature = "study")]
-pub mod study;
-#[cfg(feature = "study")]
 pub mod study_server;
+
+// The shared leaves.
+mod common;
+#[cfg(feature = "figures")]
+pub use common::fonts;
+#[cfg(feature = "serving")]
+pub use common::serving;
+pub use common::{colour, files, geometry, kelvin, progress, units};
+pub(crate) use common::{io_cause, light_kind, simd, xmldom};
+pub(crate) use simd::wide_fn;
+
 #[cfg(test)]
 mod testing;
-pub mod tweak;
-pub mod units;
-#[cfg(feature = "video")]
-pub mod video;
-pub(crate) mod xmldom;
+
+// The README's library example runs as a doctest.
+#[cfg(doctest)]
+#[doc = include_str!("../README.md")]
+struct ReadmeDoctests;
 
 pub use error::{Error, Result};
 pub use front_door::*;

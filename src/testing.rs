@@ -4,6 +4,8 @@
 //! that the unit tests and the integration tests share one copy: `tests/suite/support/rng.rs`
 //! depends on nothing, so it compiles in either crate.
 
+// Written for the integration suite, where its items are public.
+#[allow(unreachable_pub)]
 #[path = "../tests/suite/support/rng.rs"]
 mod rng;
 

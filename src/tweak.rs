@@ -237,14 +237,16 @@ pub fn parse_colour(text: &str) -> Option<[u8; 3]> {
 mod hex_colour {
     use serde::{Deserialize, Deserializer, Serializer};
 
-    pub fn serialize<S: Serializer>(c: &Option<[u8; 3]>, s: S) -> Result<S::Ok, S::Error> {
+    pub(super) fn serialize<S: Serializer>(c: &Option<[u8; 3]>, s: S) -> Result<S::Ok, S::Error> {
         match c {
             Some(c) => s.serialize_str(&crate::colour::format_hex(*c)),
             None => s.serialize_none(),
         }
     }
 
-    pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<Option<[u8; 3]>, D::Error> {
+    pub(super) fn deserialize<'de, D: Deserializer<'de>>(
+        d: D,
+    ) -> Result<Option<[u8; 3]>, D::Error> {
         let Some(text) = Option::<String>::deserialize(d)? else {
             return Ok(None);
         };
@@ -254,7 +256,7 @@ mod hex_colour {
     }
 
     /// `#rrggbb`; unlike the light documents, the `#` is required.
-    pub fn parse(text: &str) -> Option<[u8; 3]> {
+    pub(super) fn parse(text: &str) -> Option<[u8; 3]> {
         text.strip_prefix('#')
             .and_then(crate::colour::parse_hex_digits)
     }

@@ -11,11 +11,14 @@
 //! With a transparency mask the blur is a normalised convolution: value x opacity and opacity
 //! are blurred alike and divided, so transparent pixels lend nothing to their neighbours.
 
+// The items the criterion benches time (`__bench`, feature `bench`) are public there only.
+#![cfg_attr(not(feature = "bench"), allow(unreachable_pub))]
+
 use rayon::prelude::*;
 
 /// The normalised 1-D kernel for `sigma`, offsets `-r..=r` with `r = ceil(3 sigma)`, at most
 /// `max_radius` (a kernel wider than the image only repeats its border).
-pub fn kernel(sigma: f64, max_radius: usize) -> Vec<f32> {
+pub(crate) fn kernel(sigma: f64, max_radius: usize) -> Vec<f32> {
     if sigma.is_nan() || sigma < 0.1 {
         return vec![1.0];
     }
@@ -146,7 +149,7 @@ pub fn blur_plane(
 
 #[cfg(test)]
 /// Blurs interleaved linear RGB; with an opacity mask, by normalised convolution.
-pub fn blur_rgb(
+pub(crate) fn blur_rgb(
     rgb: &[f32],
     opaque: Option<&[bool]>,
     width: usize,

@@ -8,6 +8,9 @@
 //! meaningful mix of their light), written back as 8-bit sRGB. `chromatic` is the fraction of
 //! opaque pixels that counted; with none, there is no average and no hue.
 
+// The items the criterion benches time (`__bench`, feature `bench`) are public there only.
+#![cfg_attr(not(feature = "bench"), allow(unreachable_pub))]
+
 #[cfg(test)]
 use palette::{FromColor, Hsv, Srgb};
 use rayon::prelude::*;
@@ -20,13 +23,13 @@ use crate::colour::linear_to_srgb8;
 use crate::protocol::Colour;
 
 /// Saturation cut-off: S must exceed it for a pixel to count as chromatic.
-pub const MIN_SATURATION: f32 = 0.15;
+pub(crate) const MIN_SATURATION: f32 = 0.15;
 /// Value cut-off: V must exceed it for a pixel to count as chromatic.
-pub const MIN_VALUE: f32 = 0.1;
+pub(crate) const MIN_VALUE: f32 = 0.1;
 
 /// HSV (hue degrees in [0, 360), S, V in [0, 1]) of a linear RGB pixel, via its sRGB encoding.
 #[cfg(test)]
-pub fn hsv_of_linear(rgb: [f32; 3]) -> (f32, f32, f32) {
+pub(crate) fn hsv_of_linear(rgb: [f32; 3]) -> (f32, f32, f32) {
     let s = Srgb::new(
         linear_to_srgb_fast(rgb[0]),
         linear_to_srgb_fast(rgb[1]),
@@ -43,7 +46,7 @@ pub fn hsv_of_linear(rgb: [f32; 3]) -> (f32, f32, f32) {
 /// HSV saturation and value of encoded sRGB (S = (max - min) / max, V = max, as `palette`
 /// and OpenCV define them), without the hue.
 #[inline]
-pub fn saturation_value(e: [f32; 3]) -> (f32, f32) {
+pub(crate) fn saturation_value(e: [f32; 3]) -> (f32, f32) {
     let max = e[0].max(e[1]).max(e[2]);
     let min = e[0].min(e[1]).min(e[2]);
     let s = if max > 0.0 { (max - min) / max } else { 0.0 };
@@ -54,7 +57,7 @@ pub fn saturation_value(e: [f32; 3]) -> (f32, f32) {
 /// use (checked against `palette` in the tests); 0 for greys. Written with selects rather than
 /// branches, so that a loop over pixels of mixed hues does not stall on mispredictions.
 #[inline]
-pub fn hue_degrees(e: [f32; 3]) -> f32 {
+pub(crate) fn hue_degrees(e: [f32; 3]) -> f32 {
     let max = e[0].max(e[1]).max(e[2]);
     let min = e[0].min(e[1]).min(e[2]);
     let d = max - min;
@@ -241,7 +244,7 @@ pub fn analyse(rgb: &[f32], opaque: Option<&[bool]>) -> Colour {
 /// [`analyse`] of 8-bit sRGB pixels given by their codes alone: the same result as
 /// [`analyse_with_codes`] with their linear light, which is looked up as needed instead of
 /// stored.
-pub fn analyse_codes(codes: &[u8], opaque: Option<&[bool]>) -> Colour {
+pub(crate) fn analyse_codes(codes: &[u8], opaque: Option<&[bool]>) -> Colour {
     summarise(codes.len() / 3, |range| {
         accumulate(
             None,
@@ -255,7 +258,11 @@ pub fn analyse_codes(codes: &[u8], opaque: Option<&[bool]>) -> Colour {
 /// [`analyse`], given also the exact 8-bit sRGB codes of the same pixels (`codes.len() ==
 /// rgb.len()`), as a still or frame analysed at its own resolution has them: the codes are
 /// then the HSV input, exactly, and the encoding step is skipped.
-pub fn analyse_with_codes(rgb: &[f32], codes: Option<&[u8]>, opaque: Option<&[bool]>) -> Colour {
+pub(crate) fn analyse_with_codes(
+    rgb: &[f32],
+    codes: Option<&[u8]>,
+    opaque: Option<&[bool]>,
+) -> Colour {
     let codes = codes.filter(|c| c.len() == rgb.len());
     summarise(rgb.len() / 3, |range| {
         accumulate(

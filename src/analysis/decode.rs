@@ -387,7 +387,7 @@ fn bmp_dimensions(bytes: &[u8]) -> Option<(u32, u32)> {
 /// Inside entropy-coded data a 0xFF byte is always followed by 0x00 or a restart marker, so
 /// neither marker can appear there by accident; an embedded EXIF thumbnail ends before the
 /// main image's scans begin.
-pub fn jpeg_is_complete(bytes: &[u8]) -> bool {
+pub(crate) fn jpeg_is_complete(bytes: &[u8]) -> bool {
     let last_sos = bytes.windows(2).rposition(|w| w == [0xFF, 0xDA]);
     match last_sos {
         None => false,
@@ -541,7 +541,7 @@ fn convert8(
 
 /// Converts any decoded `DynamicImage` into a [`Decoded`] (8-bit RGB without alpha is moved,
 /// not copied).
-pub fn from_dynamic(image: DynamicImage) -> Result<Decoded, AnalysisError> {
+pub(crate) fn from_dynamic(image: DynamicImage) -> Result<Decoded, AnalysisError> {
     let (w, h) = (image.width(), image.height());
     check_size(w, h, u64::MAX)?;
     // A 16-bit image whose every sample is an 8-bit value times 257 (an 8-bit image stored

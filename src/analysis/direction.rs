@@ -19,13 +19,16 @@
 //! axis gives beta ~= sin phi: 0 = frontal light, +1 = light from the side theta names, at 90
 //! degrees round the subject; negative = the intensity centre lies away from theta.
 
+// The items the criterion benches time (`__bench`, feature `bench`) are public there only.
+#![cfg_attr(not(feature = "bench"), allow(unreachable_pub))]
+
 use rayon::prelude::*;
 
 /// Runs shorter than this (in working pixels) are ignored by beta (SAIL's 9).
-pub const MIN_RUN: usize = 9;
+pub(crate) const MIN_RUN: usize = 9;
 
 /// Window vectors shorter than this (bright minus dark centre of mass, in pixels) are flat.
-pub const MIN_WINDOW_VECTOR: f64 = 1e-4;
+pub(crate) const MIN_WINDOW_VECTOR: f64 = 1e-4;
 
 /// Results of the direction stage.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
@@ -203,7 +206,7 @@ fn window_vector(
 const LANES: usize = 8;
 
 /// Angle of (x, y) in degrees, [0, 360); 0 for the zero vector.
-pub fn angle_degrees(x: f64, y: f64) -> f64 {
+pub(crate) fn angle_degrees(x: f64, y: f64) -> f64 {
     if x == 0.0 && y == 0.0 {
         return 0.0;
     }
@@ -364,7 +367,7 @@ fn beta_raw_indexed(
 /// Measured once with the sphere renderer of `tests/analysis_support` (480x360, theta 30);
 /// `tests/suite/analysis/direction.rs` renders other spheres (sizes, azimuths, albedos) and checks
 /// beta against sin phi. The offset grows almost linearly, about 0.13 per unit of sin phi.
-pub const BETA_CALIBRATION: [(f64, f64); 10] = [
+pub(crate) const BETA_CALIBRATION: [(f64, f64); 10] = [
     (0.0, 0.0),
     (0.0206, 0.1736),
     (0.0438, 0.3420),
@@ -379,7 +382,7 @@ pub const BETA_CALIBRATION: [(f64, f64); 10] = [
 
 /// Maps the mean run offset to beta: odd, monotone, piecewise linear through
 /// [`BETA_CALIBRATION`], 1 beyond its last point.
-pub fn calibrate_beta(raw: f64) -> f64 {
+pub(crate) fn calibrate_beta(raw: f64) -> f64 {
     if !raw.is_finite() {
         return 0.0;
     }
@@ -396,7 +399,7 @@ pub fn calibrate_beta(raw: f64) -> f64 {
 }
 
 /// Runs the whole direction stage.
-pub fn analyse(y: &[f32], fg: &[bool], w: usize, h: usize) -> DirectionDetails {
+pub(crate) fn analyse(y: &[f32], fg: &[bool], w: usize, h: usize) -> DirectionDetails {
     let (theta, confidence, windows) = theta(y, fg, w, h);
     let (raw, runs) = if windows > 0 {
         beta_raw(y, fg, w, h, theta)

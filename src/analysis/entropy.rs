@@ -6,6 +6,9 @@
 //! stencil alone it would be about 0.85 for almost every image (field measurements), which
 //! would make the setup selector degenerate.
 
+// The items the criterion benches time (`__bench`, feature `bench`) are public there only.
+#![cfg_attr(not(feature = "bench"), allow(unreachable_pub))]
+
 /// Normalised Shannon entropy of a histogram with `hist.len()` bins (0 for an empty one).
 pub fn normalised_entropy(hist: &[u64]) -> f64 {
     let total: u64 = hist.iter().sum();

@@ -12,19 +12,19 @@
 use crate::protocol::Hue;
 
 /// Number of one-degree hue bins.
-pub const HUE_BINS: usize = 360;
+pub(crate) const HUE_BINS: usize = 360;
 /// Suppression margin around a chosen peak, degrees.
-pub const MARGIN: f64 = 20.0;
+pub(crate) const MARGIN: f64 = 20.0;
 /// Smoothing of the histogram before peak finding, in bins (degrees).
-pub const SMOOTH_SIGMA: f64 = 2.0;
+pub(crate) const SMOOTH_SIGMA: f64 = 2.0;
 /// Peaks with a smaller share of the chromatic pixels are not reported.
-pub const MIN_WEIGHT: f64 = 0.01;
+pub(crate) const MIN_WEIGHT: f64 = 0.01;
 /// At most this many hues.
-pub const MAX_HUES: usize = 5;
+pub(crate) const MAX_HUES: usize = 5;
 
 #[cfg(test)]
 /// The bin of a hue in degrees (any real; wrapped into [0, 360)).
-pub fn bin_of(h: f32) -> usize {
+pub(crate) fn bin_of(h: f32) -> usize {
     let h = if h.is_finite() {
         h.rem_euclid(360.0)
     } else {
@@ -39,7 +39,7 @@ fn circular_distance(a: usize, b: usize) -> usize {
 }
 
 /// Dominant hues of a [`HUE_BINS`]-bin circular histogram, strongest first.
-pub fn dominant_hues(hist: &[u64]) -> Vec<Hue> {
+pub(crate) fn dominant_hues(hist: &[u64]) -> Vec<Hue> {
     if hist.len() != HUE_BINS {
         return Vec::new();
     }

@@ -7,22 +7,25 @@
 //! not re-encoded: that is the paper's pipeline (linearise, weight, quantise) and the scale the
 //! field measurements of entropy refer to.
 
+// The items the criterion benches time (`__bench`, feature `bench`) are public there only.
+#![cfg_attr(not(feature = "bench"), allow(unreachable_pub))]
+
 use rayon::prelude::*;
 
 use super::srgb::{clip_unit, srgb8_lut};
 
 /// Rec. 709 / sRGB luminance weights of linear R, G, B.
-pub const Y_WEIGHTS: [f32; 3] = [0.2126, 0.7152, 0.0722];
+pub(crate) const Y_WEIGHTS: [f32; 3] = [0.2126, 0.7152, 0.0722];
 
 /// Y of one linear RGB triple.
 #[inline]
-pub fn luminance(rgb: [f32; 3]) -> f32 {
+pub(crate) fn luminance(rgb: [f32; 3]) -> f32 {
     Y_WEIGHTS[0] * rgb[0] + Y_WEIGHTS[1] * rgb[1] + Y_WEIGHTS[2] * rgb[2]
 }
 
 /// Linear Y in [0, 1] to the 8-bit level: `round(255 x clamp(Y, 0, 1))`.
 #[inline(always)]
-pub fn quantise(y: f32) -> u8 {
+pub(crate) fn quantise(y: f32) -> u8 {
     // Selects rather than branches, and an unchecked conversion of a value known to be in
     // [0.5, 255.5], so that loops over pixels vectorise (a checked float-to-u8 cast does not).
     let y = if y.is_finite() { y } else { 0.0 };
@@ -42,7 +45,7 @@ pub fn y_plane(rgb: &[f32]) -> Vec<f32> {
 
 /// The Y plane of interleaved 8-bit sRGB codes: the same values as [`y_plane`] of their
 /// linear light, without storing the linear image.
-pub fn y_plane_srgb8(codes: &[u8]) -> Vec<f32> {
+pub(crate) fn y_plane_srgb8(codes: &[u8]) -> Vec<f32> {
     let lut = srgb8_lut();
     let mut y = vec![0.0f32; codes.len() / 3];
     y.par_chunks_mut(4096)
@@ -71,7 +74,7 @@ fn y_run(rgb: &[f32], y: &mut [f32]) -> () {
 
 /// The Y plane of interleaved linear RGB and its 8-bit levels, in one pass.
 #[cfg(test)]
-pub fn y_and_levels(rgb: &[f32]) -> (Vec<f32>, Vec<u8>) {
+pub(crate) fn y_and_levels(rgb: &[f32]) -> (Vec<f32>, Vec<u8>) {
     let n = rgb.len() / 3;
     let mut y = vec![0.0f32; n];
     let mut y8 = vec![0u8; n];

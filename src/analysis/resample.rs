@@ -10,6 +10,9 @@
 //! opaque input area under it, and the working pixel is opaque when at least half of its area
 //! is opaque.
 
+// The items the criterion benches time (`__bench`, feature `bench`) are public there only.
+#![cfg_attr(not(feature = "bench"), allow(unreachable_pub))]
+
 use rayon::prelude::*;
 
 use super::decode::Pixels;
@@ -29,7 +32,7 @@ pub struct Working {
 }
 
 /// Working size for an input of `w x h` and an optional longest side.
-pub fn working_size(w: u32, h: u32, max_side: Option<u32>) -> (usize, usize, f64) {
+pub(crate) fn working_size(w: u32, h: u32, max_side: Option<u32>) -> (usize, usize, f64) {
     let longest = w.max(h);
     match max_side {
         Some(m) if longest > m && m > 0 => {

@@ -21,14 +21,14 @@
 use crate::protocol::Setup;
 
 /// Cross keys when entropy is above this.
-pub const CROSS_KEYS_ABOVE: f64 = 0.65;
+pub(crate) const CROSS_KEYS_ABOVE: f64 = 0.65;
 /// Back from cross keys to three-point when entropy is at or below this (the lower edge of
 /// the hysteresis band).
-pub const THREE_POINT_AT_OR_BELOW: f64 = 0.6;
+pub(crate) const THREE_POINT_AT_OR_BELOW: f64 = 0.6;
 
 /// Key/fill ratio of the three-point setup: 5 - 4.5 x entropy (entropy clamped to [0, 1];
 /// a non-finite entropy counts as 1, the most cautious ratio 0.5).
-pub fn key_fill_ratio(entropy: f64) -> f64 {
+pub(crate) fn key_fill_ratio(entropy: f64) -> f64 {
     let e = if entropy.is_finite() {
         entropy.clamp(0.0, 1.0)
     } else {
@@ -40,7 +40,7 @@ pub fn key_fill_ratio(entropy: f64) -> f64 {
 /// Chooses the setup for `entropy`. `previous = None` for stills (and the first frame of a
 /// shot): three-point up to 0.65. For the frames of a shot, `previous` is the setup chosen
 /// for the frame before, which is held inside the band (0.6, 0.65].
-pub fn select(entropy: f64, previous: Option<&Setup>) -> Setup {
+pub(crate) fn select(entropy: f64, previous: Option<&Setup>) -> Setup {
     let cross = match previous {
         Some(Setup::CrossKeys) => entropy.is_nan() || entropy > THREE_POINT_AT_OR_BELOW,
         Some(Setup::ThreePoint { .. }) | None => entropy > CROSS_KEYS_ABOVE,

@@ -6,7 +6,7 @@
 use crate::colour::{linear_to_srgb, srgb16_to_linear, srgb8_to_linear};
 
 /// The linear light of every 8-bit code: `srgb8_lut()[c] == srgb8_to_linear(c)`.
-pub fn srgb8_lut() -> &'static [f32; 256] {
+pub(crate) fn srgb8_lut() -> &'static [f32; 256] {
     static LUT: std::sync::OnceLock<[f32; 256]> = std::sync::OnceLock::new();
     LUT.get_or_init(|| {
         let mut t = [0.0f32; 256];
@@ -18,7 +18,7 @@ pub fn srgb8_lut() -> &'static [f32; 256] {
 }
 
 /// The linear light of every 16-bit code: `srgb16_lut()[c] == srgb16_to_linear(c)`.
-pub fn srgb16_lut() -> &'static [f32] {
+pub(crate) fn srgb16_lut() -> &'static [f32] {
     static LUT: std::sync::OnceLock<Vec<f32>> = std::sync::OnceLock::new();
     LUT.get_or_init(|| (0..=u16::MAX).map(srgb16_to_linear).collect())
 }
@@ -30,10 +30,10 @@ const ENCODE_LUT_SIZE: usize = 4096;
 /// the next sample, side by side so one 8-byte load fetches both. Loops over many pixels
 /// fetch it once and call [`encode_with`]; its fixed size lets the compiler drop the bounds
 /// checks.
-pub type EncodeLut = [[f32; 2]; ENCODE_LUT_SIZE];
+pub(crate) type EncodeLut = [[f32; 2]; ENCODE_LUT_SIZE];
 
 /// The shared [`EncodeLut`].
-pub fn encode_lut() -> &'static EncodeLut {
+pub(crate) fn encode_lut() -> &'static EncodeLut {
     static LUT: std::sync::OnceLock<EncodeLut> = std::sync::OnceLock::new();
     LUT.get_or_init(|| {
         let at = |i: usize| linear_to_srgb(i as f32 / ENCODE_LUT_SIZE as f32);
@@ -58,14 +58,14 @@ pub(crate) fn clip_unit(v: f32) -> f32 {
 /// are classified; averages and previews use the exact function.
 #[cfg(test)]
 #[inline]
-pub fn linear_to_srgb_fast(l: f32) -> f32 {
+pub(crate) fn linear_to_srgb_fast(l: f32) -> f32 {
     encode_with(encode_lut(), l)
 }
 
 /// [`linear_to_srgb_fast`] with the table ([`encode_lut`]) passed in. Not-a-number and
 /// infinities encode to 0, like [`linear_to_srgb`].
 #[inline(always)]
-pub fn encode_with(lut: &EncodeLut, l: f32) -> f32 {
+pub(crate) fn encode_with(lut: &EncodeLut, l: f32) -> f32 {
     let l = if l.is_finite() { l } else { 0.0 };
     let x = clip_unit(l) * ENCODE_LUT_SIZE as f32;
     // SAFETY: `x` is finite and in [0, ENCODE_LUT_SIZE] (`clip_unit` maps NaN to 0). The

@@ -7,6 +7,9 @@
 //! the middle of the tied run is taken, so the cut lies midway between the levels. A constant
 //! image has no split: the threshold is its level, so the stencil is empty.
 
+// The items the criterion benches time (`__bench`, feature `bench`) are public there only.
+#![cfg_attr(not(feature = "bench"), allow(unreachable_pub))]
+
 use std::path::Path;
 
 use rayon::prelude::*;

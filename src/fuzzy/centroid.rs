@@ -17,21 +17,21 @@ use super::Membership;
 
 /// One clipped consequent set: a term's membership function and its activation.
 #[derive(Debug, Clone, Copy)]
-pub struct Clipped<'a> {
+pub(crate) struct Clipped<'a> {
     pub membership: &'a Membership,
     pub alpha: f64,
 }
 
 /// Area and first moment of the aggregated set over `[lo, hi]`.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct AreaMoment {
+pub(crate) struct AreaMoment {
     pub area: f64,
     pub moment: f64,
 }
 
 impl AreaMoment {
     /// `moment / area`, or `None` when the set is empty (zero area).
-    pub fn centroid(&self) -> Option<f64> {
+    pub(crate) fn centroid(&self) -> Option<f64> {
         (self.area > 0.0).then(|| self.moment / self.area)
     }
 }
@@ -125,7 +125,7 @@ fn integrate_segment(
 #[cfg(test)]
 /// Exact area and moment of the max-aggregated clipped sets over `[lo, hi]`.
 /// Sets with `alpha <= 0` contribute nothing and are skipped.
-pub fn area_moment(lo: f64, hi: f64, sets: &[Clipped<'_>]) -> AreaMoment {
+pub(crate) fn area_moment(lo: f64, hi: f64, sets: &[Clipped<'_>]) -> AreaMoment {
     let active: Vec<Clipped<'_>> = sets.iter().copied().filter(|c| c.alpha > 0.0).collect();
     area_moment_of(lo, hi, active.len(), |k| active[k])
 }

@@ -17,9 +17,9 @@
 use super::math::{Ray, V3};
 
 /// Centroid bins per axis in the SAH build.
-pub const BINS: usize = 16;
+pub(super) const BINS: usize = 16;
 /// Most triangles in a leaf.
-pub const MAX_LEAF: usize = 8;
+pub(super) const MAX_LEAF: usize = 8;
 /// From this depth on, nodes are split at the middle of their list instead of by SAH, so
 /// the tree is at most `SAH_DEPTH + 32` deep and the traversal stack cannot overflow.
 const SAH_DEPTH: usize = 48;
@@ -76,7 +76,7 @@ struct Tri {
 /// The closest intersection: distance along the ray, barycentrics of vertices 1 and 2, and
 /// the index of the triangle in the list the BVH was built from.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Hit {
+pub(crate) struct Hit {
     pub t: f32,
     pub u: f32,
     pub v: f32,
@@ -147,7 +147,7 @@ fn hit_tri(tri: &Tri, ray: &Ray, t_max: f32) -> Option<(f32, f32, f32)> {
 
 /// A built hierarchy. The triangles are stored in tree order; `prim` maps back.
 #[derive(Debug, Clone)]
-pub struct Bvh {
+pub(crate) struct Bvh {
     nodes: Vec<Node>,
     tris: Vec<Tri>,
     prim: Vec<u32>,
@@ -161,7 +161,7 @@ struct Build<'a> {
 impl Bvh {
     /// Build over `triangles` (three vertices each). Triangles are referred to by their
     /// index in this slice.
-    pub fn build(triangles: &[[V3; 3]]) -> Bvh {
+    pub(crate) fn build(triangles: &[[V3; 3]]) -> Bvh {
         let n = triangles.len();
         let bounds: Vec<Aabb> = triangles
             .iter()
@@ -256,12 +256,12 @@ impl Bvh {
     }
 
     /// Number of triangles.
-    pub fn len(&self) -> usize {
+    pub(crate) fn len(&self) -> usize {
         self.tris.len()
     }
 
     /// Closest hit of `ray` within (t_min, t_max).
-    pub fn intersect(&self, ray: &Ray) -> Option<Hit> {
+    pub(crate) fn intersect(&self, ray: &Ray) -> Option<Hit> {
         if self.tris.is_empty() {
             return None;
         }
@@ -331,7 +331,7 @@ impl Bvh {
     }
 
     /// Whether anything lies on `ray` within (t_min, t_max): the shadow test.
-    pub fn occluded(&self, ray: &Ray) -> bool {
+    pub(crate) fn occluded(&self, ray: &Ray) -> bool {
         if self.tris.is_empty() {
             return false;
         }

@@ -5,43 +5,43 @@ use std::ops::{Add, AddAssign, Div, Index, Mul, Neg, Sub};
 
 /// A point, direction or RGB triple in single precision.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
-pub struct V3 {
+pub(crate) struct V3 {
     pub x: f32,
     pub y: f32,
     pub z: f32,
 }
 
 impl V3 {
-    pub const ZERO: V3 = V3::new(0.0, 0.0, 0.0);
-    pub const ONE: V3 = V3::new(1.0, 1.0, 1.0);
+    pub(crate) const ZERO: V3 = V3::new(0.0, 0.0, 0.0);
+    pub(crate) const ONE: V3 = V3::new(1.0, 1.0, 1.0);
 
-    pub const fn new(x: f32, y: f32, z: f32) -> Self {
+    pub(crate) const fn new(x: f32, y: f32, z: f32) -> Self {
         V3 { x, y, z }
     }
-    pub const fn splat(v: f32) -> Self {
+    pub(crate) const fn splat(v: f32) -> Self {
         V3 { x: v, y: v, z: v }
     }
-    pub fn from_array(a: [f32; 3]) -> Self {
+    pub(crate) fn from_array(a: [f32; 3]) -> Self {
         V3::new(a[0], a[1], a[2])
     }
-    pub fn to_array(self) -> [f32; 3] {
+    pub(crate) fn to_array(self) -> [f32; 3] {
         [self.x, self.y, self.z]
     }
-    pub fn dot(self, o: V3) -> f32 {
+    pub(crate) fn dot(self, o: V3) -> f32 {
         self.x * o.x + self.y * o.y + self.z * o.z
     }
-    pub fn cross(self, o: V3) -> V3 {
+    pub(crate) fn cross(self, o: V3) -> V3 {
         V3::new(
             self.y * o.z - self.z * o.y,
             self.z * o.x - self.x * o.z,
             self.x * o.y - self.y * o.x,
         )
     }
-    pub fn length(self) -> f32 {
+    pub(crate) fn length(self) -> f32 {
         self.dot(self).sqrt()
     }
     /// Unit vector; the zero vector stays zero.
-    pub fn normalized(self) -> V3 {
+    pub(crate) fn normalized(self) -> V3 {
         let l = self.length();
         if l > 0.0 {
             self * (1.0 / l)
@@ -49,22 +49,22 @@ impl V3 {
             V3::ZERO
         }
     }
-    pub fn mul_elem(self, o: V3) -> V3 {
+    pub(crate) fn mul_elem(self, o: V3) -> V3 {
         V3::new(self.x * o.x, self.y * o.y, self.z * o.z)
     }
-    pub fn min(self, o: V3) -> V3 {
+    pub(crate) fn min(self, o: V3) -> V3 {
         V3::new(self.x.min(o.x), self.y.min(o.y), self.z.min(o.z))
     }
-    pub fn max(self, o: V3) -> V3 {
+    pub(crate) fn max(self, o: V3) -> V3 {
         V3::new(self.x.max(o.x), self.y.max(o.y), self.z.max(o.z))
     }
-    pub fn max_elem(self) -> f32 {
+    pub(crate) fn max_elem(self) -> f32 {
         self.x.max(self.y).max(self.z)
     }
-    pub fn max_abs(self) -> f32 {
+    pub(crate) fn max_abs(self) -> f32 {
         self.x.abs().max(self.y.abs()).max(self.z.abs())
     }
-    pub fn lerp(self, o: V3, t: f32) -> V3 {
+    pub(crate) fn lerp(self, o: V3, t: f32) -> V3 {
         self + (o - self) * t
     }
 }
@@ -118,17 +118,17 @@ impl Neg for V3 {
 
 /// A column-major 4×4 affine matrix in double precision: `m[col][row]`, as glTF stores it.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Mat4(pub [[f64; 4]; 4]);
+pub(super) struct Mat4(pub [[f64; 4]; 4]);
 
 impl Mat4 {
-    pub const IDENTITY: Mat4 = Mat4([
+    pub(super) const IDENTITY: Mat4 = Mat4([
         [1.0, 0.0, 0.0, 0.0],
         [0.0, 1.0, 0.0, 0.0],
         [0.0, 0.0, 1.0, 0.0],
         [0.0, 0.0, 0.0, 1.0],
     ]);
 
-    pub fn from_f32(m: [[f32; 4]; 4]) -> Mat4 {
+    pub(super) fn from_f32(m: [[f32; 4]; 4]) -> Mat4 {
         let mut r = [[0.0; 4]; 4];
         for c in 0..4 {
             for row in 0..4 {
@@ -139,7 +139,7 @@ impl Mat4 {
     }
 
     /// `self · o`.
-    pub fn mul(&self, o: &Mat4) -> Mat4 {
+    pub(super) fn mul(&self, o: &Mat4) -> Mat4 {
         let mut r = [[0.0; 4]; 4];
         for (c, col) in r.iter_mut().enumerate() {
             for (row, v) in col.iter_mut().enumerate() {
@@ -149,11 +149,11 @@ impl Mat4 {
         Mat4(r)
     }
 
-    pub fn is_finite(&self) -> bool {
+    pub(super) fn is_finite(&self) -> bool {
         self.0.iter().flatten().all(|v| v.is_finite())
     }
 
-    pub fn point(&self, p: [f64; 3]) -> [f64; 3] {
+    pub(super) fn point(&self, p: [f64; 3]) -> [f64; 3] {
         let m = &self.0;
         [
             m[0][0] * p[0] + m[1][0] * p[1] + m[2][0] * p[2] + m[3][0],
@@ -163,7 +163,7 @@ impl Mat4 {
     }
 
     #[cfg(test)]
-    pub fn vector(&self, v: [f64; 3]) -> [f64; 3] {
+    pub(super) fn vector(&self, v: [f64; 3]) -> [f64; 3] {
         let m = &self.0;
         [
             m[0][0] * v[0] + m[1][0] * v[1] + m[2][0] * v[2],
@@ -173,16 +173,16 @@ impl Mat4 {
     }
 
     /// Column `c` of the upper 3×3.
-    pub fn axis(&self, c: usize) -> [f64; 3] {
+    pub(super) fn axis(&self, c: usize) -> [f64; 3] {
         [self.0[c][0], self.0[c][1], self.0[c][2]]
     }
 
-    pub fn translation(&self) -> [f64; 3] {
+    pub(super) fn translation(&self) -> [f64; 3] {
         self.axis(3)
     }
 
     /// Determinant of the upper 3×3.
-    pub fn det3(&self) -> f64 {
+    pub(super) fn det3(&self) -> f64 {
         let (a, b, c) = (self.axis(0), self.axis(1), self.axis(2));
         dot(a, cross(b, c))
     }
@@ -191,7 +191,7 @@ impl Mat4 {
     /// (`det · M⁻ᵀ`), sign-corrected for mirroring transforms. Unlike the inverse transpose
     /// it exists for singular matrices, such as a box scaled to zero thickness (a plane):
     /// its faces across the flat axis keep their normal, the collapsed side faces get zero.
-    pub fn normal_matrix(&self) -> [[f64; 3]; 3] {
+    pub(super) fn normal_matrix(&self) -> [[f64; 3]; 3] {
         let (a, b, c) = (self.axis(0), self.axis(1), self.axis(2));
         // Columns of cof(M): the cross products of the other two columns.
         let s = if self.det3() < 0.0 { -1.0 } else { 1.0 };
@@ -200,11 +200,11 @@ impl Mat4 {
     }
 }
 
-pub fn dot(a: [f64; 3], b: [f64; 3]) -> f64 {
+pub(super) fn dot(a: [f64; 3], b: [f64; 3]) -> f64 {
     a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
 }
 
-pub fn cross(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
+pub(super) fn cross(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
     [
         a[1] * b[2] - a[2] * b[1],
         a[2] * b[0] - a[0] * b[2],
@@ -212,7 +212,7 @@ pub fn cross(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
     ]
 }
 
-pub fn normalize(a: [f64; 3]) -> [f64; 3] {
+pub(super) fn normalize(a: [f64; 3]) -> [f64; 3] {
     let l = dot(a, a).sqrt();
     if l > 0.0 {
         [a[0] / l, a[1] / l, a[2] / l]
@@ -222,7 +222,7 @@ pub fn normalize(a: [f64; 3]) -> [f64; 3] {
 }
 
 /// Columns times vector for a 3×3 stored as columns.
-pub fn mul3(m: &[[f64; 3]; 3], v: [f64; 3]) -> [f64; 3] {
+pub(super) fn mul3(m: &[[f64; 3]; 3], v: [f64; 3]) -> [f64; 3] {
     [
         m[0][0] * v[0] + m[1][0] * v[1] + m[2][0] * v[2],
         m[0][1] * v[0] + m[1][1] * v[1] + m[2][1] * v[2],
@@ -230,13 +230,13 @@ pub fn mul3(m: &[[f64; 3]; 3], v: [f64; 3]) -> [f64; 3] {
     ]
 }
 
-pub fn v3(a: [f64; 3]) -> V3 {
+pub(super) fn v3(a: [f64; 3]) -> V3 {
     V3::new(a[0] as f32, a[1] as f32, a[2] as f32)
 }
 
 /// A ray: origin, unit direction, and the parametric interval searched.
 #[derive(Debug, Clone, Copy)]
-pub struct Ray {
+pub(crate) struct Ray {
     pub origin: V3,
     pub dir: V3,
     pub t_min: f32,

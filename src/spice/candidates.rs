@@ -16,16 +16,19 @@
 //!   point nearest their middle; with three the one nearest their centre of gravity (Eq. 15);
 //!   with more keep the three best and proceed as with three.
 
+// The items the criterion benches time (`__bench`, feature `bench`) are public there only.
+#![cfg_attr(not(feature = "bench"), allow(unreachable_pub))]
+
 use crate::geometry::{Aabb, Vec3};
 use crate::scene::{Body, Camera};
 use std::cmp::Ordering::{Equal, Less};
 
 /// Default grid spacing (metres), as in the paper.
-pub const DEFAULT_SPACING: f64 = 0.5;
+pub(crate) const DEFAULT_SPACING: f64 = 0.5;
 /// Default point budget: the largest grid built before the spacing is coarsened.
-pub const DEFAULT_POINT_BUDGET: usize = 250_000;
+pub(crate) const DEFAULT_POINT_BUDGET: usize = 250_000;
 /// Default clearance (metres) kept between a light and any object's box.
-pub const DEFAULT_CLEARANCE: f64 = 0.25;
+pub(crate) const DEFAULT_CLEARANCE: f64 = 0.25;
 
 /// The candidate grid after SPICE's eliminations.
 #[derive(Debug, Clone, PartialEq)]
@@ -98,7 +101,7 @@ impl Lattice {
 
 /// The spacing to use so that the room's lattice, cut to `region`, has at most `budget`
 /// points, and a warning when it had to coarsen `spacing`.
-pub fn budget_spacing(
+pub(crate) fn budget_spacing(
     room: &Aabb,
     region: &Aabb,
     spacing: f64,
@@ -125,7 +128,7 @@ pub fn budget_spacing(
 }
 
 /// True when `p` lies inside `body`'s oriented box grown by `clearance` on every side.
-pub fn inside_body(body: &Body, p: Vec3, clearance: f64) -> bool {
+pub(crate) fn inside_body(body: &Body, p: Vec3, clearance: f64) -> bool {
     let local = body.rotation.conjugate().rotate(p - body.position);
     let h = body.dimension * 0.5;
     local.x.abs() <= h.x.abs() + clearance
@@ -134,13 +137,13 @@ pub fn inside_body(body: &Body, p: Vec3, clearance: f64) -> bool {
 }
 
 /// Depth of a point along the camera's view axis (metres in front of the camera).
-pub fn camera_depth(camera: &Camera, p: Vec3) -> f64 {
+pub(crate) fn camera_depth(camera: &Camera, p: Vec3) -> f64 {
     (p - camera.position).dot(camera.rotation.forward())
 }
 
 /// Depth of the rearmost object seen from `camera`: the deepest corner of any body
 /// (infinite when there is no body, so nothing is "behind").
-pub fn rearmost_depth(camera: &Camera, bodies: &[Body]) -> f64 {
+pub(crate) fn rearmost_depth(camera: &Camera, bodies: &[Body]) -> f64 {
     if bodies.is_empty() {
         return f64::INFINITY;
     }
@@ -163,7 +166,7 @@ pub fn rearmost_depth(camera: &Camera, bodies: &[Body]) -> f64 {
 
 /// Build the candidate grid over `room`, cut to `region` (the part of the room where a light
 /// can matter: within one range of a character), and drop the points SPICE drops.
-pub fn build(
+pub(crate) fn build(
     room: &Aabb,
     region: &Aabb,
     bodies: &[Body],
@@ -251,7 +254,7 @@ pub struct Choice {
 
 /// The valid point nearest `to` (Eq. 15). The reference the tests hold the search to.
 #[cfg(test)]
-pub fn nearest(points: &[Vec3], to: Vec3) -> Option<Vec3> {
+pub(crate) fn nearest(points: &[Vec3], to: Vec3) -> Option<Vec3> {
     points
         .iter()
         .copied()
@@ -262,7 +265,7 @@ pub fn nearest(points: &[Vec3], to: Vec3) -> Option<Vec3> {
 /// valid point nearest their middle; three → nearest their centre of gravity; more → the
 /// first three, as with three. The reference the tests hold the search to.
 #[cfg(test)]
-pub fn merge(best: &[Vec3], valid: &[Vec3]) -> Option<Vec3> {
+pub(crate) fn merge(best: &[Vec3], valid: &[Vec3]) -> Option<Vec3> {
     match best {
         [] => None,
         [one] => Some(*one),

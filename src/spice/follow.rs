@@ -29,16 +29,16 @@ use crate::geometry::{Aabb, Vec3};
 use crate::scene::{Body, Camera};
 
 /// Degrees a light may turn per key on top of theta's own step.
-pub const TURN_MARGIN: f64 = 4.0;
+pub(crate) const TURN_MARGIN: f64 = 4.0;
 /// A following light whose ideal moved less than this (degrees) since its place was last
 /// searched for is not searched for again.
-pub const RESEARCH_DEGREES: f64 = 0.5;
+pub(crate) const RESEARCH_DEGREES: f64 = 0.5;
 /// Angular step (degrees) of the search rings round a blocked direction.
-pub const RING_STEP: f64 = 1.5;
+pub(crate) const RING_STEP: f64 = 1.5;
 /// Widest ring (degrees) of a free search.
-pub const FREE_SEARCH: f64 = 90.0;
+pub(crate) const FREE_SEARCH: f64 = 90.0;
 /// Score (radians) a light keeps its place by, against a better place the search finds.
-pub const HOLD_TOLERANCE: f64 = 0.002;
+pub(crate) const HOLD_TOLERANCE: f64 = 0.002;
 /// A place scoring at most this (radians) is not searched round.
 const GOOD_ENOUGH: f64 = 1e-3;
 /// Nearest a light may stand to its target (metres).
@@ -85,7 +85,7 @@ impl Grown {
 
 /// The valid space of a scene, as the candidate grid defines it.
 #[derive(Debug, Clone)]
-pub struct Space {
+pub(crate) struct Space {
     room: Aabb,
     camera: Camera,
     rear: f64,
@@ -94,7 +94,7 @@ pub struct Space {
 
 /// A light placed in continuous space.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Placed {
+pub(crate) struct Placed {
     pub position: Vec3,
     /// Unit direction from the target.
     pub direction: Vec3,
@@ -102,7 +102,7 @@ pub struct Placed {
 }
 
 impl Space {
-    pub fn new(room: Aabb, camera: &Camera, bodies: &[Body], clearance: f64) -> Space {
+    pub(crate) fn new(room: Aabb, camera: &Camera, bodies: &[Body], clearance: f64) -> Space {
         Space {
             room,
             camera: camera.clone(),
@@ -123,7 +123,7 @@ impl Space {
     }
 
     /// Whether a light may stand at `p`: the grid's own tests.
-    pub fn valid(&self, p: Vec3) -> bool {
+    pub(crate) fn valid(&self, p: Vec3) -> bool {
         p.is_finite()
             && self.room.contains(p)
             && camera_depth(&self.camera, p) <= self.rear
@@ -132,7 +132,7 @@ impl Space {
 
     /// The largest distance `s` in `(MIN_DISTANCE, max]` at which `target + dir s` is valid,
     /// walking inwards past every grown box the point falls in.
-    pub fn free_distance(&self, target: Vec3, dir: Vec3, max: f64) -> Option<f64> {
+    pub(crate) fn free_distance(&self, target: Vec3, dir: Vec3, max: f64) -> Option<f64> {
         if !dir.is_finite() || dir == Vec3::ZERO || !max.is_finite() {
             return None;
         }
@@ -264,7 +264,7 @@ impl Space {
 
     /// The best free place for `goal`: its ideal direction, else the best of the rings round
     /// it.
-    pub fn place_free(&self, goal: &Goal) -> Option<Placed> {
+    pub(crate) fn place_free(&self, goal: &Goal) -> Option<Placed> {
         self.search(goal, goal.direction, goal.direction, FREE_SEARCH)
     }
 
@@ -274,7 +274,7 @@ impl Space {
     /// [`RESEARCH_DEGREES`] of the ideal it was last searched for, its previous place; else the best of the rings within the limit round its previous
     /// direction, held by [`HOLD_TOLERANCE`]. With the ideal direction it was searched for;
     /// `None` when nothing in the limit is valid.
-    pub fn place_following(
+    pub(crate) fn place_following(
         &self,
         goal: &Goal,
         trail: &Trail,
@@ -307,7 +307,7 @@ impl Space {
 
 /// Where a light stood at the key before, for the next key of its shot.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Trail {
+pub(crate) struct Trail {
     /// Unit direction from its target.
     pub direction: Vec3,
     /// The ideal direction its place was last searched for.
@@ -315,12 +315,12 @@ pub struct Trail {
 }
 
 /// Angle (radians) between unit vectors.
-pub fn angle(a: Vec3, b: Vec3) -> f64 {
+pub(crate) fn angle(a: Vec3, b: Vec3) -> f64 {
     a.dot(b).clamp(-1.0, 1.0).acos()
 }
 
 /// `from` turned towards `to` (unit vectors) by at most `limit` radians.
-pub fn turn_towards(from: Vec3, to: Vec3, limit: f64) -> Vec3 {
+pub(crate) fn turn_towards(from: Vec3, to: Vec3, limit: f64) -> Vec3 {
     let a = angle(from, to);
     if a <= limit {
         return to;

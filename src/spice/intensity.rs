@@ -23,18 +23,18 @@ use crate::scene::{Body, LightKind, ObjectKind, Scene, SceneLight, Surface};
 use super::{Inference, SpiceError};
 
 /// Distances below this (metres) are clamped, so a light sitting on a surface stays finite.
-pub const MIN_DISTANCE: f64 = 0.05;
+pub(crate) const MIN_DISTANCE: f64 = 0.05;
 
 /// The surface of a body that faces a viewer: where the ray from the body's centre towards
 /// `viewer` leaves its (oriented) box, with the normal pointing at the viewer.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct FacingSurface {
+pub(crate) struct FacingSurface {
     pub point: Vec3,
     pub normal: Vec3,
 }
 
 /// The surface of `body` facing `viewer` (the active camera, for SPICE).
-pub fn facing_surface(body: &Body, viewer: Vec3) -> FacingSurface {
+pub(crate) fn facing_surface(body: &Body, viewer: Vec3) -> FacingSurface {
     let dir = (viewer - body.position).normalized();
     if dir == Vec3::ZERO {
         return FacingSurface {
@@ -60,7 +60,7 @@ pub fn facing_surface(body: &Body, viewer: Vec3) -> FacingSurface {
 }
 
 /// Direct light (Eq. 1) from one light at a surface point with unit normal `normal`.
-pub fn direct(light: &SceneLight, point: Vec3, normal: Vec3) -> f64 {
+pub(crate) fn direct(light: &SceneLight, point: Vec3, normal: Vec3) -> f64 {
     match light.kind {
         LightKind::Directional => {
             let towards_light = -light.rotation.forward();
@@ -94,13 +94,13 @@ pub fn direct(light: &SceneLight, point: Vec3, normal: Vec3) -> f64 {
 }
 
 /// Sum of Eq. 1 over all lights.
-pub fn direct_total(lights: &[SceneLight], point: Vec3, normal: Vec3) -> f64 {
+pub(crate) fn direct_total(lights: &[SceneLight], point: Vec3, normal: Vec3) -> f64 {
     lights.iter().map(|l| direct(l, point, normal)).sum()
 }
 
 /// The face of `body` that faces `to`: (face centre, outward normal, the two edge vectors
 /// spanning the face from corner to corner). `None` when `to` is inside the body.
-pub fn facing_face(body: &Body, to: Vec3) -> Option<(Vec3, Vec3, Vec3, Vec3)> {
+pub(crate) fn facing_face(body: &Body, to: Vec3) -> Option<(Vec3, Vec3, Vec3, Vec3)> {
     let local = body.rotation.conjugate().rotate(to - body.position);
     let h = body.dimension * 0.5;
     let h = Vec3::new(h.x.abs(), h.y.abs(), h.z.abs());
@@ -148,10 +148,13 @@ pub fn facing_face(body: &Body, to: Vec3) -> Option<(Vec3, Vec3, Vec3, Vec3)> {
 }
 
 /// Most sub-patches along one edge of a reflector face.
-pub const MAX_SUBDIVISION: usize = 64;
+pub(crate) const MAX_SUBDIVISION: usize = 64;
 
 /// Bounce percentage (0-100) of a surface from FIS 1.
-pub fn bounce_percentage(bounce: &dyn Inference, surface: &Surface) -> Result<f64, SpiceError> {
+pub(crate) fn bounce_percentage(
+    bounce: &dyn Inference,
+    surface: &Surface,
+) -> Result<f64, SpiceError> {
     let out = bounce.infer(&[surface.colour, surface.gloss, surface.smoothness])?;
     let p = out.first().copied().ok_or_else(|| SpiceError::Fis {
         system: "bounce".into(),
@@ -180,7 +183,7 @@ impl SurfaceLight {
 }
 
 /// Direct (Eq. 1) plus bounced (Eq. 7) light on `target`'s surface facing `viewer`.
-pub fn surface_light(
+pub(crate) fn surface_light(
     scene: &Scene,
     target: &Body,
     viewer: Vec3,
@@ -242,10 +245,10 @@ fn reflected(lights: &[SceneLight], face: (Vec3, Vec3, Vec3, Vec3), surface: Fac
 
 /// Scale on which the decision FIS reads "current intensity": a surface intensity of
 /// [`CURRENT_INTENSITY_FULL_SCALE`] (the top of the needed-intensity scale) maps to 100.
-pub const CURRENT_INTENSITY_FULL_SCALE: f64 = 20.0;
+pub(crate) const CURRENT_INTENSITY_FULL_SCALE: f64 = 20.0;
 
 /// FIS 2's current intensity (0-100) from a surface intensity: `100 E / 20`, clamped.
-pub fn current_intensity(surface_intensity: f64) -> f64 {
+pub(crate) fn current_intensity(surface_intensity: f64) -> f64 {
     if !surface_intensity.is_finite() {
         return 0.0;
     }

@@ -16,32 +16,32 @@ use palette::{FromColor, Hsv, Srgb};
 
 /// Smallest key yaw (degrees): beta 0 puts the key this far round from the camera axis, so it
 /// does not stand in front of the lens and theta still chooses its side.
-pub const MIN_KEY_YAW: f64 = 15.0;
+pub(crate) const MIN_KEY_YAW: f64 = 15.0;
 /// Key used when the reference has no dominant direction: 45 degrees round to camera-left...
-pub const DEFAULT_KEY_YAW: f64 = 45.0;
+pub(crate) const DEFAULT_KEY_YAW: f64 = 45.0;
 /// ... and 30 degrees up.
-pub const DEFAULT_KEY_ELEVATION: f64 = 30.0;
+pub(crate) const DEFAULT_KEY_ELEVATION: f64 = 30.0;
 /// The back light's level as a fraction of the key's (Blender's Tri-Lighting add-on uses
 /// 50 %). Kept out of the frame, a back light often sits high above the character, where
 /// at the key's level it would light the top of the visible surface like a second key
 /// (docs/placement.md, "The back light").
 pub const BACK_WEIGHT: f64 = 0.5;
 /// Elevation of the back light above the target (degrees).
-pub const BACK_ELEVATION: f64 = 35.0;
+pub(crate) const BACK_ELEVATION: f64 = 35.0;
 /// Cross keys: yaw of each key from the camera axis (front diagonal; the other is 180 degrees
 /// round) and their elevation (degrees).
-pub const CROSS_YAW: f64 = 45.0;
-pub const CROSS_ELEVATION: f64 = 30.0;
+pub(crate) const CROSS_YAW: f64 = 45.0;
+pub(crate) const CROSS_ELEVATION: f64 = 30.0;
 /// Saturation of the light colours made from hues (HSV, value 1).
-pub const HUE_SATURATION: f64 = 0.4;
+pub(crate) const HUE_SATURATION: f64 = 0.4;
 /// Hue (degrees) of the cool fill used when the reference has fewer than two hues.
-pub const COOL_FILL_HUE: f64 = 210.0;
+pub(crate) const COOL_FILL_HUE: f64 = 210.0;
 /// Saturation of that cool fill.
-pub const COOL_FILL_SATURATION: f64 = 0.2;
+pub(crate) const COOL_FILL_SATURATION: f64 = 0.2;
 
 /// The camera frame at a target.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct CameraFrame {
+pub(crate) struct CameraFrame {
     /// Unit vector from the target to the camera.
     pub towards_camera: Vec3,
     /// Camera right, orthogonal to `towards_camera`.
@@ -51,7 +51,7 @@ pub struct CameraFrame {
 }
 
 impl CameraFrame {
-    pub fn new(camera: &Camera, target: Vec3) -> CameraFrame {
+    pub(crate) fn new(camera: &Camera, target: Vec3) -> CameraFrame {
         let mut c = (camera.position - target).normalized();
         if c == Vec3::ZERO {
             c = -camera.rotation.forward();
@@ -71,7 +71,7 @@ impl CameraFrame {
     }
 
     /// Unit direction from the target for image direction `theta` at yaw `phi` (degrees).
-    pub fn image_direction(&self, theta: f64, phi: f64) -> Vec3 {
+    pub(crate) fn image_direction(&self, theta: f64, phi: f64) -> Vec3 {
         let (st, ct) = theta.to_radians().sin_cos();
         let (sp, cp) = phi.to_radians().sin_cos();
         (self.towards_camera * cp + (self.right * ct + self.up * st) * sp).normalized()
@@ -92,7 +92,7 @@ impl CameraFrame {
 
 /// One light the setup asks for, before the candidate search.
 #[derive(Debug, Clone, PartialEq)]
-pub struct IdealLight {
+pub(crate) struct IdealLight {
     /// Node name: `key`, `fill`, `back`, `cross_key_1`, ...
     pub name: String,
     pub role: Role,
@@ -106,7 +106,7 @@ pub struct IdealLight {
 
 /// Key yaw (degrees) from beta: `asin(beta)` (the analyser's beta is about sin of the light's
 /// yaw), negatives treated as 0, at least [`MIN_KEY_YAW`].
-pub fn key_yaw(beta: f64) -> f64 {
+pub(crate) fn key_yaw(beta: f64) -> f64 {
     let b = if beta.is_finite() {
         beta.clamp(0.0, 1.0)
     } else {
@@ -117,7 +117,7 @@ pub fn key_yaw(beta: f64) -> f64 {
 
 /// The key's direction from theta and beta, or the default key when there is no dominant
 /// direction.
-pub fn key_direction(frame: &CameraFrame, direction: &Direction) -> Vec3 {
+pub(crate) fn key_direction(frame: &CameraFrame, direction: &Direction) -> Vec3 {
     if direction.dominant && direction.theta.is_finite() {
         frame.image_direction(direction.theta, key_yaw(direction.beta))
     } else {
@@ -126,12 +126,12 @@ pub fn key_direction(frame: &CameraFrame, direction: &Direction) -> Vec3 {
 }
 
 /// Below this ratio confidence the light's key/fill ratio gives way to the setup's.
-pub const MIN_RATIO_CONFIDENCE: f64 = 0.2;
+pub(crate) const MIN_RATIO_CONFIDENCE: f64 = 0.2;
 
 /// The key's direction from the light read on the subject: its camera coordinates (x right,
 /// y up, z towards the camera) on the camera frame at the target, turned away from the
 /// camera axis to at least [`MIN_KEY_YAW`] so that the key does not stand before the lens.
-pub fn key_from_light(frame: &CameraFrame, light: &SubjectLight) -> Vec3 {
+pub(crate) fn key_from_light(frame: &CameraFrame, light: &SubjectLight) -> Vec3 {
     let [x, y, z] = light.direction;
     let image = (x * x + y * y).sqrt();
     let off_axis = image.atan2(z).to_degrees();
@@ -144,7 +144,7 @@ pub fn key_from_light(frame: &CameraFrame, light: &SubjectLight) -> Vec3 {
 }
 
 /// 45 degrees round to camera-left, 30 degrees up.
-pub fn default_key_direction(frame: &CameraFrame) -> Vec3 {
+pub(crate) fn default_key_direction(frame: &CameraFrame) -> Vec3 {
     let (sy, cy) = DEFAULT_KEY_YAW.to_radians().sin_cos();
     let (se, ce) = DEFAULT_KEY_ELEVATION.to_radians().sin_cos();
     ((frame.towards_camera * cy - frame.right * sy) * ce + frame.up * se).normalized()
@@ -157,7 +157,7 @@ pub fn default_key_direction(frame: &CameraFrame) -> Vec3 {
 /// key/fill ratio the light's when its confidence is at least [`MIN_RATIO_CONFIDENCE`], and the
 /// key's colour the light's illuminant; the setup (three-point or cross keys) stays the
 /// paper's choice.
-pub fn ideal_lights(
+pub(crate) fn ideal_lights(
     setup: &Setup,
     direction: &Direction,
     colour: &Colour,
@@ -261,7 +261,7 @@ pub fn ideal_lights(
 
 /// Light colours for a rig (linear RGB, brightest channel 1).
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Palette {
+pub(crate) struct Palette {
     /// The average colour (white when the reference has no chromatic pixels).
     pub key: [f64; 3],
     /// The second hue, else a cool tint.
@@ -271,7 +271,7 @@ pub struct Palette {
 }
 
 impl Palette {
-    pub fn from_analysis(colour: &Colour) -> Palette {
+    pub(crate) fn from_analysis(colour: &Colour) -> Palette {
         let key = colour
             .average
             .map(crate::colour::rgb8_to_linear)
@@ -293,7 +293,7 @@ impl Palette {
 
 /// Scale so the brightest channel is 1 (black becomes white: a light's brightness is its
 /// intensity, not its colour).
-pub fn normalise(c: [f64; 3]) -> [f64; 3] {
+pub(crate) fn normalise(c: [f64; 3]) -> [f64; 3] {
     let m = c.iter().copied().fold(0.0, f64::max);
     if m > 0.0 && m.is_finite() {
         c.map(|v| (v / m).clamp(0.0, 1.0))
@@ -304,7 +304,7 @@ pub fn normalise(c: [f64; 3]) -> [f64; 3] {
 
 /// A light colour from an HSV hue (degrees, the analyser's sRGB-based HSV) at a saturation,
 /// value 1, as linear RGB.
-pub fn hue_light(hue: f64, saturation: f64) -> [f64; 3] {
+pub(crate) fn hue_light(hue: f64, saturation: f64) -> [f64; 3] {
     let hsv: Hsv<palette::encoding::Srgb, f64> = Hsv::new(hue, saturation.clamp(0.0, 1.0), 1.0);
     let encoded: Srgb<f64> = Srgb::from_color(hsv);
     normalise([encoded.red, encoded.green, encoded.blue].map(crate::colour::srgb_to_linear_f64))

@@ -6,6 +6,8 @@ use super::stats::{mann_whitney_u, wilcoxon, Method};
 use crate::testing::Rng;
 use serde_json::json;
 
+// Written for the integration suite, where its items are public.
+#[allow(unreachable_pub)]
 #[path = "../../tests/suite/support/scipy.rs"]
 mod runner;
 use runner::scipy;

@@ -60,7 +60,7 @@ fn same_input(ctx: &scaling::Context, frame: &VideoFrame) -> bool {
 }
 
 impl Converter {
-    pub fn new() -> Self {
+    pub(crate) fn new() -> Self {
         Converter {
             yuv: None,
             rgb: None,
@@ -72,7 +72,10 @@ impl Converter {
 
     /// The cut-detection signature of a frame: straight from the luma plane when there is one,
     /// otherwise from a small grey conversion.
-    pub fn signature(&mut self, frame: &VideoFrame) -> Result<Option<Signature>, VideoError> {
+    pub(crate) fn signature(
+        &mut self,
+        frame: &VideoFrame,
+    ) -> Result<Option<Signature>, VideoError> {
         let (w, h) = (frame.width() as usize, frame.height() as usize);
         if has_luma_plane(frame.format()) {
             return Ok(Signature::from_luma(frame.data(0), w, h, frame.stride(0)));
@@ -108,7 +111,11 @@ impl Converter {
 
     /// Converts a decoded frame to an owned, unpadded RGB image of `size` (the frame's own
     /// size, or smaller: reduced by area averaging).
-    pub fn rgb(&mut self, frame: &VideoFrame, size: (u32, u32)) -> Result<RgbFrame, VideoError> {
+    pub(crate) fn rgb(
+        &mut self,
+        frame: &VideoFrame,
+        size: (u32, u32),
+    ) -> Result<RgbFrame, VideoError> {
         let (w, h) = size;
         if w == 0 || h == 0 || frame.width() == 0 || frame.height() == 0 {
             return Err(VideoError::Ffmpeg("decoded frame has no pixels".into()));

@@ -20,26 +20,26 @@
 //! no cut is declared for [`MIN_SHOT_FRAMES`] frames.
 
 /// Blocks across and down.
-pub const GRID_W: usize = 16;
-pub const GRID_H: usize = 9;
+pub(crate) const GRID_W: usize = 16;
+pub(crate) const GRID_H: usize = 9;
 /// Default absolute threshold of the block-luma difference.
 pub const DEFAULT_CUT_THRESHOLD: f64 = 0.1;
 /// A cut's difference must also exceed this multiple of the recent mean difference.
-pub const RATIO: f64 = 3.0;
+pub(crate) const RATIO: f64 = 3.0;
 /// Number of previous differences averaged for the relative test.
-pub const HISTORY: usize = 8;
+pub(crate) const HISTORY: usize = 8;
 /// Frames after a cut during which no new cut is declared (the shortest shot, in frames);
 /// they refill the history of the new shot.
-pub const MIN_SHOT_FRAMES: usize = 4;
+pub(crate) const MIN_SHOT_FRAMES: usize = 4;
 
 /// Columns and rows of the luma subsample a [`Signature`] reads (at most about; every row
 /// it samples is read whole from memory, so rows are what the cost depends on).
-pub const SAMPLE_COLUMNS: usize = 256;
-pub const SAMPLE_ROWS: usize = 72;
+pub(crate) const SAMPLE_COLUMNS: usize = 256;
+pub(crate) const SAMPLE_ROWS: usize = 72;
 
 /// Mean luma of each block, row-major, [0, 255].
 #[derive(Debug, Clone, PartialEq)]
-pub struct Signature(pub [f32; GRID_W * GRID_H]);
+pub(crate) struct Signature(pub [f32; GRID_W * GRID_H]);
 
 impl Signature {
     /// Computes the signature of an 8-bit luma plane of `width` x `height` pixels whose rows
@@ -48,7 +48,12 @@ impl Signature {
     /// `height / 72`-th row; 128 samples per block), so that the cost does not grow with the
     /// resolution. Returns `None` when the plane is
     /// smaller than the grid or shorter than its size says.
-    pub fn from_luma(plane: &[u8], width: usize, height: usize, stride: usize) -> Option<Self> {
+    pub(crate) fn from_luma(
+        plane: &[u8],
+        width: usize,
+        height: usize,
+        stride: usize,
+    ) -> Option<Self> {
         if width < GRID_W || height < GRID_H || stride < width {
             return None;
         }
@@ -91,7 +96,7 @@ impl Signature {
     }
 
     /// The frame difference `D` in [0, 1].
-    pub fn difference(&self, other: &Signature) -> f64 {
+    pub(crate) fn difference(&self, other: &Signature) -> f64 {
         let total: f64 = self
             .0
             .iter()
@@ -104,7 +109,7 @@ impl Signature {
 
 /// Feeds on the signatures of consecutive frames and says where shots change.
 #[derive(Debug, Clone)]
-pub struct CutDetector {
+pub(crate) struct CutDetector {
     threshold: f64,
     previous: Option<Signature>,
     history: Vec<f64>,
@@ -112,7 +117,7 @@ pub struct CutDetector {
 }
 
 impl CutDetector {
-    pub fn new(threshold: f64) -> Self {
+    pub(crate) fn new(threshold: f64) -> Self {
         CutDetector {
             threshold,
             previous: None,
@@ -122,7 +127,7 @@ impl CutDetector {
     }
 
     /// Takes the next frame's signature; returns `Some(D)` when this frame starts a new shot.
-    pub fn push(&mut self, signature: Signature) -> Option<f64> {
+    pub(crate) fn push(&mut self, signature: Signature) -> Option<f64> {
         let previous = self.previous.replace(signature);
         let current = self.previous.as_ref()?;
         let d = previous?.difference(current);
@@ -146,7 +151,7 @@ impl CutDetector {
     }
 
     /// Forgets the previous frame (after a seek, or a gap left by corrupt data).
-    pub fn reset(&mut self) {
+    pub(crate) fn reset(&mut self) {
         self.previous = None;
         self.history.clear();
         self.cooldown = 0;

@@ -63,7 +63,7 @@ pub(crate) enum DecodeEvent<'a> {
 impl Clip {
     /// Opens the file, its best video stream and its decoder with `threads` decoder threads
     /// (0 = automatic): see [`probe::open`].
-    pub fn open(path: &Path, threads: usize) -> Result<Clip, VideoError> {
+    pub(crate) fn open(path: &Path, threads: usize) -> Result<Clip, VideoError> {
         let opened = probe::open(path, threads)?;
         Ok(Clip {
             input: opened.input,
@@ -78,7 +78,7 @@ impl Clip {
 
     /// Seeks to the keyframe at or before `time` seconds. Returns false when the demuxer
     /// cannot seek (decoding then starts from the beginning, which is still correct).
-    pub fn seek(&mut self, time: f64) -> bool {
+    pub(crate) fn seek(&mut self, time: f64) -> bool {
         let us = (time + self.start_ticks as f64 * self.time_base)
             * f64::from(ffmpeg::ffi::AV_TIME_BASE);
         let target = us.floor() as i64;
@@ -102,7 +102,7 @@ impl Clip {
     /// frame index. Skipping stops for good at the first timestamp the bookkeeping cannot
     /// follow (a packet or frame without one, times going backwards) or the first counted
     /// error.
-    pub fn run(
+    pub(crate) fn run(
         &mut self,
         estimate_index: bool,
         needed: Option<&dyn Fn(Option<f64>, f64) -> bool>,
@@ -309,7 +309,7 @@ impl Clip {
 
 /// Packets read ahead of the decoder when frames may be skipped: more than the deepest
 /// reordering of the common codecs (H.264 and HEVC allow 16 frames, encoders use 1-4).
-pub const LOOKAHEAD: usize = 16;
+pub(crate) const LOOKAHEAD: usize = 16;
 
 /// Timestamps of recent packets kept to find predecessors.
 const RECENT: usize = 4 * LOOKAHEAD;

@@ -41,7 +41,7 @@ thread_local! {
 }
 
 /// Analysis threads: one per available core.
-pub fn workers() -> usize {
+pub(crate) fn workers() -> usize {
     std::thread::available_parallelism().map_or(2, |n| n.get())
 }
 
@@ -49,7 +49,7 @@ pub fn workers() -> usize {
 const PROGRESS_FRAMES: u64 = 8;
 
 /// Slots of the frame queue between the decoder and the analysers.
-pub fn queue_capacity() -> usize {
+pub(crate) fn queue_capacity() -> usize {
     2 * workers()
 }
 

@@ -17,7 +17,7 @@
 
 /// Tolerance when comparing presentation times (seconds): a microsecond is far below any
 /// frame interval and above the rounding of `pts x time_base`.
-pub const TIME_EPSILON: f64 = 1e-6;
+pub(crate) const TIME_EPSILON: f64 = 1e-6;
 
 /// Rounding allowance (seconds) of [`Sampler::may_sample`]: far above the rounding of grid
 /// points and frame times (about 1e-13 s for a 10-minute clip), far below [`TIME_EPSILON`].
@@ -25,7 +25,7 @@ const ROUNDING: f64 = 1e-9;
 
 /// The frame selector for one clip.
 #[derive(Debug, Clone)]
-pub struct Sampler {
+pub(crate) struct Sampler {
     step: Option<f64>,
     start: f64,
     end: f64,
@@ -35,7 +35,7 @@ pub struct Sampler {
 
 /// What the sampler says about one decoded frame.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Verdict {
+pub(crate) enum Verdict {
     /// Before `start`: decode and discard.
     Before,
     /// In range, not on the grid: used for cut detection only.
@@ -48,7 +48,7 @@ pub enum Verdict {
 
 impl Sampler {
     /// `step_ms` in milliseconds, `start`/`end` in seconds (both optional).
-    pub fn new(step_ms: Option<f64>, start: Option<f64>, end: Option<f64>) -> Self {
+    pub(crate) fn new(step_ms: Option<f64>, start: Option<f64>, end: Option<f64>) -> Self {
         Sampler {
             step: step_ms.map(|ms| ms / 1000.0),
             start: start.unwrap_or(0.0),
@@ -59,7 +59,7 @@ impl Sampler {
     }
 
     /// The first time of the range, seconds.
-    pub fn start(&self) -> f64 {
+    pub(crate) fn start(&self) -> f64 {
         self.start
     }
 
@@ -71,7 +71,7 @@ impl Sampler {
     /// sampled only when a grid point lies in `(predecessor, time]`, an interval inside
     /// `(after, time]`. Frames at or after `end` answer `true`: the first of them ends the
     /// run and must be seen.
-    pub fn may_sample(&self, after: Option<f64>, time: f64) -> bool {
+    pub(crate) fn may_sample(&self, after: Option<f64>, time: f64) -> bool {
         if time < self.start - TIME_EPSILON - ROUNDING {
             return false;
         }
@@ -95,7 +95,7 @@ impl Sampler {
     }
 
     /// Classifies the next decoded frame. Frames must come in presentation order.
-    pub fn judge(&mut self, time: f64) -> Verdict {
+    pub(crate) fn judge(&mut self, time: f64) -> Verdict {
         if time < self.start - TIME_EPSILON {
             return Verdict::Before;
         }

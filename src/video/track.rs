@@ -35,13 +35,13 @@ use crate::geometry::{angle_difference_deg, wrap_degrees};
 use crate::protocol::{Analysis, RawValues, Setup, SubjectLight, Timing};
 
 /// Re-exported for the callers that unwrap a track's theta (see [`crate::geometry`]).
-pub use crate::geometry::unwrap_degrees;
+pub(crate) use crate::geometry::unwrap_degrees;
 
 /// Default standard deviation of the smoothing window, seconds (about 3 frames at 25 fps).
-pub const DEFAULT_SMOOTHING_SIGMA: f64 = 0.12;
+pub(crate) const DEFAULT_SMOOTHING_SIGMA: f64 = 0.12;
 /// One analysed frame before the track is built.
 #[derive(Debug, Clone, PartialEq)]
-pub struct Key {
+pub(crate) struct Key {
     pub time: f64,
     pub frame: u64,
     pub segment: u32,
@@ -51,7 +51,7 @@ pub struct Key {
 /// Builds the track from the analysed frames (in time order).
 ///
 /// `range_end` is the end of the analysed range in seconds (for the last `DeltaTime`).
-pub fn build(keys: Vec<Key>, opts: &VideoOptions, range_end: f64) -> Vec<Analysis> {
+pub(crate) fn build(keys: Vec<Key>, opts: &VideoOptions, range_end: f64) -> Vec<Analysis> {
     let mut segments: Vec<Vec<Analysis>> = Vec::new();
     let mut current: Option<u32> = None;
     for key in keys {
@@ -98,7 +98,7 @@ pub fn build(keys: Vec<Key>, opts: &VideoOptions, range_end: f64) -> Vec<Analysi
 /// frame before: [`analysis::setup::select`](crate::analysis::setup::select), which holds the
 /// previous setup inside the band (0.6, 0.65]. The first frame has no history (a cut starts
 /// afresh) and is chosen like a still.
-pub fn select_setups(segment: &mut [Analysis]) {
+pub(crate) fn select_setups(segment: &mut [Analysis]) {
     let mut previous: Option<Setup> = None;
     for a in segment.iter_mut() {
         a.setup = crate::analysis::setup::select(a.entropy, previous.as_ref());
@@ -111,7 +111,7 @@ fn time_of(a: &Analysis) -> f64 {
 }
 
 /// Fills `delta_time`: time to the next analysis, and for the last one to `range_end`.
-pub fn set_delta_times(track: &mut [Analysis], range_end: f64) {
+pub(crate) fn set_delta_times(track: &mut [Analysis], range_end: f64) {
     let times: Vec<f64> = track.iter().map(time_of).collect();
     for (i, a) in track.iter_mut().enumerate() {
         let next = times.get(i + 1).copied().unwrap_or(range_end);
@@ -162,7 +162,7 @@ impl LocalFit {
 /// lag, also at the ends of a segment, while it averages out frame-to-frame jitter. Theta is
 /// fitted on its differences from the frame's own theta taken the short way round (so the
 /// 360/0 seam does not matter), weighted also by each frame's confidence.
-pub fn smooth(segment: &mut [Analysis], sigma: f64) {
+pub(crate) fn smooth(segment: &mut [Analysis], sigma: f64) {
     let raw: Vec<(f64, RawValues, f64)> = segment
         .iter()
         .map(|a| {
@@ -304,7 +304,7 @@ fn smooth_light(segment: &mut [Analysis], sigma: f64) {
 }
 
 /// A Catmull-Rom curve through `(t, v)` keys with mirrored phantom end keys.
-pub struct Curve {
+pub(crate) struct Curve {
     times: Vec<f64>,
     values: Vec<f64>,
     spline: Spline<f64, f64>,
@@ -312,7 +312,7 @@ pub struct Curve {
 
 impl Curve {
     /// `times` strictly increasing, same length as `values`, at least one key.
-    pub fn new(times: &[f64], values: &[f64]) -> Curve {
+    pub(crate) fn new(times: &[f64], values: &[f64]) -> Curve {
         let n = times.len().min(values.len());
         let mut keys = Vec::with_capacity(n + 2);
         if n >= 2 {
@@ -346,7 +346,7 @@ impl Curve {
     }
 
     /// The value at `t`: the first/last key's value outside the keys, the spline inside.
-    pub fn at(&self, t: f64) -> f64 {
+    pub(crate) fn at(&self, t: f64) -> f64 {
         let (Some(&first_t), Some(&last_t)) = (self.times.first(), self.times.last()) else {
             return 0.0;
         };
@@ -380,7 +380,7 @@ impl Curve {
 /// Resamples one segment at the grid `k / fps` (plus the segment's first key time) for
 /// times before `end` (the next segment's start or the end of the range), holding the last
 /// key's values after it.
-pub fn resample(segment: &[Analysis], fps: f64, end: f64) -> Vec<Analysis> {
+pub(crate) fn resample(segment: &[Analysis], fps: f64, end: f64) -> Vec<Analysis> {
     let Some(first) = segment.first() else {
         return Vec::new();
     };

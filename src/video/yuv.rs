@@ -27,6 +27,9 @@
 //! (`frames_reduced_while_converting_match_the_still_analysis_of_the_full_frame`) bounds the
 //! effect on θ, β and entropy.
 
+// The items the criterion benches time (`__bench`, feature `bench`) are public there only.
+#![cfg_attr(not(feature = "bench"), allow(unreachable_pub))]
+
 use crate::analysis::resample::{area_weights, reduce_row, FixedTaps};
 use crate::analysis::srgb::clip_unit;
 

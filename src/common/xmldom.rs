@@ -85,7 +85,7 @@ impl std::fmt::Debug for Element<'_> {
 
 impl<'a> Document<'a> {
     /// The root element.
-    pub fn root(&self) -> Element<'_> {
+    pub(crate) fn root(&self) -> Element<'_> {
         Element {
             doc: self,
             index: 0,
@@ -491,24 +491,24 @@ impl<'d> Element<'d> {
         &self.doc.nodes[self.index as usize]
     }
 
-    pub fn name(&self) -> &'d str {
+    pub(crate) fn name(&self) -> &'d str {
         self.doc.slice(self.node().name)
     }
 
     /// The 1-based line of the start tag.
-    pub fn line(&self) -> usize {
+    pub(crate) fn line(&self) -> usize {
         self.doc.line_at(self.node().pos as usize)
     }
 
     /// Attributes in document order: (name, unescaped value).
-    pub fn attrs(&self) -> impl Iterator<Item = (&'d str, &'d str)> + 'd {
+    pub(crate) fn attrs(&self) -> impl Iterator<Item = (&'d str, &'d str)> + 'd {
         let doc = self.doc;
         doc.attrs_of(self.node())
             .iter()
             .map(move |a| (doc.slice(a.key), doc.value(a.value)))
     }
 
-    pub fn attr(&self, key: &str) -> Option<&'d str> {
+    pub(crate) fn attr(&self, key: &str) -> Option<&'d str> {
         let doc = self.doc;
         let text = doc.text.as_bytes();
         // Lengths first: most keys differ in length, and need no slicing.
@@ -525,7 +525,7 @@ impl<'d> Element<'d> {
     }
 
     /// The child elements in document order.
-    pub fn children(&self) -> Children<'d> {
+    pub(crate) fn children(&self) -> Children<'d> {
         Children {
             doc: self.doc,
             next: self.node().first_child,
@@ -533,7 +533,7 @@ impl<'d> Element<'d> {
     }
 
     /// An error at this element's line.
-    pub fn error(&self, message: impl Into<String>) -> SyntaxError {
+    pub(crate) fn error(&self, message: impl Into<String>) -> SyntaxError {
         SyntaxError {
             line: self.line(),
             message: message.into(),
@@ -541,7 +541,7 @@ impl<'d> Element<'d> {
     }
 
     /// Fail on any attribute not in `allowed` (they are usually typos).
-    pub fn check_attrs(&self, allowed: &[&str]) -> Result<(), SyntaxError> {
+    pub(crate) fn check_attrs(&self, allowed: &[&str]) -> Result<(), SyntaxError> {
         match self
             .attrs()
             .find(|(k, _)| !allowed.iter().any(|a| same(a, k)))
@@ -556,7 +556,7 @@ impl<'d> Element<'d> {
     }
 
     /// A finite decimal number, if the attribute is present.
-    pub fn number(&self, key: &str) -> Result<Option<f64>, AttrError> {
+    pub(crate) fn number(&self, key: &str) -> Result<Option<f64>, AttrError> {
         let Some(raw) = self.attr(key) else {
             return Ok(None);
         };
@@ -574,14 +574,14 @@ impl<'d> Element<'d> {
     }
 
     /// A finite number that must be present.
-    pub fn required(&self, key: &str) -> Result<f64, AttrError> {
+    pub(crate) fn required(&self, key: &str) -> Result<f64, AttrError> {
         self.number(key)?.ok_or_else(|| {
             AttrError::Syntax(self.error(format!("<{}> is missing attribute '{key}'", self.name())))
         })
     }
 
     /// An element with exactly the attributes x, y and z.
-    pub fn xyz(&self) -> Result<Vec3, AttrError> {
+    pub(crate) fn xyz(&self) -> Result<Vec3, AttrError> {
         self.check_attrs(&["x", "y", "z"])?;
         Ok(Vec3::new(
             self.required("x")?,

@@ -12,7 +12,7 @@
 
 /// Whether the AVX2 copies run on this machine.
 #[inline]
-pub fn wide_vectors() -> bool {
+pub(crate) fn wide_vectors() -> bool {
     #[cfg(target_arch = "x86_64")]
     {
         std::is_x86_feature_detected!("avx2") && std::is_x86_feature_detected!("fma")
@@ -53,14 +53,14 @@ static FORCE_BASELINE: std::sync::atomic::AtomicBool = std::sync::atomic::Atomic
 
 /// Whether the baseline copies were forced (see [`with_baseline`]).
 #[inline]
-pub fn baseline_forced() -> bool {
+pub(crate) fn baseline_forced() -> bool {
     FORCE_BASELINE.load(std::sync::atomic::Ordering::Relaxed)
 }
 
 #[cfg(test)]
 /// Runs `f` with the baseline copies on every thread (for comparing the two copies; as both
 /// give the same results, other work running meanwhile is not affected beyond its speed).
-pub fn with_baseline<R>(f: impl FnOnce() -> R) -> R {
+pub(crate) fn with_baseline<R>(f: impl FnOnce() -> R) -> R {
     FORCE_BASELINE.store(true, std::sync::atomic::Ordering::Relaxed);
     let r = f();
     FORCE_BASELINE.store(false, std::sync::atomic::Ordering::Relaxed);
