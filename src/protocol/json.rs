@@ -52,6 +52,7 @@ fn check_version(version: Option<u64>) -> Result<(), ProtocolError> {
 pub mod hex_option {
     use serde::{Deserialize, Deserializer, Serializer};
 
+    /// Writes `Some` colour as its `"#rrggbb"` string and `None` as `null`.
     pub fn serialize<S: Serializer>(v: &Option<[u8; 3]>, s: S) -> Result<S::Ok, S::Error> {
         match v {
             Some(c) => s.serialize_str(&crate::colour::format_hex(*c)),
@@ -59,6 +60,7 @@ pub mod hex_option {
         }
     }
 
+    /// Reads `"#rrggbb"` (the `#` optional) or `null` as `None`; any other string is an error.
     pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<Option<[u8; 3]>, D::Error> {
         let v: Option<String> = Option::deserialize(d)?;
         match v {

@@ -28,6 +28,7 @@ pub const VERSION: u32 = 1;
 /// A whole light document: `<Lighting version="1">`.
 #[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
 pub struct Lighting {
+    /// Protocol version the document was written in (the `version` attribute); see [`VERSION`].
     pub version: u32,
     /// Program that wrote the document, e.g. `elum 0.1.0`.
     pub generator: String,
@@ -41,6 +42,8 @@ pub struct Lighting {
 }
 
 impl Lighting {
+    /// A document of these analyses, stamped with [`VERSION`] and this program as generator, with
+    /// no cuts or warnings.
     pub fn new(analyses: Vec<Analysis>) -> Self {
         Lighting {
             version: VERSION,
@@ -79,15 +82,22 @@ pub struct Analysis {
     pub source: String,
     /// Size of the decoded input in pixels, after EXIF orientation.
     pub width: u32,
+    /// Height of the decoded input in pixels, after EXIF orientation.
     pub height: u32,
     /// Video only: the frame's timing and place in the track.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub timing: Option<Timing>,
+    /// The paper's light direction: theta, beta and how far the image agrees on them.
     pub direction: Direction,
     /// Normalised Shannon entropy of the blurred Y image, [0, 1].
     pub entropy: f64,
+    /// The stencil: the Y threshold that splits foreground from background, and the foreground
+    /// share.
     pub stencil: StencilInfo,
+    /// The colour of the image: the average chromatic colour and the dominant hues.
     pub colour: Colour,
+    /// The lighting setup chosen from the entropy (three-point with its key/fill ratio, or cross
+    /// keys).
     pub setup: Setup,
     /// Video only: the per-frame values before temporal smoothing, when smoothing changed them.
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -122,7 +132,9 @@ pub struct SubjectLight {
     pub kelvin: f64,
     /// Duv of `rgb` from the Planckian locus: + green, − magenta.
     pub tint: f64,
+    /// How far each reading of the light can be trusted, [0, 1] each.
     pub confidence: LightConfidence,
+    /// The subject box the light was read on.
     pub subject: SubjectBox,
     /// True when the subject's shading said too little and `direction` was made from the
     /// paper's theta and beta instead.
@@ -149,11 +161,17 @@ impl SubjectLight {
 /// `<Confidence>` of a [`SubjectLight`]: each in [0, 1].
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct LightConfidence {
+    /// Trust in `direction`.
     pub direction: f64,
+    /// Trust in `key_fill_ratio`.
     pub key_fill_ratio: f64,
+    /// Trust in `key_level_ev`.
     pub key_level: f64,
+    /// Trust in `hardness`.
     pub hardness: f64,
+    /// Trust in the colour readings (`rgb`, `kelvin`, `tint`).
     pub colour: f64,
+    /// Trust that the box holds the subject.
     pub subject: f64,
 }
 
@@ -161,10 +179,15 @@ pub struct LightConfidence {
 /// x to the right and y down from the top-left corner.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct SubjectBox {
+    /// Left edge, input pixels from the image's left.
     pub x: f64,
+    /// Top edge, input pixels from the image's top (y down).
     pub y: f64,
+    /// Width in input pixels.
     pub w: f64,
+    /// Height in input pixels.
     pub h: f64,
+    /// Whether the box was found automatically or given by the user.
     pub source: SubjectBoxSource,
 }
 
@@ -227,9 +250,11 @@ pub struct StencilInfo {
     pub threshold: u8,
     /// Fraction of all pixels that are foreground, [0, 1].
     pub foreground: f64,
+    /// How the threshold was chosen.
     pub method: ThresholdMethod,
 }
 
+/// How the stencil threshold was chosen (`<Stencil method>`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum ThresholdMethod {
@@ -265,36 +290,50 @@ pub struct Hue {
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "type")]
 pub enum Setup {
+    /// Three-point lighting (key, fill, back), chosen when the entropy is at most 0.65; in a clip,
+    /// the band (0.6, 0.65] keeps the frame before's setup.
     ThreePoint {
+        /// The key/fill ratio: key intensity over fill intensity, `5 - 4.5 x entropy` (2.3 at
+        /// entropy 0.6).
         #[serde(rename = "keyFillRatio")]
         key_fill_ratio: f64,
     },
+    /// Cross keys: two keys on opposite front diagonals, chosen for low-contrast images (entropy
+    /// above 0.65).
     CrossKeys,
 }
 
 /// `<Raw theta beta entropy>`: unsmoothed per-frame values of a video analysis.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct RawValues {
+    /// Theta before smoothing, degrees in [0, 360).
     pub theta: f64,
+    /// Beta before smoothing, [-1, 1].
     pub beta: f64,
+    /// Normalised entropy before smoothing, [0, 1].
     pub entropy: f64,
 }
 
 /// `<Cut time frame source>`: a hard cut between two shots of a clip.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Cut {
+    /// The clip the cut was found in, as the user named it.
     pub source: String,
     /// Presentation time of the first frame of the new shot, seconds.
     pub time: f64,
+    /// Index of the first decoded frame of the new shot.
     pub frame: u64,
 }
 
 /// `<Warning source time>message</Warning>`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Warning {
+    /// The input the problem was met in, as the user named it.
     pub source: String,
+    /// Presentation time in seconds where the problem was met (video only).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub time: Option<f64>,
+    /// What went wrong, one human-readable line.
     pub message: String,
 }
 
@@ -302,12 +341,32 @@ pub struct Warning {
 /// name before it).
 #[derive(Debug, thiserror::Error)]
 pub enum ProtocolError {
+    /// The text is not well-formed XML.
     #[error("line {line}: malformed XML: {message}")]
-    Xml { line: usize, message: String },
+    Xml {
+        /// 1-based line of the document where the XML breaks.
+        line: usize,
+        /// The parser's account of what is wrong.
+        message: String,
+    },
+    /// The XML is well formed but not a valid light document (missing or out-of-range attribute,
+    /// wrong element, ...).
     #[error("line {line}: {message}")]
-    Invalid { line: usize, message: String },
+    Invalid {
+        /// 1-based line of the offending element.
+        line: usize,
+        /// What is wrong with it, naming the element or attribute.
+        message: String,
+    },
+    /// The document's version is not one this program reads: newer than [`VERSION`], 0, or
+    /// not a number.
     #[error("light XML version {found} is newer than this program understands (up to {VERSION})")]
-    UnsupportedVersion { found: String },
+    UnsupportedVersion {
+        /// The version as the document wrote it.
+        found: String,
+    },
+    /// The JSON is malformed or does not match the document's shape; the serde_json message, with
+    /// its line.
     #[error("malformed JSON: {0}")]
     Json(String),
     /// An image, a video or other binary data where a light document was expected.
@@ -315,14 +374,19 @@ pub enum ProtocolError {
     #[error(
         "is {looks_like}, not a light document (analyse it with --from, or run `elum analyze` first)"
     )]
-    NotALightDocument { looks_like: &'static str },
+    NotALightDocument {
+        /// What the bytes look like, with its article: "a JPEG image", "an MP4 video", ...
+        looks_like: &'static str,
+    },
     /// Text that is neither light XML nor light JSON.
     #[error(
         "is neither light XML (which starts with '<') nor light JSON (which starts with '{{')"
     )]
     UnknownFormat,
+    /// Nothing but whitespace, after an optional UTF-8 byte-order mark.
     #[error("is empty, not a light document")]
     Empty,
+    /// UTF-16 text (a UTF-16 byte-order mark), which the readers do not decode.
     #[error("is UTF-16 text: light documents are UTF-8")]
     Utf16,
 }

@@ -38,10 +38,13 @@ pub struct Surface {
 /// A character, support or plane: a box with a pose.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Body {
+    /// Object name, with its Table 3 prefix when the kind comes from the name (`char_bust`).
     pub name: String,
+    /// Which of Table 3's kinds the object is (character, support or plane).
     pub kind: ObjectKind,
     /// Centre of the box.
     pub position: Vec3,
+    /// Orientation: turns the box's local axes into the internal frame.
     pub rotation: Quat,
     /// Full extent of the box along its local axes (metres).
     pub dimension: Vec3,
@@ -76,8 +79,12 @@ impl Body {
 /// A light already in the scene (`lgt_`), or one the rig adds.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct SceneLight {
+    /// Object name (`lgt_...` for the scene's own lights).
     pub name: String,
+    /// Directional, point or spot.
     pub kind: LightKind,
+    /// Where the light sits, metres in the internal frame (ignored for a directional light's
+    /// illumination).
     pub position: Vec3,
     /// The light shines down its local -Z.
     pub rotation: Quat,
@@ -94,12 +101,15 @@ pub struct SceneLight {
 /// A camera (`cam_`).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Camera {
+    /// Object name (`cam_...`).
     pub name: String,
+    /// Where the camera's eye is, metres in the internal frame.
     pub position: Vec3,
     /// The camera looks down its local -Z.
     pub rotation: Quat,
     /// Vertical field of view, degrees.
     pub yfov: f64,
+    /// True for the one camera the scene is lit for.
     pub active: bool,
 }
 
@@ -120,22 +130,28 @@ pub struct Storyboard {
 /// A whole scene.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Scene {
+    /// Scene name (the file's, or `builtin:...` for a bundled scene).
     pub name: String,
     /// Characters, supports and planes.
     pub bodies: Vec<Body>,
+    /// Every camera; exactly one is active.
     pub cameras: Vec<Camera>,
+    /// Lights already in the scene (`lgt_`); the rig's lights are added beside them.
     pub lights: Vec<SceneLight>,
+    /// Storyboard parameters as given; `None` ones are derived from the geometry.
     pub storyboard: Storyboard,
     /// Surface used for bodies that do not name one.
     pub default_surface: Surface,
 }
 
 impl Scene {
+    /// The bodies that are characters (Table 3's `char_`), in scene order.
     pub fn characters(&self) -> impl Iterator<Item = &Body> {
         self.bodies
             .iter()
             .filter(|b| b.kind == ObjectKind::Character)
     }
+    /// The camera marked active, if any (a checked scene has exactly one).
     pub fn active_camera(&self) -> Option<&Camera> {
         self.cameras.iter().find(|c| c.active)
     }
@@ -169,35 +185,61 @@ pub const CORNELL_BOX_XML: &str = include_str!("../../fixtures/scenes/cornell-bo
 /// the CLI prefixes the file name.
 #[derive(Debug, thiserror::Error)]
 pub enum SceneError {
+    /// The file could not be read.
     #[error("cannot read: {0}")]
     Io(#[from] std::io::Error),
+    /// The bytes are neither native scene XML, glTF 2.0 JSON nor GLB.
     #[error("not a scene: expected native scene XML, glTF 2.0 JSON or a GLB file")]
     UnknownFormat,
     /// Malformed or invalid native scene XML, with the 1-based line of the fault.
     #[error("line {line}: {message}")]
-    Xml { line: usize, message: String },
+    Xml {
+        /// 1-based line of the fault.
+        line: usize,
+        /// What is wrong there.
+        message: String,
+    },
     /// Malformed or unusable glTF: `path` is a JSON path (`nodes[3]`) or node name.
     #[error("{path}: {message}")]
-    Gltf { path: String, message: String },
+    Gltf {
+        /// JSON path (`nodes[3]`) or node name of the fault.
+        path: String,
+        /// What is wrong there.
+        message: String,
+    },
+    /// No camera is active; the text says whether there is no camera at all or none is marked
+    /// active.
     #[error("no active camera: {0}")]
     NoActiveCamera(String),
+    /// More than one camera is marked active; their names.
     #[error("several active cameras ({}): mark exactly one active", .0.join(", "))]
     SeveralActiveCameras(Vec<String>),
+    /// The scene has no character (`char_` name or `Character` tag) to light.
     #[error("no character: name an object char_... or tag it Character")]
     NoCharacter,
     /// A NaN or infinite number. `at` is a line (`line 12`), a glTF path or an object name.
     #[error("{at}: {field} is not a finite number ({value})")]
     NonFinite {
+        /// Where: a line (`line 12`), a glTF path or an object name.
         at: String,
+        /// The attribute or field that holds the number.
         field: String,
+        /// The offending value as text (`NaN`, `inf`, ...).
         value: String,
     },
+    /// A number outside its allowed range (a storyboard value outside 0..100, a grey level outside
+    /// 0..255, a zero-length quaternion, ...).
     #[error("{at}: {field} = {value} is outside {min}..{max}")]
     OutOfRange {
+        /// Where: a line, a glTF path, an object name or `storyboard`.
         at: String,
+        /// The attribute or field that holds the number.
         field: String,
+        /// The number found.
         value: f64,
+        /// Smallest allowed value.
         min: f64,
+        /// Largest allowed value.
         max: f64,
     },
 }

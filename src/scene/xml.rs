@@ -27,9 +27,11 @@ use std::fmt::Write as _;
 /// The format version this reader and writer speak.
 pub const SCENE_XML_VERSION: &str = "1";
 
-/// Unity's defaults for a light that does not state them.
+/// Unity's default range in metres for a point or spot light that does not state one.
 pub const DEFAULT_RANGE: f64 = 10.0;
+/// Unity's default spot cone, full angle in degrees, for a spot light that does not state one.
 pub const DEFAULT_SPOT_ANGLE: f64 = 30.0;
+/// Default vertical field of view in degrees (Unity's) for a camera that does not state one.
 pub const DEFAULT_YFOV: f64 = 60.0;
 
 fn err(line: usize, message: impl Into<String>) -> SceneError {
