@@ -75,6 +75,7 @@ impl Pixels {
         }
     }
 
+    /// True when the buffer holds no samples.
     pub fn is_empty(&self) -> bool {
         self.len() == 0
     }

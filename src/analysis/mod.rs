@@ -147,9 +147,13 @@ pub enum ParamError {
     #[error(
         "sigma: must be a number in [{SIGMA_MIN}, {SIGMA_MAX}] input pixels (0: no blur), got {0}"
     )]
+    /// A sigma outside [[`SIGMA_MIN`], [`SIGMA_MAX`]] input pixels (or not a number); the value
+    /// given.
     Sigma(f64),
+    /// A working side outside [`WORKING_SIDE_MIN`] to [`WORKING_SIDE_MAX`] pixels; the value given.
     #[error("working-side: must be {WORKING_SIDE_MIN} to {WORKING_SIDE_MAX} pixels, got {0}")]
     WorkingSide(u32),
+    /// A `--threshold` that is neither `auto` nor a level 0-255; the text given.
     #[error("threshold: must be `auto` or a level from 0 to 255, got '{0}'")]
     Threshold(String),
 }
@@ -254,7 +258,9 @@ pub struct StillReport {
 /// The working image the stages ran on.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct WorkingInfo {
+    /// Width of the working image, pixels.
     pub width: u32,
+    /// Height of the working image, pixels.
     pub height: u32,
     /// Input pixels per working pixel (>= 1).
     pub scale: f64,
@@ -268,48 +274,93 @@ pub struct WorkingInfo {
 /// callers prefix the file name.
 #[derive(Debug, thiserror::Error)]
 pub enum AnalysisError {
+    /// The file does not exist.
     #[error("no such file")]
     NotFound,
+    /// The path names a directory.
     #[error("is a directory, not an image file")]
     IsDirectory,
+    /// The file exists but may not be read.
     #[error("permission denied")]
     PermissionDenied,
+    /// Any other failure to read the file; the system's message.
     #[error("cannot read: {0}")]
     Io(String),
+    /// The file has no bytes.
     #[error("empty file")]
     Empty,
+    /// The content is no image format this build decodes.
     #[error("not a recognised image format{}", expected.map(|e| format!(" (the name says {e}, the content is not)")).unwrap_or_default())]
-    UnrecognisedFormat { expected: Option<&'static str> },
+    UnrecognisedFormat {
+        /// The format the file's extension names, when it names one.
+        expected: Option<&'static str>,
+    },
+    /// The header gives a width or height of 0.
     #[error("image has zero width or height ({width}x{height})")]
-    ZeroSized { width: u32, height: u32 },
+    ZeroSized {
+        /// Width from the header, pixels.
+        width: u32,
+        /// Height from the header, pixels.
+        height: u32,
+    },
+    /// Smaller than 3x3 pixels, too small for the 3x3 windows.
     #[error("image is {width}x{height} pixels: too small to analyse (at least 3x3 needed)")]
-    TooSmall { width: u32, height: u32 },
+    TooSmall {
+        /// Width, pixels.
+        width: u32,
+        /// Height, pixels.
+        height: u32,
+    },
+    /// More pixels than the decode limit allows (checked on the header, before decoding).
     #[error("image is {width}x{height} pixels, over the limit of {max_pixels} pixels")]
     TooLarge {
+        /// Width from the header, pixels.
         width: u32,
+        /// Height from the header, pixels.
         height: u32,
+        /// The limit, [`DecodeLimits`]' `max_pixels`.
         max_pixels: u64,
     },
+    /// The decoder would allocate more than the limits allow; the decoder's message.
     #[error("decoding would need more memory than allowed: {0}")]
     MemoryLimit(String),
+    /// The data ends before the image does.
     #[error("truncated {format} data")]
-    Truncated { format: &'static str },
+    Truncated {
+        /// Name of the image format (`JPEG`, `PNG`, ...).
+        format: &'static str,
+    },
+    /// The data is damaged.
     #[error("corrupt {format} data: {message}")]
     Corrupt {
+        /// Name of the image format.
         format: &'static str,
+        /// The decoder's account, on one line.
         message: String,
     },
+    /// A valid image of a kind the decoder does not support (a colour type, a compression).
     #[error("unsupported {format} image: {message}")]
     Unsupported {
+        /// Name of the image format.
         format: &'static str,
+        /// The decoder's account, on one line.
         message: String,
     },
+    /// An analysis parameter outside its range.
     #[error("invalid parameter {0}")]
     InvalidParams(#[from] ParamError),
+    /// A pixel buffer handed in whose length is not 3 samples (or, for a mask, 1) per pixel.
     #[error("the pixel buffer does not match {width}x{height} pixels")]
-    BufferSize { width: u32, height: u32 },
+    BufferSize {
+        /// The width the buffer was said to have, pixels.
+        width: u32,
+        /// The height the buffer was said to have, pixels.
+        height: u32,
+    },
+    /// The stencil preview could not be written; the cause.
     #[error("cannot write stencil preview: {0}")]
     Write(String),
+    /// The subject box or mask the user gave is unusable.
     #[error("{0}")]
     Subject(#[from] SubjectError),
 }

@@ -48,17 +48,21 @@ pub const MIDDLE_GREY: f64 = 0.18;
 pub struct KeyReading {
     /// Unit vector towards the key, camera coordinates (x right, y up, z towards camera).
     pub direction: [f64; 3],
+    /// [0, 1]: how far `direction` can be trusted.
     pub direction_confidence: f64,
     /// Lit side over shadow side, >= 1.
     pub key_fill_ratio: f64,
+    /// [0, 1]: how far `key_fill_ratio` can be trusted.
     pub ratio_confidence: f64,
     /// log2(lit side's linear Y / 0.18).
     pub key_level_ev: f64,
     /// log2(frame's mean linear Y / 0.18).
     pub frame_level_ev: f64,
+    /// [0, 1]: how far `key_level_ev` can be trusted.
     pub level_confidence: f64,
     /// [0, 1]: 1 hard (point-like source), 0 very soft.
     pub hardness: f64,
+    /// [0, 1]: how far `hardness` can be trusted.
     pub hardness_confidence: f64,
 }
 

@@ -105,8 +105,11 @@ pub fn otsu(hist: &[u64; 256]) -> u8 {
 /// The binary stencil at working resolution, with the blurred Y it was cut from.
 #[derive(Debug, Clone)]
 pub struct Stencil {
+    /// Width of the working image, pixels.
     pub width: usize,
+    /// Height of the working image, pixels.
     pub height: usize,
+    /// Threshold on the blurred Y quantised to 8-bit linear [0, 255]: above it is foreground.
     pub threshold: u8,
     /// `true` = foreground.
     pub foreground: Vec<bool>,
@@ -163,6 +166,7 @@ impl Stencil {
         s
     }
 
+    /// Number of foreground pixels.
     pub fn foreground_count(&self) -> usize {
         self.foreground
             .par_iter()

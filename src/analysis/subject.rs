@@ -33,11 +33,23 @@ pub enum SubjectSpec {
     #[default]
     Auto,
     /// A box: `x, y` its top-left corner, `w, h` its size.
-    Box { x: u32, y: u32, w: u32, h: u32 },
+    Box {
+        /// Left edge, input pixels.
+        x: u32,
+        /// Top edge, input pixels (y down).
+        y: u32,
+        /// Width, input pixels.
+        w: u32,
+        /// Height, input pixels.
+        h: u32,
+    },
     /// A mask the size of the image: `true` where the subject is.
     Mask {
+        /// Mask width, pixels; must equal the image's.
         width: u32,
+        /// Mask height, pixels; must equal the image's.
         height: u32,
+        /// One flag per pixel, row by row from the top-left.
         pixels: std::sync::Arc<Vec<bool>>,
     },
 }
@@ -45,22 +57,35 @@ pub enum SubjectSpec {
 /// A subject the user named that cannot be used.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum SubjectError {
+    /// The `--subject` box is empty or reaches past the image's edges.
     #[error("subject: the box {x},{y},{w},{h} is not inside the {width}x{height} image")]
     BoxOutside {
+        /// The box's left edge, input pixels.
         x: u32,
+        /// The box's top edge, input pixels.
         y: u32,
+        /// The box's width, input pixels.
         w: u32,
+        /// The box's height, input pixels.
         h: u32,
+        /// The image's width, pixels.
         width: u32,
+        /// The image's height, pixels.
         height: u32,
     },
+    /// The `--subject-mask` is not the size of the image.
     #[error("subject-mask: the mask is {mw}x{mh} pixels, the image {width}x{height}")]
     MaskSize {
+        /// The mask's width, pixels.
         mw: u32,
+        /// The mask's height, pixels.
         mh: u32,
+        /// The image's width, pixels.
         width: u32,
+        /// The image's height, pixels.
         height: u32,
     },
+    /// The `--subject-mask` sets no pixel.
     #[error("subject-mask: the mask is empty (no pixel is set)")]
     MaskEmpty,
 }
@@ -114,8 +139,11 @@ impl SubjectSpec {
 /// How the subject was found.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum SubjectSource {
+    /// Found by saliency with the centre and lit priors.
     Auto,
+    /// Searched inside the user's box (or the whole box when the search found nothing).
     Box,
+    /// The user's mask, as given.
     Mask,
 }
 
@@ -126,8 +154,11 @@ pub struct Subject {
     pub mask: Vec<bool>,
     /// Its bounding box on the working image: `[x0, y0, x1, y1)`.
     pub bbox: [usize; 4],
+    /// Whether it was found or given.
     pub source: SubjectSource,
-    /// [0, 1].
+    /// [0, 1]: found subjects, the saliency contrast inside against outside the region,
+    /// lowered for a tiny or frame-filling region (0 when none was found, the whole frame
+    /// then standing in); a user's box or mask, 1.
     pub confidence: f64,
 }
 
