@@ -173,6 +173,7 @@ pub enum Confined {
     /// `%2e%2e%2f…` or `file://…`: paths are read as written, never decoded.
     #[error("'{0}' is URL-encoded or a URL; paths are read as written, never decoded")]
     Encoded(String),
+    /// The path holds a control character (a newline, a NUL, ...).
     #[error("'{0}' holds a control character")]
     Control(String),
     /// Under the directory, but no such file.

@@ -13,23 +13,34 @@ use std::ops::{Add, AddAssign, Div, Mul, Neg, Sub};
 /// A point or direction in the internal right-handed, Y-up frame (metres).
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
 pub struct Vec3 {
+    /// Right, metres.
     pub x: f64,
+    /// Up, metres.
     pub y: f64,
+    /// Towards the viewer of a default camera (right-handed: a camera with identity rotation looks
+    /// down -Z), metres.
     pub z: f64,
 }
 
 impl Vec3 {
+    /// The origin, or the zero direction.
     pub const ZERO: Vec3 = Vec3::new(0.0, 0.0, 0.0);
+    /// The unit +X axis (right).
     pub const X: Vec3 = Vec3::new(1.0, 0.0, 0.0);
+    /// The unit +Y axis (up).
     pub const Y: Vec3 = Vec3::new(0.0, 1.0, 0.0);
+    /// The unit +Z axis (out of an identity camera's view, towards it).
     pub const Z: Vec3 = Vec3::new(0.0, 0.0, 1.0);
 
+    /// A vector from its three components.
     pub const fn new(x: f64, y: f64, z: f64) -> Self {
         Vec3 { x, y, z }
     }
+    /// Dot product.
     pub fn dot(self, o: Vec3) -> f64 {
         self.x * o.x + self.y * o.y + self.z * o.z
     }
+    /// Cross product, right-handed: `X.cross(Y) == Z`.
     pub fn cross(self, o: Vec3) -> Vec3 {
         Vec3::new(
             self.y * o.z - self.z * o.y,
@@ -37,9 +48,11 @@ impl Vec3 {
             self.x * o.y - self.y * o.x,
         )
     }
+    /// Euclidean length.
     pub fn length(self) -> f64 {
         self.dot(self).sqrt()
     }
+    /// Euclidean distance to `o`.
     pub fn distance(self, o: Vec3) -> f64 {
         (self - o).length()
     }
@@ -52,21 +65,27 @@ impl Vec3 {
             Vec3::ZERO
         }
     }
+    /// True when no component is NaN or infinite.
     pub fn is_finite(self) -> bool {
         self.x.is_finite() && self.y.is_finite() && self.z.is_finite()
     }
+    /// Component-wise minimum.
     pub fn min(self, o: Vec3) -> Vec3 {
         Vec3::new(self.x.min(o.x), self.y.min(o.y), self.z.min(o.z))
     }
+    /// Component-wise maximum.
     pub fn max(self, o: Vec3) -> Vec3 {
         Vec3::new(self.x.max(o.x), self.y.max(o.y), self.z.max(o.z))
     }
+    /// The components as `[x, y, z]`.
     pub fn to_array(self) -> [f64; 3] {
         [self.x, self.y, self.z]
     }
+    /// A vector from `[x, y, z]`.
     pub fn from_array(a: [f64; 3]) -> Vec3 {
         Vec3::new(a[0], a[1], a[2])
     }
+    /// Linear interpolation: `self` at `t = 0`, `o` at `t = 1` (not clamped).
     pub fn lerp(self, o: Vec3, t: f64) -> Vec3 {
         self + (o - self) * t
     }
@@ -111,9 +130,13 @@ impl Neg for Vec3 {
 /// A unit rotation quaternion (x, y, z, w) in the internal right-handed frame.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Quat {
+    /// Vector part, x (`sin(angle / 2)` times the axis's x).
     pub x: f64,
+    /// Vector part, y.
     pub y: f64,
+    /// Vector part, z.
     pub z: f64,
+    /// Scalar part (`cos(angle / 2)`).
     pub w: f64,
 }
 
@@ -131,6 +154,7 @@ impl Default for Quat {
 }
 
 impl Quat {
+    /// No rotation.
     pub const IDENTITY: Quat = Quat {
         x: 0.0,
         y: 0.0,
@@ -161,6 +185,7 @@ impl Quat {
         }
     }
 
+    /// Scaled to unit length; the zero quaternion becomes the identity.
     pub fn normalized(self) -> Quat {
         let n = (self.x * self.x + self.y * self.y + self.z * self.z + self.w * self.w).sqrt();
         if n > 0.0 {
@@ -175,6 +200,7 @@ impl Quat {
         }
     }
 
+    /// The conjugate: the inverse rotation of a unit quaternion.
     pub fn conjugate(self) -> Quat {
         Quat {
             x: -self.x,
@@ -262,10 +288,12 @@ impl Quat {
         self.rotate(-Vec3::Z)
     }
 
+    /// The components as `[x, y, z, w]` (glTF's order).
     pub fn to_array(self) -> [f64; 4] {
         [self.x, self.y, self.z, self.w]
     }
 
+    /// True when no component is NaN or infinite.
     pub fn is_finite(self) -> bool {
         self.x.is_finite() && self.y.is_finite() && self.z.is_finite() && self.w.is_finite()
     }
@@ -274,11 +302,14 @@ impl Quat {
 /// Axis-aligned box in the internal frame.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Aabb {
+    /// Corner with the smallest coordinates.
     pub min: Vec3,
+    /// Corner with the largest coordinates.
     pub max: Vec3,
 }
 
 impl Aabb {
+    /// The box of `size` (full extents) centred on `center`.
     pub fn from_center_size(center: Vec3, size: Vec3) -> Aabb {
         let h = size * 0.5;
         Aabb {
@@ -286,6 +317,7 @@ impl Aabb {
             max: center + h,
         }
     }
+    /// True when `p` is inside or on the boundary.
     pub fn contains(&self, p: Vec3) -> bool {
         p.x >= self.min.x
             && p.x <= self.max.x
@@ -294,12 +326,15 @@ impl Aabb {
             && p.z >= self.min.z
             && p.z <= self.max.z
     }
+    /// The box's centre.
     pub fn center(&self) -> Vec3 {
         (self.min + self.max) * 0.5
     }
+    /// Full extents along X, Y and Z.
     pub fn size(&self) -> Vec3 {
         self.max - self.min
     }
+    /// The smallest box holding both.
     pub fn union(&self, o: &Aabb) -> Aabb {
         Aabb {
             min: self.min.min(o.min),

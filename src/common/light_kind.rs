@@ -7,8 +7,11 @@ use serde::{Deserialize, Serialize};
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum LightKind {
+    /// Parallel rays from one direction (a sun): no position, no falloff.
     Directional,
+    /// Light from a point in every direction, with a range (metres).
     Point,
+    /// A point light limited to a cone, with a range and a full cone angle.
     Spot,
 }
 

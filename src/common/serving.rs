@@ -35,8 +35,12 @@ use tokio::sync::Semaphore;
 /// How long and how many (defaults: 10 s for headers, 60 s a request, 1024 connections).
 #[derive(Debug, Clone, Copy)]
 pub struct HttpLimits {
+    /// Time a request's headers (and an idle keep-alive connection's next request) have to arrive
+    /// before the connection is closed.
     pub header_timeout: Duration,
+    /// Time a whole request (body, handler, long poll) has before it is answered 408.
     pub request_timeout: Duration,
+    /// Connections served at once; one more is closed before anything is read.
     pub max_connections: usize,
 }
 
