@@ -18,13 +18,39 @@ pub struct Membership {
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Shape {
     /// `(a,0) (b,1) (c,0)`.
-    Triangle { a: f64, b: f64, c: f64 },
+    Triangle {
+        /// Left foot, where the membership rises from 0.
+        a: f64,
+        /// Peak, membership 1.
+        b: f64,
+        /// Right foot, where it is 0 again.
+        c: f64,
+    },
     /// `(a,0) (b,1) (c,1) (d,0)`.
-    Trapezoid { a: f64, b: f64, c: f64, d: f64 },
+    Trapezoid {
+        /// Left foot, where the membership rises from 0.
+        a: f64,
+        /// Start of the plateau at 1.
+        b: f64,
+        /// End of the plateau at 1.
+        c: f64,
+        /// Right foot, where it is 0 again.
+        d: f64,
+    },
     /// `(a,1) (b,0)`: 1 left of `a`, falling to 0 at `b`.
-    LeftShoulder { a: f64, b: f64 },
+    LeftShoulder {
+        /// End of the plateau at 1.
+        a: f64,
+        /// Where the membership reaches 0.
+        b: f64,
+    },
     /// `(a,0) (b,1)`: 0 left of `a`, rising to 1 at `b`.
-    RightShoulder { a: f64, b: f64 },
+    RightShoulder {
+        /// Where the membership leaves 0.
+        a: f64,
+        /// Start of the plateau at 1.
+        b: f64,
+    },
     /// Any other point list.
     Other,
 }

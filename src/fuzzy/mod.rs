@@ -31,20 +31,45 @@ pub use system::{
 pub enum FuzzyError {
     /// Bad FCL text, with the 1-based line it was found on.
     #[error("line {line}: {message}")]
-    Fcl { line: usize, message: String },
+    Fcl {
+        /// 1-based line of the fault.
+        line: usize,
+        /// What is wrong there.
+        message: String,
+    },
     /// Bad MATLAB `.fis` text, with the 1-based line it was found on.
     #[error("line {line}: {message}")]
-    Fis { line: usize, message: String },
+    Fis {
+        /// 1-based line of the fault.
+        line: usize,
+        /// What is wrong there.
+        message: String,
+    },
+    /// An evaluation was handed another number of input values than the system has inputs.
     #[error("expected {expected} inputs, got {given}")]
-    WrongInputCount { expected: usize, given: usize },
+    WrongInputCount {
+        /// The system's number of inputs.
+        expected: usize,
+        /// The number of values given.
+        given: usize,
+    },
+    /// A named input that is no input variable of the system; the name.
     #[error("unknown input variable '{0}'")]
     UnknownInput(String),
+    /// A named input given twice; the name.
     #[error("input '{0}' given more than once")]
     DuplicateInput(String),
+    /// An input variable of the system with no value given; its name.
     #[error("input '{0}' not given")]
     MissingInput(String),
+    /// An input value that is NaN or infinite.
     #[error("input '{input}' is not a finite number ({value})")]
-    NotFinite { input: String, value: f64 },
+    NotFinite {
+        /// The input variable's name.
+        input: String,
+        /// The value given.
+        value: f64,
+    },
     /// Bad membership function points.
     #[error("bad points: {0}")]
     BadPoints(String),

@@ -6,11 +6,14 @@ use super::{FuzzyError, Membership};
 /// A linguistic term: a name and its membership function.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Term {
+    /// The term's name, as rules refer to it (`low`, `bright`).
     pub name: String,
+    /// Its membership function over the variable's range.
     pub membership: Membership,
 }
 
 impl Term {
+    /// A term of this name and membership function.
     pub fn new(name: impl Into<String>, membership: Membership) -> Self {
         Self {
             name: name.into(),
@@ -24,13 +27,18 @@ impl Term {
 /// when no rule fires for the output; `None` means the range midpoint.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Variable {
+    /// The variable's name, as rules and callers refer to it.
     pub name: String,
+    /// `(lo, hi)`, `lo < hi`, in the variable's own unit.
     pub range: (f64, f64),
+    /// Its linguistic terms, in declared order (rules refer to them by index).
     pub terms: Vec<Term>,
+    /// Outputs only: the value when no rule fires (FCL `DEFAULT`); `None` for the range midpoint.
     pub default: Option<f64>,
 }
 
 impl Variable {
+    /// A variable with these terms and no `default`.
     pub fn new(name: impl Into<String>, range: (f64, f64), terms: Vec<Term>) -> Self {
         Self {
             name: name.into(),
@@ -54,15 +62,20 @@ impl Variable {
 /// One antecedent clause: `input IS [NOT] term`.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Clause {
+    /// Index of the input variable in [`System::inputs`].
     pub input: usize,
+    /// Index of the term in that input's `terms`.
     pub term: usize,
+    /// True for `IS NOT`: the clause's degree is 1 minus the term's.
     pub negated: bool,
 }
 
 /// One consequent: `output IS term`.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Consequent {
+    /// Index of the output variable in [`System::outputs`].
     pub output: usize,
+    /// Index of the term in that output's `terms`.
     pub term: usize,
 }
 
@@ -72,16 +85,22 @@ pub struct Consequent {
 pub struct Rule {
     /// The rule's label (FCL `RULE n`), 1-based.
     pub number: usize,
+    /// The clauses, all of which must hold (AND = min).
     pub antecedent: Vec<Clause>,
+    /// The output terms the rule implies.
     pub consequent: Vec<Consequent>,
+    /// In [0, 1]: the rule's strength is multiplied by it (FCL `WITH`, 1 when absent).
     pub weight: f64,
 }
 
 /// Inputs clamped into their range.
 #[derive(Debug, Clone, PartialEq, serde::Serialize)]
 pub struct Clamp {
+    /// Name of the input variable.
     pub input: String,
+    /// The value given.
     pub given: f64,
+    /// The value used: the given one clamped into the variable's range.
     pub used: f64,
 }
 
@@ -114,6 +133,7 @@ pub struct FiredRule {
 /// An evaluation together with why it came out so.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Explanation {
+    /// The evaluation itself.
     pub evaluation: Evaluation,
     /// Fired rules, strongest first (ties in rule order).
     pub fired: Vec<FiredRule>,
@@ -284,27 +304,35 @@ impl System {
         })
     }
 
+    /// The system's name (FCL `FUNCTION_BLOCK`).
     pub fn name(&self) -> &str {
         &self.name
     }
+    /// The rule block's name (FCL `RULEBLOCK`).
     pub fn ruleblock_name(&self) -> &str {
         &self.ruleblock
     }
+    /// Names of the input variables, in declared order.
     pub fn input_names(&self) -> Vec<&str> {
         self.inputs.iter().map(|v| v.name.as_str()).collect()
     }
+    /// Names of the output variables, in declared order.
     pub fn output_names(&self) -> Vec<&str> {
         self.outputs.iter().map(|v| v.name.as_str()).collect()
     }
+    /// Number of rules.
     pub fn rule_count(&self) -> usize {
         self.rules.len()
     }
+    /// The input variables, in declared order.
     pub fn inputs(&self) -> &[Variable] {
         &self.inputs
     }
+    /// The output variables, in declared order.
     pub fn outputs(&self) -> &[Variable] {
         &self.outputs
     }
+    /// The rules, in declared order.
     pub fn rules(&self) -> &[Rule] {
         &self.rules
     }
