@@ -21,7 +21,9 @@ pub enum Error {
     /// A still could not be read, decoded or analysed.
     #[error("{file}: {source}")]
     Analysis {
+        /// The file it concerns: its path as given, or a `builtin:` name.
         file: String,
+        /// The analyser's or the decoder's error.
         #[source]
         source: AnalysisError,
     },
@@ -29,46 +31,63 @@ pub enum Error {
     #[cfg(feature = "video")]
     #[error("{file}: {source}")]
     Video {
+        /// The file it concerns: its path as given, or a `builtin:` name.
         file: String,
+        /// The clip reader's error.
         #[source]
         source: VideoError,
     },
     /// A light document (XML or JSON) is malformed or is something else.
     #[error("{file}: {source}")]
     Lighting {
+        /// The file it concerns: its path as given, or a `builtin:` name.
         file: String,
+        /// Why the document could not be read.
         #[source]
         source: ProtocolError,
     },
     /// A scene is malformed or unusable.
     #[error("{file}: {source}")]
     Scene {
+        /// The file it concerns: its path as given, or a `builtin:` name.
         file: String,
+        /// Why the scene could not be read or used.
         #[source]
         source: SceneError,
     },
     /// A fuzzy system file is malformed, or a system could not be evaluated.
     #[error("{file}: {source}")]
     Fuzzy {
+        /// The file it concerns: its path as given, or a `builtin:` name.
         file: String,
+        /// The fuzzy engine's error.
         #[source]
         source: FuzzyError,
     },
     /// A fuzzy system is well formed but does not fit the role it was given.
     #[error("{file}: {message}")]
-    WrongSystem { file: String, message: String },
+    WrongSystem {
+        /// The fuzzy system's file.
+        file: String,
+        /// How it does not fit (a missing input or output, a wrong range, ...).
+        message: String,
+    },
     /// The placement core could not light the scene (`file` is the scene or the light
     /// document, whichever the cause lies in).
     #[error("{file}: {source}")]
     Placement {
+        /// The file it concerns: its path as given, or a `builtin:` name.
         file: String,
+        /// The placement core's error.
         #[source]
         source: SpiceError,
     },
     /// A rig could not be read or written.
     #[error("{file}: {source}")]
     Rig {
+        /// The file it concerns: its path as given, or a `builtin:` name.
         file: String,
+        /// The rig reader's or writer's error.
         #[source]
         source: RigError,
     },
@@ -76,31 +95,55 @@ pub enum Error {
     #[cfg(feature = "study")]
     #[error("{file}: {source}")]
     Study {
+        /// The file it concerns: its path as given, or a `builtin:` name.
         file: String,
+        /// The study's error.
         #[source]
         source: StudyError,
     },
     /// A file could not be read or written; `cause` is human ("no such file", ...).
     #[error("{file}: {cause}")]
-    Io { file: String, cause: String },
+    Io {
+        /// The file that could not be read or written.
+        file: String,
+        /// What went wrong, in words ("no such file", "permission denied", ...).
+        cause: String,
+    },
     /// A scene could not be rendered, or a picture written.
     #[cfg(feature = "render")]
     #[error("{file}: {source}")]
     Render {
+        /// The file it concerns: its path as given, or a `builtin:` name.
         file: String,
+        /// The renderer's error.
         #[source]
         source: RenderError,
     },
     /// An option value the library refuses: `option` is its name, spelled as the command
     /// line's flag without its dashes (`sigma`, `grid-spacing`, `key-fill-ratio`).
     #[error("{option}: {message}")]
-    InvalidOption { option: String, message: String },
+    InvalidOption {
+        /// The flag's name without its dashes.
+        option: String,
+        /// Why the value is refused, one line without the option's name.
+        message: String,
+    },
     /// A picture could not be encoded (`format`: PNG, JPEG, ...).
     #[error("cannot encode {format}: {cause}")]
-    Encode { format: String, cause: String },
+    Encode {
+        /// The picture format (PNG, JPEG, ...).
+        format: String,
+        /// The encoder's error.
+        cause: String,
+    },
     /// A figure or contact sheet could not be drawn (`what`: the font, the sheet, ...).
     #[error("{what}: {cause}")]
-    Draw { what: String, cause: String },
+    Draw {
+        /// What was being drawn or loaded (the font, the sheet, ...).
+        what: String,
+        /// Why it failed.
+        cause: String,
+    },
 }
 
 impl Error {

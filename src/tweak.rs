@@ -20,7 +20,9 @@ use serde::{Deserialize, Serialize};
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum SetupChoice {
+    /// Three-point: key, fill and back, with the key/fill ratio.
     ThreePoint,
+    /// Cross keys: two keys on opposite front diagonals.
     CrossKeys,
 }
 
@@ -58,7 +60,9 @@ pub struct Tweaks {
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 #[error("{field}: {message}")]
 pub struct TweakError {
+    /// The tweak's field name, as the JSON spells it (`key_fill_ratio`, `beta`, ...).
     pub field: &'static str,
+    /// Why its value is refused (out of its range, or at odds with another tweak).
     pub message: String,
 }
 
