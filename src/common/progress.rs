@@ -1,4 +1,4 @@
-//! Progress as plain lines, for a log rather than a terminal (issue 21): a long job whose
+//! Progress as plain lines, for a log rather than a terminal: a long job whose
 //! standard error goes to a file or a pipe still shows signs of life.
 //!
 //! [`Lines`] decides when a line is due and words it: at every tenth of a known total

@@ -15,7 +15,12 @@ pub enum Reference {
     /// A file: a still or a clip, told apart by its content (never by its name).
     File(PathBuf),
     /// The bytes of a still (an upload, standard input), with the name to report it under.
-    StillBytes { name: String, bytes: Vec<u8> },
+    StillBytes {
+        /// The name written into the analysis as its `source`.
+        name: String,
+        /// The encoded still (any format the decoder reads).
+        bytes: Vec<u8>,
+    },
     /// The bundled default still ([`analysis::DEFAULT_STILL`]).
     Default,
 }
@@ -198,6 +203,7 @@ pub struct Analysed {
     /// One analysis for a still; the timed track, cuts and warnings for a clip. Warnings of
     /// a still are in `lighting.warnings` too.
     pub lighting: Lighting,
+    /// Whether the reference was a still or a clip.
     pub kind: ReferenceKind,
     /// The stencil preview (the stencil blended over the still), when asked for.
     pub stencil_preview: Option<image::RgbImage>,
@@ -210,15 +216,25 @@ pub struct Analysed {
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Progress<'a> {
     /// `done` of the batch's `total` stills are analysed.
-    Stills { done: usize, total: usize },
+    Stills {
+        /// Stills analysed so far.
+        done: usize,
+        /// Stills in the batch.
+        total: usize,
+    },
     /// Frames of one clip (named as its reference).
     #[cfg(feature = "video")]
     Clip {
+        /// The clip's reference name.
         reference: &'a str,
+        /// How far the clip's decoding and analysis have come.
         progress: video::Progress,
     },
     /// A clip's analysis ended (successfully or not).
-    ClipDone { reference: &'a str },
+    ClipDone {
+        /// The clip's reference name.
+        reference: &'a str,
+    },
 }
 
 /// Read the lighting of one reference: a still gives one analysis, a clip a light track.

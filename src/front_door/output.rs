@@ -148,7 +148,7 @@ impl PictureFormat {
 }
 
 #[cfg(feature = "render")]
-/// Render `scene` (issue 12's renderer, `docs/render.md`): lit by `rig` when given (in the
+/// Render `scene` (the offline ray tracer of `docs/render.md`): lit by `rig` when given (in the
 /// user's own glTF, beside its own lights, as `elum rig` writes it; the best alternative or
 /// a track's first key), else by the scene's own lights.
 pub fn render_scene(

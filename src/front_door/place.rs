@@ -17,6 +17,7 @@ use std::path::Path;
 pub struct LoadedScene {
     /// The file path as given, or [`scene::DEFAULT_SCENE_NAME`].
     pub name: String,
+    /// The scene, checked and in the internal frame.
     pub scene: Scene,
     /// The user's glTF document, when the scene is one: [`write_rig`] writes the rig into
     /// it rather than into a set of boxes.
@@ -388,6 +389,8 @@ fn fit_error(scene: &LoadedScene, e: crate::fit::FitError) -> Error {
 /// A lit scene: the rig document and the placement's remarks.
 #[derive(Debug, Clone)]
 pub struct Lit {
+    /// The rig (ranked alternatives, or a track), with the scene and the light source it was
+    /// made from.
     pub document: RigDocument,
     /// Remarks (coarsened grid, clamped FIS inputs, ...), each a sentence.
     pub warnings: Vec<String>,

@@ -60,6 +60,7 @@ pub fn compare_ratings(
 pub struct StudyRender {
     /// The scene (`None`: the bundled room with a bust).
     pub scene: Option<PathBuf>,
+    /// The renderer's options (size, samples, ...) for every set's result.
     pub options: render::RenderOptions,
 }
 
@@ -74,9 +75,11 @@ pub struct StudyRequest {
     pub queries: usize,
     /// The seed of the orderings (`None`: drawn from the operating system, and recorded).
     pub seed: Option<u64>,
+    /// How to render the results that are not given; `None` when every set has one.
     pub render: Option<StudyRender>,
     /// Replace a study already in the directory (never one that has answers).
     pub replace: bool,
+    /// The study's title, shown to participants and written into `study.json`.
     pub title: String,
 }
 
@@ -212,7 +215,9 @@ pub fn export_study(
 /// The files Figure 4 is written as.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum FigureFormat {
+    /// Scalable vector graphics.
     Svg,
+    /// A raster PNG (needs the `figures` feature).
     Png,
 }
 
