@@ -1,4 +1,5 @@
-//! Stages 1-9 of the E-Lumination input analyser (stills).
+//! The input analyser for stills: E-Lumination's stages 1-9, and the light read on the
+//! subject (stages 10-12).
 //!
 //! The pipeline, one module per stage, in the paper's order:
 //!
@@ -365,7 +366,8 @@ pub enum AnalysisError {
     Subject(#[from] SubjectError),
 }
 
-/// Analyse a decoded still: stages 2-9. `source` is the name written into the analysis.
+/// Analyse a decoded still: stages 2-9 (the paper's metrics) and 10-12 (the light on the
+/// subject). `source` is the name written into the analysis.
 pub fn analyse(
     decoded: &Decoded,
     source: &str,

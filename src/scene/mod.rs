@@ -130,7 +130,8 @@ pub struct Storyboard {
 /// A whole scene.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Scene {
-    /// Scene name (the file's, or `builtin:...` for a bundled scene).
+    /// The name the file gives the scene (the XML `<Scene name>`, the glTF scene's name, else
+    /// the caller's fallback); may be empty.
     pub name: String,
     /// Characters, supports and planes.
     pub bodies: Vec<Body>,
