@@ -133,7 +133,7 @@ pub struct FiredRule {
 /// An evaluation together with why it came out so.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Explanation {
-    /// The evaluation itself.
+    /// The crisp outputs, clamps and warnings, as [`System::evaluate`] gives them.
     pub evaluation: Evaluation,
     /// Fired rules, strongest first (ties in rule order).
     pub fired: Vec<FiredRule>,
