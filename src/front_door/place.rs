@@ -19,8 +19,8 @@ pub struct LoadedScene {
     pub name: String,
     /// The scene, checked and in the internal frame.
     pub scene: Scene,
-    /// The user's glTF document, when the scene is one: [`write_rig`] writes the rig into
-    /// it rather than into a set of boxes.
+    /// The user's glTF document, when the scene is one: [`write_rig`](crate::write_rig)
+    /// writes the rig into it rather than into a set of boxes.
     pub gltf: Option<scene::gltf::GltfFile>,
 }
 
