@@ -8,8 +8,11 @@
 
 /// One embedded file: its URL path, MIME type and bytes.
 pub struct Asset {
+    /// The URL path it is served at (`/`, `/studio.js`, `/vendor/three/…`).
     pub path: &'static str,
+    /// The MIME type it is served with.
     pub content_type: &'static str,
+    /// The file's text.
     pub body: &'static str,
 }
 

@@ -56,16 +56,22 @@ pub enum Origin {
     /// The live link (`elum analyze --send`).
     Link,
     /// A still dropped onto the page ([`Studio::add_still`]), analysed at a threshold.
-    Still { still: u64 },
+    Still {
+        /// The still's id.
+        still: u64,
+    },
 }
 
 /// An accepted light document, with its JSON form (what `GET /api/lighting` serves).
 #[derive(Debug, Clone)]
 pub struct Accepted {
+    /// The document as read (light XML or JSON), or as analysed from a dropped still.
     pub lighting: Lighting,
+    /// The document in the JSON that `elum analyze --format json` writes, as served.
     pub json: String,
     /// Documents registered so far, this one included (0: the bundled still's analysis).
     pub sequence: u64,
+    /// Where it came from.
     pub origin: Origin,
 }
 
@@ -74,6 +80,7 @@ pub struct Accepted {
 pub const KEPT_DOCUMENTS: usize = 32;
 /// How many dropped stills it keeps, and the largest one.
 pub const KEPT_STILLS: usize = 4;
+/// The largest still the page may drop, in bytes (64 MiB).
 pub const MAX_STILL_BYTES: usize = 64 * 1024 * 1024;
 
 /// The studio's shared state: the scene, the documents it has received (the last one from
@@ -234,6 +241,7 @@ pub struct Config {
     pub tcp: std::net::SocketAddr,
     /// The HTTP API (default `127.0.0.1:8080`).
     pub http: std::net::SocketAddr,
+    /// What bounds a sender on the live link (the HTTP API's header wait is its idle timeout).
     pub limits: Limits,
     /// The only directory clips are read from (`None`: the working directory). A document's
     /// relative `source` is taken from it.
@@ -262,7 +270,9 @@ impl Default for Config {
 /// The addresses the studio listens on (the ports chosen when port 0 was asked for).
 #[derive(Debug, Clone, Copy)]
 pub struct Listening {
+    /// The live link's bound address.
     pub tcp: std::net::SocketAddr,
+    /// The HTTP API's and the page's bound address.
     pub http: std::net::SocketAddr,
 }
 

@@ -31,6 +31,7 @@ pub struct RigRequest {
     /// The moment of a track, seconds (its first key when absent).
     #[serde(default)]
     pub time: Option<f64>,
+    /// The user's tweaks: the analysis tweaks re-plan the rig, the colour tweaks recolour it.
     #[serde(default)]
     pub tweaks: Tweaks,
     /// The page's view, for a snapshot of it (`POST /api/export/view.png`; the other
@@ -82,23 +83,34 @@ pub const VIEW_MIN_DISTANCE: f64 = 1e-6;
 /// Why a view cannot be rendered (each a 400: the request is malformed).
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum ViewError {
+    /// The snapshot asked has no `view` in its request.
     #[error("a snapshot of the view needs the view: {{\"view\": {{\"eye\": [x, y, z], \"target\": [x, y, z], \"up\": [x, y, z], \"fov\": degrees, \"aspect\": width/height, \"size\": pixels}}}}")]
     Missing,
     /// Not the view's shape: a missing field, a wrong type, an unknown field.
     #[error("view: {0}")]
     Malformed(String),
+    /// A number of the view (its name given) is NaN or infinite (`null` in the JSON).
     #[error("view: {0} is not a finite number")]
     NotFinite(&'static str),
+    /// A point of the view (its name given) lies farther from the origin than the scene may reach.
     #[error("view: {what} is beyond {} m of the origin", crate::scene::MAX_EXTENT)]
-    TooFar { what: &'static str },
+    TooFar {
+        /// Which point: `eye` or `target`.
+        what: &'static str,
+    },
+    /// The file concerned (`study.json`, an image, the answers database).
     #[error("view: the eye and the target are the same point (they must be at least {VIEW_MIN_DISTANCE} m apart)")]
     EyeAtTarget,
+    /// The up direction has zero length.
     #[error("view: the up direction is zero")]
     NoUp,
+    /// A vertical field of view outside [`VIEW_FOV_RANGE`], degrees.
     #[error("view: fov {0} degrees is outside {lo}-{hi} (vertical, degrees)", lo = VIEW_FOV_RANGE.start(), hi = VIEW_FOV_RANGE.end())]
     Fov(f64),
+    /// An aspect (width over height) outside [`VIEW_ASPECT_RANGE`].
     #[error("view: aspect {0} is outside {lo}-{hi} (width over height)", lo = VIEW_ASPECT_RANGE.start(), hi = VIEW_ASPECT_RANGE.end())]
     Aspect(f64),
+    /// A long side outside [`VIEW_SIZE_RANGE`], pixels.
     #[error("view: size {0} px is outside {lo}-{hi} px (the picture's long side)", lo = VIEW_SIZE_RANGE.start(), hi = VIEW_SIZE_RANGE.end())]
     Size(u32),
 }
@@ -190,22 +202,35 @@ impl View {
 /// Why a request of the page failed.
 #[derive(Debug, thiserror::Error)]
 pub enum SessionError {
+    /// No kept document has this sequence number (the oldest are dropped).
     #[error("document {0} is not kept (the studio keeps the last {KEPT_DOCUMENTS}): send it again (elum analyze FILE --send ADDRESS) or drop its image on the page")]
     UnknownDocument(u64),
+    /// No kept still has this id (only the last [`KEPT_STILLS`] are kept).
     #[error("still {0} is not kept (the studio keeps the last {KEPT_STILLS} stills): drop the image on the page again to analyse it")]
     UnknownStill(u64),
+    /// An alternative past the still rig's last one.
     #[error("alternative {asked}: the rig has {count}")]
-    UnknownAlternative { asked: usize, count: usize },
+    UnknownAlternative {
+        /// The alternative asked for, 0 the best.
+        asked: usize,
+        /// How many alternatives the rig has.
+        count: usize,
+    },
+    /// A track moment that is not a finite number of seconds.
     #[error("time: {0} is not a finite number of seconds")]
     Time(f64),
+    /// A dropped still larger than [`MAX_STILL_BYTES`].
     #[error("the still is larger than {} MiB", MAX_STILL_BYTES / (1024 * 1024))]
     StillTooLarge,
+    /// The document is not a track read from a clip, so it has no frames to show.
     #[error("document {0} is not a track read from a clip")]
     NoClip(u64),
     /// The clip a document names is outside the media directory (or not a plain path).
     #[error("document {document}: {cause}; the studio reads clips only under its media directory (--media)")]
     Refused {
+        /// The document whose clip was refused.
         document: u64,
+        /// Why the path was refused: outside the media directory, a Windows path, a URL, or no such file.
         cause: crate::files::Confined,
     },
     /// A snapshot of the view asked with a view that cannot be rendered.
@@ -257,7 +282,9 @@ impl SessionError {
 /// A rig planned for a document and its analysis tweaks.
 #[derive(Debug)]
 pub struct Planned {
+    /// The rig document as the front door planned it (every alternative or the whole track).
     pub document: RigDocument,
+    /// What the placement warned about, one line each.
     pub warnings: Vec<String>,
 }
 
@@ -272,8 +299,11 @@ const CACHED_RIGS: usize = 8;
 /// A dropped still, kept for re-analysis at other thresholds.
 #[derive(Debug, Clone)]
 pub struct Still {
+    /// The still's number, counting from 1 in the order it was dropped.
     pub id: u64,
+    /// The file name the page gave with it.
     pub name: String,
+    /// The image file as dropped (encoded: JPEG, PNG, …).
     pub bytes: Arc<Vec<u8>>,
 }
 
@@ -291,6 +321,7 @@ pub struct OpenClip {
 pub enum Export {
     /// The scene with the rig, as `elum rig --scene … -o rig.gltf` writes it.
     Gltf,
+    /// The scene with the rig as binary glTF (GLB), as `elum rig --scene … -o rig.glb` writes it.
     Glb,
     /// The rig XML.
     Xml,
@@ -316,6 +347,7 @@ impl Export {
         })
     }
 
+    /// The MIME type the export is served with.
     pub fn content_type(self) -> &'static str {
         match self {
             Export::Gltf => "model/gltf+json",
@@ -328,6 +360,7 @@ impl Export {
 
 /// The snapshot's size and samples: quick enough to wait for, large enough to look at.
 pub const SNAPSHOT_SIZE: (u32, u32) = (960, 540);
+/// Samples per pixel of a snapshot (adaptive: only at edges).
 pub const SNAPSHOT_SAMPLES: u32 = 8;
 /// The samples of a snapshot of the view larger than [`SNAPSHOT_SIZE`]'s long side: the
 /// edges of a larger picture need fewer (adaptive antialiasing samples only at edges).

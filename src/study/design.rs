@@ -17,7 +17,9 @@ pub const FORMAT: &str = "elum-study/1";
 /// A mood category: its name (the ratings' `category` column) and the adjectives shown.
 #[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
 pub struct Category {
+    /// The category's name: the ratings' `category` column, and the heading shown.
     pub name: String,
+    /// The adjectives shown under its name.
     pub adjectives: Vec<String>,
 }
 
@@ -112,6 +114,7 @@ pub enum Role {
 pub struct Study {
     /// [`FORMAT`].
     pub format: String,
+    /// The study's title on its pages (empty: a default title).
     #[serde(default)]
     pub title: String,
     /// The seed the queries were drawn with (`elum study make --seed`).
@@ -122,10 +125,12 @@ pub struct Study {
     /// The question above each image's categories.
     #[serde(default = "default_question")]
     pub question: String,
+    /// The image sets: each an input image and the render of its automatically lit scene.
     pub sets: Vec<ImageSet>,
     /// Images rated but in no set (file names in `DIR/images/`).
     #[serde(default)]
     pub fillers: Vec<String>,
+    /// The mood categories each image is rated on.
     pub categories: Vec<Category>,
     /// The labels of ratings 1 to 5.
     pub likert: Vec<String>,
@@ -302,6 +307,7 @@ impl SplitMix64 {
         SplitMix64(scramble.next_u64())
     }
 
+    /// The next 64 bits of the stream (SplitMix64's step and output mix).
     pub fn next_u64(&mut self) -> u64 {
         self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
         let mut z = self.0;
@@ -347,6 +353,7 @@ pub enum Construction {
 /// The orderings of a study's queries, as indices into its images.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct Orderings {
+    /// One ordering per query: indices into the study's images, in the order shown.
     pub queries: Vec<Vec<usize>>,
     /// How each block of (at most as many as there are images) queries was built.
     pub construction: Vec<Construction>,

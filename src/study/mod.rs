@@ -1,11 +1,19 @@
 //! Mood user studies (E-Lumination §4): the ratings of input images and of the renders of
 //! their automatically lit scenes, compared per image set and mood category.
 //!
-//! Modules, in the order the data flows:
-//! - [`ratings`]: the long-format CSV of the answers (one row per rating).
+//! Modules, in the order a study goes:
+//! - [`design`]: `study.json` (image sets, fillers, mood categories, Likert labels,
+//!   queries) and the seeded orderings of the queries.
+//! - [`make`]: `elum study make`, a study directory built from inputs and their results.
+//! - [`store`]: the answers in SQLite (`DIR/answers.sqlite`), as the study server
+//!   ([`crate::study_server`]) stores them.
+//! - [`export`]: the stored answers as CSV, in the long or the wide format.
+//! - [`ratings`]: the long-format CSV of the answers read back (one row per rating), from
+//!   `elum study export` or another survey tool.
 //! - [`stats`]: the Mann-Whitney U test (Figure 4), the Wilcoxon signed-rank test for the
 //!   paired design, effect sizes and multiple-testing adjustments.
-//! - [`figure`]: Figure 4 as SVG and PNG.
+//! - [`figure`]: Figure 4 as SVG, and as PNG with the `figures` feature.
+//! - `scipy_check` (tests only): the statistics checked against scipy.stats.
 //!
 //! [`compare`] runs the tests of a whole study: one [`Comparison`] per image set and
 //! category.
@@ -31,7 +39,13 @@ use std::collections::HashMap;
 pub enum StudyError {
     /// A malformed ratings file, with the 1-based line of the fault.
     #[error("line {line}: {message}")]
-    Ratings { line: usize, message: String },
+    Ratings {
+        /// The 1-based line of the fault (1: the header).
+        line: usize,
+        /// What is wrong on it.
+        message: String,
+    },
+    /// The ratings hold no pair of an input and a result to compare.
     #[error("no ratings to compare")]
     NoRatings,
     /// A `--columns` key that is not a column of the long format.
@@ -39,25 +53,41 @@ pub enum StudyError {
         "'{key}' is not a column of the long format (those are participant, query, \
          image_set, category, group, rating)"
     )]
-    UnknownColumn { key: String },
+    UnknownColumn {
+        /// The unknown key.
+        key: String,
+    },
     /// A `--columns` item that is not `OURS=THEIRS`.
     #[error("'{item}' is not OURS=THEIRS (e.g. participant=resp_id)")]
-    ColumnMapping { item: String },
+    ColumnMapping {
+        /// The item as given.
+        item: String,
+    },
     /// A column of ours mapped twice.
     #[error("'{key}' is mapped twice")]
-    ColumnMappedTwice { key: String },
+    ColumnMappedTwice {
+        /// Our column mapped twice.
+        key: String,
+    },
     /// Two columns of ours would be read from one of the file's.
     #[error("'{first}' and '{second}' would both be read from the column '{theirs}'")]
     ColumnShared {
+        /// Ours: the first of the two.
         first: String,
+        /// Ours: the second of the two.
         second: String,
+        /// The file's column both would be read from.
         theirs: String,
     },
+    /// A significance level `alpha` outside (0, 1).
     #[error("alpha must be in (0, 1), got {0}")]
     InvalidAlpha(f64),
     /// `study.json` is malformed or inconsistent.
     #[error("{message}")]
-    Design { message: String },
+    Design {
+        /// What is wrong, naming the field.
+        message: String,
+    },
     /// The answers database failed (SQLite's message).
     #[error("the answers database: {0}")]
     Database(String),
@@ -66,7 +96,10 @@ pub enum StudyError {
         "the study's images, categories or queries changed after {participants} participants \
          answered; restore study.json, or make a new study directory"
     )]
-    Changed { participants: u64 },
+    Changed {
+        /// How many participants have answers stored.
+        participants: u64,
+    },
     /// No answers database yet.
     #[error("no answers yet (the study has not been served)")]
     NoAnswers,
@@ -75,7 +108,10 @@ pub enum StudyError {
         "holds the answers of {participants} participants; refusing to replace it (choose \
          another directory)"
     )]
-    HasAnswers { participants: u64 },
+    HasAnswers {
+        /// How many participants have answers stored.
+        participants: u64,
+    },
     /// `elum study make` would write into a directory that is not a study.
     #[error("exists and is not an elum study (no study.json); choose a new or empty directory")]
     NotAStudy,
@@ -95,14 +131,18 @@ pub struct PairedTest {
     pub pairs: usize,
     /// min(R+, R−).
     pub statistic: f64,
+    /// Two-sided p-value of the Wilcoxon signed-rank test.
     pub p: f64,
+    /// How `p` was computed: `exact` or `asymptotic`.
     pub method: &'static str,
 }
 
 /// The comparison of the input's and the result's ratings on one mood category.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Comparison {
+    /// The image set's name (the ratings' `image_set` column).
     pub image_set: String,
+    /// The mood category's name (the ratings' `category` column).
     pub category: String,
     /// Ratings of the input image.
     pub n1: usize,

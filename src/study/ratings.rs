@@ -18,6 +18,7 @@ pub enum Group {
 }
 
 impl Group {
+    /// The name in the long format's `group` column: `input` or `result`.
     pub fn as_str(self) -> &'static str {
         match self {
             Group::Input => "input",
@@ -25,6 +26,7 @@ impl Group {
         }
     }
 
+    /// Read a `group` cell: `input` or `result`, case and surrounding space ignored.
     pub fn parse(s: &str) -> Option<Group> {
         match s.trim().to_ascii_lowercase().as_str() {
             "input" => Some(Group::Input),
@@ -37,12 +39,16 @@ impl Group {
 /// One rating of one image on one mood category.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct Rating {
+    /// The participant's id, as the file gives it.
     pub participant: String,
     /// The query (image order) answered; `None` when the file has no `query` column or the
     /// cell is empty. The statistics do not use it.
     pub query: Option<String>,
+    /// The image set rated (an input and its result share it).
     pub image_set: String,
+    /// The mood category rated.
     pub category: String,
+    /// Whether the input or the result was rated.
     pub group: Group,
     /// 1 (does not apply at all) to 5 (applies fully): the paper's five-point Likert scale.
     pub value: u8,

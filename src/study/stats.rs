@@ -20,6 +20,7 @@ pub enum Method {
 }
 
 impl Method {
+    /// The name written in the tables: `auto`, `exact` or `asymptotic`.
     pub fn as_str(self) -> &'static str {
         match self {
             Method::Auto => "auto",
@@ -32,7 +33,9 @@ impl Method {
 /// The result of a two-sided Mann-Whitney U test of `x` against `y`.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct MannWhitney {
+    /// Size of the first sample, `x`.
     pub n1: usize,
+    /// Size of the second sample, `y`.
     pub n2: usize,
     /// U of the first sample: the number of pairs (x_i, y_j) with x_i > y_j, ties counting
     /// one half (scipy's `statistic`).
@@ -212,6 +215,7 @@ pub struct Wilcoxon {
     pub statistic: f64,
     /// R+: the sum of the ranks of the positive differences.
     pub r_plus: f64,
+    /// Two-sided p-value.
     pub p: f64,
     /// `Exact` (the exact distribution of R+ given the ranks: the complete permutation
     /// test) or `Asymptotic` (normal approximation with the tie correction).

@@ -59,7 +59,9 @@ fn db(e: rusqlite::Error) -> StudyError {
 /// One participant as the server needs it.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct Participant {
+    /// The query the participant answers (an index into [`Study::queries`](super::design::Study::queries)).
     pub query: usize,
+    /// Whether every page of the query has been answered.
     pub completed: bool,
     /// image → category → rating.
     pub answers: HashMap<String, HashMap<String, u8>>,
@@ -68,8 +70,11 @@ pub struct Participant {
 /// One participant as the export needs it.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct Record {
+    /// The participant's random id (the cookie's value).
     pub id: String,
+    /// The query answered (an index into [`Study::queries`](super::design::Study::queries)).
     pub query: usize,
+    /// Whether every page of the query has been answered.
     pub completed: bool,
     /// (image, category, rating).
     pub answers: Vec<(String, String, u8)>,

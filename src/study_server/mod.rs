@@ -84,21 +84,30 @@ impl Default for Config {
 /// Where the server listens, and the admin token.
 #[derive(Debug, Clone)]
 pub struct Listening {
+    /// The bound address (the port chosen when port 0 was asked for).
     pub http: SocketAddr,
+    /// The admin token that `/admin` and its exports need.
     pub token: String,
 }
 
 /// Why the server could not start: the file or address concerned, and the cause.
 #[derive(Debug)]
 pub enum StartError {
+    /// The study could not be read: a malformed `study.json`, an image a browser cannot show, an answers database that fails or no longer matches.
     Study {
+        /// The file concerned (`study.json`, an image, the answers database).
         file: String,
+        /// What was wrong with it.
         source: StudyError,
     },
+    /// A file or address could not be read, opened or bound.
     Io {
+        /// The file or address concerned.
         file: String,
+        /// The operating system's error.
         source: std::io::Error,
     },
+    /// The operating system gave no random numbers for the admin token (the cause).
     Random(String),
     /// A `--allowed-host` value that is not a host name.
     Host(crate::serving::BadHostName),

@@ -72,6 +72,7 @@ pub fn consent(study: &Study, error: Option<&str>) -> String {
 pub struct PageState<'a> {
     /// 1-based.
     pub position: usize,
+    /// How many images the query has, so how many pages.
     pub total: usize,
     /// category name → the rating chosen (saved, or submitted before an error).
     pub chosen: &'a HashMap<String, u8>,
@@ -192,6 +193,7 @@ pub fn refused(heading: &str, message: &str) -> String {
 
 /// One row of the status page.
 pub struct QueryStatus {
+    /// Participants who finished this query.
     pub completed: u64,
     /// In progress and seen recently.
     pub active: usize,
