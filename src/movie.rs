@@ -1,4 +1,4 @@
-//! Movies of a light track (issue 12, part 3): one rendered frame per output frame, the
+//! Movies of a light track: one rendered frame per output frame, the
 //! rig sampled by [`RigTrack::at`] (linear within a shot, switched at cuts), encoded by
 //! [`crate::video::MovieWriter`] (H.264, else MPEG-4 Part 2; yuv420p), optionally beside
 //! the reference clip, frame-synchronised (`docs/render.md`, "Movies").

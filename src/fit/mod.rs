@@ -1,4 +1,4 @@
-//! Stage "fit" (issue 19): SAIL's runtime adaptation, with our own renderer. After SPICE
+//! Stage "fit": SAIL's runtime adaptation, with our own renderer. After SPICE
 //! places a rig, preview renders of the user's scene from its camera are read by the
 //! analyser's own light reading (stages 10-12, [`crate::analysis::light_on_linear`]) on the
 //! character, and the rig is moved until the render reads like the reference

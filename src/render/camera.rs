@@ -12,21 +12,31 @@ use super::math::{Ray, V3};
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Projection {
     /// Vertical field of view, radians (full angle).
-    Perspective { yfov: f32 },
+    Perspective {
+        /// Full vertical angle, radians.
+        yfov: f32,
+    },
     /// Half the height of the view, metres (glTF `ymag`).
-    Orthographic { ymag: f32 },
+    Orthographic {
+        /// Half the view's height, metres.
+        ymag: f32,
+    },
 }
 
 /// A camera in world space.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Camera {
+    /// The camera's name (the glTF node's or camera's), as `--camera` asks for it.
     pub name: String,
     /// World position, metres.
     pub position: [f32; 3],
     /// Unit world directions of the picture's right (+X), up (+Y) and the view (−Z).
     pub right: [f32; 3],
+    /// Unit world direction of the picture's up (+Y).
     pub up: [f32; 3],
+    /// Unit world direction the camera looks along (its local −Z).
     pub forward: [f32; 3],
+    /// How it projects: perspective or orthographic.
     pub projection: Projection,
     /// Near plane distance along the view axis, metres.
     pub znear: f32,

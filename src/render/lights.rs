@@ -22,10 +22,15 @@ use crate::scene::LightKind as SceneLightKind;
 /// The type of a punctual light and, for spots, its cone angles (radians from the axis).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum LightKind {
+    /// Parallel light from a constant direction; intensity in lux.
     Directional,
+    /// Light from a point in all directions; intensity in candela.
     Point,
+    /// Light from a point within a cone about its axis; intensity in candela.
     Spot {
+        /// Where the falloff begins, radians from the axis (full intensity inside it).
         inner_cone_angle: f32,
+        /// Where the light ends, radians from the axis (greater than the inner angle, at most π/2).
         outer_cone_angle: f32,
     },
 }
@@ -33,7 +38,9 @@ pub enum LightKind {
 /// A light of the render scene, in world space.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Light {
+    /// The light's name (the rig light's, as the rig XML and glTF name it).
     pub name: String,
+    /// Directional, point, or spot with its cone angles.
     pub kind: LightKind,
     /// Linear RGB (glTF `color`).
     pub colour: [f32; 3],

@@ -56,6 +56,7 @@ pub const FRAMING_YFOV: f32 = 0.698_131_7;
 /// caller adds the file name.
 #[derive(Debug, thiserror::Error)]
 pub enum RenderError {
+    /// A file could not be read (the cause).
     #[error("cannot read: {0}")]
     Io(String),
     /// Not glTF at all: bad JSON, a bad GLB container.
@@ -64,23 +65,69 @@ pub enum RenderError {
     /// An unusable glTF document: `path` is a JSON path (`accessors[3]`), `buffers`, or
     /// a node.
     #[error("{path}: {message}")]
-    Gltf { path: String, message: String },
+    Gltf {
+        /// Where in the document: a JSON path (`accessors[3]`), `buffers`, or a node.
+        path: String,
+        /// What is wrong there.
+        message: String,
+    },
+    /// A number that must be finite is not (NaN or infinite).
     #[error("{at}: {what} is not finite")]
-    NonFinite { at: String, what: String },
+    NonFinite {
+        /// Where: a node, a camera, the render options.
+        at: String,
+        /// Which value.
+        what: String,
+    },
+    /// The picture asked for has more than [`MAX_PIXELS`] pixels.
     #[error("{width}x{height} is more than the {limit}-pixel limit")]
-    TooManyPixels { width: u32, height: u32, limit: u64 },
+    TooManyPixels {
+        /// Width asked for, pixels.
+        width: u32,
+        /// Height asked for, pixels.
+        height: u32,
+        /// The limit, pixels ([`MAX_PIXELS`]).
+        limit: u64,
+    },
+    /// A picture width or height of 0.
     #[error("the picture size must be at least 1x1, not {width}x{height}")]
-    EmptySize { width: u32, height: u32 },
+    EmptySize {
+        /// Width asked for, pixels.
+        width: u32,
+        /// Height asked for, pixels.
+        height: u32,
+    },
+    /// A sample count of 0 or more than [`MAX_SAMPLES`] per pixel.
     #[error("samples per pixel must be 1 to {max}, not {samples}")]
-    Samples { samples: u32, max: u32 },
+    Samples {
+        /// Samples per pixel asked for.
+        samples: u32,
+        /// The most allowed ([`MAX_SAMPLES`]).
+        max: u32,
+    },
+    /// More diffuse bounces than [`MAX_BOUNCES`].
     #[error("bounces must be 0 to {max}, not {bounces}")]
-    Bounces { bounces: u32, max: u32 },
+    Bounces {
+        /// Bounces asked for.
+        bounces: u32,
+        /// The most allowed ([`MAX_BOUNCES`]).
+        max: u32,
+    },
+    /// The camera asked for by name is not in the scene.
     #[error("no camera named \"{name}\" (the scene has: {available})")]
-    UnknownCamera { name: String, available: String },
+    UnknownCamera {
+        /// The name asked for.
+        name: String,
+        /// The scene's camera names, comma-separated (or "no cameras").
+        available: String,
+    },
+    /// The rig could not be read or applied to the scene.
     #[error(transparent)]
     Rig(#[from] crate::rig::RigError),
+    /// The picture could not be written (the cause).
     #[error("cannot write: {0}")]
     Write(String),
+    /// The picture could not be encoded (PNG, OpenEXR; the cause).
     #[error("cannot encode the picture: {0}")]
     Encode(String),
 }
@@ -90,6 +137,7 @@ pub enum RenderError {
 pub struct RenderOptions {
     /// Picture size in pixels (default 960 × 540).
     pub width: u32,
+    /// Picture height in pixels (default 540).
     pub height: u32,
     /// Camera rays per pixel (default 4: a jittered 2 × 2 grid).
     pub samples: u32,

@@ -37,6 +37,7 @@ pub enum ToneCurve {
 }
 
 impl ToneCurve {
+    /// The curve at scene-linear `x` (negative values taken as 0): a display-linear value in [0, 1].
     pub fn apply(self, x: f32) -> f32 {
         let x = x.max(0.0);
         match self {
@@ -53,6 +54,7 @@ impl ToneCurve {
 pub struct ToneMapping {
     /// Stops: the framebuffer is multiplied by `2^exposure_ev / 683`.
     pub exposure_ev: f32,
+    /// The curve applied after the exposure, before the sRGB encoding.
     pub curve: ToneCurve,
 }
 
@@ -93,9 +95,11 @@ impl Frame {
         &self.warnings
     }
 
+    /// Picture width, pixels.
     pub fn width(&self) -> u32 {
         self.width
     }
+    /// Picture height, pixels.
     pub fn height(&self) -> u32 {
         self.height
     }
@@ -114,6 +118,7 @@ impl Frame {
         0.2126 * p[0] + 0.7152 * p[1] + 0.0722 * p[2]
     }
 
+    /// Mean Rec. 709 luminance over all pixels, cd/m².
     pub fn mean_luminance(&self) -> f32 {
         let n = self.pixels.len().max(1) as f64;
         (self

@@ -40,18 +40,26 @@ const MAX_DEPTH: usize = 256;
 /// How a texture coordinate outside [0, 1] is folded back.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Wrap {
+    /// Tiles the texture (glTF's `REPEAT`, the default).
     Repeat,
+    /// Holds the edge texel (glTF's `CLAMP_TO_EDGE`).
     Clamp,
+    /// Tiles with every other copy mirrored (glTF's `MIRRORED_REPEAT`).
     Mirror,
 }
 
 /// A decoded texture: linear RGB texels, rows from the top.
 #[derive(Debug, Clone)]
 pub struct Texture {
+    /// Width in texels.
     pub width: u32,
+    /// Height in texels.
     pub height: u32,
+    /// `width × height` texels, row by row from the top-left.
     pub texels: Vec<[f32; 3]>,
+    /// How `u` (glTF's S) outside [0, 1] is folded back.
     pub wrap_s: Wrap,
+    /// How `v` (glTF's T) outside [0, 1] is folded back.
     pub wrap_t: Wrap,
 }
 
@@ -100,12 +108,15 @@ impl Texture {
 /// A metallic-roughness material.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Material {
+    /// The material's name (the glTF material's; `default` for glTF's default material).
     pub name: String,
     /// Linear RGB `baseColorFactor` (alpha ignored).
     pub base_colour: [f32; 3],
     /// Index into [`RenderScene::textures`], multiplied with `base_colour`.
     pub base_colour_texture: Option<usize>,
+    /// glTF's `metallicFactor`, in [0, 1]: 0 a dielectric, 1 a metal.
     pub metallic: f32,
+    /// glTF's `roughnessFactor`, in [0, 1]: 0 a mirror, 1 fully rough.
     pub roughness: f32,
     /// Dielectric specular weight: 1 for glTF materials, 0 for a pure Lambert surface.
     pub specular: f32,
@@ -154,10 +165,13 @@ pub(crate) struct TriShading {
 pub struct RenderScene {
     pub(crate) bvh: Bvh,
     pub(crate) shading: Vec<TriShading>,
+    /// The materials, indexed by the triangles.
     pub materials: Vec<Material>,
+    /// The decoded textures, indexed by [`Material::base_colour_texture`].
     pub textures: Vec<Texture>,
     /// The lights; they may be replaced between frames (the geometry may not).
     pub lights: Vec<Light>,
+    /// The cameras, world space.
     pub cameras: Vec<Camera>,
     /// Index into `cameras` of the one rendered by default.
     pub active_camera: Option<usize>,
@@ -246,6 +260,7 @@ pub struct SceneBuilder {
 }
 
 impl SceneBuilder {
+    /// An empty scene: no triangles, materials, lights or cameras.
     pub fn new() -> Self {
         Self::default()
     }
@@ -273,6 +288,7 @@ impl SceneBuilder {
         Ok(self.textures.len() - 1)
     }
 
+    /// Add a light.
     pub fn light(&mut self, l: Light) -> &mut Self {
         self.lights.push(l);
         self
@@ -288,6 +304,7 @@ impl SceneBuilder {
         self.cameras.len() - 1
     }
 
+    /// Render through camera `camera` (an index from [`SceneBuilder::camera`]) by default; an index out of range is ignored.
     pub fn activate(&mut self, camera: usize) -> &mut Self {
         if camera < self.cameras.len() {
             self.active_camera = Some(camera);

@@ -1,14 +1,23 @@
-//! The studio's servers (issue 13, `docs/studio.md`): the paper's live link from the
-//! analyser, and the HTTP API of the browser studio.
+//! The studio (`docs/studio.md`): the paper's live link from the analyser, and the browser
+//! page that shows the scene lit by the rig planned for the current document, with its API.
 //!
 //! - [`link`]: the TCP port takes one light document per connection, read to end of file
 //!   (XML or JSON, told apart by content), and answers one line: `ok: SUMMARY` or
 //!   `error: CAUSE`. Sizes, times and connections are bounded ([`Limits`]).
-//! - [`http`]: `GET /api/lighting` returns the last accepted document as the JSON that
-//!   `elum analyze --format json` writes (404 before any has arrived).
+//! - [`http`]: the page, its scripts and the API it calls: the documents (`GET
+//!   /api/lighting` is the last accepted one as the JSON `elum analyze --format json`
+//!   writes, 404 before any has arrived), the scene, rigs, exports, dropped stills and the
+//!   frames of a track's clip.
+//! - [`session`]: what the API's requests do: rigs planned through the front door with the
+//!   user's tweaks, exports and snapshots, stills analysed at a threshold, clip frames.
+//! - [`assets`]: the page and three.js, embedded in the binary (nothing from a CDN).
 //!
-//! Both read and write through the crate's front door (`read_lighting_bytes`,
-//! `write_lighting`); the state they share is the last accepted document ([`Studio`]).
+//! [`serve`] runs a studio on a scene until the process ends ([`run`] on a [`Studio`]
+//! made by hand); [`send`] sends a document to a running one's live link, as
+//! `elum analyze --send` does; [`new_token`] makes a random access token.
+//!
+//! Both ports read and write through the crate's front door (`read_lighting_bytes`,
+//! `write_lighting`); the state they share is the studio's documents ([`Studio`]).
 //!
 //! What a sender cannot do (`docs/studio.md`, "Access"): make the studio read a file
 //! outside its media directory ([`Config::media`], checked by [`crate::files::confine`]),

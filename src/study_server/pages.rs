@@ -11,7 +11,7 @@
 //! column (below 64rem: phones, narrow windows) the image sticks to the top of the view at
 //! most 35 % of its height, so it stays in sight while the last group is rated, and the
 //! page scrolls focused answers clear of it (`scroll-padding-top`); on phones the groups
-//! are compacted (issue 21). `tests/browser/study.mjs` checks both at 390×844 and 1280×860.
+//! are compacted. `tests/browser/study.mjs` checks both at 390×844 and 1280×860.
 
 use crate::study::design::Study;
 use std::collections::HashMap;
