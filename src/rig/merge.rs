@@ -1,21 +1,27 @@
 //! The rig written back into the user's own glTF (`docs/rig.md`, "Your scene, kept"), and
 //! taken out again.
 //!
-//! **Adding** ([`merge`]). The rig is added, and every addition is marked with an `extras`
-//! key `"elumination"`:
+//! **Adding** ([`merge`]: the user's file and a rig document to a `.gltf` or `.glb`). The
+//! rig is added, and every addition is marked with an `extras` key [`MARK`]
+//! (`"elumination"`), appended after the user's items of its list:
 //!
-//! * the rig's lights are appended to `KHR_lights_punctual.lights`, on new nodes under one
-//!   root group node per rig, [`GROUP`] (`elumination_rig`; alternatives 2, 3, ... are
-//!   `elumination_rig_2`, ...), added to the default scene's root nodes;
-//! * alternatives 2, 3, ... are new glTF scenes appended after the user's: the default
-//!   scene's root nodes plus that alternative's group;
-//! * a track's animation (`elumination_light_track`) is appended, with its accessors and
-//!   buffer views: in a `.gltf` on a new buffer (a `data:` URI) after the user's; in a
-//!   `.glb` at the end of the binary chunk (4-byte aligned, after the user's bytes, which
-//!   stay as they were), buffer 0's `byteLength` grown to hold them and the user's length
-//!   kept in `asset.extras.elumination.userBinByteLength`;
+//! * each rig's lights are appended to `KHR_lights_punctual.lights`, on new nodes under one
+//!   group node per rig, named by [`group_name`]: [`GROUP`] (`elumination_rig`) for the
+//!   best alternative or a track, `elumination_rig_2`, ... for the others; the group's
+//!   `extras` hold the rank, score, setup (and key/fill ratio) and the fit's result;
+//! * the best alternative's group (a track's, which holds its first key's lights) joins the
+//!   default scene's root nodes; alternatives 2, 3, ... are new glTF scenes appended after
+//!   the user's (`NAME (alternative K)`): the default scene's root nodes plus that
+//!   alternative's group;
+//! * a track's animation (`elumination_light_track`, its cuts in its `extras`) is appended,
+//!   with its accessors and buffer views: in a `.gltf` on a new buffer (a `data:` URI)
+//!   after the user's; in a `.glb` at the end of the binary chunk (4-byte aligned, after the
+//!   user's bytes, which stay as they were), buffer 0's `byteLength` grown to hold them and
+//!   the user's length kept in `asset.extras.elumination.userBinByteLength`;
 //! * `KHR_lights_punctual` (and `KHR_animation_pointer` for a track) are added to
-//!   `extensionsUsed` when missing; `asset.extras.elumination` holds the exposure hint.
+//!   `extensionsUsed` when missing; `asset.extras.elumination` holds the generator, the
+//!   rig's scene and source, the group's name, the exposure hint and the fit's factor on
+//!   the scene's lights (left out when the user's `asset.extras` is not an object).
 //!
 //! The one change to the user's own items: when the fit set a factor on the scene's lights,
 //! their `intensity` is scaled by it, and the levels as they were are kept in
@@ -31,9 +37,14 @@
 //! view (their `uri` replaced by `bufferView` and `mimeType`). Indices and every other field
 //! stay as they were.
 //!
-//! **Taking out** ([`strip`]). The marked additions, which follow the user's items in every
-//! list, are cut; the user's light levels and buffer 0's length are restored. A file whose
-//! marked items are mixed with the user's is left as it is ([`Stripped::Tangled`]).
+//! **Taking out** ([`strip`]). The user's light levels are put back; the marked additions,
+//! which follow the user's items in every list (nodes, scenes, animations, accessors,
+//! buffer views, buffers, lights), are cut, a list left empty going with them; the rig's
+//! groups leave the scenes' roots; the extensions only the rig used leave
+//! `extensionsUsed`; buffer 0 and the binary chunk are cut back to the user's length; the
+//! asset's mark goes. Resources `merge` embedded stay embedded. The result is a
+//! [`Stripped`]: no rig, the file without it, or a file whose marked items are mixed with
+//! the user's, left as it is ([`Stripped::Tangled`]).
 
 use super::gltf::{
     base64, exposure_hint, glb, rig_light_def, rig_light_node, track_animation, Builder, Container,
@@ -774,7 +785,12 @@ pub enum Stripped {
     /// No elumination rig: the file as it is.
     NoRig,
     /// The file as it was before `elum rig` added to it, and how many rig lights went.
-    Removed { file: GltfFile, lights: usize },
+    Removed {
+        /// The glTF as it was before the rig was added.
+        file: GltfFile,
+        /// How many rig lights were removed.
+        lights: usize,
+    },
     /// Marked additions that are not where `elum rig` put them (after the user's items):
     /// the file was edited since, and the rig is left in place.
     Tangled(String),

@@ -8,10 +8,15 @@ use serde::{Deserialize, Serialize};
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Role {
+    /// The key light: the main light, from the analysis's θ and β.
     Key,
+    /// The fill light: the key mirrored through the camera axis, at the key's level over the key/fill ratio.
     Fill,
+    /// The back (rim) light: behind the character, raised, at half the key's level.
     Back,
+    /// One of the two keys of a cross-key setup (`cross_key_1`, `cross_key_2`).
     CrossKey,
+    /// The light of a character after the main one (`additional_K`), in the key's direction.
     Additional,
 }
 
@@ -20,7 +25,9 @@ pub enum Role {
 pub struct RigLight {
     /// Node name: `key`, `fill`, `back`, `cross_key_1`, ...
     pub name: String,
+    /// The part it plays (key, fill, back, cross key, additional).
     pub role: Role,
+    /// Point, spot or directional.
     pub kind: LightKind,
     /// Unity intensity units, as in the SPICE paper (needed intensity x range).
     pub intensity: f64,
@@ -33,9 +40,11 @@ pub struct RigLight {
     pub illuminance: f64,
     /// Linear RGB in [0, 1] (glTF's `color`).
     pub colour: [f64; 3],
+    /// Where the light stands: internal frame (right-handed, +Y up, glTF's), metres.
     pub position: Vec3,
     /// Aims the light's local -Z exactly at `target`.
     pub rotation: Quat,
+    /// The point it aims at, usually on its character: internal frame, metres.
     pub target: Vec3,
 }
 
@@ -44,6 +53,7 @@ pub struct RigLight {
 pub struct Rig {
     /// `ThreePoint` or `CrossKeys`.
     pub setup: crate::protocol::Setup,
+    /// The rig's lights, the key first.
     pub lights: Vec<RigLight>,
     /// Lower is better; used to rank alternatives.
     pub score: f64,
@@ -108,6 +118,7 @@ impl Role {
         }
     }
 
+    /// Read a `role` name (`key`, `fill`, `back`, `cross_key`, `additional`), case and surrounding space ignored.
     pub fn parse(s: &str) -> Option<Role> {
         [
             Role::Key,
@@ -137,6 +148,7 @@ pub struct RigDocument {
     pub scene: String,
     /// Where the lighting came from (light XML path, image or video, or a builtin name).
     pub source: String,
+    /// The rig alternatives of a still, or the keyed track of a clip.
     pub content: RigContent,
 }
 
@@ -174,20 +186,43 @@ impl RigDocument {
 pub enum RigError {
     /// Malformed or invalid rig XML, with the 1-based line of the fault.
     #[error("line {line}: {message}")]
-    Xml { line: usize, message: String },
+    Xml {
+        /// The 1-based line of the fault.
+        line: usize,
+        /// What is wrong there.
+        message: String,
+    },
+    /// A rig XML whose `version` this build does not read.
     #[error("rig XML version {found} is not supported (this build reads version {supported})")]
-    Version { found: String, supported: String },
+    Version {
+        /// The version the file gives.
+        found: String,
+        /// The version this build reads.
+        supported: String,
+    },
+    /// A rig XML with no rig in it (neither alternatives nor a track).
     #[error("the rig document holds no rig")]
     Empty,
     /// A NaN or infinite number in a rig being written (`at` names the light and key).
     #[error("{at}: {field} is not a finite number")]
-    NonFinite { at: String, field: String },
+    NonFinite {
+        /// Which light, and which key of a track.
+        at: String,
+        /// Which number.
+        field: String,
+    },
     /// A track whose keys do not share one set of light names, or whose times go backwards.
     #[error("track: {0}")]
     Track(String),
+    /// A glTF that cannot be read or written (the cause).
     #[error("glTF output: {0}")]
     Gltf(String),
     /// An external buffer or image of the user's glTF that cannot be carried over.
     #[error("{uri}: {message}")]
-    Resource { uri: String, message: String },
+    Resource {
+        /// The resource's URI, as the glTF gives it.
+        uri: String,
+        /// Why it cannot be carried over.
+        message: String,
+    },
 }
