@@ -53,7 +53,7 @@ pub struct RigLight {
 pub struct Rig {
     /// `ThreePoint` or `CrossKeys`.
     pub setup: crate::protocol::Setup,
-    /// The rig's lights, the key first.
+    /// The rig's lights, each named by its role (`key`, `fill`, `cross_key_1`, ...).
     pub lights: Vec<RigLight>,
     /// Lower is better; used to rank alternatives.
     pub score: f64,

@@ -15,10 +15,15 @@ use std::sync::OnceLock;
 /// The shipped rule base (FCL), embedded in the binary.
 pub const FCL: &str = include_str!("../../rules/decision.fcl");
 
+/// Index of the `situation` input (0-100: very quiet .. very crowded).
 pub const SITUATION: usize = 0;
+/// Index of the `point_of_view` input (0-100: bird view .. worm view).
 pub const POINT_OF_VIEW: usize = 1;
+/// Index of the `current_intensity` input (0-100: very dark .. very bright).
 pub const CURRENT_INTENSITY: usize = 2;
+/// Index of the `camera_distance` input (0-100: extreme long shot .. extreme close-up).
 pub const CAMERA_DISTANCE: usize = 3;
+/// Index of the `emotion` input (0-100: very sad/angry .. very happy/calm).
 pub const EMOTION: usize = 4;
 /// Index of the `needed_intensity` output.
 pub const NEEDED_INTENSITY: usize = 0;

@@ -43,27 +43,59 @@ pub use track::plan_track;
 /// Errors of the placement core. Display is the cause only.
 #[derive(Debug, thiserror::Error)]
 pub enum SpiceError {
+    /// The scene names no active camera, so there is no point of view to light for.
     #[error("the scene has no active camera")]
     NoActiveCamera,
+    /// The scene has no character to light.
     #[error("the scene has no character (no object named char_... or tagged Character)")]
     NoCharacter,
+    /// A number of the scene or the analysis is NaN or infinite.
     #[error("{what} is not a finite number")]
-    NotFinite { what: String },
+    NotFinite {
+        /// Which number, and whose (an object, the camera, a light).
+        what: String,
+    },
+    /// A placement option out of its range.
     #[error("{name}: {message}")]
-    InvalidOption { name: &'static str, message: String },
+    InvalidOption {
+        /// The option, named as its CLI flag (`grid-spacing`, `range`, ...).
+        name: &'static str,
+        /// What its values must be.
+        message: String,
+    },
+    /// A fuzzy system failed to evaluate.
     #[error("{system} FIS: {message}")]
-    Fis { system: String, message: String },
+    Fis {
+        /// The system's name (bounce or decision).
+        system: String,
+        /// The fuzzy engine's cause.
+        message: String,
+    },
+    /// The light document holds no analysis to place a rig for.
     #[error("the light document holds no analysis")]
     NoAnalysis,
+    /// An analysis of a track without a time, or with a time before the one before it.
     #[error("analysis {index}: {message}")]
-    InvalidTrack { index: usize, message: String },
+    InvalidTrack {
+        /// The analysis, 0-based in document order.
+        index: usize,
+        /// What is wrong with its timing.
+        message: String,
+    },
+    /// No candidate point is within one range of a light's target and clear of the objects.
     #[error("no candidate point can light {target} within range {range} m: the room is too small or too crowded")]
-    NoValidPosition { target: String, range: f64 },
+    NoValidPosition {
+        /// The character the light was for.
+        target: String,
+        /// The light range searched, metres.
+        range: f64,
+    },
 }
 
 /// A fuzzy inference system as the placement core uses it: inputs in declared order, outputs
 /// in declared order. Implemented by [`crate::fuzzy::System`] and by plain closures (tests).
 pub trait Inference {
+    /// The outputs for `inputs` (both in declared order); the remarks are dropped.
     fn infer(&self, inputs: &[f64]) -> Result<Vec<f64>, SpiceError> {
         self.infer_noting(inputs).map(|(outputs, _)| outputs)
     }
@@ -188,6 +220,7 @@ pub const MAX_ALTERNATIVES: usize = 100;
 /// The decision for one character.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Target {
+    /// The character's object name in the scene.
     pub name: String,
     /// The point lights aim at: the centre of the character's box.
     pub aim: Vec3,
@@ -197,6 +230,7 @@ pub struct Target {
     pub inputs: [f64; 5],
     /// FIS 2 outputs.
     pub needed_intensity: f64,
+    /// FIS 2 output: the spot's full cone angle, degrees (0-180).
     pub spot_angle: f64,
 }
 
@@ -223,7 +257,9 @@ pub fn plan(
 /// A keyed rig from a light document (see [`track`]).
 #[derive(Debug, Clone, PartialEq)]
 pub struct TrackPlacement {
+    /// The rig keyed at each analysis's time, with the document's cuts.
     pub track: RigTrack,
+    /// What the placement warned about, one line each.
     pub warnings: Vec<String>,
 }
 

@@ -37,6 +37,7 @@ pub struct Planner {
 pub struct Placement {
     /// Best first; `score` ascending.
     pub rigs: Vec<Rig>,
+    /// What the placement warned about (coarsened grid, derived values, setups), one line each.
     pub warnings: Vec<String>,
 }
 
@@ -139,18 +140,23 @@ impl Planner {
         })
     }
 
+    /// The characters to light, the main one first, each with its FIS 2 decision.
     pub fn targets(&self) -> &[Target] {
         &self.targets
     }
+    /// The candidate grid after SPICE's eliminations.
     pub fn grid(&self) -> &candidates::Grid {
         &self.grid
     }
+    /// The room the grid fills ([`super::room_bounds`]): internal frame, metres.
     pub fn room(&self) -> Aabb {
         self.room
     }
+    /// The scene's active camera, from which the rig is planned.
     pub fn camera(&self) -> &Camera {
         &self.camera
     }
+    /// The placement settings, as checked.
     pub fn options(&self) -> &Options {
         &self.options
     }
@@ -454,6 +460,7 @@ pub const NEAR_BAND: f64 = 0.1;
 /// Score added to a rig of the other setup: this, plus [`OTHER_SETUP_PER_ENTROPY`] times
 /// the entropy's distance outside the selector's band [0.6, 0.65] (0 inside it).
 pub const OTHER_SETUP_PENALTY: f64 = 0.25;
+/// Score added per unit of the entropy's distance outside the selector's band (see [`OTHER_SETUP_PENALTY`]).
 pub const OTHER_SETUP_PER_ENTROPY: f64 = 5.0;
 
 /// The ways an alternative varies the analysed setup (`docs/placement.md`, Alternatives).

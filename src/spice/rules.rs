@@ -15,8 +15,11 @@ use crate::fuzzy::{self, uniform_partition, Clause, Consequent, Rule, System, Te
 /// A linguistic variable of the SPICE systems: name, range and term names, in order.
 #[derive(Debug, Clone, Copy)]
 pub struct TermSet {
+    /// The variable's name in the FCL (`colour`, `needed_intensity`, ...).
     pub name: &'static str,
+    /// Its universe of discourse, (low, high).
     pub range: (f64, f64),
+    /// Its term names, low to high.
     pub terms: &'static [&'static str],
 }
 
@@ -112,6 +115,7 @@ pub const DECISION_OUTPUTS: [TermSet; 2] = [
 pub struct PublishedRule {
     /// 1 for Table 1 (bounce FIS), 2 for Table 2 (decision FIS).
     pub table: u8,
+    /// The rule's number in its table, 1-based.
     pub number: u8,
     /// Term index per input, in declared order.
     pub antecedent: &'static [usize],
