@@ -48,35 +48,59 @@ pub type RgbFrame = image::RgbImage;
 /// file name.
 #[derive(Debug, thiserror::Error)]
 pub enum VideoError {
+    /// The file could not be read (the cause).
     #[error("cannot read the file: {0}")]
     Io(String),
+    /// Neither an image the `image` crate recognises nor a container FFmpeg opens (FFmpeg's cause).
     #[error("not a still image, and not a video FFmpeg can read ({0})")]
     NotMedia(String),
+    /// A container with no video stream (audio only, say).
     #[error("the file has no video stream")]
     NoVideoStream,
+    /// A video codec this FFmpeg build cannot decode (the codec's name).
     #[error("unsupported video codec '{0}': this FFmpeg build has no decoder for it")]
     UnsupportedCodec(String),
+    /// The decoder could not be opened (FFmpeg's cause).
     #[error("cannot open the video decoder: {0}")]
     Decoder(String),
+    /// A video stream with no frames.
     #[error("zero-length clip: the video stream has no frames")]
     Empty,
+    /// Not one frame could be decoded.
     #[error("truncated or corrupt stream: no frame could be decoded ({errors} decoding errors)")]
-    Corrupt { errors: usize },
+    Corrupt {
+        /// How many decoding errors there were.
+        errors: usize,
+    },
     #[error(
         "no frame in the requested time range (the clip's frames span {first:.3} s to {last:.3} s)"
     )]
-    NothingInRange { first: f64, last: f64 },
+    /// No frame falls between `start` and `end`.
+    NothingInRange {
+        /// The clip's first frame's presentation time, seconds.
+        first: f64,
+        /// The clip's last frame's presentation time, seconds.
+        last: f64,
+    },
+    /// No frame was analysed: none was sampled, or the analyser failed on every one (its first cause).
     #[error("no frame could be analysed: {0}")]
     NothingAnalysed(String),
     /// A [`VideoOptions`] field outside its range: `name` as the CLI flag spells it without
     /// its dashes, `message` the range and the value given.
     #[error("{name}: {message}")]
-    InvalidOption { name: &'static str, message: String },
+    InvalidOption {
+        /// The option, as its CLI flag without the dashes (`step-ms`, `fps`, ...).
+        name: &'static str,
+        /// The range and the value given.
+        message: String,
+    },
     /// An analysis parameter outside its range (see [`crate::analysis::Params::validate`]).
     #[error(transparent)]
     InvalidParams(#[from] crate::analysis::ParamError),
+    /// FFmpeg failed while decoding or encoding (its message).
     #[error("FFmpeg error: {0}")]
     Ffmpeg(String),
+    /// A failure of this crate rather than of the clip (a decoding thread that stopped or panicked).
     #[error("internal error: {0}")]
     Internal(String),
 }
@@ -229,7 +253,9 @@ pub struct ClipOutcome {
 /// One analysed frame and the analyser's remarks about it ("no dominant light direction").
 #[derive(Debug, Clone, PartialEq)]
 pub struct FrameReport {
+    /// The frame's analysis.
     pub analysis: Analysis,
+    /// The analyser's non-fatal remarks on the frame, one sentence each.
     pub remarks: Vec<String>,
 }
 
@@ -240,6 +266,7 @@ pub struct FrameReport {
 /// and the track replaces each frame's `setup` with the one chosen from its (smoothed)
 /// entropy and the previous frame's setup ([`track::select_setups`]).
 pub trait FrameAnalyser: Sync {
+    /// The frame's analysis, `source` written into it as its source name.
     fn analyse_frame(&self, frame: &RgbFrame, source: &str) -> Result<Analysis, String>;
 
     /// The size a decoded frame of `width` x `height` is converted to before analysis. An
@@ -285,6 +312,7 @@ where
 /// are not repeated for every frame of a clip.
 #[derive(Debug, Clone)]
 pub struct StillAnalyser {
+    /// The still analyser's parameters (by default [`crate::analysis::Params::for_clips`]).
     pub params: crate::analysis::Params,
 }
 

@@ -14,7 +14,10 @@ use super::VideoError;
 #[derive(Debug, Clone, PartialEq)]
 pub enum MediaKind {
     /// An image the `image` crate recognises by its magic bytes (`format` is its name).
-    Still { format: String },
+    Still {
+        /// The image format's name (`Jpeg`, `Png`, ...).
+        format: String,
+    },
     /// Something libavformat opens with at least one video stream.
     Video(VideoInfo),
 }
@@ -26,7 +29,9 @@ pub struct VideoInfo {
     pub container: String,
     /// Codec name, e.g. `h264`.
     pub codec: String,
+    /// Frame width, pixels.
     pub width: u32,
+    /// Frame height, pixels.
     pub height: u32,
     /// Seconds, when known.
     pub duration: Option<f64>,
