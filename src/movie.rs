@@ -44,10 +44,15 @@ impl Default for MovieOptions {
 /// What was written.
 #[derive(Debug, Clone, PartialEq)]
 pub struct MovieReport {
+    /// Frames written.
     pub frames: u64,
+    /// Frame rate of the movie, frames per second.
     pub fps: f64,
+    /// Picture width, pixels (twice the render's with `beside`).
     pub width: u32,
+    /// Picture height, pixels.
     pub height: u32,
+    /// The codec the writer chose: H.264, else MPEG-4 Part 2.
     pub codec: VideoCodec,
 }
 
@@ -60,12 +65,20 @@ pub enum MovieError {
     /// The output file.
     #[error("{0}")]
     Output(VideoError),
+    /// A frame could not be rendered.
     #[error("{0}")]
     Render(#[from] render::RenderError),
+    /// The track has no key to sample a rig from.
     #[error("the track holds no key")]
     EmptyTrack,
+    /// A movie option that cannot be used (`beside` without a reference clip, a frame rate that is not one).
     #[error("{name}: {message}")]
-    Option { name: &'static str, message: String },
+    Option {
+        /// The option, as its CLI flag without the dashes (`beside`, `fps`).
+        name: &'static str,
+        /// What is wrong with it.
+        message: String,
+    },
 }
 
 /// The frame rate a track's keys imply: 1 / the median spacing of successive keys (an

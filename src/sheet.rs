@@ -58,6 +58,7 @@ const SUBJECT: [u8; 3] = [255, 200, 40];
 pub struct SheetInput<'a> {
     /// The reference still (`None` when the lighting did not come from an image).
     pub reference: Option<&'a RgbImage>,
+    /// The render of the rigged scene.
     pub render: &'a RgbImage,
     /// The analyser's stencil preview of the reference.
     pub stencil: Option<&'a RgbImage>,
@@ -77,6 +78,7 @@ pub enum SheetError {
     /// No DejaVu Sans (`fonts-dejavu-core`).
     #[error("{0}")]
     Font(String),
+    /// The render has no pixels (a 0-pixel width or height).
     #[error("the render has no pixels")]
     Empty,
 }
@@ -84,11 +86,15 @@ pub enum SheetError {
 /// Where things are on a sheet.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Layout {
+    /// The sheet's width, pixels.
     pub width: u32,
+    /// The sheet's height, pixels.
     pub height: u32,
     /// Tile rectangles `(x, y, w, h)`: reference, render, stencil (absent ones `None`).
     pub reference: Option<(u32, u32, u32, u32)>,
+    /// The render's tile rectangle `(x, y, w, h)`, pixels.
     pub render: (u32, u32, u32, u32),
+    /// The stencil preview's tile rectangle `(x, y, w, h)`, pixels; `None` without a stencil.
     pub stencil: Option<(u32, u32, u32, u32)>,
     /// Centre of θ's dial.
     pub dial: (u32, u32),
@@ -96,6 +102,7 @@ pub struct Layout {
     pub swatches: Vec<(u32, u32)>,
     /// Left edge of the panel's text.
     pub text_x: u32,
+    /// Top edge of the panel under the tiles, pixels.
     pub panel_y: u32,
 }
 

@@ -65,8 +65,11 @@ impl SceneLights {
 /// Colours a tweak fixed (linear RGB): the fit keeps them.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct FixedColours {
+    /// The key's (and cross keys') colour, linear RGB in [0, 1]; `None`: the fit sets it.
     pub key: Option<[f64; 3]>,
+    /// The fill's colour, linear RGB in [0, 1]; `None`: the fit sets it.
     pub fill: Option<[f64; 3]>,
+    /// The back light's colour, linear RGB in [0, 1]; `None`: the fit sets it.
     pub back: Option<[f64; 3]>,
 }
 
@@ -86,12 +89,15 @@ impl FixedColours {
 pub struct FitOptions {
     /// Preview size in pixels (the scene camera's view; default 192 × 108).
     pub width: u32,
+    /// Preview height in pixels (default 108).
     pub height: u32,
     /// The direction search's refinement rounds for a still (default 4: steps of 15°,
     /// 7.5°, 3.75° and 1.9° round the best control). A count, not a clock: the same input
     /// gives the same rig on any machine.
     pub iterations: u32,
+    /// What the fit does with the scene's own lights (default: fit them with the rig).
     pub scene_lights: SceneLights,
+    /// Colours a tweak fixed, which the fit keeps.
     pub fixed: FixedColours,
 }
 
@@ -110,10 +116,13 @@ impl Default for FitOptions {
 /// What went wrong; the caller names the scene.
 #[derive(Debug, thiserror::Error)]
 pub enum FitError {
+    /// A preview render failed.
     #[error("{0}")]
     Render(#[from] render::RenderError),
+    /// The placement failed while the rig was moved.
     #[error("{0}")]
     Placement(#[from] crate::spice::SpiceError),
+    /// A preview's reading failed.
     #[error("{0}")]
     Analysis(#[from] analysis::AnalysisError),
 }
@@ -534,11 +543,14 @@ fn keep_the_lead(
 /// What one render reads.
 #[derive(Debug, Clone)]
 pub struct Reading {
+    /// The light read on the character (direction, key/fill ratio, level, colour), as a reference's is read.
     pub light: SubjectLight,
+    /// The frame's EV: log2 of the render's mean linear luminance over 0.18.
     pub frame_ev: f64,
     /// Mean linear luminance on the character: the rig's part and the scene lights' part
     /// (cd/m², before exposure).
     pub rig_on_subject: f64,
+    /// Mean linear luminance on the character from the scene's own lights (cd/m², before exposure).
     pub scene_on_subject: f64,
     /// The render read as a new reference is read (subject found automatically, the
     /// paper's θ and β where the shading says too little): the direction the fit is judged
@@ -856,7 +868,9 @@ pub fn controlled(analysis: &Analysis, direction: [f64; 3]) -> Analysis {
 /// A fitted still: the ranked rigs (each with its [`RigFit`]) and remarks.
 #[derive(Debug, Clone)]
 pub struct Fitted {
+    /// The fitted rigs, ranked best first, each with its [`RigFit`].
     pub rigs: Vec<Rig>,
+    /// What the fit remarked on, one line each.
     pub warnings: Vec<String>,
 }
 
