@@ -14,30 +14,47 @@ use std::fmt::Write as _;
 /// Where a text's x coordinate is.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Anchor {
+    /// `x` is the text's left end.
     Start,
+    /// `x` is the text's centre.
     Middle,
+    /// `x` is the text's right end.
     End,
 }
 
 /// One drawing element, in pixels from the top-left corner.
 #[derive(Debug, Clone, PartialEq)]
 pub enum Item {
+    /// A filled rectangle, optionally outlined.
     Rect {
+        /// Left edge, pixels.
         x: f32,
+        /// Top edge, pixels.
         y: f32,
+        /// Width, pixels.
         w: f32,
+        /// Height, pixels.
         h: f32,
+        /// Fill colour, 8-bit sRGB.
         fill: [u8; 3],
+        /// Outline colour, 8-bit sRGB; `None`: no outline.
         stroke: Option<[u8; 3]>,
     },
     /// `y` is the baseline.
     Text {
+        /// Where the text is anchored horizontally, pixels ([`Anchor`]).
         x: f32,
+        /// Baseline, pixels from the top.
         y: f32,
+        /// Font size, pixels.
         size: f32,
+        /// Which end or the middle of the text `x` gives.
         anchor: Anchor,
+        /// Bold (`font-weight="bold"` in SVG, DejaVu Sans Bold in PNG) rather than regular.
         bold: bool,
+        /// Text colour, 8-bit sRGB.
         colour: [u8; 3],
+        /// The text itself.
         text: String,
     },
 }
@@ -45,8 +62,11 @@ pub enum Item {
 /// A laid-out figure.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Figure {
+    /// Width of the figure, pixels.
     pub width: u32,
+    /// Height of the figure, pixels.
     pub height: u32,
+    /// The drawing elements, drawn in order (later ones over earlier).
     pub items: Vec<Item>,
 }
 

@@ -20,7 +20,9 @@ use std::path::{Path, PathBuf};
 /// One image to copy in: its bytes, its file extension and where it came from.
 #[derive(Debug, Clone)]
 pub struct ImageFile {
+    /// The image file's bytes, as read or rendered.
     pub bytes: Vec<u8>,
+    /// The file extension its content calls for ([`browser_format`]): `png`, `jpg`, `gif`, `webp` or `bmp`.
     pub ext: &'static str,
     /// The path given, or how it was made (recorded in `study.json`'s `sources`).
     pub source: String,
@@ -31,21 +33,32 @@ pub struct ImageFile {
 pub struct Plan {
     /// (input, result) per set, named `set1`, `set2`, … in this order.
     pub sets: Vec<(ImageFile, ImageFile)>,
+    /// Images rated but in no set, named `filler1`, `filler2`, … in this order.
     pub fillers: Vec<ImageFile>,
+    /// How many queries (image orders) to draw.
     pub queries: usize,
+    /// The seed the queries are drawn from.
     pub seed: u64,
+    /// The study's title (empty: the default title).
     pub title: String,
 }
 
 /// What `elum study make` prints (as JSON).
 #[derive(Debug, Clone, Serialize)]
 pub struct Summary {
+    /// The study directory made.
     pub dir: String,
+    /// Its `study.json`.
     pub study: String,
+    /// How many image sets.
     pub sets: usize,
+    /// How many fillers.
     pub fillers: usize,
+    /// How many images in all (two per set, plus the fillers).
     pub images: usize,
+    /// How many queries.
     pub queries: usize,
+    /// The seed the queries were drawn from.
     pub seed: u64,
     /// How each block of queries was built.
     pub construction: Vec<Construction>,
