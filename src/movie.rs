@@ -71,7 +71,8 @@ pub enum MovieError {
     /// The track has no key to sample a rig from.
     #[error("the track holds no key")]
     EmptyTrack,
-    /// A movie option that cannot be used (`beside` without a reference clip, a frame rate that is not one).
+    /// A movie option that cannot be used (`beside` without a reference clip, a frame rate
+    /// that is not one).
     #[error("{name}: {message}")]
     Option {
         /// The option, as its CLI flag without the dashes (`beside`, `fps`).

@@ -94,7 +94,8 @@ pub struct Layout {
     pub reference: Option<(u32, u32, u32, u32)>,
     /// The render's tile rectangle `(x, y, w, h)`, pixels.
     pub render: (u32, u32, u32, u32),
-    /// The stencil preview's tile rectangle `(x, y, w, h)`, pixels; `None` without a stencil.
+    /// The stencil preview's tile rectangle `(x, y, w, h)`, pixels; `None` without a
+    /// stencil.
     pub stencil: Option<(u32, u32, u32, u32)>,
     /// Centre of θ's dial.
     pub dial: (u32, u32),

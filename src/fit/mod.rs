@@ -543,14 +543,16 @@ fn keep_the_lead(
 /// What one render reads.
 #[derive(Debug, Clone)]
 pub struct Reading {
-    /// The light read on the character (direction, key/fill ratio, level, colour), as a reference's is read.
+    /// The light read on the character (direction, key/fill ratio, level, colour), as a
+    /// reference's is read.
     pub light: SubjectLight,
     /// The frame's EV: log2 of the render's mean linear luminance over 0.18.
     pub frame_ev: f64,
-    /// Mean linear luminance on the character: the rig's part and the scene lights' part
-    /// (cd/m², before exposure).
+    /// Mean linear luminance on the character from the rig's lights (cd/m², before
+    /// exposure).
     pub rig_on_subject: f64,
-    /// Mean linear luminance on the character from the scene's own lights (cd/m², before exposure).
+    /// Mean linear luminance on the character from the scene's own lights (cd/m², before
+    /// exposure).
     pub scene_on_subject: f64,
     /// The render read as a new reference is read (subject found automatically, the
     /// paper's θ and β where the shading says too little): the direction the fit is judged

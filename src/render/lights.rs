@@ -30,7 +30,8 @@ pub enum LightKind {
     Spot {
         /// Where the falloff begins, radians from the axis (full intensity inside it).
         inner_cone_angle: f32,
-        /// Where the light ends, radians from the axis (greater than the inner angle, at most π/2).
+        /// Where the light ends, radians from the axis (greater than the inner angle, at
+        /// most π/2).
         outer_cone_angle: f32,
     },
 }

@@ -37,7 +37,8 @@ pub enum ToneCurve {
 }
 
 impl ToneCurve {
-    /// The curve at scene-linear `x` (negative values taken as 0): a display-linear value in [0, 1].
+    /// The curve at scene-linear `x` (negative values taken as 0): a display-linear value
+    /// in [0, 1].
     pub fn apply(self, x: f32) -> f32 {
         let x = x.max(0.0);
         match self {

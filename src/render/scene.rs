@@ -304,7 +304,8 @@ impl SceneBuilder {
         self.cameras.len() - 1
     }
 
-    /// Render through camera `camera` (an index from [`SceneBuilder::camera`]) by default; an index out of range is ignored.
+    /// Render through camera `camera` (an index from [`SceneBuilder::camera`]) by default;
+    /// an index out of range is ignored.
     pub fn activate(&mut self, camera: usize) -> &mut Self {
         if camera < self.cameras.len() {
             self.active_camera = Some(camera);

@@ -10,13 +10,15 @@ use serde::{Deserialize, Serialize};
 pub enum Role {
     /// The key light: the main light, from the analysis's θ and β.
     Key,
-    /// The fill light: the key mirrored through the camera axis, at the key's level over the key/fill ratio.
+    /// The fill light: the key mirrored through the camera axis, at the key's level over
+    /// the key/fill ratio.
     Fill,
     /// The back (rim) light: behind the character, raised, at half the key's level.
     Back,
     /// One of the two keys of a cross-key setup (`cross_key_1`, `cross_key_2`).
     CrossKey,
-    /// The light of a character after the main one (`additional_K`), in the key's direction.
+    /// The light of a character after the main one (`additional_K`), in the key's
+    /// direction.
     Additional,
 }
 
@@ -118,7 +120,8 @@ impl Role {
         }
     }
 
-    /// Read a `role` name (`key`, `fill`, `back`, `cross_key`, `additional`), case and surrounding space ignored.
+    /// Read a `role` name (`key`, `fill`, `back`, `cross_key`, `additional`), case and
+    /// surrounding space ignored.
     pub fn parse(s: &str) -> Option<Role> {
         [
             Role::Key,

@@ -37,7 +37,8 @@ pub struct Planner {
 pub struct Placement {
     /// Best first; `score` ascending.
     pub rigs: Vec<Rig>,
-    /// What the placement warned about (coarsened grid, derived values, setups), one line each.
+    /// What the placement warned about (coarsened grid, derived values, setups), one line
+    /// each.
     pub warnings: Vec<String>,
 }
 
@@ -460,7 +461,8 @@ pub const NEAR_BAND: f64 = 0.1;
 /// Score added to a rig of the other setup: this, plus [`OTHER_SETUP_PER_ENTROPY`] times
 /// the entropy's distance outside the selector's band [0.6, 0.65] (0 inside it).
 pub const OTHER_SETUP_PENALTY: f64 = 0.25;
-/// Score added per unit of the entropy's distance outside the selector's band (see [`OTHER_SETUP_PENALTY`]).
+/// Score added per unit of the entropy's distance outside the selector's band (see
+/// [`OTHER_SETUP_PENALTY`]).
 pub const OTHER_SETUP_PER_ENTROPY: f64 = 5.0;
 
 /// The ways an alternative varies the analysed setup (`docs/placement.md`, Alternatives).

@@ -250,7 +250,8 @@ pub struct Config {
     pub tcp: std::net::SocketAddr,
     /// The HTTP API (default `127.0.0.1:8080`).
     pub http: std::net::SocketAddr,
-    /// What bounds a sender on the live link (the HTTP API's header wait is its idle timeout).
+    /// What bounds a sender on the live link (the HTTP API's header wait is its idle
+    /// timeout).
     pub limits: Limits,
     /// The only directory clips are read from (`None`: the working directory). A document's
     /// relative `source` is taken from it.

@@ -31,7 +31,8 @@ pub struct RigRequest {
     /// The moment of a track, seconds (its first key when absent).
     #[serde(default)]
     pub time: Option<f64>,
-    /// The user's tweaks: the analysis tweaks re-plan the rig, the colour tweaks recolour it.
+    /// The user's tweaks: the analysis tweaks re-plan the rig, the colour tweaks recolour
+    /// it.
     #[serde(default)]
     pub tweaks: Tweaks,
     /// The page's view, for a snapshot of it (`POST /api/export/view.png`; the other
@@ -92,7 +93,8 @@ pub enum ViewError {
     /// A number of the view (its name given) is NaN or infinite (`null` in the JSON).
     #[error("view: {0} is not a finite number")]
     NotFinite(&'static str),
-    /// A point of the view (its name given) lies farther from the origin than the scene may reach.
+    /// A point of the view (its name given) lies farther from the origin than the scene may
+    /// reach.
     #[error("view: {what} is beyond {} m of the origin", crate::scene::MAX_EXTENT)]
     TooFar {
         /// Which point: `eye` or `target`.
@@ -230,7 +232,8 @@ pub enum SessionError {
     Refused {
         /// The document whose clip was refused.
         document: u64,
-        /// Why the path was refused: outside the media directory, a Windows path, a URL, or no such file.
+        /// Why the path was refused: outside the media directory, a Windows path, a URL, or
+        /// no such file.
         cause: crate::files::Confined,
     },
     /// A snapshot of the view asked with a view that cannot be rendered.
@@ -282,7 +285,8 @@ impl SessionError {
 /// A rig planned for a document and its analysis tweaks.
 #[derive(Debug)]
 pub struct Planned {
-    /// The rig document as the front door planned it (every alternative or the whole track).
+    /// The rig document as the front door planned it (every alternative or the whole
+    /// track).
     pub document: RigDocument,
     /// What the placement warned about, one line each.
     pub warnings: Vec<String>,
@@ -321,7 +325,8 @@ pub struct OpenClip {
 pub enum Export {
     /// The scene with the rig, as `elum rig --scene … -o rig.gltf` writes it.
     Gltf,
-    /// The scene with the rig as binary glTF (GLB), as `elum rig --scene … -o rig.glb` writes it.
+    /// The scene with the rig as binary glTF (GLB), as `elum rig --scene … -o rig.glb`
+    /// writes it.
     Glb,
     /// The rig XML.
     Xml,

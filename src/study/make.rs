@@ -22,7 +22,8 @@ use std::path::{Path, PathBuf};
 pub struct ImageFile {
     /// The image file's bytes, as read or rendered.
     pub bytes: Vec<u8>,
-    /// The file extension its content calls for ([`browser_format`]): `png`, `jpg`, `gif`, `webp` or `bmp`.
+    /// The file extension its content calls for ([`browser_format`]): `png`, `jpg`, `gif`,
+    /// `webp` or `bmp`.
     pub ext: &'static str,
     /// The path given, or how it was made (recorded in `study.json`'s `sources`).
     pub source: String,

@@ -59,7 +59,8 @@ fn db(e: rusqlite::Error) -> StudyError {
 /// One participant as the server needs it.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct Participant {
-    /// The query the participant answers (an index into [`Study::queries`](super::design::Study::queries)).
+    /// The query the participant answers (an index into
+    /// [`Study::queries`](super::design::Study::queries)).
     pub query: usize,
     /// Whether every page of the query has been answered.
     pub completed: bool,
@@ -72,7 +73,8 @@ pub struct Participant {
 pub struct Record {
     /// The participant's random id (the cookie's value).
     pub id: String,
-    /// The query answered (an index into [`Study::queries`](super::design::Study::queries)).
+    /// The query answered (an index into
+    /// [`Study::queries`](super::design::Study::queries)).
     pub query: usize,
     /// Whether every page of the query has been answered.
     pub completed: bool,

@@ -93,7 +93,8 @@ pub struct Listening {
 /// Why the server could not start: the file or address concerned, and the cause.
 #[derive(Debug)]
 pub enum StartError {
-    /// The study could not be read: a malformed `study.json`, an image a browser cannot show, an answers database that fails or no longer matches.
+    /// The study could not be read: a malformed `study.json`, an image a browser cannot
+    /// show, an answers database that fails or no longer matches.
     Study {
         /// The file concerned (`study.json`, an image, the answers database).
         file: String,

@@ -51,7 +51,8 @@ pub enum VideoError {
     /// The file could not be read (the cause).
     #[error("cannot read the file: {0}")]
     Io(String),
-    /// Neither an image the `image` crate recognises nor a container FFmpeg opens (FFmpeg's cause).
+    /// Neither an image the `image` crate recognises nor a container FFmpeg opens (FFmpeg's
+    /// cause).
     #[error("not a still image, and not a video FFmpeg can read ({0})")]
     NotMedia(String),
     /// A container with no video stream (audio only, say).
@@ -82,7 +83,8 @@ pub enum VideoError {
         /// The clip's last frame's presentation time, seconds.
         last: f64,
     },
-    /// No frame was analysed: none was sampled, or the analyser failed on every one (its first cause).
+    /// No frame was analysed: none was sampled, or the analyser failed on every one (its
+    /// first cause).
     #[error("no frame could be analysed: {0}")]
     NothingAnalysed(String),
     /// A [`VideoOptions`] field outside its range: `name` as the CLI flag spells it without
@@ -100,7 +102,8 @@ pub enum VideoError {
     /// FFmpeg failed while decoding or encoding (its message).
     #[error("FFmpeg error: {0}")]
     Ffmpeg(String),
-    /// A failure of this crate rather than of the clip (a decoding thread that stopped or panicked).
+    /// A failure of this crate rather than of the clip (a decoding thread that stopped or
+    /// panicked).
     #[error("internal error: {0}")]
     Internal(String),
 }
