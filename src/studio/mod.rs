@@ -74,7 +74,8 @@ pub enum Origin {
 /// An accepted light document, with its JSON form (what `GET /api/lighting` serves).
 #[derive(Debug, Clone)]
 pub struct Accepted {
-    /// The document as read (light XML or JSON), or as analysed from a dropped still.
+    /// The light document: as read from the live link (light XML or JSON), or the analysis
+    /// of the bundled still or of a dropped one.
     pub lighting: Lighting,
     /// The document in the JSON that `elum analyze --format json` writes, as served.
     pub json: String,

@@ -365,7 +365,8 @@ impl Export {
 
 /// The snapshot's size and samples: quick enough to wait for, large enough to look at.
 pub const SNAPSHOT_SIZE: (u32, u32) = (960, 540);
-/// Samples per pixel of a snapshot (adaptive: only at edges).
+/// Samples per pixel of a snapshot no larger than [`SNAPSHOT_SIZE`] (adaptive: taken only
+/// where a pixel shows an edge).
 pub const SNAPSHOT_SAMPLES: u32 = 8;
 /// The samples of a snapshot of the view larger than [`SNAPSHOT_SIZE`]'s long side: the
 /// edges of a larger picture need fewer (adaptive antialiasing samples only at edges).
