@@ -1,6 +1,10 @@
 //! `elum study serve`: the questionnaire over HTTP (axum), the answers in SQLite
 //! ([`crate::study::store`]).
 //!
+//! It serves a study directory that `elum study make` built ([`crate::study::make`]; its
+//! `study.json` read as a [`crate::study::design::Study`]), and its exports are those of
+//! [`crate::study::export`]. [`form`] parses the requests, [`pages`] writes the HTML.
+//!
 //! # The participant's way through
 //!
 //! | request | answer |
