@@ -262,7 +262,7 @@ fn paired(input: &[(String, f64)], result: &[(String, f64)]) -> Option<stats::Wi
     stats::wilcoxon(&x, &y)
 }
 
-/// A p-value as people read one (issue 21): plain decimals with three significant digits
+/// A p-value as people read one: plain decimals with three significant digits
 /// (`0.388`, `0.0312`, `0.00123`), scientific notation only below 0.0001 (`4.00e-5`).
 pub fn p_plain(p: f64) -> String {
     if !p.is_finite() {
