@@ -15,8 +15,7 @@
 //!   alternative's group;
 //! * a track's animation (`elumination_light_track`, its cuts in its `extras`) is appended,
 //!   with its accessors and buffer views: in a `.gltf` on a new buffer (a `data:` URI)
-//!   after the user's; in a `.glb` at the end of the binary chunk (4-byte aligned, after
-//! the
+//!   after the user's; in a `.glb` at the end of the binary chunk (4-byte aligned, after the
 //!   user's bytes, which stay as they were), buffer 0's `byteLength` grown to hold them and
 //!   the user's length kept in `asset.extras.elumination.userBinByteLength`;
 //! * `KHR_lights_punctual` (and `KHR_animation_pointer` for a track) are added to
