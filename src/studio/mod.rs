@@ -1,14 +1,23 @@
-//! The studio's servers (issue 13, `docs/studio.md`): the paper's live link from the
-//! analyser, and the HTTP API of the browser studio.
+//! The studio (`docs/studio.md`): the paper's live link from the analyser, and the browser
+//! page that shows the scene lit by the rig planned for the current document, with its API.
 //!
 //! - [`link`]: the TCP port takes one light document per connection, read to end of file
 //!   (XML or JSON, told apart by content), and answers one line: `ok: SUMMARY` or
 //!   `error: CAUSE`. Sizes, times and connections are bounded ([`Limits`]).
-//! - [`http`]: `GET /api/lighting` returns the last accepted document as the JSON that
-//!   `elum analyze --format json` writes (404 before any has arrived).
+//! - [`http`]: the page, its scripts and the API it calls: the documents (`GET
+//!   /api/lighting` is the last accepted one as the JSON `elum analyze --format json`
+//!   writes, 404 before any has arrived), the scene, rigs, exports, dropped stills and the
+//!   frames of a track's clip.
+//! - [`session`]: what the API's requests do: rigs planned through the front door with the
+//!   user's tweaks, exports and snapshots, stills analysed at a threshold, clip frames.
+//! - [`assets`]: the page and three.js, embedded in the binary (nothing from a CDN).
 //!
-//! Both read and write through the crate's front door (`read_lighting_bytes`,
-//! `write_lighting`); the state they share is the last accepted document ([`Studio`]).
+//! [`serve`] runs a studio on a scene until the process ends ([`run`] on a [`Studio`]
+//! made by hand); [`send`] sends a document to a running one's live link, as
+//! `elum analyze --send` does; [`new_token`] makes a random access token.
+//!
+//! Both ports read and write through the crate's front door (`read_lighting_bytes`,
+//! `write_lighting`); the state they share is the studio's documents ([`Studio`]).
 //!
 //! What a sender cannot do (`docs/studio.md`, "Access"): make the studio read a file
 //! outside its media directory ([`Config::media`], checked by [`crate::files::confine`]),
@@ -56,16 +65,23 @@ pub enum Origin {
     /// The live link (`elum analyze --send`).
     Link,
     /// A still dropped onto the page ([`Studio::add_still`]), analysed at a threshold.
-    Still { still: u64 },
+    Still {
+        /// The still's id.
+        still: u64,
+    },
 }
 
 /// An accepted light document, with its JSON form (what `GET /api/lighting` serves).
 #[derive(Debug, Clone)]
 pub struct Accepted {
+    /// The light document: as read from the live link (light XML or JSON), or the analysis
+    /// of the bundled still or of a dropped one.
     pub lighting: Lighting,
+    /// The document in the JSON that `elum analyze --format json` writes, as served.
     pub json: String,
     /// Documents registered so far, this one included (0: the bundled still's analysis).
     pub sequence: u64,
+    /// Where it came from.
     pub origin: Origin,
 }
 
@@ -74,6 +90,7 @@ pub struct Accepted {
 pub const KEPT_DOCUMENTS: usize = 32;
 /// How many dropped stills it keeps, and the largest one.
 pub const KEPT_STILLS: usize = 4;
+/// The largest still the page may drop, in bytes (64 MiB).
 pub const MAX_STILL_BYTES: usize = 64 * 1024 * 1024;
 
 /// The studio's shared state: the scene, the documents it has received (the last one from
@@ -234,6 +251,8 @@ pub struct Config {
     pub tcp: std::net::SocketAddr,
     /// The HTTP API (default `127.0.0.1:8080`).
     pub http: std::net::SocketAddr,
+    /// What bounds a sender on the live link (the HTTP API's header wait is its idle
+    /// timeout).
     pub limits: Limits,
     /// The only directory clips are read from (`None`: the working directory). A document's
     /// relative `source` is taken from it.
@@ -262,7 +281,9 @@ impl Default for Config {
 /// The addresses the studio listens on (the ports chosen when port 0 was asked for).
 #[derive(Debug, Clone, Copy)]
 pub struct Listening {
+    /// The live link's bound address.
     pub tcp: std::net::SocketAddr,
+    /// The HTTP API's and the page's bound address.
     pub http: std::net::SocketAddr,
 }
 

@@ -11,7 +11,7 @@
 //! column (below 64rem: phones, narrow windows) the image sticks to the top of the view at
 //! most 35 % of its height, so it stays in sight while the last group is rated, and the
 //! page scrolls focused answers clear of it (`scroll-padding-top`); on phones the groups
-//! are compacted (issue 21). `tests/browser/study.mjs` checks both at 390×844 and 1280×860.
+//! are compacted. `tests/browser/study.mjs` checks both at 390×844 and 1280×860.
 
 use crate::study::design::Study;
 use std::collections::HashMap;
@@ -72,6 +72,7 @@ pub fn consent(study: &Study, error: Option<&str>) -> String {
 pub struct PageState<'a> {
     /// 1-based.
     pub position: usize,
+    /// How many images the query has, so how many pages.
     pub total: usize,
     /// category name → the rating chosen (saved, or submitted before an error).
     pub chosen: &'a HashMap<String, u8>,
@@ -192,6 +193,7 @@ pub fn refused(heading: &str, message: &str) -> String {
 
 /// One row of the status page.
 pub struct QueryStatus {
+    /// Participants who finished this query.
     pub completed: u64,
     /// In progress and seen recently.
     pub active: usize,
