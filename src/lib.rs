@@ -1,4 +1,4 @@
-#![warn(unreachable_pub)]
+#![warn(missing_docs, unreachable_pub)]
 //! # elumination
 //!
 //! Light 3-D scenes by example: read the lighting of a reference still or clip

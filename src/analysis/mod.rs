@@ -3,24 +3,24 @@
 //!
 //! The pipeline, one module per stage, in the paper's order:
 //!
-//! 1. [`decode`]: every still format the `image` crate is built with here, EXIF orientation,
+//! 1. `decode`: every still format the `image` crate is built with here, EXIF orientation,
 //!    alpha (< 50 %) as background, header-first size limit. Colour becomes linear-light
-//!    `f32` RGB (sRGB transfer removed with Eq. 3, [`srgb`]; float formats are already
+//!    `f32` RGB (sRGB transfer removed with Eq. 3, `srgb`; float formats are already
 //!    linear); 8-bit stills keep their codes and are linearised through a table.
-//! 2. [`resample`]: the still is area-averaged (in linear light) down to the working
+//! 2. `resample`: the still is area-averaged (in linear light) down to the working
 //!    resolution (longest side [`WORKING_SIDE`] px, never upscaled).
-//! 3. [`luminance`] then [`blur`]: Y = 0.2126 R + 0.7152 G + 0.0722 B of the linear working
+//! 3. `luminance` then `blur`: Y = 0.2126 R + 0.7152 G + 0.0722 B of the linear working
 //!    image, then a separable `f32` Gaussian blur of that one plane. Both steps are linear, so
 //!    this is the Y of the paper's blurred channels, at a third of the work. sigma defaults
 //!    to [`DEFAULT_SIGMA_FRACTION`] of the input's longest side. The blurred Y is quantised
 //!    to 8-bit **linear** Y in [0, 255].
-//! 4. [`stencil`]: Otsu (or fixed) threshold, Y > threshold is foreground; transparent pixels are
+//! 4. `stencil`: Otsu (or fixed) threshold, Y > threshold is foreground; transparent pixels are
 //!    always background.
-//! 5. [`direction`]: SAIL's theta (3x3 centres of mass) and beta (runs along the light axis x').
-//! 6. [`entropy`]: normalised Shannon entropy of the whole blurred Y histogram.
-//! 7. [`colour`]: average colour of the chromatic pixels.
-//! 8. [`hues`]: up to five dominant hues from a circular hue histogram.
-//! 9. [`setup`]: three-point (with key/fill ratio) or cross keys.
+//! 5. `direction`: SAIL's theta (3x3 centres of mass) and beta (runs along the light axis x').
+//! 6. `entropy`: normalised Shannon entropy of the whole blurred Y histogram.
+//! 7. `colour`: average colour of the chromatic pixels.
+//! 8. `hues`: up to five dominant hues from a circular hue histogram.
+//! 9. `setup`: three-point (with key/fill ratio) or cross keys.
 //!
 //! Beside the paper's metrics, which stay exactly as they are, the light is read on the
 //! subject (`docs/analysis.md`, "The light on the subject"):
@@ -76,7 +76,7 @@ pub const WORKING_SIDE: u32 = 512;
 /// pace with decoding. On the bench scene theta moves by 0.1 degree, beta by 0.01 and entropy
 /// by 0.0003 against [`WORKING_SIDE`]; `tests/suite/video/clips.rs` holds rendered spheres to the
 /// still analysis of the full frame. Below about 200 px beta drifts (0.92 against 0.86 at
-/// 192 px): its runs of at least [`direction::MIN_RUN`] pixels and its calibration assume a
+/// 192 px): its runs of at least `direction::MIN_RUN` pixels and its calibration assume a
 /// larger image. See docs/video.md.
 pub const CLIP_WORKING_SIDE: u32 = 224;
 

@@ -8,7 +8,7 @@
 //! shading. The unit vector in camera coordinates (x right, y up, z towards the camera) is
 //! `(sin a cos theta, sin a sin theta, cos a)` with `a` the angle off the camera axis, read
 //! from where the subject's shading turns along theta's axis on a diffuse sphere's scale
-//! ([`lit_extent`]; `asin(beta)` where the profile is too flat: beta's calibration makes a
+//! (`lit_extent`; `asin(beta)` where the profile is too flat: beta's calibration makes a
 //! diffuse sphere lit at `a` give `beta = sin a`, but on a figure its runs stop at the first
 //! shadow and read keys well round as nearly frontal). Its
 //! confidence is SAIL's (the mean window vector's length), scaled down for small subjects and

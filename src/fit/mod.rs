@@ -918,10 +918,10 @@ const SEARCH_DIM_GAIN: f64 = 10.0;
 /// Fit a still's rigs (SAIL's adaptation, on our renderer):
 ///
 /// 1. SPICE places the rig from the reference's reading, and its levels are fitted.
-/// 2. **Direction search.** Unless that render already reads within [`GOOD_ENOUGH`] of the
+/// 2. **Direction search.** Unless that render already reads within `GOOD_ENOUGH` of the
 ///    goal's image-plane angle, the rig is placed again from control directions on a ring
-///    round the view axis (every [`SEARCH_STEP`] degrees, at the goal's off-axis angle or
-///    at [`SEARCH_OFF_AXIS`]), each render exposed and read again as a new reference is
+///    round the view axis (every `SEARCH_STEP` degrees, at the goal's off-axis angle or
+///    at `SEARCH_OFF_AXIS`), each render exposed and read again as a new reference is
 ///    read; the best is refined by halving steps round its control (`iterations` halvings).
 ///    Every try is a placement, so SPICE's rules hold for each.
 /// 3. The levels and colours of the best placement are fitted.

@@ -3,10 +3,10 @@
 //! cuts, as the track's own smoothness rules say).
 //!
 //! 1. The track is placed as SPICE places it; each key's rig is rendered once per light and
-//!    its levels and colours fitted ([`super::fit_levels`]), starting from the first key
+//!    its levels and colours fitted (`super::fit_levels`), starting from the first key
 //!    in its shot.
 //! 2. **Direction search, per shot.** On the middle key of each shot, the direction search
-//!    of a still ([`super::search`]: SPICE placements from control directions, each preview
+//!    of a still (`super::search`: SPICE placements from control directions, each preview
 //!    read as a new reference) finds how far to turn the control from the key's goal angle,
 //!    and at what off-axis angle. Every key of the shot is steered by that turn from its own
 //!    goal angle, and the whole track is placed again from the controlled analyses, so the

@@ -4,7 +4,7 @@
 //!   point lists).
 //! - [`System`]: any number of inputs and outputs; AND = min, implication = min,
 //!   aggregation = max, centre-of-gravity defuzzification computed exactly from the
-//!   piecewise-linear aggregated set ([`centroid`]).
+//!   piecewise-linear aggregated set (`centroid`).
 //! - Complete rule bases (every rule names every input once) are indexed by their
 //!   term tuple: an evaluation visits only the combinations of active terms (at most 2^n
 //!   with overlapping triangles) instead of scanning all rules.

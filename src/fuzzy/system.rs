@@ -160,7 +160,7 @@ struct Grid {
 const GRID_LIMIT: usize = 1 << 22;
 
 /// A Mamdani fuzzy inference system: AND = min, implication = min, aggregation = max,
-/// centre-of-gravity defuzzification computed exactly (see [`super::centroid`]).
+/// centre-of-gravity defuzzification computed exactly (see `super::centroid`).
 #[derive(Debug, Clone, PartialEq)]
 pub struct System {
     name: String,

@@ -305,6 +305,9 @@ pub struct Reach {
 const FIRST_MARGIN: f64 = 0.5;
 
 impl Reach {
+    /// The grid's points that reach `target` (within `range` metres of it, and not at it),
+    /// less those within half a grid step of a `taken` position (another light), ready for
+    /// [`Reach::choose`].
     pub fn new(target: Vec3, range: f64, grid: &Grid, taken: &[Vec3]) -> Reach {
         let goal = Goal {
             target,

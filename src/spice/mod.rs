@@ -2,14 +2,14 @@
 //!
 //! Stages, in order:
 //! - [`bounce`]: FIS 1, the bounce percentage of a surface (colour, gloss, smoothness).
-//! - [`intensity`]: light arriving on a character's camera-facing surface: direct (Eq. 1)
+//! - `intensity`: light arriving on a character's camera-facing surface: direct (Eq. 1)
 //!   plus bounced (Eq. 7).
 //! - [`decision`]: FIS 2, needed intensity and spot angle from situation, point of view,
 //!   current intensity, camera distance and emotion.
-//! - [`candidates`]: the candidate-point grid and search (Sections 3.4, Eq. 15).
-//! - [`shaping`]: the reference's setup (three-point or cross keys, theta, beta, key/fill
+//! - `candidates`: the candidate-point grid and search (Sections 3.4, Eq. 15).
+//! - `shaping`: the reference's setup (three-point or cross keys, theta, beta, key/fill
 //!   ratio, colours) turned into ideal light positions, then placed and ranked.
-//! - [`track`]: a video light track turned into a keyed rig.
+//! - `track`: a video light track turned into a keyed rig.
 //! - [`rules`]: the documented generator of the two rule bases shipped in `rules/*.fcl`.
 //!
 //! The entry points are [`Planner`] (`planner.rs`: prepare a scene once, then rig any number
@@ -254,7 +254,7 @@ pub fn plan(
     Ok(placement)
 }
 
-/// A keyed rig from a light document (see [`track`]).
+/// A keyed rig from a light document (see `track`).
 #[derive(Debug, Clone, PartialEq)]
 pub struct TrackPlacement {
     /// The rig keyed at each analysis's time, with the document's cuts.

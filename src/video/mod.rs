@@ -9,13 +9,13 @@
 //!
 //! Modules, in the order data flows through them:
 //! - [`probe`]: still or video (by content); opening a clip's container, stream and decoder.
-//! - [`decode`]: demuxing, multithreaded decoding, seeking, skipping unneeded frames.
-//! - [`convert`]: sampled frames to RGB at the analyser's size ([`yuv`] or swscale), and the
+//! - `decode`: demuxing, multithreaded decoding, seeking, skipping unneeded frames.
+//! - `convert`: sampled frames to RGB at the analyser's size (`yuv` or swscale), and the
 //!   luma signatures of the cut detector.
-//! - [`sampler`]: which decoded frames are analysed (`step_ms`, `start`, `end`).
-//! - [`cuts`]: the hard-cut detector (block-luma frame difference, adaptive threshold).
-//! - [`pipeline`]: decode thread -> bounded channel -> rayon workers -> re-ordering.
-//! - [`track`]: segments, smoothing, setup hysteresis, spline resampling, `DeltaTime`.
+//! - `sampler`: which decoded frames are analysed (`step_ms`, `start`, `end`).
+//! - `cuts`: the hard-cut detector (block-luma frame difference, adaptive threshold).
+//! - `pipeline`: decode thread -> bounded channel -> rayon workers -> re-ordering.
+//! - `track`: segments, smoothing, setup hysteresis, spline resampling, `DeltaTime`.
 //!
 //! `docs/video.md` documents the measures, conventions and choices.
 
@@ -267,14 +267,14 @@ pub struct FrameReport {
 /// Implemented for closures `Fn(&RgbFrame, &str) -> Result<Analysis, String>`; the `&str` is
 /// the source name to put into the analysis. The pipeline fills `timing` and `raw` itself,
 /// and the track replaces each frame's `setup` with the one chosen from its (smoothed)
-/// entropy and the previous frame's setup ([`track::select_setups`]).
+/// entropy and the previous frame's setup (`track::select_setups`).
 pub trait FrameAnalyser: Sync {
     /// The frame's analysis, `source` written into it as its source name.
     fn analyse_frame(&self, frame: &RgbFrame, source: &str) -> Result<Analysis, String>;
 
     /// The size a decoded frame of `width` x `height` is converted to before analysis. An
     /// analyser that works at a reduced resolution anyway says so here, and the conversion
-    /// ([`yuv`], area averaging) does the reduction while converting to RGB, instead of
+    /// (`yuv`, area averaging) does the reduction while converting to RGB, instead of
     /// converting the full frame and reducing it again. Default: the frame's own size.
     fn frame_size(&self, width: u32, height: u32) -> (u32, u32) {
         (width, height)
@@ -310,7 +310,7 @@ where
 
 /// The project's still analyser (`crate::analysis`) as a [`FrameAnalyser`]: stages 2-9 on
 /// each frame. Frames larger than the working resolution are reduced to it
-/// while they are converted ([`yuv`]: area averaging of the encoded Y′CbCr planes; the still
+/// while they are converted (`yuv`: area averaging of the encoded Y′CbCr planes; the still
 /// path averages in linear light, see docs/video.md). The still analyser's per-frame remarks
 /// are not repeated for every frame of a clip.
 #[derive(Debug, Clone)]

@@ -124,9 +124,14 @@ fn code(v: f32) -> u8 {
 /// interleaved CbCr), rows `stride` bytes apart.
 #[derive(Debug, Clone, Copy)]
 pub struct Plane<'a> {
+    /// The plane's bytes, row after row.
     pub data: &'a [u8],
+    /// Bytes from the start of one row to the start of the next (at least `width` times
+    /// the bytes per sample; more with padding).
     pub stride: usize,
+    /// Samples per row.
     pub width: usize,
+    /// Rows.
     pub height: usize,
 }
 
@@ -160,15 +165,27 @@ impl<'a> Plane<'a> {
 #[derive(Debug, Clone, Copy)]
 pub enum Chroma<'a> {
     /// Separate Cb and Cr planes of the same size (YUV420P, YUV422P, YUV444P, ...).
-    Planar { cb: Plane<'a>, cr: Plane<'a> },
+    Planar {
+        /// The blue-difference plane.
+        cb: Plane<'a>,
+        /// The red-difference plane.
+        cr: Plane<'a>,
+    },
     /// One plane of interleaved pairs: Cb first (NV12) or Cr first (NV21, `cr_first`).
-    Interleaved { pairs: Plane<'a>, cr_first: bool },
+    Interleaved {
+        /// The plane of (Cb, Cr) or (Cr, Cb) byte pairs, two bytes per sample.
+        pairs: Plane<'a>,
+        /// Cr comes first in each pair (NV21).
+        cr_first: bool,
+    },
 }
 
 /// An 8-bit Y′CbCr picture, borrowed from a decoded frame.
 #[derive(Debug, Clone, Copy)]
 pub struct YuvImage<'a> {
+    /// The luma (Y′) plane, full size.
     pub luma: Plane<'a>,
+    /// The chroma planes, full size or subsampled.
     pub chroma: Chroma<'a>,
 }
 
