@@ -194,7 +194,16 @@ impl Error {
     pub fn io(file: impl Into<String>, e: &std::io::Error) -> Self {
         Error::Io {
             file: file.into(),
-            cause: crate::io_cause::io_cause(e),
+            cause: crate::common::io_cause::io_cause(e),
+        }
+    }
+}
+
+impl From<crate::common::files::FileError> for Error {
+    fn from(e: crate::common::files::FileError) -> Self {
+        Error::Io {
+            file: e.file,
+            cause: e.cause,
         }
     }
 }

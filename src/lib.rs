@@ -117,8 +117,6 @@ pub use common::fonts;
 #[cfg(feature = "serving")]
 pub use common::serving;
 pub use common::{colour, files, geometry, kelvin, progress, units};
-pub(crate) use common::{io_cause, light_kind, simd, xmldom};
-pub(crate) use simd::wide_fn;
 
 #[cfg(test)]
 mod testing;

@@ -2,7 +2,7 @@
 //! sheet"): the reference, the render and the stencil preview side by side, over a panel
 //! that gives the analysis (θ as an arrow on a dial, β, the entropy, the setup and the
 //! key/fill ratio, the five hue swatches) and the rig's key/fill ratio at the target.
-//! Drawn with `imageproc` and DejaVu Sans ([`crate::fonts::Fonts`]).
+//! Drawn with `imageproc` and DejaVu Sans ([`crate::common::fonts::Fonts`]).
 //!
 //! Layout ([`layout`]): every tile is [`tile_height`] pixels high (the render's height, at
 //! most [`MAX_TILE_HEIGHT`]); each image is resized to that height with its aspect kept
@@ -11,7 +11,7 @@
 //! `LABEL` strip; the panel of `PANEL` pixels is below them. Swatches are HSV(hue, 1, 1)
 //! ([`hue_colour`]).
 
-use crate::fonts::Fonts;
+use crate::common::fonts::Fonts;
 use crate::protocol::{Analysis, Setup};
 use crate::rig::{Rig, Role};
 use image::{Rgb, RgbImage};

@@ -11,7 +11,7 @@
 //! Colours are sRGB (`#rrggbb`, as a colour picker gives them) and are written into the
 //! rig in linear RGB, glTF's `color` ([`rgb8_to_linear`]).
 
-use crate::colour::rgb8_to_linear;
+use crate::common::colour::rgb8_to_linear;
 use crate::protocol::{Lighting, Setup};
 use crate::rig::{RigContent, RigDocument, RigLight, Role};
 use serde::{Deserialize, Serialize};
@@ -243,7 +243,7 @@ mod hex_colour {
 
     pub(super) fn serialize<S: Serializer>(c: &Option<[u8; 3]>, s: S) -> Result<S::Ok, S::Error> {
         match c {
-            Some(c) => s.serialize_str(&crate::colour::format_hex(*c)),
+            Some(c) => s.serialize_str(&crate::common::colour::format_hex(*c)),
             None => s.serialize_none(),
         }
     }
@@ -262,14 +262,14 @@ mod hex_colour {
     /// `#rrggbb`; unlike the light documents, the `#` is required.
     pub(super) fn parse(text: &str) -> Option<[u8; 3]> {
         text.strip_prefix('#')
-            .and_then(crate::colour::parse_hex_digits)
+            .and_then(crate::common::colour::parse_hex_digits)
     }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::colour::linear_to_rgb8;
+    use crate::common::colour::linear_to_rgb8;
     use crate::protocol::{Analysis, Timing};
 
     fn still() -> Lighting {

@@ -83,7 +83,7 @@ pub fn gaussian_blur(
     out
 }
 
-crate::wide_fn! {
+crate::common::simd::wide_fn! {
 /// One row of the horizontal pass: `padded` is the row with `r` border pixels repeated on
 /// each side (`channels` samples per pixel), `out` the blurred row. The kernel is symmetric:
 /// the centre tap, then pairs of taps at -i and +i.
@@ -117,7 +117,7 @@ fn combine_rows<'a>(out: &mut [f32], k: &[f32], row: impl Fn(isize) -> &'a [f32]
     combine_rows_wide(out, k[r], row(0), &pairs);
 }
 
-crate::wide_fn! {
+crate::common::simd::wide_fn! {
 /// [`combine_rows`] once the rows are fetched: `centre` weighted `kc`, then each
 /// `(weight, above, below)` pair.
 fn combine_rows_wide(out: &mut [f32], kc: f32, centre: &[f32], pairs: &[(f32, &[f32], &[f32])]) -> () {

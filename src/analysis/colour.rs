@@ -19,7 +19,7 @@ use super::hues::{self, HUE_BINS};
 #[cfg(test)]
 use super::srgb::linear_to_srgb_fast;
 use super::srgb::{encode_lut, encode_with, srgb8_lut, EncodeLut};
-use crate::colour::linear_to_srgb8;
+use crate::common::colour::linear_to_srgb8;
 use crate::protocol::Colour;
 
 /// Saturation cut-off: S must exceed it for a pixel to count as chromatic.
@@ -112,7 +112,7 @@ impl Acc {
 /// Pixels per block of [`accumulate`]'s structure-of-arrays passes.
 const BLOCK: usize = 64;
 
-crate::wide_fn! {
+crate::common::simd::wide_fn! {
 /// The sums of one run of pixels: the inner loop of [`analyse`]. Pixels go in blocks of
 /// [`BLOCK`] through passes over plain arrays (encode each channel, classify, find the hue
 /// bin, sum the chromatic ones), which the compiler turns into vector code with selects for
@@ -307,7 +307,7 @@ fn summarise(n: usize, chunk: impl Fn(std::ops::Range<usize>) -> Acc + Sync) -> 
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::colour::srgb8_to_linear;
+    use crate::common::colour::srgb8_to_linear;
 
     fn lin(c: [u8; 3]) -> [f32; 3] {
         [
@@ -347,7 +347,7 @@ mod tests {
                 "{c:?}"
             );
             if s > 1e-3 {
-                let d = crate::geometry::angular_distance_deg(
+                let d = crate::common::geometry::angular_distance_deg(
                     f64::from(hue_degrees(c)),
                     f64::from(hsv.hue.into_positive_degrees()),
                 );

@@ -22,7 +22,7 @@ use rayon::prelude::*;
 
 use super::srgb::{srgb16_lut, srgb8_lut};
 use super::AnalysisError;
-use crate::colour;
+use crate::common::colour;
 
 /// Decoding limits.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -423,7 +423,7 @@ fn flat_map<T: Copy + Sync>(samples: &[T], f: impl Fn(T) -> f32 + Sync) -> Vec<f
     out
 }
 
-crate::wide_fn! {
+crate::common::simd::wide_fn! {
 /// `out[i] = lut[codes[i]]` (with AVX2, eight look-ups per gather instruction).
 fn linearise_srgb8(codes: &[u8], out: &mut [f32], lut: &[f32; 256]) -> () {
     for (o, &c) in out.iter_mut().zip(codes) {

@@ -111,7 +111,7 @@ impl WindowRows {
     }
 }
 
-crate::wide_fn! {
+crate::common::simd::wide_fn! {
 /// Row sums and differences of one image row, into `sums` and `diffs` (columns 1..w-1).
 fn row_sums(row: &[f32], sums: &mut [f64], diffs: &mut [f64]) -> () {
     let w = row.len();
@@ -127,7 +127,7 @@ fn row_sums(row: &[f32], sums: &mut [f64], diffs: &mut [f64]) -> () {
 }
 }
 
-crate::wide_fn! {
+crate::common::simd::wide_fn! {
 /// The sum of the unit window vectors (x, y up) centred on image row `centre` (`rows` and
 /// `fg` are image rows centre - 1 ..= centre + 1), and their count.
 fn theta_row(buf: &mut WindowRows, centre: usize, rows: &[f32], fg: &[bool]) -> (f64, f64, usize) {
@@ -210,10 +210,10 @@ pub(crate) fn angle_degrees(x: f64, y: f64) -> f64 {
     if x == 0.0 && y == 0.0 {
         return 0.0;
     }
-    crate::geometry::wrap_degrees(y.atan2(x).to_degrees())
+    crate::common::geometry::wrap_degrees(y.atan2(x).to_degrees())
 }
 
-crate::wide_fn! {
+crate::common::simd::wide_fn! {
 /// `out[n]` = the index of the pixel under sample `first + n` of the line starting at `start`
 /// with step `d`, for an image `w` pixels wide. Every sample must lie inside the image, and
 /// the image must have at most `u32::MAX` pixels.
@@ -446,7 +446,7 @@ mod tests {
             (-0.004, 0.007, 180.0 - (7.0f64 / 4.0).atan().to_degrees()),
         ] {
             let (t, c, n) = theta(&ramp(w, h, gx, gy), &fg, w, h);
-            let err = crate::geometry::angular_distance_deg(t, want);
+            let err = crate::common::geometry::angular_distance_deg(t, want);
             assert!(err < 0.5, "{gx} {gy}: {t} vs {want}");
             assert!(c > 0.99);
             assert_eq!(n, 38 * 28);

@@ -105,7 +105,7 @@ pub(crate) fn dominant_hues(hist: &[u64]) -> Vec<Hue> {
         let degrees = if sx == 0.0 && sy == 0.0 {
             p as f64 + 0.5
         } else {
-            crate::geometry::wrap_degrees(sy.atan2(sx).to_degrees())
+            crate::common::geometry::wrap_degrees(sy.atan2(sx).to_degrees())
         };
         out.push(Hue { degrees, weight });
     }
@@ -127,7 +127,7 @@ mod tests {
     }
 
     fn ang_err(a: f64, b: f64) -> f64 {
-        crate::geometry::angular_distance_deg(a, b)
+        crate::common::geometry::angular_distance_deg(a, b)
     }
 
     #[test]

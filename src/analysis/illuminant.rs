@@ -12,13 +12,13 @@
 //! near clipping are left out, since a clipped channel has no true derivative.
 //!
 //! The estimate is reported as a linear sRGB colour with its largest channel 1, and as a
-//! correlated colour temperature and Duv tint ([`crate::kelvin`]). Its confidence falls as
+//! correlated colour temperature and Duv tint ([`crate::common::kelvin`]). Its confidence falls as
 //! grey-edge and shades-of-grey (Finlayson & Trezzi 2004, the same p on the values) disagree:
 //! both are right on a grey-world scene, and they part where the scene's colours are
 //! unbalanced.
 
 use super::blur;
-use crate::kelvin;
+use crate::common::kelvin;
 
 /// The Minkowski norm's p for the derivatives (and for shades-of-grey).
 pub const MINKOWSKI_P: f64 = 6.0;

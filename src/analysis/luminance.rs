@@ -54,7 +54,7 @@ pub(crate) fn y_plane_srgb8(codes: &[u8]) -> Vec<f32> {
     y
 }
 
-crate::wide_fn! {
+crate::common::simd::wide_fn! {
 /// [`y_plane_srgb8`] of one run of pixels.
 fn y_run_srgb8(codes: &[u8], y: &mut [f32], lut: &[f32; 256]) -> () {
     for (o, p) in y.iter_mut().zip(codes.chunks_exact(3)) {
@@ -63,7 +63,7 @@ fn y_run_srgb8(codes: &[u8], y: &mut [f32], lut: &[f32; 256]) -> () {
 }
 }
 
-crate::wide_fn! {
+crate::common::simd::wide_fn! {
 /// [`y_plane`] of one run of pixels.
 fn y_run(rgb: &[f32], y: &mut [f32]) -> () {
     for (o, p) in y.iter_mut().zip(rgb.chunks_exact(3)) {
@@ -86,7 +86,7 @@ pub(crate) fn y_and_levels(rgb: &[f32]) -> (Vec<f32>, Vec<u8>) {
 }
 
 #[cfg(test)]
-crate::wide_fn! {
+crate::common::simd::wide_fn! {
 /// [`y_and_levels`] of one run of pixels.
 fn y_and_levels_run(rgb: &[f32], y: &mut [f32], y8: &mut [u8]) -> () {
     for ((o, o8), p) in y.iter_mut().zip(y8.iter_mut()).zip(rgb.chunks_exact(3)) {
@@ -105,7 +105,7 @@ pub fn quantise_plane(y: &[f32]) -> Vec<u8> {
     y8
 }
 
-crate::wide_fn! {
+crate::common::simd::wide_fn! {
 /// [`quantise_plane`] of one run of levels.
 fn quantise_run(y: &[f32], y8: &mut [u8]) -> () {
     for (o, &v) in y8.iter_mut().zip(y) {
@@ -117,7 +117,7 @@ fn quantise_run(y: &[f32], y8: &mut [u8]) -> () {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::colour::srgb8_to_linear;
+    use crate::common::colour::srgb8_to_linear;
 
     #[test]
     fn y_of_codes_is_y_of_their_linear_light() {

@@ -113,7 +113,7 @@ impl FixedTaps {
     }
 }
 
-crate::wide_fn! {
+crate::common::simd::wide_fn! {
 /// `acc += weight x row`, element by element.
 fn add_weighted(acc: &mut [f32], row: &[f32], weight: f32) -> () {
     for (v, &p) in acc.iter_mut().zip(row) {

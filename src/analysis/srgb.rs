@@ -1,9 +1,9 @@
 //! The lookup tables of the sRGB transfer function, built from the one definition in
-//! [`crate::colour`]: [`srgb8_lut`] (the 256 8-bit codes, exact), [`srgb16_lut`] (the 65,536
+//! [`crate::common::colour`]: [`srgb8_lut`] (the 256 8-bit codes, exact), [`srgb16_lut`] (the 65,536
 //! 16-bit codes) and [`encode_lut`] (linear light to the encoding, 4096 intervals, linearly
 //! interpolated, within 1e-4).
 
-use crate::colour::{linear_to_srgb, srgb16_to_linear, srgb8_to_linear};
+use crate::common::colour::{linear_to_srgb, srgb16_to_linear, srgb8_to_linear};
 
 /// The linear light of every 8-bit code: `srgb8_lut()[c] == srgb8_to_linear(c)`.
 pub(crate) fn srgb8_lut() -> &'static [f32; 256] {

@@ -15,7 +15,7 @@ use std::path::Path;
 use rayon::prelude::*;
 
 use super::{AnalysisError, Decoded, StillReport};
-use crate::colour::linear_to_srgb8;
+use crate::common::colour::linear_to_srgb8;
 
 /// The 256-bin histogram of the 8-bit levels of the opaque pixels.
 pub fn histogram(y8: &[u8], opaque: Option<&[bool]>) -> [u64; 256] {

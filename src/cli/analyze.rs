@@ -334,6 +334,7 @@ fn execute(args: &AnalyzeArgs) -> Result<ExitCode, Stop> {
         if let (Some(target), Some(preview)) = (&stencil_target, &analysed.stencil_preview) {
             let written = elumination::encode_png(preview).and_then(|png| {
                 elumination::files::write_atomically(&target.for_input(reference), &png)
+                    .map_err(elumination::Error::from)
             });
             if let Err(e) = written {
                 failed += 1;

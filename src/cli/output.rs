@@ -19,7 +19,7 @@ pub fn stdout(bytes: &[u8]) -> Result<(), Stop> {
 /// Write `bytes` to `path` atomically, or to standard output when `path` is `None`.
 pub fn write(path: Option<&Path>, bytes: &[u8]) -> Result<(), Stop> {
     match path {
-        Some(p) => Ok(files::write_atomically(p, bytes)?),
+        Some(p) => Ok(files::write_atomically(p, bytes).map_err(elumination::Error::from)?),
         None => stdout(bytes),
     }
 }
@@ -31,7 +31,7 @@ pub fn refuse_inputs(out: Option<&Path>, inputs: &[&Path]) -> Result<(), Stop> {
         Some(out) => {
             files::refuse_overwriting_inputs(out, inputs)
                 .map_err(|e| Stop::Usage(e.to_string()))?;
-            files::refuse_unwritable(out).map_err(Stop::Failed)
+            files::refuse_unwritable(out).map_err(|e| Stop::Failed(e.into()))
         }
         None => Ok(()),
     }

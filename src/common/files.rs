@@ -1,10 +1,33 @@
 //! Files the library writes: atomically (a temporary file in the same directory, then a
 //! rename), and never over one of the inputs. Shared by the command line and the servers.
 
-use crate::error::{Error, Result};
 use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicU64, Ordering};
+
+/// A file that could not be read or written, or that may not be written: the file and a
+/// human cause ("no such file or directory", "is also an input; ..."). The front door's
+/// [`crate::Error::Io`] carries the same two.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("{file}: {cause}")]
+pub struct FileError {
+    /// The path as given.
+    pub file: String,
+    /// Why, in words.
+    pub cause: String,
+}
+
+impl FileError {
+    /// An I/O failure on `file`.
+    pub fn io(file: impl Into<String>, e: &std::io::Error) -> Self {
+        FileError {
+            file: file.into(),
+            cause: crate::common::io_cause::io_cause(e),
+        }
+    }
+}
+
+type Result<T> = std::result::Result<T, FileError>;
 
 /// `path` made absolute without requiring it to exist: its canonical form when it exists,
 /// otherwise its canonical parent joined with its name.
@@ -31,7 +54,7 @@ pub fn same_file(a: &Path, b: &Path) -> bool {
 /// Refuse an output path that names one of the inputs.
 pub fn refuse_overwriting_inputs(out: &Path, inputs: &[&Path]) -> Result<()> {
     if inputs.iter().any(|i| same_file(out, i)) {
-        return Err(Error::Io {
+        return Err(FileError {
             file: out.display().to_string(),
             cause: "is also an input; refusing to overwrite it".into(),
         });
@@ -43,7 +66,7 @@ pub fn refuse_overwriting_inputs(out: &Path, inputs: &[&Path]) -> Result<()> {
 /// that is itself a folder: the write at the end would fail after the work was done.
 pub fn refuse_unwritable(out: &Path) -> Result<()> {
     let refuse = |cause: String| {
-        Err(Error::Io {
+        Err(FileError {
             file: out.display().to_string(),
             cause,
         })
@@ -68,9 +91,9 @@ static TEMP_COUNTER: AtomicU64 = AtomicU64::new(0);
 /// Write `bytes` to `path` through a temporary file in the same directory and a rename: an
 /// existing file is replaced only by a complete one, and a failed write leaves it as it was.
 pub fn write_atomically(path: &Path, bytes: &[u8]) -> Result<()> {
-    let err = |e: std::io::Error| Error::io(path.display().to_string(), &e);
+    let err = |e: std::io::Error| FileError::io(path.display().to_string(), &e);
     if path.is_dir() {
-        return Err(Error::Io {
+        return Err(FileError {
             file: path.display().to_string(),
             cause: "is a directory".into(),
         });
@@ -106,7 +129,7 @@ pub fn write_atomically(path: &Path, bytes: &[u8]) -> Result<()> {
 
 /// Read a whole file, with a human error naming it.
 pub fn read(path: &Path) -> Result<Vec<u8>> {
-    std::fs::read(path).map_err(|e| Error::io(path.display().to_string(), &e))
+    std::fs::read(path).map_err(|e| FileError::io(path.display().to_string(), &e))
 }
 
 #[cfg(test)]

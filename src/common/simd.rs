@@ -38,7 +38,7 @@ macro_rules! wide_fn {
                 body($($arg),*)
             }
             #[cfg(target_arch = "x86_64")]
-            if $crate::simd::wide_vectors() && !$crate::simd::baseline_forced() {
+            if $crate::common::simd::wide_vectors() && !$crate::common::simd::baseline_forced() {
                 // SAFETY: the CPU features `wide` is compiled for were detected at run time.
                 return unsafe { wide($($arg),*) };
             }
@@ -108,7 +108,7 @@ mod tests {
             .collect();
         let coded: Vec<f32> = codes
             .iter()
-            .map(|&c| crate::colour::srgb8_to_linear(c))
+            .map(|&c| crate::common::colour::srgb8_to_linear(c))
             .collect();
         // A 4:2:0 frame of noise (odd sizes: chroma rounds up), reduced by 4.2 and 3.9.
         let (fw, fh) = (941usize, 487usize);

@@ -19,7 +19,7 @@
 //!   pixels without that factor (three.js, the Khronos sample viewer) need an exposure of
 //!   [`VIEWER_EXPOSURE`] = 1/683 for the same picture.
 
-use crate::light_kind::LightKind;
+use crate::common::light_kind::LightKind;
 use std::f64::consts::PI;
 
 /// Illuminance of the key light at the character: 100 foot-candles (1076.39 lux), the

@@ -10,7 +10,7 @@
 //! of its tag, and its line is looked up only when asked (for an error message) in an index
 //! of the newlines built once, on the first such question.
 
-use crate::geometry::Vec3;
+use crate::common::geometry::Vec3;
 use quick_xml::events::attributes::Attribute;
 use quick_xml::events::{BytesStart, Event};
 use quick_xml::name::QName;

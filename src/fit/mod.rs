@@ -534,7 +534,7 @@ fn keep_the_lead(
     }
     let (r, s) = compose(preview, basis, levels, fixed, mode);
     let (rig, scene) = (preview.on_subject(&r), preview.on_subject(&s));
-    let wanted = crate::units::KEY_OVER_EXISTING * scene;
+    let wanted = crate::common::units::KEY_OVER_EXISTING * scene;
     if rig > 0.0 && rig < wanted {
         levels.gain *= wanted / rig;
     }
@@ -660,7 +660,7 @@ fn fit_levels(
     let first_ratio = Some(reading.light.key_fill_ratio).filter(|r| r.is_finite());
     // SPICE's rule, measured: the scene's own lights put at most 1 / KEY_OVER_EXISTING of
     // the rig's light on the character, so the key leads its side (fit mode only).
-    let most = reading.rig_on_subject / crate::units::KEY_OVER_EXISTING;
+    let most = reading.rig_on_subject / crate::common::units::KEY_OVER_EXISTING;
     if mode == SceneLights::Fit && reading.scene_on_subject > most * 1.05 {
         levels.scene *= (most / reading.scene_on_subject).max(SCENE_MIN);
         solve_gain(preview, basis, &mut levels, fixed, mode, goal.frame_ev);
@@ -735,7 +735,7 @@ fn level_steps(
                 // white scene light kept at its level could otherwise drive the rig's
                 // colours to a deep saturated hue to move the mix's reading).
                 levels.colour = normalise(c).map(|v| v.max(COLOUR_MIN));
-                changed |= crate::kelvin::recovery_angle(goal_rgb, got) > 0.5;
+                changed |= crate::common::kelvin::recovery_angle(goal_rgb, got) > 0.5;
             }
         }
         if let (Some(goal_ratio), true) = (goal.ratio, ratio) {
@@ -849,7 +849,7 @@ fn residuals(goal: &Goal, reading: &Reading) -> Residuals {
         ev: goal.frame_ev.map(|g| reading.frame_ev - g),
         colour: goal
             .rgb
-            .map(|g| crate::kelvin::recovery_angle(g, reading.light.rgb)),
+            .map(|g| crate::common::kelvin::recovery_angle(g, reading.light.rgb)),
     }
 }
 

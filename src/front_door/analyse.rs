@@ -117,7 +117,7 @@ pub fn read_subject_mask(path: &Path) -> Result<analysis::SubjectSpec> {
     let luma = |i: usize| -> f32 {
         let rgb = match &decoded.pixels {
             analysis::Pixels::Srgb8(c) => {
-                [c[3 * i], c[3 * i + 1], c[3 * i + 2]].map(crate::colour::srgb8_to_linear)
+                [c[3 * i], c[3 * i + 1], c[3 * i + 2]].map(crate::common::colour::srgb8_to_linear)
             }
             analysis::Pixels::Linear(v) => [v[3 * i], v[3 * i + 1], v[3 * i + 2]],
         };
@@ -433,7 +433,10 @@ pub fn read_lighting_bytes(name: &str, bytes: &[u8]) -> Result<Lighting> {
 
 /// Read a light document from a file ([`read_lighting_bytes`]).
 pub fn read_lighting(path: &Path) -> Result<Lighting> {
-    read_lighting_bytes(&path.display().to_string(), &crate::files::read(path)?)
+    read_lighting_bytes(
+        &path.display().to_string(),
+        &crate::common::files::read(path)?,
+    )
 }
 
 /// Open a clip to read its frames by time ([`clip_frame`]).

@@ -10,13 +10,15 @@
 //! By concern:
 //! - `analyse.rs`: references (stills, clips, the bundled still), their analysis and the
 //!   light documents;
-//! - `place.rs`: scenes, the fuzzy systems, the placement with its fit and the tweaks;
+//! - `scene.rs`: the user's scene, loaded, without an earlier rig, and prepared to render;
+//! - `place.rs`: the fuzzy systems, the placement with its fit and the tweaks;
 //! - `output.rs`: rig files, renders, movies, pictures and the contact sheet;
 //! - `study.rs`: mood studies (ratings, statistics, making a study, Figure 4).
 
 mod analyse;
 mod output;
 mod place;
+mod scene;
 #[cfg(feature = "study")]
 mod study;
 
@@ -32,15 +34,15 @@ pub use output::contact_sheet;
 #[cfg(all(feature = "render", feature = "video"))]
 pub use output::render_movie;
 pub use output::{
-    encode_jpeg, encode_png, read_rig, rig_report, write_rig, write_rig_lights, write_scene_alone,
-    RigFormat,
+    encode_jpeg, encode_png, read_rig, rig_report, write_rig, write_rig_lights, RigFormat,
 };
 #[cfg(feature = "render")]
 pub use output::{render_scene, render_scene_from, write_render, PictureFormat};
 pub use place::{
-    evaluate_fis, light_scene, load_fis, load_scene, read_fis, recolour_rig, rig_moment,
-    without_rig, write_fis, FisFormat, FisRole, LightOptions, Lit, LoadedScene,
+    evaluate_fis, light_scene, load_fis, read_fis, recolour_rig, rig_moment, write_fis, FisFormat,
+    FisRole, LightOptions, Lit,
 };
+pub use scene::{load_scene, without_rig, write_scene_alone, LoadedScene};
 #[cfg(feature = "study")]
 pub use study::{
     compare_ratings, export_study, make_study, read_ratings, write_figure, FigureFormat,

@@ -1,11 +1,13 @@
 //! What a rig becomes: rig XML, glTF and GLB files, renders and movies, pictures, the
 //! contact sheet.
 
-use super::place::LoadedScene;
+#[cfg(feature = "render")]
+use super::scene::prepare_render_scene;
+use super::scene::{scaled_lights, LoadedScene};
 use crate::error::{Error, Result};
 #[cfg(feature = "render")]
 use crate::render;
-use crate::rig::{self, RigContent, RigDocument};
+use crate::rig::{self, RigDocument};
 #[cfg(all(feature = "render", feature = "video"))]
 use crate::video::VideoError;
 use std::path::Path;
@@ -63,21 +65,6 @@ pub fn write_rig(doc: &RigDocument, scene: &LoadedScene, format: RigFormat) -> R
         ),
     }
     .map_err(failed)
-}
-
-/// A set of boxes (scene XML or bundled) with its own lights at the fit's shared factor
-/// (the user's glTF keeps its levels in extras instead: `rig::merge`).
-fn scaled_lights(scene: &crate::Scene, doc: &RigDocument) -> crate::Scene {
-    let mut s = scene.clone();
-    if let Some(f) = doc
-        .scene_light_factor()
-        .filter(|f| f.is_finite() && *f >= 0.0)
-    {
-        for l in &mut s.lights {
-            l.intensity *= f;
-        }
-    }
-    s
 }
 
 /// The rig's lights and the scene's cameras alone, as a small glTF (`format` `Gltf` or
@@ -198,39 +185,6 @@ pub fn render_scene_from(
     })
 }
 
-#[cfg(feature = "render")]
-/// The render scene of `scene` lit by `rig` (as [`render_scene`] renders it).
-pub(super) fn prepare_render_scene(
-    scene: &LoadedScene,
-    rig: Option<&RigDocument>,
-) -> Result<render::RenderScene> {
-    let failed = |source| Error::Render {
-        file: scene.name.clone(),
-        source,
-    };
-    match (&scene.gltf, rig) {
-        (Some(file), Some(doc)) => {
-            let bytes = rig::merge::merge(file, doc, rig::gltf::Container::Glb).map_err(|e| {
-                Error::Rig {
-                    file: scene.name.clone(),
-                    source: e,
-                }
-            })?;
-            render::RenderScene::from_gltf_slice(&bytes, None)
-        }
-        (Some(file), None) => {
-            let bytes = rig::gltf::glb(&file.json, file.bin.clone()).map_err(|e| Error::Rig {
-                file: scene.name.clone(),
-                source: e,
-            })?;
-            render::RenderScene::from_gltf_slice(&bytes, file.base.as_deref())
-        }
-        (None, Some(doc)) => render::RenderScene::from_rig(&scaled_lights(&scene.scene, doc), doc),
-        (None, None) => render::RenderScene::from_scene(&scene.scene),
-    }
-    .map_err(failed)
-}
-
 #[cfg(all(feature = "render", feature = "video"))]
 /// Render a movie of `rig`'s light track on `scene` to `output` (`.mp4`, `.mkv`, ...;
 /// `docs/render.md`, "Movies"): one frame per output frame, the lights interpolated within
@@ -252,8 +206,8 @@ pub fn render_movie(
         .check()
         .map_err(|e| Error::invalid_option("size", e))?;
     let track = match &rig.content {
-        RigContent::Track(t) => t.clone(),
-        RigContent::Alternatives(v) => rig::RigTrack {
+        rig::RigContent::Track(t) => t.clone(),
+        rig::RigContent::Alternatives(v) => rig::RigTrack {
             keys: v.first().map(|r| (0.0, r.clone())).into_iter().collect(),
             cuts: Vec::new(),
         },
@@ -311,37 +265,6 @@ pub fn write_render(
     }
 }
 
-/// The scene alone as GLB, with no rig: a glTF scene as the user wrote it (its own lights
-/// kept), a scene XML or a bundled scene as its set of boxes.
-pub fn write_scene_alone(scene: &LoadedScene) -> Result<Vec<u8>> {
-    let failed = |source| Error::Rig {
-        file: scene.name.clone(),
-        source,
-    };
-    match &scene.gltf {
-        Some(file) => rig::gltf::glb(&file.json, file.bin.clone()).map_err(failed),
-        None => {
-            let empty = RigDocument {
-                scene: scene.name.clone(),
-                source: String::new(),
-                content: RigContent::Alternatives(vec![rig::Rig {
-                    setup: crate::protocol::Setup::CrossKeys,
-                    lights: Vec::new(),
-                    score: 0.0,
-                    fit: None,
-                }]),
-            };
-            rig::gltf::write(
-                &scene.scene,
-                &empty,
-                rig::gltf::Set::Boxes,
-                rig::gltf::Container::Glb,
-            )
-            .map_err(failed)
-        }
-    }
-}
-
 /// SPICE Table 16-style text report of a rig document (each added light's position, spot
 /// angle and intensity).
 pub fn rig_report(doc: &RigDocument) -> String {
@@ -353,7 +276,7 @@ pub fn rig_report(doc: &RigDocument) -> String {
 /// the reference, the render and the stencil preview side by side, annotated with the
 /// analysis and the rig. Needs DejaVu Sans (Debian's `fonts-dejavu-core`).
 pub fn contact_sheet(input: &crate::sheet::SheetInput) -> Result<Vec<u8>> {
-    let fonts = crate::fonts::Fonts::system().map_err(|cause| Error::Draw {
+    let fonts = crate::common::fonts::Fonts::system().map_err(|cause| Error::Draw {
         what: "font".into(),
         cause,
     })?;

@@ -2,95 +2,15 @@
 //! the designer's tweaks, one moment of a rig.
 
 #[cfg(feature = "render")]
-use super::output;
+use super::scene::prepare_render_scene;
+use super::scene::LoadedScene;
 use crate::error::{Error, Result};
 use crate::fuzzy::{self, System};
 use crate::protocol::Lighting;
 use crate::rig::{self, RigContent, RigDocument};
-use crate::scene::{self, Scene};
 use crate::spice::{self, Systems};
 use crate::tweak::Tweaks;
 use std::path::Path;
-
-/// A scene with the name it is reported under.
-#[derive(Debug, Clone)]
-pub struct LoadedScene {
-    /// The file path as given, or [`scene::DEFAULT_SCENE_NAME`].
-    pub name: String,
-    /// The scene, checked and in the internal frame.
-    pub scene: Scene,
-    /// The user's glTF document, when the scene is one: [`write_rig`](crate::write_rig)
-    /// writes the rig into it rather than into a set of boxes.
-    pub gltf: Option<scene::gltf::GltfFile>,
-}
-
-/// Read and check a scene (native scene XML, glTF or GLB, by content); `None` gives the
-/// bundled default set (a room with a bust).
-pub fn load_scene(path: Option<&Path>) -> Result<LoadedScene> {
-    let Some(path) = path else {
-        let (scene, file) = scene::default_scene_file();
-        return Ok(LoadedScene {
-            name: scene::DEFAULT_SCENE_NAME.to_string(),
-            scene,
-            gltf: Some(file),
-        });
-    };
-    let name = path.display().to_string();
-    let failed = |source| Error::Scene {
-        file: name.clone(),
-        source,
-    };
-    let (scene, gltf) = match scene::read(path) {
-        Err(scene::SceneError::Io(e)) => return Err(Error::io(name, &e)),
-        other => other.map_err(failed)?,
-    };
-    scene.validate().map_err(failed)?;
-    Ok(LoadedScene { name, scene, gltf })
-}
-
-/// `scene` without the rig `elum rig` wrote into it (`rig::merge::strip`), for lighting
-/// it again: the new rig replaces the old one instead of joining it (and the old lights
-/// do not count as the scene's own). A remark says what was done; a scene with no rig
-/// comes back as it was, with none.
-pub fn without_rig(scene: LoadedScene) -> Result<(LoadedScene, Option<String>)> {
-    let Some(file) = &scene.gltf else {
-        return Ok((scene, None));
-    };
-    match rig::merge::strip(file) {
-        rig::merge::Stripped::NoRig => Ok((scene, None)),
-        rig::merge::Stripped::Tangled(reason) => {
-            let remark = format!(
-                "{}: {reason}: its elumination rig stays, and counts as the scene's own lights",
-                scene.name
-            );
-            Ok((scene, Some(remark)))
-        }
-        rig::merge::Stripped::Removed { file, lights } => {
-            let failed = |source| Error::Scene {
-                file: scene.name.clone(),
-                source,
-            };
-            let fallback = Path::new(&scene.name)
-                .file_stem()
-                .map(|s| s.to_string_lossy().into_owned())
-                .unwrap_or_default();
-            let stripped = scene::gltf::from_file(&file, &fallback).map_err(failed)?;
-            stripped.validate().map_err(failed)?;
-            let remark = format!(
-                "{}: carries a rig elumination wrote ({lights} lights); the new rig replaces it",
-                scene.name
-            );
-            Ok((
-                LoadedScene {
-                    name: scene.name.clone(),
-                    scene: stripped,
-                    gltf: Some(file),
-                },
-                Some(remark),
-            ))
-        }
-    }
-}
 
 /// The part a fuzzy system plays in SPICE.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -154,7 +74,7 @@ impl FisFormat {
 /// Read a fuzzy system from a file in the given form (`None`: detected from the content).
 pub fn read_fis(path: &Path, format: Option<FisFormat>) -> Result<System> {
     let file = path.display().to_string();
-    let bytes = crate::files::read(path)?;
+    let bytes = crate::common::files::read(path)?;
     let text = std::str::from_utf8(&bytes).map_err(|_| Error::Io {
         file: file.clone(),
         cause: "is not a text file (FCL or .fis expected)".into(),
@@ -321,7 +241,7 @@ impl Default for LightOptions {
 fn fit_options(options: &LightOptions) -> Option<crate::fit::FitOptions> {
     options.fit.clone().map(|mut f| {
         let tweak = &options.tweaks;
-        let linear = |c: Option<[u8; 3]>| c.map(crate::colour::rgb8_to_linear);
+        let linear = |c: Option<[u8; 3]>| c.map(crate::common::colour::rgb8_to_linear);
         f.fixed.key = linear(tweak.key_colour).or(f.fixed.key);
         f.fixed.fill = linear(tweak.fill_colour).or(f.fixed.fill);
         f.fixed.back = linear(tweak.back_colour).or(f.fixed.back);
@@ -347,7 +267,7 @@ fn fit_preview(
     );
     // A scene the renderer cannot draw (an extension it lacks, nothing but degenerate
     // triangles) is placed, not fitted: the placement never needed the renderer.
-    let prepared = match output::prepare_render_scene(scene, None) {
+    let prepared = match prepare_render_scene(scene, None) {
         Ok(p) if p.triangle_count() > 0 => p,
         Ok(_) => return Ok(None),
         Err(e) => {
@@ -545,7 +465,7 @@ pub fn rig_moment(doc: &RigDocument, alternative: usize, time: Option<f64>) -> R
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::{analyse, AnalyseOptions, Reference};
+    use crate::{analyse, load_scene, AnalyseOptions, Reference};
 
     #[test]
     fn fis_format_is_detected_from_the_first_meaningful_line() {

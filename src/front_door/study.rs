@@ -5,7 +5,8 @@ use super::analyse::{analyse, AnalyseOptions, Reference};
 #[cfg(feature = "figures")]
 use super::output::encode_png;
 use super::output::{render_scene, write_render, PictureFormat};
-use super::place::{light_scene, load_scene, LightOptions};
+use super::place::{light_scene, LightOptions};
+use super::scene::load_scene;
 use crate::error::{Error, Result};
 use crate::render;
 use crate::study;
@@ -21,7 +22,7 @@ pub fn read_ratings(
     columns: &study::ratings::Columns,
 ) -> Result<Vec<study::ratings::Rating>> {
     let file = path.display().to_string();
-    let bytes = crate::files::read(path)?;
+    let bytes = crate::common::files::read(path)?;
     let text = std::str::from_utf8(&bytes).map_err(|_| Error::Io {
         file: file.clone(),
         cause: if bytes.starts_with(&[0xff, 0xfe]) || bytes.starts_with(&[0xfe, 0xff]) {
@@ -114,7 +115,7 @@ pub fn make_study(
     }
     make::check_target(dir, request.replace)?;
     let read = |path: &Path| -> Result<ImageFile> {
-        let bytes = crate::files::read(path)?;
+        let bytes = crate::common::files::read(path)?;
         let ext = make::browser_format(&bytes).map_err(|source| Error::Study {
             file: path.display().to_string(),
             source,
@@ -252,7 +253,7 @@ pub fn write_figure(
         FigureFormat::Svg => Ok(study::figure::to_svg(&figure).into_bytes()),
         #[cfg(feature = "figures")]
         FigureFormat::Png => {
-            let fonts = crate::fonts::Fonts::system().map_err(|cause| Error::Draw {
+            let fonts = crate::common::fonts::Fonts::system().map_err(|cause| Error::Draw {
                 what: "font".into(),
                 cause,
             })?;

@@ -55,7 +55,7 @@ pub mod hex_option {
     /// Writes `Some` colour as its `"#rrggbb"` string and `None` as `null`.
     pub fn serialize<S: Serializer>(v: &Option<[u8; 3]>, s: S) -> Result<S::Ok, S::Error> {
         match v {
-            Some(c) => s.serialize_str(&crate::colour::format_hex(*c)),
+            Some(c) => s.serialize_str(&crate::common::colour::format_hex(*c)),
             None => s.serialize_none(),
         }
     }
@@ -65,7 +65,7 @@ pub mod hex_option {
         let v: Option<String> = Option::deserialize(d)?;
         match v {
             None => Ok(None),
-            Some(s) => crate::colour::parse_hex(&s)
+            Some(s) => crate::common::colour::parse_hex(&s)
                 .map(Some)
                 .ok_or_else(|| serde::de::Error::custom(format!("'{s}' is not #rrggbb"))),
         }

@@ -1,7 +1,7 @@
 //! Writing and reading the light XML (`docs/protocol.md` is the specification).
 //!
 //! The writer produces an XML declaration, two-space indentation and numbers with at most six
-//! decimals. The reader (on the element tree of `crate::xmldom`, shared with the scene and
+//! decimals. The reader (on the element tree of `crate::common::xmldom`, shared with the scene and
 //! rig readers) accepts any document of a version it knows, ignores elements and
 //! attributes it does not know (so a newer minor addition does not break an older reader),
 //! and reports problems with the line they are on.
@@ -11,7 +11,7 @@ use super::{
     Setup, StencilInfo, SubjectBox, SubjectBoxSource, SubjectLight, ThresholdMethod, Timing,
     Warning, VERSION,
 };
-use crate::xmldom::{self, Element};
+use crate::common::xmldom::{self, Element};
 use quick_xml::events::{BytesDecl, BytesStart, Event};
 use quick_xml::Writer;
 use std::collections::HashMap;
@@ -166,7 +166,7 @@ fn write_analysis(w: &mut W, a: &Analysis) -> std::io::Result<()> {
     let avg = a
         .colour
         .average
-        .map(crate::colour::format_hex)
+        .map(crate::common::colour::format_hex)
         .unwrap_or_else(|| "none".into());
     c.push_attribute(("average", avg.as_str()));
     c.push_attribute(("chromatic", num(a.colour.chromatic).as_str()));
@@ -621,7 +621,7 @@ fn colour(c: &Element) -> Result<Colour, ProtocolError> {
         if avg == "none" {
             None
         } else {
-            Some(crate::colour::parse_hex(avg).ok_or_else(|| {
+            Some(crate::common::colour::parse_hex(avg).ok_or_else(|| {
                 invalid(c, format!("average colour '{avg}' is not #rrggbb or none"))
             })?)
         };
@@ -932,8 +932,11 @@ mod tests {
         assert_eq!(num(2.0), "2");
         assert_eq!(num(-0.0000001), "0");
         assert_eq!(num(0.1 + 0.2), "0.3");
-        assert_eq!(crate::colour::format_hex([255, 0, 16]), "#ff0010");
-        assert_eq!(crate::colour::parse_hex("#FF0010"), Some([255, 0, 16]));
-        assert_eq!(crate::colour::parse_hex("#FF001"), None);
+        assert_eq!(crate::common::colour::format_hex([255, 0, 16]), "#ff0010");
+        assert_eq!(
+            crate::common::colour::parse_hex("#FF0010"),
+            Some([255, 0, 16])
+        );
+        assert_eq!(crate::common::colour::parse_hex("#FF001"), None);
     }
 }

@@ -13,12 +13,12 @@
 //!   tone-mapped. Blender's EXR of the same glTF is this divided by 683.
 
 use super::RenderError;
-use crate::colour::srgb_oetf;
+use crate::common::colour::srgb_oetf;
 use std::path::Path;
 
 /// Luminous efficacy used to turn photometric values into Blender's radiometric scene
-/// values (lm/W, as Blender's glTF importer and the glTF specification; `crate::units`).
-pub const LUMENS_PER_WATT: f32 = crate::units::LUMENS_PER_WATT as f32;
+/// values (lm/W, as Blender's glTF importer and the glTF specification; `crate::common::units`).
+pub const LUMENS_PER_WATT: f32 = crate::common::units::LUMENS_PER_WATT as f32;
 
 /// Scene-linear middle grey.
 pub const MIDDLE_GREY: f32 = 0.18;

@@ -221,8 +221,8 @@ impl RenderScene {
 
     /// Read a `.gltf` or `.glb` file; external resources resolve next to it.
     pub fn from_gltf_path(path: &Path) -> Result<Self, RenderError> {
-        let bytes =
-            std::fs::read(path).map_err(|e| RenderError::Io(crate::io_cause::io_cause(&e)))?;
+        let bytes = std::fs::read(path)
+            .map_err(|e| RenderError::Io(crate::common::io_cause::io_cause(&e)))?;
         let base = path.parent().unwrap_or_else(|| Path::new("."));
         Self::from_gltf_slice(&bytes, Some(base))
     }
@@ -604,7 +604,11 @@ fn image_bytes(
                 std::fs::read(&file).map_err(|e| {
                     gerr(
                         &path,
-                        format!("\"{}\": {}", file.display(), crate::io_cause::io_cause(&e)),
+                        format!(
+                            "\"{}\": {}",
+                            file.display(),
+                            crate::common::io_cause::io_cause(&e)
+                        ),
                     )
                 })
             }
@@ -646,7 +650,7 @@ impl Loader<'_> {
         let texels = rgb
             .pixels()
             .map(|p| {
-                p.0.map(|c| crate::colour::srgb_to_linear(c.clamp(0.0, 1.0)))
+                p.0.map(|c| crate::common::colour::srgb_to_linear(c.clamp(0.0, 1.0)))
             })
             .collect();
         let sampler = tex.sampler();

@@ -8,7 +8,7 @@
 //!   down the node's -Z exactly at the target (`look_rotation` with +Y up: the roll of a
 //!   light is irrelevant to a round cone). Light nodes are named after the rig light
 //!   (`key`, `fill`, `back`, `cross_key_1`, ...).
-//! * Units are physical (`crate::units`): a rig light's candela = its illuminance at the
+//! * Units are physical (`crate::common::units`): a rig light's candela = its illuminance at the
 //!   target × distance² (lux for a directional one); a scene light's intensity converts by
 //!   the one calibration `units::unity_to_physical`. Colours are linear RGB; spot
 //!   `outerConeAngle` = spotAngle / 2 (clamped to π/2), `innerConeAngle` =
@@ -24,11 +24,11 @@
 //!   before the cut and the incoming state starts at the cut, so nothing blends across it.
 
 use super::{Rig, RigContent, RigDocument, RigError, RigLight};
-use crate::colour::srgb_to_linear_f64;
-use crate::geometry::{Quat, Vec3};
+use crate::common::colour::srgb_to_linear_f64;
+use crate::common::geometry::{Quat, Vec3};
+use crate::common::units;
 use crate::scene::gltf::unity_to_gltf_intensity;
 use crate::scene::{LightKind, Scene, SceneLight, Surface};
-use crate::units;
 use serde_json::{json, Map, Value};
 
 /// Inner cone angle as a fraction of the outer one (Unity URP's default inner angle for its

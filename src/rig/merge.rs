@@ -757,7 +757,8 @@ fn read_resource(file: &GltfFile, uri: &str, what: &str) -> Result<Vec<u8>, RigE
         Some(base) => base.join(&relative),
         None => std::path::PathBuf::from(&relative),
     };
-    std::fs::read(&path).map_err(|e| fail(format!("{what}: {}", crate::io_cause::io_cause(&e))))
+    std::fs::read(&path)
+        .map_err(|e| fail(format!("{what}: {}", crate::common::io_cause::io_cause(&e))))
 }
 
 /// RFC 3986 percent-decoding of a URI path; `None` when an escape is malformed or the

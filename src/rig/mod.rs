@@ -1,6 +1,6 @@
 //! The light rig the SPICE core builds, and its writers (rig XML, glTF 2.0).
 
-use crate::geometry::{Quat, Vec3};
+use crate::common::geometry::{Quat, Vec3};
 use crate::scene::LightKind;
 use serde::{Deserialize, Serialize};
 
@@ -38,7 +38,7 @@ pub struct RigLight {
     /// Full cone angle in degrees (spot lights).
     pub spot_angle: f64,
     /// The light's physical level: illuminance in lux it delivers at `target`
-    /// (`crate::units`; the glTF intensity is this × distance² in candela).
+    /// (`crate::common::units`; the glTF intensity is this × distance² in candela).
     pub illuminance: f64,
     /// Linear RGB in [0, 1] (glTF's `color`).
     pub colour: [f64; 3],

@@ -12,7 +12,7 @@
 //! the key through the axis).
 
 use super::{Rig, RigContent, RigDocument, RigLight, Role};
-use crate::geometry::Vec3;
+use crate::common::geometry::Vec3;
 use crate::protocol::Setup;
 use crate::scene::unity;
 use std::fmt::Write as _;

@@ -17,7 +17,7 @@
 //!   keys are three-point.
 
 use super::{Rig, RigLight, RigTrack};
-use crate::geometry::{Quat, Vec3};
+use crate::common::geometry::{Quat, Vec3};
 use crate::protocol::Setup;
 use crate::scene::LightKind;
 

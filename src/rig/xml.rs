@@ -16,10 +16,10 @@
 //! `<Key time= setup= ...>` elements, each key holding its `<Light>`s.
 
 use super::{Rig, RigContent, RigDocument, RigError, RigLight, RigTrack, Role};
-use crate::geometry::{Quat, Vec3};
+use crate::common::geometry::{Quat, Vec3};
+use crate::common::xmldom::{self, AttrError, Element};
 use crate::protocol::Setup;
 use crate::scene::{unity, LightKind};
-use crate::xmldom::{self, AttrError, Element};
 use std::fmt::Write as _;
 
 /// The rig XML version this build writes and reads.
@@ -311,7 +311,7 @@ fn light(el: &Element) -> Result<RigLight, RigError> {
     // Written since the physical levels; older files get the plain calibration.
     let illuminance = match el.number("illuminance")? {
         Some(lux) => lux,
-        None => crate::units::lux(intensity / range.max(f64::MIN_POSITIVE)),
+        None => crate::common::units::lux(intensity / range.max(f64::MIN_POSITIVE)),
     };
     Ok(RigLight {
         intensity,

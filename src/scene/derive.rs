@@ -144,7 +144,7 @@ pub fn point_of_view_from_pitch(camera: &Camera) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::geometry::{Quat, Vec3};
+    use crate::common::geometry::{Quat, Vec3};
     use crate::scene::ObjectKind;
 
     fn camera(position: Vec3, forward: Vec3, yfov: f64) -> Camera {

@@ -12,7 +12,7 @@
 //!   the camera the scene's `extras.activeCamera` names, else the one whose node or camera
 //!   `extras` say `"active": true`, else the first.
 //! * Lights are `KHR_lights_punctual`; intensities go back to the Unity-like scale with
-//!   [`gltf_to_unity_intensity`] (the physical calibration of `crate::units`), spot angle =
+//!   [`gltf_to_unity_intensity`] (the physical calibration of `crate::common::units`), spot angle =
 //!   2 × outer cone angle.
 //! * Storyboard values: scene `extras` (`situation`, `pointOfView`, `cameraDistance` or
 //!   `shotSize`, `currentIntensity`, `defaultSurface`); node `extras` (`emotion`,
@@ -20,19 +20,19 @@
 
 use super::{Body, Camera, LightKind, ObjectKind, Scene, SceneError, SceneLight, Storyboard};
 use super::{Surface, DEFAULT_SCENE_NAME};
-use crate::geometry::{Quat, Vec3};
+use crate::common::geometry::{Quat, Vec3};
 use serde_json::Value;
 use std::path::{Path, PathBuf};
 
 /// SPICE (Unity-like) intensity to the `KHR_lights_punctual` unit of `kind`: candela for
-/// point and spot lights, lux for directional ones ([`crate::units::unity_to_physical`]).
+/// point and spot lights, lux for directional ones ([`crate::common::units::unity_to_physical`]).
 pub fn unity_to_gltf_intensity(kind: LightKind, unity: f64) -> f64 {
-    crate::units::unity_to_physical(kind, unity)
+    crate::common::units::unity_to_physical(kind, unity)
 }
 
 /// `KHR_lights_punctual` intensity back to SPICE's scale.
 pub fn gltf_to_unity_intensity(kind: LightKind, gltf: f64) -> f64 {
-    crate::units::physical_to_unity(kind, gltf)
+    crate::common::units::physical_to_unity(kind, gltf)
 }
 
 type Mat4 = [[f64; 4]; 4]; // column-major: m[col][row]
@@ -147,7 +147,7 @@ fn surface_from_material(mesh: &gltf::Mesh) -> Option<Surface> {
     }
     let [r, g, b, _] = pbr.base_color_factor();
     let y = 0.2126 * f64::from(r) + 0.7152 * f64::from(g) + 0.0722 * f64::from(b);
-    let encoded = crate::colour::linear_to_srgb_f64(y);
+    let encoded = crate::common::colour::linear_to_srgb_f64(y);
     let smoothness = (1.0 - f64::from(pbr.roughness_factor())).clamp(0.0, 1.0) * 100.0;
     let metallic = f64::from(pbr.metallic_factor()).clamp(0.0, 1.0);
     Some(Surface {

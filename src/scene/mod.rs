@@ -2,9 +2,9 @@
 //! (Table 3), their attributes (Table 4) and the storyboard parameters (Tables 6 and 11).
 //!
 //! Everything here is in the internal frame (right-handed, +Y up, metres; see
-//! [`crate::geometry`]). Readers convert from each file format's own convention.
+//! [`crate::common::geometry`]). Readers convert from each file format's own convention.
 
-use crate::geometry::{Aabb, Quat, Vec3};
+use crate::common::geometry::{Aabb, Quat, Vec3};
 use serde::{Deserialize, Serialize};
 
 /// Object kinds of SPICE Table 3, with their name prefixes and tags.
@@ -163,7 +163,7 @@ pub mod gltf;
 pub mod unity;
 pub mod xml;
 
-pub use crate::light_kind::LightKind;
+pub use crate::common::light_kind::LightKind;
 pub use derive::{
     camera_distance_from_geometry, camera_distance_from_ratio, point_of_view_from_pitch,
     shot_size_name, shot_size_value, ShotSize, SHOT_SIZES,
@@ -361,7 +361,7 @@ fn read_bytes(
         Ok((scene, Some(file)))
     } else if first == Some(b'<') {
         let text = std::str::from_utf8(body).map_err(|e| {
-            let line = crate::xmldom::line_of(
+            let line = crate::common::xmldom::line_of(
                 &String::from_utf8_lossy(&body[..e.valid_up_to()]),
                 e.valid_up_to(),
             );

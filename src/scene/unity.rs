@@ -13,7 +13,7 @@
 //! internal local -Z, so a camera or light keeps pointing at the same thing. The mirror is
 //! its own inverse, so the same functions convert back. See `docs/coordinates.md`.
 
-use crate::geometry::{Quat, Vec3};
+use crate::common::geometry::{Quat, Vec3};
 
 /// Unity position or direction to the internal frame (and back: the map is an involution).
 pub fn position_from_unity(p: Vec3) -> Vec3 {

@@ -20,8 +20,8 @@ use super::unity;
 use super::{
     Body, Camera, LightKind, ObjectKind, Scene, SceneError, SceneLight, Storyboard, Surface,
 };
-use crate::geometry::{Quat, Vec3};
-use crate::xmldom::{self, AttrError, Element};
+use crate::common::geometry::{Quat, Vec3};
+use crate::common::xmldom::{self, AttrError, Element};
 use std::fmt::Write as _;
 
 /// The format version this reader and writer speak.
@@ -104,8 +104,8 @@ fn colour(el: &Element) -> Result<[f64; 3], SceneError> {
             return Err(err(el.line(), "<Colour> has both hex and r/g/b"));
         }
         let digits = hex.trim().trim_start_matches('#');
-        return crate::colour::parse_hex_digits(digits)
-            .map(crate::colour::rgb8_to_linear)
+        return crate::common::colour::parse_hex_digits(digits)
+            .map(crate::common::colour::rgb8_to_linear)
             .ok_or_else(|| err(el.line(), format!("<Colour hex=\"{hex}\"> is not #RRGGBB")));
     }
     Ok([required(el, "r")?, required(el, "g")?, required(el, "b")?])

@@ -19,7 +19,7 @@
 // The items the criterion benches time (`__bench`, feature `bench`) are public there only.
 #![cfg_attr(not(feature = "bench"), allow(unreachable_pub))]
 
-use crate::geometry::{Aabb, Vec3};
+use crate::common::geometry::{Aabb, Vec3};
 use crate::scene::{Body, Camera};
 use std::cmp::Ordering::{Equal, Less};
 
@@ -511,7 +511,7 @@ impl Apart {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::geometry::Quat;
+    use crate::common::geometry::Quat;
     use crate::scene::ObjectKind;
 
     fn cube(pos: Vec3, size: f64) -> Body {

@@ -25,7 +25,7 @@
 //! The score is the grid's (`candidates::Goal::score`): `|ln(E/N)| + angle to the ideal`.
 
 use super::candidates::{camera_depth, rearmost_depth, Goal};
-use crate::geometry::{Aabb, Vec3};
+use crate::common::geometry::{Aabb, Vec3};
 use crate::scene::{Body, Camera};
 
 /// Degrees a light may turn per key on top of theta's own step.
@@ -49,7 +49,7 @@ const MIN_DISTANCE: f64 = 0.05;
 struct Grown {
     position: Vec3,
     /// The body's rotation inverted: world to box frame.
-    inverse: crate::geometry::Quat,
+    inverse: crate::common::geometry::Quat,
     half: Vec3,
 }
 
@@ -345,7 +345,7 @@ fn perpendiculars(d: Vec3) -> (Vec3, Vec3) {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::geometry::Quat;
+    use crate::common::geometry::Quat;
     use crate::scene::ObjectKind;
 
     fn space(bodies: Vec<Body>) -> Space {

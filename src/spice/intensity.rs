@@ -17,7 +17,7 @@
 //!   wall facing the surface therefore gives exactly `p E_q`, a floor under a vertical face
 //!   half of that. One bounce, no occlusion, other characters do not reflect.
 
-use crate::geometry::Vec3;
+use crate::common::geometry::Vec3;
 use crate::scene::{Body, LightKind, ObjectKind, Scene, SceneLight, Surface};
 
 use super::{Inference, SpiceError};
@@ -258,7 +258,7 @@ pub(crate) fn current_intensity(surface_intensity: f64) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::geometry::Quat;
+    use crate::common::geometry::Quat;
     use std::f64::consts::PI;
 
     fn point_light(pos: Vec3, intensity: f64) -> SceneLight {

@@ -29,7 +29,7 @@ pub(crate) mod shaping;
 pub use shaping::BACK_WEIGHT;
 pub(crate) mod track;
 
-use crate::geometry::{Aabb, Quat, Vec3};
+use crate::common::geometry::{Aabb, Quat, Vec3};
 use crate::protocol::Analysis;
 use crate::rig::RigTrack;
 use crate::scene::{Body, ObjectKind, Scene};

@@ -6,7 +6,7 @@ use super::{
     aim, candidates, check_scene, follow, intensity, room_bounds, shaping, situation_from_count,
     Options, SpiceError, Systems, Target,
 };
-use crate::geometry::{Aabb, Vec3};
+use crate::common::geometry::{Aabb, Vec3};
 use crate::protocol::{Analysis, Setup};
 use crate::rig::{Rig, RigLight};
 use crate::scene::{Body, Camera, LightKind, Scene};
@@ -698,13 +698,13 @@ fn make_light(
 ) -> RigLight {
     let needed = target.needed_intensity * ideal.weight;
     // The physical level: FIS 2's needed intensity, raised so that the key dominates the
-    // light the scene already puts on the character (crate::units::KEY_OVER_EXISTING).
+    // light the scene already puts on the character (crate::common::units::KEY_OVER_EXISTING).
     let level = target
         .needed_intensity
-        .max(crate::units::KEY_OVER_EXISTING * target.surface.total())
+        .max(crate::common::units::KEY_OVER_EXISTING * target.surface.total())
         * ideal.weight;
     RigLight {
-        illuminance: crate::units::lux(level),
+        illuminance: crate::common::units::lux(level),
         name: ideal.name.clone(),
         role: ideal.role,
         kind: LightKind::Spot,

@@ -176,7 +176,7 @@ fn level(score: f64) -> usize {
 /// all six Table 1 rules without overrides.
 pub fn bounce_score(colour: usize, gloss: usize, smoothness: usize) -> usize {
     // The linear reflectance of the encoded grey: what a photometer measures off it.
-    let albedo = crate::colour::srgb_to_linear_f64(colour as f64 / 4.0);
+    let albedo = crate::common::colour::srgb_to_linear_f64(colour as f64 / 4.0);
     level(4.0 * albedo + (gloss + smoothness) as f64 / 6.0)
 }
 

@@ -8,7 +8,7 @@
 //! analyser writes it) is `cos(theta) r + sin(theta) u`; a light "round the subject" by yaw
 //! `phi` sits along `cos(phi) c + sin(phi) (cos(theta) r + sin(theta) u)`.
 
-use crate::geometry::Vec3;
+use crate::common::geometry::Vec3;
 use crate::protocol::{Colour, Direction, Setup, SubjectLight};
 use crate::rig::Role;
 use crate::scene::Camera;
@@ -274,7 +274,7 @@ impl Palette {
     pub(crate) fn from_analysis(colour: &Colour) -> Palette {
         let key = colour
             .average
-            .map(crate::colour::rgb8_to_linear)
+            .map(crate::common::colour::rgb8_to_linear)
             .map(normalise)
             .unwrap_or([1.0; 3]);
         let fill = colour
@@ -307,13 +307,15 @@ pub(crate) fn normalise(c: [f64; 3]) -> [f64; 3] {
 pub(crate) fn hue_light(hue: f64, saturation: f64) -> [f64; 3] {
     let hsv: Hsv<palette::encoding::Srgb, f64> = Hsv::new(hue, saturation.clamp(0.0, 1.0), 1.0);
     let encoded: Srgb<f64> = Srgb::from_color(hsv);
-    normalise([encoded.red, encoded.green, encoded.blue].map(crate::colour::srgb_to_linear_f64))
+    normalise(
+        [encoded.red, encoded.green, encoded.blue].map(crate::common::colour::srgb_to_linear_f64),
+    )
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::geometry::Quat;
+    use crate::common::geometry::Quat;
     use crate::protocol::Hue;
 
     fn camera() -> Camera {
@@ -419,12 +421,15 @@ mod tests {
     #[test]
     fn srgb_to_linear_is_the_transfer_function() {
         // Asymmetric: each channel differs. 0.5 encoded → 0.21404; 10/255 is in the linear toe.
-        let c = crate::colour::rgb8_to_linear([255, 128, 10]);
+        let c = crate::common::colour::rgb8_to_linear([255, 128, 10]);
         assert!((c[0] - 1.0).abs() < 1e-9);
         let expect_g = ((128.0 / 255.0 + 0.055) / 1.055f64).powf(2.4);
         assert!((c[1] - expect_g).abs() < 1e-6, "{}", c[1]);
         assert!((c[2] - 10.0 / 255.0 / 12.92).abs() < 1e-6, "{}", c[2]);
-        assert_eq!(crate::colour::rgb8_to_linear([0, 0, 0]), [0.0, 0.0, 0.0]);
+        assert_eq!(
+            crate::common::colour::rgb8_to_linear([0, 0, 0]),
+            [0.0, 0.0, 0.0]
+        );
     }
 
     #[test]

@@ -97,7 +97,7 @@ pub fn plan_track(
 /// [`super::follow::TURN_MARGIN`] degrees.
 fn turn_limit(a: &Analysis, b: &Analysis) -> f64 {
     let step = if a.direction.dominant && b.direction.dominant {
-        crate::geometry::angular_distance_deg(b.direction.theta, a.direction.theta)
+        crate::common::geometry::angular_distance_deg(b.direction.theta, a.direction.theta)
     } else {
         0.0
     };
@@ -201,7 +201,7 @@ fn nearest_in_time(times: &[f64], pool: &[usize], time: f64) -> Option<usize> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::geometry::{Quat, Vec3};
+    use crate::common::geometry::{Quat, Vec3};
     use crate::protocol::Setup;
     use crate::rig::Role;
     use crate::scene::LightKind;

@@ -63,7 +63,7 @@ async fn needs_token(token: Option<&str>, mut req: Request, next: Next) -> Respo
     let path = req.uri().path();
     if path == "/api" || path.starts_with("/api/") {
         if let Some(want) = token {
-            if !crate::serving::presents(req.uri(), req.headers(), want) {
+            if !crate::common::serving::presents(req.uri(), req.headers(), want) {
                 let mut r = error(
                     StatusCode::UNAUTHORIZED,
                     "unauthorised: this studio needs the token it printed at start \
@@ -76,7 +76,7 @@ async fn needs_token(token: Option<&str>, mut req: Request, next: Next) -> Respo
                 return r;
             }
         }
-        *req.uri_mut() = crate::serving::without_token(req.uri());
+        *req.uri_mut() = crate::common::serving::without_token(req.uri());
     }
     next.run(req).await
 }

@@ -108,7 +108,7 @@ async fn handle(
     let mut buf = vec![0u8; 64 * 1024];
     // The token is checked on the first line, before the rest is read.
     let check = |line: &[u8]| match (token, token_of(line)) {
-        (Some(want), Some(got)) if crate::serving::same_secret(want, got) => Ok(()),
+        (Some(want), Some(got)) if crate::common::serving::same_secret(want, got) => Ok(()),
         _ => Err(UNAUTHORISED.to_string()),
     };
     let mut verified = token.is_none();
@@ -128,7 +128,12 @@ async fn handle(
                     limits.idle_timeout.as_secs_f64()
                 ))
             }
-            Ok(Err(e)) => return Err(format!("cannot read: {}", crate::io_cause::io_cause(&e))),
+            Ok(Err(e)) => {
+                return Err(format!(
+                    "cannot read: {}",
+                    crate::common::io_cause::io_cause(&e)
+                ))
+            }
             Ok(Ok(n)) => n,
         };
         if n == 0 {

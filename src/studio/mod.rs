@@ -20,9 +20,9 @@
 //! `write_lighting`); the state they share is the studio's documents ([`Studio`]).
 //!
 //! What a sender cannot do (`docs/studio.md`, "Access"): make the studio read a file
-//! outside its media directory ([`Config::media`], checked by [`crate::files::confine`]),
+//! outside its media directory ([`Config::media`], checked by [`crate::common::files::confine`]),
 //! reach either port without the token when there is one ([`Config::token`]), or drive the
-//! API from another site ([`crate::serving::Hosts`]).
+//! API from another site ([`crate::common::serving::Hosts`]).
 
 pub mod assets;
 pub mod http;
@@ -261,7 +261,7 @@ pub struct Config {
     /// so does the live link (a first line `token: …`).
     pub token: Option<String>,
     /// Host names the page answers to besides the loopback names and the bound address
-    /// ([`crate::serving::Hosts`]).
+    /// ([`crate::common::serving::Hosts`]).
     pub allowed_hosts: Vec<String>,
 }
 
@@ -327,7 +327,7 @@ pub fn run(
     if let Some(t) = &config.token {
         check_token(t).map_err(|cause| invalid("--token".into(), cause))?;
     }
-    let hosts = crate::serving::Hosts::new(&config.allowed_hosts)
+    let hosts = crate::common::serving::Hosts::new(&config.allowed_hosts)
         .map_err(|e| invalid("--allowed-host".into(), e.to_string()))?;
     let media = match &config.media {
         Some(dir) => dir.clone(),
@@ -369,12 +369,12 @@ pub fn run(
             config.token.clone(),
             log,
         ));
-        let bounds = crate::serving::HttpLimits {
+        let bounds = crate::common::serving::HttpLimits {
             header_timeout: config.limits.idle_timeout,
-            ..crate::serving::HttpLimits::default()
+            ..crate::common::serving::HttpLimits::default()
         };
         let router = http::router(studio, config.token.clone());
-        let api = crate::serving::serve(http, router, bounds, &hosts, http::refuse);
+        let api = crate::common::serving::serve(http, router, bounds, &hosts, http::refuse);
         let served = api.await.map_err(|e| (listening.http.to_string(), e));
         link.abort();
         served
@@ -411,7 +411,7 @@ pub fn send(address: &str, token: Option<&str>, document: &[u8]) -> crate::Resul
 /// A new random token (128 bits from the operating system, 32 hex digits), as the studio
 /// makes for `--public` and the study server for its admin page.
 pub fn new_token() -> crate::Result<String> {
-    crate::serving::random_token().map_err(|e| crate::Error::Io {
+    crate::common::serving::random_token().map_err(|e| crate::Error::Io {
         file: "the token".into(),
         cause: format!("no random numbers from the operating system: {e}"),
     })

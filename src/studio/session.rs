@@ -234,7 +234,7 @@ pub enum SessionError {
         document: u64,
         /// Why the path was refused: outside the media directory, a Windows path, a URL, or
         /// no such file.
-        cause: crate::files::Confined,
+        cause: crate::common::files::Confined,
     },
     /// A snapshot of the view asked with a view that cannot be rendered.
     #[error(transparent)]
@@ -473,11 +473,11 @@ impl Studio {
                 r.lights
                     .iter()
                     .map(|l| {
-                        let [red, green, blue] = crate::colour::linear_to_rgb8(l.colour);
+                        let [red, green, blue] = crate::common::colour::linear_to_rgb8(l.colour);
                         json!({
                             "name": l.name,
                             "role": l.role,
-                            "colour": crate::colour::format_hex([red, green, blue]),
+                            "colour": crate::common::colour::format_hex([red, green, blue]),
                             "illuminance": l.illuminance,
                             "position": [l.position.x, l.position.y, l.position.z],
                             "target": [l.target.x, l.target.y, l.target.z],
@@ -504,7 +504,7 @@ impl Studio {
             "fitText": rig.and_then(|r| r.fit.as_ref().map(crate::rig::report::fit_line)),
             // Each light's `illuminance` is the lux it delivers at the character; this is the
             // level the key aims at for a mid-scale need (docs/rig.md, "The key target").
-            "keyTargetLux": crate::units::KEY_TARGET_LUX,
+            "keyTargetLux": crate::common::units::KEY_TARGET_LUX,
             "lights": lights,
             "gltf": gltf,
             "warnings": planned.warnings,
@@ -710,12 +710,14 @@ impl Studio {
     fn clip_path(
         &self,
         doc: &Accepted,
-    ) -> Option<Result<std::path::PathBuf, crate::files::Confined>> {
+    ) -> Option<Result<std::path::PathBuf, crate::common::files::Confined>> {
         let first = doc.lighting.analyses.first()?;
         first.timing?;
         Some(match self.media() {
-            Some(root) => crate::files::confine(root, &first.source),
-            None => Err(crate::files::Confined::Outside(first.source.clone())),
+            Some(root) => crate::common::files::confine(root, &first.source),
+            None => Err(crate::common::files::Confined::Outside(
+                first.source.clone(),
+            )),
         })
     }
 }
@@ -768,7 +770,7 @@ fn describe_analysis(a: &crate::protocol::Analysis) -> Value {
         "setupText": setup_text(&a.setup),
         "threshold": a.stencil.threshold,
         "foreground": a.stencil.foreground,
-        "average": a.colour.average.map(crate::colour::format_hex),
+        "average": a.colour.average.map(crate::common::colour::format_hex),
         "hues": a.colour.hues.iter().map(|h| json!({
             "degrees": h.degrees, "weight": h.weight
         })).collect::<Vec<_>>(),
@@ -858,7 +860,7 @@ fn clean_name(name: &str) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::geometry::Vec3;
+    use crate::common::geometry::Vec3;
 
     fn view(eye: [f64; 3], target: [f64; 3]) -> View {
         View {

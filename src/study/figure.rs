@@ -3,12 +3,12 @@
 //! where U falls in [0, n1·n2/2] (a full bar: the two groups were rated alike).
 //!
 //! One layout ([`Figure`]: rectangles and text in pixels) is written as SVG by hand and
-//! drawn to PNG with `imageproc` and a real font (DejaVu Sans, [`crate::fonts`]), so the two
+//! drawn to PNG with `imageproc` and a real font (DejaVu Sans, [`crate::common::fonts`]), so the two
 //! files show the same picture.
 
 use super::Comparison;
 #[cfg(feature = "figures")]
-use crate::fonts::Fonts;
+use crate::common::fonts::Fonts;
 use std::fmt::Write as _;
 
 /// Where a text's x coordinate is.
@@ -324,13 +324,13 @@ pub fn to_svg(figure: &Figure) -> String {
                 let stroke = stroke.map_or(String::new(), |s| {
                     format!(
                         r#" stroke="{}" stroke-width="1""#,
-                        crate::colour::format_hex(s)
+                        crate::common::colour::format_hex(s)
                     )
                 });
                 let _ = writeln!(
                     out,
                     r#"  <rect x="{x}" y="{y}" width="{w}" height="{h}" fill="{}"{stroke}/>"#,
-                    crate::colour::format_hex(*fill)
+                    crate::common::colour::format_hex(*fill)
                 );
             }
             Item::Text {
@@ -351,7 +351,7 @@ pub fn to_svg(figure: &Figure) -> String {
                 let _ = writeln!(
                     out,
                     r#"  <text x="{x}" y="{y}" font-size="{size}" text-anchor="{anchor}" fill="{}"{weight}>{}</text>"#,
-                    crate::colour::format_hex(*colour),
+                    crate::common::colour::format_hex(*colour),
                     escape(text)
                 );
             }

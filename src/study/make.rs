@@ -206,7 +206,10 @@ pub fn write(dir: &Path, plan: &Plan, replace: bool, rendered: Vec<String>) -> R
             let p = images_dir.join(name);
             std::fs::write(&p, &f.bytes).map_err(io(&p))?;
         }
-        crate::files::write_atomically(&tmp.join("study.json"), study.to_json().as_bytes())?;
+        crate::common::files::write_atomically(
+            &tmp.join("study.json"),
+            study.to_json().as_bytes(),
+        )?;
         if dir.exists() {
             let old = parent.join(format!(".{base}.elum-old-{}", std::process::id()));
             std::fs::rename(dir, &old).map_err(io(dir))?;
@@ -243,7 +246,7 @@ pub fn write(dir: &Path, plan: &Plan, replace: bool, rendered: Vec<String>) -> R
 pub fn read_study(dir: &Path) -> Result<Study> {
     let path = dir.join("study.json");
     let file = path.display().to_string();
-    let bytes = crate::files::read(&path)?;
+    let bytes = crate::common::files::read(&path)?;
     let text = std::str::from_utf8(&bytes).map_err(|_| Error::Io {
         file: file.clone(),
         cause: "is not UTF-8 text".into(),

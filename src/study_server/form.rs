@@ -62,7 +62,7 @@ pub fn is_id(s: &str) -> bool {
     s.len() == 32 && s.bytes().all(|b| matches!(b, b'0'..=b'9' | b'a'..=b'f'))
 }
 
-pub use crate::serving::{random_token as random_id, same_secret};
+pub use crate::common::serving::{random_token as random_id, same_secret};
 
 #[cfg(test)]
 mod tests {

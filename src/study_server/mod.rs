@@ -69,7 +69,7 @@ pub struct Config {
     /// Blocking threads for the database (its writes are serialised anyway).
     pub database_threads: usize,
     /// Host names the server answers to besides the loopback names and the bound address
-    /// (a reverse proxy's name; [`crate::serving::Hosts`]).
+    /// (a reverse proxy's name; [`crate::common::serving::Hosts`]).
     pub allowed_hosts: Vec<String>,
 }
 
@@ -115,7 +115,7 @@ pub enum StartError {
     /// The operating system gave no random numbers for the admin token (the cause).
     Random(String),
     /// A `--allowed-host` value that is not a host name.
-    Host(crate::serving::BadHostName),
+    Host(crate::common::serving::BadHostName),
 }
 
 /// An image as served.
@@ -189,7 +189,7 @@ pub fn open(dir: &Path, config: &Config) -> Result<Arc<Served>, StartError> {
         let file = path.display().to_string();
         // A symbolic link out of DIR/images is not followed (nor is anything but a plain
         // name, which `Study::from_json` already checked).
-        if let Err(e) = crate::files::confine(&root, name) {
+        if let Err(e) = crate::common::files::confine(&root, name) {
             if e.is_refusal() {
                 return Err(StartError::Io {
                     file,
@@ -271,7 +271,8 @@ pub fn run(
         })?;
     let address = config.http;
     let max_body = config.max_body;
-    let hosts = crate::serving::Hosts::new(&config.allowed_hosts).map_err(StartError::Host)?;
+    let hosts =
+        crate::common::serving::Hosts::new(&config.allowed_hosts).map_err(StartError::Host)?;
     runtime.block_on(async move {
         let failed = |source| StartError::Io {
             file: address.to_string(),
@@ -285,10 +286,10 @@ pub fn run(
             http: bound,
             token: served.token.clone(),
         });
-        crate::serving::serve(
+        crate::common::serving::serve(
             listener,
             router(served, max_body),
-            crate::serving::HttpLimits::default(),
+            crate::common::serving::HttpLimits::default(),
             &hosts,
             refused_early,
         )
@@ -827,7 +828,7 @@ fn query_pairs(uri: &Uri) -> Vec<(String, String)> {
 }
 
 fn authorised(served: &Served, uri: &Uri, headers: &HeaderMap) -> bool {
-    crate::serving::presents(uri, headers, &served.token)
+    crate::common::serving::presents(uri, headers, &served.token)
 }
 
 fn unauthorised() -> Response {

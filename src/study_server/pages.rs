@@ -19,7 +19,7 @@ use std::fmt::Write as _;
 
 /// Text made safe for HTML content and attribute values (the XML escapes serve both).
 pub fn escape(s: &str) -> String {
-    crate::xmldom::escape_attr(s)
+    crate::common::xmldom::escape_attr(s)
 }
 
 /// The pages' icon: a warm key light's disc on dark, as SVG.

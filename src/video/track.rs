@@ -31,11 +31,11 @@ use splines::{Interpolation, Key as SplineKey, Spline};
 
 use super::sampler::TIME_EPSILON;
 use super::VideoOptions;
-use crate::geometry::{angle_difference_deg, wrap_degrees};
+use crate::common::geometry::{angle_difference_deg, wrap_degrees};
 use crate::protocol::{Analysis, RawValues, Setup, SubjectLight, Timing};
 
-/// Re-exported for the callers that unwrap a track's theta (see [`crate::geometry`]).
-pub(crate) use crate::geometry::unwrap_degrees;
+/// Re-exported for the callers that unwrap a track's theta (see [`crate::common::geometry`]).
+pub(crate) use crate::common::geometry::unwrap_degrees;
 
 /// Default standard deviation of the smoothing window, seconds (about 3 frames at 25 fps).
 pub(crate) const DEFAULT_SMOOTHING_SIGMA: f64 = 0.12;
@@ -258,7 +258,7 @@ fn with_light_features(base: &SubjectLight, f: [f64; 10]) -> SubjectLight {
     let m = rgb.iter().cloned().fold(0.0, f64::max);
     if m > 1e-12 {
         l.rgb = rgb.map(|c| c / m);
-        if let Some((k, t)) = crate::kelvin::rgb_to_cct(l.rgb) {
+        if let Some((k, t)) = crate::common::kelvin::rgb_to_cct(l.rgb) {
             l.kelvin = k;
             l.tint = t;
         }

@@ -257,7 +257,7 @@ impl TapMajor {
 fn reduce_columns(src: &[f32], t: &TapMajor, out: &mut [f32]) {
     assert!(src.len() >= t.n_in && out.len() == t.first.len() && t.n_in <= i32::MAX as usize);
     #[cfg(target_arch = "x86_64")]
-    if crate::simd::wide_vectors() && !crate::simd::baseline_forced() {
+    if crate::common::simd::wide_vectors() && !crate::common::simd::baseline_forced() {
         // SAFETY: AVX2 was detected; every index read is `first[o] + k < n_in <= src.len()`
         // (FixedTaps keeps each window inside the input), as asserted above.
         unsafe { reduce_columns_avx2(src, t, out) };
@@ -326,7 +326,7 @@ unsafe fn reduce_columns_avx2(src: &[f32], t: &TapMajor, out: &mut [f32]) {
     reduce_columns_scalar(src, t, out, blocks * 8);
 }
 
-crate::wide_fn! {
+crate::common::simd::wide_fn! {
 /// `acc += weight x row`, 8-bit samples to `f32`.
 fn add_weighted_u8(acc: &mut [f32], row: &[u8], weight: f32) -> () {
     for (a, &p) in acc.iter_mut().zip(row) {
@@ -335,7 +335,7 @@ fn add_weighted_u8(acc: &mut [f32], row: &[u8], weight: f32) -> () {
 }
 }
 
-crate::wide_fn! {
+crate::common::simd::wide_fn! {
 /// `sums += row`, 8-bit samples into 16-bit sums (exact while fewer than 257 rows are added).
 fn add_u8_to_u16(sums: &mut [u16], row: &[u8]) -> () {
     for (s, &p) in sums.iter_mut().zip(row) {
@@ -344,7 +344,7 @@ fn add_u8_to_u16(sums: &mut [u16], row: &[u8]) -> () {
 }
 }
 
-crate::wide_fn! {
+crate::common::simd::wide_fn! {
 /// `out = w_first x first + w_last x last + w_middle x middle`: an output row's column sums
 /// from its two boundary rows (fractionally covered) and the integer sum of the rows between
 /// (all fully covered, so all of one weight).
@@ -355,7 +355,7 @@ fn combine_rows_u8(out: &mut [f32], first: &[u8], w_first: f32, last: &[u8], w_l
 }
 }
 
-crate::wide_fn! {
+crate::common::simd::wide_fn! {
 /// Mean Y′, Cb and Cr to 8-bit R′, G′ and B′ planes.
 fn convert_planes(luma: &[f32], cb: &[f32], cr: &[f32], matrix: &YuvToRgb, r: &mut [u8], g: &mut [u8], b: &mut [u8]) -> () {
     let n = luma.len().min(cb.len()).min(cr.len()).min(r.len()).min(g.len()).min(b.len());
