@@ -1,6 +1,6 @@
 //! `elum analyze`: stills (and clips) to a light document.
 
-use super::{output, progress, warn, Stop};
+use super::{output, progress, warn, warning, Stop};
 use elumination::analysis::{self, DecodeLimits, Threshold};
 use elumination::video::{self, VideoOptions};
 use elumination::{AnalyseOptions, LightFormat, Lighting, Reference};
@@ -318,7 +318,7 @@ fn execute(args: &AnalyzeArgs) -> Result<ExitCode, Stop> {
         if !args.quiet {
             let warnings = &analysed.lighting.warnings;
             for w in warnings.iter().take(WARNINGS_SHOWN) {
-                warn(Some(&w.source), w.time, &w.message);
+                warning(w);
             }
             if warnings.len() > WARNINGS_SHOWN {
                 warn(

@@ -80,6 +80,11 @@ pub fn warn(source: Option<&str>, time: Option<f64>, message: &str) {
     eprintln!("{line}");
 }
 
+/// Print one warning of the library: `elum: warning: SOURCE: at T s: message`.
+pub fn warning(w: &elumination::protocol::Warning) {
+    eprintln!("elum: warning: {w}");
+}
+
 /// Refuse a server address beyond this machine unless `public` was given (status 2); warn
 /// when serving there. `risk` says what anyone who can reach it could do.
 pub fn check_reach(

@@ -1,12 +1,12 @@
 //! `elum render`: render a scene lit by a rig (issue 12's renderer, docs/render.md).
 
 use super::progress::Progress;
-use super::{output, rig::lighting_of, warn, Stop};
+use super::{output, rig::lighting_of, warn, warning, Stop};
 use elumination::movie::MovieOptions;
-use elumination::render::{RenderOptions, ToneMapping, MAX_SAMPLES};
-use elumination::sheet::SheetInput;
+use elumination::render::{RenderOptions, MAX_SAMPLES};
 use elumination::{
-    AnalyseOptions, LightOptions, Lighting, PictureFormat, Reference, ReferenceKind, RigDocument,
+    AnalyseOptions, LightOptions, Lighting, PictureFormat, Reference, ReferenceKind, RenderRequest,
+    RigDocument, RigSource, SheetRequest,
 };
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
@@ -248,77 +248,93 @@ fn execute(args: &RenderArgs) -> Result<ExitCode, Stop> {
         }
         scene
     };
-    let rig_doc = match rig_doc {
-        Some(doc) => Some(doc),
+    // The lighting a rig is placed from, when the render places one.
+    let placed = match rig_doc {
+        Some(_) => None,
         None if renders_own_lights => None,
-        None => {
-            let (lighting, source) = if args.sheet.is_some() && args.lighting.is_none() {
-                reference_for_sheet(args.from.as_deref(), &mut reference)?
-            } else {
-                lighting_of(
-                    args.lighting.as_deref(),
-                    args.from.as_deref(),
-                    !args.no_progress,
-                )?
-            };
-            let options = LightOptions {
-                tweaks: args.tweaks.tweaks(),
-                ..args.fit.apply(LightOptions::default())
-            };
-            let lit = elumination::light_scene(&scene, &lighting, &source, &options)?;
-            for w in &lit.warnings {
-                warn(None, None, w);
-            }
-            reference.lighting = Some(lighting);
-            Some(lit.document)
+        None if args.sheet.is_some() && args.lighting.is_none() => {
+            Some(reference_for_sheet(args.from.as_deref(), &mut reference)?)
         }
+        None => Some(lighting_of(
+            args.lighting.as_deref(),
+            args.from.as_deref(),
+            !args.no_progress,
+        )?),
+    };
+    let light_options = LightOptions {
+        tweaks: args.tweaks.tweaks(),
+        ..args.fit.apply(LightOptions::default())
+    };
+    let rig = match (&rig_doc, &placed) {
+        (Some(doc), _) => RigSource::Document(doc),
+        (None, Some((lighting, source))) => RigSource::Placed {
+            lighting,
+            source,
+            options: &light_options,
+        },
+        (None, None) => RigSource::SceneLights,
     };
     let Some(format) = format else {
-        return render_movie(args, &scene, rig_doc, reference.lighting.as_ref(), options);
-    };
-    let frame = elumination::render_scene(&scene, rig_doc.as_ref(), &options)?;
-    for w in frame.warnings() {
-        warn(Some(&scene.name), None, w);
-    }
-    let bytes = elumination::write_render(&frame, format, args.exposure)?;
-    output::write(Some(&args.output), &bytes)?;
-    if let Some(sheet) = &args.sheet {
-        let render = frame.to_rgb8(&ToneMapping {
-            exposure_ev: args.exposure,
-            ..ToneMapping::default()
-        });
-        let note = match (&reference.picture, &args.rig, &args.lighting, &args.from) {
-            (Some(_), ..) => None,
-            (None, Some(rig), ..) => Some(format!(
-                "no reference image: rendered from the rig {} (the sheet shows the render and \
-                 the rig)",
-                rig.display()
-            )),
-            (None, None, Some(light), _) => Some(format!(
-                "no reference image: rigged from the light document {}",
-                light.display()
-            )),
-            (None, None, None, Some(from)) => Some(format!(
-                "no reference image: {} is a clip; the render shows its track's first key",
-                from.display()
-            )),
-            (None, None, None, None) => {
-                Some("no reference image: rendered with the scene's own lights".to_string())
+        let rig_doc = match rig {
+            RigSource::Document(doc) => Some(doc.clone()),
+            RigSource::Placed {
+                lighting,
+                source,
+                options,
+            } => {
+                let lit = elumination::light_scene(&scene, lighting, source, options)?;
+                for w in &lit.warnings {
+                    warning(w);
+                }
+                Some(lit.document)
             }
+            RigSource::SceneLights => None,
         };
-        let source = reference.name.clone().unwrap_or_else(|| "-".into());
-        let title = format!("{source}  →  {}", scene.name);
-        let input = SheetInput {
+        let lighting = placed.as_ref().map(|(l, _)| l);
+        return render_movie(args, &scene, rig_doc, lighting, options);
+    };
+    let note = match (&reference.picture, &args.rig, &args.lighting, &args.from) {
+        (Some(_), ..) => None,
+        (None, Some(rig), ..) => Some(format!(
+            "no reference image: rendered from the rig {} (the sheet shows the render and \
+             the rig)",
+            rig.display()
+        )),
+        (None, None, Some(light), _) => Some(format!(
+            "no reference image: rigged from the light document {}",
+            light.display()
+        )),
+        (None, None, None, Some(from)) => Some(format!(
+            "no reference image: {} is a clip; the render shows its track's first key",
+            from.display()
+        )),
+        (None, None, None, None) => {
+            Some("no reference image: rendered with the scene's own lights".to_string())
+        }
+    };
+    let source = reference.name.clone().unwrap_or_else(|| "-".into());
+    let title = format!("{source}  →  {}", scene.name);
+    let request = RenderRequest {
+        rig,
+        render: options,
+        camera: None,
+        format,
+        exposure_ev: args.exposure,
+        sheet: args.sheet.as_ref().map(|_| SheetRequest {
             reference: reference.picture.as_ref(),
-            render: &render,
             stencil: reference.stencil.as_ref(),
-            analysis: reference.lighting.as_ref().and_then(|l| l.analyses.first()),
-            rig: rig_doc.as_ref().and_then(|d| d.best()),
+            analysis: None,
             note: note.as_deref(),
             title: &title,
-        };
-        let bytes = elumination::contact_sheet(&input)?;
-        output::write(Some(sheet), &bytes)?;
+        }),
+    };
+    let rendered = elumination::render_request(&scene, &request)?;
+    for w in &rendered.warnings {
+        warning(w);
+    }
+    output::write(Some(&args.output), &rendered.picture)?;
+    if let (Some(path), Some(bytes)) = (&args.sheet, &rendered.sheet) {
+        output::write(Some(path), bytes)?;
     }
     Ok(ExitCode::SUCCESS)
 }
@@ -329,7 +345,6 @@ struct SheetReference {
     name: Option<String>,
     picture: Option<image::RgbImage>,
     stencil: Option<image::RgbImage>,
-    lighting: Option<Lighting>,
 }
 
 /// The lighting of `--from` (or the bundled still), analysed with the stencil preview that
@@ -348,7 +363,7 @@ fn reference_for_sheet(
     };
     let analysed = elumination::analyse(&reference, &options)?;
     for w in &analysed.lighting.warnings {
-        warn(Some(&w.source), w.time, &w.message);
+        warning(w);
     }
     sheet.name = Some(reference.name());
     sheet.picture = analysed.picture;

@@ -1,6 +1,6 @@
 //! `elum rig`: light a 3-D scene from a light XML or a reference still/clip (SPICE).
 
-use super::{output, warn, Stop};
+use super::{output, warn, warning, Stop};
 use elumination::spice;
 use elumination::{AnalyseOptions, FisRole, LightOptions, Lighting, Reference, RigFormat};
 use std::path::{Path, PathBuf};
@@ -271,7 +271,7 @@ fn execute(args: &RigArgs) -> Result<ExitCode, Stop> {
     // The placement's remarks once the rig could be written: a file that cannot be
     // written is one error line, not remarks about a rig that never was.
     for w in &lit.warnings {
-        warn(None, None, w);
+        warning(w);
     }
     if args.report {
         eprint!("{}", elumination::rig_report(&lit.document));
@@ -307,7 +307,7 @@ pub(super) fn lighting_of(
     progress.finish();
     let analysed = analysed?;
     for w in &analysed.lighting.warnings {
-        warn(Some(&w.source), w.time, &w.message);
+        warning(w);
     }
     Ok((analysed.lighting, reference.name()))
 }

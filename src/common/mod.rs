@@ -15,4 +15,5 @@ pub mod progress;
 pub mod serving;
 pub(crate) mod simd;
 pub mod units;
+pub(crate) mod warning;
 pub(crate) mod xmldom;

@@ -33,11 +33,16 @@ pub use analyse::{clip_frame, open_clip};
 pub use output::contact_sheet;
 #[cfg(all(feature = "render", feature = "video"))]
 pub use output::render_movie;
+#[cfg(feature = "figures")]
+pub use output::SheetRequest;
 pub use output::{
     encode_jpeg, encode_png, read_rig, rig_report, write_rig, write_rig_lights, RigFormat,
 };
 #[cfg(feature = "render")]
-pub use output::{render_scene, render_scene_from, write_render, PictureFormat};
+pub use output::{
+    render_request, render_scene, render_scene_from, write_render, PictureFormat, RenderRequest,
+    Rendered, RigSource,
+};
 pub use place::{
     evaluate_fis, light_scene, load_fis, read_fis, recolour_rig, rig_moment, write_fis, FisFormat,
     FisRole, LightOptions, Lit,

@@ -2,9 +2,13 @@
 //! contact sheet.
 
 #[cfg(feature = "render")]
+use super::place::{light_scene, LightOptions};
+#[cfg(feature = "render")]
 use super::scene::prepare_render_scene;
 use super::scene::{scaled_lights, LoadedScene};
 use crate::error::{Error, Result};
+#[cfg(feature = "render")]
+use crate::protocol::{Lighting, Warning};
 #[cfg(feature = "render")]
 use crate::render;
 use crate::rig::{self, RigDocument};
@@ -182,6 +186,160 @@ pub fn render_scene_from(
     rendered.map_err(|e| match e {
         e @ render::RenderError::UnknownCamera { .. } => Error::invalid_option("camera", e),
         e => failed(e),
+    })
+}
+
+/// Where a render's lights come from ([`RenderRequest::rig`]).
+#[cfg(feature = "render")]
+#[derive(Debug, Clone, Copy)]
+pub enum RigSource<'a> {
+    /// A rig document: `elum rig`'s XML, the studio's moment (the best alternative, or a
+    /// track's first key).
+    Document(&'a RigDocument),
+    /// A rig placed now from `lighting` by [`crate::light_scene`] with `options` (SPICE, the
+    /// fit, the tweaks); `source` names where the lighting came from.
+    Placed {
+        /// The light document to place from.
+        lighting: &'a Lighting,
+        /// Where it came from (written into the rig document).
+        source: &'a str,
+        /// The placement's options.
+        options: &'a LightOptions,
+    },
+    /// The scene's own lights, no rig.
+    SceneLights,
+}
+
+/// What the contact sheet of a render shows besides the render and the rig
+/// ([`RenderRequest::sheet`]).
+#[cfg(feature = "figures")]
+#[derive(Debug, Clone, Copy)]
+pub struct SheetRequest<'a> {
+    /// The reference still as the analyser decoded it, when the lighting came from one.
+    pub reference: Option<&'a image::RgbImage>,
+    /// Its stencil preview.
+    pub stencil: Option<&'a image::RgbImage>,
+    /// The analysis the sheet annotates (a placed rig's lighting gives its own when `None`).
+    pub analysis: Option<&'a crate::protocol::Analysis>,
+    /// A line under the title, e.g. why there is no reference image.
+    pub note: Option<&'a str>,
+    /// The title line (the reference's name and the scene's).
+    pub title: &'a str,
+}
+
+/// One render of the user's scene, as `elum render` (a picture), the studio's snapshot and
+/// `elum study make --render` ask for it: where the lights come from, the render's
+/// options, the camera, the picture's format and exposure, and the contact sheet.
+#[cfg(feature = "render")]
+#[derive(Debug, Clone)]
+pub struct RenderRequest<'a> {
+    /// The rig, or the scene's own lights.
+    pub rig: RigSource<'a>,
+    /// Size, samples, shadows, bounces, the camera's name.
+    pub render: render::RenderOptions,
+    /// A camera in the scene's frame (metres, glTF's right-handed Y up) in place of the one
+    /// `render` names or the scene's own ([`render_scene_from`]).
+    pub camera: Option<&'a render::Camera>,
+    /// PNG (exposed and tone-mapped) or EXR (linear).
+    pub format: PictureFormat,
+    /// The PNG's and the sheet's exposure in EV (0 = Blender's exposure 0 for the same glTF).
+    pub exposure_ev: f32,
+    /// Draw the contact sheet too (feature `figures`).
+    #[cfg(feature = "figures")]
+    pub sheet: Option<SheetRequest<'a>>,
+}
+
+#[cfg(feature = "render")]
+impl<'a> RenderRequest<'a> {
+    /// A PNG at exposure 0 of `rig` with `render`'s options, the scene's own camera, no sheet.
+    pub fn png(rig: RigSource<'a>, render: render::RenderOptions) -> Self {
+        RenderRequest {
+            rig,
+            render,
+            camera: None,
+            format: PictureFormat::Png,
+            exposure_ev: 0.0,
+            #[cfg(feature = "figures")]
+            sheet: None,
+        }
+    }
+}
+
+/// What [`render_request`] made.
+#[cfg(feature = "render")]
+#[derive(Debug, Clone)]
+pub struct Rendered {
+    /// The picture file's bytes, in the request's format.
+    pub picture: Vec<u8>,
+    /// The rig that lit it: the one given, or the one placed (`None`: the scene's lights).
+    pub rig: Option<RigDocument>,
+    /// The placement's remarks (for a placed rig), then the renderer's about the scene
+    /// (unsupported glTF features, ...).
+    pub warnings: Vec<Warning>,
+    /// The contact sheet as PNG, when asked for.
+    pub sheet: Option<Vec<u8>>,
+}
+
+/// Render `scene` as `request` asks: place the rig when it is to be placed, render, write
+/// the picture and, when asked, draw the contact sheet. Option values are checked before
+/// any work.
+#[cfg(feature = "render")]
+pub fn render_request(scene: &LoadedScene, request: &RenderRequest<'_>) -> Result<Rendered> {
+    request
+        .render
+        .check()
+        .map_err(|e| Error::invalid_option("size", e))?;
+    let (rig, mut warnings) = match request.rig {
+        RigSource::Document(doc) => (Some(doc.clone()), Vec::new()),
+        RigSource::Placed {
+            lighting,
+            source,
+            options,
+        } => {
+            let lit = light_scene(scene, lighting, source, options)?;
+            (Some(lit.document), lit.warnings)
+        }
+        RigSource::SceneLights => (None, Vec::new()),
+    };
+    let frame = render_scene_from(scene, rig.as_ref(), request.camera, &request.render)?;
+    let picture = write_render(&frame, request.format, request.exposure_ev)?;
+    #[cfg(feature = "figures")]
+    let sheet = match &request.sheet {
+        Some(s) => {
+            let render = frame.to_rgb8(&render::ToneMapping {
+                exposure_ev: request.exposure_ev,
+                ..render::ToneMapping::default()
+            });
+            let placed_analysis = match request.rig {
+                RigSource::Placed { lighting, .. } => lighting.analyses.first(),
+                _ => None,
+            };
+            let input = crate::sheet::SheetInput {
+                reference: s.reference,
+                render: &render,
+                stencil: s.stencil,
+                analysis: s.analysis.or(placed_analysis),
+                rig: rig.as_ref().and_then(|d| d.best()),
+                note: s.note,
+                title: s.title,
+            };
+            Some(contact_sheet(&input)?)
+        }
+        None => None,
+    };
+    #[cfg(not(feature = "figures"))]
+    let sheet = None;
+    warnings.extend(
+        frame
+            .warnings()
+            .iter()
+            .map(|m| Warning::new(&scene.name, m.as_str())),
+    );
+    Ok(Rendered {
+        picture,
+        rig,
+        warnings,
+        sheet,
     })
 }
 

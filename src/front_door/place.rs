@@ -7,6 +7,7 @@ use super::scene::LoadedScene;
 use crate::error::{Error, Result};
 use crate::fuzzy::{self, System};
 use crate::protocol::Lighting;
+use crate::protocol::Warning;
 use crate::rig::{self, RigContent, RigDocument};
 use crate::spice::{self, Systems};
 use crate::tweak::Tweaks;
@@ -312,8 +313,9 @@ pub struct Lit {
     /// The rig (ranked alternatives, or a track), with the scene and the light source it was
     /// made from.
     pub document: RigDocument,
-    /// Remarks (coarsened grid, clamped FIS inputs, ...), each a sentence.
-    pub warnings: Vec<String>,
+    /// Remarks (coarsened grid, clamped FIS inputs, the fit's, ...), about the scene or the
+    /// light document.
+    pub warnings: Vec<Warning>,
 }
 
 /// Light `scene` from `lighting` (SPICE): a timed track gives an animated rig, one key per
@@ -369,7 +371,8 @@ pub fn light_scene(
         Some(f) => fit_preview(scene, &f, &mut fit_warnings)?.map(|p| (p, f)),
         None => None,
     };
-    let (content, mut warnings) = if timed {
+    let mut untimed = None;
+    let (content, mut remarks) = if timed {
         #[cfg_attr(not(feature = "render"), allow(unused_mut))]
         let mut placed = spice::plan_track(&scene.scene, lighting, systems, options.placement)
             .map_err(at(source))?;
@@ -404,18 +407,23 @@ pub fn light_scene(
             placed.warnings.extend(fitted.warnings);
         }
         if lighting.analyses.len() > 1 {
-            placed.warnings.insert(
-                0,
+            untimed = Some(Warning::new(
+                source,
                 format!(
-                    "{source}: {} untimed analyses; rigging the first ({})",
+                    "{} untimed analyses; rigging the first ({})",
                     lighting.analyses.len(),
                     first.source
                 ),
-            );
+            ));
         }
         (RigContent::Alternatives(placed.rigs), placed.warnings)
     };
-    warnings.append(&mut fit_warnings);
+    remarks.append(&mut fit_warnings);
+    // The placement's and the fit's remarks concern the scene.
+    let warnings = untimed
+        .into_iter()
+        .chain(remarks.into_iter().map(|m| Warning::new(&scene.name, m)))
+        .collect();
     let mut document = RigDocument {
         scene: scene.name.clone(),
         source: source.to_string(),

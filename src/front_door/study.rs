@@ -4,8 +4,8 @@
 use super::analyse::{analyse, AnalyseOptions, Reference};
 #[cfg(feature = "figures")]
 use super::output::encode_png;
-use super::output::{render_scene, write_render, PictureFormat};
-use super::place::{light_scene, LightOptions};
+use super::output::{render_request, RenderRequest, RigSource};
+use super::place::LightOptions;
 use super::scene::load_scene;
 use crate::error::{Error, Result};
 use crate::render;
@@ -56,7 +56,7 @@ pub fn compare_ratings(
 }
 
 /// How `elum study make --render` makes a set's result: the input analysed, the scene lit
-/// from it ([`light_scene`]) and rendered ([`render_scene`]) as PNG at exposure 0.
+/// from it ([`crate::light_scene`]) and rendered ([`render_request`]) as PNG at exposure 0.
 #[derive(Debug, Clone, Default)]
 pub struct StudyRender {
     /// The scene (`None`: the bundled room with a bust).
@@ -146,16 +146,16 @@ pub fn make_study(
                 ));
                 let reference = Reference::File(input.clone());
                 let lighting = analyse(&reference, &AnalyseOptions::default())?.lighting;
-                let lit = light_scene(
-                    scene,
-                    &lighting,
-                    &reference.name(),
-                    &LightOptions::default(),
-                )?;
-                let frame = render_scene(scene, Some(&lit.document), &how.options)?;
+                let rig = RigSource::Placed {
+                    lighting: &lighting,
+                    source: &reference.name(),
+                    options: &LightOptions::default(),
+                };
+                let picture =
+                    render_request(scene, &RenderRequest::png(rig, how.options.clone()))?.picture;
                 rendered.push(name);
                 ImageFile {
-                    bytes: write_render(&frame, PictureFormat::Png, 0.0)?,
+                    bytes: picture,
                     ext: "png",
                     source: format!(
                         "rendered by elum from {} on {}",

@@ -325,17 +325,9 @@ pub struct Cut {
     pub frame: u64,
 }
 
-/// `<Warning source time>message</Warning>`.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct Warning {
-    /// The input the problem was met in, as the user named it.
-    pub source: String,
-    /// Presentation time in seconds where the problem was met (video only).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub time: Option<f64>,
-    /// What went wrong, one human-readable line.
-    pub message: String,
-}
+/// `<Warning source time>message</Warning>`: the one warning type of the crate
+/// ([`crate::common::warning`]).
+pub use crate::common::warning::Warning;
 
 /// Errors reading a light document. The Display is the cause only (a caller puts the file
 /// name before it).

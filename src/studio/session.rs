@@ -288,8 +288,8 @@ pub struct Planned {
     /// The rig document as the front door planned it (every alternative or the whole
     /// track).
     pub document: RigDocument,
-    /// What the placement warned about, one line each.
-    pub warnings: Vec<String>,
+    /// What the placement warned about.
+    pub warnings: Vec<crate::protocol::Warning>,
 }
 
 /// The last few planned rigs, newest last.
@@ -507,7 +507,7 @@ impl Studio {
             "keyTargetLux": crate::common::units::KEY_TARGET_LUX,
             "lights": lights,
             "gltf": gltf,
-            "warnings": planned.warnings,
+            "warnings": planned.warnings.iter().map(|w| w.message.as_str()).collect::<Vec<_>>(),
             "ms": started.elapsed().as_secs_f64() * 1000.0,
         }))
     }
@@ -580,8 +580,11 @@ impl Studio {
             },
             ..crate::render::RenderOptions::default()
         };
-        let frame = crate::render_scene_from(&self.scene, Some(rig), camera, &options)?;
-        Ok(crate::write_render(&frame, crate::PictureFormat::Png, 0.0)?)
+        let request = crate::RenderRequest {
+            camera,
+            ..crate::RenderRequest::png(crate::RigSource::Document(rig), options)
+        };
+        Ok(crate::render_request(&self.scene, &request)?.picture)
     }
 
     /// `GET /api/scene.glb`: the scene alone (its own lights, no rig), for GLTFLoader.
