@@ -326,7 +326,7 @@ pub struct Cut {
 }
 
 /// `<Warning source time>message</Warning>`: the one warning type of the crate
-/// ([`crate::common::warning`]).
+/// (`src/common/warning.rs`).
 pub use crate::common::warning::Warning;
 
 /// Errors reading a light document. The Display is the cause only (a caller puts the file
