@@ -1,4 +1,5 @@
-//! `elum render`: render a scene lit by a rig (issue 12's renderer, docs/render.md).
+//! `elum render`: render a scene lit by a rig with the CPU renderer (docs/render.md): a picture
+//! through the front door's `render_request`, or a movie of a track.
 
 use super::progress::Progress;
 use super::{output, rig::lighting_of, warn, warning, Stop};
