@@ -208,6 +208,17 @@ impl From<crate::common::files::FileError> for Error {
     }
 }
 
+#[cfg(feature = "study")]
+impl From<crate::study::make::MakeError> for Error {
+    fn from(e: crate::study::make::MakeError) -> Self {
+        use crate::study::make::MakeError;
+        match e {
+            MakeError::Study { file, source } => Error::Study { file, source },
+            MakeError::File(e) => e.into(),
+        }
+    }
+}
+
 /// The front door's result type.
 pub type Result<T, E = Error> = std::result::Result<T, E>;
 

@@ -191,7 +191,7 @@ pub fn make_study(
         seed,
         title: request.title.clone(),
     };
-    make::write(dir, &plan, request.replace, rendered)
+    Ok(make::write(dir, &plan, request.replace, rendered)?)
 }
 
 /// The answers of the study in `dir` as CSV (`docs/study.md`, "Exporting"): the long format

@@ -12,7 +12,31 @@
 use super::design::{self, Construction, ImageSet, Study};
 use super::store::{self, Store};
 use super::StudyError;
-use crate::error::{Error, Result};
+use crate::common::files::FileError;
+
+/// What making or reading a study's directory failed with, naming the file.
+#[derive(Debug, thiserror::Error)]
+pub enum MakeError {
+    /// The directory or its `study.json` is not what a study needs.
+    #[error("{file}: {source}")]
+    Study {
+        /// The file or directory concerned.
+        file: String,
+        /// Why.
+        #[source]
+        source: StudyError,
+    },
+    /// A file could not be read or written.
+    #[error(transparent)]
+    File(#[from] FileError),
+}
+
+type Result<T> = std::result::Result<T, MakeError>;
+
+/// An I/O failure on `file`.
+fn io_error(file: impl Into<String>, e: &std::io::Error) -> MakeError {
+    MakeError::File(FileError::io(file, e))
+}
 use serde::Serialize;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -100,7 +124,7 @@ pub fn browser_format(bytes: &[u8]) -> std::result::Result<&'static str, StudyEr
 /// `replace`), or anything else.
 pub fn check_target(dir: &Path, replace: bool) -> Result<()> {
     let name = dir.display().to_string();
-    let failed = |source| Error::Study {
+    let failed = |source| MakeError::Study {
         file: name.clone(),
         source,
     };
@@ -108,17 +132,17 @@ pub fn check_target(dir: &Path, replace: bool) -> Result<()> {
         return Ok(());
     }
     if !dir.is_dir() {
-        return Err(Error::Io {
+        return Err(MakeError::File(FileError {
             file: name.clone(),
             cause: "is not a directory".into(),
-        });
+        }));
     }
-    let mut entries = std::fs::read_dir(dir).map_err(|e| Error::io(&name, &e))?;
+    let mut entries = std::fs::read_dir(dir).map_err(|e| io_error(&name, &e))?;
     if entries.next().is_none() {
         return Ok(());
     }
     let db = dir.join(store::FILE_NAME);
-    let participants = Store::participants_in(&db).map_err(|source| Error::Study {
+    let participants = Store::participants_in(&db).map_err(|source| MakeError::Study {
         file: db.display().to_string(),
         source,
     })?;
@@ -179,7 +203,7 @@ pub fn write(dir: &Path, plan: &Plan, replace: bool, rendered: Vec<String>) -> R
         .iter()
         .map(|q| q.iter().map(|&i| images[i].clone()).collect())
         .collect();
-    study.check().map_err(|source| Error::Study {
+    study.check().map_err(|source| MakeError::Study {
         file: dir.join("study.json").display().to_string(),
         source,
     })?;
@@ -188,7 +212,7 @@ pub fn write(dir: &Path, plan: &Plan, replace: bool, rendered: Vec<String>) -> R
         Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
         _ => PathBuf::from("."),
     };
-    std::fs::create_dir_all(&parent).map_err(|e| Error::io(parent.display().to_string(), &e))?;
+    std::fs::create_dir_all(&parent).map_err(|e| io_error(parent.display().to_string(), &e))?;
     let base = dir
         .file_name()
         .map(|n| n.to_string_lossy().into_owned())
@@ -197,7 +221,7 @@ pub fn write(dir: &Path, plan: &Plan, replace: bool, rendered: Vec<String>) -> R
     let _ = std::fs::remove_dir_all(&tmp);
     let io = |p: &Path| {
         let p = p.display().to_string();
-        move |e: std::io::Error| Error::io(p, &e)
+        move |e: std::io::Error| io_error(p, &e)
     };
     let built = (|| -> Result<()> {
         let images_dir = tmp.join("images");
@@ -215,7 +239,7 @@ pub fn write(dir: &Path, plan: &Plan, replace: bool, rendered: Vec<String>) -> R
             std::fs::rename(dir, &old).map_err(io(dir))?;
             if let Err(e) = std::fs::rename(&tmp, dir) {
                 let _ = std::fs::rename(&old, dir);
-                return Err(Error::io(dir.display().to_string(), &e));
+                return Err(io_error(dir.display().to_string(), &e));
             }
             let _ = std::fs::remove_dir_all(&old);
         } else {
@@ -247,9 +271,9 @@ pub fn read_study(dir: &Path) -> Result<Study> {
     let path = dir.join("study.json");
     let file = path.display().to_string();
     let bytes = crate::common::files::read(&path)?;
-    let text = std::str::from_utf8(&bytes).map_err(|_| Error::Io {
+    let text = std::str::from_utf8(&bytes).map_err(|_| FileError {
         file: file.clone(),
         cause: "is not UTF-8 text".into(),
     })?;
-    Study::from_json(text).map_err(|source| Error::Study { file, source })
+    Study::from_json(text).map_err(|source| MakeError::Study { file, source })
 }

@@ -37,6 +37,7 @@ pub mod pages;
 
 use crate::study::design::Study;
 use crate::study::export::{self, Format};
+use crate::study::make::MakeError;
 use crate::study::store::{Participant, Saved, Store};
 use crate::study::StudyError;
 use axum::body::Bytes;
@@ -172,10 +173,10 @@ pub fn assign(
 /// serving. Participants in progress count as just seen.
 pub fn open(dir: &Path, config: &Config) -> Result<Arc<Served>, StartError> {
     let study = crate::study::make::read_study(dir).map_err(|e| match e {
-        crate::Error::Study { file, source } => StartError::Study { file, source },
-        other => StartError::Io {
-            file: other.file().unwrap_or("study.json").to_string(),
-            source: std::io::Error::other(other.to_string()),
+        MakeError::Study { file, source } => StartError::Study { file, source },
+        MakeError::File(f) => StartError::Io {
+            file: f.file,
+            source: std::io::Error::other(f.cause),
         },
     })?;
     let mut pictures = HashMap::new();
