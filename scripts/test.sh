@@ -8,14 +8,15 @@
 # binaries, which `--all-targets` would build a second time as tests) and runs the tests.
 # A check whose external tool is missing fails rather than skips (scripts/setup.sh
 # installs them all). The `bench` feature builds the stage internals three benches time;
-# last, the library is built with no optional part at all (stills, light XML, SPICE, rig
-# XML and glTF), as a library user with `default-features = false` builds it; and the API
+# last, the library's unit tests run with no optional part at all (stills, light XML,
+# SPICE, rig XML and glTF), as a library user with `default-features = false` builds it;
+# and the API
 # documentation, where every public item is documented (`missing_docs`).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 ./scripts/setup.sh
 cargo test --features bench --tests --benches --no-run --quiet
 cargo test --features bench --no-fail-fast
-cargo build --lib --no-default-features --quiet
+cargo test --lib --no-default-features --quiet
 # The API documentation builds without a broken or private link.
 RUSTDOCFLAGS="-D warnings" cargo doc --no-deps --lib --quiet

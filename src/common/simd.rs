@@ -73,7 +73,6 @@ mod tests {
     //! without AVX2 both runs take the baseline copy and the comparison is trivially true.)
 
     use crate::analysis::{blur, colour, direction, luminance, resample};
-    use crate::video::yuv;
 
     fn noise(n: usize, seed: u64) -> Vec<f32> {
         let mut s = seed | 1;
@@ -110,21 +109,6 @@ mod tests {
             .iter()
             .map(|&c| crate::common::colour::srgb8_to_linear(c))
             .collect();
-        // A 4:2:0 frame of noise (odd sizes: chroma rounds up), reduced by 4.2 and 3.9.
-        let (fw, fh) = (941usize, 487usize);
-        let (cw, ch) = (fw.div_ceil(2), fh.div_ceil(2));
-        let bytes = |n: usize, seed: u64| -> Vec<u8> {
-            noise(n, seed).iter().map(|&v| (v * 255.0) as u8).collect()
-        };
-        let (luma, cb, cr) = (bytes(fw * fh, 23), bytes(cw * ch, 29), bytes(cw * ch, 31));
-        let frame = yuv::YuvImage {
-            luma: yuv::Plane::packed(&luma, fw, fh, 1),
-            chroma: yuv::Chroma::Planar {
-                cb: yuv::Plane::packed(&cb, cw, ch, 1),
-                cr: yuv::Plane::packed(&cr, cw, ch, 1),
-            },
-        };
-        let matrix = yuv::YuvToRgb::new(yuv::Matrix::Bt709, false);
         let run = || {
             (
                 blur::blur_rgb(&rgb, Some(&opaque), w, h, 1.7),
@@ -134,7 +118,6 @@ mod tests {
                 resample::to_working(&decoded, Some(100)).rgb,
                 luminance::y_and_levels(&rgb),
                 colour::analyse_with_codes(&coded, Some(&codes), None),
-                yuv::Reducer::new((fw, fh), (cw, ch), (224, 125)).to_rgb(&frame, &matrix),
                 (
                     luminance::y_plane_srgb8(&codes),
                     colour::analyse_codes(&codes, Some(&opaque)),
@@ -151,8 +134,31 @@ mod tests {
         assert_eq!(wide.4, baseline.4);
         assert_eq!(wide.5, baseline.5);
         assert_eq!(wide.6, baseline.6);
-        assert!(wide.7.is_some());
         assert_eq!(wide.7, baseline.7);
-        assert_eq!(wide.8, baseline.8);
+    }
+
+    #[cfg(feature = "video")]
+    #[test]
+    fn wide_and_baseline_yuv_reducers_agree_bit_for_bit() {
+        use crate::video::yuv;
+        // A 4:2:0 frame of noise (odd sizes: chroma rounds up), reduced by 4.2 and 3.9.
+        let (fw, fh) = (941usize, 487usize);
+        let (cw, ch) = (fw.div_ceil(2), fh.div_ceil(2));
+        let bytes = |n: usize, seed: u64| -> Vec<u8> {
+            noise(n, seed).iter().map(|&v| (v * 255.0) as u8).collect()
+        };
+        let (luma, cb, cr) = (bytes(fw * fh, 23), bytes(cw * ch, 29), bytes(cw * ch, 31));
+        let frame = yuv::YuvImage {
+            luma: yuv::Plane::packed(&luma, fw, fh, 1),
+            chroma: yuv::Chroma::Planar {
+                cb: yuv::Plane::packed(&cb, cw, ch, 1),
+                cr: yuv::Plane::packed(&cr, cw, ch, 1),
+            },
+        };
+        let matrix = yuv::YuvToRgb::new(yuv::Matrix::Bt709, false);
+        let run = || yuv::Reducer::new((fw, fh), (cw, ch), (224, 125)).to_rgb(&frame, &matrix);
+        let wide = run();
+        assert!(wide.is_some());
+        assert_eq!(wide, super::with_baseline(run));
     }
 }

@@ -502,10 +502,17 @@ mod tests {
     #[test]
     fn a_bad_option_is_a_usage_error_before_any_work() {
         let mut options = AnalyseOptions::default();
-        options.video.step_ms = Some(-1.0);
+        #[cfg(feature = "video")]
+        {
+            options.video.step_ms = Some(-1.0);
+            let e = analyse(&Reference::File("does-not-exist.png".into()), &options).unwrap_err();
+            assert!(e.is_usage(), "{e}");
+            assert!(e.to_string().starts_with("step-ms"), "{e}");
+        }
+        options.limits.max_pixels = 0;
         let e = analyse(&Reference::File("does-not-exist.png".into()), &options).unwrap_err();
         assert!(e.is_usage(), "{e}");
-        assert!(e.to_string().starts_with("step-ms"), "{e}");
+        assert_eq!(e.option(), Some("max-pixels"), "{e}");
         let scene = load_scene(None).unwrap();
         let lighting = Lighting::new(Vec::new());
         let mut lo = LightOptions::default();
