@@ -128,10 +128,7 @@ pub struct RenderArgs {
 
 /// Whether the output names a movie (by its extension).
 fn is_movie(path: &Path) -> bool {
-    path.extension()
-        .and_then(|e| e.to_str())
-        .map(str::to_ascii_lowercase)
-        .is_some_and(|e| matches!(e.as_str(), "mp4" | "mkv" | "mov"))
+    elumination::files::extension(path).is_some_and(|e| matches!(e.as_str(), "mp4" | "mkv" | "mov"))
 }
 
 pub(super) fn parse_size(text: &str) -> Result<(u32, u32), String> {

@@ -29,6 +29,14 @@ impl FileError {
 
 type Result<T> = std::result::Result<T, FileError>;
 
+/// `path`'s extension in lower case (`None` without one, or when it is not UTF-8): what the
+/// output formats are chosen by.
+pub fn extension(path: &Path) -> Option<String> {
+    path.extension()
+        .and_then(|e| e.to_str())
+        .map(str::to_ascii_lowercase)
+}
+
 /// `path` made absolute without requiring it to exist: its canonical form when it exists,
 /// otherwise its canonical parent joined with its name.
 fn resolved(path: &Path) -> Option<PathBuf> {

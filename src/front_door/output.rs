@@ -30,11 +30,7 @@ pub enum RigFormat {
 impl RigFormat {
     /// The format a file name asks for: `.xml`, `.gltf` or `.glb` (any case).
     pub fn from_path(path: &Path) -> Result<RigFormat> {
-        let ext = path
-            .extension()
-            .and_then(|e| e.to_str())
-            .map(str::to_ascii_lowercase);
-        match ext.as_deref() {
+        match crate::common::files::extension(path).as_deref() {
             Some("xml") => Ok(RigFormat::Xml),
             Some("gltf") => Ok(RigFormat::Gltf),
             Some("glb") => Ok(RigFormat::Glb),
@@ -120,11 +116,7 @@ pub enum PictureFormat {
 impl PictureFormat {
     /// The format a path's extension names (`.png`, `.exr`, case-insensitive).
     pub fn from_path(path: &Path) -> Result<PictureFormat> {
-        let ext = path
-            .extension()
-            .and_then(|e| e.to_str())
-            .map(str::to_ascii_lowercase);
-        match ext.as_deref() {
+        match crate::common::files::extension(path).as_deref() {
             Some("png") => Ok(PictureFormat::Png),
             Some("exr") => Ok(PictureFormat::Exr),
             _ => Err(Error::invalid_option(

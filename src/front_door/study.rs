@@ -225,12 +225,7 @@ pub enum FigureFormat {
 impl FigureFormat {
     /// `.svg` or `.png` (any case).
     pub fn from_path(path: &Path) -> Result<FigureFormat> {
-        match path
-            .extension()
-            .and_then(|e| e.to_str())
-            .map(str::to_ascii_lowercase)
-            .as_deref()
-        {
+        match crate::common::files::extension(path).as_deref() {
             Some("svg") => Ok(FigureFormat::Svg),
             Some("png") => Ok(FigureFormat::Png),
             _ => Err(Error::Io {

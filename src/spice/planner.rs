@@ -273,12 +273,7 @@ impl Planner {
             lights.push((ideal, target, choices));
         }
         if lights.is_empty() {
-            let target = self
-                .targets
-                .first()
-                .map(|t| t.name.clone())
-                .unwrap_or_default();
-            return Err(SpiceError::NoValidPosition { target, range });
+            return Err(self.no_valid_position(range));
         }
         let option_lists: Vec<Vec<f64>> = lights
             .iter()
@@ -403,12 +398,7 @@ impl Planner {
             lights.push(make_light(&ideal, target, placed.position, range));
         }
         if lights.is_empty() {
-            let target = self
-                .targets
-                .first()
-                .map(|t| t.name.clone())
-                .unwrap_or_default();
-            return Err(SpiceError::NoValidPosition { target, range });
+            return Err(self.no_valid_position(range));
         }
         Ok((
             Rig {
@@ -474,6 +464,17 @@ struct Variant {
 }
 
 impl Planner {
+    /// No light of a rig found a position within `range` metres of its target (named by the
+    /// first target, the main character).
+    fn no_valid_position(&self, range: f64) -> SpiceError {
+        let target = self
+            .targets
+            .first()
+            .map(|t| t.name.clone())
+            .unwrap_or_default();
+        SpiceError::NoValidPosition { target, range }
+    }
+
     /// The wanted lights of a variant of the analysis.
     fn variant_lights(&self, analysis: &Analysis, v: Variant) -> Vec<(shaping::IdealLight, usize)> {
         let mut lights = self.wanted(analysis);
