@@ -32,7 +32,7 @@ use std::time::Instant;
 
 use crate::analysis::{self, SubjectSpec};
 use crate::protocol::{Analysis, Setup, SubjectLight};
-use crate::render::{self, Camera, Light, RenderOptions, RenderScene, ToneMapping};
+use crate::render::{self, Light, RenderOptions, RenderScene, ToneMapping};
 use crate::rig::{Rig, RigFit, Role};
 
 pub mod track;
@@ -250,7 +250,10 @@ fn normalise(c: [f64; 3]) -> [f64; 3] {
 #[derive(Debug, Clone)]
 pub struct Preview {
     scene: RenderScene,
-    camera: Camera,
+    /// What the scene camera's pixel centres see (the preview's one sample each).
+    surfaces: render::Surfaces,
+    /// Single-light frames rendered already ([`Preview::basis`]), shared by its clones.
+    frames: std::sync::Arc<FrameCache>,
     options: RenderOptions,
     /// The character's pixels (the subject the render is read on).
     subject: SubjectSpec,
@@ -281,13 +284,14 @@ impl Preview {
             ..RenderOptions::default()
         };
         let camera = render::choose_camera(scene, &render_options)?;
-        let hits = render::hit_points(scene, &camera, options.width, options.height)?;
+        // The camera rays are traced once: every preview lights the same surfaces.
+        let surfaces = render::Surfaces::new(scene, &camera, &render_options)?;
         let (lo, hi) = character;
         let pad: Vec<f32> = (0..3)
             .map(|i| 0.02 * (hi[i] - lo[i]).abs() + 1e-3)
             .collect();
-        let mask: Vec<bool> = hits
-            .iter()
+        let mask: Vec<bool> = surfaces
+            .positions()
             .map(|h| {
                 h.is_some_and(|p| (0..3).all(|i| p[i] >= lo[i] - pad[i] && p[i] <= hi[i] + pad[i]))
             })
@@ -304,14 +308,15 @@ impl Preview {
             let mut s = unlit.clone();
             s.lights = own;
             Some(
-                render::render_with_camera(&s, &camera, &render_options)?
+                render::render_lit_on(&s, &surfaces, &s.lights, &render_options)?
                     .pixels()
                     .to_vec(),
             )
         };
         Ok(Some(Preview {
             scene: unlit,
-            camera,
+            surfaces,
+            frames: Default::default(),
             options: render_options,
             subject: SubjectSpec::Mask {
                 width: options.width,
@@ -339,21 +344,44 @@ impl Preview {
         self.scene_frame.is_some()
     }
 
-    /// Each light of `rig` rendered alone, in white (linear cd/m²).
+    /// Each light of `rig` rendered alone, in white (linear cd/m²). A light placed exactly
+    /// where an earlier try put it (the search moves the key; a fill or back light often
+    /// stays) is rendered once: its frame comes from the preview's cache.
     fn basis(&self, rig: &Rig) -> Result<Vec<Basis>, FitError> {
         let lights = render::lights_for(&[], rig);
         let mut out = Vec::with_capacity(lights.len());
         for (light, rl) in lights.into_iter().zip(&rig.lights) {
-            let white = [Light {
+            let white = Light {
+                name: String::new(),
                 colour: [1.0; 3],
                 ..light
-            }];
-            let frame = render::render_lit(&self.scene, &white, &self.camera, &self.options)?;
+            };
+            let key = format!("{:?}", white);
+            let cached = self.frames.lock().ok().and_then(|c| c.get(&key).cloned());
+            let pixels = match cached {
+                Some(p) => p,
+                None => {
+                    let frame = render::render_lit_on(
+                        &self.scene,
+                        &self.surfaces,
+                        std::slice::from_ref(&white),
+                        &self.options,
+                    )?;
+                    let p = std::sync::Arc::new(frame.pixels().to_vec());
+                    if let Ok(mut c) = self.frames.lock() {
+                        if c.len() >= FRAME_CACHE {
+                            c.clear();
+                        }
+                        c.insert(key, p.clone());
+                    }
+                    p
+                }
+            };
             out.push(Basis {
                 role: rl.role,
                 colour: rl.colour,
                 illuminance: rl.illuminance,
-                pixels: frame.pixels().to_vec(),
+                pixels,
             });
         }
         Ok(out)
@@ -367,8 +395,16 @@ struct Basis {
     colour: [f64; 3],
     /// The illuminance SPICE placed it for at the character (lux).
     illuminance: f64,
-    pixels: Vec<[f32; 3]>,
+    pixels: std::sync::Arc<Vec<[f32; 3]>>,
 }
+
+/// Most single-light frames a preview keeps (about 250 kB each at the default size).
+const FRAME_CACHE: usize = 64;
+
+/// Single-light frames by the light's exact description (its `Debug` text, which prints
+/// every field's value in full).
+type FrameCache =
+    std::sync::Mutex<std::collections::HashMap<String, std::sync::Arc<Vec<[f32; 3]>>>>;
 
 /// The largest factor on the fill: the key keeps its lead, so the fit undoes at most half of
 /// SPICE's placed key/fill ratio `R` in stops (the factor is at most `sqrt(R)`, and the key
@@ -406,7 +442,7 @@ fn compose(
             ]),
         };
         let w = c.map(|v| (v * g) as f32);
-        for (o, p) in rig.iter_mut().zip(&b.pixels) {
+        for (o, p) in rig.iter_mut().zip(b.pixels.iter()) {
             for k in 0..3 {
                 o[k] += w[k] * p[k];
             }
@@ -468,8 +504,59 @@ fn ev_of_mean(mean: f64) -> f64 {
     (mean.max(1e-9) / 0.18).log2()
 }
 
-/// Solve the gain for the goal's frame EV (bisection on log2 of the gain; the picture's
-/// luminance only grows with it). Without a goal the gain stays.
+/// log2 of the gain's range the exposure solve searches.
+const GAIN_RANGE: (f64, f64) = (-16.0, 16.0);
+
+/// The root of `f` (non-decreasing) in `range`, or the end nearer one where `f` has none
+/// there: false position with the Illinois rule (the stale end's value halved), which
+/// keeps the bracket of bisection and converges superlinearly. Stops within 1e-6 of the
+/// root (in x) or where |f| < 1e-6 (EV); a dozen evaluations where bisection took 26.
+fn solve_log2(f: impl Fn(f64) -> f64, range: (f64, f64)) -> f64 {
+    const TOLERANCE: f64 = 1e-6;
+    let (mut lo, mut hi) = range;
+    let (mut f_lo, mut f_hi) = (f(lo), f(hi));
+    if f_hi < 0.0 {
+        return hi;
+    }
+    if f_lo > 0.0 {
+        return lo;
+    }
+    // Which end moved last: -1 low, 1 high, 0 none yet.
+    let mut side = 0;
+    for _ in 0..60 {
+        if hi - lo <= TOLERANCE {
+            break;
+        }
+        let x = if f_hi > f_lo {
+            (lo - f_lo * (hi - lo) / (f_hi - f_lo)).clamp(lo, hi)
+        } else {
+            0.5 * (lo + hi)
+        };
+        let fx = f(x);
+        if fx.abs() < TOLERANCE {
+            return x;
+        }
+        if fx < 0.0 {
+            lo = x;
+            f_lo = fx;
+            if side == -1 {
+                f_hi *= 0.5;
+            }
+            side = -1;
+        } else {
+            hi = x;
+            f_hi = fx;
+            if side == 1 {
+                f_lo *= 0.5;
+            }
+            side = 1;
+        }
+    }
+    0.5 * (lo + hi)
+}
+
+/// Solve the gain for the goal's frame EV (on log2 of the gain, [`solve_log2`]; the
+/// picture's luminance only grows with it). Without a goal the gain stays.
 fn solve_gain(
     preview: &Preview,
     basis: &[Basis],
@@ -499,22 +586,7 @@ fn solve_gain(
             .sum();
         ev_of_mean(sum / rig.len().max(1) as f64)
     };
-    let (mut lo, mut hi) = (-16.0f64, 16.0f64);
-    levels.gain = if ev_at(hi.exp2()) < goal {
-        hi.exp2()
-    } else if ev_at(lo.exp2()) > goal {
-        lo.exp2()
-    } else {
-        for _ in 0..24 {
-            let mid = 0.5 * (lo + hi);
-            if ev_at(mid.exp2()) < goal {
-                lo = mid;
-            } else {
-                hi = mid;
-            }
-        }
-        (0.5 * (lo + hi)).exp2()
-    };
+    levels.gain = solve_log2(|x| ev_at(x.exp2()) - goal, GAIN_RANGE).exp2();
     keep_the_lead(preview, basis, levels, fixed, mode);
 }
 
@@ -856,6 +928,18 @@ fn residuals(goal: &Goal, reading: &Reading) -> Residuals {
 /// A placement function: the ranked rigs for an analysis.
 pub type Place<'a> = dyn Fn(&Analysis) -> Result<Vec<Rig>, crate::spice::SpiceError> + 'a;
 
+/// The placements a still's fit asks for. Every try of the direction search reads the best
+/// rig alone (`best`, [`crate::spice::Planner::best`]); the designer alternatives
+/// (`ranked`, [`crate::spice::Planner::rigs`]) are placed once, from the control the fit
+/// keeps. Both place with the same planner, so `ranked`'s first rig is `best`'s.
+#[derive(Clone, Copy)]
+pub struct Placer<'a> {
+    /// The best rig alone (a one-element list, or none where nothing can be placed).
+    pub best: &'a Place<'a>,
+    /// The ranked rigs, best first.
+    pub ranked: &'a Place<'a>,
+}
+
 /// The analysis the planner is given for a control direction.
 pub fn controlled(analysis: &Analysis, direction: [f64; 3]) -> Analysis {
     let mut a = analysis.clone();
@@ -931,15 +1015,16 @@ const SEARCH_DIM_GAIN: f64 = 10.0;
 pub fn fit_still(
     preview: &Preview,
     analysis: &Analysis,
-    place: &Place<'_>,
+    placer: Placer<'_>,
     options: &FitOptions,
 ) -> Result<Fitted, FitError> {
     let started = Instant::now();
     let goal = Goal::of(analysis);
-    let place_from = |control: Option<[f64; 3]>| match control {
+    let place_with = |place: &Place<'_>, control: Option<[f64; 3]>| match control {
         Some(c) => place(&controlled(analysis, c)),
         None => place(analysis),
     };
+    let place_from = |control: Option<[f64; 3]>| place_with(placer.best, control);
     let Some(mut best) = spice_start(preview, &goal, &place_from, options)? else {
         return Ok(Fitted {
             rigs: Vec::new(),
@@ -988,8 +1073,9 @@ pub fn fit_still(
         }
     }
     let mut warnings = Vec::new();
-    let mut rigs = Vec::with_capacity(best.rigs.len());
-    for (i, rig) in best.rigs.iter().enumerate() {
+    let ranked = ranked_from(&best, place_with(placer.ranked, best.control)?);
+    let mut rigs = Vec::with_capacity(ranked.len());
+    for (i, rig) in ranked.iter().enumerate() {
         let reading = if i == 0 {
             reading.clone()
         } else {
@@ -1012,6 +1098,21 @@ pub fn fit_still(
     }
     outshine_warning(&reading, options, &mut warnings);
     Ok(Fitted { rigs, warnings })
+}
+
+/// The ranked rigs of the fit's chosen placement: the rig the fit read first (`best`'s),
+/// then `ranked`'s others (the same count in all). `ranked` was placed from the same control;
+/// its first rig is the one read, and should a tie rank another first, the one read still
+/// leads.
+fn ranked_from(best: &Tried, ranked: Vec<Rig>) -> Vec<Rig> {
+    let Some(first) = best.rigs.first() else {
+        return ranked;
+    };
+    let n = ranked.len().max(1);
+    let mut out = Vec::with_capacity(n);
+    out.push(first.clone());
+    out.extend(ranked.into_iter().filter(|r| r != first).take(n - 1));
+    out
 }
 
 /// Where the direction search starts: SPICE's placement from the goal's own direction, its
@@ -1275,5 +1376,45 @@ fn report(
             .has_scene_lights()
             .then(|| scene_factor(levels, options.scene_lights)),
         millis: started.elapsed().as_secs_f64() * 1e3,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The calls `f` takes, and its root.
+    fn counted(f: impl Fn(f64) -> f64, range: (f64, f64)) -> (f64, usize) {
+        let calls = std::cell::Cell::new(0);
+        let x = solve_log2(
+            |x| {
+                calls.set(calls.get() + 1);
+                f(x)
+            },
+            range,
+        );
+        (x, calls.get())
+    }
+
+    #[test]
+    fn the_exposure_solve_finds_the_root_of_curves_like_the_tone_curve_in_few_calls() {
+        // Flat ends and a steep middle, off centre (as the tone curve's EV against log2 of
+        // the gain): false position alone would crawl; the Illinois rule must not.
+        for root in [-11.3, -2.5, 0.0, 3.7, 12.9] {
+            let f = |x: f64| ((x - root) * 0.8).tanh() + 0.05 * (x - root);
+            let (x, calls) = counted(f, GAIN_RANGE);
+            assert!((x - root).abs() < 1e-5, "root {root}: {x}");
+            assert!(calls <= 16, "root {root}: {calls} calls");
+        }
+        // A kink (a curve that clips): still bracketed.
+        let f = |x: f64| (x - 1.25).min(0.3);
+        let (x, _) = counted(f, GAIN_RANGE);
+        assert!((x - 1.25).abs() < 1e-5, "{x}");
+    }
+
+    #[test]
+    fn the_exposure_solve_stops_at_the_end_nearer_a_root_outside_the_range() {
+        assert_eq!(solve_log2(|x| x - 40.0, GAIN_RANGE), GAIN_RANGE.1);
+        assert_eq!(solve_log2(|x| x + 40.0, GAIN_RANGE), GAIN_RANGE.0);
     }
 }

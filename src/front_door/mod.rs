@@ -44,8 +44,8 @@ pub use output::{
     Rendered, RigSource,
 };
 pub use place::{
-    evaluate_fis, light_scene, load_fis, read_fis, recolour_rig, rig_moment, write_fis, FisFormat,
-    FisRole, LightOptions, Lit,
+    evaluate_fis, light_scene, light_scene_with, load_fis, read_fis, recolour_rig, rig_moment,
+    write_fis, FisFormat, FisRole, FitPreviews, LightOptions, Lit,
 };
 pub use scene::{load_scene, without_rig, write_scene_alone, LoadedScene};
 #[cfg(feature = "study")]

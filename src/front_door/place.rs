@@ -338,6 +338,66 @@ pub fn light_scene(
     source: &str,
     options: &LightOptions,
 ) -> Result<Lit> {
+    light_scene_with(scene, lighting, source, options, &FitPreviews::default())
+}
+
+/// The fit's previews of one scene, kept between calls of [`light_scene_with`]: the render
+/// scene, the camera's first surfaces and the single-light frames are made once per preview
+/// size, so a second fit of the same scene (a tweak in the studio) starts from them. One per
+/// scene: it does not notice another scene, or a changed one. Clones share the previews.
+#[derive(Debug, Clone, Default)]
+pub struct FitPreviews {
+    #[cfg(feature = "render")]
+    kept: std::sync::Arc<std::sync::Mutex<Vec<KeptPreview>>>,
+}
+
+/// A preview size (pixels), its preview (`None` where the scene cannot be fitted) and the
+/// remarks that making it gave.
+#[cfg(feature = "render")]
+type KeptPreview = (
+    (u32, u32),
+    Option<std::sync::Arc<crate::fit::Preview>>,
+    Vec<String>,
+);
+
+#[cfg(feature = "render")]
+impl FitPreviews {
+    /// The preview of `scene` at `options`' size, made on the first call; its remarks are
+    /// added to `warnings` on every call.
+    fn get(
+        &self,
+        scene: &LoadedScene,
+        options: &crate::fit::FitOptions,
+        warnings: &mut Vec<String>,
+    ) -> Result<Option<std::sync::Arc<crate::fit::Preview>>> {
+        let size = (options.width, options.height);
+        if let Ok(kept) = self.kept.lock() {
+            if let Some((_, preview, remarks)) = kept.iter().find(|k| k.0 == size) {
+                warnings.extend(remarks.iter().cloned());
+                return Ok(preview.clone());
+            }
+        }
+        let mut remarks = Vec::new();
+        let preview = fit_preview(scene, options, &mut remarks)?.map(std::sync::Arc::new);
+        warnings.extend(remarks.iter().cloned());
+        if let Ok(mut kept) = self.kept.lock() {
+            kept.push((size, preview.clone(), remarks));
+        }
+        Ok(preview)
+    }
+}
+
+/// [`light_scene`] with the fit's previews of `scene` kept in `previews` (see
+/// [`FitPreviews`]): what the studio calls for every tweak of one scene.
+pub fn light_scene_with(
+    scene: &LoadedScene,
+    lighting: &Lighting,
+    source: &str,
+    options: &LightOptions,
+    previews: &FitPreviews,
+) -> Result<Lit> {
+    #[cfg(not(feature = "render"))]
+    let _ = previews;
     options.placement.validate().map_err(|e| match e {
         spice::SpiceError::InvalidOption { name, message } => Error::invalid_option(name, message),
         e => Error::invalid_option("placement", e),
@@ -368,7 +428,7 @@ pub fn light_scene(
     let mut fit_warnings = Vec::new();
     #[cfg(feature = "render")]
     let fitting = match fit_options(options) {
-        Some(f) => fit_preview(scene, &f, &mut fit_warnings)?.map(|p| (p, f)),
+        Some(f) => previews.get(scene, &f, &mut fit_warnings)?.map(|p| (p, f)),
         None => None,
     };
     let mut untimed = None;
@@ -384,7 +444,7 @@ pub fn light_scene(
             // One key alone, as a still: the direction search on each shot's middle key.
             let planner = spice::Planner::new(&scene.scene, systems, options.placement)
                 .map_err(at(&scene.name))?;
-            let place_key = |a: &crate::protocol::Analysis| planner.rigs(a).map(|p| p.rigs);
+            let place_key = |a: &crate::protocol::Analysis| planner.best(a).map(|p| p.rigs);
             placed.track = crate::fit::track::fit_track(preview, lighting, &place, &place_key, f)
                 .map_err(|e| fit_error(scene, e))?;
         }
@@ -400,8 +460,13 @@ pub fn light_scene(
         placed.warnings = remarks;
         #[cfg(feature = "render")]
         if let Some((preview, f)) = &fitting {
-            let place = |a: &crate::protocol::Analysis| planner.rigs(a).map(|p| p.rigs);
-            let fitted = crate::fit::fit_still(preview, first, &place, f)
+            let best = |a: &crate::protocol::Analysis| planner.best(a).map(|p| p.rigs);
+            let ranked = |a: &crate::protocol::Analysis| planner.rigs(a).map(|p| p.rigs);
+            let placer = crate::fit::Placer {
+                best: &best,
+                ranked: &ranked,
+            };
+            let fitted = crate::fit::fit_still(preview, first, placer, f)
                 .map_err(|e| fit_error(scene, e))?;
             placed.rigs = fitted.rigs;
             placed.warnings.extend(fitted.warnings);

@@ -294,22 +294,8 @@ pub(crate) fn render_lit(
     options: &RenderOptions,
 ) -> Result<Frame, RenderError> {
     options.check()?;
-    let finite = |a: &[f32; 3]| a.iter().all(|v| v.is_finite());
-    if !finite(&camera.position) || !finite(&camera.forward) {
-        return Err(RenderError::NonFinite {
-            at: format!("camera '{}'", camera.name),
-            what: "the transform".into(),
-        });
-    }
-    let tracer = trace::Tracer {
-        scene,
-        lights: lights.iter().map(lights::PreparedLight::new).collect(),
-        shadows: options.shadows,
-        soft_shadow_radius: options.soft_shadow_radius,
-        bounces: options.bounces,
-        background: math::V3::from_array(options.background),
-        ambient: math::V3::from_array(options.ambient),
-    };
+    check_camera(camera)?;
+    let tracer = tracer(scene, lights, options);
     let pixels = trace::render_pixels(&tracer, camera, options);
     Ok(Frame {
         warnings: scene.warnings.clone(),
@@ -317,6 +303,84 @@ pub(crate) fn render_lit(
         height: options.height,
         pixels,
     })
+}
+
+/// The surfaces a one-sample render's camera rays meet first (pixel centres, row order),
+/// kept so that the fit's previews light the same view with one light after another without
+/// tracing the camera rays again (`render_lit_on`).
+#[derive(Debug, Clone)]
+pub(crate) struct Surfaces {
+    width: u32,
+    points: Vec<Option<trace::SurfacePoint>>,
+}
+
+impl Surfaces {
+    /// The surfaces of `camera`'s view at `options`' size. `options` must ask for one
+    /// sample and no bounces, the render these surfaces stand in for.
+    pub(crate) fn new(
+        scene: &RenderScene,
+        camera: &Camera,
+        options: &RenderOptions,
+    ) -> Result<Surfaces, RenderError> {
+        options.check()?;
+        check_camera(camera)?;
+        debug_assert!(options.samples == 1 && options.bounces == 0);
+        Ok(Surfaces {
+            width: options.width,
+            points: trace::surface_points(scene, camera, options.width, options.height),
+        })
+    }
+
+    /// The world point (metres) each pixel shows, `None` where it shows nothing.
+    pub(crate) fn positions(&self) -> impl Iterator<Item = Option<[f32; 3]>> + '_ {
+        self.points.iter().map(|p| p.map(|p| p.position()))
+    }
+}
+
+/// [`render_lit`] for the view `surfaces` were made of, with one centre sample and no
+/// bounces: the same pixels, bit for bit, without the camera rays.
+pub(crate) fn render_lit_on(
+    scene: &RenderScene,
+    surfaces: &Surfaces,
+    lights: &[Light],
+    options: &RenderOptions,
+) -> Result<Frame, RenderError> {
+    let tracer = tracer(scene, lights, options);
+    let pixels = tracer.light_points(&surfaces.points, surfaces.width);
+    Ok(Frame {
+        warnings: scene.warnings.clone(),
+        width: surfaces.width,
+        height: (pixels.len() / surfaces.width.max(1) as usize) as u32,
+        pixels,
+    })
+}
+
+fn tracer<'a>(
+    scene: &'a RenderScene,
+    lights: &[Light],
+    options: &RenderOptions,
+) -> trace::Tracer<'a> {
+    trace::Tracer {
+        scene,
+        lights: lights.iter().map(lights::PreparedLight::new).collect(),
+        shadows: options.shadows,
+        soft_shadow_radius: options.soft_shadow_radius,
+        bounces: options.bounces,
+        background: math::V3::from_array(options.background),
+        ambient: math::V3::from_array(options.ambient),
+    }
+}
+
+/// A camera whose transform is not finite, as an error.
+fn check_camera(camera: &Camera) -> Result<(), RenderError> {
+    let finite = |a: &[f32; 3]| a.iter().all(|v| v.is_finite());
+    if !finite(&camera.position) || !finite(&camera.forward) {
+        return Err(RenderError::NonFinite {
+            at: format!("camera '{}'", camera.name),
+            what: "the transform".into(),
+        });
+    }
+    Ok(())
 }
 
 /// The world point (metres) each pixel's centre ray through `camera` meets first, row by

@@ -1039,3 +1039,43 @@ fn bad_soft_shadow_radius_and_bounces_are_refused() {
         assert!(o.check().is_err(), "{r} {n}");
     }
 }
+
+#[test]
+fn lighting_kept_surfaces_gives_the_one_sample_render_bit_for_bit() {
+    // The fit's previews light the camera's first surfaces again and again: they must be
+    // the pixels a one-sample render without bounces makes, in every shading path (hard
+    // and soft shadows, ambient light, a spot, the background where nothing is hit).
+    let cam = Camera::look_at("c", [0.3, 3.0, 1.5], [0.3, 0.0, 0.0], [0.0, 1.0, 0.0], 1.4);
+    let mut b = floor(0.8);
+    blocker(&mut b, 0.0);
+    b.camera(cam.clone());
+    let scene = b.build();
+    let spot = Light {
+        kind: LightKind::Spot {
+            inner_cone_angle: 0.2,
+            outer_cone_angle: 0.5,
+        },
+        direction: [0.2, -1.0, 0.1],
+        ..point("s", [-0.7, 2.5, 0.4], 300.0, Some(8.0))
+    };
+    let lights = [point("p", [0.6, 2.0, -0.3], 100.0, None), spot];
+    for (soft, ambient) in [(0.0, [0.0; 3]), (0.25, [0.02, 0.05, 0.01])] {
+        let o = RenderOptions {
+            soft_shadow_radius: soft,
+            ambient,
+            background: [0.1, 0.2, 0.3],
+            ..opts()
+        };
+        let surfaces = Surfaces::new(&scene, &cam, &o).unwrap();
+        for lit in [&lights[..1], &lights[1..], &lights[..]] {
+            let want = render_lit(&scene, lit, &cam, &o).unwrap();
+            let got = render_lit_on(&scene, &surfaces, lit, &o).unwrap();
+            assert_eq!((got.width, got.height), (W, H));
+            assert!(
+                want.pixels() == got.pixels(),
+                "soft {soft}: the pixels differ"
+            );
+            assert!(want.pixels().iter().any(|p| p[0] > 0.0), "something is lit");
+        }
+    }
+}

@@ -227,55 +227,24 @@ impl Tracer<'_> {
         seen as f32 / SOFT_SHADOW_RAYS as f32
     }
 
-    fn radiance_at_depth(&self, ray: &Ray, depth: u32) -> (V3, u32) {
-        let scene = self.scene;
-        let Some(hit) = scene.bvh.intersect(ray) else {
-            return (self.background, MISS);
-        };
-        let tri = &scene.shading[hit.prim as usize];
-        let p = ray.origin + ray.dir * hit.t;
-        let v = -ray.dir;
-        let w = 1.0 - hit.u - hit.v;
-        let front = tri.geometric.dot(v) >= 0.0;
-        let ng = if front { tri.geometric } else { -tri.geometric };
-        let mut ns =
-            (tri.normals[0] * w + tri.normals[1] * hit.u + tri.normals[2] * hit.v).normalized();
-        if !front {
-            ns = -ns;
-        }
-        if ns == V3::ZERO {
-            ns = ng;
-        }
-        let mat = &scene.materials[tri.material as usize];
-        let mut base = V3::from_array(mat.base_colour);
-        if let Some(t) = mat.base_colour_texture.and_then(|t| scene.textures.get(t)) {
-            let uv = |k: usize| tri.uvs[k];
-            let su = uv(0)[0] * w + uv(1)[0] * hit.u + uv(2)[0] * hit.v;
-            let sv = uv(0)[1] * w + uv(1)[1] * hit.u + uv(2)[1] * hit.v;
-            base = base.mul_elem(t.sample(su, sv));
-        }
-        let surf = SurfaceSample {
-            base,
-            metallic: mat.metallic,
-            roughness: mat.roughness,
-            specular: mat.specular,
-        };
+    /// Direct light (cd/m²) leaving `at` towards the viewer: the ambient term and every
+    /// light, each with its shadow rays.
+    fn direct(&self, at: &SurfacePoint) -> V3 {
+        let surf = &at.surf;
         let mut out = surf.diffuse_colour().mul_elem(self.ambient);
-        let eps = SHADOW_OFFSET * (1.0 + p.max_abs());
-        let origin = p + ng * eps;
         for light in &self.lights {
-            let Some(inc) = light.incident(p) else {
+            let Some(inc) = light.incident(at.p) else {
                 continue;
             };
-            if ng.dot(inc.to_light) <= 0.0 {
+            if at.ng.dot(inc.to_light) <= 0.0 {
                 continue;
             }
-            let f = brdf_cos(ns, v, inc.to_light, &surf);
+            let f = brdf_cos(at.ns, at.v, inc.to_light, surf);
             if f.max_elem() <= 0.0 {
                 continue;
             }
             let seen = if self.shadows {
-                self.visibility(origin, light, inc.to_light, inc.distance, eps)
+                self.visibility(at.origin, light, inc.to_light, inc.distance, at.eps)
             } else {
                 1.0
             };
@@ -284,6 +253,38 @@ impl Tracer<'_> {
             }
             out += f.mul_elem(inc.irradiance) * seen;
         }
+        out
+    }
+
+    /// Direct light from each of `points` (the background where a point is `None`), in
+    /// order: what [`render_pixels`] makes with one centre sample and no bounces, without
+    /// tracing the camera rays again.
+    pub(crate) fn light_points(
+        &self,
+        points: &[Option<SurfacePoint>],
+        width: u32,
+    ) -> Vec<[f32; 3]> {
+        let mut pixels = vec![[0.0f32; 3]; points.len()];
+        pixels
+            .par_chunks_mut(width.max(1) as usize)
+            .zip(points.par_chunks(width.max(1) as usize))
+            .for_each(|(row, at)| {
+                for (px, a) in row.iter_mut().zip(at) {
+                    *px = match a {
+                        Some(a) => self.direct(a).to_array(),
+                        None => self.background.to_array(),
+                    };
+                }
+            });
+        pixels
+    }
+
+    fn radiance_at_depth(&self, ray: &Ray, depth: u32) -> (V3, u32) {
+        let Some(at) = surface_point(self.scene, ray) else {
+            return (self.background, MISS);
+        };
+        let mut out = self.direct(&at);
+        let (p, ns, ng, origin, surf) = (at.p, at.ns, at.ng, at.origin, &at.surf);
         if depth < self.bounces {
             // Diffuse indirect light: cosine-weighted rays around the shading normal; the
             // Lambert estimator is then the diffuse colour times the mean radiance.
@@ -311,8 +312,95 @@ impl Tracer<'_> {
                 out += diffuse.mul_elem(sum * (1.0 / n as f32));
             }
         }
-        (out, tri.material)
+        (out, at.material)
     }
+}
+
+/// Where a ray first meets the scene, with what shading it needs: the point, the view
+/// direction, the geometric and shading normals (on the ray's side), the surface's material
+/// values, and the shadow rays' origin and offset.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct SurfacePoint {
+    p: V3,
+    v: V3,
+    ng: V3,
+    ns: V3,
+    surf: SurfaceSample,
+    origin: V3,
+    eps: f32,
+    material: u32,
+}
+
+impl SurfacePoint {
+    /// The point (world, metres).
+    pub(crate) fn position(&self) -> [f32; 3] {
+        self.p.to_array()
+    }
+}
+
+/// The surface `ray` meets first in `scene`, `None` where it meets nothing.
+fn surface_point(scene: &RenderScene, ray: &Ray) -> Option<SurfacePoint> {
+    let hit = scene.bvh.intersect(ray)?;
+    let tri = &scene.shading[hit.prim as usize];
+    let p = ray.origin + ray.dir * hit.t;
+    let v = -ray.dir;
+    let w = 1.0 - hit.u - hit.v;
+    let front = tri.geometric.dot(v) >= 0.0;
+    let ng = if front { tri.geometric } else { -tri.geometric };
+    let mut ns =
+        (tri.normals[0] * w + tri.normals[1] * hit.u + tri.normals[2] * hit.v).normalized();
+    if !front {
+        ns = -ns;
+    }
+    if ns == V3::ZERO {
+        ns = ng;
+    }
+    let mat = &scene.materials[tri.material as usize];
+    let mut base = V3::from_array(mat.base_colour);
+    if let Some(t) = mat.base_colour_texture.and_then(|t| scene.textures.get(t)) {
+        let uv = |k: usize| tri.uvs[k];
+        let su = uv(0)[0] * w + uv(1)[0] * hit.u + uv(2)[0] * hit.v;
+        let sv = uv(0)[1] * w + uv(1)[1] * hit.u + uv(2)[1] * hit.v;
+        base = base.mul_elem(t.sample(su, sv));
+    }
+    let surf = SurfaceSample {
+        base,
+        metallic: mat.metallic,
+        roughness: mat.roughness,
+        specular: mat.specular,
+    };
+    let eps = SHADOW_OFFSET * (1.0 + p.max_abs());
+    Some(SurfacePoint {
+        p,
+        v,
+        ng,
+        ns,
+        surf,
+        origin: p + ng * eps,
+        eps,
+        material: tri.material,
+    })
+}
+
+/// The surface each pixel centre of `camera`'s view meets first, in row order (`None`
+/// where it meets nothing): the camera rays of a one-sample render, kept to be lit again
+/// by other lights ([`Tracer::light_points`]).
+pub(crate) fn surface_points(
+    scene: &RenderScene,
+    camera: &Camera,
+    width: u32,
+    height: u32,
+) -> Vec<Option<SurfacePoint>> {
+    let gen = RayGen::new(camera, width, height);
+    let mut out = vec![None; width as usize * height as usize];
+    out.par_chunks_mut(width.max(1) as usize)
+        .enumerate()
+        .for_each(|(y, row)| {
+            for (x, p) in row.iter_mut().enumerate() {
+                *p = surface_point(scene, &gen.ray(x as f32 + 0.5, y as f32 + 0.5));
+            }
+        });
+    out
 }
 
 /// The material key of a ray that hits nothing.

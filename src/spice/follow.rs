@@ -51,6 +51,9 @@ struct Grown {
     /// The body's rotation inverted: world to box frame.
     inverse: crate::common::geometry::Quat,
     half: Vec3,
+    /// The square of the radius of a sphere round the box (its half diagonal, with a hair
+    /// to spare for rounding): a line that passes farther from the centre misses the box.
+    bound_sq: f64,
 }
 
 impl Grown {
@@ -64,6 +67,13 @@ impl Grown {
 
     /// The distances `s` at which `target + dir s` is inside the box, `None` when never.
     fn interval(&self, target: Vec3, dir: Vec3) -> Option<(f64, f64)> {
+        // Most boxes lie well off the line: the bounding sphere settles them without the
+        // rotations of the exact test.
+        let c = self.position - target;
+        let (cd, dd) = (c.dot(dir), dir.dot(dir));
+        if dd > 0.0 && c.dot(c) - cd * cd / dd > self.bound_sq {
+            return None;
+        }
         let o = self.inverse.rotate(target - self.position).to_array();
         let r = self.inverse.rotate(dir).to_array();
         let h = self.half.to_array();
@@ -109,14 +119,19 @@ impl Space {
             rear: rearmost_depth(camera, bodies),
             boxes: bodies
                 .iter()
-                .map(|b| Grown {
-                    position: b.position,
-                    inverse: b.rotation.conjugate(),
-                    half: Vec3::new(
+                .map(|b| {
+                    let half = Vec3::new(
                         b.dimension.x.abs() * 0.5 + clearance,
                         b.dimension.y.abs() * 0.5 + clearance,
                         b.dimension.z.abs() * 0.5 + clearance,
-                    ),
+                    );
+                    let r = half.dot(half).sqrt() * (1.0 + 1e-9) + 1e-12;
+                    Grown {
+                        position: b.position,
+                        inverse: b.rotation.conjugate(),
+                        half,
+                        bound_sq: r * r,
+                    }
                 })
                 .collect(),
         }
@@ -373,6 +388,39 @@ mod tests {
             surface: None,
             emotion: None,
         }
+    }
+
+    #[test]
+    fn a_line_meets_a_turned_box_exactly_where_points_along_it_fall_inside() {
+        // The bounding-sphere cull may only skip lines that miss: lines through, grazing
+        // and missing a box turned 30 degrees, from targets inside and outside it.
+        let s = space(vec![cube("supp_a", [0.3, 1.1, -0.2], 0.6, 30.0)]);
+        let g = &s.boxes[0];
+        let mut hits = 0;
+        for (i, t) in [[0.0, 1.0, 0.0], [1.4, 0.6, 0.9], [-1.0, 2.2, -1.5]]
+            .into_iter()
+            .enumerate()
+        {
+            let t = Vec3::from_array(t);
+            for k in 0..400 {
+                let (a, b) = (k as f64 * 0.37 + i as f64, k as f64 * 0.61);
+                let dir = Vec3::new(a.cos() * b.sin(), b.cos(), a.sin() * b.sin());
+                let inside = (-4000..=4000)
+                    .map(|j| t + dir * (j as f64 * 1e-3))
+                    .any(|p| g.contains(p));
+                match g.interval(t, dir) {
+                    Some((lo, hi)) => {
+                        hits += 1;
+                        assert!(g.contains(t + dir * (0.5 * (lo + hi))), "{t:?} {dir:?}");
+                    }
+                    None => assert!(!inside, "missed a line through the box: {t:?} {dir:?}"),
+                }
+            }
+        }
+        assert!(
+            hits > 100 && hits < 1200,
+            "{hits} of 1200 lines meet the box"
+        );
     }
 
     #[test]

@@ -199,11 +199,18 @@ impl Planner {
     /// Ranked rigs (up to `options.alternatives`) for one analysis: the best rig, and for
     /// more than one the designer alternatives (`docs/placement.md`, Alternatives).
     pub fn rigs(&self, analysis: &Analysis) -> Result<Placement, SpiceError> {
-        let analysis = &*effective(analysis);
         let n = self.options.alternatives;
         if n > 1 {
-            return self.designer_rigs(analysis, n);
+            return self.designer_rigs(&effective(analysis), n);
         }
+        self.best(analysis)
+    }
+
+    /// The best rig alone for one analysis, whatever `options.alternatives` asks: the
+    /// first of [`Planner::rigs`]' ranked rigs (the designer alternatives' rank 1 is this
+    /// rig), without the alternatives' placements. The fit's search reads this one.
+    pub fn best(&self, analysis: &Analysis) -> Result<Placement, SpiceError> {
+        let analysis = &*effective(analysis);
         let mut warnings = Vec::new();
         let rig = self.best_rig(analysis, &mut warnings)?;
         Ok(Placement {

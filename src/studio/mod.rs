@@ -98,6 +98,8 @@ pub const MAX_STILL_BYTES: usize = 64 * 1024 * 1024;
 /// has planned (a small cache: re-planning on every frame of a track would be wasted).
 pub struct Studio {
     pub(crate) scene: crate::LoadedScene,
+    /// The fit's previews of `scene`, made by the first fit and kept for every re-fit.
+    pub(crate) previews: crate::FitPreviews,
     last: RwLock<Option<Arc<Accepted>>>,
     documents: RwLock<std::collections::VecDeque<Arc<Accepted>>>,
     count: std::sync::atomic::AtomicU64,
@@ -140,6 +142,7 @@ impl Studio {
         });
         Ok(Arc::new(Studio {
             scene,
+            previews: crate::FitPreviews::default(),
             last: RwLock::new(None),
             documents: RwLock::new(std::iter::once(first).collect()),
             count: std::sync::atomic::AtomicU64::new(0),

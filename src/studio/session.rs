@@ -405,7 +405,13 @@ impl Studio {
             tweaks: analysis_tweaks,
             ..crate::LightOptions::default()
         };
-        let lit = crate::light_scene(&self.scene, &doc.lighting, &source_name(&doc), &options)?;
+        let lit = crate::light_scene_with(
+            &self.scene,
+            &doc.lighting,
+            &source_name(&doc),
+            &options,
+            &self.previews,
+        )?;
         let planned = Arc::new(Planned {
             document: lit.document,
             warnings: lit.warnings,
