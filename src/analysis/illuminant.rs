@@ -86,7 +86,7 @@ pub fn grey_edge(rgb: &[f32], w: usize, h: usize, usable: Option<&[bool]>) -> Op
             for (ch, s) in sum.iter_mut().enumerate() {
                 let dx = (blurred[3 * (i + 1) + ch] - blurred[3 * (i - 1) + ch]) as f64 / 2.0;
                 let dy = (blurred[3 * (i + w) + ch] - blurred[3 * (i - w) + ch]) as f64 / 2.0;
-                *s += (dx * dx + dy * dy).powf(p / 2.0);
+                *s += half_power(dx * dx + dy * dy);
             }
             n += 1;
         }
@@ -96,6 +96,21 @@ pub fn grey_edge(rgb: &[f32], w: usize, h: usize, usable: Option<&[bool]>) -> Op
     }
     unit_max(sum.map(|s| (s / n as f64).powf(1.0 / p)))
 }
+
+/// `x^p` for p = [`MINKOWSKI_P`], by multiplication (`powf` per pixel and channel was a
+/// tenth of a fit's time).
+fn power(x: f64) -> f64 {
+    let x2 = x * x;
+    x2 * x2 * x2
+}
+
+/// `q^(p/2)` of a squared gradient `q`, for p = [`MINKOWSKI_P`].
+fn half_power(q: f64) -> f64 {
+    q * q * q
+}
+
+// `power` and `half_power` multiply out p = 6.
+const _: () = assert!(MINKOWSKI_P == 6.0);
 
 /// Shades-of-grey: the Minkowski p-mean of each channel over the usable, unclipped pixels.
 pub fn shades_of_grey(rgb: &[f32], usable: Option<&[bool]>) -> Option<[f64; 3]> {
@@ -107,7 +122,7 @@ pub fn shades_of_grey(rgb: &[f32], usable: Option<&[bool]>) -> Option<[f64; 3]> 
             continue;
         }
         for ch in 0..3 {
-            sum[ch] += (px[ch].max(0.0) as f64).powf(p);
+            sum[ch] += power(px[ch].max(0.0) as f64);
         }
         n += 1;
     }
