@@ -178,6 +178,15 @@ if ! python3 -c 'import numpy, scipy, sys; sys.exit(scipy.__version__ != "1.17.1
   "${pip_install[@]}" >&2 2>/dev/null || "${pip_install[@]}" --break-system-packages >&2
 fi
 
+# Pixar's own USD library (the usd-core wheel) checks every USD output in the tests
+# (tests/suite/usd/, docs/usd.md): its validators are the reference, so the version is pinned.
+if ! python3 -c 'import sys; from pxr import Usd; sys.exit(Usd.GetVersion() != (0, 26, 11))' >/dev/null 2>&1; then
+  echo "setup: installing usd-core 26.11 for python3 ($(command -v python3))" >&2
+  python3 -m pip --version >/dev/null 2>&1 || python3 -m ensurepip --upgrade >&2
+  pip_install=(python3 -m pip install --quiet --disable-pip-version-check usd-core==26.11)
+  "${pip_install[@]}" >&2 2>/dev/null || "${pip_install[@]}" --break-system-packages >&2
+fi
+
 # The external tools the tests run: each must work now.
 missing_tools=()
 for t in ffmpeg ffprobe blender chromium; do
@@ -186,6 +195,7 @@ done
 scripts/node --version >/dev/null 2>&1 || missing_tools+=(node)
 python3 -c 'import json, sys' >/dev/null 2>&1 || missing_tools+=(python3)
 python3 -c 'import numpy, scipy' >/dev/null 2>&1 || missing_tools+=("python3's numpy and scipy")
+python3 -c 'from pxr import Usd, UsdValidation' >/dev/null 2>&1 || missing_tools+=("python3's usd-core")
 [ -f /usr/share/fonts/truetype/dejavu/DejaVuSans-Bold.ttf ] || missing_tools+=(fonts-dejavu-core)
 if [ ${#missing_tools[@]} -gt 0 ]; then
   echo "setup: the tests need ${missing_tools[*]}, which still do not run after installing" >&2

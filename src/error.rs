@@ -101,6 +101,16 @@ pub enum Error {
         #[source]
         source: StudyError,
     },
+    /// A USD stage that could not be written or read (`docs/usd.md`).
+    #[cfg(feature = "usd")]
+    #[error("{file}: {source}")]
+    Usd {
+        /// The scene (or the output) the stage is of.
+        file: String,
+        /// What went wrong.
+        #[source]
+        source: crate::usd::UsdError,
+    },
     /// A file could not be read or written; `cause` is human ("no such file", ...).
     #[error("{file}: {cause}")]
     Io {
@@ -170,6 +180,8 @@ impl Error {
             Error::Render { file, .. } => Some(file),
             #[cfg(feature = "study")]
             Error::Study { file, .. } => Some(file),
+            #[cfg(feature = "usd")]
+            Error::Usd { file, .. } => Some(file),
             Error::InvalidOption { .. } | Error::Encode { .. } | Error::Draw { .. } => None,
         }
     }

@@ -97,6 +97,8 @@ pub mod spice;
 #[cfg(feature = "study")]
 pub mod study;
 pub mod tweak;
+#[cfg(feature = "usd")]
+pub mod usd;
 #[cfg(feature = "video")]
 pub mod video;
 

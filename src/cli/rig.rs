@@ -17,11 +17,13 @@ use std::process::ExitCode;
     after_help = "With no arguments, rigs the bundled room with a bust from the bundled default \
 still (analysed on the fly) and prints the rig XML. Warnings go to stderr as `elum: warning: \
 ...`; an error is one line `elum: FILE: cause` and exit status 1 (2 for a bad flag value). \
-Model and units: docs/placement.md.\n\nExamples:\n  elum rig\n  elum rig --scene set.glb --from reference.jpg -o lit.glb --report\n  elum rig --scene set.glb --from reference.jpg -o rig-lights.gltf --lights-only\n  elum analyze clip.mp4 -o track.xml && elum rig --scene set.xml --lighting track.xml -o rig.gltf"
+Model and units: docs/placement.md.\n\nExamples:\n  elum rig\n  elum rig --scene set.glb --from reference.jpg -o lit.glb --report\n  elum rig --scene set.glb --from reference.jpg -o rig-lights.gltf --lights-only\n  elum rig --scene set.glb --from reference.jpg -o lit.usdz\n  elum rig --scene shot.usda --from reference.jpg -o lights.usda\n  elum analyze clip.mp4 -o track.xml && elum rig --scene set.xml --lighting track.xml -o rig.gltf"
 )]
 pub struct RigArgs {
     /// Scene to light: native scene XML (Unity convention) or glTF 2.0 (.gltf or .glb),
-    /// detected by content. Default: the bundled room with a bust (a glTF set; the rig is written into it).
+    /// detected by content, or a USD stage (.usda, .usdc, .usdz, by extension: its meshes
+    /// for the bounds, cameras, lights and characters by the same naming rules). Default:
+    /// the bundled room with a bust (a glTF set; the rig is written into it).
     #[arg(long, value_name = "FILE")]
     pub scene: Option<PathBuf>,
 
@@ -42,13 +44,19 @@ pub struct RigArgs {
     /// (self-contained: external buffers and images are embedded). With a scene XML or the
     /// bundled scene it is the set as boxes with the rig. Light intensities are physical
     /// (candela, lux); `asset.extras.elumination.exposure` says which exposure each viewer
-    /// needs. Default: rig XML on stdout. Never overwrites an input.
+    /// needs. USD: .usda (text), .usdc (crate) or .usdz (a package with the textures): from
+    /// a glTF or XML scene, a stage with the scene (meshes, UsdPreviewSurface materials,
+    /// cameras, its lights) and the rig in UsdLux under /elumination_rig, Y up, metres; the
+    /// textures of a .usda or .usdc go to the folder NAME_textures beside it. From a USD
+    /// scene, a light layer that sublayers the user's file (not copied) and adds the rig.
+    /// Units: docs/usd.md. Default: rig XML on stdout. Never overwrites an input.
     #[arg(short = 'o', long = "output", value_name = "FILE")]
     pub output: Option<PathBuf>,
 
     /// With a .gltf or .glb output: write only the rig's lights and the scene's cameras, a
     /// small file to merge into another (the scene's meshes, materials and own lights are
-    /// left out).
+    /// left out). With a USD output: only the rig's layer (/elumination_rig), for any
+    /// scene.
     #[arg(long)]
     pub lights_only: bool,
 
@@ -235,7 +243,7 @@ fn execute(args: &RigArgs) -> Result<ExitCode, Stop> {
     };
     if args.lights_only && format == RigFormat::Xml {
         return Err(Stop::Usage(
-            "--lights-only: needs a .gltf or .glb output (-o)".into(),
+            "--lights-only: needs a .gltf, .glb, .usda, .usdc or .usdz output (-o)".into(),
         ));
     }
     let mut options = LightOptions::default();
@@ -263,6 +271,17 @@ fn execute(args: &RigArgs) -> Result<ExitCode, Stop> {
     options.tweaks = args.tweaks.tweaks();
     let options = args.fit.apply(options);
     let lit = elumination::light_scene(&scene, &lighting, &source, &options)?;
+    if let (true, Some(out)) = (format.is_usd(), args.output.as_deref()) {
+        let files = elumination::write_rig_usd(&lit.document, &scene, out, args.lights_only)?;
+        for w in &lit.warnings {
+            warning(w);
+        }
+        if args.report {
+            eprint!("{}", elumination::rig_report(&lit.document));
+        }
+        elumination::write_usd_files(out, &files)?;
+        return Ok(ExitCode::SUCCESS);
+    }
     let bytes = if args.lights_only {
         elumination::write_rig_lights(&lit.document, &scene, format)?
     } else {

@@ -13,6 +13,7 @@
 //! - `scene.rs`: the user's scene, loaded, without an earlier rig, and prepared to render;
 //! - `place.rs`: the fuzzy systems, the placement with its fit and the tweaks;
 //! - `output.rs`: rig files, renders, movies, pictures and the contact sheet;
+//! - `usd.rs`: USD stages and light layers of a rig (`docs/usd.md`);
 //! - `study.rs`: mood studies (ratings, statistics, making a study, Figure 4).
 
 mod analyse;
@@ -21,6 +22,8 @@ mod place;
 mod scene;
 #[cfg(feature = "study")]
 mod study;
+#[cfg(feature = "usd")]
+mod usd;
 
 pub use analyse::{
     analyse, analyse_batch, analyse_with_progress, read_lighting, read_lighting_bytes,
@@ -53,3 +56,5 @@ pub use study::{
     compare_ratings, export_study, make_study, read_ratings, write_figure, FigureFormat,
     StudyRender, StudyRequest,
 };
+#[cfg(feature = "usd")]
+pub use usd::{write_rig_usd, write_usd_files};

@@ -25,20 +25,43 @@ pub enum RigFormat {
     Gltf,
     /// Binary glTF.
     Glb,
+    /// A USD stage (`docs/usd.md`): `.usda`, `.usdc` or `.usdz`. Its textures are written
+    /// beside a `.usda` or `.usdc` ([`crate::write_rig_usd`]).
+    #[cfg(feature = "usd")]
+    Usd(crate::usd::Encoding),
 }
 
 impl RigFormat {
-    /// The format a file name asks for: `.xml`, `.gltf` or `.glb` (any case).
+    /// The format a file name asks for: `.xml`, `.gltf`, `.glb`, or with the `usd` feature
+    /// `.usda`, `.usdc` and `.usdz` (any case).
     pub fn from_path(path: &Path) -> Result<RigFormat> {
         match crate::common::files::extension(path).as_deref() {
             Some("xml") => Ok(RigFormat::Xml),
             Some("gltf") => Ok(RigFormat::Gltf),
             Some("glb") => Ok(RigFormat::Glb),
+            #[cfg(feature = "usd")]
+            Some(ext) if crate::usd::Encoding::from_extension(ext).is_some() => Ok(
+                RigFormat::Usd(crate::usd::Encoding::from_extension(ext).expect("checked")),
+            ),
             _ => Err(Error::Io {
                 file: path.display().to_string(),
-                cause: "unknown output format: use a .xml, .gltf or .glb file name".into(),
+                cause: if cfg!(feature = "usd") {
+                    "unknown output format: use a .xml, .gltf, .glb, .usda, .usdc or .usdz file name"
+                } else {
+                    "unknown output format: use a .xml, .gltf or .glb file name"
+                }
+                .into(),
             }),
         }
+    }
+
+    /// True for the USD encodings (written by [`crate::write_rig_usd`]).
+    pub fn is_usd(self) -> bool {
+        #[cfg(feature = "usd")]
+        if let RigFormat::Usd(_) = self {
+            return true;
+        }
+        false
     }
 }
 
@@ -54,6 +77,8 @@ pub fn write_rig(doc: &RigDocument, scene: &LoadedScene, format: RigFormat) -> R
         RigFormat::Xml => return Ok(rig::xml::write(doc).into_bytes()),
         RigFormat::Gltf => rig::gltf::Container::Gltf,
         RigFormat::Glb => rig::gltf::Container::Glb,
+        #[cfg(feature = "usd")]
+        RigFormat::Usd(encoding) => return usd_bytes(doc, scene, encoding, false),
     };
     match &scene.gltf {
         Some(file) => rig::merge::merge(file, doc, container),
@@ -79,6 +104,8 @@ pub fn write_rig_lights(
         RigFormat::Xml => return Ok(rig::xml::write(doc).into_bytes()),
         RigFormat::Gltf => rig::gltf::Container::Gltf,
         RigFormat::Glb => rig::gltf::Container::Glb,
+        #[cfg(feature = "usd")]
+        RigFormat::Usd(encoding) => return usd_bytes(doc, scene, encoding, true),
     };
     rig::gltf::write(&scene.scene, doc, rig::gltf::Set::CamerasOnly, container).map_err(|source| {
         Error::Rig {
@@ -86,6 +113,34 @@ pub fn write_rig_lights(
             source,
         }
     })
+}
+
+/// A USD stage as one file's bytes ([`crate::write_rig_usd`] for a stage with textures,
+/// which go beside a `.usda` or `.usdc`: those are refused here; a `.usdz` holds them).
+#[cfg(feature = "usd")]
+fn usd_bytes(
+    doc: &RigDocument,
+    scene: &LoadedScene,
+    encoding: crate::usd::Encoding,
+    lights_only: bool,
+) -> Result<Vec<u8>> {
+    let ext = match encoding {
+        crate::usd::Encoding::Usda => "usda",
+        crate::usd::Encoding::Usdc => "usdc",
+        crate::usd::Encoding::Usdz => "usdz",
+    };
+    let files =
+        super::usd::write_rig_usd(doc, scene, Path::new(&format!("rig.{ext}")), lights_only)?;
+    if !files.assets.is_empty() {
+        return Err(Error::Io {
+            file: scene.name.clone(),
+            cause: format!(
+                "the USD stage has {} textures to write beside it: write it with write_rig_usd, or as .usdz",
+                files.assets.len()
+            ),
+        });
+    }
+    Ok(files.layer)
 }
 
 /// Read a rig XML document (written by [`write_rig`] as `.xml`).

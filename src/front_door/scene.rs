@@ -18,6 +18,11 @@ pub struct LoadedScene {
     /// The user's glTF document, when the scene is one: [`write_rig`](crate::write_rig)
     /// writes the rig into it rather than into a set of boxes.
     pub gltf: Option<scene::gltf::GltfFile>,
+    /// The user's USD file, when the scene is a USD stage: the rig is written as a light
+    /// layer over it (`docs/usd.md`).
+    pub usd: Option<std::path::PathBuf>,
+    /// That stage's default prim, when it names one.
+    pub usd_default_prim: Option<String>,
 }
 
 /// Read and check a scene (native scene XML, glTF or GLB, by content); `None` gives the
@@ -29,6 +34,8 @@ pub fn load_scene(path: Option<&Path>) -> Result<LoadedScene> {
             name: scene::DEFAULT_SCENE_NAME.to_string(),
             scene,
             gltf: Some(file),
+            usd: None,
+            usd_default_prim: None,
         });
     };
     let name = path.display().to_string();
@@ -36,12 +43,33 @@ pub fn load_scene(path: Option<&Path>) -> Result<LoadedScene> {
         file: name.clone(),
         source,
     };
+    #[cfg(feature = "usd")]
+    if crate::usd::read::is_usd(path) {
+        let read = crate::usd::read::scene(path).map_err(|source| Error::Usd {
+            file: name.clone(),
+            source,
+        })?;
+        read.scene.validate().map_err(failed)?;
+        return Ok(LoadedScene {
+            name,
+            scene: read.scene,
+            gltf: None,
+            usd: Some(path.to_path_buf()),
+            usd_default_prim: read.default_prim,
+        });
+    }
     let (scene, gltf) = match scene::read(path) {
         Err(scene::SceneError::Io(e)) => return Err(Error::io(name, &e)),
         other => other.map_err(failed)?,
     };
     scene.validate().map_err(failed)?;
-    Ok(LoadedScene { name, scene, gltf })
+    Ok(LoadedScene {
+        name,
+        scene,
+        gltf,
+        usd: None,
+        usd_default_prim: None,
+    })
 }
 
 /// `scene` without the rig `elum rig` wrote into it (`rig::merge::strip`), for lighting
@@ -81,6 +109,8 @@ pub fn without_rig(scene: LoadedScene) -> Result<(LoadedScene, Option<String>)> 
                     name: scene.name.clone(),
                     scene: stripped,
                     gltf: Some(file),
+                    usd: None,
+                    usd_default_prim: None,
                 },
                 Some(remark),
             ))

@@ -215,7 +215,7 @@ fn finite(at: &str, field: &str, values: &[f64]) -> Result<(), RigError> {
 
 /// The node rotation that aims -Z from `position` at `target` (the rig's own rotation when
 /// they coincide).
-fn aim(position: Vec3, target: Vec3, fallback: Quat) -> Quat {
+pub(crate) fn aim(position: Vec3, target: Vec3, fallback: Quat) -> Quat {
     let d = target - position;
     if d.length() > 1e-9 {
         Quat::look_rotation(d, Vec3::Y)

@@ -92,6 +92,14 @@ mod scene {
     mod xml;
 }
 
+/// USD (issue 24, `docs/usd.md`): stages of glTF scenes and light layers over USD scenes,
+/// checked by Pixar's own USD library (usd-core).
+mod usd {
+    mod inspect;
+    mod scenes;
+    mod stages;
+}
+
 /// The clip processor through the library API.
 mod video {
     mod bad_input;
