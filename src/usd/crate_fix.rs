@@ -2,8 +2,11 @@
 //! value as a token *array* (`VtArray<TfToken>`), also the children lists `primChildren`
 //! and `propertyChildren`, which USD keeps as a token *vector* (`TfTokenVector`, crate
 //! type 41): usd-core refuses such a file ("Invalid children found in primChildren
-//! field"). The two encodings lay out their payload alike (a 64-bit count, then 32-bit
-//! token indices), so the fix is the type in those fields' value representations.
+//! field"); and likewise `subLayers`, a string *vector* (`std::vector<std::string>`, type
+//! 50) written as a string array, which usd-core ignores (a light layer without its
+//! sublayer). Each pair of encodings lays out its payload alike (a 64-bit count, then
+//! 32-bit token or string indices), so the fix is the type in those fields' value
+//! representations.
 //!
 //! The crate format (public): a header (`PXR-USDC`, the version, the table of contents'
 //! offset at byte 16); the table lists sections by name, start and size. The `FIELDS`
@@ -16,14 +19,16 @@
 use super::UsdError;
 use std::io::Cursor;
 
-/// Value type of a `TfTokenVector` in the crate format.
+/// Value types of a `TfTokenVector` and a `std::vector<std::string>` in the crate format.
 const TOKEN_VECTOR: u64 = 41;
-/// The fields USD keeps as `TfTokenVector`.
-const VECTOR_FIELDS: [&str; 4] = [
-    "primChildren",
-    "propertyChildren",
-    "variantChildren",
-    "variantSetChildren",
+const STRING_VECTOR: u64 = 50;
+/// The fields USD keeps as vectors, and the type of each.
+const VECTOR_FIELDS: [(&str, u64); 5] = [
+    ("primChildren", TOKEN_VECTOR),
+    ("propertyChildren", TOKEN_VECTOR),
+    ("variantChildren", TOKEN_VECTOR),
+    ("variantSetChildren", TOKEN_VECTOR),
+    ("subLayers", STRING_VECTOR),
 ];
 const ARRAY_BIT: u64 = 1 << 63;
 const TYPE_MASK: u64 = 0xff << 48;
@@ -43,7 +48,7 @@ fn put_u64(bytes: &mut [u8], at: usize, v: u64) {
     bytes[at..at + 8].copy_from_slice(&v.to_le_bytes());
 }
 
-/// `bytes` (a crate file) with its children fields typed as token vectors.
+/// `bytes` (a crate file) with its children and sublayer fields typed as vectors.
 pub(crate) fn retype_children(bytes: Vec<u8>) -> Result<Vec<u8>, UsdError> {
     let file = openusd::usdc::CrateFile::open(Cursor::new(bytes.as_slice()))
         .map_err(|e| bad(&e.to_string()))?;
@@ -51,8 +56,9 @@ pub(crate) fn retype_children(bytes: Vec<u8>) -> Result<Vec<u8>, UsdError> {
     let mut changed = false;
     for (rep, field) in reps.iter_mut().zip(&file.fields) {
         let name = file.tokens.get(field.token_index).map(String::as_str);
-        if name.is_some_and(|n| VECTOR_FIELDS.contains(&n)) && *rep & ARRAY_BIT != 0 {
-            *rep = (*rep & !ARRAY_BIT & !TYPE_MASK) | (TOKEN_VECTOR << 48);
+        let vector = VECTOR_FIELDS.iter().find(|(n, _)| Some(*n) == name);
+        if let (Some((_, ty)), true) = (vector, *rep & ARRAY_BIT != 0) {
+            *rep = (*rep & !ARRAY_BIT & !TYPE_MASK) | (ty << 48);
             changed = true;
         }
     }

@@ -25,7 +25,8 @@ pub(crate) const VERTICAL_APERTURE: f64 = 24.0;
 /// under `root` (the path of the prim the children go under); textures are named under
 /// `texture_dir`.
 pub(crate) fn convert(glb: &[u8], root: &str, texture_dir: &str) -> Result<Converted, UsdError> {
-    let g = gltf::Gltf::from_slice(glb).map_err(|e| UsdError::Gltf(e.to_string()))?;
+    let glb = without_animations(glb)?;
+    let g = gltf::Gltf::from_slice(&glb).map_err(|e| UsdError::Gltf(e.to_string()))?;
     let blob: &[u8] = g.blob.as_deref().unwrap_or(&[]);
     let doc = &g.document;
     let mut c = Converter {
@@ -69,6 +70,28 @@ pub(crate) fn convert(glb: &[u8], root: &str, texture_dir: &str) -> Result<Conve
         children,
         textures: c.textures,
     })
+}
+
+/// `glb` without its animations: the rig track's (`KHR_animation_pointer` channels, which
+/// the gltf crate does not read) is written from the rig document, and the user's own are
+/// not carried into USD.
+fn without_animations(glb: &[u8]) -> Result<Vec<u8>, UsdError> {
+    let split = gltf::binary::Glb::from_slice(glb).map_err(|e| UsdError::Gltf(e.to_string()))?;
+    let mut json: serde_json::Value =
+        serde_json::from_slice(&split.json).map_err(|e| UsdError::Gltf(e.to_string()))?;
+    let Some(root) = json.as_object_mut() else {
+        return Err(UsdError::Gltf("the glTF JSON is not an object".into()));
+    };
+    if root.remove("animations").is_none() {
+        return Ok(glb.to_vec());
+    }
+    for key in ["extensionsUsed", "extensionsRequired"] {
+        if let Some(list) = root.get_mut(key).and_then(|v| v.as_array_mut()) {
+            list.retain(|e| e != "KHR_animation_pointer");
+        }
+    }
+    crate::rig::gltf::glb(&json, split.bin.map(std::borrow::Cow::into_owned))
+        .map_err(|e| UsdError::Gltf(e.to_string()))
 }
 
 /// A root node `elum rig` added (its group of rig lights).

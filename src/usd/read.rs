@@ -240,15 +240,15 @@ fn invert(m: &Mat) -> Option<Mat> {
         return None;
     }
     let mut r = IDENTITY;
-    for i in 0..3 {
-        for j in 0..3 {
+    for (i, row) in r.iter_mut().enumerate().take(3) {
+        for (j, cell) in row.iter_mut().enumerate().take(3) {
             let (i1, i2) = ((j + 1) % 3, (j + 2) % 3);
             let (j1, j2) = ((i + 1) % 3, (i + 2) % 3);
-            r[i][j] = (a(i1, j1) * a(i2, j2) - a(i1, j2) * a(i2, j1)) / det;
+            *cell = (a(i1, j1) * a(i2, j2) - a(i1, j2) * a(i2, j1)) / det;
         }
     }
-    for i in 0..3 {
-        r[i][3] = -(0..3).map(|k| r[i][k] * m[k][3]).sum::<f64>();
+    for row in r.iter_mut().take(3) {
+        row[3] = -(0..3).map(|k| row[k] * m[k][3]).sum::<f64>();
     }
     Some(r)
 }

@@ -102,16 +102,15 @@ fn push(a: &mut Attr, tc: f64, v: String) {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::rig::{Rig, RigContent};
+    use crate::rig::Rig;
 
     fn track(times: &[f64], cuts: &[f64]) -> RigTrack {
         let rig = Rig {
-            setup: crate::protocol::Setup::ThreePoint,
+            setup: crate::protocol::Setup::CrossKeys,
             lights: Vec::new(),
             score: 0.0,
             fit: None,
         };
-        let _ = RigContent::Alternatives(vec![rig.clone()]);
         RigTrack {
             keys: times.iter().map(|t| (*t, rig.clone())).collect(),
             cuts: cuts.to_vec(),

@@ -8,9 +8,9 @@ use std::path::{Path, PathBuf};
 use std::process::Command;
 
 use super::inspect::{assert_valid, distance, floats, inspect};
+use crate::support::elum;
 use crate::support::external::output;
 use crate::support::scenes::{analysis, three_point, timed};
-use crate::support::{elum, fixture};
 
 /// A small USD scene written by hand the way a DCC would: Z up, centimetres, a character
 /// (`char_hero`, a box 40 cm wide, 180 cm tall), a floor, a camera and a lamp, each with
@@ -80,14 +80,12 @@ fn write(dir: &Path, name: &str, text: &str) -> PathBuf {
 
 /// usd-core re-encodes `from` as `to` (`.usdc`, or a `.usdz` package).
 fn reencode(from: &Path, to: &Path) {
-    let script = format!(
-        "from pxr import Usd, UsdUtils\nimport sys\nf, t = sys.argv[1], sys.argv[2]\n\
+    let script = "from pxr import Usd, UsdUtils\nimport sys\nf, t = sys.argv[1], sys.argv[2]\n\
          ok = UsdUtils.CreateNewUsdzPackage(f, t) if t.endswith('.usdz') else Usd.Stage.Open(f).Export(t)\n\
-         sys.exit(0 if ok else 1)\n"
-    );
+         sys.exit(0 if ok else 1)\n";
     let out = output(
         Command::new("python3")
-            .args(["-c", &script])
+            .args(["-c", script])
             .arg(from)
             .arg(to),
     );
@@ -129,8 +127,6 @@ fn usd_scene_in_light_layer_out_user_prims_unchanged() {
         elum()
             .args(["rig", "--scene"])
             .arg(scene)
-            .arg("--lighting")
-            .arg(fixture("lighting/sample.xml"))
             .args(["--no-fit", "-o"])
             .arg(&out)
             .assert()
@@ -199,8 +195,6 @@ fn usd_scene_reads_units_axes_and_names() {
     elum()
         .args(["rig", "--scene"])
         .arg(&shot)
-        .arg("--lighting")
-        .arg(fixture("lighting/sample.xml"))
         .args(["--no-fit", "-o"])
         .arg(&out)
         .assert()
@@ -234,9 +228,9 @@ fn usd_scene_reads_units_axes_and_names() {
         "{:?}",
         cam.position
     );
-    // yfov = 2 atan(12 / 35).
+    // yfov = 2 atan(12 / 35), in degrees (the scene's convention).
     assert!(
-        (cam.yfov - 2.0 * (12.0f64 / 35.0).atan()).abs() < 1e-5,
+        (cam.yfov - 2.0 * (12.0f64 / 35.0).atan().to_degrees()).abs() < 1e-4,
         "{}",
         cam.yfov
     );
@@ -258,13 +252,7 @@ fn usd_malformed_files_give_one_line_with_the_file() {
     ] {
         let path = dir.path().join(name);
         std::fs::write(&path, bytes).unwrap();
-        let out = elum()
-            .args(["rig", "--scene"])
-            .arg(&path)
-            .arg("--lighting")
-            .arg(fixture("lighting/sample.xml"))
-            .output()
-            .unwrap();
+        let out = elum().args(["rig", "--scene"]).arg(&path).output().unwrap();
         assert_eq!(out.status.code(), Some(1), "{name}");
         let err = String::from_utf8_lossy(&out.stderr).into_owned();
         assert_eq!(err.lines().count(), 1, "{name}: {err}");
@@ -280,13 +268,7 @@ fn usd_malformed_files_give_one_line_with_the_file() {
         "nobody.usda",
         "#usda 1.0\n(\n    upAxis = \"Y\"\n)\ndef Camera \"cam\"\n{\n}\n",
     );
-    let out = elum()
-        .args(["rig", "--scene"])
-        .arg(&path)
-        .arg("--lighting")
-        .arg(fixture("lighting/sample.xml"))
-        .output()
-        .unwrap();
+    let out = elum().args(["rig", "--scene"]).arg(&path).output().unwrap();
     let err = String::from_utf8_lossy(&out.stderr).into_owned();
     assert_eq!(out.status.code(), Some(1), "{err}");
     assert!(

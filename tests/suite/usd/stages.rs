@@ -16,8 +16,6 @@ fn rig(scene: &Path, out: &Path, extra: &[&str]) {
     elum()
         .args(["rig", "--scene"])
         .arg(scene)
-        .arg("--lighting")
-        .arg(fixture("lighting/sample.xml"))
         .args(["--no-fit"])
         .args(extra)
         .arg("-o")
