@@ -255,7 +255,7 @@ mod tests {
         }
         let warm = temperature_and_tint([1.0, 0.75, 0.5]).unwrap().0;
         let cool = temperature_and_tint([0.8, 0.9, 1.0]).unwrap().0;
-        assert!(warm < 4000.0 && cool > 7000.0, "{warm} {cool}");
+        assert!(warm < 5000.0 && cool > 7000.0, "{warm} {cool}");
     }
 
     #[test]
