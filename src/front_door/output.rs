@@ -534,6 +534,17 @@ mod tests {
             RigFormat::from_path(Path::new("r.Glb")).ok(),
             Some(RigFormat::Glb)
         );
+        #[cfg(feature = "usd")]
+        for (name, encoding) in [
+            ("r.usda", crate::usd::Encoding::Usda),
+            ("r.USDC", crate::usd::Encoding::Usdc),
+            ("r.usdz", crate::usd::Encoding::Usdz),
+        ] {
+            assert_eq!(
+                RigFormat::from_path(Path::new(name)).ok(),
+                Some(RigFormat::Usd(encoding))
+            );
+        }
         assert!(RigFormat::from_path(Path::new("r.txt")).is_err());
         assert!(RigFormat::from_path(Path::new("rig")).is_err());
     }

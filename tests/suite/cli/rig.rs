@@ -268,7 +268,10 @@ fn unknown_output_extension_is_refused() {
         err.starts_with(&format!("elum: {}: ", out.display())),
         "{err}"
     );
-    assert!(err.contains(".xml, .gltf, .glb, .usda, .usdc or .usdz"), "{err}");
+    assert!(
+        err.contains(".xml, .gltf, .glb, .usda, .usdc or .usdz"),
+        "{err}"
+    );
     assert!(!out.exists());
 }
 

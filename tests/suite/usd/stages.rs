@@ -190,3 +190,37 @@ fn usd_lights_only_is_the_rig_alone() {
     assert_eq!(report["defaultPrim"], "/elumination_rig");
     assert!(!report["lights"].as_array().unwrap().is_empty());
 }
+
+#[test]
+fn usd_alternatives_are_inactive_scopes() {
+    let dir = tempfile::tempdir().unwrap();
+    let room = fixture("scenes/blender/room-lamp.glb");
+    let out = dir.path().join("rigs.usdc");
+    rig(&room, &out, &["--alternatives", "3"]);
+    let report = inspect(&out);
+    assert_valid(&report, "alternatives");
+    let prims = report["prims"].as_array().unwrap();
+    let scope = |name: &str| {
+        prims
+            .iter()
+            .find(|p| p["path"] == format!("/{name}"))
+            .unwrap_or_else(|| panic!("no /{name}"))
+            .clone()
+    };
+    assert_eq!(scope("elumination_rig")["active"], true);
+    for k in [2, 3] {
+        let s = scope(&format!("elumination_rig_{k}"));
+        assert_eq!(s["active"], false, "{s}");
+        assert_eq!(s["type"], "Scope");
+    }
+    // Only the best rig lights the stage.
+    let lit: Vec<&Value> = report["lights"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter(|l| l["path"].as_str().unwrap().starts_with("/elumination_rig"))
+        .collect();
+    assert!(lit
+        .iter()
+        .all(|l| l["path"].as_str().unwrap().starts_with("/elumination_rig/")));
+}
