@@ -16,7 +16,7 @@ use std::path::{Path, PathBuf};
 ///   with `lights_only`, the rig alone;
 /// * a USD scene: a light layer whose one sublayer is the user's file (referred to by a
 ///   path relative to `output`'s folder, not copied), with the rig beside the user's prims,
-///   `lights_only` or not.
+///   `lights_only` or not; not as a `.usdz` (a package holds all it refers to).
 pub fn write_rig_usd(
     doc: &RigDocument,
     scene: &LoadedScene,
@@ -33,6 +33,15 @@ pub fn write_rig_usd(
         source,
     };
     if let Some(user) = &scene.usd {
+        if encoding == Encoding::Usdz {
+            return Err(Error::invalid_option(
+                "output",
+                format!(
+                    "{}: a light layer refers to the user's file outside it, which a .usdz package may not: write it as .usda or .usdc",
+                    output.display()
+                ),
+            ));
+        }
         let refer = relative_to(user, output);
         return usd::light_layer(
             &refer,

@@ -84,6 +84,8 @@ pub struct GltfFacts {
     pub rig: Vec<GltfLight>,
     pub primitives: usize,
     pub cameras: usize,
+    /// Each camera's world position and vertical field of view (radians).
+    pub camera_views: Vec<([f64; 3], f64)>,
     pub mesh_names: Vec<String>,
 }
 
@@ -94,6 +96,7 @@ pub fn gltf_facts(file: &Path) -> GltfFacts {
         rig: Vec::new(),
         primitives: 0,
         cameras: 0,
+        camera_views: Vec::new(),
         mesh_names: Vec::new(),
     };
     let identity = [
@@ -113,8 +116,13 @@ pub fn gltf_facts(file: &Path) -> GltfFacts {
                 .count();
             facts.mesh_names.push(mesh.name().unwrap_or("").to_string());
         }
-        if node.camera().is_some() {
+        if let Some(cam) = node.camera() {
             facts.cameras += 1;
+            if let gltf::camera::Projection::Perspective(p) = cam.projection() {
+                facts
+                    .camera_views
+                    .push(([world[12], world[13], world[14]], f64::from(p.yfov())));
+            }
         }
         if let (Some(light), true) = (node.light(), rig) {
             let (kind, outer) = match light.kind() {

@@ -181,6 +181,18 @@ fn usd_scene_in_light_layer_out_user_prims_unchanged() {
         }
         positions.push(floats(&rig[0]["position"]));
     }
+    // A light layer is not a package: it refers to the user's file outside it.
+    let refused = elum()
+        .args(["rig", "--no-fit", "--scene"])
+        .arg(&shot)
+        .arg("-o")
+        .arg(dir.path().join("lights.usdz"))
+        .output()
+        .unwrap();
+    assert_eq!(refused.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&refused.stderr);
+    assert!(err.contains(".usda or .usdc"), "{err}");
+    assert!(!dir.path().join("lights.usdz").exists());
     // The three encodings of one scene give one rig.
     for p in &positions[1..] {
         assert!(distance(p, &positions[0]) < 1e-3, "{positions:?}");

@@ -156,6 +156,20 @@ fn usd_room_in_every_encoding_matches_the_gltf_rig() {
             facts.cameras,
             "{ext}"
         );
+        // Where they stand, and their field of view: 2 atan(verticalAperture / 2 /
+        // focalLength) is glTF's yfov.
+        for (at, yfov) in &facts.camera_views {
+            let cam = report["cameras"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .find(|c| distance(&floats(&c["position"]), at) < 0.01)
+                .unwrap_or_else(|| panic!("{ext}: no camera at {at:?}"));
+            let f = cam["focalLength"].as_f64().unwrap();
+            let v = cam["verticalAperture"].as_f64().unwrap();
+            let fov = 2.0 * (v / 2.0 / f).atan();
+            assert!((fov - yfov).abs() < 1e-5, "{ext}: {fov} rad, glTF {yfov}");
+        }
         // Each rig light.
         let lights = report["lights"].as_array().unwrap();
         for g in &facts.rig {
