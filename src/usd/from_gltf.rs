@@ -31,7 +31,6 @@ pub(crate) fn convert(glb: &[u8], root: &str, texture_dir: &str) -> Result<Conve
     let doc = &g.document;
     let mut c = Converter {
         blob,
-        root: root.to_string(),
         textures: Vec::new(),
         texture_names: vec![None; doc.textures().count()],
         texture_dir: texture_dir.to_string(),
@@ -138,7 +137,6 @@ fn bind(p: &mut Prim, looks: &str) {
 
 struct Converter<'a> {
     blob: &'a [u8],
-    root: String,
     textures: Vec<(String, Vec<u8>)>,
     /// The archive path of each glTF texture once written.
     texture_names: Vec<Option<String>>,
@@ -500,7 +498,6 @@ impl Converter<'_> {
             mat.children.push(reader);
         }
         mat.children.extend(shaders);
-        let _ = &self.root;
         Ok(mat)
     }
 }

@@ -84,7 +84,7 @@ def main():
                 "attributes": {
                     a.GetName(): str(a.Get())
                     for a in prim.GetAttributes()
-                    if a.HasAuthoredValue() and a.GetTypeName().isArray is False
+                    if a.HasAuthoredValue()
                 },
             }
         )
