@@ -20,12 +20,20 @@
 //! WAL mode, would also survive a `kill -9` of the server (a committed transaction is in
 //! the operating system's page cache, which outlives the process) but not a power cut or
 //! an operating-system crash, which could lose the last commits; participants' answers are
-//! worth one fsync per page (the load test measures what it costs). Every write is one
-//! `BEGIN IMMEDIATE` transaction, so a page's ratings are stored all or not at all.
+//! worth an fsync before a page is acknowledged. Every write is one `BEGIN IMMEDIATE`
+//! transaction, so a page's ratings are stored all or not at all.
+//!
+//! The study server commits in groups ([`Store::batch`]): the pages that arrived while the
+//! previous commit was being synced go into one transaction, each page in a savepoint of
+//! its own (stored all or not at all, a failed one leaving the others), and one fsync
+//! stores them all; none is acknowledged before that commit has returned, so the promise
+//! of `synchronous = FULL` is kept at a fraction of the syncs.
 
 use super::design::Study;
 use super::StudyError;
-use rusqlite::{params, Connection, OpenFlags, OptionalExtension, TransactionBehavior};
+use rusqlite::{
+    params, Connection, OpenFlags, OptionalExtension, Transaction, TransactionBehavior,
+};
 use std::collections::HashMap;
 use std::path::Path;
 use std::time::Duration;
@@ -96,6 +104,100 @@ pub enum Saved {
     Unknown,
 }
 
+/// Writes grouped into one transaction ([`Store::batch`]). Each write is in a savepoint of
+/// its own: one that fails is undone alone and the others stay. Unlike
+/// [`Store::save_page`] the batch does not check the participant's state: its caller (the
+/// server's single writer, which knows every participant) has.
+pub struct Batch<'a> {
+    tx: Transaction<'a>,
+}
+
+impl Batch<'_> {
+    /// Record a new participant answering `query`.
+    pub fn add_participant(&mut self, id: &str, query: usize) -> Result<(), StudyError> {
+        // One statement: SQLite undoes a statement that fails, alone.
+        self.tx
+            .execute(
+                "INSERT INTO participants (id, query) VALUES (?1, ?2)",
+                params![id, query as i64],
+            )
+            .map_err(db)?;
+        Ok(())
+    }
+
+    /// Store one page's ratings of `image` (replacing earlier ones of the same page), and
+    /// with `complete` mark the participant finished: all of it or, on an error, none.
+    pub fn save_page(
+        &mut self,
+        id: &str,
+        image: &str,
+        ratings: &[(&str, u8)],
+        complete: bool,
+    ) -> Result<(), StudyError> {
+        if !complete {
+            // One statement: SQLite undoes a statement that fails, alone.
+            return insert_ratings(&self.tx, id, image, ratings);
+        }
+        let sp = self.tx.savepoint().map_err(db)?;
+        write_page(&sp, id, image, ratings, complete)?;
+        sp.commit().map_err(db)
+    }
+
+    /// Commit every write of the batch: on the disk (fsynced) when this returns.
+    pub fn commit(self) -> Result<(), StudyError> {
+        self.tx.commit().map_err(db)
+    }
+}
+
+/// The ratings of one page in one statement (replacing earlier ones of the same page).
+fn insert_ratings(
+    conn: &Connection,
+    id: &str,
+    image: &str,
+    ratings: &[(&str, u8)],
+) -> Result<(), StudyError> {
+    if ratings.is_empty() {
+        return Ok(());
+    }
+    let mut sql =
+        String::from("INSERT INTO answers (participant, image, category, rating) VALUES ");
+    for k in 0..ratings.len() {
+        if k > 0 {
+            sql.push(',');
+        }
+        sql.push_str("(?1, ?2, ?, ?)");
+    }
+    sql.push_str(
+        " ON CONFLICT (participant, image, category) DO UPDATE SET rating = excluded.rating",
+    );
+    let mut values: Vec<&dyn rusqlite::ToSql> = vec![&id, &image];
+    for (category, rating) in ratings {
+        values.push(category);
+        values.push(rating);
+    }
+    conn.execute(&sql, values.as_slice()).map_err(db)?;
+    Ok(())
+}
+
+/// The rows of one page (and the completion), in the transaction or savepoint `conn`.
+fn write_page(
+    conn: &Connection,
+    id: &str,
+    image: &str,
+    ratings: &[(&str, u8)],
+    complete: bool,
+) -> Result<(), StudyError> {
+    insert_ratings(conn, id, image, ratings)?;
+    if complete {
+        conn.execute(
+            "UPDATE participants SET completed = 1 WHERE id = ?1",
+            params![id],
+        )
+        .map_err(db)?;
+    }
+    Ok(())
+}
+
 /// The open answers database.
 pub struct Store {
     conn: Connection,
@@ -148,6 +250,80 @@ impl Store {
         .map_err(db)
     }
 
+    /// A second connection to the database at `path` for reading only ([`Store::records`]
+    /// while a server writes: in WAL mode a reader never waits for the writer). The
+    /// database must exist and be set up already ([`Store::open`]).
+    pub fn reader(path: &Path) -> Result<Store, StudyError> {
+        Store::connect(path, true)
+    }
+
+    /// Another connection to the database at `path` for the checkpoints
+    /// ([`Store::checkpoint`]); like [`Store::reader`], but a checkpoint writes to the
+    /// database file (and fsyncs it).
+    pub fn checkpointer(path: &Path) -> Result<Store, StudyError> {
+        Store::connect(path, false)
+    }
+
+    fn connect(path: &Path, query_only: bool) -> Result<Store, StudyError> {
+        let conn =
+            Connection::open_with_flags(path, OpenFlags::SQLITE_OPEN_READ_WRITE).map_err(db)?;
+        conn.busy_timeout(Duration::from_secs(10)).map_err(db)?;
+        conn.pragma_update(None, "synchronous", "FULL")
+            .map_err(db)?;
+        if query_only {
+            conn.pragma_update(None, "query_only", "ON").map_err(db)?;
+        }
+        Ok(Store { conn })
+    }
+
+    /// Hand the write-ahead log's checkpoints to another connection ([`Store::checkpoint`]
+    /// on it): this one checkpoints on its own only when the log has grown to `pages`
+    /// pages (a backstop), so its commits seldom wait for one.
+    pub fn checkpoint_at(&self, pages: u32) -> Result<(), StudyError> {
+        self.conn
+            .pragma_update(None, "wal_autocheckpoint", pages)
+            .map_err(db)
+    }
+
+    /// Copy what the write-ahead log holds into the database (a passive checkpoint: it
+    /// never blocks the writer, and leaves what it cannot copy yet for the next one). The
+    /// log starts again from its beginning once it has all been copied.
+    pub fn checkpoint(&self) -> Result<(), StudyError> {
+        self.conn
+            .query_row("PRAGMA wal_checkpoint(PASSIVE)", [], |_| Ok(()))
+            .map_err(db)
+    }
+
+    /// Every participant with its answers, by id (what the server keeps in memory).
+    pub fn participants(&self) -> Result<HashMap<String, Participant>, StudyError> {
+        let mut out = HashMap::new();
+        for r in self.records(true)? {
+            let mut answers: HashMap<String, HashMap<String, u8>> = HashMap::new();
+            for (image, category, rating) in r.answers {
+                answers.entry(image).or_default().insert(category, rating);
+            }
+            out.insert(
+                r.id,
+                Participant {
+                    query: r.query,
+                    completed: r.completed,
+                    answers,
+                },
+            );
+        }
+        Ok(out)
+    }
+
+    /// Begin a group of writes: one transaction, committed (and fsynced) by
+    /// [`Batch::commit`]; dropped without it, nothing of it is stored.
+    pub fn batch(&mut self) -> Result<Batch<'_>, StudyError> {
+        let tx = self
+            .conn
+            .transaction_with_behavior(TransactionBehavior::Immediate)
+            .map_err(db)?;
+        Ok(Batch { tx })
+    }
+
     fn setup(conn: Connection, study: &Study) -> Result<Store, StudyError> {
         conn.busy_timeout(Duration::from_secs(10)).map_err(db)?;
         let mode: String = conn
@@ -161,6 +337,10 @@ impl Store {
         conn.pragma_update(None, "synchronous", "FULL")
             .map_err(db)?;
         conn.pragma_update(None, "foreign_keys", "ON").map_err(db)?;
+        // Up to 64 MiB of pages in memory (used only as the database grows), so that a
+        // commit seldom reads pages back from the file.
+        conn.pragma_update(None, "cache_size", -65_536)
+            .map_err(db)?;
         conn.execute_batch(SCHEMA).map_err(db)?;
         let mut store = Store { conn };
         store.check_design(study)?;
@@ -271,28 +451,7 @@ impl Store {
             Some(true) => return Ok(Saved::AlreadyCompleted),
             Some(false) => {}
         }
-        {
-            let mut insert = tx
-                .prepare(
-                    "INSERT INTO answers (participant, image, category, rating)
-                     VALUES (?1, ?2, ?3, ?4)
-                     ON CONFLICT (participant, image, category)
-                     DO UPDATE SET rating = excluded.rating",
-                )
-                .map_err(db)?;
-            for (category, rating) in ratings {
-                insert
-                    .execute(params![id, image, category, rating])
-                    .map_err(db)?;
-            }
-        }
-        if complete {
-            tx.execute(
-                "UPDATE participants SET completed = 1 WHERE id = ?1",
-                params![id],
-            )
-            .map_err(db)?;
-        }
+        write_page(&tx, id, image, ratings, complete)?;
         tx.commit().map_err(db)?;
         Ok(Saved::Stored)
     }
@@ -445,6 +604,43 @@ mod tests {
         assert_eq!(r[0].answers.len(), 3);
         assert_eq!(s.records(true).unwrap().len(), 2);
         assert_eq!(Store::participants_in(&path).unwrap(), 2);
+    }
+
+    #[test]
+    fn a_batch_commits_together_and_a_failed_write_leaves_the_others() {
+        let path = temp("batch");
+        let mut s = Store::open(&path, &study()).unwrap();
+        let mut b = s.batch().unwrap();
+        b.add_participant("p1", 0).unwrap();
+        b.add_participant("p2", 0).unwrap();
+        b.save_page("p1", "a.png", &[("Sad", 2), ("Calm", 4)], false)
+            .unwrap();
+        // Out of range: refused by the table, and only this page is undone.
+        assert!(b
+            .save_page("p2", "a.png", &[("Sad", 1), ("Calm", 9)], false)
+            .is_err());
+        // The same id twice: refused alone too.
+        assert!(b.add_participant("p1", 0).is_err());
+        b.save_page("p2", "b.png", &[("Sad", 5)], true).unwrap();
+        b.commit().unwrap();
+        let p1 = s.participant("p1").unwrap().unwrap();
+        assert_eq!(p1.answers["a.png"]["Calm"], 4);
+        let p2 = s.participant("p2").unwrap().unwrap();
+        assert!(p2.completed);
+        assert!(!p2.answers.contains_key("a.png"));
+        assert_eq!(p2.answers["b.png"]["Sad"], 5);
+        // What the server loads at start is what was committed.
+        let all = s.participants().unwrap();
+        assert_eq!(all.len(), 2);
+        assert_eq!(all["p1"], p1);
+        // A batch dropped without its commit stores nothing.
+        let mut b = s.batch().unwrap();
+        b.add_participant("p3", 0).unwrap();
+        drop(b);
+        assert!(s.participant("p3").unwrap().is_none());
+        // A reader sees the committed rows while the writer's connection is open.
+        let r = Store::reader(&path).unwrap();
+        assert_eq!(r.records(true).unwrap().len(), 2);
     }
 
     #[test]

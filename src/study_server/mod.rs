@@ -17,7 +17,9 @@
 //! | `GET /thanks` | the end |
 //!
 //! Every page's answers are committed (and fsynced) before the redirect to the next page is
-//! sent. Re-submitting a page stores the same rows again (idempotent); a finished
+//! sent: by one writer thread that commits the pages arriving together in one transaction
+//! (group commit, [`writer`]), while the pages and images are served from what has been
+//! committed, kept in memory, without waiting for the database. Re-submitting a page stores the same rows again (idempotent); a finished
 //! participant's answers never change. A reload or a return later (the cookie lasts 30
 //! days) continues at the first unanswered page.
 //!
@@ -34,11 +36,12 @@
 
 pub mod form;
 pub mod pages;
+mod writer;
 
 use crate::study::design::Study;
 use crate::study::export::{self, Format};
 use crate::study::make::MakeError;
-use crate::study::store::{Participant, Saved, Store};
+use crate::study::store::{Participant, Store};
 use crate::study::StudyError;
 use axum::body::Bytes;
 use axum::extract::{DefaultBodyLimit, Path as UrlPath, State};
@@ -49,8 +52,9 @@ use axum::Router;
 use std::collections::HashMap;
 use std::net::SocketAddr;
 use std::path::Path;
-use std::sync::{Arc, Mutex};
+use std::sync::{mpsc, Arc, Mutex};
 use std::time::{Duration, Instant};
+use writer::{lock, next_page, Job, Live, Outcome};
 
 /// The participant cookie's name.
 pub const COOKIE: &str = "elum_participant";
@@ -67,7 +71,8 @@ pub struct Config {
     pub abandon_after: Duration,
     /// Largest request body, in bytes (a page's form is about 40 bytes).
     pub max_body: usize,
-    /// Blocking threads for the database (its writes are serialised anyway).
+    /// Blocking threads for the admin's exports (the participants' writes go to one
+    /// writer thread of their own).
     pub database_threads: usize,
     /// Host names the server answers to besides the loopback names and the bound address
     /// (a reverse proxy's name; [`crate::common::serving::Hosts`]).
@@ -126,23 +131,21 @@ struct Picture {
     size: Option<(u32, u32)>,
 }
 
-/// The database and what assignment needs, behind one lock.
-struct Db {
-    store: Store,
-    /// Completed participants per query.
-    completed: Vec<u64>,
-    /// Participants in progress: their query and when they were last seen (in memory only;
-    /// never stored).
-    open: HashMap<String, (usize, Instant)>,
-}
-
 /// Everything the handlers share.
 pub struct Served {
     study: Study,
     pictures: HashMap<String, Picture>,
     token: String,
     abandon_after: Duration,
-    db: Mutex<Db>,
+    /// What has been committed (`writer`): every participant and its answers.
+    live: writer::Shared,
+    /// The writer's queue (group commit).
+    writes: mpsc::Sender<Job>,
+    /// A read-only connection for the admin's exports (WAL: it never waits for the writer).
+    reader: Mutex<Store>,
+    /// The pages that are the same for everyone, written once.
+    consent: Bytes,
+    thanks: Bytes,
 }
 
 /// The query a new participant answers: the one with the fewest completed responses plus
@@ -233,23 +236,32 @@ pub fn open(dir: &Path, config: &Config) -> Result<Arc<Served>, StartError> {
         source,
     };
     let store = Store::open(&db_path, &study).map_err(in_db)?;
-    let (completed, in_progress) = store.counts(study.queries.len()).map_err(in_db)?;
-    let now = Instant::now();
-    let open = in_progress
-        .into_iter()
-        .map(|(id, q)| (id, (q, now)))
-        .collect();
+    let participants = store.participants().map_err(in_db)?;
+    let reader = Store::reader(&db_path).map_err(in_db)?;
+    let live = Arc::new(Mutex::new(Live::new(participants, study.queries.len())));
+    let checkpointer = Store::checkpointer(&db_path).map_err(in_db)?;
+    let writes = writer::spawn(
+        store,
+        checkpointer,
+        study.clone(),
+        live.clone(),
+        config.abandon_after,
+    )
+    .map_err(|source| StartError::Io {
+        file: "the study server's writer thread".into(),
+        source,
+    })?;
     let token = form::random_id().map_err(|e| StartError::Random(e.to_string()))?;
     Ok(Arc::new(Served {
+        consent: Bytes::from(pages::consent(&study, None)),
+        thanks: Bytes::from(pages::thanks(&study)),
         study,
         pictures,
         token,
         abandon_after: config.abandon_after,
-        db: Mutex::new(Db {
-            store,
-            completed,
-            open,
-        }),
+        live,
+        writes,
+        reader: Mutex::new(reader),
     }))
 }
 
@@ -349,7 +361,7 @@ fn with_headers(mut r: Response, content_type: &'static str, cache: &'static str
     r
 }
 
-fn html(status: StatusCode, body: String) -> Response {
+fn html(status: StatusCode, body: impl IntoResponse) -> Response {
     with_headers(
         (status, body).into_response(),
         "text/html; charset=utf-8",
@@ -410,18 +422,15 @@ async fn style() -> Response {
     )
 }
 
-/// Run `f` on the database, on a blocking thread (SQLite commits fsync).
-async fn with_db<T: Send + 'static>(
-    served: &Arc<Served>,
-    f: impl FnOnce(&mut Db, &Served) -> T + Send + 'static,
+/// Queue `job` for the writer and wait for its commit; `None` when the database failed
+/// (or the writer is gone): nothing of the job was stored.
+async fn write<T>(
+    served: &Served,
+    job: impl FnOnce(tokio::sync::oneshot::Sender<Option<T>>) -> Job,
 ) -> Option<T> {
-    let served = served.clone();
-    tokio::task::spawn_blocking(move || {
-        let mut db = served.db.lock().unwrap_or_else(|e| e.into_inner());
-        f(&mut db, &served)
-    })
-    .await
-    .ok()
+    let (reply, answer) = tokio::sync::oneshot::channel();
+    served.writes.send(job(reply)).ok()?;
+    answer.await.ok().flatten()
 }
 
 /// The participant id of the request's cookie, when well formed.
@@ -435,20 +444,6 @@ fn participant_id(headers: &HeaderMap) -> Option<String> {
         .map(str::to_string)
 }
 
-/// The 0-based position of the participant's first unanswered page (the number of pages
-/// when all are answered).
-fn next_page(study: &Study, p: &Participant) -> usize {
-    let order = &study.queries[p.query.min(study.queries.len() - 1)];
-    order
-        .iter()
-        .position(|image| {
-            p.answers
-                .get(image)
-                .is_none_or(|a| study.categories.iter().any(|c| !a.contains_key(&c.name)))
-        })
-        .unwrap_or(order.len())
-}
-
 /// Where a participant is: the URL of their next page, or of the end.
 fn whereabouts(study: &Study, p: &Participant) -> String {
     let next = next_page(study, p);
@@ -460,21 +455,9 @@ fn whereabouts(study: &Study, p: &Participant) -> String {
 }
 
 /// The participant of the request (seen now), if the cookie names one.
-async fn lookup(served: &Arc<Served>, headers: &HeaderMap) -> Option<Option<Participant>> {
-    let Some(id) = participant_id(headers) else {
-        return Some(None);
-    };
-    with_db(served, move |db, _| {
-        let p = db.store.participant(&id).ok()?;
-        if let Some(seen) = db.open.get_mut(&id) {
-            seen.1 = Instant::now();
-        } else if let Some(p) = p.as_ref().filter(|p| !p.completed) {
-            db.open.insert(id, (p.query, Instant::now()));
-        }
-        Some(p)
-    })
-    .await
-    .flatten()
+fn lookup(served: &Served, headers: &HeaderMap) -> Option<Participant> {
+    let id = participant_id(headers)?;
+    lock(&served.live).seen(&id)
 }
 
 /// A form body, refused with 415 or 400 when it is not one.
@@ -510,10 +493,9 @@ fn form_body(headers: &HeaderMap, body: &[u8]) -> Result<Vec<(String, String)>, 
 // ---------------------------------------------------------------------------------------
 
 async fn consent_page(State(served): State<Arc<Served>>, headers: HeaderMap) -> Response {
-    match lookup(&served, &headers).await {
-        None => unavailable(),
-        Some(Some(p)) => redirect(&whereabouts(&served.study, &p)),
-        Some(None) => html(StatusCode::OK, pages::consent(&served.study, None)),
+    match lookup(&served, &headers) {
+        Some(p) => redirect(&whereabouts(&served.study, &p)),
+        None => html(StatusCode::OK, served.consent.clone()),
     }
 }
 
@@ -522,11 +504,9 @@ async fn start(State(served): State<Arc<Served>>, headers: HeaderMap, body: Byte
         Ok(f) => f,
         Err(r) => return r,
     };
-    match lookup(&served, &headers).await {
-        None => return unavailable(),
-        // Consent given again (a resubmission, a second tab): carry on, nothing new.
-        Some(Some(p)) => return redirect(&whereabouts(&served.study, &p)),
-        Some(None) => {}
+    // Consent given again (a resubmission, a second tab): carry on, nothing new.
+    if let Some(p) = lookup(&served, &headers) {
+        return redirect(&whereabouts(&served.study, &p));
     }
     if !fields.iter().any(|(k, v)| k == "consent" && v == "yes") {
         return html(
@@ -540,23 +520,11 @@ async fn start(State(served): State<Arc<Served>>, headers: HeaderMap, body: Byte
     let Ok(id) = form::random_id() else {
         return unavailable();
     };
-    let created = with_db(&served, {
-        let id = id.clone();
-        move |db, served| {
-            let now = Instant::now();
-            let q = assign(
-                &db.completed,
-                db.open.values().copied(),
-                now,
-                served.abandon_after,
-            );
-            db.store.add_participant(&id, q).ok()?;
-            db.open.insert(id, (q, now));
-            Some(())
-        }
+    let created = write(&served, |reply| Job::Start {
+        id: id.clone(),
+        reply,
     })
-    .await
-    .flatten();
+    .await;
     if created.is_none() {
         return unavailable();
     }
@@ -609,10 +577,9 @@ async fn page_and_participant(
     let Some(n) = position(&served.study, n) else {
         return Err(not_found().await);
     };
-    match lookup(served, headers).await {
-        None => Err(unavailable()),
-        Some(None) => Err(nobody()),
-        Some(Some(p)) => Ok((n, p)),
+    match lookup(served, headers) {
+        None => Err(nobody()),
+        Some(p) => Ok((n, p)),
     }
 }
 
@@ -689,87 +656,54 @@ async fn submit(
             None => missing.push(c),
         }
     }
-    let outcome = with_db(&served, move |db, served| -> Result<Response, ()> {
-        let study = &served.study;
-        let p = db.store.participant(&id).map_err(|_| ())?;
-        let Some(p) = p else {
-            return Ok(refused(
-                StatusCode::FORBIDDEN,
-                "No participant",
-                "These answers belong to no participant of this study. Start from the \
-                 study's first page.",
-            ));
-        };
-        if p.completed {
-            return Ok(redirect("/thanks"));
-        }
-        if let Some(seen) = db.open.get_mut(&id) {
-            seen.1 = Instant::now();
-        }
-        let next = next_page(study, &p);
-        if n > next + 1 {
-            return Ok(refused(
-                StatusCode::CONFLICT,
-                "Not yet",
-                "This page comes later in the study; please answer the pages before it.",
-            ));
-        }
-        if !missing.is_empty() {
+    // Refused or shown again from what is committed; the writer decides again against
+    // the pages queued before this one (a second tab).
+    let p = lock(&served.live).seen(&id);
+    match writer::decide(study, p.as_ref(), n) {
+        Err(refusal) => return answered(refusal),
+        Ok(_) if !missing.is_empty() => {
             let chosen: HashMap<String, u8> = ratings.into_iter().collect();
-            return Ok(rating_page(
-                served,
-                p.query,
+            let query = p.map_or(0, |p| p.query);
+            return rating_page(
+                &served,
+                query,
                 n,
                 &chosen,
                 &missing,
                 StatusCode::UNPROCESSABLE_ENTITY,
-            ));
+            );
         }
-        let image = &study.queries[p.query][n - 1];
-        let total = study.images().len();
-        // Complete when every other page is answered too.
-        let others_done = study.queries[p.query]
-            .iter()
-            .filter(|i| *i != image)
-            .all(|i| {
-                p.answers
-                    .get(i)
-                    .is_some_and(|a| study.categories.iter().all(|c| a.contains_key(&c.name)))
-            });
-        let complete = others_done;
-        let rows: Vec<(&str, u8)> = ratings.iter().map(|(c, r)| (c.as_str(), *r)).collect();
-        match db
-            .store
-            .save_page(&id, image, &rows, complete)
-            .map_err(|_| ())?
-        {
-            Saved::Stored => {}
-            Saved::AlreadyCompleted => return Ok(redirect("/thanks")),
-            Saved::Unknown => return Err(()),
-        }
-        if complete {
-            db.open.remove(&id);
-            if let Some(c) = db.completed.get_mut(p.query) {
-                *c += 1;
-            }
-            return Ok(redirect("/thanks"));
-        }
-        // The next unanswered page (this one is answered now).
-        let after = study.queries[p.query]
-            .iter()
-            .position(|i| {
-                i != image
-                    && p.answers
-                        .get(i)
-                        .is_none_or(|a| study.categories.iter().any(|c| !a.contains_key(&c.name)))
-            })
-            .unwrap_or(total - 1);
-        Ok(redirect(&format!("/page/{}", after + 1)))
+        Ok(_) => {}
+    }
+    match write(&served, |reply| Job::Save {
+        id,
+        n,
+        ratings,
+        reply,
     })
-    .await;
+    .await
+    {
+        Some(outcome) => answered(outcome),
+        None => unavailable(),
+    }
+}
+
+/// The answer to a page's ratings.
+fn answered(outcome: Outcome) -> Response {
     match outcome {
-        Some(Ok(r)) => r,
-        _ => unavailable(),
+        Outcome::Next(n) => redirect(&format!("/page/{n}")),
+        Outcome::Thanks => redirect("/thanks"),
+        Outcome::NoParticipant => refused(
+            StatusCode::FORBIDDEN,
+            "No participant",
+            "These answers belong to no participant of this study. Start from the \
+             study's first page.",
+        ),
+        Outcome::NotYet => refused(
+            StatusCode::CONFLICT,
+            "Not yet",
+            "This page comes later in the study; please answer the pages before it.",
+        ),
     }
 }
 
@@ -809,11 +743,10 @@ async fn picture(
 }
 
 async fn thanks(State(served): State<Arc<Served>>, headers: HeaderMap) -> Response {
-    match lookup(&served, &headers).await {
-        None => unavailable(),
-        Some(None) => redirect("/"),
-        Some(Some(p)) if p.completed => html(StatusCode::OK, pages::thanks(&served.study)),
-        Some(Some(p)) => redirect(&whereabouts(&served.study, &p)),
+    match lookup(&served, &headers) {
+        None => redirect("/"),
+        Some(p) if p.completed => html(StatusCode::OK, served.thanks.clone()),
+        Some(p) => redirect(&whereabouts(&served.study, &p)),
     }
 }
 
@@ -845,52 +778,46 @@ fn unauthorised() -> Response {
     r
 }
 
-async fn query_status(served: &Arc<Served>) -> Option<Vec<pages::QueryStatus>> {
-    with_db(served, |db, served| {
-        let now = Instant::now();
-        let mut rows: Vec<pages::QueryStatus> = db
-            .completed
-            .iter()
-            .map(|&completed| pages::QueryStatus {
-                completed,
-                active: 0,
-                idle: 0,
-            })
-            .collect();
-        for (q, seen) in db.open.values() {
-            if let Some(r) = rows.get_mut(*q) {
-                if now.saturating_duration_since(*seen) < served.abandon_after {
-                    r.active += 1;
-                } else {
-                    r.idle += 1;
-                }
+fn query_status(served: &Served) -> Vec<pages::QueryStatus> {
+    let live = lock(&served.live);
+    let now = Instant::now();
+    let mut rows: Vec<pages::QueryStatus> = live
+        .completed
+        .iter()
+        .map(|&completed| pages::QueryStatus {
+            completed,
+            active: 0,
+            idle: 0,
+        })
+        .collect();
+    for (q, seen) in live.open.values() {
+        if let Some(r) = rows.get_mut(*q) {
+            if now.saturating_duration_since(*seen) < served.abandon_after {
+                r.active += 1;
+            } else {
+                r.idle += 1;
             }
         }
-        rows
-    })
-    .await
+    }
+    rows
 }
 
 async fn admin(State(served): State<Arc<Served>>, uri: Uri, headers: HeaderMap) -> Response {
     if !authorised(&served, &uri, &headers) {
         return unauthorised();
     }
-    match query_status(&served).await {
-        Some(rows) => html(
-            StatusCode::OK,
-            pages::status(&served.study, &rows, &served.token),
-        ),
-        None => unavailable(),
-    }
+    let rows = query_status(&served);
+    html(
+        StatusCode::OK,
+        pages::status(&served.study, &rows, &served.token),
+    )
 }
 
 async fn status_json(State(served): State<Arc<Served>>, uri: Uri, headers: HeaderMap) -> Response {
     if !authorised(&served, &uri, &headers) {
         return unauthorised();
     }
-    let Some(rows) = query_status(&served).await else {
-        return unavailable();
-    };
+    let rows = query_status(&served);
     let queries: Vec<serde_json::Value> = rows
         .iter()
         .enumerate()
@@ -934,11 +861,16 @@ async fn export_csv(State(served): State<Arc<Served>>, uri: Uri, headers: Header
         }
     };
     let partial = matches!(get("partial"), Some("1" | "yes" | "true"));
-    let csv = with_db(&served, move |db, served| {
-        let records = db.store.records(partial).ok()?;
-        export::to_csv(&served.study, &records, format).ok()
+    // On a blocking thread: the export reads the whole database.
+    let csv = tokio::task::spawn_blocking({
+        let served = served.clone();
+        move || {
+            let records = lock_store(&served.reader).records(partial).ok()?;
+            export::to_csv(&served.study, &records, format).ok()
+        }
     })
     .await
+    .ok()
     .flatten();
     let Some(csv) = csv else {
         return unavailable();
@@ -949,6 +881,10 @@ async fn export_csv(State(served): State<Arc<Served>>, uri: Uri, headers: Header
         HeaderValue::from_static("attachment; filename=\"answers.csv\""),
     );
     r
+}
+
+fn lock_store(store: &Mutex<Store>) -> std::sync::MutexGuard<'_, Store> {
+    store.lock().unwrap_or_else(|e| e.into_inner())
 }
 
 /// Serve the study in `dir` (`docs/study.md`, "Serving"): its pages on `config.http` until

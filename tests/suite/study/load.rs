@@ -142,6 +142,6 @@ fn two_hundred_concurrent_participants_lose_no_answer() {
         per_query.iter().max().unwrap(),
     );
     assert!(hi - lo <= 1, "{per_query:?}");
-    // Generous: two shared cores, one fsync per answer page.
+    // Generous: two shared cores (the figures are measured by examples/study_load.rs).
     assert!(worst_p99 < Duration::from_secs(10), "p99 {worst_p99:?}");
 }
