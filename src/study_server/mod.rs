@@ -18,7 +18,7 @@
 //!
 //! Every page's answers are committed (and fsynced) before the redirect to the next page is
 //! sent: by one writer thread that commits the pages arriving together in one transaction
-//! (group commit, [`writer`]), while the pages and images are served from what has been
+//! (group commit, the `writer` module), while the pages and images are served from what has been
 //! committed, kept in memory, without waiting for the database. Re-submitting a page stores the same rows again (idempotent); a finished
 //! participant's answers never change. A reload or a return later (the cookie lasts 30
 //! days) continues at the first unanswered page.

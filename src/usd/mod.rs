@@ -8,7 +8,7 @@
 //!   `/scene/Looks` with their textures, cameras and the scene's own lights (UsdLux); the
 //!   rig is under `/elumination_rig` (a `Scope`), from the rig document itself
 //!   ([`lux`]). Further alternatives are `/elumination_rig_2`, ... (inactive); a track is
-//!   time samples ([`track`]).
+//!   time samples (the `track` module).
 //! * **Light layer** ([`light_layer`]): the rig alone, over the user's file as a sublayer
 //!   (not copied), so that opening the layer composes the user's stage with the lights.
 //! * **Encodings** ([`Encoding`]): USDA is written here; USDC is the USDA read by the

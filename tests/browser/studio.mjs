@@ -65,8 +65,18 @@ async function measure(page) {
 
 const change = (a, b) => a.cells.reduce((t, v, i) => t + Math.abs(v - b.cells[i]), 0) / a.cells.length;
 
-async function idle(page) {
-  await page.evaluate(() => window.studio.waitIdle());
+// Waits until the page has no request in flight; an update that never settles (a hung
+// re-fit or render) fails the test after a minute rather than hanging it.
+async function idle(page, ms = 60000) {
+  let timer;
+  const late = new Promise((_, reject) => {
+    timer = setTimeout(() => reject(new Error(`the studio did not settle within ${ms} ms`)), ms);
+  });
+  try {
+    await Promise.race([page.evaluate(() => window.studio.waitIdle()), late]);
+  } finally {
+    clearTimeout(timer);
+  }
 }
 
 // Issue 21, item 7: the rig's remarks show inline, counted with the plural right.
