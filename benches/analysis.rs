@@ -6,7 +6,12 @@
 //! `still-2160p.jpg`, and PNGs) so `benches/opencv_baseline.py` can time the same stages with
 //! OpenCV on the same pixels.
 //!
-//! `cargo bench --bench analysis -- --warm-up-time 1 --measurement-time 3`
+//! Group `jpeg_decode` times the decode the analysis uses (a JPEG DCT-scaled to no less than
+//! the working size, `decode_bytes_for_analysis`) against the full-size decode of the same
+//! JPEG (`decode_bytes`), and each followed by the analysis. A batch of stills against
+//! libjpeg-turbo's djpeg, whole processes, is `scripts/bench-jpeg-batch.sh`.
+//!
+//! `cargo bench --features bench --bench analysis -- --warm-up-time 1 --measurement-time 3`
 
 #[path = "../tests/suite/support/mod.rs"]
 mod support;
@@ -16,7 +21,9 @@ use std::path::PathBuf;
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use elumination::__bench::{blur, colour, direction, entropy, luminance, resample, stencil};
-use elumination::analysis::{self, decode_bytes, from_rgb8, DecodeLimits, Params};
+use elumination::analysis::{
+    self, decode_bytes, decode_bytes_for_analysis, from_rgb8, DecodeLimits, Params,
+};
 
 fn inputs() -> (image::RgbImage, image::RgbImage) {
     let hd = support::images::realistic(1920, 1080, 135.0, 60.0, 42);
@@ -62,6 +69,33 @@ fn bench(c: &mut Criterion) {
         b.iter(|| image::load_from_memory(black_box(&hd_jpeg)).expect("ok"))
     });
     g.finish();
+
+    // The decode the analysis uses (DCT-scaled to no less than the working size: 1/2 for
+    // 1080p, 1/4 for 2160p) against the full decode (the baseline), alone and with the
+    // analysis after it.
+    let side = params.working_side;
+    let mut j = c.benchmark_group("jpeg_decode");
+    for (name, jpeg) in [("1080p", &hd_jpeg), ("2160p", &uhd_jpeg)] {
+        j.bench_function(format!("full_{name}"), |b| {
+            b.iter(|| decode_bytes(black_box(jpeg), &limits).expect("ok"))
+        });
+        j.bench_function(format!("scaled_{name}"), |b| {
+            b.iter(|| decode_bytes_for_analysis(black_box(jpeg), &limits, side).expect("ok"))
+        });
+        j.bench_function(format!("full_then_analyse_{name}"), |b| {
+            b.iter(|| {
+                let d = decode_bytes(black_box(jpeg), &limits).expect("ok");
+                analysis::analyse(&d, "bench", &params).expect("ok")
+            })
+        });
+        j.bench_function(format!("scaled_then_analyse_{name}"), |b| {
+            b.iter(|| {
+                let d = decode_bytes_for_analysis(black_box(jpeg), &limits, side).expect("ok");
+                analysis::analyse(&d, "bench", &params).expect("ok")
+            })
+        });
+    }
+    j.finish();
 
     // Each stage alone, 1080p, inputs prepared as the pipeline prepares them.
     let mut s = c.benchmark_group("stages_1080p");

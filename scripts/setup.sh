@@ -103,9 +103,10 @@ playwright_node_range() {
     node_modules/playwright-core/package.json 2>/dev/null || true
 }
 
+# libjpeg-turbo-progs (djpeg) and bc: the baseline of scripts/bench-jpeg-batch.sh.
 packages=(pkg-config clang libclang-dev libavcodec-dev libavformat-dev libavutil-dev
           libswscale-dev ffmpeg make fonts-dejavu-core blender python3-numpy
-          chromium libsqlite3-dev)
+          chromium libsqlite3-dev libjpeg-turbo-progs bc)
 command -v node >/dev/null 2>&1 || packages+=(nodejs)
 command -v npm >/dev/null 2>&1 || packages+=(npm)
 # Any working python3 on PATH will do (a pyenv shim, say); otherwise Debian's.

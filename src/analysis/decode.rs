@@ -17,6 +17,7 @@
 use std::io::{Cursor, ErrorKind};
 use std::path::Path;
 
+use image::metadata::Orientation;
 use image::{DynamicImage, ImageDecoder, ImageError, ImageFormat, ImageReader, Limits};
 use rayon::prelude::*;
 
@@ -55,6 +56,11 @@ pub struct Decoded {
     pub clipped_fraction: f64,
     /// The container format, when decoded from a file or bytes.
     pub format: Option<ImageFormat>,
+    /// The still's displayed size (after EXIF orientation) when its pixels were decoded
+    /// reduced: a JPEG decoded by DCT scaling for the analysis ([`decode_file_for_analysis`]),
+    /// whose `width` x `height` are then the reduced pixels' size. `None` when the pixels are
+    /// at the displayed size. [`Decoded::input_size`] gives the displayed size either way.
+    pub reduced_from: Option<(u32, u32)>,
 }
 
 /// Pixel storage of a [`Decoded`] still.
@@ -124,6 +130,13 @@ impl Decoded {
         self.width as usize * self.height as usize
     }
 
+    /// The still's displayed size in input pixels: `width` x `height`, or the size the
+    /// pixels were reduced from ([`Decoded::reduced_from`]). Subject boxes and masks, sigma
+    /// and the analysis's reported size are in these pixels.
+    pub fn input_size(&self) -> (u32, u32) {
+        self.reduced_from.unwrap_or((self.width, self.height))
+    }
+
     /// The colour of pixel (x, y) as linear RGB, or `None` outside the image.
     pub fn linear_rgb(&self, x: u32, y: u32) -> Option<[f32; 3]> {
         if x >= self.width || y >= self.height {
@@ -180,6 +193,7 @@ impl Decoded {
             transparent: transparent.filter(|t| t.iter().any(|&b| b)),
             clipped_fraction: clipped as f64 / n as f64,
             format: None,
+            reduced_from: None,
         })
     }
 }
@@ -291,13 +305,37 @@ fn has_no_signature(format: ImageFormat) -> bool {
 /// Decodes a still file. Distinguishes a missing file, a directory, an empty file, data that
 /// is no image, truncated and corrupt data.
 pub fn decode_file(path: &Path, limits: &DecodeLimits) -> Result<Decoded, AnalysisError> {
+    decode_file_sized(path, limits, None)
+}
+
+/// Decodes a still file for an analysis whose working image has at most `working_side`
+/// pixels on its longest side ([`super::Params::working_side`]): as [`decode_file`], but a
+/// JPEG larger than twice that is decoded by DCT scaling at 1/2, 1/4 or 1/8 of its size, the
+/// largest reduction that still leaves at least the working size on both sides (so the
+/// area-average resampling still only reduces). The result then reports its displayed size
+/// in [`Decoded::reduced_from`], and the analysis reads subject boxes, masks, sigma and its
+/// reported size in the displayed pixels. Other formats, CMYK and 12-bit or lossless JPEGs,
+/// and `None` (the analysis at the input's own size) decode at full size.
+pub fn decode_file_for_analysis(
+    path: &Path,
+    limits: &DecodeLimits,
+    working_side: Option<u32>,
+) -> Result<Decoded, AnalysisError> {
+    decode_file_sized(path, limits, Some(working_side))
+}
+
+fn decode_file_sized(
+    path: &Path,
+    limits: &DecodeLimits,
+    reduce: Option<Option<u32>>,
+) -> Result<Decoded, AnalysisError> {
     let meta = std::fs::metadata(path).map_err(io_error)?;
     if meta.is_dir() {
         return Err(AnalysisError::IsDirectory);
     }
     let bytes = std::fs::read(path).map_err(io_error)?;
     let hint = ImageFormat::from_path(path).ok();
-    decode_with_hint(&bytes, hint, limits)
+    decode_with_hint(&bytes, hint, limits, reduce.flatten())
 }
 
 fn io_error(e: std::io::Error) -> AnalysisError {
@@ -311,13 +349,24 @@ fn io_error(e: std::io::Error) -> AnalysisError {
 
 /// Decodes a still held in memory; the format is found from the content.
 pub fn decode_bytes(bytes: &[u8], limits: &DecodeLimits) -> Result<Decoded, AnalysisError> {
-    decode_with_hint(bytes, None, limits)
+    decode_with_hint(bytes, None, limits, None)
 }
 
+/// [`decode_file_for_analysis`] for a still held in memory.
+pub fn decode_bytes_for_analysis(
+    bytes: &[u8],
+    limits: &DecodeLimits,
+    working_side: Option<u32>,
+) -> Result<Decoded, AnalysisError> {
+    decode_with_hint(bytes, None, limits, working_side)
+}
+
+/// `reduce`: decode a JPEG no larger than a working image of that longest side needs.
 fn decode_with_hint(
     bytes: &[u8],
     hint: Option<ImageFormat>,
     limits: &DecodeLimits,
+    reduce: Option<u32>,
 ) -> Result<Decoded, AnalysisError> {
     if bytes.is_empty() {
         return Err(AnalysisError::Empty);
@@ -343,12 +392,11 @@ fn decode_with_hint(
     let mut reader = ImageReader::with_format(Cursor::new(bytes), format);
     let mut decoder_limits = Limits::no_limits();
     // Bound the decoders' own allocations too: 16 bytes per pixel (RGBA f32) plus slack.
-    decoder_limits.max_alloc = Some(
-        limits
-            .max_pixels
-            .saturating_mul(16)
-            .saturating_add(64 << 20),
-    );
+    let max_alloc = limits
+        .max_pixels
+        .saturating_mul(16)
+        .saturating_add(64 << 20);
+    decoder_limits.max_alloc = Some(max_alloc);
     reader.limits(decoder_limits);
     let fmt = Some(format);
     let mut decoder = reader
@@ -361,15 +409,92 @@ fn decode_with_hint(
         return Err(AnalysisError::Truncated { format: "JPEG" });
     }
     // A broken EXIF block must not stop decoding: fall back to no rotation.
-    let orientation = decoder
-        .orientation()
-        .unwrap_or(image::metadata::Orientation::NoTransforms);
-    let mut image =
-        DynamicImage::from_decoder(decoder).map_err(|e| map_image_error(e, fmt, limits))?;
+    let orientation = decoder.orientation().unwrap_or(Orientation::NoTransforms);
+    let quarter_turn = matches!(
+        orientation,
+        Orientation::Rotate90
+            | Orientation::Rotate270
+            | Orientation::Rotate90FlipH
+            | Orientation::Rotate270FlipH
+    );
+    let displayed = if quarter_turn { (h, w) } else { (w, h) };
+    let scaled = match reduce {
+        Some(side) if format == ImageFormat::Jpeg => jpeg_idct_scale(displayed, side)
+            .and_then(|eighths| decode_jpeg_scaled(bytes, (w, h), eighths, max_alloc)),
+        _ => None,
+    };
+    let reduced = scaled.is_some();
+    let mut image = match scaled {
+        Some(image) => image,
+        None => DynamicImage::from_decoder(decoder).map_err(|e| map_image_error(e, fmt, limits))?,
+    };
     image.apply_orientation(orientation);
     let mut decoded = from_dynamic(image)?;
     decoded.format = fmt;
+    if reduced {
+        decoded.reduced_from = Some(displayed);
+    }
     Ok(decoded)
+}
+
+/// The size of a JPEG of `size` pixels decoded at `eighths` / 8 (the DCT-scaled output:
+/// rounded up, as the decoder does).
+fn jpeg_scaled_size(size: (u32, u32), eighths: u32) -> (u32, u32) {
+    let s = |v: u32| (v * eighths).div_ceil(8);
+    (s(size.0), s(size.1))
+}
+
+/// The DCT scale (in eighths: 1, 2 or 4) for an analysis with working side `side` of a
+/// still displayed at `displayed`: the largest reduction whose output is at least the
+/// working size on both sides, or `None` when only the full size is (the working image is
+/// more than half the still's size). Each axis scales alone, so an EXIF quarter turn
+/// commutes with the scaling.
+fn jpeg_idct_scale(displayed: (u32, u32), side: u32) -> Option<u32> {
+    let (ww, wh, _) = super::resample::working_size(displayed.0, displayed.1, Some(side));
+    [1, 2, 4].into_iter().find(|&eighths| {
+        let (sw, sh) = jpeg_scaled_size(displayed, eighths);
+        sw as usize >= ww && sh as usize >= wh
+    })
+}
+
+/// A JPEG of coded size `size` decoded at `eighths` / 8 by DCT scaling (`jpeg-decoder`), as
+/// 8-bit RGB or grey. `None` when this decoder cannot: a CMYK, 12-bit or lossless JPEG, a
+/// stream it refuses, or an output not of the expected size; the full-size decoder then
+/// decodes the still (and gives its errors).
+fn decode_jpeg_scaled(
+    bytes: &[u8],
+    size: (u32, u32),
+    eighths: u32,
+    max_alloc: u64,
+) -> Option<DynamicImage> {
+    let mut decoder = jpeg_decoder::Decoder::new(bytes);
+    decoder.set_max_decoding_buffer_size(usize::try_from(max_alloc).unwrap_or(usize::MAX));
+    decoder.read_info().ok()?;
+    let info = decoder.info()?;
+    let rgb = match info.pixel_format {
+        jpeg_decoder::PixelFormat::RGB24 => true,
+        jpeg_decoder::PixelFormat::L8 => false,
+        jpeg_decoder::PixelFormat::CMYK32 | jpeg_decoder::PixelFormat::L16 => return None,
+    };
+    if (u32::from(info.width), u32::from(info.height)) != size {
+        return None;
+    }
+    let expected = jpeg_scaled_size(size, eighths);
+    let requested = (
+        u16::try_from(expected.0).ok()?,
+        u16::try_from(expected.1).ok()?,
+    );
+    let got = decoder.scale(requested.0, requested.1).ok()?;
+    if (u32::from(got.0), u32::from(got.1)) != expected {
+        return None;
+    }
+    let pixels = decoder.decode().ok()?;
+    let (sw, sh) = expected;
+    if rgb {
+        image::RgbImage::from_raw(sw, sh, pixels).map(DynamicImage::ImageRgb8)
+    } else {
+        image::GrayImage::from_raw(sw, sh, pixels).map(DynamicImage::ImageLuma8)
+    }
 }
 
 /// The width and height a BMP file's header states (an OS/2 core header or a Windows info
@@ -407,6 +532,7 @@ pub fn from_rgb8(img: &image::RgbImage) -> Result<Decoded, AnalysisError> {
         transparent: None,
         clipped_fraction: 0.0,
         format: None,
+        reduced_from: None,
     })
 }
 
@@ -632,6 +758,7 @@ pub(crate) fn from_dynamic(image: DynamicImage) -> Result<Decoded, AnalysisError
         transparent,
         clipped_fraction,
         format: None,
+        reduced_from: None,
     })
 }
 
@@ -651,6 +778,32 @@ mod tests {
         let d = from_dynamic(DynamicImage::ImageRgb16(genuine)).expect("decodes");
         assert!(matches!(d.pixels, Pixels::Linear(_)));
         assert!((d.pixels.linear(3 * (5 + 2) + 1) - colour::srgb16_to_linear(1000)).abs() < 1e-7);
+    }
+
+    #[test]
+    fn the_dct_scale_is_the_largest_reduction_above_the_working_size() {
+        // (displayed size, working side, eighths)
+        for (size, side, eighths) in [
+            ((1920, 1080), 512, Some(4)), // 1/4: 480x270 < 512x288
+            ((3840, 2160), 512, Some(2)), // 1/8: 480x270 < 512x288
+            ((7680, 4320), 512, Some(1)),
+            ((1080, 1920), 512, Some(4)),
+            ((1024, 768), 512, Some(4)), // 512x384, exactly the working size
+            ((1023, 768), 512, Some(4)), // 1/2 rounds 511.5 up to 512: still the working 512x384
+            ((1000, 600), 512, None),
+            ((4100, 1030), 512, Some(1)), // 513x129 (rounded up) >= 512x129
+            ((3840, 2160), 224, Some(1)),
+            ((3840, 2160), 1024, Some(4)),
+            ((3840, 2160), 2048, None),
+        ] {
+            let got = jpeg_idct_scale(size, side);
+            assert_eq!(got, eighths, "{size:?} at {side}");
+            if let Some(e) = got {
+                let (ww, wh, _) = super::super::resample::working_size(size.0, size.1, Some(side));
+                let (sw, sh) = jpeg_scaled_size(size, e);
+                assert!(sw as usize >= ww && sh as usize >= wh, "{size:?}");
+            }
+        }
     }
 
     #[test]

@@ -56,7 +56,10 @@ use crate::protocol::{
 };
 pub use subject::{SubjectError, SubjectSpec};
 
-pub use decode::{decode_bytes, decode_file, from_rgb8, DecodeLimits, Decoded, Pixels};
+pub use decode::{
+    decode_bytes, decode_bytes_for_analysis, decode_file, decode_file_for_analysis, from_rgb8,
+    DecodeLimits, Decoded, Pixels,
+};
 pub use direction::DirectionDetails;
 pub use stencil::{stencil_preview, write_stencil_preview, Stencil};
 
@@ -375,14 +378,17 @@ pub fn analyse(
 ) -> Result<StillReport, AnalysisError> {
     params.validate()?;
     let mut warnings = Vec::new();
-    if decoded.width < 3 || decoded.height < 3 {
+    // Everything the user gives or reads in pixels (the size, subject boxes and masks,
+    // sigma) is in the still's displayed pixels, also when it was decoded reduced.
+    let (input_w, input_h) = decoded.input_size();
+    if decoded.width < 3 || decoded.height < 3 || input_w < 3 || input_h < 3 {
         return Err(AnalysisError::TooSmall {
-            width: decoded.width,
-            height: decoded.height,
+            width: input_w,
+            height: input_h,
         });
     }
-    params.subject.check(decoded.width, decoded.height)?;
-    let longest = decoded.width.max(decoded.height) as f64;
+    params.subject.check(input_w, input_h)?;
+    let longest = input_w.max(input_h) as f64;
     let sigma_input = params.sigma.unwrap_or(DEFAULT_SIGMA_FRACTION * longest);
     if decoded.clipped_fraction > 0.01 {
         warnings.push(format!(
@@ -394,14 +400,10 @@ pub fn analyse(
     // Stage 2a: working resolution. An opaque 8-bit image already at its working size is
     // read straight from its codes: its linear light is looked up as Y and the colour
     // statistics need it, never stored (a clip frame, reduced while converting, is one).
-    let (ww, wh, _) = resample::working_size(decoded.width, decoded.height, params.working_side);
+    let (ww, wh, _) = resample::working_size(input_w, input_h, params.working_side);
+    let native = (ww, wh) == (decoded.width as usize, decoded.height as usize);
     let direct = match &decoded.pixels {
-        Pixels::Srgb8(codes)
-            if decoded.transparent.is_none()
-                && (ww, wh) == (decoded.width as usize, decoded.height as usize) =>
-        {
-            Some(codes.as_slice())
-        }
+        Pixels::Srgb8(codes) if decoded.transparent.is_none() && native => Some(codes.as_slice()),
         _ => None,
     };
     let working = match direct {
@@ -410,7 +412,7 @@ pub fn analyse(
             height: wh,
             rgb: Vec::new(),
             opaque: None,
-            scale: 1.0,
+            scale: input_w as f64 / ww as f64,
         },
         None => resample::to_working(decoded, params.working_side),
     };
@@ -438,9 +440,9 @@ pub fn analyse(
         || match direct {
             Some(codes) => colour::analyse_codes(codes, None),
             None => {
-                // At the input's own resolution, 8-bit pixels still have their exact codes.
+                // Not resampled, 8-bit pixels still have their exact codes.
                 let codes = match &decoded.pixels {
-                    Pixels::Srgb8(codes) if scale == 1.0 => Some(codes.as_slice()),
+                    Pixels::Srgb8(codes) if native => Some(codes.as_slice()),
                     _ => None,
                 };
                 colour::analyse_with_codes(&working.rgb, codes, working.opaque.as_deref())
@@ -531,8 +533,8 @@ pub fn analyse(
 
     let analysis = Analysis {
         source: source.to_string(),
-        width: decoded.width,
-        height: decoded.height,
+        width: input_w,
+        height: input_h,
         timing: None,
         direction: Direction {
             theta: details.theta,

@@ -144,10 +144,18 @@ pub(crate) fn reduce_row<const CH: usize>(fx: &FixedTaps, src: &[f32], out: &mut
     }
 }
 
-/// Reduces a still to the working resolution.
+/// Reduces a still to the working resolution. The working size follows the still's
+/// displayed size ([`Decoded::input_size`]); a still decoded reduced (a DCT-scaled JPEG, at
+/// least the working size on both sides) is area-averaged from its reduced pixels, and
+/// `scale` stays input pixels per working pixel.
 pub fn to_working(decoded: &Decoded, max_side: Option<u32>) -> Working {
-    let (ww, wh, _) = working_size(decoded.width, decoded.height, max_side);
+    let (iw, ih) = decoded.input_size();
+    let (ww, wh, _) = working_size(iw, ih, max_side);
     let (w, h) = (decoded.width as usize, decoded.height as usize);
+    // Never more working pixels than decoded ones (a reduced decode is at least the working
+    // size; a caller's own `reduced_from` is held to that too).
+    let (ww, wh) = (ww.min(w), wh.min(h));
+    let scale = iw as f64 / ww as f64;
     if ww == w && wh == h {
         return Working {
             width: w,
@@ -157,10 +165,9 @@ pub fn to_working(decoded: &Decoded, max_side: Option<u32>) -> Working {
                 .transparent
                 .as_ref()
                 .map(|t| t.iter().map(|&b| !b).collect()),
-            scale: 1.0,
+            scale,
         };
     }
-    let scale = w as f64 / ww as f64;
     let fx = FixedTaps::new(w, ww);
     let yw = area_weights(h, wh);
     let ch = if decoded.transparent.is_some() { 4 } else { 3 };

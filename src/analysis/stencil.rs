@@ -221,8 +221,7 @@ pub fn stencil_preview(
     if s.width == 0
         || s.height == 0
         || decoded.pixels.len() != w * h * 3
-        || report.analysis.width != decoded.width
-        || report.analysis.height != decoded.height
+        || (report.analysis.width, report.analysis.height) != decoded.input_size()
         || s.y.len() != s.width * s.height
     {
         return Err(AnalysisError::Write(

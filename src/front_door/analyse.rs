@@ -331,10 +331,27 @@ fn analyse_still(reference: &Reference, options: &AnalyseOptions) -> Result<Anal
         file: name.clone(),
         source,
     };
-    let decoded = match reference {
-        Reference::Default => analysis::decode_bytes(analysis::DEFAULT_STILL, &options.limits),
-        Reference::StillBytes { bytes, .. } => analysis::decode_bytes(bytes, &options.limits),
-        Reference::File(p) => analysis::decode_file(p, &options.limits),
+    // The analysis alone needs no more pixels than its working image: a large JPEG is
+    // decoded DCT-scaled (`analysis::decode_file_for_analysis`). The stencil preview and the
+    // picture (the contact sheet, the studio) show the still at its own size.
+    let limits = &options.limits;
+    let decoded = if options.stencil_preview {
+        match reference {
+            Reference::Default => analysis::decode_bytes(analysis::DEFAULT_STILL, limits),
+            Reference::StillBytes { bytes, .. } => analysis::decode_bytes(bytes, limits),
+            Reference::File(p) => analysis::decode_file(p, limits),
+        }
+    } else {
+        let side = options.still.working_side;
+        match reference {
+            Reference::Default => {
+                analysis::decode_bytes_for_analysis(analysis::DEFAULT_STILL, limits, side)
+            }
+            Reference::StillBytes { bytes, .. } => {
+                analysis::decode_bytes_for_analysis(bytes, limits, side)
+            }
+            Reference::File(p) => analysis::decode_file_for_analysis(p, limits, side),
+        }
     }
     .map_err(failed)?;
     let report = analysis::analyse(&decoded, &name, &options.still).map_err(failed)?;

@@ -15,6 +15,7 @@ mod analysis {
     mod formats;
     mod light_bench;
     mod pipeline;
+    mod scaled_decode;
 }
 
 /// The `elum` binary end to end, run as a user would.
