@@ -29,8 +29,8 @@ const FOREGROUND: f64 = 0.01;
 const AVERAGE: i32 = 3;
 /// The chromatic fraction.
 const CHROMATIC: f64 = 0.02;
-/// The strongest hue, degrees.
-const HUE: f64 = 3.0;
+/// The strongest hue, degrees (a peak of a binned histogram: at 1/8 it moved 4 degrees).
+const HUE: f64 = 6.0;
 /// The light's colour: kelvin.
 const KELVIN: f64 = 100.0;
 /// The light's colour: each linear channel (normalised as the estimate gives it).
