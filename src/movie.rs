@@ -157,7 +157,7 @@ pub fn render_movie(
                 .into(),
         });
     }
-    let mut clip = match reference {
+    let clip = match reference {
         Some(p) => Some(ClipFrames::open(p).map_err(MovieError::Reference)?),
         None => None,
     };
@@ -189,40 +189,112 @@ pub fn render_movie(
     let (w, h) = (options.render.width, options.render.height);
     let width = if options.beside { w * 2 } else { w };
     let camera = render::choose_camera(scene, &options.render)?;
-    let mut writer = MovieWriter::create(output, width, h, fps).map_err(MovieError::Output)?;
     let tone = ToneMapping {
         exposure_ev: options.exposure_ev,
         ..ToneMapping::default()
     };
-    let mut lit = scene.clone();
-    for i in 0..frames {
-        let t = i as f64 / fps;
-        let rig = track.at(t).ok_or(MovieError::EmptyTrack)?;
-        lit.lights = render::lights_for(&scene.lights, &rig);
-        let frame = render::render_with_camera(&lit, &camera, &options.render)?;
-        let picture = frame.to_rgb8(&tone);
-        let picture = match (&mut clip, options.beside) {
-            (Some(clip), true) => {
-                let reference = clip.at(t).map_err(MovieError::Reference)?;
-                let mut both = image::RgbImage::new(width, h);
-                image::imageops::replace(&mut both, &letterbox(reference, w, h), 0, 0);
-                image::imageops::replace(&mut both, &picture, i64::from(w), 0);
-                both
+    // The camera stands still: with one sample and no bounces, what each pixel sees is
+    // traced once and every frame only lights it (the same pixels, bit for bit).
+    let surfaces = if options.render.samples == 1 && options.render.bounces == 0 {
+        Some(render::Surfaces::new(scene, &camera, &options.render)?)
+    } else {
+        None
+    };
+    let beside = if options.beside { clip } else { None };
+    // Rendering here; the reference's frames, the side by side and the encoder on a
+    // thread of their own (the encoder's FFmpeg contexts stay there), fed in order through
+    // a short queue.
+    let (pictures, queue) = std::sync::mpsc::sync_channel::<image::RgbImage>(QUEUE);
+    let (opened, created) = std::sync::mpsc::channel::<Result<(), VideoError>>();
+    let output = output.to_path_buf();
+    std::thread::scope(|threads| {
+        let encoder = threads.spawn(move || -> Result<VideoCodec, MovieError> {
+            let mut writer = match MovieWriter::create(&output, width, h, fps) {
+                Ok(writer) => {
+                    let _ = opened.send(Ok(()));
+                    writer
+                }
+                Err(e) => {
+                    let _ = opened.send(Err(e));
+                    return Err(MovieError::Output(VideoError::Internal(
+                        "the movie was not created".into(),
+                    )));
+                }
+            };
+            let mut clip = beside;
+            for (i, picture) in queue.iter().enumerate() {
+                let picture = match &mut clip {
+                    Some(clip) => {
+                        let t = i as f64 / fps;
+                        let reference = clip.at(t).map_err(MovieError::Reference)?;
+                        let mut both = image::RgbImage::new(width, h);
+                        image::imageops::replace(&mut both, &letterbox(reference, w, h), 0, 0);
+                        image::imageops::replace(&mut both, &picture, i64::from(w), 0);
+                        both
+                    }
+                    None => picture,
+                };
+                writer.push(&picture).map_err(MovieError::Output)?;
             }
-            _ => picture,
+            let codec = writer.codec();
+            writer.finish().map_err(MovieError::Output)?;
+            Ok(codec)
+        });
+        let fail = |e: MovieError, encoder: std::thread::ScopedJoinHandle<'_, _>| {
+            let _ = encoder.join();
+            Err(e)
         };
-        writer.push(&picture).map_err(MovieError::Output)?;
-        progress(i + 1, frames);
-    }
-    let codec = writer.codec();
-    writer.finish().map_err(MovieError::Output)?;
-    Ok(MovieReport {
-        frames,
-        fps,
-        width,
-        height: h,
-        codec,
+        match created.recv() {
+            Ok(Ok(())) => {}
+            Ok(Err(e)) => return fail(MovieError::Output(e), encoder),
+            Err(_) => return fail(stopped(), encoder),
+        }
+        for i in 0..frames {
+            let t = i as f64 / fps;
+            let Some(rig) = track.at(t) else {
+                drop(pictures);
+                return fail(MovieError::EmptyTrack, encoder);
+            };
+            let lights = render::lights_for(&scene.lights, &rig);
+            let frame = match &surfaces {
+                Some(s) => render::render_lit_on(scene, s, &lights, &options.render),
+                None => {
+                    let mut lit = scene.clone();
+                    lit.lights = lights;
+                    render::render_with_camera(&lit, &camera, &options.render)
+                }
+            };
+            let frame = match frame {
+                Ok(f) => f,
+                Err(e) => {
+                    drop(pictures);
+                    return fail(e.into(), encoder);
+                }
+            };
+            if pictures.send(frame.to_rgb8(&tone)).is_err() {
+                // The encoder stopped: its error says why.
+                break;
+            }
+            progress(i + 1, frames);
+        }
+        drop(pictures);
+        let codec = encoder.join().unwrap_or_else(|_| Err(stopped()))?;
+        Ok(MovieReport {
+            frames,
+            fps,
+            width,
+            height: h,
+            codec,
+        })
     })
+}
+
+/// Frames rendered ahead of the encoder.
+const QUEUE: usize = 3;
+
+/// The encoder's thread ended without a word (it panicked).
+fn stopped() -> MovieError {
+    MovieError::Output(VideoError::Internal("the encoding thread stopped".into()))
 }
 
 #[cfg(test)]

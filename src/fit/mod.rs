@@ -30,6 +30,8 @@
 
 use std::time::Instant;
 
+use rayon::prelude::*;
+
 use crate::analysis::{self, SubjectSpec};
 use crate::protocol::{Analysis, Setup, SubjectLight};
 use crate::render::{self, Light, RenderOptions, RenderScene, ToneMapping};
@@ -926,7 +928,7 @@ fn residuals(goal: &Goal, reading: &Reading) -> Residuals {
 }
 
 /// A placement function: the ranked rigs for an analysis.
-pub type Place<'a> = dyn Fn(&Analysis) -> Result<Vec<Rig>, crate::spice::SpiceError> + 'a;
+pub type Place<'a> = dyn Fn(&Analysis) -> Result<Vec<Rig>, crate::spice::SpiceError> + Sync + 'a;
 
 /// The placements a still's fit asks for. Every try of the direction search reads the best
 /// rig alone (`best`, [`crate::spice::Planner::best`]); the designer alternatives
@@ -962,6 +964,17 @@ pub struct Fitted {
 
 /// A placement's ranked rigs and the first one's frames.
 type Placed = (Vec<Rig>, Vec<Basis>);
+
+/// A ring try: where it was placed already (an index), or its new placement; its cost and
+/// levels.
+type Judged = (Option<usize>, Option<Placed>, f64, Levels);
+
+/// A refinement try: its placement, cost and levels.
+type Refined = (Placed, f64, Levels);
+
+/// Placement from a control direction (`None`: the goal's analysis as it is).
+type PlaceFrom<'a> =
+    dyn Fn(Option<[f64; 3]>) -> Result<Vec<Rig>, crate::spice::SpiceError> + Sync + 'a;
 
 /// One placement the direction search tried.
 struct Tried {
@@ -1074,11 +1087,14 @@ pub fn fit_still(
     }
     let mut warnings = Vec::new();
     let ranked = ranked_from(&best, place_with(placer.ranked, best.control)?);
-    let mut rigs = Vec::with_capacity(ranked.len());
-    for (i, rig) in ranked.iter().enumerate() {
-        let reading = if i == 0 {
-            reading.clone()
-        } else {
+    // The alternatives after the first read at once (each its own preview).
+    let readings: Vec<Result<Reading, FitError>> = ranked
+        .par_iter()
+        .enumerate()
+        .map(|(i, rig)| {
+            if i == 0 {
+                return Ok(reading.clone());
+            }
             let basis = preview.basis(rig)?;
             let mut r = read(
                 preview,
@@ -1088,8 +1104,12 @@ pub fn fit_still(
                 options.scene_lights,
             )?;
             r.seen = seen_with(preview, &basis, &levels, options)?;
-            r
-        };
+            Ok(r)
+        })
+        .collect();
+    let mut rigs = Vec::with_capacity(ranked.len());
+    for (rig, reading) in ranked.iter().zip(readings) {
+        let reading = reading?;
         let mut fitted = apply(rig, &levels, &options.fixed);
         fitted.fit = Some(report(
             &goal, &reading, &levels, options, preview, steps, started,
@@ -1120,7 +1140,7 @@ fn ranked_from(best: &Tried, ranked: Vec<Rig>) -> Vec<Rig> {
 fn spice_start(
     preview: &Preview,
     goal: &Goal,
-    place_from: &dyn Fn(Option<[f64; 3]>) -> Result<Vec<Rig>, crate::spice::SpiceError>,
+    place_from: &PlaceFrom<'_>,
     options: &FitOptions,
 ) -> Result<Option<Tried>, FitError> {
     let rigs = place_from(goal.direction)?;
@@ -1153,7 +1173,7 @@ fn search(
     goal: &Goal,
     goal_theta: f64,
     options: &FitOptions,
-    place_from: &dyn Fn(Option<[f64; 3]>) -> Result<Vec<Rig>, crate::spice::SpiceError>,
+    place_from: &PlaceFrom<'_>,
     best: &mut Tried,
     steps: &mut u32,
 ) -> Result<(), FitError> {
@@ -1204,6 +1224,8 @@ fn search(
         .map(|k| SEARCH_STEP * f64::from(k))
         .collect();
     let start = best.levels;
+    // Tries judged at once (the ring's order and early stop are kept).
+    let width = rayon::current_num_threads().max(2);
     // (cost, index into `placed`, levels) of the best try.
     let mut winner: Option<(f64, usize, Levels)> = None;
     for (pass, &scene) in scene_levels.iter().enumerate() {
@@ -1212,25 +1234,56 @@ fn search(
         let bar = winner.map_or(best.cost, |w| w.0.min(best.cost)) - margin;
         let mut pass_best: Option<(f64, usize, Levels)> = None;
         'ring: for &off in &offs {
-            for &turn in &turns {
-                let control = from_angles(goal_theta + turn, off);
-                let i = match placed.iter().position(|p| p.0 == control) {
-                    Some(i) => i,
-                    None => match place_control(control)? {
-                        Some((rigs, basis)) => {
+            let controls: Vec<[f64; 3]> = turns
+                .iter()
+                .map(|&turn| from_angles(goal_theta + turn, off))
+                .collect();
+            for chunk in controls.chunks(width) {
+                // The chunk's tries placed (where not placed already) and judged at once,
+                // then taken in order exactly as one by one: a try after the ring's early
+                // stop is dropped unseen.
+                let tried: Vec<Result<Option<Judged>, FitError>> = chunk
+                    .par_iter()
+                    .map(|&control| {
+                        let known = placed.iter().position(|p| p.0 == control);
+                        let fresh = match known {
+                            Some(_) => None,
+                            None => match place_control(control)? {
+                                Some(p) => Some(p),
+                                None => return Ok(None),
+                            },
+                        };
+                        let basis = match (&fresh, known) {
+                            (Some((_, b)), _) => b,
+                            (None, Some(i)) => &placed[i].2,
+                            (None, None) => return Ok(None),
+                        };
+                        let (cost, levels) = judge(basis, scene, &start)?;
+                        Ok(Some((known, fresh, cost, levels)))
+                    })
+                    .collect();
+                for (&control, t) in chunk.iter().zip(tried) {
+                    let Some((known, fresh, cost, levels)) = t? else {
+                        continue;
+                    };
+                    let i = match (
+                        known.or_else(|| placed.iter().position(|p| p.0 == control)),
+                        fresh,
+                    ) {
+                        (Some(i), _) => i,
+                        (None, Some((rigs, basis))) => {
                             placed.push((control, rigs, basis));
                             placed.len() - 1
                         }
-                        None => continue,
-                    },
-                };
-                *steps += 1;
-                let (cost, levels) = judge(&placed[i].2, scene, &start)?;
-                if pass_best.is_none_or(|b| cost < b.0) {
-                    pass_best = Some((cost, i, levels));
-                }
-                if cost <= RING_GOOD_ENOUGH {
-                    break 'ring;
+                        (None, None) => continue,
+                    };
+                    *steps += 1;
+                    if pass_best.is_none_or(|b| cost < b.0) {
+                        pass_best = Some((cost, i, levels));
+                    }
+                    if cost <= RING_GOOD_ENOUGH {
+                        break 'ring;
+                    }
                 }
             }
         }
@@ -1265,7 +1318,7 @@ fn search(
                 .map_or(FRONT_OFF_AXIS, |d| angles(d).1.max(FRONT_OFF_AXIS))
                 .min(OFF_AXIS_RANGE.1);
             let within = |x: f64| wrap(x - goal_theta).abs() <= SEARCH_SPAN;
-            for (t, off) in [
+            let candidates: Vec<[f64; 3]> = [
                 (t - step, off),
                 (t + step, off),
                 (t, (off - step).max(OFF_AXIS_RANGE.0)),
@@ -1273,13 +1326,32 @@ fn search(
             ]
             .into_iter()
             .filter(|(t, _)| within(*t))
-            {
-                let control = from_angles(t, off);
-                let Some((rigs, basis)) = place_control(control)? else {
+            .map(|(t, off)| from_angles(t, off))
+            .collect();
+            // The four placed and judged at once from this step's best levels; taken in
+            // order as one by one. A try judged from levels an earlier try of the step
+            // replaced is judged again from those (the levels are its start).
+            let from = best.levels;
+            let tried: Vec<Result<Option<Refined>, FitError>> = candidates
+                .par_iter()
+                .map(|&control| {
+                    let Some((rigs, basis)) = place_control(control)? else {
+                        return Ok(None);
+                    };
+                    let (cost, levels) = judge(&basis, from.scene, &from)?;
+                    Ok(Some(((rigs, basis), cost, levels)))
+                })
+                .collect();
+            for (&control, t) in candidates.iter().zip(tried) {
+                let Some(((rigs, basis), cost, levels)) = t? else {
                     continue;
                 };
                 *steps += 1;
-                let (cost, levels) = judge(&basis, best.levels.scene, &best.levels)?;
+                let (cost, levels) = if best.levels == from {
+                    (cost, levels)
+                } else {
+                    judge(&basis, best.levels.scene, &best.levels)?
+                };
                 if cost < best.cost {
                     *best = Tried {
                         cost,
