@@ -532,11 +532,13 @@ impl Store {
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
     use crate::study::design::{self, ImageSet, FORMAT};
 
-    fn study() -> Study {
+    /// A one-set study with the paper's categories and scale, and these queries (image
+    /// orders); the writer's tests share it.
+    pub(crate) fn study_with(queries: &[[&str; 2]]) -> Study {
         Study {
             format: FORMAT.into(),
             title: String::new(),
@@ -551,9 +553,16 @@ mod tests {
             fillers: vec![],
             categories: design::paper_categories(),
             likert: design::PAPER_LIKERT.iter().map(|s| s.to_string()).collect(),
-            queries: vec![vec!["a.png".into(), "b.png".into()]],
+            queries: queries
+                .iter()
+                .map(|q| q.iter().map(|s| s.to_string()).collect())
+                .collect(),
             sources: Default::default(),
         }
+    }
+
+    fn study() -> Study {
+        study_with(&[["a.png", "b.png"]])
     }
 
     fn temp(tag: &str) -> std::path::PathBuf {

@@ -350,29 +350,9 @@ impl Writer {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::study::design::{self, ImageSet, FORMAT};
 
     fn study() -> Study {
-        Study {
-            format: FORMAT.into(),
-            title: String::new(),
-            seed: 1,
-            consent: design::default_consent(),
-            question: design::DEFAULT_QUESTION.into(),
-            sets: vec![ImageSet {
-                name: "s".into(),
-                input: "a.png".into(),
-                result: "b.png".into(),
-            }],
-            fillers: vec![],
-            categories: design::paper_categories(),
-            likert: design::PAPER_LIKERT.iter().map(|s| s.to_string()).collect(),
-            queries: vec![
-                vec!["a.png".into(), "b.png".into()],
-                vec!["b.png".into(), "a.png".into()],
-            ],
-            sources: Default::default(),
-        }
+        crate::study::store::tests::study_with(&[["a.png", "b.png"], ["b.png", "a.png"]])
     }
 
     fn ratings(study: &Study, r: u8) -> Vec<(String, u8)> {
