@@ -195,10 +195,10 @@ pub fn render_movie(
     };
     // The camera stands still: with one sample and no bounces, what each pixel sees is
     // traced once and every frame only lights it (the same pixels, bit for bit).
-    let surfaces = if options.render.samples == 1 && options.render.bounces == 0 {
-        Some(render::Surfaces::new(scene, &camera, &options.render)?)
+    let mut view = if options.render.samples == 1 && options.render.bounces == 0 {
+        View::Kept(render::Surfaces::new(scene, &camera, &options.render)?)
     } else {
-        None
+        View::Traced(Box::new(scene.clone()))
     };
     let beside = if options.beside { clip } else { None };
     // Rendering here; the reference's frames, the side by side and the encoder on a
@@ -256,12 +256,13 @@ pub fn render_movie(
                 return fail(MovieError::EmptyTrack, encoder);
             };
             let lights = render::lights_for(&scene.lights, &rig);
-            let frame = match &surfaces {
-                Some(s) => render::render_lit_on(scene, s, &lights, &options.render),
-                None => {
-                    let mut lit = scene.clone();
+            let frame = match &mut view {
+                View::Kept(surfaces) => {
+                    render::render_lit_on(scene, surfaces, &lights, &options.render)
+                }
+                View::Traced(lit) => {
                     lit.lights = lights;
-                    render::render_with_camera(&lit, &camera, &options.render)
+                    render::render_with_camera(lit, &camera, &options.render)
                 }
             };
             let frame = match frame {
@@ -287,6 +288,13 @@ pub fn render_movie(
             codec,
         })
     })
+}
+
+/// How each frame is rendered: on the camera's surfaces traced once, or whole (several
+/// samples or bounces) on one copy of the scene whose lights each frame replaces.
+enum View {
+    Kept(render::Surfaces),
+    Traced(Box<RenderScene>),
 }
 
 /// Frames rendered ahead of the encoder.
