@@ -581,11 +581,13 @@ fn solve_gain(
     let ev_at = |gain: f64| {
         let g = gain as f32;
         let gs = if scene_follows { g } else { 1.0 };
-        let sum: f64 = rig
-            .iter()
-            .zip(&scene)
-            .map(|(a, b)| luminance([0, 1, 2].map(|k| curve.apply((a[k] * g + b[k] * gs) * scale))))
-            .sum();
+        // A plain loop (the bisection's inner loop): the same sum, in the same order, as
+        // mapping each pixel's channels.
+        let mut sum = 0.0f64;
+        for (a, b) in rig.iter().zip(&scene) {
+            let tone = |k: usize| curve.apply((a[k] * g + b[k] * gs) * scale);
+            sum += luminance([tone(0), tone(1), tone(2)]);
+        }
         ev_of_mean(sum / rig.len().max(1) as f64)
     };
     levels.gain = solve_log2(|x| ev_at(x.exp2()) - goal, GAIN_RANGE).exp2();

@@ -43,6 +43,9 @@ pub(crate) const HOLD_TOLERANCE: f64 = 0.002;
 const GOOD_ENOUGH: f64 = 1e-3;
 /// Nearest a light may stand to its target (metres).
 const MIN_DISTANCE: f64 = 0.05;
+/// Radians the rings' bound on a direction's angle to the ideal keeps in hand for rounding
+/// (the angles themselves are good to about 1e-7: `acos` near 1).
+const PRUNE_MARGIN: f64 = 1e-5;
 
 /// One object's box grown by the clearance, in its own frame.
 #[derive(Debug, Clone)]
@@ -248,22 +251,15 @@ impl Space {
         within: Option<(Vec3, f64)>,
     ) -> Option<Placed> {
         let cos_within = within.map(|(d, w)| (d, (w.to_radians()).cos() - 1e-12));
-        let (e1, e2) = perpendiculars(centre);
-        let rings = (widest / step - 1e-9).ceil().max(1.0) as usize;
-        for ring in 0..=rings {
-            let a = (ring as f64 * step).min(widest).to_radians();
-            let (sa, ca) = a.sin_cos();
-            // An even count: the rings of a mirrored direction are the mirrored rings.
-            let count = if ring == 0 {
-                1
-            } else {
-                ((std::f64::consts::TAU * sa / step.to_radians() / 2.0).ceil() as usize)
-                    .clamp(4, 120)
-                    * 2
-            };
-            for j in 0..count {
-                let phi = std::f64::consts::TAU * j as f64 / count as f64;
-                let d = (centre * ca + (e1 * phi.cos() + e2 * phi.sin()) * sa).normalized();
+        // A place's score is its falloff (never negative) plus its angle to the ideal, and a
+        // direction on the ring at `a` from `centre` lies at least `a - offset` from the
+        // ideal: once that bound passes the best score, no ring farther out can beat it.
+        let offset = angle(centre, goal.direction);
+        for (a, ring) in Rings::new(centre, widest, step) {
+            if best.is_some_and(|b| a - offset - PRUNE_MARGIN > b.score) {
+                break;
+            }
+            for d in ring {
                 if cos_within.is_some_and(|(w, c)| w.dot(d) < c) {
                     continue;
                 }
@@ -350,6 +346,63 @@ pub(crate) fn turn_towards(from: Vec3, to: Vec3, limit: f64) -> Vec3 {
 }
 
 /// Two unit vectors perpendicular to `d` and to each other.
+/// The search's rings round `centre`, innermost first: each ring's angle from `centre`
+/// (radians) and its unit directions, `step` degrees apart up to `widest` degrees.
+struct Rings {
+    centre: Vec3,
+    e1: Vec3,
+    e2: Vec3,
+    step: f64,
+    widest: f64,
+    ring: usize,
+    last: usize,
+}
+
+impl Rings {
+    fn new(centre: Vec3, widest: f64, step: f64) -> Rings {
+        let (e1, e2) = perpendiculars(centre);
+        Rings {
+            centre,
+            e1,
+            e2,
+            step,
+            widest,
+            ring: 0,
+            last: (widest / step - 1e-9).ceil().max(1.0) as usize,
+        }
+    }
+}
+
+impl Iterator for Rings {
+    type Item = (f64, Vec<Vec3>);
+
+    fn next(&mut self) -> Option<(f64, Vec<Vec3>)> {
+        if self.ring > self.last {
+            return None;
+        }
+        let ring = self.ring;
+        self.ring += 1;
+        let a = (ring as f64 * self.step).min(self.widest).to_radians();
+        let (sa, ca) = a.sin_cos();
+        // An even count: the rings of a mirrored direction are the mirrored rings.
+        let count = if ring == 0 {
+            1
+        } else {
+            ((std::f64::consts::TAU * sa / self.step.to_radians() / 2.0).ceil() as usize)
+                .clamp(4, 120)
+                * 2
+        };
+        let (c, e1, e2) = (self.centre, self.e1, self.e2);
+        let directions = (0..count)
+            .map(|j| {
+                let phi = std::f64::consts::TAU * j as f64 / count as f64;
+                (c * ca + (e1 * phi.cos() + e2 * phi.sin()) * sa).normalized()
+            })
+            .collect();
+        Some((a, directions))
+    }
+}
+
 fn perpendiculars(d: Vec3) -> (Vec3, Vec3) {
     let helper = if d.y.abs() < 0.9 { Vec3::Y } else { Vec3::X };
     let e1 = helper.cross(d).normalized();
@@ -539,5 +592,56 @@ mod tests {
         let straight = s.along(&goal, Vec3::X).unwrap();
         assert!(free.score < straight.score, "{free:?} {straight:?}");
         assert!(s.valid(free.position));
+    }
+
+    #[test]
+    fn the_rings_stop_early_only_where_no_farther_ring_could_win() {
+        // Every direction of every ring scored (no bound), against the pruned search, for
+        // goals blocked by boxes, near walls, and free, with centres on and off the ideal.
+        let s = space(vec![
+            cube("supp_a", [0.9, 1.2, 0.1], 0.7, 20.0),
+            cube("supp_b", [-0.8, 0.6, -0.9], 0.5, 45.0),
+            cube("supp_c", [0.0, 2.2, 0.6], 0.4, 0.0),
+        ]);
+        let mut pruned_early = 0;
+        for k in 0..60 {
+            let (a, b) = (k as f64 * 0.73, 0.3 + k as f64 * 0.41 % 2.6);
+            let direction = Vec3::new(a.cos() * b.sin(), b.cos(), a.sin() * b.sin()).normalized();
+            let goal = Goal {
+                target: Vec3::new(0.1 * (k % 5) as f64, 1.0, -0.2),
+                direction,
+                range: 1.0 + (k % 4) as f64,
+            };
+            let centre = if k % 3 == 0 {
+                turn_towards(direction, Vec3::Y, 0.3)
+            } else {
+                direction
+            };
+            let (widest, step) = (FREE_SEARCH, RING_STEP * (1 + k % 3) as f64);
+            let start = s.along(&goal, direction);
+            let mut every = start;
+            let mut scored = 0;
+            for (_, ring) in Rings::new(centre, widest, step) {
+                for d in ring {
+                    scored += 1;
+                    if let Some(p) = s.along(&goal, d) {
+                        if every.is_none_or(|b| p.score < b.score) {
+                            every = Some(p);
+                        }
+                    }
+                }
+            }
+            let pruned = s.rings(&goal, start, centre, widest, step, None);
+            assert_eq!(pruned, every, "goal {k}: {goal:?}");
+            // How many would the bound have skipped: it must skip some, or it proves nothing.
+            let bound = every.map_or(f64::INFINITY, |b| b.score + angle(centre, direction));
+            if Rings::new(centre, widest, step).any(|(a, _)| a > bound + 1e-3) && scored > 1 {
+                pruned_early += 1;
+            }
+        }
+        assert!(
+            pruned_early >= 20,
+            "only {pruned_early} of 60 searches stop early"
+        );
     }
 }
