@@ -184,6 +184,23 @@ fn refit(c: &mut Criterion) {
                 black_box(answer)
             })
         });
+        let mut theta = 0.6;
+        group.bench_function("session re-rig + draft fit", |b| {
+            b.iter(|| {
+                let request = RigRequest {
+                    document: 0,
+                    tweaks: Tweaks {
+                        theta: Some(next_theta(&mut theta)),
+                        ..Tweaks::default()
+                    },
+                    draft: true,
+                    ..RigRequest::default()
+                };
+                let answer = studio.rig(&request).expect("the studio re-rigs");
+                assert!(answer["fit"].is_object() && answer["draft"] == true);
+                black_box(answer)
+            })
+        });
         group.finish();
     }
 }

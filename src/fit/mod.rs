@@ -103,6 +103,23 @@ pub struct FitOptions {
     pub fixed: FixedColours,
 }
 
+impl FitOptions {
+    /// The studio's draft while a slider moves: previews of 128 × 72 pixels and two
+    /// refinement rounds (steps of 15° and 7.5°), about half the default's cost. The whole
+    /// fit follows when the slider rests.
+    pub fn draft() -> FitOptions {
+        FitOptions {
+            width: DRAFT_SIZE.0,
+            height: DRAFT_SIZE.1,
+            iterations: 2,
+            ..FitOptions::default()
+        }
+    }
+}
+
+/// The draft fit's preview size, pixels ([`FitOptions::draft`]).
+pub const DRAFT_SIZE: (u32, u32) = (128, 72);
+
 impl Default for FitOptions {
     fn default() -> Self {
         FitOptions {

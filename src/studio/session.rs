@@ -40,6 +40,11 @@ pub struct RigRequest {
     /// [`ViewError`] (a 400) with its own message.
     #[serde(default)]
     pub view: Option<Value>,
+    /// A draft while a slider moves: the rig is fitted with the lighter
+    /// [`crate::fit::FitOptions::draft`], and the page asks again without it when the slider
+    /// rests. Exports never use a draft.
+    #[serde(default)]
+    pub draft: bool,
 }
 
 /// The page's view, for a snapshot of it: the browser's orbit camera in the scene's frame
@@ -388,8 +393,9 @@ impl Studio {
             ..request.tweaks.clone()
         };
         let key = format!(
-            "{}:{}",
+            "{}:{}:{}",
             doc.sequence,
+            request.draft,
             serde_json::to_string(&analysis_tweaks).unwrap_or_default()
         );
         if let Ok(cache) = self.rigs.lock() {
@@ -403,6 +409,11 @@ impl Studio {
                 ..crate::spice::Options::default()
             },
             tweaks: analysis_tweaks,
+            fit: Some(if request.draft {
+                crate::fit::FitOptions::draft()
+            } else {
+                crate::fit::FitOptions::default()
+            }),
             ..crate::LightOptions::default()
         };
         let lit = crate::light_scene_with(
@@ -497,6 +508,8 @@ impl Studio {
             "timed": timed,
             "time": request.time,
             "alternative": request.alternative,
+            // A slider's draft (the lighter fit); the page asks for the whole fit after.
+            "draft": request.draft,
             "alternatives": options,
             "setup": rig.map(|r| setup_text(&r.setup)),
             // The shown rig's key/fill ratio (null for cross keys), for the ratio control.
@@ -530,7 +543,12 @@ impl Studio {
             Export::ViewSnapshot => Some(View::from_request(request)?),
             _ => None,
         };
-        let (planned, one) = self.moment(request)?;
+        // What is exported is the whole fit, never a slider's draft.
+        let whole_fit = RigRequest {
+            draft: false,
+            ..request.clone()
+        };
+        let (planned, one) = self.moment(&whole_fit)?;
         let whole = match &planned.document.content {
             crate::rig::RigContent::Track(_) => {
                 let mut doc = planned.document.clone();

@@ -206,14 +206,19 @@ try {
   assert.ok(right.right > left.right, 'the right half is brighter under θ 0');
   assert.ok(left.left > right.left, 'the left half is brighter under θ 180');
 
-  // 3. Sliders: the view follows each move, within the budget.
+  // 3. Sliders: the view follows each move, within the budget. A move shows the server's
+  // draft first, and the whole fit once the slider rests.
   const moves = [];
   let previous = left;
   for (const v of ['40', '80', '120', '160', '200', '240', '280', '320']) {
+    const drafts = await page.evaluate(() => window.studio.drafts ?? 0);
     await page.locator('#theta').fill(v);
     await idle(page);
     const now = await measure(page);
-    moves.push({ theta: v, change: change(previous, now), ms: await page.evaluate(() => window.studio.lastUpdateMs), server: await page.evaluate(() => window.studio.lastServerMs) });
+    const shown = await page.evaluate(() => ({ draft: window.studio.rig.draft, drafts: window.studio.drafts ?? 0, draftMs: window.studio.lastDraftMs }));
+    assert.equal(shown.draft, false, `θ ${v}: the slider rests and the whole fit replaces the draft`);
+    assert.equal(shown.drafts, drafts + 1, `θ ${v}: the move showed one draft first`);
+    moves.push({ theta: v, change: change(previous, now), ms: await page.evaluate(() => window.studio.lastUpdateMs), draftMs: shown.draftMs, server: await page.evaluate(() => window.studio.lastServerMs) });
     previous = now;
   }
   for (const m of moves) assert.ok(m.change > 0.2, `the view follows θ ${m.theta} (change ${m.change})`);
@@ -224,7 +229,9 @@ try {
   const rig = await page.evaluate(() => window.studio.rig);
   assert.equal(rig.setup, 'three-point 6.00:1');
   const ms = moves.map((m) => m.ms).sort((a, b) => a - b);
-  report.sliderMs = { median: ms[Math.floor(ms.length / 2)], max: ms[ms.length - 1], server: moves.map((m) => m.server) };
+  const draftMs = moves.map((m) => m.draftMs).sort((a, b) => a - b);
+  report.sliderMs = { median: ms[Math.floor(ms.length / 2)], max: ms[ms.length - 1], server: moves.map((m) => m.server),
+    draftMedian: draftMs[Math.floor(draftMs.length / 2)], draftMax: draftMs[draftMs.length - 1] };
 
   // 4. Both setups, for the eye.
   await page.locator('#setup-three').check();

@@ -295,7 +295,12 @@ async function sendRig() {
   if (doc?.timed && answer.document === doc.sequence && answer.analysis) showSummary(doc, 'sum', answer.analysis);
   renderNow();
   studio.lastUpdateMs = performance.now() - started;
-  say(`rig: ${answer.setup ?? ''} · ${answer.lights.length} lights · ${studio.lastUpdateMs.toFixed(0)} ms`);
+  if (answer.draft) {
+    studio.drafts = (studio.drafts ?? 0) + 1;
+    studio.lastDraftMs = studio.lastUpdateMs;
+  }
+  const draft = answer.draft ? 'draft · ' : '';
+  say(`rig: ${draft}${answer.setup ?? ''} · ${answer.lights.length} lights · ${studio.lastUpdateMs.toFixed(0)} ms`);
 }
 
 // ---------------------------------------------------------------------------------------
@@ -501,10 +506,19 @@ async function watchArrivals(after) {
 // Tweaks
 // ---------------------------------------------------------------------------------------
 
-function tweak(change) {
+// A slider that moves asks for a draft (the server's lighter fit, about half the cost); when
+// it rests ('change'), the whole fit is asked for and replaces the draft.
+function tweak(change, draft = false) {
   const now = performance.now();
   change(studio.request.tweaks);
+  studio.request.draft = draft;
   rigNow(now);
+}
+
+function rest() {
+  if (!studio.request.draft) return;
+  studio.request.draft = false;
+  rigNow();
 }
 
 for (const input of document.querySelectorAll('input[name=setup]')) {
@@ -520,16 +534,17 @@ $('ratio').addEventListener('input', (e) => tweak((t) => {
   t.setup = 'three-point';
   t.key_fill_ratio = Number(e.target.value);
   $('ratio-out').textContent = `${t.key_fill_ratio.toFixed(2)}:1`;
-}));
+}, true));
 $('theta').addEventListener('input', (e) => tweak((t) => {
   t.theta = Number(e.target.value);
   $('theta-out').textContent = `${t.theta}°`;
   if (!studio.applied?.timed) pointArrow('sum', t.theta);
-}));
+}, true));
 $('beta').addEventListener('input', (e) => tweak((t) => {
   t.beta = Number(e.target.value);
   $('beta-out').textContent = t.beta.toFixed(2);
-}));
+}, true));
+for (const name of ['ratio', 'theta', 'beta']) $(name).addEventListener('change', rest);
 for (const role of ['key', 'fill', 'back']) {
   $(`${role}-colour`).addEventListener('input', (e) => tweak((t) => { t[`${role}_colour`] = e.target.value; }));
 }

@@ -902,3 +902,50 @@ fn a_snapshot_of_the_view_takes_its_camera_aspect_and_size() {
     assert_eq!(ok.status, 200, "{}", ok.text());
     assert_eq!(png(&snap(here)).dimensions(), (960, 540));
 }
+
+/// A slider's draft (`"draft": true`) is fitted on the lighter previews and says so; the
+/// whole fit of the same tweak is another rig, fitted on the full previews; an export asked
+/// with the draft flag is the whole fit's, byte for byte.
+#[test]
+fn a_draft_is_the_lighter_fit_and_exports_are_the_whole_one() {
+    let at = start(Limits::default());
+    let tweaks = json!({"theta": 150, "beta": 0.7});
+    let draft = rig(
+        at.http,
+        json!({"document": 0, "tweaks": tweaks, "draft": true}),
+    );
+    let whole = rig(at.http, json!({"document": 0, "tweaks": tweaks}));
+    assert_eq!(draft["draft"], true);
+    assert_eq!(whole["draft"], false);
+    for r in [&draft, &whole] {
+        assert!(r["fit"].is_object(), "fitted: {}", r["fit"]);
+        // Both read the asked side: the key left of the character for θ 150.
+        let residual = r["fit"]["direction"].as_f64().unwrap();
+        assert!(residual <= 30.0, "{}", r["fit"]);
+    }
+    // The draft's search is shorter (two refinement rounds, not four).
+    let steps = |r: &Value| r["fit"]["steps"].as_u64().unwrap();
+    assert!(
+        steps(&draft) <= steps(&whole),
+        "{} vs {}",
+        draft["fit"],
+        whole["fit"]
+    );
+    let export = |draft: bool| {
+        let a = post_json(
+            at.http,
+            "/api/export/rig.xml",
+            &json!({"document": 0, "tweaks": tweaks, "draft": draft}),
+        );
+        assert_eq!(a.status, 200, "{}", a.text());
+        a.body
+    };
+    assert_eq!(
+        export(true),
+        export(false),
+        "an export never takes the draft"
+    );
+    // The draft's fit ran on the draft previews: the rig the two read differs in what the
+    // preview size changes (the fit's levels), not in kind.
+    assert_ne!(draft["lights"], whole["lights"], "the draft is its own fit");
+}
