@@ -40,6 +40,9 @@ pub const CLIPPED_Y: f32 = 0.95;
 pub const FINE_SIGMA: f64 = 1.0;
 /// See [`FINE_SIGMA`].
 pub const COARSE_SIGMA: f64 = 3.0;
+/// Pixels the subject is shrunk by before its edges are read for the hardness: its
+/// silhouette against the background is always sharp, whatever the light.
+const HARDNESS_ERODE: usize = 6;
 /// Middle grey, linear: 0 EV.
 pub const MIDDLE_GREY: f64 = 0.18;
 
@@ -77,7 +80,40 @@ fn median(v: &mut [f64]) -> f64 {
 
 /// The gradient energy of `log Y` at two scales over a window; the hardness in [0, 1] and a
 /// confidence.
+/// `mask` shrunk by `r` pixels (a square structuring element): the pixels whose every
+/// neighbour within `r` is in the mask.
+fn eroded(mask: &[bool], w: usize, h: usize, r: usize) -> Vec<bool> {
+    // One pass per axis: a pixel stays when the run of 2r + 1 pixels centred on it lies
+    // wholly inside the image and the mask (a prefix count of each line).
+    let pass = |m: &[bool], lines: usize, len: usize, at: &dyn Fn(usize, usize) -> usize| {
+        let mut out = vec![false; w * h];
+        let mut count = vec![0usize; len + 1];
+        for line in 0..lines {
+            for k in 0..len {
+                count[k + 1] = count[k] + usize::from(m[at(line, k)]);
+            }
+            for k in r..len.saturating_sub(r) {
+                out[at(line, k)] = count[k + r + 1] - count[k - r] == 2 * r + 1;
+            }
+        }
+        out
+    };
+    let across = pass(mask, h, w, &|row, col| row * w + col);
+    pass(&across, w, h, &|col, row| row * w + col)
+}
+
 fn hardness(y: &[f32], w: usize, h: usize, window: [usize; 4]) -> (f64, f64) {
+    hardness_on(y, w, h, window, None)
+}
+
+/// [`hardness`] at the edge peaks inside `inside` only (when given).
+fn hardness_on(
+    y: &[f32],
+    w: usize,
+    h: usize,
+    window: [usize; 4],
+    inside: Option<&[bool]>,
+) -> (f64, f64) {
     let logy: Vec<f32> = y.iter().map(|&v| (v.max(0.0) + 0.01).ln()).collect();
     let fine = blur::gaussian_blur(&logy, w, h, 1, FINE_SIGMA);
     let coarse = blur::gaussian_blur(&logy, w, h, 1, COARSE_SIGMA);
@@ -92,6 +128,9 @@ fn hardness(y: &[f32], w: usize, h: usize, window: [usize; 4]) -> (f64, f64) {
     let mut peaks = Vec::new();
     for r in y0.max(2)..y1.min(h.saturating_sub(2)) {
         for c in x0.max(2)..x1.min(w.saturating_sub(2)) {
+            if inside.is_some_and(|m| !m[r * w + c]) {
+                continue;
+            }
             let g = grad(&fine, r, c);
             if g < 1e-4 {
                 continue;
@@ -338,7 +377,8 @@ pub fn read_with_colour(
         (x1 + mw).min(w),
         (y1 + mh).min(h),
     ];
-    let (hard, hard_conf) = hardness(y, w, h, window);
+    let interior = eroded(&subject.mask, w, h, HARDNESS_ERODE);
+    let (hard, hard_conf) = hardness_on(y, w, h, window, Some(&interior));
     // SAIL's theta and beta on the subject alone.
     let d = super::direction::analyse(&smooth, &fg, w, h);
     let t = d.theta.to_radians();
@@ -539,5 +579,54 @@ mod tests {
         let (sharp, _) = hardness(&edge(0.5), w, h, [0, 0, w, h]);
         let (soft, _) = hardness(&edge(20.0), w, h, [0, 0, w, h]);
         assert!(sharp > 0.7 && soft < 0.2, "{sharp} {soft}");
+    }
+
+    #[test]
+    fn erosion_shrinks_a_mask_by_its_radius_on_every_side() {
+        let (w, h) = (20, 16);
+        // A 10 x 8 block from (3, 4), and an odd pixel that erodes away.
+        let mut mask: Vec<bool> = (0..w * h)
+            .map(|i| (3..13).contains(&(i % w)) && (4..12).contains(&(i / w)))
+            .collect();
+        mask[w + 17] = true;
+        let e = eroded(&mask, w, h, 2);
+        let kept: Vec<(usize, usize)> = (0..w * h)
+            .filter(|&i| e[i])
+            .map(|i| (i % w, i / w))
+            .collect();
+        assert_eq!(kept.len(), 6 * 4);
+        assert!(kept
+            .iter()
+            .all(|&(x, y)| (5..11).contains(&x) && (6..10).contains(&y)));
+    }
+
+    #[test]
+    fn a_sharp_silhouette_round_a_softly_shaded_subject_reads_soft_inside() {
+        // A disk on a dark background (its outline a step) whose inside turns from lit to
+        // dark through a wide penumbra: the frame's edges read hard, the interior soft.
+        let (w, h) = (160, 120);
+        let inside = |i: usize| {
+            let (x, y) = ((i % w) as f64 - 80.0, (i / w) as f64 - 60.0);
+            x * x + y * y <= 45.0 * 45.0
+        };
+        let y: Vec<f32> = (0..w * h)
+            .map(|i| {
+                if !inside(i) {
+                    return 0.01;
+                }
+                let x = (i % w) as f64 - 80.0;
+                let t = 1.0 / (1.0 + (-4.0 * x / 25.0).exp());
+                (0.08 + 0.6 * t) as f32
+            })
+            .collect();
+        let mask: Vec<bool> = (0..w * h).map(inside).collect();
+        let window = [0, 0, w, h];
+        let (whole, _) = hardness(&y, w, h, window);
+        let interior = eroded(&mask, w, h, HARDNESS_ERODE);
+        let (inner, _) = hardness_on(&y, w, h, window, Some(&interior));
+        assert!(
+            whole > 0.7 && inner < 0.3,
+            "whole frame {whole}, interior {inner}"
+        );
     }
 }

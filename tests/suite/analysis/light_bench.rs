@@ -306,4 +306,13 @@ fn the_light_read_on_the_subject_beats_the_papers_reading_on_the_benchmark() {
         "3-D median on the masks {:.1}°",
         m.dir_median
     );
+    // The hardness is read on the subject's interior (its silhouette, sharp whatever the
+    // light, left out): on the true masks 88 % of the hard/soft pairs are ordered right
+    // (55 % before the interior). On the subject found automatically it stays near chance
+    // (56 %): the found region holds the body's and the plinth's own edges.
+    assert!(
+        m.hard_ordered >= 0.8,
+        "hard vs soft on the masks: {:.0} %",
+        100.0 * m.hard_ordered
+    );
 }
