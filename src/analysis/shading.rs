@@ -78,8 +78,6 @@ fn median(v: &mut [f64]) -> f64 {
     *m
 }
 
-/// The gradient energy of `log Y` at two scales over a window; the hardness in [0, 1] and a
-/// confidence.
 /// `mask` shrunk by `r` pixels (a square structuring element): the pixels whose every
 /// neighbour within `r` is in the mask.
 fn eroded(mask: &[bool], w: usize, h: usize, r: usize) -> Vec<bool> {
@@ -102,11 +100,15 @@ fn eroded(mask: &[bool], w: usize, h: usize, r: usize) -> Vec<bool> {
     pass(&across, w, h, &|col, row| row * w + col)
 }
 
+/// [`hardness_on`] at every edge peak of the window (the tests' reading of a whole frame).
+#[cfg(test)]
 fn hardness(y: &[f32], w: usize, h: usize, window: [usize; 4]) -> (f64, f64) {
     hardness_on(y, w, h, window, None)
 }
 
-/// [`hardness`] at the edge peaks inside `inside` only (when given).
+/// The gradient energy of `log Y` at two scales over a window, at the edge peaks inside
+/// `inside` only (every peak of the window without it); the hardness in [0, 1] and a
+/// confidence.
 fn hardness_on(
     y: &[f32],
     w: usize,
