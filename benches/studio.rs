@@ -17,7 +17,9 @@
 //! - `session re-rig + fit`: what the studio does when a θ tweak arrives on an applied
 //!   still, in this process without HTTP: `Studio::rig` (the session's
 //!   `light_scene` with the tweaks and the fit, as the studio plans, `rig_moment`, `write_rig_lights`),
-//!   a new θ each time so that nothing comes from its cache.
+//!   a new θ each time so that nothing comes from its cache;
+//! - `session re-rig + draft fit`: the same with `"draft": true`, what a slider that moves
+//!   asks for (`FitOptions::draft`: 128 × 72 previews, two refinement rounds).
 //!
 //! Run with `cargo bench --bench studio -- --warm-up-time 1 --measurement-time 5`; the
 //! re-fit as `docs/performance.md` gives it with `-- --warm-up-time 1 --measurement-time 10
@@ -164,43 +166,34 @@ fn refit(c: &mut Criterion) {
             })
         });
         let studio = Studio::new(scene).expect("the studio starts");
-        let mut theta = 0.75;
-        group.bench_function("session re-rig + fit", |b| {
-            b.iter(|| {
-                let request = RigRequest {
-                    document: 0,
-                    tweaks: Tweaks {
-                        theta: Some(next_theta(&mut theta)),
-                        ..Tweaks::default()
-                    },
-                    ..RigRequest::default()
-                };
-                let answer = studio.rig(&request).expect("the studio re-rigs");
-                assert!(
-                    answer["fit"].is_object(),
-                    "the rig is fitted: {}",
-                    answer["fit"]
-                );
-                black_box(answer)
-            })
-        });
-        let mut theta = 0.6;
-        group.bench_function("session re-rig + draft fit", |b| {
-            b.iter(|| {
-                let request = RigRequest {
-                    document: 0,
-                    tweaks: Tweaks {
-                        theta: Some(next_theta(&mut theta)),
-                        ..Tweaks::default()
-                    },
-                    draft: true,
-                    ..RigRequest::default()
-                };
-                let answer = studio.rig(&request).expect("the studio re-rigs");
-                assert!(answer["fit"].is_object() && answer["draft"] == true);
-                black_box(answer)
-            })
-        });
+        // The whole fit, then a slider's draft (`"draft": true`), each from its own θs.
+        for (label, draft, start) in [
+            ("session re-rig + fit", false, 0.75),
+            ("session re-rig + draft fit", true, 0.6),
+        ] {
+            let mut theta = start;
+            group.bench_function(label, |b| {
+                b.iter(|| {
+                    let request = RigRequest {
+                        document: 0,
+                        tweaks: Tweaks {
+                            theta: Some(next_theta(&mut theta)),
+                            ..Tweaks::default()
+                        },
+                        draft,
+                        ..RigRequest::default()
+                    };
+                    let answer = studio.rig(&request).expect("the studio re-rigs");
+                    assert!(
+                        answer["fit"].is_object() && answer["draft"] == draft,
+                        "the rig is fitted as asked: {} (draft {})",
+                        answer["fit"],
+                        answer["draft"]
+                    );
+                    black_box(answer)
+                })
+            });
+        }
         group.finish();
     }
 }
