@@ -945,6 +945,15 @@ fn a_draft_is_the_lighter_fit_and_exports_are_the_whole_one() {
         export(false),
         "an export never takes the draft"
     );
+    // A flag that is not a boolean is refused (422, as every field of the wrong type),
+    // with the field named.
+    let bad = post_json(
+        at.http,
+        "/api/rig",
+        &json!({"document": 0, "tweaks": tweaks, "draft": "yes"}),
+    );
+    assert_eq!(bad.status, 422, "{}", bad.text());
+    assert!(bad.text().contains("draft"), "{}", bad.text());
     // The draft's fit ran on the draft previews: the rig the two read differs in what the
     // preview size changes (the fit's levels), not in kind.
     assert_ne!(draft["lights"], whole["lights"], "the draft is its own fit");
