@@ -161,31 +161,49 @@ fn agree(name: &str, f: &Analysis, s: &Analysis, longest: f64) {
 
 /// (name, JPEG, the reduced size the scaled decode must have)
 fn fixtures() -> Vec<(&'static str, Vec<u8>, (u32, u32))> {
-    vec![
-        // 1920x1080: 1/2 (1/4 would be 480x270, under the 512x288 working size).
+    // The realistic scene at (width, height, light θ, off axis, seed), JPEG quality, and
+    // the reduced size:
+    // - 1920x1080: 1/2 (1/4 would be 480x270, under the 512x288 working size);
+    // - 3840x2160: 1/4;
+    // - 4100x1030 (sizes not a multiple of 8): 1/8 -> 513x129 >= 512x129;
+    // - portrait, 1200x1800: 1/2 -> 600x900 >= 341x512.
+    let realistic_jpegs = [
         (
             "1080p realistic",
-            jpeg_bytes(&realistic(1920, 1080, 135.0, 60.0, 42), 90),
+            (1920, 1080, 135.0, 60.0, 42),
+            90,
             (960, 540),
         ),
-        // 3840x2160: 1/4.
         (
             "2160p realistic",
-            jpeg_bytes(&realistic(3840, 2160, 30.0, 50.0, 7), 90),
+            (3840, 2160, 30.0, 50.0, 7),
+            90,
             (960, 540),
         ),
-        // 4100x1030 (sizes not a multiple of 8): 1/8 -> 513x129 >= 512x129.
         (
             "4100x1030 realistic",
-            jpeg_bytes(&realistic(4100, 1030, 250.0, 55.0, 3), 85),
+            (4100, 1030, 250.0, 55.0, 3),
+            85,
             (513, 129),
         ),
-        // Portrait, 1200x1800: 1/2 -> 600x900 >= 341x512.
         (
             "portrait realistic",
-            jpeg_bytes(&realistic(1200, 1800, 300.0, 65.0, 11), 92),
+            (1200, 1800, 300.0, 65.0, 11),
+            92,
             (600, 900),
         ),
+    ];
+    let mut out: Vec<_> = realistic_jpegs
+        .into_iter()
+        .map(|(name, (w, h, theta, off, seed), quality, reduced)| {
+            (
+                name,
+                jpeg_bytes(&realistic(w, h, theta, off, seed), quality),
+                reduced,
+            )
+        })
+        .collect();
+    out.extend([
         // A plastic sphere, hard key from the lower right, 1600x1200: 1/2.
         (
             "sphere",
@@ -216,7 +234,8 @@ fn fixtures() -> Vec<(&'static str, Vec<u8>, (u32, u32))> {
             },
             (700, 500),
         ),
-    ]
+    ]);
+    out
 }
 
 #[test]
