@@ -315,8 +315,11 @@ const SAME_MATERIAL: f32 = 0.06;
 
 /// The subject's pixels of the material its brightest part is made of (chromaticity within
 /// [`SAME_MATERIAL`] of the brightest tenth's median), so that a darker material beside it
-/// (a blue coat under a face) does not read as shadow. The whole mask where that leaves
-/// too few pixels, or without colour.
+/// (a blue coat under a face, the wall a found subject's outline takes in) does not read as
+/// shadow. The whole mask where that leaves too few pixels for the profile of
+/// [`lit_extent`] (its bins' minimum), or without colour. However small a share of the
+/// subject the material is, it is the material the key is read on: a head is a fifth of a
+/// bust's outline.
 fn lit_material(y: &[f32], rgb: Option<&[f32]>, mask: &[bool]) -> Vec<bool> {
     let Some(rgb) = rgb else {
         return mask.to_vec();
@@ -346,7 +349,7 @@ fn lit_material(y: &[f32], rgb: Option<&[f32]>, mask: &[bool]) -> Vec<bool> {
             }
         })
         .collect();
-    if out.iter().filter(|&&b| b).count() * 4 < lit.len() {
+    if out.iter().filter(|&&b| b).count() < PROFILE_BINS * PROFILE_MIN_PIXELS * 2 {
         return mask.to_vec();
     }
     out
@@ -629,6 +632,37 @@ mod tests {
         assert!(
             whole > 0.7 && inner < 0.3,
             "whole frame {whole}, interior {inner}"
+        );
+    }
+
+    /// A bright, warm head that is a fifth of its subject's pixels, above a dark blue coat
+    /// and beside the wall its outline takes in: the material is the head's alone.
+    #[test]
+    fn the_lit_material_is_the_heads_even_as_a_fifth_of_the_subject() {
+        let (w, h) = (100usize, 100usize);
+        let mut rgb = vec![0.0f32; w * h * 3];
+        let mut y = vec![0.0f32; w * h];
+        let mask = vec![true; w * h];
+        for i in 0..w * h {
+            let (r, c) = (i / w, i % w);
+            let px = if r < 20 {
+                // The head: warm skin, brighter to the left.
+                let k = 0.3 + 0.5 * (1.0 - c as f32 / w as f32);
+                [0.9 * k, 0.6 * k, 0.45 * k]
+            } else if c < 50 {
+                [0.05, 0.07, 0.2]
+            } else {
+                [0.12, 0.12, 0.12]
+            };
+            rgb[3 * i..3 * i + 3].copy_from_slice(&px);
+            y[i] = 0.2126 * px[0] + 0.7152 * px[1] + 0.0722 * px[2];
+        }
+        let m = lit_material(&y, Some(&rgb), &mask);
+        let head = (0..w * h).filter(|&i| i / w < 20);
+        assert!(head.clone().all(|i| m[i]), "the whole head is its material");
+        assert!(
+            (0..w * h).filter(|&i| m[i]).count() == head.count(),
+            "nothing else is"
         );
     }
 }

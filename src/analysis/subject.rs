@@ -3,10 +3,20 @@
 //! The light is read on the subject (stages 11-12), not on the floor or the sky. The user can
 //! name it ([`SubjectSpec::Box`], [`SubjectSpec::Mask`]); otherwise it is found:
 //!
-//! 1. **Saliency**, frequency-tuned (Achanta, Hemami, Estrada & Süsstrunk 2009,
-//!    "Frequency-tuned salient region detection"): on a reduced copy of the working image
-//!    (longest side [`GRID_SIDE`]) in CIELAB, blurred a little, each cell's distance from the
-//!    image's mean colour.
+//! 1. **Saliency**, two cues that must agree (their geometric mean, each scaled to its
+//!    largest value), on a reduced copy of the working image (longest side [`GRID_SIDE`]) in
+//!    CIELAB, blurred a little:
+//!    - the **minimum barrier distance** from the frame's border (Zhang, Sclaroff, Lin, Shen,
+//!      Price & Mech 2015, "Minimum Barrier Salient Object Detection at 80 FPS"): the least,
+//!      over all paths to the border, of the path's range of values, summed over L, a and b.
+//!      The background is what reaches the border without crossing an edge. The border is
+//!      the top, left and right sides: a figure is cut by the bottom of the frame far more
+//!      often than by its top (head room), and with the bottom as a seed it would join the
+//!      background;
+//!    - the distance from the image's mean colour (frequency-tuned saliency, Achanta,
+//!      Hemami, Estrada & Süsstrunk 2009). Alone it was pulled to whatever is most colourful
+//!      (a blue poster, a green plant) rather than to the grey figure in front; alone, the
+//!      barrier distance takes in everything enclosed beside the figure (a bookcase).
 //! 2. A **centre prior** (a Gaussian a third of the frame wide, centred a little above the
 //!    middle, where framing puts subjects) and a **lit prior** (the subject is lit: the cube
 //!    root of its lightness), multiplied in.
@@ -354,11 +364,110 @@ fn convex_fill(region: &[bool], w: usize, h: usize) -> Vec<bool> {
         .collect()
 }
 
+/// Raster passes of the fast minimum barrier distance transform (Zhang et al. 2015, FastMBD):
+/// three forward and backward pairs, enough on a grid this size.
+const BARRIER_PASSES: usize = 3;
+
+/// Each usable cell's minimum barrier distance, summed over the three channels, from the
+/// seeds inside `window` (grid cells `[x0, y0, x1, y1)`): the window's top row and its left
+/// and right columns, and every cell next to an unusable (transparent) one. A path's barrier
+/// is the range (largest minus smallest) of the values along it; a cell's distance is the
+/// least barrier of any 4-connected path from a seed, found by raster scans that keep each
+/// cell's path's running minimum and maximum (the scans approximate the exact transform
+/// closely: Zhang et al.'s error bound). Cells out of the window or unusable get 0.
+fn barrier_distance(v: &[[f32; 3]], usable: &[bool], w: usize, window: [usize; 4]) -> Vec<f32> {
+    let [x0, y0, x1, y1] = window;
+    let mut total = vec![0.0f32; v.len()];
+    if x1 <= x0 || y1 <= y0 {
+        return total;
+    }
+    let seed = |r: usize, c: usize| {
+        let i = r * w + c;
+        r == y0
+            || c == x0
+            || c + 1 == x1
+            || (c > x0 && !usable[i - 1])
+            || (c + 1 < x1 && !usable[i + 1])
+            || (r > y0 && !usable[i - w])
+            || (r + 1 < y1 && !usable[i + w])
+    };
+    let mut dist = vec![f32::INFINITY; v.len()];
+    let mut hi = vec![0.0f32; v.len()];
+    let mut lo = vec![0.0f32; v.len()];
+    for ch in 0..3 {
+        let plane: Vec<f32> = v.iter().map(|p| p[ch]).collect();
+        for r in y0..y1 {
+            for c in x0..x1 {
+                let i = r * w + c;
+                let x = plane[i];
+                hi[i] = x;
+                lo[i] = x;
+                dist[i] = if usable[i] && seed(r, c) {
+                    0.0
+                } else {
+                    f32::INFINITY
+                };
+            }
+        }
+        // One step of the scan: cell i takes the path through its neighbour j when that
+        // path's barrier is lower.
+        let relax = |i: usize, j: usize, dist: &mut [f32], hi: &mut [f32], lo: &mut [f32]| {
+            if !usable[i] || !dist[j].is_finite() {
+                return;
+            }
+            let x = plane[i];
+            let (h, l) = (hi[j].max(x), lo[j].min(x));
+            if h - l < dist[i] {
+                dist[i] = h - l;
+                hi[i] = h;
+                lo[i] = l;
+            }
+        };
+        for _ in 0..BARRIER_PASSES {
+            for r in y0..y1 {
+                for c in x0..x1 {
+                    let i = r * w + c;
+                    if r > y0 {
+                        relax(i, i - w, &mut dist, &mut hi, &mut lo);
+                    }
+                    if c > x0 {
+                        relax(i, i - 1, &mut dist, &mut hi, &mut lo);
+                    }
+                }
+            }
+            for r in (y0..y1).rev() {
+                for c in (x0..x1).rev() {
+                    let i = r * w + c;
+                    if r + 1 < y1 {
+                        relax(i, i + w, &mut dist, &mut hi, &mut lo);
+                    }
+                    if c + 1 < x1 {
+                        relax(i, i + 1, &mut dist, &mut hi, &mut lo);
+                    }
+                }
+            }
+        }
+        for r in y0..y1 {
+            for c in x0..x1 {
+                let i = r * w + c;
+                if dist[i].is_finite() {
+                    total[i] += dist[i];
+                }
+            }
+        }
+    }
+    total
+}
+
 /// The most salient lit region inside `window` (grid cells `[x0, y0, x1, y1)`), with its
 /// confidence; `None` when the map is flat.
+///
+/// The map is the geometric mean of the barrier distance and the mean-colour distance, each
+/// over its largest value in the window, times the centre and lit priors.
 fn salient_region(g: &Grid, window: [usize; 4]) -> Option<(Vec<bool>, f64)> {
     let [x0, y0, x1, y1] = window;
     let smoothed = smooth(&g.lab, g.w, g.h);
+    let barrier = barrier_distance(&smoothed, &g.usable, g.w, window);
     let mut mean = [0.0f64; 3];
     let mut n = 0.0;
     for (i, l) in g.lab.iter().enumerate() {
@@ -373,6 +482,24 @@ fn salient_region(g: &Grid, window: [usize; 4]) -> Option<(Vec<bool>, f64)> {
         return None;
     }
     let mean = mean.map(|m| (m / n) as f32);
+    let contrast: Vec<f32> = smoothed
+        .iter()
+        .map(|s| {
+            ((s[0] - mean[0]).powi(2) + (s[1] - mean[1]).powi(2) + (s[2] - mean[2]).powi(2)).sqrt()
+        })
+        .collect();
+    let top = |v: &[f32]| {
+        let mut m = 0.0f32;
+        for r in y0..y1 {
+            for c in x0..x1 {
+                if g.usable[r * g.w + c] {
+                    m = m.max(v[r * g.w + c]);
+                }
+            }
+        }
+        m.max(1e-6)
+    };
+    let (top_barrier, top_contrast) = (top(&barrier), top(&contrast));
     let (cx, cy) = ((x0 + x1) as f32 / 2.0, y0 as f32 + 0.45 * (y1 - y0) as f32);
     let (sx, sy) = (
         ((x1 - x0) as f32 / 3.0).max(1.0),
@@ -386,9 +513,7 @@ fn salient_region(g: &Grid, window: [usize; 4]) -> Option<(Vec<bool>, f64)> {
                 continue;
             }
             let s = smoothed[i];
-            let d =
-                ((s[0] - mean[0]).powi(2) + (s[1] - mean[1]).powi(2) + (s[2] - mean[2]).powi(2))
-                    .sqrt();
+            let d = (barrier[i] / top_barrier * contrast[i] / top_contrast).sqrt();
             let (dx, dy) = ((c as f32 + 0.5 - cx) / sx, (r as f32 + 0.5 - cy) / sy);
             let centre = (-0.5 * (dx * dx + dy * dy)).exp();
             let lit = (s[0].max(0.0) / 100.0).cbrt();
@@ -607,6 +732,87 @@ mod tests {
             );
             assert!(s.confidence > 0.5, "{}", s.confidence);
         }
+    }
+
+    /// The barrier of a path is its range of values: a cell inside a closed ring of 10 on a
+    /// field of 0 is 10 from the border whatever the path, a cell outside it 0; the bottom
+    /// row is no seed, so a ring open at the bottom still encloses; open at the top it does
+    /// not (the inside, 3, is then 3 away).
+    #[test]
+    fn the_barrier_distance_is_the_range_along_the_least_path() {
+        let (w, h) = (9usize, 7usize);
+        let field = |open_top: bool, open_bottom: bool| {
+            let mut v = vec![[0.0f32; 3]; w * h];
+            for r in 1..h - 1 {
+                for c in 2..w - 2 {
+                    let ring = r == 1 || r == h - 2 || c == 2 || c == w - 3;
+                    let gap = c == w / 2 && ((open_top && r == 1) || (open_bottom && r == h - 2));
+                    v[r * w + c][0] = if gap {
+                        0.0
+                    } else if ring {
+                        10.0
+                    } else {
+                        3.0
+                    };
+                }
+            }
+            // The ring reaches the bottom row when open there, so the gap meets the bottom.
+            if open_bottom {
+                for c in 2..w - 2 {
+                    v[(h - 1) * w + c][0] = if c == w / 2 { 0.0 } else { 10.0 };
+                }
+            }
+            v
+        };
+        let usable = vec![true; w * h];
+        let centre = 3 * w + w / 2;
+        let closed = barrier_distance(&field(false, false), &usable, w, [0, 0, w, h]);
+        assert_eq!(closed[centre], 10.0);
+        assert_eq!(closed[w / 2], 0.0, "the border is a seed");
+        assert_eq!(closed[2 * w + 3], 10.0);
+        let bottom = barrier_distance(&field(false, true), &usable, w, [0, 0, w, h]);
+        assert_eq!(bottom[centre], 10.0, "the bottom row is no seed");
+        let top = barrier_distance(&field(true, false), &usable, w, [0, 0, w, h]);
+        assert_eq!(
+            top[centre], 3.0,
+            "open at the top, the inside joins the border"
+        );
+        // A transparent cell is background: its neighbours are seeds.
+        let mut holed = usable.clone();
+        holed[centre - w] = false;
+        let t = barrier_distance(&field(false, false), &holed, w, [0, 0, w, h]);
+        assert_eq!(t[centre], 0.0);
+    }
+
+    /// A grey figure cut by the bottom of the frame, on a warm textured wall, beside a
+    /// saturated green plant near the left edge: the figure is the subject. The mean-colour
+    /// distance alone (frequency-tuned saliency) picks the plant.
+    #[test]
+    fn a_grey_figure_is_found_beside_a_colourful_prop() {
+        let (w, h) = (192usize, 144usize);
+        let mut v = Vec::with_capacity(w * h * 3);
+        for r in 0..h {
+            for c in 0..w {
+                let (x, y) = (c as f32 / 2.0, r as f32 / 2.0);
+                let t = 0.03 * ((r / 2 * 5 + c / 2 * 3) % 4) as f32;
+                let figure = ((34.0..62.0).contains(&x) && y >= 36.0)
+                    || (x - 48.0).powi(2) + (y - 25.0).powi(2) < 81.0;
+                let plant = (4.0..20.0).contains(&x) && (20.0..40.0).contains(&y);
+                let px = if figure {
+                    [0.30, 0.30, 0.32]
+                } else if plant {
+                    [0.04, 0.45, 0.05]
+                } else {
+                    [0.20 + t, 0.10 + 0.5 * t, 0.07 + 0.3 * t]
+                };
+                v.extend_from_slice(&px);
+            }
+        }
+        let s = find(&v, w, h, None, &SubjectSpec::Auto, 1.0);
+        let [x0, y0, x1, y1] = s.bbox;
+        assert!(x0 >= 60 && x1 <= 132, "{:?}", s.bbox);
+        assert!(y1 > 120 && y0 < 90, "{:?}", s.bbox);
+        assert!(s.confidence >= MIN_SUBJECT_CONFIDENCE, "{}", s.confidence);
     }
 
     #[test]

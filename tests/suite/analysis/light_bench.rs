@@ -22,6 +22,8 @@ struct Frame {
     hard: bool,
     lux: f64,
     mask: String,
+    /// The character's head and shoulders, `[x, y, w, h]` in pixels (truth.json's `subject_box`).
+    subject_box: [f64; 4],
 }
 
 fn frames() -> Vec<Frame> {
@@ -47,6 +49,8 @@ fn frames() -> Vec<Frame> {
             hard: f["hardness"].as_str() == Some("hard"),
             lux: f["key_lux_at_subject"].as_f64().unwrap_or(0.0),
             mask: f["mask"].as_str().unwrap_or_default().to_string(),
+            subject_box: ["x", "y", "w", "h"]
+                .map(|k| f["subject_box"][k].as_f64().expect("subject_box")),
         })
         .collect()
 }
@@ -82,6 +86,16 @@ struct Reading {
     ratio: f64,
     hardness: f64,
     level: f64,
+    /// Intersection over union of the reported subject box and the truth's head and shoulders.
+    subject_iou: f64,
+}
+
+/// Intersection over union of two `[x, y, w, h]` boxes.
+fn iou(a: [f64; 4], b: [f64; 4]) -> f64 {
+    let w = (a[0] + a[2]).min(b[0] + b[2]) - a[0].max(b[0]);
+    let h = (a[1] + a[3]).min(b[1] + b[3]) - a[1].max(b[1]);
+    let inter = w.max(0.0) * h.max(0.0);
+    inter / (a[2] * a[3] + b[2] * b[3] - inter)
 }
 
 fn read(f: &Frame, spec: &SubjectSpec) -> Reading {
@@ -119,6 +133,10 @@ fn read(f: &Frame, spec: &SubjectSpec) -> Reading {
         ratio: l.key_fill_ratio,
         hardness: l.hardness,
         level: l.key_level_ev,
+        subject_iou: iou(
+            [l.subject.x, l.subject.y, l.subject.w, l.subject.h],
+            f.subject_box,
+        ),
     }
 }
 
@@ -146,6 +164,7 @@ struct Table {
     colour_worst: f64,
     ratio_median_factor: f64,
     hard_ordered: f64,
+    subject_iou_median: f64,
 }
 
 fn table(frames: &[Frame], readings: &[Reading], label: &str) -> Table {
@@ -166,6 +185,7 @@ fn table(frames: &[Frame], readings: &[Reading], label: &str) -> Table {
         colour_worst: percentile(&colour, 1.0),
         ratio_median_factor: percentile(&ratio_err, 0.5).exp(),
         hard_ordered: ordered(frames, readings),
+        subject_iou_median: percentile(&col(&|r| r.subject_iou), 0.5),
     };
     let paper_tilt = col(&|r| r.paper_tilt_err);
     let paper_dir = col(&|r| r.paper_dir_err);
@@ -206,6 +226,10 @@ fn table(frames: &[Frame], readings: &[Reading], label: &str) -> Table {
         "| hard vs soft ordered right | >= 90 % | {:.0} % | - |",
         100.0 * t.hard_ordered
     );
+    println!(
+        "| subject box against the head and shoulders, median IoU | - | {:.2} | - |",
+        t.subject_iou_median
+    );
     t
 }
 
@@ -240,12 +264,13 @@ fn the_light_read_on_the_subject_beats_the_papers_reading_on_the_benchmark() {
         println!("{scene}: level correlation {:.2}", cov / (vx * vy).sqrt());
     }
     let t = table(&frames, &readings, "found automatically");
-    // The targets are not all met yet (docs/analysis.md, "The light on the subject":
-    // the table and what is missing). What is held here is what the method does today, so
-    // that a change that reads the light worse fails: it must beat the paper's whole-frame
-    // theta and the average colour on the same frames, and stay within a margin of its
-    // measured figures (tilt median 9.9°, p90 29.9°, 3-D median 27.9°, colour median 4.1°,
-    // worst 11.9°).
+    // The targets for the direction are met on the subject found automatically and
+    // are held as they are (measured: tilt median 7.8°, p90 21.7°, 3-D median 16.3°). The
+    // others are not met yet (docs/analysis.md, "The light on the subject": the table and
+    // what is missing); what is held for them is what the method does today, so that a
+    // change that reads the light worse fails (colour median 4.05°, worst 11.9°, ratio
+    // x2.34, hard/soft 70 %). It must also beat the paper's whole-frame theta and the
+    // average colour on the same frames.
     let paper_tilt: Vec<f64> = readings.iter().map(|r| r.paper_tilt_err).collect();
     let average: Vec<f64> = readings.iter().map(|r| r.average_err).collect();
     let paper_dir: Vec<f64> = readings.iter().map(|r| r.paper_dir_err).collect();
@@ -256,12 +281,31 @@ fn the_light_read_on_the_subject_beats_the_papers_reading_on_the_benchmark() {
         percentile(&paper_tilt, 0.5)
     );
     assert!(
-        t.tilt_median <= 11.0,
+        t.tilt_median <= 10.0,
         "image-plane median {:.1}°",
         t.tilt_median
     );
-    assert!(t.tilt_p90 <= 33.0, "image-plane p90 {:.1}°", t.tilt_p90);
-    assert!(t.dir_median <= 32.0, "3-D median {:.1}°", t.dir_median);
+    assert!(t.tilt_p90 <= 25.0, "image-plane p90 {:.1}°", t.tilt_p90);
+    assert!(t.dir_median <= 20.0, "3-D median {:.1}°", t.dir_median);
+    // The subject found is the character: its box overlaps the head and shoulders (median
+    // IoU 0.56, and 2 of the 72 frames miss the character, taking the blue books; with the
+    // mean-colour saliency alone 0.22 and 13 frames, taking the poster, the plant or the
+    // books).
+    assert!(
+        t.subject_iou_median >= 0.45,
+        "subject box median IoU {:.2}",
+        t.subject_iou_median
+    );
+    assert!(
+        t.ratio_median_factor <= 2.8,
+        "ratio median factor {:.2}",
+        t.ratio_median_factor
+    );
+    assert!(
+        t.hard_ordered >= 0.62,
+        "hard vs soft, found subject: {:.0} %",
+        100.0 * t.hard_ordered
+    );
     assert!(
         t.dir_median < percentile(&paper_dir, 0.5),
         "3-D median {:.1}° is not below theta and beta's {:.1}°",
@@ -299,7 +343,7 @@ fn the_light_read_on_the_subject_beats_the_papers_reading_on_the_benchmark() {
         "a true mask reads worse: {:.1}°",
         m.tilt_median
     );
-    // On the true masks the 3-D target is met (15.4° measured): how far round the key is,
+    // On the true masks the 3-D target is met (14.5° measured): how far round the key is,
     // read from where the shading turns, on a diffuse sphere's scale.
     assert!(
         m.dir_median <= 20.0,
@@ -308,8 +352,9 @@ fn the_light_read_on_the_subject_beats_the_papers_reading_on_the_benchmark() {
     );
     // The hardness is read on the subject's interior (its silhouette, sharp whatever the
     // light, left out): on the true masks 88 % of the hard/soft pairs are ordered right
-    // (55 % before the interior). On the subject found automatically it stays near chance
-    // (56 %): the found region holds the body's and the plinth's own edges.
+    // (55 % before the interior). On the subject found automatically 70 % (56 % with the
+    // mean-colour saliency alone): the found region also holds some of the body's and the
+    // plinth's own edges.
     assert!(
         m.hard_ordered >= 0.8,
         "hard vs soft on the masks: {:.0} %",

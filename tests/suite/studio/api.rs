@@ -923,14 +923,10 @@ fn a_draft_is_the_lighter_fit_and_exports_are_the_whole_one() {
         let residual = r["fit"]["direction"].as_f64().unwrap();
         assert!(residual <= 30.0, "{}", r["fit"]);
     }
-    // The draft's search is shorter (two refinement rounds, not four).
-    let steps = |r: &Value| r["fit"]["steps"].as_u64().unwrap();
-    assert!(
-        steps(&draft) <= steps(&whole),
-        "{} vs {}",
-        draft["fit"],
-        whole["fit"]
-    );
+    // (The count of tries is not compared: each search stops where its own previews first
+    // read the goal, so a draft at 128 x 72 may take more tries than the whole fit, or
+    // fewer. What makes it lighter is its previews and its two refinement rounds, which
+    // `studio_refit` in benches/studio.rs times.)
     let export = |draft: bool| {
         let a = post_json(
             at.http,
