@@ -382,7 +382,8 @@ pub fn read_with_colour(
         (x1 + mw).min(w),
         (y1 + mh).min(h),
     ];
-    let interior = eroded(&subject.mask, w, h, HARDNESS_ERODE);
+    // The hardness is read inside what was salient (not the hull's background), shrunk.
+    let interior = eroded(&subject.core, w, h, HARDNESS_ERODE);
     let (hard, hard_conf) = hardness_on(y, w, h, window, Some(&interior));
     // SAIL's theta and beta on the subject alone.
     let d = super::direction::analyse(&smooth, &fg, w, h);
@@ -472,6 +473,7 @@ mod tests {
             }
         }
         let s = Subject {
+            core: mask.clone(),
             mask,
             bbox: [0, 0, w, h],
             source: SubjectSource::Mask,
@@ -663,6 +665,48 @@ mod tests {
         assert!(
             (0..w * h).filter(|&i| m[i]).count() == head.count(),
             "nothing else is"
+        );
+    }
+
+    /// The hull of a found subject takes in background beside it, here a sharp-edged
+    /// stripe (a bookcase's side); the hardness is read inside what was salient (the core),
+    /// so the softly shaded disk reads soft. Read on the hull it reads hard.
+    #[test]
+    fn the_hardness_is_read_on_the_salient_core_not_the_hulls_background() {
+        let (w, h) = (200, 120);
+        let disk = |i: usize| {
+            let (x, y) = ((i % w) as f64 - 70.0, (i / w) as f64 - 60.0);
+            x * x + y * y <= 45.0 * 45.0
+        };
+        let y: Vec<f32> = (0..w * h)
+            .map(|i| {
+                let x = (i % w) as f64;
+                if disk(i) {
+                    let t = 1.0 / (1.0 + (-4.0 * (x - 70.0) / 25.0).exp());
+                    (0.08 + 0.6 * t) as f32
+                } else if (140.0..150.0).contains(&x) {
+                    0.6
+                } else {
+                    0.02
+                }
+            })
+            .collect();
+        let core: Vec<bool> = (0..w * h).map(disk).collect();
+        let hull: Vec<bool> = (0..w * h)
+            .map(|i| disk(i) || ((i % w) < 170 && (15..105).contains(&(i / w))))
+            .collect();
+        let subject = |mask: &[bool], core: &[bool]| Subject {
+            mask: mask.to_vec(),
+            core: core.to_vec(),
+            bbox: [0, 0, w, h],
+            source: SubjectSource::Auto,
+            confidence: 1.0,
+        };
+        let on_core = read(&y, w, h, &subject(&hull, &core), 0.1).hardness;
+        let on_hull = read(&y, w, h, &subject(&hull, &hull), 0.1).hardness;
+        assert!(
+            on_core < 0.3 && on_hull > 0.7,
+            "on the core {on_core}, on the hull {on_hull}"
         );
     }
 }

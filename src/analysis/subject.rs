@@ -162,6 +162,11 @@ pub enum SubjectSource {
 pub struct Subject {
     /// Working-image pixels that belong to it.
     pub mask: Vec<bool>,
+    /// The pixels that were salient themselves, before the convex hull closed the found
+    /// region's shadow side and concavities (which takes in the background between a head
+    /// and its shoulders): where the subject's own edges are read (its hardness). The mask
+    /// itself for a subject the user gave.
+    pub core: Vec<bool>,
     /// Its bounding box on the working image: `[x0, y0, x1, y1)`.
     pub bbox: [usize; 4],
     /// Whether it was found or given.
@@ -459,12 +464,13 @@ fn barrier_distance(v: &[[f32; 3]], usable: &[bool], w: usize, window: [usize; 4
     total
 }
 
-/// The most salient lit region inside `window` (grid cells `[x0, y0, x1, y1)`), with its
+/// The most salient lit region inside `window` (grid cells `[x0, y0, x1, y1)`) made solid
+/// by its convex hull, the region itself before the hull (holes filled), and its
 /// confidence; `None` when the map is flat.
 ///
 /// The map is the geometric mean of the barrier distance and the mean-colour distance, each
 /// over its largest value in the window, times the centre and lit priors.
-fn salient_region(g: &Grid, window: [usize; 4]) -> Option<(Vec<bool>, f64)> {
+fn salient_region(g: &Grid, window: [usize; 4]) -> Option<(Vec<bool>, Vec<bool>, f64)> {
     let [x0, y0, x1, y1] = window;
     let smoothed = smooth(&g.lab, g.w, g.h);
     let barrier = barrier_distance(&smoothed, &g.usable, g.w, window);
@@ -534,18 +540,15 @@ fn salient_region(g: &Grid, window: [usize; 4]) -> Option<(Vec<bool>, f64)> {
         mass[l as usize] += map[i];
     }
     let best = (1..=count as usize).max_by(|&a, &b| mass[a].total_cmp(&mass[b]))?;
-    let region = convex_fill(
-        &fill_holes(
-            &label
-                .iter()
-                .map(|&l| l as usize == best)
-                .collect::<Vec<_>>(),
-            g.w,
-            g.h,
-        ),
+    let core = fill_holes(
+        &label
+            .iter()
+            .map(|&l| l as usize == best)
+            .collect::<Vec<_>>(),
         g.w,
         g.h,
     );
+    let region = convex_fill(&core, g.w, g.h);
     let (mut m_in, mut n_in, mut m_out, mut n_out) = (0.0f64, 0.0f64, 0.0f64, 0.0f64);
     for r in y0..y1 {
         for c in x0..x1 {
@@ -570,7 +573,7 @@ fn salient_region(g: &Grid, window: [usize; 4]) -> Option<(Vec<bool>, f64)> {
     } else {
         1.0
     };
-    Some((region, contrast * size))
+    Some((region, core, contrast * size))
 }
 
 /// The grid region back on the working image, with its bounding box.
@@ -611,10 +614,11 @@ pub fn find(
     let whole = [0, 0, g.w, g.h];
     match spec {
         SubjectSpec::Auto => match salient_region(&g, whole) {
-            Some((region, confidence)) => {
+            Some((region, core, confidence)) => {
                 let (mask, bbox) = to_working(&g, &region, w, h);
                 Subject {
                     mask,
+                    core: to_working(&g, &core, w, h).0,
                     bbox,
                     source: SubjectSource::Auto,
                     confidence,
@@ -622,6 +626,7 @@ pub fn find(
             }
             None => Subject {
                 mask: vec![true; w * h],
+                core: vec![true; w * h],
                 bbox: [0, 0, w, h],
                 source: SubjectSource::Auto,
                 confidence: 0.0,
@@ -638,17 +643,23 @@ pub fn find(
             }
             // The salient region within the box, when it is clear; else the whole box.
             let window = [x0 / g.f, y0 / g.f, x1.div_ceil(g.f), y1.div_ceil(g.f)];
-            if let Some((region, confidence)) = salient_region(&g, window) {
+            let mut core = mask.clone();
+            if let Some((region, salient, confidence)) = salient_region(&g, window) {
                 if confidence >= MIN_SUBJECT_CONFIDENCE {
-                    let (inner, _) = to_working(&g, &region, w, h);
-                    let both: Vec<bool> = inner.iter().zip(&mask).map(|(a, b)| *a && *b).collect();
+                    let within = |cells: &[bool]| -> Vec<bool> {
+                        let (inner, _) = to_working(&g, cells, w, h);
+                        inner.iter().zip(&mask).map(|(a, b)| *a && *b).collect()
+                    };
+                    let both = within(&region);
                     if both.iter().filter(|&&b| b).count() * 10 >= (x1 - x0) * (y1 - y0) {
+                        core = within(&salient);
                         mask = both;
                     }
                 }
             }
             Subject {
                 mask,
+                core,
                 bbox: [x0, y0, x1, y1],
                 source: SubjectSource::Box,
                 confidence: 1.0,
@@ -675,6 +686,7 @@ pub fn find(
                 ];
             }
             Subject {
+                core: mask.clone(),
                 mask,
                 bbox,
                 source: SubjectSource::Mask,
@@ -813,6 +825,9 @@ mod tests {
         assert!(x0 >= 60 && x1 <= 132, "{:?}", s.bbox);
         assert!(y1 > 120 && y0 < 90, "{:?}", s.bbox);
         assert!(s.confidence >= MIN_SUBJECT_CONFIDENCE, "{}", s.confidence);
+        // What was salient lies inside the hull-closed mask.
+        assert!(s.core.iter().any(|&c| c));
+        assert!(s.core.iter().zip(&s.mask).all(|(c, m)| !c || *m));
     }
 
     #[test]
@@ -864,5 +879,6 @@ mod tests {
         assert_eq!(empty.check(2, 2), Err(SubjectError::MaskEmpty));
         let s = find(&vec![0.2f32; 50 * 40 * 3], 50, 40, None, &mask, 2.0);
         assert_eq!(s.bbox, [25, 0, 50, 40]);
+        assert_eq!(s.core, s.mask, "a user's mask is its own core");
     }
 }

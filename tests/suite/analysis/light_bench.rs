@@ -269,7 +269,7 @@ fn the_light_read_on_the_subject_beats_the_papers_reading_on_the_benchmark() {
     // others are not met yet (docs/analysis.md, "The light on the subject": the table and
     // what is missing); what is held for them is what the method does today, so that a
     // change that reads the light worse fails (colour median 4.05°, worst 11.9°, ratio
-    // x2.34, hard/soft 70 %). It must also beat the paper's whole-frame theta and the
+    // x2.34, hard/soft 84 %). It must also beat the paper's whole-frame theta and the
     // average colour on the same frames.
     let paper_tilt: Vec<f64> = readings.iter().map(|r| r.paper_tilt_err).collect();
     let average: Vec<f64> = readings.iter().map(|r| r.average_err).collect();
@@ -302,7 +302,7 @@ fn the_light_read_on_the_subject_beats_the_papers_reading_on_the_benchmark() {
         t.ratio_median_factor
     );
     assert!(
-        t.hard_ordered >= 0.62,
+        t.hard_ordered >= 0.78,
         "hard vs soft, found subject: {:.0} %",
         100.0 * t.hard_ordered
     );
@@ -352,9 +352,9 @@ fn the_light_read_on_the_subject_beats_the_papers_reading_on_the_benchmark() {
     );
     // The hardness is read on the subject's interior (its silhouette, sharp whatever the
     // light, left out): on the true masks 88 % of the hard/soft pairs are ordered right
-    // (55 % before the interior). On the subject found automatically 70 % (56 % with the
-    // mean-colour saliency alone): the found region also holds some of the body's and the
-    // plinth's own edges.
+    // (55 % before the interior). On the subject found automatically 84 %, read inside what
+    // was salient rather than its hull (70 % on the hull, whose background holds the
+    // bookcase's and the wall's edges; 56 % with the mean-colour saliency alone).
     assert!(
         m.hard_ordered >= 0.8,
         "hard vs soft on the masks: {:.0} %",
