@@ -21,7 +21,9 @@
 //!    middle, where framing puts subjects) and a **lit prior** (the subject is lit: the cube
 //!    root of its lightness), multiplied in.
 //! 3. Achanta's adaptive threshold (twice the map's mean), 4-connected regions, and the region
-//!    with the largest saliency mass; its holes are filled.
+//!    with the largest saliency mass; its holes are filled. That region is the subject's
+//!    [`Subject::core`]; its convex hull, which closes the shadow side a figure's saliency
+//!    leaves out, is the [`Subject::mask`].
 //!
 //! Its **confidence** is the contrast of the map inside against outside the region, lowered
 //! when the region is tiny or fills most of the frame. A user's box is searched the same way
