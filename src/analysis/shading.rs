@@ -607,26 +607,39 @@ mod tests {
             .all(|&(x, y)| (5..11).contains(&x) && (6..10).contains(&y)));
     }
 
+    /// A disk of radius 45 centred at (`cx`, 60) whose inside turns from lit (right) to dark
+    /// (left) through a penumbra about 25 pixels wide, on `background(x)` outside it; the
+    /// picture's Y and the disk's mask.
+    fn penumbra_disk(
+        w: usize,
+        h: usize,
+        cx: f64,
+        background: impl Fn(f64) -> f32,
+    ) -> (Vec<f32>, Vec<bool>) {
+        let inside = |i: usize| {
+            let (x, y) = ((i % w) as f64 - cx, (i / w) as f64 - 60.0);
+            x * x + y * y <= 45.0 * 45.0
+        };
+        let y = (0..w * h)
+            .map(|i| {
+                let x = (i % w) as f64;
+                if inside(i) {
+                    let t = 1.0 / (1.0 + (-4.0 * (x - cx) / 25.0).exp());
+                    (0.08 + 0.6 * t) as f32
+                } else {
+                    background(x)
+                }
+            })
+            .collect();
+        (y, (0..w * h).map(inside).collect())
+    }
+
     #[test]
     fn a_sharp_silhouette_round_a_softly_shaded_subject_reads_soft_inside() {
         // A disk on a dark background (its outline a step) whose inside turns from lit to
         // dark through a wide penumbra: the frame's edges read hard, the interior soft.
         let (w, h) = (160, 120);
-        let inside = |i: usize| {
-            let (x, y) = ((i % w) as f64 - 80.0, (i / w) as f64 - 60.0);
-            x * x + y * y <= 45.0 * 45.0
-        };
-        let y: Vec<f32> = (0..w * h)
-            .map(|i| {
-                if !inside(i) {
-                    return 0.01;
-                }
-                let x = (i % w) as f64 - 80.0;
-                let t = 1.0 / (1.0 + (-4.0 * x / 25.0).exp());
-                (0.08 + 0.6 * t) as f32
-            })
-            .collect();
-        let mask: Vec<bool> = (0..w * h).map(inside).collect();
+        let (y, mask) = penumbra_disk(w, h, 80.0, |_| 0.01);
         let window = [0, 0, w, h];
         let (whole, _) = hardness(&y, w, h, window);
         let interior = eroded(&mask, w, h, HARDNESS_ERODE);
@@ -674,26 +687,15 @@ mod tests {
     #[test]
     fn the_hardness_is_read_on_the_salient_core_not_the_hulls_background() {
         let (w, h) = (200, 120);
-        let disk = |i: usize| {
-            let (x, y) = ((i % w) as f64 - 70.0, (i / w) as f64 - 60.0);
-            x * x + y * y <= 45.0 * 45.0
-        };
-        let y: Vec<f32> = (0..w * h)
-            .map(|i| {
-                let x = (i % w) as f64;
-                if disk(i) {
-                    let t = 1.0 / (1.0 + (-4.0 * (x - 70.0) / 25.0).exp());
-                    (0.08 + 0.6 * t) as f32
-                } else if (140.0..150.0).contains(&x) {
-                    0.6
-                } else {
-                    0.02
-                }
-            })
-            .collect();
-        let core: Vec<bool> = (0..w * h).map(disk).collect();
+        let (y, core) = penumbra_disk(w, h, 70.0, |x| {
+            if (140.0..150.0).contains(&x) {
+                0.6
+            } else {
+                0.02
+            }
+        });
         let hull: Vec<bool> = (0..w * h)
-            .map(|i| disk(i) || ((i % w) < 170 && (15..105).contains(&(i / w))))
+            .map(|i| core[i] || ((i % w) < 170 && (15..105).contains(&(i / w))))
             .collect();
         let subject = |mask: &[bool], core: &[bool]| Subject {
             mask: mask.to_vec(),
