@@ -13,7 +13,8 @@
 //!
 //! Options: `--scene FILE` (default the room with its lamp,
 //! `fixtures/scenes/default-set/default-set-lamp.glb`), `--out DIR`, `--size WxH`
-//! (default 480x270), `--samples N` (default 4).
+//! (default 480x270), `--samples N` (default 4), `--fit-light-size` (the fit sizes the lights
+//! for the reference's hardness, `docs/placement.md`).
 
 use elumination::analysis::{self, Params};
 use elumination::render::{RenderOptions, ToneMapping};
@@ -21,12 +22,14 @@ use elumination::{AnalyseOptions, LightOptions, Reference};
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
-/// What one picture reads: image-plane direction (degrees), frame EV, light colour.
+/// What one picture reads: image-plane direction (degrees), frame EV, light colour,
+/// hardness (with its confidence).
 #[derive(Debug, Clone, Copy)]
 struct Read {
     theta: f64,
     ev: f64,
     rgb: [f64; 3],
+    hardness: (f64, f64),
 }
 
 fn read_image(img: &image::RgbImage, name: &str) -> Result<Read, String> {
@@ -41,6 +44,7 @@ fn read_image(img: &image::RgbImage, name: &str) -> Result<Read, String> {
         theta: light.theta(),
         ev: light.frame_level_ev,
         rgb: light.rgb,
+        hardness: (light.hardness, light.confidence.hardness),
     })
 }
 
@@ -56,6 +60,9 @@ struct Row {
     fit_ms: f64,
     /// The fit's own direction residual on its preview (degrees), when it read one.
     preview: Option<f64>,
+    /// The reference's hardness where it is sure enough to aim at; the renders' before and
+    /// after; the fitted key's diameter (metres).
+    hardness: (Option<f64>, f64, f64, f64),
 }
 
 fn run() -> Result<(), String> {
@@ -63,6 +70,7 @@ fn run() -> Result<(), String> {
     let mut scene_path = PathBuf::from("fixtures/scenes/default-set/default-set-lamp.glb");
     let mut out = PathBuf::from("target/closed-loop");
     let (mut w, mut h, mut samples) = (480u32, 270u32, 4u32);
+    let mut fit_light_size = false;
     let mut args = std::env::args().skip(1);
     while let Some(a) = args.next() {
         match a.as_str() {
@@ -80,6 +88,7 @@ fn run() -> Result<(), String> {
                     .and_then(|s| s.parse().ok())
                     .ok_or("--samples needs a number")?
             }
+            "--fit-light-size" => fit_light_size = true,
             _ => files.push(PathBuf::from(a)),
         }
     }
@@ -118,14 +127,19 @@ fn run() -> Result<(), String> {
             theta: goal.theta(),
             ev: goal.frame_level_ev,
             rgb: goal.rgb,
+            hardness: (goal.hardness, goal.confidence.hardness),
         };
+        let mut key_size = 0.0;
         let mut pictures = Vec::new();
         let mut reads = Vec::new();
         let mut fit_ms = 0.0;
         let mut preview = None;
         for fit in [false, true] {
             let lo = LightOptions {
-                fit: fit.then(elumination::fit::FitOptions::default),
+                fit: fit.then(|| elumination::fit::FitOptions {
+                    light_size: fit_light_size,
+                    ..Default::default()
+                }),
                 ..LightOptions::default()
             };
             let lit = elumination::light_scene(&scene, &lighting, &name, &lo)
@@ -133,6 +147,9 @@ fn run() -> Result<(), String> {
             if let Some(f) = lit.document.best().and_then(|r| r.fit) {
                 fit_ms = f.millis;
                 preview = f.direction;
+            }
+            if let Some(k) = lit.document.best().and_then(|r| r.lights.first()) {
+                key_size = k.size;
             }
             let frame = elumination::render_scene(&scene, Some(&lit.document), &options)
                 .map_err(|e| e.to_string())?;
@@ -153,6 +170,13 @@ fn run() -> Result<(), String> {
             after: m(&reads[1]),
             fit_ms,
             preview,
+            hardness: (
+                (goal.hardness.1 >= elumination::fit::size::MIN_HARDNESS_CONFIDENCE)
+                    .then_some(goal.hardness.0),
+                reads[0].hardness.0,
+                reads[1].hardness.0,
+                key_size,
+            ),
         });
         // The sheet: reference | placed | fitted, each letterboxed to the render's size.
         let ref_img = image::open(file)
@@ -176,11 +200,11 @@ fn run() -> Result<(), String> {
             .map_err(|e| format!("{}: {e}", path.display()))?;
         eprintln!("{name}: done");
     }
-    println!("| reference | direction before / after (deg) | EV before / after | colour before / after (deg) | fit ms | the fit's preview residual (deg) |");
-    println!("|---|---|---|---|---|---|");
+    println!("| reference | direction before / after (deg) | EV before / after | colour before / after (deg) | hardness: reference, before / after | key size (m) | fit ms | the fit's preview residual (deg) |");
+    println!("|---|---|---|---|---|---|---|---|");
     for r in &rows {
         println!(
-            "| {} | {:.0} / {:.0} | {:+.2} / {:+.2} | {:.1} / {:.1} | {:.0} | {} |",
+            "| {} | {:.0} / {:.0} | {:+.2} / {:+.2} | {:.1} / {:.1} | {}, {:.2} / {:.2} | {:.2} | {:.0} | {} |",
             r.name,
             r.before.0,
             r.after.0,
@@ -188,6 +212,10 @@ fn run() -> Result<(), String> {
             r.after.1,
             r.before.2,
             r.after.2,
+            r.hardness.0.map_or("-".to_string(), |h| format!("{h:.2}")),
+            r.hardness.1,
+            r.hardness.2,
+            r.hardness.3,
             r.fit_ms,
             r.preview.map_or("-".to_string(), |d| format!("{d:.0}"))
         );
@@ -212,6 +240,18 @@ fn run() -> Result<(), String> {
         share(&|r| r.before.2 <= 5.0),
         share(&|r| r.after.2 <= 5.0)
     );
+    // How the renders' hardness follows the references' (where sure enough): Spearman's rank
+    // correlation, before and after the fit.
+    let aimed: Vec<&Row> = rows.iter().filter(|r| r.hardness.0.is_some()).collect();
+    let goal_h: Vec<f64> = aimed.iter().filter_map(|r| r.hardness.0).collect();
+    let before_h: Vec<f64> = aimed.iter().map(|r| r.hardness.1).collect();
+    let after_h: Vec<f64> = aimed.iter().map(|r| r.hardness.2).collect();
+    println!(
+        "| hardness follows the reference's (Spearman, {} references) | {:.2} | {:.2} |",
+        aimed.len(),
+        spearman(&goal_h, &before_h),
+        spearman(&goal_h, &after_h)
+    );
     let mut ms: Vec<f64> = rows.iter().map(|r| r.fit_ms).collect();
     ms.sort_by(f64::total_cmp);
     if let (Some(med), Some(max)) = (ms.get(ms.len() / 2), ms.last()) {
@@ -221,6 +261,40 @@ fn run() -> Result<(), String> {
         );
     }
     Ok(())
+}
+
+/// Ranks of `v` (ties take their mean rank).
+fn ranks(v: &[f64]) -> Vec<f64> {
+    let mut idx: Vec<usize> = (0..v.len()).collect();
+    idx.sort_by(|&a, &b| v[a].total_cmp(&v[b]));
+    let mut out = vec![0.0; v.len()];
+    let mut i = 0;
+    while i < idx.len() {
+        let mut j = i;
+        while j + 1 < idx.len() && v[idx[j + 1]] == v[idx[i]] {
+            j += 1;
+        }
+        for &k in &idx[i..=j] {
+            out[k] = 0.5 * (i + j) as f64;
+        }
+        i = j + 1;
+    }
+    out
+}
+
+/// Spearman's rank correlation of `a` and `b` (0 where either is constant).
+fn spearman(a: &[f64], b: &[f64]) -> f64 {
+    let (ra, rb) = (ranks(a), ranks(b));
+    let n = ra.len().max(1) as f64;
+    let (ma, mb) = (ra.iter().sum::<f64>() / n, rb.iter().sum::<f64>() / n);
+    let cov: f64 = ra.iter().zip(&rb).map(|(x, y)| (x - ma) * (y - mb)).sum();
+    let va: f64 = ra.iter().map(|x| (x - ma).powi(2)).sum();
+    let vb: f64 = rb.iter().map(|y| (y - mb).powi(2)).sum();
+    if va <= 0.0 || vb <= 0.0 {
+        0.0
+    } else {
+        cov / (va * vb).sqrt()
+    }
 }
 
 fn main() -> ExitCode {

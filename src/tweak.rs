@@ -54,6 +54,11 @@ pub struct Tweaks {
     /// The back light's colour, sRGB.
     #[serde(default, with = "hex_colour")]
     pub back_colour: Option<[u8; 3]>,
+    /// The rig's lights as disks this many degrees wide seen from their targets, [0, 41]
+    /// (0: points, hard shadows; 20: a 0.7 m softbox 2 m away). Every light but a
+    /// directional one; after the fit, which it does not change.
+    #[serde(default)]
+    pub light_size: Option<f64>,
 }
 
 /// A tweak out of its range: the field and why.
@@ -95,6 +100,12 @@ impl Tweaks {
             let limit = if timed { 2.0 } else { 1.0 };
             if !(b.is_finite() && b.abs() <= limit) {
                 return bad("beta", format!("{b} is not from -{limit} to {limit}"));
+            }
+        }
+        if let Some(a) = self.light_size {
+            let hi = crate::rig::MAX_LIGHT_ANGLE;
+            if !(a.is_finite() && (0.0..=hi).contains(&a)) {
+                return bad("light_size", format!("{a} is not from 0 to {hi} degrees"));
             }
         }
         Ok(())
@@ -179,8 +190,14 @@ impl Tweaks {
         }
     }
 
-    /// Recolour the rig's lights (every alternative, every key of a track).
+    /// Recolour the rig's lights and give them the asked size (every alternative, every key
+    /// of a track).
     pub fn apply_to_rig(&self, doc: &mut RigDocument) {
+        let resize = |rig: &mut crate::rig::Rig| {
+            if let Some(a) = self.light_size {
+                *rig = rig.with_light_angle(a);
+            }
+        };
         let recolour = |lights: &mut [RigLight]| {
             for l in lights {
                 let wanted = match l.role {
@@ -198,11 +215,13 @@ impl Tweaks {
             RigContent::Alternatives(rigs) => {
                 for r in rigs {
                     recolour(&mut r.lights);
+                    resize(r);
                 }
             }
             RigContent::Track(track) => {
                 for (_, r) in &mut track.keys {
                     recolour(&mut r.lights);
+                    resize(r);
                 }
             }
         }
@@ -397,6 +416,20 @@ mod tests {
                 },
                 "beta",
             ),
+            (
+                Tweaks {
+                    light_size: Some(45.0),
+                    ..Tweaks::default()
+                },
+                "light_size",
+            ),
+            (
+                Tweaks {
+                    light_size: Some(-1.0),
+                    ..Tweaks::default()
+                },
+                "light_size",
+            ),
         ];
         for (t, field) in cases {
             assert_eq!(t.apply_to_lighting(&still()).unwrap_err().field, field);
@@ -436,5 +469,54 @@ mod tests {
         assert_eq!(key.colour, rgb8_to_linear([255, 128, 0]));
         assert_eq!(fill.colour, [0.0, 0.0, 1.0]);
         assert_ne!(back.colour, key.colour);
+    }
+
+    #[test]
+    fn a_light_size_makes_every_light_a_disk_of_that_angle_from_its_target() {
+        let t: Tweaks = serde_json::from_str(r#"{"light_size":20}"#).unwrap();
+        assert_eq!(t.light_size, Some(20.0));
+        let scene = crate::load_scene(None).unwrap();
+        let lit =
+            crate::light_scene(&scene, &still(), "still", &crate::LightOptions::default()).unwrap();
+        let mut doc = lit.document;
+        assert!(doc.best().unwrap().lights.iter().all(|l| l.size == 0.0));
+        t.apply_to_rig(&mut doc);
+        let rig = doc.best().unwrap();
+        let mut distances = Vec::new();
+        for l in &rig.lights {
+            let d = (l.position - l.target).length();
+            // 20 degrees across at d metres: 2 d tan 10 degrees (0.3527 d).
+            assert!(
+                (l.size - 0.352_654 * d).abs() < 1e-5,
+                "{}: {} at {d}",
+                l.name,
+                l.size
+            );
+            distances.push(d);
+        }
+        // Half the angle is not half the size: tan 10 / tan 5 = 2.0154.
+        let mut half = doc.clone();
+        Tweaks {
+            light_size: Some(10.0),
+            ..Tweaks::default()
+        }
+        .apply_to_rig(&mut half);
+        for (a, b) in rig.lights.iter().zip(&half.best().unwrap().lights) {
+            assert!(
+                (a.size / b.size - 2.015_43).abs() < 1e-4,
+                "{} {}",
+                a.size,
+                b.size
+            );
+        }
+        assert_eq!(distances.len(), rig.lights.len());
+        // 0 makes them points again.
+        let mut back = doc.clone();
+        Tweaks {
+            light_size: Some(0.0),
+            ..Tweaks::default()
+        }
+        .apply_to_rig(&mut back);
+        assert!(back.best().unwrap().lights.iter().all(|l| l.size == 0.0));
     }
 }

@@ -230,7 +230,7 @@ fn execute(args: &RenderArgs) -> Result<ExitCode, Stop> {
         && (rig_doc.is_some() || renders_own_lights)
     {
         return Err(Stop::Usage(
-            "--setup, --key-fill-ratio, --theta, --beta and the colours tweak a rig placed \
+            "--setup, --key-fill-ratio, --theta, --beta, the colours and --light-size tweak a rig placed \
              from --from or --lighting; this render places none (it uses the rig or the \
              scene's own lights)"
                 .into(),

@@ -125,6 +125,12 @@ pub struct FitArgs {
     /// and the user's levels are kept in the glTF's extras.
     #[arg(long, value_enum, value_name = "MODE", default_value = "fit")]
     pub scene_lights: SceneLightsArg,
+
+    /// Fit the lights' size to the reference's hardness (experimental, off by default: the
+    /// hardness read on this renderer's pictures barely follows the size; see
+    /// docs/placement.md, "The lights' size")
+    #[arg(long)]
+    pub fit_light_size: bool,
 }
 
 /// `--scene-lights`' values.
@@ -146,6 +152,7 @@ impl FitArgs {
                 SceneLightsArg::Keep => SceneLights::Keep,
                 SceneLightsArg::Off => SceneLights::Off,
             },
+            light_size: self.fit_light_size,
             ..elumination::fit::FitOptions::default()
         });
         options
@@ -187,6 +194,13 @@ pub struct TweakArgs {
     /// The back light's colour, sRGB `#rrggbb`.
     #[arg(long, value_name = "#RRGGBB", value_parser = colour)]
     pub back_colour: Option<[u8; 3]>,
+
+    /// The rig's lights as disks DEG degrees wide seen from their targets, 0-41 (0: points,
+    /// hard shadows, as placed; 20: a 0.7 m softbox 2 m away). Written as each light's
+    /// `size` in metres (rig XML) and `extras.areaSize` (glTF: Blender's add-on makes disk
+    /// area lights of it); `elum render` traces soft shadows to it
+    #[arg(long, value_name = "DEG")]
+    pub light_size: Option<f64>,
 }
 
 /// `--setup`'s values.
@@ -215,6 +229,7 @@ impl TweakArgs {
             key_colour: self.key_colour,
             fill_colour: self.fill_colour,
             back_colour: self.back_colour,
+            light_size: self.light_size,
         }
     }
 }

@@ -90,6 +90,10 @@ pub fn blender_power(kind: LightKind, physical: f64) -> f64 {
     }
 }
 
+/// The largest emitter diameter (metres) a rig light may have (rig XML `size`, glTF
+/// `extras.areaSize`): larger values are refused or ignored as no size.
+pub const MAX_EMITTER_SIZE: f64 = 100.0;
+
 #[cfg(test)]
 mod tests {
     use super::*;

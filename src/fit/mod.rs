@@ -24,6 +24,9 @@
 //!     scene's own lights';
 //!   * the colours: one correction on the rig's colours (all but those a tweak fixed) so
 //!     that the render's light colour (grey-edge, as read on the reference) is the goal's.
+//! * **The lights' size**, for the hardness: the rig's lights become disks of one angular
+//!   size seen from their targets, searched on renders at the analyser's working width
+//!   ([`size`]), where a shadow edge's width can be read.
 //!
 //! Units: directions in the analyser's camera coordinates (x right, y up, z towards the
 //! viewer); angles in degrees; levels as factors on the placed rig's lux; EV as log2.
@@ -37,6 +40,7 @@ use crate::protocol::{Analysis, Setup, SubjectLight};
 use crate::render::{self, Light, RenderOptions, RenderScene, ToneMapping};
 use crate::rig::{Rig, RigFit, Role};
 
+pub mod size;
 pub mod track;
 
 /// What the fit does with the scene's own lights.
@@ -101,6 +105,10 @@ pub struct FitOptions {
     pub scene_lights: SceneLights,
     /// Colours a tweak fixed, which the fit keeps.
     pub fixed: FixedColours,
+    /// Fit the lights' size to the reference's hardness ([`size`]; off by default: the
+    /// hardness read on this renderer's pictures barely follows the size, see
+    /// `docs/placement.md`, "The lights' size").
+    pub light_size: bool,
 }
 
 impl FitOptions {
@@ -112,6 +120,7 @@ impl FitOptions {
             width: DRAFT_SIZE.0,
             height: DRAFT_SIZE.1,
             iterations: 2,
+            light_size: false,
             ..FitOptions::default()
         }
     }
@@ -128,6 +137,7 @@ impl Default for FitOptions {
             iterations: 4,
             scene_lights: SceneLights::Fit,
             fixed: FixedColours::default(),
+            light_size: false,
         }
     }
 }
@@ -166,6 +176,8 @@ pub struct Goal {
     pub frame_ev: Option<f64>,
     /// The light's colour, linear RGB.
     pub rgb: Option<[f64; 3]>,
+    /// How hard the key is, [0, 1] (the key's size is fitted to it).
+    pub hardness: Option<f64>,
 }
 
 /// Below this colour confidence the reference's light colour is not aimed at.
@@ -182,6 +194,7 @@ impl Goal {
                 ratio_asked: false,
                 frame_ev: None,
                 rgb: None,
+                hardness: None,
             };
         };
         let finite3 = |v: [f64; 3]| v.iter().all(|c| c.is_finite());
@@ -203,6 +216,9 @@ impl Goal {
             ratio_asked: ratio.is_some() && l.confidence.key_fill_ratio >= 1.0,
             frame_ev: l.frame_level_ev.is_finite().then_some(l.frame_level_ev),
             rgb: (finite3(l.rgb) && l.confidence.colour >= MIN_COLOUR_CONFIDENCE).then_some(l.rgb),
+            hardness: (l.hardness.is_finite()
+                && l.confidence.hardness >= size::MIN_HARDNESS_CONFIDENCE)
+                .then_some(l.hardness.clamp(0.0, 1.0)),
         }
     }
 }
@@ -280,6 +296,12 @@ pub struct Preview {
     subject_pixels: Vec<usize>,
     /// The scene's own lights alone, in linear cd/m² (`None` without lights).
     scene_frame: Option<Vec<[f32; 3]>>,
+    /// The scene's own lights (as the file has them).
+    own_lights: Vec<Light>,
+    /// The scene camera.
+    camera: render::Camera,
+    /// The view the key's size is fitted on ([`size`]), made at its first use.
+    size_view: std::sync::Arc<std::sync::OnceLock<size::SizeView>>,
     tone: ToneMapping,
 }
 
@@ -321,6 +343,7 @@ impl Preview {
         }
         let mut unlit = scene.clone();
         let own = std::mem::take(&mut unlit.lights);
+        let own_lights = own.clone();
         let scene_frame = if own.is_empty() {
             None
         } else {
@@ -344,6 +367,9 @@ impl Preview {
             },
             subject_pixels,
             scene_frame,
+            own_lights,
+            camera,
+            size_view: Default::default(),
             tone: ToneMapping::default(),
         }))
     }
@@ -1106,6 +1132,17 @@ pub fn fit_still(
     }
     let mut warnings = Vec::new();
     let ranked = ranked_from(&best, place_with(placer.ranked, best.control)?);
+    // The lights' size, on the first rig as fitted; the alternatives take the same angle.
+    let key_size = match (goal.hardness, options.light_size, ranked.first()) {
+        (Some(g), true, Some(first)) => size::fit_light_size(
+            preview,
+            &apply(first, &levels, &options.fixed),
+            scene_factor(&levels, options.scene_lights),
+            g,
+        )?
+        .map(|k| (k, g)),
+        _ => None,
+    };
     // The alternatives after the first read at once (each its own preview).
     let readings: Vec<Result<Reading, FitError>> = ranked
         .par_iter()
@@ -1130,9 +1167,15 @@ pub fn fit_still(
     for (rig, reading) in ranked.iter().zip(readings) {
         let reading = reading?;
         let mut fitted = apply(rig, &levels, &options.fixed);
-        fitted.fit = Some(report(
-            &goal, &reading, &levels, options, preview, steps, started,
-        ));
+        let mut fit = report(&goal, &reading, &levels, options, preview, steps, started);
+        if let Some((k, g)) = key_size {
+            fitted = fitted.with_light_angle(k.angle);
+            // Read on the first rig only (the alternatives were not rendered at its scale).
+            if rigs.is_empty() {
+                fit.hardness = Some(k.hardness - g);
+            }
+        }
+        fitted.fit = Some(fit);
         rigs.push(fitted);
     }
     outshine_warning(&reading, options, &mut warnings);
@@ -1462,6 +1505,7 @@ fn report(
         ratio: r.ratio,
         ev: r.ev,
         colour: r.colour,
+        hardness: None,
         exposure: levels.gain,
         scene_lights: preview
             .has_scene_lights()

@@ -53,6 +53,10 @@ pub struct Light {
     pub position: [f32; 3],
     /// Unit world direction the light shines along (its node's −Z).
     pub direction: [f32; 3],
+    /// The emitter's diameter, metres (its node's `extras.areaSize`): shadows are traced
+    /// to a disk this wide. 0: a point, whose shadows are hard unless the render asks for
+    /// soft ones ([`crate::render::RenderOptions::soft_shadow_radius`]).
+    pub size: f32,
 }
 
 /// The specification's range window: `max(min(1 − (d/range)⁴, 1), 0) / d²`, or `1/d²`
@@ -92,6 +96,8 @@ pub(crate) struct PreparedLight {
     /// (scale, offset, cos outer) for spots.
     pub(crate) spot: Option<(f32, f32, f32)>,
     pub(crate) directional: bool,
+    /// Radius of the emitter's disk, metres (half its [`Light::size`]; 0 a point).
+    pub(crate) radius: f32,
 }
 
 /// Light arriving at a point from one light.
@@ -125,6 +131,11 @@ impl PreparedLight {
             range: l.range,
             spot,
             directional: l.kind == LightKind::Directional,
+            radius: if l.size.is_finite() {
+                0.5 * l.size.max(0.0)
+            } else {
+                0.0
+            },
         }
     }
 
@@ -201,6 +212,7 @@ pub fn lights_for(base: &[Light], rig: &Rig) -> Vec<Light> {
             range: None,
             position: position.to_array().map(|c| c as f32),
             direction: direction.to_array().map(|c| c as f32),
+            size: l.size as f32,
         };
         match lights.iter_mut().find(|x| x.name == l.name) {
             Some(slot) => *slot = light,
@@ -274,6 +286,7 @@ mod tests {
             range: None,
             position: [0.0, 2.0, 0.0],
             direction: [0.0, -1.0, 0.0],
+            size: 0.0,
         })
     }
 
@@ -311,6 +324,7 @@ mod tests {
             range: Some(1.0), // ignored
             position: [0.0; 3],
             direction: [0.0, 0.0, -1.0],
+            size: 0.0,
         });
         let i = l.incident(V3::new(100.0, -3.0, 7.0)).expect("lit");
         assert_eq!(i.irradiance, V3::splat(500.0));

@@ -331,6 +331,29 @@ impl Surfaces {
         })
     }
 
+    /// The rectangle `[x0, y0, x1, y1)` of these surfaces (clamped to them): what a render
+    /// of that part alone lights.
+    pub(crate) fn window(&self, [x0, y0, x1, y1]: [u32; 4]) -> Surfaces {
+        let w = self.width;
+        let h = (self.points.len() / w.max(1) as usize) as u32;
+        let (x1, y1) = (x1.min(w), y1.min(h));
+        let (x0, y0) = (x0.min(x1), y0.min(y1));
+        let mut points = Vec::with_capacity(((x1 - x0) * (y1 - y0)) as usize);
+        for y in y0..y1 {
+            let row = y as usize * w as usize;
+            points.extend_from_slice(&self.points[row + x0 as usize..row + x1 as usize]);
+        }
+        Surfaces {
+            width: x1 - x0,
+            points,
+        }
+    }
+
+    /// Width in pixels.
+    pub(crate) fn width(&self) -> u32 {
+        self.width
+    }
+
     /// The world point (metres) each pixel shows, `None` where it shows nothing.
     pub(crate) fn positions(&self) -> impl Iterator<Item = Option<[f32; 3]>> + '_ {
         self.points.iter().map(|p| p.map(|p| p.position()))

@@ -943,8 +943,20 @@ impl Loader<'_> {
             },
             position: math::v3(world.translation()).to_array(),
             direction: math::v3(dir).to_array(),
+            size: area_size(&extras_of(node.extras())),
         });
     }
+}
+
+/// The emitter diameter (metres) a light node's extras give (`areaSize`, as the rig writer
+/// and the Blender add-on name it); 0 for none or a value that is no size.
+fn area_size(extras: &Option<Value>) -> f32 {
+    extras
+        .as_ref()
+        .and_then(|e| e.get("areaSize"))
+        .and_then(Value::as_f64)
+        .filter(|d| d.is_finite() && *d > 0.0 && *d <= crate::common::units::MAX_EMITTER_SIZE)
+        .map_or(0.0, |d| d as f32)
 }
 
 fn load_gltf(

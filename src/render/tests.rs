@@ -46,6 +46,7 @@ fn point(name: &str, at: [f32; 3], cd: f32, range: Option<f32>) -> Light {
         range,
         position: at,
         direction: [0.0, -1.0, 0.0],
+        size: 0.0,
     }
 }
 
@@ -987,6 +988,7 @@ fn one_bounce_off_a_lit_floor_is_its_albedo_times_the_floors_irradiance() {
             range: None,
             position: [0.0, 10.0, 0.0],
             direction: [0.0, -1.0, 0.0],
+            size: 0.0,
         });
         let c = b.camera(Camera::look_at(
             "up",
@@ -1026,6 +1028,50 @@ fn one_bounce_off_a_lit_floor_is_its_albedo_times_the_floors_irradiance() {
     // The bounce is the same with two bounces (the patch sends back almost nothing).
     let two = shot(2);
     assert!(rel(two.pixels()[27][0], one.pixels()[27][0]) < 0.02);
+}
+
+#[test]
+fn a_lights_own_size_softens_its_shadow_as_the_renders_radius_does_and_takes_precedence() {
+    // The blocker's shadow from a light 0.2 m wide (its `size`, as a rig's `areaSize`
+    // gives it) is the shadow of the render's soft-shadow radius 0.1 m, pixel for pixel;
+    // the light's own size wins over a render-wide radius, and a second light without a
+    // size keeps that radius.
+    let cam = Camera::look_at("c", [0.3, 3.0, 1.5], [0.3, 0.0, 0.0], [0.0, 1.0, 0.0], 1.0);
+    let shot = |lights: Vec<Light>, soft: f32| {
+        let mut b = floor(0.8);
+        blocker(&mut b, 0.0);
+        for l in lights {
+            b.light(l);
+        }
+        b.camera(cam.clone());
+        render(
+            &b.build(),
+            &RenderOptions {
+                soft_shadow_radius: soft,
+                ..opts()
+            },
+        )
+        .unwrap()
+    };
+    let sized = |d: f32| Light {
+        size: d,
+        ..point("p", [0.0, 2.0, 0.0], 100.0, None)
+    };
+    let by_size = shot(vec![sized(0.2)], 0.0);
+    let by_radius = shot(vec![sized(0.0)], 0.1);
+    let hard = shot(vec![sized(0.0)], 0.0);
+    assert_eq!(by_size.pixels(), by_radius.pixels());
+    assert_ne!(by_size.pixels(), hard.pixels());
+    // Its own 0.2 m over a render-wide 0.4 m radius: still the 0.1 m shadow.
+    assert_eq!(shot(vec![sized(0.2)], 0.4).pixels(), by_size.pixels());
+    // A light of no size beside it takes the render's radius, not the other's size.
+    let other = Light {
+        intensity: 50.0,
+        ..point("q", [0.5, 2.0, 0.2], 50.0, None)
+    };
+    let pair = shot(vec![sized(0.2), other.clone()], 0.0);
+    let pair_soft_other = shot(vec![sized(0.2), other], 0.3);
+    assert_ne!(pair.pixels(), pair_soft_other.pixels());
 }
 
 #[test]

@@ -107,7 +107,8 @@ pub(crate) struct Tracer<'a> {
     pub(crate) scene: &'a RenderScene,
     pub(crate) lights: Vec<PreparedLight>,
     pub(crate) shadows: bool,
-    /// Radius (metres) of the sphere each point and spot light is for its shadows; 0: hard.
+    /// Radius (metres) of the sphere each point and spot light without a size of its own
+    /// is for its shadows; 0: hard.
     pub(crate) soft_shadow_radius: f32,
     /// Diffuse bounces of indirect light (0: direct light only).
     pub(crate) bounces: u32,
@@ -164,7 +165,8 @@ impl Tracer<'_> {
     }
 
     /// Fraction of the light `light` seen from `origin` (1 lit, 0 shadowed): one ray to a
-    /// point light, [`SOFT_SHADOW_RAYS`] to the disk of a sphere light.
+    /// point light, [`SOFT_SHADOW_RAYS`] to the disk of a sized light (its own size, else
+    /// the render's soft-shadow radius), as seen from the point.
     fn visibility(
         &self,
         origin: V3,
@@ -174,7 +176,12 @@ impl Tracer<'_> {
         eps: f32,
     ) -> f32 {
         let scene = self.scene;
-        let soft = self.soft_shadow_radius > 0.0 && distance.is_finite();
+        let r = if light.radius > 0.0 {
+            light.radius
+        } else {
+            self.soft_shadow_radius
+        };
+        let soft = r > 0.0 && distance.is_finite();
         if !soft {
             let shadow = Ray {
                 origin,
@@ -193,7 +200,6 @@ impl Tracer<'_> {
             };
         }
         let (t, b) = basis(to_light);
-        let r = self.soft_shadow_radius;
         let seed = point_seed(origin, light.position.x.to_bits());
         let mut seen = 0u32;
         for k in 0..SOFT_SHADOW_RAYS {

@@ -316,6 +316,11 @@ pub(super) fn rig_light_node(
         "unityIntensity": l.intensity, "spotAngle": l.spot_angle, "range": l.range,
         "illuminance": l.illuminance
     });
+    if l.size > 0.0 {
+        // The emitter's diameter: Blender's add-on makes it a disk area light of this size;
+        // `elum render` softens its shadows by it (KHR_lights_punctual has no size).
+        extras["areaSize"] = json!(l.size);
+    }
     if let Some((k, v)) = more {
         extras[k] = v;
     }

@@ -48,6 +48,27 @@ pub struct RigLight {
     pub rotation: Quat,
     /// The point it aims at, usually on its character: internal frame, metres.
     pub target: Vec3,
+    /// The emitter's diameter in metres: a disk facing `target` whose size softens the
+    /// shadows (the fit sets the key's from the reference's hardness, `docs/placement.md`).
+    /// 0: a point (hard shadows), as SPICE places every light.
+    #[serde(default)]
+    pub size: f64,
+}
+
+/// The largest angular diameter (degrees) of a rig light seen from its target
+/// ([`Rig::with_light_angle`]): a 1.5 m softbox 2 m away.
+pub const MAX_LIGHT_ANGLE: f64 = 41.0;
+
+/// Whether `light` takes a rig's light size: every light but a directional one (a sun's size
+/// is an angle already, and SPICE places none).
+pub fn sized(light: &RigLight) -> bool {
+    light.kind != LightKind::Directional
+}
+
+/// The emitter diameter (metres) of a light `distance` metres from its target whose disk
+/// spans `angle` degrees there.
+pub fn size_for_angle(angle: f64, distance: f64) -> f64 {
+    2.0 * distance * (0.5 * angle.to_radians()).tan()
 }
 
 /// A complete rig for one moment.
@@ -63,6 +84,22 @@ pub struct Rig {
     /// ([`crate::fit`]).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub fit: Option<RigFit>,
+}
+
+impl Rig {
+    /// The rig with every sized light ([`sized`]) a disk spanning `angle` degrees seen from
+    /// its target, each at its own distance (0: points).
+    pub fn with_light_angle(&self, angle: f64) -> Rig {
+        let mut out = self.clone();
+        for l in out.lights.iter_mut().filter(|l| sized(l)) {
+            l.size = if angle > 0.0 {
+                size_for_angle(angle, (l.position - l.target).length())
+            } else {
+                0.0
+            };
+        }
+        out
+    }
 }
 
 /// What the fit left (`docs/placement.md`, "The fit"): the residuals of the preview
@@ -83,6 +120,11 @@ pub struct RigFit {
     pub ev: Option<f64>,
     /// Angle between the render's light colour and the reference's, degrees.
     pub colour: Option<f64>,
+    /// Hardness read on the render minus the reference's, in [-1, 1] (the key's size;
+    /// `None` where the reference's hardness was too unsure to aim at, or the render was not
+    /// read at the analyser's scale).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub hardness: Option<f64>,
     /// Factor on every placed rig light's level.
     pub exposure: f64,
     /// Factor on the scene's own lights (`None`: the scene has none).

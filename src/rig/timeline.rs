@@ -110,6 +110,7 @@ fn lerp_light(a: &RigLight, b: &RigLight, s: f64) -> RigLight {
         position,
         rotation,
         target,
+        size: lerp(a.size, b.size, s),
     }
 }
 
@@ -160,6 +161,7 @@ mod tests {
             position,
             rotation: Quat::look_rotation(target - position, Vec3::Y),
             target,
+            size: 0.0,
         }
     }
 

@@ -6,7 +6,7 @@
 //! <Rig version="1" convention="unity" handedness="left" up="+Y" units="metres"
 //!      rotation="euler-zxy-degrees" scene="..." source="...">
 //!   <Alternative rank="1" setup="ThreePoint" keyFillRatio="2" score="0.1">
-//!     <Light name="key" role="key" type="spot" intensity="15.36" range="3" spotAngle="63.2" illuminance="551.1">
+//!     <Light name="key" role="key" type="spot" intensity="15.36" range="3" spotAngle="63.2" illuminance="551.1" size="0.8">
 //!       <Position x= y= z=/> <Rotation x= y= z=/> <Target x= y= z=/> <Colour r= g= b=/>
 //!     </Light>
 //!   </Alternative>
@@ -21,6 +21,8 @@ use crate::common::xmldom::{self, AttrError, Element};
 use crate::protocol::Setup;
 use crate::scene::{unity, LightKind};
 use std::fmt::Write as _;
+
+use crate::common::units::MAX_EMITTER_SIZE as MAX_SIZE;
 
 /// The rig XML version this build writes and reads.
 pub const RIG_XML_VERSION: &str = "1";
@@ -78,6 +80,12 @@ fn write_lights(out: &mut String, lights: &[RigLight]) {
             readable(l.spot_angle),
             readable(l.illuminance)
         );
+        if l.size > 0.0 {
+            // `size` goes in the opening tag (before its `>`): the emitter's diameter.
+            out.pop();
+            out.pop();
+            let _ = writeln!(out, " size=\"{}\">", readable(l.size));
+        }
         write_xyz(out, "Position", unity::position_to_unity(l.position));
         write_xyz(out, "Rotation", unity::rotation_to_unity_euler(l.rotation));
         write_xyz(out, "Target", unity::position_to_unity(l.target));
@@ -103,6 +111,7 @@ fn write_fit(out: &mut String, fit: Option<&super::RigFit>) {
         ("ratio", f.ratio),
         ("ev", f.ev),
         ("colour", f.colour),
+        ("hardness", f.hardness),
         ("exposure", Some(f.exposure)),
         ("sceneLights", f.scene_lights),
     ] {
@@ -126,6 +135,7 @@ fn read_fit(el: &Element) -> Result<Option<super::RigFit>, RigError> {
             "ratio",
             "ev",
             "colour",
+            "hardness",
             "exposure",
             "sceneLights",
         ],
@@ -144,6 +154,7 @@ fn read_fit(el: &Element) -> Result<Option<super::RigFit>, RigError> {
         ratio: f.number("ratio")?,
         ev: f.number("ev")?,
         colour: f.number("colour")?,
+        hardness: f.number("hardness")?,
         exposure: number(&f, "exposure")?,
         scene_lights: f.number("sceneLights")?,
         millis: 0.0,
@@ -253,6 +264,7 @@ fn light(el: &Element) -> Result<RigLight, RigError> {
             "range",
             "spotAngle",
             "illuminance",
+            "size",
         ],
     )?;
     let name = el
@@ -313,7 +325,19 @@ fn light(el: &Element) -> Result<RigLight, RigError> {
         Some(lux) => lux,
         None => crate::common::units::lux(intensity / range.max(f64::MIN_POSITIVE)),
     };
+    // Written since the fitted key sizes; older files and point lights have none.
+    let size = match el.number("size")? {
+        None => 0.0,
+        Some(d) if d.is_finite() && (0.0..=MAX_SIZE).contains(&d) => d,
+        Some(d) => {
+            return Err(err(
+                el.line(),
+                format!("light '{name}': size {d} is not a diameter from 0 to {MAX_SIZE} metres"),
+            ))
+        }
+    };
     Ok(RigLight {
+        size,
         intensity,
         range,
         illuminance,

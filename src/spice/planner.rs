@@ -723,6 +723,7 @@ fn make_light(
         position,
         rotation: aim(position, target.aim),
         target: target.aim,
+        size: 0.0,
     }
 }
 

@@ -260,6 +260,7 @@ mod tests {
             position: Vec3::new(x, 1.0, 2.0),
             rotation: Quat::IDENTITY,
             target: Vec3::ZERO,
+            size: 0.0,
         }
     }
 

@@ -390,6 +390,7 @@ impl Studio {
             key_colour: None,
             fill_colour: None,
             back_colour: None,
+            light_size: None,
             ..request.tweaks.clone()
         };
         let key = format!(

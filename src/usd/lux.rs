@@ -8,6 +8,11 @@
 //! * A point or spot light of `I` candela is a `SphereLight` of radius [`SPHERE_RADIUS`],
 //!   `treatAsPoint = true`, not normalised: a sphere of uniform luminance `L` seen from
 //!   afar has the intensity `L × π r²` in every direction, so `L = I / (π r²)`.
+//! * A light with a size (the rig's `size`, an emitter diameter `d` in metres, from
+//!   `--light-size` or the fit) is a `DiskLight` of radius `r = d / 2` facing its target
+//!   (UsdLux's disk emits along its −Z, as the rig's lights shine), not normalised: a
+//!   Lambertian disk of luminance `L` has the intensity `L × π r²` on its axis, so again
+//!   `L = I / (π r²)`, and the light on the target is the point light's.
 //! * A spot adds `ShapingAPI`: `inputs:shaping:cone:angle` is the cone's half-angle in
 //!   degrees (glTF's outer cone, spotAngle / 2), `inputs:shaping:cone:softness` is
 //!   1 − [`SPOT_INNER_FRACTION`] (the glTF inner cone is that fraction of the outer). The
@@ -37,11 +42,14 @@ pub const DISTANT_ANGLE: f64 = 0.53;
 pub const KELVIN_RANGE: (f64, f64) = (1000.0, 10000.0);
 
 /// What a light is in UsdLux units: the prim type, `inputs:intensity` (nits, or lux for a
-/// normalised `DistantLight`) and, for a spot, the cone's half-angle and softness.
+/// normalised `DistantLight`), the radius of a sphere or disk and, for a spot, the cone's
+/// half-angle and softness.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct LuxLevel {
-    /// `SphereLight` or `DistantLight`.
+    /// `SphereLight`, `DiskLight` or `DistantLight`.
     pub prim_type: &'static str,
+    /// `inputs:radius`, metres ([`SPHERE_RADIUS`] for a point; 0 for a `DistantLight`).
+    pub radius: f64,
     /// `inputs:intensity` at exposure 0.
     pub intensity: f64,
     /// `inputs:shaping:cone:angle` and `inputs:shaping:cone:softness` (spots).
@@ -49,17 +57,22 @@ pub struct LuxLevel {
 }
 
 /// The UsdLux level of a light of `kind` whose glTF level is `physical` (candela for point
-/// and spot lights, lux for directional ones), with its full cone angle in degrees.
-pub fn lux_level(kind: LightKind, physical: f64, spot_angle: f64) -> LuxLevel {
+/// and spot lights, lux for directional ones), with its full cone angle in degrees and its
+/// emitter diameter in metres (0: a point).
+pub fn lux_level(kind: LightKind, physical: f64, spot_angle: f64, size: f64) -> LuxLevel {
+    let disk = size.is_finite() && size > 0.0;
+    let radius = if disk { 0.5 * size } else { SPHERE_RADIUS };
     match kind {
         LightKind::Directional => LuxLevel {
             prim_type: "DistantLight",
+            radius: 0.0,
             intensity: physical,
             cone: None,
         },
         LightKind::Point | LightKind::Spot => LuxLevel {
-            prim_type: "SphereLight",
-            intensity: physical / (std::f64::consts::PI * SPHERE_RADIUS * SPHERE_RADIUS),
+            prim_type: if disk { "DiskLight" } else { "SphereLight" },
+            radius,
+            intensity: physical / (std::f64::consts::PI * radius * radius),
             cone: (kind == LightKind::Spot).then(|| {
                 (
                     (spot_angle / 2.0).clamp(0.0, 90.0),
@@ -99,11 +112,22 @@ pub(crate) struct LightState {
     pub(crate) color: String,
     pub(crate) temperature: Option<String>,
     pub(crate) cone: Option<String>,
+    /// `inputs:radius` of a `DiskLight` (a light with a size).
+    pub(crate) radius: Option<String>,
 }
 
 /// The state of a rig light: where it stands, its aim, level and colour.
-pub(crate) fn rig_light_state(l: &RigLight) -> LightState {
-    let level = lux_level(l.kind, rig_light_intensity(l), l.spot_angle);
+pub(crate) fn rig_light_state(l: &RigLight, disk_in_track: bool) -> LightState {
+    let mut level = lux_level(l.kind, rig_light_intensity(l), l.spot_angle, l.size);
+    if level.prim_type == "SphereLight" && disk_in_track {
+        // A key without a size in a track whose light is a disk: a small disk.
+        level = lux_level(
+            l.kind,
+            rig_light_intensity(l),
+            l.spot_angle,
+            2.0 * SPHERE_RADIUS,
+        );
+    }
     let q = crate::rig::gltf::aim(l.position, l.target, l.rotation).normalized();
     let (temperature, color) = match temperature_and_tint(l.colour) {
         Some((k, tint)) => (Some(f32t(k)), v3f(tint)),
@@ -116,6 +140,7 @@ pub(crate) fn rig_light_state(l: &RigLight) -> LightState {
         color,
         temperature,
         cone: level.cone.map(|(a, _)| f32t(a)),
+        radius: (level.prim_type == "DiskLight").then(|| f32t(level.radius)),
     }
 }
 
@@ -133,9 +158,13 @@ pub(crate) fn light_prim(name: &str, level: LuxLevel) -> Prim {
             p.set("bool", "inputs:normalize", "1");
             p.set("float", "inputs:angle", f32t(DISTANT_ANGLE));
         }
+        "DiskLight" => {
+            p.set("bool", "inputs:normalize", "0");
+            p.set("float", "inputs:radius", f32t(level.radius));
+        }
         _ => {
             p.set("bool", "inputs:normalize", "0");
-            p.set("float", "inputs:radius", f32t(SPHERE_RADIUS));
+            p.set("float", "inputs:radius", f32t(level.radius));
             p.set("bool", "treatAsPoint", "1");
         }
     }
@@ -151,9 +180,9 @@ pub(crate) fn light_prim(name: &str, level: LuxLevel) -> Prim {
 /// `elumination:` custom attributes (role, illuminance at the target in lux, the glTF
 /// level).
 pub(crate) fn rig_light_prim(l: &RigLight) -> Prim {
-    let level = lux_level(l.kind, rig_light_intensity(l), l.spot_angle);
+    let level = lux_level(l.kind, rig_light_intensity(l), l.spot_angle, l.size);
     let mut p = light_prim(&super::stage::identifier(&l.name, "light"), level);
-    let s = rig_light_state(l);
+    let s = rig_light_state(l, false);
     p.set("color3f", "inputs:color", s.color);
     match &s.temperature {
         Some(k) => {
@@ -205,7 +234,7 @@ pub(crate) fn scene_light_prim(
     outer_cone: Option<f64>,
     inner_cone: Option<f64>,
 ) -> Prim {
-    let mut level = lux_level(kind, physical, 0.0);
+    let mut level = lux_level(kind, physical, 0.0, 0.0);
     if let (LightKind::Spot, Some(outer)) = (kind, outer_cone) {
         let outer_deg = outer.to_degrees().clamp(0.0, 90.0);
         let softness = match inner_cone {
@@ -232,15 +261,22 @@ mod tests {
     #[test]
     fn usd_sphere_light_luminance_gives_the_candela_back() {
         // 137 cd from a sphere of radius r: L π r² = 137.
-        let l = lux_level(LightKind::Point, 137.0, 0.0);
+        let l = lux_level(LightKind::Point, 137.0, 0.0, 0.0);
         let area = std::f64::consts::PI * SPHERE_RADIUS * SPHERE_RADIUS;
         assert!((l.intensity * area - 137.0).abs() < 1e-9);
         assert_eq!(l.prim_type, "SphereLight");
         assert!(l.cone.is_none());
-        let s = lux_level(LightKind::Spot, 42.0, 70.0);
+        let s = lux_level(LightKind::Spot, 42.0, 70.0, 0.0);
         assert_eq!(s.cone, Some((35.0, 0.25)));
-        let d = lux_level(LightKind::Directional, 3.7, 0.0);
+        let d = lux_level(LightKind::Directional, 3.7, 0.0, 0.6);
         assert_eq!((d.prim_type, d.intensity), ("DistantLight", 3.7));
+        // A sized spot: a disk of radius 0.3 m whose axial intensity is the candela, with its
+        // cone kept.
+        let disk = lux_level(LightKind::Spot, 42.0, 70.0, 0.6);
+        assert_eq!((disk.prim_type, disk.radius), ("DiskLight", 0.3));
+        let area = std::f64::consts::PI * 0.3 * 0.3;
+        assert!((disk.intensity * area - 42.0).abs() < 1e-9);
+        assert_eq!(disk.cone, Some((35.0, 0.25)));
     }
 
     #[test]

@@ -140,7 +140,15 @@ fn rig_prims(doc: &RigDocument) -> Vec<Prim> {
             if let Some((_, first)) = t.keys.first() {
                 set_setup(&mut scope, &first.setup);
                 for l in &first.lights {
-                    let mut p = lux::rig_light_prim(l);
+                    // A disk where any key gives the light a size (a prim's type holds for
+                    // the whole track; its radius and level are sampled).
+                    let widest = t
+                        .keys
+                        .iter()
+                        .filter_map(|(_, r)| r.lights.iter().find(|x| x.name == l.name))
+                        .max_by(|a, b| a.size.total_cmp(&b.size))
+                        .unwrap_or(l);
+                    let mut p = lux::rig_light_prim(widest);
                     track::sample(&mut p, t, &l.name);
                     let name = Prim::unique(&scope.children, &p.name);
                     scope.children.push(Prim { name, ..p });
@@ -283,6 +291,7 @@ pub fn lux_levels(doc: &RigDocument) -> Vec<(String, lux::LuxLevel)> {
                             l.kind,
                             crate::rig::gltf::rig_light_intensity(l),
                             l.spot_angle,
+                            l.size,
                         ),
                     )
                 })

@@ -68,11 +68,12 @@ pub(crate) fn sample_times(t: &RigTrack) -> Vec<(f64, usize)> {
 /// Write the time samples of the light `name` into its prim `p`.
 pub(crate) fn sample(p: &mut Prim, t: &RigTrack, name: &str) {
     let r = rate(t);
+    let disk = p.ty == "DiskLight";
     for (time, k) in sample_times(t) {
         let Some(l) = t.keys[k].1.lights.iter().find(|l| l.name == name) else {
             continue;
         };
-        let s = rig_light_state(l);
+        let s = rig_light_state(l, disk);
         let tc = time * r;
         let mut values = vec![
             ("xformOp:translate", s.translate),
@@ -85,6 +86,9 @@ pub(crate) fn sample(p: &mut Prim, t: &RigTrack, name: &str) {
         }
         if let Some(c) = s.cone {
             values.push(("inputs:shaping:cone:angle", c));
+        }
+        if let Some(radius) = s.radius {
+            values.push(("inputs:radius", radius));
         }
         for (attr, v) in values {
             if let Some(a) = p.attr_mut(attr) {

@@ -62,6 +62,7 @@ fn rendered_share(albedo: f32) -> f64 {
         range: None,
         position: [0.0, 10.0, 0.0],
         direction: [0.0, -1.0, 0.0],
+        size: 0.0,
     });
     let cam = b.camera(Camera::look_at(
         "up",

@@ -369,3 +369,46 @@ fn two_colours_stay_two_colours_on_the_character() {
         "key half {kh:.0}°, fill half {fh:.0}°"
     );
 }
+
+/// With `--fit-light-size`, the lights' size follows the reference's hardness: a hard
+/// reference keeps points, a softer one gets larger disks, and the fit's own reading of the
+/// render at the analyser's scale lands near the goal where the set can show it
+/// (docs/placement.md, "The lights' size"). Off by default, the lights stay points.
+#[test]
+fn the_fitted_light_size_follows_the_references_hardness() {
+    let scene = load_scene(None).unwrap();
+    let base = analyse(&Reference::Default, &AnalyseOptions::default())
+        .unwrap()
+        .lighting;
+    let with_hardness = |h: f64| {
+        let mut l = base.clone();
+        let light = l.analyses[0].light.as_mut().unwrap();
+        light.hardness = h;
+        light.confidence.hardness = 1.0;
+        l
+    };
+    let sized = |h: f64, on: bool| {
+        let options = LightOptions {
+            fit: Some(elumination::fit::FitOptions {
+                light_size: on,
+                ..Default::default()
+            }),
+            ..LightOptions::default()
+        };
+        let lit = light_scene(&scene, &with_hardness(h), "still", &options).unwrap();
+        let rig = lit.document.best().unwrap().clone();
+        let key = rig.lights.iter().find(|l| l.name == "key").unwrap().size;
+        (key, rig.fit.and_then(|f| f.hardness))
+    };
+    assert_eq!(sized(0.9, false), (0.0, None));
+    let (hard, hard_residual) = sized(1.0, true);
+    assert_eq!(hard, 0.0);
+    assert!(hard_residual.unwrap().abs() <= 0.03, "{hard_residual:?}");
+    let (mid, mid_residual) = sized(0.93, true);
+    let (soft, soft_residual) = sized(0.86, true);
+    eprintln!("key size for hardness 1.0, 0.93, 0.86: {hard} {mid} {soft} m; residuals {mid_residual:?} {soft_residual:?}");
+    assert!(0.0 < mid && mid < soft, "{mid} {soft}");
+    for r in [mid_residual, soft_residual] {
+        assert!(r.unwrap().abs() <= 0.05, "{r:?}");
+    }
+}

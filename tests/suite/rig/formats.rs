@@ -24,6 +24,7 @@ fn light(name: &str, role: Role, kind: LightKind, position: Vec3, target: Vec3) 
         position,
         rotation: Quat::look_rotation(target - position, Vec3::Y),
         target,
+        size: 0.0,
     }
 }
 
@@ -50,6 +51,8 @@ fn three_point(scene: &Scene, shift: f64) -> Rig {
     );
     back.intensity = 1.25;
     back.illuminance = 134.5;
+    // A sized fill (a 0.625 m disk, shifted per alternative), a point key.
+    fill.size = 0.625 + shift;
     Rig {
         setup: Setup::ThreePoint {
             key_fill_ratio: 2.048,
@@ -74,6 +77,7 @@ fn three_point(scene: &Scene, shift: f64) -> Rig {
             ratio: None,
             ev: Some(-0.375),
             colour: Some(2.5),
+            hardness: Some(-0.125),
             exposure: 0.0625,
             scene_lights: Some(0.5),
             millis: 312.5,
@@ -115,6 +119,7 @@ fn assert_lights_equal(a: &[RigLight], b: &[RigLight], tol: f64) {
         assert!((x.intensity - y.intensity).abs() < tol);
         assert!((x.range - y.range).abs() < tol);
         assert!((x.spot_angle - y.spot_angle).abs() < tol);
+        assert!((x.size - y.size).abs() < tol, "{} size", x.name);
         for c in 0..3 {
             assert!((x.colour[c] - y.colour[c]).abs() < tol);
         }
@@ -228,6 +233,7 @@ fn rig_xml_bad_input_is_reported_with_lines() {
             "line 5",
         ),
         (good.replace("role=\"fill\"", "role=\"rim\""), "rim"),
+        (good.replace("size=\"0.625\"", "size=\"-0.5\""), "size -0.5"),
         (good.replace("</Alternative>", ""), "line"),
         (good.replace("rank=\"1\"", "rank=\"2\""), "ranks"),
         (
@@ -290,6 +296,16 @@ fn check_gltf_rig(bytes: &[u8], scene_index: usize, expected: &Rig) {
         for (c, want) in gl.color().iter().zip(l.colour) {
             assert!((f64::from(*c) - want).abs() < 1e-6);
         }
+        // The emitter's diameter rides in the node's extras (KHR_lights_punctual has none).
+        let extras: Value = node
+            .extras()
+            .as_ref()
+            .map(|e| serde_json::from_str(e.get()).unwrap())
+            .unwrap_or(Value::Null);
+        match extras.get("areaSize").and_then(Value::as_f64) {
+            Some(d) => assert!((d - l.size).abs() < 1e-9, "{}: areaSize {d}", l.name),
+            None => assert_eq!(l.size, 0.0, "{}: no areaSize", l.name),
+        }
         match (gl.kind(), l.kind) {
             (
                 gltf::khr_lights_punctual::Kind::Spot {
@@ -340,6 +356,17 @@ fn static_rig_gltf_and_glb_validate_and_read_back() {
     let report = khronos_validate(&glb_path);
     assert_eq!(report["mimeType"], "model/gltf-binary");
     check_gltf_rig(&glb, 0, &r);
+    // The renderer reads each light's size back from the file (the fill's 0.625 m).
+    let rs = elumination::render::RenderScene::from_gltf_slice(&glb, None).unwrap();
+    for l in &r.lights {
+        let got = rs.lights.iter().find(|x| x.name == l.name).unwrap();
+        assert!(
+            (f64::from(got.size) - l.size).abs() < 1e-6,
+            "{}: {}",
+            l.name,
+            got.size
+        );
+    }
 
     // The written file reads back as a scene: the same set, cameras and storyboard, with
     // the rig's lights added to the scene's own.

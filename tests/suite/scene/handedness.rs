@@ -151,6 +151,7 @@ fn left_stays_left_in_every_format() {
             position: p,
             rotation: Quat::look_rotation(ch - p, Vec3::Y),
             target: ch,
+            size: 0.0,
         }
     };
     let d = RigDocument {

@@ -95,6 +95,7 @@ fn corrupted_rig_xml_never_panics() {
         position: target + elumination::geometry::Vec3::new(-1.0, 1.0, 1.0),
         rotation: elumination::geometry::Quat::IDENTITY,
         target,
+        size: 0.0,
     };
     let rig = rig::Rig {
         setup: elumination::protocol::Setup::CrossKeys,

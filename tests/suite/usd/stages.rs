@@ -238,3 +238,62 @@ fn usd_alternatives_are_inactive_scopes() {
         .iter()
         .all(|l| l["path"].as_str().unwrap().starts_with("/elumination_rig/")));
 }
+
+/// With `--light-size`, each rig light is a `DiskLight` of half the glTF's `areaSize`, at the
+/// glTF's place and aim, whose luminance × π r² is the glTF's candela (`docs/usd.md`).
+#[test]
+fn usd_sized_lights_are_disk_lights_of_the_gltfs_size() {
+    let dir = tempfile::tempdir().unwrap();
+    let room = fixture("scenes/blender/room-lamp.glb");
+    let glb = dir.path().join("soft.glb");
+    rig(&room, &glb, &["--light-size", "20"]);
+    let facts = gltf_facts(&glb);
+    let bytes = std::fs::read(&glb).unwrap();
+    let len = u32::from_le_bytes(bytes[12..16].try_into().unwrap()) as usize;
+    let json: Value = serde_json::from_slice(&bytes[20..20 + len]).unwrap();
+    let area_size = |name: &str| {
+        json["nodes"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .find(|n| n["name"] == name && n["extras"]["areaSize"].is_number())
+            .and_then(|n| n["extras"]["areaSize"].as_f64())
+    };
+    let out = dir.path().join("soft.usda");
+    rig(&room, &out, &["--light-size", "20"]);
+    let report = inspect(&out);
+    assert_valid(&report, "sized lights");
+    let lights = report["lights"].as_array().unwrap();
+    let mut disks = 0;
+    for g in facts.rig.iter().filter(|g| g.kind != "directional") {
+        let size = area_size(&g.name).unwrap_or_else(|| panic!("{}: no areaSize", g.name));
+        let usd = lights
+            .iter()
+            .find(|l| l["path"] == format!("/elumination_rig/{}", g.name))
+            .unwrap_or_else(|| panic!("no USD light for the rig's {}", g.name));
+        assert_eq!(usd["type"], "DiskLight", "{}", g.name);
+        assert_eq!(usd["normalize"], false);
+        let r = usd["radius"].as_f64().unwrap();
+        assert!(
+            (r - size / 2.0).abs() < 1e-6,
+            "{}: radius {r}, areaSize {size}",
+            g.name
+        );
+        let pos = floats(&usd["position"]);
+        assert!(distance(&pos, &g.position) < 0.01, "{}", g.name);
+        assert!(distance(&floats(&usd["forward"]), &g.forward) < 1e-3);
+        let l = usd["intensity"].as_f64().unwrap() * 2f64.powf(usd["exposure"].as_f64().unwrap());
+        let candela = l * std::f64::consts::PI * r * r;
+        assert!(
+            (candela - g.intensity).abs() <= 1e-5 * g.intensity,
+            "{}: {candela} cd, the glTF's {}",
+            g.name,
+            g.intensity
+        );
+        if g.kind == "spot" {
+            assert_eq!(usd["hasShaping"], true);
+        }
+        disks += 1;
+    }
+    assert!(disks >= 2, "{disks} disks");
+}
