@@ -164,6 +164,7 @@ def main():
                 "inputs:color",
                 "inputs:colorTemperature",
                 "inputs:shaping:cone:angle",
+                "inputs:radius",
             ]:
                 attr = prim.GetAttribute(name)
                 if attr and attr.GetNumTimeSamples() > 0:

@@ -367,5 +367,55 @@ fn usd_a_track_is_time_samples_with_cuts_held() {
     // The level is time-sampled too, in the documented units.
     let intensity = key["samples"]["inputs:intensity"].as_array().unwrap();
     assert_eq!(intensity.len(), want.len());
+    assert_eq!(key["type"], "SphereLight");
+    // Sized lights (`--light-size`): the key is a DiskLight whose radius is sampled with its
+    // level, each sample half the rig XML's size at that key, and each level the key's
+    // candela over the disk's area.
+    let soft_usda = dir.path().join("soft.usda");
+    let soft_xml = dir.path().join("soft-rig.xml");
+    for out in [&soft_usda, &soft_xml] {
+        elum()
+            .args(["rig", "--no-fit", "--light-size", "15", "--lighting"])
+            .arg(&light)
+            .arg("-o")
+            .arg(out)
+            .assert()
+            .success();
+    }
+    let soft_rig = elumination::read_rig(&soft_xml).unwrap();
+    let RigContent::Track(soft_track) = &soft_rig.content else {
+        panic!("a track")
+    };
+    let report = inspect(&soft_usda);
+    assert_valid(&report, "sized track");
+    let lights = report["lights"].as_array().unwrap();
+    let key = lights
+        .iter()
+        .find(|l| l["path"] == "/elumination_rig/key")
+        .expect("the key light");
+    assert_eq!(key["type"], "DiskLight");
+    let radius = key["samples"]["inputs:radius"].as_array().unwrap();
+    let level = key["samples"]["inputs:intensity"].as_array().unwrap();
+    assert_eq!(radius.len(), want.len());
+    for (i, k) in [0usize, 1, 1, 2, 3].iter().enumerate() {
+        let l = soft_track.keys[*k]
+            .1
+            .lights
+            .iter()
+            .find(|l| l.name == "key")
+            .unwrap();
+        let r = radius[i][1].as_f64().unwrap();
+        assert!(
+            (r - l.size / 2.0).abs() < 1e-5,
+            "key {k}: radius {r}, size {}",
+            l.size
+        );
+        let candela = level[i][1].as_f64().unwrap() * std::f64::consts::PI * r * r;
+        let want_cd = elumination::rig::gltf::rig_light_intensity(l);
+        assert!(
+            (candela - want_cd).abs() <= 1e-5 * want_cd,
+            "key {k}: {candela} cd vs {want_cd}"
+        );
+    }
     let _ = Setup::CrossKeys;
 }
