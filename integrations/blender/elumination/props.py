@@ -77,6 +77,11 @@ class ElumSettings(bpy.types.PropertyGroup):
     fill_colour: _colour("Fill colour", (0.7, 0.8, 1.0))
     use_back_colour: BoolProperty(name="Back colour", description="--back-colour")
     back_colour: _colour("Back colour", (1.0, 1.0, 1.0))
+    use_light_size: BoolProperty(name="Light size", description="--light-size")
+    light_size: FloatProperty(name="Light size (degrees)", default=20.0, min=0.0, max=41.0,
+                              description="The rig's lights as disk area lights this many "
+                                          "degrees wide seen from the character: soft shadows "
+                                          "(0: points)")
     alternatives: IntProperty(
         name="Alternatives", default=1, min=1, max=10,
         description="How many ranked rigs elum makes for a still (--alternatives)")

@@ -9,8 +9,9 @@
 # A rig node whose extras give an emitter size (`areaSize`, metres) becomes a disk area
 # light of that size with W = cd * 4 / 683 (a Cycles 3.4 area light of P watts has the
 # radiant intensity P / 4 W/sr along its normal, measured in fixtures/README.md), so it
-# delivers the same light on its axis. Today's rigs give no size: every rig light is a
-# punctual spot, point or sun, as KHR_lights_punctual has them.
+# delivers the same light on its axis. elum writes `areaSize` with `--light-size` (the panel's
+# Light size tweak); without it every rig light is a punctual spot, point or sun, as
+# KHR_lights_punctual has them.
 #
 # Axes: glTF is +Y up, Blender +Z up; a point (x, y, z) is (x, -z, y) in Blender, which is a
 # +90 degree turn about X. glTF lights and Blender lights both shine down their local -Z,

@@ -83,6 +83,8 @@ def tweak_flags(s):
         flags += ["--theta", f"{s.theta:g}"]
     if s.use_beta:
         flags += ["--beta", f"{s.beta:g}"]
+    if s.use_light_size:
+        flags += ["--light-size", f"{s.light_size:g}"]
     for use, value, flag in ((s.use_key_colour, s.key_colour, "--key-colour"),
                              (s.use_fill_colour, s.fill_colour, "--fill-colour"),
                              (s.use_back_colour, s.back_colour, "--back-colour")):

@@ -58,7 +58,8 @@ class VIEW3D_PT_elumination_tweaks(ElumPanel, bpy.types.Panel):
         layout.prop(s, "setup")
         for use, value in (("use_key_fill_ratio", "key_fill_ratio"), ("use_theta", "theta"),
                            ("use_beta", "beta"), ("use_key_colour", "key_colour"),
-                           ("use_fill_colour", "fill_colour"), ("use_back_colour", "back_colour")):
+                           ("use_fill_colour", "fill_colour"), ("use_back_colour", "back_colour"),
+                           ("use_light_size", "light_size")):
             row = layout.row(heading=s.bl_rna.properties[use].name)
             row.prop(s, use, text="")
             sub = row.row()

@@ -412,6 +412,37 @@ def test_units_follow_blenders_gltf_importer():
         assert all(abs(a - b) < 1e-6 for a, b in zip(o.data.color, colour))
 
 
+def test_a_light_size_gives_disk_area_lights_of_the_files_size():
+    open_room()
+    s = settings()
+    s.use_light_size, s.light_size = True, 15.0
+    try:
+        lights = light_from(STILL)
+    finally:
+        s.use_light_size = False
+    doc, _ = last_rig()
+    defs = doc["extensions"]["KHR_lights_punctual"]["lights"]
+    nodes = {n["name"]: n for n in doc["nodes"] if "extensions" in n}
+    disks = 0
+    for o in lights:
+        node = nodes[o.name]
+        d = defs[node["extensions"]["KHR_lights_punctual"]["light"]]
+        if d["type"] == "directional":
+            continue
+        size = node["extras"]["areaSize"]
+        assert o.data.type == "AREA" and o.data.shape == "DISK", (o.name, o.data.type)
+        assert abs(o.data.size - size) < 1e-5, (o.name, o.data.size, size)
+        # 15 degrees seen from the target: 2 d tan 7.5 degrees.
+        target = Vector(y_up_to_z_up(node["extras"]["target"]))
+        dist = (o.matrix_world.translation - target).length
+        assert abs(size - 2 * dist * math.tan(math.radians(7.5))) < 1e-3, (o.name, size, dist)
+        # The same light on the axis: W = cd x 4 / 683 for an area light.
+        want = d["intensity"] * 4.0 / 683.0
+        assert abs(o.data.energy - want) <= 1e-5 * want, (o.name, o.data.energy, want)
+        disks += 1
+    assert disks >= 2, disks
+
+
 def test_render_is_brighter_with_the_rig_beside_the_lamp():
     open_room()
     w, h = 64, 36

@@ -9,7 +9,8 @@
 //! Clear rig removing exactly what was added, a clip keyed over its span with CONSTANT keys
 //! at its cuts, a document sent over TCP applied only on APPLY (with the studio's limits and
 //! token), a missing `elum` reported with the fix, bad input as one line, the energies
-//! Blender's glTF importer gives, the alternatives, and Fit my lights. The script prints one line per test
+//! Blender's glTF importer gives, the Light size tweak's disk area lights, the alternatives,
+//! and Fit my lights. The script prints one line per test
 //! and its measurements; this test fails when Blender's exit status says one failed.
 
 use crate::support::{external, root};
