@@ -375,7 +375,17 @@ pub fn draw(input: &SheetInput, fonts: &Fonts) -> Result<RgbImage, SheetError> {
             || "no fill".to_string(),
             |k| format!("key/fill {k:.2}:1 at the target"),
         );
-        lines.push(format!("rig: {} lights, {}", rig.lights.len(), ratio));
+        let disks = rig.lights.iter().filter(|l| l.size > 0.0).count();
+        let sized = if disks > 0 {
+            format!(", {disks} disks")
+        } else {
+            String::new()
+        };
+        lines.push(format!(
+            "rig: {} lights{sized}, {}",
+            rig.lights.len(),
+            ratio
+        ));
         if let Some(f) = &rig.fit {
             let mut parts = Vec::new();
             if let Some(d) = f.direction {
@@ -389,6 +399,9 @@ pub fn draw(input: &SheetInput, fonts: &Fonts) -> Result<RgbImage, SheetError> {
             }
             if let Some(c) = f.colour {
                 parts.push(format!("colour {c:.1}°"));
+            }
+            if let Some(h) = f.hardness {
+                parts.push(format!("hardness {h:+.2}"));
             }
             lines.push(format!("fit, render vs reference: {}", parts.join(", ")));
         }

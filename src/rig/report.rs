@@ -25,9 +25,15 @@ fn rig_rows(out: &mut String, label: &str, rig: &Rig) {
         let p = unity::position_to_unity(l.position);
         let pos = format!("({:.3}, {:.3}, {:.3})", p.x, p.y, p.z);
         let first = if i == 0 { label } else { "" };
+        // A sized light (a disk, `--light-size`) says how wide it is after the paper's columns.
+        let size = if l.size > 0.0 {
+            format!("  disk {:.2} m", l.size)
+        } else {
+            String::new()
+        };
         let _ = writeln!(
             out,
-            "{first:<10} {:<11} {pos:<28} {:>10.5} {:>9.2}",
+            "{first:<10} {:<11} {pos:<28} {:>10.5} {:>9.2}{size}",
             l.name, l.spot_angle, l.intensity
         );
     }
@@ -50,6 +56,9 @@ pub fn fit_line(f: &super::RigFit) -> String {
     }
     if let Some(c) = f.colour {
         parts.push(format!("colour {c:.1} deg"));
+    }
+    if let Some(h) = f.hardness {
+        parts.push(format!("hardness {h:+.2}"));
     }
     parts.push(format!("exposure x{:.3}", f.exposure));
     if let Some(s) = f.scene_lights {

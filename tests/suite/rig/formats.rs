@@ -529,10 +529,18 @@ fn table16_lists_each_added_light() {
     // Two header lines, three lights, then the fit's residuals in words.
     assert_eq!(lines.len(), 2 + 3 + 1, "{t}");
     assert!(
-        lines[5].contains("fit: direction 12.5 deg, off axis 4.2 deg, -0.38 EV, colour 2.5 deg")
-            && lines[5].contains("scene lights x0.500"),
+        lines[5].contains(
+            "fit: direction 12.5 deg, off axis 4.2 deg, -0.38 EV, colour 2.5 deg, hardness -0.12"
+        ) && lines[5].contains("scene lights x0.500"),
         "{t}"
     );
+    // The sized fill says how wide its disk is (0.625 m, exact in binary: "0.62"); the
+    // point key says nothing.
+    assert!(
+        lines[3].contains("fill") && lines[3].ends_with("disk 0.62 m"),
+        "{t}"
+    );
+    assert!(!lines[2].contains("disk"), "{t}");
     assert!(lines[1].contains("Spot Angle") && lines[1].contains("Intensity"));
     // Key at internal (-1.2, 1.9, 0.4): Unity (-1.200, 1.900, -0.400).
     assert!(
