@@ -4,7 +4,8 @@
 //! - `light_scene` with the fit off (the paper's placement alone: the same scene, analysis
 //!   and placement work the fit starts from);
 //! - `light_scene` with the fit on (the default): the placement plus the preview renders
-//!   and readings.
+//!   and readings;
+//! - the fit with the lights' size searched too (`--fit-light-size`), against the default.
 //!
 //! The ratio of the two is the fit's cost over the placement; the target is a still's fit
 //! in at most 2 s on the 2-core machine. Run once with e.g.
@@ -46,6 +47,24 @@ fn bench(c: &mut Criterion) {
                 .unwrap(),
             )
         })
+    });
+    // The lights' size searched too (`--fit-light-size`), for a reference read at hardness
+    // 0.9 with full confidence: the size stage's renders at the analyser's working width.
+    // Its baseline is the default fit above (the hardness changes nothing else).
+    let mut soft = lighting.clone();
+    if let Some(l) = soft.analyses[0].light.as_mut() {
+        l.hardness = 0.9;
+        l.confidence.hardness = 1.0;
+    }
+    let sized = LightOptions {
+        fit: Some(elumination::fit::FitOptions {
+            light_size: true,
+            ..Default::default()
+        }),
+        ..LightOptions::default()
+    };
+    g.bench_function("placement + fit + light size (hardness 0.9)", |b| {
+        b.iter(|| black_box(light_scene(&scene, black_box(&soft), "still", &sized).unwrap()))
     });
     g.finish();
 }
