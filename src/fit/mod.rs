@@ -621,20 +621,52 @@ fn solve_gain(
     let (rig, scene) = compose(preview, basis, &unit, fixed, mode);
     let scene_follows = mode == SceneLights::Fit;
     let (scale, curve) = (preview.tone.scale(), preview.tone.curve);
+    // Each pixel's luminance after the curve, in a loop of its own (no dependence between
+    // pixels, so the compiler can run it on several at once), then summed in pixel order:
+    // the same values and the same sum as mapping each pixel's channels in turn.
+    let lum = std::cell::RefCell::new(vec![0.0f64; rig.len()]);
     let ev_at = |gain: f64| {
         let g = gain as f32;
         let gs = if scene_follows { g } else { 1.0 };
-        // A plain loop (the bisection's inner loop): the same sum, in the same order, as
-        // mapping each pixel's channels.
-        let mut sum = 0.0f64;
-        for (a, b) in rig.iter().zip(&scene) {
-            let tone = |k: usize| curve.apply((a[k] * g + b[k] * gs) * scale);
-            sum += luminance([tone(0), tone(1), tone(2)]);
-        }
+        let mut lum = lum.borrow_mut();
+        tone_luminances(&rig, &scene, g, gs, scale, curve, &mut lum);
+        let sum: f64 = lum.iter().fold(0.0, |s, &v| s + v);
         ev_of_mean(sum / rig.len().max(1) as f64)
     };
     levels.gain = solve_log2(|x| ev_at(x.exp2()) - goal, GAIN_RANGE).exp2();
     keep_the_lead(preview, basis, levels, fixed, mode);
+}
+
+/// `out[i]`: the Rec. 709 luminance ([`luminance`]) of pixel `i` of `rig × g + scene × gs`,
+/// exposed by `scale` and tone mapped by `curve`.
+fn tone_luminances(
+    rig: &[[f32; 3]],
+    scene: &[[f32; 3]],
+    g: f32,
+    gs: f32,
+    scale: f32,
+    curve: render::ToneCurve,
+    out: &mut [f64],
+) {
+    #[inline(always)]
+    fn each(
+        f: impl Fn(f32) -> f32,
+        rig: &[[f32; 3]],
+        scene: &[[f32; 3]],
+        (g, gs, scale): (f32, f32, f32),
+        out: &mut [f64],
+    ) {
+        for ((o, a), b) in out.iter_mut().zip(rig).zip(scene) {
+            let tone = |k: usize| f((a[k] * g + b[k] * gs) * scale);
+            *o = luminance([tone(0), tone(1), tone(2)]);
+        }
+    }
+    // The curve chosen once, outside the loop, so that the loop's body is straight-line.
+    let k = (g, gs, scale);
+    match curve {
+        render::ToneCurve::Aces => each(|x| render::ToneCurve::Aces.apply(x), rig, scene, k, out),
+        render::ToneCurve::Clip => each(|x| render::ToneCurve::Clip.apply(x), rig, scene, k, out),
+    }
 }
 
 /// With the scene's lights kept as they are, the exposure may not dim the rig below
