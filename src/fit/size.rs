@@ -120,17 +120,8 @@ pub(crate) fn fit_light_size(
         lights: sized_lights,
         ..rig.clone()
     };
-    let tone = |px: &[[f32; 3]]| {
-        let s = preview.tone.scale();
-        let curve = preview.tone.curve;
-        let mut out = Vec::with_capacity(px.len() * 3);
-        for (a, b) in px.iter().zip(&rest) {
-            for k in 0..3 {
-                out.push(curve.apply((a[k] + b[k]) * s));
-            }
-        }
-        out
-    };
+    // Exposed and tone mapped as the previews are.
+    let tone = |sized: &[[f32; 3]]| super::picture(preview, sized, &rest);
     // The points over the whole view: where the subject is.
     let mut frame = lit(&render::lights_for(&[], &sized_rig), &view.surfaces)?;
     let first = analysis::light_on_linear(&tone(&frame), w, h, &SubjectSpec::Auto)?;
@@ -189,7 +180,8 @@ pub(crate) fn fit_light_size(
         hi
     };
     let mut side = 0;
-    for _ in 2..MAX_TRIES.max(2) + 1 {
+    // The largest light took one of the tries.
+    for _ in 1..MAX_TRIES {
         let x = if lo.1 > hi.1 {
             (lo.0 + (lo.1 - goal) * (hi.0 - lo.0) / (lo.1 - hi.1)).clamp(lo.0, hi.0)
         } else {

@@ -69,9 +69,15 @@ fn write_xyz(out: &mut String, tag: &str, v: Vec3) {
 
 fn write_lights(out: &mut String, lights: &[RigLight]) {
     for l in lights {
+        // The emitter's diameter, for a sized light only (a point has none).
+        let size = if l.size > 0.0 {
+            format!(" size=\"{}\"", readable(l.size))
+        } else {
+            String::new()
+        };
         let _ = writeln!(
             out,
-            "    <Light name=\"{}\" role=\"{}\" type=\"{}\" intensity=\"{}\" range=\"{}\" spotAngle=\"{}\" illuminance=\"{}\">",
+            "    <Light name=\"{}\" role=\"{}\" type=\"{}\" intensity=\"{}\" range=\"{}\" spotAngle=\"{}\" illuminance=\"{}\"{size}>",
             xmldom::escape_attr(&l.name),
             l.role.as_str(),
             l.kind.as_str(),
@@ -80,12 +86,6 @@ fn write_lights(out: &mut String, lights: &[RigLight]) {
             readable(l.spot_angle),
             readable(l.illuminance)
         );
-        if l.size > 0.0 {
-            // `size` goes in the opening tag (before its `>`): the emitter's diameter.
-            out.pop();
-            out.pop();
-            let _ = writeln!(out, " size=\"{}\">", readable(l.size));
-        }
         write_xyz(out, "Position", unity::position_to_unity(l.position));
         write_xyz(out, "Rotation", unity::rotation_to_unity_euler(l.rotation));
         write_xyz(out, "Target", unity::position_to_unity(l.target));
