@@ -199,7 +199,7 @@ pub struct TweakArgs {
     /// hard shadows, as placed; 20: a 0.7 m softbox 2 m away). Written as each light's
     /// `size` in metres (rig XML) and `extras.areaSize` (glTF: Blender's add-on makes disk
     /// area lights of it); `elum render` traces soft shadows to it
-    #[arg(long, value_name = "DEG")]
+    #[arg(long, value_name = "DEG", allow_negative_numbers = true)]
     pub light_size: Option<f64>,
 }
 

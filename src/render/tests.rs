@@ -1065,10 +1065,7 @@ fn a_lights_own_size_softens_its_shadow_as_the_renders_radius_does_and_takes_pre
     // Its own 0.2 m over a render-wide 0.4 m radius: still the 0.1 m shadow.
     assert_eq!(shot(vec![sized(0.2)], 0.4).pixels(), by_size.pixels());
     // A light of no size beside it takes the render's radius, not the other's size.
-    let other = Light {
-        intensity: 50.0,
-        ..point("q", [0.5, 2.0, 0.2], 50.0, None)
-    };
+    let other = point("q", [0.5, 2.0, 0.2], 50.0, None);
     let pair = shot(vec![sized(0.2), other.clone()], 0.0);
     let pair_soft_other = shot(vec![sized(0.2), other], 0.3);
     assert_ne!(pair.pixels(), pair_soft_other.pixels());
