@@ -307,21 +307,28 @@ fn usd_a_track_is_time_samples_with_cuts_held() {
     });
     let light = dir.path().join("track.xml");
     std::fs::write(&light, protocol::xml::to_string(&doc)).unwrap();
-    let usda = dir.path().join("track.usda");
-    let xml = dir.path().join("track-rig.xml");
-    for out in [&usda, &xml] {
-        elum()
-            .args(["rig", "--no-fit", "--lighting"])
-            .arg(&light)
-            .arg("-o")
-            .arg(out)
-            .assert()
-            .success();
-    }
-    let rig = elumination::read_rig(&xml).unwrap();
-    let RigContent::Track(track) = &rig.content else {
-        panic!("a track")
+    // The track's rig as USDA and as rig XML (read back), from the same flags.
+    let rig_track = |name: &str, flags: &[&str]| {
+        let usda = dir.path().join(format!("{name}.usda"));
+        let xml = dir.path().join(format!("{name}-rig.xml"));
+        for out in [&usda, &xml] {
+            elum()
+                .args(["rig", "--no-fit"])
+                .args(flags)
+                .arg("--lighting")
+                .arg(&light)
+                .arg("-o")
+                .arg(out)
+                .assert()
+                .success();
+        }
+        let RigContent::Track(track) = elumination::read_rig(&xml).unwrap().content else {
+            panic!("a track")
+        };
+        (usda, track)
     };
+    let (usda, track) = rig_track("track", &[]);
+    let track = &track;
     let report = inspect(&usda);
     assert_valid(&report, "track");
     // Keys at 0, 0.4, 0.8 and 1.2 s fall on whole frames at 25 fps.
@@ -371,21 +378,7 @@ fn usd_a_track_is_time_samples_with_cuts_held() {
     // Sized lights (`--light-size`): the key is a DiskLight whose radius is sampled with its
     // level, each sample half the rig XML's size at that key, and each level the key's
     // candela over the disk's area.
-    let soft_usda = dir.path().join("soft.usda");
-    let soft_xml = dir.path().join("soft-rig.xml");
-    for out in [&soft_usda, &soft_xml] {
-        elum()
-            .args(["rig", "--no-fit", "--light-size", "15", "--lighting"])
-            .arg(&light)
-            .arg("-o")
-            .arg(out)
-            .assert()
-            .success();
-    }
-    let soft_rig = elumination::read_rig(&soft_xml).unwrap();
-    let RigContent::Track(soft_track) = &soft_rig.content else {
-        panic!("a track")
-    };
+    let (soft_usda, soft_track) = rig_track("soft", &["--light-size", "15"]);
     let report = inspect(&soft_usda);
     assert_valid(&report, "sized track");
     let lights = report["lights"].as_array().unwrap();
