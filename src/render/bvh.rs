@@ -145,39 +145,75 @@ fn hit_tri(tri: &Tri, ray: &Ray, t_max: f32) -> Option<(f32, f32, f32)> {
     (t > ray.t_min && t < t_max).then_some((t, u, v))
 }
 
-/// A built hierarchy. The triangles are stored in tree order; `prim` maps back.
+/// A built hierarchy. The triangles are stored in tree order, as vertex indices into
+/// shared single-precision positions (a mesh's vertex is stored once, not once per
+/// triangle); a test computes the triangle's edges from them, the same bits a stored edge
+/// would have. `prim` maps a slot back to the list built from; empty, it is the identity
+/// (the caller put its own per-triangle data in tree order, [`Bvh::build_indexed`]).
 #[derive(Debug, Clone)]
 pub(crate) struct Bvh {
     nodes: Vec<Node>,
-    tris: Vec<Tri>,
+    positions: Vec<V3>,
+    tris: Vec<[u32; 3]>,
     prim: Vec<u32>,
 }
 
+/// What the build reads: the triangles. Their bounds and centroids (the bounds'
+/// midpoints) are computed from the vertices where they are needed rather than stored: on
+/// a big mesh a stored box per triangle would be the build's largest array.
 struct Build<'a> {
-    bounds: &'a [Aabb],
-    centroids: &'a [V3],
+    positions: &'a [V3],
+    tris: &'a [[u32; 3]],
+}
+
+/// Put `v` in the order `order` gives, in place: afterwards `v[k]` is what `v[order[k]]`
+/// was. `order` is a permutation of `0..v.len()`.
+pub(super) fn permute<T: Copy>(v: &mut [T], order: &[u32]) {
+    debug_assert_eq!(v.len(), order.len());
+    let mut done = vec![0u64; v.len().div_ceil(64)];
+    for start in 0..v.len() {
+        if done[start / 64] & (1 << (start % 64)) != 0 {
+            continue;
+        }
+        let first = v[start];
+        let mut k = start;
+        loop {
+            done[k / 64] |= 1 << (k % 64);
+            let from = order[k] as usize;
+            if from == start {
+                v[k] = first;
+                break;
+            }
+            v[k] = v[from];
+            k = from;
+        }
+    }
 }
 
 impl Bvh {
     /// Build over `triangles` (three vertices each). Triangles are referred to by their
     /// index in this slice.
+    #[cfg(test)]
     pub(crate) fn build(triangles: &[[V3; 3]]) -> Bvh {
-        let n = triangles.len();
-        let bounds: Vec<Aabb> = triangles
-            .iter()
-            .map(|t| {
-                let mut b = Aabb::EMPTY;
-                for &p in t {
-                    b.grow(p);
-                }
-                b
-            })
+        let positions = triangles.iter().flatten().copied().collect();
+        let tris = (0..triangles.len() as u32)
+            .map(|i| [3 * i, 3 * i + 1, 3 * i + 2])
             .collect();
-        let centroids: Vec<V3> = bounds.iter().map(|b| (b.min + b.max) * 0.5).collect();
+        let (mut bvh, order) = Self::build_indexed(positions, tris);
+        bvh.prim = order;
+        bvh
+    }
+
+    /// Build over indexed triangles: `tris` are indices into `positions`. Returns the
+    /// hierarchy, whose hits name triangles by their slot in tree order, and that order:
+    /// slot `k` holds triangle `order[k]` of `tris`, so per-triangle data put in the same
+    /// order ([`permute`]) is found by a hit's `prim`.
+    pub(crate) fn build_indexed(positions: Vec<V3>, mut tris: Vec<[u32; 3]>) -> (Bvh, Vec<u32>) {
+        let n = tris.len();
         let mut order: Vec<u32> = (0..n as u32).collect();
         let ctx = Build {
-            bounds: &bounds,
-            centroids: &centroids,
+            positions: &positions,
+            tris: &tris,
         };
         let mut nodes: Vec<Node> = Vec::with_capacity(if n == 0 { 1 } else { 2 * n - 1 });
         nodes.push(Node {
@@ -192,8 +228,9 @@ impl Bvh {
             let mut bb = Aabb::EMPTY;
             let mut cb = Aabb::EMPTY;
             for &i in &order[start..end] {
-                bb.join(&ctx.bounds[i as usize]);
-                cb.grow(ctx.centroids[i as usize]);
+                let b = ctx.bounds(i);
+                bb.join(&b);
+                cb.grow((b.min + b.max) * 0.5);
             }
             let count = end - start;
             nodes[ni].min = if count == 0 {
@@ -237,27 +274,50 @@ impl Bvh {
                 }
             }
         }
-        let tris = order
-            .iter()
-            .map(|&i| {
-                let [a, b, c] = triangles[i as usize];
-                Tri {
-                    v0: a,
-                    e1: b - a,
-                    e2: c - a,
-                }
-            })
-            .collect();
-        Bvh {
+        nodes.shrink_to_fit();
+        permute(&mut tris, &order);
+        tris.shrink_to_fit();
+        let mut positions = positions;
+        positions.shrink_to_fit();
+        let bvh = Bvh {
             nodes,
+            positions,
             tris,
-            prim: order,
-        }
+            prim: Vec::new(),
+        };
+        (bvh, order)
     }
 
     /// Number of triangles.
     pub(crate) fn len(&self) -> usize {
         self.tris.len()
+    }
+
+    /// The vertex indices of the triangle in slot `slot` (a hit's `prim` when the build
+    /// left `prim` empty).
+    #[inline]
+    pub(crate) fn vertices(&self, slot: u32) -> [u32; 3] {
+        self.tris[slot as usize]
+    }
+
+    /// The triangle in slot `k` as the intersection test wants it.
+    #[inline(always)]
+    fn tri(&self, k: usize) -> Tri {
+        let [a, b, c] = self.tris[k].map(|i| self.positions[i as usize]);
+        Tri {
+            v0: a,
+            e1: b - a,
+            e2: c - a,
+        }
+    }
+
+    #[inline]
+    fn prim(&self, k: usize) -> u32 {
+        if self.prim.is_empty() {
+            k as u32
+        } else {
+            self.prim[k]
+        }
     }
 
     /// Closest hit of `ray` within (t_min, t_max).
@@ -275,17 +335,14 @@ impl Bvh {
         loop {
             if node.count > 0 {
                 let first = node.first as usize;
-                for (k, tri) in self.tris[first..first + node.count as usize]
-                    .iter()
-                    .enumerate()
-                {
-                    if let Some((t, u, v)) = hit_tri(tri, ray, t_max) {
+                for k in first..first + node.count as usize {
+                    if let Some((t, u, v)) = hit_tri(&self.tri(k), ray, t_max) {
                         t_max = t;
                         best = Some(Hit {
                             t,
                             u,
                             v,
-                            prim: self.prim[first + k],
+                            prim: self.prim(k),
                         });
                     }
                 }
@@ -348,8 +405,9 @@ impl Bvh {
             let node = &self.nodes[stack[sp] as usize];
             if node.count > 0 {
                 let first = node.first as usize;
-                let tris = &self.tris[first..first + node.count as usize];
-                if tris.iter().any(|t| hit_tri(t, ray, ray.t_max).is_some()) {
+                if (first..first + node.count as usize)
+                    .any(|k| hit_tri(&self.tri(k), ray, ray.t_max).is_some())
+                {
                     return true;
                 }
             } else {
@@ -370,6 +428,23 @@ impl Bvh {
 }
 
 impl Build<'_> {
+    /// Bounds of triangle `i`.
+    #[inline]
+    fn bounds(&self, i: u32) -> Aabb {
+        let mut b = Aabb::EMPTY;
+        for &k in &self.tris[i as usize] {
+            b.grow(self.positions[k as usize]);
+        }
+        b
+    }
+
+    /// Centroid of triangle `i`'s bounds.
+    #[inline]
+    fn centroid(&self, i: u32) -> V3 {
+        let b = self.bounds(i);
+        (b.min + b.max) * 0.5
+    }
+
     /// Partition `order` at the best SAH plane and return the split position, or `None`
     /// when a leaf is cheaper (or the centroids coincide).
     fn split(&self, order: &mut [u32], bb: &Aabb, cb: &Aabb) -> Option<usize> {
@@ -377,19 +452,34 @@ impl Build<'_> {
         let leaf_cost = count as f32;
         let parent_area = bb.area().max(f32::MIN_POSITIVE);
         let mut best: Option<(f32, usize, f32)> = None; // (cost, axis, plane)
-        for axis in 0..3 {
+        // Each axis's binning: its low end and bins per metre, where the centroids spread.
+        let binning: [Option<(f32, f32)>; 3] = std::array::from_fn(|axis| {
             let (lo, hi) = (cb.min[axis], cb.max[axis]);
             if hi - lo <= 0.0 {
-                continue;
+                None
+            } else {
+                Some((lo, BINS as f32 / (hi - lo)))
             }
-            let scale = BINS as f32 / (hi - lo);
-            let mut bins = [(Aabb::EMPTY, 0usize); BINS];
+        });
+        // One pass bins every axis: a triangle's box is computed once, not once per axis.
+        let mut all_bins = [[(Aabb::EMPTY, 0usize); BINS]; 3];
+        if binning.iter().any(Option::is_some) {
             for &i in order.iter() {
-                let c = self.centroids[i as usize][axis];
-                let b = (((c - lo) * scale) as usize).min(BINS - 1);
-                bins[b].0.join(&self.bounds[i as usize]);
-                bins[b].1 += 1;
+                let bounds = self.bounds(i);
+                let c = (bounds.min + bounds.max) * 0.5;
+                for (axis, bins) in all_bins.iter_mut().enumerate() {
+                    if let Some((lo, scale)) = binning[axis] {
+                        let b = (((c[axis] - lo) * scale) as usize).min(BINS - 1);
+                        bins[b].0.join(&bounds);
+                        bins[b].1 += 1;
+                    }
+                }
             }
+        }
+        for (axis, bins) in all_bins.iter().enumerate() {
+            let Some((lo, scale)) = binning[axis] else {
+                continue;
+            };
             // Sweep: areas and counts left of each plane, then right of it.
             let mut left_area = [0.0f32; BINS - 1];
             let mut left_count = [0usize; BINS - 1];
@@ -428,7 +518,7 @@ impl Build<'_> {
         let mut i = 0;
         let mut j = count;
         while i < j {
-            let c = self.centroids[order[i] as usize][axis];
+            let c = self.centroid(order[i])[axis];
             let b = (((c - lo) * scale) as usize).min(BINS - 1);
             if b < split_bin {
                 i += 1;
@@ -530,6 +620,78 @@ mod tests {
             }
         }
         assert!(hits > 250, "only {hits} rays hit: the test is too easy");
+    }
+
+    #[test]
+    fn permute_puts_each_slot_where_the_order_says() {
+        let mut r = Rng(0x5eed);
+        for n in [0usize, 1, 2, 65, 300] {
+            let mut order: Vec<u32> = (0..n as u32).collect();
+            for i in (1..n).rev() {
+                order.swap(i, (r.unit() * (i + 1) as f64) as usize % (i + 1));
+            }
+            let v: Vec<u64> = (0..n as u64).map(|k| k * 7 + 3).collect();
+            let mut w = v.clone();
+            permute(&mut w, &order);
+            for k in 0..n {
+                assert_eq!(w[k], v[order[k] as usize]);
+            }
+        }
+    }
+
+    #[test]
+    fn indexed_hits_are_brute_force_bit_for_bit_through_the_order() {
+        // A bumpy grid of shared vertices: each hit of the indexed BVH (edges computed per
+        // test) has the bits of the brute-force test of the triangle written out (edges
+        // stored), and its slot maps back to that triangle through the returned order.
+        let mut r = Rng(0x1234_5678);
+        let (w, h) = (14u32, 10u32);
+        let positions: Vec<V3> = (0..(w + 1) * (h + 1))
+            .map(|k| {
+                let (x, y) = ((k % (w + 1)) as f32, (k / (w + 1)) as f32);
+                V3::new(x * 0.3 - 2.0, y * 0.25 - 1.2, r.unit() as f32 * 0.3)
+            })
+            .collect();
+        let mut tris = Vec::new();
+        for y in 0..h {
+            for x in 0..w {
+                let a = y * (w + 1) + x;
+                let b = a + w + 1;
+                tris.push([a, b, a + 1]);
+                tris.push([a + 1, b, b + 1]);
+            }
+        }
+        let written: Vec<[V3; 3]> = tris
+            .iter()
+            .map(|t| t.map(|k| positions[k as usize]))
+            .collect();
+        let (bvh, order) = Bvh::build_indexed(positions, tris);
+        assert_eq!(bvh.len(), written.len());
+        let mut hits = 0;
+        for _ in 0..500 {
+            let origin = V3::new(0.0, 0.0, 3.0) + rand_v(&mut r, 2.0);
+            let target = rand_v(&mut r, 4.0);
+            let ray = Ray {
+                origin,
+                dir: (V3::new(target.x, target.y * 0.6, 0.0) - origin).normalized(),
+                t_min: 1e-4,
+                t_max: f32::INFINITY,
+            };
+            match (bvh.intersect(&ray), brute(&written, &ray)) {
+                (Some(a), Some(b)) => {
+                    hits += 1;
+                    assert_eq!(order[a.prim as usize], b.prim, "{a:?} vs {b:?}");
+                    assert_eq!(
+                        [a.t, a.u, a.v].map(f32::to_bits),
+                        [b.t, b.u, b.v].map(f32::to_bits)
+                    );
+                }
+                (None, None) => {}
+                other => panic!("BVH and brute force disagree: {other:?}"),
+            }
+            assert_eq!(bvh.occluded(&ray), brute(&written, &ray).is_some());
+        }
+        assert!(hits > 200, "only {hits} rays hit");
     }
 
     #[test]

@@ -27,6 +27,7 @@ use super::lights::{Light, LightKind};
 use super::math::{self, Mat4, V3};
 use super::RenderError;
 use serde_json::Value;
+use std::borrow::Cow;
 use std::path::Path;
 
 /// A triangle is degenerate (skipped) when twice its area is at most this fraction of its
@@ -150,21 +151,104 @@ impl Material {
     }
 }
 
-/// Per-triangle shading data, by the triangle's index.
-#[derive(Debug, Clone, Copy)]
-pub(crate) struct TriShading {
-    pub(crate) normals: [V3; 3],
-    pub(crate) uvs: [[f32; 2]; 3],
-    /// Unit geometric normal (counter-clockwise winding).
-    pub(crate) geometric: V3,
-    pub(crate) material: u32,
+/// The shading data, compact (issue 23, part 4): per vertex the shading normal and UV,
+/// shared by every triangle that uses the vertex (the BVH holds each triangle's vertex
+/// indices); per triangle its unit geometric normal; the materials by runs of consecutive
+/// triangles. Triangles are in the BVH's tree order (a hit's `prim` is the slot).
+#[derive(Debug, Clone, Default)]
+pub(crate) struct Shading {
+    /// Unit shading normal per vertex, rounded from double precision; zero where the
+    /// triangle's geometric normal stands in (no NORMAL, or one of zero length).
+    normals: Vec<V3>,
+    /// UV per vertex, or empty when no vertex has one (every UV is then (0, 0)).
+    uvs: Vec<[f32; 2]>,
+    /// Unit geometric normal of each triangle (counter-clockwise winding), computed in
+    /// double precision from the unrounded world positions.
+    geometric: Vec<V3>,
+    /// (first triangle, material) of each run of triangles with one material, ascending.
+    runs: Vec<(u32, u32)>,
+}
+
+impl Shading {
+    /// Unit geometric normal of triangle `t`.
+    #[inline]
+    pub(crate) fn geometric(&self, t: u32) -> V3 {
+        self.geometric[t as usize]
+    }
+
+    /// Shading normals at the vertices `idx` of triangle `t`.
+    #[inline]
+    pub(crate) fn normals(&self, t: u32, idx: [u32; 3]) -> [V3; 3] {
+        let ng = self.geometric[t as usize];
+        idx.map(|i| {
+            let n = self.normals[i as usize];
+            if n == V3::ZERO {
+                ng
+            } else {
+                n
+            }
+        })
+    }
+
+    /// UVs at the vertices `idx`.
+    #[inline]
+    pub(crate) fn uvs(&self, idx: [u32; 3]) -> [[f32; 2]; 3] {
+        if self.uvs.is_empty() {
+            return [[0.0; 2]; 3];
+        }
+        idx.map(|i| self.uvs[i as usize])
+    }
+
+    /// Material of triangle `t`.
+    #[inline]
+    pub(crate) fn material(&self, t: u32) -> u32 {
+        let k = self.runs.partition_point(|r| r.0 <= t);
+        self.runs[k - 1].1
+    }
+
+    /// Put the per-triangle data in the BVH's tree order: slot `k` gets triangle
+    /// `order[k]`'s.
+    fn reorder(&mut self, order: &[u32]) {
+        super::bvh::permute(&mut self.geometric, order);
+        let old = std::mem::take(&mut self.runs);
+        let material = |t: u32| old[old.partition_point(|r| r.0 <= t) - 1].1;
+        for (k, &t) in order.iter().enumerate() {
+            let m = material(t);
+            if self.runs.last().is_none_or(|r| r.1 != m) {
+                self.runs.push((k as u32, m));
+            }
+        }
+    }
+
+    /// Keep the UVs in step with `count` vertices added from `base` on: given ones are
+    /// appended; without, zeros are, once any vertex has a UV.
+    fn push_uvs(&mut self, base: usize, count: usize, uvs: Option<&[[f32; 2]]>, hint: usize) {
+        match uvs {
+            Some(uvs) => {
+                if self.uvs.is_empty() {
+                    let _ = self.uvs.try_reserve_exact(hint.max(base + count));
+                    self.uvs.resize(base, [0.0; 2]);
+                }
+                self.uvs.extend_from_slice(uvs);
+            }
+            None if !self.uvs.is_empty() => self.uvs.resize(base + count, [0.0; 2]),
+            None => {}
+        }
+    }
+
+    fn shrink(&mut self) {
+        self.normals.shrink_to_fit();
+        self.uvs.shrink_to_fit();
+        self.geometric.shrink_to_fit();
+        self.runs.shrink_to_fit();
+    }
 }
 
 /// Everything the renderer needs, in world space (metres).
 #[derive(Debug, Clone)]
 pub struct RenderScene {
     pub(crate) bvh: Bvh,
-    pub(crate) shading: Vec<TriShading>,
+    pub(crate) shading: Shading,
     /// The materials, indexed by the triangles.
     pub materials: Vec<Material>,
     /// The decoded textures, indexed by [`Material::base_colour_texture`].
@@ -216,7 +300,20 @@ impl RenderScene {
         base_dir: Option<&Path>,
         scene: Option<usize>,
     ) -> Result<Self, RenderError> {
-        load_gltf(bytes, base_dir, scene)
+        Ok(load_gltf(bytes, base_dir, scene)?.build())
+    }
+
+    /// As [`RenderScene::from_gltf_slice`] of the `.glb` of `json` and the binary chunk
+    /// `bin` (a glTF document held in parts, as `scene::gltf::GltfFile` holds it), without
+    /// writing the `.glb`: a borrowed chunk is read where it is, an owned one is let go of
+    /// once the meshes are read, before the BVH is built (a big scene's peak memory).
+    pub(crate) fn from_gltf_parts(
+        json: &Value,
+        bin: Option<Cow<[u8]>>,
+        base_dir: Option<&Path>,
+    ) -> Result<Self, RenderError> {
+        let document = parse_value(json.clone())?;
+        Ok(load_document(&document, bin, base_dir, None)?.build())
     }
 
     /// Read a `.gltf` or `.glb` file; external resources resolve next to it.
@@ -248,8 +345,13 @@ impl RenderScene {
 /// Builds a [`RenderScene`] by hand (tests, tools, the glTF reader).
 #[derive(Debug, Default)]
 pub struct SceneBuilder {
-    positions: Vec<[V3; 3]>,
-    shading: Vec<TriShading>,
+    /// World positions per vertex (the BVH's once it is built).
+    positions: Vec<V3>,
+    /// The vertex indices of each triangle, in the order added (the BVH's once built).
+    tris: Vec<[u32; 3]>,
+    shading: Shading,
+    /// Vertices the whole scene will have, when known (the glTF reader counts them first).
+    vertex_hint: usize,
     materials: Vec<Material>,
     textures: Vec<Texture>,
     lights: Vec<Light>,
@@ -324,24 +426,49 @@ impl SceneBuilder {
     ) -> Result<bool, RenderError> {
         let pd = p.map(|v| v.map(f64::from));
         let nd = normals.map(|n| n.map(|v| v.map(f64::from)));
-        self.triangle_f64(pd, nd, uvs, material, "triangle")
+        if nd.is_some_and(|n| n.iter().flatten().any(|v| !v.is_finite())) {
+            return Err(non_finite("triangle"));
+        }
+        // Three vertices of its own, let go of again when the triangle is not kept.
+        let base = self.positions.len();
+        for (k, &v) in pd.iter().enumerate() {
+            self.positions.push(math::v3(v));
+            self.shading.normals.push(match nd {
+                Some(n) => math::v3(math::normalize(n[k])),
+                None => V3::ZERO,
+            });
+        }
+        self.shading
+            .push_uvs(base, 3, uvs.as_ref().map(|u| &u[..]), 0);
+        let b = base as u32;
+        let kept = self.indexed_triangle(pd, [b, b + 1, b + 2], material, "triangle");
+        if !matches!(kept, Ok(true)) {
+            self.positions.truncate(base);
+            self.shading.normals.truncate(base);
+            if !self.shading.uvs.is_empty() {
+                self.shading.uvs.truncate(base);
+            }
+        }
+        kept
     }
 
-    fn triangle_f64(
+    /// Add the triangle of vertices `idx` (already added; their shading normals are NaN
+    /// where the normal was not finite) at the double-precision world positions `p` (those
+    /// vertices' positions before rounding). Returns `false` (and counts it) when it is
+    /// degenerate; non-finite input is an error.
+    fn indexed_triangle(
         &mut self,
         p: [[f64; 3]; 3],
-        normals: Option<[[f64; 3]; 3]>,
-        uvs: Option<[[f32; 2]; 3]>,
+        idx: [u32; 3],
         material: usize,
         at: &str,
     ) -> Result<bool, RenderError> {
         if p.iter().flatten().any(|v| !v.is_finite())
-            || normals.is_some_and(|n| n.iter().flatten().any(|v| !v.is_finite()))
+            || idx
+                .iter()
+                .any(|&i| self.shading.normals[i as usize].x.is_nan())
         {
-            return Err(RenderError::NonFinite {
-                at: at.to_string(),
-                what: "a vertex position or normal".into(),
-            });
+            return Err(non_finite(at));
         }
         if material >= self.materials.len() {
             return Err(RenderError::Gltf {
@@ -364,25 +491,12 @@ impl SceneBuilder {
             self.degenerate += 1;
             return Ok(false);
         }
-        let pv = p.map(math::v3);
-        let ns = match normals {
-            Some(n) => n.map(|v| {
-                let u = math::v3(math::normalize(v));
-                if u == V3::ZERO {
-                    ng
-                } else {
-                    u
-                }
-            }),
-            None => [ng; 3],
-        };
-        self.positions.push(pv);
-        self.shading.push(TriShading {
-            normals: ns,
-            uvs: uvs.unwrap_or([[0.0; 2]; 3]),
-            geometric: ng,
-            material: material as u32,
-        });
+        let t = self.tris.len() as u32;
+        if self.shading.runs.last().is_none_or(|r| r.1 != material as u32) {
+            self.shading.runs.push((t, material as u32));
+        }
+        self.tris.push(idx);
+        self.shading.geometric.push(ng);
         Ok(true)
     }
 
@@ -395,13 +509,22 @@ impl SceneBuilder {
                 if self.degenerate == 1 { "" } else { "s" }
             ));
         }
-        let bounds = self.positions.iter().flatten().fold(None, |acc, &p| {
-            Some(match acc {
-                None => (p, p),
-                Some((lo, hi)) => (V3::min(lo, p), V3::max(hi, p)),
-            })
-        });
-        let bvh = Bvh::build(&self.positions);
+        let positions = std::mem::take(&mut self.positions);
+        let tris = std::mem::take(&mut self.tris);
+        let bounds = tris
+            .iter()
+            .flatten()
+            .map(|&i| positions[i as usize])
+            .fold(None, |acc, p| {
+                Some(match acc {
+                    None => (p, p),
+                    Some((lo, hi)) => (V3::min(lo, p), V3::max(hi, p)),
+                })
+            });
+        let (bvh, order) = Bvh::build_indexed(positions, tris);
+        self.shading.reorder(&order);
+        drop(order);
+        self.shading.shrink();
         RenderScene {
             bvh,
             shading: self.shading,
@@ -414,6 +537,13 @@ impl SceneBuilder {
             degenerate: self.degenerate,
             bounds: bounds.map(|(lo, hi)| (lo.to_array(), hi.to_array())),
         }
+    }
+}
+
+fn non_finite(at: &str) -> RenderError {
+    RenderError::NonFinite {
+        at: at.to_string(),
+        what: "a vertex position or normal".into(),
     }
 }
 
@@ -445,18 +575,20 @@ fn map_gltf_error(e: gltf::Error) -> RenderError {
 
 /// Parse and validate. Animations are dropped first: they play no part in a still, and
 /// the `gltf` crate (1.4) rejects `KHR_animation_pointer` channels, which the rig's tracks
-/// use.
-fn parse(bytes: &[u8]) -> Result<(gltf::Document, Option<Vec<u8>>), RenderError> {
-    let (json, blob): (std::borrow::Cow<[u8]>, Option<Vec<u8>>) = if bytes.starts_with(b"glTF") {
+/// use. A `.glb`'s binary chunk is borrowed, not copied.
+fn parse(bytes: &[u8]) -> Result<(gltf::Document, Option<Cow<'_, [u8]>>), RenderError> {
+    let (json, blob): (Cow<[u8]>, Option<Cow<[u8]>>) = if bytes.starts_with(b"glTF") {
         let glb = gltf::binary::Glb::from_slice(bytes).map_err(map_gltf_error)?;
-        (
-            std::borrow::Cow::Owned(glb.json.into_owned()),
-            glb.bin.map(std::borrow::Cow::into_owned),
-        )
+        (glb.json, glb.bin)
     } else {
-        (std::borrow::Cow::Borrowed(bytes), None)
+        (Cow::Borrowed(bytes), None)
     };
-    let mut value: Value = serde_json::from_slice(&json).map_err(json_error)?;
+    let value: Value = serde_json::from_slice(&json).map_err(json_error)?;
+    Ok((parse_value(value)?, blob))
+}
+
+/// [`parse`] of the JSON document as a value.
+fn parse_value(mut value: Value) -> Result<gltf::Document, RenderError> {
     if !value.is_object() {
         return Err(RenderError::NotGltf("the JSON is not an object".into()));
     }
@@ -465,8 +597,47 @@ fn parse(bytes: &[u8]) -> Result<(gltf::Document, Option<Vec<u8>>), RenderError>
     }
     let root: gltf::json::Root = serde_json::from_value(value).map_err(json_error)?;
     check_indices(&root)?;
-    let doc = gltf::Document::from_json(root).map_err(map_gltf_error)?;
-    Ok((doc, blob))
+    gltf::Document::from_json(root).map_err(map_gltf_error)
+}
+
+/// The document's buffers, as `gltf::import_buffers` reads them (each padded to a
+/// multiple of 4 bytes, at least as long as it says), but with the binary chunk `blob`
+/// borrowed where it need not be padded.
+fn import_buffers<'a>(
+    document: &gltf::Document,
+    base: Option<&Path>,
+    mut blob: Option<Cow<'a, [u8]>>,
+) -> Result<Vec<Cow<'a, [u8]>>, RenderError> {
+    let fail = |e: gltf::Error| gerr("buffers", e.to_string());
+    let mut buffers = Vec::new();
+    for buffer in document.buffers() {
+        let data = match buffer.source() {
+            gltf::buffer::Source::Bin => {
+                let mut data = blob.take().ok_or_else(|| fail(gltf::Error::MissingBlob))?;
+                if !data.len().is_multiple_of(4) {
+                    let owned = data.to_mut();
+                    while !owned.len().is_multiple_of(4) {
+                        owned.push(0);
+                    }
+                }
+                data
+            }
+            source => Cow::Owned(
+                gltf::buffer::Data::from_source_and_blob(source, base, &mut None)
+                    .map_err(fail)?
+                    .0,
+            ),
+        };
+        if data.len() < buffer.length() {
+            return Err(fail(gltf::Error::BufferLength {
+                buffer: buffer.index(),
+                expected: buffer.length(),
+                actual: data.len(),
+            }));
+        }
+        buffers.push(data);
+    }
+    Ok(buffers)
 }
 
 /// gltf-json 1.4's validation panics on an attribute index out of range: check them first.
@@ -570,7 +741,7 @@ fn percent_decode(s: &str) -> String {
 /// The encoded bytes of image `image`.
 fn image_bytes(
     image: &gltf::Image,
-    buffers: &[gltf::buffer::Data],
+    buffers: &[Cow<[u8]>],
     base: Option<&Path>,
 ) -> Result<Vec<u8>, RenderError> {
     let path = format!("images[{}]", image.index());
@@ -579,8 +750,7 @@ fn image_bytes(
             let data = buffers
                 .get(view.buffer().index())
                 .ok_or_else(|| gerr(&path, "buffer missing"))?;
-            data.0
-                .get(view.offset()..view.offset() + view.length())
+            data.get(view.offset()..view.offset() + view.length())
                 .map(<[u8]>::to_vec)
                 .ok_or_else(|| gerr(&path, "the buffer view reaches past its buffer"))
         }
@@ -624,8 +794,54 @@ fn wrap_mode(m: gltf::texture::WrappingMode) -> Wrap {
     }
 }
 
+/// A primitive's indices: read from their accessor, or sequential without one.
+enum Indices<I> {
+    Read(I),
+    Sequential(std::ops::Range<u32>),
+}
+
+impl<I: Iterator<Item = u32>> Iterator for Indices<I> {
+    type Item = u32;
+    fn next(&mut self) -> Option<u32> {
+        match self {
+            Indices::Read(i) => i.next(),
+            Indices::Sequential(r) => r.next(),
+        }
+    }
+}
+
+/// Random access to a POSITION accessor's elements where they lie in their buffer: the
+/// same f32 values the `gltf` reader yields, without a copy of them all. The accessor has
+/// been checked (VEC3 of f32, not sparse, and read whole once).
+struct PositionsAt<'a> {
+    data: &'a [u8],
+    stride: usize,
+}
+
+impl<'a> PositionsAt<'a> {
+    fn new(acc: &gltf::Accessor, buffers: &'a [Cow<'a, [u8]>]) -> Option<Self> {
+        let view = acc.view()?;
+        let stride = view.stride().unwrap_or(12);
+        let start = view.offset() + acc.offset();
+        let len = stride.checked_mul(acc.count().checked_sub(1)?)?.checked_add(12)?;
+        let data = buffers
+            .get(view.buffer().index())?
+            .get(start..start.checked_add(len)?)?;
+        Some(PositionsAt { data, stride })
+    }
+
+    fn get(&self, k: usize) -> [f32; 3] {
+        let at = k * self.stride;
+        let c = |i: usize| {
+            let b = &self.data[at + 4 * i..at + 4 * i + 4];
+            f32::from_le_bytes([b[0], b[1], b[2], b[3]])
+        };
+        [c(0), c(1), c(2)]
+    }
+}
+
 struct Loader<'a> {
-    buffers: &'a [gltf::buffer::Data],
+    buffers: &'a [Cow<'a, [u8]>],
     base: Option<&'a Path>,
     b: SceneBuilder,
     /// glTF material index → builder material (and its texture set); `None` = default.
@@ -754,19 +970,24 @@ impl Loader<'_> {
                 .get(&gltf::Semantic::Positions)
                 .ok_or_else(|| gerr(&at, "no POSITION attribute"))?;
             check_accessor(&pos_acc, "POSITION", &[Dim::Vec3], &[D::F32])?;
-            let reader = prim.reader(|b| self.buffers.get(b.index()).map(|d| &d.0[..]));
-            let positions: Vec<[f32; 3]> = reader
+            let buffers = self.buffers;
+            let reader = prim.reader(|b| buffers.get(b.index()).map(|d| &d[..]));
+            // Nothing per vertex or per index is collected here but what must be: on a big
+            // mesh such copies were most of the reader's peak memory. The positions are read
+            // where they lie in the buffer (checked whole by `read_positions`).
+            let positions = reader
                 .read_positions()
-                .ok_or_else(|| short(format!("accessors[{}]", pos_acc.index()), "POSITION"))?
-                .collect();
-            let normals: Option<Vec<[f32; 3]>> = match prim.get(&gltf::Semantic::Normals) {
+                .ok_or_else(|| short(format!("accessors[{}]", pos_acc.index()), "POSITION"))?;
+            let vertex_count = positions.len();
+            let local = PositionsAt::new(&pos_acc, buffers)
+                .ok_or_else(|| short(format!("accessors[{}]", pos_acc.index()), "POSITION"))?;
+            let normals = match prim.get(&gltf::Semantic::Normals) {
                 Some(acc) => {
                     check_accessor(&acc, "NORMAL", &[Dim::Vec3], &[D::F32])?;
                     Some(
                         reader
                             .read_normals()
-                            .ok_or_else(|| short(format!("accessors[{}]", acc.index()), "NORMAL"))?
-                            .collect(),
+                            .ok_or_else(|| short(format!("accessors[{}]", acc.index()), "NORMAL"))?,
                     )
                 }
                 None => None,
@@ -786,72 +1007,100 @@ impl Loader<'_> {
                 }
                 _ => None,
             };
-            let indices: Vec<u32> = match prim.indices() {
-                Some(acc) => {
-                    check_accessor(&acc, "indices", &[Dim::Scalar], &[D::U8, D::U16, D::U32])?;
-                    reader
-                        .read_indices()
-                        .ok_or_else(|| short(format!("accessors[{}]", acc.index()), "indices"))?
-                        .into_u32()
-                        .collect()
-                }
-                None => (0..positions.len() as u32).collect(),
+            // The indices, read afresh for each pass.
+            let indices = || {
+                Ok::<_, RenderError>(match prim.indices() {
+                    Some(acc) => {
+                        check_accessor(&acc, "indices", &[Dim::Scalar], &[D::U8, D::U16, D::U32])?;
+                        Indices::Read(
+                            reader
+                                .read_indices()
+                                .ok_or_else(|| {
+                                    short(format!("accessors[{}]", acc.index()), "indices")
+                                })?
+                                .into_u32(),
+                        )
+                    }
+                    None => Indices::Sequential(0..vertex_count as u32),
+                })
             };
+            indices()?;
             for (name, len) in [
-                ("NORMAL", normals.as_ref().map(Vec::len)),
+                ("NORMAL", normals.as_ref().map(ExactSizeIterator::len)),
                 ("TEXCOORD", uvs.as_ref().map(Vec::len)),
             ] {
                 if let Some(len) = len {
-                    if len != positions.len() {
+                    if len != vertex_count {
                         return Err(gerr(
                             &at,
-                            format!("{name} has {len} elements, POSITION {}", positions.len()),
+                            format!("{name} has {len} elements, POSITION {vertex_count}"),
                         ));
                     }
                 }
             }
-            if let Some(&bad) = indices.iter().find(|&&i| i as usize >= positions.len()) {
+            if let Some(bad) = indices()?.find(|&i| i as usize >= vertex_count) {
                 return Err(gerr(
                     &at,
-                    format!("index {bad} is out of range ({} vertices)", positions.len()),
+                    format!("index {bad} is out of range ({vertex_count} vertices)"),
                 ));
             }
-            let tris: Vec<[u32; 3]> = match mode {
-                Mode::Triangles => indices
-                    .chunks_exact(3)
-                    .map(|c| [c[0], c[1], c[2]])
-                    .collect(),
-                Mode::TriangleStrip => (2..indices.len())
-                    .map(|i| {
-                        if i % 2 == 0 {
-                            [indices[i - 2], indices[i - 1], indices[i]]
-                        } else {
-                            [indices[i - 1], indices[i - 2], indices[i]]
-                        }
-                    })
-                    .collect(),
-                _ => (2..indices.len())
-                    .map(|i| [indices[0], indices[i - 1], indices[i]])
-                    .collect(),
+            // The vertices, in world space: positions rounded to single precision for the
+            // BVH, shading normals (NaN marks one that is not finite: an error if a
+            // triangle uses it); the double-precision positions are computed again per
+            // triangle from the file's, as many times as the vertex is used.
+            let base = self.b.positions.len();
+            if base + vertex_count > u32::MAX as usize {
+                return Err(gerr(&at, "more than 2^32 vertices in the scene"));
+            }
+            let b = &mut self.b;
+            b.positions
+                .extend(positions.map(|p| math::v3(world.point(p.map(f64::from)))));
+            match normals {
+                Some(ns) => b.shading.normals.extend(ns.map(|n| {
+                    let wn = math::normalize(math::mul3(&nm, n.map(f64::from)));
+                    if wn.iter().all(|v| v.is_finite()) {
+                        math::v3(math::normalize(wn))
+                    } else {
+                        V3::splat(f32::NAN)
+                    }
+                })),
+                None => b.shading.normals.resize(base + vertex_count, V3::ZERO),
+            }
+            let hint = b.vertex_hint;
+            b.shading.push_uvs(base, vertex_count, uvs.as_deref(), hint);
+            drop(uvs);
+            let wp = |i: u32| world.point(local.get(i as usize).map(f64::from));
+            let mut add = |t: [u32; 3]| {
+                b.indexed_triangle(t.map(wp), t.map(|i| base as u32 + i), material, &at)
             };
-            let wp: Vec<[f64; 3]> = positions
-                .iter()
-                .map(|p| world.point(p.map(f64::from)))
-                .collect();
-            let wn: Option<Vec<[f64; 3]>> = normals.as_ref().map(|ns| {
-                ns.iter()
-                    .map(|n| math::normalize(math::mul3(&nm, n.map(f64::from))))
-                    .collect()
-            });
-            for t in tris {
-                let [a, b, c] = t.map(|i| i as usize);
-                self.b.triangle_f64(
-                    [wp[a], wp[b], wp[c]],
-                    wn.as_ref().map(|n| [n[a], n[b], n[c]]),
-                    uvs.as_ref().map(|u| [u[a], u[b], u[c]]),
-                    material,
-                    &at,
-                )?;
+            let mut ids = indices()?;
+            match mode {
+                Mode::Triangles => {
+                    while let (Some(i), Some(j), Some(k)) = (ids.next(), ids.next(), ids.next()) {
+                        add([i, j, k])?;
+                    }
+                }
+                Mode::TriangleStrip => {
+                    if let (Some(mut p), Some(mut q)) = (ids.next(), ids.next()) {
+                        for (n, r) in ids.enumerate() {
+                            // Triangle n + 2 of the strip: every other one turned round.
+                            if n % 2 == 0 {
+                                add([p, q, r])?;
+                            } else {
+                                add([q, p, r])?;
+                            }
+                            (p, q) = (q, r);
+                        }
+                    }
+                }
+                _ => {
+                    if let (Some(first), Some(mut q)) = (ids.next(), ids.next()) {
+                        for r in ids {
+                            add([first, q, r])?;
+                            q = r;
+                        }
+                    }
+                }
             }
         }
         Ok(())
@@ -959,12 +1208,67 @@ fn area_size(extras: &Option<Value>) -> f32 {
         .map_or(0.0, |d| d as f32)
 }
 
+/// The vertices and triangles (at most) the meshes under `node` add to `acc`, counted
+/// from the accessors that fit in their buffer views; `None` past [`MAX_DEPTH`].
+fn count_geometry(node: &gltf::Node, depth: usize, acc: (usize, usize)) -> Option<(usize, usize)> {
+    use gltf::mesh::Mode;
+    if depth > MAX_DEPTH {
+        return None;
+    }
+    let fits = |a: &gltf::Accessor| {
+        a.view().is_some_and(|v| {
+            let stride = v.stride().unwrap_or(a.size());
+            a.count() > 0
+                && a.offset()
+                    .saturating_add(stride.saturating_mul(a.count() - 1))
+                    .saturating_add(a.size())
+                    <= v.length()
+                && v.offset().saturating_add(v.length()) <= v.buffer().length()
+        })
+    };
+    let (mut vertices, mut triangles) = acc;
+    for prim in node.mesh().iter().flat_map(|m| m.primitives()) {
+        let Some(pos) = prim.get(&gltf::Semantic::Positions).filter(|a| fits(a)) else {
+            continue;
+        };
+        let n = match prim.indices() {
+            Some(i) if fits(&i) => i.count(),
+            Some(_) => continue,
+            None => pos.count(),
+        };
+        let t = match prim.mode() {
+            Mode::Triangles => n / 3,
+            Mode::TriangleStrip | Mode::TriangleFan => n.saturating_sub(2),
+            _ => continue,
+        };
+        vertices = vertices.saturating_add(pos.count());
+        triangles = triangles.saturating_add(t);
+    }
+    let mut acc = (vertices, triangles);
+    for child in node.children() {
+        acc = count_geometry(&child, depth + 1, acc)?;
+    }
+    Some(acc)
+}
+
+/// Read glTF `bytes` into a builder: everything but the BVH. The bytes may go before it
+/// is built.
 fn load_gltf(
     bytes: &[u8],
     base: Option<&Path>,
     scene_index: Option<usize>,
-) -> Result<RenderScene, RenderError> {
+) -> Result<SceneBuilder, RenderError> {
     let (document, blob) = parse(bytes)?;
+    load_document(&document, blob, base, scene_index)
+}
+
+/// [`load_gltf`] of a parsed document and its binary chunk.
+fn load_document(
+    document: &gltf::Document,
+    blob: Option<Cow<[u8]>>,
+    base: Option<&Path>,
+    scene_index: Option<usize>,
+) -> Result<SceneBuilder, RenderError> {
     let gscene = match scene_index {
         Some(i) => document.scenes().nth(i).ok_or_else(|| {
             gerr(
@@ -977,8 +1281,7 @@ fn load_gltf(
             .or_else(|| document.scenes().next())
             .ok_or_else(|| gerr("scenes", "the file has no scene"))?,
     };
-    let buffers =
-        gltf::import_buffers(&document, base, blob).map_err(|e| gerr("buffers", e.to_string()))?;
+    let buffers = import_buffers(document, base, blob)?;
     let mut loader = Loader {
         buffers: &buffers,
         base,
@@ -988,6 +1291,20 @@ fn load_gltf(
         camera_flags: Vec::new(),
         skipped_modes: 0,
     };
+    // Room for every vertex and triangle at once, so the big arrays are neither copied
+    // nor doubled while they grow.
+    let mut count = Some((0, 0));
+    for node in gscene.nodes() {
+        count = count.and_then(|c| count_geometry(&node, 0, c));
+    }
+    if let Some((vertices, triangles)) = count {
+        loader.b.vertex_hint = vertices;
+        let _ = loader.b.positions.try_reserve_exact(vertices);
+        // A hint only: what cannot be had now is asked for as the arrays grow.
+        let _ = loader.b.tris.try_reserve_exact(triangles);
+        let _ = loader.b.shading.normals.try_reserve_exact(vertices);
+        let _ = loader.b.shading.geometric.try_reserve_exact(triangles);
+    }
     for node in gscene.nodes() {
         loader.node(&node, &Mat4::IDENTITY, 0)?;
     }
@@ -1022,7 +1339,7 @@ fn load_gltf(
             if loader.skipped_modes == 1 { "" } else { "s" }
         ));
     }
-    Ok(loader.b.build())
+    Ok(loader.b)
 }
 
 #[cfg(test)]

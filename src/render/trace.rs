@@ -347,24 +347,28 @@ impl SurfacePoint {
 /// The surface `ray` meets first in `scene`, `None` where it meets nothing.
 fn surface_point(scene: &RenderScene, ray: &Ray) -> Option<SurfacePoint> {
     let hit = scene.bvh.intersect(ray)?;
-    let tri = &scene.shading[hit.prim as usize];
+    let shading = &scene.shading;
+    let geometric = shading.geometric(hit.prim);
     let p = ray.origin + ray.dir * hit.t;
     let v = -ray.dir;
     let w = 1.0 - hit.u - hit.v;
-    let front = tri.geometric.dot(v) >= 0.0;
-    let ng = if front { tri.geometric } else { -tri.geometric };
-    let mut ns =
-        (tri.normals[0] * w + tri.normals[1] * hit.u + tri.normals[2] * hit.v).normalized();
+    let front = geometric.dot(v) >= 0.0;
+    let ng = if front { geometric } else { -geometric };
+    let idx = scene.bvh.vertices(hit.prim);
+    let normals = shading.normals(hit.prim, idx);
+    let mut ns = (normals[0] * w + normals[1] * hit.u + normals[2] * hit.v).normalized();
     if !front {
         ns = -ns;
     }
     if ns == V3::ZERO {
         ns = ng;
     }
-    let mat = &scene.materials[tri.material as usize];
+    let material = shading.material(hit.prim);
+    let mat = &scene.materials[material as usize];
     let mut base = V3::from_array(mat.base_colour);
     if let Some(t) = mat.base_colour_texture.and_then(|t| scene.textures.get(t)) {
-        let uv = |k: usize| tri.uvs[k];
+        let uvs = shading.uvs(idx);
+        let uv = |k: usize| uvs[k];
         let su = uv(0)[0] * w + uv(1)[0] * hit.u + uv(2)[0] * hit.v;
         let sv = uv(0)[1] * w + uv(1)[1] * hit.u + uv(2)[1] * hit.v;
         base = base.mul_elem(t.sample(su, sv));
@@ -384,7 +388,7 @@ fn surface_point(scene: &RenderScene, ray: &Ray) -> Option<SurfacePoint> {
         surf,
         origin: p + ng * eps,
         eps,
-        material: tri.material,
+        material,
     })
 }
 
