@@ -314,6 +314,24 @@ impl Preview {
         character: ([f32; 3], [f32; 3]),
         options: &FitOptions,
     ) -> Result<Option<Preview>, FitError> {
+        Self::of(std::borrow::Cow::Borrowed(scene), character, options)
+    }
+
+    /// As [`Preview::new`], keeping `scene` itself rather than a copy (a big scene's
+    /// geometry is then held once, not twice).
+    pub fn from_scene(
+        scene: RenderScene,
+        character: ([f32; 3], [f32; 3]),
+        options: &FitOptions,
+    ) -> Result<Option<Preview>, FitError> {
+        Self::of(std::borrow::Cow::Owned(scene), character, options)
+    }
+
+    fn of(
+        scene: std::borrow::Cow<RenderScene>,
+        character: ([f32; 3], [f32; 3]),
+        options: &FitOptions,
+    ) -> Result<Option<Preview>, FitError> {
         let render_options = RenderOptions {
             width: options.width,
             height: options.height,
@@ -324,9 +342,9 @@ impl Preview {
             bounces: 0,
             ..RenderOptions::default()
         };
-        let camera = render::choose_camera(scene, &render_options)?;
+        let camera = render::choose_camera(&scene, &render_options)?;
         // The camera rays are traced once: every preview lights the same surfaces.
-        let surfaces = render::Surfaces::new(scene, &camera, &render_options)?;
+        let surfaces = render::Surfaces::new(&scene, &camera, &render_options)?;
         let (lo, hi) = character;
         let pad: Vec<f32> = (0..3)
             .map(|i| 0.02 * (hi[i] - lo[i]).abs() + 1e-3)
@@ -341,16 +359,16 @@ impl Preview {
         if subject_pixels.len() < 12 {
             return Ok(None);
         }
-        let mut unlit = scene.clone();
+        let mut unlit = scene.into_owned();
         let own = std::mem::take(&mut unlit.lights);
+        // Lit by the scene's own lights: the lights are the renderer's argument, so the
+        // scene without them serves (no second copy of its geometry).
         let own_lights = own.clone();
         let scene_frame = if own.is_empty() {
             None
         } else {
-            let mut s = unlit.clone();
-            s.lights = own;
             Some(
-                render::render_lit_on(&s, &surfaces, &s.lights, &render_options)?
+                render::render_lit_on(&unlit, &surfaces, &own, &render_options)?
                     .pixels()
                     .to_vec(),
             )

@@ -278,8 +278,8 @@ fn fit_preview(
             return Ok(None);
         }
     };
-    let preview =
-        crate::fit::Preview::new(&prepared, bounds, options).map_err(|e| fit_error(scene, e))?;
+    let preview = crate::fit::Preview::from_scene(prepared, bounds, options)
+        .map_err(|e| fit_error(scene, e))?;
     if preview.is_none() {
         warnings.push(format!(
             "{} is hardly in the camera's view: the rig is placed, not fitted to the reference",

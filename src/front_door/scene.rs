@@ -145,21 +145,21 @@ pub(super) fn prepare_render_scene(
     };
     match (&scene.gltf, rig) {
         (Some(file), Some(doc)) => {
-            let bytes = rig::merge::merge(file, doc, rig::gltf::Container::Glb).map_err(|e| {
-                Error::Rig {
+            // The merged document, its binary chunk the user's own where the rig did not
+            // grow it: read in parts, without writing the `.glb`.
+            let (json, bin) = rig::merge::merge_parts(file, doc, rig::gltf::Container::Glb)
+                .map_err(|e| Error::Rig {
                     file: scene.name.clone(),
                     source: e,
-                }
-            })?;
-            render::RenderScene::from_gltf_slice(&bytes, None)
+                })?;
+            render::RenderScene::from_gltf_parts(&json, bin, None)
         }
-        (Some(file), None) => {
-            let bytes = rig::gltf::glb(&file.json, file.bin.clone()).map_err(|e| Error::Rig {
-                file: scene.name.clone(),
-                source: e,
-            })?;
-            render::RenderScene::from_gltf_slice(&bytes, file.base.as_deref())
-        }
+        // The user's file where it is: no copy of its binary chunk.
+        (Some(file), None) => render::RenderScene::from_gltf_parts(
+            &file.json,
+            file.bin.as_deref().map(std::borrow::Cow::Borrowed),
+            file.base.as_deref(),
+        ),
         (None, Some(doc)) => render::RenderScene::from_rig(&scaled_lights(&scene.scene, doc), doc),
         (None, None) => render::RenderScene::from_scene(&scene.scene),
     }

@@ -52,6 +52,7 @@ use super::gltf::{
 use super::{Rig, RigContent, RigDocument, RigError, RigTrack};
 use crate::scene::gltf::GltfFile;
 use serde_json::{json, Map, Value};
+use std::borrow::Cow;
 
 /// Name of the group node holding the (best) rig's lights.
 pub const GROUP: &str = "elumination_rig";
@@ -65,6 +66,23 @@ pub fn merge(
     doc: &RigDocument,
     container: Container,
 ) -> Result<Vec<u8>, RigError> {
+    let (root, bin) = merge_parts(file, doc, container)?;
+    match container {
+        Container::Glb => glb(&root, bin.map(Cow::into_owned)),
+        Container::Gltf => {
+            serde_json::to_vec_pretty(&root).map_err(|e| RigError::Gltf(e.to_string()))
+        }
+    }
+}
+
+/// [`merge`] before the file is written: the JSON document and, for a `.glb`, its binary
+/// chunk, which is the user's own (borrowed, not copied) unless the rig's data or the
+/// user's images joined it.
+pub(crate) fn merge_parts<'a>(
+    file: &'a GltfFile,
+    doc: &RigDocument,
+    container: Container,
+) -> Result<(Value, Option<Cow<'a, [u8]>>), RigError> {
     let mut root = file.json.clone();
     let user_bin_length = buffer0_length(file.json.get("buffers"));
     let mut bin = embed_resources(&mut root, file, container)?;
@@ -91,12 +109,7 @@ pub fn merge(
     if let Some(levels) = user_levels {
         keep_user_levels(obj, levels);
     }
-    match container {
-        Container::Glb => glb(&root, bin),
-        Container::Gltf => {
-            serde_json::to_vec_pretty(&root).map_err(|e| RigError::Gltf(e.to_string()))
-        }
-    }
+    Ok((root, bin))
 }
 
 /// Buffer 0's `byteLength` in a `buffers` array.
@@ -133,7 +146,7 @@ fn add_track(
     default_scene: usize,
     track: &RigTrack,
     container: Container,
-    bin: &mut Option<Vec<u8>>,
+    bin: &mut Option<Cow<[u8]>>,
 ) -> Result<(), RigError> {
     let first = super::gltf::check_track(track)?;
     let (group, nodes, first_light) = add_group(obj, added, GROUP, first, 1)?;
@@ -153,8 +166,11 @@ fn add_track(
     let accessor0 = array(obj, "accessors")?.len();
     let base = match (container, bin.as_mut()) {
         (Container::Glb, Some(chunk)) => {
-            while !chunk.len().is_multiple_of(4) {
-                chunk.push(0);
+            if !chunk.len().is_multiple_of(4) {
+                let chunk = chunk.to_mut();
+                while !chunk.len().is_multiple_of(4) {
+                    chunk.push(0);
+                }
             }
             chunk.len()
         }
@@ -202,11 +218,12 @@ fn shift_track_indices(
 fn store_track_bytes(
     obj: &mut Map<String, Value>,
     container: Container,
-    bin: &mut Option<Vec<u8>>,
+    bin: &mut Option<Cow<[u8]>>,
     bytes: Vec<u8>,
 ) -> Result<(), RigError> {
     match (container, bin.as_mut()) {
         (Container::Glb, Some(chunk)) => {
+            let chunk = chunk.to_mut();
             chunk.extend_from_slice(&bytes);
             let length = chunk.len();
             array(obj, "buffers")?[0]["byteLength"] = json!(length);
@@ -219,7 +236,7 @@ fn store_track_bytes(
                 return Err(gltf_err("a GLB output with buffers but no binary chunk"));
             }
             buffers.push(json!({"byteLength": bytes.len(), "extras": {MARK: "rig"}}));
-            *bin = Some(bytes);
+            *bin = Some(Cow::Owned(bytes));
         }
         (Container::Gltf, _) => {
             array(obj, "buffers")?.push(json!({
@@ -515,11 +532,11 @@ fn asset_hint(obj: &mut Map<String, Value>, doc: &RigDocument, user_bin_length: 
 
 /// Make every buffer and image self-contained (see the module docs). Returns the binary
 /// chunk of a `.glb` output.
-fn embed_resources(
+fn embed_resources<'a>(
     root: &mut Value,
-    file: &GltfFile,
+    file: &'a GltfFile,
     container: Container,
-) -> Result<Option<Vec<u8>>, RigError> {
+) -> Result<Option<Cow<'a, [u8]>>, RigError> {
     let mut chunk = None;
     if let Some(buffers) = root.get_mut("buffers").and_then(Value::as_array_mut) {
         for (i, buffer) in buffers.iter_mut().enumerate() {
@@ -530,20 +547,24 @@ fn embed_resources(
     }
     let moved_images = embed_images(root, file, container)?;
     if !moved_images.is_empty() {
-        let bytes_of_chunk = chunk.take().unwrap_or_default();
-        chunk = Some(move_images_to_chunk(root, bytes_of_chunk, moved_images)?);
+        let bytes_of_chunk = chunk.take().map(Cow::into_owned).unwrap_or_default();
+        chunk = Some(Cow::Owned(move_images_to_chunk(
+            root,
+            bytes_of_chunk,
+            moved_images,
+        )?));
     }
     Ok(chunk)
 }
 
 /// Buffer `i` made self-contained: an external one embedded as a `data:` URI, or, when it
 /// becomes the binary chunk of a `.glb` output, its bytes returned (and its `uri` removed).
-fn embed_buffer(
+fn embed_buffer<'a>(
     i: usize,
     buffer: &mut Value,
-    file: &GltfFile,
+    file: &'a GltfFile,
     container: Container,
-) -> Result<Option<Vec<u8>>, RigError> {
+) -> Result<Option<Cow<'a, [u8]>>, RigError> {
     let length = buffer
         .get("byteLength")
         .and_then(Value::as_u64)
@@ -572,7 +593,7 @@ fn embed_buffer(
                 if let Some(b) = buffer.as_object_mut() {
                     b.remove("uri");
                 }
-                return Ok(Some(bytes[..length].to_vec()));
+                return Ok(Some(Cow::Owned(bytes[..length].to_vec())));
             }
             buffer["uri"] = json!(data_uri("application/octet-stream", &bytes[..length]));
             Ok(None)
@@ -590,7 +611,7 @@ fn embed_buffer(
                 )));
             }
             match container {
-                Container::Glb => Ok(Some(bin.clone())),
+                Container::Glb => Ok(Some(Cow::Borrowed(&bin[..]))),
                 Container::Gltf => {
                     buffer["uri"] = json!(data_uri("application/octet-stream", &bin[..length]));
                     Ok(None)
