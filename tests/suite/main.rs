@@ -51,6 +51,7 @@ mod render {
     mod blender;
     mod bounce;
     mod closed_loop;
+    mod compact;
     mod fit;
 }
 
