@@ -105,13 +105,17 @@ fn main() -> ExitCode {
                 }
             },
             other => {
-                eprintln!("big_scene: unknown argument {other} (--triangles N, --texture, -o FILE)");
+                eprintln!(
+                    "big_scene: unknown argument {other} (--triangles N, --texture, -o FILE)"
+                );
                 return ExitCode::from(2);
             }
         }
     }
     // 2 · rings · segments − 2 · segments triangles with segments = 2 · rings: 4 r² − 4 r.
-    let rings = ((1.0 + (1.0 + triangles as f64).sqrt()) / 2.0).round().max(2.0) as u32;
+    let rings = ((1.0 + (1.0 + triangles as f64).sqrt()) / 2.0)
+        .round()
+        .max(2.0) as u32;
     let segments = 2 * rings;
     let (p, n, uv, idx) = uv_sphere(1.0, rings, segments);
     let count = p.len() / 3;

@@ -451,7 +451,8 @@ impl Build<'_> {
         let count = order.len();
         let leaf_cost = count as f32;
         let parent_area = bb.area().max(f32::MIN_POSITIVE);
-        let mut best: Option<(f32, usize, f32)> = None; // (cost, axis, plane)
+        // The best split so far: (cost, axis, plane).
+        let mut best: Option<(f32, usize, f32)> = None;
         // Each axis's binning: its low end and bins per metre, where the centroids spread.
         let binning: [Option<(f32, f32)>; 3] = std::array::from_fn(|axis| {
             let (lo, hi) = (cb.min[axis], cb.max[axis]);

@@ -492,7 +492,12 @@ impl SceneBuilder {
             return Ok(false);
         }
         let t = self.tris.len() as u32;
-        if self.shading.runs.last().is_none_or(|r| r.1 != material as u32) {
+        if self
+            .shading
+            .runs
+            .last()
+            .is_none_or(|r| r.1 != material as u32)
+        {
             self.shading.runs.push((t, material as u32));
         }
         self.tris.push(idx);
@@ -823,7 +828,9 @@ impl<'a> PositionsAt<'a> {
         let view = acc.view()?;
         let stride = view.stride().unwrap_or(12);
         let start = view.offset() + acc.offset();
-        let len = stride.checked_mul(acc.count().checked_sub(1)?)?.checked_add(12)?;
+        let len = stride
+            .checked_mul(acc.count().checked_sub(1)?)?
+            .checked_add(12)?;
         let data = buffers
             .get(view.buffer().index())?
             .get(start..start.checked_add(len)?)?;
@@ -981,17 +988,16 @@ impl Loader<'_> {
             let vertex_count = positions.len();
             let local = PositionsAt::new(&pos_acc, buffers)
                 .ok_or_else(|| short(format!("accessors[{}]", pos_acc.index()), "POSITION"))?;
-            let normals = match prim.get(&gltf::Semantic::Normals) {
-                Some(acc) => {
-                    check_accessor(&acc, "NORMAL", &[Dim::Vec3], &[D::F32])?;
-                    Some(
-                        reader
-                            .read_normals()
-                            .ok_or_else(|| short(format!("accessors[{}]", acc.index()), "NORMAL"))?,
-                    )
-                }
-                None => None,
-            };
+            let normals =
+                match prim.get(&gltf::Semantic::Normals) {
+                    Some(acc) => {
+                        check_accessor(&acc, "NORMAL", &[Dim::Vec3], &[D::F32])?;
+                        Some(reader.read_normals().ok_or_else(|| {
+                            short(format!("accessors[{}]", acc.index()), "NORMAL")
+                        })?)
+                    }
+                    None => None,
+                };
             let uvs: Option<Vec<[f32; 2]>> = match prim.get(&gltf::Semantic::TexCoords(set)) {
                 Some(acc) if self.b.materials[material].base_colour_texture.is_some() => {
                     check_accessor(&acc, "TEXCOORD", &[Dim::Vec2], &[D::F32, D::U8, D::U16])?;

@@ -76,7 +76,9 @@ pub fn scene_glb() -> Vec<u8> {
     let vuv = view(&mut bin, &f32s(uv.as_flattened()));
     let vidx = view(
         &mut bin,
-        &idx.iter().flat_map(|i| i.to_le_bytes()).collect::<Vec<u8>>(),
+        &idx.iter()
+            .flat_map(|i| i.to_le_bytes())
+            .collect::<Vec<u8>>(),
     );
     // The floor: a quad of two triangles, indexed, with normals, another material.
     let floor_p: [[f32; 3]; 4] = [
@@ -265,7 +267,10 @@ fn the_compact_scene_renders_the_same_bits_as_before() {
         assert_eq!(name, golden_name);
         let frame = render::render(&scene, &options).unwrap();
         let lit = frame.pixels().iter().filter(|p| p.iter().any(|&c| c > 0.0));
-        assert!(lit.count() > frame.pixels().len() / 2, "{name}: mostly dark");
+        assert!(
+            lit.count() > frame.pixels().len() / 2,
+            "{name}: mostly dark"
+        );
         assert_eq!(
             digest(&scene, &frame),
             golden,
