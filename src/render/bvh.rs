@@ -25,6 +25,11 @@ pub(super) const MAX_LEAF: usize = 8;
 const SAH_DEPTH: usize = 48;
 /// Traversal stack size (one deferred child per level).
 const STACK: usize = SAH_DEPTH + 40;
+/// Up to this many triangles, the hierarchy also keeps each triangle as the test wants it
+/// (a vertex and two edges, 36 bytes), in tree order: one load per test instead of three
+/// indices and three vertices, about 5–10 % of a render's time. A bigger scene computes
+/// them per test, for memory. Either way the edges are the same bits.
+pub(super) const PREPARED_LIMIT: usize = 1 << 18;
 
 #[derive(Debug, Clone, Copy)]
 struct Aabb {
@@ -66,7 +71,7 @@ struct Node {
 }
 
 /// A triangle as the intersection test wants it: a vertex and two edges.
-#[derive(Debug, Clone, Copy)]
+#[derive(Debug, Clone, Copy, PartialEq)]
 struct Tri {
     v0: V3,
     e1: V3,
@@ -148,13 +153,16 @@ fn hit_tri(tri: &Tri, ray: &Ray, t_max: f32) -> Option<(f32, f32, f32)> {
 /// A built hierarchy. The triangles are stored in tree order, as vertex indices into
 /// shared single-precision positions (a mesh's vertex is stored once, not once per
 /// triangle); a test computes the triangle's edges from them, the same bits a stored edge
-/// would have. `prim` maps a slot back to the list built from; empty, it is the identity
-/// (the caller put its own per-triangle data in tree order, [`Bvh::build_indexed`]).
+/// would have. Small scenes keep those edges as well ([`PREPARED_LIMIT`]). `prim` maps a
+/// slot back to the list built from; empty, it is the identity (the caller put its own
+/// per-triangle data in tree order, [`Bvh::build_indexed`]).
 #[derive(Debug, Clone)]
 pub(crate) struct Bvh {
     nodes: Vec<Node>,
     positions: Vec<V3>,
     tris: Vec<[u32; 3]>,
+    /// Slot k's triangle as the test wants it, when the scene is small enough; else empty.
+    prepared: Vec<Tri>,
     prim: Vec<u32>,
 }
 
@@ -208,7 +216,17 @@ impl Bvh {
     /// hierarchy, whose hits name triangles by their slot in tree order, and that order:
     /// slot `k` holds triangle `order[k]` of `tris`, so per-triangle data put in the same
     /// order ([`permute`]) is found by a hit's `prim`.
-    pub(crate) fn build_indexed(positions: Vec<V3>, mut tris: Vec<[u32; 3]>) -> (Bvh, Vec<u32>) {
+    pub(crate) fn build_indexed(positions: Vec<V3>, tris: Vec<[u32; 3]>) -> (Bvh, Vec<u32>) {
+        let prepare = tris.len() <= PREPARED_LIMIT;
+        Self::build_indexed_with(positions, tris, prepare)
+    }
+
+    /// [`Bvh::build_indexed`], keeping the prepared triangles or not as `prepare` says.
+    fn build_indexed_with(
+        positions: Vec<V3>,
+        mut tris: Vec<[u32; 3]>,
+        prepare: bool,
+    ) -> (Bvh, Vec<u32>) {
         let n = tris.len();
         let mut order: Vec<u32> = (0..n as u32).collect();
         let ctx = Build {
@@ -279,13 +297,27 @@ impl Bvh {
         tris.shrink_to_fit();
         let mut positions = positions;
         positions.shrink_to_fit();
-        let bvh = Bvh {
+        let mut bvh = Bvh {
             nodes,
             positions,
             tris,
+            prepared: Vec::new(),
             prim: Vec::new(),
         };
+        if prepare {
+            bvh.prepared = (0..bvh.tris.len()).map(|k| bvh.computed(k)).collect();
+        }
         (bvh, order)
+    }
+
+    /// Bytes the hierarchy holds on the heap (its arrays' capacities).
+    pub(crate) fn heap_bytes(&self) -> usize {
+        use std::mem::size_of;
+        self.nodes.capacity() * size_of::<Node>()
+            + self.positions.capacity() * size_of::<V3>()
+            + self.tris.capacity() * size_of::<[u32; 3]>()
+            + self.prepared.capacity() * size_of::<Tri>()
+            + self.prim.capacity() * size_of::<u32>()
     }
 
     /// Number of triangles.
@@ -300,9 +332,9 @@ impl Bvh {
         self.tris[slot as usize]
     }
 
-    /// The triangle in slot `k` as the intersection test wants it.
+    /// The triangle in slot `k` from its vertices.
     #[inline(always)]
-    fn tri(&self, k: usize) -> Tri {
+    fn computed(&self, k: usize) -> Tri {
         let [a, b, c] = self.tris[k].map(|i| self.positions[i as usize]);
         Tri {
             v0: a,
@@ -325,6 +357,17 @@ impl Bvh {
         if self.tris.is_empty() {
             return None;
         }
+        // One traversal per way of getting a triangle, chosen once per ray.
+        if self.prepared.is_empty() {
+            self.intersect_by(ray, |k| self.computed(k))
+        } else {
+            self.intersect_by(ray, |k| self.prepared[k])
+        }
+    }
+
+    /// [`Bvh::intersect`] with slot k's triangle from `tri`.
+    #[inline(always)]
+    fn intersect_by(&self, ray: &Ray, tri: impl Fn(usize) -> Tri) -> Option<Hit> {
         let rb = RayBox::new(ray);
         let mut best: Option<Hit> = None;
         let mut t_max = ray.t_max;
@@ -336,7 +379,7 @@ impl Bvh {
             if node.count > 0 {
                 let first = node.first as usize;
                 for k in first..first + node.count as usize {
-                    if let Some((t, u, v)) = hit_tri(&self.tri(k), ray, t_max) {
+                    if let Some((t, u, v)) = hit_tri(&tri(k), ray, t_max) {
                         t_max = t;
                         best = Some(Hit {
                             t,
@@ -392,6 +435,16 @@ impl Bvh {
         if self.tris.is_empty() {
             return false;
         }
+        if self.prepared.is_empty() {
+            self.occluded_by(ray, |k| self.computed(k))
+        } else {
+            self.occluded_by(ray, |k| self.prepared[k])
+        }
+    }
+
+    /// [`Bvh::occluded`] with slot k's triangle from `tri`.
+    #[inline(always)]
+    fn occluded_by(&self, ray: &Ray, tri: impl Fn(usize) -> Tri) -> bool {
         let rb = RayBox::new(ray);
         let mut stack = [0u32; STACK];
         let mut sp = 0usize;
@@ -406,7 +459,7 @@ impl Bvh {
             if node.count > 0 {
                 let first = node.first as usize;
                 if (first..first + node.count as usize)
-                    .any(|k| hit_tri(&self.tri(k), ray, ray.t_max).is_some())
+                    .any(|k| hit_tri(&tri(k), ray, ray.t_max).is_some())
                 {
                     return true;
                 }
@@ -642,9 +695,10 @@ mod tests {
 
     #[test]
     fn indexed_hits_are_brute_force_bit_for_bit_through_the_order() {
-        // A bumpy grid of shared vertices: each hit of the indexed BVH (edges computed per
-        // test) has the bits of the brute-force test of the triangle written out (edges
-        // stored), and its slot maps back to that triangle through the returned order.
+        // A bumpy grid of shared vertices: each hit of the indexed BVH, with its edges
+        // computed per test (a big scene) or prepared (a small one), has the bits of the
+        // brute-force test of the triangle written out, and its slot maps back to that
+        // triangle through the returned order.
         let mut r = Rng(0x1234_5678);
         let (w, h) = (14u32, 10u32);
         let positions: Vec<V3> = (0..(w + 1) * (h + 1))
@@ -666,19 +720,32 @@ mod tests {
             .iter()
             .map(|t| t.map(|k| positions[k as usize]))
             .collect();
-        let (bvh, order) = Bvh::build_indexed(positions, tris);
-        assert_eq!(bvh.len(), written.len());
+        for prepare in [false, true] {
+            let (bvh, order) = Bvh::build_indexed_with(positions.clone(), tris.clone(), prepare);
+            assert_eq!(bvh.len(), written.len());
+            assert_eq!(bvh.prepared.len(), if prepare { written.len() } else { 0 });
+            let mut r = Rng(0x9abc_def0);
+            indexed_rays_hit_as_brute_force(&bvh, &order, &written, &mut r);
+        }
+        // The build chooses by size.
+        let (small, _) = Bvh::build_indexed(positions, tris);
+        assert_eq!(small.prepared.len(), written.len());
+    }
+
+    /// 500 random rays: each hit of `bvh` (built from `written` in `order`) has the bits of
+    /// the brute-force test, and shadow rays agree.
+    fn indexed_rays_hit_as_brute_force(bvh: &Bvh, order: &[u32], written: &[[V3; 3]], r: &mut Rng) {
         let mut hits = 0;
         for _ in 0..500 {
-            let origin = V3::new(0.0, 0.0, 3.0) + rand_v(&mut r, 2.0);
-            let target = rand_v(&mut r, 4.0);
+            let origin = V3::new(0.0, 0.0, 3.0) + rand_v(r, 2.0);
+            let target = rand_v(r, 4.0);
             let ray = Ray {
                 origin,
                 dir: (V3::new(target.x, target.y * 0.6, 0.0) - origin).normalized(),
                 t_min: 1e-4,
                 t_max: f32::INFINITY,
             };
-            match (bvh.intersect(&ray), brute(&written, &ray)) {
+            match (bvh.intersect(&ray), brute(written, &ray)) {
                 (Some(a), Some(b)) => {
                     hits += 1;
                     assert_eq!(order[a.prim as usize], b.prim, "{a:?} vs {b:?}");
@@ -690,7 +757,7 @@ mod tests {
                 (None, None) => {}
                 other => panic!("BVH and brute force disagree: {other:?}"),
             }
-            assert_eq!(bvh.occluded(&ray), brute(&written, &ray).is_some());
+            assert_eq!(bvh.occluded(&ray), brute(written, &ray).is_some());
         }
         assert!(hits > 200, "only {hits} rays hit");
     }
