@@ -26,6 +26,7 @@ use super::camera::{Camera, Projection};
 use super::lights::{Light, LightKind};
 use super::math::{self, Mat4, V3};
 use super::RenderError;
+use crate::scene::gltf::BinChunk;
 use serde_json::Value;
 use std::borrow::Cow;
 use std::path::Path;
@@ -170,6 +171,14 @@ pub(crate) struct Shading {
 }
 
 impl Shading {
+    /// Bytes held on the heap (the arrays' capacities).
+    fn heap_bytes(&self) -> usize {
+        use std::mem::size_of;
+        (self.normals.capacity() + self.geometric.capacity()) * size_of::<V3>()
+            + self.uvs.capacity() * size_of::<[f32; 2]>()
+            + self.runs.capacity() * size_of::<(u32, u32)>()
+    }
+
     /// Unit geometric normal of triangle `t`.
     #[inline]
     pub(crate) fn geometric(&self, t: u32) -> V3 {
@@ -266,6 +275,14 @@ pub struct RenderScene {
 }
 
 impl RenderScene {
+    /// Bytes the scene's geometry holds on the heap: the BVH (nodes, vertices, triangles)
+    /// and the shading data (normals, UVs, geometric normals, material runs), not the
+    /// textures, materials, lights or cameras. About 90 bytes per triangle on a big mesh
+    /// whose vertices are shared (`docs/render.md`, Memory).
+    pub fn geometry_bytes(&self) -> usize {
+        self.bvh.heap_bytes() + self.shading.heap_bytes()
+    }
+
     /// Triangles rendered.
     pub fn triangle_count(&self) -> usize {
         self.bvh.len()
@@ -581,7 +598,7 @@ fn map_gltf_error(e: gltf::Error) -> RenderError {
 /// Parse and validate. Animations are dropped first: they play no part in a still, and
 /// the `gltf` crate (1.4) rejects `KHR_animation_pointer` channels, which the rig's tracks
 /// use. A `.glb`'s binary chunk is borrowed, not copied.
-fn parse(bytes: &[u8]) -> Result<(gltf::Document, Option<Cow<'_, [u8]>>), RenderError> {
+fn parse(bytes: &[u8]) -> Result<(gltf::Document, BinChunk<'_>), RenderError> {
     let (json, blob): (Cow<[u8]>, Option<Cow<[u8]>>) = if bytes.starts_with(b"glTF") {
         let glb = gltf::binary::Glb::from_slice(bytes).map_err(map_gltf_error)?;
         (glb.json, glb.bin)

@@ -50,7 +50,7 @@ use super::gltf::{
     base64, exposure_hint, glb, rig_light_def, rig_light_node, track_animation, Builder, Container,
 };
 use super::{Rig, RigContent, RigDocument, RigError, RigTrack};
-use crate::scene::gltf::GltfFile;
+use crate::scene::gltf::{BinChunk, GltfFile};
 use serde_json::{json, Map, Value};
 use std::borrow::Cow;
 
@@ -82,7 +82,7 @@ pub(crate) fn merge_parts<'a>(
     file: &'a GltfFile,
     doc: &RigDocument,
     container: Container,
-) -> Result<(Value, Option<Cow<'a, [u8]>>), RigError> {
+) -> Result<(Value, BinChunk<'a>), RigError> {
     let mut root = file.json.clone();
     let user_bin_length = buffer0_length(file.json.get("buffers"));
     let mut bin = embed_resources(&mut root, file, container)?;

@@ -534,6 +534,10 @@ fn map_gltf_error(e: gltf::Error) -> SceneError {
     }
 }
 
+/// A glTF document's binary chunk, where it has one: borrowed from a file held in memory,
+/// or owned when it had to be made (a rig's buffer appended to the user's).
+pub type BinChunk<'a> = Option<std::borrow::Cow<'a, [u8]>>;
+
 /// A glTF file as read: its JSON, the binary chunk of a `.glb`, and the folder that its
 /// relative URIs resolve against. The front door keeps it so that a rig can be written back
 /// into the user's own document (`rig::merge`).

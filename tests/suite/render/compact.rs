@@ -15,8 +15,11 @@
 use elumination::render::{self, RenderOptions, RenderScene};
 use serde_json::json;
 
+/// Positions, normals, UVs and u16 indices of a mesh.
+type Mesh = (Vec<[f32; 3]>, Vec<[f32; 3]>, Vec<[f32; 2]>, Vec<u16>);
+
 /// A UV sphere: positions, normals, UVs, u16 indices.
-fn sphere(rings: u32, segments: u32) -> (Vec<[f32; 3]>, Vec<[f32; 3]>, Vec<[f32; 2]>, Vec<u16>) {
+fn sphere(rings: u32, segments: u32) -> Mesh {
     let (mut p, mut n, mut uv, mut idx) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
     for i in 0..=rings {
         let v = std::f32::consts::PI * i as f32 / rings as f32;
