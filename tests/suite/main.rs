@@ -53,6 +53,7 @@ mod render {
     mod closed_loop;
     mod compact;
     mod fit;
+    mod memory;
 }
 
 /// Rig outputs: rig XML, glTF and GLB; the rig in the user's own glTF; its exposure in
