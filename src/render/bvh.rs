@@ -7,8 +7,8 @@
 //!   [`MAX_LEAF`] of them; a larger node whose centroids coincide is split at the middle
 //!   of its list). Iterative, so deep trees do not overflow the stack.
 //! * Traversal: slab test against each child, nearer child first, pruned by the closest
-//!   hit so far ([`Bvh::intersect`]); shadow rays stop at the first hit
-//!   ([`Bvh::occluded`]). Triangles are tested with Möller–Trumbore, both faces.
+//!   hit so far ([`Bvh::intersect`]); shadow rays go into the nearer child first too and
+//!   stop at the first hit ([`Bvh::occluded`]). Triangles are tested with Möller–Trumbore, both faces.
 //!
 //! Our own rather than the `bvh` crate (0.12): that crate brings a second `nalgebra`
 //! (0.34, with serde; `imageproc` already pulls 0.35) and its traversal yields every
@@ -446,37 +446,53 @@ impl Bvh {
     #[inline(always)]
     fn occluded_by(&self, ray: &Ray, tri: impl Fn(usize) -> Tri) -> bool {
         let rb = RayBox::new(ray);
+        let (t_min, t_max) = (ray.t_min, ray.t_max);
         let mut stack = [0u32; STACK];
         let mut sp = 0usize;
-        if rb.enter(&self.nodes[0], ray.t_min, ray.t_max).is_none() {
+        let mut node = &self.nodes[0];
+        if rb.enter(node, t_min, t_max).is_none() {
             return false;
         }
-        stack[sp] = 0;
-        sp += 1;
-        while sp > 0 {
-            sp -= 1;
-            let node = &self.nodes[stack[sp] as usize];
+        loop {
             if node.count > 0 {
                 let first = node.first as usize;
                 if (first..first + node.count as usize)
-                    .any(|k| hit_tri(&tri(k), ray, ray.t_max).is_some())
+                    .any(|k| hit_tri(&tri(k), ray, t_max).is_some())
                 {
                     return true;
                 }
             } else {
-                for c in [node.first, node.first + 1] {
-                    if sp < stack.len()
-                        && rb
-                            .enter(&self.nodes[c as usize], ray.t_min, ray.t_max)
-                            .is_some()
-                    {
-                        stack[sp] = c;
-                        sp += 1;
+                // Into the nearer child the ray enters, the other kept for later: any hit
+                // ends the search, and one near the ray's start is the likelier.
+                let l = node.first as usize;
+                let (a, b) = (&self.nodes[l], &self.nodes[l + 1]);
+                match (rb.enter(a, t_min, t_max), rb.enter(b, t_min, t_max)) {
+                    (Some(x), Some(y)) => {
+                        let (near, far) = if x <= y { (l, l + 1) } else { (l + 1, l) };
+                        if sp < stack.len() {
+                            stack[sp] = far as u32;
+                            sp += 1;
+                        }
+                        node = &self.nodes[near];
+                        continue;
                     }
+                    (Some(_), None) => {
+                        node = a;
+                        continue;
+                    }
+                    (None, Some(_)) => {
+                        node = b;
+                        continue;
+                    }
+                    (None, None) => {}
                 }
             }
+            if sp == 0 {
+                return false;
+            }
+            sp -= 1;
+            node = &self.nodes[stack[sp] as usize];
         }
-        false
     }
 }
 
@@ -671,6 +687,11 @@ mod tests {
                 };
                 assert!(!bvh.occluded(&short));
                 assert!(bvh.intersect(&short).is_none());
+                let reaching = Ray {
+                    t_max: b.t * 1.001,
+                    ..ray
+                };
+                assert!(bvh.occluded(&reaching));
             }
         }
         assert!(hits > 250, "only {hits} rays hit: the test is too easy");
