@@ -114,17 +114,20 @@ async function outage(page, press) {
 }
 
 // Where the page is: the page number, the total and the number of categories, or
-// 'thanks', or null (an error page). One round trip to the page.
+// 'thanks', or null (an error page). One round trip to the page. The URL alone is not
+// enough: when the last page's answers are committed and the server is killed before the
+// browser follows the redirect, chromium shows its error page at `/thanks`.
 async function where(page) {
   const path = new URL(page.url()).pathname;
-  if (path === '/thanks') return 'thanks';
-  if (!path.startsWith('/page/')) return null;
-  const [heading, categories] = await page
+  if (path !== '/thanks' && !path.startsWith('/page/')) return null;
+  const [heading, categories, text] = await page
     .evaluate(() => [
       document.querySelector('h1#where')?.textContent,
       document.querySelectorAll('fieldset').length,
+      document.querySelector('main')?.textContent ?? '',
     ])
     .catch(() => []);
+  if (path === '/thanks') return text?.includes('Your answers are saved') ? 'thanks' : null;
   const m = heading && heading.match(/^Image (\d+) of (\d+)$/);
   return m ? { n: Number(m[1]), total: Number(m[2]), categories } : null;
 }
@@ -304,8 +307,6 @@ async function participant(browser, who, shared) {
       await submit(page, inPage);
     }
   }
-  const text = await page.locator('main').textContent();
-  if (!text.includes('Your answers are saved')) throw new Error('no thank-you page');
   const cookie = (await context.cookies()).find((c) => c.name === 'elum_participant');
   if (own) await context.close();
   finished++;
