@@ -117,10 +117,8 @@ impl Batch<'_> {
     pub fn add_participant(&mut self, id: &str, query: usize) -> Result<(), StudyError> {
         // One statement: SQLite undoes a statement that fails, alone.
         self.tx
-            .execute(
-                "INSERT INTO participants (id, query) VALUES (?1, ?2)",
-                params![id, query as i64],
-            )
+            .prepare_cached("INSERT INTO participants (id, query) VALUES (?1, ?2)")
+            .and_then(|mut insert| insert.execute(params![id, query as i64]))
             .map_err(db)?;
         Ok(())
     }
@@ -175,7 +173,11 @@ fn insert_ratings(
         values.push(category);
         values.push(rating);
     }
-    conn.execute(&sql, values.as_slice()).map_err(db)?;
+    // Cached by its text (one per number of categories): the server's writer runs it for
+    // every page, so it is parsed once, not once a page.
+    conn.prepare_cached(&sql)
+        .and_then(|mut insert| insert.execute(values.as_slice()))
+        .map_err(db)?;
     Ok(())
 }
 
@@ -189,11 +191,9 @@ fn write_page(
 ) -> Result<(), StudyError> {
     insert_ratings(conn, id, image, ratings)?;
     if complete {
-        conn.execute(
-            "UPDATE participants SET completed = 1 WHERE id = ?1",
-            params![id],
-        )
-        .map_err(db)?;
+        conn.prepare_cached("UPDATE participants SET completed = 1 WHERE id = ?1")
+            .and_then(|mut update| update.execute(params![id]))
+            .map_err(db)?;
     }
     Ok(())
 }
