@@ -3,25 +3,6 @@
 
 mod cli;
 
-/// glibc's allocator, set for this program's buffers (a decoded image, its planes, a
-/// frame): blocks under 32 MiB come from the heap, and up to 128 MiB of free heap is kept
-/// rather than given back. By default glibc maps every block over its threshold afresh and
-/// returns the memory when it is freed, so each still of a batch faulted its buffers in
-/// again: 29,000 page faults and 0.12 s of system time for 16 JPEGs, against 7,400 and
-/// 0.03 s (`docs/performance.md`, "A batch of stills"). Peak memory grows by about 4 MB.
-#[cfg(all(target_os = "linux", target_env = "gnu"))]
-fn tune_allocator() {
-    // SAFETY: mallopt only sets two of glibc's allocator parameters; it is called first in
-    // main, before any other thread exists or anything is allocated by this program.
-    unsafe {
-        libc::mallopt(libc::M_MMAP_THRESHOLD, 32 << 20);
-        libc::mallopt(libc::M_TRIM_THRESHOLD, 128 << 20);
-    }
-}
-
-#[cfg(not(all(target_os = "linux", target_env = "gnu")))]
-fn tune_allocator() {}
-
 use clap::{Parser, Subcommand};
 use std::process::ExitCode;
 
@@ -62,3 +43,22 @@ fn main() -> ExitCode {
         Command::Study(args) => cli::study::run(args),
     }
 }
+
+/// glibc's allocator, set for this program's buffers (a decoded image, its planes, a
+/// frame): blocks under 32 MiB come from the heap, and up to 128 MiB of free heap is kept
+/// rather than given back. By default glibc maps every block over its threshold afresh and
+/// returns the memory when it is freed, so each still of a batch faulted its buffers in
+/// again: 29,000 page faults and 0.12 s of system time for 16 JPEGs, against 7,400 and
+/// 0.03 s (`docs/performance.md`, "A batch of stills"). Peak memory grows by 5-9 MB.
+#[cfg(all(target_os = "linux", target_env = "gnu"))]
+fn tune_allocator() {
+    // SAFETY: mallopt only sets two of glibc's allocator parameters; it is called first in
+    // main, before any other thread exists or anything is allocated by this program.
+    unsafe {
+        libc::mallopt(libc::M_MMAP_THRESHOLD, 32 << 20);
+        libc::mallopt(libc::M_TRIM_THRESHOLD, 128 << 20);
+    }
+}
+
+#[cfg(not(all(target_os = "linux", target_env = "gnu")))]
+fn tune_allocator() {}

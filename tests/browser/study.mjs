@@ -114,9 +114,9 @@ async function outage(page, press) {
 }
 
 // Where the page is: the page number, the total and the number of categories, or
-// 'thanks', or null (an error page). One round trip to the page. The URL alone is not
-// enough: when the last page's answers are committed and the server is killed before the
-// browser follows the redirect, chromium shows its error page at `/thanks`.
+// 'thanks', or null (an error page, or one not loaded yet). One round trip to the page.
+// The thank-you page is known by its text, not its URL alone: CI once found `/thanks`
+// without the text, the wait for a navigation having given up before the page was there.
 async function where(page) {
   const path = new URL(page.url()).pathname;
   if (path !== '/thanks' && !path.startsWith('/page/')) return null;
