@@ -19,6 +19,11 @@
 //! Also writes `target/render-check.png` (exposed so the frame's log-average luminance is
 //! middle grey) and `target/render-check-ev0.png` (the default exposure) to look at.
 //! Run once with `cargo bench --bench render -- --warm-up-time 1 --measurement-time 5`.
+//!
+//! With `--features bench`, also the shadow rays of a movie's frame in the bundled room,
+//! through the wide tree against the binary one (`shadow_rays`):
+//! `cargo bench --features bench --bench render -- "shadow rays" --warm-up-time 1
+//! --measurement-time 5`.
 
 use criterion::{criterion_group, criterion_main, Criterion};
 
@@ -29,8 +34,8 @@ use elumination::rig::{RigContent, RigDocument};
 use elumination::{analysis, scene, spice};
 use std::hint::black_box;
 
-fn rigged_cornell_box() -> RenderScene {
-    let scene = scene::cornell_box();
+/// `scene` rigged from the bundled still, as `elum rig --no-fit` places it.
+fn rig_from_default_still(scene: &scene::Scene) -> RigDocument {
     let decoded =
         analysis::decode_bytes(analysis::DEFAULT_STILL, &analysis::DecodeLimits::default())
             .expect("the bundled still decodes");
@@ -44,15 +49,60 @@ fn rigged_cornell_box() -> RenderScene {
         bounce: spice::bounce::system(),
         decision: spice::decision::system(),
     };
-    let placed = spice::plan(&scene, &report.analysis, systems, spice::Options::default())
+    let placed = spice::plan(scene, &report.analysis, systems, spice::Options::default())
         .expect("the bundled scene rigs");
-    let doc = RigDocument {
+    RigDocument {
         scene: scene::DEFAULT_SCENE_NAME.into(),
         source: analysis::DEFAULT_STILL_NAME.into(),
         content: RigContent::Alternatives(placed.rigs),
-    };
+    }
+}
+
+fn rigged_cornell_box() -> RenderScene {
+    let scene = scene::cornell_box();
+    let doc = rig_from_default_still(&scene);
     RenderScene::from_rig(&scene, &doc).expect("the rig's glTF reads back")
 }
+
+/// The shadow rays of a movie's frame (`elum render --from CLIP`: one sample a pixel, hard
+/// shadows, the camera's surfaces traced once) in the bundled room with the bust (18,958
+/// triangles), rigged from the bundled still: through the wide tree (`render::bvh`'s
+/// `wide`, the default for a scene this small) against the binary tree alone, the same
+/// rays and the same picture, in the same run.
+#[cfg(feature = "bench")]
+fn shadow_rays(c: &mut Criterion) {
+    let (scene, file) = scene::default_scene_file();
+    let doc = rig_from_default_still(&scene);
+    let glb = elumination::rig::merge::merge(&file, &doc, elumination::rig::gltf::Container::Glb)
+        .expect("the rig merges into the bundled room");
+    let wide = RenderScene::from_gltf_slice(&glb, None).expect("the merged room reads back");
+    let mut binary = wide.clone();
+    binary.without_wide_shadow_tree();
+    let movie = RenderOptions {
+        width: 640,
+        height: 360,
+        samples: 1,
+        ..RenderOptions::default()
+    };
+    let frame = |rs: &RenderScene| render::render(rs, &movie).expect("renders");
+    assert_eq!(
+        frame(&wide).to_rgb8(&ToneMapping::default()).as_raw(),
+        frame(&binary).to_rgb8(&ToneMapping::default()).as_raw(),
+        "the two trees give the same picture"
+    );
+    let mut g = c.benchmark_group("shadow rays, bundled room, 640x360, 1 spp");
+    g.sample_size(10);
+    g.bench_function("baseline: binary tree", |b| {
+        b.iter(|| black_box(frame(&binary)))
+    });
+    g.bench_function("wide tree (four children a node)", |b| {
+        b.iter(|| black_box(frame(&wide)))
+    });
+    g.finish();
+}
+
+#[cfg(not(feature = "bench"))]
+fn shadow_rays(_: &mut Criterion) {}
 
 fn bench(c: &mut Criterion) {
     let rs = rigged_cornell_box();
@@ -183,5 +233,5 @@ fn bench(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, bench);
+criterion_group!(benches, bench, shadow_rays);
 criterion_main!(benches);

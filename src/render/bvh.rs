@@ -9,12 +9,16 @@
 //! * Traversal: slab test against each child, nearer child first, pruned by the closest
 //!   hit so far ([`Bvh::intersect`]); shadow rays go into the nearer child first too and
 //!   stop at the first hit ([`Bvh::occluded`]). Triangles are tested with Möller–Trumbore, both faces.
+//! * Shadow rays of a small scene (up to [`PREPARED_LIMIT`] triangles) go through the same
+//!   tree regrouped four children a node ([`wide`]), with the same answers.
 //!
 //! Our own rather than the `bvh` crate (0.12): that crate brings a second `nalgebra`
 //! (0.34, with serde; `imageproc` already pulls 0.35) and its traversal yields every
 //! shape whose box the ray crosses, leaving the closest-hit pruning to the caller.
 
 use super::math::{Ray, V3};
+
+mod wide;
 
 /// Centroid bins per axis in the SAH build.
 pub(super) const BINS: usize = 16;
@@ -163,6 +167,9 @@ pub(crate) struct Bvh {
     tris: Vec<[u32; 3]>,
     /// Slot k's triangle as the test wants it, when the scene is small enough; else empty.
     prepared: Vec<Tri>,
+    /// The same tree, four children a node, for the shadow rays of a small scene
+    /// ([`wide`]); else empty.
+    wide: Vec<wide::Wide>,
     prim: Vec<u32>,
 }
 
@@ -302,10 +309,12 @@ impl Bvh {
             positions,
             tris,
             prepared: Vec::new(),
+            wide: Vec::new(),
             prim: Vec::new(),
         };
         if prepare {
             bvh.prepared = (0..bvh.tris.len()).map(|k| bvh.computed(k)).collect();
+            bvh.wide = wide::collapse(&bvh.nodes);
         }
         (bvh, order)
     }
@@ -317,7 +326,15 @@ impl Bvh {
             + self.positions.capacity() * size_of::<V3>()
             + self.tris.capacity() * size_of::<[u32; 3]>()
             + self.prepared.capacity() * size_of::<Tri>()
+            + self.wide.capacity() * size_of::<wide::Wide>()
             + self.prim.capacity() * size_of::<u32>()
+    }
+
+    /// Shadow rays through the binary tree alone, the wide one dropped: the baseline of
+    /// `benches/render.rs`.
+    #[cfg(feature = "bench")]
+    pub(crate) fn drop_wide(&mut self) {
+        self.wide = Vec::new();
     }
 
     /// Number of triangles.
@@ -437,8 +454,11 @@ impl Bvh {
         }
         if self.prepared.is_empty() {
             self.occluded_by(ray, |k| self.computed(k))
-        } else {
+        } else if self.wide.is_empty() {
             self.occluded_by(ray, |k| self.prepared[k])
+        } else {
+            wide::occluded(&self.wide, ray, |k| self.prepared[k])
+                .unwrap_or_else(|| self.occluded_by(ray, |k| self.prepared[k]))
         }
     }
 

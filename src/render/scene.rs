@@ -320,6 +320,14 @@ impl RenderScene {
         Ok(load_gltf(bytes, base_dir, scene)?.build())
     }
 
+    /// Shadow rays through the binary tree alone (a small scene's wide tree dropped): the
+    /// baseline of `benches/render.rs`.
+    #[cfg(feature = "bench")]
+    #[doc(hidden)]
+    pub fn without_wide_shadow_tree(&mut self) {
+        self.bvh.drop_wide();
+    }
+
     /// As [`RenderScene::from_gltf_slice`] of the `.glb` of `json` and the binary chunk
     /// `bin` (a glTF document held in parts, as `scene::gltf::GltfFile` holds it), without
     /// writing the `.glb`: a borrowed chunk is read where it is, an owned one is let go of

@@ -1,6 +1,7 @@
 //! The render scene's memory (issue 23, part 4; `docs/render.md`, "Memory"): a big mesh
 //! of shared vertices holds well under 150 bytes per triangle, and a small one keeps its
-//! triangles' edges as well (the faster test), about 36 bytes more per triangle. Counted
+//! triangles' edges and a wide tree for the shadow rays as well (the faster tests), about
+//! 69 bytes more per triangle. Counted
 //! from the arrays' capacities ([`RenderScene::geometry_bytes`]), so the figure does not
 //! depend on the allocator or the machine.
 
@@ -37,9 +38,10 @@ fn a_big_mesh_holds_under_100_bytes_per_triangle_and_a_small_one_keeps_its_edges
     let (small, m) = per_triangle(20_000);
     assert!(m < 1 << 18);
     eprintln!("geometry: {big:.1} B per triangle ({n}), {small:.1} ({m})");
-    // The prepared triangles: a vertex and two edges, 36 bytes.
+    // The prepared triangles (a vertex and two edges, 36 bytes) and the shadow rays' wide
+    // tree (132-byte nodes of four children, about one per four triangles: 33 bytes).
     assert!(
-        (small - big - 36.0).abs() < 6.0,
+        (small - big - 69.0).abs() < 8.0,
         "{small:.1} bytes per triangle on {m} triangles against {big:.1} on {n}"
     );
 }
