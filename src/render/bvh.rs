@@ -626,7 +626,8 @@ mod tests {
     use super::*;
     use crate::testing::Rng;
 
-    fn rand_v(r: &mut Rng, s: f32) -> V3 {
+    /// A point in the cube of side `s` around the origin (also `wide`'s tests').
+    pub(super) fn rand_v(r: &mut Rng, s: f32) -> V3 {
         V3::new(
             (r.unit() as f32 - 0.5) * s,
             (r.unit() as f32 - 0.5) * s,

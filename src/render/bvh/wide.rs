@@ -159,17 +159,10 @@ pub(super) fn occluded(wide: &[Wide], ray: &Ray, tri: impl Fn(usize) -> Tri) -> 
 
 #[cfg(test)]
 mod tests {
+    use super::super::tests::rand_v as v;
     use super::super::Bvh;
     use crate::render::math::{Ray, V3};
     use crate::testing::Rng;
-
-    fn v(r: &mut Rng, s: f32) -> V3 {
-        V3::new(
-            (r.unit() as f32 - 0.5) * s,
-            (r.unit() as f32 - 0.5) * s,
-            (r.unit() as f32 - 0.5) * s,
-        )
-    }
 
     /// Random rays, a third aimed at a vertex (where a ray grazes the boxes' faces), a
     /// third at a triangle's centre, the rest anywhere, each also cut short at a random
